@@ -48,7 +48,7 @@ def filterpy_ukf(cfg: LocalizationConfig, x0: NavState, p0: np.ndarray) -> Unsce
 
     points = MerweScaledSigmaPoints(NAV_DIM, cfg.ukf.alpha, cfg.ukf.beta, cfg.ukf.kappa)
     ukf = UnscentedKalmanFilter(NAV_DIM, 3, DT, hx, fx, points)
-    ukf.x, ukf.P, ukf.Q, ukf.R = state_to_flat(x0), p0.copy(), ProcessNoise(cfg.imu, 1.0)(DT), DVL_R
+    ukf.x, ukf.P, ukf.Q, ukf.R = state_to_flat(x0), p0.copy(), ProcessNoise(cfg.imu, cfg.pressure)(DT), DVL_R
     return ukf
 
 
@@ -68,7 +68,7 @@ def main() -> None:
     x0 = NavState.single(euler_to_matrix(0.05, -0.03, 2.0), [1.0, 2.0, 3.0], [0.3, 0.0, 0.0])
     p0 = np.diag([0.1] * 3 + [1e-3] * 3 + [1e-3] * 3 + [1e-7] * 3 + [1e-4] * 3 + [100.0])
 
-    ours = NavFilter(ManifoldUKF(cfg.ukf.alpha, cfg.ukf.beta, cfg.ukf.kappa), ProcessNoise(cfg.imu, 1.0), 0.0, x0, p0)
+    ours = NavFilter(ManifoldUKF(cfg.ukf.alpha, cfg.ukf.beta, cfg.ukf.kappa), ProcessNoise(cfg.imu, cfg.pressure), 0.0, x0, p0)
     ref = filterpy_ukf(cfg, x0, p0)
 
     def ours_dvl():

@@ -45,6 +45,10 @@ class DvlConfig:
     acceleration_margin: float = field(default=0.2, metadata={"min": 0.0, "unit": "m/s²"})
     gate_probability: float = field(default=0.9999, metadata={"min": 0.5, "max": 1.0})
     position_b: tuple[float, float, float] = DVL_POSITION_B  # m, lever arm in b
+    # Robust fallback of the χ² gate (as for USBL): this many χ²-rejected samples within the
+    # window whose innovations agree with each other mean the filter's velocity is wrong.
+    consensus_count: int = field(default=5, metadata={"min": 2})
+    consensus_window: float = field(default=2.0, metadata={"min": 0.0, "unit": "s"})
 
 
 @dataclass(frozen=True)
@@ -52,9 +56,14 @@ class PressureConfig:
     water_density: float = field(default=1000.0, metadata={"min": 900.0, "max": 1100.0, "unit": "kg/m³"})
     atmospheric_pressure: float = field(default=101325.0, metadata={"min": 0.0, "unit": "Pa"})
     sigma: float = field(default=20.0, metadata={"min": 0.0, "unit": "Pa"})
-    # The atmospheric-offset state: initial 1σ and random walk (weather moves ~1 hPa/h).
+    # The atmospheric offset: initial 1σ and a walk for short fluctuations.
     offset_sigma: float = field(default=300.0, metadata={"min": 0.0, "unit": "Pa"})
     offset_walk: float = field(default=2.0, metadata={"min": 0.0, "unit": "Pa/√s"})
+    # Its rate, a state too: weather moves the air pressure in ramps (a rapid change is
+    # ~2 hPa/h = 0.06 Pa/s, a storm front ~10 hPa/h).  The 1σ covers 72 hPa/h, so a
+    # 120 hPa/h ramp is a 1.7σ draw, not a model violation; the walk lets the rate change.
+    offset_rate_sigma: float = field(default=2.0, metadata={"min": 0.0, "unit": "Pa/s"})
+    offset_rate_walk: float = field(default=0.01, metadata={"min": 0.0, "unit": "Pa/s/√s"})
     gate_probability: float = field(default=0.9999, metadata={"min": 0.5, "max": 1.0})
 
 

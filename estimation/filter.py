@@ -91,16 +91,23 @@ class NavFilter:
         return prior, final, a
 
     def correct(self, innov: Innovation, a: np.ndarray) -> None:
-        """Apply an innovation computed on active set a (markers as consider states if so configured)."""
-        if len(a) == self.p.shape[0]:
-            pxz = innov.Pxz
-        else:
-            # the active block can lose definiteness to round-off after many Schmidt updates of
-            # a large marker state: repair (and count) rather than let the filter raise
+        """Apply an innovation computed on active set ``a`` (markers as consider states if so configured).
+
+        ``a`` lists tangent indices in the order the measurement's markers came in (a camera
+        frame's detection order), not in state order, so the cross-covariance is scattered
+        back by index: its active rows are the innovation's own, the other rows follow by
+        regression on the active block.
+        """
+        n = self.p.shape[0]
+        pxz = np.empty((n, innov.Pxz.shape[1]))
+        pxz[a] = innov.Pxz
+        rest = np.setdiff1d(np.arange(n), a, assume_unique=True)
+        if len(rest):
+            # last-resort guard, counted: a correct filter keeps the active block definite
             chol, repaired = psd_cholesky(self.p[np.ix_(a, a)])
             self.ukf.repairs += repaired
-            pxz = self.p[:, a] @ cho_solve((chol, True), innov.Pxz, check_finite=False)
-        consider = np.arange(NAV_DIM, self.p.shape[0]) if self.schmidt_markers else None
+            pxz[rest] = self.p[np.ix_(rest, a)] @ cho_solve((chol, True), innov.Pxz, check_finite=False)
+        consider = np.arange(NAV_DIM, n) if self.schmidt_markers else None
         self.x, self.p = self.ukf.correct(self.x, self.p, innov, retract, first, pxz, consider)
 
     def reset_block(self, idx: np.ndarray, sigmas: np.ndarray) -> None:

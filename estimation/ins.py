@@ -1,6 +1,6 @@
 """The INS model: state on the manifold, its retractions, strapdown mechanisation, process noise.
 
-State (one point on SO(3) × R¹³, plus k marker poses on (R³ × SO(3))ᵏ):
+State (one point on SO(3) × R¹⁴, plus k marker poses on (R³ × SO(3))ᵏ):
 
     C    C_b^n, attitude (SO(3))
     p    position in n (NED), m
@@ -8,12 +8,13 @@ State (one point on SO(3) × R¹³, plus k marker poses on (R³ × SO(3))ᵏ):
     bg   gyro bias, rad/s
     ba   accelerometer bias, m/s²
     bp   atmospheric-pressure offset from the configured value, Pa
+    ṗa   rate of that offset, Pa/s (weather moves the air pressure in ramps, not in steps)
     mp_i, mC_i   pose of marker i in n (only while markers are in the state)
 
-Tangent (error) vector, dimension 16 + 6k, ordered so that its first 9 entries are the
+Tangent (error) vector, dimension 17 + 6k, ordered so that its first 9 entries are the
 (δp, δθ, δv) of :class:`icedock.contracts.PoseEstimate`:
 
-    [δp(3), δθ(3), δv(3), δbg(3), δba(3), δbp(1), (δmp_i(3), δmθ_i(3))...]
+    [δp(3), δθ(3), δv(3), δbg(3), δba(3), δbp(1), δṗa(1), (δmp_i(3), δmθ_i(3))...]
 
 Retraction: vectors add; rotations are perturbed on the *left*, in the navigation frame,
 C = exp(δθ) Ĉ, so δθ_z is the heading error whatever the attitude (the marker prior, the
@@ -29,15 +30,15 @@ import numpy as np
 
 from icedock.contracts import GRAVITY
 from icedock.estimation import so3
-from icedock.estimation.config import ImuConfig
+from icedock.estimation.config import ImuConfig, PressureConfig
 
-NAV_DIM = 16
+NAV_DIM = 17
 MARKER_DIM = 6
-POS, ATT, VEL, BG, BA, BP = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 15), 15
-# Tangent indices of the vector part e = [p, v, bg, ba, bp] (everything but the attitude).
-_EUCLIDEAN = np.r_[0:3, 6:16]
-# Where p, v, bg, ba, bp sit inside e.
-E_POS, E_VEL, E_BG, E_BA, E_BP = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), 12
+POS, ATT, VEL, BG, BA, BP, BPR = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 15), 15, 16
+# Tangent indices of the vector part e = [p, v, bg, ba, bp, ṗa] (everything but the attitude).
+_EUCLIDEAN = np.r_[0:3, 6:NAV_DIM]
+# Where p, v, bg, ba, bp, ṗa sit inside e.
+E_POS, E_VEL, E_BG, E_BA, E_BP, E_BPR = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), 12, 13
 _G_N = np.array([0.0, 0.0, GRAVITY])
 
 
@@ -46,7 +47,7 @@ class NavState:
     """A batch of B navigation states; a single state is a batch of one."""
 
     c: np.ndarray  # (B, 3, 3) C_b^n
-    e: np.ndarray  # (B, 13) [p, v, bg, ba, bp]
+    e: np.ndarray  # (B, 14) [p, v, bg, ba, bp, ṗa]
     mp: np.ndarray  # (B, k, 3)   marker positions in n
     mc: np.ndarray  # (B, k, 3, 3) C_m^n
 
@@ -63,8 +64,8 @@ class NavState:
         return self.e[:, E_VEL]
 
     @classmethod
-    def single(cls, c: np.ndarray, p, v=(0.0, 0.0, 0.0), bg=(0.0,) * 3, ba=(0.0,) * 3, bp: float = 0.0) -> "NavState":
-        e = np.concatenate([p, v, bg, ba, [bp]]).astype(float)[None]
+    def single(cls, c: np.ndarray, p, v=(0.0, 0.0, 0.0), bg=(0.0,) * 3, ba=(0.0,) * 3, bp: float = 0.0, bp_rate: float = 0.0) -> "NavState":
+        e = np.concatenate([p, v, bg, ba, [bp, bp_rate]]).astype(float)[None]
         return cls(np.asarray(c, dtype=float)[None], e, np.zeros((1, 0, 3)), np.zeros((1, 0, 3, 3)))
 
     def vehicle(self) -> "NavState":
@@ -87,7 +88,7 @@ class NavState:
 
 
 def retract(x: NavState, xi: np.ndarray) -> NavState:
-    """x ⊞ ξ for a single state x and tangent vectors ξ (B, 16 + 6k)."""
+    """x ⊞ ξ for a single state x and tangent vectors ξ (B, 17 + 6k)."""
     c = so3.exp(xi[:, ATT]) @ x.c
     e = x.e + xi[:, _EUCLIDEAN]
     k = x.mp.shape[1]
@@ -139,13 +140,15 @@ def mechanize(x: NavState, gyro: np.ndarray, accel: np.ndarray, dt: float) -> Na
 
     Attitude integrates the bias-corrected rate exactly, C⁺ = C exp(ω dt).  The specific force
     is rotated with the mid-interval attitude to first order, C (f + ½dt ω × f), which removes
-    the sculling error of rotating with the start attitude while the vehicle turns.
+    the sculling error of rotating with the start attitude while the vehicle turns.  The
+    pressure offset moves at its rate.
     """
     w, f_mid = _body_increments(x, gyro, accel, dt)
     a_n = np.einsum("bij,bj->bi", x.c, f_mid) + _G_N
     e = x.e.copy()
     e[:, E_POS] += (x.e[:, E_VEL] + 0.5 * dt * a_n) * dt
     e[:, E_VEL] += a_n * dt
+    e[:, E_BP] += x.e[:, E_BPR] * dt
     return NavState(x.c @ so3.exp(w * dt), e, x.mp, x.mc)
 
 
@@ -169,6 +172,7 @@ def dead_reckon(x: NavState, gyro: np.ndarray, accel: np.ndarray, dt: np.ndarray
     p = np.cumsum(np.concatenate([x.p, (v[:-1] + 0.5 * dt * a_n) * dt]), axis=0)
     e = x.e.copy()
     e[:, E_POS], e[:, E_VEL] = p[-1], v[-1]
+    e[:, E_BP] += x.e[:, E_BPR] * dt.sum()
     return NavState(c[-1:], e, x.mp, x.mc)
 
 
@@ -177,12 +181,14 @@ class ProcessNoise:
 
     Continuous white accelerometer noise integrated into velocity and position gives the
     exact discrete blocks σ²[dt³/3, dt²/2; dt²/2, dt]; gyro noise goes into the attitude and
-    the bias and pressure-offset random walks into their states, each σ² dt.  With isotropic
-    noise densities and a left (navigation-frame) attitude error these do not depend on the
-    attitude, so Q is three constant matrices.
+    the bias random walks into their states, each σ² dt.  The pressure offset is an integrated
+    random walk (its rate walks, the same exact blocks as velocity and position) plus a walk
+    of its own for short fluctuations.  With isotropic noise densities and a left
+    (navigation-frame) attitude error these do not depend on the attitude, so Q is three
+    constant matrices.
     """
 
-    def __init__(self, imu: ImuConfig, pressure_offset_walk: float):
+    def __init__(self, imu: ImuConfig, pressure: PressureConfig):
         self.q1, self.q2, self.q3 = (np.zeros((NAV_DIM, NAV_DIM)) for _ in range(3))
         i3 = np.eye(3)
         sa2 = imu.accel_noise_density**2
@@ -190,9 +196,13 @@ class ProcessNoise:
         self.q1[ATT, ATT] = imu.gyro_noise_density**2 * i3
         self.q1[BG, BG] = imu.gyro_bias_walk**2 * i3
         self.q1[BA, BA] = imu.accel_bias_walk**2 * i3
-        self.q1[BP, BP] = pressure_offset_walk**2
         self.q2[POS, VEL] = self.q2[VEL, POS] = 0.5 * sa2 * i3
         self.q3[POS, POS] = sa2 / 3.0 * i3
+        sr2 = pressure.offset_rate_walk**2
+        self.q1[BP, BP] = pressure.offset_walk**2
+        self.q1[BPR, BPR] = sr2
+        self.q2[BP, BPR] = self.q2[BPR, BP] = 0.5 * sr2
+        self.q3[BP, BP] = sr2 / 3.0
 
     def __call__(self, dt: float) -> np.ndarray:
         return (self.q1 + (self.q2 + self.q3 * dt) * dt) * dt

@@ -13,11 +13,12 @@ edges.  A CameraSample reports ``bearing_sigma`` at the image centre, σ_px = be
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
+from scipy.optimize import minimize_scalar
 
-from icedock.contracts import C_B_C, CameraModel, TagObservation, TagPrior, tag_corners
+from icedock.contracts import C_B_C, CameraModel, TagObservation, TagPrior, euler_to_matrix, tag_corners, wrap_angle
 from icedock.estimation.ins import NavState
+from icedock.estimation.updates import chi2_threshold
 
 
 def tangent_basis(b: np.ndarray) -> np.ndarray:
@@ -66,21 +67,69 @@ class TagMeasurement:
         return s2_log(self.b, self.basis, corner_bearings(x, self.corners_m, self.camera_b)).reshape(len(x.e), -1)
 
 
-def pose_from_tags(observations: list[TagObservation], priors: list[TagPrior], camera: CameraModel) -> tuple[np.ndarray, np.ndarray] | None:
-    """Vehicle pose (p, C_b^n) from the corners of known tags, by SQPnP on their calibrated poses.
+def levelled_pose_from_tags(
+    observations: list[TagObservation],
+    priors: list[TagPrior],
+    camera: CameraModel,
+    roll: float,
+    pitch: float,
+    yaw_hint: float | None = None,
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """Vehicle pose (p, C_b^n) from the corners of known tags, with roll and pitch given.
 
-    SQPnP is globally optimal and needs no initial guess, which is the point: it is used when
-    the filter's own pose is too far off to linearise about.  None if it fails.
+    Used when the filter's pose is too far off to linearise about (re-anchoring, alignment),
+    so it needs no initial guess for what it solves: heading and position.  Roll and pitch
+    come from the filter (levelled by gravity to a few hundredths of a degree) rather than
+    from the image, because a small planar target a few metres away pins them down badly: the
+    tag ring of the tests, 1.2 m across at 4.5 m with 0.5 px noise, sends free 6-DoF PnP
+    (OpenCV's SQPnP) into the mirror solution, 17° off in pitch and 1.5 m in depth.  With
+    the vertical known the problem has one non-linear unknown: for each heading the position
+    is linear least squares on the rays (each corner X lies on the ray c + s·d, so
+    [d]× p = [d]× (X − C r_cam)), and the heading the minimum of the angular residual over a
+    1° grid, refined by a bounded scalar search.
+
+    Heading and lateral position still trade off: rotating about the target while sliding
+    sideways keeps every bearing but for the target's perspective, which a 1.2 m ring at 4.5 m
+    barely shows, and the tags' calibration error (2 cm at 4.5 m is four times the pixel
+    noise) moves the minimum by degrees.  So with a ``yaw_hint`` (the filter's heading) the
+    heading is the admissible one nearest the hint: headings whose residual is within a
+    χ²(1) margin (99 %) of the best, in units of a corner's angular 1σ (pixel noise and
+    calibration together), are all consistent with the image.  None with fewer than 4
+    corners in front of the camera.
     """
     points_n = np.concatenate([p.position + tag_corners(p.size) @ p.c_m_n.T for p in priors])
     b = np.concatenate([o.bearings for o in observations])
     if len(b) < 4 or np.any(b[:, 2] <= 0.0):
         return None
-    image = (b[:, :2] / b[:, 2:3]).astype(np.float64)
-    ok, rvec, tvec = cv2.solvePnP(points_n.astype(np.float64), image, np.eye(3), None, flags=cv2.SOLVEPNP_SQPNP)
-    if not ok:
-        return None
-    c_n_c = cv2.Rodrigues(rvec)[0]  # p_c = C_n^c p_n + t
-    c_b_n = c_n_c.T @ C_B_C
-    position = -c_b_n @ (C_B_C.T @ tvec.ravel() + np.asarray(camera.position_b))
-    return position, c_b_n
+    r_cam = np.asarray(camera.position_b, dtype=float)
+    b_body = b @ C_B_C  # C_c^b b, rows
+
+    def solve(yaws) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        c = np.array([euler_to_matrix(roll, pitch, y) for y in np.atleast_1d(yaws)])  # (Y, 3, 3)
+        d = np.einsum("yij,nj->yni", c, b_body)  # ray directions in n
+        proj = np.eye(3) - d[..., :, None] * d[..., None, :]  # (I − d dᵀ) = [d]×ᵀ[d]×
+        rhs = points_n - np.einsum("yij,j->yi", c, r_cam)[:, None, :]
+        p = np.linalg.solve(proj.sum(axis=1), np.einsum("ynij,ynj->yi", proj, rhs)[..., None])[..., 0]
+        to_point = points_n - (p + np.einsum("yij,j->yi", c, r_cam))[:, None, :]
+        u = to_point / np.linalg.norm(to_point, axis=-1, keepdims=True)
+        # [d]× is blind to the ray's sign: a corner behind the camera counts as a full miss
+        behind = np.einsum("yni,yni->yn", u, d) < 0.0
+        return p, c, np.sum(np.cross(u, d) ** 2, axis=-1).sum(axis=-1) + behind.sum(axis=-1)
+
+    grid = np.deg2rad(np.arange(-180.0, 180.0, 1.0))
+    cost = solve(grid)[2]
+    i = int(np.argmin(cost))
+    best = minimize_scalar(lambda y: float(solve(y)[2][0]), bounds=(grid[i] - 0.02, grid[i] + 0.02), method="bounded", options={"xatol": 1e-7})
+    yaw = best.x
+    if yaw_hint is not None:
+        # a corner's angular 1σ: pixel noise plus the tag's calibration error seen from its range
+        ranges = np.linalg.norm(points_n - solve(yaw)[0][0], axis=1)
+        calib = np.concatenate([np.full(4, np.hypot(p.sigma_position, p.sigma_angle * p.size / 2.0)) for p in priors]) / ranges
+        margin = chi2_threshold(0.99, 1) * float(np.mean(camera.bearing_sigma**2 + calib**2))
+        admissible = np.append(grid[cost <= best.fun + margin], yaw)
+        if float(solve(yaw_hint)[2][0]) <= best.fun + margin:
+            yaw = yaw_hint
+        else:
+            yaw = admissible[np.argmin(np.abs(wrap_angle(admissible - yaw_hint)))]
+    p, c, _ = solve(yaw)
+    return p[0], c[0]

@@ -36,14 +36,16 @@ from icedock.contracts import (
     UsblSample,
     euler_to_matrix,
     matrix_to_euler,
+    wrap_angle,
 )
 from icedock.estimation.config import LocalizationConfig
 from icedock.estimation.filter import NavFilter
-from icedock.estimation.ins import ATT, BA, BG, BP, E_BG, E_POS, E_VEL, NAV_DIM, POS, NavState, ProcessNoise, dead_reckon, level_from_specific_force
-from icedock.estimation.markers import TagMeasurement, pose_from_tags
+from icedock.estimation.consensus import PositionConsensus, VelocityConsensus
+from icedock.estimation.ins import BA, BG, BP, BPR, E_BG, E_BP, E_POS, E_VEL, NAV_DIM, VEL, NavState, ProcessNoise, dead_reckon, level_from_specific_force
+from icedock.estimation.markers import TagMeasurement, levelled_pose_from_tags
 from icedock.estimation.ukf import ManifoldUKF
 from icedock.estimation.updates import chi2_threshold, dvl_model, implausible_speed_increase, is_deceleration, pressure_model, usbl_model
-from icedock.estimation.usbl import DisplacementBuffer, UsblConsensus
+from icedock.estimation.usbl import DisplacementBuffer
 
 _SENSOR = {ImuSample: "imu", DvlSample: "dvl", PressureSample: "pressure", UsblSample: "usbl", CameraSample: "camera"}
 
@@ -58,6 +60,20 @@ class InnovationEvent:
     dof: int
     accepted: bool
     reason: str  # "ok", "consensus", "reinit", or the rejection reason
+
+
+@dataclass(frozen=True)
+class Reanchoring:
+    """One re-initialisation from tags, with what justified it and what it moved."""
+
+    t: float
+    nis: float  # of the frame before re-anchoring
+    dof: int
+    tags: int
+    position_shift_m: float
+    heading_shift_deg: float
+    depth_shift_m: float
+    pressure_offset_released: bool
 
 
 @dataclass
@@ -111,7 +127,7 @@ class LocalizationService:
         self.camera = camera
         self.max_acceleration = np.asarray(max_acceleration if max_acceleration is not None else config.dvl.max_acceleration, float)
         self.ukf = ManifoldUKF(config.ukf.alpha, config.ukf.beta, config.ukf.kappa)
-        self.noise = ProcessNoise(config.imu, config.pressure.offset_walk)
+        self.noise = ProcessNoise(config.imu, config.pressure)
         self.filter: NavFilter | None = None
         self.listeners: list[Callable[[InnovationEvent], None]] = []
         self._inbox: list = []  # (t_arrival, seq, sample) not yet arrived at the current time
@@ -129,7 +145,9 @@ class LocalizationService:
         self._last_dvl_t = -np.inf
         self._last_usbl_t = -np.inf
         self._usbl_buffer = DisplacementBuffer(config.usbl.max_delay + config.fusion_lag, config.imu.rate)
-        self._consensus = UsblConsensus(config.usbl.consensus_count, config.usbl.consensus_window, config.usbl.gate_probability)
+        self._usbl_consensus = PositionConsensus(config.usbl.consensus_count, config.usbl.consensus_window, config.usbl.gate_probability)
+        self._dvl_consensus = VelocityConsensus(config.dvl.consensus_count, config.dvl.consensus_window, self.max_acceleration + config.dvl.acceleration_margin)
+        self.reanchorings: list[Reanchoring] = []
 
     # ================================================================== public API
     def push(self, sample: Sample) -> None:
@@ -164,6 +182,7 @@ class LocalizationService:
         p0[BG, BG] = imu.gyro_bias_sigma**2 * np.eye(3)
         p0[BA, BA] = imu.accel_bias_sigma**2 * np.eye(3)
         p0[BP, BP] = self.cfg.pressure.offset_sigma**2
+        p0[BPR, BPR] = self.cfg.pressure.offset_rate_sigma**2
         x = NavState.single(c_b_n, position, velocity_n, gyro_bias)
         self.filter = NavFilter(self.ukf, self.noise, t, x, p0, schmidt_markers=self.cfg.markers.mode == "schmidt")
         self._usbl_buffer.reset(t)
@@ -188,7 +207,7 @@ class LocalizationService:
             if self._last_tags is None:
                 raise RuntimeError("alignment without a heading needs a camera frame with known tags")
             obs, priors = self._known_tags(self._last_tags)
-            pose = pose_from_tags(obs, priors, self.camera)
+            pose = levelled_pose_from_tags(obs, priors, self.camera, roll, pitch)
             if pose is None:
                 raise RuntimeError("the tags in view do not give a pose")
             heading = float(matrix_to_euler(pose[1])[2])
@@ -344,16 +363,26 @@ class LocalizationService:
             return self._reject("dvl", "invalid")
         f, cfg = self.filter, self.cfg.dvl
         gyro = self._last_imu.gyro if self._last_imu is not None else np.zeros(3)
-        innov, a = f.innovation(dvl_model(gyro, np.asarray(cfg.position_b)), s.velocity, s.sigma**2 * np.eye(3))
+        h, r = dvl_model(gyro, np.asarray(cfg.position_b)), s.sigma**2 * np.eye(3)
+        innov, a = f.innovation(h, s.velocity, r)
         nis = innov.nis
         z_pred = s.velocity - innov.nu
         if implausible_speed_increase(s.velocity, z_pred, innov.S, s.t_valid - self._last_dvl_t, cfg, self.max_acceleration):
             return self._record("dvl", s.t_valid, nis, 3, False, "implausible_acceleration")
+        reason = "ok"
         if nis > chi2_threshold(cfg.gate_probability, 3) and not is_deceleration(s.velocity, z_pred):
-            return self._record("dvl", s.t_valid, nis, 3, False, "chi2")
+            self._dvl_consensus.add(s.t_valid, s.velocity, s.sigma)
+            if not self._dvl_consensus.agree(s.t_valid):
+                return self._record("dvl", s.t_valid, nis, 3, False, "chi2")
+            # A physically coherent stream the filter keeps rejecting: its velocity is wrong.
+            c = f.x.c[0]
+            f.p[VEL, VEL] += c @ np.outer(innov.nu, innov.nu) @ c.T
+            innov, a = f.innovation(h, s.velocity, r)
+            reason = "consensus"
+        self._dvl_consensus.clear()
         f.correct(innov, a)
         self._last_dvl_t = s.t_valid
-        self._record("dvl", s.t_valid, nis, 3, True, "ok")
+        self._record("dvl", s.t_valid, nis, 3, True, reason)
 
     def _pressure(self, s: PressureSample) -> None:
         if not _finite(s.pressure):
@@ -378,15 +407,15 @@ class LocalizationService:
         innov, a = f.innovation(usbl_model, z, np.asarray(s.covariance))
         nis = innov.nis
         if nis <= chi2_threshold(cfg.gate_probability, 2):
-            self._consensus.clear()
+            self._usbl_consensus.clear()
             reason = "ok"
         else:
-            self._consensus.add(s.t_valid, s.position, s.covariance, d_then)
-            if not self._consensus.agree(s.t_valid, d_now):
+            self._usbl_consensus.add(s.t_valid, s.position, s.covariance, d_then)
+            if not self._usbl_consensus.agree(s.t_valid):
                 return self._record("usbl", s.t_valid, nis, 2, False, "chi2")
             # The filter is wrong, not the fixes: admit the discrepancy, then fuse.
             f.p[:2, :2] += np.outer(innov.nu, innov.nu)
-            self._consensus.clear()
+            self._usbl_consensus.clear()
             innov, a = f.innovation(usbl_model, z, np.asarray(s.covariance))
             reason = "consensus"
         f.correct(innov, a)
@@ -402,21 +431,32 @@ class LocalizationService:
             if o.tag_id not in self.priors:
                 self._reject("camera", "unknown_tag")
         obs, priors = self._known_tags(s)
-        obs_ok = [(o, p) for o, p in zip(obs, priors) if _finite(o.bearings) and o.bearings.shape == (4, 3)]
-        if len(obs_ok) < len(obs):
-            self._reject("camera", "invalid")
+        ids = [o.tag_id for o in obs]
+        twice = {i for i in ids if ids.count(i) > 1}  # one id decoded twice in a frame: trust neither
+        obs_ok = []
+        for o, p in zip(obs, priors):
+            if o.tag_id in twice:
+                self._reject("camera", "ambiguous_id")
+            elif _finite(o.bearings) and o.bearings.shape == (4, 3):
+                obs_ok.append((o, p))
+            else:
+                self._reject("camera", "invalid")
         if not obs_ok or not (np.isfinite(s.bearing_sigma) and s.bearing_sigma > 0.0):
             return
-        obs, priors = [o for o, _ in obs_ok], [p for _, p in obs_ok]
-        self._tags_in_view, self._tags_t = tuple(o.tag_id for o in obs), s.t_valid
         f, cfg = self.filter, self.cfg.markers
         persistent = cfg.mode != "per_frame"
+        # State order, then id: the posterior is the same whatever order the detector lists
+        # the tags in (OpenCV's contour order changes from frame to frame), bit for bit.
+        rank = {tag_id: i for i, tag_id in enumerate(f.marker_ids)} if persistent else {}
+        obs_ok.sort(key=lambda op: (rank.get(op[0].tag_id, len(rank)), op[0].tag_id))
+        obs, priors = [o for o, _ in obs_ok], [p for _, p in obs_ok]
+        self._tags_in_view, self._tags_t = tuple(o.tag_id for o in obs), s.t_valid
         slots = [f.marker_ids.index(p.tag_id) if persistent and p.tag_id in f.marker_ids else f.augment(p) for p in priors]
         meas = TagMeasurement(obs, priors, self.camera, s.bearing_sigma)
         dof = len(meas.z)
         prior, final, a = f.iterated_innovation(meas.h, meas.z, meas.r, slots, cfg.iterations)
         nis, reason = prior.nis, "ok"
-        if nis > chi2_threshold(cfg.reinit_probability, dof) and len(obs) >= cfg.reinit_min_tags and self._reanchor(obs, priors):
+        if nis > chi2_threshold(cfg.reinit_probability, dof) and len(obs) >= cfg.reinit_min_tags and self._reanchor(obs, priors, nis, dof):
             prior, final, a = f.iterated_innovation(meas.h, meas.z, meas.r, slots, cfg.iterations)
             nis, reason = prior.nis, "reinit"
         accepted = nis <= chi2_threshold(cfg.gate_probability, dof)
@@ -426,26 +466,51 @@ class LocalizationService:
             f.marginalize(slots)
         self._record("camera", s.t_valid, nis, dof, accepted, reason if accepted else "chi2")
 
-    def _reanchor(self, obs, priors) -> bool:
-        """Re-initialise the pose from the tags when the filter is too far off to linearise.
+    def _reanchor(self, obs, priors, nis: float, dof: int) -> bool:
+        """Re-initialise position and heading from the tags when the filter is too far off to linearise.
 
-        The SQPnP pose becomes the mean with the configured re-initialisation σ (honest for the
-        geometry: a ring of coplanar tags at a few metres fixes lateral position against yaw
-        only weakly), and forgets its correlations; the caller then fuses the same frame, now
-        linearised near the truth, which narrows the pose to what the bearings really tell.
-        The body velocity the DVL knows is kept.  Roll and pitch are taken from PnP too, as the
-        position it returns is consistent only with its own attitude.
+        Only what the tags pin down is reset: position and heading
+        (:func:`~icedock.estimation.markers.levelled_pose_from_tags`, no initial guess but the
+        filter's heading as a hint) become the tags' values with the configured σ and forget
+        their correlations; the caller then fuses the same frame, now linearised near the
+        truth, which narrows them to what the bearings really tell.  Roll and pitch stay the
+        filter's, with their correlations: they are levelled by gravity to a few hundredths of
+        a degree, while free PnP on a coplanar ring a few metres away is degrees off, and a
+        0.3° tilt is 0.07 m/s² of false acceleration.  The velocity keeps its body-frame
+        value (it and its covariance turn with the heading).  If the tags put the vehicle at
+        another depth than the filter believed, the pressure offset that explained the
+        pressure readings at the old depth was wrong: it is moved so that the pressure
+        prediction is unchanged and released to its prior σ, with its rate.
         """
-        pose = pose_from_tags(obs, priors, self.camera)
+        f, cfg = self.filter, self.cfg.markers
+        c_old = f.x.c[0]
+        roll, pitch, yaw = matrix_to_euler(c_old)
+        pose = levelled_pose_from_tags(obs, priors, self.camera, roll, pitch, yaw_hint=yaw)
         if pose is None:
             return False
-        f, cfg = self.filter, self.cfg.markers
-        position, c_b_n = pose
+        position, c_tags = pose
+        d_yaw = wrap_angle(matrix_to_euler(c_tags)[2] - yaw)
+        turn = euler_to_matrix(0.0, 0.0, d_yaw)  # left (navigation-frame) rotation: heading only
         e = f.x.e.copy()
+        depth_shift = position[2] - e[0, E_POS][2]
+        position_shift = float(np.linalg.norm(position - e[0, E_POS]))
         e[0, E_POS] = position
-        e[0, E_VEL] = c_b_n @ (f.x.c[0].T @ e[0, E_VEL])
-        f.x = f.x.replace(c=c_b_n[None], e=e)
-        sig_p, sig_level, sig_yaw = cfg.reinit_sigma_position, cfg.reinit_sigma_level, cfg.reinit_sigma_yaw
-        f.reset_block(np.r_[POS, ATT], np.array([sig_p] * 3 + [sig_level] * 2 + [sig_yaw]))
+        e[0, E_VEL] = turn @ e[0, E_VEL]
+        jac = np.eye(f.p.shape[0])
+        jac[VEL, VEL] = turn
+        f.p = jac @ f.p @ jac.T
+        sig_p = cfg.reinit_sigma_position
+        # with the tilt known the tags fix depth about as well as they are calibrated
+        sig_depth = max(p.sigma_position for p in priors)
+        release = depth_shift**2 > chi2_threshold(cfg.gate_probability, 1) * (f.p[2, 2] + sig_depth**2)
+        idx, sigmas = [0, 1, 2, 5], [sig_p] * 3 + [cfg.reinit_sigma_yaw]
+        if release:
+            pc = self.cfg.pressure
+            e[0, E_BP] -= pc.water_density * GRAVITY * depth_shift
+            idx, sigmas = idx + [BP, BPR], sigmas + [max(pc.offset_sigma, pc.water_density * GRAVITY * sig_p), pc.offset_rate_sigma]
+        f.x = f.x.replace(c=(turn @ c_old)[None], e=e)
+        f.reset_block(np.array(idx), np.array(sigmas))
         self._count.reinitializations += 1
+        event = Reanchoring(f.t, nis, dof, len(obs), position_shift, float(np.rad2deg(d_yaw)), float(depth_shift), bool(release))
+        self.reanchorings.append(event)
         return True

@@ -1,4 +1,4 @@
-"""Delayed USBL fixes: the displacement buffer (paper eq. 2) and the consensus fallback gate.
+"""Delayed USBL fixes: the displacement buffer (paper eq. 2).
 
 Delay compensation (Mandt et al.'s "solution E"): a fix valid at t − k is shifted by the
 vehicle's motion since then, z(t) = z(t − k) + p(t) − p(t − k), and fused with h(x) = p(t).
@@ -9,22 +9,12 @@ estimate without moving the vehicle, and must not be added to the shift.  Its le
 configured maximum delay; older fixes are rejected.  The shift is interpolated linearly
 between the two buffered IMU epochs around the fix's time of validity.
 
-Outlier gate: a χ² test on the innovation.  After long dead reckoning the filter can be
-metres off while believing it is within decimetres, and χ² then rejects every genuine fix —
-exactly when USBL is needed.  The robust fallback: rejected fixes are kept; when the last
-``consensus_count`` of them (within ``consensus_window``) agree *with each other* after
-shifting to a common time, the filter, not the USBL, is wrong, and the fix is fused with the
-horizontal position covariance inflated by the innovation.  A lone outlier never gets
-agreement and stays rejected.
+The outlier gate is a χ² test with a consensus fallback (:mod:`icedock.estimation.consensus`).
 """
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
-
-from icedock.estimation.updates import chi2_threshold
 
 
 class DisplacementBuffer:
@@ -65,29 +55,3 @@ class DisplacementBuffer:
         j = int(np.searchsorted(ts, t, side="right"))
         w = (t - ts[j - 1]) / (ts[j] - ts[j - 1])
         return (1.0 - w) * ds[j - 1] + w * ds[j]
-
-
-class UsblConsensus:
-    """Gate-rejected fixes, and the test whether the latest of them agree among themselves."""
-
-    def __init__(self, count: int, window: float, probability: float):
-        self.count, self.window, self.probability = count, window, probability
-        self._fixes: deque[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = deque(maxlen=count)
-
-    def clear(self) -> None:
-        self._fixes.clear()
-
-    def add(self, t_valid: float, z: np.ndarray, r: np.ndarray, displacement: np.ndarray) -> None:
-        self._fixes.append((t_valid, np.asarray(z, float), np.asarray(r, float), np.asarray(displacement, float)))
-
-    def agree(self, t_valid: float, displacement_now: np.ndarray) -> bool:
-        """Do the last ``count`` rejected fixes, shifted to now, fit one position (χ², 2(count−1) dof)?"""
-        fixes = [f for f in self._fixes if t_valid - f[0] <= self.window]
-        if len(fixes) < self.count:
-            return False
-        shifted = np.array([z + displacement_now - d for _, z, _, d in fixes])
-        info = np.array([np.linalg.inv(r) for _, _, r, _ in fixes])
-        mean = np.linalg.solve(info.sum(axis=0), np.einsum("nij,nj->i", info, shifted))
-        res = shifted - mean
-        spread = float(np.einsum("ni,nij,nj->", res, info, res))
-        return spread <= chi2_threshold(self.probability, 2 * (len(fixes) - 1))

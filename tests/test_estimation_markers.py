@@ -8,7 +8,7 @@ from scipy.stats import chi2
 
 from icedock.contracts import CameraModel, CameraSample, TagObservation, matrix_to_euler
 from icedock.estimation.config import LocalizationConfig
-from icedock.estimation.markers import TagMeasurement, pose_from_tags, s2_log, tangent_basis
+from icedock.estimation.markers import TagMeasurement, levelled_pose_from_tags, s2_log, tangent_basis
 from synthetic_nav import NavScenario, generate, run_service, tag_ring
 
 Z3 = chi2.ppf(0.9973, 1) ** 0.5
@@ -47,14 +47,18 @@ def _prior():
     return tag_ring()[0]
 
 
-def test_pnp_recovers_the_pose_from_true_tags():
+def test_levelled_pose_recovers_heading_and_position_from_true_tags():
+    """Roll and pitch given (as levelling gives them); pixel noise only, no initial guess."""
     run = generate(8, NavScenario(duration=2.0, calibration_error=False))
     priors = {t.tag_id: t for t in run.tag_priors}
     for s in run.of_type(CameraSample):
         k = run.index(s.t_valid)
-        position, c_b_n = pose_from_tags(list(s.tags), [priors[o.tag_id] for o in s.tags], run.scenario.camera)
+        roll, pitch, yaw = matrix_to_euler(run.c_b_n[k])
+        position, c_b_n = levelled_pose_from_tags(list(s.tags), [priors[o.tag_id] for o in s.tags], run.scenario.camera, roll, pitch)
         assert np.linalg.norm(position - run.position[k]) < 0.3  # a coplanar ring: weak in lateral/yaw
-        assert abs(matrix_to_euler(c_b_n)[2] - matrix_to_euler(run.c_b_n[k])[2]) < np.deg2rad(3.0)
+        assert abs(position[2] - run.position[k, 2]) < 0.02  # the vertical is not: the tilt is known
+        assert abs(matrix_to_euler(c_b_n)[2] - yaw) < np.deg2rad(3.0)
+        assert np.allclose(matrix_to_euler(c_b_n)[:2], (roll, pitch))
 
 
 @pytest.mark.parametrize("seed", range(4))

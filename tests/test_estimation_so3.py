@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from icedock.estimation import so3
-from icedock.estimation.ins import NavState, inv_retract, retract
+from icedock.estimation.ins import NAV_DIM, NavState, inv_retract, retract
 
 unit = st.tuples(*[st.floats(-1.0, 1.0)] * 3).map(np.array).filter(lambda a: np.linalg.norm(a) > 1e-3).map(lambda a: a / np.linalg.norm(a))
 angle = st.one_of(st.floats(0.0, np.pi - 1e-6), st.floats(0.0, 1e-6), st.floats(np.pi - 1e-3, np.pi - 1e-9))
@@ -75,7 +75,7 @@ def test_boxplus_boxminus_round_trips(seed, k, max_angle):
     assert np.allclose(z.c, y.c, atol=1e-9) and np.allclose(z.e, y.e) and np.allclose(z.mc, y.mc, atol=1e-9) and np.allclose(z.mp, y.mp)
     # (x ⊞ ξ) ⊟ x = ξ for a batch of tangent vectors with rotation parts below π
     xi = rng.normal(size=(5, x.dim))
-    for block in [slice(3, 6)] + [slice(16 + 6 * i + 3, 16 + 6 * i + 6) for i in range(k)]:
+    for block in [slice(3, 6)] + [slice(NAV_DIM + 6 * i + 3, NAV_DIM + 6 * i + 6) for i in range(k)]:
         n = np.linalg.norm(xi[:, block], axis=1, keepdims=True)
         xi[:, block] *= np.minimum(1.0, max_angle / n)
     assert np.allclose(inv_retract(x, retract(x, xi)), xi, atol=1e-8)

@@ -8,7 +8,8 @@ import numpy as np
 
 from icedock.contracts import UsblSample
 from icedock.estimation.config import LocalizationConfig
-from icedock.estimation.usbl import DisplacementBuffer, UsblConsensus
+from icedock.estimation.consensus import PositionConsensus
+from icedock.estimation.usbl import DisplacementBuffer
 from synthetic_nav import NavScenario, generate, hover_near_dock, run_service
 
 P_SMALL = np.diag([0.1**2] * 3 + [np.deg2rad(0.5) ** 2] * 2 + [np.deg2rad(2.0) ** 2] + [0.02**2] * 3)
@@ -25,15 +26,15 @@ def test_buffer_interpolates_and_forgets():
 
 
 def test_consensus_needs_agreeing_fixes():
-    gate = UsblConsensus(count=3, window=10.0, probability=0.999)
+    gate = PositionConsensus(count=3, window=10.0, probability=0.999)
     r = np.eye(2) * 0.09
     for k in range(2):
         gate.add(float(k), np.array([5.0 + k, 0.0]), r, np.array([float(k), 0.0]))  # moving 1 m/s
-        assert not gate.agree(float(k), np.array([float(k), 0.0]))
+        assert not gate.agree(float(k))
     gate.add(2.0, np.array([7.0, 0.0]), r, np.array([2.0, 0.0]))
-    assert gate.agree(2.0, np.array([2.0, 0.0]))
+    assert gate.agree(2.0)
     gate.add(3.0, np.array([28.0, 0.0]), r, np.array([3.0, 0.0]))  # a 20 m outlier breaks it
-    assert not gate.agree(3.0, np.array([3.0, 0.0]))
+    assert not gate.agree(3.0)
 
 
 def horizontal_error(result, t_from: float) -> np.ndarray:

@@ -1,0 +1,175 @@
+"""Regression tests for the localization divergences of issue 18 (docs/localization.md, "Robustness").
+
+* the order in which a frame lists its tags must not change the posterior (OpenCV lists them in
+  contour order, which changes from frame to frame);
+* re-anchoring resets only what PnP pins down and keeps the levelled roll and pitch;
+* a 120 hPa/h atmospheric ramp stays inside the filter's model (NEES in bounds);
+* a filter whose velocity went wrong is corrected by a coherent DVL stream, not locked out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from icedock.contracts import CameraSample, DvlSample, TagPrior
+from icedock.estimation import so3
+from icedock.estimation.config import ImuConfig, LocalizationConfig, PressureConfig
+from icedock.estimation.filter import NavFilter
+from icedock.estimation.ins import BP, NAV_DIM, NavState, ProcessNoise
+from icedock.estimation.ukf import ManifoldUKF
+from icedock.estimation.service import LocalizationService
+from synthetic_nav import NavScenario, generate, nav_error, run_service
+from test_estimation_consistency import bounds
+
+P0 = np.diag([0.1**2] * 3 + [np.deg2rad(0.5) ** 2] * 2 + [np.deg2rad(2.0) ** 2] + [0.02**2] * 3)
+ORDER_RUN = generate(31, NavScenario(duration=4.0))
+
+
+def _permuted(samples, rng: np.random.Generator, keep: int | None = None):
+    """Each camera frame's tags in a random order (and only the first ``keep`` tags of the truth order, if given)."""
+    out = []
+    for s in samples:
+        if isinstance(s, CameraSample) and s.tags:
+            tags = s.tags[:keep] if keep else s.tags
+            s = replace(s, tags=tuple(tags[i] for i in rng.permutation(len(tags))))
+        out.append(s)
+    return out
+
+
+def _posterior_by_tag(svc: LocalizationService):
+    """Mean and covariance with the marker blocks in tag-id order (slots follow first sight)."""
+    f = svc.filter
+    order = np.argsort(f.marker_ids)
+    idx = np.concatenate([np.arange(NAV_DIM)] + [NAV_DIM + 6 * s + np.arange(6) for s in order])
+    return f.x.e[0], f.x.c[0], f.p[np.ix_(idx, idx)], sorted(f.marker_ids)
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**31 - 1), keep=st.sampled_from([None, 2]))
+def test_posterior_does_not_depend_on_the_order_tags_come_in(seed, keep):
+    """Every frame sees all markers in the state (keep=None) or a subset of a growing state (keep=2)."""
+    cfg = LocalizationConfig(aiding="markers")
+    ref = run_service(ORDER_RUN, cfg, P0, seed=0, samples=_permuted(ORDER_RUN.samples, np.random.default_rng(0), keep))
+    shuffled = run_service(ORDER_RUN, cfg, P0, seed=0, samples=_permuted(ORDER_RUN.samples, np.random.default_rng(seed), keep))
+    e0, c0, p0, ids0 = _posterior_by_tag(ref.service)
+    e1, c1, p1, ids1 = _posterior_by_tag(shuffled.service)
+    assert ids0 == ids1
+    assert np.array_equal(e0, e1) and np.array_equal(c0, c1) and np.array_equal(p0, p1)
+    assert ref.service.health().covariance_repairs == 0 and shuffled.service.health().covariance_repairs == 0
+
+
+@pytest.mark.parametrize("order", [(2, 0, 1), (1, 2), (0, 2, 1), (2,)])
+def test_an_update_on_markers_listed_out_of_state_order_is_the_same_update(order):
+    """NavFilter.correct with the active markers in any order: the same posterior (linear h, so the
+    unscented transform is exact whatever square root the order gives), all markers in view or not."""
+    rng = np.random.default_rng(4)
+    x = NavState.single(so3.exp(rng.normal(0, 0.1, (1, 3)))[0], rng.normal(size=3))
+    a = rng.normal(size=(NAV_DIM + 18, NAV_DIM + 18))
+    p = a @ a.T * 1e-2 + np.eye(NAV_DIM + 18) * 1e-3  # correlated vehicle and markers
+    filters = []
+    for slots in (sorted(order), list(order)):
+        f = NavFilter(ManifoldUKF(), ProcessNoise(ImuConfig(), PressureConfig()), 0.0, x, p[:NAV_DIM, :NAV_DIM], schmidt_markers=True)
+        for k in range(3):
+            f.augment(TagPrior(k, 0.2, np.array([5.0, k - 1.0, 2.0]), np.eye(3), 0.02, 0.01))
+        f.p = p.copy()
+        z = np.concatenate([np.array([5.0, s - 1.0, 2.0]) - x.p[0] + 0.01 * (s + 1) for s in slots])
+
+        def h(xs):
+            return (xs.mp - xs.p[:, None, :]).reshape(len(xs.e), -1)
+
+        innov, active = f.innovation(h, z, np.eye(len(z)) * 1e-4, slots)
+        f.correct(innov, active)
+        filters.append(f)
+    ref, permuted = filters
+    assert np.allclose(ref.x.e, permuted.x.e, atol=1e-12) and np.allclose(ref.p, permuted.p, atol=1e-12)
+    assert np.all(np.linalg.eigvalsh(permuted.p) > 0.0) and permuted.ukf.repairs == 0
+
+
+def test_reanchoring_keeps_the_levelled_attitude_and_releases_a_wrong_pressure_offset():
+    """A 2 m, 20° jump and a 0.5 m depth error hidden in the pressure offset, undone from the tags."""
+    run = generate(7, NavScenario(duration=10.0))
+    before = {}
+
+    def jump(svc, t):
+        if t == pytest.approx(5.0):
+            f = svc.filter
+            e = f.x.e.copy()
+            e[0, :3] += np.array([1.5, -1.2, 0.5])
+            e[0, 12] -= 1000.0 * 9.81 * 0.5  # the offset that keeps the pressure prediction: a confident, wrong depth
+            f.x = f.x.replace(e=e, c=so3.exp(np.array([0.0, 0.0, np.deg2rad(20.0)])) @ f.x.c)
+            before.update(level=so3.log(run.c_b_n[run.index(t)] @ f.x.c[0].T)[:2], p_level=f.p[3:5, 3:5].copy())
+
+    result = run_service(run, LocalizationConfig(aiding="markers"), P0, seed=7, hook=jump, epoch=0.1)
+    svc = result.service
+    (event,) = svc.reanchorings
+    assert event.pressure_offset_released and event.depth_shift_m == pytest.approx(-0.5, abs=0.1)
+    assert -20.0 < event.heading_shift_deg < -10.0  # towards the truth, as far as the ring tells heading
+    k = int(np.searchsorted(result.t, event.t))
+    # roll and pitch error unchanged by the re-anchoring (free PnP's is 17° off here)
+    assert np.allclose(result.error[k, 3:5], before["level"], atol=np.deg2rad(0.05))
+    after = result.t >= event.t + 1.0
+    assert np.all(np.abs(result.error[after, 2]) < 0.05)  # depth: the tilt is known
+    assert np.all(np.linalg.norm(result.error[after, :3], axis=1) < 0.5)  # the ring is weak in lateral/yaw
+    assert np.all(np.abs(result.error[after, 5]) < np.deg2rad(5.0))
+    offset_error = run.pressure_offset[run.index(svc.filter.t)] - svc.filter.x.e[0, 12]
+    assert abs(offset_error) < 3.0 * np.sqrt(svc.filter.p[BP, BP])
+
+
+def test_a_120_hPa_per_hour_ramp_stays_consistent():
+    """Atmospheric pressure rising at 120 hPa/h (3.33 Pa/s) for 60 s near the tags: NEES inside its 95 % bound."""
+    runs, rate = 6, 12000.0 / 3600.0
+    nees = []
+    for seed in range(runs):
+        run = generate(500 + seed, NavScenario(duration=60.0))
+        ramp = rate * run.t
+        samples = [replace(s, pressure=s.pressure + rate * s.t_valid) if hasattr(s, "pressure") else s for s in run.samples]
+        result = run_service(run, LocalizationConfig(), P0, seed=seed, samples=samples)
+        nees.append(result.nees)
+        k = run.index(result.service.filter.t)
+        f = result.service.filter
+        assert abs(run.pressure_offset[k] + ramp[k] - f.x.e[0, 12]) < 3.0 * np.sqrt(f.p[BP, BP])
+    lo, hi = bounds(9, runs)
+    mean = np.mean(nees, axis=0)
+    assert lo <= mean.mean() <= hi, (mean.mean(), lo, hi)
+    assert np.mean((mean >= lo) & (mean <= hi)) >= 0.9
+
+
+def test_a_filter_with_a_wrong_velocity_is_corrected_by_a_coherent_dvl_stream():
+    """0.3 m/s of velocity error the filter is sure it does not have: χ² rejects the DVL, consensus fuses it."""
+    run = generate(9, NavScenario(duration=12.0))
+    cfg = LocalizationConfig(aiding="dead_reckoning")
+    svc = LocalizationService(cfg, run.tag_priors, run.scenario.camera)
+    p0 = P0.copy()
+    p0[6:9, 6:9] = np.eye(3) * 0.005**2
+    svc.initialize(0.0, run.position[0], run.c_b_n[0], p0, run.velocity[0] + np.array([0.3, 0.0, 0.0]))
+    for s in run.samples:
+        svc.push(s)
+    svc.advance(run.t[-1])
+    h = svc.health()
+    assert cfg.dvl.consensus_count - 1 <= h.rejected["dvl"]["chi2"] <= 2 * cfg.dvl.consensus_count  # locked out no longer
+    assert h.accepted["dvl"] > 40
+    f = svc.filter
+    assert np.linalg.norm(nav_error(run, run.index(f.t), f)[6:9]) < 0.03
+
+
+def test_dvl_outlier_bursts_get_no_consensus():
+    """Random 1–3 m/s outliers in a burst do not agree with each other: all rejected, none fused."""
+    run = generate(12, NavScenario(duration=20.0))
+    rng = np.random.default_rng(1)
+    samples, n_out = [], 0
+    for s in run.samples:
+        if isinstance(s, DvlSample) and 8.0 <= s.t_valid < 10.0:  # ten in a row
+            d = rng.normal(size=3)
+            s = replace(s, velocity=s.velocity + d / np.linalg.norm(d) * rng.uniform(1.0, 3.0))
+            n_out += 1
+        samples.append(s)
+    cfg = LocalizationConfig(aiding="dead_reckoning")
+    clean = run_service(run, cfg, P0, seed=1, epoch=0.2)
+    dirty = run_service(run, cfg, P0, seed=1, epoch=0.2, samples=samples)
+    assert sum(dirty.service.health().rejected["dvl"].values()) == n_out
+    assert np.max(np.linalg.norm(dirty.error[:, :3] - clean.error[:, :3], axis=1)) < 0.05
