@@ -1,6 +1,6 @@
 """Per-frame cost of the simulated camera: render (scene update + readback) and tag detection.
 
-    MUJOCO_GL=egl /work/venv/bin/python benchmarks/bench_camera.py [frames]
+    MUJOCO_GL=egl .venv/bin/python benchmarks/bench_camera.py [frames]
 
 A ring tag and the centre tag on the camera rig's wall, viewed from 5 m while the camera
 sweeps ±10° in yaw (so every frame differs), at 320×240 and 640×480, clear and turbid water.

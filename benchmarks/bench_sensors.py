@@ -1,7 +1,7 @@
 """Cost of the simulated sensors: per physics step inside the 500 Hz loop, and per camera frame,
 rendered (the peer: MuJoCo render + OpenCV detection) against geometric.
 
-    MUJOCO_GL=egl /work/venv/bin/python benchmarks/bench_sensors.py [--seconds 20] [--frames 100] [--table]
+    MUJOCO_GL=egl .venv/bin/python benchmarks/bench_sensors.py [--seconds 20] [--frames 100] [--table]
 
 ``--table`` also prints the rendered-vs-geometric comparison per tag and 1-m range bin (clear
 water and V = 6 m) that docs/sensors.md quotes.

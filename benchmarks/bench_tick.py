@@ -1,6 +1,6 @@
 """Tick overhead: µs per node per tick, icedock's executive against bare py_trees on the same tree.
 
-    /work/venv/bin/python benchmarks/bench_tick.py [--ticks 2000] [--repeats 5]
+    .venv/bin/python benchmarks/bench_tick.py [--ticks 2000] [--repeats 5]
 
 Two trees of 31 nodes, every node ticked on every tick:
   wide: a Sequence of 10 Fallbacks, each [AlwaysFailure, AlwaysSuccess]

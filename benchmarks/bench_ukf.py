@@ -5,7 +5,7 @@ model.  filterpy's UnscentedKalmanFilter needs a flat vector, so its state store
 as a rotation vector and calls our mechanisation once per sigma point (that is how filterpy is
 used: its fx/hx take one state); ours calls it once for the whole batch of sigma points.
 
-    /work/venv/bin/python benchmarks/bench_ukf.py [--steps N]
+    .venv/bin/python benchmarks/bench_ukf.py [--steps N]
 """
 
 from __future__ import annotations

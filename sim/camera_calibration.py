@@ -110,3 +110,108 @@ def table(stats: list[BinStats]) -> str:
             f"{s.rendered_corner_rms:>9.3f} {s.geometric_corner_rms:>9.3f}"
         )
     return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- the basin
+def basin_approach_poses(count: int, seed: int = 0, scenario: str = "basin", camera: CameraModel = CameraModel()):
+    """Vehicle poses (p_b^n, C_b^n) in front of the basin's dock, as approaches and finishing put it.
+
+    The camera is 0.6–10 m from the docking goal along the cone axis, off it laterally and
+    vertically by up to a third of that distance, looking at the goal with heading, pitch and
+    roll errors of a vehicle under control (±12°, ±5°, ±3°).
+    """
+    from icedock.sim.scenario import load_scenario
+
+    dock = load_scenario(scenario).dock
+    rng = np.random.default_rng(seed)
+    poses = []
+    for _ in range(count):
+        d = rng.uniform(0.6, 10.0)
+        camera_n = dock.to_nav([d, rng.uniform(-1.0, 1.0) * d / 3.0, rng.uniform(-1.0, 1.0) * d / 4.0])
+        p_b, c_b_n = rig.look_at(camera_n, dock.to_nav([0.0, 0.0, 0.0]), 0.0, camera)
+        poses.append((p_b, c_b_n @ euler_to_matrix(*(rng.uniform(-1.0, 1.0, 3) * np.deg2rad([3.0, 5.0, 12.0])))))
+    return poses
+
+
+@dataclass(frozen=True)
+class TagFrame:
+    """One tag in one basin frame: the geometry, the rendered outcome and the geometric model's."""
+
+    tag_id: int
+    range_m: float
+    incidence_deg: float  # between the tag's normal and the line of sight
+    occlusion: str  # geometric_camera.occlusion_class(): how the dock's rods and arms hide it
+    corner_blocked: np.ndarray  # (4,) bool: a geom cuts the ray to that corner
+    size_px: float  # √area of the projected black square
+    rendered: bool
+    corner_error_px: np.ndarray | None  # (4, 2) rendered − true projection
+    probability: float  # geometric model
+    corner_sigma_px: np.ndarray  # (4,) geometric model
+
+
+def compare_basin(poses, scenario: str = "basin", camera: CameraModel = CameraModel()) -> list[TagFrame]:
+    """Render and detect in the basin at each pose; the geometric camera's candidates at the same pose.
+
+    Every tag whose corners project into the image facing the camera is a row, whether the
+    dock's rods and arms hide it or not, so partial decodes through the funnel are counted.
+    """
+    from icedock.sim import frames
+    from icedock.sim.scenario import load_scenario, realise
+    from icedock.sim.simulator import Simulator
+    from icedock.sim.world import basin_world
+    from icedock.vehicle.params import load_params
+
+    world = realise(load_scenario(scenario), np.random.default_rng(0))
+    params = load_params()
+    sim = Simulator(basin_world(world, params, camera), params)
+    rendered = RenderedCamera(sim.model, rig.CAMERA_NAME, camera)
+    tags = {t.tag_id: t for t in world.true_tags}
+    geometric = GeometricCamera(sim.model, camera, list(tags.values()), exclude_body=sim.hydro.body, rng=np.random.default_rng(0))
+    h = sim.hydro
+    rows = []
+    for p_b, c_b_n in poses:
+        sim.data.qpos[h.qpos : h.qpos + 3] = frames.ned_to_mj(p_b)
+        sim.data.qpos[h.qpos + 3 : h.qpos + 7] = frames.quat_mj_from_c_b_n(c_b_n)
+        mujoco.mj_forward(sim.model, sim.data)
+        seen = {o.tag_id: o for o in rendered.detect(rendered.render(sim.data))}
+        camera_n = p_b + c_b_n @ np.asarray(camera.position_b)
+        for v in geometric.candidates(sim.data, p_b, c_b_n):
+            tag = tags[v.tag_id]
+            los = camera_n - tag.position
+            o = seen.get(v.tag_id)
+            rows.append(
+                TagFrame(
+                    tag_id=v.tag_id,
+                    range_m=float(np.linalg.norm(los)),
+                    incidence_deg=float(np.rad2deg(np.arccos(np.clip(los @ tag.c_m_n[:, 2] / np.linalg.norm(los), -1.0, 1.0)))),
+                    occlusion=v.occlusion,
+                    corner_blocked=v.corner_blocked,
+                    size_px=float(np.sqrt(0.5 * abs(np.cross(v.pixels[2] - v.pixels[0], v.pixels[3] - v.pixels[1])))),
+                    rendered=o is not None,
+                    corner_error_px=None if o is None else o.pixels - rig.true_pixels(tag, p_b, c_b_n, camera),
+                    probability=v.probability,
+                    corner_sigma_px=v.corner_sigma_px,
+                )
+            )
+    rendered.close()
+    return rows
+
+
+def basin_table(rows: list[TagFrame]) -> str:
+    """Rendered against geometric, per tag kind and occlusion class: detection and corner RMS."""
+    lines = [f"{'tags':>6} {'occlusion':>16} {'n':>6} {'P rend':>7} {'P geom':>7} {'rms rend':>9} {'rms geom':>9}"]
+    for kind, is_kind in (("centre", lambda r: r.tag_id == 0), ("ring", lambda r: r.tag_id != 0)):
+        for cls in ("clear", "corner clipped", "corner and edge", "hidden"):
+            sel = [r for r in rows if is_kind(r) and r.occlusion == cls]
+            if not sel:
+                continue
+            det = [r for r in sel if r.rendered]
+            err = np.concatenate([r.corner_error_px.ravel() for r in det]) if det else np.zeros(0)
+            p = np.array([r.probability for r in sel])
+            s2 = np.array([np.mean(r.corner_sigma_px**2) for r in sel])
+            rms_geom = float(np.sqrt((p * s2).sum() / p.sum())) if p.sum() > 0 else np.nan
+            lines.append(
+                f"{kind:>6} {cls:>16} {len(sel):>6} {len(det) / len(sel):>7.3f} {p.mean():>7.3f} "
+                f"{np.sqrt(np.mean(err**2)) if err.size else np.nan:>9.3f} {rms_geom:>9.3f}"
+            )
+    return "\n".join(lines)

@@ -6,10 +6,13 @@ A tag is seen in a frame when
 
 * it faces the camera (incidence below ``max_incidence_deg``) and all four corners project in
   front of the camera and inside the image (``edge_margin_px`` from the border);
-* no geom lies between the camera and any of an n × n grid of points over the black square,
-  corners included (``mujoco.mj_multiRay``, the vehicle's own body excluded) — the detector
-  needs the border and the bits; a dock's rod across the tag's middle hides it as surely as one
-  over a corner;
+* no geom lies between the camera and an n × n grid of points over the black square, corners
+  included (``mujoco.mj_multiRay``, the vehicle's own body excluded) — the detector needs the
+  border and the bits; a dock's rod across the tag's middle hides it.  Measured in the basin
+  (``camera_calibration.compare_basin``), a rod or arm over a *corner* does not always: the quad
+  is still found and the bits decode in 65 % of frames, with that corner pulled onto the
+  occluder; these partial decodes are modelled (a factor on P, a larger σ for the clipped
+  corner), because they are what the estimator's χ² gate must catch;
 * a draw succeeds with probability P = L((s − s50)/w_s) · L((C − C50)/w_c), L the logistic
   function: s = √(area of the projected black square) in px — the rendered detector's first
   detections fall off around the same s ≈ 11 px for both tag sizes and at any obliquity up
@@ -20,7 +23,8 @@ Detected corners get independent Gaussian pixel noise of σ(s) per axis, rising 
 σ_near (sub-pixel refinement on large tags, ~0.11 px) to σ_far (~0.31 px) once a module is
 only a few pixels wide (s below ~30 px).  The constants are fitted to rendered frames on the same trajectories
 (``sim/camera_calibration.py``, ``tests/test_sim_sensors_camera.py``; docs/sensors.md has the
-table).
+table).  Detections are listed in a random order per frame, as OpenCV lists them in contour
+order: consumers must not depend on it.
 """
 
 from __future__ import annotations
@@ -55,6 +59,14 @@ class GeometricCameraParams:
     sigma_far_px: float = field(default=0.31, metadata={"min": 0.0, "unit": "px"})  # tags near the detection limit
     sigma_knee_px: float = field(default=28.0, metadata={"min": 1.0, "unit": "px"})
     sigma_power: float = field(default=4.0, metadata={"min": 0.0})
+    # Partial decodes through the dock's rods and arms (measured in the basin, docs/sensors.md):
+    # a geom over a corner only still decodes in 65 % of frames, with that corner pulled onto
+    # the occluder (2.5 px RMS); over a corner and one or two interior points in 15 %, 6 px
+    # RMS; any other blockage hides the tag.
+    corner_clip_probability: float = field(default=0.65, metadata={"min": 0.0, "max": 1.0})
+    corner_clip_sigma_px: float = field(default=2.5, metadata={"min": 0.0, "unit": "px"})
+    edge_clip_probability: float = field(default=0.15, metadata={"min": 0.0, "max": 1.0})
+    edge_clip_sigma_px: float = field(default=6.0, metadata={"min": 0.0, "unit": "px"})
 
     def corner_sigma(self, size_px: np.ndarray | float) -> np.ndarray | float:
         """σ(s) = σ_near + (σ_far − σ_near) / (1 + (s / s_knee)^p)."""
@@ -65,14 +77,26 @@ def _logistic(x):
     return 1.0 / (1.0 + np.exp(-x))
 
 
+def occlusion_class(corners: int, interior: int) -> str:
+    """How geoms hide a tag, from the blocked rays of its grid: to corners, and to interior points."""
+    if corners == 0:
+        return "clear" if interior == 0 else "hidden"
+    if interior == 0:
+        return "corner clipped"
+    return "corner and edge" if interior <= 2 else "hidden"
+
+
 @dataclass(frozen=True)
 class TagView:
     """What the geometry says about one tag in one frame, before the detection draw."""
 
     tag_id: int
     pixels: np.ndarray  # (4, 2) true corner pixels
-    probability: float  # of detection
-    sigma_px: float  # corner noise, px per axis
+    probability: float  # of detection, partial decodes included
+    sigma_px: float  # noise of an unblocked corner, px per axis
+    occlusion: str  # occlusion_class(): clear, corner clipped, corner and edge, hidden
+    corner_blocked: np.ndarray  # (4,) bool, in tag_corners() order: a geom cuts the ray to that corner
+    corner_sigma_px: np.ndarray  # (4,) noise of each corner, px per axis (a clipped corner's is larger)
 
 
 class GeometricCamera:
@@ -96,8 +120,10 @@ class GeometricCamera:
         self._body = exclude_body
         self._tags = tuple(tags)
         self._corners = np.array([t.position + tag_corners(t.size) @ t.c_m_n.T for t in self._tags]).reshape(-1, 4, 3)
-        u = np.linspace(-0.5, 0.5, params.occlusion_grid)
+        n = params.occlusion_grid
+        u = np.linspace(-0.5, 0.5, n)
         grid_m = np.array([[x, y, 0.0] for x in u for y in u])  # corners included, in units of the size
+        self._corner_rays = np.array([n - 1, n * n - 1, n * (n - 1), 0])  # TL, TR, BR, BL (tag_corners order)
         self._grid = np.array([t.position + (t.size * grid_m) @ t.c_m_n.T for t in self._tags]).reshape(len(self._tags), -1, 3)
         self._centres = np.array([t.position for t in self._tags]).reshape(-1, 3)
         self._normals = np.array([t.c_m_n[:, 2] for t in self._tags]).reshape(-1, 3)  # tag z: out towards a viewer
@@ -110,6 +136,10 @@ class GeometricCamera:
 
     def views(self, data: mujoco.MjData, p_b_n: np.ndarray, c_b_n: np.ndarray) -> list[TagView]:
         """Every tag that geometry lets through, with its detection probability and noise."""
+        return [v for v in self.candidates(data, p_b_n, c_b_n) if v.probability > 0.0]
+
+    def candidates(self, data: mujoco.MjData, p_b_n: np.ndarray, c_b_n: np.ndarray) -> list[TagView]:
+        """Every tag facing the camera with its corners in the image, occluded or not (statistics)."""
         cam, prm = self.camera, self.params
         camera_n = p_b_n + c_b_n @ np.asarray(cam.position_b)
         c_n_c = C_B_C @ c_b_n.T
@@ -129,11 +159,24 @@ class GeometricCamera:
         if not len(idx):
             return []
         rays = self._grid[idx].reshape(-1, 3) - camera_n
-        clear = ~self._occluded(data, camera_n, rays).reshape(len(idx), -1).any(axis=1)
+        hits = self._occluded(data, camera_n, rays).reshape(len(idx), -1)
         out = []
-        for i, q in zip(idx[clear], px[clear]):
-            out.append(TagView(self._tags[i].tag_id, q, *self._probability_and_sigma(q, self._centres[i] - camera_n, c_n_c)))
+        for i, q, hit in zip(idx, px, hits):
+            prob, sigma = self._probability_and_sigma(q, self._centres[i] - camera_n, c_n_c)
+            corners = hit[self._corner_rays]
+            occlusion = occlusion_class(int(corners.sum()), int(hit.sum() - corners.sum()))
+            clip, clip_sigma = self._clipping(occlusion)
+            out.append(TagView(self._tags[i].tag_id, q, prob * clip, sigma, occlusion, corners, np.where(corners, clip_sigma, sigma)))
         return out
+
+    def _clipping(self, occlusion: str) -> tuple[float, float]:
+        """(decode probability factor, σ of a clipped corner) for an occlusion class."""
+        prm = self.params
+        return {
+            "clear": (1.0, 0.0),
+            "corner clipped": (prm.corner_clip_probability, prm.corner_clip_sigma_px),
+            "corner and edge": (prm.edge_clip_probability, prm.edge_clip_sigma_px),
+        }.get(occlusion, (0.0, 0.0))
 
     def _probability_and_sigma(self, px: np.ndarray, centre_c_n: np.ndarray, c_n_c: np.ndarray) -> tuple[float, float]:
         prm = self.params
@@ -161,14 +204,15 @@ class GeometricCamera:
         return (dist >= 0.0) & (dist < 1.0 - 0.01 / lengths)
 
     def detect(self, data: mujoco.MjData, p_b_n: np.ndarray, c_b_n: np.ndarray) -> tuple[TagObservation, ...]:
+        """This frame's detections, listed in a random order as OpenCV lists them (by contour)."""
         obs = []
         for v in self.views(data, p_b_n, c_b_n):
             # draw both numbers for every candidate so the noise of one tag does not depend on another's luck
             hit = self.rng.random() < v.probability
-            noisy = v.pixels + v.sigma_px * self.rng.standard_normal((4, 2))
+            noisy = v.pixels + v.corner_sigma_px[:, None] * self.rng.standard_normal((4, 2))
             if hit:
                 obs.append(TagObservation(tag_id=v.tag_id, pixels=noisy, bearings=self.camera.bearings(noisy)))
-        return tuple(obs)
+        return tuple(obs[i] for i in self.rng.permutation(len(obs)))
 
     def sample(self, data: mujoco.MjData, p_b_n: np.ndarray, c_b_n: np.ndarray, latency: float = 0.0) -> CameraSample:
         t = float(data.time)

@@ -82,7 +82,7 @@ def test_geometric_observations_are_seeded_and_consistent():
     for _ in range(2):
         geometric.rng = np.random.default_rng(5)
         runs.append(geometric.detect(data, p_b, c_b_n))
-    assert [o.tag_id for o in runs[0]] == [0, 11]
+    assert [o.tag_id for o in runs[0]] == [o.tag_id for o in runs[1]] and sorted(o.tag_id for o in runs[0]) == [0, 11]
     for a, b in zip(*runs):
         np.testing.assert_array_equal(a.pixels, b.pixels)
         np.testing.assert_allclose(np.linalg.norm(a.bearings, axis=1), 1.0)
@@ -145,3 +145,37 @@ def test_basin_both_modes_agree_on_the_centre_tag_down_the_receptacle(basin):
         rendered, geometric = on_axis(centre.position[0], distance)
         assert (centre.id in rendered) == (centre.id in geometric), distance
     assert centre.id in on_axis(centre.position[0], 0.5)[0]
+
+
+def test_geometric_detections_come_in_a_per_frame_order_like_opencvs():
+    """Consumers must not depend on the order: OpenCV lists tags in contour order, which changes."""
+    model, data, _, geometric = rig_cameras()
+    p_b, c_b_n = rig.look_at(cc.TAGS[0].position - [3.0, 0.3, 0.0], cc.TAGS[0].position + [0.0, 0.5, 0.0])
+    rig.place(model, data, p_b, c_b_n)
+    geometric.rng = np.random.default_rng(0)
+    orders = {tuple(o.tag_id for o in geometric.detect(data, p_b, c_b_n)) for _ in range(40)}
+    assert orders == {(0, 11), (11, 0)}
+
+
+@pytest.mark.slow
+def test_geometric_camera_reproduces_the_rendered_detector_in_the_basin():
+    """1500 frames in front of the dock, rendered and geometric at the same poses: per tag kind
+    and occlusion class (partial decodes through the rods and arms included) the detection
+    rates agree within 3 binomial standard errors + 0.05, and corner RMS within a factor 2."""
+    from icedock.sim.camera_calibration import basin_approach_poses, compare_basin
+
+    rows = compare_basin(basin_approach_poses(1500, seed=11))
+    for kind in ("centre", "ring"):
+        for cls in ("clear", "corner clipped", "hidden"):
+            sel = [r for r in rows if (r.tag_id == 0) == (kind == "centre") and r.occlusion == cls]
+            if len(sel) < 20:
+                continue
+            rendered = np.mean([r.rendered for r in sel])
+            model = np.mean([r.probability for r in sel])
+            se = np.sqrt(max(model * (1 - model), 0.01) / len(sel))
+            assert abs(rendered - model) <= 3 * se + 0.05, (kind, cls, len(sel), rendered, model)
+            det = [r for r in sel if r.rendered]
+            if len(det) >= 10:
+                rms = np.sqrt(np.mean(np.concatenate([r.corner_error_px.ravel() for r in det]) ** 2))
+                sigma = np.sqrt(np.mean([np.mean(r.corner_sigma_px**2) for r in det]))
+                assert 0.5 <= rms / sigma <= 2.0, (kind, cls, rms, sigma)

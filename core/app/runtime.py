@@ -165,6 +165,9 @@ class Run:
         )
         self.wall_breakdown = dict.fromkeys(("physics", "sensors", "estimator", "control", "tree", "evaluation_and_recording"), 0.0)
         self.position_error, self.heading_error = ErrorStats(), ErrorStats()
+        # evaluation listeners, fn(t, truth, estimate) at 50 Hz: tests and tools that need the
+        # error's time series (truth stays on this side; nothing here reaches the vehicle)
+        self.evaluation_listeners: list = []
         self.recorder = None
         if opts.record is not None:
             from icedock.app.recording import Recorder
@@ -231,6 +234,8 @@ class Run:
         self.position_error.add(float(np.linalg.norm(truth.position - est.position)))
         yaw_t, yaw_e = matrix_to_euler(truth.c_b_n)[2], matrix_to_euler(est.c_b_n)[2]
         self.heading_error.add(float(abs(np.rad2deg(wrap_angle(yaw_t - yaw_e)))))
+        for listener in self.evaluation_listeners:
+            listener(self.sim.time, truth, est)
         if record and self.recorder is not None:
             r = self.recorder
             r.time(self.sim.time)
@@ -273,6 +278,7 @@ class Run:
                 "position_error_m": self.position_error.as_dict(),
                 "heading_error_deg": self.heading_error.as_dict(),
                 "reinitializations": health.reinitializations,
+                "reanchorings": [{k: round(v, 4) if isinstance(v, float) else v for k, v in dataclasses.asdict(r).items()} for r in self.loc.reanchorings],
                 "covariance_repairs": health.covariance_repairs,
             },
             "sensors": sensors,
