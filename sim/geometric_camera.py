@@ -59,13 +59,14 @@ class GeometricCameraParams:
     sigma_far_px: float = field(default=0.31, metadata={"min": 0.0, "unit": "px"})  # tags near the detection limit
     sigma_knee_px: float = field(default=28.0, metadata={"min": 1.0, "unit": "px"})
     sigma_power: float = field(default=4.0, metadata={"min": 0.0})
-    # Partial decodes through the dock's rods and arms (measured in the basin, docs/sensors.md):
-    # a geom over a corner only still decodes in 65 % of frames, with that corner pulled onto
-    # the occluder (2.5 px RMS); over a corner and one or two interior points in 15 %, 6 px
-    # RMS; any other blockage hides the tag.
-    corner_clip_probability: float = field(default=0.65, metadata={"min": 0.0, "max": 1.0})
+    # Partial decodes through the dock's rods and arms (measured in the basin over 5000 frames,
+    # docs/sensors.md): a geom over a corner only still decodes in ~65 % of frames, with that
+    # corner pulled onto the occluder (2.5 px RMS); over a corner and one or two interior points
+    # in 15-40 %, 6 px RMS; any other blockage hides the tag.  The factors multiply the clear
+    # tag's probability, which is below 1 for the small centre tag.
+    corner_clip_probability: float = field(default=0.75, metadata={"min": 0.0, "max": 1.0})
     corner_clip_sigma_px: float = field(default=2.5, metadata={"min": 0.0, "unit": "px"})
-    edge_clip_probability: float = field(default=0.15, metadata={"min": 0.0, "max": 1.0})
+    edge_clip_probability: float = field(default=0.3, metadata={"min": 0.0, "max": 1.0})
     edge_clip_sigma_px: float = field(default=6.0, metadata={"min": 0.0, "unit": "px"})
 
     def corner_sigma(self, size_px: np.ndarray | float) -> np.ndarray | float:

@@ -13,9 +13,12 @@ ring of AprilTags.  The sensors are generated as a real vehicle would see them:
 * Pressure: p_atm + δp_atm + ρ g z with δp_atm a random walk from an offset drawn per run.
 * USBL: (north, east) with white noise, arriving ``delay`` s after its time of validity.
 * Camera: tag corners projected with the pinhole model, pixel noise, back to bearings; a tag
-  counts only when all four corners are in the image and it faces the camera.  The *true* tag
-  poses make the images; the filter is given priors off by a calibration error drawn per run
-  from each prior's stated σ.
+  counts only when all four corners are in the image and it faces the camera.  Or, with
+  ``camera_source="rendered"``, real images: the tags on a grey plate in a MuJoCo scene
+  (:mod:`icedock.sim.camera_rig`), rendered at the vehicle's true pose and run through OpenCV's
+  detector, with its own corner errors, misses and detection order.  The *true* tag poses make
+  the images; the filter is given priors off by a calibration error drawn per run from each
+  prior's stated σ.
 
 All times of validity lie on the IMU grid (integer multiples of its period), so a filter
 that has fused everything up to an epoch sits exactly at that epoch.  Everything is a pure
@@ -138,6 +141,7 @@ class NavScenario:
     camera_every: int = 10
     camera_latency: float = 0.03
     camera_range: float = 10.0
+    camera_source: str = "projected"  # or "rendered"
     calibration_error: bool = True
 
 
@@ -188,6 +192,30 @@ def tag_observations(sc: NavScenario, p: np.ndarray, c_b_n: np.ndarray, rng: np.
     return tuple(out)
 
 
+def rendered_tag_observations(sc: NavScenario, poses) -> list[tuple[TagObservation, ...]]:
+    """Render the scenario's tags at each true vehicle pose and detect them with OpenCV."""
+    import mujoco
+
+    from icedock.sim import camera_rig as rig
+    from icedock.sim.camera import RenderedCamera
+    from icedock.sim.frames import fmt_vec, ned_to_mj
+
+    centre = np.mean([t.position for t in sc.tags], axis=0)
+    normal = sc.tags[0].c_m_n[:, 2]
+    plate = centre - 0.02 * normal  # a grey plate just behind the tags (thin along the normal: north)
+    assert np.allclose(np.abs(normal), [1.0, 0.0, 0.0]), "the plate is written for tags facing north or south"
+    plate_geom = f'<geom name="plate" type="box" size="0.01 1.5 1.5" pos="{fmt_vec(ned_to_mj(plate))}" rgba=".45 .45 .45 1" contype="0" conaffinity="0"/>'
+    model = mujoco.MjModel.from_xml_string(rig.rig_mjcf(list(sc.tags), sc.camera, extra_geoms=plate_geom))
+    data = mujoco.MjData(model)
+    camera = RenderedCamera(model, rig.CAMERA_NAME, sc.camera)
+    frames = []
+    for p_b, c_b_n in poses:
+        rig.place(model, data, p_b, c_b_n)
+        frames.append(camera.detect(camera.render(data)))
+    camera.close()
+    return frames
+
+
 def generate(seed: int, sc: NavScenario = NavScenario()) -> NavRun:
     rng = np.random.default_rng(seed)
     dt = 1.0 / sc.imu.rate
@@ -230,8 +258,12 @@ def generate(seed: int, sc: NavScenario = NavScenario()) -> NavRun:
         z = pos[k, :2] + rng.normal(0.0, sc.usbl_sigma, 2)
         samples.append(UsblSample(t[k], t[k] + rng.uniform(*sc.usbl_delay), z, r_usbl))
 
-    for k in range(sc.camera_every, n, sc.camera_every):
-        tags = tag_observations(sc, pos[k], c[k], rng)
+    epochs = range(sc.camera_every, n, sc.camera_every)
+    if sc.camera_source == "rendered":
+        frames = rendered_tag_observations(sc, [(pos[k], c[k]) for k in epochs])
+    else:
+        frames = [tag_observations(sc, pos[k], c[k], rng) for k in epochs]
+    for k, tags in zip(epochs, frames):
         samples.append(CameraSample(t[k], t[k] + sc.camera_latency, tags, sc.camera.bearing_sigma))
 
     priors = [calibrated(tag, rng) if sc.calibration_error else tag for tag in sc.tags]

@@ -8,6 +8,8 @@ correlated epoch averages has no more variance than one epoch, so the same inter
 conservative 95 % bound for it, which is what is asserted for the time average.
 
 The default run uses 12 runs; ``-m slow`` runs the 50 of the acceptance criterion.  The same
+checks on rendered detections (MuJoCo images, OpenCV's detector) run with ``-m slow`` and fail
+today, as a strict xfail: rendered corners are biased towards the tag centre.  The same
 runs with the paper's per-frame marker augmentation must fail the NEES bound (overconfidence).
 """
 
@@ -32,12 +34,12 @@ def bounds(dof: int, runs: int, probability: float = 0.95) -> tuple[float, float
     return chi2.ppf(a, dof * runs) / runs, chi2.ppf(1.0 - a, dof * runs) / runs
 
 
-def monte_carlo(runs: int, mode: str = "schmidt"):
+def monte_carlo(runs: int, mode: str = "schmidt", scenario: NavScenario = SCENARIO):
     cfg = LocalizationConfig(aiding="full")
     cfg = replace(cfg, markers=replace(cfg.markers, mode=mode))
     nees, nis = [], defaultdict(lambda: defaultdict(list))  # nis[sensor][t_valid] -> per-run NIS/dof
     for seed in range(runs):
-        result = run_service(generate(1000 + seed, SCENARIO), cfg, P0, seed=seed)
+        result = run_service(generate(1000 + seed, scenario), cfg, P0, seed=seed)
         nees.append(result.nees)
         for ev in result.events:
             nis[ev.sensor][round(ev.t_valid, 6)].append((ev.nis, ev.dof))
@@ -51,8 +53,8 @@ def check_nees(nees: np.ndarray, runs: int) -> tuple[float, float, float, float]
     return per_epoch.mean(), inside, lo, hi
 
 
-def check_all(runs: int) -> None:
-    nees, nis = monte_carlo(runs)
+def check_all(runs: int, scenario: NavScenario = SCENARIO) -> None:
+    nees, nis = monte_carlo(runs, scenario=scenario)
     mean, inside, lo, hi = check_nees(nees, runs)
     assert lo <= mean <= hi, f"time-averaged NEES {mean:.2f} outside [{lo:.2f}, {hi:.2f}]"
     assert inside >= 0.9, f"only {inside:.0%} of epochs inside the NEES bounds"
@@ -77,6 +79,18 @@ def test_consistent_over_12_runs():
 @pytest.mark.slow
 def test_consistent_over_50_runs():
     check_all(50)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="rendered corners are biased towards the tag centre (0.12-0.17 px on 45-120 px tags, 0.2-0.5 px "
+    "below 45 px; docs/localization.md) and the estimator does not model it yet: NEES 74 against [5.3, 13.6]",
+)
+def test_consistent_with_rendered_detections():
+    """The same checks with the tags rendered by MuJoCo and detected by OpenCV (its corner errors,
+    misses and per-frame detection order) instead of projected corners with Gaussian noise."""
+    check_all(4, replace(SCENARIO, duration=20.0, camera_source="rendered"))
 
 
 def test_per_frame_marker_augmentation_is_overconfident():
