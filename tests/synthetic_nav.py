@@ -271,6 +271,20 @@ def generate(seed: int, sc: NavScenario = NavScenario()) -> NavRun:
     return NavRun(sc, t, pos, c, vel, bg, ba, bp, samples, priors, dt)
 
 
+def with_dvl_outliers(run: NavRun, hit, seed: int, magnitude: tuple[float, float] = (1.0, 3.0)) -> tuple[list, int]:
+    """The run's samples with the DVL samples for which ``hit(sample)`` is true replaced by outliers
+    (random direction, magnitude uniform in ``magnitude`` m/s); returns (samples, outliers)."""
+    rng = np.random.default_rng(seed)
+    samples, n_out = [], 0
+    for s in run.samples:
+        if isinstance(s, DvlSample) and hit(s):
+            d = rng.normal(size=3)
+            s = replace(s, velocity=s.velocity + d / np.linalg.norm(d) * rng.uniform(*magnitude))
+            n_out += 1
+        samples.append(s)
+    return samples, n_out
+
+
 # ----------------------------------------------------------------------------- harness
 @dataclass
 class FilterRun:

@@ -16,14 +16,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from icedock.contracts import CameraSample, DvlSample, TagPrior
+from icedock.contracts import CameraSample, TagPrior
 from icedock.estimation import so3
 from icedock.estimation.config import ImuConfig, LocalizationConfig, PressureConfig
 from icedock.estimation.filter import NavFilter
 from icedock.estimation.ins import BP, NAV_DIM, NavState, ProcessNoise
 from icedock.estimation.ukf import ManifoldUKF
 from icedock.estimation.service import LocalizationService
-from synthetic_nav import NavScenario, generate, nav_error, run_service
+from synthetic_nav import NavScenario, generate, nav_error, run_service, with_dvl_outliers
 from test_estimation_consistency import bounds
 
 P0 = np.diag([0.1**2] * 3 + [np.deg2rad(0.5) ** 2] * 2 + [np.deg2rad(2.0) ** 2] + [0.02**2] * 3)
@@ -160,14 +160,7 @@ def test_a_filter_with_a_wrong_velocity_is_corrected_by_a_coherent_dvl_stream():
 def test_dvl_outlier_bursts_get_no_consensus():
     """Random 1–3 m/s outliers in a burst do not agree with each other: all rejected, none fused."""
     run = generate(12, NavScenario(duration=20.0))
-    rng = np.random.default_rng(1)
-    samples, n_out = [], 0
-    for s in run.samples:
-        if isinstance(s, DvlSample) and 8.0 <= s.t_valid < 10.0:  # ten in a row
-            d = rng.normal(size=3)
-            s = replace(s, velocity=s.velocity + d / np.linalg.norm(d) * rng.uniform(1.0, 3.0))
-            n_out += 1
-        samples.append(s)
+    samples, n_out = with_dvl_outliers(run, lambda s: 8.0 <= s.t_valid < 10.0, seed=1)  # ten in a row
     cfg = LocalizationConfig(aiding="dead_reckoning")
     clean = run_service(run, cfg, P0, seed=1, epoch=0.2)
     dirty = run_service(run, cfg, P0, seed=1, epoch=0.2, samples=samples)

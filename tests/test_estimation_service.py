@@ -14,7 +14,7 @@ from icedock.estimation import so3
 from icedock.estimation.config import DvlConfig, LocalizationConfig
 from icedock.estimation.service import LocalizationService
 from icedock.estimation.updates import implausible_speed_increase, is_deceleration
-from synthetic_nav import Axis, NavScenario, Trajectory, generate, nav_error, run_service
+from synthetic_nav import Axis, NavScenario, Trajectory, generate, nav_error, run_service, with_dvl_outliers
 
 P0 = np.diag([0.1**2] * 3 + [np.deg2rad(0.5) ** 2] * 2 + [np.deg2rad(2.0) ** 2] + [0.02**2] * 3)
 Z3 = chi2.ppf(0.9973, 1) ** 0.5  # 3σ
@@ -85,14 +85,7 @@ def test_reanchors_after_a_3m_jump():
 def test_dvl_outliers_make_no_position_jump():
     """1–3 m/s outliers at 0.2 Hz, dead reckoning: the estimate stays within 2 cm of the clean run."""
     run = generate(11, NavScenario(duration=60.0))
-    rng = np.random.default_rng(0)
-    samples, n_out = [], 0
-    for s in run.samples:
-        if isinstance(s, DvlSample) and round(s.t_valid / 0.2) % 25 == 0 and s.t_valid < 59.0:  # 1 in 25 at 5 Hz
-            d = rng.normal(size=3)
-            s = replace(s, velocity=s.velocity + d / np.linalg.norm(d) * rng.uniform(1.0, 3.0))
-            n_out += 1
-        samples.append(s)
+    samples, n_out = with_dvl_outliers(run, lambda s: round(s.t_valid / 0.2) % 25 == 0 and s.t_valid < 59.0, seed=0)  # 1 in 25 at 5 Hz
     cfg = LocalizationConfig(aiding="dead_reckoning")
     clean = run_service(run, cfg, P0, seed=1, epoch=0.2)
     dirty = run_service(run, cfg, P0, seed=1, epoch=0.2, samples=samples)
