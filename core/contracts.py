@@ -122,7 +122,6 @@ class CameraModel:
     cy: float = 239.5
     dist: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0)  # OpenCV k1 k2 p1 p2 k3
     position_b: tuple[float, float, float] = (0.91, 0.0, 0.0)  # m, behind a dome port at the nose tip
-    pixel_sigma: float = 0.5  # px, 1σ corner noise assumed by the estimator
 
     @classmethod
     def from_fov(cls, width: int, height: int, hfov_deg: float, **kw) -> "CameraModel":
@@ -149,10 +148,49 @@ class CameraModel:
         rays = np.column_stack([(px[:, 0] - self.cx) / self.fx, (px[:, 1] - self.cy) / self.fy, np.ones(len(px))])
         return rays / np.linalg.norm(rays, axis=1, keepdims=True)
 
-    @property
-    def bearing_sigma(self) -> float:
-        """Angular 1σ of a bearing implied by ``pixel_sigma`` at the image centre, rad."""
-        return self.pixel_sigma / self.fx
+
+@dataclass(frozen=True)
+class SizeCurve:
+    """q(s) = near + (far − near) / (1 + (s / knee_px)^power): a detector property of the tag's
+    size s in pixels (√area of the black square), from ``far`` at the detection limit to
+    ``near`` on large tags."""
+
+    near: float
+    far: float
+    knee_px: float = field(default=30.0, metadata={"min": 1.0, "unit": "px"})
+    power: float = field(default=3.0, metadata={"min": 0.0})
+
+    def __call__(self, size_px):
+        return self.near + (self.far - self.near) / (1.0 + (np.asarray(size_px) / self.knee_px) ** self.power)
+
+
+@dataclass(frozen=True)
+class DetectorModel:
+    """How an AprilTag detector's corners err, by the tag's size in pixels.
+
+    Measured on rendered frames with OpenCV's detector and sub-pixel refinement (docs/camera.md):
+    every corner is pulled *towards the tag's centre* along its diagonal by ``corner_bias``
+    (0.33 px near the detection limit, 0.12 px on large tags: the refinement's gradient fit of a
+    blurred L-shaped corner), and scattered around that by ``corner_sigma`` per axis.  Averaged
+    over the four corners the bias cancels; on a tag it shrinks the square, which reads as range.
+    The simulated cameras draw from it; the estimator is told it as the detector's calibration
+    and undoes the bias.
+    """
+
+    corner_bias: SizeCurve = field(default_factory=lambda: SizeCurve(near=0.12, far=0.33, knee_px=32.0, power=3.0))  # px
+    corner_sigma: SizeCurve = field(default_factory=lambda: SizeCurve(near=0.055, far=0.28, knee_px=22.0, power=4.0))  # px
+
+
+def quad_size(pixels: np.ndarray) -> float:
+    """√area of a tag's projected black square from its four corners (4, 2), px."""
+    d1, d2 = pixels[2] - pixels[0], pixels[3] - pixels[1]
+    return float(np.sqrt(0.5 * abs(d1[0] * d2[1] - d1[1] * d2[0])))
+
+
+def outward(pixels: np.ndarray) -> np.ndarray:
+    """Unit vectors (4, 2) from a quad's centre to each of its corners."""
+    d = pixels - pixels.mean(axis=0)
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
 # --------------------------------------------------------------------------- samples
@@ -196,8 +234,7 @@ class TagObservation:
 
 @dataclass(frozen=True)
 class CameraSample(Sample):
-    tags: tuple[TagObservation, ...]
-    bearing_sigma: float  # rad, 1σ per tangent axis of each bearing
+    tags: tuple[TagObservation, ...]  # in the detector's order (OpenCV: by contour), not by id
 
 
 # --------------------------------------------------------------------------- commands

@@ -12,7 +12,7 @@ from typing import Literal
 
 import numpy as np
 
-from icedock.contracts import DVL_POSITION_B
+from icedock.contracts import DVL_POSITION_B, DetectorModel
 
 Aiding = Literal["dead_reckoning", "markers", "usbl", "full"]
 
@@ -98,6 +98,8 @@ class MarkerConfig:
     reinit_sigma_level: float = field(default=np.deg2rad(3.0), metadata={"min": 0.0, "unit": "rad"})
     reinit_sigma_yaw: float = field(default=np.deg2rad(10.0), metadata={"min": 0.0, "unit": "rad"})
     view_timeout: float = field(default=0.5, metadata={"min": 0.0, "unit": "s"})  # health's tags_in_view
+    # The tag detector's calibration: corner bias and scatter by tag size (docs/camera.md).
+    detector: DetectorModel = field(default_factory=DetectorModel)
 
 
 @dataclass(frozen=True)

@@ -6,9 +6,10 @@ pose (p_m^n, C_m^n) taken from the state (the markers are augmented into it, see
 the *measured* bearing b, log_b(ẑ) = atan2(|Eẑ|, b·ẑ) Eẑ/|Eẑ| with E an orthonormal basis of
 b's tangent plane, so the measurement itself is 0 and the innovation is −mean(log_b ẑ).
 
-Noise: corners are detected in pixels with 1σ ``σ_px``; a bearing's tangent noise is
-σ_px J Jᵀ with J = E ∂b/∂(u, v) = b_z E diag(1/f_x, 1/f_y), which shrinks towards the image
-edges.  A CameraSample reports ``bearing_sigma`` at the image centre, σ_px = bearing_sigma·f_x.
+Noise: corners are detected in pixels with 1σ ``σ_px`` (by the tag's size in pixels, from the
+detector model, which also gives the inward bias undone first: :func:`calibrated_observation`);
+a bearing's tangent noise is σ_px² J Jᵀ with J = E ∂b/∂(u, v) = b_z E diag(1/f_x, 1/f_y), which
+shrinks towards the image edges.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from icedock.contracts import C_B_C, CameraModel, TagObservation, TagPrior, euler_to_matrix, tag_corners, wrap_angle
+from icedock.contracts import C_B_C, CameraModel, DetectorModel, TagObservation, TagPrior, euler_to_matrix, outward, quad_size, tag_corners, wrap_angle
 from icedock.estimation.ins import NavState
 from icedock.estimation.updates import chi2_threshold
 
@@ -46,17 +47,33 @@ def corner_bearings(x: NavState, corners_m: np.ndarray, camera_b: np.ndarray) ->
     return p_c / np.linalg.norm(p_c, axis=-1, keepdims=True)
 
 
-class TagMeasurement:
-    """One camera frame's corners of k known tags, as a vector measurement of dimension 8k."""
+def calibrated_observation(o: TagObservation, camera: CameraModel, detector: DetectorModel) -> tuple[TagObservation, float]:
+    """A detection with the detector's known inward bias undone, and its corners' 1σ in px.
 
-    def __init__(self, observations: list[TagObservation], priors: list[TagPrior], camera: CameraModel, bearing_sigma: float):
+    The detector pulls every corner towards the tag's centre by b(s) (s the tag's size in px,
+    :class:`~icedock.contracts.DetectorModel`); left in, it shrinks every tag and reads as range,
+    the same way in every frame, which no amount of averaging removes.
+    """
+    size = quad_size(o.pixels)
+    pixels = o.pixels + float(detector.corner_bias(size)) * outward(o.pixels)
+    return TagObservation(o.tag_id, pixels, camera.bearings(pixels)), float(detector.corner_sigma(size))
+
+
+class TagMeasurement:
+    """One camera frame's corners of k known tags, as a vector measurement of dimension 8k.
+
+    ``sigma_px``: each observation's corner 1σ in pixels (its R follows through the pinhole
+    Jacobian, see the module docstring).
+    """
+
+    def __init__(self, observations: list[TagObservation], priors: list[TagPrior], camera: CameraModel, sigma_px):
         self.b = np.concatenate([o.bearings for o in observations])
         self.basis = tangent_basis(self.b)
         self.corners_m = np.stack([tag_corners(p.size) for p in priors])
         self.camera_b = np.asarray(camera.position_b, dtype=float)
-        sigma_px = bearing_sigma * camera.fx
+        sigma = np.repeat(np.asarray(sigma_px, dtype=float), 4)  # per corner
         jac = self.basis[:, :, :2] * np.array([1.0 / camera.fx, 1.0 / camera.fy]) * self.b[:, 2:3, None]
-        blocks = sigma_px**2 * jac @ np.swapaxes(jac, -1, -2)
+        blocks = sigma[:, None, None] ** 2 * jac @ np.swapaxes(jac, -1, -2)
         n = len(self.b)
         self.r = np.zeros((2 * n, 2 * n))
         for i, block in enumerate(blocks):
@@ -73,6 +90,7 @@ def levelled_pose_from_tags(
     camera: CameraModel,
     roll: float,
     pitch: float,
+    sigma_px,
     yaw_hint: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """Vehicle pose (p, C_b^n) from the corners of known tags, with roll and pitch given.
@@ -94,8 +112,8 @@ def levelled_pose_from_tags(
     noise) moves the minimum by degrees.  So with a ``yaw_hint`` (the filter's heading) the
     heading is the admissible one nearest the hint: headings whose residual is within a
     χ²(1) margin (99 %) of the best, in units of a corner's angular 1σ (pixel noise and
-    calibration together), are all consistent with the image.  None with fewer than 4
-    corners in front of the camera.
+    calibration together; ``sigma_px`` per observation), are all consistent with the image.
+    None with fewer than 4 corners in front of the camera.
     """
     points_n = np.concatenate([p.position + tag_corners(p.size) @ p.c_m_n.T for p in priors])
     b = np.concatenate([o.bearings for o in observations])
@@ -125,7 +143,8 @@ def levelled_pose_from_tags(
         # a corner's angular 1σ: pixel noise plus the tag's calibration error seen from its range
         ranges = np.linalg.norm(points_n - solve(yaw)[0][0], axis=1)
         calib = np.concatenate([np.full(4, np.hypot(p.sigma_position, p.sigma_angle * p.size / 2.0)) for p in priors]) / ranges
-        margin = chi2_threshold(0.99, 1) * float(np.mean(camera.bearing_sigma**2 + calib**2))
+        pixel = np.repeat(np.asarray(sigma_px, dtype=float), 4) / camera.fx
+        margin = chi2_threshold(0.99, 1) * float(np.mean(pixel**2 + calib**2))
         admissible = np.append(grid[cost <= best.fun + margin], yaw)
         if float(solve(yaw_hint)[2][0]) <= best.fun + margin:
             yaw = yaw_hint

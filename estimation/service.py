@@ -32,17 +32,19 @@ from icedock.contracts import (
     PoseEstimate,
     PressureSample,
     Sample,
+    TagObservation,
     TagPrior,
     UsblSample,
     euler_to_matrix,
     matrix_to_euler,
+    quad_size,
     wrap_angle,
 )
 from icedock.estimation.config import LocalizationConfig
 from icedock.estimation.filter import NavFilter
 from icedock.estimation.consensus import PositionConsensus, VelocityConsensus
 from icedock.estimation.ins import BA, BG, BP, BPR, E_BG, E_BP, E_POS, E_VEL, NAV_DIM, VEL, NavState, ProcessNoise, dead_reckon, level_from_specific_force
-from icedock.estimation.markers import TagMeasurement, levelled_pose_from_tags
+from icedock.estimation.markers import TagMeasurement, calibrated_observation, levelled_pose_from_tags
 from icedock.estimation.ukf import ManifoldUKF
 from icedock.estimation.updates import chi2_threshold, dvl_model, implausible_speed_increase, is_deceleration, pressure_model, usbl_model
 from icedock.estimation.usbl import DisplacementBuffer
@@ -206,8 +208,8 @@ class LocalizationService:
         if heading is None:
             if self._last_tags is None:
                 raise RuntimeError("alignment without a heading needs a camera frame with known tags")
-            obs, priors = self._known_tags(self._last_tags)
-            pose = levelled_pose_from_tags(obs, priors, self.camera, roll, pitch)
+            usable = self._usable_tags(self._last_tags, count=False)
+            pose = levelled_pose_from_tags([u[0] for u in usable], [u[1] for u in usable], self.camera, roll, pitch, [u[2] for u in usable])
             if pose is None:
                 raise RuntimeError("the tags in view do not give a pose")
             heading = float(matrix_to_euler(pose[1])[2])
@@ -328,7 +330,7 @@ class LocalizationService:
             self._alignment_imu.append(s)
             while self._alignment_imu and self._alignment_imu[0].t_valid < s.t_valid - self.cfg.alignment_duration:
                 self._alignment_imu.popleft()
-        elif sensor == "camera" and self._known_tags(s)[0]:
+        elif sensor == "camera" and self._usable_tags(s, count=False):
             self._last_tags = s
         else:
             self._reject(sensor, "uninitialized")
@@ -422,43 +424,52 @@ class LocalizationService:
         self._last_usbl_t = max(self._last_usbl_t, s.t_valid)
         self._record("usbl", s.t_valid, nis, 2, True, reason)
 
-    def _known_tags(self, s: CameraSample):
-        obs = [o for o in s.tags if o.tag_id in self.priors]
-        return obs, [self.priors[o.tag_id] for o in obs]
+    def _usable_tags(self, s: CameraSample, count: bool = True) -> list[tuple[TagObservation, TagPrior, float]]:
+        """The frame's known, unambiguous, finite detections, the detector's bias undone, with their σ (px).
 
-    def _camera(self, s: CameraSample) -> None:
+        Rejections are counted unless ``count`` is false (alignment re-reads a frame already seen).
+        """
+        reject = self._reject if count else (lambda sensor, reason: None)
         for o in s.tags:
             if o.tag_id not in self.priors:
-                self._reject("camera", "unknown_tag")
-        obs, priors = self._known_tags(s)
+                reject("camera", "unknown_tag")
+        obs = [o for o in s.tags if o.tag_id in self.priors]
         ids = [o.tag_id for o in obs]
         twice = {i for i in ids if ids.count(i) > 1}  # one id decoded twice in a frame: trust neither
-        obs_ok = []
-        for o, p in zip(obs, priors):
+        usable = []
+        for o in obs:
+            p = self.priors[o.tag_id]
             if o.tag_id in twice:
-                self._reject("camera", "ambiguous_id")
-            elif _finite(o.bearings) and o.bearings.shape == (4, 3):
-                obs_ok.append((o, p))
+                reject("camera", "ambiguous_id")
+            elif np.shape(o.pixels) == (4, 2) and _finite(o.pixels) and quad_size(o.pixels) > 0.0:
+                calibrated, sigma = calibrated_observation(o, self.camera, self.cfg.markers.detector)
+                usable.append((calibrated, p, sigma))
             else:
-                self._reject("camera", "invalid")
-        if not obs_ok or not (np.isfinite(s.bearing_sigma) and s.bearing_sigma > 0.0):
+                reject("camera", "invalid")
+        return usable
+
+    def _camera(self, s: CameraSample) -> None:
+        usable = self._usable_tags(s)
+        if not usable:
             return
         f, cfg = self.filter, self.cfg.markers
         persistent = cfg.mode != "per_frame"
         # State order, then id: the posterior is the same whatever order the detector lists
         # the tags in (OpenCV's contour order changes from frame to frame), bit for bit.
         rank = {tag_id: i for i, tag_id in enumerate(f.marker_ids)} if persistent else {}
-        obs_ok.sort(key=lambda op: (rank.get(op[0].tag_id, len(rank)), op[0].tag_id))
-        obs, priors = [o for o, _ in obs_ok], [p for _, p in obs_ok]
-        self._tags_in_view, self._tags_t = tuple(o.tag_id for o in obs), s.t_valid
-        slots = [f.marker_ids.index(p.tag_id) if persistent and p.tag_id in f.marker_ids else f.augment(p) for p in priors]
-        meas = TagMeasurement(obs, priors, self.camera, s.bearing_sigma)
-        dof = len(meas.z)
-        prior, final, a = f.iterated_innovation(meas.h, meas.z, meas.r, slots, cfg.iterations)
+        usable.sort(key=lambda u: (rank.get(u[0].tag_id, len(rank)), u[0].tag_id))
+        self._tags_in_view, self._tags_t = tuple(u[0].tag_id for u in usable), s.t_valid
+        slots = [f.marker_ids.index(p.tag_id) if persistent and p.tag_id in f.marker_ids else f.augment(p) for _, p, _ in usable]
+        frame = [(o, p, sigma, slot) for (o, p, sigma), slot in zip(usable, slots)]
+        prior, final, a, dof = self._frame_innovation(frame)
+        if prior.nis > chi2_threshold(cfg.gate_probability, dof) and len(frame) > 1:
+            frame, prior, final, a, dof = self._drop_outlying_tags(frame, prior, final, a, dof)
         nis, reason = prior.nis, "ok"
-        if nis > chi2_threshold(cfg.reinit_probability, dof) and len(obs) >= cfg.reinit_min_tags and self._reanchor(obs, priors, nis, dof):
-            prior, final, a = f.iterated_innovation(meas.h, meas.z, meas.r, slots, cfg.iterations)
-            nis, reason = prior.nis, "reinit"
+        if nis > chi2_threshold(cfg.reinit_probability, dof) and len(frame) >= cfg.reinit_min_tags:
+            obs, priors, sigmas = [u[0] for u in frame], [u[1] for u in frame], [u[2] for u in frame]
+            if self._reanchor(obs, priors, sigmas, nis, dof):
+                prior, final, a, dof = self._frame_innovation(frame)
+                nis, reason = prior.nis, "reinit"
         accepted = nis <= chi2_threshold(cfg.gate_probability, dof)
         if accepted:
             f.correct(final, a)
@@ -466,7 +477,30 @@ class LocalizationService:
             f.marginalize(slots)
         self._record("camera", s.t_valid, nis, dof, accepted, reason if accepted else "chi2")
 
-    def _reanchor(self, obs, priors, nis: float, dof: int) -> bool:
+    def _frame_innovation(self, frame, iterations: int | None = None):
+        """(prior, final innovation, active set, dof) of tags [(obs, prior, σ px, slot)] fused as one update."""
+        meas = TagMeasurement([u[0] for u in frame], [u[1] for u in frame], self.camera, [u[2] for u in frame])
+        its = self.cfg.markers.iterations if iterations is None else iterations
+        prior, final, a = self.filter.iterated_innovation(meas.h, meas.z, meas.r, [u[3] for u in frame], its)
+        return prior, final, a, len(meas.z)
+
+    def _drop_outlying_tags(self, frame, prior, final, a, dof):
+        """A frame that fails its gate: drop the tags that fail on their own, if others pass.
+
+        A rod or funnel arm over a tag's corner still lets it decode, with that corner pulled
+        several pixels onto the occluder (docs/sensors.md): one such tag must not cost the
+        frame, nor pass for a filter gone wrong.  When every tag fails alone, the filter is
+        the suspect, and the frame goes on whole (to re-anchoring).
+        """
+        gate = chi2_threshold(self.cfg.markers.gate_probability, 8)
+        keep = [u for u in frame if self._frame_innovation([u], iterations=0)[0].nis <= gate]
+        if not keep or len(keep) == len(frame):
+            return frame, prior, final, a, dof
+        for _ in range(len(frame) - len(keep)):
+            self._reject("camera", "tag_outlier")
+        return (keep, *self._frame_innovation(keep))
+
+    def _reanchor(self, obs, priors, sigmas, nis: float, dof: int) -> bool:
         """Re-initialise position and heading from the tags when the filter is too far off to linearise.
 
         Only what the tags pin down is reset: position and heading
@@ -485,7 +519,7 @@ class LocalizationService:
         f, cfg = self.filter, self.cfg.markers
         c_old = f.x.c[0]
         roll, pitch, yaw = matrix_to_euler(c_old)
-        pose = levelled_pose_from_tags(obs, priors, self.camera, roll, pitch, yaw_hint=yaw)
+        pose = levelled_pose_from_tags(obs, priors, self.camera, roll, pitch, sigmas, yaw_hint=yaw)
         if pose is None:
             return False
         position, c_tags = pose

@@ -151,7 +151,6 @@ class RenderedCamera:
             t_valid=data.time,
             t_arrival=data.time + latency,
             tags=self.detect(self.render(data)),
-            bearing_sigma=self.camera.bearing_sigma,
         )
 
     def close(self) -> None:

@@ -19,9 +19,9 @@ A tag is seen in a frame when
   to 60° (measured: 50 % at 10.8 px, 90 % at 13 px) — and C the fog contrast at the tag's eye-space depth (the
   quantity MuJoCo's fog uses, :mod:`icedock.sim.turbidity`).
 
-Detected corners get independent Gaussian pixel noise of σ(s) per axis, rising smoothly from
-σ_near (sub-pixel refinement on large tags, ~0.11 px) to σ_far (~0.31 px) once a module is
-only a few pixels wide (s below ~30 px).  The constants are fitted to rendered frames on the same trajectories
+Detected corners follow the detector model (:class:`icedock.contracts.DetectorModel`): pulled
+towards the tag's centre by b(s) along their diagonals (0.33 px at the detection limit, 0.12 px
+on large tags) and scattered by σ(s) per axis (0.28 px → 0.055 px).  The constants are fitted to rendered frames on the same trajectories
 (``sim/camera_calibration.py``, ``tests/test_sim_sensors_camera.py``; docs/sensors.md has the
 table).  Detections are listed in a random order per frame, as OpenCV lists them in contour
 order: consumers must not depend on it.
@@ -35,7 +35,7 @@ from typing import Sequence
 import mujoco
 import numpy as np
 
-from icedock.contracts import C_B_C, CameraModel, CameraSample, TagObservation, TagPrior, tag_corners
+from icedock.contracts import C_B_C, CameraModel, CameraSample, DetectorModel, TagObservation, TagPrior, outward, quad_size, tag_corners
 from icedock.sim import frames
 from icedock.sim.turbidity import contrast, fog_for_visibility
 
@@ -55,10 +55,7 @@ class GeometricCameraParams:
     max_incidence_deg: float = field(default=75.0, metadata={"min": 0.0, "max": 90.0, "unit": "deg"})
     edge_margin_px: float = field(default=2.0, metadata={"min": 0.0, "unit": "px"})
     occlusion_grid: int = field(default=5, metadata={"min": 2, "max": 20})  # n × n rays over the black square
-    sigma_near_px: float = field(default=0.11, metadata={"min": 0.0, "unit": "px"})  # large tags
-    sigma_far_px: float = field(default=0.31, metadata={"min": 0.0, "unit": "px"})  # tags near the detection limit
-    sigma_knee_px: float = field(default=28.0, metadata={"min": 1.0, "unit": "px"})
-    sigma_power: float = field(default=4.0, metadata={"min": 0.0})
+    detector: DetectorModel = field(default_factory=DetectorModel)  # corner bias and scatter by size
     # Partial decodes through the dock's rods and arms (measured in the basin over 5000 frames,
     # docs/sensors.md): a geom over a corner only still decodes in ~65 % of frames, with that
     # corner pulled onto the occluder (2.5 px RMS); over a corner and one or two interior points
@@ -68,10 +65,6 @@ class GeometricCameraParams:
     corner_clip_sigma_px: float = field(default=2.5, metadata={"min": 0.0, "unit": "px"})
     edge_clip_probability: float = field(default=0.3, metadata={"min": 0.0, "max": 1.0})
     edge_clip_sigma_px: float = field(default=6.0, metadata={"min": 0.0, "unit": "px"})
-
-    def corner_sigma(self, size_px: np.ndarray | float) -> np.ndarray | float:
-        """σ(s) = σ_near + (σ_far − σ_near) / (1 + (s / s_knee)^p)."""
-        return self.sigma_near_px + (self.sigma_far_px - self.sigma_near_px) / (1.0 + (np.asarray(size_px) / self.sigma_knee_px) ** self.sigma_power)
 
 
 def _logistic(x):
@@ -93,6 +86,7 @@ class TagView:
 
     tag_id: int
     pixels: np.ndarray  # (4, 2) true corner pixels
+    bias_px: float  # how far the detector pulls each corner towards the centre
     probability: float  # of detection, partial decodes included
     sigma_px: float  # noise of an unblocked corner, px per axis
     occlusion: str  # occlusion_class(): clear, corner clipped, corner and edge, hidden
@@ -167,7 +161,8 @@ class GeometricCamera:
             corners = hit[self._corner_rays]
             occlusion = occlusion_class(int(corners.sum()), int(hit.sum() - corners.sum()))
             clip, clip_sigma = self._clipping(occlusion)
-            out.append(TagView(self._tags[i].tag_id, q, prob * clip, sigma, occlusion, corners, np.where(corners, clip_sigma, sigma)))
+            bias = float(self.params.detector.corner_bias(quad_size(q)))
+            out.append(TagView(self._tags[i].tag_id, q, bias, prob * clip, sigma, occlusion, corners, np.where(corners, clip_sigma, sigma)))
         return out
 
     def _clipping(self, occlusion: str) -> tuple[float, float]:
@@ -181,8 +176,7 @@ class GeometricCamera:
 
     def _probability_and_sigma(self, px: np.ndarray, centre_c_n: np.ndarray, c_n_c: np.ndarray) -> tuple[float, float]:
         prm = self.params
-        d1, d2 = px[2] - px[0], px[3] - px[1]
-        size = np.sqrt(0.5 * abs(d1[0] * d2[1] - d1[1] * d2[0]))  # √area of the quad, from its diagonals
+        size = quad_size(px)
         edges = np.diff(px[[0, 1, 2, 3, 0]], axis=0)
         tilt = np.rad2deg(np.arctan2(edges[:, 1], edges[:, 0])) % 90.0
         aligned = np.min(np.minimum(tilt, 90.0 - tilt))  # deg, the edge closest to a pixel row or column
@@ -191,7 +185,7 @@ class GeometricCamera:
         if self._fog is not None:
             depth = centre_c_n @ c_n_c[2]  # eye-space depth, what OpenGL fog uses
             p *= _logistic((contrast(self._fog, depth) - prm.contrast50) / prm.contrast_width)
-        return float(p), float(prm.corner_sigma(size))
+        return float(p), float(prm.detector.corner_sigma(size))
 
     def _occluded(self, data: mujoco.MjData, camera_n: np.ndarray, rays_n: np.ndarray) -> np.ndarray:
         """Does a geom cut each segment camera → point on a tag?  (the tag's own plate lies at its end)"""
@@ -210,11 +204,11 @@ class GeometricCamera:
         for v in self.views(data, p_b_n, c_b_n):
             # draw both numbers for every candidate so the noise of one tag does not depend on another's luck
             hit = self.rng.random() < v.probability
-            noisy = v.pixels + v.corner_sigma_px[:, None] * self.rng.standard_normal((4, 2))
+            noisy = v.pixels - v.bias_px * outward(v.pixels) + v.corner_sigma_px[:, None] * self.rng.standard_normal((4, 2))
             if hit:
                 obs.append(TagObservation(tag_id=v.tag_id, pixels=noisy, bearings=self.camera.bearings(noisy)))
         return tuple(obs[i] for i in self.rng.permutation(len(obs)))
 
     def sample(self, data: mujoco.MjData, p_b_n: np.ndarray, c_b_n: np.ndarray, latency: float = 0.0) -> CameraSample:
         t = float(data.time)
-        return CameraSample(t_valid=t, t_arrival=t + latency, tags=self.detect(data, p_b_n, c_b_n), bearing_sigma=self.camera.bearing_sigma)
+        return CameraSample(t_valid=t, t_arrival=t + latency, tags=self.detect(data, p_b_n, c_b_n))

@@ -99,7 +99,7 @@ class Camera:
         if occlusions:
             kept = tuple(o for o in sample.tags if not any(f.covers(o.tag_id) for f in occlusions))
             self.counters.dropped["fault_occlusion"] += len(sample.tags) - len(kept)
-            sample = CameraSample(t_valid=sample.t_valid, t_arrival=sample.t_arrival, tags=kept, bearing_sigma=sample.bearing_sigma)
+            sample = CameraSample(t_valid=sample.t_valid, t_arrival=sample.t_arrival, tags=kept)
         return sample
 
     def close(self) -> None:

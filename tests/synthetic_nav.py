@@ -12,7 +12,8 @@ ring of AprilTags.  The sensors are generated as a real vehicle would see them:
   magnitude uniform in a range) at a given rate.
 * Pressure: p_atm + δp_atm + ρ g z with δp_atm a random walk from an offset drawn per run.
 * USBL: (north, east) with white noise, arriving ``delay`` s after its time of validity.
-* Camera: tag corners projected with the pinhole model, pixel noise, back to bearings; a tag
+* Camera: tag corners projected with the pinhole model, pulled towards the tag's centre and
+  scattered as the detector model says (:class:`~icedock.contracts.DetectorModel`), back to bearings; a tag
   counts only when all four corners are in the image and it faces the camera.  Or, with
   ``camera_source="rendered"``, real images: the tags on a grey plate in a MuJoCo scene
   (:mod:`icedock.sim.camera_rig`), rendered at the vehicle's true pose and run through OpenCV's
@@ -37,6 +38,7 @@ from icedock.contracts import (
     GRAVITY,
     CameraModel,
     CameraSample,
+    DetectorModel,
     DvlSample,
     ImuSample,
     PressureSample,
@@ -44,6 +46,8 @@ from icedock.contracts import (
     TagPrior,
     UsblSample,
     euler_to_matrix,
+    outward,
+    quad_size,
     tag_corners,
 )
 from icedock.estimation import so3
@@ -127,6 +131,7 @@ class NavScenario:
     trajectory: Trajectory = field(default_factory=hover_near_dock)
     tags: tuple[TagPrior, ...] = field(default_factory=lambda: tuple(tag_ring()))
     camera: CameraModel = field(default_factory=CameraModel)
+    detector: DetectorModel = field(default_factory=DetectorModel)  # how projected corners err
     imu: ImuConfig = field(default_factory=ImuConfig)
     pressure: PressureConfig = field(default_factory=PressureConfig)
     dvl_every: int = 20  # IMU periods (5 Hz at 100 Hz)
@@ -185,7 +190,9 @@ def tag_observations(sc: NavScenario, p: np.ndarray, c_b_n: np.ndarray, rng: np.
         p_c = p_c @ C_B_C.T
         if np.any(p_c[:, 2] < 0.1):
             continue
-        px = cam.project(p_c) + rng.normal(0.0, cam.pixel_sigma, (4, 2))
+        true = cam.project(p_c)
+        size = quad_size(true)
+        px = true - sc.detector.corner_bias(size) * outward(true) + rng.normal(0.0, sc.detector.corner_sigma(size), (4, 2))
         if np.any(px < 0.0) or np.any(px[:, 0] > cam.width - 1) or np.any(px[:, 1] > cam.height - 1):
             continue
         out.append(TagObservation(tag.tag_id, px, cam.bearings(px)))
@@ -264,7 +271,7 @@ def generate(seed: int, sc: NavScenario = NavScenario()) -> NavRun:
     else:
         frames = [tag_observations(sc, pos[k], c[k], rng) for k in epochs]
     for k, tags in zip(epochs, frames):
-        samples.append(CameraSample(t[k], t[k] + sc.camera_latency, tags, sc.camera.bearing_sigma))
+        samples.append(CameraSample(t[k], t[k] + sc.camera_latency, tags))
 
     priors = [calibrated(tag, rng) if sc.calibration_error else tag for tag in sc.tags]
     samples.sort(key=lambda s: s.t_arrival)

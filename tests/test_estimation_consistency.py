@@ -9,7 +9,7 @@ conservative 95 % bound for it, which is what is asserted for the time average.
 
 The default run uses 12 runs; ``-m slow`` runs the 50 of the acceptance criterion.  The same
 checks on rendered detections (MuJoCo images, OpenCV's detector) run with ``-m slow`` and fail
-today, as a strict xfail: rendered corners are biased towards the tag centre.  The same
+today, as a strict xfail: rendered corner errors are correlated from frame to frame.  The same
 runs with the paper's per-frame marker augmentation must fail the NEES bound (overconfidence).
 """
 
@@ -84,13 +84,14 @@ def test_consistent_over_50_runs():
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="rendered corners are biased towards the tag centre (0.12-0.17 px on 45-120 px tags, 0.2-0.5 px "
-    "below 45 px; docs/localization.md) and the estimator does not model it yet: NEES 74 against [5.3, 13.6]",
+    reason="rendered corner errors are correlated from frame to frame (they follow the view's pixel-grid phase), "
+    "which the white per-frame noise model does not capture: NEES 12.5 against [6.8, 11.6] over 12 runs (74 "
+    "before the detector model undid the inward pull); docs/localization.md",
 )
 def test_consistent_with_rendered_detections():
     """The same checks with the tags rendered by MuJoCo and detected by OpenCV (its corner errors,
-    misses and per-frame detection order) instead of projected corners with Gaussian noise."""
-    check_all(4, replace(SCENARIO, duration=20.0, camera_source="rendered"))
+    misses and per-frame detection order) instead of corners drawn from the detector model."""
+    check_all(12, replace(SCENARIO, duration=20.0, camera_source="rendered"))
 
 
 def test_per_frame_marker_augmentation_is_overconfident():

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from icedock.contracts import CameraModel, CameraSample, TagObservation, matrix_to_euler
+from icedock.contracts import CameraModel, CameraSample, DetectorModel, TagObservation, matrix_to_euler
 from icedock.estimation.config import LocalizationConfig
-from icedock.estimation.markers import TagMeasurement, levelled_pose_from_tags, s2_log, tangent_basis
+from icedock.estimation.markers import TagMeasurement, calibrated_observation, levelled_pose_from_tags, s2_log, tangent_basis
 from synthetic_nav import NavScenario, generate, run_service, tag_ring
 
 Z3 = chi2.ppf(0.9973, 1) ** 0.5
@@ -32,8 +32,9 @@ def test_bearing_noise_follows_the_pixel_noise():
     rng = np.random.default_rng(1)
     px = np.array([[320.0, 240.0], [20.0, 30.0], [600.0, 450.0], [100.0, 400.0]])
     b = cam.bearings(px)
-    meas = TagMeasurement([TagObservation(0, px, b)], [_prior()], cam, cam.bearing_sigma)
-    noisy = cam.bearings((px[None] + rng.normal(0.0, cam.pixel_sigma, (20000, 4, 2))).reshape(-1, 2)).reshape(20000, 4, 3)
+    sigma_px = 0.5
+    meas = TagMeasurement([TagObservation(0, px, b)], [_prior()], cam, [sigma_px])
+    noisy = cam.bearings((px[None] + rng.normal(0.0, sigma_px, (20000, 4, 2))).reshape(-1, 2)).reshape(20000, 4, 3)
     chart = s2_log(b, meas.basis, noisy)  # (N, 4, 2)
     for i in range(4):
         model = meas.r[2 * i : 2 * i + 2, 2 * i : 2 * i + 2]
@@ -54,7 +55,8 @@ def test_levelled_pose_recovers_heading_and_position_from_true_tags():
     for s in run.of_type(CameraSample):
         k = run.index(s.t_valid)
         roll, pitch, yaw = matrix_to_euler(run.c_b_n[k])
-        position, c_b_n = levelled_pose_from_tags(list(s.tags), [priors[o.tag_id] for o in s.tags], run.scenario.camera, roll, pitch)
+        obs = [calibrated_observation(o, run.scenario.camera, DetectorModel()) for o in s.tags]
+        position, c_b_n = levelled_pose_from_tags([o for o, _ in obs], [priors[o.tag_id] for o in s.tags], run.scenario.camera, roll, pitch, [sig for _, sig in obs])
         assert np.linalg.norm(position - run.position[k]) < 0.3  # a coplanar ring: weak in lateral/yaw
         assert abs(position[2] - run.position[k, 2]) < 0.02  # the vertical is not: the tilt is known
         assert abs(matrix_to_euler(c_b_n)[2] - yaw) < np.deg2rad(3.0)
@@ -83,4 +85,6 @@ def test_converges_from_1m_5deg_within_2s_of_seeing_the_ring(seed):
     sigma_cal = np.hypot(tag.sigma_position, r * tag.sigma_angle)
     assert np.all(np.abs(result.error[i, :3]) <= Z3 * sigma_cal)
     assert np.all(np.abs(result.error[i, 3:6]) <= Z3 * tag.sigma_angle)
-    assert np.all(np.abs(result.error[i, :6]) <= Z3 * np.sqrt(np.diag(result.covariance[i])[:6]))
+    # and the filter knows it: the pose error's NEES within χ²(6)'s 99.9 % quantile
+    e, p = result.error[i, :6], result.covariance[i][:6, :6]
+    assert e @ np.linalg.solve(p, e) <= chi2.ppf(0.999, 6)

@@ -161,8 +161,8 @@ def test_geometric_detections_come_in_a_per_frame_order_like_opencvs():
 def test_geometric_camera_reproduces_the_rendered_detector_in_the_basin():
     """1500 frames in front of the dock, rendered and geometric at the same poses: per tag kind
     and occlusion class (partial decodes through the rods and arms included) the detection
-    rates agree within 3 binomial standard errors + 0.05, and corner RMS within a factor 2.5
-    (the rendered corners' inward bias, up to 0.5 px on small tags, is not modelled yet)."""
+    rates agree within 3 binomial standard errors + 0.05, and corner RMS (scatter and inward bias)
+    within a factor 2."""
     from icedock.sim.camera_calibration import basin_approach_poses, compare_basin
 
     rows = compare_basin(basin_approach_poses(1500, seed=11))
@@ -178,5 +178,5 @@ def test_geometric_camera_reproduces_the_rendered_detector_in_the_basin():
             det = [r for r in sel if r.rendered]
             if len(det) >= 10:
                 rms = np.sqrt(np.mean(np.concatenate([r.corner_error_px.ravel() for r in det]) ** 2))
-                sigma = np.sqrt(np.mean([np.mean(r.corner_sigma_px**2) for r in det]))
-                assert 0.5 <= rms / sigma <= 2.5, (kind, cls, rms, sigma)
+                sigma = np.sqrt(np.mean([np.mean(r.corner_sigma_px**2) + r.bias_px**2 / 2.0 for r in det]))
+                assert 0.5 <= rms / sigma <= 2.0, (kind, cls, rms, sigma)

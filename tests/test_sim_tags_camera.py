@@ -1,8 +1,10 @@
 """Tags, rendered camera and turbidity, each in a small standalone MuJoCo scene (sim.camera_rig).
 
 Tolerances come from the optics, not from the runs:
-* corners: the estimator assumes ``pixel_sigma`` = 0.5 px, so the detector's RMS error must not
-  exceed it, and a bias must be a small fraction of it (0.2 px) — a bias does not average out;
+* corners: the detector's RMS error must stay below 0.5 px, the common bearing assumption for
+  sub-pixel detectors, and its mean shift below 0.2 px; the *inward* pull along each corner's
+  diagonal (which a mean over the four corners cancels, and which does not average out over
+  frames) must be the detector model's b(s) within 0.1 px — the estimator undoes it;
 * principal point: a half-pixel convention error (OpenCV's (W−1)/2 vs MuJoCo's W/2) is 0.5 px;
   the check must resolve a tenth of that;
 * fog: 8-bit images quantise each of the black and white levels to ±½ of 1/255, so a measured
@@ -18,7 +20,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from icedock.contracts import C_B_C, CameraModel
+from icedock.contracts import C_B_C, CameraModel, DetectorModel, outward, quad_size
 from icedock.sim import camera_rig as rig
 from icedock.sim.camera import RenderedCamera, camera_mjcf, check_renderable
 from icedock.sim.frames import fmt_vec, mj_camera_from_opencv, mj_to_ned, ned_to_mj
@@ -116,15 +118,20 @@ def test_corner_reprojection_error(distance):
     """(b) Detected vs projected true corners over angles, rolls and image positions."""
     tag = rig.wall_tag(3, CENTRE_TAG_SIZE)
     model, data, cam = make_camera([tag])
-    errors = []
+    errors, pull = [], []
     for yaw, roll, aim in [(0, 0, (0, 0)), (30, 15, (0.1, -0.05)), (-45, -20, (-0.1, 0.08)), (50, 40, (0.05, 0.1))]:
         aim = tuple(distance * np.array(aim))  # moves the tag across the image
         p_b, c_b_n, seen = view(model, data, cam, tag, distance, yaw, roll, aim)
         assert ids(seen) == [3], (yaw, roll)
-        errors.append(seen[0].pixels - rig.true_pixels(tag, p_b, c_b_n))
+        true = rig.true_pixels(tag, p_b, c_b_n)
+        errors.append(seen[0].pixels - true)
+        pull.append(-np.sum(errors[-1] * outward(true), axis=1).mean() - DetectorModel().corner_bias(quad_size(true)))
     errors = np.concatenate(errors)
-    assert np.sqrt(np.mean(errors**2)) <= CAMERA.pixel_sigma
+    assert np.sqrt(np.mean(errors**2)) <= 0.5
     assert np.abs(errors.mean(axis=0)).max() <= 0.2
+    # the model is a mean over orientations: one view's pull ranges 0.04–0.2 px (least with the
+    # edges on the pixel grid)
+    assert abs(np.mean(pull)) <= 0.1, pull
 
 
 def test_ring_tag_spans_32px_and_is_detected_at_10m():
