@@ -166,3 +166,26 @@ def test_dvl_outlier_bursts_get_no_consensus():
     dirty = run_service(run, cfg, P0, seed=1, epoch=0.2, samples=samples)
     assert sum(dirty.service.health().rejected["dvl"].values()) == n_out
     assert np.max(np.linalg.norm(dirty.error[:, :3] - clean.error[:, :3], axis=1)) < 0.05
+
+
+def test_a_tag_with_a_clipped_corner_is_dropped_not_the_frame():
+    """A rod over one tag's corner pulls it 4 px (a partial decode, docs/sensors.md): that tag is
+    rejected as an outlier, the frame's other tags are fused, nothing is re-anchored."""
+    run = generate(13, NavScenario(duration=8.0))
+    cam = run.scenario.camera
+    samples, clipped = [], 0
+    for s in run.samples:
+        if isinstance(s, CameraSample) and 4.0 <= s.t_valid < 6.0 and len(s.tags) >= 3:
+            o = s.tags[0]
+            px = o.pixels.copy()
+            px[0] += [4.0, -2.0]
+            s = replace(s, tags=(replace(o, pixels=px, bearings=cam.bearings(px)),) + s.tags[1:])
+            clipped += 1
+        samples.append(s)
+    result = run_service(run, LocalizationConfig(aiding="markers"), P0, seed=13, samples=samples)
+    h = result.service.health()
+    assert clipped >= 15
+    assert h.rejected["camera"] == {"tag_outlier": clipped}
+    assert h.reinitializations == 0
+    frames = [e for e in result.events if e.sensor == "camera"]
+    assert len(frames) >= 60 and all(e.accepted and e.reason == "ok" for e in frames)
