@@ -171,48 +171,14 @@ class DetectorModel:
     Measured on rendered frames with OpenCV's detector and sub-pixel refinement (docs/camera.md):
     every corner is pulled *towards the tag's centre* along its diagonal by ``corner_bias``
     (0.33 px near the detection limit, 0.12 px on large tags: the refinement's gradient fit of a
-    blurred L-shaped corner).  The pull varies, per tag (``pull_sigma``, the same for its four
-    corners) and for the whole image at once (``frame_pull_sigma``, shared by every tag of a
-    frame), both correlated in time over ``pull_time``: they follow the view's geometry, which a
-    hovering vehicle changes slowly.  Around that, each corner scatters by
-    ``corner_sigma`` per axis.  Averaged over the four corners the pull cancels; on a tag it
-    shrinks the square, which reads as range.  The simulated cameras draw from this model; the
-    estimator is told it as the detector's calibration, undoes the mean pull and weights the
-    rest (the correlated part inflated by its correlation time, Bar-Shalom's effective-sample
-    rule).
+    blurred L-shaped corner), and scattered around that by ``corner_sigma`` per axis.  Averaged
+    over the four corners the bias cancels; on a tag it shrinks the square, which reads as range.
+    The simulated cameras draw from it; the estimator is told it as the detector's calibration
+    and undoes the bias.
     """
 
     corner_bias: SizeCurve = field(default_factory=lambda: SizeCurve(near=0.12, far=0.33, knee_px=32.0, power=3.0))  # px
-    corner_sigma: SizeCurve = field(default_factory=lambda: SizeCurve(near=0.058, far=0.27, knee_px=26.0, power=5.0))  # px
-    pull_sigma: SizeCurve = field(default_factory=lambda: SizeCurve(near=0.025, far=0.052, knee_px=30.0, power=6.0))  # px
-    frame_pull_sigma: float = field(default=0.045, metadata={"min": 0.0, "unit": "px"})
-    pull_time: float = field(default=1.5, metadata={"min": 0.0, "unit": "s"})
-
-    def rms(self, size_px):
-        """RMS corner error per image axis: the scatter, and the pull (along a diagonal, so ½ per axis)."""
-        pull2 = self.corner_bias(size_px) ** 2 + self.pull_sigma(size_px) ** 2 + self.frame_pull_sigma**2
-        return np.sqrt(self.corner_sigma(size_px) ** 2 + pull2 / 2.0)
-
-    def pull_step(self, previous: float, dt: float, rng: np.random.Generator) -> float:
-        """A unit-variance pull error ``dt`` seconds after ``previous`` (a first-order Gauss–Markov draw)."""
-        rho = float(np.exp(-dt / self.pull_time)) if self.pull_time > 0.0 else 0.0
-        return rho * previous + np.sqrt(1.0 - rho**2) * rng.standard_normal()
-
-    def pull_inflation(self, dt: float) -> float:
-        """(1 + ρ) / (1 − ρ), ρ = exp(−dt/τ): how many frames ``dt`` apart one independent pull sample is worth."""
-        rho = float(np.exp(-dt / self.pull_time)) if self.pull_time > 0.0 and dt > 0.0 else 0.0
-        return (1.0 + rho) / (1.0 - rho) if rho < 1.0 else 1.0
-
-    def corner_errors(self, pixels: np.ndarray, rng: np.random.Generator, frame_pull: float = 0.0, tag_pull: float | None = None) -> np.ndarray:
-        """A draw of the detector's error (4, 2) on a tag whose true corners are ``pixels``.
-
-        ``frame_pull`` and ``tag_pull``: the unit-variance pull errors of the frame and of this tag
-        (from :meth:`pull_step`); a fresh, uncorrelated one for the tag if not given.
-        """
-        s, u = quad_size(pixels), outward(pixels)
-        tag = rng.standard_normal() if tag_pull is None else tag_pull
-        pull = self.corner_bias(s) + self.frame_pull_sigma * frame_pull + self.pull_sigma(s) * tag
-        return -pull * u + self.corner_sigma(s) * rng.standard_normal((4, 2))
+    corner_sigma: SizeCurve = field(default_factory=lambda: SizeCurve(near=0.055, far=0.28, knee_px=22.0, power=4.0))  # px
 
 
 def quad_size(pixels: np.ndarray) -> float:

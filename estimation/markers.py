@@ -6,10 +6,10 @@ pose (p_m^n, C_m^n) taken from the state (the markers are augmented into it, see
 the *measured* bearing b, log_b(ẑ) = atan2(|Eẑ|, b·ẑ) Eẑ/|Eẑ| with E an orthonormal basis of
 b's tangent plane, so the measurement itself is 0 and the innovation is −mean(log_b ẑ).
 
-Noise: corners are detected in pixels with the errors of the detector model (by the tag's size
-in pixels; its inward pull is undone first, :func:`calibrated_observation`); a pixel error maps
-to the bearing's tangent through J = E ∂b/∂(u, v) = b_z E diag(1/f_x, 1/f_y), which shrinks
-towards the image edges (:class:`TagMeasurement`).
+Noise: corners are detected in pixels with 1σ ``σ_px`` (by the tag's size in pixels, from the
+detector model, which also gives the inward bias undone first: :func:`calibrated_observation`);
+a bearing's tangent noise is σ_px² J Jᵀ with J = E ∂b/∂(u, v) = b_z E diag(1/f_x, 1/f_y), which
+shrinks towards the image edges.
 """
 
 from __future__ import annotations
@@ -47,55 +47,38 @@ def corner_bearings(x: NavState, corners_m: np.ndarray, camera_b: np.ndarray) ->
     return p_c / np.linalg.norm(p_c, axis=-1, keepdims=True)
 
 
-def calibrated_observation(o: TagObservation, camera: CameraModel, detector: DetectorModel) -> TagObservation:
-    """A detection with the detector's known inward pull undone (bearings recomputed).
+def calibrated_observation(o: TagObservation, camera: CameraModel, detector: DetectorModel) -> tuple[TagObservation, float]:
+    """A detection with the detector's known inward bias undone, and its corners' 1σ in px.
 
     The detector pulls every corner towards the tag's centre by b(s) (s the tag's size in px,
     :class:`~icedock.contracts.DetectorModel`); left in, it shrinks every tag and reads as range,
     the same way in every frame, which no amount of averaging removes.
     """
-    pixels = o.pixels + float(detector.corner_bias(quad_size(o.pixels))) * outward(o.pixels)
-    return TagObservation(o.tag_id, pixels, camera.bearings(pixels))
+    size = quad_size(o.pixels)
+    pixels = o.pixels + float(detector.corner_bias(size)) * outward(o.pixels)
+    return TagObservation(o.tag_id, pixels, camera.bearings(pixels)), float(detector.corner_sigma(size))
 
 
 class TagMeasurement:
     """One camera frame's corners of k known tags, as a vector measurement of dimension 8k.
 
-    R from the detector model, per tag of size s px: each corner's scatter σ(s) per axis, plus
-    the view-to-view variation of the inward pull, common to the tag's four corners (a rank-one
-    term along their outward directions), plus the image-wide pull common to every tag of the
-    frame; both pull variances inflated by how many frames ``frame_interval`` apart their
-    correlation time spans; all mapped through the pinhole Jacobian.
+    ``sigma_px``: each observation's corner 1σ in pixels (its R follows through the pinhole
+    Jacobian, see the module docstring).
     """
 
-    def __init__(
-        self, observations: list[TagObservation], priors: list[TagPrior], camera: CameraModel, detector: DetectorModel, frame_interval: float = np.inf
-    ):
+    def __init__(self, observations: list[TagObservation], priors: list[TagPrior], camera: CameraModel, sigma_px):
         self.b = np.concatenate([o.bearings for o in observations])
         self.basis = tangent_basis(self.b)
         self.corners_m = np.stack([tag_corners(p.size) for p in priors])
         self.camera_b = np.asarray(camera.position_b, dtype=float)
-        jac = self.basis[:, :, :2] * np.array([1.0 / camera.fx, 1.0 / camera.fy]) * self.b[:, 2:3, None]  # chart per pixel
+        sigma = np.repeat(np.asarray(sigma_px, dtype=float), 4)  # per corner
+        jac = self.basis[:, :, :2] * np.array([1.0 / camera.fx, 1.0 / camera.fy]) * self.b[:, 2:3, None]
+        blocks = sigma[:, None, None] ** 2 * jac @ np.swapaxes(jac, -1, -2)
         n = len(self.b)
         self.r = np.zeros((2 * n, 2 * n))
-        frame = np.zeros(2 * n)  # chart of a unit pull of every corner in the frame
-        inflation = detector.pull_inflation(frame_interval)  # the pulls are correlated in time
-        for k, o in enumerate(observations):
-            size = quad_size(o.pixels)
-            j = jac[4 * k : 4 * k + 4]
-            block = slice(8 * k, 8 * k + 8)
-            frame[block] = np.einsum("cij,cj->ci", j, outward(o.pixels)).ravel()
-            self.r[block, block] = float(detector.pull_sigma(size)) ** 2 * inflation * np.outer(frame[block], frame[block])
-            for c in range(4):
-                i = 8 * k + 2 * c
-                self.r[i : i + 2, i : i + 2] += float(detector.corner_sigma(size)) ** 2 * j[c] @ j[c].T
-        self.r += detector.frame_pull_sigma**2 * inflation * np.outer(frame, frame)
+        for i, block in enumerate(blocks):
+            self.r[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] = block
         self.z = np.zeros(2 * n)
-
-    @property
-    def sigma(self) -> np.ndarray:
-        """Angular 1σ per corner (mean over its two chart axes), rad."""
-        return np.sqrt(np.diag(self.r).reshape(-1, 2).mean(axis=1))
 
     def h(self, x: NavState) -> np.ndarray:
         return s2_log(self.b, self.basis, corner_bearings(x, self.corners_m, self.camera_b)).reshape(len(x.e), -1)
@@ -107,7 +90,7 @@ def levelled_pose_from_tags(
     camera: CameraModel,
     roll: float,
     pitch: float,
-    detector: DetectorModel,
+    sigma_px,
     yaw_hint: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """Vehicle pose (p, C_b^n) from the corners of known tags, with roll and pitch given.
@@ -129,7 +112,7 @@ def levelled_pose_from_tags(
     noise) moves the minimum by degrees.  So with a ``yaw_hint`` (the filter's heading) the
     heading is the admissible one nearest the hint: headings whose residual is within a
     χ²(1) margin (99 %) of the best, in units of a corner's angular 1σ (pixel noise and
-    calibration together, from the ``detector`` model), are all consistent with the image.
+    calibration together; ``sigma_px`` per observation), are all consistent with the image.
     None with fewer than 4 corners in front of the camera.
     """
     points_n = np.concatenate([p.position + tag_corners(p.size) @ p.c_m_n.T for p in priors])
@@ -160,7 +143,7 @@ def levelled_pose_from_tags(
         # a corner's angular 1σ: pixel noise plus the tag's calibration error seen from its range
         ranges = np.linalg.norm(points_n - solve(yaw)[0][0], axis=1)
         calib = np.concatenate([np.full(4, np.hypot(p.sigma_position, p.sigma_angle * p.size / 2.0)) for p in priors]) / ranges
-        pixel = TagMeasurement(observations, priors, camera, detector).sigma
+        pixel = np.repeat(np.asarray(sigma_px, dtype=float), 4) / camera.fx
         margin = chi2_threshold(0.99, 1) * float(np.mean(pixel**2 + calib**2))
         admissible = np.append(grid[cost <= best.fun + margin], yaw)
         if float(solve(yaw_hint)[2][0]) <= best.fun + margin:

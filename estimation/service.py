@@ -142,8 +142,6 @@ class LocalizationService:
         self._prediction: tuple | None = None  # estimate()'s (filter state, queued IMU, prediction)
         self._alignment_imu: deque[ImuSample] = deque()
         self._last_tags: CameraSample | None = None  # newest camera frame with known tags
-        self._last_tag_frame_t = -np.inf  # time of validity of the last frame fused with tags
-        self._camera_interval = np.inf  # since the one before (the detector's correlated pull)
         self._tags_in_view: tuple[int, ...] = ()
         self._tags_t = -np.inf
         self._last_dvl_t = -np.inf
@@ -211,7 +209,7 @@ class LocalizationService:
             if self._last_tags is None:
                 raise RuntimeError("alignment without a heading needs a camera frame with known tags")
             usable = self._usable_tags(self._last_tags, count=False)
-            pose = levelled_pose_from_tags([u[0] for u in usable], [u[1] for u in usable], self.camera, roll, pitch, self.cfg.markers.detector)
+            pose = levelled_pose_from_tags([u[0] for u in usable], [u[1] for u in usable], self.camera, roll, pitch, [u[2] for u in usable])
             if pose is None:
                 raise RuntimeError("the tags in view do not give a pose")
             heading = float(matrix_to_euler(pose[1])[2])
@@ -426,8 +424,8 @@ class LocalizationService:
         self._last_usbl_t = max(self._last_usbl_t, s.t_valid)
         self._record("usbl", s.t_valid, nis, 2, True, reason)
 
-    def _usable_tags(self, s: CameraSample, count: bool = True) -> list[tuple[TagObservation, TagPrior]]:
-        """The frame's known, unambiguous, finite detections with their priors, the detector's pull undone.
+    def _usable_tags(self, s: CameraSample, count: bool = True) -> list[tuple[TagObservation, TagPrior, float]]:
+        """The frame's known, unambiguous, finite detections, the detector's bias undone, with their σ (px).
 
         Rejections are counted unless ``count`` is false (alignment re-reads a frame already seen).
         """
@@ -444,7 +442,8 @@ class LocalizationService:
             if o.tag_id in twice:
                 reject("camera", "ambiguous_id")
             elif np.shape(o.pixels) == (4, 2) and _finite(o.pixels) and quad_size(o.pixels) > 0.0:
-                usable.append((calibrated_observation(o, self.camera, self.cfg.markers.detector), p))
+                calibrated, sigma = calibrated_observation(o, self.camera, self.cfg.markers.detector)
+                usable.append((calibrated, p, sigma))
             else:
                 reject("camera", "invalid")
         return usable
@@ -453,7 +452,6 @@ class LocalizationService:
         usable = self._usable_tags(s)
         if not usable:
             return
-        self._camera_interval, self._last_tag_frame_t = s.t_valid - self._last_tag_frame_t, s.t_valid
         f, cfg = self.filter, self.cfg.markers
         persistent = cfg.mode != "per_frame"
         # State order, then id: the posterior is the same whatever order the detector lists
@@ -461,14 +459,15 @@ class LocalizationService:
         rank = {tag_id: i for i, tag_id in enumerate(f.marker_ids)} if persistent else {}
         usable.sort(key=lambda u: (rank.get(u[0].tag_id, len(rank)), u[0].tag_id))
         self._tags_in_view, self._tags_t = tuple(u[0].tag_id for u in usable), s.t_valid
-        slots = [f.marker_ids.index(p.tag_id) if persistent and p.tag_id in f.marker_ids else f.augment(p) for _, p in usable]
-        frame = [(o, p, slot) for (o, p), slot in zip(usable, slots)]
+        slots = [f.marker_ids.index(p.tag_id) if persistent and p.tag_id in f.marker_ids else f.augment(p) for _, p, _ in usable]
+        frame = [(o, p, sigma, slot) for (o, p, sigma), slot in zip(usable, slots)]
         prior, final, a, dof = self._frame_innovation(frame)
         if prior.nis > chi2_threshold(cfg.gate_probability, dof) and len(frame) > 1:
             frame, prior, final, a, dof = self._drop_outlying_tags(frame, prior, final, a, dof)
         nis, reason = prior.nis, "ok"
         if nis > chi2_threshold(cfg.reinit_probability, dof) and len(frame) >= cfg.reinit_min_tags:
-            if self._reanchor([u[0] for u in frame], [u[1] for u in frame], nis, dof):
+            obs, priors, sigmas = [u[0] for u in frame], [u[1] for u in frame], [u[2] for u in frame]
+            if self._reanchor(obs, priors, sigmas, nis, dof):
                 prior, final, a, dof = self._frame_innovation(frame)
                 nis, reason = prior.nis, "reinit"
         accepted = nis <= chi2_threshold(cfg.gate_probability, dof)
@@ -479,10 +478,10 @@ class LocalizationService:
         self._record("camera", s.t_valid, nis, dof, accepted, reason if accepted else "chi2")
 
     def _frame_innovation(self, frame, iterations: int | None = None):
-        """(prior, final innovation, active set, dof) of tags [(obs, prior, slot)] fused as one update."""
-        meas = TagMeasurement([u[0] for u in frame], [u[1] for u in frame], self.camera, self.cfg.markers.detector, self._camera_interval)
+        """(prior, final innovation, active set, dof) of tags [(obs, prior, σ px, slot)] fused as one update."""
+        meas = TagMeasurement([u[0] for u in frame], [u[1] for u in frame], self.camera, [u[2] for u in frame])
         its = self.cfg.markers.iterations if iterations is None else iterations
-        prior, final, a = self.filter.iterated_innovation(meas.h, meas.z, meas.r, [u[2] for u in frame], its)
+        prior, final, a = self.filter.iterated_innovation(meas.h, meas.z, meas.r, [u[3] for u in frame], its)
         return prior, final, a, len(meas.z)
 
     def _drop_outlying_tags(self, frame, prior, final, a, dof):
@@ -501,7 +500,7 @@ class LocalizationService:
             self._reject("camera", "tag_outlier")
         return (keep, *self._frame_innovation(keep))
 
-    def _reanchor(self, obs, priors, nis: float, dof: int) -> bool:
+    def _reanchor(self, obs, priors, sigmas, nis: float, dof: int) -> bool:
         """Re-initialise position and heading from the tags when the filter is too far off to linearise.
 
         Only what the tags pin down is reset: position and heading
@@ -520,7 +519,7 @@ class LocalizationService:
         f, cfg = self.filter, self.cfg.markers
         c_old = f.x.c[0]
         roll, pitch, yaw = matrix_to_euler(c_old)
-        pose = levelled_pose_from_tags(obs, priors, self.camera, roll, pitch, self.cfg.markers.detector, yaw_hint=yaw)
+        pose = levelled_pose_from_tags(obs, priors, self.camera, roll, pitch, sigmas, yaw_hint=yaw)
         if pose is None:
             return False
         position, c_tags = pose

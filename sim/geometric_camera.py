@@ -21,7 +21,7 @@ A tag is seen in a frame when
 
 Detected corners follow the detector model (:class:`icedock.contracts.DetectorModel`): pulled
 towards the tag's centre by b(s) along their diagonals (0.33 px at the detection limit, 0.12 px
-on large tags, varying by view), and scattered by σ(s) per axis (0.27 px → 0.058 px).  The constants are fitted to rendered frames on the same trajectories
+on large tags) and scattered by σ(s) per axis (0.28 px → 0.055 px).  The constants are fitted to rendered frames on the same trajectories
 (``sim/camera_calibration.py``, ``tests/test_sim_sensors_camera.py``; docs/sensors.md has the
 table).  Detections are listed in a random order per frame, as OpenCV lists them in contour
 order: consumers must not depend on it.
@@ -35,7 +35,7 @@ from typing import Sequence
 import mujoco
 import numpy as np
 
-from icedock.contracts import C_B_C, CameraModel, CameraSample, DetectorModel, TagObservation, TagPrior, quad_size, tag_corners
+from icedock.contracts import C_B_C, CameraModel, CameraSample, DetectorModel, TagObservation, TagPrior, outward, quad_size, tag_corners
 from icedock.sim import frames
 from icedock.sim.turbidity import contrast, fog_for_visibility
 
@@ -86,11 +86,12 @@ class TagView:
 
     tag_id: int
     pixels: np.ndarray  # (4, 2) true corner pixels
+    bias_px: float  # how far the detector pulls each corner towards the centre
     probability: float  # of detection, partial decodes included
-    sigma_px: float  # RMS error of an unblocked corner per axis (scatter and pull, DetectorModel.rms)
+    sigma_px: float  # noise of an unblocked corner, px per axis
     occlusion: str  # occlusion_class(): clear, corner clipped, corner and edge, hidden
     corner_blocked: np.ndarray  # (4,) bool, in tag_corners() order: a geom cuts the ray to that corner
-    corner_sigma_px: np.ndarray  # (4,) RMS error of each corner per axis (a clipped corner's is larger)
+    corner_sigma_px: np.ndarray  # (4,) noise of each corner, px per axis (a clipped corner's is larger)
 
 
 class GeometricCamera:
@@ -123,8 +124,6 @@ class GeometricCamera:
         self._normals = np.array([t.c_m_n[:, 2] for t in self._tags]).reshape(-1, 3)  # tag z: out towards a viewer
         self._cos_max = np.cos(np.deg2rad(params.max_incidence_deg))
         self._dist, self._geom = np.zeros(0), np.zeros(0, np.int32)
-        # the detector's pull errors (unit variance, correlated in time): the image's and each tag's
-        self._frame_pull, self._tag_pull, self._frame_t = 0.0, dict.fromkeys((t.tag_id for t in self._tags), 0.0), -np.inf
         self.set_visibility(visibility)
 
     def set_visibility(self, visibility: float | None) -> None:
@@ -162,7 +161,8 @@ class GeometricCamera:
             corners = hit[self._corner_rays]
             occlusion = occlusion_class(int(corners.sum()), int(hit.sum() - corners.sum()))
             clip, clip_sigma = self._clipping(occlusion)
-            out.append(TagView(self._tags[i].tag_id, q, prob * clip, sigma, occlusion, corners, np.where(corners, clip_sigma, sigma)))
+            bias = float(self.params.detector.corner_bias(quad_size(q)))
+            out.append(TagView(self._tags[i].tag_id, q, bias, prob * clip, sigma, occlusion, corners, np.where(corners, clip_sigma, sigma)))
         return out
 
     def _clipping(self, occlusion: str) -> tuple[float, float]:
@@ -185,7 +185,7 @@ class GeometricCamera:
         if self._fog is not None:
             depth = centre_c_n @ c_n_c[2]  # eye-space depth, what OpenGL fog uses
             p *= _logistic((contrast(self._fog, depth) - prm.contrast50) / prm.contrast_width)
-        return float(p), float(prm.detector.rms(size))
+        return float(p), float(prm.detector.corner_sigma(size))
 
     def _occluded(self, data: mujoco.MjData, camera_n: np.ndarray, rays_n: np.ndarray) -> np.ndarray:
         """Does a geom cut each segment camera → point on a tag?  (the tag's own plate lies at its end)"""
@@ -200,16 +200,11 @@ class GeometricCamera:
 
     def detect(self, data: mujoco.MjData, p_b_n: np.ndarray, c_b_n: np.ndarray) -> tuple[TagObservation, ...]:
         """This frame's detections, listed in a random order as OpenCV lists them (by contour)."""
-        t, detector = float(data.time), self.params.detector
-        self._frame_pull = detector.pull_step(self._frame_pull, t - self._frame_t, self.rng)
-        self._tag_pull = {i: detector.pull_step(v, t - self._frame_t, self.rng) for i, v in self._tag_pull.items()}
-        self._frame_t = t
         obs = []
         for v in self.views(data, p_b_n, c_b_n):
             # draw both numbers for every candidate so the noise of one tag does not depend on another's luck
             hit = self.rng.random() < v.probability
-            error = detector.corner_errors(v.pixels, self.rng, self._frame_pull, self._tag_pull[v.tag_id])
-            noisy = v.pixels + np.where(v.corner_blocked[:, None], v.corner_sigma_px[:, None] * self.rng.standard_normal((4, 2)), error)
+            noisy = v.pixels - v.bias_px * outward(v.pixels) + v.corner_sigma_px[:, None] * self.rng.standard_normal((4, 2))
             if hit:
                 obs.append(TagObservation(tag_id=v.tag_id, pixels=noisy, bearings=self.camera.bearings(noisy)))
         return tuple(obs[i] for i in self.rng.permutation(len(obs)))

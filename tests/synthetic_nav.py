@@ -46,6 +46,8 @@ from icedock.contracts import (
     TagPrior,
     UsblSample,
     euler_to_matrix,
+    outward,
+    quad_size,
     tag_corners,
 )
 from icedock.estimation import so3
@@ -176,8 +178,7 @@ def calibrated(tag: TagPrior, rng: np.random.Generator) -> TagPrior:
     return replace(tag, position=tag.position + dp, c_m_n=so3.exp(dth) @ tag.c_m_n)
 
 
-def tag_observations(sc: NavScenario, p: np.ndarray, c_b_n: np.ndarray, rng: np.random.Generator, pulls: dict | None = None) -> tuple[TagObservation, ...]:
-    """The tags a frame sees; ``pulls``: the detector's unit pull errors, ``"frame"`` and per tag id."""
+def tag_observations(sc: NavScenario, p: np.ndarray, c_b_n: np.ndarray, rng: np.random.Generator) -> tuple[TagObservation, ...]:
     cam = sc.camera
     cam_n = p + c_b_n @ np.asarray(cam.position_b)
     out = []
@@ -190,7 +191,8 @@ def tag_observations(sc: NavScenario, p: np.ndarray, c_b_n: np.ndarray, rng: np.
         if np.any(p_c[:, 2] < 0.1):
             continue
         true = cam.project(p_c)
-        px = true + (sc.detector.corner_errors(true, rng, pulls["frame"], pulls[tag.tag_id]) if pulls else sc.detector.corner_errors(true, rng))
+        size = quad_size(true)
+        px = true - sc.detector.corner_bias(size) * outward(true) + rng.normal(0.0, sc.detector.corner_sigma(size), (4, 2))
         if np.any(px < 0.0) or np.any(px[:, 0] > cam.width - 1) or np.any(px[:, 1] > cam.height - 1):
             continue
         out.append(TagObservation(tag.tag_id, px, cam.bearings(px)))
@@ -267,10 +269,7 @@ def generate(seed: int, sc: NavScenario = NavScenario()) -> NavRun:
     if sc.camera_source == "rendered":
         frames = rendered_tag_observations(sc, [(pos[k], c[k]) for k in epochs])
     else:
-        frames, pulls = [], dict.fromkeys(["frame"] + [t.tag_id for t in sc.tags], 0.0)  # correlated in time
-        for i, k in enumerate(epochs):
-            pulls = {key: sc.detector.pull_step(v, sc.camera_every * dt if i else np.inf, rng) for key, v in pulls.items()}
-            frames.append(tag_observations(sc, pos[k], c[k], rng, pulls))
+        frames = [tag_observations(sc, pos[k], c[k], rng) for k in epochs]
     for k, tags in zip(epochs, frames):
         samples.append(CameraSample(t[k], t[k] + sc.camera_latency, tags))
 

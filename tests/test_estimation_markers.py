@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from icedock.contracts import CameraModel, CameraSample, DetectorModel, TagObservation, matrix_to_euler, outward, quad_size
+from icedock.contracts import CameraModel, CameraSample, DetectorModel, TagObservation, matrix_to_euler
 from icedock.estimation.config import LocalizationConfig
 from icedock.estimation.markers import TagMeasurement, calibrated_observation, levelled_pose_from_tags, s2_log, tangent_basis
 from synthetic_nav import NavScenario, generate, run_service, tag_ring
@@ -27,20 +27,20 @@ def test_s2_log_is_the_geodesic():
 
 
 def test_bearing_noise_follows_the_pixel_noise():
-    """R from the detector model and the pinhole Jacobian matches the scatter of bearings of pixels
-    drawn from the same model (the pull's mean undone, its variation common to the corners)."""
+    """R from σ_px and the pinhole Jacobian matches the scatter of bearings of noisy pixels."""
     cam = CameraModel()
     rng = np.random.default_rng(1)
     px = np.array([[320.0, 240.0], [20.0, 30.0], [600.0, 450.0], [100.0, 400.0]])
     b = cam.bearings(px)
-    detector = DetectorModel()
-    meas = TagMeasurement([TagObservation(0, px, b)], [_prior()], cam, detector)
-    noisy = cam.bearings((px[None] + np.array([detector.corner_errors(px, rng, rng.standard_normal()) + detector.corner_bias(quad_size(px)) * outward(px) for _ in range(20000)])).reshape(-1, 2)).reshape(20000, 4, 3)
-    chart = s2_log(b, meas.basis, noisy).reshape(len(noisy), 8)  # the pull is common to the corners
-    model = meas.r
-    # An entry of a sample covariance of N draws has a standard error ≤ max σ² √(2/N).
-    tol = 4.0 * model.max() * np.sqrt(2.0 / len(chart))
-    assert np.allclose(np.cov(chart.T), model, rtol=0.0, atol=tol)
+    sigma_px = 0.5
+    meas = TagMeasurement([TagObservation(0, px, b)], [_prior()], cam, [sigma_px])
+    noisy = cam.bearings((px[None] + rng.normal(0.0, sigma_px, (20000, 4, 2))).reshape(-1, 2)).reshape(20000, 4, 3)
+    chart = s2_log(b, meas.basis, noisy)  # (N, 4, 2)
+    for i in range(4):
+        model = meas.r[2 * i : 2 * i + 2, 2 * i : 2 * i + 2]
+        # An entry of a sample covariance of N draws has a standard error ≤ max σ² √(2/N).
+        tol = 4.0 * model.max() * np.sqrt(2.0 / len(chart))
+        assert np.allclose(np.cov(chart[:, i].T), model, rtol=0.0, atol=tol)
     assert meas.r[2, 2] < 0.9 * meas.r[0, 0]  # off-centre corners are more precise in angle
 
 
@@ -56,7 +56,7 @@ def test_levelled_pose_recovers_heading_and_position_from_true_tags():
         k = run.index(s.t_valid)
         roll, pitch, yaw = matrix_to_euler(run.c_b_n[k])
         obs = [calibrated_observation(o, run.scenario.camera, DetectorModel()) for o in s.tags]
-        position, c_b_n = levelled_pose_from_tags(obs, [priors[o.tag_id] for o in s.tags], run.scenario.camera, roll, pitch, DetectorModel())
+        position, c_b_n = levelled_pose_from_tags([o for o, _ in obs], [priors[o.tag_id] for o in s.tags], run.scenario.camera, roll, pitch, [sig for _, sig in obs])
         assert np.linalg.norm(position - run.position[k]) < 0.3  # a coplanar ring: weak in lateral/yaw
         assert abs(position[2] - run.position[k, 2]) < 0.02  # the vertical is not: the tilt is known
         assert abs(matrix_to_euler(c_b_n)[2] - yaw) < np.deg2rad(3.0)
