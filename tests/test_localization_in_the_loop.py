@@ -40,6 +40,8 @@ def fly(mission: Path, seed: int, camera: str, faults: Path | None = None, max_s
 
 def check_converged_flight(summary, series, cfg, position_m: float = 0.3, heading_deg: float = 2.0):
     late = series[series[:, 0] > 10.0]
+    print(f"after 10 s: position max {late[:, 1].max():.3f} m mean {late[:, 1].mean():.4f} m, heading max {late[:, 2].max():.2f}°; "
+          f"re-anchorings {summary['localization']['reinitializations']}, camera rejected {summary['sensors'].get('camera', {}).get('rejected_by_estimator')}")
     assert late[:, 1].max() <= position_m, f"position error {late[:, 1].max():.3f} m after 10 s"
     assert late[:, 2].max() <= heading_deg, f"heading error {late[:, 2].max():.2f}° after 10 s"
     loc = summary["localization"]
@@ -77,6 +79,8 @@ def test_fig7_rendered(seed):
 @pytest.mark.parametrize("seed", range(21, 26))
 def test_fig7_under_pressure_drift_and_current(seed):
     summary, series, _ = fly(FIG7, seed, "geometric", DRIFT)
+    print(f"{summary['outcome']} at {summary['sim_time_s']:.0f} s, position max {series[:, 1].max():.3f} m, "
+          f"after 10 s {series[series[:, 0] > 10.0][:, 1].max():.3f} m, re-anchorings {summary['localization']['reinitializations']}")
     assert summary["outcome"] == "success"
     assert series[:, 1].max() <= 0.5, f"position error {series[:, 1].max():.3f} m"
     assert summary["localization"]["covariance_repairs"] == 0
