@@ -84,9 +84,9 @@ def test_consistent_over_50_runs():
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="rendered detections leave the filter overconfident along the range to the tags: NEES 12.5 against "
-    "[6.8, 11.6] over 12 runs (74 before the detector model undid the inward pull); not the corner noise, cause "
-    "not yet found (docs/localization.md, Robustness 3)",
+    reason="NEES 12.5 against [6.8, 11.6] over 12 runs (74 before the detector model undid the inward pull); "
+    "most of the excess comes with the calibration draws, and drawn corners given the same draws are nearly as "
+    "overconfident: the markers' calibration handling, not the camera (docs/localization.md, Robustness 3)",
 )
 def test_consistent_with_rendered_detections():
     """The same checks with the tags rendered by MuJoCo and detected by OpenCV (its corner errors,
