@@ -1,6 +1,6 @@
 """Benchmark: our manifold UKF's IMU predict and DVL update against filterpy's, same run.
 
-Both filters carry the same 16-dimensional INS state and run the same strapdown model and DVL
+Both filters carry the same 17-dimensional INS state and run the same strapdown model and DVL
 model.  filterpy's UnscentedKalmanFilter needs a flat vector, so its state stores the attitude
 as a rotation vector and calls our mechanisation once per sigma point (that is how filterpy is
 used: its fx/hx take one state); ours calls it once for the whole batch of sigma points.
@@ -66,7 +66,7 @@ def main() -> None:
     args = parser.parse_args()
     cfg = LocalizationConfig()
     x0 = NavState.single(euler_to_matrix(0.05, -0.03, 2.0), [1.0, 2.0, 3.0], [0.3, 0.0, 0.0])
-    p0 = np.diag([0.1] * 3 + [1e-3] * 3 + [1e-3] * 3 + [1e-7] * 3 + [1e-4] * 3 + [100.0])
+    p0 = np.diag([0.1] * 3 + [1e-3] * 3 + [1e-3] * 3 + [1e-7] * 3 + [1e-4] * 3 + [100.0, 4.0])  # ..., offset Pa², its rate (Pa/s)²
 
     ours = NavFilter(ManifoldUKF(cfg.ukf.alpha, cfg.ukf.beta, cfg.ukf.kappa), ProcessNoise(cfg.imu, cfg.pressure), 0.0, x0, p0)
     ref = filterpy_ukf(cfg, x0, p0)

@@ -10,7 +10,7 @@ the covariance follows by linear regression on it:
 * update: the states outside the active set a enter h only through their correlation with it,
   so P_xz = P_{·a} P_aa⁻¹ P_az (exact: they do not appear in h).
 
-This keeps an IMU predict at 33 sigma points however many markers are in the state.
+This keeps an IMU predict at 35 sigma points however many markers are in the state.
 """
 
 from __future__ import annotations
