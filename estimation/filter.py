@@ -1,6 +1,6 @@
 """The navigation filter: the INS state with its marker poses, and updates on a sub-state.
 
-The full state is the vehicle (16 tangent dimensions) plus every marker that has joined it.
+The full state is the vehicle (17 tangent dimensions) plus every marker that has joined it.
 Neither the dynamics nor most measurements touch most markers, so sigma points are drawn only
 for the *active* sub-state — the vehicle, plus the markers a measurement sees — and the rest of
 the covariance follows by linear regression on it:
