@@ -95,7 +95,6 @@ class MarkerConfig:
     reinit_min_tags: int = field(default=2, metadata={"min": 1})
     reinit_probability: float = field(default=1.0 - 1e-9, metadata={"min": 0.5, "max": 1.0})
     reinit_sigma_position: float = field(default=0.5, metadata={"min": 0.0, "unit": "m"})
-    reinit_sigma_level: float = field(default=np.deg2rad(3.0), metadata={"min": 0.0, "unit": "rad"})
     reinit_sigma_yaw: float = field(default=np.deg2rad(10.0), metadata={"min": 0.0, "unit": "rad"})
     view_timeout: float = field(default=0.5, metadata={"min": 0.0, "unit": "s"})  # health's tags_in_view
     # The tag detector's calibration: corner bias and scatter by tag size (docs/camera.md).

@@ -35,6 +35,7 @@ from icedock.estimation.config import ImuConfig, PressureConfig
 NAV_DIM = 17
 MARKER_DIM = 6
 POS, ATT, VEL, BG, BA, BP, BPR = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 15), 15, 16
+YAW = ATT.stop - 1  # δθ_z: the heading error (a left, navigation-frame attitude error)
 # Tangent indices of the vector part e = [p, v, bg, ba, bp, ṗa] (everything but the attitude).
 _EUCLIDEAN = np.r_[0:3, 6:NAV_DIM]
 # Where p, v, bg, ba, bp, ṗa sit inside e.

@@ -43,7 +43,7 @@ from icedock.contracts import (
 from icedock.estimation.config import LocalizationConfig
 from icedock.estimation.filter import NavFilter
 from icedock.estimation.consensus import PositionConsensus, VelocityConsensus
-from icedock.estimation.ins import BA, BG, BP, BPR, E_BG, E_BP, E_POS, E_VEL, NAV_DIM, VEL, NavState, ProcessNoise, dead_reckon, level_from_specific_force
+from icedock.estimation.ins import BA, BG, BP, BPR, E_BG, E_BP, E_POS, E_VEL, NAV_DIM, POS, VEL, YAW, NavState, ProcessNoise, dead_reckon, level_from_specific_force
 from icedock.estimation.markers import TagMeasurement, calibrated_observation, levelled_pose_from_tags
 from icedock.estimation.ukf import ManifoldUKF
 from icedock.estimation.updates import chi2_threshold, dvl_model, implausible_speed_increase, is_deceleration, pressure_model, usbl_model
@@ -109,7 +109,6 @@ class _Counters:
     accepted: dict = field(default_factory=lambda: defaultdict(int))
     rejected: dict = field(default_factory=lambda: defaultdict(lambda: defaultdict(int)))
     nis: dict = field(default_factory=lambda: defaultdict(NisStats))
-    reinitializations: int = 0
 
 
 def _finite(*arrays) -> bool:
@@ -280,7 +279,7 @@ class LocalizationService:
             nis={k: NisStats(v.count, v.nis_sum, v.dof_sum, v.last) for k, v in c.nis.items()},
             accepted=dict(c.accepted),
             rejected={k: dict(v) for k, v in c.rejected.items()},
-            reinitializations=c.reinitializations,
+            reinitializations=len(self.reanchorings),
             covariance_repairs=self.ukf.repairs,
         )
 
@@ -530,21 +529,20 @@ class LocalizationService:
         position_shift = float(np.linalg.norm(position - e[0, E_POS]))
         e[0, E_POS] = position
         e[0, E_VEL] = turn @ e[0, E_VEL]
-        jac = np.eye(f.p.shape[0])
-        jac[VEL, VEL] = turn
-        f.p = jac @ f.p @ jac.T
+        f.p[VEL, :] = turn @ f.p[VEL, :]  # P ← J P Jᵀ, J the identity but for the velocity block
+        f.p[:, VEL] = f.p[:, VEL] @ turn.T
         sig_p = cfg.reinit_sigma_position
         # with the tilt known the tags fix depth about as well as they are calibrated
         sig_depth = max(p.sigma_position for p in priors)
         release = depth_shift**2 > chi2_threshold(cfg.gate_probability, 1) * (f.p[2, 2] + sig_depth**2)
-        idx, sigmas = [0, 1, 2, 5], [sig_p] * 3 + [cfg.reinit_sigma_yaw]
+        idx, reset_sigmas = [*range(POS.start, POS.stop), YAW], [sig_p] * 3 + [cfg.reinit_sigma_yaw]
         if release:
             pc = self.cfg.pressure
             e[0, E_BP] -= pc.water_density * GRAVITY * depth_shift
-            idx, sigmas = idx + [BP, BPR], sigmas + [max(pc.offset_sigma, pc.water_density * GRAVITY * sig_p), pc.offset_rate_sigma]
+            idx += [BP, BPR]
+            reset_sigmas += [max(pc.offset_sigma, pc.water_density * GRAVITY * sig_p), pc.offset_rate_sigma]
         f.x = f.x.replace(c=(turn @ c_old)[None], e=e)
-        f.reset_block(np.array(idx), np.array(sigmas))
-        self._count.reinitializations += 1
+        f.reset_block(np.array(idx), np.array(reset_sigmas))
         event = Reanchoring(f.t, nis, dof, len(obs), position_shift, float(np.rad2deg(d_yaw)), float(depth_shift), bool(release))
         self.reanchorings.append(event)
         return True

@@ -81,7 +81,7 @@ def compare(poses, visibility: float | None = None, params: GeometricCameraParam
                 r["err"].append(seen[tag.tag_id].pixels - rig.true_pixels(tag, p_b, c_b_n, camera))
             v = views.get(tag.tag_id)
             r["p"].append(v.probability if v else 0.0)
-            r["s2"].append(v.sigma_px**2 + v.bias_px**2 / 2.0 if v else 0.0)  # per axis: the bias runs along a diagonal
+            r["s2"].append(np.mean(v.corner_rms_px**2) if v else 0.0)
     rendered.close()
     out = []
     for (tag_id, b), r in sorted(rows.items()):
@@ -146,8 +146,7 @@ class TagFrame:
     rendered: bool
     corner_error_px: np.ndarray | None  # (4, 2) rendered − true projection
     probability: float  # geometric model
-    corner_sigma_px: np.ndarray  # (4,) geometric model
-    bias_px: float  # geometric model
+    corner_rms_px: np.ndarray  # (4,) geometric model, per axis
 
 
 def compare_basin(poses, scenario: str = "basin", camera: CameraModel = CameraModel()) -> list[TagFrame]:
@@ -191,8 +190,7 @@ def compare_basin(poses, scenario: str = "basin", camera: CameraModel = CameraMo
                     rendered=o is not None,
                     corner_error_px=None if o is None else o.pixels - rig.true_pixels(tag, p_b, c_b_n, camera),
                     probability=v.probability,
-                    corner_sigma_px=v.corner_sigma_px,
-                    bias_px=v.bias_px,
+                    corner_rms_px=v.corner_rms_px,
                 )
             )
     rendered.close()
@@ -210,7 +208,7 @@ def basin_table(rows: list[TagFrame]) -> str:
             det = [r for r in sel if r.rendered]
             err = np.concatenate([r.corner_error_px.ravel() for r in det]) if det else np.zeros(0)
             p = np.array([r.probability for r in sel])
-            s2 = np.array([np.mean(r.corner_sigma_px**2) + r.bias_px**2 / 2.0 for r in sel])
+            s2 = np.array([np.mean(r.corner_rms_px**2) for r in sel])
             rms_geom = float(np.sqrt((p * s2).sum() / p.sum())) if p.sum() > 0 else np.nan
             lines.append(
                 f"{kind:>6} {cls:>16} {len(sel):>6} {len(det) / len(sel):>7.3f} {p.mean():>7.3f} "

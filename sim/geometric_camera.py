@@ -88,10 +88,14 @@ class TagView:
     pixels: np.ndarray  # (4, 2) true corner pixels
     bias_px: float  # how far the detector pulls each corner towards the centre
     probability: float  # of detection, partial decodes included
-    sigma_px: float  # noise of an unblocked corner, px per axis
     occlusion: str  # occlusion_class(): clear, corner clipped, corner and edge, hidden
     corner_blocked: np.ndarray  # (4,) bool, in tag_corners() order: a geom cuts the ray to that corner
     corner_sigma_px: np.ndarray  # (4,) noise of each corner, px per axis (a clipped corner's is larger)
+
+    @property
+    def corner_rms_px(self) -> np.ndarray:
+        """(4,) each corner's RMS error per axis: its scatter, and the pull along its diagonal (½ per axis)."""
+        return np.sqrt(self.corner_sigma_px**2 + self.bias_px**2 / 2.0)
 
 
 class GeometricCamera:
@@ -162,7 +166,7 @@ class GeometricCamera:
             occlusion = occlusion_class(int(corners.sum()), int(hit.sum() - corners.sum()))
             clip, clip_sigma = self._clipping(occlusion)
             bias = float(self.params.detector.corner_bias(quad_size(q)))
-            out.append(TagView(self._tags[i].tag_id, q, bias, prob * clip, sigma, occlusion, corners, np.where(corners, clip_sigma, sigma)))
+            out.append(TagView(self._tags[i].tag_id, q, bias, prob * clip, occlusion, corners, np.where(corners, clip_sigma, sigma)))
         return out
 
     def _clipping(self, occlusion: str) -> tuple[float, float]:

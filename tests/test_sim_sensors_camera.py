@@ -178,5 +178,5 @@ def test_geometric_camera_reproduces_the_rendered_detector_in_the_basin():
             det = [r for r in sel if r.rendered]
             if cls != "hidden" and len(det) >= 10:  # the model decodes none there; the rare rendered ones are garbage
                 rms = np.sqrt(np.mean(np.concatenate([r.corner_error_px.ravel() for r in det]) ** 2))
-                sigma = np.sqrt(np.mean([np.mean(r.corner_sigma_px**2) + r.bias_px**2 / 2.0 for r in det]))
+                sigma = np.sqrt(np.mean([np.mean(r.corner_rms_px**2) for r in det]))
                 assert 0.5 <= rms / sigma <= 2.0, (kind, cls, rms, sigma)
