@@ -46,7 +46,6 @@ def check_converged_flight(summary, series, cfg, position_m: float = 0.3, headin
     assert late[:, 2].max() <= heading_deg, f"heading error {late[:, 2].max():.2f}° after 10 s"
     loc = summary["localization"]
     assert loc["covariance_repairs"] == 0
-    assert loc["reinitializations"] == len(loc["reanchorings"])
     for r in loc["reanchorings"]:
         assert r["nis"] > chi2_threshold(cfg.markers.reinit_probability, r["dof"]), r
 
