@@ -3,4 +3,4 @@
 Importing the package registers BehaviorTree.CPP's built-in nodes in ``registry.REGISTRY``.
 """
 
-from icedock.behaviors import controls, decorators, guidance, leaves  # noqa: F401  (registration)
+from icedock.behaviors import controls, decorators, docking, guidance, leaves, scores  # noqa: F401  (registration)

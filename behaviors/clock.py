@@ -24,6 +24,10 @@ class ManualClock:
     def now(self) -> float:
         return self._ns / 1e9
 
+    def set(self, t: float) -> None:
+        """Move to time ``t`` (the runtime's: simulation time at each tick); never backwards."""
+        self._ns = max(self._ns, round(t * 1e9))
+
     def advance(self, dt: float) -> None:
         if dt < 0:
             raise ValueError("a clock does not go backwards")

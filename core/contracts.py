@@ -237,6 +237,14 @@ class CameraSample(Sample):
     tags: tuple[TagObservation, ...]  # in the detector's order (OpenCV: by contour), not by id
 
 
+@dataclass(frozen=True)
+class DockContactSample(Sample):
+    """The dock's end-stop switch, reported to the vehicle over the dock's modem or cable (beyond
+    the paper, which confirms docking by distance and stillness only)."""
+
+    closed: bool
+
+
 # --------------------------------------------------------------------------- commands
 class YawMode(enum.Enum):
     FACE_PATH = "face_path"  # head along the line of sight to the waypoint, then take its yaw
@@ -253,6 +261,18 @@ class Waypoint:
     tolerance_position: float = 0.1  # m, reached when closer than this
     tolerance_yaw: float = np.deg2rad(2.0)  # rad
     speed: float = 0.3  # m/s, cruise speed along the line of sight
+
+
+@dataclass(frozen=True)
+class Push:
+    """Thrust forward along an axis (the Finishing stage): open-loop surge force, while depth,
+    heading and the lateral offset to the axis are held on the estimate."""
+
+    surge_force: float  # N
+    origin: np.ndarray  # a point of the axis, NED (the docking goal)
+    direction: np.ndarray  # unit vector along the axis, NED (horizontal)
+    heading: float  # rad
+    lateral: float = 0.0  # m, offset to hold, to the right of the direction of travel
 
 
 # --------------------------------------------------------------------------- estimate
@@ -272,7 +292,15 @@ class PoseEstimate:
         return matrix_to_euler(self.c_b_n)
 
 
-# --------------------------------------------------------------------------- dock
+# --------------------------------------------------------------------------- vehicle and dock
+@dataclass(frozen=True)
+class VehicleGeometry:
+    """What the vehicle's software knows of its own shape (from its nominal parameters)."""
+
+    nose_b: np.ndarray  # m, FRD: the nose tip, the point that docks
+    hull_radius: float  # m
+
+
 @dataclass(frozen=True)
 class DockPose:
     """The dock pose the vehicle is *told* (its calibration, which may be off): the docking goal

@@ -72,6 +72,8 @@ def node_data(spec: NodeSpec, registry: Registry = REGISTRY) -> Any:
 def dump(mission: Mission, registry: Registry = REGISTRY) -> str:
     """The canonical text of the mission's own file (its includes stay references)."""
     data = CommentedMap()
+    if mission.scenario is not None:
+        data["scenario"] = mission.scenario
     if mission.main is not None:
         data["main"] = mission.main
     if mission.includes:

@@ -67,7 +67,7 @@ class Executive:
                 scope.declare(outputs[name].key)
             if port.direction is Direction.OUT:
                 continue
-            ref = parse_ref(value, name) if given else None
+            ref = parse_ref(value, name)  # a default may name an entry too ("{dock_command}")
             if ref is not None:
                 scope.declare(ref.key)  # BT.CPP creates the entries a node's ports name
             inputs[name] = BoundRef(ref.key, port.type) if ref else port.type.check(value) if given else value

@@ -27,7 +27,7 @@ from icedock.behaviors.registry import REGISTRY, Registry
 from icedock.missions import xml
 from icedock.missions.model import BROKEN, Include, Mission, NodeSpec, Param, Pos, TreeDef, tree_path
 
-TOP_KEYS = ("main", "include", "trees")
+TOP_KEYS = ("main", "include", "trees", "scenario")
 MAX_DEPTH = 64  # deeper is a mistake (or an alias loop), not a mission
 _TREE_ID = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
 _SCALARS = (str, bool, int, float)
@@ -81,6 +81,7 @@ class _Header:
     main_pos: Pos
     has_main: bool  # given (even if wrong): then no "missing main" error
     includes: list[Include]
+    scenario: str | None = None  # the scenario the mission is written for (YAML only)
 
 
 class _Parser:
@@ -128,7 +129,11 @@ class _Parser:
                 main = str(data["main"])
             else:
                 self.error(main_pos, f"'main' names a tree, got {data['main']!r}")
-        return _Header(main, main_pos, "main" in data, includes)
+        scenario = data.get("scenario")
+        if scenario is not None and not isinstance(scenario, str):
+            self.error(_pos(name, data, "scenario", "value"), f"'scenario' names a scenario (e.g. basin:docked), got {scenario!r}")
+            scenario = None
+        return _Header(main, main_pos, "main" in data, includes, scenario)
 
     def xml_file(self, path: Path, text: str | None, stack: tuple[Path, ...]) -> _Header:
         found = xml.read(path, text, self.registry)
@@ -297,9 +302,9 @@ def parse(path: str | Path, text: str | None = None,
     parser = _Parser(registry)
     header = parser.file(path, text, (path.resolve(),))
     name = str(path)
-    main, main_pos, includes = None, Pos(name, 1, 1), []
+    main, main_pos, includes, scenario = None, Pos(name, 1, 1), [], None
     if header is not None:
-        main, main_pos, includes = header.main, header.main_pos, header.includes
+        main, main_pos, includes, scenario = header.main, header.main_pos, header.includes, header.scenario
         if not header.has_main:
             own = [t for t in parser.trees.values() if t.pos.file == name]
             if len(own) == 1:  # as BT.CPP: a single tree is the main tree
@@ -308,4 +313,4 @@ def parse(path: str | Path, text: str | None = None,
                 key = "main_tree_to_execute" if path.suffix.lower() == ".xml" else "main"
                 parser.error(main_pos, f"missing '{key}': which of the {len(own)} trees runs? "
                                        + ", ".join(t.id for t in own))
-    return Mission(name, main, main_pos, parser.trees, includes), parser.diagnostics
+    return Mission(name, main, main_pos, parser.trees, includes, scenario), parser.diagnostics

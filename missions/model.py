@@ -78,6 +78,7 @@ class Mission:
     main_pos: Pos
     trees: dict[str, TreeDef]
     includes: list[Include] = field(default_factory=list)
+    scenario: str | None = None  # what `icedock run` uses without --scenario (e.g. "basin:docked")
 
     @property
     def main_tree(self) -> TreeDef:

@@ -49,6 +49,7 @@ def mission_schema(registry: Registry = REGISTRY) -> dict:
         "type": "object",
         "properties": {
             "main": {"type": "string", "description": "ID of the tree to run"},
+            "scenario": {"type": "string", "description": "the scenario `icedock run` uses without --scenario, e.g. basin:docked"},
             "include": {"anyOf": [{"type": "string"}, {"type": "array", "items": {"type": "string"}}],
                         "description": "mission files whose trees this one uses, relative to it"},
             "trees": {"type": "object", "minProperties": 1, "additionalProperties": _NODE},

@@ -13,8 +13,15 @@ K = √3 B² / (2 N), reached at τ* = √3 N / K.  (A flicker floor is not mode
 0.664 factor is not applied.)  That gives τ* ≈ 400 s for the KVH 1750's gyros and ≈ 13 s for
 an MTi's: the places those units' Allan minima are typically reported.
 
+Each sample is the *mean* over the interval since the previous one, as a real IMU's integrated
+delta-angle and delta-velocity outputs are: the rate is the rotation between the two
+attitudes over the interval, the specific force the change of the IMU point's velocity over
+the interval, less gravity, turned into the body frame at the sample time.  Instantaneous
+samples would alias the few-millisecond contact impulses of docking (hitting the end stop at
+0.2 m/s is a 100 N spike for ~5 ms): a missed spike is a velocity error the INS keeps.
+
 Not modelled: Earth rate (see the contracts), scale-factor and misalignment errors,
-g-sensitivity, the sensor's internal anti-alias filtering (samples are instantaneous).
+g-sensitivity, coning and sculling within one interval.
 """
 
 from __future__ import annotations
@@ -23,10 +30,11 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from icedock.contracts import GRAVITY, ImuSample
 from icedock.sim.faults import FaultSchedule, GyroBiasStep
-from icedock.sim.sensing import Schedule, SensorCounters, Truth
+from icedock.sim.sensing import G_N, Schedule, SensorCounters, Truth
 
 DEG_PER_H = np.pi / 180.0 / 3600.0  # rad/s
 MILLI_G = 1e-3 * GRAVITY  # m/s²
@@ -126,6 +134,18 @@ class Imu:
         self.gyro_noise = TriadNoiseGenerator(config.model.gyro, config.rate_hz, gyro_rng)
         self.accel_noise = TriadNoiseGenerator(config.model.accel, config.rate_hz, accel_rng)
         self._block = np.empty((0, 6))
+        self._previous: tuple[float, np.ndarray, np.ndarray] | None = None  # t, C_b^n, IMU point velocity in n
+
+    def _interval_means(self, truth: Truth) -> tuple[np.ndarray, np.ndarray]:
+        """(rate, specific force) in b, averaged since the previous sample (the first: instantaneous)."""
+        c, v_n = truth.c_b_n, truth.c_b_n @ truth.point_velocity_b(self._r)
+        previous, self._previous = self._previous, (truth.t, c, v_n)
+        if previous is None or truth.t <= previous[0]:
+            return truth.omega_b, truth.specific_force_b(self._r)
+        t0, c0, v0 = previous
+        dt = truth.t - t0
+        rate = Rotation.from_matrix(c0.T @ c).as_rotvec() / dt
+        return rate, c.T @ ((v_n - v0) / dt - G_N)
 
     def _next_errors(self) -> np.ndarray:
         if not len(self._block):
@@ -142,11 +162,12 @@ class Imu:
     def measure(self, data, truth: Truth) -> ImuSample:
         e = self._next_errors()
         self.counters.produced += 1
+        rate, force = self._interval_means(truth)
         return ImuSample(
             t_valid=truth.t,
             t_arrival=truth.t + self.config.latency_s,
-            gyro=truth.omega_b + e[:3] + self._bias_steps(truth.t),
-            accel=truth.specific_force_b(self._r) + e[3:],
+            gyro=rate + e[:3] + self._bias_steps(truth.t),
+            accel=force + e[3:],
         )
 
 

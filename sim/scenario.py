@@ -9,9 +9,11 @@ the seed within the scenario's bounds.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -87,12 +89,29 @@ class Calibration:
 
 @dataclass(frozen=True)
 class Start:
-    """The vehicle's start; each seed draws uniformly within ± the jitters."""
+    """The vehicle's start; each seed draws uniformly within ± the jitters.
+
+    ``frame: dock`` gives the position in the dock frame (x out of the dock; its z is a depth
+    offset from the dock's) and the yaw relative to facing the dock.  ``docked: true`` starts in
+    the dock, nose on the end stop (position, yaw and jitters are then unused: the dock holds it).
+    """
 
     position: tuple[float, float, float] = (0.0, 0.0, 1.5)
     yaw_deg: float = 0.0
     position_jitter_m: float = field(default=0.3, metadata={"min": 0.0, "unit": "m"})
     yaw_jitter_deg: float = field(default=10.0, metadata={"min": 0.0, "unit": "deg"})
+    frame: Literal["nav", "dock"] = "nav"
+    docked: bool = False
+
+    def pose(self, dock: Dock, nose_offset: float) -> tuple[np.ndarray, float]:
+        """The nominal start (CO position in NED, yaw) for a vehicle whose nose tip is
+        ``nose_offset`` ahead of its CO."""
+        if self.docked:
+            # a millimetre out, so the hull does not start inside the end stop's rods
+            return dock.to_nav([nose_offset + 0.001, 0.0, 0.0]), dock.docked_heading
+        if self.frame == "dock":
+            return dock.to_nav(self.position), dock.docked_heading + float(np.deg2rad(self.yaw_deg))
+        return np.asarray(self.position, float), float(np.deg2rad(self.yaw_deg))
 
 
 @dataclass(frozen=True)
@@ -111,6 +130,7 @@ class Scenario:
     tags: list[TagSpec] = field(default_factory=list)
     calibration: Calibration = Calibration()
     start: Start = Start()
+    starts: dict[str, Start] = field(default_factory=dict)  # named alternatives: "basin:docked"
     current: Current = Current()
 
     def true_tags(self) -> list[TagPrior]:
@@ -128,17 +148,22 @@ class Realisation:
     start_position: np.ndarray
     start_c_b_n: np.ndarray
     current_ned: np.ndarray
+    # the dock pose as surveyed, off the true one by the calibration's sigmas: (goal in NED, yaw)
+    calibrated_dock: tuple[np.ndarray, float] = (np.zeros(3), 0.0)
 
     @property
     def true_tags(self) -> list[TagPrior]:
         return self.scenario.true_tags()
 
 
-def realise(scenario: Scenario, rng: np.random.Generator) -> Realisation:
-    """Draw the tag calibration, the start pose and the current for one run.
+def realise(scenario: Scenario, rng: np.random.Generator, nose_offset: float = 0.91) -> Realisation:
+    """Draw the tag and dock calibration, the start pose and the current for one run.
 
     The calibration is the true pose perturbed by the calibration's own uncertainty, so the
-    σ the vehicle is told is the σ of its actual error.
+    σ the vehicle is told is the σ of its actual error: per axis for the tags' positions and
+    orientations, per axis for the docking goal and about z for the dock's yaw.  (The dock is
+    drawn last, so adding it left every earlier draw of a seed as it was.)  ``nose_offset``:
+    the nose tip ahead of CO, m, for a start in the dock.
     """
     cal = scenario.calibration
     sigma_p, sigma_a = cal.sigma_position_m, np.deg2rad(cal.sigma_angle_deg)
@@ -155,14 +180,19 @@ def realise(scenario: Scenario, rng: np.random.Generator) -> Realisation:
     ]
     s = scenario.start
     jitter = rng.uniform(-1.0, 1.0, 3) * s.position_jitter_m * np.array([1.0, 1.0, 0.5])
-    yaw = np.deg2rad(s.yaw_deg + rng.uniform(-1.0, 1.0) * s.yaw_jitter_deg)
+    yaw_jitter = np.deg2rad(rng.uniform(-1.0, 1.0) * s.yaw_jitter_deg)
     current = np.asarray(scenario.current.velocity_mps, float)
     current = current + np.array([*rng.uniform(-1.0, 1.0, 2) * scenario.current.jitter_mps, 0.0])
-    return Realisation(scenario, calibrated, np.asarray(s.position) + jitter, euler_to_matrix(0.0, 0.0, yaw), current)
+    dock = scenario.dock
+    calibrated_dock = (np.asarray(dock.position, float) + rng.normal(0.0, sigma_p, 3), float(np.deg2rad(dock.yaw_deg) + rng.normal(0.0, sigma_a)))
+    position, yaw = s.pose(dock, nose_offset)
+    if not s.docked:
+        position, yaw = position + (dock.c_d_n @ jitter if s.frame == "dock" else jitter), yaw + yaw_jitter
+    return Realisation(scenario, calibrated, position, euler_to_matrix(0.0, 0.0, yaw), current, calibrated_dock)
 
 
 def scenario_path(name_or_file: str) -> Path:
-    """A packaged scenario by name (``basin``) or a file path."""
+    """A packaged scenario by name (``basin``) or a file path (a ``:start`` suffix is not part of it)."""
     p = Path(name_or_file)
     if p.suffix in (".yaml", ".yml") or p.exists():
         return p
@@ -170,10 +200,21 @@ def scenario_path(name_or_file: str) -> Path:
 
 
 def load_scenario(name_or_file: str = "basin") -> Scenario:
+    """A scenario by name or path; ``NAME:START`` takes the scenario's named start START
+    (``basin:docked``) instead of its default one."""
+    name_or_file, _, start = name_or_file.partition(":") if not Path(name_or_file).exists() else (name_or_file, "", "")
     path = scenario_path(name_or_file)
     if not path.exists():
         packaged = sorted(q.stem for q in Path(str(resources.files("icedock.sim") / "scenarios")).glob("*.yaml"))
         raise config.InputError(
             [config.Diagnostic(str(path), 1, 1, f"no scenario '{name_or_file}'" + config.did_you_mean(name_or_file, packaged))]
         )
-    return config.load(Scenario, path)
+    scenario = config.load(Scenario, path)
+    if start:
+        if start not in scenario.starts:
+            raise config.InputError(
+                [config.Diagnostic(str(path), 1, 1, f"scenario '{scenario.name}' has no start '{start}'" + config.did_you_mean(start, scenario.starts)
+                                   + f"; its starts: {', '.join(sorted(scenario.starts)) or 'none'}")]
+            )
+        scenario = dataclasses.replace(scenario, start=scenario.starts[start])
+    return scenario

@@ -29,6 +29,7 @@ from typing import Literal, Sequence
 
 
 from icedock.contracts import CameraModel, CameraSample, Sample, TagPrior
+from icedock.sim.dock_contact import DockContactConfig, DockContactSensor
 from icedock.sim.dvl import Dvl, DvlConfig
 from icedock.sim.faults import FaultSchedule, MarkerOcclusion, Turbidity
 from icedock.sim.geometric_camera import GeometricCamera, GeometricCameraParams
@@ -56,6 +57,7 @@ class SensorsConfig:
     pressure: PressureConfig = field(default_factory=PressureConfig)
     usbl: UsblConfig = field(default_factory=UsblConfig)
     camera: CameraConfig = field(default_factory=CameraConfig)
+    dock_contact: DockContactConfig = field(default_factory=DockContactConfig)
 
 
 class Camera:
@@ -108,7 +110,7 @@ class Camera:
 
 
 class SensorSuite:
-    """IMU, DVL, pressure, USBL and camera of one run; see the module docstring."""
+    """IMU, DVL, pressure, USBL, camera and dock contact of one run; see the module docstring."""
 
     def __init__(
         self,
@@ -123,10 +125,12 @@ class SensorSuite:
         seed: int = 0,
         faults: FaultSchedule | None = None,
         camera_model: CameraModel = CameraModel(),
+        dock_switch_threshold: float | None = None,
     ):
         """``tags``: the tags' *true* poses (geometric camera only); ``usbl_base_position``:
         the base transceiver in n (None: no USBL); ``faults``: the run's schedule (its seed is
-        the fault streams' seed)."""
+        the fault streams' seed); ``dock_switch_threshold``: the end-stop switch's closing
+        force, N (None: no dock-contact sensor)."""
         self.faults = faults if faults is not None else FaultSchedule((), seed)
         body = sim.hydro.body
         self.imu = Imu(config.imu, sensor_rng(seed, Imu.NAME), self.faults)
@@ -134,12 +138,18 @@ class SensorSuite:
         self.pressure = PressureSensor(config.pressure, water_density, atmospheric_pressure, sensor_rng(seed, PressureSensor.NAME), self.faults)
         self.usbl = None if usbl_base_position is None else Usbl(config.usbl, usbl_base_position, body, sensor_rng(seed, Usbl.NAME), self.faults)
         self.camera = None if camera_mode == "off" else Camera(sim, config.camera, camera_mode, camera_model, tags, sensor_rng(seed, Camera.NAME), self.faults)
+        self.dock_contact = (
+            None
+            if dock_switch_threshold is None
+            else DockContactSensor(config.dock_contact, sim.model, dock_switch_threshold, sensor_rng(seed, DockContactSensor.NAME))
+        )
         self._pending: list[tuple[float, int, Sample]] = []
         self._order = itertools.count()
 
     @property
     def sensors(self) -> dict[str, object]:
-        found = {"imu": self.imu, "dvl": self.dvl, "pressure": self.pressure, "usbl": self.usbl, "camera": self.camera}
+        found = {"imu": self.imu, "dvl": self.dvl, "pressure": self.pressure, "usbl": self.usbl, "camera": self.camera,
+                 "dock_contact": self.dock_contact}
         return {name: s for name, s in found.items() if s is not None}
 
     def poll(self, sim) -> list[Sample]:
@@ -147,11 +157,13 @@ class SensorSuite:
         t = sim.time
         truth = None
         made: list[Sample] = []
-        for sensor in (self.imu, self.dvl, self.pressure, self.camera):
+        for sensor in (self.imu, self.dvl, self.pressure, self.camera, self.dock_contact):
             if sensor is None or not sensor.schedule.due(t):
                 continue
             truth = truth or read_truth(sim)
-            made.append(sensor.measure(sim.data, truth))
+            sample = sensor.measure(sim.data, truth)
+            if sample is not None:  # None: lost on the way (counted by the sensor)
+                made.append(sample)
         if self.usbl is not None:
             made.extend(self.usbl.poll(sim.data))
         for s in made:

@@ -57,6 +57,9 @@ class Reference:
     velocity_n: np.ndarray = field(default_factory=lambda: np.zeros(3))  # m/s, NED feed-forward
     yaw_rate: float = 0.0  # rad/s feed-forward
     wrench_b: np.ndarray = field(default_factory=lambda: np.zeros(6))  # N, N m: body wrench feed-forward (e.g. "thrust forward")
+    # N: when set, surge is open loop: exactly this force, no position, velocity or drag terms
+    # (pushing into the dock, where the end stop, not the controller, decides where it stops)
+    surge_force: float | None = None
 
 
 class Allocator:
@@ -109,6 +112,8 @@ class Controller:
             lim = np.asarray(self.cfg.integral_limit)
             self.integral = np.clip(self.integral + e * self.dt, -lim, lim)
         a_cmd = -self.kp * e - self.kd * (nu - nu_ref) - self.ki * self.integral
+        if ref.surge_force is not None:
+            self.integral[0] = a_cmd[0] = 0.0
         tau = (
             self.m @ a_cmd
             + model.coriolis_rigid_body(self.p, nu)
@@ -118,5 +123,7 @@ class Controller:
             - model.buoyancy_wrench(self.p, position, c_b_n, self.cfg.water_density)
             + ref.wrench_b
         )
+        if ref.surge_force is not None:
+            tau[0] = ref.surge_force
         f, self.saturated = self.allocator.allocate(tau)
         return f / self.allocator.f_max

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from icedock.contracts import Waypoint, YawMode, euler_to_matrix, matrix_to_euler, wrap_angle
+from icedock.contracts import Push, Waypoint, YawMode, euler_to_matrix, matrix_to_euler, wrap_angle
 from icedock.vehicle.control import Reference
 
 
@@ -102,3 +102,46 @@ class LineOfSight:
             and abs(yaw_err) < wp.tolerance_yaw
             and np.linalg.norm(velocity_n) < self.cfg.settle_speed
         )
+
+
+class GuidanceService:
+    """What guidance leaves command: a waypoint (line of sight), a hold, or a push.
+
+    Everything is judged on the vehicle's estimate, read through ``localization.estimate()``.
+    The runtime asks :meth:`reference` for the controller's reference at its rate.
+    """
+
+    def __init__(self, localization, cfg: GuidanceConfig = GuidanceConfig()):
+        self.loc = localization
+        self.los = LineOfSight(cfg)
+        self.active: Waypoint | None = None
+        self.pushing: Push | None = None
+
+    def go_to(self, waypoint: Waypoint) -> None:
+        self.pushing = None
+        self.active = waypoint
+        self.los.set_waypoint(waypoint, self.loc.estimate().position)
+
+    def hold(self) -> None:
+        est = self.loc.estimate()
+        yaw = matrix_to_euler(est.c_b_n)[2]
+        self.go_to(Waypoint(est.position.copy(), np.array([0.0, 0.0, yaw]), YawMode.HOLD_YAW, speed=0.1))
+
+    def push(self, command: Push) -> None:
+        self.pushing = command
+        self.active = None
+
+    def reached(self) -> bool:
+        if self.pushing is not None:
+            return False
+        est = self.loc.estimate()
+        return self.los.reached(est.position, est.c_b_n, est.c_b_n @ est.velocity_b)
+
+    def reference(self, position: np.ndarray, c_b_n: np.ndarray, dt: float) -> Reference:
+        p = self.pushing
+        if p is None:
+            return self.los.reference(position, c_b_n, dt)
+        right = np.array([-p.direction[1], p.direction[0], 0.0])
+        along = float((position - p.origin) @ p.direction)
+        target = p.origin + along * p.direction + p.lateral * right
+        return Reference(position=target, c_ref_n=euler_to_matrix(0.0, 0.0, p.heading), surge_force=p.surge_force)

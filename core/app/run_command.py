@@ -42,7 +42,7 @@ def human_summary(s: dict) -> str:
 
 @click.command("run")
 @click.argument("mission", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--scenario", default="basin", show_default=True, help="a packaged scenario name or a scenario file")
+@click.option("--scenario", default=None, help="a packaged scenario (NAME or NAME:START, e.g. basin:docked) or a scenario file  [default: the mission's 'scenario:', else basin]")
 @click.option("--seed", type=int, default=0, show_default=True, help="the run is a pure function of mission, scenario, faults and seed")
 @click.option("--faults", type=click.Path(dir_okay=False, path_type=Path), default=None, help="fault spec (YAML list)")
 @click.option("--camera", type=click.Choice(["render", "geometric"]), default="geometric", show_default=True)

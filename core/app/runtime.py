@@ -26,14 +26,18 @@ from typing import Any, Literal
 
 import numpy as np
 
+from icedock.behaviors.clock import ManualClock
+from icedock.behaviors.docking import ERROR as DOCKING_ERROR
+from icedock.behaviors.docking import STATE as DOCKING_STATE
 from icedock.behaviors.node import Status
-from icedock.contracts import CameraModel, DockPose, PoseEstimate, Waypoint, YawMode, euler_to_matrix, matrix_to_euler, wrap_angle
+from icedock.contracts import CameraModel, CameraSample, DockContactSample, DockPose, PoseEstimate, VehicleGeometry, euler_to_matrix, matrix_to_euler, wrap_angle
 from icedock.estimation.config import LocalizationConfig
 from icedock.estimation.service import LocalizationService
 from icedock.missions import load as load_mission
 from icedock.missions.executive import Executive
 from icedock.vehicle.control import ControlConfig, Controller
-from icedock.vehicle.guidance import LineOfSight
+from icedock.vehicle.feeds import DetectionFeed, DockContactFeed
+from icedock.vehicle.guidance import GuidanceService
 from icedock.vehicle.model import max_acceleration
 from icedock.vehicle.params import Mismatch, draw_truth, load_params
 
@@ -48,7 +52,7 @@ def stream(seed: int, name: str) -> np.random.Generator:
 @dataclass(frozen=True)
 class RunOptions:
     mission: Path
-    scenario: str = "basin"
+    scenario: str | None = None  # None: the mission's own 'scenario:', else "basin"
     seed: int = 0
     faults: Path | None = None
     camera: Literal["render", "geometric"] = "geometric"
@@ -58,38 +62,6 @@ class RunOptions:
     control: ControlConfig = field(default_factory=ControlConfig)
     localization: LocalizationConfig = field(default_factory=LocalizationConfig)
     mismatch: Mismatch = field(default_factory=Mismatch)
-
-
-class SimClock:
-    """The executive's clock during a run: simulation time."""
-
-    def __init__(self, sim):
-        self._sim = sim
-
-    def now(self) -> float:
-        return self._sim.time
-
-
-class VehicleGuidance:
-    """The ``Guidance`` service leaves talk to: line-of-sight guidance on the *estimate*."""
-
-    def __init__(self, localization: LocalizationService):
-        self.loc = localization
-        self.los = LineOfSight()
-        self.active: Waypoint | None = None
-
-    def go_to(self, waypoint: Waypoint) -> None:
-        self.active = waypoint
-        self.los.set_waypoint(waypoint, self.loc.estimate().position)
-
-    def hold(self) -> None:
-        est = self.loc.estimate()
-        yaw = matrix_to_euler(est.c_b_n)[2]
-        self.go_to(Waypoint(est.position.copy(), np.array([0.0, 0.0, yaw]), YawMode.HOLD_YAW, speed=0.1))
-
-    def reached(self) -> bool:
-        est = self.loc.estimate()
-        return self.los.reached(est.position, est.c_b_n, est.c_b_n @ est.velocity_b)
 
 
 @dataclass
@@ -121,14 +93,17 @@ class Run:
         from icedock.sim.simulator import Simulator
         from icedock.sim.world import basin_world
 
+        from icedock.app.judge import DockingJudge
+
         self.opts = opts
         self.mission = load_mission(opts.mission)
-        self.scenario = load_scenario(opts.scenario)
+        self.scenario = load_scenario(self._scenario_name())
         faults = load_faults(opts.faults) if opts.faults else ()
         self.schedule = FaultSchedule(faults, opts.seed)
         rho = self.scenario.basin.water_density
-        self.world = realise(self.scenario, stream(opts.seed, "world"))
         self.nominal = load_params()
+        self.body = VehicleGeometry(np.array([self.nominal.length / 2.0, 0.0, 0.0]), self.nominal.diameter / 2.0)
+        self.world = realise(self.scenario, stream(opts.seed, "world"), nose_offset=self.body.nose_b[0])
         truth = draw_truth(self.nominal, opts.mismatch, stream(opts.seed, "truth"), rho)
         camera = CameraModel()
         # ---- the simulator (truth)
@@ -145,23 +120,33 @@ class Run:
             seed=opts.seed,
             faults=self.schedule,
             camera_model=camera,
+            dock_switch_threshold=dock.switch_threshold,
         )
+        self.judge = DockingJudge(self.sim, dock, self.body.nose_b[0])
         # ---- what the vehicle is told: calibration (maybe faulted), nominal start, nominal params
         told_tags = faulted_tag_priors(self.world.calibrated_tags, self.schedule)
-        p_dock, c_dock = faulted_dock_pose(np.asarray(dock.position), dock.c_d_n, self.schedule)
+        surveyed_position, surveyed_yaw = self.world.calibrated_dock
+        p_dock, c_dock = faulted_dock_pose(surveyed_position, euler_to_matrix(0.0, 0.0, surveyed_yaw), self.schedule)
         self.told_dock = DockPose(p_dock, float(np.arctan2(c_dock[1, 0], c_dock[0, 0])))
         self.loc = LocalizationService(opts.localization, told_tags, camera, tuple(max_acceleration(self.nominal, rho)))
         start = self.scenario.start
-        sigma_p, sigma_yaw = max(start.position_jitter_m, 0.05), np.deg2rad(max(start.yaw_jitter_deg, 1.0))
+        # the vehicle is told its nominal start; one in the dock it places from the told dock pose
+        position, yaw = start.pose(self.told_dock if start.docked else dock, self.body.nose_b[0])
+        sigma_p = 0.05 if start.docked else max(start.position_jitter_m, 0.05)
+        sigma_yaw = np.deg2rad(1.0 if start.docked else max(start.yaw_jitter_deg, 1.0))
         cov = np.diag([sigma_p**2] * 3 + [np.deg2rad(1.0) ** 2] * 2 + [sigma_yaw**2] + [0.01**2] * 3)
-        self.loc.initialize(0.0, np.asarray(start.position, float), euler_to_matrix(0.0, 0.0, np.deg2rad(start.yaw_deg)), cov)
-        # ---- guidance, control, executive
+        self.loc.initialize(0.0, position, euler_to_matrix(0.0, 0.0, yaw), cov)
+        # ---- guidance, control, the feeds leaves read, executive
         self.controller = Controller(self.nominal, opts.control)
-        self.guidance = VehicleGuidance(self.loc)
+        self.guidance = GuidanceService(self.loc)
         self.guidance.hold()
+        self.detections, self.dock_contact = DetectionFeed(), DockContactFeed()
+        self.clock = ManualClock()  # tells the leaves the time, and nothing else of the simulator
         self.events: list[dict[str, Any]] = []
+        self._reported: dict[str, Status] = {}
         self.executive = Executive(
-            self.mission, clock=SimClock(self.sim), localization=self.loc, guidance=self.guidance, dock=self.told_dock, on_status=self._on_status
+            self.mission, clock=self.clock, localization=self.loc, guidance=self.guidance, dock=self.told_dock,
+            detections=self.detections, dock_contact=self.dock_contact, body=self.body, on_status=self._on_status,
         )
         self.wall_breakdown = dict.fromkeys(("physics", "sensors", "estimator", "control", "tree", "evaluation_and_recording"), 0.0)
         self.position_error, self.heading_error = ErrorStats(), ErrorStats()
@@ -192,7 +177,7 @@ class Run:
                     self.world_faults.update(sim)
                     t1 = clock()
                     for sample in self.sensors.poll(sim):
-                        self.loc.push(sample)
+                        self._deliver(sample)
                     spent["physics"] += t1 - t0
                     spent["sensors"] += clock() - t1
                 t0 = clock()
@@ -203,12 +188,15 @@ class Run:
                 t2 = clock()
                 k += 1
                 self._evaluate(est, record=k % controls_per_tick == 0)
+                self.judge.sample()
                 t3 = clock()
                 spent["estimator"] += t1 - t0
                 spent["control"] += t2 - t1
                 spent["evaluation_and_recording"] += t3 - t2
                 if k % controls_per_tick == 0:
+                    self.clock.set(sim.time)
                     status = self.executive.tick()
+                    self._observe_docking()
                     spent["tree"] += clock() - t3
                     if progress is not None:
                         progress(sim.time, clock() - wall0, self._running_leaf())
@@ -222,8 +210,34 @@ class Run:
                 self.recorder.close()
         return self._summary(outcome, status, time.perf_counter() - wall0)
 
+    def _deliver(self, sample) -> None:
+        """A sample at its arrival: the dock contact to its feed, the rest to localization
+        (and camera frames to the detection feed too)."""
+        if isinstance(sample, DockContactSample):
+            self.dock_contact.push(sample)
+            return
+        if isinstance(sample, CameraSample):
+            self.detections.push(sample)
+        self.loc.push(sample)
+
+    def _observe_docking(self) -> None:
+        board = self.executive.scope
+        if DOCKING_STATE in board:
+            error = board.get(DOCKING_ERROR) if DOCKING_ERROR in board else ""
+            self.judge.observe(self.sim.time, board.get(DOCKING_STATE), error)
+
+    def _scenario_name(self) -> str:
+        """--scenario, else the mission's own (a file named relative to the mission), else basin."""
+        if self.opts.scenario is not None:
+            return self.opts.scenario
+        named = self.mission.scenario
+        if named is None:
+            return "basin"
+        beside = Path(self.mission.file).parent / named
+        return str(beside) if beside.suffix in (".yaml", ".yml") and beside.exists() else named
+
     def _control(self, est: PoseEstimate) -> None:
-        ref = self.guidance.los.reference(est.position, est.c_b_n, self.controller.dt)
+        ref = self.guidance.reference(est.position, est.c_b_n, self.controller.dt)
         nu = np.concatenate([est.velocity_b, est.angular_rate_b])
         u = self.controller.update(est.position, est.c_b_n, nu, ref)
         self.sim.command(self.world_faults.apply_thruster_faults(u, self.sim.time))
@@ -247,7 +261,11 @@ class Run:
                 r.point("guidance/waypoint", self.guidance.active.position)
 
     def _on_status(self, node, status: Status) -> None:
-        """Every status change of every node, in order (the executive calls this)."""
+        """Status changes of every node, in order (the executive calls this).  A node a reactive
+        parent resets to IDLE each tick and that returns the same status again is not news."""
+        if self._reported.get(node.args.path) is status:
+            return
+        self._reported[node.args.path] = status
         self.events.append({"t": round(self.sim.time, 3), "node": node.args.path, "status": status.value})
         if self.recorder is not None:
             self.recorder.time(self.sim.time)
@@ -258,6 +276,7 @@ class Run:
         return running[-1].name if running else ""
 
     def _summary(self, outcome: Outcome, status: Status, wall: float) -> dict[str, Any]:
+        docked = self.judge.finish(self.sim.time)
         health = self.loc.health()
         sensors = self.sensors.counters()
         for name, rejected in health.rejected.items():
@@ -283,9 +302,9 @@ class Run:
             },
             "sensors": sensors,
             "faults": [dataclasses.asdict(f) for f in self.schedule.faults],
-            "events": self.events,
-            "docked": None,
-            "attempts": None,
+            "events": sorted(self.events + self.judge.events, key=lambda e: e["t"]),
+            "docked": docked,
+            "attempts": [a.as_dict() for a in self.judge.attempts],
         }
 
 

@@ -36,6 +36,14 @@ start:
   yaw_deg: 0.0
   position_jitter_m: 0.3
   yaw_jitter_deg: 10.0
+# named starts, chosen as "basin:NAME" (--scenario, or a mission's top-level 'scenario:')
+starts:
+  docked: {docked: true}          # the paper's sequences start and end in the dock
+  front:                          # 4 m in front of the docking goal, facing the dock
+    frame: dock
+    position: [4.0, 0.0, 0.0]
+    position_jitter_m: 0.1
+    yaw_jitter_deg: 3.0
 current:
   velocity_mps: [0.0, 0.0, 0.0]
   jitter_mps: 0.02

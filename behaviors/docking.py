@@ -1,0 +1,293 @@
+"""The paper's docking algorithm (III-B, Algorithm 1, fig. 4) as tree leaves.
+
+The state machine of fig. 4 is spread over the tree, where a user sees and changes it::
+
+    WaitForDockingCommand          WAIT_FOR_COMMAND
+    StartDocking                   STARTING: read the dock pose, plan, publish the thresholds
+    ReactiveSequence:
+      - DockingConditions: [MarkerVisibility, Glideslope]
+      - DockingInProgress          IN_PROGRESS: step along the axis until the nose is in the cone
+    ReactiveSequence:
+      - DockingConditions: [MarkerVisibility]
+      - FinishDocking              FINISHING: push forward until still at the goal → COMPLETED
+
+A condition score below its threshold or a stuck vehicle makes the stage fail (ERROR, with the
+reason in ``docking_error``); recovery (BackOut, retries) is the tree's business, not the leaves'.
+The stage is published in the run's root blackboard as ``docking_state`` so that the tree, the
+summary and the recording show the paper's states; the plan is ``docking_plan``.
+
+Everything here is judged on the vehicle's estimate and the dock pose it is told: the simulator
+judges the result separately (``docked.truth`` in the run summary).
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+
+from icedock.behaviors.node import ActionNode, Status
+from icedock.behaviors.ports import Float, input_port
+from icedock.behaviors.registry import register
+from icedock.contracts import PoseEstimate, Push, Waypoint, YawMode
+
+STATE, ERROR, PLAN = "@docking_state", "@docking_error", "@docking_plan"
+TRANSITIONS = "@docking_transitions"  # counts changes of docking_state: checkers restart on one
+
+
+class DockingState(enum.Enum):
+    """The paper's stages (fig. 4), as published in ``docking_state``."""
+
+    WAIT_FOR_COMMAND = "WAIT_FOR_COMMAND"
+    STARTING = "STARTING"
+    IN_PROGRESS = "IN_PROGRESS"
+    FINISHING = "FINISHING"
+    COMPLETED = "COMPLETED"
+    ERROR = "ERROR"
+
+
+def publish_state(node, state: DockingState, error: str = "") -> None:
+    scope = node.scope
+    if STATE not in scope or scope.get(STATE) != state.value:
+        scope.set(TRANSITIONS, stage_epoch(node) + 1)
+    scope.set(STATE, state.value)
+    scope.set(ERROR, error)
+
+
+def stage_epoch(node) -> int:
+    """How many times docking_state has changed in this run."""
+    return node.scope.get(TRANSITIONS) if TRANSITIONS in node.scope else 0
+
+
+def nose_in_dock(node, est: PoseEstimate) -> np.ndarray:
+    """The nose tip in the told dock frame (x out of the dock; 0 at the docking goal), on the estimate."""
+    nose_n = est.position + est.c_b_n @ node.context.body.nose_b
+    return node.context.dock.to_dock(nose_n)
+
+
+@dataclass(frozen=True)
+class DockingPlan:
+    """What StartDocking decided, for the stages after it."""
+
+    waypoints: tuple[Waypoint, ...]  # align, depth, lateral, then the forward steps
+    first_step: int  # index of the first forward step (stuck detection runs from there)
+    finish_distance: float  # m, nose to goal: IN_PROGRESS → FINISHING
+    completion_distance: float  # m
+    stuck_time_s: float  # s
+    progress_m: float  # m, progress along the axis that resets the stuck timer
+
+
+class StuckMonitor:
+    """Forward motion is commanded but the nose makes no progress along the dock axis.
+
+    Progress is the nose's best (smallest) distance along the axis, on the estimate; the timer
+    restarts whenever it improves by ``progress_m``.  A slow vehicle gains ``progress_m`` within
+    ``stuck_time_s`` (any speed above progress_m / stuck_time_s, 5 mm/s with the defaults) and
+    is never reported; one held by the arms or the tube gains nothing and is.
+    """
+
+    def __init__(self, stuck_time_s: float, progress_m: float):
+        self.stuck_time_s = stuck_time_s
+        self.progress_m = progress_m
+        self.best: float | None = None
+        self.since = 0.0
+
+    def restart(self) -> None:
+        self.best = None
+
+    def stuck(self, t: float, along: float) -> bool:
+        if self.best is None or along < self.best - self.progress_m:
+            self.best, self.since = along, t
+            return False
+        return t - self.since >= self.stuck_time_s
+
+
+def _thresholds_ports(finish: bool):
+    ports = [
+        input_port("stuck_time_s", Float(min=0.5), default=None, unit="s",
+                   description="no progress along the axis for this long while pushing forward: FAILURE stuck (default: StartDocking's)"),
+        input_port("timeout_s", Float(min=1.0), default=180.0, unit="s", description="FAILURE timeout after this long"),
+    ]
+    name, what = ("completion_distance", "docked within this distance of the goal") if finish else ("finish_distance", "SUCCESS when the nose is this close to the goal")
+    ports.insert(0, input_port(name, Float(min=0.0), default=None, unit="m", description=what + " (default: StartDocking's)"))
+    return tuple(ports)
+
+
+@register
+class WaitForDockingCommand(ActionNode):
+    """RUNNING until the command entry is true; an entry nobody wrote means go."""
+
+    PORTS = (input_port("command", default="{dock_command}", description="the docking command (true: go)"),)
+
+    def on_start(self) -> Status:
+        command = self.input_or("command", True)
+        if command is True or command in (1, "true", "True", "1"):
+            return Status.SUCCESS
+        publish_state(self, DockingState.WAIT_FOR_COMMAND)
+        return Status.RUNNING
+
+
+@register
+class StartDocking(ActionNode):
+    """Read the told dock pose and plan the docking trajectory (paper III-B); publish it and the stages' thresholds.
+
+    The plan: go to the approach point (the nose ``approach_distance`` out along the dock axis,
+    at the current lateral offset and depth) and align the heading with the axis; then the dock's
+    depth; then the lateral offset (dock y = 0); then forward steps of ``step_size`` along the
+    axis until the nose is at the docking goal.
+    """
+
+    PORTS = (
+        input_port("step_size", Float(min=0.05, max=2.0), default=0.3, unit="m", description="forward steps along the axis"),
+        input_port("approach_distance", Float(min=0.5, max=20.0), default=3.0, unit="m",
+                   description="nose to goal along the axis where the approach starts (inside the centre tag's 0.5-6 m)"),
+        input_port("speed", Float(min=0.01, max=1.0), default=0.15, unit="m/s", description="cruise speed between plan waypoints"),
+        input_port("tolerance_m", Float(min=0.01), default=0.05, unit="m", description="a plan waypoint is reached within this distance"),
+        input_port("tolerance_yaw_deg", Float(min=0.1, max=45.0), default=2.0, unit="deg", description="and within this heading error"),
+        input_port("finish_distance", Float(min=0.0), default=1.0, unit="m", description="nose this close to the goal: FINISHING (inside the receptacle tube)"),
+        input_port("completion_distance", Float(min=0.0), default=0.1, unit="m", description="docked within this distance of the goal"),
+        input_port("stuck_time_s", Float(min=0.5), default=10.0, unit="s", description="no progress along the axis for this long: stuck"),
+        input_port("progress_m", Float(min=0.001), default=0.05, unit="m", description="progress along the axis that counts as moving"),
+    )
+
+    def on_start(self) -> Status:
+        publish_state(self, DockingState.STARTING)
+        dock, est = self.context.dock, self.context.localization.estimate()
+        nose = self.context.body.nose_b
+        heading = dock.docked_heading
+        c_heading = np.array([[np.cos(heading), -np.sin(heading), 0.0], [np.sin(heading), np.cos(heading), 0.0], [0.0, 0.0, 1.0]])
+        offset_n = c_heading @ nose  # CO = nose point - offset, once aligned
+        here_d = nose_in_dock(self, est)
+        depth = float(dock.position[2] - offset_n[2])
+
+        def at(x_d: float, y_d: float, z_n: float | None) -> Waypoint:
+            p = dock.to_nav([x_d, y_d, 0.0]) - offset_n
+            p[2] = depth if z_n is None else z_n
+            return Waypoint(p, np.array([0.0, 0.0, heading]), YawMode.HOLD_YAW, self.get_input("tolerance_m"),
+                            np.deg2rad(self.get_input("tolerance_yaw_deg")), self.get_input("speed"))
+
+        approach, step = self.get_input("approach_distance"), self.get_input("step_size")
+        lateral = float(here_d[1])
+        plan = [at(approach, lateral, float(est.position[2])), at(approach, lateral, None), at(approach, 0.0, None)]
+        n_steps = int(np.ceil(approach / step - 1e-9))
+        plan += [at(max(approach - k * step, 0.0), 0.0, None) for k in range(1, n_steps + 1)]
+        self.scope.set(PLAN, DockingPlan(tuple(plan), 3, self.get_input("finish_distance"), self.get_input("completion_distance"),
+                                         self.get_input("stuck_time_s"), self.get_input("progress_m")))
+        publish_state(self, DockingState.IN_PROGRESS)
+        return Status.SUCCESS
+
+
+class _DockingStage(ActionNode):
+    """What both moving stages share: the plan, the clock, stuck detection, the timeout."""
+
+    STATE: DockingState
+
+    def plan(self) -> DockingPlan:
+        if PLAN not in self.scope:
+            raise self.error("no docking plan: run StartDocking first")
+        return self.scope.get(PLAN)
+
+    def threshold(self, port: str, plan_value: float) -> float:
+        value = self.get_input(port)
+        return plan_value if value is None else value
+
+    def on_start(self) -> Status:
+        plan = self.plan()
+        self._plan = plan
+        self._started = self.context.clock.now()
+        self._stuck = StuckMonitor(self.threshold("stuck_time_s", plan.stuck_time_s), plan.progress_m)
+        publish_state(self, self.STATE)
+        self.begin(plan)
+        return self.on_running()
+
+    def begin(self, plan: DockingPlan) -> None:
+        raise NotImplementedError
+
+    def fail(self, error: str) -> Status:
+        self.context.guidance.hold()
+        publish_state(self, DockingState.ERROR, error)
+        self.feedback_message = error
+        return Status.FAILURE
+
+    def timed_out(self) -> bool:
+        return self.waited(self._started, 1000.0 * self.get_input("timeout_s"))
+
+    def on_halted(self) -> None:
+        self.context.guidance.hold()
+
+
+@register
+class DockingInProgress(_DockingStage):
+    """Fly the plan: SUCCESS when the nose is within finish_distance of the goal; FAILURE when stuck or out of time.
+
+    Each tick (paper Algorithm 1): nose inside the cone → SUCCESS; waypoint reached → the next
+    one; the pose command goes to guidance.  Stuck detection runs during the forward steps.
+    """
+
+    STATE = DockingState.IN_PROGRESS
+    PORTS = _thresholds_ports(finish=False)
+
+    def begin(self, plan: DockingPlan) -> None:
+        self._index = 0
+        self._finish = self.threshold("finish_distance", plan.finish_distance)
+        self.context.guidance.go_to(plan.waypoints[0])
+
+    def on_running(self) -> Status:
+        est = self.context.localization.estimate()
+        nose = nose_in_dock(self, est)
+        if np.linalg.norm(nose) <= self._finish:
+            return Status.SUCCESS
+        if self._index >= self._plan.first_step and self._stuck.stuck(self.context.clock.now(), float(nose[0])):
+            return self.fail("stuck")
+        if self.timed_out():
+            return self.fail("timeout")
+        if self.context.guidance.reached() and self._index + 1 < len(self._plan.waypoints):
+            self._index += 1
+            if self._index == self._plan.first_step:
+                self._stuck.restart()
+        self.context.guidance.go_to(self._plan.waypoints[self._index])
+        return Status.RUNNING
+
+
+@register
+class FinishDocking(_DockingStage):
+    """Push forward into the dock; SUCCESS (COMPLETED) when within completion_distance of the goal and still for still_time_s.
+
+    The push (paper: "simply thrusts forwards until docked") is an open-loop surge force while
+    depth, heading and the dock axis are held on the estimate; it goes on after SUCCESS, so the
+    vehicle stays pressed on the end stop until the tree commands something else.
+    """
+
+    STATE = DockingState.FINISHING
+    PORTS = (
+        input_port("surge_force_n", Float(min=0.5, max=80.0), default=10.0, unit="N", description="forward thrust"),
+        input_port("still_speed", Float(min=0.001), default=0.02, unit="m/s", description="slower than this counts as not moving"),
+        input_port("still_time_s", Float(min=0.0), default=2.0, unit="s", description="still for this long within completion_distance: COMPLETED"),
+        *_thresholds_ports(finish=True),
+    )
+
+    def begin(self, plan: DockingPlan) -> None:
+        self._completion = self.threshold("completion_distance", plan.completion_distance)
+        self._still_since: float | None = None
+        dock = self.context.dock
+        self.context.guidance.push(Push(self.get_input("surge_force_n"), np.asarray(dock.position, float), -dock.c_d_n[:, 0], dock.docked_heading))
+
+    def on_running(self) -> Status:
+        now = self.context.clock.now()
+        est = self.context.localization.estimate()
+        nose = nose_in_dock(self, est)
+        inside = np.linalg.norm(nose) <= self._completion
+        still = np.linalg.norm(est.velocity_b) < self.get_input("still_speed")
+        if inside and still:
+            self._still_since = now if self._still_since is None else self._still_since
+            if now - self._still_since >= self.get_input("still_time_s") - 1e-9:
+                publish_state(self, DockingState.COMPLETED)
+                return Status.SUCCESS
+        else:
+            self._still_since = None
+        if not inside and self._stuck.stuck(now, float(nose[0])):
+            return self.fail("stuck")
+        if self.timed_out():
+            return self.fail("timeout")
+        return Status.RUNNING

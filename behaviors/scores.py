@@ -1,0 +1,198 @@
+"""The docking-condition score system (paper III-C): checkers and the node that combines them.
+
+A checker is a leaf that outputs a ``score`` in [0, 1] and returns SUCCESS; boolean conditions
+give 0.0 or 1.0, a learned detector any probability.  ``DockingConditions`` ticks every checker
+child each tick and compares their scores with a threshold: with none, all must be 1.0 (the
+paper's default); ``mode: sum`` compares the sum, ``mode: probability`` the sum over the
+number of checkers.  Each score is also published in the run's root blackboard as
+``score_<node name>`` (e.g. ``score_MarkerVisibility``), for the tree, the summary and the
+recording.
+
+Adding a checker: subclass :class:`ScoreChecker`, implement :meth:`ScoreChecker.score`, register.
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from icedock.behaviors.docking import DockingState, nose_in_dock, publish_state, stage_epoch
+from icedock.behaviors.node import ActionNode, ControlNode, MissionError, Status
+from icedock.behaviors.ports import Choice, Float, Int, input_port, output_port
+from icedock.behaviors.registry import register
+from icedock.config import Diagnostic
+
+
+def score_key(name: str) -> str:
+    """The root-blackboard entry a checker called ``name`` publishes its score in."""
+    return "@score_" + re.sub(r"\W", "_", name)
+
+
+class ScoreChecker(ActionNode):
+    """A docking-condition checker: :meth:`score` each tick, published, then SUCCESS."""
+
+    def __init__(self, args, children=()):
+        super().__init__(args, children)
+        self.last_score = 0.0
+
+    def restart(self) -> None:
+        """A new docking stage begins (its DockingConditions starts afresh): forget history."""
+
+    def score(self) -> float:
+        raise NotImplementedError
+
+    def on_start(self) -> Status:
+        self.last_score = float(np.clip(self.score(), 0.0, 1.0))
+        self.set_output("score", self.last_score)
+        self.scope.set(score_key(self.name), self.last_score)
+        return Status.SUCCESS
+
+
+SCORE = output_port("score", Float(min=0.0, max=1.0), description="the score, 0..1", required=False)
+
+
+@register
+class MarkerVisibility(ScoreChecker):
+    """1.0 when the tag is in the newest camera frame, else it drops by decay for each frame without it.
+
+    The decay counts camera frames (``context.detections``), not ticks: a tree ticked faster or
+    slower than the camera sees the same score.  Each frame with the tag sets the score back to
+    1.0; each one without takes ``decay`` off, down to 0.  Closer to the docking goal than
+    ``blind_range_m`` (the nose, on the estimate) a frame without the tag takes nothing off:
+    the centre tag fills the view and no longer decodes there (below 0.5 m), so its absence
+    says nothing.  Set it to 0 for a tag that stays decodable to the end.
+    """
+
+    PORTS = (
+        input_port("tag_id", Int(min=0, max=586), default=0, description="the tag to look for (0: the centre tag)"),
+        input_port("decay", Float(min=0.0, max=1.0), default=0.1, unit="1/frame", description="score lost per frame without the tag"),
+        input_port("blind_range_m", Float(min=0.0), default=0.6, unit="m",
+                   description="nose this close to the docking goal: frames without the tag do not count (too close to decode)"),
+        SCORE,
+    )
+
+    def __init__(self, args, children=()):
+        super().__init__(args, children)
+        self.restart()
+
+    def restart(self) -> None:
+        self._value: float | None = None
+        self._seen = 0  # the last frame index accounted for
+
+    def score(self) -> float:
+        feed = self.context.detections
+        latest = feed.latest
+        if self._value is None:  # a fresh start judges from the newest frame alone
+            self._value, self._seen = 1.0, (latest.index - 1 if latest is not None else 0)
+        tag, decay = self.get_input("tag_id"), self.get_input("decay")
+        blind = self.get_input("blind_range_m") > 0.0 and (
+            np.linalg.norm(nose_in_dock(self, self.context.localization.estimate())) < self.get_input("blind_range_m"))
+        if blind:
+            decay = 0.0
+        for frame in feed.since(self._seen):
+            self._value = 1.0 if frame.has(tag) else max(0.0, self._value - decay)
+            self._seen = frame.index
+        return self._value
+
+
+@register
+class Glideslope(ScoreChecker):
+    """1.0 when the nose (on the estimate) is inside the virtual cone in front of the dock (paper fig. 3), else 0.0.
+
+    The cone's axis is the told dock axis; its apex ``apex_m`` behind the docking goal, its
+    half-angle ``half_angle_deg``; it ends ``max_range_m`` out from the goal.
+    """
+
+    PORTS = (
+        input_port("half_angle_deg", Float(min=0.5, max=60.0), default=12.0, unit="deg", description="half-angle of the cone"),
+        input_port("apex_m", Float(min=0.0), default=0.5, unit="m", description="apex behind the docking goal"),
+        input_port("max_range_m", Float(min=0.1), default=8.0, unit="m", description="the cone ends this far out"),
+        SCORE,
+    )
+
+    def score(self) -> float:
+        x, y, z = nose_in_dock(self, self.context.localization.estimate())
+        depth_along = x + self.get_input("apex_m")
+        if depth_along <= 0.0 or x > self.get_input("max_range_m"):
+            return 0.0
+        return 1.0 if np.arctan2(np.hypot(y, z), depth_along) <= np.deg2rad(self.get_input("half_angle_deg")) else 0.0
+
+
+@register
+class DockContact(ScoreChecker):
+    """1.0 while the dock-contact sample (the end-stop switch, over the dock's link) says closed."""
+
+    PORTS = (SCORE,)
+
+    def score(self) -> float:
+        return 1.0 if self.context.dock_contact.closed(self.context.clock.now()) else 0.0
+
+
+@register
+class ProbabilityScore(ScoreChecker):
+    """Any score in [0, 1] from the blackboard: the plug-in point for learned detectors."""
+
+    PORTS = (
+        input_port("score", Float(min=0.0, max=1.0), description='the score, e.g. "{classifier_p}"'),
+    )
+
+    def on_start(self) -> Status:
+        self.last_score = float(self.get_input("score"))
+        self.scope.set(score_key(self.name), self.last_score)
+        return Status.SUCCESS
+
+
+@register
+class DockingConditions(ControlNode):
+    """Tick every checker child and combine their scores: SUCCESS at or above the threshold, FAILURE below (the reason in docking_error).
+
+    No threshold: every score must be 1.0 (the paper's default). ``mode: sum`` compares the sum
+    of the scores with ``threshold``, ``mode: probability`` their mean.  The scores of the last
+    tick are in ``docking_conditions`` ("name=score,..."); a failure sets ``docking_state`` to
+    ERROR and ``docking_error`` to "score:name=score,...".
+    """
+
+    PORTS = (
+        input_port("threshold", Float(min=0.0), default=None, description="sum or probability needed (default: all scores 1.0)"),
+        input_port("mode", Choice(("sum", "probability")), default="sum", description="sum: the scores' sum; probability: their mean"),
+    )
+
+    def __init__(self, args, children):
+        super().__init__(args, children)
+        self._epoch = -1
+        for child in self.children:
+            if not isinstance(child, ScoreChecker):
+                file, line, column = child.args.where
+                raise MissionError([Diagnostic(file, line, column,
+                                               f"{child.args.path}: DockingConditions takes score checkers only "
+                                               f"(MarkerVisibility, Glideslope, DockContact, ProbabilityScore, ...)")])
+
+    def execute(self):
+        # a reactive parent halts this node every tick its action runs, so IDLE says nothing:
+        # the checkers' history starts afresh when the docking stage changes (a new attempt)
+        epoch = stage_epoch(self)
+        if epoch != self._epoch:
+            self._epoch = epoch
+            for child in self.children:
+                child.restart()
+        scores = {}
+        for child in self.children:
+            yield from child.tick()
+            if child.result is not Status.SUCCESS:  # a checker that could not score (a script or entry error)
+                child.last_score = 0.0
+            scores[child.name] = child.last_score
+        self.reset_children()
+        threshold = self.get_input("threshold")
+        total = sum(scores.values())
+        if threshold is None:
+            holds = all(s >= 1.0 for s in scores.values())
+        else:
+            holds = (total if self.get_input("mode") == "sum" else total / len(scores)) >= threshold
+        text = ",".join(f"{name}={value:.2f}" for name, value in scores.items())
+        self.scope.set("@docking_conditions", text)
+        if holds:
+            return Status.SUCCESS
+        publish_state(self, DockingState.ERROR, f"score:{text}")
+        self.feedback_message = f"score:{text}"
+        return Status.FAILURE

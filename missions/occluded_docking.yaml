@@ -1,0 +1,34 @@
+# The paper's occluded configuration (sec. V): every marker detection is withheld from
+# localization and from the checks (run it with missions/faults/occlude_all_tags.yaml, a
+# marker_occlusion of every tag), and the docking conditions are reduced to the glideslope
+# score.  The vehicle starts in the dock, backs out, visits a fig. 7 waypoint, returns and docks
+# blind, on dead reckoning with USBL; errors back out and retry as in basin_docking.yaml.
+scenario: basin:docked
+main: OccludedDocking
+trees:
+  OccludedDocking:
+    Sequence:
+      - BackOut: {distance_m: 3.0, name: undock}
+      - GoToWaypoint: {x: 6.06, y: 3.50, z: 1.5, yaw_deg: 0.0, frame: dock, name: visit}
+      - Fallback:
+          - RecoveryNode:
+              number_of_retries: 2
+              children:
+                - SubTree: {id: DockBlind}
+                - BackOut: {distance_m: 2.5, name: back_out}
+          - Sequence:
+              name: give_up
+              children:
+                - GoToWaypoint: {x: 6.0, y: 0.0, z: 1.5, yaw_deg: 0.0, frame: dock, name: safe_waypoint}
+                - AlwaysFailure
+  DockBlind:
+    Sequence:
+      - GoToWaypoint: {x: 4.0, y: 0.0, z: 2.5, yaw_deg: 0.0, frame: dock, name: approach}
+      - WaitForDockingCommand
+      - StartDocking
+      - ReactiveSequence:
+          - DockingConditions: [Glideslope]
+          - DockingInProgress
+      - ReactiveSequence:
+          - DockingConditions: [Glideslope]
+          - FinishDocking
