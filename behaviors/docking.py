@@ -23,6 +23,7 @@ judges the result separately (``docked.truth`` in the run summary).
 from __future__ import annotations
 
 import enum
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -145,7 +146,7 @@ class StartDocking(ActionNode):
         input_port("speed", Float(min=0.01, max=1.0), default=0.15, unit="m/s", description="cruise speed between plan waypoints"),
         input_port("tolerance_m", Float(min=0.01), default=0.05, unit="m", description="a plan waypoint is reached within this distance"),
         input_port("tolerance_yaw_deg", Float(min=0.1, max=45.0), default=2.0, unit="deg", description="and within this heading error"),
-        input_port("finish_distance", Float(min=0.0), default=1.0, unit="m", description="nose this close to the goal: FINISHING (inside the receptacle tube)"),
+        input_port("finish_distance", Float(min=0.0), default=1.6, unit="m", description="nose this close to the goal: FINISHING (inside the funnel, past its mouth at 1.8 m)"),
         input_port("completion_distance", Float(min=0.0), default=0.1, unit="m", description="docked within this distance of the goal"),
         input_port("stuck_time_s", Float(min=0.5), default=10.0, unit="s", description="no progress along the axis for this long: stuck"),
         input_port("progress_m", Float(min=0.001), default=0.05, unit="m", description="progress along the axis that counts as moving"),
@@ -257,36 +258,47 @@ class FinishDocking(_DockingStage):
     The push (paper: "simply thrusts forwards until docked") is an open-loop surge force while
     depth, heading and the dock axis are held on the estimate; it goes on after SUCCESS, so the
     vehicle stays pressed on the end stop until the tree commands something else.
+
+    "Still" is judged on the nose's along-axis position over the last ``still_time_s``: it
+    moved less than ``still_speed`` × ``still_time_s``.  Inside the tube the estimate runs
+    without DVL lock (the rods are inside the DVL's blanking distance) and without the centre
+    tag, so its instantaneous velocity wanders by a few cm/s around a vehicle at rest; its
+    displacement over seconds does not.  Stuck detection applies until the nose has reached the
+    completion region once: a vehicle that got there and cannot settle times out instead.
     """
 
     STATE = DockingState.FINISHING
     PORTS = (
         input_port("surge_force_n", Float(min=0.5, max=80.0), default=10.0, unit="N", description="forward thrust"),
         input_port("still_speed", Float(min=0.001), default=0.02, unit="m/s", description="slower than this counts as not moving"),
-        input_port("still_time_s", Float(min=0.0), default=2.0, unit="s", description="still for this long within completion_distance: COMPLETED"),
+        input_port("still_time_s", Float(min=0.0), default=3.0, unit="s", description="still for this long within completion_distance: COMPLETED"),
         *_thresholds_ports(finish=True),
     )
 
     def begin(self, plan: DockingPlan) -> None:
         self._completion = self.threshold("completion_distance", plan.completion_distance)
-        self._still_since: float | None = None
+        self._track: deque[tuple[float, float]] = deque()  # (t, nose along the axis) over the still window
+        self._reached = False
         dock = self.context.dock
         self.context.guidance.push(Push(self.get_input("surge_force_n"), np.asarray(dock.position, float), -dock.c_d_n[:, 0], dock.docked_heading))
 
     def on_running(self) -> Status:
         now = self.context.clock.now()
-        est = self.context.localization.estimate()
-        nose = nose_in_dock(self, est)
+        nose = nose_in_dock(self, self.context.localization.estimate())
         inside = np.linalg.norm(nose) <= self._completion
-        still = np.linalg.norm(est.velocity_b) < self.get_input("still_speed")
-        if inside and still:
-            self._still_since = now if self._still_since is None else self._still_since
-            if now - self._still_since >= self.get_input("still_time_s") - 1e-9:
+        self._reached = self._reached or inside
+        window = self.get_input("still_time_s")
+        if not inside:
+            self._track.clear()
+        else:
+            self._track.append((now, float(nose[0])))
+            while now - self._track[0][0] > window + 1e-9:
+                self._track.popleft()
+            along = [x for _, x in self._track]
+            if now - self._track[0][0] >= window - 1e-9 and max(along) - min(along) < self.get_input("still_speed") * window:
                 publish_state(self, DockingState.COMPLETED)
                 return Status.SUCCESS
-        else:
-            self._still_since = None
-        if not inside and self._stuck.stuck(now, float(nose[0])):
+        if not self._reached and self._stuck.stuck(now, float(nose[0])):
             return self.fail("stuck")
         if self.timed_out():
             return self.fail("timeout")

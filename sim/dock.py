@@ -86,7 +86,7 @@ def dock_body(dock: Dock, hull_radius: float, tag_geoms: str = "") -> str:
     for i, a in enumerate(ang):
         lateral = np.array([0.0, np.cos(a), np.sin(a)])
         geoms.append(
-            _capsule(f"dock_arm{i}", [x_tube_end, 0, 0] + r_tube * lateral, [x_mouth, 0, 0] + r_mouth * lateral, dock.arm_radius, metal, dock.arm_friction)
+            _capsule(f"dock_arm_{i}", [x_tube_end, 0, 0] + r_tube * lateral, [x_mouth, 0, 0] + r_mouth * lateral, dock.arm_radius, metal, dock.arm_friction)
         )
     geoms += _ring("dock_arm_mouth", x_mouth, r_mouth, dock.arms, dock.arm_radius, metal, dock.arm_friction)
     # face panel with a square opening around the mouth, just behind the mouth ring

@@ -9,6 +9,7 @@ from basin_loop import DOCK, NOSE, SCENARIO, basin
 from icedock.config import InputError
 from icedock.contracts import euler_to_matrix
 from icedock.sim.camera import RenderedCamera
+from icedock.sim.faults import DOCK_ARM_PREFIX
 from icedock.sim.scenario import load_scenario, realise
 from icedock.sim.world import CAMERA
 
@@ -20,8 +21,9 @@ def test_basin_dimensions_and_dock_as_documented():
     # floor top at 8 m depth, walls 20 m apart
     assert floor.pos[2] + floor.size[2] == pytest.approx(-SCENARIO.basin.depth)
     assert m.geom("basin_wall_north").pos[0] - m.geom("basin_wall_south").pos[0] == pytest.approx(20.0 + 0.3)
-    arms = [m.geom(i).name for i in range(m.ngeom) if m.geom(i).name.startswith("dock_arm")]
-    assert len([a for a in arms if "mouth" not in a]) == 16
+    # the prefix the snag fault and the arm-contact monitor find the arms by
+    arms = [m.geom(i).name for i in range(m.ngeom) if m.geom(i).name.startswith(DOCK_ARM_PREFIX)]
+    assert len([a for a in arms if "mouth" not in a]) == 16 and len(arms) == 32
     assert DOCK.entrance_diameter <= 3.5 * 0.28
 
 

@@ -3,12 +3,15 @@
 Nothing here reaches the vehicle's software.  The tree *claims* a docking when its
 ``docking_state`` reaches COMPLETED; the simulator says whether it is true:
 
-    docked ⇔ |nose tip − goal| along the dock axis ≤ AXIAL_TOLERANCE
-             and the nose tip's radial offset ≤ radial_clearance + AXIAL_TOLERANCE (in the tube)
-             and the end-stop switch force > the scenario's switch_threshold
-             and the vehicle's speed ≤ REST_SPEED
+    docked ⇔ over the last WINDOW_S of simulated time (sampled at the control rate):
+             |nose tip − goal| along the dock axis ≤ AXIAL_TOLERANCE throughout,
+             the nose tip's radial offset ≤ radial_clearance + AXIAL_TOLERANCE throughout (in the tube),
+             the mean end-stop switch force > the scenario's switch_threshold,
+             and the mean speed of the nose tip ≤ REST_SPEED (the docking point at rest; the
+             hull may still pivot on it by a few mm/s)
 
-all in the *true* dock frame.  Each docking attempt (``docking_state`` leaving anything for
+all in the *true* dock frame.  The window, not one instant, because a hull pressed on the end stop
+chatters on its contacts at the millisecond scale (the switch reads 0 for single steps).  Each docking attempt (``docking_state`` leaving anything for
 STARTING) gets a record: start, end, final stage, error, the minimum distance of the nose tip to
 the true goal, and whether the hull touched a funnel arm (a contact monitor on the MuJoCo
 contacts), so that campaigns tell "stuck and detected" from "stuck and undetected".  (The
@@ -17,6 +20,7 @@ tree may pass STARTING within one tick: an attempt also opens on IN_PROGRESS or 
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import asdict, dataclass
 
 import mujoco
@@ -27,6 +31,7 @@ from icedock.sim.scenario import Dock
 
 AXIAL_TOLERANCE = 0.005  # m: contact penetration on the end stop is a few millimetres
 REST_SPEED = 0.01  # m/s
+WINDOW_S = 1.0  # s
 
 
 @dataclass
@@ -57,20 +62,23 @@ class DockingJudge:
         self.attempts: list[Attempt] = []
         self.state = ""
         self.events: list[dict] = []
+        rate = 50.0  # the runtime calls sample() at the control rate
+        self._window: deque[tuple[float, float, float, float]] = deque(maxlen=round(WINDOW_S * rate))  # axial, radial, force, speed
 
     def nose_in_dock(self) -> np.ndarray:
         st = self.sim.truth()
         return self.dock.c_d_n.T @ (st.position + st.c_b_n @ self.nose_b - np.asarray(self.dock.position))
 
     def docked(self) -> bool:
-        """The rule of the module docstring, on the true state now."""
-        x, y, z = self.nose_in_dock()
-        speed = float(np.linalg.norm(self.sim.truth().nu[:3]))
+        """The rule of the module docstring, on the window of true states up to now."""
+        if len(self._window) < self._window.maxlen:
+            return False
+        w = np.array(self._window)
         return bool(
-            abs(x) <= AXIAL_TOLERANCE
-            and np.hypot(y, z) <= self.dock.radial_clearance + AXIAL_TOLERANCE
-            and self.sim.switch_force() > self.dock.switch_threshold
-            and speed <= REST_SPEED
+            np.all(np.abs(w[:, 0]) <= AXIAL_TOLERANCE)
+            and np.all(w[:, 1] <= self.dock.radial_clearance + AXIAL_TOLERANCE)
+            and w[:, 2].mean() > self.dock.switch_threshold
+            and w[:, 3].mean() <= REST_SPEED
         )
 
     def _touching_arm(self) -> bool:
@@ -82,11 +90,15 @@ class DockingJudge:
         return False
 
     def sample(self) -> None:
-        """At the control rate: the running attempt's truth monitors."""
+        """At the control rate: the docked window, and the running attempt's truth monitors."""
+        nose = self.nose_in_dock()
+        nu = self.sim.truth().nu
+        nose_speed = float(np.linalg.norm(nu[:3] + np.cross(nu[3:], self.nose_b)))
+        self._window.append((float(nose[0]), float(np.hypot(nose[1], nose[2])), self.sim.switch_force(), nose_speed))
         if not self.attempts or self.attempts[-1].end_s is not None:
             return
         a = self.attempts[-1]
-        a.min_distance_m = min(a.min_distance_m, float(np.linalg.norm(self.nose_in_dock())))
+        a.min_distance_m = min(a.min_distance_m, float(np.linalg.norm(nose)))
         a.arm_contact = a.arm_contact or self._touching_arm()
 
     def observe(self, t: float, state: str, error: str) -> None:

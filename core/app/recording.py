@@ -8,7 +8,9 @@ Entity layout (documented in docs/recording.md):
     vehicle/truth/path, .../estimate/path trajectories (LineStrips3D, appended as the run goes)
     guidance/waypoint                     the active waypoint (Points3D)
     tree/status                           status changes of the mission tree's nodes (TextLog)
-    metrics/...                           scalars: position error, heading error, switch force …
+    metrics/...                           scalars: position error, heading error, switch force (N)
+    docking/state                         docking_state changes with docking_error (TextLog)
+    docking/score_<checker>               each docking-condition score (scalars)
     events                                rejections, faults, errors (TextLog)
 
 The stream is written to the file as the run goes (``RecordingStream.save``), so a run that

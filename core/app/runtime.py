@@ -221,10 +221,15 @@ class Run:
         self.loc.push(sample)
 
     def _observe_docking(self) -> None:
+        """After a tick: the docking stage to the judge (and the recording, when it changes)."""
         board = self.executive.scope
-        if DOCKING_STATE in board:
-            error = board.get(DOCKING_ERROR) if DOCKING_ERROR in board else ""
-            self.judge.observe(self.sim.time, board.get(DOCKING_STATE), error)
+        if DOCKING_STATE not in board:
+            return
+        state, error = board.get(DOCKING_STATE), board.get(DOCKING_ERROR) if DOCKING_ERROR in board else ""
+        if self.recorder is not None and state != self.judge.state:
+            self.recorder.time(self.sim.time)
+            self.recorder.text("docking/state", f"{state} {error}".strip(), level="WARN" if state == "ERROR" else "INFO")
+        self.judge.observe(self.sim.time, state, error)
 
     def _scenario_name(self) -> str:
         """--scenario, else the mission's own (a file named relative to the mission), else basin."""
@@ -257,6 +262,10 @@ class Run:
             r.pose("vehicle/estimate", est.position, est.c_b_n)
             r.scalar("metrics/position_error_m", self.position_error.final)
             r.scalar("metrics/heading_error_deg", self.heading_error.final)
+            r.scalar("metrics/switch_force_n", self.sim.switch_force())
+            for key, value in self.executive.blackboard().items():
+                if key.startswith("score_"):
+                    r.scalar(f"docking/{key}", value)
             if self.guidance.active is not None:
                 r.point("guidance/waypoint", self.guidance.active.position)
 

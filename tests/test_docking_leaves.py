@@ -1,0 +1,296 @@
+"""The docking stages and score checkers against fake services, without a simulator.
+
+The leaves see the same interfaces as on the vehicle — localization's estimate, guidance
+commands, the detection and dock-contact feeds, the told dock pose and the vehicle geometry —
+here served by a kinematic stand-in that flies straight to each command (and can be held back
+to play a vehicle caught on the funnel's arms, or a slow one).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from icedock.behaviors.clock import ManualClock
+from icedock.behaviors.docking import DockingPlan
+from icedock.behaviors.node import Status
+from icedock.config import InputError
+from icedock.contracts import CameraSample, DockContactSample, DockPose, PoseEstimate, TagObservation, VehicleGeometry, euler_to_matrix
+from icedock.missions import load
+from icedock.missions.executive import Executive
+from icedock.vehicle.feeds import DetectionFeed, DockContactFeed
+
+DOCK = DockPose(np.array([9.0, 0.0, 2.5]), np.pi)  # x axis south: a docked vehicle heads north
+BODY = VehicleGeometry(np.array([0.9, 0.0, 0.0]), 0.14)
+DT = 0.1  # s, tick period
+
+
+def frame(t, *ids):
+    return CameraSample(t, t, tuple(TagObservation(i, np.zeros((4, 2)), np.zeros((4, 3))) for i in ids))
+
+
+class FakeVehicle:
+    """Localization and guidance in one: flies at ``speed`` to the commanded waypoint, or at
+    ``push_speed`` along a push; never gets its nose nearer the goal than ``blocked_at``."""
+
+    def __init__(self, nose_d=(3.2, 0.4, -0.3), yaw_offset_deg=8.0, speed=0.2, push_speed=0.1, blocked_at=-np.inf):
+        self.c = euler_to_matrix(0, 0, DOCK.docked_heading + np.deg2rad(yaw_offset_deg))
+        self.p = DOCK.to_nav(nose_d) - self.c @ BODY.nose_b
+        self.v = np.zeros(3)
+        self.speed, self.push_speed, self.blocked_at = speed, push_speed, blocked_at
+        self.target, self.pushing, self.commands, self.holds = None, None, [], 0
+
+    def nose_d(self):
+        return DOCK.to_dock(self.p + self.c @ BODY.nose_b)
+
+    # localization
+    def estimate(self):
+        return PoseEstimate(0.0, self.p.copy(), self.c.copy(), self.c.T @ self.v, np.zeros(3), np.eye(9))
+
+    # guidance
+    def go_to(self, wp):
+        if self.target is None or not np.array_equal(wp.position, self.target.position):
+            self.commands.append(wp)
+        self.target, self.pushing = wp, None
+
+    def push(self, command):
+        self.pushing, self.target = command, None
+
+    def hold(self):
+        self.holds += 1
+        self.target, self.pushing = None, None
+
+    def reached(self):
+        return self.target is not None and np.linalg.norm(self.p - self.target.position) < self.target.tolerance_position and np.linalg.norm(self.v) < 0.05
+
+    def step(self, dt):
+        old = self.p.copy()
+        if self.target is not None:
+            self.c = euler_to_matrix(*self.target.attitude)
+            d = self.target.position - self.p
+            self.p = self.p + d * min(1.0, self.speed * dt / max(np.linalg.norm(d), 1e-9))
+        elif self.pushing is not None:
+            self.p = self.p + self.push_speed * dt * self.pushing.direction
+        nose = self.nose_d()
+        if nose[0] < self.blocked_at:
+            self.p = self.p + DOCK.c_d_n @ [self.blocked_at - nose[0], 0, 0]
+        if nose[0] < 0.0:  # the end stop
+            self.p = self.p + DOCK.c_d_n @ [-nose[0], 0, 0]
+        self.v = (self.p - old) / dt
+
+
+class World:
+    """A mission executed against the fake vehicle, a detection feed (the centre tag in view
+    while the nose is 0.5-6 m out, unless hidden) and a dock-contact feed."""
+
+    def __init__(self, tmp_path, tree: str, vehicle=None, blackboard=None):
+        path = tmp_path / "m.yaml"
+        path.write_text("main: M\ntrees:\n  M:\n" + "".join(f"    {line}\n" for line in tree.strip().splitlines()))
+        self.vehicle = vehicle or FakeVehicle()
+        self.detections, self.contact, self.clock = DetectionFeed(), DockContactFeed(), ManualClock()
+        self.tag_hidden = False
+        self.ex = Executive(load(path, provided=set(blackboard or ())), clock=self.clock, localization=self.vehicle, guidance=self.vehicle,
+                            dock=DOCK, detections=self.detections, dock_contact=self.contact, body=BODY, blackboard=blackboard)
+        self.states: list[str] = []
+
+    def board(self, key):
+        return self.ex.scope.get(key) if key in self.ex.scope else None
+
+    def tick(self, frames=1):
+        for _ in range(frames):
+            distance = np.linalg.norm(self.vehicle.nose_d())
+            visible = 0.5 < distance < 6.0 and not self.tag_hidden
+            self.detections.push(frame(self.clock.now(), *([0] if visible else [])))
+        status = self.ex.tick()
+        state = self.board("@docking_state")
+        if state and (not self.states or self.states[-1] != state):
+            self.states.append(state)
+        return status
+
+    def run(self, seconds: float, until_done=True) -> Status:
+        status = Status.RUNNING
+        for _ in range(round(seconds / DT)):
+            status = self.tick()
+            if until_done and status is not Status.RUNNING:
+                return status
+            self.vehicle.step(DT)
+            self.clock.advance(DT)
+            self.contact.push(DockContactSample(self.clock.now(), self.clock.now(), closed=bool(self.vehicle.nose_d()[0] < 0.01)))
+        return status
+
+
+DOCKING = """
+Sequence:
+  - WaitForDockingCommand
+  - StartDocking
+  - ReactiveSequence:
+      - DockingConditions: [MarkerVisibility, Glideslope]
+      - DockingInProgress
+  - ReactiveSequence:
+      - DockingConditions: [MarkerVisibility]
+      - FinishDocking
+"""
+
+
+def test_the_paper_stages_dock_and_publish_the_state_machine(tmp_path):
+    w = World(tmp_path, DOCKING)
+    assert w.run(300.0) is Status.SUCCESS
+    assert w.states == ["IN_PROGRESS", "FINISHING", "COMPLETED"]  # STARTING passes within StartDocking's tick
+    assert np.linalg.norm(w.vehicle.nose_d()) < 0.01
+    assert w.board("@score_MarkerVisibility") == 1.0 and w.board("@score_Glideslope") == 1.0
+
+
+def test_the_plan_aligns_then_depth_then_lateral_then_steps(tmp_path):
+    w = World(tmp_path, "StartDocking: {step_size: 0.3, approach_distance: 3.0}")
+    assert w.tick() is Status.SUCCESS
+    plan: DockingPlan = w.board("@docking_plan")
+    noses = [DOCK.to_dock(wp.position + euler_to_matrix(*wp.attitude) @ BODY.nose_b) for wp in plan.waypoints]
+    start = w.vehicle.nose_d()
+    align, depth, lateral, *steps = noses
+    # at the approach distance, keeping the lateral offset and the depth; heading along the axis
+    np.testing.assert_allclose(align[:2], [3.0, start[1]], atol=1e-9)
+    assert plan.waypoints[0].position[2] == pytest.approx(w.vehicle.p[2])
+    np.testing.assert_allclose(depth, [3.0, start[1], 0.0], atol=1e-9)  # then the dock's depth
+    np.testing.assert_allclose(lateral, [3.0, 0.0, 0.0], atol=1e-9)  # then onto the axis
+    np.testing.assert_allclose([s[0] for s in steps], np.arange(2.7, -0.01, -0.3), atol=1e-9)  # 0.3 m steps to the goal
+    assert all(np.allclose(s[1:], 0.0) for s in steps)
+    assert all(wp.attitude[2] == pytest.approx(DOCK.docked_heading) for wp in plan.waypoints)
+    assert plan.first_step == 3
+
+
+def test_a_vehicle_caught_on_the_arms_is_stuck_within_stuck_time(tmp_path):
+    w = World(tmp_path, DOCKING, FakeVehicle(blocked_at=2.0))
+    assert w.run(400.0) is Status.FAILURE
+    assert w.board("@docking_state") == "ERROR" and w.board("@docking_error") == "stuck"
+    assert w.vehicle.target is None and w.vehicle.pushing is None  # left holding its pose
+    assert w.states == ["IN_PROGRESS", "ERROR"]  # never claimed
+
+
+def test_stuck_is_detected_stuck_time_after_progress_stops(tmp_path):
+    w = World(tmp_path, DOCKING.replace("StartDocking", "StartDocking: {stuck_time_s: 6.0}"), FakeVehicle(blocked_at=2.0))
+    t_blocked = None
+    for _ in range(4000):
+        status = w.tick()
+        if status is not Status.RUNNING:
+            break
+        if t_blocked is None and w.vehicle.nose_d()[0] <= 2.0 + 0.05:
+            t_blocked = w.clock.now()
+        w.vehicle.step(DT)
+        w.clock.advance(DT)
+    assert w.board("@docking_error") == "stuck"
+    assert 6.0 - 1e-6 <= w.clock.now() - t_blocked <= 6.0 + 2.0
+
+
+def test_a_slow_vehicle_is_not_stuck(tmp_path):
+    # 8 mm/s: above progress_m / stuck_time_s = 5 mm/s, far below the 0.15 m/s the plan asks for
+    tree = DOCKING.replace("StartDocking", "StartDocking: {approach_distance: 1.4}")
+    w = World(tmp_path, tree, FakeVehicle(speed=0.008, nose_d=(1.4, 0.0, 0.0), yaw_offset_deg=0.0))
+    assert w.run(400.0) is Status.SUCCESS
+    assert w.states[-1] == "COMPLETED"
+
+
+def test_stuck_while_finishing_is_detected(tmp_path):
+    w = World(tmp_path, DOCKING, FakeVehicle(blocked_at=0.4))
+    assert w.run(400.0) is Status.FAILURE
+    assert w.states[-2:] == ["FINISHING", "ERROR"] and w.board("@docking_error") == "stuck"
+
+
+def test_marker_decay_counts_frames_not_ticks(tmp_path):
+    w = World(tmp_path, "DockingConditions: {threshold: 0.0, children: [MarkerVisibility]}", FakeVehicle(nose_d=(3.0, 0.0, 0.0)))
+    w.tick()
+    assert w.board("@score_MarkerVisibility") == 1.0
+    w.tag_hidden = True
+    w.tick(frames=3)  # three frames without the tag since the last tick
+    assert w.board("@score_MarkerVisibility") == pytest.approx(0.7)
+    w.tick(frames=0)
+    w.tick(frames=0)  # ticks without new frames take nothing off
+    assert w.board("@score_MarkerVisibility") == pytest.approx(0.7)
+    w.tick(frames=10)
+    assert w.board("@score_MarkerVisibility") == 0.0  # floored
+    w.tag_hidden = False
+    w.tick()
+    assert w.board("@score_MarkerVisibility") == 1.0  # in the newest frame
+
+
+def test_marker_absence_inside_the_blind_range_does_not_count(tmp_path):
+    w = World(tmp_path, "DockingConditions: {threshold: 0.0, children: [MarkerVisibility]}", FakeVehicle(nose_d=(0.3, 0.0, 0.0)))
+    w.tag_hidden = True
+    w.tick(frames=5)
+    assert w.board("@score_MarkerVisibility") == 1.0
+
+
+@pytest.mark.parametrize(
+    "params, scores, holds",
+    [
+        ("", (1.0, 1.0), True),  # the paper's default: all 1.0
+        ("", (1.0, 0.99), False),
+        ("threshold: 1.5, mode: sum,", (1.0, 0.6), True),
+        ("threshold: 1.5, mode: sum,", (0.8, 0.6), False),
+        ("threshold: 0.8, mode: probability,", (1.0, 0.6), True),
+        ("threshold: 0.8, mode: probability,", (1.0, 0.5), False),
+    ],
+)
+def test_threshold_modes(tmp_path, params, scores, holds):
+    tree = f'DockingConditions: {{{params} children: [{{ProbabilityScore: {{score: "{{p}}", name: a}}}}, {{ProbabilityScore: {{score: "{{q}}", name: b}}}}]}}'
+    w = World(tmp_path, tree, blackboard={"p": scores[0], "q": scores[1]})
+    assert w.tick() is (Status.SUCCESS if holds else Status.FAILURE)
+    assert w.board("@score_a") == scores[0] and w.board("@score_b") == scores[1]
+    if not holds:
+        assert w.board("@docking_state") == "ERROR"
+        assert w.board("@docking_error") == f"score:a={scores[0]:.2f},b={scores[1]:.2f}"
+
+
+def test_glideslope_is_the_cone_in_front_of_the_dock(tmp_path):
+    for nose, inside in [((3.0, 0.0, 0.0), True), ((3.0, 0.6, 0.0), True), ((3.0, 0.8, 0.0), False), ((3.0, 0.0, -0.8), False),
+                         ((9.0, 0.0, 0.0), False), ((0.1, 0.1, 0.0), True), ((-0.6, 0.0, 0.0), False)]:
+        w = World(tmp_path, "DockingConditions: {threshold: 0.0, children: [Glideslope]}", FakeVehicle(nose_d=nose, yaw_offset_deg=0.0))
+        w.tick()
+        # half-angle 12 deg from an apex 0.5 m behind the goal: 0.74 m of radius at 3 m out
+        assert w.board("@score_Glideslope") == (1.0 if inside else 0.0), nose
+
+
+def test_dock_contact_reads_the_switch_and_a_silent_link_is_open(tmp_path):
+    w = World(tmp_path, "DockingConditions: {threshold: 0.0, children: [DockContact]}")
+    w.contact.push(DockContactSample(0.0, 0.2, closed=True))
+    w.tick()
+    assert w.board("@score_DockContact") == 1.0
+    w.clock.advance(1.5)  # no report for longer than the feed's 1 s
+    w.tick()
+    assert w.board("@score_DockContact") == 0.0
+
+
+def test_halting_mid_stage_holds_the_vehicle(tmp_path):
+    tree = """
+ReactiveSequence:
+  - ScriptCondition: {code: "go == true"}
+  - Sequence: [StartDocking, DockingInProgress]
+"""
+    w = World(tmp_path, tree, blackboard={"go": True})
+    for _ in range(30):
+        assert w.tick() is Status.RUNNING
+        w.vehicle.step(DT)
+        w.clock.advance(DT)
+    holds = w.vehicle.holds
+    w.ex.scope.set("go", False)
+    assert w.tick() is Status.FAILURE
+    assert w.vehicle.holds == holds + 1 and w.vehicle.target is None
+
+
+def test_wait_for_docking_command(tmp_path):
+    w = World(tmp_path, "Sequence: [WaitForDockingCommand, AlwaysSuccess]")
+    assert w.tick() is Status.SUCCESS  # no command entry: go
+    w = World(tmp_path, "Sequence: [WaitForDockingCommand, AlwaysSuccess]", blackboard={"dock_command": False})
+    assert w.tick() is Status.RUNNING and w.board("@docking_state") == "WAIT_FOR_COMMAND"
+    w.ex.scope.set("dock_command", True)
+    assert w.tick() is Status.SUCCESS
+
+
+def test_docking_conditions_takes_checkers_only(tmp_path):
+    with pytest.raises(InputError, match=r"m.yaml:\d+:\d+: .*DockingConditions takes score checkers only"):
+        World(tmp_path, "DockingConditions: [MarkerVisibility, AlwaysSuccess]")
+
+
+def test_later_stages_need_a_plan(tmp_path):
+    w = World(tmp_path, "DockingInProgress")
+    assert w.tick() is Status.FAILURE
+    assert "no docking plan: run StartDocking first" in str(w.ex.faults[-1])

@@ -1,0 +1,173 @@
+"""Docking in the loop: the paper's algorithm flies the simulated vehicle into the real MuJoCo
+dock on its own estimate, and the simulator judges the result (``docked.truth``).
+
+Default: a short docking from in front of the dock, and one occluded sequence (every marker
+withheld).  ``-m slow``: the acceptance runs of docs/docking.md — basin_docking.yaml for seeds
+1-20 (and rendered, seed 1), the 10-sequence series for seeds 1-3, the occluded mission for
+20 seeds, a 0.35 m dock calibration error and a snag.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from icedock.app.recording import read_chunks
+from icedock.app.runtime import Run, RunOptions
+
+HERE = Path(__file__).parent
+REPO = HERE.parent
+MISSIONS = REPO / "missions"
+FAULTS = MISSIONS / "faults"
+
+
+def fly(mission: Path, seed: int, faults: Path | None = None, camera: str = "geometric", max_sim_time: float = 900.0, listeners=(),
+        record: Path | None = None):
+    run = Run(RunOptions(mission=mission, seed=seed, faults=faults, camera=camera, max_sim_time=max_sim_time, record=record))
+    run.evaluation_listeners.extend(listener(run) for listener in listeners)
+    return run.execute()
+
+
+def assert_docked(s: dict) -> None:
+    assert s["outcome"] == "success", (s["last_error"], s["attempts"])
+    assert s["docked"] == {"claimed": True, "truth": True}, s["attempts"]
+    last = s["attempts"][-1]
+    assert last["final_stage"] == "COMPLETED" and last["truth"] is True
+    assert last["min_distance_m"] < 0.005  # the nose tip reached the goal (contact penetration is mm)
+
+
+def assert_no_false_claim(s: dict) -> None:
+    assert not any(e.get("false_claim") for e in s["events"])
+    for a in s["attempts"]:
+        assert a["claimed"] <= bool(a["truth"]), a  # claimed ⇒ true
+
+
+def test_docks_from_in_front_of_the_dock(tmp_path):
+    s = fly(HERE / "missions" / "dock_from_front.yaml", seed=1, max_sim_time=200.0, record=tmp_path / "r.rrd")
+    assert_docked(s)
+    stages = [e["docking_state"] for e in s["events"] if "docking_state" in e]
+    assert stages == ["IN_PROGRESS", "FINISHING", "COMPLETED"]
+    assert len(s["attempts"]) == 1 and not s["attempts"][0]["arm_contact"]
+    assert s["sensors"]["dock_contact"]["produced"] > 0
+    # the recording, read back by Rerun's reader, shows the stages, the scores and the switch
+    chunks = read_chunks(tmp_path / "r.rrd")
+    texts = [str(v) for b in chunks["/docking/state"] for v in b.column("TextLog:text").to_pylist()]
+    assert [t.strip("[]'\"") for t in texts] == stages
+    assert "/docking/score_MarkerVisibility" in chunks and "/docking/score_Glideslope" in chunks
+    forces = [v for b in chunks["/metrics/switch_force_n"] for v in b.column("Scalars:scalars").to_pylist()]
+    assert max(f[0] for f in forces) > 2.0  # closed at the end
+
+
+def test_occluded_sequence_docks_blind():
+    s = fly(MISSIONS / "occluded_docking.yaml", seed=1, faults=FAULTS / "occlude_all_tags.yaml", max_sim_time=400.0)
+    assert_docked(s)
+    assert s["sensors"]["camera"]["dropped"]["fault_occlusion"] > 0  # markers were in view, and withheld
+    assert s["localization"]["reanchorings"] == []
+
+
+# --------------------------------------------------------------------------- acceptance (slow)
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(1, 21))
+def test_basin_docking_mission_docks(seed):
+    s = fly(MISSIONS / "basin_docking.yaml", seed)
+    assert_docked(s)
+    assert_no_false_claim(s)
+
+
+@pytest.mark.slow
+def test_basin_docking_mission_docks_with_the_rendered_camera():
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    s = fly(MISSIONS / "basin_docking.yaml", 1, camera="render")
+    assert_docked(s)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_series_docks_all_ten_sequences(seed):
+    s = fly(MISSIONS / "basin_docking_series.yaml", seed, max_sim_time=3600.0)
+    assert_docked(s)
+    assert_no_false_claim(s)
+    completed = [a for a in s["attempts"] if a["final_stage"] == "COMPLETED"]
+    assert len(completed) == 10 and all(a["truth"] for a in completed)
+
+
+@pytest.mark.slow
+def test_occluded_docks_on_at_least_18_of_20_seeds_and_every_failure_is_detected():
+    docked = 0
+    for seed in range(1, 21):
+        s = fly(MISSIONS / "occluded_docking.yaml", seed, faults=FAULTS / "occlude_all_tags.yaml")
+        assert_no_false_claim(s)
+        if s["docked"]["truth"]:
+            docked += 1
+            continue
+        # not docked: the tree says why (a detected error), and ends in the safe branch
+        assert s["outcome"] == "failure" and all(a["final_stage"] == "ERROR" and a["error"] for a in s["attempts"]), s["attempts"]
+    assert docked >= 18
+
+
+def nose_track(run):
+    """Evaluation listener: (t, true nose x in the dock frame), for the time the vehicle stopped."""
+    track = run.nose_track = []
+
+    def listen(t, truth, est):
+        track.append((t, run.judge.nose_in_dock()[0]))
+
+    return listen
+
+
+def last_progress_before(track, t_start, t_end, progress=0.05):
+    """When the true nose last advanced ``progress`` along the axis between ``t_start`` and ``t_end``."""
+    ts = np.array([t for t, _ in track if t_start <= t <= t_end])
+    xs = np.array([x for t, x in track if t_start <= t <= t_end])
+    best, since = np.inf, ts[0]
+    for t, x in zip(ts, xs):
+        if x < best - progress:
+            best, since = x, t
+    return since
+
+
+@pytest.mark.slow
+def test_a_lateral_dock_calibration_error_catches_on_the_arms_and_is_detected():
+    runs = []
+
+    def keep(run):
+        runs.append(run)
+        return nose_track(run)
+
+    # the occluded condition set (glideslope only) lets it go in: the paper's marker check would
+    # refuse at once, the centre tag being hidden behind the tube from 0.35 m off the axis
+    s = fly(MISSIONS / "occluded_docking.yaml", 1, faults=FAULTS / "dock_lateral_error.yaml", listeners=[keep])
+    assert s["outcome"] == "failure" and s["docked"] == {"claimed": False, "truth": False}
+    assert len(s["attempts"]) == 3  # the first try and two retries
+    for a in s["attempts"]:
+        assert a["arm_contact"] and a["error"] == "stuck" and a["final_stage"] == "ERROR"
+        stopped = last_progress_before(runs[0].nose_track, a["start_s"], a["end_s"])
+        assert a["end_s"] - stopped <= 10.0 + 2.0  # stuck_time_s + 2 s
+    assert s["tree_status"] == "FAILURE"
+    give_up = [e for e in s["events"] if e.get("node", "").endswith("(safe_waypoint)") and e["status"] == "SUCCESS"]
+    assert give_up  # it reached the safe waypoint before ending FAILURE
+
+    # the paper's conditions: the centre tag is not in view off the axis, the marker score aborts
+    s = fly(MISSIONS / "basin_docking.yaml", 1, faults=FAULTS / "dock_lateral_error.yaml")
+    assert s["outcome"] == "failure" and s["docked"]["claimed"] is False and len(s["attempts"]) == 3
+    assert all(a["error"].startswith("score:MarkerVisibility=") for a in s["attempts"])
+
+
+@pytest.mark.slow
+def test_a_snag_while_finishing_is_detected():
+    runs = []
+
+    def keep(run):
+        runs.append(run)
+        return nose_track(run)
+
+    s = fly(MISSIONS / "basin_docking.yaml", 1, faults=FAULTS / "snag_in_funnel.yaml", listeners=[keep])
+    assert s["outcome"] == "failure" and s["docked"]["claimed"] is False
+    stages = [e["docking_state"] for e in s["events"] if "docking_state" in e]
+    assert stages == ["IN_PROGRESS", "FINISHING", "ERROR"] * 3  # caught after entering the funnel, each time
+    for a in s["attempts"]:
+        assert a["arm_contact"] and a["error"] == "stuck"
+        assert a["end_s"] - last_progress_before(runs[0].nose_track, a["start_s"], a["end_s"]) <= 10.0 + 2.0
