@@ -34,7 +34,9 @@ from icedock.behaviors.registry import register
 from icedock.contracts import PoseEstimate, Push, Waypoint, YawMode
 
 STATE, ERROR, PLAN = "@docking_state", "@docking_error", "@docking_plan"
-TRANSITIONS = "@docking_transitions"  # counts changes of docking_state: checkers restart on one
+# every change of docking_state as (t, state, error), in order: several may happen in one tick
+# (STARTING → IN_PROGRESS → ERROR), and the run's judge and the checkers' restarts need each one
+HISTORY = "@docking_history"
 
 
 class DockingState(enum.Enum):
@@ -51,14 +53,15 @@ class DockingState(enum.Enum):
 def publish_state(node, state: DockingState, error: str = "") -> None:
     scope = node.scope
     if STATE not in scope or scope.get(STATE) != state.value:
-        scope.set(TRANSITIONS, stage_epoch(node) + 1)
+        history = scope.get(HISTORY) if HISTORY in scope else []
+        scope.set(HISTORY, [*history, (node.context.clock.now(), state.value, error)])
     scope.set(STATE, state.value)
     scope.set(ERROR, error)
 
 
 def stage_epoch(node) -> int:
     """How many times docking_state has changed in this run."""
-    return node.scope.get(TRANSITIONS) if TRANSITIONS in node.scope else 0
+    return len(node.scope.get(HISTORY)) if HISTORY in node.scope else 0
 
 
 def nose_in_dock(node, est: PoseEstimate) -> np.ndarray:
@@ -80,28 +83,40 @@ class DockingPlan:
 
 
 class StuckMonitor:
-    """Forward motion is commanded but the nose makes no progress along the dock axis.
+    """Forward motion is commanded but the vehicle makes no progress along the dock axis.
 
-    Progress is the nose's best (smallest) distance along the axis, on the estimate; the timer
-    restarts whenever it improves by ``progress_m``.  A slow vehicle gains ``progress_m`` within
-    ``stuck_time_s`` (any speed above progress_m / stuck_time_s, 5 mm/s with the defaults) and
-    is never reported; one held by the arms or the tube gains nothing and is.
+    Progress is the distance travelled into the dock: the estimated velocity along the axis,
+    integrated over the ticks — the vehicle's own odometry (DVL and IMU), which corrections of
+    the *position* estimate do not move.  (Measured on the estimated position instead, a
+    vehicle held on an arm while the tags pull its estimate a few centimetres along the axis
+    was reported 18 s late.)  The timer restarts whenever the best distance travelled grows by
+    ``progress_m``.  A slow vehicle gains ``progress_m`` within ``stuck_time_s`` (any speed
+    above progress_m / stuck_time_s, 5 mm/s with the defaults) and is never reported; one held
+    by the arms or the tube gains nothing and is.
     """
 
     def __init__(self, stuck_time_s: float, progress_m: float):
         self.stuck_time_s = stuck_time_s
         self.progress_m = progress_m
-        self.best: float | None = None
-        self.since = 0.0
+        self.restart()
 
     def restart(self) -> None:
-        self.best = None
+        self.travelled, self.best, self.since, self.t = 0.0, 0.0, None, None
 
-    def stuck(self, t: float, along: float) -> bool:
-        if self.best is None or along < self.best - self.progress_m:
-            self.best, self.since = along, t
+    def stuck(self, t: float, speed_in: float) -> bool:
+        """At time ``t`` with the estimated speed into the dock ``speed_in`` (m/s)."""
+        if self.t is not None:
+            self.travelled += speed_in * (t - self.t)
+        self.t = t
+        if self.since is None or self.travelled > self.best + self.progress_m:
+            self.best, self.since = self.travelled, t
             return False
         return t - self.since >= self.stuck_time_s
+
+
+def speed_into_dock(node, est: PoseEstimate) -> float:
+    """The estimated velocity along the told dock axis, positive into the dock, m/s."""
+    return float(-(est.c_b_n @ est.velocity_b) @ node.context.dock.c_d_n[:, 0])
 
 
 def _thresholds_ports(finish: bool):
@@ -139,6 +154,7 @@ class StartDocking(ActionNode):
     axis until the nose is at the docking goal.
     """
 
+    SERVICES = ("localization", "dock", "body")
     PORTS = (
         input_port("step_size", Float(min=0.05, max=2.0), default=0.3, unit="m", description="forward steps along the axis"),
         input_port("approach_distance", Float(min=0.5, max=20.0), default=3.0, unit="m",
@@ -183,6 +199,7 @@ class _DockingStage(ActionNode):
     """What both moving stages share: the plan, the clock, stuck detection, the timeout."""
 
     STATE: DockingState
+    SERVICES = ("localization", "guidance", "dock", "body")
 
     def plan(self) -> DockingPlan:
         if PLAN not in self.scope:
@@ -239,7 +256,7 @@ class DockingInProgress(_DockingStage):
         nose = nose_in_dock(self, est)
         if np.linalg.norm(nose) <= self._finish:
             return Status.SUCCESS
-        if self._index >= self._plan.first_step and self._stuck.stuck(self.context.clock.now(), float(nose[0])):
+        if self._index >= self._plan.first_step and self._stuck.stuck(self.context.clock.now(), speed_into_dock(self, est)):
             return self.fail("stuck")
         if self.timed_out():
             return self.fail("timeout")
@@ -284,7 +301,8 @@ class FinishDocking(_DockingStage):
 
     def on_running(self) -> Status:
         now = self.context.clock.now()
-        nose = nose_in_dock(self, self.context.localization.estimate())
+        est = self.context.localization.estimate()
+        nose = nose_in_dock(self, est)
         inside = np.linalg.norm(nose) <= self._completion
         self._reached = self._reached or inside
         window = self.get_input("still_time_s")
@@ -298,7 +316,7 @@ class FinishDocking(_DockingStage):
             if now - self._track[0][0] >= window - 1e-9 and max(along) - min(along) < self.get_input("still_speed") * window:
                 publish_state(self, DockingState.COMPLETED)
                 return Status.SUCCESS
-        if not self._reached and self._stuck.stuck(now, float(nose[0])):
+        if not self._reached and self._stuck.stuck(now, speed_into_dock(self, est)):
             return self.fail("stuck")
         if self.timed_out():
             return self.fail("timeout")

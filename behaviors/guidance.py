@@ -34,6 +34,8 @@ def _common_ports(timeout_default: float):
 class _GuidanceLeaf(ActionNode):
     """Sends one or more waypoints in turn; SUCCESS after the last, FAILURE on timeout."""
 
+    SERVICES = ("localization", "guidance", "dock")
+
     def waypoints(self) -> list[Waypoint]:
         raise NotImplementedError
 
@@ -134,6 +136,8 @@ class FollowPath(_GuidanceLeaf):
 @register
 class HoldPosition(ActionNode):
     """Hold the estimated pose for duration_s, then succeed."""
+
+    SERVICES = ("guidance",)
 
     PORTS = (input_port("duration_s", Float(min=0.0), unit="s", description="how long to hold"),)
 

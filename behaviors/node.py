@@ -168,6 +168,7 @@ class BtNode(py_trees.behaviour.Behaviour):
     KIND: ClassVar[NodeKind]
     PORTS: ClassVar[tuple[Port, ...]] = ()
     CHILDREN: ClassVar[tuple[int, int | None]] = (0, 0)  # min, max (None: unbounded)
+    SERVICES: ClassVar[tuple[str, ...]] = ()  # context services it uses (behaviors.services), checked at build
 
     def _bind(self, args: NodeArgs) -> None:
         self.result = Status.IDLE

@@ -64,6 +64,7 @@ class MarkerVisibility(ScoreChecker):
     says nothing.  Set it to 0 for a tag that stays decodable to the end.
     """
 
+    SERVICES = ("detections", "localization", "dock", "body")
     PORTS = (
         input_port("tag_id", Int(min=0, max=586), default=0, description="the tag to look for (0: the centre tag)"),
         input_port("decay", Float(min=0.0, max=1.0), default=0.1, unit="1/frame", description="score lost per frame without the tag"),
@@ -104,6 +105,7 @@ class Glideslope(ScoreChecker):
     half-angle ``half_angle_deg``; it ends ``max_range_m`` out from the goal.
     """
 
+    SERVICES = ("localization", "dock", "body")
     PORTS = (
         input_port("half_angle_deg", Float(min=0.5, max=60.0), default=12.0, unit="deg", description="half-angle of the cone"),
         input_port("apex_m", Float(min=0.0), default=0.5, unit="m", description="apex behind the docking goal"),
@@ -123,6 +125,7 @@ class Glideslope(ScoreChecker):
 class DockContact(ScoreChecker):
     """1.0 while the dock-contact sample (the end-stop switch, over the dock's link) says closed."""
 
+    SERVICES = ("dock_contact",)
     PORTS = (SCORE,)
 
     def score(self) -> float:

@@ -1,22 +1,40 @@
-"""What leaves may ask of the vehicle: the interfaces the runtime provides in the node Context.
+"""What leaves may ask of the vehicle: the services the runtime puts in the node Context.
 
-Leaves see these and the contracts, never the simulator: the same leaves run on a real
-vehicle whose middleware implements the same two services.
+Leaves see these and the contracts, never the simulator: the same leaves run on a real vehicle
+whose middleware implements the same services.  Each node class names the services it uses
+(``SERVICES``); the executive checks them when it builds the tree (:func:`check`), so a missing
+or wrong service is an error naming the node and the service before anything runs, not an
+``AttributeError`` in the middle of a mission.
 
-* ``context.localization`` — the localization service (``icedock.estimation``): ``estimate()``
-  returns the current :class:`~icedock.contracts.PoseEstimate`, ``health()`` its health.
-* ``context.guidance`` — :class:`Guidance` below, implemented by the runtime over
-  ``icedock.vehicle``'s line-of-sight guidance and controller.
-* ``context.dock`` — the :class:`~icedock.contracts.DockPose` the vehicle is told.
+=================  ===========================================================================
+``clock``          :class:`~icedock.behaviors.clock.Clock`: the time, and nothing else
+``localization``   :class:`Localization`: the estimate (``icedock.estimation``)
+``guidance``       :class:`Guidance`: waypoint, hold and push commands (``icedock.vehicle``)
+``dock``           :class:`Dock`: the dock pose the vehicle is told (:class:`~icedock.contracts.DockPose`)
+``detections``     :class:`Detections`: each camera frame's tags (``icedock.vehicle.feeds``)
+``dock_contact``   :class:`DockContact`: the end-stop switch as the dock reports it
+``body``           :class:`Body`: the vehicle's nose tip and hull radius (nominal)
+=================  ===========================================================================
 """
 
 from __future__ import annotations
 
-from typing import Protocol
+from collections.abc import Iterable
+from typing import Any, Protocol, runtime_checkable
 
-from icedock.contracts import Waypoint
+import numpy as np
+
+from icedock.behaviors.clock import Clock
+from icedock.contracts import PoseEstimate, Push, Waypoint
 
 
+@runtime_checkable
+class Localization(Protocol):
+    def estimate(self) -> PoseEstimate:
+        """The current estimate of pose, velocity and their covariance."""
+
+
+@runtime_checkable
 class Guidance(Protocol):
     def go_to(self, waypoint: Waypoint) -> None:
         """Make ``waypoint`` the active command (sending the same one again keeps its progress)."""
@@ -24,5 +42,72 @@ class Guidance(Protocol):
     def hold(self) -> None:
         """Hold the current estimated pose (the safe command after a halt)."""
 
+    def push(self, command: Push) -> None:
+        """Thrust along an axis with an open-loop surge force (the finishing stage)."""
+
     def reached(self) -> bool:
         """Whether the active waypoint is reached, judged on the vehicle's estimate."""
+
+
+@runtime_checkable
+class Dock(Protocol):
+    position: np.ndarray  # the docking goal, NED
+    yaw: float
+    c_d_n: np.ndarray
+    docked_heading: float
+
+    def to_nav(self, p_d) -> np.ndarray:
+        """A point of the dock frame in NED."""
+
+    def to_dock(self, p_n) -> np.ndarray:
+        """A NED point in the dock frame."""
+
+
+@runtime_checkable
+class Detections(Protocol):
+    count: int
+
+    def since(self, index: int) -> list:
+        """The camera frames after frame ``index``, oldest first."""
+
+
+@runtime_checkable
+class DockContact(Protocol):
+    def closed(self, now: float) -> bool:
+        """Whether the end-stop switch is reported closed (a stale report is open)."""
+
+
+@runtime_checkable
+class Body(Protocol):
+    nose_b: np.ndarray
+    hull_radius: float
+
+
+CLOCK = runtime_checkable(Clock)
+PROTOCOLS: dict[str, type] = {
+    "clock": CLOCK,
+    "localization": Localization,
+    "guidance": Guidance,
+    "dock": Dock,
+    "detections": Detections,
+    "dock_contact": DockContact,
+    "body": Body,
+}
+
+
+def problem(context: Any, names: Iterable[str]) -> str | None:
+    """Why ``context`` cannot serve a node that uses the services ``names``, or None."""
+    missing = [n for n in names if getattr(context, n, None) is None]
+    if missing:
+        return (f"needs the service{'s' if len(missing) > 1 else ''} {', '.join(repr(m) for m in missing)}, which this run does not "
+                f"provide (vehicle nodes run under `icedock run`, not `icedock tick`)")
+    wrong = [n for n in names if not isinstance(getattr(context, n), PROTOCOLS[n])]
+    if wrong:
+        return "; ".join(f"needs a {PROTOCOLS[n].__name__} as service '{n}', but its {type(getattr(context, n)).__name__} "
+                         f"lacks {', '.join(_lacking(getattr(context, n), PROTOCOLS[n]))}" for n in wrong)
+    return None
+
+
+def _lacking(obj: Any, protocol: type) -> list[str]:
+    members = [m for m in vars(protocol) if not m.startswith("_")] + list(getattr(protocol, "__annotations__", {}))
+    return sorted({m for m in members if not hasattr(obj, m)})

@@ -17,6 +17,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from icedock.behaviors import services
 from icedock.behaviors.blackboard import Scope
 from icedock.behaviors.clock import Clock, ManualClock
 from icedock.behaviors.node import BoundRef, BtNode, Conditions, Context, MissionError, NodeArgs, NodeKind, Status
@@ -44,7 +45,11 @@ class Executive:
         for key, value in (blackboard or {}).items():
             self.scope.set(key, value)
         main = mission.main_tree
+        self._service_problems: list[Diagnostic] = []
         self.root: BtNode = self._build(main.root, self.scope, tree_path(main.id))
+        if self._service_problems:
+            self.scope.clear()
+            raise MissionError(self._service_problems)
         self.status = Status.IDLE
         self.ticks = 0
 
@@ -52,6 +57,9 @@ class Executive:
     def _build(self, spec: NodeSpec, scope: Scope, path: str) -> BtNode:
         model = self.registry[spec.type]
         here = f"{path}/{spec.type}" + (f"({spec.name})" if spec.name else "")
+        why = services.problem(self.context, model.cls.SERVICES)
+        if why is not None:
+            self._service_problems.append(Diagnostic(spec.pos.file, spec.pos.line, spec.pos.column, f"{here}: {spec.type} {why}"))
         if model.kind is NodeKind.SUBTREE:
             children = [self._subtree(spec, scope)]
         else:

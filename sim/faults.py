@@ -21,7 +21,7 @@ Where each fault acts:
   ``tag_calibration_error``, ``dock_calibration_error`` — the world stays true, the calibrated
   values handed to the vehicle are off.  They hold for the whole run (no window).
 
-Faults are seeded: fault number i draws from its own stream ``sensor_rng(seed, "fault<i>:<type>")``,
+Faults are seeded: fault number i draws from its own stream ``stream(seed, "fault<i>:<type>")``,
 so adding a fault changes neither the sensors' noise nor the other faults' draws.
 """
 
@@ -37,7 +37,7 @@ from scipy.spatial.transform import Rotation
 
 from icedock.config import Source, build, did_you_mean, parse_yaml, read_yaml
 from icedock.contracts import TagPrior
-from icedock.sim.sensing import sensor_rng
+from icedock.streams import stream
 
 ALL = "all"
 
@@ -281,7 +281,7 @@ class FaultSchedule:
     def __init__(self, faults: Sequence[Fault] = (), seed: int = 0):
         self.faults = tuple(faults)
         self.seed = int(seed)
-        self._rngs = {id(f): sensor_rng(seed, f"fault{i}:{f.type}") for i, f in enumerate(self.faults)}
+        self._rngs = {id(f): stream(seed, f"fault{i}:{f.type}") for i, f in enumerate(self.faults)}
 
     def of(self, kind: type[F]) -> tuple[F, ...]:
         return tuple(f for f in self.faults if isinstance(f, kind))

@@ -2,13 +2,12 @@
 and the one read-out of MuJoCo truth the sensors use.
 
 This module (with the sensors built on it) is the only place simulator truth flows into
-samples.  Each sensor draws from a generator seeded by ``(run seed, crc32(sensor name))``, so
+samples.  Each sensor draws from its own stream, :func:`icedock.streams.stream` of its name, so
 adding a sensor, or a fault with its own stream, leaves every other stream unchanged.
 """
 
 from __future__ import annotations
 
-import zlib
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -19,11 +18,6 @@ from icedock.sim import frames
 from icedock.vehicle.model import cross  # written out: numpy's cross costs ~50 µs a call
 
 G_N = np.array([0.0, 0.0, GRAVITY])  # gravity in NED
-
-
-def sensor_rng(seed: int, name: str) -> np.random.Generator:
-    """The random stream of the sensor (or fault) called ``name`` in the run seeded ``seed``."""
-    return np.random.default_rng(np.random.SeedSequence([int(seed), zlib.crc32(name.encode())]))
 
 
 @dataclass

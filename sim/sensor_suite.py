@@ -10,7 +10,7 @@
 Each sensor fires at its own rate (the first poll at or after each due time) and hands back
 samples stamped with their time of validity and arrival; the suite holds them until their
 arrival time.  A poll with no sensor due costs a few float comparisons.  Each sensor's noise
-comes from its own stream (:func:`icedock.sim.sensing.sensor_rng`), each fault's from another.
+comes from its own stream (:func:`icedock.streams.stream`), each fault's from another.
 
 Configuration is one YAML section (``load(SensorsConfig, path, section="sensors")``)::
 
@@ -35,7 +35,8 @@ from icedock.sim.faults import FaultSchedule, MarkerOcclusion, Turbidity
 from icedock.sim.geometric_camera import GeometricCamera, GeometricCameraParams
 from icedock.sim.imu import Imu, ImuConfig
 from icedock.sim.pressure import PressureConfig, PressureSensor
-from icedock.sim.sensing import Schedule, SensorCounters, read_truth, sensor_rng
+from icedock.sim.sensing import Schedule, SensorCounters, read_truth
+from icedock.streams import stream
 from icedock.sim.usbl import Usbl, UsblConfig
 
 CameraMode = Literal["render", "geometric", "off"]
@@ -133,15 +134,15 @@ class SensorSuite:
         force, N (None: no dock-contact sensor)."""
         self.faults = faults if faults is not None else FaultSchedule((), seed)
         body = sim.hydro.body
-        self.imu = Imu(config.imu, sensor_rng(seed, Imu.NAME), self.faults)
-        self.dvl = Dvl(config.dvl, sim.model, body, sensor_rng(seed, Dvl.NAME), self.faults)
-        self.pressure = PressureSensor(config.pressure, water_density, atmospheric_pressure, sensor_rng(seed, PressureSensor.NAME), self.faults)
-        self.usbl = None if usbl_base_position is None else Usbl(config.usbl, usbl_base_position, body, sensor_rng(seed, Usbl.NAME), self.faults)
-        self.camera = None if camera_mode == "off" else Camera(sim, config.camera, camera_mode, camera_model, tags, sensor_rng(seed, Camera.NAME), self.faults)
+        self.imu = Imu(config.imu, stream(seed, Imu.NAME), self.faults)
+        self.dvl = Dvl(config.dvl, sim.model, body, stream(seed, Dvl.NAME), self.faults)
+        self.pressure = PressureSensor(config.pressure, water_density, atmospheric_pressure, stream(seed, PressureSensor.NAME), self.faults)
+        self.usbl = None if usbl_base_position is None else Usbl(config.usbl, usbl_base_position, body, stream(seed, Usbl.NAME), self.faults)
+        self.camera = None if camera_mode == "off" else Camera(sim, config.camera, camera_mode, camera_model, tags, stream(seed, Camera.NAME), self.faults)
         self.dock_contact = (
             None
             if dock_switch_threshold is None
-            else DockContactSensor(config.dock_contact, sim.model, dock_switch_threshold, sensor_rng(seed, DockContactSensor.NAME))
+            else DockContactSensor(config.dock_contact, sim.model, dock_switch_threshold, stream(seed, DockContactSensor.NAME))
         )
         self._pending: list[tuple[float, int, Sample]] = []
         self._order = itertools.count()

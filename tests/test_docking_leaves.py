@@ -135,7 +135,8 @@ Sequence:
 def test_the_paper_stages_dock_and_publish_the_state_machine(tmp_path):
     w = World(tmp_path, DOCKING)
     assert w.run(300.0) is Status.SUCCESS
-    assert w.states == ["IN_PROGRESS", "FINISHING", "COMPLETED"]  # STARTING passes within StartDocking's tick
+    assert w.states == ["IN_PROGRESS", "FINISHING", "COMPLETED"]  # as seen between ticks
+    assert [s for _, s, _ in w.board("@docking_history")] == ["STARTING", "IN_PROGRESS", "FINISHING", "COMPLETED"]  # every change
     assert np.linalg.norm(w.vehicle.nose_d()) < 0.01
     assert w.board("@score_MarkerVisibility") == 1.0 and w.board("@score_Glideslope") == 1.0
 

@@ -49,7 +49,7 @@ def test_docks_from_in_front_of_the_dock(tmp_path):
     s = fly(HERE / "missions" / "dock_from_front.yaml", seed=1, max_sim_time=200.0, record=tmp_path / "r.rrd")
     assert_docked(s)
     stages = [e["docking_state"] for e in s["events"] if "docking_state" in e]
-    assert stages == ["IN_PROGRESS", "FINISHING", "COMPLETED"]
+    assert stages == ["STARTING", "IN_PROGRESS", "FINISHING", "COMPLETED"]
     assert len(s["attempts"]) == 1 and not s["attempts"][0]["arm_contact"]
     assert s["sensors"]["dock_contact"]["produced"] > 0
     # the recording, read back by Rerun's reader, shows the stages, the scores and the switch
@@ -108,14 +108,14 @@ def test_occluded_docks_on_at_least_18_of_20_seeds_and_every_failure_is_detected
     assert docked >= 18
 
 
-def nose_track(run):
-    """Evaluation listener: (t, true nose x in the dock frame), for the time the vehicle stopped."""
-    track = run.nose_track = []
+def fly_tracked(mission: Path, seed: int, faults: Path):
+    """A run's summary and its true nose track, (t, nose x in the true dock frame) at 50 Hz."""
+    track: list[tuple[float, float]] = []
 
-    def listen(t, truth, est):
-        track.append((t, run.judge.nose_in_dock()[0]))
+    def nose_track(run):
+        return lambda t, truth, est: track.append((t, run.judge.nose_in_dock()[0]))
 
-    return listen
+    return fly(mission, seed, faults=faults, listeners=[nose_track]), track
 
 
 def last_progress_before(track, t_start, t_end, progress=0.05):
@@ -131,20 +131,14 @@ def last_progress_before(track, t_start, t_end, progress=0.05):
 
 @pytest.mark.slow
 def test_a_lateral_dock_calibration_error_catches_on_the_arms_and_is_detected():
-    runs = []
-
-    def keep(run):
-        runs.append(run)
-        return nose_track(run)
-
     # the occluded condition set (glideslope only) lets it go in: the paper's marker check would
     # refuse at once, the centre tag being hidden behind the tube from 0.35 m off the axis
-    s = fly(MISSIONS / "occluded_docking.yaml", 1, faults=FAULTS / "dock_lateral_error.yaml", listeners=[keep])
+    s, track = fly_tracked(MISSIONS / "occluded_docking.yaml", 1, FAULTS / "dock_lateral_error.yaml")
     assert s["outcome"] == "failure" and s["docked"] == {"claimed": False, "truth": False}
     assert len(s["attempts"]) == 3  # the first try and two retries
     for a in s["attempts"]:
         assert a["arm_contact"] and a["error"] == "stuck" and a["final_stage"] == "ERROR"
-        stopped = last_progress_before(runs[0].nose_track, a["start_s"], a["end_s"])
+        stopped = last_progress_before(track, a["start_s"], a["end_s"])
         assert a["end_s"] - stopped <= 10.0 + 2.0  # stuck_time_s + 2 s
     assert s["tree_status"] == "FAILURE"
     give_up = [e for e in s["events"] if e.get("node", "").endswith("(safe_waypoint)") and e["status"] == "SUCCESS"]
@@ -158,16 +152,19 @@ def test_a_lateral_dock_calibration_error_catches_on_the_arms_and_is_detected():
 
 @pytest.mark.slow
 def test_a_snag_while_finishing_is_detected():
-    runs = []
-
-    def keep(run):
-        runs.append(run)
-        return nose_track(run)
-
-    s = fly(MISSIONS / "basin_docking.yaml", 1, faults=FAULTS / "snag_in_funnel.yaml", listeners=[keep])
+    s, track = fly_tracked(MISSIONS / "basin_docking.yaml", 1, FAULTS / "snag_in_funnel.yaml")
     assert s["outcome"] == "failure" and s["docked"]["claimed"] is False
     stages = [e["docking_state"] for e in s["events"] if "docking_state" in e]
-    assert stages == ["IN_PROGRESS", "FINISHING", "ERROR"] * 3  # caught after entering the funnel, each time
+    assert stages == ["STARTING", "IN_PROGRESS", "FINISHING", "ERROR"] * 3  # caught after entering the funnel, each time
     for a in s["attempts"]:
         assert a["arm_contact"] and a["error"] == "stuck"
-        assert a["end_s"] - last_progress_before(runs[0].nose_track, a["start_s"], a["end_s"]) <= 10.0 + 2.0
+        assert a["end_s"] - last_progress_before(track, a["start_s"], a["end_s"]) <= 10.0 + 2.0
+
+
+def test_the_xml_docking_mission_is_the_yaml_one():
+    from icedock.missions import load
+    from icedock.missions.canonical import dump
+
+    xml, yaml = load(MISSIONS / "basin_docking.xml"), load(MISSIONS / "basin_docking.yaml")
+    assert yaml.scenario == "basin:docked" and xml.scenario is None  # XML has no scenario key
+    assert dump(xml) == dump(yaml).replace("scenario: basin:docked\n", "")

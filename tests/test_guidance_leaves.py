@@ -37,6 +37,9 @@ class FakeGuidance:
     def hold(self):
         self.holds += 1
 
+    def push(self, command):
+        self.commands.append(command)
+
     def reached(self):
         self._asked += 1
         return self._asked >= self.ticks_to_reach

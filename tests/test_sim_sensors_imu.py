@@ -13,7 +13,8 @@ import pytest
 
 from icedock.contracts import GRAVITY
 from icedock.sim.imu import IMU_PRESETS, TriadNoiseGenerator, allan_deviation
-from icedock.sim.sensing import read_truth, sensor_rng
+from icedock.sim.sensing import read_truth
+from icedock.streams import stream
 
 from sensor_world import tank
 
@@ -85,7 +86,7 @@ def test_allan_minimum_is_the_datasheet_bias_instability():
 
 def test_turn_on_bias_spread():
     noise = IMU_PRESETS["kvh1750"].gyro
-    biases = np.array([TriadNoiseGenerator(noise, 100.0, sensor_rng(s, "imu")).bias for s in range(2000)])
+    biases = np.array([TriadNoiseGenerator(noise, 100.0, stream(s, "imu")).bias for s in range(2000)])
     # std of a std from 6000 normals: 0.9 %; 4σ
     assert biases.std() == pytest.approx(noise.turn_on_bias, rel=0.04)
 

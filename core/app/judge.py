@@ -14,8 +14,8 @@ all in the *true* dock frame.  The window, not one instant, because a hull press
 chatters on its contacts at the millisecond scale (the switch reads 0 for single steps).  Each docking attempt (``docking_state`` leaving anything for
 STARTING) gets a record: start, end, final stage, error, the minimum distance of the nose tip to
 the true goal, and whether the hull touched a funnel arm (a contact monitor on the MuJoCo
-contacts), so that campaigns tell "stuck and detected" from "stuck and undetected".  (The
-tree may pass STARTING within one tick: an attempt also opens on IN_PROGRESS or FINISHING.)
+contacts), so that campaigns tell "stuck and detected" from "stuck and undetected".  The stages
+come from ``docking_history``, every change in order, as several can happen within one tick.
 """
 
 from __future__ import annotations
@@ -61,6 +61,7 @@ class DockingJudge:
         self._arms = {i for i in range(model.ngeom) if model.geom(i).name.startswith(DOCK_ARM_PREFIX)}
         self.attempts: list[Attempt] = []
         self.state = ""
+        self.seen = 0  # entries of docking_history handled
         self.events: list[dict] = []
         rate = 50.0  # the runtime calls sample() at the control rate
         self._window: deque[tuple[float, float, float, float]] = deque(maxlen=round(WINDOW_S * rate))  # axial, radial, force, speed
@@ -101,10 +102,13 @@ class DockingJudge:
         a.min_distance_m = min(a.min_distance_m, float(np.linalg.norm(nose)))
         a.arm_contact = a.arm_contact or self._touching_arm()
 
-    def observe(self, t: float, state: str, error: str) -> None:
-        """After each tick: the tree's docking_state and docking_error."""
-        if state == self.state:
-            return
+    def observe(self, history: list[tuple[float, str, str]]) -> None:
+        """After each tick: the tree's docking-state changes (``docking_history``) not seen yet."""
+        for t, state, error in history[self.seen:]:
+            self._change(t, state, error)
+        self.seen = len(history)
+
+    def _change(self, t: float, state: str, error: str) -> None:
         self.state = state
         self.events.append({"t": round(t, 3), "docking_state": state, "docking_error": error})
         open_attempt = bool(self.attempts) and self.attempts[-1].end_s is None

@@ -34,6 +34,10 @@ def human_summary(s: dict) -> str:
         f"localization position error mean {pe['mean']:.3f} / max {pe['max']:.3f} / final {pe['final']:.3f} m; "
         f"heading error mean {he['mean']:.2f} / max {he['max']:.2f} deg",
     ]
+    if s["attempts"]:
+        tries = ", ".join(a["final_stage"] + (f" ({a['error']})" if a["error"] else "") for a in s["attempts"])
+        lines.append(f"docked       claimed {str(s['docked']['claimed']).lower()}, truth {str(s['docked']['truth']).lower()}; "
+                     f"attempts: {tries}")
     for name, c in s["sensors"].items():
         extra = ", ".join(f"{k} {v}" for k, v in c.items() if k != "produced" and v)
         lines.append(f"{name:<12} {c.get('produced', 0)} samples" + (f" ({extra})" if extra else ""))

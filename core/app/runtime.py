@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import dataclasses
 import time
-import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -27,14 +26,14 @@ from typing import Any, Literal
 import numpy as np
 
 from icedock.behaviors.clock import ManualClock
-from icedock.behaviors.docking import ERROR as DOCKING_ERROR
-from icedock.behaviors.docking import STATE as DOCKING_STATE
+from icedock.behaviors.docking import HISTORY as DOCKING_HISTORY
 from icedock.behaviors.node import Status
 from icedock.contracts import CameraModel, CameraSample, DockContactSample, DockPose, PoseEstimate, VehicleGeometry, euler_to_matrix, matrix_to_euler, wrap_angle
 from icedock.estimation.config import LocalizationConfig
 from icedock.estimation.service import LocalizationService
 from icedock.missions import load as load_mission
 from icedock.missions.executive import Executive
+from icedock.streams import stream
 from icedock.vehicle.control import ControlConfig, Controller
 from icedock.vehicle.feeds import DetectionFeed, DockContactFeed
 from icedock.vehicle.guidance import GuidanceService
@@ -42,11 +41,6 @@ from icedock.vehicle.model import max_acceleration
 from icedock.vehicle.params import Mismatch, draw_truth, load_params
 
 Outcome = Literal["success", "failure", "timeout", "error"]
-
-
-def stream(seed: int, name: str) -> np.random.Generator:
-    """The run's random stream for one component, independent of every other's."""
-    return np.random.default_rng(np.random.SeedSequence([int(seed), zlib.crc32(name.encode())]))
 
 
 @dataclass(frozen=True)
@@ -62,6 +56,11 @@ class RunOptions:
     control: ControlConfig = field(default_factory=ControlConfig)
     localization: LocalizationConfig = field(default_factory=LocalizationConfig)
     mismatch: Mismatch = field(default_factory=Mismatch)
+
+
+def _appender(log: list) -> Any:
+    """``on_status`` for the executive: appends (node, status) to ``log``, and reaches nothing else."""
+    return lambda node, status: log.append((node, status))
 
 
 @dataclass
@@ -144,9 +143,12 @@ class Run:
         self.clock = ManualClock()  # tells the leaves the time, and nothing else of the simulator
         self.events: list[dict[str, Any]] = []
         self._reported: dict[str, Status] = {}
+        # the tree appends (node, status) here as it ticks; the runtime reads it after each tick, so
+        # nothing the leaves can reach leads back to the runtime (and from there to truth)
+        self._status_changes: list[tuple[Any, Status]] = []
         self.executive = Executive(
             self.mission, clock=self.clock, localization=self.loc, guidance=self.guidance, dock=self.told_dock,
-            detections=self.detections, dock_contact=self.dock_contact, body=self.body, on_status=self._on_status,
+            detections=self.detections, dock_contact=self.dock_contact, body=self.body, on_status=_appender(self._status_changes),
         )
         self.wall_breakdown = dict.fromkeys(("physics", "sensors", "estimator", "control", "tree", "evaluation_and_recording"), 0.0)
         self.position_error, self.heading_error = ErrorStats(), ErrorStats()
@@ -196,6 +198,7 @@ class Run:
                 if k % controls_per_tick == 0:
                     self.clock.set(sim.time)
                     status = self.executive.tick()
+                    self._log_status_changes()
                     self._observe_docking()
                     spent["tree"] += clock() - t3
                     if progress is not None:
@@ -221,15 +224,16 @@ class Run:
         self.loc.push(sample)
 
     def _observe_docking(self) -> None:
-        """After a tick: the docking stage to the judge (and the recording, when it changes)."""
+        """After a tick: the docking-stage changes to the judge and the recording."""
         board = self.executive.scope
-        if DOCKING_STATE not in board:
+        if DOCKING_HISTORY not in board:
             return
-        state, error = board.get(DOCKING_STATE), board.get(DOCKING_ERROR) if DOCKING_ERROR in board else ""
-        if self.recorder is not None and state != self.judge.state:
-            self.recorder.time(self.sim.time)
-            self.recorder.text("docking/state", f"{state} {error}".strip(), level="WARN" if state == "ERROR" else "INFO")
-        self.judge.observe(self.sim.time, state, error)
+        history = board.get(DOCKING_HISTORY)
+        if self.recorder is not None:
+            for t, state, error in history[self.judge.seen:]:
+                self.recorder.time(t)
+                self.recorder.text("docking/state", f"{state} {error}".strip(), level="WARN" if state == "ERROR" else "INFO")
+        self.judge.observe(history)
 
     def _scenario_name(self) -> str:
         """--scenario, else the mission's own (a file named relative to the mission), else basin."""
@@ -269,16 +273,18 @@ class Run:
             if self.guidance.active is not None:
                 r.point("guidance/waypoint", self.guidance.active.position)
 
-    def _on_status(self, node, status: Status) -> None:
-        """Status changes of every node, in order (the executive calls this).  A node a reactive
-        parent resets to IDLE each tick and that returns the same status again is not news."""
-        if self._reported.get(node.args.path) is status:
-            return
-        self._reported[node.args.path] = status
-        self.events.append({"t": round(self.sim.time, 3), "node": node.args.path, "status": status.value})
-        if self.recorder is not None:
-            self.recorder.time(self.sim.time)
-            self.recorder.text("tree/status", f"{node.args.path}: {status.value}", level="WARN" if status is Status.FAILURE else "INFO")
+    def _log_status_changes(self) -> None:
+        """The tick's status changes, in order, into the events and the recording.  A node a
+        reactive parent resets to IDLE each tick and that returns the same status again is not news."""
+        for node, status in self._status_changes:
+            if self._reported.get(node.args.path) is status:
+                continue
+            self._reported[node.args.path] = status
+            self.events.append({"t": round(self.sim.time, 3), "node": node.args.path, "status": status.value})
+            if self.recorder is not None:
+                self.recorder.time(self.sim.time)
+                self.recorder.text("tree/status", f"{node.args.path}: {status.value}", level="WARN" if status is Status.FAILURE else "INFO")
+        self._status_changes.clear()
 
     def _running_leaf(self) -> str:
         running = [n for n in self.executive.root.iterate() if n.result is Status.RUNNING and not n.children]
