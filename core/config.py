@@ -49,14 +49,20 @@ def did_you_mean(word: str, choices) -> str:
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
-def read_yaml(path: str | Path) -> Any:
-    """Parse a YAML file keeping positions; syntax errors become an :class:`InputError`."""
+def read_text(path: str | Path) -> str:
+    """A user's text file as UTF-8; unreadable or binary content is an :class:`InputError` at 1:1."""
     path = Path(path)
     try:
-        text = path.read_text()
+        return path.read_text(encoding="utf-8")
     except OSError as exc:
         raise InputError([Diagnostic(str(path), 1, 1, f"cannot read file: {exc.strerror}")]) from None
-    return parse_yaml(text, str(path))
+    except UnicodeDecodeError as exc:
+        raise InputError([Diagnostic(str(path), 1, 1, f"cannot read file: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset {exc.start})")]) from None
+
+
+def read_yaml(path: str | Path) -> Any:
+    """Parse a YAML file keeping positions; syntax errors become an :class:`InputError`."""
+    return parse_yaml(read_text(path), str(path))
 
 
 def parse_yaml(text: str, name: str) -> Any:

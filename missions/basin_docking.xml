@@ -1,8 +1,8 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- basin_docking.yaml as BT.CPP v4 / Groot2 XML (icedock export-xml), with the TreeNodesModel of
-     icedock's nodes so Groot2 can open and edit it.  XML has no scenario key: run it with
-     "icedock run missions/basin_docking.xml" with the scenario option set to basin:docked -->
-<root BTCPP_format="4" main_tree_to_execute="BasinDocking">
+     icedock's nodes so Groot2 can open and edit it.  The scenario the mission is written for is
+     the root attribute icedock_scenario, which BT.CPP and Groot2 ignore. -->
+<root BTCPP_format="4" main_tree_to_execute="BasinDocking" icedock_scenario="basin:docked">
   <BehaviorTree ID="BasinDocking">
     <Sequence>
       <BackOut name="undock" distance_m="3.0"/>
@@ -69,7 +69,7 @@
     <Action ID="FinishDocking">
       <input_port name="surge_force_n" type="double" default="10.0">forward thrust [N]</input_port>
       <input_port name="still_speed" type="double" default="0.02">slower than this counts as not moving [m/s]</input_port>
-      <input_port name="still_time_s" type="double" default="2.0">still for this long within completion_distance: COMPLETED [s]</input_port>
+      <input_port name="still_time_s" type="double" default="3.0">still for this long within completion_distance: COMPLETED [s]</input_port>
       <input_port name="completion_distance" type="double">docked within this distance of the goal (default: StartDocking's) [m]</input_port>
       <input_port name="stuck_time_s" type="double">no progress along the axis for this long while pushing forward: FAILURE stuck (default: StartDocking's) [s]</input_port>
       <input_port name="timeout_s" type="double" default="180.0">FAILURE timeout after this long [s]</input_port>

@@ -22,7 +22,7 @@ from typing import Any
 from ruamel.yaml.comments import CommentedMap, CommentedSeq
 
 from icedock.behaviors.node import CONDITIONS
-from icedock.config import Diagnostic, InputError, did_you_mean, parse_yaml, read_yaml
+from icedock.config import Diagnostic, InputError, did_you_mean, parse_yaml, read_text
 from icedock.behaviors.registry import REGISTRY, Registry
 from icedock.missions import xml
 from icedock.missions.model import BROKEN, Include, Mission, NodeSpec, Param, Pos, TreeDef, tree_path
@@ -58,10 +58,6 @@ def _pos(file: str, container: Any, key: Any, what: str = "key") -> Pos:
         if lc is not None and lc.line is not None:
             return Pos(file, lc.line + 1, lc.col + 1)
         return Pos(file, 1, 1)
-
-
-def _load_yaml(path: Path, text: str | None) -> Any:
-    return read_yaml(path) if text is None else parse_yaml(text, str(path))
 
 
 def text_pos(line: str, pos: Pos, text: str) -> Pos | None:
@@ -103,11 +99,12 @@ class _Parser:
             return self.xml_file(path, text, stack)
         name = str(path)
         try:
-            data = _load_yaml(path, text)
+            text = read_text(path) if text is None else text
+            data = parse_yaml(text, name)
         except InputError as exc:
             self.diagnostics.extend(exc.diagnostics)
             return None
-        self.lines[name] = (text if text is not None else path.read_text()).splitlines()
+        self.lines[name] = text.splitlines()
         if not isinstance(data, CommentedMap):
             self.error(Pos(name, 1, 1), "a mission file is a mapping with 'trees:' (and optionally 'main:'"
                        " and 'include:')" + ("; this one is empty" if data is None else ""))
@@ -145,7 +142,7 @@ class _Parser:
             else:
                 self.add_tree(tree)
         main_pos = found.main_pos or Pos(str(path), 1, 1)
-        return _Header(found.main, main_pos, found.main is not None, includes)
+        return _Header(found.main, main_pos, found.main is not None, includes, found.scenario)
 
     def includes(self, name: str, data: CommentedMap) -> list[Include]:
         if "include" not in data:

@@ -1,5 +1,5 @@
 # The paper's occluded configuration (sec. V): every marker detection is withheld from
-# localization and from the checks (run it with missions/faults/occlude_all_tags.yaml, a
+# localization and from the checks (run it with sim/fault_specs/occlude_all_tags.yaml, a
 # marker_occlusion of every tag), and the docking conditions are reduced to the glideslope
 # score.  The vehicle starts in the dock, backs out, visits a fig. 7 waypoint, returns and docks
 # blind, on dead reckoning with USBL; errors back out and retry as in basin_docking.yaml.

@@ -138,12 +138,17 @@ def _parse_elements(source: _Source) -> _Element:
     return root[0]
 
 
+# The mission's scenario (YAML's top-level ``scenario:``) as an attribute of <root>: BT.CPP's
+# parser reads only the attributes it knows, so the file stays a valid BT.CPP 4 / Groot2 file.
+SCENARIO_ATTRIBUTE = "icedock_scenario"
+
 @dataclass
 class XmlFile:
     """What one XML file says: its main tree, includes and trees (all positioned)."""
 
     main: str | None = None
     main_pos: Pos | None = None
+    scenario: str | None = None  # icedock's own root attribute (BT.CPP ignores it)
     includes: list[Include] = field(default_factory=list)
     trees: list[TreeDef] = field(default_factory=list)
     diagnostics: list[Diagnostic] = field(default_factory=list)
@@ -176,6 +181,7 @@ class _Reader:
         if "main_tree_to_execute" in root.attrs:
             main = self.source.attribute(root, "main_tree_to_execute")
             self.out.main, self.out.main_pos = main.value, main.value_pos
+        self.out.scenario = root.attrs.get(SCENARIO_ATTRIBUTE)
         models = [e for e in root.children if e.tag == "TreeNodesModel"]
         for extra in models[1:]:
             self.error(extra.pos, "only one <TreeNodesModel> is allowed")
@@ -391,6 +397,8 @@ def dump(mission: Mission, registry: Registry = REGISTRY) -> str:
     """The mission's own file as BT.CPP 4 XML (includes stay references, as ``.xml`` files)."""
     writer = _Writer(registry)
     main = f" main_tree_to_execute={_attr(mission.main)}" if mission.main else ""
+    if mission.scenario is not None:
+        main += f" {SCENARIO_ATTRIBUTE}={_attr(mission.scenario)}"
     writer.lines += ['<?xml version="1.0" encoding="UTF-8"?>', f'<root BTCPP_format="4"{main}>']
     writer.lines += [f"  <include path={_attr(_include_path(i.path))}/>" for i in mission.includes]
     for tree in mission.own_trees():

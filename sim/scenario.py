@@ -207,7 +207,8 @@ def load_scenario(name_or_file: str = "basin") -> Scenario:
     if not path.exists():
         packaged = sorted(q.stem for q in Path(str(resources.files("icedock.sim") / "scenarios")).glob("*.yaml"))
         raise config.InputError(
-            [config.Diagnostic(str(path), 1, 1, f"no scenario '{name_or_file}'" + config.did_you_mean(name_or_file, packaged))]
+            [config.Diagnostic(name_or_file, 1, 1, "no such scenario: neither a file nor a packaged scenario"
+                               + config.did_you_mean(name_or_file, packaged) + f"; packaged: {', '.join(packaged)}")]
         )
     scenario = config.load(Scenario, path)
     if start:

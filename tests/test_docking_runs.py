@@ -21,7 +21,7 @@ from icedock.app.runtime import Run, RunOptions
 HERE = Path(__file__).parent
 REPO = HERE.parent
 MISSIONS = REPO / "missions"
-FAULTS = MISSIONS / "faults"
+FAULTS = REPO / "sim" / "fault_specs"
 
 
 def fly(mission: Path, seed: int, faults: Path | None = None, camera: str = "geometric", max_sim_time: float = 900.0, listeners=(),
@@ -166,5 +166,5 @@ def test_the_xml_docking_mission_is_the_yaml_one():
     from icedock.missions.canonical import dump
 
     xml, yaml = load(MISSIONS / "basin_docking.xml"), load(MISSIONS / "basin_docking.yaml")
-    assert yaml.scenario == "basin:docked" and xml.scenario is None  # XML has no scenario key
-    assert dump(xml) == dump(yaml).replace("scenario: basin:docked\n", "")
+    assert yaml.scenario == xml.scenario == "basin:docked"  # XML: the root's icedock_scenario attribute
+    assert dump(xml) == dump(yaml)

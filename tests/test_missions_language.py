@@ -34,6 +34,8 @@ def test_canonical_form_round_trips(path, tmp_path):
     text = dump(original, TEST_REGISTRY)
     again = tmp_path / path.name
     again.write_text(text)
+    for include in original.includes:  # included files beside it, as in the original's folder
+        (tmp_path / include.path).write_text((path.parent / include.path).read_text())
     reread = load(again, TEST_REGISTRY)
     assert meaning(reread) == meaning(original)
     assert dump(reread, TEST_REGISTRY) == text  # a fixed point

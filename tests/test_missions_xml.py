@@ -81,7 +81,11 @@ def through(path: Path, text: str, suffix: str):
 def test_yaml_to_xml_to_yaml(path):
     original = load(path, REGISTRY)
     again = through(path, xml.dump(original, REGISTRY), ".xml")
-    assert canonical.dump(again, REGISTRY) == canonical.dump(original, REGISTRY)
+    # the export points a YAML include at its XML sibling (missions/basin_docking.xml for the series)
+    expected = canonical.dump(original, REGISTRY)
+    for include in original.includes:
+        expected = expected.replace(include.path, str(Path(include.path).with_suffix(".xml")))
+    assert canonical.dump(again, REGISTRY) == expected
 
 
 @pytest.mark.parametrize("path", XML_FILES, ids=lambda p: p.name)
@@ -388,7 +392,12 @@ def test_mutated_xml_is_loaded_or_rejected_with_a_position(tmp_path_factory, see
         return
     assert canonical.dump(through(path, canonical.dump(mission, REGISTRY), ".yaml"), REGISTRY) == \
         canonical.dump(mission, REGISTRY)
-    with Executive(mission, registry=REGISTRY) as ex:
+    try:
+        ex = Executive(mission, registry=REGISTRY)
+    except InputError as exc:  # vehicle nodes without the vehicle's services: refused, located
+        assert exc.diagnostics and all(d.file == str(path) and d.line >= 1 for d in exc.diagnostics)
+        return
+    with ex:
         try:
             ex.run(0.1, 20)
         except InputError as exc:  # a port read before the write: still located

@@ -53,7 +53,7 @@ def errors(text):
 
 
 def test_example_file_has_every_type_and_loads():
-    path = resources.files("icedock.sim") / "scenarios" / "faults_example.yaml"
+    path = resources.files("icedock.sim") / "fault_specs" / "faults_example.yaml"
     loaded = fl.load_faults(path)
     assert {f.type for f in loaded} == set(fl.FAULT_TYPES)
 

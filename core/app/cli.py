@@ -1,12 +1,13 @@
 """The ``icedock`` command line.
 
 Exit status, for every command: 0 ok, 1 the mission failed or timed out, 2 bad input (the
-message on stderr names file and line), 3 internal error.
+message on stderr names file and line, or the option), 3 internal error, 130 interrupted (Ctrl-C).
 """
 
 from __future__ import annotations
 
 import functools
+import math
 import sys
 
 import click
@@ -15,6 +16,22 @@ from icedock import __version__
 from icedock.config import InputError
 
 EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report a process ended by Ctrl-C
+
+
+class PositiveSeconds(click.ParamType):
+    """A finite number of seconds above zero (click's FloatRange lets nan and inf through)."""
+
+    name = "seconds"
+
+    def convert(self, value, param, ctx):
+        try:
+            seconds = float(value)
+        except (TypeError, ValueError):
+            self.fail(f"{value!r} is not a number", param, ctx)
+        if not math.isfinite(seconds) or seconds <= 0.0:
+            self.fail(f"{value!r} is not a finite number of seconds above 0", param, ctx)
+        return seconds
 
 
 def handles_input_errors(fn):

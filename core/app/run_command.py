@@ -11,10 +11,11 @@ from pathlib import Path
 import click
 from tqdm import tqdm
 
-from icedock.app.cli import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_INTERNAL, EXIT_OK
+from icedock.app.cli import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, PositiveSeconds
 from icedock.config import InputError
 
-EXIT_BY_OUTCOME = {"success": EXIT_OK, "failure": EXIT_FAILURE, "timeout": EXIT_FAILURE, "error": EXIT_INTERNAL}
+EXIT_BY_OUTCOME = {"success": EXIT_OK, "failure": EXIT_FAILURE, "timeout": EXIT_FAILURE, "error": EXIT_INTERNAL,
+                   "interrupted": EXIT_INTERRUPTED}
 
 
 def resolve_mission(path: Path) -> Path:
@@ -39,7 +40,8 @@ def human_summary(s: dict) -> str:
         lines.append(f"docked       claimed {str(s['docked']['claimed']).lower()}, truth {str(s['docked']['truth']).lower()}; "
                      f"attempts: {tries}")
     for name, c in s["sensors"].items():
-        extra = ", ".join(f"{k} {v}" for k, v in c.items() if k != "produced" and v)
+        extra = ", ".join(f"{k} " + (", ".join(f"{r} {n}" for r, n in v.items()) if isinstance(v, dict) else str(v))
+                          for k, v in c.items() if k != "produced" and v)
         lines.append(f"{name:<12} {c.get('produced', 0)} samples" + (f" ({extra})" if extra else ""))
     return "\n".join(lines)
 
@@ -47,12 +49,12 @@ def human_summary(s: dict) -> str:
 @click.command("run")
 @click.argument("mission", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--scenario", default=None, help="a packaged scenario (NAME or NAME:START, e.g. basin:docked) or a scenario file  [default: the mission's 'scenario:', else basin]")
-@click.option("--seed", type=int, default=0, show_default=True, help="the run is a pure function of mission, scenario, faults and seed")
+@click.option("--seed", type=click.IntRange(min=0, max=2**63 - 1), default=0, show_default=True, help="the run is a pure function of mission, scenario, faults and seed")
 @click.option("--faults", type=click.Path(dir_okay=False, path_type=Path), default=None, help="fault spec (YAML list)")
 @click.option("--camera", type=click.Choice(["render", "geometric"]), default="geometric", show_default=True)
 @click.option("--record", type=click.Path(dir_okay=False, path_type=Path), default=None, help="write a Rerun recording (.rrd)")
 @click.option("--summary", "summary_path", type=click.Path(dir_okay=False, path_type=Path), default=None, help="write the summary JSON here")
-@click.option("--max-sim-time", type=float, default=1800.0, show_default=True, help="simulated seconds before the run times out")
+@click.option("--max-sim-time", type=PositiveSeconds(), default=1800.0, show_default=True, help="simulated seconds before the run times out")
 @click.option("--json", "as_json", is_flag=True, help="print the summary JSON instead of the human summary")
 def run(mission, scenario, seed, faults, camera, record, summary_path, max_sim_time, as_json):
     """Fly MISSION (YAML or BT.CPP XML) on the simulated vehicle's own estimate.
@@ -63,6 +65,17 @@ def run(mission, scenario, seed, faults, camera, record, summary_path, max_sim_t
     from icedock.app.runtime import RunOptions
     from icedock.app.runtime import run as run_mission
 
+    if summary_path is not None:  # fail now, not after a long run whose result would be lost
+        try:
+            summary_path.parent.mkdir(parents=True, exist_ok=True)
+            existed = summary_path.exists()
+            with summary_path.open("a"):  # the real test of writability, leaving the file as it was
+                pass
+            if not existed:
+                summary_path.unlink()
+        except OSError as exc:
+            click.echo(f"error: --summary {summary_path}: cannot write: {exc.strerror}", err=True)
+            sys.exit(EXIT_BAD_INPUT)
     opts = RunOptions(mission=resolve_mission(mission), scenario=scenario, seed=seed, faults=faults, camera=camera, record=record, max_sim_time=max_sim_time)
     bar = tqdm(total=round(max_sim_time), unit="sim s", file=sys.stderr, disable=not sys.stderr.isatty(), leave=False)
 

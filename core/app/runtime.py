@@ -40,7 +40,7 @@ from icedock.vehicle.guidance import GuidanceService
 from icedock.vehicle.model import max_acceleration
 from icedock.vehicle.params import Mismatch, draw_truth, load_params
 
-Outcome = Literal["success", "failure", "timeout", "error"]
+Outcome = Literal["success", "failure", "timeout", "error", "interrupted"]
 
 
 @dataclass(frozen=True)
@@ -207,6 +207,8 @@ class Run:
                     outcome = "error" if self.executive.faults else ("success" if status is Status.SUCCESS else "failure")
                 elif sim.time >= opts.max_sim_time:
                     outcome = "timeout"
+        except KeyboardInterrupt:  # Ctrl-C: stop where we are, and still report (and close the recording)
+            outcome = "interrupted"
         finally:
             self.sensors.close()
             if self.recorder is not None:

@@ -1,0 +1,86 @@
+"""The command line on bad input and interruption: no traceback, exit codes that mean what the
+README says (0 ok, 1 failed, 2 bad input, 3 internal, 130 interrupted)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from icedock.app.recording import read_chunks
+
+HERE = Path(__file__).parent
+MISSION = HERE / "missions" / "dock_from_front.yaml"
+
+
+def icedock(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "icedock", *map(str, args)], capture_output=True, text=True, cwd=cwd)
+
+
+@pytest.fixture
+def binary(tmp_path):
+    path = tmp_path / "bin.yaml"
+    path.write_bytes(bytes(range(128, 256)) * 4)
+    return path
+
+
+@pytest.mark.parametrize("command", [["run", "{f}"], ["validate", "{f}"], ["tick", "{f}"], ["tree", "{f}"], ["fmt", "{f}"],
+                                     ["export-xml", "{f}"], ["run", str(MISSION), "--faults", "{f}"],
+                                     ["run", str(MISSION), "--scenario", "{f}"]])
+def test_a_binary_yaml_file_is_bad_input(binary, command):
+    res = icedock(*[c.format(f=binary) for c in command])
+    assert res.returncode == 2, res.stderr
+    assert f"{binary}:1:1: cannot read file: not UTF-8 text" in res.stderr and "Traceback" not in res.stderr
+
+
+@pytest.mark.parametrize("option, value", [("--max-sim-time", "nan"), ("--max-sim-time", "inf"), ("--max-sim-time", "-3"),
+                                           ("--max-sim-time", "0"), ("--seed", "-1")])
+def test_out_of_range_options_are_refused_by_the_parser(option, value, tmp_path):
+    res = icedock("run", MISSION, option, value, "--summary", tmp_path / "s.json")
+    assert res.returncode == 2 and f"Invalid value for '{option}'" in res.stderr
+    assert not (tmp_path / "s.json").exists()  # nothing written
+
+
+def test_an_unwritable_summary_is_refused_before_the_run(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    res = icedock("run", MISSION, "--summary", blocker / "s.json")  # a folder where a file is
+    assert res.returncode == 2 and "--summary" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_output_into_a_new_folder_honours_the_umask(tmp_path):
+    out = tmp_path / "new" / "deeper" / "schema.json"
+    res = icedock("schema", "-o", out)
+    assert res.returncode == 0, res.stderr
+    umask = os.umask(0)
+    os.umask(umask)
+    assert out.stat().st_mode & 0o777 == 0o666 & ~umask
+    json.loads(out.read_text())
+
+
+def test_ctrl_c_exits_130_with_a_summary_and_a_readable_recording(tmp_path):
+    rrd, summary = tmp_path / "r.rrd", tmp_path / "s.json"
+    proc = subprocess.Popen([sys.executable, "-m", "icedock", "run", MISSION, "--record", rrd, "--summary", summary],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while (not rrd.exists() or rrd.stat().st_size < 100_000) and time.monotonic() < deadline:  # the loop is running
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    s = json.loads(summary.read_text())
+    assert s["outcome"] == "interrupted" and 0 < s["sim_time_s"] < 60
+    assert "Traceback" not in err and "interrupted" in out
+    assert sum(b.num_rows for b in read_chunks(rrd)["/vehicle/truth"]) > 0
+    verify = subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(rrd)], capture_output=True, text=True)
+    assert verify.returncode == 0, verify.stderr
+
+
+def test_fault_files_are_not_scenarios_and_an_unknown_scenario_lists_the_packaged_ones():
+    res = icedock("run", MISSION, "--scenario", "faults_example")
+    assert res.returncode == 2 and "faults_example:1:1: no such scenario" in res.stderr and "packaged: basin" in res.stderr
+    assert len(res.stderr) < 300  # no repr dump
