@@ -201,6 +201,14 @@ class _Parser:
             self.error(here, f"{path}: {self.not_a_node(value)}")
             return NodeSpec(BROKEN, here)
         (node_type,) = value
+        return self.typed_node(name, value, node_type, path, depth)
+
+    def _ports(self, node_type: str) -> dict:
+        model = self.registry.get(node_type)
+        return model.ports if model is not None else {}
+
+    def typed_node(self, name: str, value: CommentedMap, node_type: Any, path: str, depth: int) -> NodeSpec:
+        """The node ``node_type`` whose body is ``value[node_type]``."""
         pos = _pos(name, value, node_type)
         if not isinstance(node_type, str):
             self.error(pos, f"{path}: a node type is a name, got {node_type!r}")
@@ -250,6 +258,12 @@ class _Parser:
                     self.error(_pos(name, body, key, "value"), f"{path}: 'children' must be a list of nodes")
             elif key == "child":
                 spec.children.append(self.node(name, body, key, path, depth + 1))
+            elif key in self.registry and key not in self._ports(spec.type) and isinstance(value, (CommentedMap, type(None))):
+                # "Sequence:" then "Sleep: {msec: 1}" on the next line, without the dash: a child
+                # written as a parameter.  Say so, and read it as the child it was meant to be.
+                self.error(key_pos, f"{path}: '{key}' is a node, written here as a parameter of {spec.type}: children go in "
+                                    f"a list, one '- ' per child (\"- {key}: ...\" under {spec.type}:)")
+                spec.children.append(self.typed_node(name, body, key, path, depth + 1))
             else:
                 value_pos = _pos(name, body, key, "value")
                 ok, plain = self.value(value)

@@ -84,3 +84,13 @@ def test_fault_files_are_not_scenarios_and_an_unknown_scenario_lists_the_package
     res = icedock("run", MISSION, "--scenario", "faults_example")
     assert res.returncode == 2 and "faults_example:1:1: no such scenario" in res.stderr and "packaged: basin" in res.stderr
     assert len(res.stderr) < 300  # no repr dump
+
+
+def test_a_child_written_without_its_dash_is_explained(tmp_path):
+    path = tmp_path / "m.yaml"
+    path.write_text("main: M\ntrees:\n  M:\n    Sequence:\n      Sleep: {msec: 1}\n")
+    res = icedock("validate", path)
+    assert res.returncode == 2
+    assert res.stderr.strip().splitlines() == [
+        f"error: {path}:5:7: trees.M/Sequence: 'Sleep' is a node, written here as a parameter of Sequence: children go in a list, "
+        "one '- ' per child (\"- Sleep: ...\" under Sequence:)"]
