@@ -94,3 +94,15 @@ def test_a_child_written_without_its_dash_is_explained(tmp_path):
     assert res.stderr.strip().splitlines() == [
         f"error: {path}:5:7: trees.M/Sequence: 'Sleep' is a node, written here as a parameter of Sequence: children go in a list, "
         "one '- ' per child (\"- Sleep: ...\" under Sequence:)"]
+
+
+def test_validate_lists_the_good_files_when_another_fails(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("main: M\ntrees:\n  M:\n    Sequense: []\n")
+    res = icedock("validate", bad, MISSION)
+    assert res.returncode == 2 and f"{MISSION}: ok" in res.stdout and f"{bad}:4:5:" in res.stderr
+
+
+def test_a_timeout_names_the_option():
+    res = icedock("run", MISSION, "--max-sim-time", "1.5")
+    assert res.returncode == 1 and "timeout (tree RUNNING): --max-sim-time 2 s reached" in res.stdout

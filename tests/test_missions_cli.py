@@ -26,7 +26,7 @@ def test_validate(tmp_path):
     result = run("validate", RETRY, bad)
     assert result.exit_code == 2
     assert result.stderr == f"error: {bad}:2:24: trees.Main/Sleep: parameter 'msec': value -1 out of range [0, inf]\n"
-    assert ": ok" not in result.stdout  # nothing reported as fine when the run fails
+    assert result.stdout == f"{RETRY}: ok\n"  # the good file is still listed (issue 17)
 
 
 def test_nodes_reference_lists_every_node_and_port():

@@ -85,12 +85,11 @@ def validate_cmd(files: tuple[Path, ...]) -> None:
     for f in files:
         try:
             load(f)
+            click.echo(f"{f}: ok")  # the good files are listed whatever the others say
         except InputError as exc:
             problems += exc.diagnostics
     if problems:
         raise InputError(problems)
-    for f in files:
-        click.echo(f"{f}: ok")
 
 
 def _port_line(port) -> str:

@@ -30,7 +30,8 @@ def human_summary(s: dict) -> str:
     loc = s["localization"]
     pe, he = loc["position_error_m"], loc["heading_error_deg"]
     lines = [
-        f"outcome      {s['outcome']} (tree {s['tree_status']})" + (f": {s['last_error']}" if s["last_error"] else ""),
+        f"outcome      {s['outcome']} (tree {s['tree_status']})" + (f": {s['last_error']}" if s["last_error"] else "")
+        + (f": --max-sim-time {s['sim_time_s']:.0f} s reached" if s["outcome"] == "timeout" else ""),
         f"time         {s['sim_time_s']:.1f} s simulated in {s['wall_time_s']:.1f} s ({s['real_time_factor']}x real time)",
         f"localization position error mean {pe['mean']:.3f} / max {pe['max']:.3f} / final {pe['final']:.3f} m; "
         f"heading error mean {he['mean']:.2f} / max {he['max']:.2f} deg",
@@ -80,7 +81,7 @@ def run(mission, scenario, seed, faults, camera, record, summary_path, max_sim_t
     bar = tqdm(total=round(max_sim_time), unit="sim s", file=sys.stderr, disable=not sys.stderr.isatty(), leave=False)
 
     def progress(t, wall, node):
-        bar.n = min(round(t), bar.total)
+        bar.update(min(round(t), bar.total) - bar.n)  # update(), so tqdm computes the sim s/s rate
         bar.set_postfix_str(f"{t / max(wall, 1e-9):.1f}x real time, {node}", refresh=True)
 
     try:
