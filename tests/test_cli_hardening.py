@@ -63,17 +63,18 @@ def test_output_into_a_new_folder_honours_the_umask(tmp_path):
 
 
 def test_ctrl_c_exits_130_with_a_summary_and_a_readable_recording(tmp_path):
-    rrd, summary = tmp_path / "r.rrd", tmp_path / "s.json"
-    proc = subprocess.Popen([sys.executable, "-m", "icedock", "run", MISSION, "--record", rrd, "--summary", summary],
+    rrd, summary, mission = tmp_path / "r.rrd", tmp_path / "s.json", tmp_path / "hold.yaml"
+    mission.write_text("main: M\ntrees:\n  M:\n    HoldPosition: {duration_s: 3000}\n")  # minutes of wall time
+    proc = subprocess.Popen([sys.executable, "-m", "icedock", "run", mission, "--max-sim-time", "3000", "--record", rrd, "--summary", summary],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
-    while (not rrd.exists() or rrd.stat().st_size < 100_000) and time.monotonic() < deadline:  # the loop is running
+    while (not rrd.exists() or rrd.stat().st_size < 50_000) and time.monotonic() < deadline:  # the loop is running
         time.sleep(0.2)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     s = json.loads(summary.read_text())
-    assert s["outcome"] == "interrupted" and 0 < s["sim_time_s"] < 60
+    assert s["outcome"] == "interrupted" and 0 < s["sim_time_s"] < 3000
     assert "Traceback" not in err and "interrupted" in out
     assert sum(b.num_rows for b in read_chunks(rrd)["/vehicle/truth"]) > 0
     verify = subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(rrd)], capture_output=True, text=True)
