@@ -90,6 +90,9 @@ def run(mission, scenario, seed, faults, camera, record, summary_path, max_sim_t
         for d in exc.diagnostics:
             click.echo(f"error: {d}", err=True)
         sys.exit(EXIT_BAD_INPUT)
+    except KeyboardInterrupt:  # before the loop started (once it runs, Run reports "interrupted")
+        click.echo("interrupted before the run started", err=True)
+        sys.exit(EXIT_INTERRUPTED)
     except Exception:
         click.echo("internal error:\n" + traceback.format_exc(), err=True)
         sys.exit(EXIT_INTERNAL)

@@ -18,6 +18,8 @@ component's draws leaves the others' alone.
 from __future__ import annotations
 
 import dataclasses
+import signal
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -171,6 +173,7 @@ class Run:
         status, outcome, k = Status.RUNNING, None, 0
         clock = time.perf_counter
         spent = self.wall_breakdown
+        self._catch_sigint()
         try:
             while outcome is None:
                 for _ in range(substeps_control):
@@ -207,13 +210,33 @@ class Run:
                     outcome = "error" if self.executive.faults else ("success" if status is Status.SUCCESS else "failure")
                 elif sim.time >= opts.max_sim_time:
                     outcome = "timeout"
-        except KeyboardInterrupt:  # Ctrl-C: stop where we are, and still report (and close the recording)
-            outcome = "interrupted"
+                elif self._interrupted:
+                    outcome = "interrupted"
         finally:
+            self._restore_sigint()
             self.sensors.close()
             if self.recorder is not None:
                 self.recorder.close()
         return self._summary(outcome, status, time.perf_counter() - wall0)
+
+    def _catch_sigint(self) -> None:
+        """Ctrl-C ends the run at the next control step with outcome ``interrupted`` (summary
+        written, recording closed) instead of raising inside MuJoCo, Rerun or numpy; a second
+        Ctrl-C falls back to Python's default and stops at once."""
+        self._interrupted = False
+        self._previous_sigint = None
+        if threading.current_thread() is not threading.main_thread():
+            return
+
+        def interrupted(signum, frame):
+            self._interrupted = True
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+
+        self._previous_sigint = signal.signal(signal.SIGINT, interrupted)
+
+    def _restore_sigint(self) -> None:
+        if self._previous_sigint is not None:
+            signal.signal(signal.SIGINT, self._previous_sigint)
 
     def _deliver(self, sample) -> None:
         """A sample at its arrival: the dock contact to its feed, the rest to localization
