@@ -7,9 +7,10 @@ one that follows the vehicle's time.  Anything with a ``now() -> seconds`` metho
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 
+@runtime_checkable
 class Clock(Protocol):
     def now(self) -> float:
         """Current time in seconds (any origin; only differences are used)."""

@@ -31,7 +31,7 @@ import numpy as np
 from icedock.behaviors.node import ActionNode, Status
 from icedock.behaviors.ports import Float, input_port
 from icedock.behaviors.registry import register
-from icedock.contracts import PoseEstimate, Push, Waypoint, YawMode
+from icedock.contracts import PoseEstimate, Push, Waypoint, YawMode, euler_to_matrix
 
 STATE, ERROR, PLAN = "@docking_state", "@docking_error", "@docking_plan"
 # every change of docking_state as (t, state, error), in order: several may happen in one tick
@@ -119,15 +119,14 @@ def speed_into_dock(node, est: PoseEstimate) -> float:
     return float(-(est.c_b_n @ est.velocity_b) @ node.context.dock.c_d_n[:, 0])
 
 
-def _thresholds_ports(finish: bool):
-    ports = [
+def _stage_ports(distance: str, what: str):
+    """A moving stage's own distance threshold, then stuck time and timeout (None: StartDocking's)."""
+    return (
+        input_port(distance, Float(min=0.0), default=None, unit="m", description=f"{what} (default: StartDocking's)"),
         input_port("stuck_time_s", Float(min=0.5), default=None, unit="s",
                    description="no progress along the axis for this long while pushing forward: FAILURE stuck (default: StartDocking's)"),
         input_port("timeout_s", Float(min=1.0), default=180.0, unit="s", description="FAILURE timeout after this long"),
-    ]
-    name, what = ("completion_distance", "docked within this distance of the goal") if finish else ("finish_distance", "SUCCESS when the nose is this close to the goal")
-    ports.insert(0, input_port(name, Float(min=0.0), default=None, unit="m", description=what + " (default: StartDocking's)"))
-    return tuple(ports)
+    )
 
 
 @register
@@ -173,8 +172,7 @@ class StartDocking(ActionNode):
         dock, est = self.context.dock, self.context.localization.estimate()
         nose = self.context.body.nose_b
         heading = dock.docked_heading
-        c_heading = np.array([[np.cos(heading), -np.sin(heading), 0.0], [np.sin(heading), np.cos(heading), 0.0], [0.0, 0.0, 1.0]])
-        offset_n = c_heading @ nose  # CO = nose point - offset, once aligned
+        offset_n = euler_to_matrix(0.0, 0.0, heading) @ nose  # CO = nose point - offset, once aligned
         here_d = nose_in_dock(self, est)
         depth = float(dock.position[2] - offset_n[2])
 
@@ -244,7 +242,7 @@ class DockingInProgress(_DockingStage):
     """
 
     STATE = DockingState.IN_PROGRESS
-    PORTS = _thresholds_ports(finish=False)
+    PORTS = _stage_ports("finish_distance", "SUCCESS when the nose is this close to the goal")
 
     def begin(self, plan: DockingPlan) -> None:
         self._index = 0
@@ -262,8 +260,6 @@ class DockingInProgress(_DockingStage):
             return self.fail("timeout")
         if self.context.guidance.reached() and self._index + 1 < len(self._plan.waypoints):
             self._index += 1
-            if self._index == self._plan.first_step:
-                self._stuck.restart()
         self.context.guidance.go_to(self._plan.waypoints[self._index])
         return Status.RUNNING
 
@@ -289,7 +285,7 @@ class FinishDocking(_DockingStage):
         input_port("surge_force_n", Float(min=0.5, max=80.0), default=10.0, unit="N", description="forward thrust"),
         input_port("still_speed", Float(min=0.001), default=0.02, unit="m/s", description="slower than this counts as not moving"),
         input_port("still_time_s", Float(min=0.0), default=3.0, unit="s", description="still for this long within completion_distance: COMPLETED"),
-        *_thresholds_ports(finish=True),
+        *_stage_ports("completion_distance", "docked within this distance of the goal"),
     )
 
     def begin(self, plan: DockingPlan) -> None:

@@ -140,10 +140,8 @@ class ProbabilityScore(ScoreChecker):
         input_port("score", Float(min=0.0, max=1.0), description='the score, e.g. "{classifier_p}"'),
     )
 
-    def on_start(self) -> Status:
-        self.last_score = float(self.get_input("score"))
-        self.scope.set(score_key(self.name), self.last_score)
-        return Status.SUCCESS
+    def score(self) -> float:
+        return float(self.get_input("score"))  # its "score" is an input: ScoreChecker's set_output skips it
 
 
 @register

@@ -83,9 +83,8 @@ class Body(Protocol):
     hull_radius: float
 
 
-CLOCK = runtime_checkable(Clock)
 PROTOCOLS: dict[str, type] = {
-    "clock": CLOCK,
+    "clock": Clock,
     "localization": Localization,
     "guidance": Guidance,
     "dock": Dock,

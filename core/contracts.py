@@ -272,7 +272,6 @@ class Push:
     origin: np.ndarray  # a point of the axis, NED (the docking goal)
     direction: np.ndarray  # unit vector along the axis, NED (horizontal)
     heading: float  # rad
-    lateral: float = 0.0  # m, offset to hold, to the right of the direction of travel
 
 
 # --------------------------------------------------------------------------- estimate

@@ -141,7 +141,6 @@ class GuidanceService:
         p = self.pushing
         if p is None:
             return self.los.reference(position, c_b_n, dt)
-        right = np.array([-p.direction[1], p.direction[0], 0.0])
         along = float((position - p.origin) @ p.direction)
-        target = p.origin + along * p.direction + p.lateral * right
+        target = p.origin + along * p.direction  # on the axis, where the vehicle is along it
         return Reference(position=target, c_ref_n=euler_to_matrix(0.0, 0.0, p.heading), surge_force=p.surge_force)

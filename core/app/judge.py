@@ -66,8 +66,9 @@ class DockingJudge:
         rate = 50.0  # the runtime calls sample() at the control rate
         self._window: deque[tuple[float, float, float, float]] = deque(maxlen=round(WINDOW_S * rate))  # axial, radial, force, speed
 
-    def nose_in_dock(self) -> np.ndarray:
-        st = self.sim.truth()
+    def nose_in_dock(self, st=None) -> np.ndarray:
+        """The true nose tip in the true dock frame (``st``: the true state, if already read)."""
+        st = self.sim.truth() if st is None else st
         return self.dock.c_d_n.T @ (st.position + st.c_b_n @ self.nose_b - np.asarray(self.dock.position))
 
     def docked(self) -> bool:
@@ -90,10 +91,11 @@ class DockingJudge:
                 return True
         return False
 
-    def sample(self) -> None:
-        """At the control rate: the docked window, and the running attempt's truth monitors."""
-        nose = self.nose_in_dock()
-        nu = self.sim.truth().nu
+    def sample(self, st) -> None:
+        """At the control rate, with the true state ``st``: the docked window, and the running
+        attempt's truth monitors."""
+        nose = self.nose_in_dock(st)
+        nu = st.nu
         nose_speed = float(np.linalg.norm(nu[:3] + np.cross(nu[3:], self.nose_b)))
         self._window.append((float(nose[0]), float(np.hypot(nose[1], nose[2])), self.sim.switch_force(), nose_speed))
         if not self.attempts or self.attempts[-1].end_s is not None:

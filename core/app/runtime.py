@@ -192,8 +192,7 @@ class Run:
                 self._control(est)
                 t2 = clock()
                 k += 1
-                self._evaluate(est, record=k % controls_per_tick == 0)
-                self.judge.sample()
+                self.judge.sample(self._evaluate(est, record=k % controls_per_tick == 0))
                 t3 = clock()
                 spent["estimator"] += t1 - t0
                 spent["control"] += t2 - t1
@@ -276,8 +275,9 @@ class Run:
         u = self.controller.update(est.position, est.c_b_n, nu, ref)
         self.sim.command(self.world_faults.apply_thruster_faults(u, self.sim.time))
 
-    def _evaluate(self, est: PoseEstimate, record: bool) -> None:
-        """Truth − estimate, for the summary and the recording only (never fed back); recorded at the tick rate."""
+    def _evaluate(self, est: PoseEstimate, record: bool):
+        """Truth − estimate, for the summary and the recording only (never fed back); recorded at
+        the tick rate.  Returns the true state it read."""
         truth = self.sim.truth()
         self.position_error.add(float(np.linalg.norm(truth.position - est.position)))
         yaw_t, yaw_e = matrix_to_euler(truth.c_b_n)[2], matrix_to_euler(est.c_b_n)[2]
@@ -297,6 +297,7 @@ class Run:
                     r.scalar(f"docking/{key}", value)
             if self.guidance.active is not None:
                 r.point("guidance/waypoint", self.guidance.active.position)
+        return truth
 
     def _log_status_changes(self) -> None:
         """The tick's status changes, in order, into the events and the recording.  A node a
