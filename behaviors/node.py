@@ -75,6 +75,11 @@ _TO_PY = {Status.RUNNING: PyStatus.RUNNING, Status.SUCCESS: PyStatus.SUCCESS,
           Status.FAILURE: PyStatus.FAILURE, Status.SKIPPED: PyStatus.INVALID}
 
 
+def py_trees_status(status: Status) -> PyStatus:
+    """py_trees' name for a BT.CPP status (IDLE and SKIPPED have none: INVALID)."""
+    return _TO_PY.get(status, PyStatus.INVALID)
+
+
 class NodeKind(enum.Enum):
     """The node families of BT.CPP's ``<TreeNodesModel>``."""
 

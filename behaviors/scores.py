@@ -162,6 +162,9 @@ class DockingConditions(ControlNode):
     def __init__(self, args, children):
         super().__init__(args, children)
         self._epoch = -1
+        # the last tick's sum of scores and the sum it had to reach, and the ticks so far (a
+        # recording plots the sums of the instance that ticked)
+        self.last_sum, self.last_required, self.ticks = float("nan"), float("nan"), 0
         for child in self.children:
             if not isinstance(child, ScoreChecker):
                 file, line, column = child.args.where
@@ -188,8 +191,12 @@ class DockingConditions(ControlNode):
         total = sum(scores.values())
         if threshold is None:
             holds = all(s >= 1.0 for s in scores.values())
+            required = float(len(scores))
         else:
-            holds = (total if self.get_input("mode") == "sum" else total / len(scores)) >= threshold
+            by_sum = self.get_input("mode") == "sum"
+            holds = (total if by_sum else total / len(scores)) >= threshold
+            required = threshold if by_sum else threshold * len(scores)
+        self.last_sum, self.last_required, self.ticks = total, required, self.ticks + 1
         text = ",".join(f"{name}={value:.2f}" for name, value in scores.items())
         self.scope.set("@docking_conditions", text)
         if holds:

@@ -131,6 +131,9 @@ class LocalizationService:
         self.noise = ProcessNoise(config.imu, config.pressure)
         self.filter: NavFilter | None = None
         self.listeners: list[Callable[[InnovationEvent], None]] = []
+        # fn(sensor, reason, t_valid) for a sample refused before any innovation (stale, invalid,
+        # disabled, ...): the log a recording shows beside the innovations
+        self.rejection_listeners: list[Callable[[str, str, float], None]] = []
         self._inbox: list = []  # (t_arrival, seq, sample) not yet arrived at the current time
         self._ready: list = []  # (t_valid, not IMU, seq, sample) arrived, waiting for the fusion horizon
         self._seq = itertools.count()
@@ -267,6 +270,12 @@ class LocalizationService:
         x = dead_reckon(f.x.vehicle(), gyro[used], accel[used], np.diff(times))
         return x, times[-1], times[-1] - f.t, queued[used[-1]]
 
+    def pressure_offset(self) -> tuple[float, float]:
+        """(estimate, 1σ) of the atmospheric-pressure offset state δp_atm, Pa: what the filter
+        believes the barometric drift to be (plotted beside depth in a recording)."""
+        f = self._require()
+        return float(f.x.e[0, E_BP]), float(np.sqrt(f.p[BP, BP]))
+
     def health(self) -> Health:
         c = self._count
         t = self.filter.t if self.filter else self._now
@@ -289,8 +298,10 @@ class LocalizationService:
             raise RuntimeError("the localization service is not initialised (initialize() or align())")
         return self.filter
 
-    def _reject(self, sensor: str, reason: str) -> None:
+    def _reject(self, sensor: str, reason: str, t_valid: float) -> None:
         self._count.rejected[sensor][reason] += 1
+        for listener in self.rejection_listeners:
+            listener(sensor, reason, t_valid)
 
     def _record(self, sensor: str, t_valid: float, nis: float, dof: int, accepted: bool, reason: str) -> None:
         stats = self._count.nis[sensor]
@@ -298,7 +309,7 @@ class LocalizationService:
         if accepted:
             self._count.accepted[sensor] += 1
         else:
-            self._reject(sensor, reason)
+            self._count.rejected[sensor][reason] += 1
         event = InnovationEvent(sensor, t_valid, nis, dof, accepted, reason)
         for listener in self.listeners:
             listener(event)
@@ -308,18 +319,18 @@ class LocalizationService:
         if sensor is None:
             raise TypeError(f"not a sensor sample: {type(s).__name__}")
         if sensor not in self.cfg.sensors and sensor != "imu":
-            return self._reject(sensor, "disabled")
+            return self._reject(sensor, "disabled", s.t_valid)
         if not np.isfinite(s.t_valid):
-            return self._reject(sensor, "invalid")
+            return self._reject(sensor, "invalid", s.t_valid)
         if self.filter is None:
             return self._collect_for_alignment(sensor, s)
         if sensor == "imu":
             return self._imu(s)
         if s.t_valid == self._last_t.get(sensor):
-            return self._reject(sensor, "duplicate")
+            return self._reject(sensor, "duplicate", s.t_valid)
         if sensor != "usbl":
             if s.t_valid < self.filter.t - 1e-9:
-                return self._reject(sensor, "stale")
+                return self._reject(sensor, "stale", s.t_valid)
             self._sync_to(s.t_valid)
         self._last_t[sensor] = s.t_valid
         {"dvl": self._dvl, "pressure": self._pressure, "usbl": self._usbl, "camera": self._camera}[sensor](s)
@@ -332,15 +343,15 @@ class LocalizationService:
         elif sensor == "camera" and self._usable_tags(s, count=False):
             self._last_tags = s
         else:
-            self._reject(sensor, "uninitialized")
+            self._reject(sensor, "uninitialized", s.t_valid)
 
     # ================================================================== prediction
     def _imu(self, s: ImuSample) -> None:
         if not _finite(s.gyro, s.accel):
-            return self._reject("imu", "invalid")
+            return self._reject("imu", "invalid", s.t_valid)
         dt = s.t_valid - self.filter.t
         if dt <= 0.0:
-            return self._reject("imu", "duplicate" if dt == 0.0 else "stale")
+            return self._reject("imu", "duplicate" if dt == 0.0 else "stale", s.t_valid)
         self._predict(s, dt)
         self._last_imu = s
         self._count.accepted["imu"] += 1
@@ -359,9 +370,9 @@ class LocalizationService:
     # ================================================================== updates
     def _dvl(self, s: DvlSample) -> None:
         if not s.bottom_lock:
-            return self._reject("dvl", "no_bottom_lock")
+            return self._reject("dvl", "no_bottom_lock", s.t_valid)
         if not (_finite(s.velocity, s.sigma) and s.sigma > 0.0):
-            return self._reject("dvl", "invalid")
+            return self._reject("dvl", "invalid", s.t_valid)
         f, cfg = self.filter, self.cfg.dvl
         gyro = self._last_imu.gyro if self._last_imu is not None else np.zeros(3)
         h, r = dvl_model(gyro, np.asarray(cfg.position_b)), s.sigma**2 * np.eye(3)
@@ -387,7 +398,7 @@ class LocalizationService:
 
     def _pressure(self, s: PressureSample) -> None:
         if not _finite(s.pressure):
-            return self._reject("pressure", "invalid")
+            return self._reject("pressure", "invalid", s.t_valid)
         cfg = self.cfg.pressure
         innov, a = self.filter.innovation(pressure_model(cfg), np.array([s.pressure]), np.array([[cfg.sigma**2]]))
         nis = innov.nis
@@ -398,11 +409,11 @@ class LocalizationService:
 
     def _usbl(self, s: UsblSample) -> None:
         if not (_finite(s.position, s.covariance) and np.all(np.linalg.eigvalsh(s.covariance) > 0.0)):
-            return self._reject("usbl", "invalid")
+            return self._reject("usbl", "invalid", s.t_valid)
         f, cfg = self.filter, self.cfg.usbl
         d_then = self._usbl_buffer.at(s.t_valid)
         if d_then is None:
-            return self._reject("usbl", "too_old")
+            return self._reject("usbl", "too_old", s.t_valid)
         d_now = self._usbl_buffer.total
         z = np.asarray(s.position) + d_now - d_then  # paper eq. 2
         innov, a = f.innovation(usbl_model, z, np.asarray(s.covariance))
@@ -428,10 +439,10 @@ class LocalizationService:
 
         Rejections are counted unless ``count`` is false (alignment re-reads a frame already seen).
         """
-        reject = self._reject if count else (lambda sensor, reason: None)
+        reject = self._reject if count else (lambda sensor, reason, t_valid: None)
         for o in s.tags:
             if o.tag_id not in self.priors:
-                reject("camera", "unknown_tag")
+                reject("camera", "unknown_tag", s.t_valid)
         obs = [o for o in s.tags if o.tag_id in self.priors]
         ids = [o.tag_id for o in obs]
         twice = {i for i in ids if ids.count(i) > 1}  # one id decoded twice in a frame: trust neither
@@ -439,12 +450,12 @@ class LocalizationService:
         for o in obs:
             p = self.priors[o.tag_id]
             if o.tag_id in twice:
-                reject("camera", "ambiguous_id")
+                reject("camera", "ambiguous_id", s.t_valid)
             elif np.shape(o.pixels) == (4, 2) and _finite(o.pixels) and quad_size(o.pixels) > 0.0:
                 calibrated, sigma = calibrated_observation(o, self.camera, self.cfg.markers.detector)
                 usable.append((calibrated, p, sigma))
             else:
-                reject("camera", "invalid")
+                reject("camera", "invalid", s.t_valid)
         return usable
 
     def _camera(self, s: CameraSample) -> None:
@@ -496,7 +507,7 @@ class LocalizationService:
         if not keep or len(keep) == len(frame):
             return frame, prior, final, a, dof
         for _ in range(len(frame) - len(keep)):
-            self._reject("camera", "tag_outlier")
+            self._reject("camera", "tag_outlier", self.filter.t)
         return (keep, *self._frame_innovation(keep))
 
     def _reanchor(self, obs, priors, sigmas, nis: float, dof: int) -> bool:

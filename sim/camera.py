@@ -103,6 +103,7 @@ class RenderedCamera:
         self._skybox = skybox
         self._water_rgb = water_rgb
         self._renderer: mujoco.Renderer | None = None
+        self.last_image: np.ndarray | None = None  # the newest frame, for the recording
         self._detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(DICTIONARY), detector_parameters())
         self.set_visibility(visibility)
 
@@ -147,11 +148,8 @@ class RenderedCamera:
 
     def sample(self, data: mujoco.MjData, latency: float = 0.0) -> CameraSample:
         """Render and detect at ``data.time``; the sample arrives ``latency`` s later."""
-        return CameraSample(
-            t_valid=data.time,
-            t_arrival=data.time + latency,
-            tags=self.detect(self.render(data)),
-        )
+        self.last_image = self.render(data)
+        return CameraSample(t_valid=data.time, t_arrival=data.time + latency, tags=self.detect(self.last_image))
 
     def close(self) -> None:
         if self._renderer is not None:

@@ -83,6 +83,15 @@ class Dvl:
         self._range = (config.min_altitude_m / cos_a, config.max_altitude_m / cos_a)
         self.scale = 1.0 + config.scale_error * rng.standard_normal()
         self._geom = np.zeros(1, np.int32)
+        self.last_ping: tuple[float, np.ndarray] | None = None  # (t, slant ranges): for the recording
+
+    @property
+    def position_b(self) -> np.ndarray:
+        return self._r
+
+    @property
+    def beams(self) -> np.ndarray:
+        return self._beams
 
     def beam_ranges(self, data: mujoco.MjData, truth: Truth) -> np.ndarray:
         """Slant range of each beam to the first surface it hits (NaN: nothing within max range)."""
@@ -98,6 +107,7 @@ class Dvl:
         t = truth.t
         ranges = np.full(4, np.nan) if self.faults.active(DvlDropout, t) else self.beam_ranges(data, truth)
         valid = ranges >= self._range[0]  # NaN compares False: no return
+        self.last_ping = (t, np.where(valid, ranges, np.nan))
         altitude = float(np.mean(ranges[valid]) * self._cos) if valid.any() else np.nan
         self.counters.produced += 1
         sigma = np.nan

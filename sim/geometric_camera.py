@@ -128,6 +128,7 @@ class GeometricCamera:
         self._normals = np.array([t.c_m_n[:, 2] for t in self._tags]).reshape(-1, 3)  # tag z: out towards a viewer
         self._cos_max = np.cos(np.deg2rad(params.max_incidence_deg))
         self._dist, self._geom = np.zeros(0), np.zeros(0, np.int32)
+        self.last_views: list[TagView] = []  # the newest frame's tags as geometry projects them (recording)
         self.set_visibility(visibility)
 
     def set_visibility(self, visibility: float | None) -> None:
@@ -205,7 +206,8 @@ class GeometricCamera:
     def detect(self, data: mujoco.MjData, p_b_n: np.ndarray, c_b_n: np.ndarray) -> tuple[TagObservation, ...]:
         """This frame's detections, listed in a random order as OpenCV lists them (by contour)."""
         obs = []
-        for v in self.views(data, p_b_n, c_b_n):
+        self.last_views = self.views(data, p_b_n, c_b_n)
+        for v in self.last_views:
             # draw both numbers for every candidate so the noise of one tag does not depend on another's luck
             hit = self.rng.random() < v.probability
             noisy = v.pixels - v.bias_px * outward(v.pixels) + v.corner_sigma_px[:, None] * self.rng.standard_normal((4, 2))

@@ -25,7 +25,7 @@ from __future__ import annotations
 import heapq
 import itertools
 from dataclasses import dataclass, field
-from typing import Literal, Sequence
+from typing import Callable, Literal, Sequence
 
 
 from icedock.contracts import CameraModel, CameraSample, Sample, TagPrior
@@ -105,6 +105,15 @@ class Camera:
             sample = CameraSample(t_valid=sample.t_valid, t_arrival=sample.t_arrival, tags=kept)
         return sample
 
+    @property
+    def last_image(self):
+        """The newest rendered frame (RGB), or None in geometric mode."""
+        return self.impl.last_image if self.mode == "render" else None
+
+    def last_projections(self) -> list[tuple[int, object]]:
+        """(tag id, true corner pixels) of the newest frame's tags in geometric mode (else empty)."""
+        return [] if self.mode == "render" else [(v.tag_id, v.pixels) for v in self.impl.last_views]
+
     def close(self) -> None:
         if self.mode == "render":
             self.impl.close()
@@ -146,6 +155,9 @@ class SensorSuite:
         )
         self._pending: list[tuple[float, int, Sample]] = []
         self._order = itertools.count()
+        # fn(sensor name, sample) at measurement time, before latency and loss: the recording's
+        # view of the truth side (beams, images); nothing the vehicle sees goes through it
+        self.listeners: list[Callable[[str, Sample], None]] = []
 
     @property
     def sensors(self) -> dict[str, object]:
@@ -165,6 +177,8 @@ class SensorSuite:
             sample = sensor.measure(sim.data, truth)
             if sample is not None:  # None: lost on the way (counted by the sensor)
                 made.append(sample)
+                for listener in self.listeners:
+                    listener(sensor.NAME, sample)
         if self.usbl is not None:
             made.extend(self.usbl.poll(sim.data))
         for s in made:

@@ -76,7 +76,7 @@ def test_ctrl_c_exits_130_with_a_summary_and_a_readable_recording(tmp_path):
     s = json.loads(summary.read_text())
     assert s["outcome"] == "interrupted" and 0 < s["sim_time_s"] < 3000
     assert "Traceback" not in err and "interrupted" in out
-    assert sum(b.num_rows for b in read_chunks(rrd)["/vehicle/truth"]) > 0
+    assert sum(b.num_rows for b in read_chunks(rrd)["/world/vehicle/truth"]) > 0
     verify = subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(rrd)], capture_output=True, text=True)
     assert verify.returncode == 0, verify.stderr
 

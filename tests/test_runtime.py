@@ -56,10 +56,10 @@ def test_recording_reads_back_with_rerun(short_run):
     _, s, rrd = short_run
     chunks = read_chunks(rrd)
     rows = {k: sum(b.num_rows for b in v) for k, v in chunks.items()}
-    for entity in ("/vehicle/truth", "/vehicle/estimate", "/guidance/waypoint", "/tree/status", "/metrics/position_error_m"):
+    for entity in ("/world/vehicle/truth", "/world/vehicle/estimate", "/world/guidance/waypoint", "/tree", "/log", "/metrics/position_error_m"):
         assert rows.get(entity, 0) > 0, entity
     # one pose per tree tick (10 Hz) of the run
-    assert rows["/vehicle/truth"] == pytest.approx(s["sim_time_s"] * 10, abs=2)
+    assert rows["/world/vehicle/truth"] == pytest.approx(s["sim_time_s"] * 10, abs=2)
 
 
 def test_held_out_tree_of_built_in_nodes_agrees_with_the_executive(tmp_path):
@@ -81,7 +81,7 @@ def test_leaf_that_raises_fails_to_the_safe_branch_and_the_run_ends_in_error(tmp
     assert s["outcome"] == "error" and s["tree_status"] == "SUCCESS"  # the safe branch ran
     assert "target_x" in s["last_error"] and "bad_value_at_run_time.yaml:" in s["last_error"]
     assert any("safe_branch" in e["node"] and e["status"] == "SUCCESS" for e in s["events"])
-    assert sum(b.num_rows for b in read_chunks(tmp_path / "r.rrd")["/vehicle/truth"]) > 0
+    assert sum(b.num_rows for b in read_chunks(tmp_path / "r.rrd")["/world/vehicle/truth"]) > 0
 
 
 @pytest.mark.parametrize(

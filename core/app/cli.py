@@ -19,19 +19,20 @@ EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report a process ended by Ctrl-C
 
 
-class PositiveSeconds(click.ParamType):
-    """A finite number of seconds above zero (click's FloatRange lets nan and inf through)."""
+class PositiveFinite(click.ParamType):
+    """A finite number above zero, in ``unit`` (click's FloatRange lets nan and inf through)."""
 
-    name = "seconds"
+    def __init__(self, unit: str = "seconds"):
+        self.name = unit
 
     def convert(self, value, param, ctx):
         try:
-            seconds = float(value)
+            number = float(value)
         except (TypeError, ValueError):
             self.fail(f"{value!r} is not a number", param, ctx)
-        if not math.isfinite(seconds) or seconds <= 0.0:
-            self.fail(f"{value!r} is not a finite number of seconds above 0", param, ctx)
-        return seconds
+        if not math.isfinite(number) or number <= 0.0:
+            self.fail(f"{value!r} is not a finite number of {self.name} above 0", param, ctx)
+        return number
 
 
 def handles_input_errors(fn):
@@ -61,3 +62,7 @@ mission_commands.register(main)
 from icedock.app.run_command import run  # noqa: E402
 
 main.add_command(run)
+
+from icedock.app.view_command import view  # noqa: E402
+
+main.add_command(view)

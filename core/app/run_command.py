@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+import socket
 import sys
+import urllib.parse
 import traceback
 from importlib import resources
 from pathlib import Path
@@ -11,7 +13,7 @@ from pathlib import Path
 import click
 from tqdm import tqdm
 
-from icedock.app.cli import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, PositiveSeconds
+from icedock.app.cli import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, PositiveFinite
 from icedock.config import InputError
 
 EXIT_BY_OUTCOME = {"success": EXIT_OK, "failure": EXIT_FAILURE, "timeout": EXIT_FAILURE, "error": EXIT_INTERNAL,
@@ -24,6 +26,22 @@ def resolve_mission(path: Path) -> Path:
         return path
     packaged = Path(str(resources.files("icedock.missions"))) / f"{path}.yaml"
     return packaged if packaged.exists() else path
+
+
+def listening_viewer(url: str | None) -> str | None:
+    """A Rerun gRPC URL with something listening on it (checked now: an SDK streaming to a
+    closed port would retry for the whole run and then wait on exit)."""
+    if url is None:
+        return None
+    parts = urllib.parse.urlsplit(url)
+    if parts.scheme not in ("rerun", "rerun+http", "rerun+https") or not parts.hostname or parts.port is None:
+        raise click.BadParameter(f"{url!r} is not a Rerun gRPC URL such as rerun+http://127.0.0.1:9876/proxy", param_hint="--connect")
+    try:
+        socket.create_connection((parts.hostname, parts.port), timeout=2.0).close()
+    except OSError as exc:
+        raise click.BadParameter(f"nothing listens at {url} ({exc.strerror or exc}); start a viewer "
+                                 "(rerun, or icedock view) or use --live", param_hint="--connect") from None
+    return url
 
 
 def human_summary(s: dict) -> str:
@@ -53,16 +71,22 @@ def human_summary(s: dict) -> str:
 @click.option("--seed", type=click.IntRange(min=0, max=2**63 - 1), default=0, show_default=True, help="the run is a pure function of mission, scenario, faults and seed")
 @click.option("--faults", type=click.Path(dir_okay=False, path_type=Path), default=None, help="fault spec (YAML list)")
 @click.option("--camera", type=click.Choice(["render", "geometric"]), default="geometric", show_default=True)
-@click.option("--record", type=click.Path(dir_okay=False, path_type=Path), default=None, help="write a Rerun recording (.rrd)")
+@click.option("--record", type=click.Path(dir_okay=False, path_type=Path), default=None, help="write a Rerun recording (.rrd); see docs/recording.md")
+@click.option("--live", is_flag=True, help="stream the recording to a Rerun viewer it spawns (with --connect: to that one)")
+@click.option("--connect", "connect_url", metavar="URL", default=None, callback=lambda ctx, param, value: listening_viewer(value), help="stream to a Rerun viewer already listening, e.g. rerun+http://127.0.0.1:9876/proxy")
+@click.option("--image-quality", type=click.IntRange(1, 100), default=75, show_default=True, help="JPEG quality of recorded camera images")
+@click.option("--image-rate", type=PositiveFinite("Hz"), default=5.0, show_default=True, metavar="HZ", help="recorded camera images per second (at most the camera's 10 Hz)")
+@click.option("--no-images", is_flag=True, help="record no camera images (detections and outlines are still recorded)")
 @click.option("--summary", "summary_path", type=click.Path(dir_okay=False, path_type=Path), default=None, help="write the summary JSON here")
-@click.option("--max-sim-time", type=PositiveSeconds(), default=1800.0, show_default=True, help="simulated seconds before the run times out")
+@click.option("--max-sim-time", type=PositiveFinite(), default=1800.0, show_default=True, help="simulated seconds before the run times out")
 @click.option("--json", "as_json", is_flag=True, help="print the summary JSON instead of the human summary")
-def run(mission, scenario, seed, faults, camera, record, summary_path, max_sim_time, as_json):
+def run(mission, scenario, seed, faults, camera, record, live, connect_url, image_quality, image_rate, no_images, summary_path, max_sim_time, as_json):
     """Fly MISSION (YAML or BT.CPP XML) on the simulated vehicle's own estimate.
 
     Exit status: 0 the tree succeeded, 1 it failed or timed out, 2 bad input, 3 internal error
     (including a leaf that raised).
     """
+    from icedock.app.recording import RecordingOptions, spawn_viewer
     from icedock.app.runtime import RunOptions
     from icedock.app.runtime import run as run_mission
 
@@ -77,7 +101,17 @@ def run(mission, scenario, seed, faults, camera, record, summary_path, max_sim_t
         except OSError as exc:
             click.echo(f"error: --summary {summary_path}: cannot write: {exc.strerror}", err=True)
             sys.exit(EXIT_BAD_INPUT)
-    opts = RunOptions(mission=resolve_mission(mission), scenario=scenario, seed=seed, faults=faults, camera=camera, record=record, max_sim_time=max_sim_time)
+    if live and connect_url is None:
+        try:
+            connect_url = spawn_viewer()
+        except RuntimeError as exc:
+            click.echo(f"error: --live: {exc}; on a machine without a display, record with --record and "
+                       "open it with icedock view --web, or --connect to a viewer elsewhere", err=True)
+            sys.exit(EXIT_BAD_INPUT)
+    recording = RecordingOptions(path=record, connect=connect_url, images=not no_images, image_quality=image_quality,
+                                 image_rate_hz=image_rate)
+    opts = RunOptions(mission=resolve_mission(mission), scenario=scenario, seed=seed, faults=faults, camera=camera,
+                      recording=recording, max_sim_time=max_sim_time)
     bar = tqdm(total=round(max_sim_time), unit="sim s", file=sys.stderr, disable=not sys.stderr.isatty(), leave=False)
 
     def progress(t, wall, node):

@@ -27,10 +27,11 @@ from typing import Any, Literal
 
 import numpy as np
 
+from icedock.app.recording import RecordingOptions
 from icedock.behaviors.clock import ManualClock
-from icedock.behaviors.docking import HISTORY as DOCKING_HISTORY
+from icedock.behaviors.docking import HISTORY as DOCKING_HISTORY, PLAN as DOCKING_PLAN
 from icedock.behaviors.node import Status
-from icedock.contracts import CameraModel, CameraSample, DockContactSample, DockPose, PoseEstimate, VehicleGeometry, euler_to_matrix, matrix_to_euler, wrap_angle
+from icedock.contracts import CameraModel, CameraSample, DockContactSample, UsblSample, DockPose, PoseEstimate, VehicleGeometry, euler_to_matrix, matrix_to_euler, wrap_angle
 from icedock.estimation.config import LocalizationConfig
 from icedock.estimation.service import LocalizationService
 from icedock.missions import load as load_mission
@@ -52,7 +53,8 @@ class RunOptions:
     seed: int = 0
     faults: Path | None = None
     camera: Literal["render", "geometric"] = "geometric"
-    record: Path | None = None
+    record: Path | None = None  # shorthand for recording=RecordingOptions(path=record)
+    recording: RecordingOptions | None = None
     max_sim_time: float = 1800.0  # s
     tick_hz: float = 10.0
     control: ControlConfig = field(default_factory=ControlConfig)
@@ -106,7 +108,7 @@ class Run:
         self.body = VehicleGeometry(np.array([self.nominal.length / 2.0, 0.0, 0.0]), self.nominal.diameter / 2.0)
         self.world = realise(self.scenario, stream(opts.seed, "world"), nose_offset=self.body.nose_b[0])
         truth = draw_truth(self.nominal, opts.mismatch, stream(opts.seed, "truth"), rho)
-        camera = CameraModel()
+        self.sensors_camera_model = camera = CameraModel()
         # ---- the simulator (truth)
         self.sim = Simulator(basin_world(self.world, truth, camera), truth, rho, self.world.current_ned)
         self.world_faults = WorldFaults(self.sim, self.schedule)
@@ -125,7 +127,7 @@ class Run:
         )
         self.judge = DockingJudge(self.sim, dock, self.body.nose_b[0])
         # ---- what the vehicle is told: calibration (maybe faulted), nominal start, nominal params
-        told_tags = faulted_tag_priors(self.world.calibrated_tags, self.schedule)
+        self.told_tags = told_tags = faulted_tag_priors(self.world.calibrated_tags, self.schedule)
         surveyed_position, surveyed_yaw = self.world.calibrated_dock
         p_dock, c_dock = faulted_dock_pose(surveyed_position, euler_to_matrix(0.0, 0.0, surveyed_yaw), self.schedule)
         self.told_dock = DockPose(p_dock, float(np.arctan2(c_dock[1, 0], c_dock[0, 0])))
@@ -145,6 +147,7 @@ class Run:
         self.clock = ManualClock()  # tells the leaves the time, and nothing else of the simulator
         self.events: list[dict[str, Any]] = []
         self._reported: dict[str, Status] = {}
+        self._last_result: dict[str, Status] = {}  # node path → the last status it returned (not IDLE)
         # the tree appends (node, status) here as it ticks; the runtime reads it after each tick, so
         # nothing the leaves can reach leads back to the runtime (and from there to truth)
         self._status_changes: list[tuple[Any, Status]] = []
@@ -157,11 +160,35 @@ class Run:
         # evaluation listeners, fn(t, truth, estimate) at 50 Hz: tests and tools that need the
         # error's time series (truth stays on this side; nothing here reaches the vehicle)
         self.evaluation_listeners: list = []
-        self.recorder = None
-        if opts.record is not None:
-            from icedock.app.recording import Recorder
+        self._u = np.zeros(len(self.sim.hydro.actuators))
+        recording = opts.recording or RecordingOptions(path=opts.record)
+        self.recorder = self._recorder(recording, faults) if recording.enabled else None
 
-            self.recorder = Recorder(opts.record, f"{Path(opts.mission).stem}-seed{opts.seed}")
+    def _recorder(self, options: RecordingOptions, faults):
+        """The recording, with the static scene drawn and its listeners on the sensors and the filter."""
+        from icedock.app.recording import RunRecorder
+        from icedock.behaviors.scores import DockingConditions, Glideslope
+        from icedock.sim.scene import static_shapes
+
+        camera = self.sensors.camera
+        r = RunRecorder(options, f"{Path(self.opts.mission).stem}-seed{self.opts.seed}", self.sensors_camera_model,
+                        camera.config.rate_hz if camera is not None else 1.0, focus=self.scenario.dock.position)
+        sim = self.sim
+        r.scene(static_shapes(sim.model, sim.data, sim.hydro.body), self.world.true_tags, self.told_tags,
+                self.scenario.dock.position, self.nominal.length, self.nominal.diameter / 2.0)
+        nodes = list(self.executive.root.iterate())
+        for node in nodes:
+            if isinstance(node, Glideslope):
+                cone = {p.name: node.input_or(p.name, p.default) for p in node.PORTS if p.name in ("half_angle_deg", "apex_m", "max_range_m")}
+                r.glideslope(node.name, self.told_dock, **cone)
+        self._conditions = [n for n in nodes if isinstance(n, DockingConditions)]  # recorded by tree position
+        r.faults(faults)
+        r.tree(0.0, self.executive.root, {})
+        self.sensors.listeners.append(lambda name, sample: r.measured(name, sample, sim, self.sensors)
+                                      if name in ("dvl", "camera") else None)
+        self.loc.listeners.append(r.innovation)
+        self.loc.rejection_listeners.append(r.rejection)
+        return r
 
     # ------------------------------------------------------------------ loop
     def execute(self, progress=None) -> dict[str, Any]:
@@ -202,6 +229,7 @@ class Run:
                     status = self.executive.tick()
                     self._log_status_changes()
                     self._observe_docking()
+                    self._record_tick()
                     spent["tree"] += clock() - t3
                     if progress is not None:
                         progress(sim.time, clock() - wall0, self._running_leaf())
@@ -245,6 +273,8 @@ class Run:
             return
         if isinstance(sample, CameraSample):
             self.detections.push(sample)
+        elif isinstance(sample, UsblSample) and self.recorder is not None:
+            self.recorder.usbl(sample, float(self.loc.estimate().position[2]))
         self.loc.push(sample)
 
     def _observe_docking(self) -> None:
@@ -254,9 +284,10 @@ class Run:
             return
         history = board.get(DOCKING_HISTORY)
         if self.recorder is not None:
+            previous = history[self.judge.seen - 1][1] if self.judge.seen else None
             for t, state, error in history[self.judge.seen:]:
-                self.recorder.time(t)
-                self.recorder.text("docking/state", f"{state} {error}".strip(), level="WARN" if state == "ERROR" else "INFO")
+                self.recorder.docking_stage(t, state, error, previous)
+                previous = state
         self.judge.observe(history)
 
     def _scenario_name(self) -> str:
@@ -273,7 +304,8 @@ class Run:
         ref = self.guidance.reference(est.position, est.c_b_n, self.controller.dt)
         nu = np.concatenate([est.velocity_b, est.angular_rate_b])
         u = self.controller.update(est.position, est.c_b_n, nu, ref)
-        self.sim.command(self.world_faults.apply_thruster_faults(u, self.sim.time))
+        self._u = self.world_faults.apply_thruster_faults(u, self.sim.time)
+        self.sim.command(self._u)
 
     def _evaluate(self, est: PoseEstimate, record: bool):
         """Truth − estimate, for the summary and the recording only (never fed back); recorded at
@@ -285,32 +317,37 @@ class Run:
         for listener in self.evaluation_listeners:
             listener(self.sim.time, truth, est)
         if record and self.recorder is not None:
-            r = self.recorder
-            r.time(self.sim.time)
-            r.pose("vehicle/truth", truth.position, truth.c_b_n)
-            r.pose("vehicle/estimate", est.position, est.c_b_n)
-            r.scalar("metrics/position_error_m", self.position_error.final)
-            r.scalar("metrics/heading_error_deg", self.heading_error.final)
-            r.scalar("metrics/switch_force_n", self.sim.switch_force())
-            for key, value in self.executive.blackboard().items():
-                if key.startswith("score_"):
-                    r.scalar(f"docking/{key}", value)
-            if self.guidance.active is not None:
-                r.point("guidance/waypoint", self.guidance.active.position)
+            self.recorder.step(self.sim.time, truth, est, thrusters=self._u, switch_force=self.sim.switch_force(),
+                               pressure_offset=self.loc.pressure_offset(), position_error=self.position_error.final,
+                               heading_error_deg=self.heading_error.final)
         return truth
 
     def _log_status_changes(self) -> None:
         """The tick's status changes, in order, into the events and the recording.  A node a
         reactive parent resets to IDLE each tick and that returns the same status again is not news."""
+        changed = False
         for node, status in self._status_changes:
             if self._reported.get(node.args.path) is status:
                 continue
             self._reported[node.args.path] = status
+            if status is not Status.IDLE:
+                self._last_result[node.args.path] = status
             self.events.append({"t": round(self.sim.time, 3), "node": node.args.path, "status": status.value})
             if self.recorder is not None:
-                self.recorder.time(self.sim.time)
-                self.recorder.text("tree/status", f"{node.args.path}: {status.value}", level="WARN" if status is Status.FAILURE else "INFO")
+                self.recorder.log(self.sim.time, f"{node.args.path}: {status.value}", level="WARN" if status is Status.FAILURE else "INFO")
+                changed = True
+        if changed:
+            self.recorder.tree(self.sim.time, self.executive.root, self._last_result)
         self._status_changes.clear()
+
+    def _record_tick(self) -> None:
+        """The tree's side of a tick in the recording: scores, thresholds, waypoint, docking plan."""
+        if self.recorder is None:
+            return
+        board = self.executive.scope
+        plan = board.get(DOCKING_PLAN) if DOCKING_PLAN in board else None
+        self.recorder.tree_step(self.sim.time, self.executive.blackboard(), self._conditions, self.guidance.active, plan,
+                                self.loc.estimate().position)
 
     def _running_leaf(self) -> str:
         running = [n for n in self.executive.root.iterate() if n.result is Status.RUNNING and not n.children]

@@ -1,0 +1,50 @@
+"""``icedock view``: open a run's recording in the Rerun viewer, native or in a browser."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import click
+
+from icedock.app.cli import EXIT_BAD_INPUT
+
+RRD_MAGIC = b"RRF2"  # the first bytes of every .rrd Rerun writes
+
+
+@click.command("view")
+@click.argument("recording", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--web", is_flag=True, help="serve Rerun's web viewer on localhost (for a machine without a display)")
+@click.option("--port", type=click.IntRange(0, 65535), default=9090, show_default=True,
+              help="the web viewer's HTTP port with --web (0: a free one)")
+def view(recording: Path, web: bool, port: int) -> None:
+    """Open RECORDING (an .rrd from ``icedock run --record``) in the Rerun viewer.
+
+    It opens laid out by the blueprint the run sent (docs/recording.md).  With --web the
+    viewer is served on http://127.0.0.1:PORT until Ctrl-C.  Rerun's analytics are off for the
+    viewer this starts; your own Rerun configuration is left alone.
+    """
+    try:
+        with recording.open("rb") as f:
+            magic = f.read(len(RRD_MAGIC))
+    except OSError as exc:
+        click.echo(f"error: {recording}: cannot read: {exc.strerror}", err=True)
+        sys.exit(EXIT_BAD_INPUT)
+    if magic != RRD_MAGIC:
+        click.echo(f"error: {recording}: not a Rerun recording (.rrd)", err=True)
+        sys.exit(EXIT_BAD_INPUT)
+    from icedock.app.recording import free_port, rerun_command, rerun_environment  # rerun loads only here
+
+    command = [*rerun_command()]
+    if web:
+        port = port or free_port()
+        grpc = free_port()
+        command += ["--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(port), "--port", str(grpc)]
+        click.echo(f"Rerun web viewer: http://127.0.0.1:{port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy "
+                   "(Ctrl-C to stop)", err=True)
+    command.append(str(recording))
+    sys.stderr.flush()
+    # become the viewer: Ctrl-C, SIGTERM and the exit status are the viewer's own, and no
+    # orphaned server is left behind when this process is stopped
+    os.execve(command[0], command, rerun_environment())
