@@ -108,14 +108,14 @@ def test_occluded_docks_on_at_least_18_of_20_seeds_and_every_failure_is_detected
     assert docked >= 18
 
 
-def fly_tracked(mission: Path, seed: int, faults: Path):
+def fly_tracked(mission: Path, seed: int, faults: Path, record: Path | None = None):
     """A run's summary and its true nose track, (t, nose x in the true dock frame) at 50 Hz."""
     track: list[tuple[float, float]] = []
 
     def nose_track(run):
         return lambda t, truth, est: track.append((t, run.judge.nose_in_dock()[0]))
 
-    return fly(mission, seed, faults=faults, listeners=[nose_track]), track
+    return fly(mission, seed, faults=faults, listeners=[nose_track], record=record), track
 
 
 def last_progress_before(track, t_start, t_end, progress=0.05):
@@ -151,14 +151,19 @@ def test_a_lateral_dock_calibration_error_catches_on_the_arms_and_is_detected():
 
 
 @pytest.mark.slow
-def test_a_snag_while_finishing_is_detected():
-    s, track = fly_tracked(MISSIONS / "basin_docking.yaml", 1, FAULTS / "snag_in_funnel.yaml")
+def test_a_snag_while_finishing_is_detected(tmp_path):
+    s, track = fly_tracked(MISSIONS / "basin_docking.yaml", 1, FAULTS / "snag_in_funnel.yaml", record=tmp_path / "r.rrd")
     assert s["outcome"] == "failure" and s["docked"]["claimed"] is False
     stages = [e["docking_state"] for e in s["events"] if "docking_state" in e]
     assert stages == ["STARTING", "IN_PROGRESS", "FINISHING", "ERROR"] * 3  # caught after entering the funnel, each time
     for a in s["attempts"]:
         assert a["arm_contact"] and a["error"] == "stuck"
         assert a["end_s"] - last_progress_before(track, a["start_s"], a["end_s"]) <= 10.0 + 2.0
+    # the recording's log says why: the faults as they start, each stuck detection, each recovery
+    log = [v[0] for b in read_chunks(tmp_path / "r.rrd")["/log"] for v in b.column("TextLog:text").to_pylist()]
+    assert sum(t.startswith("fault ") for t in log) == 2
+    assert sum(t == "docking: stuck detected (stuck)" for t in log) == 3
+    assert sum(t.startswith("docking: recovery") for t in log) == 2
 
 
 def test_the_xml_docking_mission_is_the_yaml_one():
