@@ -35,8 +35,14 @@ class BlackboardError(LookupError):
 class Scope:
     """One blackboard: a namespace in py_trees' storage plus the remapping to its parent."""
 
-    def __init__(self, prefix: str, parent: Scope | None = None, remap: dict[str, str] | None = None,
-                 autoremap: bool = False, local: frozenset[str] = frozenset()):
+    def __init__(
+        self,
+        prefix: str,
+        parent: Scope | None = None,
+        remap: dict[str, str] | None = None,
+        autoremap: bool = False,
+        local: frozenset[str] = frozenset(),
+    ):
         self.prefix = prefix
         self.parent = parent
         self.root: Scope = parent.root if parent is not None else self
@@ -51,9 +57,16 @@ class Scope:
     def for_run(cls) -> Scope:
         return cls(f"/icedock/run{next(_RUNS)}/")
 
-    def subtree(self, tree_id: str, remap: dict[str, str], autoremap: bool,
-                local: frozenset[str] = frozenset()) -> Scope:
-        return Scope(f"{self.prefix}{tree_id}#{next(self._children)}/", self, remap, autoremap, local)
+    def subtree(
+        self,
+        tree_id: str,
+        remap: dict[str, str],
+        autoremap: bool,
+        local: frozenset[str] = frozenset(),
+    ) -> Scope:
+        return Scope(
+            f"{self.prefix}{tree_id}#{next(self._children)}/", self, remap, autoremap, local
+        )
 
     def storage_key(self, key: str) -> str:
         """The absolute key in ``Blackboard.storage`` that ``key`` means in this scope."""
@@ -97,8 +110,11 @@ class Scope:
     def entries(self) -> dict[str, Any]:
         """This scope's own entries (not those of subtrees inside it), sorted by key."""
         n = len(self.prefix)
-        return {k[n:]: v for k, v in sorted(Blackboard.storage.items())
-                if k.startswith(self.prefix) and "/" not in k[n:]}
+        return {
+            k[n:]: v
+            for k, v in sorted(Blackboard.storage.items())
+            if k.startswith(self.prefix) and "/" not in k[n:]
+        }
 
     def clear(self) -> None:
         """Remove this scope's entries and those of every subtree inside it."""

@@ -13,8 +13,13 @@ from icedock.behaviors.node import ControlNode, Status, reset
 from icedock.behaviors.ports import Int, Scalar, input_port
 from icedock.behaviors.registry import register
 
-RUNNING, SUCCESS, FAILURE, SKIPPED, IDLE = (Status.RUNNING, Status.SUCCESS, Status.FAILURE,
-                                            Status.SKIPPED, Status.IDLE)
+RUNNING, SUCCESS, FAILURE, SKIPPED, IDLE = (
+    Status.RUNNING,
+    Status.SUCCESS,
+    Status.FAILURE,
+    Status.SKIPPED,
+    Status.IDLE,
+)
 
 
 class _Ordered(ControlNode):
@@ -99,7 +104,7 @@ class SequenceWithMemory(Sequence):
     """
 
     def on_break(self) -> None:
-        for child in self.children[self.index:]:
+        for child in self.children[self.index :]:
             reset(child)
 
     def yields_after_success(self, was_idle: bool) -> bool:
@@ -176,8 +181,18 @@ class Parallel(ControlNode):
     """
 
     PORTS = (
-        input_port("success_count", Int(), default=-1, description="successes needed; -1 means all children"),
-        input_port("failure_count", Int(), default=1, description="failures that make it fail; -1 means all"),
+        input_port(
+            "success_count",
+            Int(),
+            default=-1,
+            description="successes needed; -1 means all children",
+        ),
+        input_port(
+            "failure_count",
+            Int(),
+            default=1,
+            description="failures that make it fail; -1 means all",
+        ),
     )
 
     def __init__(self, args, children):
@@ -193,12 +208,17 @@ class Parallel(ControlNode):
         problems = []
         for port, what in (("success_count", "succeed"), ("failure_count", "fail")):
             if port in params and _threshold(params[port], n_children) > n_children:
-                problems.append(f"{port}={params[port]} but only {n_children} children: it can never {what}")
+                problems.append(
+                    f"{port}={params[port]} but only {n_children} children: it can never {what}"
+                )
         return problems
 
     def execute(self):
         n = len(self.children)
-        success_count, failure_count = self.get_input("success_count"), self.get_input("failure_count")
+        success_count, failure_count = (
+            self.get_input("success_count"),
+            self.get_input("failure_count"),
+        )
         need_success, need_failure = _threshold(success_count, n), _threshold(failure_count, n)
         if need_success > n or need_failure > n:
             raise self.error(f"thresholds {success_count}/{failure_count} exceed the {n} children")
@@ -215,7 +235,9 @@ class Parallel(ControlNode):
                 elif status is FAILURE:
                     self.completed.add(i)
                     self.failures += 1
-            if self.successes >= need_success or (success_count < 0 and self.successes + skipped >= need_success):
+            if self.successes >= need_success or (
+                success_count < 0 and self.successes + skipped >= need_success
+            ):
                 self.clear()
                 self.reset_children()
                 return SUCCESS
@@ -237,8 +259,14 @@ class ParallelAll(ControlNode):
     Source: BehaviorTree.CPP src/controls/parallel_all_node.cpp.
     """
 
-    PORTS = (input_port("max_failures", Int(), default=1,
-                        description="failures that make it fail; -1 means all children"),)
+    PORTS = (
+        input_port(
+            "max_failures",
+            Int(),
+            default=1,
+            description="failures that make it fail; -1 means all children",
+        ),
+    )
 
     def __init__(self, args, children):
         super().__init__(args, children)
@@ -248,7 +276,9 @@ class ParallelAll(ControlNode):
     @classmethod
     def check_static(cls, params, n_children):
         if "max_failures" in params and _threshold(params["max_failures"], n_children) > n_children:
-            return [f"max_failures={params['max_failures']} but only {n_children} children: it can never fail"]
+            return [
+                f"max_failures={params['max_failures']} but only {n_children} children: it can never fail"
+            ]
         return []
 
     def execute(self):
@@ -412,14 +442,25 @@ class _Switch(ControlNode):
 
 
 def _make_switch(cases: int) -> type[_Switch]:
-    ports = (input_port("variable", Scalar(), description="the value to match, usually {key}"),) + tuple(
-        input_port(f"case_{i}", Scalar(), description=f"value selecting child {i}") for i in range(1, cases + 1)
+    ports = (
+        input_port("variable", Scalar(), description="the value to match, usually {key}"),
+    ) + tuple(
+        input_port(f"case_{i}", Scalar(), description=f"value selecting child {i}")
+        for i in range(1, cases + 1)
     )
-    cls = type(f"Switch{cases}", (_Switch,), {
-        "CASES": cases, "PORTS": ports, "CHILDREN": (cases + 1, cases + 1),
-        "__doc__": _Switch.__doc__.replace("the last (default) child", f"the last (default) child; {cases} cases"),
-        "__module__": __name__,
-    })
+    cls = type(
+        f"Switch{cases}",
+        (_Switch,),
+        {
+            "CASES": cases,
+            "PORTS": ports,
+            "CHILDREN": (cases + 1, cases + 1),
+            "__doc__": _Switch.__doc__.replace(
+                "the last (default) child", f"the last (default) child; {cases} cases"
+            ),
+            "__module__": __name__,
+        },
+    )
     return register(cls)
 
 
@@ -436,7 +477,9 @@ class RecoveryNode(ControlNode):
     """
 
     CHILDREN = (2, 2)
-    PORTS = (input_port("number_of_retries", Int(min=0), default=1, description="recoveries to try"),)
+    PORTS = (
+        input_port("number_of_retries", Int(min=0), default=1, description="recoveries to try"),
+    )
 
     def __init__(self, args, children):
         super().__init__(args, children)

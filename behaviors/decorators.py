@@ -12,8 +12,13 @@ from icedock.behaviors.ports import Bool, Choice, Float, Int, Str, input_port
 from icedock.behaviors.registry import register
 from icedock.behaviors.script import Script, ScriptRuntimeError, truth
 
-RUNNING, SUCCESS, FAILURE, SKIPPED, IDLE = (Status.RUNNING, Status.SUCCESS, Status.FAILURE,
-                                            Status.SKIPPED, Status.IDLE)
+RUNNING, SUCCESS, FAILURE, SKIPPED, IDLE = (
+    Status.RUNNING,
+    Status.SUCCESS,
+    Status.FAILURE,
+    Status.SKIPPED,
+    Status.IDLE,
+)
 
 
 @register
@@ -184,7 +189,9 @@ class Timeout(_Timed):
 
     def execute(self):
         msec = self.get_input("msec")
-        if self.started and msec > 0 and self.waited(self.start, msec):  # the timer fired since the last tick
+        if (
+            self.started and msec > 0 and self.waited(self.start, msec)
+        ):  # the timer fired since the last tick
             self.started = False
             reset(self.child)
             return FAILURE
@@ -199,7 +206,11 @@ class Delay(_Timed):
     Source: BehaviorTree.CPP src/decorators/delay_node.cpp.
     """
 
-    PORTS = (input_port("delay_msec", Int(min=0), unit="ms", description="wait before ticking the child"),)
+    PORTS = (
+        input_port(
+            "delay_msec", Int(min=0), unit="ms", description="wait before ticking the child"
+        ),
+    )
 
     def execute(self):
         self.start_timer()
@@ -215,8 +226,14 @@ class RunOnce(DecoratorNode):
     Source: BehaviorTree.CPP include/behaviortree_cpp/decorators/run_once_node.h.
     """
 
-    PORTS = (input_port("then_skip", Bool(), default=True,
-                        description="after the first run: true, SKIPPED; false, the child's status"),)
+    PORTS = (
+        input_port(
+            "then_skip",
+            Bool(),
+            default=True,
+            description="after the first run: true, SKIPPED; false, the child's status",
+        ),
+    )
 
     def __init__(self, args, children):
         super().__init__(args, children)
@@ -246,8 +263,12 @@ class Precondition(DecoratorNode):
 
     PORTS = (
         input_port("if", Script(), description="the condition, a script"),
-        input_port("else", Choice(("FAILURE", "SUCCESS", "SKIPPED", "RUNNING")), default="FAILURE",
-                   description="status when the condition is false"),
+        input_port(
+            "else",
+            Choice(("FAILURE", "SUCCESS", "SKIPPED", "RUNNING")),
+            default="FAILURE",
+            description="status when the condition is false",
+        ),
     )
 
     def __init__(self, args, children):
@@ -281,7 +302,11 @@ class RateController(DecoratorNode):
     Source: Nav2 nav2_behavior_tree/plugins/decorator/rate_controller.cpp.
     """
 
-    PORTS = (input_port("hz", Float(min=0.001), default=10.0, unit="Hz", description="ticking rate of the child"),)
+    PORTS = (
+        input_port(
+            "hz", Float(min=0.001), default=10.0, unit="Hz", description="ticking rate of the child"
+        ),
+    )
 
     def __init__(self, args, children):
         super().__init__(args, children)
@@ -292,7 +317,11 @@ class RateController(DecoratorNode):
         now = self.context.clock.now()
         if self.result is IDLE:
             self.start, self.first = now, True
-        if self.first or self.child.result is RUNNING or self.waited(self.start, 1000.0 / self.get_input("hz")):
+        if (
+            self.first
+            or self.child.result is RUNNING
+            or self.waited(self.start, 1000.0 / self.get_input("hz"))
+        ):
             self.first = False
             yield from self.child.tick()
             status = self.child.result
@@ -318,7 +347,9 @@ class SubTree(DecoratorNode):
     CHILDREN = (0, 0)  # in the mission; the executive gives it the referenced tree's root
     PORTS = (
         input_port("id", Str(), description="the tree to run"),
-        input_port("_autoremap", Bool(), default=False, description="share every entry with the parent"),
+        input_port(
+            "_autoremap", Bool(), default=False, description="share every entry with the parent"
+        ),
     )
 
     def execute(self):

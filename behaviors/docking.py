@@ -27,7 +27,6 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-
 from icedock.behaviors.node import ActionNode, Status
 from icedock.behaviors.ports import Float, input_port
 from icedock.behaviors.registry import register
@@ -122,10 +121,27 @@ def speed_into_dock(node, est: PoseEstimate) -> float:
 def _stage_ports(distance: str, what: str):
     """A moving stage's own distance threshold, then stuck time and timeout (None: StartDocking's)."""
     return (
-        input_port(distance, Float(min=0.0), default=None, unit="m", description=f"{what} (default: StartDocking's)"),
-        input_port("stuck_time_s", Float(min=0.5), default=None, unit="s",
-                   description="no progress along the axis for this long while pushing forward: FAILURE stuck (default: StartDocking's)"),
-        input_port("timeout_s", Float(min=1.0), default=180.0, unit="s", description="FAILURE timeout after this long"),
+        input_port(
+            distance,
+            Float(min=0.0),
+            default=None,
+            unit="m",
+            description=f"{what} (default: StartDocking's)",
+        ),
+        input_port(
+            "stuck_time_s",
+            Float(min=0.5),
+            default=None,
+            unit="s",
+            description="no progress along the axis for this long while pushing forward: FAILURE stuck (default: StartDocking's)",
+        ),
+        input_port(
+            "timeout_s",
+            Float(min=1.0),
+            default=180.0,
+            unit="s",
+            description="FAILURE timeout after this long",
+        ),
     )
 
 
@@ -133,7 +149,11 @@ def _stage_ports(distance: str, what: str):
 class WaitForDockingCommand(ActionNode):
     """RUNNING until the command entry is true; an entry nobody wrote means go."""
 
-    PORTS = (input_port("command", default="{dock_command}", description="the docking command (true: go)"),)
+    PORTS = (
+        input_port(
+            "command", default="{dock_command}", description="the docking command (true: go)"
+        ),
+    )
 
     def on_start(self) -> Status:
         command = self.input_or("command", True)
@@ -155,16 +175,69 @@ class StartDocking(ActionNode):
 
     SERVICES = ("localization", "dock", "body")
     PORTS = (
-        input_port("step_size", Float(min=0.05, max=2.0), default=0.3, unit="m", description="forward steps along the axis"),
-        input_port("approach_distance", Float(min=0.5, max=20.0), default=3.0, unit="m",
-                   description="nose to goal along the axis where the approach starts (inside the centre tag's 0.5-6 m)"),
-        input_port("speed", Float(min=0.01, max=1.0), default=0.15, unit="m/s", description="cruise speed between plan waypoints"),
-        input_port("tolerance_m", Float(min=0.01), default=0.05, unit="m", description="a plan waypoint is reached within this distance"),
-        input_port("tolerance_yaw_deg", Float(min=0.1, max=45.0), default=2.0, unit="deg", description="and within this heading error"),
-        input_port("finish_distance", Float(min=0.0), default=1.6, unit="m", description="nose this close to the goal: FINISHING (inside the funnel, past its mouth at 1.8 m)"),
-        input_port("completion_distance", Float(min=0.0), default=0.1, unit="m", description="docked within this distance of the goal"),
-        input_port("stuck_time_s", Float(min=0.5), default=10.0, unit="s", description="no progress along the axis for this long: stuck"),
-        input_port("progress_m", Float(min=0.001), default=0.05, unit="m", description="progress along the axis that counts as moving"),
+        input_port(
+            "step_size",
+            Float(min=0.05, max=2.0),
+            default=0.3,
+            unit="m",
+            description="forward steps along the axis",
+        ),
+        input_port(
+            "approach_distance",
+            Float(min=0.5, max=20.0),
+            default=3.0,
+            unit="m",
+            description="nose to goal along the axis where the approach starts (inside the centre tag's 0.5-6 m)",
+        ),
+        input_port(
+            "speed",
+            Float(min=0.01, max=1.0),
+            default=0.15,
+            unit="m/s",
+            description="cruise speed between plan waypoints",
+        ),
+        input_port(
+            "tolerance_m",
+            Float(min=0.01),
+            default=0.05,
+            unit="m",
+            description="a plan waypoint is reached within this distance",
+        ),
+        input_port(
+            "tolerance_yaw_deg",
+            Float(min=0.1, max=45.0),
+            default=2.0,
+            unit="deg",
+            description="and within this heading error",
+        ),
+        input_port(
+            "finish_distance",
+            Float(min=0.0),
+            default=1.6,
+            unit="m",
+            description="nose this close to the goal: FINISHING (inside the funnel, past its mouth at 1.8 m)",
+        ),
+        input_port(
+            "completion_distance",
+            Float(min=0.0),
+            default=0.1,
+            unit="m",
+            description="docked within this distance of the goal",
+        ),
+        input_port(
+            "stuck_time_s",
+            Float(min=0.5),
+            default=10.0,
+            unit="s",
+            description="no progress along the axis for this long: stuck",
+        ),
+        input_port(
+            "progress_m",
+            Float(min=0.001),
+            default=0.05,
+            unit="m",
+            description="progress along the axis that counts as moving",
+        ),
     )
 
     def on_start(self) -> Status:
@@ -172,23 +245,44 @@ class StartDocking(ActionNode):
         dock, est = self.context.dock, self.context.localization.estimate()
         nose = self.context.body.nose_b
         heading = dock.docked_heading
-        offset_n = euler_to_matrix(0.0, 0.0, heading) @ nose  # CO = nose point - offset, once aligned
+        offset_n = (
+            euler_to_matrix(0.0, 0.0, heading) @ nose
+        )  # CO = nose point - offset, once aligned
         here_d = nose_in_dock(self, est)
         depth = float(dock.position[2] - offset_n[2])
 
         def at(x_d: float, y_d: float, z_n: float | None) -> Waypoint:
             p = dock.to_nav([x_d, y_d, 0.0]) - offset_n
             p[2] = depth if z_n is None else z_n
-            return Waypoint(p, np.array([0.0, 0.0, heading]), YawMode.HOLD_YAW, self.get_input("tolerance_m"),
-                            np.deg2rad(self.get_input("tolerance_yaw_deg")), self.get_input("speed"))
+            return Waypoint(
+                p,
+                np.array([0.0, 0.0, heading]),
+                YawMode.HOLD_YAW,
+                self.get_input("tolerance_m"),
+                np.deg2rad(self.get_input("tolerance_yaw_deg")),
+                self.get_input("speed"),
+            )
 
         approach, step = self.get_input("approach_distance"), self.get_input("step_size")
         lateral = float(here_d[1])
-        plan = [at(approach, lateral, float(est.position[2])), at(approach, lateral, None), at(approach, 0.0, None)]
+        plan = [
+            at(approach, lateral, float(est.position[2])),
+            at(approach, lateral, None),
+            at(approach, 0.0, None),
+        ]
         n_steps = int(np.ceil(approach / step - 1e-9))
         plan += [at(max(approach - k * step, 0.0), 0.0, None) for k in range(1, n_steps + 1)]
-        self.scope.set(PLAN, DockingPlan(tuple(plan), 3, self.get_input("finish_distance"), self.get_input("completion_distance"),
-                                         self.get_input("stuck_time_s"), self.get_input("progress_m")))
+        self.scope.set(
+            PLAN,
+            DockingPlan(
+                tuple(plan),
+                3,
+                self.get_input("finish_distance"),
+                self.get_input("completion_distance"),
+                self.get_input("stuck_time_s"),
+                self.get_input("progress_m"),
+            ),
+        )
         publish_state(self, DockingState.IN_PROGRESS)
         return Status.SUCCESS
 
@@ -212,7 +306,9 @@ class _DockingStage(ActionNode):
         plan = self.plan()
         self._plan = plan
         self._started = self.context.clock.now()
-        self._stuck = StuckMonitor(self.threshold("stuck_time_s", plan.stuck_time_s), plan.progress_m)
+        self._stuck = StuckMonitor(
+            self.threshold("stuck_time_s", plan.stuck_time_s), plan.progress_m
+        )
         publish_state(self, self.STATE)
         self.begin(plan)
         return self.on_running()
@@ -254,7 +350,9 @@ class DockingInProgress(_DockingStage):
         nose = nose_in_dock(self, est)
         if np.linalg.norm(nose) <= self._finish:
             return Status.SUCCESS
-        if self._index >= self._plan.first_step and self._stuck.stuck(self.context.clock.now(), speed_into_dock(self, est)):
+        if self._index >= self._plan.first_step and self._stuck.stuck(
+            self.context.clock.now(), speed_into_dock(self, est)
+        ):
             return self.fail("stuck")
         if self.timed_out():
             return self.fail("timeout")
@@ -282,18 +380,45 @@ class FinishDocking(_DockingStage):
 
     STATE = DockingState.FINISHING
     PORTS = (
-        input_port("surge_force_n", Float(min=0.5, max=80.0), default=10.0, unit="N", description="forward thrust"),
-        input_port("still_speed", Float(min=0.001), default=0.02, unit="m/s", description="slower than this counts as not moving"),
-        input_port("still_time_s", Float(min=0.0), default=3.0, unit="s", description="still for this long within completion_distance: COMPLETED"),
+        input_port(
+            "surge_force_n",
+            Float(min=0.5, max=80.0),
+            default=10.0,
+            unit="N",
+            description="forward thrust",
+        ),
+        input_port(
+            "still_speed",
+            Float(min=0.001),
+            default=0.02,
+            unit="m/s",
+            description="slower than this counts as not moving",
+        ),
+        input_port(
+            "still_time_s",
+            Float(min=0.0),
+            default=3.0,
+            unit="s",
+            description="still for this long within completion_distance: COMPLETED",
+        ),
         *_stage_ports("completion_distance", "docked within this distance of the goal"),
     )
 
     def begin(self, plan: DockingPlan) -> None:
         self._completion = self.threshold("completion_distance", plan.completion_distance)
-        self._track: deque[tuple[float, float]] = deque()  # (t, nose along the axis) over the still window
+        self._track: deque[tuple[float, float]] = (
+            deque()
+        )  # (t, nose along the axis) over the still window
         self._reached = False
         dock = self.context.dock
-        self.context.guidance.push(Push(self.get_input("surge_force_n"), np.asarray(dock.position, float), -dock.c_d_n[:, 0], dock.docked_heading))
+        self.context.guidance.push(
+            Push(
+                self.get_input("surge_force_n"),
+                np.asarray(dock.position, float),
+                -dock.c_d_n[:, 0],
+                dock.docked_heading,
+            )
+        )
 
     def on_running(self) -> Status:
         now = self.context.clock.now()
@@ -309,7 +434,10 @@ class FinishDocking(_DockingStage):
             while now - self._track[0][0] > window + 1e-9:
                 self._track.popleft()
             along = [x for _, x in self._track]
-            if now - self._track[0][0] >= window - 1e-9 and max(along) - min(along) < self.get_input("still_speed") * window:
+            if (
+                now - self._track[0][0] >= window - 1e-9
+                and max(along) - min(along) < self.get_input("still_speed") * window
+            ):
                 publish_state(self, DockingState.COMPLETED)
                 return Status.SUCCESS
         if not self._reached and self._stuck.stuck(now, speed_into_dock(self, est)):

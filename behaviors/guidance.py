@@ -13,7 +13,6 @@ frame the vehicle is told (x along the cone axis out of the dock, z down; yaw 0 
 from __future__ import annotations
 
 import numpy as np
-
 from icedock.behaviors.node import ActionNode, Status
 from icedock.behaviors.ports import Choice, Float, List, input_port
 from icedock.behaviors.registry import register
@@ -24,10 +23,34 @@ FRAMES = ("nav", "dock")
 
 def _common_ports(timeout_default: float):
     return (
-        input_port("speed", Float(min=0.01, max=2.0), default=0.3, unit="m/s", description="cruise speed along the line of sight"),
-        input_port("tolerance_m", Float(min=0.01), default=0.1, unit="m", description="reached within this distance"),
-        input_port("tolerance_yaw_deg", Float(min=0.1, max=180.0), default=2.0, unit="deg", description="reached within this yaw error"),
-        input_port("timeout_s", Float(min=0.0), default=timeout_default, unit="s", description="FAILURE if not reached by then"),
+        input_port(
+            "speed",
+            Float(min=0.01, max=2.0),
+            default=0.3,
+            unit="m/s",
+            description="cruise speed along the line of sight",
+        ),
+        input_port(
+            "tolerance_m",
+            Float(min=0.01),
+            default=0.1,
+            unit="m",
+            description="reached within this distance",
+        ),
+        input_port(
+            "tolerance_yaw_deg",
+            Float(min=0.1, max=180.0),
+            default=2.0,
+            unit="deg",
+            description="reached within this yaw error",
+        ),
+        input_port(
+            "timeout_s",
+            Float(min=0.0),
+            default=timeout_default,
+            unit="s",
+            description="FAILURE if not reached by then",
+        ),
     )
 
 
@@ -39,7 +62,9 @@ class _GuidanceLeaf(ActionNode):
     def waypoints(self) -> list[Waypoint]:
         raise NotImplementedError
 
-    def _waypoint(self, position_n, yaw: float, yaw_mode: YawMode, roll: float = 0.0, pitch: float = 0.0) -> Waypoint:
+    def _waypoint(
+        self, position_n, yaw: float, yaw_mode: YawMode, roll: float = 0.0, pitch: float = 0.0
+    ) -> Waypoint:
         return Waypoint(
             position=np.asarray(position_n, float),
             attitude=np.array([roll, pitch, yaw]),
@@ -79,8 +104,18 @@ class _GuidanceLeaf(ActionNode):
         self.context.guidance.hold()
 
 
-YAW_MODE = input_port("yaw_mode", Choice(tuple(m.value for m in YawMode)), default="face_path", description="face_path: head along the line of sight, then take yaw_deg; hold_yaw: hold yaw_deg all the way")
-FRAME = input_port("frame", Choice(FRAMES), default="nav", description="nav: NED; dock: the dock frame (x out of the dock, z down), yaw 0 facing the dock")
+YAW_MODE = input_port(
+    "yaw_mode",
+    Choice(tuple(m.value for m in YawMode)),
+    default="face_path",
+    description="face_path: head along the line of sight, then take yaw_deg; hold_yaw: hold yaw_deg all the way",
+)
+FRAME = input_port(
+    "frame",
+    Choice(FRAMES),
+    default="nav",
+    description="nav: NED; dock: the dock frame (x out of the dock, z down), yaw 0 facing the dock",
+)
 
 
 @register
@@ -91,19 +126,34 @@ class GoToWaypoint(_GuidanceLeaf):
         input_port("x", Float(), unit="m", description="north (or dock x)"),
         input_port("y", Float(), unit="m", description="east (or dock y)"),
         input_port("z", Float(min=0.0), unit="m", description="depth"),
-        input_port("yaw_deg", Float(min=-360.0, max=360.0), default=0.0, unit="deg", description="heading (in the dock frame: relative to facing the dock)"),
-        input_port("roll_deg", Float(min=-30.0, max=30.0), default=0.0, unit="deg", description="roll"),
-        input_port("pitch_deg", Float(min=-30.0, max=30.0), default=0.0, unit="deg", description="pitch"),
+        input_port(
+            "yaw_deg",
+            Float(min=-360.0, max=360.0),
+            default=0.0,
+            unit="deg",
+            description="heading (in the dock frame: relative to facing the dock)",
+        ),
+        input_port(
+            "roll_deg", Float(min=-30.0, max=30.0), default=0.0, unit="deg", description="roll"
+        ),
+        input_port(
+            "pitch_deg", Float(min=-30.0, max=30.0), default=0.0, unit="deg", description="pitch"
+        ),
         YAW_MODE,
         FRAME,
         *_common_ports(timeout_default=120.0),
     )
 
     def waypoints(self) -> list[Waypoint]:
-        p, yaw = self._to_nav([self.get_input(k) for k in "xyz"], self.get_input("yaw_deg"), self.get_input("frame"))
+        p, yaw = self._to_nav(
+            [self.get_input(k) for k in "xyz"], self.get_input("yaw_deg"), self.get_input("frame")
+        )
         if self.get_input("frame") == "dock":
             p[2] = self.get_input("z")  # depth stays a depth in either frame
-        roll, pitch = np.deg2rad(self.get_input("roll_deg")), np.deg2rad(self.get_input("pitch_deg"))
+        roll, pitch = (
+            np.deg2rad(self.get_input("roll_deg")),
+            np.deg2rad(self.get_input("pitch_deg")),
+        )
         return [self._waypoint(p, yaw, YawMode(self.get_input("yaw_mode")), roll, pitch)]
 
 
@@ -112,7 +162,12 @@ class FollowPath(_GuidanceLeaf):
     """Go through a list of waypoints [x, y, z, yaw_deg] in turn; succeed after the last."""
 
     PORTS = (
-        input_port("waypoints", List(List(Float(), 4)), unit="m, m, m, deg", description="[[x, y, z, yaw_deg], ...]"),
+        input_port(
+            "waypoints",
+            List(List(Float(), 4)),
+            unit="m, m, m, deg",
+            description="[[x, y, z, yaw_deg], ...]",
+        ),
         YAW_MODE,
         FRAME,
         *_common_ports(timeout_default=600.0),
@@ -147,7 +202,11 @@ class HoldPosition(ActionNode):
         return self.on_running()
 
     def on_running(self) -> Status:
-        return Status.SUCCESS if self.waited(self._started, 1000.0 * self.get_input("duration_s")) else Status.RUNNING
+        return (
+            Status.SUCCESS
+            if self.waited(self._started, 1000.0 * self.get_input("duration_s"))
+            else Status.RUNNING
+        )
 
 
 @register
@@ -155,14 +214,22 @@ class BackOut(_GuidanceLeaf):
     """Reverse out along the dock axis by distance_m, nose still facing the dock (hold yaw)."""
 
     PORTS = (
-        input_port("distance_m", Float(min=0.1, max=20.0), default=2.0, unit="m", description="how far to back out"),
+        input_port(
+            "distance_m",
+            Float(min=0.1, max=20.0),
+            default=2.0,
+            unit="m",
+            description="how far to back out",
+        ),
         *_common_ports(timeout_default=60.0),
     )
 
     def waypoints(self) -> list[Waypoint]:
         dock = self.context.dock
         est = self.estimate()
-        target = est.position + self.get_input("distance_m") * dock.c_d_n[:, 0] * np.array([1.0, 1.0, 0.0])
+        target = est.position + self.get_input("distance_m") * dock.c_d_n[:, 0] * np.array(
+            [1.0, 1.0, 0.0]
+        )
         return [self._waypoint(target, dock.docked_heading, YawMode.HOLD_YAW)]
 
 
@@ -171,7 +238,13 @@ class Surface(_GuidanceLeaf):
     """Rise to the surface where the vehicle is, holding its heading; succeed near the surface."""
 
     PORTS = (
-        input_port("depth_m", Float(min=0.0, max=5.0), default=0.3, unit="m", description="counts as surfaced shallower than this"),
+        input_port(
+            "depth_m",
+            Float(min=0.0, max=5.0),
+            default=0.3,
+            unit="m",
+            description="counts as surfaced shallower than this",
+        ),
         *_common_ports(timeout_default=120.0),
     )
 

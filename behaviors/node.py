@@ -42,13 +42,12 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import py_trees
-from py_trees.common import Status as PyStatus
-
 from icedock.behaviors.blackboard import BlackboardError, Scope
 from icedock.behaviors.clock import Clock
 from icedock.behaviors.ports import Port, PortType, PortValueError, Ref
 from icedock.behaviors.script import NO_ENUMS, Program, ScriptRuntimeError, compile_script, truth
 from icedock.config import Diagnostic, InputError
+from py_trees.common import Status as PyStatus
 
 # BT.CPP's PreCond and PostCond names (tree_node.h), in its order: the pre-conditions are
 # checked in this order, the post-conditions written (XML, canonical form) in it.
@@ -71,8 +70,12 @@ class Status(enum.Enum):
         return self is Status.SUCCESS or self is Status.FAILURE
 
 
-_TO_PY = {Status.RUNNING: PyStatus.RUNNING, Status.SUCCESS: PyStatus.SUCCESS,
-          Status.FAILURE: PyStatus.FAILURE, Status.SKIPPED: PyStatus.INVALID}
+_TO_PY = {
+    Status.RUNNING: PyStatus.RUNNING,
+    Status.SUCCESS: PyStatus.SUCCESS,
+    Status.FAILURE: PyStatus.FAILURE,
+    Status.SKIPPED: PyStatus.INVALID,
+}
 
 
 def py_trees_status(status: Status) -> PyStatus:
@@ -103,7 +106,9 @@ class Context:
         self.clock = clock
         self.woken = False
         self.enums: Mapping[str, int] = NO_ENUMS  # the registry's scripting enums
-        self.faults: list[Diagnostic] = []  # script errors and leaf exceptions that failed a node while running
+        self.faults: list[
+            Diagnostic
+        ] = []  # script errors and leaf exceptions that failed a node while running
         # called as on_status(node, status) whenever a node's status changes (the runtime's event log)
         self.on_status: Callable[[BtNode, Status], None] | None = None
         self.__dict__.update(services)
@@ -120,11 +125,19 @@ class BoundRef:
 class Conditions:
     """A node's pre/post-condition scripts, compiled (validation already checked their syntax)."""
 
-    _FORCED = {"_failureIf": Status.FAILURE, "_successIf": Status.SUCCESS, "_skipIf": Status.SKIPPED}
+    _FORCED = {
+        "_failureIf": Status.FAILURE,
+        "_successIf": Status.SUCCESS,
+        "_skipIf": Status.SKIPPED,
+    }
 
     def __init__(self, scripts: Mapping[str, str]):
-        self.pre: list[tuple[str, Program]] = [(n, compile_script(scripts[n])) for n in PRE_CONDITIONS if n in scripts]
-        self.post: dict[str, Program] = {n: compile_script(scripts[n]) for n in POST_CONDITIONS if n in scripts}
+        self.pre: list[tuple[str, Program]] = [
+            (n, compile_script(scripts[n])) for n in PRE_CONDITIONS if n in scripts
+        ]
+        self.post: dict[str, Program] = {
+            n: compile_script(scripts[n]) for n in POST_CONDITIONS if n in scripts
+        }
 
     def before(self, node: BtNode) -> Status | None:
         """BT.CPP ``checkPreConditions``: a status that replaces the node's tick, or None.
@@ -173,7 +186,9 @@ class BtNode(py_trees.behaviour.Behaviour):
     KIND: ClassVar[NodeKind]
     PORTS: ClassVar[tuple[Port, ...]] = ()
     CHILDREN: ClassVar[tuple[int, int | None]] = (0, 0)  # min, max (None: unbounded)
-    SERVICES: ClassVar[tuple[str, ...]] = ()  # context services it uses (behaviors.services), checked at build
+    SERVICES: ClassVar[
+        tuple[str, ...]
+    ] = ()  # context services it uses (behaviors.services), checked at build
 
     def _bind(self, args: NodeArgs) -> None:
         self.result = Status.IDLE
@@ -264,7 +279,9 @@ class BtNode(py_trees.behaviour.Behaviour):
         try:
             self.status = _TO_PY[result]
         except KeyError:
-            raise TypeError(f"{type(self).__name__} returned {result!r}, not RUNNING/SUCCESS/FAILURE/SKIPPED") from None
+            raise TypeError(
+                f"{type(self).__name__} returned {result!r}, not RUNNING/SUCCESS/FAILURE/SKIPPED"
+            ) from None
         changed = result is not self.result
         self.result = result
         if changed and self.context.on_status is not None:
@@ -334,7 +351,9 @@ class LeafNode(BtNode):
         try:
             return self.on_running() if self.result is Status.RUNNING else self.on_start()
         except MissionError as exc:  # raised by self.error(): already says where
-            return self.fault("; ".join(d.message.removeprefix(f"{self.args.path}: ") for d in exc.diagnostics))
+            return self.fault(
+                "; ".join(d.message.removeprefix(f"{self.args.path}: ") for d in exc.diagnostics)
+            )
         except Exception as exc:  # noqa: BLE001 — any leaf bug must fail the leaf, not the run
             return self.fault(f"raised {type(exc).__name__}: {exc}")
 

@@ -24,9 +24,18 @@ from icedock.config import did_you_mean
 
 _KEY = r"@?[A-Za-z_][A-Za-z0-9_]*"
 # YAML 1.2 plain scalars (what ruamel reads unquoted): XML attributes are read the same way
-_YAML_BOOL = {"true": True, "True": True, "TRUE": True, "false": False, "False": False, "FALSE": False}
+_YAML_BOOL = {
+    "true": True,
+    "True": True,
+    "TRUE": True,
+    "false": False,
+    "False": False,
+    "FALSE": False,
+}
 _YAML_INT = re.compile(r"[-+]?[0-9][0-9_]*|0x[0-9a-fA-F_]+|0o[0-7_]+|0b[01_]+")
-_YAML_FLOAT = re.compile(r"[-+]?(\.[0-9_]+|[0-9][0-9_]*(\.[0-9_]*)?)([eE][-+]?[0-9]+)?|[-+]?\.(inf|Inf|INF)|\.(nan|NaN|NAN)")
+_YAML_FLOAT = re.compile(
+    r"[-+]?(\.[0-9_]+|[0-9][0-9_]*(\.[0-9_]*)?)([eE][-+]?[0-9]+)?|[-+]?\.(inf|Inf|INF)|\.(nan|NaN|NAN)"
+)
 _REF = re.compile(r"\{(" + _KEY + r"|=)\}")
 _BARE_KEY = re.compile(_KEY)
 
@@ -56,7 +65,9 @@ def parse_ref(value: Any, port_name: str) -> Ref | None:
     m = _REF.fullmatch(value)
     if m is None:
         if value.endswith("}"):
-            raise PortValueError(f"invalid blackboard reference {value!r} (expected {{name}}, letters, digits and _)")
+            raise PortValueError(
+                f"invalid blackboard reference {value!r} (expected {{name}}, letters, digits and _)"
+            )
         return None
     key = m.group(1)
     return Ref(port_name if key == "=" else key)
@@ -69,7 +80,9 @@ def parse_output_key(value: Any, port_name: str) -> Ref:
         return ref
     if isinstance(value, str) and _BARE_KEY.fullmatch(value):
         return Ref(value)
-    raise PortValueError(f"an output port takes a blackboard key such as '{{{port_name}}}', got {value!r}")
+    raise PortValueError(
+        f"an output port takes a blackboard key such as '{{{port_name}}}', got {value!r}"
+    )
 
 
 def plain_scalar(text: str) -> Any:
@@ -95,7 +108,10 @@ def value_text(value: Any) -> str:
         return "true" if value else "false"
     if isinstance(value, (list, tuple)):
         # BT.CPP's vector convention "1;2;3"; a list of lists (points) nests with ",": "1,2;3,4"
-        return ";".join(",".join(map(value_text, v)) if isinstance(v, (list, tuple)) else value_text(v) for v in value)
+        return ";".join(
+            ",".join(map(value_text, v)) if isinstance(v, (list, tuple)) else value_text(v)
+            for v in value
+        )
     return repr(value) if isinstance(value, float) else str(value)
 
 
@@ -285,7 +301,8 @@ class Choice(PortType):
     def check(self, value):
         if value not in self.choices:
             raise PortValueError(
-                f"expected one of {', '.join(self.choices)}, got {value!r}" + did_you_mean(str(value), self.choices)
+                f"expected one of {', '.join(self.choices)}, got {value!r}"
+                + did_you_mean(str(value), self.choices)
             )
         return value
 
@@ -393,7 +410,11 @@ class Port:
         """JSON Schema of the port's value: a literal of its type or a blackboard reference."""
         ref = {"type": "string", "pattern": f"^{_REF.pattern}$"}
         if self.direction is Direction.OUT:
-            return {"type": "string", "pattern": f"^({_REF.pattern}|{_KEY})$", "description": self.description}
+            return {
+                "type": "string",
+                "pattern": f"^({_REF.pattern}|{_KEY})$",
+                "description": self.description,
+            }
         literal = self.type.schema()
         out = {"anyOf": [literal, ref]} if literal else {}
         if self.description:
@@ -403,10 +424,14 @@ class Port:
         return out
 
 
-def input_port(name: str, type: PortType = ANY, default: Any = REQUIRED, unit: str = "", description: str = "") -> Port:
+def input_port(
+    name: str, type: PortType = ANY, default: Any = REQUIRED, unit: str = "", description: str = ""
+) -> Port:
     return Port(name, type, Direction.IN, default, unit, description)
 
 
-def output_port(name: str, type: PortType = ANY, description: str = "", required: bool = True) -> Port:
+def output_port(
+    name: str, type: PortType = ANY, description: str = "", required: bool = True
+) -> Port:
     """An output port; an optional one left unconnected is simply not written."""
     return Port(name, type, Direction.OUT, REQUIRED if required else None, "", description)

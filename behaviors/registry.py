@@ -101,7 +101,9 @@ class Registry:
             ports = {p.name: p for p in c.PORTS}
             if len(ports) != len(c.PORTS):
                 raise ValueError(f"node type '{node_id}' declares a port twice")
-            self._models[node_id] = NodeModel(node_id, c, c.KIND, ports, c.CHILDREN, _description(c))
+            self._models[node_id] = NodeModel(
+                node_id, c, c.KIND, ports, c.CHILDREN, _description(c)
+            )
             return c
 
         return add(cls) if cls is not None else add

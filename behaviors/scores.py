@@ -16,7 +16,6 @@ from __future__ import annotations
 import re
 
 import numpy as np
-
 from icedock.behaviors.docking import DockingState, nose_in_dock, publish_state, stage_epoch
 from icedock.behaviors.node import ActionNode, ControlNode, MissionError, Status
 from icedock.behaviors.ports import Choice, Float, Int, input_port, output_port
@@ -66,10 +65,26 @@ class MarkerVisibility(ScoreChecker):
 
     SERVICES = ("detections", "localization", "dock", "body")
     PORTS = (
-        input_port("tag_id", Int(min=0, max=586), default=0, description="the tag to look for (0: the centre tag)"),
-        input_port("decay", Float(min=0.0, max=1.0), default=0.1, unit="1/frame", description="score lost per frame without the tag"),
-        input_port("blind_range_m", Float(min=0.0), default=0.6, unit="m",
-                   description="nose this close to the docking goal: frames without the tag do not count (too close to decode)"),
+        input_port(
+            "tag_id",
+            Int(min=0, max=586),
+            default=0,
+            description="the tag to look for (0: the centre tag)",
+        ),
+        input_port(
+            "decay",
+            Float(min=0.0, max=1.0),
+            default=0.1,
+            unit="1/frame",
+            description="score lost per frame without the tag",
+        ),
+        input_port(
+            "blind_range_m",
+            Float(min=0.0),
+            default=0.6,
+            unit="m",
+            description="nose this close to the docking goal: frames without the tag do not count (too close to decode)",
+        ),
         SCORE,
     )
 
@@ -88,7 +103,9 @@ class MarkerVisibility(ScoreChecker):
             self._value, self._seen = 1.0, (latest.index - 1 if latest is not None else 0)
         tag, decay = self.get_input("tag_id"), self.get_input("decay")
         blind = self.get_input("blind_range_m") > 0.0 and (
-            np.linalg.norm(nose_in_dock(self, self.context.localization.estimate())) < self.get_input("blind_range_m"))
+            np.linalg.norm(nose_in_dock(self, self.context.localization.estimate()))
+            < self.get_input("blind_range_m")
+        )
         if blind:
             decay = 0.0
         for frame in feed.since(self._seen):
@@ -107,9 +124,27 @@ class Glideslope(ScoreChecker):
 
     SERVICES = ("localization", "dock", "body")
     PORTS = (
-        input_port("half_angle_deg", Float(min=0.5, max=60.0), default=12.0, unit="deg", description="half-angle of the cone"),
-        input_port("apex_m", Float(min=0.0), default=0.5, unit="m", description="apex behind the docking goal"),
-        input_port("max_range_m", Float(min=0.1), default=8.0, unit="m", description="the cone ends this far out"),
+        input_port(
+            "half_angle_deg",
+            Float(min=0.5, max=60.0),
+            default=12.0,
+            unit="deg",
+            description="half-angle of the cone",
+        ),
+        input_port(
+            "apex_m",
+            Float(min=0.0),
+            default=0.5,
+            unit="m",
+            description="apex behind the docking goal",
+        ),
+        input_port(
+            "max_range_m",
+            Float(min=0.1),
+            default=8.0,
+            unit="m",
+            description="the cone ends this far out",
+        ),
         SCORE,
     )
 
@@ -118,7 +153,12 @@ class Glideslope(ScoreChecker):
         depth_along = x + self.get_input("apex_m")
         if depth_along <= 0.0 or x > self.get_input("max_range_m"):
             return 0.0
-        return 1.0 if np.arctan2(np.hypot(y, z), depth_along) <= np.deg2rad(self.get_input("half_angle_deg")) else 0.0
+        return (
+            1.0
+            if np.arctan2(np.hypot(y, z), depth_along)
+            <= np.deg2rad(self.get_input("half_angle_deg"))
+            else 0.0
+        )
 
 
 @register
@@ -137,11 +177,15 @@ class ProbabilityScore(ScoreChecker):
     """Any score in [0, 1] from the blackboard: the plug-in point for learned detectors."""
 
     PORTS = (
-        input_port("score", Float(min=0.0, max=1.0), description='the score, e.g. "{classifier_p}"'),
+        input_port(
+            "score", Float(min=0.0, max=1.0), description='the score, e.g. "{classifier_p}"'
+        ),
     )
 
     def score(self) -> float:
-        return float(self.get_input("score"))  # its "score" is an input: ScoreChecker's set_output skips it
+        return float(
+            self.get_input("score")
+        )  # its "score" is an input: ScoreChecker's set_output skips it
 
 
 @register
@@ -155,8 +199,18 @@ class DockingConditions(ControlNode):
     """
 
     PORTS = (
-        input_port("threshold", Float(min=0.0), default=None, description="sum or probability needed (default: all scores 1.0)"),
-        input_port("mode", Choice(("sum", "probability")), default="sum", description="sum: the scores' sum; probability: their mean"),
+        input_port(
+            "threshold",
+            Float(min=0.0),
+            default=None,
+            description="sum or probability needed (default: all scores 1.0)",
+        ),
+        input_port(
+            "mode",
+            Choice(("sum", "probability")),
+            default="sum",
+            description="sum: the scores' sum; probability: their mean",
+        ),
     )
 
     def __init__(self, args, children):
@@ -168,9 +222,17 @@ class DockingConditions(ControlNode):
         for child in self.children:
             if not isinstance(child, ScoreChecker):
                 file, line, column = child.args.where
-                raise MissionError([Diagnostic(file, line, column,
-                                               f"{child.args.path}: DockingConditions takes score checkers only "
-                                               f"(MarkerVisibility, Glideslope, DockContact, ProbabilityScore, ...)")])
+                raise MissionError(
+                    [
+                        Diagnostic(
+                            file,
+                            line,
+                            column,
+                            f"{child.args.path}: DockingConditions takes score checkers only "
+                            f"(MarkerVisibility, Glideslope, DockContact, ProbabilityScore, ...)",
+                        )
+                    ]
+                )
 
     def execute(self):
         # a reactive parent halts this node every tick its action runs, so IDLE says nothing:
@@ -183,7 +245,9 @@ class DockingConditions(ControlNode):
         scores = {}
         for child in self.children:
             yield from child.tick()
-            if child.result is not Status.SUCCESS:  # a checker that could not score (a script or entry error)
+            if (
+                child.result is not Status.SUCCESS
+            ):  # a checker that could not score (a script or entry error)
                 child.last_score = 0.0
             scores[child.name] = child.last_score
         self.reset_children()

@@ -62,7 +62,8 @@ class ScriptRuntimeError(Exception):
 
 
 # --------------------------------------------------------------------------- tokens
-_TOKEN = re.compile(r"""
+_TOKEN = re.compile(
+    r"""
     (?P<space>\s+)
   | (?P<real>[0-9]+(?:\.[0-9]+(?:[eE][-+]?[0-9]+)?|[eE][-+]?[0-9]+))
   | (?P<hex>0[xX][0-9a-fA-F]+)
@@ -70,7 +71,9 @@ _TOKEN = re.compile(r"""
   | (?P<name>@?[A-Za-z_][A-Za-z0-9_]*)
   | (?P<string>'[^']*'|"[^"]*")
   | (?P<op>:=|\+=|-=|\*=|/=|==|!=|<=|>=|&&|\|\||\.\.|[-+*/<>!~&|^?:();=])
-""", re.VERBOSE)
+""",
+    re.VERBOSE,
+)
 _SUFFIX = re.compile(r"[.A-Za-z_]")  # BT.CPP: "invalid suffix on integer/double literal"
 
 
@@ -86,11 +89,17 @@ def _tokenize(text: str) -> list[_Token]:
     while i < len(text):
         m = _TOKEN.match(text, i)
         if m is None:
-            what = "an unterminated string" if text[i] in "'\"" else f"unexpected character {text[i]!r}"
+            what = (
+                "an unterminated string"
+                if text[i] in "'\""
+                else f"unexpected character {text[i]!r}"
+            )
             raise ScriptError(what, i + 1)
         kind = m.lastgroup
         if kind in ("real", "int", "hex") and _SUFFIX.match(text, m.end()):
-            raise ScriptError(f"invalid suffix on number literal {text[m.start():m.end() + 1]!r}", m.end() + 1)
+            raise ScriptError(
+                f"invalid suffix on number literal {text[m.start() : m.end() + 1]!r}", m.end() + 1
+            )
         if kind != "space":
             tokens.append(_Token(kind, m.group(), m.start()))
         i = m.end()
@@ -195,15 +204,25 @@ def _text(value: Any) -> str:
 def _divide(a: float, b: float) -> float:
     """IEEE division, as C++ doubles: x/0 is ±inf (nan for 0/0), not an exception."""
     if b == 0.0:
-        return math.nan if a == 0.0 or math.isnan(a) else math.copysign(math.inf, a) * math.copysign(1.0, b)
+        return (
+            math.nan
+            if a == 0.0 or math.isnan(a)
+            else math.copysign(math.inf, a) * math.copysign(1.0, b)
+        )
     return a / b
 
 
 _ARITHMETIC: dict[str, Callable[[float, float], float]] = {
-    "+": lambda a, b: a + b, "-": lambda a, b: a - b, "*": lambda a, b: a * b, "/": _divide,
+    "+": lambda a, b: a + b,
+    "-": lambda a, b: a - b,
+    "*": lambda a, b: a * b,
+    "/": _divide,
 }
-_BITWISE: dict[str, Callable[[int, int], int]] = {"&": lambda a, b: a & b, "|": lambda a, b: a | b,
-                                                  "^": lambda a, b: a ^ b}
+_BITWISE: dict[str, Callable[[int, int], int]] = {
+    "&": lambda a, b: a & b,
+    "|": lambda a, b: a | b,
+    "^": lambda a, b: a ^ b,
+}
 
 
 @dataclass
@@ -221,7 +240,9 @@ class _Binary(_Node):
         if self.op == "..":
             if "text" in (ka, kb) and {ka, kb} <= {"text", "number"}:
                 return _text(a) + _text(b)
-            raise ScriptRuntimeError(f"operator '..' joins text, got {_describe(a)} and {_describe(b)}")
+            raise ScriptRuntimeError(
+                f"operator '..' joins text, got {_describe(a)} and {_describe(b)}"
+            )
         if ka == kb == "number":
             if self.op in _ARITHMETIC:
                 return _ARITHMETIC[self.op](float(a), float(b))
@@ -230,7 +251,9 @@ class _Binary(_Node):
             return bool(a) and bool(b) if self.op == "&&" else bool(a) or bool(b)
         if ka == kb == "text" and self.op == "+":
             return a + b
-        raise ScriptRuntimeError(f"operator '{self.op}' cannot take {_describe(a)} and {_describe(b)}")
+        raise ScriptRuntimeError(
+            f"operator '{self.op}' cannot take {_describe(a)} and {_describe(b)}"
+        )
 
     def names(self):
         return _merge(self.left, self.right)
@@ -252,7 +275,10 @@ def _as_number(value: Any, env: _Env) -> float:
 
 
 _COMPARE: dict[str, Callable[[Any, Any], bool]] = {
-    "<": lambda a, b: a < b, ">": lambda a, b: a > b, "<=": lambda a, b: a <= b, ">=": lambda a, b: a >= b,
+    "<": lambda a, b: a < b,
+    ">": lambda a, b: a > b,
+    "<=": lambda a, b: a <= b,
+    ">=": lambda a, b: a >= b,
 }
 
 
@@ -326,7 +352,9 @@ def _convert_into(current: Any, value: Any, key: str) -> Any:
         if not _integral(value):
             raise ScriptRuntimeError(f"entry '{key}' holds an integer and cannot take {value!r}")
         return int(value)
-    raise ScriptRuntimeError(f"entry '{key}' holds {_describe(current)} and cannot take {_describe(value)}")
+    raise ScriptRuntimeError(
+        f"entry '{key}' holds {_describe(current)} and cannot take {_describe(value)}"
+    )
 
 
 @dataclass
@@ -340,8 +368,10 @@ class _Assignment(_Node):
     def evaluate(self, env):
         if not env.exists(self.key):
             if self.op != ":=":
-                raise ScriptRuntimeError(f"'{self.key} {self.op} ...': blackboard entry '{self.key}' does not exist"
-                                         f" (create it with '{self.key} := ...')")
+                raise ScriptRuntimeError(
+                    f"'{self.key} {self.op} ...': blackboard entry '{self.key}' does not exist"
+                    f" (create it with '{self.key} := ...')"
+                )
         value = self.value.evaluate(env)
         current = env.value_or_none(self.key)
         if self.op in (":=", "="):
@@ -353,14 +383,20 @@ class _Assignment(_Node):
                 result = _convert_into(current, value, self.key)
         else:
             if current is None:
-                raise ScriptRuntimeError(f"'{self.key} {self.op} ...': blackboard entry '{self.key}' has no value yet")
+                raise ScriptRuntimeError(
+                    f"'{self.key} {self.op} ...': blackboard entry '{self.key}' has no value yet"
+                )
             op = self.op[0]
             if isinstance(value, str) and isinstance(current, str) and op == "+":
                 result = current + value
             elif _kind(value) == "number" and _kind(current) == "number":
-                result = _convert_into(current, _ARITHMETIC[op](float(current), float(value)), self.key)
+                result = _convert_into(
+                    current, _ARITHMETIC[op](float(current), float(value)), self.key
+                )
             else:
-                raise ScriptRuntimeError(f"operator '{self.op}' cannot take {_describe(current)} and {_describe(value)}")
+                raise ScriptRuntimeError(
+                    f"operator '{self.op}' cannot take {_describe(current)} and {_describe(value)}"
+                )
         env.write(self.key, result)
         return result
 
@@ -377,8 +413,16 @@ _COMPARISONS = ("==", "!=", "<", ">", "<=", ">=")
 _ARITH_GROUP, _BIT_GROUP, _CONCAT_GROUP = "arithmetic", "bitwise", "'..'"
 # '..' is a group of its own (dsl::groups<math_sum, bit_or, string_concat>): BT.CPP 4.8.2 rejects
 # `1 + 2 .. 'x'`, `'x' .. 1 + 2` and `'x' .. -1` ("operator cannot be mixed with previous operators")
-_GROUP_OF = {"..": _CONCAT_GROUP, "+": _ARITH_GROUP, "-": _ARITH_GROUP, "*": _ARITH_GROUP, "/": _ARITH_GROUP,
-             "|": _BIT_GROUP, "^": _BIT_GROUP, "&": _BIT_GROUP}
+_GROUP_OF = {
+    "..": _CONCAT_GROUP,
+    "+": _ARITH_GROUP,
+    "-": _ARITH_GROUP,
+    "*": _ARITH_GROUP,
+    "/": _ARITH_GROUP,
+    "|": _BIT_GROUP,
+    "^": _BIT_GROUP,
+    "&": _BIT_GROUP,
+}
 # binding power of the binary operators inside an operand group (higher binds tighter)
 _POWER = {"..": 1, "+": 2, "-": 2, "*": 3, "/": 3, "|": 1, "^": 1, "&": 2}
 
@@ -423,7 +467,9 @@ class _Parser:
             return left
         op = self.take().text
         if not isinstance(left, _Name):
-            raise ScriptError(f"the left side of '{op}' must be a blackboard entry", start.start + 1)
+            raise ScriptError(
+                f"the left side of '{op}' must be a blackboard entry", start.start + 1
+            )
         value = self.conditional()
         if self.at(*_ASSIGN):
             self.fail("assignments do not chain: use ';' between them")
@@ -465,11 +511,18 @@ class _Parser:
 
     def binary(self, power: int, group: str | None) -> tuple[_Node, str | None]:
         left, group = self.unary(group)
-        while self.token.kind == "op" and self.token.text in _GROUP_OF and _POWER[self.token.text] > power:
+        while (
+            self.token.kind == "op"
+            and self.token.text in _GROUP_OF
+            and _POWER[self.token.text] > power
+        ):
             token = self.take()
             if group is not None and _GROUP_OF[token.text] != group:
-                raise ScriptError(f"'{token.text}' mixes {_GROUP_OF[token.text]} and {group} operators:"
-                                  " add parentheses", token.start + 1)
+                raise ScriptError(
+                    f"'{token.text}' mixes {_GROUP_OF[token.text]} and {group} operators:"
+                    " add parentheses",
+                    token.start + 1,
+                )
             group = _GROUP_OF[token.text]
             right, group = self.binary(_POWER[token.text], group)
             left = _Binary(left, token.text, right)
@@ -480,8 +533,10 @@ class _Parser:
             token = self.take()
             mine = _ARITH_GROUP if token.text == "-" else _BIT_GROUP
             if group is not None and group != mine:
-                raise ScriptError(f"'{token.text}' mixes {mine} and {group} operators: add parentheses",
-                                  token.start + 1)
+                raise ScriptError(
+                    f"'{token.text}' mixes {mine} and {group} operators: add parentheses",
+                    token.start + 1,
+                )
             operand, group = self.unary(mine)
             return _Unary(token.text, operand), group
         return self.atom(), group

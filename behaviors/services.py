@@ -23,7 +23,6 @@ from collections.abc import Iterable
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
-
 from icedock.behaviors.clock import Clock
 from icedock.contracts import PoseEstimate, Push, Waypoint
 
@@ -98,15 +97,22 @@ def problem(context: Any, names: Iterable[str]) -> str | None:
     """Why ``context`` cannot serve a node that uses the services ``names``, or None."""
     missing = [n for n in names if getattr(context, n, None) is None]
     if missing:
-        return (f"needs the service{'s' if len(missing) > 1 else ''} {', '.join(repr(m) for m in missing)}, which this run does not "
-                f"provide (vehicle nodes run under `icedock run`, not `icedock tick`)")
+        return (
+            f"needs the service{'s' if len(missing) > 1 else ''} {', '.join(repr(m) for m in missing)}, which this run does not "
+            f"provide (vehicle nodes run under `icedock run`, not `icedock tick`)"
+        )
     wrong = [n for n in names if not isinstance(getattr(context, n), PROTOCOLS[n])]
     if wrong:
-        return "; ".join(f"needs a {PROTOCOLS[n].__name__} as service '{n}', but its {type(getattr(context, n)).__name__} "
-                         f"lacks {', '.join(_lacking(getattr(context, n), PROTOCOLS[n]))}" for n in wrong)
+        return "; ".join(
+            f"needs a {PROTOCOLS[n].__name__} as service '{n}', but its {type(getattr(context, n)).__name__} "
+            f"lacks {', '.join(_lacking(getattr(context, n), PROTOCOLS[n]))}"
+            for n in wrong
+        )
     return None
 
 
 def _lacking(obj: Any, protocol: type) -> list[str]:
-    members = [m for m in vars(protocol) if not m.startswith("_")] + list(getattr(protocol, "__annotations__", {}))
+    members = [m for m in vars(protocol) if not m.startswith("_")] + list(
+        getattr(protocol, "__annotations__", {})
+    )
     return sorted({m for m in members if not hasattr(obj, m)})

@@ -17,7 +17,6 @@ import time
 
 import mujoco
 import numpy as np
-
 from icedock.contracts import CameraModel
 from icedock.sim import camera_rig as rig
 from icedock.sim.camera import RenderedCamera
@@ -35,14 +34,24 @@ def bench(camera: CameraModel, visibility: float | None, frames: int) -> tuple[f
     for k in range(frames + 1):  # frame 0 warms up caches and is not timed
         yaw = np.deg2rad(10.0) * np.sin(2 * np.pi * k / 25)
         target = tags[0].position + [0.0, 0.5, 0.0]
-        rig.place(model, data, *rig.look_at(target - 5.0 * np.array([np.cos(yaw), np.sin(yaw), 0.0]), target, camera=camera))
+        rig.place(
+            model,
+            data,
+            *rig.look_at(
+                target - 5.0 * np.array([np.cos(yaw), np.sin(yaw), 0.0]), target, camera=camera
+            ),
+        )
         t0 = time.perf_counter()
         image = cam.render(data)
         t1 = time.perf_counter()
         seen = cam.detect(image)
         t2 = time.perf_counter()
         if k:
-            render_s, detect_s, found = render_s + t1 - t0, detect_s + t2 - t1, found + (len(seen) == 2)
+            render_s, detect_s, found = (
+                render_s + t1 - t0,
+                detect_s + t2 - t1,
+                found + (len(seen) == 2),
+            )
     cam.close()
     return 1e3 * render_s / frames, 1e3 * detect_s / frames, found / frames
 
@@ -55,7 +64,9 @@ def main() -> None:
         for visibility in (None, 6.0):
             render_ms, detect_ms, found = bench(camera, visibility, frames)
             water = "clear" if visibility is None else f"V = {visibility:g} m"
-            print(f"{width:>4}×{height:<4} {water:>12} {render_ms:>10.1f} {detect_ms:>10.2f} {found:>10.0%}")
+            print(
+                f"{width:>4}×{height:<4} {water:>12} {render_ms:>10.1f} {detect_ms:>10.2f} {found:>10.0%}"
+            )
 
 
 if __name__ == "__main__":

@@ -15,7 +15,6 @@ import time
 
 import mujoco
 import numpy as np
-
 from icedock.contracts import euler_to_matrix
 from icedock.sim.scenario import load_scenario, realise
 from icedock.sim.simulator import Simulator

@@ -25,7 +25,13 @@ SIZE_BUDGET_MB, SIZE_BUDGET_S = 50.0, 180.0
 
 
 def wall(mission: Path, seed: int, camera: str, record: Path | None, seconds: float) -> dict:
-    opts = RunOptions(mission=mission, seed=seed, camera=camera, max_sim_time=seconds, recording=RecordingOptions(path=record))
+    opts = RunOptions(
+        mission=mission,
+        seed=seed,
+        camera=camera,
+        max_sim_time=seconds,
+        recording=RecordingOptions(path=record),
+    )
     return Run(opts).execute()
 
 
@@ -41,20 +47,30 @@ def main() -> None:
     for seed in args.seeds:
         a = wall(args.mission, seed, "geometric", None, 1800.0)
         b = wall(args.mission, seed, "geometric", out / f"g{seed}.rrd", 1800.0)
-        same = [k for k in ("outcome", "sim_time_s", "localization", "events", "docked", "attempts") if a[k] != b[k]]
+        same = [
+            k
+            for k in ("outcome", "sim_time_s", "localization", "events", "docked", "attempts")
+            if a[k] != b[k]
+        ]
         assert not same, f"recording changed the run: {same}"
         plain, recorded = plain + a["wall_time_s"], recorded + b["wall_time_s"]
         size = (out / f"g{seed}.rrd").stat().st_size / 1e6
-        print(f"  seed {seed}: {a['sim_time_s']:.1f} s simulated; {a['wall_time_s']:.2f} s without, {b['wall_time_s']:.2f} s with "
-              f"a recording ({size:.2f} MB, {1e3 * size / b['sim_time_s']:.1f} kB per simulated s)")
+        print(
+            f"  seed {seed}: {a['sim_time_s']:.1f} s simulated; {a['wall_time_s']:.2f} s without, {b['wall_time_s']:.2f} s with "
+            f"a recording ({size:.2f} MB, {1e3 * size / b['sim_time_s']:.1f} kB per simulated s)"
+        )
     ratio = recorded / plain
-    print(f"  slow-down {ratio:.3f}x (budget {SLOWDOWN_BUDGET:.2f}x): {'within' if ratio <= SLOWDOWN_BUDGET else 'OVER'}")
+    print(
+        f"  slow-down {ratio:.3f}x (budget {SLOWDOWN_BUDGET:.2f}x): {'within' if ratio <= SLOWDOWN_BUDGET else 'OVER'}"
+    )
     r = wall(args.mission, args.seeds[0], "render", out / "render.rrd", args.render_seconds)
     size = (out / "render.rrd").stat().st_size / 1e6
     scaled = size * SIZE_BUDGET_S / r["sim_time_s"]
-    print(f"rendered camera, seed {args.seeds[0]}: {r['sim_time_s']:.1f} s simulated, {r['sensors']['camera']['produced']} frames, "
-          f"{size:.1f} MB recorded -> {scaled:.1f} MB per {SIZE_BUDGET_S:.0f} s (budget {SIZE_BUDGET_MB:.0f} MB): "
-          f"{'within' if scaled <= SIZE_BUDGET_MB else 'OVER'}")
+    print(
+        f"rendered camera, seed {args.seeds[0]}: {r['sim_time_s']:.1f} s simulated, {r['sensors']['camera']['produced']} frames, "
+        f"{size:.1f} MB recorded -> {scaled:.1f} MB per {SIZE_BUDGET_S:.0f} s (budget {SIZE_BUDGET_MB:.0f} MB): "
+        f"{'within' if scaled <= SIZE_BUDGET_MB else 'OVER'}"
+    )
     print(f"recordings left in {out}")
 
 

@@ -48,14 +48,20 @@ def bench(mission: Path, camera: str, seconds: float, seed: int) -> None:
     parts = dict(s["wall_time_breakdown_s"])
     parts["sensors"] -= extra["camera"]  # the camera is reported on its own line
     parts.update(extra)
-    print(f"\n{camera:>9} camera: {s['sim_time_s']:.0f} s simulated in {s['wall_time_s']:.1f} s -> real-time factor {s['real_time_factor']:.1f}x")
+    print(
+        f"\n{camera:>9} camera: {s['sim_time_s']:.0f} s simulated in {s['wall_time_s']:.1f} s -> real-time factor {s['real_time_factor']:.1f}x"
+    )
     for name, wall in parts.items():
-        print(f"    {name:<26} {wall:7.2f} s  {100 * wall / s['wall_time_s']:5.1f} %  ({1e3 * wall / s['sim_time_s']:6.1f} ms per simulated s)")
+        print(
+            f"    {name:<26} {wall:7.2f} s  {100 * wall / s['wall_time_s']:5.1f} %  ({1e3 * wall / s['sim_time_s']:6.1f} ms per simulated s)"
+        )
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--mission", type=Path, default=REPO / "tests" / "missions" / "two_waypoints.yaml")
+    ap.add_argument(
+        "--mission", type=Path, default=REPO / "tests" / "missions" / "two_waypoints.yaml"
+    )
     ap.add_argument("--seconds", type=float, default=60.0, help="simulated seconds per mode")
     ap.add_argument("--seed", type=int, default=1)
     args = ap.parse_args()

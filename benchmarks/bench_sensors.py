@@ -18,9 +18,9 @@ import time
 
 import mujoco
 import numpy as np
-
 from icedock.contracts import CameraModel
-from icedock.sim import camera_calibration as cc, camera_rig as rig
+from icedock.sim import camera_calibration as cc
+from icedock.sim import camera_rig as rig
 from icedock.sim.camera import RenderedCamera
 from icedock.sim.frames import fmt_vec, ned_to_mj
 from icedock.sim.geometric_camera import GeometricCamera
@@ -32,20 +32,26 @@ from icedock.vehicle.params import load_params
 
 def physics_loop(seconds: float) -> None:
     params = load_params()
-    floor = f'<geom name="floor" type="box" pos="{fmt_vec(ned_to_mj([0, 0, 8.5]))}" size="50 50 0.5"/>'
+    floor = (
+        f'<geom name="floor" type="box" pos="{fmt_vec(ned_to_mj([0, 0, 8.5]))}" size="50 50 0.5"/>'
+    )
     xml = open_water(params, (0.0, 0.0, 2.0)).replace("</worldbody>", floor + "</worldbody>")
     sim = Simulator(xml, params)
     sim.command(np.array([0.4, 0.3, 0.1, -0.1, 0.05, 0.05]))
     suite = SensorSuite(sim, camera_mode="off", usbl_base_position=(10.0, 0.0, 2.0), seed=0)
     n = round(seconds / sim.dt)
     step_s = poll_s = 0.0
-    for _ in range(n):  # step and poll timed separately, in the same loop, so machine load hits both alike
+    for _ in range(
+        n
+    ):  # step and poll timed separately, in the same loop, so machine load hits both alike
         t0 = time.perf_counter()
         sim.step()
         t1 = time.perf_counter()
         suite.poll(sim)
         step_s, poll_s = step_s + t1 - t0, poll_s + time.perf_counter() - t1
-    print(f"500 Hz loop, {seconds:g} s simulated (IMU 100 Hz, pressure 50 Hz, DVL 5 Hz, USBL 1 Hz; camera off)")
+    print(
+        f"500 Hz loop, {seconds:g} s simulated (IMU 100 Hz, pressure 50 Hz, DVL 5 Hz, USBL 1 Hz; camera off)"
+    )
     print(f"  physics step (icedock hydrodynamics)  {step_s / n * 1e6:7.1f} µs/step")
     print(f"  SensorSuite.poll                      {poll_s / n * 1e6:7.1f} µs/step on average")
 
@@ -55,7 +61,9 @@ def camera_frames(frames: int) -> None:
     model = mujoco.MjModel.from_xml_string(rig.rig_mjcf(list(cc.TAGS), camera))
     data = mujoco.MjData(model)
     rendered = RenderedCamera(model, rig.CAMERA_NAME, camera)
-    geometric = GeometricCamera(model, camera, cc.TAGS, exclude_body=model.body("vehicle").id, rng=np.random.default_rng(0))
+    geometric = GeometricCamera(
+        model, camera, cc.TAGS, exclude_body=model.body("vehicle").id, rng=np.random.default_rng(0)
+    )
     poses = cc.approach_poses(runs=1, start=10.0, end=1.0, step=9.0 / frames)
 
     def per_frame(frame) -> float:
@@ -70,7 +78,9 @@ def camera_frames(frames: int) -> None:
     t_g = per_frame(lambda p, c: geometric.detect(data, p, c))
     t_place = per_frame(lambda p, c: None)
     rendered.close()
-    print(f"camera frame, 640×480, two tags in view, {len(poses)} frames (incl. {t_place * 1e3:.2f} ms of mj_forward)")
+    print(
+        f"camera frame, 640×480, two tags in view, {len(poses)} frames (incl. {t_place * 1e3:.2f} ms of mj_forward)"
+    )
     print(f"  rendered + ArucoDetector  {t_r * 1e3:8.2f} ms/frame")
     print(f"  geometric                 {t_g * 1e3:8.3f} ms/frame   ({t_r / t_g:.0f}× faster)")
 
@@ -87,7 +97,13 @@ def main() -> None:
         print("\nclear water, 6 approaches 12.5 → 0.4 m:")
         print(cc.table(cc.compare(cc.approach_poses(runs=6, start=12.5, end=0.4, step=0.1))))
         print("\nV = 6 m, 5 approaches 7.8 → 0.5 m:")
-        print(cc.table(cc.compare(cc.approach_poses(runs=5, start=7.8, end=0.5, step=0.1, seed=1), visibility=6.0)))
+        print(
+            cc.table(
+                cc.compare(
+                    cc.approach_poses(runs=5, start=7.8, end=0.5, step=0.1, seed=1), visibility=6.0
+                )
+            )
+        )
 
 
 if __name__ == "__main__":

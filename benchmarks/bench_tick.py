@@ -18,18 +18,28 @@ import time
 from pathlib import Path
 
 import py_trees
-
 from icedock.missions import load
 from icedock.missions.executive import Executive
 
-WIDE = "trees:\n  Main:\n    Sequence:\n" + "      - Fallback: [AlwaysFailure, AlwaysSuccess]\n" * 10
+WIDE = (
+    "trees:\n  Main:\n    Sequence:\n" + "      - Fallback: [AlwaysFailure, AlwaysSuccess]\n" * 10
+)
 DEEP = "trees:\n  Main: " + "{Inverter: {child: " * 30 + "AlwaysSuccess" + "}}" * 30 + "\n"
 
 
 def bare_wide() -> py_trees.behaviour.Behaviour:
-    return py_trees.composites.Sequence("Main", memory=True, children=[
-        py_trees.composites.Selector(f"F{i}", memory=False, children=[
-            py_trees.behaviours.Failure("f"), py_trees.behaviours.Success("s")]) for i in range(10)])
+    return py_trees.composites.Sequence(
+        "Main",
+        memory=True,
+        children=[
+            py_trees.composites.Selector(
+                f"F{i}",
+                memory=False,
+                children=[py_trees.behaviours.Failure("f"), py_trees.behaviours.Success("s")],
+            )
+            for i in range(10)
+        ],
+    )
 
 
 def bare_deep() -> py_trees.behaviour.Behaviour:
@@ -53,6 +63,7 @@ def root_tick(root):
     def tick():
         for _ in root.tick():
             pass
+
     return tick
 
 
@@ -71,9 +82,13 @@ def main() -> None:
                 reference = bare()
                 nodes = sum(1 for _ in reference.iterate())
                 assert nodes == sum(1 for _ in ex.root.iterate())
-                timings = [best_us_per_tick(f, args.ticks, args.repeats) / nodes
-                           for f in (reference.tick_once, root_tick(ex.root), ex.tick)]
-                print(f"{label:6} {nodes:5d} {timings[0]:10.2f} {timings[1]:13.2f} {timings[2]:13.2f}")
+                timings = [
+                    best_us_per_tick(f, args.ticks, args.repeats) / nodes
+                    for f in (reference.tick_once, root_tick(ex.root), ex.tick)
+                ]
+                print(
+                    f"{label:6} {nodes:5d} {timings[0]:10.2f} {timings[1]:13.2f} {timings[2]:13.2f}"
+                )
 
 
 if __name__ == "__main__":

@@ -15,7 +15,6 @@ import time
 
 import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
-
 from icedock.contracts import euler_to_matrix
 from icedock.estimation import so3
 from icedock.estimation.config import LocalizationConfig
@@ -29,7 +28,12 @@ DVL_Z, DVL_R = np.array([0.3, 0.01, 0.0]), np.eye(3) * 1e-4
 
 
 def flat_to_state(v: np.ndarray) -> NavState:
-    return NavState(so3.exp(v[None, 3:6]), np.concatenate([v[:3], v[6:]])[None], np.zeros((1, 0, 3)), np.zeros((1, 0, 3, 3)))
+    return NavState(
+        so3.exp(v[None, 3:6]),
+        np.concatenate([v[:3], v[6:]])[None],
+        np.zeros((1, 0, 3)),
+        np.zeros((1, 0, 3, 3)),
+    )
 
 
 def state_to_flat(x: NavState) -> np.ndarray:
@@ -48,7 +52,12 @@ def filterpy_ukf(cfg: LocalizationConfig, x0: NavState, p0: np.ndarray) -> Unsce
 
     points = MerweScaledSigmaPoints(NAV_DIM, cfg.ukf.alpha, cfg.ukf.beta, cfg.ukf.kappa)
     ukf = UnscentedKalmanFilter(NAV_DIM, 3, DT, hx, fx, points)
-    ukf.x, ukf.P, ukf.Q, ukf.R = state_to_flat(x0), p0.copy(), ProcessNoise(cfg.imu, cfg.pressure)(DT), DVL_R
+    ukf.x, ukf.P, ukf.Q, ukf.R = (
+        state_to_flat(x0),
+        p0.copy(),
+        ProcessNoise(cfg.imu, cfg.pressure)(DT),
+        DVL_R,
+    )
     return ukf
 
 
@@ -66,9 +75,17 @@ def main() -> None:
     args = parser.parse_args()
     cfg = LocalizationConfig()
     x0 = NavState.single(euler_to_matrix(0.05, -0.03, 2.0), [1.0, 2.0, 3.0], [0.3, 0.0, 0.0])
-    p0 = np.diag([0.1] * 3 + [1e-3] * 3 + [1e-3] * 3 + [1e-7] * 3 + [1e-4] * 3 + [100.0, 4.0])  # ..., offset Pa², its rate (Pa/s)²
+    p0 = np.diag(
+        [0.1] * 3 + [1e-3] * 3 + [1e-3] * 3 + [1e-7] * 3 + [1e-4] * 3 + [100.0, 4.0]
+    )  # ..., offset Pa², its rate (Pa/s)²
 
-    ours = NavFilter(ManifoldUKF(cfg.ukf.alpha, cfg.ukf.beta, cfg.ukf.kappa), ProcessNoise(cfg.imu, cfg.pressure), 0.0, x0, p0)
+    ours = NavFilter(
+        ManifoldUKF(cfg.ukf.alpha, cfg.ukf.beta, cfg.ukf.kappa),
+        ProcessNoise(cfg.imu, cfg.pressure),
+        0.0,
+        x0,
+        p0,
+    )
     ref = filterpy_ukf(cfg, x0, p0)
 
     def ours_dvl():

@@ -55,9 +55,20 @@ def read_text(path: str | Path) -> str:
     try:
         return path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise InputError([Diagnostic(str(path), 1, 1, f"cannot read file: {exc.strerror}")]) from None
+        raise InputError(
+            [Diagnostic(str(path), 1, 1, f"cannot read file: {exc.strerror}")]
+        ) from None
     except UnicodeDecodeError as exc:
-        raise InputError([Diagnostic(str(path), 1, 1, f"cannot read file: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset {exc.start})")]) from None
+        raise InputError(
+            [
+                Diagnostic(
+                    str(path),
+                    1,
+                    1,
+                    f"cannot read file: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset {exc.start})",
+                )
+            ]
+        ) from None
 
 
 def read_yaml(path: str | Path) -> Any:
@@ -72,7 +83,9 @@ def parse_yaml(text: str, name: str) -> Any:
     except MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line, col = (mark.line + 1, mark.column + 1) if mark else (1, 1)
-        raise InputError([Diagnostic(name, line, col, f"YAML syntax error: {exc.problem or exc}")]) from None
+        raise InputError(
+            [Diagnostic(name, line, col, f"YAML syntax error: {exc.problem or exc}")]
+        ) from None
     except Exception as exc:  # ruamel raises a few unmarked errors (duplicate keys, recursion)
         raise InputError([Diagnostic(name, 1, 1, f"YAML error: {exc}")]) from None
 
@@ -118,7 +131,9 @@ def _type_name(tp: Any) -> str:
     if isinstance(tp, type):
         if issubclass(tp, enum.Enum):
             return " | ".join(repr(m.value) for m in tp)
-        return {float: "number", int: "integer", str: "string", bool: "boolean"}.get(tp, tp.__name__)
+        return {float: "number", int: "integer", str: "string", bool: "boolean"}.get(
+            tp, tp.__name__
+        )
     return str(tp).replace("typing.", "")
 
 
@@ -146,12 +161,18 @@ def convert(tp: Any, value: Any, src: Source, parent: Any, key: Any, where: str)
     if origin is typing.Literal:
         if value in args:
             return value
-        return bad(f"expected one of {_type_name(tp)}, got {value!r}" + did_you_mean(str(value), map(str, args)))
+        return bad(
+            f"expected one of {_type_name(tp)}, got {value!r}"
+            + did_you_mean(str(value), map(str, args))
+        )
     if isinstance(tp, type) and issubclass(tp, enum.Enum):
         for member in tp:
             if member.value == value:
                 return member
-        return bad(f"expected one of {_type_name(tp)}, got {value!r}" + did_you_mean(str(value), [str(m.value) for m in tp]))
+        return bad(
+            f"expected one of {_type_name(tp)}, got {value!r}"
+            + did_you_mean(str(value), [str(m.value) for m in tp])
+        )
     if tp is bool:
         if isinstance(value, bool):
             return value
@@ -180,7 +201,10 @@ def convert(tp: Any, value: Any, src: Source, parent: Any, key: Any, where: str)
             item_types = list(args)
         else:
             item_types = [args[0] if args else Any] * len(value)
-        out = [convert(t, v, src, value, i, f"{where}[{i}]") for i, (t, v) in enumerate(zip(item_types, value))]
+        out = [
+            convert(t, v, src, value, i, f"{where}[{i}]")
+            for i, (t, v) in enumerate(zip(item_types, value))
+        ]
         if any(o is _MISSING for o in out):
             return _MISSING
         return tuple(out) if origin is tuple else out
@@ -195,13 +219,19 @@ def convert(tp: Any, value: Any, src: Source, parent: Any, key: Any, where: str)
     return bad(f"unsupported type {tp}")
 
 
-def build(cls: type, node: Any, src: Source, where: str = "", parent: Any = None, key: Any = None) -> Any:
+def build(
+    cls: type, node: Any, src: Source, where: str = "", parent: Any = None, key: Any = None
+) -> Any:
     """Build dataclass ``cls`` from mapping ``node``; problems go to ``src``."""
     label = where or cls.__name__
     if node is None:
         node = CommentedMap()
     if not isinstance(node, dict):
-        src.error(parent if parent is not None else node, key, f"{label}: expected a mapping, got {node!r}")
+        src.error(
+            parent if parent is not None else node,
+            key,
+            f"{label}: expected a mapping, got {node!r}",
+        )
         return _MISSING
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
@@ -247,7 +277,9 @@ def load(cls: type, path: str | Path, section: str | None = None) -> Any:
     node = read_yaml(path)
     if section is not None:
         if not isinstance(node, dict) or section not in node:
-            raise InputError([Diagnostic(str(path), 1, 1, f"missing top-level section '{section}'")])
+            raise InputError(
+                [Diagnostic(str(path), 1, 1, f"missing top-level section '{section}'")]
+            )
         node = node[section]
     obj = build(cls, node, src)
     src.raise_if_any()

@@ -52,7 +52,14 @@ def euler_to_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     Written out (Fossen 2011 eq. 2.18) because it runs in every control and estimation cycle,
     where scipy's ``Rotation`` costs ~100 µs a call; tests check it against scipy.
     """
-    cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
+    cr, sr, cp, sp, cy, sy = (
+        np.cos(roll),
+        np.sin(roll),
+        np.cos(pitch),
+        np.sin(pitch),
+        np.cos(yaw),
+        np.sin(yaw),
+    )
     return np.array(
         [
             [cy * cp, -sy * cr + cy * sp * sr, sy * sr + cy * cr * sp],
@@ -121,12 +128,24 @@ class CameraModel:
     cx: float = 319.5
     cy: float = 239.5
     dist: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0)  # OpenCV k1 k2 p1 p2 k3
-    position_b: tuple[float, float, float] = (0.91, 0.0, 0.0)  # m, behind a dome port at the nose tip
+    position_b: tuple[float, float, float] = (
+        0.91,
+        0.0,
+        0.0,
+    )  # m, behind a dome port at the nose tip
 
     @classmethod
     def from_fov(cls, width: int, height: int, hfov_deg: float, **kw) -> "CameraModel":
         f = (width / 2.0) / np.tan(np.deg2rad(hfov_deg) / 2.0)
-        return cls(width=width, height=height, fx=f, fy=f, cx=(width - 1) / 2.0, cy=(height - 1) / 2.0, **kw)
+        return cls(
+            width=width,
+            height=height,
+            fx=f,
+            fy=f,
+            cx=(width - 1) / 2.0,
+            cy=(height - 1) / 2.0,
+            **kw,
+        )
 
     @property
     def matrix(self) -> np.ndarray:
@@ -140,12 +159,16 @@ class CameraModel:
     def project(self, points_c: np.ndarray) -> np.ndarray:
         """Camera-frame points (N,3) → pixel coordinates (N,2), ignoring distortion."""
         p = np.atleast_2d(points_c)
-        return np.column_stack([self.fx * p[:, 0] / p[:, 2] + self.cx, self.fy * p[:, 1] / p[:, 2] + self.cy])
+        return np.column_stack(
+            [self.fx * p[:, 0] / p[:, 2] + self.cx, self.fy * p[:, 1] / p[:, 2] + self.cy]
+        )
 
     def bearings(self, pixels: np.ndarray) -> np.ndarray:
         """Undistorted pixel coordinates (N,2) → unit bearings on S² in the camera frame (N,3)."""
         px = np.atleast_2d(pixels)
-        rays = np.column_stack([(px[:, 0] - self.cx) / self.fx, (px[:, 1] - self.cy) / self.fy, np.ones(len(px))])
+        rays = np.column_stack(
+            [(px[:, 0] - self.cx) / self.fx, (px[:, 1] - self.cy) / self.fy, np.ones(len(px))]
+        )
         return rays / np.linalg.norm(rays, axis=1, keepdims=True)
 
 
@@ -161,7 +184,9 @@ class SizeCurve:
     power: float = field(default=3.0, metadata={"min": 0.0})
 
     def __call__(self, size_px):
-        return self.near + (self.far - self.near) / (1.0 + (np.asarray(size_px) / self.knee_px) ** self.power)
+        return self.near + (self.far - self.near) / (
+            1.0 + (np.asarray(size_px) / self.knee_px) ** self.power
+        )
 
 
 @dataclass(frozen=True)
@@ -177,8 +202,12 @@ class DetectorModel:
     and undoes the bias.
     """
 
-    corner_bias: SizeCurve = field(default_factory=lambda: SizeCurve(near=0.12, far=0.33, knee_px=32.0, power=3.0))  # px
-    corner_sigma: SizeCurve = field(default_factory=lambda: SizeCurve(near=0.055, far=0.28, knee_px=22.0, power=4.0))  # px
+    corner_bias: SizeCurve = field(
+        default_factory=lambda: SizeCurve(near=0.12, far=0.33, knee_px=32.0, power=3.0)
+    )  # px
+    corner_sigma: SizeCurve = field(
+        default_factory=lambda: SizeCurve(near=0.055, far=0.28, knee_px=22.0, power=4.0)
+    )  # px
 
 
 def quad_size(pixels: np.ndarray) -> float:

@@ -11,7 +11,6 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-
 from icedock.contracts import DVL_POSITION_B, DetectorModel
 
 Aiding = Literal["dead_reckoning", "markers", "usbl", "full"]
@@ -32,9 +31,15 @@ class ImuConfig:
     accel_noise_density: float = field(default=2e-3, metadata={"min": 0.0, "unit": "m/s²/√Hz"})
     gyro_bias_walk: float = field(default=3e-6, metadata={"min": 0.0, "unit": "rad/s²/√Hz"})
     accel_bias_walk: float = field(default=3e-5, metadata={"min": 0.0, "unit": "m/s³/√Hz"})
-    gyro_bias_sigma: float = field(default=5e-4, metadata={"min": 0.0, "unit": "rad/s"})  # initial 1σ
-    accel_bias_sigma: float = field(default=0.02, metadata={"min": 0.0, "unit": "m/s²"})  # initial 1σ
-    rate: float = field(default=100.0, metadata={"min": 1.0, "unit": "Hz"})  # nominal; sizes buffers
+    gyro_bias_sigma: float = field(
+        default=5e-4, metadata={"min": 0.0, "unit": "rad/s"}
+    )  # initial 1σ
+    accel_bias_sigma: float = field(
+        default=0.02, metadata={"min": 0.0, "unit": "m/s²"}
+    )  # initial 1σ
+    rate: float = field(
+        default=100.0, metadata={"min": 1.0, "unit": "Hz"}
+    )  # nominal; sizes buffers
 
 
 @dataclass(frozen=True)
@@ -53,7 +58,9 @@ class DvlConfig:
 
 @dataclass(frozen=True)
 class PressureConfig:
-    water_density: float = field(default=1000.0, metadata={"min": 900.0, "max": 1100.0, "unit": "kg/m³"})
+    water_density: float = field(
+        default=1000.0, metadata={"min": 900.0, "max": 1100.0, "unit": "kg/m³"}
+    )
     atmospheric_pressure: float = field(default=101325.0, metadata={"min": 0.0, "unit": "Pa"})
     sigma: float = field(default=20.0, metadata={"min": 0.0, "unit": "Pa"})
     # The atmospheric offset: initial 1σ and a walk for short fluctuations.
@@ -96,7 +103,9 @@ class MarkerConfig:
     reinit_probability: float = field(default=1.0 - 1e-9, metadata={"min": 0.5, "max": 1.0})
     reinit_sigma_position: float = field(default=0.5, metadata={"min": 0.0, "unit": "m"})
     reinit_sigma_yaw: float = field(default=np.deg2rad(10.0), metadata={"min": 0.0, "unit": "rad"})
-    view_timeout: float = field(default=0.5, metadata={"min": 0.0, "unit": "s"})  # health's tags_in_view
+    view_timeout: float = field(
+        default=0.5, metadata={"min": 0.0, "unit": "s"}
+    )  # health's tags_in_view
     # The tag detector's calibration: corner bias and scatter by tag size (docs/camera.md).
     detector: DetectorModel = field(default_factory=DetectorModel)
 

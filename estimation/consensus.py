@@ -14,7 +14,6 @@ from __future__ import annotations
 from collections import deque
 
 import numpy as np
-
 from icedock.estimation.updates import chi2_threshold
 
 

@@ -18,26 +18,48 @@ from __future__ import annotations
 from typing import Callable
 
 import numpy as np
-from scipy.linalg import cho_solve
-
 from icedock.contracts import TagPrior
-from icedock.estimation.ins import MARKER_DIM, NAV_DIM, NavState, ProcessNoise, first, inv_retract, mechanize, retract
+from icedock.estimation.ins import (
+    MARKER_DIM,
+    NAV_DIM,
+    NavState,
+    ProcessNoise,
+    first,
+    inv_retract,
+    mechanize,
+    retract,
+)
 from icedock.estimation.ukf import Innovation, ManifoldUKF, psd_cholesky, symmetrize
+from scipy.linalg import cho_solve
 
 
 class NavFilter:
-    def __init__(self, ukf: ManifoldUKF, noise: ProcessNoise, t: float, x: NavState, p: np.ndarray, schmidt_markers: bool = False):
+    def __init__(
+        self,
+        ukf: ManifoldUKF,
+        noise: ProcessNoise,
+        t: float,
+        x: NavState,
+        p: np.ndarray,
+        schmidt_markers: bool = False,
+    ):
         if p.shape != (NAV_DIM, NAV_DIM):
             raise ValueError(f"initial covariance must be {NAV_DIM}×{NAV_DIM}, got {p.shape}")
         self.ukf, self.noise, self.t = ukf, noise, t
         self.x, self.p = x, symmetrize(np.asarray(p, dtype=float))
         self.marker_ids: list[int] = []  # tag id of each marker slot, in state order
-        self.schmidt_markers = schmidt_markers  # markers as consider states (see ManifoldUKF.correct)
+        self.schmidt_markers = (
+            schmidt_markers  # markers as consider states (see ManifoldUKF.correct)
+        )
 
     # ------------------------------------------------------------------ structure
     def marker_indices(self, slots) -> np.ndarray:
         """Tangent indices of the markers at ``slots``."""
-        return (NAV_DIM + MARKER_DIM * np.asarray(list(slots), dtype=int)[:, None] + np.arange(MARKER_DIM)).ravel()
+        return (
+            NAV_DIM
+            + MARKER_DIM * np.asarray(list(slots), dtype=int)[:, None]
+            + np.arange(MARKER_DIM)
+        ).ravel()
 
     def active(self, slots=()) -> np.ndarray:
         return np.concatenate([np.arange(NAV_DIM), self.marker_indices(slots)])
@@ -66,7 +88,13 @@ class NavFilter:
     def predict(self, gyro: np.ndarray, accel: np.ndarray, dt: float) -> None:
         nav = slice(0, NAV_DIM)
         vehicle, p_new, p_cross = self.ukf.predict(
-            self.x.vehicle(), self.p[nav, nav], lambda xs: mechanize(xs, gyro, accel, dt), self.noise(dt), retract, inv_retract, first
+            self.x.vehicle(),
+            self.p[nav, nav],
+            lambda xs: mechanize(xs, gyro, accel, dt),
+            self.noise(dt),
+            retract,
+            inv_retract,
+            first,
         )
         self.x = self.x.replace(c=vehicle.c, e=vehicle.e)
         if self.marker_ids:
@@ -77,17 +105,23 @@ class NavFilter:
         self.t += dt
 
     # ------------------------------------------------------------------ update
-    def innovation(self, h: Callable[[NavState], np.ndarray], z: np.ndarray, r: np.ndarray, slots=()) -> tuple[Innovation, np.ndarray]:
+    def innovation(
+        self, h: Callable[[NavState], np.ndarray], z: np.ndarray, r: np.ndarray, slots=()
+    ) -> tuple[Innovation, np.ndarray]:
         """Innovation of z = h(vehicle, markers at ``slots``) + noise(R); returns it with the active set."""
         a = self.active(slots)
         sub = self.x.with_markers(slots)
         return self.ukf.innovation(sub, self.p[np.ix_(a, a)], h, z, r, retract), a
 
-    def iterated_innovation(self, h, z, r, slots, iterations: int) -> tuple[Innovation, Innovation, np.ndarray]:
+    def iterated_innovation(
+        self, h, z, r, slots, iterations: int
+    ) -> tuple[Innovation, Innovation, np.ndarray]:
         """As :meth:`innovation`, re-linearised at the posterior (see ManifoldUKF.iterated_innovation)."""
         a = self.active(slots)
         sub = self.x.with_markers(slots)
-        prior, final = self.ukf.iterated_innovation(sub, self.p[np.ix_(a, a)], h, z, r, retract, first, iterations)
+        prior, final = self.ukf.iterated_innovation(
+            sub, self.p[np.ix_(a, a)], h, z, r, retract, first, iterations
+        )
         return prior, final, a
 
     def correct(self, innov: Innovation, a: np.ndarray) -> None:
@@ -106,7 +140,9 @@ class NavFilter:
             # last-resort guard, counted: a correct filter keeps the active block definite
             chol, repaired = psd_cholesky(self.p[np.ix_(a, a)])
             self.ukf.repairs += repaired
-            pxz[rest] = self.p[np.ix_(rest, a)] @ cho_solve((chol, True), innov.Pxz, check_finite=False)
+            pxz[rest] = self.p[np.ix_(rest, a)] @ cho_solve(
+                (chol, True), innov.Pxz, check_finite=False
+            )
         consider = np.arange(NAV_DIM, n) if self.schmidt_markers else None
         self.x, self.p = self.ukf.correct(self.x, self.p, innov, retract, first, pxz, consider)
 

@@ -27,14 +27,21 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
 from icedock.contracts import GRAVITY
 from icedock.estimation import so3
 from icedock.estimation.config import ImuConfig, PressureConfig
 
 NAV_DIM = 17
 MARKER_DIM = 6
-POS, ATT, VEL, BG, BA, BP, BPR = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 15), 15, 16
+POS, ATT, VEL, BG, BA, BP, BPR = (
+    slice(0, 3),
+    slice(3, 6),
+    slice(6, 9),
+    slice(9, 12),
+    slice(12, 15),
+    15,
+    16,
+)
 YAW = ATT.stop - 1  # δθ_z: the heading error (a left, navigation-frame attitude error)
 # Tangent indices of the vector part e = [p, v, bg, ba, bp, ṗa] (everything but the attitude).
 _EUCLIDEAN = np.r_[0:3, 6:NAV_DIM]
@@ -65,7 +72,16 @@ class NavState:
         return self.e[:, E_VEL]
 
     @classmethod
-    def single(cls, c: np.ndarray, p, v=(0.0, 0.0, 0.0), bg=(0.0,) * 3, ba=(0.0,) * 3, bp: float = 0.0, bp_rate: float = 0.0) -> "NavState":
+    def single(
+        cls,
+        c: np.ndarray,
+        p,
+        v=(0.0, 0.0, 0.0),
+        bg=(0.0,) * 3,
+        ba=(0.0,) * 3,
+        bp: float = 0.0,
+        bp_rate: float = 0.0,
+    ) -> "NavState":
         e = np.concatenate([p, v, bg, ba, [bp, bp_rate]]).astype(float)[None]
         return cls(np.asarray(c, dtype=float)[None], e, np.zeros((1, 0, 3)), np.zeros((1, 0, 3, 3)))
 
@@ -125,7 +141,9 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.einsum("...ij,...j->...i", so3.hat(a), b)
 
 
-def _body_increments(x: NavState, gyro: np.ndarray, accel: np.ndarray, dt: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _body_increments(
+    x: NavState, gyro: np.ndarray, accel: np.ndarray, dt: float | np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Bias-corrected rate ω and mid-interval specific force f + ½dt ω × f (see :func:`mechanize`).
 
     Broadcasts over a batch of states with one sample, or one state with a sequence of samples

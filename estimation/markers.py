@@ -15,11 +15,21 @@ shrinks towards the image edges.
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import minimize_scalar
-
-from icedock.contracts import C_B_C, CameraModel, DetectorModel, TagObservation, TagPrior, euler_to_matrix, outward, quad_size, tag_corners, wrap_angle
+from icedock.contracts import (
+    C_B_C,
+    CameraModel,
+    DetectorModel,
+    TagObservation,
+    TagPrior,
+    euler_to_matrix,
+    outward,
+    quad_size,
+    tag_corners,
+    wrap_angle,
+)
 from icedock.estimation.ins import NavState
 from icedock.estimation.updates import chi2_threshold
+from scipy.optimize import minimize_scalar
 
 
 def tangent_basis(b: np.ndarray) -> np.ndarray:
@@ -47,7 +57,9 @@ def corner_bearings(x: NavState, corners_m: np.ndarray, camera_b: np.ndarray) ->
     return p_c / np.linalg.norm(p_c, axis=-1, keepdims=True)
 
 
-def calibrated_observation(o: TagObservation, camera: CameraModel, detector: DetectorModel) -> tuple[TagObservation, float]:
+def calibrated_observation(
+    o: TagObservation, camera: CameraModel, detector: DetectorModel
+) -> tuple[TagObservation, float]:
     """A detection with the detector's known inward bias undone, and its corners' 1σ in px.
 
     The detector pulls every corner towards the tag's centre by b(s) (s the tag's size in px,
@@ -56,7 +68,9 @@ def calibrated_observation(o: TagObservation, camera: CameraModel, detector: Det
     """
     size = quad_size(o.pixels)
     pixels = o.pixels + float(detector.corner_bias(size)) * outward(o.pixels)
-    return TagObservation(o.tag_id, pixels, camera.bearings(pixels)), float(detector.corner_sigma(size))
+    return TagObservation(o.tag_id, pixels, camera.bearings(pixels)), float(
+        detector.corner_sigma(size)
+    )
 
 
 class TagMeasurement:
@@ -66,13 +80,23 @@ class TagMeasurement:
     Jacobian, see the module docstring).
     """
 
-    def __init__(self, observations: list[TagObservation], priors: list[TagPrior], camera: CameraModel, sigma_px):
+    def __init__(
+        self,
+        observations: list[TagObservation],
+        priors: list[TagPrior],
+        camera: CameraModel,
+        sigma_px,
+    ):
         self.b = np.concatenate([o.bearings for o in observations])
         self.basis = tangent_basis(self.b)
         self.corners_m = np.stack([tag_corners(p.size) for p in priors])
         self.camera_b = np.asarray(camera.position_b, dtype=float)
         sigma = np.repeat(np.asarray(sigma_px, dtype=float), 4)  # per corner
-        jac = self.basis[:, :, :2] * np.array([1.0 / camera.fx, 1.0 / camera.fy]) * self.b[:, 2:3, None]
+        jac = (
+            self.basis[:, :, :2]
+            * np.array([1.0 / camera.fx, 1.0 / camera.fy])
+            * self.b[:, 2:3, None]
+        )
         blocks = sigma[:, None, None] ** 2 * jac @ np.swapaxes(jac, -1, -2)
         n = len(self.b)
         self.r = np.zeros((2 * n, 2 * n))
@@ -81,7 +105,9 @@ class TagMeasurement:
         self.z = np.zeros(2 * n)
 
     def h(self, x: NavState) -> np.ndarray:
-        return s2_log(self.b, self.basis, corner_bearings(x, self.corners_m, self.camera_b)).reshape(len(x.e), -1)
+        return s2_log(
+            self.b, self.basis, corner_bearings(x, self.corners_m, self.camera_b)
+        ).reshape(len(x.e), -1)
 
 
 def levelled_pose_from_tags(
@@ -127,7 +153,9 @@ def levelled_pose_from_tags(
         d = np.einsum("yij,nj->yni", c, b_body)  # ray directions in n
         proj = np.eye(3) - d[..., :, None] * d[..., None, :]  # (I − d dᵀ) = [d]×ᵀ[d]×
         rhs = points_n - np.einsum("yij,j->yi", c, r_cam)[:, None, :]
-        p = np.linalg.solve(proj.sum(axis=1), np.einsum("ynij,ynj->yi", proj, rhs)[..., None])[..., 0]
+        p = np.linalg.solve(proj.sum(axis=1), np.einsum("ynij,ynj->yi", proj, rhs)[..., None])[
+            ..., 0
+        ]
         to_point = points_n - (p + np.einsum("yij,j->yi", c, r_cam))[:, None, :]
         u = to_point / np.linalg.norm(to_point, axis=-1, keepdims=True)
         # [d]× is blind to the ray's sign: a corner behind the camera counts as a full miss
@@ -137,12 +165,25 @@ def levelled_pose_from_tags(
     grid = np.deg2rad(np.arange(-180.0, 180.0, 1.0))
     cost = solve(grid)[2]
     i = int(np.argmin(cost))
-    best = minimize_scalar(lambda y: float(solve(y)[2][0]), bounds=(grid[i] - 0.02, grid[i] + 0.02), method="bounded", options={"xatol": 1e-7})
+    best = minimize_scalar(
+        lambda y: float(solve(y)[2][0]),
+        bounds=(grid[i] - 0.02, grid[i] + 0.02),
+        method="bounded",
+        options={"xatol": 1e-7},
+    )
     yaw = best.x
     if yaw_hint is not None:
         # a corner's angular 1σ: pixel noise plus the tag's calibration error seen from its range
         ranges = np.linalg.norm(points_n - solve(yaw)[0][0], axis=1)
-        calib = np.concatenate([np.full(4, np.hypot(p.sigma_position, p.sigma_angle * p.size / 2.0)) for p in priors]) / ranges
+        calib = (
+            np.concatenate(
+                [
+                    np.full(4, np.hypot(p.sigma_position, p.sigma_angle * p.size / 2.0))
+                    for p in priors
+                ]
+            )
+            / ranges
+        )
         pixel = np.repeat(np.asarray(sigma_px, dtype=float), 4) / camera.fx
         margin = chi2_threshold(0.99, 1) * float(np.mean(pixel**2 + calib**2))
         admissible = np.append(grid[cost <= best.fun + margin], yaw)

@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
-
 from icedock.contracts import (
     GRAVITY,
     CameraModel,
@@ -41,15 +40,49 @@ from icedock.contracts import (
     wrap_angle,
 )
 from icedock.estimation.config import LocalizationConfig
-from icedock.estimation.filter import NavFilter
 from icedock.estimation.consensus import PositionConsensus, VelocityConsensus
-from icedock.estimation.ins import BA, BG, BP, BPR, E_BG, E_BP, E_POS, E_VEL, NAV_DIM, POS, VEL, YAW, NavState, ProcessNoise, dead_reckon, level_from_specific_force
-from icedock.estimation.markers import TagMeasurement, calibrated_observation, levelled_pose_from_tags
+from icedock.estimation.filter import NavFilter
+from icedock.estimation.ins import (
+    BA,
+    BG,
+    BP,
+    BPR,
+    E_BG,
+    E_BP,
+    E_POS,
+    E_VEL,
+    NAV_DIM,
+    POS,
+    VEL,
+    YAW,
+    NavState,
+    ProcessNoise,
+    dead_reckon,
+    level_from_specific_force,
+)
+from icedock.estimation.markers import (
+    TagMeasurement,
+    calibrated_observation,
+    levelled_pose_from_tags,
+)
 from icedock.estimation.ukf import ManifoldUKF
-from icedock.estimation.updates import chi2_threshold, dvl_model, implausible_speed_increase, is_deceleration, pressure_model, usbl_model
+from icedock.estimation.updates import (
+    chi2_threshold,
+    dvl_model,
+    implausible_speed_increase,
+    is_deceleration,
+    pressure_model,
+    usbl_model,
+)
 from icedock.estimation.usbl import DisplacementBuffer
 
-_SENSOR = {ImuSample: "imu", DvlSample: "dvl", PressureSample: "pressure", UsblSample: "usbl", CameraSample: "camera"}
+_SENSOR = {
+    ImuSample: "imu",
+    DvlSample: "dvl",
+    PressureSample: "pressure",
+    UsblSample: "usbl",
+    CameraSample: "camera",
+}
 
 
 @dataclass(frozen=True)
@@ -126,7 +159,9 @@ class LocalizationService:
         self.cfg = config
         self.priors = {p.tag_id: p for p in tag_priors}
         self.camera = camera
-        self.max_acceleration = np.asarray(max_acceleration if max_acceleration is not None else config.dvl.max_acceleration, float)
+        self.max_acceleration = np.asarray(
+            max_acceleration if max_acceleration is not None else config.dvl.max_acceleration, float
+        )
         self.ukf = ManifoldUKF(config.ukf.alpha, config.ukf.beta, config.ukf.kappa)
         self.noise = ProcessNoise(config.imu, config.pressure)
         self.filter: NavFilter | None = None
@@ -148,9 +183,17 @@ class LocalizationService:
         self._tags_t = -np.inf
         self._last_dvl_t = -np.inf
         self._last_usbl_t = -np.inf
-        self._usbl_buffer = DisplacementBuffer(config.usbl.max_delay + config.fusion_lag, config.imu.rate)
-        self._usbl_consensus = PositionConsensus(config.usbl.consensus_count, config.usbl.consensus_window, config.usbl.gate_probability)
-        self._dvl_consensus = VelocityConsensus(config.dvl.consensus_count, config.dvl.consensus_window, self.max_acceleration + config.dvl.acceleration_margin)
+        self._usbl_buffer = DisplacementBuffer(
+            config.usbl.max_delay + config.fusion_lag, config.imu.rate
+        )
+        self._usbl_consensus = PositionConsensus(
+            config.usbl.consensus_count, config.usbl.consensus_window, config.usbl.gate_probability
+        )
+        self._dvl_consensus = VelocityConsensus(
+            config.dvl.consensus_count,
+            config.dvl.consensus_window,
+            self.max_acceleration + config.dvl.acceleration_margin,
+        )
         self.reanchorings: list[Reanchoring] = []
 
     # ================================================================== public API
@@ -178,7 +221,15 @@ class LocalizationService:
     def initialized(self) -> bool:
         return self.filter is not None
 
-    def initialize(self, t: float, position, c_b_n, covariance: np.ndarray, velocity_n=(0.0, 0.0, 0.0), gyro_bias=(0.0,) * 3) -> None:
+    def initialize(
+        self,
+        t: float,
+        position,
+        c_b_n,
+        covariance: np.ndarray,
+        velocity_n=(0.0, 0.0, 0.0),
+        gyro_bias=(0.0,) * 3,
+    ) -> None:
         """Start from a given pose; ``covariance`` is 9×9 over (δp, δθ, δv) (δθ in n)."""
         imu = self.cfg.imu
         p0 = np.zeros((NAV_DIM, NAV_DIM))
@@ -188,11 +239,20 @@ class LocalizationService:
         p0[BP, BP] = self.cfg.pressure.offset_sigma**2
         p0[BPR, BPR] = self.cfg.pressure.offset_rate_sigma**2
         x = NavState.single(c_b_n, position, velocity_n, gyro_bias)
-        self.filter = NavFilter(self.ukf, self.noise, t, x, p0, schmidt_markers=self.cfg.markers.mode == "schmidt")
+        self.filter = NavFilter(
+            self.ukf, self.noise, t, x, p0, schmidt_markers=self.cfg.markers.mode == "schmidt"
+        )
         self._usbl_buffer.reset(t)
         self._last_dvl_t = t
 
-    def align(self, t: float, position, sigma_position: float, heading: float | None = None, sigma_heading: float | None = None) -> None:
+    def align(
+        self,
+        t: float,
+        position,
+        sigma_position: float,
+        heading: float | None = None,
+        sigma_heading: float | None = None,
+    ) -> None:
         """Self-alignment from a standstill over the last ``alignment_duration`` s before t.
 
         Roll and pitch from the mean specific force, the gyro bias from the mean rate (no Earth
@@ -209,21 +269,40 @@ class LocalizationService:
         roll, pitch = level_from_specific_force(accel)
         if heading is None:
             if self._last_tags is None:
-                raise RuntimeError("alignment without a heading needs a camera frame with known tags")
+                raise RuntimeError(
+                    "alignment without a heading needs a camera frame with known tags"
+                )
             usable = self._usable_tags(self._last_tags, count=False)
-            pose = levelled_pose_from_tags([u[0] for u in usable], [u[1] for u in usable], self.camera, roll, pitch, [u[2] for u in usable])
+            pose = levelled_pose_from_tags(
+                [u[0] for u in usable],
+                [u[1] for u in usable],
+                self.camera,
+                roll,
+                pitch,
+                [u[2] for u in usable],
+            )
             if pose is None:
                 raise RuntimeError("the tags in view do not give a pose")
             heading = float(matrix_to_euler(pose[1])[2])
-            sigma_heading = self.cfg.markers.reinit_sigma_yaw if sigma_heading is None else sigma_heading
+            sigma_heading = (
+                self.cfg.markers.reinit_sigma_yaw if sigma_heading is None else sigma_heading
+            )
         if sigma_heading is None:
             raise ValueError("a given heading needs its sigma_heading")
         imu = self.cfg.imu
         duration = max(window[-1].t_valid - window[0].t_valid, 1.0 / imu.rate)
-        sigma_level = np.hypot(imu.accel_bias_sigma, imu.accel_noise_density / np.sqrt(duration)) / GRAVITY
-        cov = np.diag([sigma_position**2] * 3 + [sigma_level**2] * 2 + [sigma_heading**2] + [1e-4] * 3)
-        self.initialize(window[-1].t_valid, position, euler_to_matrix(roll, pitch, heading), cov, gyro_bias=gyro)
-        self.filter.p[BG, BG] = (imu.gyro_noise_density**2 / duration + imu.gyro_bias_walk**2 * duration) * np.eye(3)
+        sigma_level = (
+            np.hypot(imu.accel_bias_sigma, imu.accel_noise_density / np.sqrt(duration)) / GRAVITY
+        )
+        cov = np.diag(
+            [sigma_position**2] * 3 + [sigma_level**2] * 2 + [sigma_heading**2] + [1e-4] * 3
+        )
+        self.initialize(
+            window[-1].t_valid, position, euler_to_matrix(roll, pitch, heading), cov, gyro_bias=gyro
+        )
+        self.filter.p[BG, BG] = (
+            imu.gyro_noise_density**2 / duration + imu.gyro_bias_walk**2 * duration
+        ) * np.eye(3)
         self._last_imu = window[-1]
 
     def estimate(self) -> PoseEstimate:
@@ -235,9 +314,16 @@ class LocalizationService:
         update, so identity is the test).  The covariance is read afresh on every call.
         """
         f = self._require()
-        queued = tuple(s for tv, _, _, s in sorted(self._ready) if tv > f.t and isinstance(s, ImuSample))
+        queued = tuple(
+            s for tv, _, _, s in sorted(self._ready) if tv > f.t and isinstance(s, ImuSample)
+        )
         cached = self._prediction
-        if cached is None or cached[0] is not f.x or len(cached[1]) != len(queued) or not all(map(operator.is_, cached[1], queued)):
+        if (
+            cached is None
+            or cached[0] is not f.x
+            or len(cached[1]) != len(queued)
+            or not all(map(operator.is_, cached[1], queued))
+        ):
             self._prediction = cached = (f.x, queued, self._predict_through(f, queued))
         x, t, q_dt, imu = cached[2]
         gyro = imu.gyro if imu is not None else np.zeros(3)
@@ -251,7 +337,9 @@ class LocalizationService:
             covariance=(f.p[:9, :9] + self.noise(q_dt)[:9, :9]) if q_dt else f.p[:9, :9].copy(),
         )
 
-    def _predict_through(self, f: NavFilter, queued: tuple[ImuSample, ...]) -> tuple[NavState, float, float, ImuSample | None]:
+    def _predict_through(
+        self, f: NavFilter, queued: tuple[ImuSample, ...]
+    ) -> tuple[NavState, float, float, ImuSample | None]:
         """(x, t, Σdt, last sample used): the filter's vehicle state mechanised through ``queued``.
 
         Samples at a time already reached (duplicates) and non-finite ones are skipped, as
@@ -295,7 +383,9 @@ class LocalizationService:
     # ================================================================== dispatch
     def _require(self) -> NavFilter:
         if self.filter is None:
-            raise RuntimeError("the localization service is not initialised (initialize() or align())")
+            raise RuntimeError(
+                "the localization service is not initialised (initialize() or align())"
+            )
         return self.filter
 
     def _reject(self, sensor: str, reason: str, t_valid: float) -> None:
@@ -303,9 +393,16 @@ class LocalizationService:
         for listener in self.rejection_listeners:
             listener(sensor, reason, t_valid)
 
-    def _record(self, sensor: str, t_valid: float, nis: float, dof: int, accepted: bool, reason: str) -> None:
+    def _record(
+        self, sensor: str, t_valid: float, nis: float, dof: int, accepted: bool, reason: str
+    ) -> None:
         stats = self._count.nis[sensor]
-        stats.count, stats.nis_sum, stats.dof_sum, stats.last = stats.count + 1, stats.nis_sum + nis, stats.dof_sum + dof, nis
+        stats.count, stats.nis_sum, stats.dof_sum, stats.last = (
+            stats.count + 1,
+            stats.nis_sum + nis,
+            stats.dof_sum + dof,
+            nis,
+        )
         if accepted:
             self._count.accepted[sensor] += 1
         else:
@@ -333,12 +430,17 @@ class LocalizationService:
                 return self._reject(sensor, "stale", s.t_valid)
             self._sync_to(s.t_valid)
         self._last_t[sensor] = s.t_valid
-        {"dvl": self._dvl, "pressure": self._pressure, "usbl": self._usbl, "camera": self._camera}[sensor](s)
+        {"dvl": self._dvl, "pressure": self._pressure, "usbl": self._usbl, "camera": self._camera}[
+            sensor
+        ](s)
 
     def _collect_for_alignment(self, sensor: str, s: Sample) -> None:
         if sensor == "imu" and _finite(s.gyro, s.accel):
             self._alignment_imu.append(s)
-            while self._alignment_imu and self._alignment_imu[0].t_valid < s.t_valid - self.cfg.alignment_duration:
+            while (
+                self._alignment_imu
+                and self._alignment_imu[0].t_valid < s.t_valid - self.cfg.alignment_duration
+            ):
                 self._alignment_imu.popleft()
         elif sensor == "camera" and self._usable_tags(s, count=False):
             self._last_tags = s
@@ -379,10 +481,14 @@ class LocalizationService:
         innov, a = f.innovation(h, s.velocity, r)
         nis = innov.nis
         z_pred = s.velocity - innov.nu
-        if implausible_speed_increase(s.velocity, z_pred, innov.S, s.t_valid - self._last_dvl_t, cfg, self.max_acceleration):
+        if implausible_speed_increase(
+            s.velocity, z_pred, innov.S, s.t_valid - self._last_dvl_t, cfg, self.max_acceleration
+        ):
             return self._record("dvl", s.t_valid, nis, 3, False, "implausible_acceleration")
         reason = "ok"
-        if nis > chi2_threshold(cfg.gate_probability, 3) and not is_deceleration(s.velocity, z_pred):
+        if nis > chi2_threshold(cfg.gate_probability, 3) and not is_deceleration(
+            s.velocity, z_pred
+        ):
             self._dvl_consensus.add(s.t_valid, s.velocity, s.sigma)
             if not self._dvl_consensus.agree(s.t_valid):
                 return self._record("dvl", s.t_valid, nis, 3, False, "chi2")
@@ -400,7 +506,9 @@ class LocalizationService:
         if not _finite(s.pressure):
             return self._reject("pressure", "invalid", s.t_valid)
         cfg = self.cfg.pressure
-        innov, a = self.filter.innovation(pressure_model(cfg), np.array([s.pressure]), np.array([[cfg.sigma**2]]))
+        innov, a = self.filter.innovation(
+            pressure_model(cfg), np.array([s.pressure]), np.array([[cfg.sigma**2]])
+        )
         nis = innov.nis
         if nis > chi2_threshold(cfg.gate_probability, 1):
             return self._record("pressure", s.t_valid, nis, 1, False, "chi2")
@@ -408,7 +516,9 @@ class LocalizationService:
         self._record("pressure", s.t_valid, nis, 1, True, "ok")
 
     def _usbl(self, s: UsblSample) -> None:
-        if not (_finite(s.position, s.covariance) and np.all(np.linalg.eigvalsh(s.covariance) > 0.0)):
+        if not (
+            _finite(s.position, s.covariance) and np.all(np.linalg.eigvalsh(s.covariance) > 0.0)
+        ):
             return self._reject("usbl", "invalid", s.t_valid)
         f, cfg = self.filter, self.cfg.usbl
         d_then = self._usbl_buffer.at(s.t_valid)
@@ -434,7 +544,9 @@ class LocalizationService:
         self._last_usbl_t = max(self._last_usbl_t, s.t_valid)
         self._record("usbl", s.t_valid, nis, 2, True, reason)
 
-    def _usable_tags(self, s: CameraSample, count: bool = True) -> list[tuple[TagObservation, TagPrior, float]]:
+    def _usable_tags(
+        self, s: CameraSample, count: bool = True
+    ) -> list[tuple[TagObservation, TagPrior, float]]:
         """The frame's known, unambiguous, finite detections, the detector's bias undone, with their σ (px).
 
         Rejections are counted unless ``count`` is false (alignment re-reads a frame already seen).
@@ -445,14 +557,18 @@ class LocalizationService:
                 reject("camera", "unknown_tag", s.t_valid)
         obs = [o for o in s.tags if o.tag_id in self.priors]
         ids = [o.tag_id for o in obs]
-        twice = {i for i in ids if ids.count(i) > 1}  # one id decoded twice in a frame: trust neither
+        twice = {
+            i for i in ids if ids.count(i) > 1
+        }  # one id decoded twice in a frame: trust neither
         usable = []
         for o in obs:
             p = self.priors[o.tag_id]
             if o.tag_id in twice:
                 reject("camera", "ambiguous_id", s.t_valid)
             elif np.shape(o.pixels) == (4, 2) and _finite(o.pixels) and quad_size(o.pixels) > 0.0:
-                calibrated, sigma = calibrated_observation(o, self.camera, self.cfg.markers.detector)
+                calibrated, sigma = calibrated_observation(
+                    o, self.camera, self.cfg.markers.detector
+                )
                 usable.append((calibrated, p, sigma))
             else:
                 reject("camera", "invalid", s.t_valid)
@@ -469,14 +585,23 @@ class LocalizationService:
         rank = {tag_id: i for i, tag_id in enumerate(f.marker_ids)} if persistent else {}
         usable.sort(key=lambda u: (rank.get(u[0].tag_id, len(rank)), u[0].tag_id))
         self._tags_in_view, self._tags_t = tuple(u[0].tag_id for u in usable), s.t_valid
-        slots = [f.marker_ids.index(p.tag_id) if persistent and p.tag_id in f.marker_ids else f.augment(p) for _, p, _ in usable]
+        slots = [
+            f.marker_ids.index(p.tag_id)
+            if persistent and p.tag_id in f.marker_ids
+            else f.augment(p)
+            for _, p, _ in usable
+        ]
         frame = [(o, p, sigma, slot) for (o, p, sigma), slot in zip(usable, slots)]
         prior, final, a, dof = self._frame_innovation(frame)
         if prior.nis > chi2_threshold(cfg.gate_probability, dof) and len(frame) > 1:
             frame, prior, final, a, dof = self._drop_outlying_tags(frame, prior, final, a, dof)
         nis, reason = prior.nis, "ok"
         if nis > chi2_threshold(cfg.reinit_probability, dof) and len(frame) >= cfg.reinit_min_tags:
-            obs, priors, sigmas = [u[0] for u in frame], [u[1] for u in frame], [u[2] for u in frame]
+            obs, priors, sigmas = (
+                [u[0] for u in frame],
+                [u[1] for u in frame],
+                [u[2] for u in frame],
+            )
             if self._reanchor(obs, priors, sigmas, nis, dof):
                 prior, final, a, dof = self._frame_innovation(frame)
                 nis, reason = prior.nis, "reinit"
@@ -489,9 +614,13 @@ class LocalizationService:
 
     def _frame_innovation(self, frame, iterations: int | None = None):
         """(prior, final innovation, active set, dof) of tags [(obs, prior, σ px, slot)] fused as one update."""
-        meas = TagMeasurement([u[0] for u in frame], [u[1] for u in frame], self.camera, [u[2] for u in frame])
+        meas = TagMeasurement(
+            [u[0] for u in frame], [u[1] for u in frame], self.camera, [u[2] for u in frame]
+        )
         its = self.cfg.markers.iterations if iterations is None else iterations
-        prior, final, a = self.filter.iterated_innovation(meas.h, meas.z, meas.r, [u[3] for u in frame], its)
+        prior, final, a = self.filter.iterated_innovation(
+            meas.h, meas.z, meas.r, [u[3] for u in frame], its
+        )
         return prior, final, a, len(meas.z)
 
     def _drop_outlying_tags(self, frame, prior, final, a, dof):
@@ -545,15 +674,29 @@ class LocalizationService:
         sig_p = cfg.reinit_sigma_position
         # with the tilt known the tags fix depth about as well as they are calibrated
         sig_depth = max(p.sigma_position for p in priors)
-        release = depth_shift**2 > chi2_threshold(cfg.gate_probability, 1) * (f.p[2, 2] + sig_depth**2)
+        release = depth_shift**2 > chi2_threshold(cfg.gate_probability, 1) * (
+            f.p[2, 2] + sig_depth**2
+        )
         idx, reset_sigmas = [*range(POS.start, POS.stop), YAW], [sig_p] * 3 + [cfg.reinit_sigma_yaw]
         if release:
             pc = self.cfg.pressure
             e[0, E_BP] -= pc.water_density * GRAVITY * depth_shift
             idx += [BP, BPR]
-            reset_sigmas += [max(pc.offset_sigma, pc.water_density * GRAVITY * sig_p), pc.offset_rate_sigma]
+            reset_sigmas += [
+                max(pc.offset_sigma, pc.water_density * GRAVITY * sig_p),
+                pc.offset_rate_sigma,
+            ]
         f.x = f.x.replace(c=(turn @ c_old)[None], e=e)
         f.reset_block(np.array(idx), np.array(reset_sigmas))
-        event = Reanchoring(f.t, nis, dof, len(obs), position_shift, float(np.rad2deg(d_yaw)), float(depth_shift), bool(release))
+        event = Reanchoring(
+            f.t,
+            nis,
+            dof,
+            len(obs),
+            position_shift,
+            float(np.rad2deg(d_yaw)),
+            float(depth_shift),
+            bool(release),
+        )
         self.reanchorings.append(event)
         return True

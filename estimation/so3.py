@@ -75,7 +75,9 @@ def log(c: np.ndarray) -> np.ndarray:
     return phi
 
 
-def _log_near_pi(c: np.ndarray, axial: np.ndarray, theta: np.ndarray, cos: np.ndarray) -> np.ndarray:
+def _log_near_pi(
+    c: np.ndarray, axial: np.ndarray, theta: np.ndarray, cos: np.ndarray
+) -> np.ndarray:
     """Rotation vectors of matrices (N,3,3) with θ near π, from the symmetric part."""
     sym = 0.5 * (c + np.swapaxes(c, -1, -2))
     aat = (sym - cos[:, None, None] * np.eye(3)) / (1.0 - cos)[:, None, None]  # = a aᵀ

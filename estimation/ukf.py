@@ -174,7 +174,9 @@ class ManifoldUKF:
                 break
             delta = step
             raw = self.innovation(first(retract(x, delta[None])), p, h, z, r, retract)
-            innov = Innovation(nu=raw.nu + raw.Pxz.T @ np.linalg.solve(p, delta), S=raw.S, Pxz=raw.Pxz)
+            innov = Innovation(
+                nu=raw.nu + raw.Pxz.T @ np.linalg.solve(p, delta), S=raw.S, Pxz=raw.Pxz
+            )
         return prior, innov
 
     @staticmethod
@@ -210,4 +212,6 @@ class ManifoldUKF:
             return first(retract(x, (k @ innov.nu)[None])), symmetrize(p - k @ innov.S @ k.T)
         k[consider] = 0.0
         kp = k @ pxz.T
-        return first(retract(x, (k @ innov.nu)[None])), symmetrize(p - kp - kp.T + k @ innov.S @ k.T)
+        return first(retract(x, (k @ innov.nu)[None])), symmetrize(
+            p - kp - kp.T + k @ innov.S @ k.T
+        )

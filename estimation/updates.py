@@ -9,11 +9,10 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from scipy.stats import chi2
-
 from icedock.contracts import GRAVITY
 from icedock.estimation.config import DvlConfig, PressureConfig
 from icedock.estimation.ins import E_BG, E_BP, NavState, cross
+from scipy.stats import chi2
 
 
 @lru_cache(maxsize=256)
@@ -48,7 +47,12 @@ def usbl_model(x: NavState) -> np.ndarray:
 
 
 def implausible_speed_increase(
-    z: np.ndarray, z_pred: np.ndarray, s: np.ndarray, elapsed: float, cfg: DvlConfig, max_acceleration: np.ndarray
+    z: np.ndarray,
+    z_pred: np.ndarray,
+    s: np.ndarray,
+    elapsed: float,
+    cfg: DvlConfig,
+    max_acceleration: np.ndarray,
 ) -> bool:
     """True when z implies a speed increase on some body axis that no thrust can produce.
 

@@ -16,8 +16,12 @@ from icedock.missions.model import Mission
 from icedock.missions.validate import validate
 
 
-def load(path: str | Path, registry: Registry = REGISTRY, provided: Iterable[str] = (),
-         text: str | None = None) -> Mission:
+def load(
+    path: str | Path,
+    registry: Registry = REGISTRY,
+    provided: Iterable[str] = (),
+    text: str | None = None,
+) -> Mission:
     """Load and validate a mission (``.xml``: BehaviorTree.CPP XML, else YAML); ``provided``
     names root entries the runtime writes."""
     mission, problems = parse(path, text, registry)

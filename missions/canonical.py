@@ -15,13 +15,12 @@ from __future__ import annotations
 import io
 from typing import Any
 
-from ruamel.yaml import YAML
-from ruamel.yaml.comments import CommentedMap, CommentedSeq
-
 from icedock.behaviors.node import CONDITIONS, NodeKind
 from icedock.behaviors.ports import parse_output_key, parse_ref
 from icedock.behaviors.registry import REGISTRY, Registry
 from icedock.missions.model import Mission, NodeSpec
+from ruamel.yaml import YAML
+from ruamel.yaml.comments import CommentedMap, CommentedSeq
 
 
 def _flow(values: list | dict) -> CommentedSeq | CommentedMap:
@@ -33,7 +32,9 @@ def _flow(values: list | dict) -> CommentedSeq | CommentedMap:
 def _output_spelling(value: Any, port: str) -> str:
     """An output port's entry as a reference: ``x`` and ``"{x}"`` name the same entry (BT.CPP 4
     takes both), and XML export writes SetBlackboard's as the bare name BT.CPP needs there."""
-    return value if parse_ref(value, port) is not None else f"{{{parse_output_key(value, port).key}}}"
+    return (
+        value if parse_ref(value, port) is not None else f"{{{parse_output_key(value, port).key}}}"
+    )
 
 
 def _ordered_params(spec: NodeSpec, registry: Registry) -> dict[str, Any]:

@@ -20,7 +20,16 @@ from typing import Any
 from icedock.behaviors import services
 from icedock.behaviors.blackboard import Scope
 from icedock.behaviors.clock import Clock, ManualClock
-from icedock.behaviors.node import BoundRef, BtNode, Conditions, Context, MissionError, NodeArgs, NodeKind, Status
+from icedock.behaviors.node import (
+    BoundRef,
+    BtNode,
+    Conditions,
+    Context,
+    MissionError,
+    NodeArgs,
+    NodeKind,
+    Status,
+)
 from icedock.behaviors.ports import Direction, parse_output_key, parse_ref
 from icedock.behaviors.registry import REGISTRY, Registry
 from icedock.config import Diagnostic
@@ -34,8 +43,15 @@ class Executive:
     """One run of a mission.  Use as a context manager, or call :meth:`close`, to remove the
     run's blackboard entries from py_trees' global storage."""
 
-    def __init__(self, mission: Mission, *, registry: Registry = REGISTRY, clock: Clock | None = None,
-                 blackboard: Mapping[str, Any] | None = None, **services: Any):
+    def __init__(
+        self,
+        mission: Mission,
+        *,
+        registry: Registry = REGISTRY,
+        clock: Clock | None = None,
+        blackboard: Mapping[str, Any] | None = None,
+        **services: Any,
+    ):
         self.mission = mission
         self.registry = registry
         self.clock = clock if clock is not None else ManualClock()
@@ -59,11 +75,17 @@ class Executive:
         here = f"{path}/{spec.type}" + (f"({spec.name})" if spec.name else "")
         why = services.problem(self.context, model.cls.SERVICES)
         if why is not None:
-            self._service_problems.append(Diagnostic(spec.pos.file, spec.pos.line, spec.pos.column, f"{here}: {spec.type} {why}"))
+            self._service_problems.append(
+                Diagnostic(
+                    spec.pos.file, spec.pos.line, spec.pos.column, f"{here}: {spec.type} {why}"
+                )
+            )
         if model.kind is NodeKind.SUBTREE:
             children = [self._subtree(spec, scope)]
         else:
-            step = (lambda i: here) if model.kind is NodeKind.DECORATOR else (lambda i: f"{here}[{i}]")
+            step = (
+                (lambda i: here) if model.kind is NodeKind.DECORATOR else (lambda i: f"{here}[{i}]")
+            )
             children = [self._build(c, scope, step(i)) for i, c in enumerate(spec.children)]
         inputs: dict[str, Any] = {}
         outputs = {}
@@ -78,10 +100,24 @@ class Executive:
             ref = parse_ref(value, name)  # a default may name an entry too ("{dock_command}")
             if ref is not None:
                 scope.declare(ref.key)  # BT.CPP creates the entries a node's ports name
-            inputs[name] = BoundRef(ref.key, port.type) if ref else port.type.check(value) if given else value
-        conditions = Conditions({k: p.value for k, p in spec.conditions.items()}) if spec.conditions else None
-        args = NodeArgs(spec.name or spec.type, self.context, scope, here, spec.pos.as_tuple(), inputs, outputs,
-                        conditions)
+            inputs[name] = (
+                BoundRef(ref.key, port.type) if ref else port.type.check(value) if given else value
+            )
+        conditions = (
+            Conditions({k: p.value for k, p in spec.conditions.items()})
+            if spec.conditions
+            else None
+        )
+        args = NodeArgs(
+            spec.name or spec.type,
+            self.context,
+            scope,
+            here,
+            spec.pos.as_tuple(),
+            inputs,
+            outputs,
+            conditions,
+        )
         return model.cls(args, children)
 
     def _subtree(self, spec: NodeSpec, scope: Scope) -> BtNode:
@@ -113,9 +149,17 @@ class Executive:
                 break
         else:
             pos = self.mission.main_tree.pos
-            raise MissionError([Diagnostic(pos.file, pos.line, pos.column,
-                                           f"{tree_path(self.mission.main)}: the tree re-ticked itself "
-                                           f"{MAX_WAKE_UPS} times without waiting (a Repeat -1 of instant children?)")])
+            raise MissionError(
+                [
+                    Diagnostic(
+                        pos.file,
+                        pos.line,
+                        pos.column,
+                        f"{tree_path(self.mission.main)}: the tree re-ticked itself "
+                        f"{MAX_WAKE_UPS} times without waiting (a Repeat -1 of instant children?)",
+                    )
+                ]
+            )
         self.ticks += 1
         if status.completed:  # as BT.CPP's tickRoot: a finished root starts afresh next time
             self.root.stop()
@@ -155,7 +199,9 @@ class Executive:
         self.close()
 
     @classmethod
-    def from_file(cls, path: str | Path, *, registry: Registry = REGISTRY, provided=(), **kwargs) -> Executive:
+    def from_file(
+        cls, path: str | Path, *, registry: Registry = REGISTRY, provided=(), **kwargs
+    ) -> Executive:
         blackboard = kwargs.get("blackboard") or {}
         mission = load(path, registry, provided=set(provided) | set(blackboard))
         return cls(mission, registry=registry, **kwargs)

@@ -19,13 +19,21 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ruamel.yaml.comments import CommentedMap, CommentedSeq
-
 from icedock.behaviors.node import CONDITIONS
-from icedock.config import Diagnostic, InputError, did_you_mean, parse_yaml, read_text
 from icedock.behaviors.registry import REGISTRY, Registry
+from icedock.config import Diagnostic, InputError, did_you_mean, parse_yaml, read_text
 from icedock.missions import xml
-from icedock.missions.model import BROKEN, Include, Mission, NodeSpec, Param, Pos, TreeDef, tree_path
+from icedock.missions.model import (
+    BROKEN,
+    Include,
+    Mission,
+    NodeSpec,
+    Param,
+    Pos,
+    TreeDef,
+    tree_path,
+)
+from ruamel.yaml.comments import CommentedMap, CommentedSeq
 
 TOP_KEYS = ("main", "include", "trees", "scenario")
 MAX_DEPTH = 64  # deeper is a mistake (or an alias loop), not a mission
@@ -64,9 +72,9 @@ def text_pos(line: str, pos: Pos, text: str) -> Pos | None:
     """Where ``text`` starts if it stands verbatim in ``line`` at ``pos`` (after an opening
     quote), else None (escapes, folded or multi-line scalars)."""
     start = pos.column - 1
-    if line[start:start + 1] in ("'", '"'):
+    if line[start : start + 1] in ("'", '"'):
         start += 1
-    return Pos(pos.file, pos.line, start + 1) if line[start:start + len(text)] == text else None
+    return Pos(pos.file, pos.line, start + 1) if line[start : start + len(text)] == text else None
 
 
 @dataclass
@@ -106,12 +114,18 @@ class _Parser:
             return None
         self.lines[name] = text.splitlines()
         if not isinstance(data, CommentedMap):
-            self.error(Pos(name, 1, 1), "a mission file is a mapping with 'trees:' (and optionally 'main:'"
-                       " and 'include:')" + ("; this one is empty" if data is None else ""))
+            self.error(
+                Pos(name, 1, 1),
+                "a mission file is a mapping with 'trees:' (and optionally 'main:'"
+                " and 'include:')" + ("; this one is empty" if data is None else ""),
+            )
             return None
         for key in data:
             if key not in TOP_KEYS:
-                self.error(_pos(name, data, key), f"unknown top-level key '{key}'" + did_you_mean(str(key), TOP_KEYS))
+                self.error(
+                    _pos(name, data, key),
+                    f"unknown top-level key '{key}'" + did_you_mean(str(key), TOP_KEYS),
+                )
         includes = self.follow(self.includes(name, data), path, stack)
         if "trees" not in data:
             self.error(Pos(name, 1, 1), "missing top-level key 'trees'")
@@ -128,7 +142,10 @@ class _Parser:
                 self.error(main_pos, f"'main' names a tree, got {data['main']!r}")
         scenario = data.get("scenario")
         if scenario is not None and not isinstance(scenario, str):
-            self.error(_pos(name, data, "scenario", "value"), f"'scenario' names a scenario (e.g. basin:docked), got {scenario!r}")
+            self.error(
+                _pos(name, data, "scenario", "value"),
+                f"'scenario' names a scenario (e.g. basin:docked), got {scenario!r}",
+            )
             scenario = None
         return _Header(main, main_pos, "main" in data, includes, scenario)
 
@@ -150,10 +167,20 @@ class _Parser:
         value = data["include"]
         items, container = ([value], data) if isinstance(value, str) else (value, value)
         if not isinstance(value, (str, CommentedSeq)) or not all(isinstance(v, str) for v in items):
-            self.error(_pos(name, data, "include", "value"), "'include' takes a file name or a list of file names")
+            self.error(
+                _pos(name, data, "include", "value"),
+                "'include' takes a file name or a list of file names",
+            )
             return []
-        return [Include(rel, _pos(name, data, "include", "value") if container is data else _pos(name, container, i))
-                for i, rel in enumerate(items)]
+        return [
+            Include(
+                rel,
+                _pos(name, data, "include", "value")
+                if container is data
+                else _pos(name, container, i),
+            )
+            for i, rel in enumerate(items)
+        ]
 
     def follow(self, includes: list[Include], path: Path, stack: tuple[Path, ...]) -> list[Include]:
         """Parse the included files (once each, whatever their format); returns ``includes``."""
@@ -171,7 +198,9 @@ class _Parser:
     def add_tree(self, tree: TreeDef) -> None:
         if tree.id in self.trees:
             first = self.trees[tree.id].pos
-            self.error(tree.pos, f"tree '{tree.id}' is already defined at {first.file}:{first.line}")
+            self.error(
+                tree.pos, f"tree '{tree.id}' is already defined at {first.file}:{first.line}"
+            )
         else:
             self.trees[tree.id] = tree
 
@@ -183,7 +212,11 @@ class _Parser:
                 continue
             root = None
             if tree_id not in self.trees:  # a second definition is reported, not parsed
-                root = self.node(name, trees, tree_id, tree_path(tree_id), 0) if trees[tree_id] is not None else None
+                root = (
+                    self.node(name, trees, tree_id, tree_path(tree_id), 0)
+                    if trees[tree_id] is not None
+                    else None
+                )
                 if root is None:
                     self.error(pos, f"{tree_path(tree_id)}: a tree needs a root node")
             self.add_tree(TreeDef(tree_id, root, pos))
@@ -207,7 +240,9 @@ class _Parser:
         model = self.registry.get(node_type)
         return model.ports if model is not None else {}
 
-    def typed_node(self, name: str, value: CommentedMap, node_type: Any, path: str, depth: int) -> NodeSpec:
+    def typed_node(
+        self, name: str, value: CommentedMap, node_type: Any, path: str, depth: int
+    ) -> NodeSpec:
         """The node ``node_type`` whose body is ``value[node_type]``."""
         pos = _pos(name, value, node_type)
         if not isinstance(node_type, str):
@@ -221,8 +256,10 @@ class _Parser:
         elif isinstance(body, CommentedMap):
             self.params(name, spec, body, here_path, depth)
         elif body is not None:
-            self.error(_pos(name, value, node_type, "value"),
-                       f"{here_path}: expected parameters (a mapping), children (a list) or nothing, got {body!r}")
+            self.error(
+                _pos(name, value, node_type, "value"),
+                f"{here_path}: expected parameters (a mapping), children (a list) or nothing, got {body!r}",
+            )
             return NodeSpec(BROKEN, pos)
         return spec
 
@@ -233,7 +270,9 @@ class _Parser:
             hint = ""
             if any(k in ("name", "children", "child") for k in value):
                 hint = "; 'name', 'children' and 'child' go inside the node: {Type: {name: ...}}"
-            return f"a node is written Type or {{Type: ...}} with a single key, got keys {keys}{hint}"
+            return (
+                f"a node is written Type or {{Type: ...}} with a single key, got keys {keys}{hint}"
+            )
         return f"expected a node (Type or {{Type: ...}}), got {value!r}"
 
     def children(self, name: str, seq: CommentedSeq, path: str, depth: int) -> list[NodeSpec]:
@@ -250,19 +289,32 @@ class _Parser:
                 if isinstance(value, str):
                     spec.name = str(value)
                 else:
-                    self.error(_pos(name, body, key, "value"), f"{path}: 'name' must be a string, got {value!r}")
+                    self.error(
+                        _pos(name, body, key, "value"),
+                        f"{path}: 'name' must be a string, got {value!r}",
+                    )
             elif key == "children":
                 if isinstance(value, CommentedSeq):
                     spec.children.extend(self.children(name, value, path, depth))
                 else:
-                    self.error(_pos(name, body, key, "value"), f"{path}: 'children' must be a list of nodes")
+                    self.error(
+                        _pos(name, body, key, "value"),
+                        f"{path}: 'children' must be a list of nodes",
+                    )
             elif key == "child":
                 spec.children.append(self.node(name, body, key, path, depth + 1))
-            elif key in self.registry and key not in self._ports(spec.type) and isinstance(value, (CommentedMap, type(None))):
+            elif (
+                key in self.registry
+                and key not in self._ports(spec.type)
+                and isinstance(value, (CommentedMap, type(None)))
+            ):
                 # "Sequence:" then "Sleep: {msec: 1}" on the next line, without the dash: a child
                 # written as a parameter.  Say so, and read it as the child it was meant to be.
-                self.error(key_pos, f"{path}: '{key}' is a node, written here as a parameter of {spec.type}: children go in "
-                                    f"a list, one '- ' per child (\"- {key}: ...\" under {spec.type}:)")
+                self.error(
+                    key_pos,
+                    f"{path}: '{key}' is a node, written here as a parameter of {spec.type}: children go in "
+                    f"a list, one '- ' per child (\"- {key}: ...\" under {spec.type}:)",
+                )
                 spec.children.append(self.typed_node(name, body, key, path, depth + 1))
             else:
                 value_pos = _pos(name, body, key, "value")
@@ -279,7 +331,9 @@ class _Parser:
                 elif isinstance(plain, str):
                     spec.conditions[key] = param
                 else:
-                    self.error(value_pos, f"{path}: '{key}' takes a script (a string), got {plain!r}")
+                    self.error(
+                        value_pos, f"{path}: '{key}' takes a script (a string), got {plain!r}"
+                    )
         if "child" in body and "children" in body:
             self.error(spec.pos, f"{path}: give either 'child' or 'children', not both")
 
@@ -292,7 +346,10 @@ class _Parser:
             if all(isinstance(v, _SCALARS) for v in value):
                 return True, [_plain(v) for v in value]
             # one level of nesting, for lists of points (FollowPath's waypoints)
-            if all(isinstance(v, CommentedSeq) and all(isinstance(x, _SCALARS) for x in v) for v in value):
+            if all(
+                isinstance(v, CommentedSeq) and all(isinstance(x, _SCALARS) for x in v)
+                for v in value
+            ):
                 return True, [[_plain(x) for x in v] for v in value]
             return False, "list items must be numbers, strings, booleans or lists of them"
         if isinstance(value, CommentedMap) and len(value) == 1:
@@ -304,8 +361,9 @@ class _Parser:
         return False, f"expected a number, string, boolean, list or {{key}}, got {value!r}"
 
 
-def parse(path: str | Path, text: str | None = None,
-          registry: Registry = REGISTRY) -> tuple[Mission, list[Diagnostic]]:
+def parse(
+    path: str | Path, text: str | None = None, registry: Registry = REGISTRY
+) -> tuple[Mission, list[Diagnostic]]:
     """Parse ``path`` (or ``text``, named ``path``) and its includes; returns the model and the
     shape problems found (the model is partial if there are any).  The registry types XML
     attribute values (YAML values carry their own types)."""
@@ -315,13 +373,21 @@ def parse(path: str | Path, text: str | None = None,
     name = str(path)
     main, main_pos, includes, scenario = None, Pos(name, 1, 1), [], None
     if header is not None:
-        main, main_pos, includes, scenario = header.main, header.main_pos, header.includes, header.scenario
+        main, main_pos, includes, scenario = (
+            header.main,
+            header.main_pos,
+            header.includes,
+            header.scenario,
+        )
         if not header.has_main:
             own = [t for t in parser.trees.values() if t.pos.file == name]
             if len(own) == 1:  # as BT.CPP: a single tree is the main tree
                 main = own[0].id
             elif own:
                 key = "main_tree_to_execute" if path.suffix.lower() == ".xml" else "main"
-                parser.error(main_pos, f"missing '{key}': which of the {len(own)} trees runs? "
-                                       + ", ".join(t.id for t in own))
+                parser.error(
+                    main_pos,
+                    f"missing '{key}': which of the {len(own)} trees runs? "
+                    + ", ".join(t.id for t in own),
+                )
     return Mission(name, main, main_pos, parser.trees, includes, scenario), parser.diagnostics

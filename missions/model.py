@@ -89,8 +89,9 @@ class Mission:
         return [t for t in self.trees.values() if t.pos.file == self.file]
 
 
-def walk(node: NodeSpec, path: str,
-         is_decorator: Callable[[str], bool] = lambda node_type: False) -> Iterator[tuple[NodeSpec, str]]:
+def walk(
+    node: NodeSpec, path: str, is_decorator: Callable[[str], bool] = lambda node_type: False
+) -> Iterator[tuple[NodeSpec, str]]:
     """Every node under ``node`` (included) with its path, e.g. ``trees.Dock/Sequence[1]/Inverter``.
 
     A path names each node by its type (and ``(name)`` if it has one); ``[i]`` after a

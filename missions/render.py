@@ -14,8 +14,13 @@ from icedock.behaviors.node import NodeKind
 from icedock.behaviors.registry import REGISTRY, Registry
 from icedock.missions.model import Mission, NodeSpec
 
-_SHAPES = {NodeKind.CONTROL: "box", NodeKind.DECORATOR: "octagon", NodeKind.SUBTREE: "box3d",
-           NodeKind.ACTION: "ellipse", NodeKind.CONDITION: "diamond"}
+_SHAPES = {
+    NodeKind.CONTROL: "box",
+    NodeKind.DECORATOR: "octagon",
+    NodeKind.SUBTREE: "box3d",
+    NodeKind.ACTION: "ellipse",
+    NodeKind.CONDITION: "diamond",
+}
 
 
 def _label(spec: NodeSpec) -> str:
@@ -44,7 +49,11 @@ def text_tree(mission: Mission) -> str:
 
 
 def dot_tree(mission: Mission, registry: Registry = REGISTRY) -> str:
-    lines = [f"digraph {json.dumps(mission.main)} {{", "  ordering=out;", '  node [fontname="Helvetica"];']
+    lines = [
+        f"digraph {json.dumps(mission.main)} {{",
+        "  ordering=out;",
+        '  node [fontname="Helvetica"];',
+    ]
     counter = iter(range(1 << 30))
 
     def draw(spec: NodeSpec) -> Iterator[str]:

@@ -16,11 +16,23 @@ _NODE = {"$ref": "#/$defs/node"}
 
 
 def _node_schema(model: NodeModel) -> dict:
-    props: dict = {"name": {"type": "string", "description": "the node's name in logs and displays"}}
+    props: dict = {
+        "name": {"type": "string", "description": "the node's name in logs and displays"}
+    }
     props.update({name: port.schema() for name, port in model.ports.items()})
-    props.update({name: {"type": "string", "description": "pre/post-condition script (BT.CPP)"} for name in CONDITIONS})
-    body: dict = {"type": "object", "properties": props,
-                  "additionalProperties": {"type": ["string", "number", "boolean"]} if model.open_ports else False}
+    props.update(
+        {
+            name: {"type": "string", "description": "pre/post-condition script (BT.CPP)"}
+            for name in CONDITIONS
+        }
+    )
+    body: dict = {
+        "type": "object",
+        "properties": props,
+        "additionalProperties": {"type": ["string", "number", "boolean"]}
+        if model.open_ports
+        else False,
+    }
     required = [p.name for p in model.ports.values() if p.required]
     if model.kind is NodeKind.DECORATOR:
         props["child"] = _NODE
@@ -34,14 +46,21 @@ def _node_schema(model: NodeModel) -> dict:
         alternatives.append({"type": "array", "items": _NODE})
     if not required and model.children[0] == 0:
         alternatives.append({"type": "null"})
-    return {"type": "object", "description": model.description, "properties": {model.id: {"anyOf": alternatives}},
-            "required": [model.id], "additionalProperties": False}
+    return {
+        "type": "object",
+        "description": model.description,
+        "properties": {model.id: {"anyOf": alternatives}},
+        "required": [model.id],
+        "additionalProperties": False,
+    }
 
 
 def mission_schema(registry: Registry = REGISTRY) -> dict:
     models = registry.models()
     defs = {f"node-{m.id}": _node_schema(m) for m in models}
-    bare = [m.id for m in models if m.children[0] == 0 and not any(p.required for p in m.ports.values())]
+    bare = [
+        m.id for m in models if m.children[0] == 0 and not any(p.required for p in m.ports.values())
+    ]
     defs["node"] = {"anyOf": [{"enum": bare}] + [{"$ref": f"#/$defs/node-{m.id}"} for m in models]}
     return {
         "$schema": SCHEMA_URI,
@@ -49,9 +68,14 @@ def mission_schema(registry: Registry = REGISTRY) -> dict:
         "type": "object",
         "properties": {
             "main": {"type": "string", "description": "ID of the tree to run"},
-            "scenario": {"type": "string", "description": "the scenario `icedock run` uses without --scenario, e.g. basin:docked"},
-            "include": {"anyOf": [{"type": "string"}, {"type": "array", "items": {"type": "string"}}],
-                        "description": "mission files whose trees this one uses, relative to it"},
+            "scenario": {
+                "type": "string",
+                "description": "the scenario `icedock run` uses without --scenario, e.g. basin:docked",
+            },
+            "include": {
+                "anyOf": [{"type": "string"}, {"type": "array", "items": {"type": "string"}}],
+                "description": "mission files whose trees this one uses, relative to it",
+            },
             "trees": {"type": "object", "minProperties": 1, "additionalProperties": _NODE},
         },
         "required": ["trees"],

@@ -24,7 +24,14 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from icedock.behaviors.node import CONDITIONS, NodeKind
-from icedock.behaviors.ports import Direction, PortType, PortValueError, Ref, parse_output_key, parse_ref
+from icedock.behaviors.ports import (
+    Direction,
+    PortType,
+    PortValueError,
+    Ref,
+    parse_output_key,
+    parse_ref,
+)
 from icedock.behaviors.registry import REGISTRY, Registry
 from icedock.behaviors.script import Script, ScriptError
 from icedock.config import Diagnostic, did_you_mean
@@ -97,7 +104,9 @@ class _Validator:
         main = self.mission.main
         if main in self.mission.trees and self.mission.trees[main].root is not None:
             self.root_keys = {k for k in self.writes(main) if not k.startswith("@")} | self.provided
-            self.root_keys |= {k[1:] for f in self.facts.values() for k in f.writes if k.startswith("@")}
+            self.root_keys |= {
+                k[1:] for f in self.facts.values() for k in f.writes if k.startswith("@")
+            }
             self.instance(main, frozenset(self.writes(main) | self.provided), set())
         return self.diagnostics
 
@@ -120,7 +129,10 @@ class _Validator:
             if port is None:
                 if not model.open_ports or key.startswith("_"):
                     choices = [*model.ports, "name", *CONDITIONS]
-                    self.error(param.key_pos, f"{path}: unknown parameter '{key}'" + did_you_mean(key, choices))
+                    self.error(
+                        param.key_pos,
+                        f"{path}: unknown parameter '{key}'" + did_you_mean(key, choices),
+                    )
                 continue
             where = f"{path}: parameter '{key}'"
             try:
@@ -158,8 +170,11 @@ class _Validator:
         except PortValueError as exc:
             self.error(param.value_pos, f"{where}: {exc}")
             return None
-        facts.reads.extend(_Read(k, param.value_pos, where) for k in port_type.reads(value)
-                           if k not in self.registry.enums)
+        facts.reads.extend(
+            _Read(k, param.value_pos, where)
+            for k in port_type.reads(value)
+            if k not in self.registry.enums
+        )
         facts.writes.update(port_type.writes(value))
         return value
 
@@ -180,21 +195,30 @@ class _Validator:
     def check_main(self) -> None:
         m = self.mission
         if m.main is not None and m.main not in m.trees:
-            self.error(m.main_pos, f"main: tree '{m.main}' is not defined" + did_you_mean(m.main, m.trees))
+            self.error(
+                m.main_pos, f"main: tree '{m.main}' is not defined" + did_you_mean(m.main, m.trees)
+            )
 
     def calls(self, tree_id: str) -> list[_Call]:
         """The tree's SubTree calls to defined trees, without those closing a cycle."""
         facts = self.facts.get(tree_id)
         if facts is None:
             return []
-        return [c for c in facts.calls if c.tree in self.mission.trees and id(c.node) not in self.recursive]
+        return [
+            c
+            for c in facts.calls
+            if c.tree in self.mission.trees and id(c.node) not in self.recursive
+        ]
 
     def find_cycles(self) -> None:
         for tree_id, facts in self.facts.items():
             for c in facts.calls:
                 if c.tree not in self.mission.trees:
-                    self.error(c.node.params["id"].value_pos, f"{c.path}: tree '{c.tree}' is not defined"
-                               + did_you_mean(c.tree, self.mission.trees))
+                    self.error(
+                        c.node.params["id"].value_pos,
+                        f"{c.path}: tree '{c.tree}' is not defined"
+                        + did_you_mean(c.tree, self.mission.trees),
+                    )
         done: set[str] = set()
 
         def visit(tree_id: str, stack: list[str]) -> None:
@@ -202,7 +226,7 @@ class _Validator:
             for c in self.facts[tree_id].calls:
                 if c.tree in stack:
                     self.recursive.add(id(c.node))
-                    cycle = " -> ".join(stack[stack.index(c.tree):] + [c.tree])
+                    cycle = " -> ".join(stack[stack.index(c.tree) :] + [c.tree])
                     self.error(c.node.pos, f"{c.path}: recursive subtree: {cycle}")
                 elif c.tree in self.mission.trees and c.tree not in done:
                     visit(c.tree, stack)
@@ -251,26 +275,41 @@ class _Validator:
             pool = self.root_keys if r.key.startswith("@") else available
             key = r.key.lstrip("@")
             if key not in pool:
-                self.error(r.pos, f"{r.where}: blackboard entry '{key}' is never written"
-                           + did_you_mean(key, pool))
+                self.error(
+                    r.pos,
+                    f"{r.where}: blackboard entry '{key}' is never written"
+                    + did_you_mean(key, pool),
+                )
         for c in self.calls(tree_id):
             interface, inner = self.interface(c.tree), self.writes(c.tree)
             given = {k for k in available if _shared(k)} if c.autoremap else set()
             for key, value in c.remaps.items():
                 param: Param = c.node.params[key]
                 if key not in interface:
-                    self.error(param.key_pos, f"{c.path}: unknown parameter '{key}': tree '{c.tree}' uses no entry"
-                               f" '{key}'" + did_you_mean(key, interface))
+                    self.error(
+                        param.key_pos,
+                        f"{c.path}: unknown parameter '{key}': tree '{c.tree}' uses no entry"
+                        f" '{key}'" + did_you_mean(key, interface),
+                    )
                     continue
-                if isinstance(value, Ref) and value.key.lstrip("@") not in (
-                        self.root_keys if value.key.startswith("@") else available) and key not in inner:
-                    self.error(param.value_pos, f"{c.path}: parameter '{key}': blackboard entry '{value.key}' is"
-                               " never written" + did_you_mean(value.key, available))
+                if (
+                    isinstance(value, Ref)
+                    and value.key.lstrip("@")
+                    not in (self.root_keys if value.key.startswith("@") else available)
+                    and key not in inner
+                ):
+                    self.error(
+                        param.value_pos,
+                        f"{c.path}: parameter '{key}': blackboard entry '{value.key}' is"
+                        " never written" + did_you_mean(value.key, available),
+                    )
                     continue
                 given.add(key)
             self.instance(c.tree, frozenset(inner | given), seen)
 
 
-def validate(mission: Mission, registry: Registry = REGISTRY, provided: Iterable[str] = ()) -> list[Diagnostic]:
+def validate(
+    mission: Mission, registry: Registry = REGISTRY, provided: Iterable[str] = ()
+) -> list[Diagnostic]:
     """All problems of ``mission``; ``provided`` names root entries the runtime writes."""
     return _Validator(mission, registry, provided).run()

@@ -41,24 +41,72 @@ from xml.parsers import expat
 from xml.sax.saxutils import escape
 
 from icedock.behaviors.node import CONDITIONS, NodeKind
-from icedock.behaviors.ports import ANY, Direction, PortType, parse_output_key, parse_ref, value_text
+from icedock.behaviors.ports import (
+    ANY,
+    Direction,
+    PortType,
+    parse_output_key,
+    parse_ref,
+    value_text,
+)
 from icedock.behaviors.registry import REGISTRY, Registry
 from icedock.config import Diagnostic, InputError
-from icedock.missions.model import BROKEN, Include, Mission, NodeSpec, Param, Pos, TreeDef, tree_path
+from icedock.missions.model import (
+    BROKEN,
+    Include,
+    Mission,
+    NodeSpec,
+    Param,
+    Pos,
+    TreeDef,
+    tree_path,
+)
 
 MAX_DEPTH = 64
 TEXT_HINT = "_icedock_text"  # attributes whose value is text although it reads as a number
 BTCPP_METADATA = ("_uid", "_fullpath")  # BT.CPP writes these on exported trees; not ports
 EXPLICIT = ("Action", "Condition", "Control", "Decorator")  # <Action ID="Type">
 # BT.CPP 4 registers these itself (bt_factory.cpp) and Groot2 knows them: no model is written
-BUILTIN_NODES = frozenset({
-    "AlwaysFailure", "AlwaysSuccess", "Delay", "Fallback", "ForceFailure", "ForceSuccess", "IfThenElse",
-    "Inverter", "KeepRunningUntilFailure", "Parallel", "ParallelAll", "Precondition", "ReactiveFallback",
-    "ReactiveSequence", "Repeat", "RetryUntilSuccessful", "RunOnce", "Script", "ScriptCondition", "Sequence",
-    "SequenceWithMemory", "SetBlackboard", "Sleep", "SubTree", "Switch2", "Switch3", "Switch4", "Switch5",
-    "Switch6", "Timeout", "WhileDoElse",
-})
-_PORT_TAGS = {Direction.IN: "input_port", Direction.OUT: "output_port", Direction.INOUT: "inout_port"}
+BUILTIN_NODES = frozenset(
+    {
+        "AlwaysFailure",
+        "AlwaysSuccess",
+        "Delay",
+        "Fallback",
+        "ForceFailure",
+        "ForceSuccess",
+        "IfThenElse",
+        "Inverter",
+        "KeepRunningUntilFailure",
+        "Parallel",
+        "ParallelAll",
+        "Precondition",
+        "ReactiveFallback",
+        "ReactiveSequence",
+        "Repeat",
+        "RetryUntilSuccessful",
+        "RunOnce",
+        "Script",
+        "ScriptCondition",
+        "Sequence",
+        "SequenceWithMemory",
+        "SetBlackboard",
+        "Sleep",
+        "SubTree",
+        "Switch2",
+        "Switch3",
+        "Switch4",
+        "Switch5",
+        "Switch6",
+        "Timeout",
+        "WhileDoElse",
+    }
+)
+_PORT_TAGS = {
+    Direction.IN: "input_port",
+    Direction.OUT: "output_port",
+    Direction.INOUT: "inout_port",
+}
 # BT.CPP 4's SetBlackboard reads output_key with getInput (set_blackboard_node.h): the attribute is
 # the *name* of the entry written, and output_key="{x}" would write the entry named by x's value
 # (and throw "missing port [output_key]" while x is unset).  Exported as the bare name.
@@ -89,7 +137,9 @@ class _Source:
         line = _bisect(self.line_starts, index)
         start = self.line_starts[line]
         column = len(self.data[start:index].decode("utf-8", errors="replace"))
-        return Pos(self.file, line + 1, column + 1), len(self.data[:index].decode("utf-8", errors="replace"))
+        return Pos(self.file, line + 1, column + 1), len(
+            self.data[:index].decode("utf-8", errors="replace")
+        )
 
     def pos_of_char(self, offset: int) -> Pos:
         line = self.text.count("\n", 0, offset)
@@ -99,11 +149,13 @@ class _Source:
     def attribute(self, element: _Element, name: str) -> Param:
         """The attribute as a parameter (its text value) with the positions of name and value."""
         value = element.attrs[name]
-        m = re.compile(r"(?<![\w:.-])" + re.escape(name) + r"\s*=\s*([\"'])").search(self.text, element.offset)
+        m = re.compile(r"(?<![\w:.-])" + re.escape(name) + r"\s*=\s*([\"'])").search(
+            self.text, element.offset
+        )
         if m is None:  # cannot happen for a parsed attribute; keep the element's position
             return Param(value, element.pos, element.pos)
         key_pos, value_pos = self.pos_of_char(m.start()), self.pos_of_char(m.end())
-        verbatim = self.text[m.end():m.end() + len(value)] == value and "\n" not in value
+        verbatim = self.text[m.end() : m.end() + len(value)] == value and "\n" not in value
         return Param(value, key_pos, value_pos, value_pos if verbatim else None)
 
 
@@ -121,7 +173,9 @@ def _bisect(starts: list[int], index: int) -> int:
 def _parse_elements(source: _Source) -> _Element:
     """The element tree of the document, each element with its position (expat reports where
     each start tag begins)."""
-    parser = expat.ParserCreate(encoding="utf-8")  # the text is decoded already; ignore the declaration
+    parser = expat.ParserCreate(
+        encoding="utf-8"
+    )  # the text is decoded already; ignore the declaration
     parser.ordered_attributes = True
     stack: list[_Element] = []
     root: list[_Element] = []
@@ -141,6 +195,7 @@ def _parse_elements(source: _Source) -> _Element:
 # The mission's scenario (YAML's top-level ``scenario:``) as an attribute of <root>: BT.CPP's
 # parser reads only the attributes it knows, so the file stays a valid BT.CPP 4 / Groot2 file.
 SCENARIO_ATTRIBUTE = "icedock_scenario"
+
 
 @dataclass
 class XmlFile:
@@ -176,8 +231,10 @@ class _Reader:
             return self.out
         version = root.attrs.get("BTCPP_format")
         if version is not None and version != "4":
-            self.error(self.source.attribute(root, "BTCPP_format").value_pos,
-                       f"BTCPP_format=\"{version}\": only BehaviorTree.CPP 4's format is supported")
+            self.error(
+                self.source.attribute(root, "BTCPP_format").value_pos,
+                f'BTCPP_format="{version}": only BehaviorTree.CPP 4\'s format is supported',
+            )
         if "main_tree_to_execute" in root.attrs:
             main = self.source.attribute(root, "main_tree_to_execute")
             self.out.main, self.out.main_pos = main.value, main.value_pos
@@ -194,13 +251,18 @@ class _Reader:
             elif element.tag == "BehaviorTree":
                 self.tree(element, len(trees))
             elif element.tag != "TreeNodesModel":
-                self.error(element.pos, f"unexpected <{element.tag}> in <root> (expected <BehaviorTree>,"
-                                        " <include> or <TreeNodesModel>)")
+                self.error(
+                    element.pos,
+                    f"unexpected <{element.tag}> in <root> (expected <BehaviorTree>,"
+                    " <include> or <TreeNodesModel>)",
+                )
         return self.out
 
     def include(self, element: _Element) -> None:
         if "ros_pkg" in element.attrs:
-            self.error(element.pos, "<include ros_pkg=...> needs ROS; give a path relative to this file")
+            self.error(
+                element.pos, "<include ros_pkg=...> needs ROS; give a path relative to this file"
+            )
         elif "path" not in element.attrs:
             self.error(element.pos, "<include> needs a path attribute")
         else:
@@ -210,8 +272,11 @@ class _Reader:
     def read_models(self, models: _Element) -> None:
         for model in models.children:
             if model.tag == "SubTree" and "ID" in model.attrs:
-                defaults = {p.attrs["name"]: p.attrs.get("default") for p in model.children
-                            if p.tag in _PORT_TAGS.values() and "name" in p.attrs}
+                defaults = {
+                    p.attrs["name"]: p.attrs.get("default")
+                    for p in model.children
+                    if p.tag in _PORT_TAGS.values() and "name" in p.attrs
+                }
                 self.subtree_models[model.attrs["ID"]] = _SubtreeModel(defaults, model.pos)
 
     def tree(self, element: _Element, count: int) -> None:
@@ -223,8 +288,11 @@ class _Reader:
             self.error(element.pos, "<BehaviorTree> needs an ID when the file has several trees")
             return
         if len(element.children) != 1:
-            self.error(element.pos, f"{tree_path(tree_id)}: <BehaviorTree> must have exactly 1 child,"
-                                    f" got {len(element.children)}")
+            self.error(
+                element.pos,
+                f"{tree_path(tree_id)}: <BehaviorTree> must have exactly 1 child,"
+                f" got {len(element.children)}",
+            )
             root = None
         else:
             root = self.node(element.children[0], tree_path(tree_id), 0)
@@ -238,13 +306,17 @@ class _Reader:
         attrs = dict(element.attrs)
         if element.tag in EXPLICIT or element.tag == "SubTree":
             if "ID" not in attrs:
-                self.error(element.pos, f"{path}/{element.tag}: <{element.tag}> needs an ID attribute")
+                self.error(
+                    element.pos, f"{path}/{element.tag}: <{element.tag}> needs an ID attribute"
+                )
                 return NodeSpec(BROKEN, element.pos)
             if element.tag in EXPLICIT:
                 node_type = attrs.pop("ID")
         elif "ID" in attrs:
-            self.error(self.source.attribute(element, "ID").key_pos,
-                       f"{path}/{node_type}: attribute ID is not allowed in <{node_type}>")
+            self.error(
+                self.source.attribute(element, "ID").key_pos,
+                f"{path}/{node_type}: attribute ID is not allowed in <{node_type}>",
+            )
             attrs.pop("ID")
         spec = NodeSpec(node_type, element.pos, name=attrs.pop("name", None))
         here = f"{path}/{node_type}"
@@ -266,8 +338,10 @@ class _Reader:
         if node_type == "SubTree":
             self.subtree_defaults(spec, here)
         indexed = model is None or model.kind is not NodeKind.DECORATOR  # as model.walk's paths
-        spec.children = [self.node(child, f"{here}[{i}]" if indexed else here, depth + 1)
-                         for i, child in enumerate(element.children)]
+        spec.children = [
+            self.node(child, f"{here}[{i}]" if indexed else here, depth + 1)
+            for i, child in enumerate(element.children)
+        ]
         return spec
 
     @staticmethod
@@ -286,8 +360,11 @@ class _Reader:
             if port in spec.params:
                 continue
             if default is None:
-                self.error(spec.pos, f"{path}: the <TreeNodesModel> of subtree '{tree_id}' (line {model.pos.line})"
-                                     f" declares port '{port}' without default, and this call does not remap it")
+                self.error(
+                    spec.pos,
+                    f"{path}: the <TreeNodesModel> of subtree '{tree_id}' (line {model.pos.line})"
+                    f" declares port '{port}' without default, and this call does not remap it",
+                )
             else:
                 spec.params[port] = Param(self.typed(default, ANY), model.pos, model.pos)
 
@@ -305,7 +382,11 @@ def read(path: str | Path, text: str | None = None, registry: Registry = REGISTR
         root = _parse_elements(source)
     except expat.ExpatError as exc:
         message = expat.errors.messages.get(exc.code, str(exc))
-        return XmlFile(diagnostics=[Diagnostic(name, exc.lineno, exc.offset + 1, f"XML syntax error: {message}")])
+        return XmlFile(
+            diagnostics=[
+                Diagnostic(name, exc.lineno, exc.offset + 1, f"XML syntax error: {message}")
+            ]
+        )
     return _Reader(source, registry).document(root)
 
 
@@ -348,16 +429,23 @@ class _Writer:
             if parse_ref(value, key) is None and not _same(port_type.from_text(text), value):
                 if not isinstance(value, str):
                     pos = spec.params[key].value_pos
-                    raise ExportError([Diagnostic(pos.file, pos.line, pos.column,
-                                                  f"{spec.type}: parameter '{key}': {value!r} has no BT.CPP XML"
-                                                  " spelling (an untyped port takes text, not a list)")])
+                    raise ExportError(
+                        [
+                            Diagnostic(
+                                pos.file,
+                                pos.line,
+                                pos.column,
+                                f"{spec.type}: parameter '{key}': {value!r} has no BT.CPP XML"
+                                " spelling (an untyped port takes text, not a list)",
+                            )
+                        ]
+                    )
                 text_valued.append(key)
             attrs.append((key, text))
         attrs += [(k, spec.conditions[k].value) for k in CONDITIONS if k in spec.conditions]
         if text_valued:
             attrs.append((TEXT_HINT, " ".join(text_valued)))
-        head = f"{indent}<{spec.type}" + "".join(
-            f" {k}={_attr(v)}" for k, v in attrs)
+        head = f"{indent}<{spec.type}" + "".join(f" {k}={_attr(v)}" for k, v in attrs)
         if not spec.children:
             self.lines.append(head + "/>")
             return
@@ -379,8 +467,10 @@ class _Writer:
                 if not port.required and port.default is not None:
                     attrs += f" default={_attr(value_text(port.default))}"
                 text = port.description + (f" [{port.unit}]" if port.unit else "")
-                self.lines.append(f"      <{_PORT_TAGS[port.direction]} {attrs}>{escape(text)}"
-                                  f"</{_PORT_TAGS[port.direction]}>")
+                self.lines.append(
+                    f"      <{_PORT_TAGS[port.direction]} {attrs}>{escape(text)}"
+                    f"</{_PORT_TAGS[port.direction]}>"
+                )
             if model.description:
                 self.lines.append(f"      <description>{escape(model.description)}</description>")
             self.lines.append(f"    </{model.kind.value}>")

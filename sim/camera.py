@@ -20,7 +20,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # headless; must precede the mujoco i
 import cv2
 import mujoco
 import numpy as np
-
 from icedock.contracts import C_B_C, CameraModel, CameraSample, TagObservation
 from icedock.sim.frames import fmt_vec, frd_to_flu, matrix_to_quat_mj, mj_camera_from_opencv
 from icedock.sim.tags import DICTIONARY
@@ -32,8 +31,13 @@ def check_renderable(camera: CameraModel) -> None:
     problems = []
     if not np.isclose(camera.fx, camera.fy, rtol=1e-9):
         problems.append(f"fx={camera.fx} ≠ fy={camera.fy} (MuJoCo's pixels are square)")
-    if not (np.isclose(camera.cx, (camera.width - 1) / 2.0) and np.isclose(camera.cy, (camera.height - 1) / 2.0)):
-        problems.append(f"principal point ({camera.cx}, {camera.cy}) is not the image centre ((W−1)/2, (H−1)/2)")
+    if not (
+        np.isclose(camera.cx, (camera.width - 1) / 2.0)
+        and np.isclose(camera.cy, (camera.height - 1) / 2.0)
+    ):
+        problems.append(
+            f"principal point ({camera.cx}, {camera.cy}) is not the image centre ((W−1)/2, (H−1)/2)"
+        )
     if any(camera.dist):
         problems.append("lens distortion is not rendered")
     if problems:
@@ -99,18 +103,25 @@ class RenderedCamera:
             raise ValueError(f"no camera named {camera_name!r} in the model")
         self._check_fovy(camera)
         self.camera = camera
-        self._effects = {mujoco.mjtRndFlag.mjRND_SHADOW: shadows, mujoco.mjtRndFlag.mjRND_REFLECTION: reflections}
+        self._effects = {
+            mujoco.mjtRndFlag.mjRND_SHADOW: shadows,
+            mujoco.mjtRndFlag.mjRND_REFLECTION: reflections,
+        }
         self._skybox = skybox
         self._water_rgb = water_rgb
         self._renderer: mujoco.Renderer | None = None
         self.last_image: np.ndarray | None = None  # the newest frame, for the recording
-        self._detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(DICTIONARY), detector_parameters())
+        self._detector = cv2.aruco.ArucoDetector(
+            cv2.aruco.getPredefinedDictionary(DICTIONARY), detector_parameters()
+        )
         self.set_visibility(visibility)
 
     def _check_fovy(self, camera: CameraModel) -> None:
         fovy = np.deg2rad(self._model.cam_fovy[self._camera_id])
         if not np.isclose(fovy, camera.vfov, rtol=1e-6):
-            raise ValueError(f"MuJoCo camera fovy {np.rad2deg(fovy)}° ≠ the model's {np.rad2deg(camera.vfov)}°")
+            raise ValueError(
+                f"MuJoCo camera fovy {np.rad2deg(fovy)}° ≠ the model's {np.rad2deg(camera.vfov)}°"
+            )
 
     def set_visibility(self, visibility: float | None) -> None:
         """Set the turbidity: visibility distance in m, or None for clear water (no fog).
@@ -123,10 +134,14 @@ class RenderedCamera:
             apply_visibility(self._model, visibility, self._water_rgb)
         if self._renderer is not None:
             self._renderer.close()
-        self._renderer = mujoco.Renderer(self._model, height=self.camera.height, width=self.camera.width)
+        self._renderer = mujoco.Renderer(
+            self._model, height=self.camera.height, width=self.camera.width
+        )
         flags = self._renderer.scene.flags
         flags[mujoco.mjtRndFlag.mjRND_FOG] = fog
-        flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = fog or self._skybox  # the background fog blends into
+        flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = (
+            fog or self._skybox
+        )  # the background fog blends into
         for flag, on in self._effects.items():
             flags[flag] = on
 
@@ -141,7 +156,10 @@ class RenderedCamera:
         corners, ids, _ = self._detector.detectMarkers(gray)
         if ids is None:
             return ()
-        return tuple(self._observation(int(i), c.reshape(4, 2).astype(float)) for c, i in zip(corners, ids.ravel()))
+        return tuple(
+            self._observation(int(i), c.reshape(4, 2).astype(float))
+            for c, i in zip(corners, ids.ravel())
+        )
 
     def _observation(self, tag_id: int, pixels: np.ndarray) -> TagObservation:
         return TagObservation(tag_id=tag_id, pixels=pixels, bearings=self.camera.bearings(pixels))
@@ -149,7 +167,9 @@ class RenderedCamera:
     def sample(self, data: mujoco.MjData, latency: float = 0.0) -> CameraSample:
         """Render and detect at ``data.time``; the sample arrives ``latency`` s later."""
         self.last_image = self.render(data)
-        return CameraSample(t_valid=data.time, t_arrival=data.time + latency, tags=self.detect(self.last_image))
+        return CameraSample(
+            t_valid=data.time, t_arrival=data.time + latency, tags=self.detect(self.last_image)
+        )
 
     def close(self) -> None:
         if self._renderer is not None:

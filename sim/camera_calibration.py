@@ -20,7 +20,6 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-
 from icedock.contracts import CameraModel, euler_to_matrix, quad_size
 from icedock.sim import camera_rig as rig
 from icedock.sim.camera import RenderedCamera
@@ -30,14 +29,25 @@ from icedock.sim.tags import CENTRE_TAG_SIZE, RING_TAG_SIZE
 TAGS = (rig.wall_tag(0, CENTRE_TAG_SIZE), rig.wall_tag(11, RING_TAG_SIZE, east=1.0))
 
 
-def approach_poses(runs: int, start: float, end: float, step: float, seed: int = 0, camera: CameraModel = CameraModel()):
+def approach_poses(
+    runs: int,
+    start: float,
+    end: float,
+    step: float,
+    seed: int = 0,
+    camera: CameraModel = CameraModel(),
+):
     """Vehicle poses (p_b^n, C_b^n) along ``runs`` straight approaches to the rig's wall."""
     rng = np.random.default_rng(seed)
     poses = []
     for _ in range(runs):
-        offset = np.array([0.0, rng.uniform(-2.5, 3.5), rng.uniform(-1.0, 1.0)])  # east, down at the start
+        offset = np.array(
+            [0.0, rng.uniform(-2.5, 3.5), rng.uniform(-1.0, 1.0)]
+        )  # east, down at the start
         aim = np.array([rig.WALL_NORTH, rng.uniform(-0.3, 1.3), rig.DEPTH + rng.uniform(-0.3, 0.3)])
-        jitter = rng.uniform(-1.0, 1.0, 3) * np.deg2rad([10.0, 4.0, 6.0])  # roll, pitch, yaw amplitudes
+        jitter = rng.uniform(-1.0, 1.0, 3) * np.deg2rad(
+            [10.0, 4.0, 6.0]
+        )  # roll, pitch, yaw amplitudes
         phase = rng.uniform(0, 2 * np.pi, 3)
         for k, d in enumerate(np.arange(start, end - 1e-9, -step)):
             frac = (d - end) / (start - end)
@@ -60,13 +70,26 @@ class BinStats:
     geometric_corner_rms: float  # px, model σ weighted by detection probability (NaN if none)
 
 
-def compare(poses, visibility: float | None = None, params: GeometricCameraParams = GeometricCameraParams(), camera: CameraModel = CameraModel()) -> list[BinStats]:
+def compare(
+    poses,
+    visibility: float | None = None,
+    params: GeometricCameraParams = GeometricCameraParams(),
+    camera: CameraModel = CameraModel(),
+) -> list[BinStats]:
     """Render and detect every pose, evaluate the geometric model at the same poses, per bin."""
     model = mujoco.MjModel.from_xml_string(rig.rig_mjcf(list(TAGS), camera))
     data = mujoco.MjData(model)
     rendered = RenderedCamera(model, rig.CAMERA_NAME, camera, visibility=visibility)
     body = model.body("vehicle").id
-    geometric = GeometricCamera(model, camera, TAGS, exclude_body=body, rng=np.random.default_rng(0), visibility=visibility, params=params)
+    geometric = GeometricCamera(
+        model,
+        camera,
+        TAGS,
+        exclude_body=body,
+        rng=np.random.default_rng(0),
+        visibility=visibility,
+        params=params,
+    )
     rows: dict[tuple[int, int], dict[str, list]] = {}
     for p_b, c_b_n in poses:
         rig.place(model, data, p_b, c_b_n)
@@ -96,14 +119,18 @@ def compare(poses, visibility: float | None = None, params: GeometricCameraParam
                 geometric_detection=float(p.mean()),
                 rendered_corner_rms=float(np.sqrt(np.mean(err**2))) if err.size else np.nan,
                 rendered_corners=err.size,
-                geometric_corner_rms=float(np.sqrt((p * s2).sum() / p.sum())) if p.sum() > 0 else np.nan,
+                geometric_corner_rms=float(np.sqrt((p * s2).sum() / p.sum()))
+                if p.sum() > 0
+                else np.nan,
             )
         )
     return out
 
 
 def table(stats: list[BinStats]) -> str:
-    lines = [f"{'tag':>4} {'bin m':>6} {'frames':>6} {'P rend':>7} {'P geom':>7} {'rms rend':>9} {'rms geom':>9}"]
+    lines = [
+        f"{'tag':>4} {'bin m':>6} {'frames':>6} {'P rend':>7} {'P geom':>7} {'rms rend':>9} {'rms geom':>9}"
+    ]
     for s in stats:
         lines.append(
             f"{s.tag_id:>4} {s.range_bin:>3}-{s.range_bin + 1:<2} {s.frames:>6} {s.rendered_detection:>7.2f} {s.geometric_detection:>7.2f} "
@@ -113,7 +140,9 @@ def table(stats: list[BinStats]) -> str:
 
 
 # --------------------------------------------------------------------------- the basin
-def basin_approach_poses(count: int, seed: int = 0, scenario: str = "basin", camera: CameraModel = CameraModel()):
+def basin_approach_poses(
+    count: int, seed: int = 0, scenario: str = "basin", camera: CameraModel = CameraModel()
+):
     """Vehicle poses (p_b^n, C_b^n) in front of the basin's dock, as approaches and finishing put it.
 
     The camera is 0.6–10 m from the docking goal along the cone axis, off it laterally and
@@ -127,9 +156,17 @@ def basin_approach_poses(count: int, seed: int = 0, scenario: str = "basin", cam
     poses = []
     for _ in range(count):
         d = rng.uniform(0.6, 10.0)
-        camera_n = dock.to_nav([d, rng.uniform(-1.0, 1.0) * d / 3.0, rng.uniform(-1.0, 1.0) * d / 4.0])
+        camera_n = dock.to_nav(
+            [d, rng.uniform(-1.0, 1.0) * d / 3.0, rng.uniform(-1.0, 1.0) * d / 4.0]
+        )
         p_b, c_b_n = rig.look_at(camera_n, dock.to_nav([0.0, 0.0, 0.0]), 0.0, camera)
-        poses.append((p_b, c_b_n @ euler_to_matrix(*(rng.uniform(-1.0, 1.0, 3) * np.deg2rad([3.0, 5.0, 12.0])))))
+        poses.append(
+            (
+                p_b,
+                c_b_n
+                @ euler_to_matrix(*(rng.uniform(-1.0, 1.0, 3) * np.deg2rad([3.0, 5.0, 12.0]))),
+            )
+        )
     return poses
 
 
@@ -149,7 +186,9 @@ class TagFrame:
     corner_rms_px: np.ndarray  # (4,) geometric model, per axis
 
 
-def compare_basin(poses, scenario: str = "basin", camera: CameraModel = CameraModel()) -> list[TagFrame]:
+def compare_basin(
+    poses, scenario: str = "basin", camera: CameraModel = CameraModel()
+) -> list[TagFrame]:
     """Render and detect in the basin at each pose; the geometric camera's candidates at the same pose.
 
     Every tag whose corners project into the image facing the camera is a row, whether the
@@ -166,7 +205,13 @@ def compare_basin(poses, scenario: str = "basin", camera: CameraModel = CameraMo
     sim = Simulator(basin_world(world, params, camera), params)
     rendered = RenderedCamera(sim.model, rig.CAMERA_NAME, camera)
     tags = {t.tag_id: t for t in world.true_tags}
-    geometric = GeometricCamera(sim.model, camera, list(tags.values()), exclude_body=sim.hydro.body, rng=np.random.default_rng(0))
+    geometric = GeometricCamera(
+        sim.model,
+        camera,
+        list(tags.values()),
+        exclude_body=sim.hydro.body,
+        rng=np.random.default_rng(0),
+    )
     h = sim.hydro
     rows = []
     for p_b, c_b_n in poses:
@@ -183,12 +228,20 @@ def compare_basin(poses, scenario: str = "basin", camera: CameraModel = CameraMo
                 TagFrame(
                     tag_id=v.tag_id,
                     range_m=float(np.linalg.norm(los)),
-                    incidence_deg=float(np.rad2deg(np.arccos(np.clip(los @ tag.c_m_n[:, 2] / np.linalg.norm(los), -1.0, 1.0)))),
+                    incidence_deg=float(
+                        np.rad2deg(
+                            np.arccos(
+                                np.clip(los @ tag.c_m_n[:, 2] / np.linalg.norm(los), -1.0, 1.0)
+                            )
+                        )
+                    ),
                     occlusion=v.occlusion,
                     corner_blocked=v.corner_blocked,
                     size_px=quad_size(v.pixels),
                     rendered=o is not None,
-                    corner_error_px=None if o is None else o.pixels - rig.true_pixels(tag, p_b, c_b_n, camera),
+                    corner_error_px=None
+                    if o is None
+                    else o.pixels - rig.true_pixels(tag, p_b, c_b_n, camera),
                     probability=v.probability,
                     corner_rms_px=v.corner_rms_px,
                 )
@@ -199,7 +252,9 @@ def compare_basin(poses, scenario: str = "basin", camera: CameraModel = CameraMo
 
 def basin_table(rows: list[TagFrame]) -> str:
     """Rendered against geometric, per tag kind and occlusion class: detection and corner RMS."""
-    lines = [f"{'tags':>6} {'occlusion':>16} {'n':>6} {'P rend':>7} {'P geom':>7} {'rms rend':>9} {'rms geom':>9}"]
+    lines = [
+        f"{'tags':>6} {'occlusion':>16} {'n':>6} {'P rend':>7} {'P geom':>7} {'rms rend':>9} {'rms geom':>9}"
+    ]
     for kind, is_kind in (("centre", lambda r: r.tag_id == 0), ("ring", lambda r: r.tag_id != 0)):
         for cls in ("clear", "corner clipped", "corner and edge", "hidden"):
             sel = [r for r in rows if is_kind(r) and r.occlusion == cls]

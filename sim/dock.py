@@ -14,7 +14,6 @@ Geom names (faults and checks find them by prefix): ``dock_stop_*`` (end-stop ri
 from __future__ import annotations
 
 import numpy as np
-
 from icedock.sim.frames import fmt_vec, frd_to_flu, ned_to_mj, quat_mj_from_c_b_n
 from icedock.sim.scenario import Dock
 
@@ -25,7 +24,9 @@ from icedock.sim.scenario import Dock
 STOP_SEGMENTS = 4
 STOP_ROD_RADIUS = 0.02
 STOP_APOTHEM = 0.13  # m
-BACK_PLATE_X = -0.03  # m: front of the plate carrying the centre tag, 3 cm behind the resting nose tip
+BACK_PLATE_X = (
+    -0.03
+)  # m: front of the plate carrying the centre tag, 3 cm behind the resting nose tip
 PANEL_HALF = 2.0  # m: half side of the square face panel carrying the ring tags
 SWITCH = "dock_switch"
 
@@ -44,14 +45,27 @@ def _capsule(name: str, a, b, radius: float, rgba: str, friction: float = 0.3) -
 def _box(name: str, lo, hi, rgba: str) -> str:
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     centre, half = (lo + hi) / 2.0, np.abs(hi - lo) / 2.0
-    return f'<geom name="{name}" type="box" pos="{_mj(centre)}" size="{fmt_vec(half)}" rgba="{rgba}"/>'
+    return (
+        f'<geom name="{name}" type="box" pos="{_mj(centre)}" size="{fmt_vec(half)}" rgba="{rgba}"/>'
+    )
 
 
-def _ring(prefix: str, x: float, radius: float, segments: int, rod: float, rgba: str, friction: float = 0.3, phase: float = 0.0) -> list[str]:
+def _ring(
+    prefix: str,
+    x: float,
+    radius: float,
+    segments: int,
+    rod: float,
+    rgba: str,
+    friction: float = 0.3,
+    phase: float = 0.0,
+) -> list[str]:
     """A polygonal ring of capsules in the plane x = const, vertices at ``radius`` from ``phase``."""
     ang = phase + 2.0 * np.pi * np.arange(segments + 1) / segments
     pts = [np.array([x, radius * np.cos(a), radius * np.sin(a)]) for a in ang]
-    return [_capsule(f"{prefix}{i}", pts[i], pts[i + 1], rod, rgba, friction) for i in range(segments)]
+    return [
+        _capsule(f"{prefix}{i}", pts[i], pts[i + 1], rod, rgba, friction) for i in range(segments)
+    ]
 
 
 def stop_plane_x(dock: Dock, hull_radius: float) -> float:
@@ -75,20 +89,47 @@ def dock_body(dock: Dock, hull_radius: float, tag_geoms: str = "") -> str:
     r_mouth = dock.entrance_diameter / 2.0
     vertex_radius = STOP_APOTHEM / np.cos(np.pi / STOP_SEGMENTS)
     # light grey: seen around the centre tag, the frame continues its white quiet zone
-    geoms = _ring("dock_stop_", x_stop, vertex_radius, STOP_SEGMENTS, STOP_ROD_RADIUS, "0.9 0.9 0.9 1", phase=np.pi / 4)
+    geoms = _ring(
+        "dock_stop_",
+        x_stop,
+        vertex_radius,
+        STOP_SEGMENTS,
+        STOP_ROD_RADIUS,
+        "0.9 0.9 0.9 1",
+        phase=np.pi / 4,
+    )
     ang = 2.0 * np.pi * np.arange(dock.tube_rods) / dock.tube_rods
     for i, a in enumerate(ang):
         lateral = np.array([0.0, np.cos(a), np.sin(a)])
-        geoms.append(_capsule(f"dock_tube_rod{i}", [x_stop, 0, 0] + r_tube * lateral, [x_tube_end, 0, 0] + r_tube * lateral, dock.rod_radius, metal))
+        geoms.append(
+            _capsule(
+                f"dock_tube_rod{i}",
+                [x_stop, 0, 0] + r_tube * lateral,
+                [x_tube_end, 0, 0] + r_tube * lateral,
+                dock.rod_radius,
+                metal,
+            )
+        )
     geoms += _ring("dock_tube_ring_back", x_stop, r_tube, dock.tube_rods, dock.rod_radius, metal)
-    geoms += _ring("dock_tube_ring_front", x_tube_end, r_tube, dock.tube_rods, dock.rod_radius, metal)
+    geoms += _ring(
+        "dock_tube_ring_front", x_tube_end, r_tube, dock.tube_rods, dock.rod_radius, metal
+    )
     ang = 2.0 * np.pi * (np.arange(dock.arms) + 0.5) / dock.arms
     for i, a in enumerate(ang):
         lateral = np.array([0.0, np.cos(a), np.sin(a)])
         geoms.append(
-            _capsule(f"dock_arm_{i}", [x_tube_end, 0, 0] + r_tube * lateral, [x_mouth, 0, 0] + r_mouth * lateral, dock.arm_radius, metal, dock.arm_friction)
+            _capsule(
+                f"dock_arm_{i}",
+                [x_tube_end, 0, 0] + r_tube * lateral,
+                [x_mouth, 0, 0] + r_mouth * lateral,
+                dock.arm_radius,
+                metal,
+                dock.arm_friction,
+            )
         )
-    geoms += _ring("dock_arm_mouth", x_mouth, r_mouth, dock.arms, dock.arm_radius, metal, dock.arm_friction)
+    geoms += _ring(
+        "dock_arm_mouth", x_mouth, r_mouth, dock.arms, dock.arm_radius, metal, dock.arm_friction
+    )
     # face panel with a square opening around the mouth, just behind the mouth ring
     h, o, t = PANEL_HALF, r_mouth + 0.06, 0.02
     xp = x_mouth - dock.arm_radius
@@ -98,7 +139,12 @@ def dock_body(dock: Dock, hull_radius: float, tag_geoms: str = "") -> str:
         _box("dock_panel_port", [xp - t, -h, -o], [xp, -o, o], panel),
         _box("dock_panel_starboard", [xp - t, o, -o], [xp, h, o], panel),
         _box("dock_back", [BACK_PLATE_X - 0.02, -0.3, -0.3], [BACK_PLATE_X, 0.3, 0.3], panel),
-        _box("dock_support", [BACK_PLATE_X - 0.99, -0.1, -0.1], [BACK_PLATE_X - 0.02, 0.1, 0.1], frame),
+        _box(
+            "dock_support",
+            [BACK_PLATE_X - 0.99, -0.1, -0.1],
+            [BACK_PLATE_X - 0.02, 0.1, 0.1],
+            frame,
+        ),
     ]
     # group 4: sites of that group are hidden in renders by default
     switch_site = f'<site name="{SWITCH}" type="box" group="4" pos="{_mj([x_stop, 0, 0])}" size="0.06 0.16 0.16" rgba="0 1 0 0.2"/>'

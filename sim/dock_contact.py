@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-
 from icedock.contracts import DockContactSample
 from icedock.sim.dock import SWITCH
 from icedock.sim.sensing import Schedule, SensorCounters, Truth
@@ -25,13 +24,21 @@ from icedock.sim.sensing import Schedule, SensorCounters, Truth
 class DockContactConfig:
     rate_hz: float = field(default=10.0, metadata={"min": 0.1, "max": 500.0, "unit": "Hz"})
     latency_s: float = field(default=0.2, metadata={"min": 0.0, "unit": "s"})
-    dropout: float = field(default=0.05, metadata={"min": 0.0, "max": 1.0})  # fraction of messages lost
+    dropout: float = field(
+        default=0.05, metadata={"min": 0.0, "max": 1.0}
+    )  # fraction of messages lost
 
 
 class DockContactSensor:
     NAME = "dock_contact"
 
-    def __init__(self, config: DockContactConfig, model: mujoco.MjModel, threshold_n: float, rng: np.random.Generator):
+    def __init__(
+        self,
+        config: DockContactConfig,
+        model: mujoco.MjModel,
+        threshold_n: float,
+        rng: np.random.Generator,
+    ):
         sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, SWITCH)
         if sid < 0:
             raise ValueError(f"the world has no touch sensor '{SWITCH}' (no dock)")
@@ -49,4 +56,6 @@ class DockContactSensor:
             self.counters.dropped["link_dropout"] += 1
             return None
         closed = bool(data.sensordata[self._adr] > self.threshold)
-        return DockContactSample(t_valid=truth.t, t_arrival=truth.t + self.config.latency_s, closed=closed)
+        return DockContactSample(
+            t_valid=truth.t, t_arrival=truth.t + self.config.latency_s, closed=closed
+        )

@@ -32,7 +32,6 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-
 from icedock.contracts import DVL_POSITION_B, DvlSample
 from icedock.sim import frames
 from icedock.sim.faults import DvlDropout, DvlOutlier, FaultSchedule
@@ -46,12 +45,18 @@ class DvlConfig:
     rate_hz: float = field(default=5.0, metadata={"min": 1.0, "max": 8.0, "unit": "Hz"})
     position_b: tuple[float, float, float] = DVL_POSITION_B  # m, on the hull's underside below CO
     beam_angle_deg: float = field(default=25.0, metadata={"min": 5.0, "max": 45.0, "unit": "deg"})
-    beam_azimuth_deg: float = 45.0  # of beam 1 from body x; the others follow at 90° steps (X layout)
+    beam_azimuth_deg: float = (
+        45.0  # of beam 1 from body x; the others follow at 90° steps (X layout)
+    )
     min_altitude_m: float = field(default=0.1, metadata={"min": 0.0, "unit": "m"})
     max_altitude_m: float = field(default=75.0, metadata={"min": 0.0, "unit": "m"})
     beam_sigma_mps: float = field(default=0.005, metadata={"min": 0.0, "unit": "m/s"})
-    scale_error: float = field(default=0.001, metadata={"min": 0.0})  # 1σ of the run's scale factor error
-    latency_s: float = field(default=0.02, metadata={"min": 0.0, "unit": "s"})  # processing and transfer
+    scale_error: float = field(
+        default=0.001, metadata={"min": 0.0}
+    )  # 1σ of the run's scale factor error
+    latency_s: float = field(
+        default=0.02, metadata={"min": 0.0, "unit": "s"}
+    )  # processing and transfer
 
     def __post_init__(self):
         if self.max_altitude_m <= self.min_altitude_m:
@@ -62,13 +67,22 @@ class DvlConfig:
         """Unit beam directions in b (DVL aligned with the body, looking down), (4, 3)."""
         a = np.deg2rad(self.beam_angle_deg)
         az = np.deg2rad(self.beam_azimuth_deg) + np.arange(4) * np.pi / 2.0
-        return np.column_stack([np.sin(a) * np.cos(az), np.sin(a) * np.sin(az), np.full(4, np.cos(a))])
+        return np.column_stack(
+            [np.sin(a) * np.cos(az), np.sin(a) * np.sin(az), np.full(4, np.cos(a))]
+        )
 
 
 class Dvl:
     NAME = "dvl"
 
-    def __init__(self, config: DvlConfig, model: mujoco.MjModel, vehicle_body: int, rng: np.random.Generator, faults: FaultSchedule):
+    def __init__(
+        self,
+        config: DvlConfig,
+        model: mujoco.MjModel,
+        vehicle_body: int,
+        rng: np.random.Generator,
+        faults: FaultSchedule,
+    ):
         self.config = config
         self.schedule = Schedule(config.rate_hz)
         self.counters = SensorCounters()
@@ -83,7 +97,9 @@ class Dvl:
         self._range = (config.min_altitude_m / cos_a, config.max_altitude_m / cos_a)
         self.scale = 1.0 + config.scale_error * rng.standard_normal()
         self._geom = np.zeros(1, np.int32)
-        self.last_ping: tuple[float, np.ndarray] | None = None  # (t, slant ranges): for the recording
+        self.last_ping: tuple[float, np.ndarray] | None = (
+            None  # (t, slant ranges): for the recording
+        )
 
     @property
     def position_b(self) -> np.ndarray:
@@ -98,31 +114,54 @@ class Dvl:
         origin = frames.ned_to_mj(truth.point_position(self._r))
         ranges = np.full(4, np.nan)
         for i, b in enumerate(self._beams):
-            d = mujoco.mj_ray(self._model, data, origin, frames.ned_to_mj(truth.c_b_n @ b), None, 1, self._body, self._geom)
+            d = mujoco.mj_ray(
+                self._model,
+                data,
+                origin,
+                frames.ned_to_mj(truth.c_b_n @ b),
+                None,
+                1,
+                self._body,
+                self._geom,
+            )
             if 0.0 <= d <= self._range[1]:
                 ranges[i] = d
         return ranges
 
     def measure(self, data: mujoco.MjData, truth: Truth) -> DvlSample:
         t = truth.t
-        ranges = np.full(4, np.nan) if self.faults.active(DvlDropout, t) else self.beam_ranges(data, truth)
+        ranges = (
+            np.full(4, np.nan)
+            if self.faults.active(DvlDropout, t)
+            else self.beam_ranges(data, truth)
+        )
         valid = ranges >= self._range[0]  # NaN compares False: no return
         self.last_ping = (t, np.where(valid, ranges, np.nan))
         altitude = float(np.mean(ranges[valid]) * self._cos) if valid.any() else np.nan
         self.counters.produced += 1
         sigma = np.nan
         velocity = np.full(3, np.nan)
-        noise = self.config.beam_sigma_mps * self.rng.standard_normal(4)  # every ping: later pings keep their noise
+        noise = self.config.beam_sigma_mps * self.rng.standard_normal(
+            4
+        )  # every ping: later pings keep their noise
         if valid.sum() >= 3:
             beams = self._beams[valid]
             radial = self.scale * beams @ truth.point_velocity_b(self._r) + noise[valid]
             velocity, *_ = np.linalg.lstsq(beams, radial, rcond=None)
-            sigma = float(self.config.beam_sigma_mps * np.sqrt(np.max(np.diag(np.linalg.inv(beams.T @ beams)))))
+            sigma = float(
+                self.config.beam_sigma_mps
+                * np.sqrt(np.max(np.diag(np.linalg.inv(beams.T @ beams))))
+            )
             velocity = velocity + self._outlier(t)
         else:
             self.counters.dropped[NO_LOCK] += 1
         return DvlSample(
-            t_valid=t, t_arrival=t + self.config.latency_s, velocity=velocity, bottom_lock=bool(valid.sum() >= 3), altitude=altitude, sigma=sigma
+            t_valid=t,
+            t_arrival=t + self.config.latency_s,
+            velocity=velocity,
+            bottom_lock=bool(valid.sum() >= 3),
+            altitude=altitude,
+            sigma=sigma,
         )
 
     def _outlier(self, t: float) -> np.ndarray:

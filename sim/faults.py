@@ -33,11 +33,10 @@ from pathlib import Path
 from typing import Any, ClassVar, Literal, Sequence, TypeVar
 
 import numpy as np
-from scipy.spatial.transform import Rotation
-
 from icedock.config import Source, build, did_you_mean, parse_yaml, read_yaml
 from icedock.contracts import TagPrior
 from icedock.streams import stream
+from scipy.spatial.transform import Rotation
 
 ALL = "all"
 
@@ -46,7 +45,9 @@ def _tag_ids_problem(value: Any) -> str | None:
     """Why ``value`` is not ``all`` or a list of tag ids (None when it is fine)."""
     if value == ALL:
         return None
-    if isinstance(value, (list, tuple)) and all(isinstance(i, int) and not isinstance(i, bool) and i >= 0 for i in value):
+    if isinstance(value, (list, tuple)) and all(
+        isinstance(i, int) and not isinstance(i, bool) and i >= 0 for i in value
+    ):
         return None
     return f"expected 'all' or a list of tag ids (integers ≥ 0), got {value!r}"
 
@@ -68,7 +69,9 @@ class Fault:
         if self.end_s is not None and self.end_s <= self.start_s:
             raise ValueError(f"end_s ({self.end_s}) must be after start_s ({self.start_s})")
         if not self.WINDOWED and (self.start_s != 0.0 or self.end_s is not None):
-            raise ValueError(f"{self.type} is a calibration error: it holds for the whole run (no start_s/end_s)")
+            raise ValueError(
+                f"{self.type} is a calibration error: it holds for the whole run (no start_s/end_s)"
+            )
         for f in dataclasses.fields(self):
             if f.metadata.get("tag_ids"):
                 value = getattr(self, f.name)
@@ -242,9 +245,17 @@ def parse_faults(node: Any, src: Source) -> tuple[Fault, ...]:
             continue
         cls = FAULT_TYPES.get(kind) if isinstance(kind, str) else None
         if cls is None:
-            src.error(entry, "type", f"faults[{i}]: unknown fault type {kind!r}" + did_you_mean(str(kind), FAULT_TYPES))
+            src.error(
+                entry,
+                "type",
+                f"faults[{i}]: unknown fault type {kind!r}" + did_you_mean(str(kind), FAULT_TYPES),
+            )
             continue
-        bad = [f.name for f in dataclasses.fields(cls) if f.metadata.get("tag_ids") and f.name in entry and _tag_ids_problem(entry[f.name])]
+        bad = [
+            f.name
+            for f in dataclasses.fields(cls)
+            if f.metadata.get("tag_ids") and f.name in entry and _tag_ids_problem(entry[f.name])
+        ]
         for name in bad:
             src.error(entry, name, f"faults[{i}].{name}: {_tag_ids_problem(entry[name])}")
         checked = entry
@@ -323,13 +334,19 @@ class WorldFaults:
         names = [t.name for t in sim.truth_params.thrusters]
         for f in schedule.of(ThrusterFailure):
             if f.thruster not in names:
-                raise ValueError(f"thruster_failure: no thruster {f.thruster!r}" + did_you_mean(f.thruster, names) + f"; thrusters: {names}")
+                raise ValueError(
+                    f"thruster_failure: no thruster {f.thruster!r}"
+                    + did_you_mean(f.thruster, names)
+                    + f"; thrusters: {names}"
+                )
         self._thruster_index = {n: i for i, n in enumerate(names)}
         self._actuators = sim.hydro.actuators
         self._base_gain = model.actuator_gainprm[self._actuators, 0].copy()
         self._base_current = np.array(sim.hydro.current_ned, float)
         geom_names = [model.geom(i).name for i in range(model.ngeom)]
-        self._arms = np.array([i for i, n in enumerate(geom_names) if n.startswith(DOCK_ARM_PREFIX)], dtype=int)
+        self._arms = np.array(
+            [i for i, n in enumerate(geom_names) if n.startswith(DOCK_ARM_PREFIX)], dtype=int
+        )
         if schedule.of(Snag) and not len(self._arms):
             raise ValueError(f"snag: the world has no geoms named {DOCK_ARM_PREFIX}* (no dock)")
         self._base_friction = model.geom_friction[self._arms, 0].copy()
@@ -342,7 +359,10 @@ class WorldFaults:
             return
         later = [x for x in self._times if x > t]
         self._next = later[0] if later else np.inf
-        current = self._base_current + sum((np.asarray(f.velocity_mps, float) for f in self.schedule.active(Current, t)), np.zeros(3))
+        current = self._base_current + sum(
+            (np.asarray(f.velocity_mps, float) for f in self.schedule.active(Current, t)),
+            np.zeros(3),
+        )
         sim.set_current(current)
         gain = self._base_gain.copy()
         for f in self.schedule.active(ThrusterFailure, t):
@@ -351,7 +371,9 @@ class WorldFaults:
         sim.model.actuator_gainprm[self._actuators, 0] = gain
         snags = self.schedule.active(Snag, t)
         friction = max(f.friction for f in snags) if snags else None
-        sim.model.geom_friction[self._arms, 0] = self._base_friction if friction is None else friction
+        sim.model.geom_friction[self._arms, 0] = (
+            self._base_friction if friction is None else friction
+        )
 
     def apply_thruster_faults(self, u: np.ndarray, t: float) -> np.ndarray:
         """The commands the thrusters actually get: stuck ones hold their ``value``."""
@@ -382,11 +404,17 @@ def faulted_tag_priors(priors: Sequence[TagPrior], schedule: FaultSchedule) -> l
             direction, axis = rng.standard_normal(3), rng.standard_normal(3)
             direction, axis = direction / np.linalg.norm(direction), axis / np.linalg.norm(axis)
             turn = Rotation.from_rotvec(np.deg2rad(fault.angle_deg) * axis).as_matrix()
-            out[k] = dataclasses.replace(prior, position=prior.position + fault.position_m * direction, c_m_n=prior.c_m_n @ turn)
+            out[k] = dataclasses.replace(
+                prior,
+                position=prior.position + fault.position_m * direction,
+                c_m_n=prior.c_m_n @ turn,
+            )
     return out
 
 
-def faulted_dock_pose(position_n: np.ndarray, c_d_n: np.ndarray, schedule: FaultSchedule) -> tuple[np.ndarray, np.ndarray]:
+def faulted_dock_pose(
+    position_n: np.ndarray, c_d_n: np.ndarray, schedule: FaultSchedule
+) -> tuple[np.ndarray, np.ndarray]:
     """The dock pose (p_d^n, C_d^n) handed to the vehicle, with ``dock_calibration_error`` applied:
     shifted by (0, lateral_m, vertical_m) in the dock frame and turned by yaw_deg about its z."""
     p, c = np.asarray(position_n, float), np.asarray(c_d_n, float)

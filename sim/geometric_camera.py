@@ -34,8 +34,17 @@ from typing import Sequence
 
 import mujoco
 import numpy as np
-
-from icedock.contracts import C_B_C, CameraModel, CameraSample, DetectorModel, TagObservation, TagPrior, outward, quad_size, tag_corners
+from icedock.contracts import (
+    C_B_C,
+    CameraModel,
+    CameraSample,
+    DetectorModel,
+    TagObservation,
+    TagPrior,
+    outward,
+    quad_size,
+    tag_corners,
+)
 from icedock.sim import frames
 from icedock.sim.turbidity import contrast, fog_for_visibility
 
@@ -47,15 +56,27 @@ class GeometricCameraParams:
     size50_px: float = field(default=10.8, metadata={"min": 0.0, "unit": "px"})
     size_width_px: float = field(default=0.9, metadata={"min": 0.01, "unit": "px"})
     # Edges aligned with the pixel grid alias (module boundaries fall mid-pixel): such tags need more pixels.
-    aligned_size50_px: float = field(default=2.5, metadata={"min": 0.0, "unit": "px"})  # added to size50
-    aligned_width_px: float = field(default=1.5, metadata={"min": 0.0, "unit": "px"})  # added to size_width
-    aligned_angle_deg: float = field(default=2.5, metadata={"min": 0.01, "unit": "deg"})  # decay of both
+    aligned_size50_px: float = field(
+        default=2.5, metadata={"min": 0.0, "unit": "px"}
+    )  # added to size50
+    aligned_width_px: float = field(
+        default=1.5, metadata={"min": 0.0, "unit": "px"}
+    )  # added to size_width
+    aligned_angle_deg: float = field(
+        default=2.5, metadata={"min": 0.01, "unit": "deg"}
+    )  # decay of both
     contrast50: float = field(default=0.065, metadata={"min": 0.0, "max": 1.0})
     contrast_width: float = field(default=0.005, metadata={"min": 1e-4})
-    max_incidence_deg: float = field(default=75.0, metadata={"min": 0.0, "max": 90.0, "unit": "deg"})
+    max_incidence_deg: float = field(
+        default=75.0, metadata={"min": 0.0, "max": 90.0, "unit": "deg"}
+    )
     edge_margin_px: float = field(default=2.0, metadata={"min": 0.0, "unit": "px"})
-    occlusion_grid: int = field(default=5, metadata={"min": 2, "max": 20})  # n × n rays over the black square
-    detector: DetectorModel = field(default_factory=DetectorModel)  # corner bias and scatter by size
+    occlusion_grid: int = field(
+        default=5, metadata={"min": 2, "max": 20}
+    )  # n × n rays over the black square
+    detector: DetectorModel = field(
+        default_factory=DetectorModel
+    )  # corner bias and scatter by size
     # Partial decodes through the dock's rods and arms (measured in the basin over 5000 frames,
     # docs/sensors.md): a geom over a corner only still decodes in ~65 % of frames, with that
     # corner pulled onto the occluder (2.5 px RMS); over a corner and one or two interior points
@@ -89,8 +110,12 @@ class TagView:
     bias_px: float  # how far the detector pulls each corner towards the centre
     probability: float  # of detection, partial decodes included
     occlusion: str  # occlusion_class(): clear, corner clipped, corner and edge, hidden
-    corner_blocked: np.ndarray  # (4,) bool, in tag_corners() order: a geom cuts the ray to that corner
-    corner_sigma_px: np.ndarray  # (4,) noise of each corner, px per axis (a clipped corner's is larger)
+    corner_blocked: (
+        np.ndarray
+    )  # (4,) bool, in tag_corners() order: a geom cuts the ray to that corner
+    corner_sigma_px: (
+        np.ndarray
+    )  # (4,) noise of each corner, px per axis (a clipped corner's is larger)
 
     @property
     def corner_rms_px(self) -> np.ndarray:
@@ -118,17 +143,29 @@ class GeometricCamera:
         self._model = model
         self._body = exclude_body
         self._tags = tuple(tags)
-        self._corners = np.array([t.position + tag_corners(t.size) @ t.c_m_n.T for t in self._tags]).reshape(-1, 4, 3)
+        self._corners = np.array(
+            [t.position + tag_corners(t.size) @ t.c_m_n.T for t in self._tags]
+        ).reshape(-1, 4, 3)
         n = params.occlusion_grid
         u = np.linspace(-0.5, 0.5, n)
-        grid_m = np.array([[x, y, 0.0] for x in u for y in u])  # corners included, in units of the size
-        self._corner_rays = np.array([n - 1, n * n - 1, n * (n - 1), 0])  # TL, TR, BR, BL (tag_corners order)
-        self._grid = np.array([t.position + (t.size * grid_m) @ t.c_m_n.T for t in self._tags]).reshape(len(self._tags), -1, 3)
+        grid_m = np.array(
+            [[x, y, 0.0] for x in u for y in u]
+        )  # corners included, in units of the size
+        self._corner_rays = np.array(
+            [n - 1, n * n - 1, n * (n - 1), 0]
+        )  # TL, TR, BR, BL (tag_corners order)
+        self._grid = np.array(
+            [t.position + (t.size * grid_m) @ t.c_m_n.T for t in self._tags]
+        ).reshape(len(self._tags), -1, 3)
         self._centres = np.array([t.position for t in self._tags]).reshape(-1, 3)
-        self._normals = np.array([t.c_m_n[:, 2] for t in self._tags]).reshape(-1, 3)  # tag z: out towards a viewer
+        self._normals = np.array([t.c_m_n[:, 2] for t in self._tags]).reshape(
+            -1, 3
+        )  # tag z: out towards a viewer
         self._cos_max = np.cos(np.deg2rad(params.max_incidence_deg))
         self._dist, self._geom = np.zeros(0), np.zeros(0, np.int32)
-        self.last_views: list[TagView] = []  # the newest frame's tags as geometry projects them (recording)
+        self.last_views: list[
+            TagView
+        ] = []  # the newest frame's tags as geometry projects them (recording)
         self.set_visibility(visibility)
 
     def set_visibility(self, visibility: float | None) -> None:
@@ -138,23 +175,36 @@ class GeometricCamera:
         """Every tag that geometry lets through, with its detection probability and noise."""
         return [v for v in self.candidates(data, p_b_n, c_b_n) if v.probability > 0.0]
 
-    def candidates(self, data: mujoco.MjData, p_b_n: np.ndarray, c_b_n: np.ndarray) -> list[TagView]:
+    def candidates(
+        self, data: mujoco.MjData, p_b_n: np.ndarray, c_b_n: np.ndarray
+    ) -> list[TagView]:
         """Every tag facing the camera with its corners in the image, occluded or not (statistics)."""
         cam, prm = self.camera, self.params
         camera_n = p_b_n + c_b_n @ np.asarray(cam.position_b)
         c_n_c = C_B_C @ c_b_n.T
         # facing the camera within the incidence limit
         to_camera = camera_n - self._centres
-        facing = np.einsum("ij,ij->i", self._normals, to_camera) >= self._cos_max * np.linalg.norm(to_camera, axis=1)
+        facing = np.einsum("ij,ij->i", self._normals, to_camera) >= self._cos_max * np.linalg.norm(
+            to_camera, axis=1
+        )
         pc = (self._corners[facing] - camera_n) @ c_n_c.T  # (k, 4, 3) in the camera frame
         ahead = np.all(pc[:, :, 2] > 0.0, axis=1)
         idx = np.flatnonzero(facing)[ahead]
         pc = pc[ahead]
         if not len(idx):
             return []
-        px = np.stack([cam.fx * pc[..., 0] / pc[..., 2] + cam.cx, cam.fy * pc[..., 1] / pc[..., 2] + cam.cy], axis=-1)
+        px = np.stack(
+            [cam.fx * pc[..., 0] / pc[..., 2] + cam.cx, cam.fy * pc[..., 1] / pc[..., 2] + cam.cy],
+            axis=-1,
+        )
         m = prm.edge_margin_px
-        inside = np.all((px[..., 0] >= m) & (px[..., 1] >= m) & (px[..., 0] <= cam.width - 1 - m) & (px[..., 1] <= cam.height - 1 - m), axis=1)
+        inside = np.all(
+            (px[..., 0] >= m)
+            & (px[..., 1] >= m)
+            & (px[..., 0] <= cam.width - 1 - m)
+            & (px[..., 1] <= cam.height - 1 - m),
+            axis=1,
+        )
         idx, px = idx[inside], px[inside]
         if not len(idx):
             return []
@@ -167,7 +217,17 @@ class GeometricCamera:
             occlusion = occlusion_class(int(corners.sum()), int(hit.sum() - corners.sum()))
             clip, clip_sigma = self._clipping(occlusion)
             bias = float(self.params.detector.corner_bias(quad_size(q)))
-            out.append(TagView(self._tags[i].tag_id, q, bias, prob * clip, occlusion, corners, np.where(corners, clip_sigma, sigma)))
+            out.append(
+                TagView(
+                    self._tags[i].tag_id,
+                    q,
+                    bias,
+                    prob * clip,
+                    occlusion,
+                    corners,
+                    np.where(corners, clip_sigma, sigma),
+                )
+            )
         return out
 
     def _clipping(self, occlusion: str) -> tuple[float, float]:
@@ -179,20 +239,29 @@ class GeometricCamera:
             "corner and edge": (prm.edge_clip_probability, prm.edge_clip_sigma_px),
         }.get(occlusion, (0.0, 0.0))
 
-    def _probability_and_sigma(self, px: np.ndarray, centre_c_n: np.ndarray, c_n_c: np.ndarray) -> tuple[float, float]:
+    def _probability_and_sigma(
+        self, px: np.ndarray, centre_c_n: np.ndarray, c_n_c: np.ndarray
+    ) -> tuple[float, float]:
         prm = self.params
         size = quad_size(px)
         edges = np.diff(px[[0, 1, 2, 3, 0]], axis=0)
         tilt = np.rad2deg(np.arctan2(edges[:, 1], edges[:, 0])) % 90.0
-        aligned = np.min(np.minimum(tilt, 90.0 - tilt))  # deg, the edge closest to a pixel row or column
+        aligned = np.min(
+            np.minimum(tilt, 90.0 - tilt)
+        )  # deg, the edge closest to a pixel row or column
         k = np.exp(-aligned / prm.aligned_angle_deg)
-        p = _logistic((size - prm.size50_px - k * prm.aligned_size50_px) / (prm.size_width_px + k * prm.aligned_width_px))
+        p = _logistic(
+            (size - prm.size50_px - k * prm.aligned_size50_px)
+            / (prm.size_width_px + k * prm.aligned_width_px)
+        )
         if self._fog is not None:
             depth = centre_c_n @ c_n_c[2]  # eye-space depth, what OpenGL fog uses
             p *= _logistic((contrast(self._fog, depth) - prm.contrast50) / prm.contrast_width)
         return float(p), float(prm.detector.corner_sigma(size))
 
-    def _occluded(self, data: mujoco.MjData, camera_n: np.ndarray, rays_n: np.ndarray) -> np.ndarray:
+    def _occluded(
+        self, data: mujoco.MjData, camera_n: np.ndarray, rays_n: np.ndarray
+    ) -> np.ndarray:
         """Does a geom cut each segment camera → point on a tag?  (the tag's own plate lies at its end)"""
         n = len(rays_n)
         if len(self._dist) < n:
@@ -200,21 +269,46 @@ class GeometricCamera:
         dist, geom = self._dist[:n], self._geom[:n]
         lengths = np.linalg.norm(rays_n, axis=1)
         rays_mj = np.ascontiguousarray(frames.ned_to_mj(rays_n)).ravel()
-        mujoco.mj_multiRay(self._model, data, frames.ned_to_mj(camera_n), rays_mj, None, 1, self._body, geom, dist, None, n, 1e10)
+        mujoco.mj_multiRay(
+            self._model,
+            data,
+            frames.ned_to_mj(camera_n),
+            rays_mj,
+            None,
+            1,
+            self._body,
+            geom,
+            dist,
+            None,
+            n,
+            1e10,
+        )
         return (dist >= 0.0) & (dist < 1.0 - 0.01 / lengths)
 
-    def detect(self, data: mujoco.MjData, p_b_n: np.ndarray, c_b_n: np.ndarray) -> tuple[TagObservation, ...]:
+    def detect(
+        self, data: mujoco.MjData, p_b_n: np.ndarray, c_b_n: np.ndarray
+    ) -> tuple[TagObservation, ...]:
         """This frame's detections, listed in a random order as OpenCV lists them (by contour)."""
         obs = []
         self.last_views = self.views(data, p_b_n, c_b_n)
         for v in self.last_views:
             # draw both numbers for every candidate so the noise of one tag does not depend on another's luck
             hit = self.rng.random() < v.probability
-            noisy = v.pixels - v.bias_px * outward(v.pixels) + v.corner_sigma_px[:, None] * self.rng.standard_normal((4, 2))
+            noisy = (
+                v.pixels
+                - v.bias_px * outward(v.pixels)
+                + v.corner_sigma_px[:, None] * self.rng.standard_normal((4, 2))
+            )
             if hit:
-                obs.append(TagObservation(tag_id=v.tag_id, pixels=noisy, bearings=self.camera.bearings(noisy)))
+                obs.append(
+                    TagObservation(
+                        tag_id=v.tag_id, pixels=noisy, bearings=self.camera.bearings(noisy)
+                    )
+                )
         return tuple(obs[i] for i in self.rng.permutation(len(obs)))
 
-    def sample(self, data: mujoco.MjData, p_b_n: np.ndarray, c_b_n: np.ndarray, latency: float = 0.0) -> CameraSample:
+    def sample(
+        self, data: mujoco.MjData, p_b_n: np.ndarray, c_b_n: np.ndarray, latency: float = 0.0
+    ) -> CameraSample:
         t = float(data.time)
         return CameraSample(t_valid=t, t_arrival=t + latency, tags=self.detect(data, p_b_n, c_b_n))

@@ -30,7 +30,6 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-
 from icedock.contracts import GRAVITY, ImuSample
 from icedock.estimation import so3  # the tested SO(3) log, 2x cheaper than scipy's at 100 Hz
 from icedock.sim.faults import FaultSchedule, GyroBiasStep
@@ -45,13 +44,19 @@ class TriadNoise:
     """Noise of one sensor triad (three identical axes), SI units."""
 
     noise_density: float = field(metadata={"min": 0.0})  # N: rad/s/√Hz (gyro), m/s²/√Hz (accel)
-    bias_instability: float = field(metadata={"min": 0.0})  # B: Allan deviation floor, rad/s or m/s²
+    bias_instability: float = field(
+        metadata={"min": 0.0}
+    )  # B: Allan deviation floor, rad/s or m/s²
     turn_on_bias: float = field(metadata={"min": 0.0})  # 1σ per axis of the bias at power-up
 
     @property
     def bias_walk(self) -> float:
         """K (rad/s²/√Hz or m/s³/√Hz): the random walk whose Allan minimum is B."""
-        return np.sqrt(3.0) * self.bias_instability**2 / (2.0 * self.noise_density) if self.noise_density else 0.0
+        return (
+            np.sqrt(3.0) * self.bias_instability**2 / (2.0 * self.noise_density)
+            if self.noise_density
+            else 0.0
+        )
 
     def allan_deviation(self, tau: np.ndarray) -> np.ndarray:
         """The model's Allan deviation at averaging times ``tau`` (s)."""
@@ -71,15 +76,31 @@ IMU_PRESETS: dict[str, ImuModel] = {
     # accelerometer velocity random walk ≤ 0.12 mg/√Hz, bias instability ≤ 0.05 mg, bias offset
     # ±2 mg.  Turn-on 1σ is taken as half the offset bound.
     "kvh1750": ImuModel(
-        gyro=TriadNoise(noise_density=0.7 * DEG_PER_H, bias_instability=0.05 * DEG_PER_H, turn_on_bias=1.0 * DEG_PER_H),
-        accel=TriadNoise(noise_density=0.12 * MILLI_G, bias_instability=0.05 * MILLI_G, turn_on_bias=1.0 * MILLI_G),
+        gyro=TriadNoise(
+            noise_density=0.7 * DEG_PER_H,
+            bias_instability=0.05 * DEG_PER_H,
+            turn_on_bias=1.0 * DEG_PER_H,
+        ),
+        accel=TriadNoise(
+            noise_density=0.12 * MILLI_G,
+            bias_instability=0.05 * MILLI_G,
+            turn_on_bias=1.0 * MILLI_G,
+        ),
     ),
     # Xsens MTi-1 series (MEMS), datasheet: gyro noise density 0.007 °/s/√Hz, in-run bias
     # stability 10 °/h; accelerometer noise density 120 µg/√Hz, in-run bias stability 0.03 mg.
     # Turn-on bias (not on the datasheet; the unit's "bias repeatability" class): 0.2 °/s, 5 mg.
     "mti": ImuModel(
-        gyro=TriadNoise(noise_density=0.007 * np.pi / 180.0, bias_instability=10.0 * DEG_PER_H, turn_on_bias=0.2 * np.pi / 180.0),
-        accel=TriadNoise(noise_density=0.12 * MILLI_G, bias_instability=0.03 * MILLI_G, turn_on_bias=5.0 * MILLI_G),
+        gyro=TriadNoise(
+            noise_density=0.007 * np.pi / 180.0,
+            bias_instability=10.0 * DEG_PER_H,
+            turn_on_bias=0.2 * np.pi / 180.0,
+        ),
+        accel=TriadNoise(
+            noise_density=0.12 * MILLI_G,
+            bias_instability=0.03 * MILLI_G,
+            turn_on_bias=5.0 * MILLI_G,
+        ),
     ),
 }
 
@@ -134,7 +155,9 @@ class Imu:
         self.gyro_noise = TriadNoiseGenerator(config.model.gyro, config.rate_hz, gyro_rng)
         self.accel_noise = TriadNoiseGenerator(config.model.accel, config.rate_hz, accel_rng)
         self._block = np.empty((0, 6))
-        self._previous: tuple[float, np.ndarray, np.ndarray] | None = None  # t, C_b^n, IMU point velocity in n
+        self._previous: tuple[float, np.ndarray, np.ndarray] | None = (
+            None  # t, C_b^n, IMU point velocity in n
+        )
 
     def _interval_means(self, truth: Truth) -> tuple[np.ndarray, np.ndarray]:
         """(rate, specific force) in b, averaged since the previous sample (the first: instantaneous)."""
@@ -149,7 +172,9 @@ class Imu:
 
     def _next_errors(self) -> np.ndarray:
         if not len(self._block):
-            self._block = np.hstack([self.gyro_noise.draw(self.BLOCK), self.accel_noise.draw(self.BLOCK)])
+            self._block = np.hstack(
+                [self.gyro_noise.draw(self.BLOCK), self.accel_noise.draw(self.BLOCK)]
+            )
         row, self._block = self._block[0], self._block[1:]
         return row
 

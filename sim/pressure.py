@@ -15,7 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-
 from icedock.contracts import GRAVITY, PressureSample
 from icedock.sim.faults import FaultSchedule, PressureDrift
 from icedock.sim.sensing import Schedule, SensorCounters, Truth
@@ -34,7 +33,14 @@ class PressureConfig:
 class PressureSensor:
     NAME = "pressure"
 
-    def __init__(self, config: PressureConfig, water_density: float, atmospheric_pressure: float, rng: np.random.Generator, faults: FaultSchedule):
+    def __init__(
+        self,
+        config: PressureConfig,
+        water_density: float,
+        atmospheric_pressure: float,
+        rng: np.random.Generator,
+        faults: FaultSchedule,
+    ):
         self.config = config
         self.schedule = Schedule(config.rate_hz)
         self.counters = SensorCounters()
@@ -58,5 +64,7 @@ class PressureSensor:
         return PressureSample(
             t_valid=truth.t,
             t_arrival=truth.t + self.config.latency_s,
-            pressure=self.atmospheric(truth.t) + self.rho * GRAVITY * depth + self.config.sigma_pa * self.rng.standard_normal(),
+            pressure=self.atmospheric(truth.t)
+            + self.rho * GRAVITY * depth
+            + self.config.sigma_pa * self.rng.standard_normal(),
         )

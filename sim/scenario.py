@@ -16,10 +16,9 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
-from scipy.spatial.transform import Rotation
-
 from icedock import config
 from icedock.contracts import TagPrior, euler_to_matrix
+from scipy.spatial.transform import Rotation
 
 # Tag frame in the dock frame for a tag facing out of the dock (towards an approaching
 # vehicle): tag z = dock x, tag y (up) = −dock z, tag x (right, as the viewer sees it) = −dock y.
@@ -33,7 +32,9 @@ class Basin:
     length: float = field(default=20.0, metadata={"min": 2.0, "unit": "m"})  # along north
     width: float = field(default=20.0, metadata={"min": 2.0, "unit": "m"})  # along east
     depth: float = field(default=8.0, metadata={"min": 1.0, "unit": "m"})
-    water_density: float = field(default=1000.0, metadata={"min": 900.0, "max": 1100.0, "unit": "kg/m^3"})
+    water_density: float = field(
+        default=1000.0, metadata={"min": 900.0, "max": 1100.0, "unit": "kg/m^3"}
+    )
     atmospheric_pressure: float = field(default=101325.0, metadata={"min": 0.0, "unit": "Pa"})
 
 
@@ -76,7 +77,11 @@ class Dock:
 class TagSpec:
     id: int = field(metadata={"min": 0, "max": 586})
     size: float = field(metadata={"min": 0.01, "unit": "m"})  # side of the black square
-    position: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m, tag centre in the dock frame; faces out of the dock
+    position: tuple[float, float, float] = (
+        0.0,
+        0.0,
+        0.0,
+    )  # m, tag centre in the dock frame; faces out of the dock
 
 
 @dataclass(frozen=True)
@@ -136,7 +141,9 @@ class Scenario:
     def true_tags(self) -> list[TagPrior]:
         """The tags as mounted: pose from the dock pose and the layout (what the simulator places)."""
         c_m_n = self.dock.c_d_n @ C_TAG_IN_DOCK
-        return [TagPrior(t.id, t.size, self.dock.to_nav(t.position), c_m_n, 0.0, 0.0) for t in self.tags]
+        return [
+            TagPrior(t.id, t.size, self.dock.to_nav(t.position), c_m_n, 0.0, 0.0) for t in self.tags
+        ]
 
 
 @dataclass(frozen=True)
@@ -184,11 +191,19 @@ def realise(scenario: Scenario, rng: np.random.Generator, nose_offset: float = 0
     current = np.asarray(scenario.current.velocity_mps, float)
     current = current + np.array([*rng.uniform(-1.0, 1.0, 2) * scenario.current.jitter_mps, 0.0])
     dock = scenario.dock
-    calibrated_dock = (np.asarray(dock.position, float) + rng.normal(0.0, sigma_p, 3), float(np.deg2rad(dock.yaw_deg) + rng.normal(0.0, sigma_a)))
+    calibrated_dock = (
+        np.asarray(dock.position, float) + rng.normal(0.0, sigma_p, 3),
+        float(np.deg2rad(dock.yaw_deg) + rng.normal(0.0, sigma_a)),
+    )
     position, yaw = s.pose(dock, nose_offset)
     if not s.docked:
-        position, yaw = position + (dock.c_d_n @ jitter if s.frame == "dock" else jitter), yaw + yaw_jitter
-    return Realisation(scenario, calibrated, position, euler_to_matrix(0.0, 0.0, yaw), current, calibrated_dock)
+        position, yaw = (
+            position + (dock.c_d_n @ jitter if s.frame == "dock" else jitter),
+            yaw + yaw_jitter,
+        )
+    return Realisation(
+        scenario, calibrated, position, euler_to_matrix(0.0, 0.0, yaw), current, calibrated_dock
+    )
 
 
 def scenario_path(name_or_file: str) -> Path:
@@ -202,20 +217,40 @@ def scenario_path(name_or_file: str) -> Path:
 def load_scenario(name_or_file: str = "basin") -> Scenario:
     """A scenario by name or path; ``NAME:START`` takes the scenario's named start START
     (``basin:docked``) instead of its default one."""
-    name_or_file, _, start = name_or_file.partition(":") if not Path(name_or_file).exists() else (name_or_file, "", "")
+    name_or_file, _, start = (
+        name_or_file.partition(":") if not Path(name_or_file).exists() else (name_or_file, "", "")
+    )
     path = scenario_path(name_or_file)
     if not path.exists():
-        packaged = sorted(q.stem for q in Path(str(resources.files("icedock.sim") / "scenarios")).glob("*.yaml"))
+        packaged = sorted(
+            q.stem for q in Path(str(resources.files("icedock.sim") / "scenarios")).glob("*.yaml")
+        )
         raise config.InputError(
-            [config.Diagnostic(name_or_file, 1, 1, "no such scenario: neither a file nor a packaged scenario"
-                               + config.did_you_mean(name_or_file, packaged) + f"; packaged: {', '.join(packaged)}")]
+            [
+                config.Diagnostic(
+                    name_or_file,
+                    1,
+                    1,
+                    "no such scenario: neither a file nor a packaged scenario"
+                    + config.did_you_mean(name_or_file, packaged)
+                    + f"; packaged: {', '.join(packaged)}",
+                )
+            ]
         )
     scenario = config.load(Scenario, path)
     if start:
         if start not in scenario.starts:
             raise config.InputError(
-                [config.Diagnostic(str(path), 1, 1, f"scenario '{scenario.name}' has no start '{start}'" + config.did_you_mean(start, scenario.starts)
-                                   + f"; its starts: {', '.join(sorted(scenario.starts)) or 'none'}")]
+                [
+                    config.Diagnostic(
+                        str(path),
+                        1,
+                        1,
+                        f"scenario '{scenario.name}' has no start '{start}'"
+                        + config.did_you_mean(start, scenario.starts)
+                        + f"; its starts: {', '.join(sorted(scenario.starts)) or 'none'}",
+                    )
+                ]
             )
         scenario = dataclasses.replace(scenario, start=scenario.starts[start])
     return scenario

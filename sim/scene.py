@@ -10,7 +10,6 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-
 from icedock.sim import frames
 
 _KINDS = {

@@ -12,7 +12,6 @@ from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
-
 from icedock.contracts import GRAVITY
 from icedock.sim import frames
 from icedock.vehicle.model import cross  # written out: numpy's cross costs ~50 µs a call
@@ -81,7 +80,11 @@ class Truth:
         """What an ideal accelerometer at ``r_b`` measures: f_b = C_n^b (a_n − g_n), with the
         lever-arm terms α × r + ω × (ω × r) added to CO's acceleration."""
         r = np.asarray(r_b, float)
-        a_b = self.c_b_n.T @ self.accel_n + cross(self.alpha_b, r) + cross(self.omega_b, cross(self.omega_b, r))
+        a_b = (
+            self.c_b_n.T @ self.accel_n
+            + cross(self.alpha_b, r)
+            + cross(self.omega_b, cross(self.omega_b, r))
+        )
         return a_b - self.c_b_n.T @ G_N
 
 

@@ -27,7 +27,6 @@ import itertools
 from dataclasses import dataclass, field
 from typing import Callable, Literal, Sequence
 
-
 from icedock.contracts import CameraModel, CameraSample, Sample, TagPrior
 from icedock.sim.dock_contact import DockContactConfig, DockContactSensor
 from icedock.sim.dvl import Dvl, DvlConfig
@@ -36,8 +35,8 @@ from icedock.sim.geometric_camera import GeometricCamera, GeometricCameraParams
 from icedock.sim.imu import Imu, ImuConfig
 from icedock.sim.pressure import PressureConfig, PressureSensor
 from icedock.sim.sensing import Schedule, SensorCounters, read_truth
-from icedock.streams import stream
 from icedock.sim.usbl import Usbl, UsblConfig
+from icedock.streams import stream
 
 CameraMode = Literal["render", "geometric", "off"]
 
@@ -45,8 +44,12 @@ CameraMode = Literal["render", "geometric", "off"]
 @dataclass(frozen=True)
 class CameraConfig:
     rate_hz: float = field(default=10.0, metadata={"min": 0.1, "max": 60.0, "unit": "Hz"})
-    latency_s: float = field(default=0.05, metadata={"min": 0.0, "unit": "s"})  # exposure to detections out
-    visibility_m: float | None = field(default=None, metadata={"min": 0.01, "unit": "m"})  # None: clear water
+    latency_s: float = field(
+        default=0.05, metadata={"min": 0.0, "unit": "s"}
+    )  # exposure to detections out
+    visibility_m: float | None = field(
+        default=None, metadata={"min": 0.01, "unit": "m"}
+    )  # None: clear water
     name: str = "front"  # the MuJoCo camera rendered in "render" mode
     geometric: GeometricCameraParams = field(default_factory=GeometricCameraParams)
 
@@ -66,7 +69,16 @@ class Camera:
 
     NAME = "camera"
 
-    def __init__(self, sim, config: CameraConfig, mode: CameraMode, model: CameraModel, tags: Sequence[TagPrior], rng, faults: FaultSchedule):
+    def __init__(
+        self,
+        sim,
+        config: CameraConfig,
+        mode: CameraMode,
+        model: CameraModel,
+        tags: Sequence[TagPrior],
+        rng,
+        faults: FaultSchedule,
+    ):
         self.config = config
         self.schedule = Schedule(config.rate_hz)
         self.counters = SensorCounters()
@@ -74,19 +86,31 @@ class Camera:
         self.mode = mode
         self._visibility = config.visibility_m
         if mode == "render":
-            from icedock.sim.camera import RenderedCamera  # imports the GL stack only when rendering
+            from icedock.sim.camera import (
+                RenderedCamera,
+            )  # imports the GL stack only when rendering
 
             self.impl = RenderedCamera(sim.model, config.name, model, visibility=self._visibility)
         else:
             if not tags:
                 raise ValueError("the geometric camera needs the tags' true poses (tags=...)")
             self.impl = GeometricCamera(
-                sim.model, model, tags, exclude_body=sim.hydro.body, rng=rng, visibility=self._visibility, params=config.geometric
+                sim.model,
+                model,
+                tags,
+                exclude_body=sim.hydro.body,
+                rng=rng,
+                visibility=self._visibility,
+                params=config.geometric,
             )
 
     def _update_visibility(self, t: float) -> None:
         faults = self.faults.active(Turbidity, t)
-        wanted = min([f.visibility_m for f in faults] + ([self.config.visibility_m] if self.config.visibility_m else []), default=None)
+        wanted = min(
+            [f.visibility_m for f in faults]
+            + ([self.config.visibility_m] if self.config.visibility_m else []),
+            default=None,
+        )
         if wanted != self._visibility:
             self._visibility = wanted
             self.impl.set_visibility(wanted)
@@ -145,13 +169,40 @@ class SensorSuite:
         body = sim.hydro.body
         self.imu = Imu(config.imu, stream(seed, Imu.NAME), self.faults)
         self.dvl = Dvl(config.dvl, sim.model, body, stream(seed, Dvl.NAME), self.faults)
-        self.pressure = PressureSensor(config.pressure, water_density, atmospheric_pressure, stream(seed, PressureSensor.NAME), self.faults)
-        self.usbl = None if usbl_base_position is None else Usbl(config.usbl, usbl_base_position, body, stream(seed, Usbl.NAME), self.faults)
-        self.camera = None if camera_mode == "off" else Camera(sim, config.camera, camera_mode, camera_model, tags, stream(seed, Camera.NAME), self.faults)
+        self.pressure = PressureSensor(
+            config.pressure,
+            water_density,
+            atmospheric_pressure,
+            stream(seed, PressureSensor.NAME),
+            self.faults,
+        )
+        self.usbl = (
+            None
+            if usbl_base_position is None
+            else Usbl(config.usbl, usbl_base_position, body, stream(seed, Usbl.NAME), self.faults)
+        )
+        self.camera = (
+            None
+            if camera_mode == "off"
+            else Camera(
+                sim,
+                config.camera,
+                camera_mode,
+                camera_model,
+                tags,
+                stream(seed, Camera.NAME),
+                self.faults,
+            )
+        )
         self.dock_contact = (
             None
             if dock_switch_threshold is None
-            else DockContactSensor(config.dock_contact, sim.model, dock_switch_threshold, stream(seed, DockContactSensor.NAME))
+            else DockContactSensor(
+                config.dock_contact,
+                sim.model,
+                dock_switch_threshold,
+                stream(seed, DockContactSensor.NAME),
+            )
         )
         self._pending: list[tuple[float, int, Sample]] = []
         self._order = itertools.count()
@@ -161,8 +212,14 @@ class SensorSuite:
 
     @property
     def sensors(self) -> dict[str, object]:
-        found = {"imu": self.imu, "dvl": self.dvl, "pressure": self.pressure, "usbl": self.usbl, "camera": self.camera,
-                 "dock_contact": self.dock_contact}
+        found = {
+            "imu": self.imu,
+            "dvl": self.dvl,
+            "pressure": self.pressure,
+            "usbl": self.usbl,
+            "camera": self.camera,
+            "dock_contact": self.dock_contact,
+        }
         return {name: s for name, s in found.items() if s is not None}
 
     def poll(self, sim) -> list[Sample]:

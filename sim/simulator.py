@@ -8,7 +8,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # headless software rendering; before
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
-
 from icedock.sim.dock import SWITCH  # noqa: E402
 from icedock.sim.vehicle_body import HydroBody  # noqa: E402
 from icedock.vehicle.model import VehicleState  # noqa: E402
@@ -22,7 +21,13 @@ class Simulator:
     software.
     """
 
-    def __init__(self, xml: str, truth: VehicleParams, water_density: float = 1000.0, current_ned=(0.0, 0.0, 0.0)):
+    def __init__(
+        self,
+        xml: str,
+        truth: VehicleParams,
+        water_density: float = 1000.0,
+        current_ned=(0.0, 0.0, 0.0),
+    ):
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
         self.truth_params = truth

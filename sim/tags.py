@@ -21,13 +21,14 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-
 from icedock.sim.frames import fmt_vec, matrix_to_quat_mj, mj_from_tag, ned_to_mj
 
 DICTIONARY = cv2.aruco.DICT_APRILTAG_36h11
 BORDER_MODULES = 1  # the black border of a 36h11 tag, in modules
 QUIET_MODULES = 2  # white margin around the black square; the detector needs ≥ 1
-PIXELS_PER_MODULE = 32  # texels per module: not magnified until the 0.30 m centre tag is < 0.65 m away
+PIXELS_PER_MODULE = (
+    32  # texels per module: not magnified until the 0.30 m centre tag is < 0.65 m away
+)
 THICKNESS = 0.002  # m, of the tag plate
 
 # Tag sizes (black-square side) for the default camera, 640×480 px, 60° HFOV, fx = 554 px.
@@ -53,7 +54,9 @@ def tag_image(tag_id: int) -> np.ndarray:
     dictionary = cv2.aruco.getPredefinedDictionary(DICTIONARY)
     if not 0 <= tag_id < len(dictionary.bytesList):
         raise ValueError(f"tag id {tag_id} is not in 36h11 (0..{len(dictionary.bytesList) - 1})")
-    marker = cv2.aruco.generateImageMarker(dictionary, tag_id, _modules_black() * PIXELS_PER_MODULE, borderBits=BORDER_MODULES)
+    marker = cv2.aruco.generateImageMarker(
+        dictionary, tag_id, _modules_black() * PIXELS_PER_MODULE, borderBits=BORDER_MODULES
+    )
     q = QUIET_MODULES * PIXELS_PER_MODULE
     return cv2.copyMakeBorder(marker, q, q, q, q, cv2.BORDER_CONSTANT, value=255)
 
@@ -101,7 +104,9 @@ def tag_asset(tag_id: int, directory: Path | None = None) -> str:
     )
 
 
-def tag_geom(tag_id: int, size: float, position: np.ndarray, c_m_p: np.ndarray, name: str | None = None) -> str:
+def tag_geom(
+    tag_id: int, size: float, position: np.ndarray, c_m_p: np.ndarray, name: str | None = None
+) -> str:
     """``<geom>`` of a tag with black-square side ``size`` (m), centred at ``position``.
 
     ``position`` (p_m) and ``c_m_p`` (C_m^p: tag frame → parent) are in the parent's icedock
@@ -119,6 +124,8 @@ def tag_geom(tag_id: int, size: float, position: np.ndarray, c_m_p: np.ndarray, 
     )
 
 
-def tag_mjcf(tag_id: int, size: float, position: np.ndarray, c_m_p: np.ndarray, name: str | None = None) -> TagMjcf:
+def tag_mjcf(
+    tag_id: int, size: float, position: np.ndarray, c_m_p: np.ndarray, name: str | None = None
+) -> TagMjcf:
     """Both snippets for one tag; see :func:`tag_asset` and :func:`tag_geom`."""
     return TagMjcf(asset=tag_asset(tag_id), geom=tag_geom(tag_id, size, position, c_m_p, name))

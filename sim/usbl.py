@@ -32,7 +32,6 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
-
 from icedock.contracts import UsblSample
 from icedock.sim import frames
 from icedock.sim.faults import FaultSchedule, SoundSpeedError, UsblDropout, UsblOutlier
@@ -45,8 +44,14 @@ MAX_SPEED = 5.0  # m/s, no vehicle here is faster: bounds when a wavefront can a
 @dataclass(frozen=True)
 class UsblConfig:
     rate_hz: float = field(default=1.0, metadata={"min": 0.01, "max": 10.0, "unit": "Hz"})
-    sound_speed_mps: float = field(default=SOUND_SPEED_FRESH_20C, metadata={"min": 1300.0, "max": 1700.0, "unit": "m/s"})
-    modem_position_b: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m, the vehicle's modem, lever arm from CO
+    sound_speed_mps: float = field(
+        default=SOUND_SPEED_FRESH_20C, metadata={"min": 1300.0, "max": 1700.0, "unit": "m/s"}
+    )
+    modem_position_b: tuple[float, float, float] = (
+        0.0,
+        0.0,
+        0.0,
+    )  # m, the vehicle's modem, lever arm from CO
     max_range_m: float = field(default=3500.0, metadata={"min": 0.0, "unit": "m"})
     turnaround_s: float = field(default=0.02, metadata={"min": 0.0, "unit": "s"})
     range_sigma_m: float = field(default=0.02, metadata={"min": 0.0, "unit": "m"})
@@ -83,7 +88,14 @@ class _At:
 class Usbl:
     NAME = "usbl"
 
-    def __init__(self, config: UsblConfig, base_position_n, vehicle_body: int, rng: np.random.Generator, faults: FaultSchedule):
+    def __init__(
+        self,
+        config: UsblConfig,
+        base_position_n,
+        vehicle_body: int,
+        rng: np.random.Generator,
+        faults: FaultSchedule,
+    ):
         self.config = config
         self.schedule = Schedule(config.rate_hz)
         self.counters = SensorCounters()
@@ -140,7 +152,12 @@ class Usbl:
         self._events.append(_Wavefront(t, lambda t_rx, _p: self._heard_ping(t, t_rx)))
 
     def _heard_ping(self, t_ping: float, t_rx: float) -> None:
-        self._events.append(_At(t_rx + self.config.turnaround_s, lambda t_reply, p_reply: self._reply(t_ping, t_reply, p_reply)))
+        self._events.append(
+            _At(
+                t_rx + self.config.turnaround_s,
+                lambda t_reply, p_reply: self._reply(t_ping, t_reply, p_reply),
+            )
+        )
 
     def _reply(self, t_ping: float, t_reply: float, p_reply: np.ndarray) -> None:
         """The base hears the reply (the base is fixed, so this time is known now) and fixes it."""
@@ -157,7 +174,9 @@ class Usbl:
     def _free(self) -> None:
         self._busy = False
 
-    def _fix(self, two_way_time: float, p_reply: np.ndarray, t_reply: float) -> tuple[np.ndarray, np.ndarray] | None:
+    def _fix(
+        self, two_way_time: float, p_reply: np.ndarray, t_reply: float
+    ) -> tuple[np.ndarray, np.ndarray] | None:
         """The base's fix (north, east) and its 2×2 covariance, or None (dropped)."""
         cfg = self.config
         # every ping draws the same numbers, so a dropout or outlier never shifts later noise
@@ -186,12 +205,21 @@ class Usbl:
                 position = position + f.magnitude_m * np.array([np.cos(heading), np.sin(heading)])
                 self.counters.outliers += 1
         # ∂(north, east)/∂(range, azimuth, elevation)
-        jac = np.array([[ce * ca, -r * ce * sa, -r * se * ca], [ce * sa, r * ce * ca, -r * se * sa]])
+        jac = np.array(
+            [[ce * ca, -r * ce * sa, -r * se * ca], [ce * sa, r * ce * ca, -r * se * sa]]
+        )
         return position, jac @ np.diag([sigma_r**2, sigma_b**2, sigma_b**2]) @ jac.T
 
     def _deliver(self, fix: tuple[np.ndarray, np.ndarray], t_reply: float, t_rx: float) -> None:
         self.counters.produced += 1
-        self._out.append(UsblSample(t_valid=t_reply, t_arrival=t_rx + self.config.processing_latency_s, position=fix[0], covariance=fix[1]))
+        self._out.append(
+            UsblSample(
+                t_valid=t_reply,
+                t_arrival=t_rx + self.config.processing_latency_s,
+                position=fix[0],
+                covariance=fix[1],
+            )
+        )
 
     # ------------------------------------------------------------------ time between polls
     def _advance(self, t: float, p: np.ndarray) -> None:

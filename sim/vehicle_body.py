@@ -25,12 +25,11 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
-
+from icedock.sim import frames
+from icedock.sim.frames import fmt_vec
 from icedock.vehicle import model as fossen
 from icedock.vehicle.model import VehicleState
 from icedock.vehicle.params import VehicleParams
-from icedock.sim import frames
-from icedock.sim.frames import fmt_vec
 
 BODY = "auv"
 ADDED_MASS_BODY = "auv_added_mass"
@@ -100,7 +99,9 @@ class HydroBody:
         w_flu = data.qvel[self.dof + 3 : self.dof + 6]
         nu = np.concatenate([frames.flu_to_frd(v_flu), frames.flu_to_frd(w_flu)])
         thrust = data.actuator_force[self.actuators].copy()
-        return VehicleState(frames.mj_to_ned(data.xpos[self.body]), frames.c_b_n_from_mj(r_mj), nu, thrust)
+        return VehicleState(
+            frames.mj_to_ned(data.xpos[self.body]), frames.c_b_n_from_mj(r_mj), nu, thrust
+        )
 
     # ------------------------------------------------------------------ forces
     def apply(self, data: mujoco.MjData) -> None:
@@ -115,7 +116,9 @@ class HydroBody:
         dof = self.dof
         w = data.qvel[dof + 3 : dof + 6]
         v = r.T @ data.qvel[dof : dof + 3]
-        v_dot = r.T @ data.qacc[dof : dof + 3] - cross(w, v)  # from the acceleration of the last step
+        v_dot = r.T @ data.qacc[dof : dof + 3] - cross(
+            w, v
+        )  # from the acceleration of the last step
         v_c = r.T @ frames.ned_to_mj(self.current_ned)
         nu = np.concatenate([v, w])
         # translational added mass: the true −M_A,t(v̇ + ω×v_c) (its Coriolis part is in

@@ -7,7 +7,6 @@ geometry helpers live beside them (``dock.py``, ``tags.py``, ``camera.py``).
 from __future__ import annotations
 
 import numpy as np
-
 from icedock.contracts import CameraModel
 from icedock.sim import dock as dock_mjcf
 from icedock.sim.camera import camera_mjcf
@@ -23,7 +22,14 @@ CAMERA = "front"
 WALL = 0.3  # m, thickness of floor and walls
 
 
-def _mujoco(worldbody: str, actuators: str, assets: str = "", visual: str = "", sensors: str = "", statistic: str = "") -> str:
+def _mujoco(
+    worldbody: str,
+    actuators: str,
+    assets: str = "",
+    visual: str = "",
+    sensors: str = "",
+    statistic: str = "",
+) -> str:
     # MuJoCo's own fluid model is off (density 0): the Fossen terms are applied by HydroBody.
     return f"""<mujoco model="icedock">
   <compiler angle="radian" autolimits="true"/>
@@ -66,7 +72,9 @@ def _basin_geoms(length: float, width: float, depth: float) -> str:
     return "\n    ".join(out)
 
 
-def basin_world(world: Realisation, truth: VehicleParams, camera: CameraModel = CameraModel()) -> str:
+def basin_world(
+    world: Realisation, truth: VehicleParams, camera: CameraModel = CameraModel()
+) -> str:
     """The scenario's basin, dock and true tags, with the vehicle (truth parameters) at its start."""
     sc = world.scenario
     b = sc.basin
@@ -78,7 +86,9 @@ def basin_world(world: Realisation, truth: VehicleParams, camera: CameraModel = 
         + '<material name="floor" texture="floor_grid" texrepeat="10 10" texuniform="false"/>'
         + '<material name="wall" rgba="0.7 0.72 0.72 1"/>'
     )
-    tag_geoms = "\n    ".join(tag_geom(t.tag_id, t.size, t.position, t.c_m_n, name=f"tag_{t.tag_id}") for t in tags)
+    tag_geoms = "\n    ".join(
+        tag_geom(t.tag_id, t.size, t.position, t.c_m_n, name=f"tag_{t.tag_id}") for t in tags
+    )
     hull_radius = truth.diameter / 2.0
     worldbody = f"""
     <light name="sun" directional="true" pos="0 0 10" dir="0 0.2 -1" diffuse="0.4 0.4 0.4" specular="0 0 0"/>
@@ -93,5 +103,9 @@ def basin_world(world: Realisation, truth: VehicleParams, camera: CameraModel = 
     )
     # a fixed extent, so fog (a multiple of it) and clipping planes do not depend on layout details
     extent = max(b.length, b.width, b.depth)
-    statistic = f'<statistic extent="{extent:.9g}" center="{fmt_vec(ned_to_mj([0, 0, b.depth / 2]))}"/>'
-    return _mujoco(worldbody, actuators_xml(truth), assets, visual, dock_mjcf.switch_sensor(), statistic)
+    statistic = (
+        f'<statistic extent="{extent:.9g}" center="{fmt_vec(ned_to_mj([0, 0, b.depth / 2]))}"/>'
+    )
+    return _mujoco(
+        worldbody, actuators_xml(truth), assets, visual, dock_mjcf.switch_sensor(), statistic
+    )

@@ -9,7 +9,6 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-
 from icedock.contracts import Waypoint, YawMode, euler_to_matrix
 from icedock.sim.scenario import load_scenario, realise
 from icedock.sim.simulator import Simulator
@@ -30,7 +29,9 @@ def basin(mismatch: Mismatch = Mismatch(), seed: int = 1, start=None, c_b_n=None
     truth = draw_truth(nominal, mismatch, np.random.default_rng(seed), FRESH)
     world = realise(SCENARIO, np.random.default_rng(seed))
     if start is not None:
-        world = dataclasses.replace(world, start_position=np.asarray(start, float), start_c_b_n=c_b_n)
+        world = dataclasses.replace(
+            world, start_position=np.asarray(start, float), start_c_b_n=c_b_n
+        )
     return Simulator(basin_world(world, truth), truth, FRESH), nominal
 
 
@@ -42,7 +43,11 @@ def fig7_waypoints(distance: float = 7.0, depths=(1.5, 3.5), angles_deg=(-60, -3
             p = DOCK.to_nav([distance * np.cos(a), distance * np.sin(a), 0.0])
             p[2] = depth
             to_dock = np.asarray(DOCK.position) - p
-            out.append(Waypoint(p, np.array([0.0, 0.0, np.arctan2(to_dock[1], to_dock[0])]), YawMode.FACE_PATH))
+            out.append(
+                Waypoint(
+                    p, np.array([0.0, 0.0, np.arctan2(to_dock[1], to_dock[0])]), YawMode.FACE_PATH
+                )
+            )
     return out
 
 
@@ -52,7 +57,9 @@ def nose_in_dock(sim: Simulator) -> np.ndarray:
     return DOCK.c_d_n.T @ (st.position + st.c_b_n @ [NOSE, 0.0, 0.0] - np.asarray(DOCK.position))
 
 
-def drive_into_dock(lateral_m: float, angle_deg: float, thrust_fraction: float, seconds: float = 40.0):
+def drive_into_dock(
+    lateral_m: float, angle_deg: float, thrust_fraction: float, seconds: float = 40.0
+):
     """Aim the vehicle at the funnel mouth ``angle_deg`` off the axis, ``lateral_m`` off it, and
     push it forward with a constant fraction of the surge thrusters' maximum while the controller
     holds yaw, pitch and depth (surge and sway left free, as the funnel must do the guiding).
@@ -71,14 +78,23 @@ def drive_into_dock(lateral_m: float, angle_deg: float, thrust_fraction: float, 
     switch = []
     for _ in range(round(seconds * ctl.cfg.rate_hz)):
         st = sim.truth()
-        ref = Reference(position=np.array([st.position[0], st.position[1], start[2]]), c_ref_n=c, wrench_b=push)
+        ref = Reference(
+            position=np.array([st.position[0], st.position[1], start[2]]), c_ref_n=c, wrench_b=push
+        )
         sim.command(ctl.update(st.position, st.c_b_n, st.nu, ref))
         sim.step(round(1.0 / (ctl.cfg.rate_hz * sim.dt)))
         switch.append(sim.switch_force())
     return sim, np.array(switch)
 
 
-def fly_to(sim: Simulator, ctl: Controller, los: LineOfSight, wp: Waypoint, timeout: float, hold: float = 0.0):
+def fly_to(
+    sim: Simulator,
+    ctl: Controller,
+    los: LineOfSight,
+    wp: Waypoint,
+    timeout: float,
+    hold: float = 0.0,
+):
     """Fly to ``wp`` on truth; returns (reached, time taken, per-step log of (position, rpy-free C))."""
     st = sim.truth()
     los.set_waypoint(wp, st.position)

@@ -31,7 +31,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-
 from icedock.contracts import (
     C_B_C,
     DVL_POSITION_B,
@@ -83,7 +82,9 @@ class Trajectory:
 
     def attitude(self, t) -> np.ndarray:
         """C_b^n (N, 3, 3)."""
-        return np.array([euler_to_matrix(r, p, y) for r, p, y in zip(self.roll(t), self.pitch(t), self.yaw(t))])
+        return np.array(
+            [euler_to_matrix(r, p, y) for r, p, y in zip(self.roll(t), self.pitch(t), self.yaw(t))]
+        )
 
     def body_rate(self, t) -> np.ndarray:
         """ω_b from ZYX Euler rates (Fossen's T⁻¹(Θ))."""
@@ -112,7 +113,9 @@ def hover_near_dock(speed_scale: float = 1.0, yaw0: float = np.pi) -> Trajectory
     )
 
 
-def tag_ring(center=(0.0, 0.0, 3.0), radius: float = 0.5, count: int = 6, size: float = 0.2) -> list[TagPrior]:
+def tag_ring(
+    center=(0.0, 0.0, 3.0), radius: float = 0.5, count: int = 6, size: float = 0.2
+) -> list[TagPrior]:
     """True poses of a centre tag and a ring around it on a dock face looking north (+x)."""
     z_m = np.array([1.0, 0.0, 0.0])  # out of the tag, towards the vehicle
     y_m = np.array([0.0, 0.0, -1.0])  # up
@@ -178,13 +181,17 @@ def calibrated(tag: TagPrior, rng: np.random.Generator) -> TagPrior:
     return replace(tag, position=tag.position + dp, c_m_n=so3.exp(dth) @ tag.c_m_n)
 
 
-def tag_observations(sc: NavScenario, p: np.ndarray, c_b_n: np.ndarray, rng: np.random.Generator) -> tuple[TagObservation, ...]:
+def tag_observations(
+    sc: NavScenario, p: np.ndarray, c_b_n: np.ndarray, rng: np.random.Generator
+) -> tuple[TagObservation, ...]:
     cam = sc.camera
     cam_n = p + c_b_n @ np.asarray(cam.position_b)
     out = []
     for tag in sc.tags:
         corners_n = tag.position + tag_corners(tag.size) @ tag.c_m_n.T
-        if (cam_n - tag.position) @ tag.c_m_n[:, 2] <= 0.0 or np.linalg.norm(cam_n - tag.position) > sc.camera_range:
+        if (cam_n - tag.position) @ tag.c_m_n[:, 2] <= 0.0 or np.linalg.norm(
+            cam_n - tag.position
+        ) > sc.camera_range:
             continue
         p_c = (c_b_n.T @ (corners_n - p).T).T - np.asarray(cam.position_b)
         p_c = p_c @ C_B_C.T
@@ -192,8 +199,16 @@ def tag_observations(sc: NavScenario, p: np.ndarray, c_b_n: np.ndarray, rng: np.
             continue
         true = cam.project(p_c)
         size = quad_size(true)
-        px = true - sc.detector.corner_bias(size) * outward(true) + rng.normal(0.0, sc.detector.corner_sigma(size), (4, 2))
-        if np.any(px < 0.0) or np.any(px[:, 0] > cam.width - 1) or np.any(px[:, 1] > cam.height - 1):
+        px = (
+            true
+            - sc.detector.corner_bias(size) * outward(true)
+            + rng.normal(0.0, sc.detector.corner_sigma(size), (4, 2))
+        )
+        if (
+            np.any(px < 0.0)
+            or np.any(px[:, 0] > cam.width - 1)
+            or np.any(px[:, 1] > cam.height - 1)
+        ):
             continue
         out.append(TagObservation(tag.tag_id, px, cam.bearings(px)))
     return tuple(out)
@@ -202,17 +217,22 @@ def tag_observations(sc: NavScenario, p: np.ndarray, c_b_n: np.ndarray, rng: np.
 def rendered_tag_observations(sc: NavScenario, poses) -> list[tuple[TagObservation, ...]]:
     """Render the scenario's tags at each true vehicle pose and detect them with OpenCV."""
     import mujoco
-
     from icedock.sim import camera_rig as rig
     from icedock.sim.camera import RenderedCamera
     from icedock.sim.frames import fmt_vec, ned_to_mj
 
     centre = np.mean([t.position for t in sc.tags], axis=0)
     normal = sc.tags[0].c_m_n[:, 2]
-    plate = centre - 0.02 * normal  # a grey plate just behind the tags (thin along the normal: north)
-    assert np.allclose(np.abs(normal), [1.0, 0.0, 0.0]), "the plate is written for tags facing north or south"
+    plate = (
+        centre - 0.02 * normal
+    )  # a grey plate just behind the tags (thin along the normal: north)
+    assert np.allclose(np.abs(normal), [1.0, 0.0, 0.0]), (
+        "the plate is written for tags facing north or south"
+    )
     plate_geom = f'<geom name="plate" type="box" size="0.01 1.5 1.5" pos="{fmt_vec(ned_to_mj(plate))}" rgba=".45 .45 .45 1" contype="0" conaffinity="0"/>'
-    model = mujoco.MjModel.from_xml_string(rig.rig_mjcf(list(sc.tags), sc.camera, extra_geoms=plate_geom))
+    model = mujoco.MjModel.from_xml_string(
+        rig.rig_mjcf(list(sc.tags), sc.camera, extra_geoms=plate_geom)
+    )
     data = mujoco.MjData(model)
     camera = RenderedCamera(model, rig.CAMERA_NAME, sc.camera)
     frames = []
@@ -233,9 +253,15 @@ def generate(seed: int, sc: NavScenario = NavScenario()) -> NavRun:
     c = traj.attitude(t)
 
     imu = sc.imu
-    bg = rng.normal(0.0, imu.gyro_bias_sigma, 3) + np.cumsum(rng.normal(0.0, imu.gyro_bias_walk * np.sqrt(dt), (n, 3)), axis=0)
-    ba = rng.normal(0.0, imu.accel_bias_sigma, 3) + np.cumsum(rng.normal(0.0, imu.accel_bias_walk * np.sqrt(dt), (n, 3)), axis=0)
-    bp = rng.normal(0.0, sc.pressure.offset_sigma) + np.cumsum(rng.normal(0.0, sc.pressure.offset_walk * np.sqrt(dt), n))
+    bg = rng.normal(0.0, imu.gyro_bias_sigma, 3) + np.cumsum(
+        rng.normal(0.0, imu.gyro_bias_walk * np.sqrt(dt), (n, 3)), axis=0
+    )
+    ba = rng.normal(0.0, imu.accel_bias_sigma, 3) + np.cumsum(
+        rng.normal(0.0, imu.accel_bias_walk * np.sqrt(dt), (n, 3)), axis=0
+    )
+    bp = rng.normal(0.0, sc.pressure.offset_sigma) + np.cumsum(
+        rng.normal(0.0, sc.pressure.offset_walk * np.sqrt(dt), n)
+    )
 
     # IMU at interval midpoints (see module docstring); sample k covers (t[k-1], t[k]].
     tm = t - 0.5 * dt
@@ -257,7 +283,12 @@ def generate(seed: int, sc: NavScenario = NavScenario()) -> NavRun:
 
     pc = sc.pressure
     for k in range(sc.pressure_every, n, sc.pressure_every):
-        pressure = pc.atmospheric_pressure + bp[k] + pc.water_density * GRAVITY * pos[k, 2] + rng.normal(0.0, pc.sigma)
+        pressure = (
+            pc.atmospheric_pressure
+            + bp[k]
+            + pc.water_density * GRAVITY * pos[k, 2]
+            + rng.normal(0.0, pc.sigma)
+        )
         samples.append(PressureSample(t[k], t[k] + 0.005, pressure))
 
     r_usbl = sc.usbl_sigma**2 * np.eye(2)
@@ -278,7 +309,9 @@ def generate(seed: int, sc: NavScenario = NavScenario()) -> NavRun:
     return NavRun(sc, t, pos, c, vel, bg, ba, bp, samples, priors, dt)
 
 
-def with_dvl_outliers(run: NavRun, hit, seed: int, magnitude: tuple[float, float] = (1.0, 3.0)) -> tuple[list, int]:
+def with_dvl_outliers(
+    run: NavRun, hit, seed: int, magnitude: tuple[float, float] = (1.0, 3.0)
+) -> tuple[list, int]:
     """The run's samples with the DVL samples for which ``hit(sample)`` is true replaced by outliers
     (random direction, magnitude uniform in ``magnitude`` m/s); returns (samples, outliers)."""
     rng = np.random.default_rng(seed)
@@ -305,12 +338,16 @@ class FilterRun:
 
     @property
     def nees(self) -> np.ndarray:
-        return np.einsum("ki,ki->k", self.error, np.linalg.solve(self.covariance, self.error[..., None])[..., 0])
+        return np.einsum(
+            "ki,ki->k", self.error, np.linalg.solve(self.covariance, self.error[..., None])[..., 0]
+        )
 
 
 def nav_error(run: NavRun, k: int, f) -> np.ndarray:
     """truth ⊟ estimate in the filter's tangent (left attitude error, velocity in n)."""
-    return np.concatenate([run.position[k] - f.x.p[0], so3.log(run.c_b_n[k] @ f.x.c[0].T), run.velocity[k] - f.x.v[0]])
+    return np.concatenate(
+        [run.position[k] - f.x.p[0], so3.log(run.c_b_n[k] @ f.x.c[0].T), run.velocity[k] - f.x.v[0]]
+    )
 
 
 def run_service(
@@ -331,8 +368,18 @@ def run_service(
     from icedock.estimation.service import LocalizationService
 
     svc = LocalizationService(config, run.tag_priors, run.scenario.camera)
-    err0 = np.random.default_rng(seed).multivariate_normal(np.zeros(9), p0) if initial_error is None else initial_error
-    svc.initialize(0.0, run.position[0] - err0[:3], so3.exp(-err0[3:6]) @ run.c_b_n[0], p0, run.velocity[0] - err0[6:9])
+    err0 = (
+        np.random.default_rng(seed).multivariate_normal(np.zeros(9), p0)
+        if initial_error is None
+        else initial_error
+    )
+    svc.initialize(
+        0.0,
+        run.position[0] - err0[:3],
+        so3.exp(-err0[3:6]) @ run.c_b_n[0],
+        p0,
+        run.velocity[0] - err0[6:9],
+    )
     events: list = []
     svc.listeners.append(events.append)
     for s in run.samples if samples is None else samples:

@@ -2,9 +2,6 @@
 
 import numpy as np
 import pytest
-from scipy import stats
-from scipy.spatial.transform import Rotation
-
 from basin_loop import DOCK, NOSE, SCENARIO, basin
 from icedock.config import InputError
 from icedock.contracts import euler_to_matrix
@@ -12,6 +9,8 @@ from icedock.sim.camera import RenderedCamera
 from icedock.sim.faults import DOCK_ARM_PREFIX
 from icedock.sim.scenario import load_scenario, realise
 from icedock.sim.world import CAMERA
+from scipy import stats
+from scipy.spatial.transform import Rotation
 
 
 def test_basin_dimensions_and_dock_as_documented():
@@ -20,7 +19,9 @@ def test_basin_dimensions_and_dock_as_documented():
     floor = m.geom("basin_floor")
     # floor top at 8 m depth, walls 20 m apart
     assert floor.pos[2] + floor.size[2] == pytest.approx(-SCENARIO.basin.depth)
-    assert m.geom("basin_wall_north").pos[0] - m.geom("basin_wall_south").pos[0] == pytest.approx(20.0 + 0.3)
+    assert m.geom("basin_wall_north").pos[0] - m.geom("basin_wall_south").pos[0] == pytest.approx(
+        20.0 + 0.3
+    )
     # the prefix the snag fault and the arm-contact monitor find the arms by
     arms = [m.geom(i).name for i in range(m.ngeom) if m.geom(i).name.startswith(DOCK_ARM_PREFIX)]
     assert len([a for a in arms if "mouth" not in a]) == 16 and len(arms) == 32
@@ -52,7 +53,10 @@ def test_calibration_draws_have_the_stated_sigma():
         dof = err.size
         lo, hi = stats.chi2.ppf([0.0005, 0.9995], dof)
         assert lo < chi2 < hi
-    assert realise(SCENARIO, np.random.default_rng(3)).start_position.tolist() == realise(SCENARIO, np.random.default_rng(3)).start_position.tolist()
+    assert (
+        realise(SCENARIO, np.random.default_rng(3)).start_position.tolist()
+        == realise(SCENARIO, np.random.default_rng(3)).start_position.tolist()
+    )
 
 
 def test_bad_scenario_file_names_file_and_line(tmp_path):
@@ -63,5 +67,7 @@ def test_bad_scenario_file_names_file_and_line(tmp_path):
     msg = str(exc.value)
     assert f"{bad}:3:" in msg and "yaw_deg" in msg
     assert f"{bad}:5:" in msg and "did you mean 'basin'" in msg
-    with pytest.raises(InputError, match=r"basn:1:1: no such scenario.*did you mean 'basin'.*packaged: basin"):
+    with pytest.raises(
+        InputError, match=r"basn:1:1: no such scenario.*did you mean 'basin'.*packaged: basin"
+    ):
         load_scenario("basn")

@@ -9,18 +9,31 @@ from pathlib import Path
 
 import mujoco
 import pytest
-
 from icedock.app.runtime import Run, RunOptions
 from icedock.sim.simulator import Simulator
 
 MISSION = Path(__file__).parent / "missions" / "dock_from_front.yaml"
 
 
-@pytest.mark.parametrize("package", ["icedock.behaviors", "icedock.vehicle.guidance", "icedock.vehicle.control", "icedock.vehicle.feeds",
-                                     "icedock.estimation.service", "icedock.missions.executive"])
+@pytest.mark.parametrize(
+    "package",
+    [
+        "icedock.behaviors",
+        "icedock.vehicle.guidance",
+        "icedock.vehicle.control",
+        "icedock.vehicle.feeds",
+        "icedock.estimation.service",
+        "icedock.missions.executive",
+    ],
+)
 def test_vehicle_software_imports_neither_mujoco_nor_the_simulator(package):
     code = f"import sys, {package}; print(sorted(m for m in sys.modules if m == 'mujoco' or m.startswith(('icedock.sim', 'icedock.app'))))"
-    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "[]"
+    assert (
+        subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=True
+        ).stdout.strip()
+        == "[]"
+    )
 
 
 def reachable(root, limit=200_000):
@@ -34,7 +47,9 @@ def reachable(root, limit=200_000):
         seen.add(id(obj))
         out.append(obj)
         if isinstance(obj, types.FunctionType):
-            stack.extend(c.cell_contents for c in (obj.__closure__ or ()) if c.cell_contents is not None)
+            stack.extend(
+                c.cell_contents for c in (obj.__closure__ or ()) if c.cell_contents is not None
+            )
             continue
         stack.extend(gc.get_referents(obj))
     return out
@@ -44,6 +59,12 @@ def test_nothing_the_leaves_are_given_leads_to_the_simulator():
     run = Run(RunOptions(mission=MISSION, seed=1))
     context = run.executive.context
     found = reachable(context)
-    assert any(o is run.loc for o in found) and any(o is run.detections for o in found)  # the walk does follow references
-    leaks = [type(o).__name__ for o in found if isinstance(o, (Simulator, mujoco.MjData, mujoco.MjModel, Run))]
+    assert any(o is run.loc for o in found) and any(
+        o is run.detections for o in found
+    )  # the walk does follow references
+    leaks = [
+        type(o).__name__
+        for o in found
+        if isinstance(o, (Simulator, mujoco.MjData, mujoco.MjModel, Run))
+    ]
     assert leaks == []

@@ -31,14 +31,13 @@ import pytest
 btpy = pytest.importorskip("behaviortreepy")
 
 from bt_scripted import TEST_REGISTRY  # noqa: E402
-from ruamel.yaml import YAML  # noqa: E402
-
 from icedock.behaviors.node import NodeKind  # noqa: E402
 from icedock.behaviors.registry import Registry  # noqa: E402
 from icedock.missions import load, xml  # noqa: E402
 from icedock.missions.executive import Executive  # noqa: E402
 from icedock.missions.loader import parse  # noqa: E402
 from icedock.missions.model import Mission  # noqa: E402
+from ruamel.yaml import YAML  # noqa: E402
 
 ROOT = Path(__file__).parent.parent
 CASES = ROOT / "tests" / "conformance" / "xml"
@@ -48,8 +47,11 @@ YAML_EXPECTED = YAML(typ="safe").load((YAML_CASES / "expected.yaml").read_text()
 REGISTRY = TEST_REGISTRY.extend()  # exports see every case's enums, as in test_missions_xml
 for _expect in EXPECTED.values():
     REGISTRY.register_enums(_expect.get("enums", {}))
-MISSIONS = (sorted((ROOT / "missions").rglob("*.yaml")) + sorted((ROOT / "missions").rglob("*.xml"))
-            + sorted(YAML_CASES.glob("[!e]*.yaml")))
+MISSIONS = (
+    sorted((ROOT / "missions").rglob("*.yaml"))
+    + sorted((ROOT / "missions").rglob("*.xml"))
+    + sorted(YAML_CASES.glob("[!e]*.yaml"))
+)
 TIMED = frozenset({"Sleep", "Delay", "Timeout"})  # BT.CPP's read the wall clock
 STEP_S, MAX_TICKS = 0.1, 50  # as expected.yaml's header
 
@@ -152,7 +154,10 @@ def assert_agree(ours: Outcome, theirs: Outcome) -> None:
     throws out of tickOnce in BT.CPP (deliberate), so either both runs end in one or neither."""
     assert (ours.status, bool(ours.errors)) == (theirs.status, bool(theirs.errors)), (ours, theirs)
     assert ours.blackboard.keys() == theirs.blackboard.keys(), (ours, theirs)
-    assert all(same_value(v, theirs.blackboard[k]) for k, v in ours.blackboard.items()), (ours, theirs)
+    assert all(same_value(v, theirs.blackboard[k]) for k, v in ours.blackboard.items()), (
+        ours,
+        theirs,
+    )
 
 
 # --------------------------------------------------------------------------- exporting
@@ -190,8 +195,11 @@ def export(path: Path, dest: Path, placeholders: bool = False) -> tuple[Path, Mi
 def placeholder_factory(registry: Registry):
     """A factory knowing icedock's leaves and decorators by ID (without ports: the binding has none)."""
     factory = btpy.BehaviorTreeFactory()
-    register = {NodeKind.ACTION: factory.register_simple_action, NodeKind.CONDITION: factory.register_simple_condition,
-                NodeKind.DECORATOR: factory.register_simple_decorator}
+    register = {
+        NodeKind.ACTION: factory.register_simple_action,
+        NodeKind.CONDITION: factory.register_simple_condition,
+        NodeKind.DECORATOR: factory.register_simple_decorator,
+    }
     for model in registry.models():
         if model.id not in xml.BUILTIN_NODES and model.kind in register:
             register[model.kind](model.id, lambda *_: btpy.NodeStatus.SUCCESS)
@@ -238,7 +246,9 @@ def test_btcpp_instantiates_the_export(path, tmp_path):
     nodes as placeholders): format, includes, node IDs and child counts, built-in ports and their
     literal values, SubTree remappings, and every script, which BT.CPP compiles when building."""
     exported, _ = export(path, tmp_path, placeholders=True)
-    assert placeholder_factory(REGISTRY).create_tree_from_file(str(exported)).root_node() is not None
+    assert (
+        placeholder_factory(REGISTRY).create_tree_from_file(str(exported)).root_node() is not None
+    )
 
 
 def test_placeholders_without_ports_refuse_icedock_attributes(tmp_path):

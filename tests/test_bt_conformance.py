@@ -10,18 +10,19 @@ from pathlib import Path
 
 import pytest
 from bt_scripted import TEST_REGISTRY
-from ruamel.yaml import YAML
-
 from icedock.behaviors.clock import ManualClock
 from icedock.missions import load
 from icedock.missions.executive import Executive
+from ruamel.yaml import YAML
 
 HERE = Path(__file__).parent / "conformance"
 EXPECTED = YAML(typ="safe").load((HERE / "expected.yaml").read_text())
 
 
 def test_every_case_has_a_tree_and_an_expectation():
-    assert sorted(p.stem for p in HERE.glob("*.yaml") if p.name != "expected.yaml") == sorted(EXPECTED)
+    assert sorted(p.stem for p in HERE.glob("*.yaml") if p.name != "expected.yaml") == sorted(
+        EXPECTED
+    )
 
 
 @pytest.mark.parametrize("case", sorted(EXPECTED))

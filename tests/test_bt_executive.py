@@ -5,7 +5,6 @@ from __future__ import annotations
 import py_trees
 import pytest
 from bt_scripted import TEST_REGISTRY
-
 from icedock.behaviors.node import ActionNode, MissionError, Status
 from icedock.behaviors.ports import Float, List, input_port, output_port
 from icedock.behaviors.registry import REGISTRY
@@ -26,36 +25,52 @@ class FrozenClock:
 
 
 def test_time_comes_from_the_injected_clock(tmp_path):
-    m = mission(tmp_path, "trees:\n  Main: {Timeout: {msec: 1000, child: {Scripted: {id: A, script: [RUNNING]}}}}\n")
+    m = mission(
+        tmp_path,
+        "trees:\n  Main: {Timeout: {msec: 1000, child: {Scripted: {id: A, script: [RUNNING]}}}}\n",
+    )
     with Executive(m, registry=TEST_REGISTRY, clock=FrozenClock(), trace=[]) as ex:
-        assert all(ex.tick() is Status.RUNNING for _ in range(50))  # wall time passes, the clock does not
+        assert all(
+            ex.tick() is Status.RUNNING for _ in range(50)
+        )  # wall time passes, the clock does not
     with Executive(m, registry=TEST_REGISTRY, trace=[]) as ex:
         # ten steps of 0.1 s are exactly one second: the timeout fires at the 11th tick, not later
         assert ex.run(0.1, 100) is Status.FAILURE and ex.ticks == 11 and ex.clock.now() == 1.0
 
 
 def test_runs_do_not_share_blackboards(tmp_path):
-    m = mission(tmp_path, "trees:\n  Main: {SetBlackboard: {value: '{seed}', output_key: '{copy}'}}\n",
-                provided=["seed"])
+    m = mission(
+        tmp_path,
+        "trees:\n  Main: {SetBlackboard: {value: '{seed}', output_key: '{copy}'}}\n",
+        provided=["seed"],
+    )
     with Executive(m, blackboard={"seed": 1}) as a, Executive(m, blackboard={"seed": 2}) as b:
         a.tick()
         b.tick()
         assert a.blackboard() == {"seed": 1, "copy": 1} and b.blackboard() == {"seed": 2, "copy": 2}
         keys = [k for k in py_trees.blackboard.Blackboard.storage if k.startswith(a.scope.prefix)]
         assert sorted(keys) == [a.scope.prefix + "copy", a.scope.prefix + "seed"]
-    assert not any(k.startswith((a.scope.prefix, b.scope.prefix)) for k in py_trees.blackboard.Blackboard.storage)
+    assert not any(
+        k.startswith((a.scope.prefix, b.scope.prefix))
+        for k in py_trees.blackboard.Blackboard.storage
+    )
 
 
 def test_subtree_entries_are_private(tmp_path):
-    m = mission(tmp_path, "main: Main\ntrees:\n  Main: {SubTree: {id: Inner}}\n"
-                          "  Inner: {SetBlackboard: {value: 1, output_key: '{x}'}}\n")
+    m = mission(
+        tmp_path,
+        "main: Main\ntrees:\n  Main: {SubTree: {id: Inner}}\n"
+        "  Inner: {SetBlackboard: {value: 1, output_key: '{x}'}}\n",
+    )
     with Executive(m) as ex:
         ex.tick()
         assert ex.blackboard() == {}
 
 
 def test_halt_calls_every_running_leaf(tmp_path):
-    m = mission(tmp_path, """\
+    m = mission(
+        tmp_path,
+        """\
 trees:
   Main:
     Sequence:
@@ -63,7 +78,8 @@ trees:
       - Parallel:
           - Scripted: {id: B, script: [RUNNING]}
           - Inverter: {child: {Scripted: {id: C, script: [RUNNING]}}}
-""")
+""",
+    )
     trace = []
     with Executive(m, registry=TEST_REGISTRY, trace=trace) as ex:
         assert ex.tick() is Status.RUNNING
@@ -73,8 +89,11 @@ trees:
 
 
 def test_py_trees_sees_our_statuses(tmp_path):
-    m = mission(tmp_path, "trees:\n  Main:\n    Sequence:\n      - Scripted: {id: A, script: [SKIPPED]}\n"
-                          "      - Scripted: {id: B, script: [RUNNING]}\n")
+    m = mission(
+        tmp_path,
+        "trees:\n  Main:\n    Sequence:\n      - Scripted: {id: A, script: [SKIPPED]}\n"
+        "      - Scripted: {id: B, script: [RUNNING]}\n",
+    )
     with Executive(m, registry=TEST_REGISTRY, trace=[]) as ex:
         tree = py_trees.trees.BehaviourTree(ex.root)
         tree.tick()
@@ -87,14 +106,20 @@ def test_py_trees_sees_our_statuses(tmp_path):
 
 
 def test_reading_an_unwritten_entry_is_reported_at_the_node(tmp_path):
-    m = mission(tmp_path, "trees:\n  Main:\n    Sequence:\n      - Sleep: {msec: '{later}'}\n"
-                          "      - SetBlackboard: {value: 5, output_key: '{later}'}\n")
+    m = mission(
+        tmp_path,
+        "trees:\n  Main:\n    Sequence:\n      - Sleep: {msec: '{later}'}\n"
+        "      - SetBlackboard: {value: 5, output_key: '{later}'}\n",
+    )
     # the leaf fails (the tree could still take a safe branch) and the fault is kept at the node
     with Executive(m) as ex:
         assert ex.tick() is Status.FAILURE
         [d] = ex.faults
     assert (d.line, d.column) == (4, 9)
-    assert d.message == "trees.Main/Sequence[0]/Sleep: parameter 'msec': blackboard entry 'later' has not been written yet"
+    assert (
+        d.message
+        == "trees.Main/Sequence[0]/Sleep: parameter 'msec': blackboard entry 'later' has not been written yet"
+    )
 
 
 def test_a_tree_that_never_yields_is_stopped(tmp_path):
@@ -104,8 +129,11 @@ def test_a_tree_that_never_yields_is_stopped(tmp_path):
 
 
 def test_blackboard_strings_convert_to_the_port_type(tmp_path):
-    m = mission(tmp_path, "trees:\n  Main:\n    Sequence:\n      - SetBlackboard: {value: '150', output_key: '{ms}'}\n"
-                          "      - Sleep: {msec: '{ms}'}\n")
+    m = mission(
+        tmp_path,
+        "trees:\n  Main:\n    Sequence:\n      - SetBlackboard: {value: '150', output_key: '{ms}'}\n"
+        "      - Sleep: {msec: '{ms}'}\n",
+    )
     with Executive(m) as ex:
         assert ex.run(0.1, 10) is Status.SUCCESS and ex.ticks == 3
 
@@ -135,8 +163,12 @@ def test_a_new_leaf_registers_with_typed_ports_and_gets_its_context(tmp_path):
     assert "GoTo" in registry and "GoTo" not in REGISTRY
     with pytest.raises(ValueError, match="already registered"):
         registry.register(GoTo)
-    m = mission(tmp_path, "trees:\n  Main:\n    Sequence:\n      - SetBlackboard: {value: 1.5, output_key: '{v}'}\n"
-                          "      - GoTo: {target: [1, 2, 3.5], speed: '{v}', arrived_at: '{t}'}\n", registry)
+    m = mission(
+        tmp_path,
+        "trees:\n  Main:\n    Sequence:\n      - SetBlackboard: {value: 1.5, output_key: '{v}'}\n"
+        "      - GoTo: {target: [1, 2, 3.5], speed: '{v}', arrived_at: '{t}'}\n",
+        registry,
+    )
     with Executive(m, registry=registry, guidance=sent) as ex:
         assert ex.run(0.25, 10) is Status.SUCCESS
         assert sent == [([1.0, 2.0, 3.5], 1.5)] and ex.blackboard()["t"] == 0.25

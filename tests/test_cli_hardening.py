@@ -10,7 +10,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from icedock.app.recording import read_chunks
 
 HERE = Path(__file__).parent
@@ -18,7 +17,9 @@ MISSION = HERE / "missions" / "dock_from_front.yaml"
 
 
 def icedock(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "icedock", *map(str, args)], capture_output=True, text=True, cwd=cwd)
+    return subprocess.run(
+        [sys.executable, "-m", "icedock", *map(str, args)], capture_output=True, text=True, cwd=cwd
+    )
 
 
 @pytest.fixture
@@ -28,17 +29,38 @@ def binary(tmp_path):
     return path
 
 
-@pytest.mark.parametrize("command", [["run", "{f}"], ["validate", "{f}"], ["tick", "{f}"], ["tree", "{f}"], ["fmt", "{f}"],
-                                     ["export-xml", "{f}"], ["run", str(MISSION), "--faults", "{f}"],
-                                     ["run", str(MISSION), "--scenario", "{f}"]])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["run", "{f}"],
+        ["validate", "{f}"],
+        ["tick", "{f}"],
+        ["tree", "{f}"],
+        ["fmt", "{f}"],
+        ["export-xml", "{f}"],
+        ["run", str(MISSION), "--faults", "{f}"],
+        ["run", str(MISSION), "--scenario", "{f}"],
+    ],
+)
 def test_a_binary_yaml_file_is_bad_input(binary, command):
     res = icedock(*[c.format(f=binary) for c in command])
     assert res.returncode == 2, res.stderr
-    assert f"{binary}:1:1: cannot read file: not UTF-8 text" in res.stderr and "Traceback" not in res.stderr
+    assert (
+        f"{binary}:1:1: cannot read file: not UTF-8 text" in res.stderr
+        and "Traceback" not in res.stderr
+    )
 
 
-@pytest.mark.parametrize("option, value", [("--max-sim-time", "nan"), ("--max-sim-time", "inf"), ("--max-sim-time", "-3"),
-                                           ("--max-sim-time", "0"), ("--seed", "-1")])
+@pytest.mark.parametrize(
+    "option, value",
+    [
+        ("--max-sim-time", "nan"),
+        ("--max-sim-time", "inf"),
+        ("--max-sim-time", "-3"),
+        ("--max-sim-time", "0"),
+        ("--seed", "-1"),
+    ],
+)
 def test_out_of_range_options_are_refused_by_the_parser(option, value, tmp_path):
     res = icedock("run", MISSION, option, value, "--summary", tmp_path / "s.json")
     assert res.returncode == 2 and f"Invalid value for '{option}'" in res.stderr
@@ -64,12 +86,33 @@ def test_output_into_a_new_folder_honours_the_umask(tmp_path):
 
 def test_ctrl_c_exits_130_with_a_summary_and_a_readable_recording(tmp_path):
     rrd, summary, mission = tmp_path / "r.rrd", tmp_path / "s.json", tmp_path / "hold.yaml"
-    mission.write_text("main: M\ntrees:\n  M:\n    HoldPosition: {duration_s: 3000}\n")  # minutes of wall time
-    proc = subprocess.Popen([sys.executable, "-m", "icedock", "run", mission, "--max-sim-time", "3000", "--record", rrd, "--summary", summary],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    mission.write_text(
+        "main: M\ntrees:\n  M:\n    HoldPosition: {duration_s: 3000}\n"
+    )  # minutes of wall time
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "icedock",
+            "run",
+            mission,
+            "--max-sim-time",
+            "3000",
+            "--record",
+            rrd,
+            "--summary",
+            summary,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + 120
-    while (not rrd.exists() or rrd.stat().st_size < 50_000) and time.monotonic() < deadline:  # the loop is running
+    while (
+        not rrd.exists() or rrd.stat().st_size < 50_000
+    ) and time.monotonic() < deadline:  # the recording is open: the run is built
         time.sleep(0.2)
+    time.sleep(3.0)  # and the loop has flown a few simulated seconds (the poses come at 10 Hz)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
@@ -77,13 +120,21 @@ def test_ctrl_c_exits_130_with_a_summary_and_a_readable_recording(tmp_path):
     assert s["outcome"] == "interrupted" and 0 < s["sim_time_s"] < 3000
     assert "Traceback" not in err and "interrupted" in out
     assert sum(b.num_rows for b in read_chunks(rrd)["/world/vehicle/truth"]) > 0
-    verify = subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(rrd)], capture_output=True, text=True)
+    verify = subprocess.run(
+        [str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(rrd)],
+        capture_output=True,
+        text=True,
+    )
     assert verify.returncode == 0, verify.stderr
 
 
 def test_fault_files_are_not_scenarios_and_an_unknown_scenario_lists_the_packaged_ones():
     res = icedock("run", MISSION, "--scenario", "faults_example")
-    assert res.returncode == 2 and "faults_example:1:1: no such scenario" in res.stderr and "packaged: basin" in res.stderr
+    assert (
+        res.returncode == 2
+        and "faults_example:1:1: no such scenario" in res.stderr
+        and "packaged: basin" in res.stderr
+    )
     assert len(res.stderr) < 300  # no repr dump
 
 
@@ -94,7 +145,8 @@ def test_a_child_written_without_its_dash_is_explained(tmp_path):
     assert res.returncode == 2
     assert res.stderr.strip().splitlines() == [
         f"error: {path}:5:7: trees.M/Sequence: 'Sleep' is a node, written here as a parameter of Sequence: children go in a list, "
-        "one '- ' per child (\"- Sleep: ...\" under Sequence:)"]
+        "one '- ' per child (\"- Sleep: ...\" under Sequence:)"
+    ]
 
 
 def test_validate_lists_the_good_files_when_another_fails(tmp_path):
@@ -106,4 +158,6 @@ def test_validate_lists_the_good_files_when_another_fails(tmp_path):
 
 def test_a_timeout_names_the_option():
     res = icedock("run", MISSION, "--max-sim-time", "1.5")
-    assert res.returncode == 1 and "timeout (tree RUNNING): --max-sim-time 2 s reached" in res.stdout
+    assert (
+        res.returncode == 1 and "timeout (tree RUNNING): --max-sim-time 2 s reached" in res.stdout
+    )

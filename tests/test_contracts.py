@@ -5,13 +5,21 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from icedock.contracts import (
+    C_B_C,
+    CameraModel,
+    euler_to_matrix,
+    matrix_to_euler,
+    tag_corners,
+    wrap_angle,
+)
+from icedock.sim import frames
 from scipy.spatial.transform import Rotation
 
-from icedock.contracts import C_B_C, CameraModel, euler_to_matrix, matrix_to_euler, tag_corners, wrap_angle
-from icedock.sim import frames
-
 angles = st.tuples(
-    st.floats(-np.pi + 1e-3, np.pi - 1e-3), st.floats(-np.pi / 2 + 1e-3, np.pi / 2 - 1e-3), st.floats(-np.pi + 1e-3, np.pi - 1e-3)
+    st.floats(-np.pi + 1e-3, np.pi - 1e-3),
+    st.floats(-np.pi / 2 + 1e-3, np.pi / 2 - 1e-3),
+    st.floats(-np.pi + 1e-3, np.pi - 1e-3),
 )
 
 
@@ -25,13 +33,19 @@ def test_euler_round_trip(rpy):
 @given(angles)
 def test_euler_formulas_match_scipy(rpy):
     roll, pitch, yaw = rpy
-    np.testing.assert_allclose(euler_to_matrix(*rpy), Rotation.from_euler("ZYX", [yaw, pitch, roll]).as_matrix(), atol=1e-12)
+    np.testing.assert_allclose(
+        euler_to_matrix(*rpy),
+        Rotation.from_euler("ZYX", [yaw, pitch, roll]).as_matrix(),
+        atol=1e-12,
+    )
 
 
 def test_euler_convention_is_fossen_zyx():
     # yaw 90°: body x (forward) points east; pitch +30°: nose up, so forward has −z (up) in NED
     np.testing.assert_allclose(euler_to_matrix(0, 0, np.pi / 2) @ [1, 0, 0], [0, 1, 0], atol=1e-12)
-    np.testing.assert_allclose(euler_to_matrix(0, np.deg2rad(30), 0) @ [1, 0, 0], [np.cos(np.pi / 6), 0, -0.5], atol=1e-12)
+    np.testing.assert_allclose(
+        euler_to_matrix(0, np.deg2rad(30), 0) @ [1, 0, 0], [np.cos(np.pi / 6), 0, -0.5], atol=1e-12
+    )
     # roll +90°: starboard (body y) points down
     np.testing.assert_allclose(euler_to_matrix(np.pi / 2, 0, 0) @ [0, 1, 0], [0, 0, 1], atol=1e-12)
 
@@ -40,11 +54,15 @@ def test_euler_convention_is_fossen_zyx():
 def test_mujoco_frames_round_trip(rpy, p):
     c = euler_to_matrix(*rpy)
     np.testing.assert_allclose(frames.mj_to_ned(frames.ned_to_mj(p)), p, atol=1e-12)
-    np.testing.assert_allclose(frames.c_b_n_from_quat_mj(frames.quat_mj_from_c_b_n(c)), c, atol=1e-9)
+    np.testing.assert_allclose(
+        frames.c_b_n_from_quat_mj(frames.quat_mj_from_c_b_n(c)), c, atol=1e-9
+    )
     # a body-fixed vector maps the same way through either frame pair
     v_frd = np.array([0.3, -1.2, 0.7])
     r_mj = frames.mj_from_c_b_n(c)
-    np.testing.assert_allclose(frames.mj_to_ned(r_mj @ frames.frd_to_flu(v_frd)), c @ v_frd, atol=1e-12)
+    np.testing.assert_allclose(
+        frames.mj_to_ned(r_mj @ frames.frd_to_flu(v_frd)), c @ v_frd, atol=1e-12
+    )
 
 
 def test_mujoco_world_is_north_west_up():
@@ -81,10 +99,18 @@ def test_tag_corner_order_matches_opencv_square_convention():
     # OpenCV's SOLVEPNP_IPPE_SQUARE object points: (-s/2, s/2), (s/2, s/2), (s/2, -s/2), (-s/2, -s/2)
     s = 0.6
     corners = tag_corners(s)
-    np.testing.assert_allclose(corners[:, :2], [[-s / 2, s / 2], [s / 2, s / 2], [s / 2, -s / 2], [-s / 2, -s / 2]])
+    np.testing.assert_allclose(
+        corners[:, :2], [[-s / 2, s / 2], [s / 2, s / 2], [s / 2, -s / 2], [-s / 2, -s / 2]]
+    )
     # seen by a camera facing the tag (tag z towards the camera), they run clockwise in the image
-    c_m_c = Rotation.from_euler("x", np.pi).as_matrix()  # tag y up ↔ image y down, tag z ↔ −camera z
+    c_m_c = Rotation.from_euler(
+        "x", np.pi
+    ).as_matrix()  # tag y up ↔ image y down, tag z ↔ −camera z
     pix = CameraModel().project((c_m_c @ corners.T).T + [0.0, 0.0, 4.0])
-    assert pix[0, 0] < pix[1, 0] and pix[0, 1] < pix[3, 1]  # top-left is left of top-right, above bottom-left
-    signed_area = 0.5 * np.sum(pix[:, 0] * np.roll(pix[:, 1], -1) - np.roll(pix[:, 0], -1) * pix[:, 1])
+    assert (
+        pix[0, 0] < pix[1, 0] and pix[0, 1] < pix[3, 1]
+    )  # top-left is left of top-right, above bottom-left
+    signed_area = 0.5 * np.sum(
+        pix[:, 0] * np.roll(pix[:, 1], -1) - np.roll(pix[:, 0], -1) * pix[:, 1]
+    )
     assert signed_area > 0  # clockwise on screen (image y down)

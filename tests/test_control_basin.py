@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from basin_loop import basin, fig7_waypoints, fly_to
 from icedock.contracts import matrix_to_euler, wrap_angle
 from icedock.vehicle.control import Allocator, Controller
@@ -10,7 +9,9 @@ from icedock.vehicle.guidance import LineOfSight
 from icedock.vehicle.params import Mismatch, load_params
 
 
-@pytest.mark.parametrize("mismatch", [Mismatch(), Mismatch.uniform(0.2)], ids=["default-mismatch", "20%-model-error"])
+@pytest.mark.parametrize(
+    "mismatch", [Mismatch(), Mismatch.uniform(0.2)], ids=["default-mismatch", "20%-model-error"]
+)
 def test_reaches_fig7_waypoints_precisely(mismatch):
     sim, nominal = basin(mismatch, seed=4)
     ctl, los = Controller(nominal), LineOfSight()
@@ -24,7 +25,9 @@ def test_reaches_fig7_waypoints_precisely(mismatch):
         # reached and held for 5 s: within 0.1 m and 2° of yaw at the end of the hold
         assert np.linalg.norm(final_pos - wp.position) < 0.1
         assert abs(np.rad2deg(wrap_angle(final_rpy[2] - wp.attitude[2]))) < 2.0
-        assert np.rad2deg(np.abs(rpy[:, :2])).max() < 3.0  # roll and pitch stay within 3° all the way
+        assert (
+            np.rad2deg(np.abs(rpy[:, :2])).max() < 3.0
+        )  # roll and pitch stay within 3° all the way
         path = (wp.position - start) / np.linalg.norm(wp.position - start)
         overshoot = ((pos - wp.position) @ path).max()
         assert overshoot < 0.3

@@ -2,7 +2,6 @@
 gets physically stuck when it comes in wrong — the case the docking algorithm must detect."""
 
 import numpy as np
-
 from basin_loop import DOCK, drive_into_dock, nose_in_dock
 from icedock.sim import dock
 

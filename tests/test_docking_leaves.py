@@ -10,12 +10,19 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from icedock.behaviors.clock import ManualClock
 from icedock.behaviors.docking import DockingPlan
 from icedock.behaviors.node import Status
 from icedock.config import InputError
-from icedock.contracts import CameraSample, DockContactSample, DockPose, PoseEstimate, TagObservation, VehicleGeometry, euler_to_matrix
+from icedock.contracts import (
+    CameraSample,
+    DockContactSample,
+    DockPose,
+    PoseEstimate,
+    TagObservation,
+    VehicleGeometry,
+    euler_to_matrix,
+)
 from icedock.missions import load
 from icedock.missions.executive import Executive
 from icedock.vehicle.feeds import DetectionFeed, DockContactFeed
@@ -26,14 +33,23 @@ DT = 0.1  # s, tick period
 
 
 def frame(t, *ids):
-    return CameraSample(t, t, tuple(TagObservation(i, np.zeros((4, 2)), np.zeros((4, 3))) for i in ids))
+    return CameraSample(
+        t, t, tuple(TagObservation(i, np.zeros((4, 2)), np.zeros((4, 3))) for i in ids)
+    )
 
 
 class FakeVehicle:
     """Localization and guidance in one: flies at ``speed`` to the commanded waypoint, or at
     ``push_speed`` along a push; never gets its nose nearer the goal than ``blocked_at``."""
 
-    def __init__(self, nose_d=(3.2, 0.4, -0.3), yaw_offset_deg=8.0, speed=0.2, push_speed=0.1, blocked_at=-np.inf):
+    def __init__(
+        self,
+        nose_d=(3.2, 0.4, -0.3),
+        yaw_offset_deg=8.0,
+        speed=0.2,
+        push_speed=0.1,
+        blocked_at=-np.inf,
+    ):
         self.c = euler_to_matrix(0, 0, DOCK.docked_heading + np.deg2rad(yaw_offset_deg))
         self.p = DOCK.to_nav(nose_d) - self.c @ BODY.nose_b
         self.v = np.zeros(3)
@@ -45,7 +61,9 @@ class FakeVehicle:
 
     # localization
     def estimate(self):
-        return PoseEstimate(0.0, self.p.copy(), self.c.copy(), self.c.T @ self.v, np.zeros(3), np.eye(9))
+        return PoseEstimate(
+            0.0, self.p.copy(), self.c.copy(), self.c.T @ self.v, np.zeros(3), np.eye(9)
+        )
 
     # guidance
     def go_to(self, wp):
@@ -61,7 +79,11 @@ class FakeVehicle:
         self.target, self.pushing = None, None
 
     def reached(self):
-        return self.target is not None and np.linalg.norm(self.p - self.target.position) < self.target.tolerance_position and np.linalg.norm(self.v) < 0.05
+        return (
+            self.target is not None
+            and np.linalg.norm(self.p - self.target.position) < self.target.tolerance_position
+            and np.linalg.norm(self.v) < 0.05
+        )
 
     def step(self, dt):
         old = self.p.copy()
@@ -85,12 +107,28 @@ class World:
 
     def __init__(self, tmp_path, tree: str, vehicle=None, blackboard=None):
         path = tmp_path / "m.yaml"
-        path.write_text("main: M\ntrees:\n  M:\n" + "".join(f"    {line}\n" for line in tree.strip().splitlines()))
+        path.write_text(
+            "main: M\ntrees:\n  M:\n"
+            + "".join(f"    {line}\n" for line in tree.strip().splitlines())
+        )
         self.vehicle = vehicle or FakeVehicle()
-        self.detections, self.contact, self.clock = DetectionFeed(), DockContactFeed(), ManualClock()
+        self.detections, self.contact, self.clock = (
+            DetectionFeed(),
+            DockContactFeed(),
+            ManualClock(),
+        )
         self.tag_hidden = False
-        self.ex = Executive(load(path, provided=set(blackboard or ())), clock=self.clock, localization=self.vehicle, guidance=self.vehicle,
-                            dock=DOCK, detections=self.detections, dock_contact=self.contact, body=BODY, blackboard=blackboard)
+        self.ex = Executive(
+            load(path, provided=set(blackboard or ())),
+            clock=self.clock,
+            localization=self.vehicle,
+            guidance=self.vehicle,
+            dock=DOCK,
+            detections=self.detections,
+            dock_contact=self.contact,
+            body=BODY,
+            blackboard=blackboard,
+        )
         self.states: list[str] = []
 
     def board(self, key):
@@ -115,7 +153,11 @@ class World:
                 return status
             self.vehicle.step(DT)
             self.clock.advance(DT)
-            self.contact.push(DockContactSample(self.clock.now(), self.clock.now(), closed=bool(self.vehicle.nose_d()[0] < 0.01)))
+            self.contact.push(
+                DockContactSample(
+                    self.clock.now(), self.clock.now(), closed=bool(self.vehicle.nose_d()[0] < 0.01)
+                )
+            )
         return status
 
 
@@ -136,7 +178,12 @@ def test_the_paper_stages_dock_and_publish_the_state_machine(tmp_path):
     w = World(tmp_path, DOCKING)
     assert w.run(300.0) is Status.SUCCESS
     assert w.states == ["IN_PROGRESS", "FINISHING", "COMPLETED"]  # as seen between ticks
-    assert [s for _, s, _ in w.board("@docking_history")] == ["STARTING", "IN_PROGRESS", "FINISHING", "COMPLETED"]  # every change
+    assert [s for _, s, _ in w.board("@docking_history")] == [
+        "STARTING",
+        "IN_PROGRESS",
+        "FINISHING",
+        "COMPLETED",
+    ]  # every change
     assert np.linalg.norm(w.vehicle.nose_d()) < 0.01
     assert w.board("@score_MarkerVisibility") == 1.0 and w.board("@score_Glideslope") == 1.0
 
@@ -145,7 +192,10 @@ def test_the_plan_aligns_then_depth_then_lateral_then_steps(tmp_path):
     w = World(tmp_path, "StartDocking: {step_size: 0.3, approach_distance: 3.0}")
     assert w.tick() is Status.SUCCESS
     plan: DockingPlan = w.board("@docking_plan")
-    noses = [DOCK.to_dock(wp.position + euler_to_matrix(*wp.attitude) @ BODY.nose_b) for wp in plan.waypoints]
+    noses = [
+        DOCK.to_dock(wp.position + euler_to_matrix(*wp.attitude) @ BODY.nose_b)
+        for wp in plan.waypoints
+    ]
     start = w.vehicle.nose_d()
     align, depth, lateral, *steps = noses
     # at the approach distance, keeping the lateral offset and the depth; heading along the axis
@@ -153,7 +203,9 @@ def test_the_plan_aligns_then_depth_then_lateral_then_steps(tmp_path):
     assert plan.waypoints[0].position[2] == pytest.approx(w.vehicle.p[2])
     np.testing.assert_allclose(depth, [3.0, start[1], 0.0], atol=1e-9)  # then the dock's depth
     np.testing.assert_allclose(lateral, [3.0, 0.0, 0.0], atol=1e-9)  # then onto the axis
-    np.testing.assert_allclose([s[0] for s in steps], np.arange(2.7, -0.01, -0.3), atol=1e-9)  # 0.3 m steps to the goal
+    np.testing.assert_allclose(
+        [s[0] for s in steps], np.arange(2.7, -0.01, -0.3), atol=1e-9
+    )  # 0.3 m steps to the goal
     assert all(np.allclose(s[1:], 0.0) for s in steps)
     assert all(wp.attitude[2] == pytest.approx(DOCK.docked_heading) for wp in plan.waypoints)
     assert plan.first_step == 3
@@ -168,7 +220,11 @@ def test_a_vehicle_caught_on_the_arms_is_stuck_within_stuck_time(tmp_path):
 
 
 def test_stuck_is_detected_stuck_time_after_progress_stops(tmp_path):
-    w = World(tmp_path, DOCKING.replace("StartDocking", "StartDocking: {stuck_time_s: 6.0}"), FakeVehicle(blocked_at=2.0))
+    w = World(
+        tmp_path,
+        DOCKING.replace("StartDocking", "StartDocking: {stuck_time_s: 6.0}"),
+        FakeVehicle(blocked_at=2.0),
+    )
     t_blocked = None
     for _ in range(4000):
         status = w.tick()
@@ -197,7 +253,11 @@ def test_stuck_while_finishing_is_detected(tmp_path):
 
 
 def test_marker_decay_counts_frames_not_ticks(tmp_path):
-    w = World(tmp_path, "DockingConditions: {threshold: 0.0, children: [MarkerVisibility]}", FakeVehicle(nose_d=(3.0, 0.0, 0.0)))
+    w = World(
+        tmp_path,
+        "DockingConditions: {threshold: 0.0, children: [MarkerVisibility]}",
+        FakeVehicle(nose_d=(3.0, 0.0, 0.0)),
+    )
     w.tick()
     assert w.board("@score_MarkerVisibility") == 1.0
     w.tag_hidden = True
@@ -214,7 +274,11 @@ def test_marker_decay_counts_frames_not_ticks(tmp_path):
 
 
 def test_marker_absence_inside_the_blind_range_does_not_count(tmp_path):
-    w = World(tmp_path, "DockingConditions: {threshold: 0.0, children: [MarkerVisibility]}", FakeVehicle(nose_d=(0.3, 0.0, 0.0)))
+    w = World(
+        tmp_path,
+        "DockingConditions: {threshold: 0.0, children: [MarkerVisibility]}",
+        FakeVehicle(nose_d=(0.3, 0.0, 0.0)),
+    )
     w.tag_hidden = True
     w.tick(frames=5)
     assert w.board("@score_MarkerVisibility") == 1.0
@@ -242,9 +306,20 @@ def test_threshold_modes(tmp_path, params, scores, holds):
 
 
 def test_glideslope_is_the_cone_in_front_of_the_dock(tmp_path):
-    for nose, inside in [((3.0, 0.0, 0.0), True), ((3.0, 0.6, 0.0), True), ((3.0, 0.8, 0.0), False), ((3.0, 0.0, -0.8), False),
-                         ((9.0, 0.0, 0.0), False), ((0.1, 0.1, 0.0), True), ((-0.6, 0.0, 0.0), False)]:
-        w = World(tmp_path, "DockingConditions: {threshold: 0.0, children: [Glideslope]}", FakeVehicle(nose_d=nose, yaw_offset_deg=0.0))
+    for nose, inside in [
+        ((3.0, 0.0, 0.0), True),
+        ((3.0, 0.6, 0.0), True),
+        ((3.0, 0.8, 0.0), False),
+        ((3.0, 0.0, -0.8), False),
+        ((9.0, 0.0, 0.0), False),
+        ((0.1, 0.1, 0.0), True),
+        ((-0.6, 0.0, 0.0), False),
+    ]:
+        w = World(
+            tmp_path,
+            "DockingConditions: {threshold: 0.0, children: [Glideslope]}",
+            FakeVehicle(nose_d=nose, yaw_offset_deg=0.0),
+        )
         w.tick()
         # half-angle 12 deg from an apex 0.5 m behind the goal: 0.74 m of radius at 3 m out
         assert w.board("@score_Glideslope") == (1.0 if inside else 0.0), nose
@@ -280,14 +355,20 @@ ReactiveSequence:
 def test_wait_for_docking_command(tmp_path):
     w = World(tmp_path, "Sequence: [WaitForDockingCommand, AlwaysSuccess]")
     assert w.tick() is Status.SUCCESS  # no command entry: go
-    w = World(tmp_path, "Sequence: [WaitForDockingCommand, AlwaysSuccess]", blackboard={"dock_command": False})
+    w = World(
+        tmp_path,
+        "Sequence: [WaitForDockingCommand, AlwaysSuccess]",
+        blackboard={"dock_command": False},
+    )
     assert w.tick() is Status.RUNNING and w.board("@docking_state") == "WAIT_FOR_COMMAND"
     w.ex.scope.set("dock_command", True)
     assert w.tick() is Status.SUCCESS
 
 
 def test_docking_conditions_takes_checkers_only(tmp_path):
-    with pytest.raises(InputError, match=r"m.yaml:\d+:\d+: .*DockingConditions takes score checkers only"):
+    with pytest.raises(
+        InputError, match=r"m.yaml:\d+:\d+: .*DockingConditions takes score checkers only"
+    ):
         World(tmp_path, "DockingConditions: [MarkerVisibility, AlwaysSuccess]")
 
 

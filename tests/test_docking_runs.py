@@ -14,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from icedock.app.recording import read_chunks
 from icedock.app.runtime import Run, RunOptions
 
@@ -24,9 +23,25 @@ MISSIONS = REPO / "missions"
 FAULTS = REPO / "sim" / "fault_specs"
 
 
-def fly(mission: Path, seed: int, faults: Path | None = None, camera: str = "geometric", max_sim_time: float = 900.0, listeners=(),
-        record: Path | None = None):
-    run = Run(RunOptions(mission=mission, seed=seed, faults=faults, camera=camera, max_sim_time=max_sim_time, record=record))
+def fly(
+    mission: Path,
+    seed: int,
+    faults: Path | None = None,
+    camera: str = "geometric",
+    max_sim_time: float = 900.0,
+    listeners=(),
+    record: Path | None = None,
+):
+    run = Run(
+        RunOptions(
+            mission=mission,
+            seed=seed,
+            faults=faults,
+            camera=camera,
+            max_sim_time=max_sim_time,
+            record=record,
+        )
+    )
     run.evaluation_listeners.extend(listener(run) for listener in listeners)
     return run.execute()
 
@@ -36,7 +51,9 @@ def assert_docked(s: dict) -> None:
     assert s["docked"] == {"claimed": True, "truth": True}, s["attempts"]
     last = s["attempts"][-1]
     assert last["final_stage"] == "COMPLETED" and last["truth"] is True
-    assert last["min_distance_m"] < 0.005  # the nose tip reached the goal (contact penetration is mm)
+    assert (
+        last["min_distance_m"] < 0.005
+    )  # the nose tip reached the goal (contact penetration is mm)
 
 
 def assert_no_false_claim(s: dict) -> None:
@@ -46,7 +63,12 @@ def assert_no_false_claim(s: dict) -> None:
 
 
 def test_docks_from_in_front_of_the_dock(tmp_path):
-    s = fly(HERE / "missions" / "dock_from_front.yaml", seed=1, max_sim_time=200.0, record=tmp_path / "r.rrd")
+    s = fly(
+        HERE / "missions" / "dock_from_front.yaml",
+        seed=1,
+        max_sim_time=200.0,
+        record=tmp_path / "r.rrd",
+    )
     assert_docked(s)
     stages = [e["docking_state"] for e in s["events"] if "docking_state" in e]
     assert stages == ["STARTING", "IN_PROGRESS", "FINISHING", "COMPLETED"]
@@ -57,14 +79,25 @@ def test_docks_from_in_front_of_the_dock(tmp_path):
     texts = [str(v) for b in chunks["/docking/state"] for v in b.column("TextLog:text").to_pylist()]
     assert [t.strip("[]'\"") for t in texts] == stages
     assert "/docking/score_MarkerVisibility" in chunks and "/docking/score_Glideslope" in chunks
-    forces = [v for b in chunks["/metrics/switch_force_n"] for v in b.column("Scalars:scalars").to_pylist()]
+    forces = [
+        v
+        for b in chunks["/metrics/switch_force_n"]
+        for v in b.column("Scalars:scalars").to_pylist()
+    ]
     assert max(f[0] for f in forces) > 2.0  # closed at the end
 
 
 def test_occluded_sequence_docks_blind():
-    s = fly(MISSIONS / "occluded_docking.yaml", seed=1, faults=FAULTS / "occlude_all_tags.yaml", max_sim_time=400.0)
+    s = fly(
+        MISSIONS / "occluded_docking.yaml",
+        seed=1,
+        faults=FAULTS / "occlude_all_tags.yaml",
+        max_sim_time=400.0,
+    )
     assert_docked(s)
-    assert s["sensors"]["camera"]["dropped"]["fault_occlusion"] > 0  # markers were in view, and withheld
+    assert (
+        s["sensors"]["camera"]["dropped"]["fault_occlusion"] > 0
+    )  # markers were in view, and withheld
     assert s["localization"]["reanchorings"] == []
 
 
@@ -104,7 +137,9 @@ def test_occluded_docks_on_at_least_18_of_20_seeds_and_every_failure_is_detected
             docked += 1
             continue
         # not docked: the tree says why (a detected error), and ends in the safe branch
-        assert s["outcome"] == "failure" and all(a["final_stage"] == "ERROR" and a["error"] for a in s["attempts"]), s["attempts"]
+        assert s["outcome"] == "failure" and all(
+            a["final_stage"] == "ERROR" and a["error"] for a in s["attempts"]
+        ), s["attempts"]
     assert docked >= 18
 
 
@@ -133,7 +168,9 @@ def last_progress_before(track, t_start, t_end, progress=0.05):
 def test_a_lateral_dock_calibration_error_catches_on_the_arms_and_is_detected():
     # the occluded condition set (glideslope only) lets it go in: the paper's marker check would
     # refuse at once, the centre tag being hidden behind the tube from 0.35 m off the axis
-    s, track = fly_tracked(MISSIONS / "occluded_docking.yaml", 1, FAULTS / "dock_lateral_error.yaml")
+    s, track = fly_tracked(
+        MISSIONS / "occluded_docking.yaml", 1, FAULTS / "dock_lateral_error.yaml"
+    )
     assert s["outcome"] == "failure" and s["docked"] == {"claimed": False, "truth": False}
     assert len(s["attempts"]) == 3  # the first try and two retries
     for a in s["attempts"]:
@@ -141,7 +178,11 @@ def test_a_lateral_dock_calibration_error_catches_on_the_arms_and_is_detected():
         stopped = last_progress_before(track, a["start_s"], a["end_s"])
         assert a["end_s"] - stopped <= 10.0 + 2.0  # stuck_time_s + 2 s
     assert s["tree_status"] == "FAILURE"
-    give_up = [e for e in s["events"] if e.get("node", "").endswith("(safe_waypoint)") and e["status"] == "SUCCESS"]
+    give_up = [
+        e
+        for e in s["events"]
+        if e.get("node", "").endswith("(safe_waypoint)") and e["status"] == "SUCCESS"
+    ]
     assert give_up  # it reached the safe waypoint before ending FAILURE
 
     # the paper's conditions: the centre tag is not in view off the axis, the marker score aborts
@@ -152,15 +193,26 @@ def test_a_lateral_dock_calibration_error_catches_on_the_arms_and_is_detected():
 
 @pytest.mark.slow
 def test_a_snag_while_finishing_is_detected(tmp_path):
-    s, track = fly_tracked(MISSIONS / "basin_docking.yaml", 1, FAULTS / "snag_in_funnel.yaml", record=tmp_path / "r.rrd")
+    s, track = fly_tracked(
+        MISSIONS / "basin_docking.yaml",
+        1,
+        FAULTS / "snag_in_funnel.yaml",
+        record=tmp_path / "r.rrd",
+    )
     assert s["outcome"] == "failure" and s["docked"]["claimed"] is False
     stages = [e["docking_state"] for e in s["events"] if "docking_state" in e]
-    assert stages == ["STARTING", "IN_PROGRESS", "FINISHING", "ERROR"] * 3  # caught after entering the funnel, each time
+    assert (
+        stages == ["STARTING", "IN_PROGRESS", "FINISHING", "ERROR"] * 3
+    )  # caught after entering the funnel, each time
     for a in s["attempts"]:
         assert a["arm_contact"] and a["error"] == "stuck"
         assert a["end_s"] - last_progress_before(track, a["start_s"], a["end_s"]) <= 10.0 + 2.0
     # the recording's log says why: the faults as they start, each stuck detection, each recovery
-    log = [v[0] for b in read_chunks(tmp_path / "r.rrd")["/log"] for v in b.column("TextLog:text").to_pylist()]
+    log = [
+        v[0]
+        for b in read_chunks(tmp_path / "r.rrd")["/log"]
+        for v in b.column("TextLog:text").to_pylist()
+    ]
     assert sum(t.startswith("fault ") for t in log) == 2
     assert sum(t == "docking: stuck detected (stuck)" for t in log) == 3
     assert sum(t.startswith("docking: recovery") for t in log) == 2
@@ -171,5 +223,7 @@ def test_the_xml_docking_mission_is_the_yaml_one():
     from icedock.missions.canonical import dump
 
     xml, yaml = load(MISSIONS / "basin_docking.xml"), load(MISSIONS / "basin_docking.yaml")
-    assert yaml.scenario == xml.scenario == "basin:docked"  # XML: the root's icedock_scenario attribute
+    assert (
+        yaml.scenario == xml.scenario == "basin:docked"
+    )  # XML: the root's icedock_scenario attribute
     assert dump(xml) == dump(yaml)

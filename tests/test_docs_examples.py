@@ -4,7 +4,6 @@ import re
 from pathlib import Path
 
 import pytest
-
 from icedock.missions import load
 from icedock.sim.faults import load_faults_text
 
@@ -34,11 +33,17 @@ def test_fault_examples_load(block):
 
 
 def test_examples_were_found():
-    assert len(list(blocks(lambda b: "trees:" in b))) >= 1 and len(list(blocks(lambda b: "- {type: " in b))) >= 1
+    assert (
+        len(list(blocks(lambda b: "trees:" in b))) >= 1
+        and len(list(blocks(lambda b: "- {type: " in b))) >= 1
+    )
 
 
 @pytest.mark.parametrize("block", list(blocks(lambda b: b.startswith("- ") and "{type:" not in b)))
 def test_tree_fragments_validate_as_a_sequence(block, tmp_path):
     path = tmp_path / "fragment.yaml"
-    path.write_text("main: M\ntrees:\n  M:\n    Sequence:\n" + "".join(f"      {line}\n" for line in block.splitlines()))
+    path.write_text(
+        "main: M\ntrees:\n  M:\n    Sequence:\n"
+        + "".join(f"      {line}\n" for line in block.splitlines())
+    )
     assert load(path).trees

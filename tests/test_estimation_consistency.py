@@ -20,9 +20,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from scipy.stats import chi2
-
 from icedock.estimation.config import LocalizationConfig
+from scipy.stats import chi2
 from synthetic_nav import NavScenario, generate, run_service
 
 P0 = np.diag([0.1**2] * 3 + [np.deg2rad(0.5) ** 2] * 2 + [np.deg2rad(2.0) ** 2] + [0.02**2] * 3)
@@ -37,7 +36,10 @@ def bounds(dof: int, runs: int, probability: float = 0.95) -> tuple[float, float
 def monte_carlo(runs: int, mode: str = "schmidt", scenario: NavScenario = SCENARIO):
     cfg = LocalizationConfig(aiding="full")
     cfg = replace(cfg, markers=replace(cfg.markers, mode=mode))
-    nees, nis = [], defaultdict(lambda: defaultdict(list))  # nis[sensor][t_valid] -> per-run NIS/dof
+    nees, nis = (
+        [],
+        defaultdict(lambda: defaultdict(list)),
+    )  # nis[sensor][t_valid] -> per-run NIS/dof
     for seed in range(runs):
         result = run_service(generate(1000 + seed, scenario), cfg, P0, seed=seed)
         nees.append(result.nees)
@@ -67,7 +69,9 @@ def check_all(runs: int, scenario: NavScenario = SCENARIO) -> None:
         dof = min(d for v in epochs for _, d in v)
         lo, hi = bounds(dof, runs)
         per_epoch = np.array([np.mean([n / d for n, d in v]) for v in epochs]) * dof
-        assert lo <= per_epoch.mean() <= hi, f"{sensor}: time-averaged NIS {per_epoch.mean():.2f} outside [{lo:.2f}, {hi:.2f}]"
+        assert lo <= per_epoch.mean() <= hi, (
+            f"{sensor}: time-averaged NIS {per_epoch.mean():.2f} outside [{lo:.2f}, {hi:.2f}]"
+        )
         inside = np.mean((per_epoch >= lo) & (per_epoch <= hi))
         assert inside >= 0.9, f"{sensor}: only {inside:.0%} of epochs inside the NIS bounds"
 

@@ -4,11 +4,22 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.stats import chi2
-
-from icedock.contracts import CameraModel, CameraSample, DetectorModel, TagObservation, matrix_to_euler
+from icedock.contracts import (
+    CameraModel,
+    CameraSample,
+    DetectorModel,
+    TagObservation,
+    matrix_to_euler,
+)
 from icedock.estimation.config import LocalizationConfig
-from icedock.estimation.markers import TagMeasurement, calibrated_observation, levelled_pose_from_tags, s2_log, tangent_basis
+from icedock.estimation.markers import (
+    TagMeasurement,
+    calibrated_observation,
+    levelled_pose_from_tags,
+    s2_log,
+    tangent_basis,
+)
+from scipy.stats import chi2
 from synthetic_nav import NavScenario, generate, run_service, tag_ring
 
 Z3 = chi2.ppf(0.9973, 1) ** 0.5
@@ -19,7 +30,9 @@ def test_s2_log_is_the_geodesic():
     b = rng.normal(size=(50, 3))
     b /= np.linalg.norm(b, axis=1, keepdims=True)
     basis = tangent_basis(b)
-    assert np.allclose(np.einsum("nij,nj->ni", basis, b), 0.0) and np.allclose(basis @ np.swapaxes(basis, 1, 2), np.eye(2))
+    assert np.allclose(np.einsum("nij,nj->ni", basis, b), 0.0) and np.allclose(
+        basis @ np.swapaxes(basis, 1, 2), np.eye(2)
+    )
     v = rng.normal(size=(50, 2)) * 0.3  # exp_b(v) = cos|v| b + sin|v| Eᵀv/|v|
     n = np.linalg.norm(v, axis=1, keepdims=True)
     b_hat = np.cos(n) * b + np.sin(n) * np.einsum("nij,ni->nj", basis, v) / n
@@ -34,7 +47,9 @@ def test_bearing_noise_follows_the_pixel_noise():
     b = cam.bearings(px)
     sigma_px = 0.5
     meas = TagMeasurement([TagObservation(0, px, b)], [_prior()], cam, [sigma_px])
-    noisy = cam.bearings((px[None] + rng.normal(0.0, sigma_px, (20000, 4, 2))).reshape(-1, 2)).reshape(20000, 4, 3)
+    noisy = cam.bearings(
+        (px[None] + rng.normal(0.0, sigma_px, (20000, 4, 2))).reshape(-1, 2)
+    ).reshape(20000, 4, 3)
     chart = s2_log(b, meas.basis, noisy)  # (N, 4, 2)
     for i in range(4):
         model = meas.r[2 * i : 2 * i + 2, 2 * i : 2 * i + 2]
@@ -56,9 +71,20 @@ def test_levelled_pose_recovers_heading_and_position_from_true_tags():
         k = run.index(s.t_valid)
         roll, pitch, yaw = matrix_to_euler(run.c_b_n[k])
         obs = [calibrated_observation(o, run.scenario.camera, DetectorModel()) for o in s.tags]
-        position, c_b_n = levelled_pose_from_tags([o for o, _ in obs], [priors[o.tag_id] for o in s.tags], run.scenario.camera, roll, pitch, [sig for _, sig in obs])
-        assert np.linalg.norm(position - run.position[k]) < 0.3  # a coplanar ring: weak in lateral/yaw
-        assert abs(position[2] - run.position[k, 2]) < 0.02  # the vertical is not: the tilt is known
+        position, c_b_n = levelled_pose_from_tags(
+            [o for o, _ in obs],
+            [priors[o.tag_id] for o in s.tags],
+            run.scenario.camera,
+            roll,
+            pitch,
+            [sig for _, sig in obs],
+        )
+        assert (
+            np.linalg.norm(position - run.position[k]) < 0.3
+        )  # a coplanar ring: weak in lateral/yaw
+        assert (
+            abs(position[2] - run.position[k, 2]) < 0.02
+        )  # the vertical is not: the tilt is known
         assert abs(matrix_to_euler(c_b_n)[2] - yaw) < np.deg2rad(3.0)
         assert np.allclose(matrix_to_euler(c_b_n)[:2], (roll, pitch))
 
@@ -77,7 +103,14 @@ def test_converges_from_1m_5deg_within_2s_of_seeing_the_ring(seed):
     err0 = np.zeros(9)
     err0[:3] = d / np.linalg.norm(d)
     err0[5] = np.deg2rad(5.0) * np.sign(d[0])
-    result = run_service(run, LocalizationConfig(aiding="markers"), p0, initial_error=err0, samples=samples, epoch=0.5)
+    result = run_service(
+        run,
+        LocalizationConfig(aiding="markers"),
+        p0,
+        initial_error=err0,
+        samples=samples,
+        epoch=0.5,
+    )
     i = int(np.argmin(np.abs(result.t - 3.0)))
     tag = run.tag_priors[0]
     k = run.index(result.t[i])

@@ -15,14 +15,13 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
 from icedock.contracts import CameraSample, TagPrior
 from icedock.estimation import so3
 from icedock.estimation.config import ImuConfig, LocalizationConfig, PressureConfig
 from icedock.estimation.filter import NavFilter
 from icedock.estimation.ins import BP, NAV_DIM, NavState, ProcessNoise
-from icedock.estimation.ukf import ManifoldUKF
 from icedock.estimation.service import LocalizationService
+from icedock.estimation.ukf import ManifoldUKF
 from synthetic_nav import NavScenario, generate, nav_error, run_service, with_dvl_outliers
 from test_estimation_consistency import bounds
 
@@ -54,13 +53,28 @@ def _posterior_by_tag(svc: LocalizationService):
 def test_posterior_does_not_depend_on_the_order_tags_come_in(seed, keep):
     """Every frame sees all markers in the state (keep=None) or a subset of a growing state (keep=2)."""
     cfg = LocalizationConfig(aiding="markers")
-    ref = run_service(ORDER_RUN, cfg, P0, seed=0, samples=_permuted(ORDER_RUN.samples, np.random.default_rng(0), keep))
-    shuffled = run_service(ORDER_RUN, cfg, P0, seed=0, samples=_permuted(ORDER_RUN.samples, np.random.default_rng(seed), keep))
+    ref = run_service(
+        ORDER_RUN,
+        cfg,
+        P0,
+        seed=0,
+        samples=_permuted(ORDER_RUN.samples, np.random.default_rng(0), keep),
+    )
+    shuffled = run_service(
+        ORDER_RUN,
+        cfg,
+        P0,
+        seed=0,
+        samples=_permuted(ORDER_RUN.samples, np.random.default_rng(seed), keep),
+    )
     e0, c0, p0, ids0 = _posterior_by_tag(ref.service)
     e1, c1, p1, ids1 = _posterior_by_tag(shuffled.service)
     assert ids0 == ids1
     assert np.array_equal(e0, e1) and np.array_equal(c0, c1) and np.array_equal(p0, p1)
-    assert ref.service.health().covariance_repairs == 0 and shuffled.service.health().covariance_repairs == 0
+    assert (
+        ref.service.health().covariance_repairs == 0
+        and shuffled.service.health().covariance_repairs == 0
+    )
 
 
 @pytest.mark.parametrize("order", [(2, 0, 1), (1, 2), (0, 2, 1), (2,)])
@@ -73,7 +87,14 @@ def test_an_update_on_markers_listed_out_of_state_order_is_the_same_update(order
     p = a @ a.T * 1e-2 + np.eye(NAV_DIM + 18) * 1e-3  # correlated vehicle and markers
     filters = []
     for slots in (sorted(order), list(order)):
-        f = NavFilter(ManifoldUKF(), ProcessNoise(ImuConfig(), PressureConfig()), 0.0, x, p[:NAV_DIM, :NAV_DIM], schmidt_markers=True)
+        f = NavFilter(
+            ManifoldUKF(),
+            ProcessNoise(ImuConfig(), PressureConfig()),
+            0.0,
+            x,
+            p[:NAV_DIM, :NAV_DIM],
+            schmidt_markers=True,
+        )
         for k in range(3):
             f.augment(TagPrior(k, 0.2, np.array([5.0, k - 1.0, 2.0]), np.eye(3), 0.02, 0.01))
         f.p = p.copy()
@@ -86,7 +107,9 @@ def test_an_update_on_markers_listed_out_of_state_order_is_the_same_update(order
         f.correct(innov, active)
         filters.append(f)
     ref, permuted = filters
-    assert np.allclose(ref.x.e, permuted.x.e, atol=1e-12) and np.allclose(ref.p, permuted.p, atol=1e-12)
+    assert np.allclose(ref.x.e, permuted.x.e, atol=1e-12) and np.allclose(
+        ref.p, permuted.p, atol=1e-12
+    )
     assert np.all(np.linalg.eigvalsh(permuted.p) > 0.0) and permuted.ukf.repairs == 0
 
 
@@ -100,21 +123,32 @@ def test_reanchoring_keeps_the_levelled_attitude_and_releases_a_wrong_pressure_o
             f = svc.filter
             e = f.x.e.copy()
             e[0, :3] += np.array([1.5, -1.2, 0.5])
-            e[0, 12] -= 1000.0 * 9.81 * 0.5  # the offset that keeps the pressure prediction: a confident, wrong depth
+            e[0, 12] -= (
+                1000.0 * 9.81 * 0.5
+            )  # the offset that keeps the pressure prediction: a confident, wrong depth
             f.x = f.x.replace(e=e, c=so3.exp(np.array([0.0, 0.0, np.deg2rad(20.0)])) @ f.x.c)
-            before.update(level=so3.log(run.c_b_n[run.index(t)] @ f.x.c[0].T)[:2], p_level=f.p[3:5, 3:5].copy())
+            before.update(
+                level=so3.log(run.c_b_n[run.index(t)] @ f.x.c[0].T)[:2],
+                p_level=f.p[3:5, 3:5].copy(),
+            )
 
-    result = run_service(run, LocalizationConfig(aiding="markers"), P0, seed=7, hook=jump, epoch=0.1)
+    result = run_service(
+        run, LocalizationConfig(aiding="markers"), P0, seed=7, hook=jump, epoch=0.1
+    )
     svc = result.service
     (event,) = svc.reanchorings
     assert event.pressure_offset_released and event.depth_shift_m == pytest.approx(-0.5, abs=0.1)
-    assert -20.0 < event.heading_shift_deg < -10.0  # towards the truth, as far as the ring tells heading
+    assert (
+        -20.0 < event.heading_shift_deg < -10.0
+    )  # towards the truth, as far as the ring tells heading
     k = int(np.searchsorted(result.t, event.t))
     # roll and pitch error unchanged by the re-anchoring (free PnP's is 17° off here)
     assert np.allclose(result.error[k, 3:5], before["level"], atol=np.deg2rad(0.05))
     after = result.t >= event.t + 1.0
     assert np.all(np.abs(result.error[after, 2]) < 0.05)  # depth: the tilt is known
-    assert np.all(np.linalg.norm(result.error[after, :3], axis=1) < 0.5)  # the ring is weak in lateral/yaw
+    assert np.all(
+        np.linalg.norm(result.error[after, :3], axis=1) < 0.5
+    )  # the ring is weak in lateral/yaw
     assert np.all(np.abs(result.error[after, 5]) < np.deg2rad(5.0))
     offset_error = run.pressure_offset[run.index(svc.filter.t)] - svc.filter.x.e[0, 12]
     assert abs(offset_error) < 3.0 * np.sqrt(svc.filter.p[BP, BP])
@@ -127,7 +161,10 @@ def test_a_120_hPa_per_hour_ramp_stays_consistent():
     for seed in range(runs):
         run = generate(500 + seed, NavScenario(duration=60.0))
         ramp = rate * run.t
-        samples = [replace(s, pressure=s.pressure + rate * s.t_valid) if hasattr(s, "pressure") else s for s in run.samples]
+        samples = [
+            replace(s, pressure=s.pressure + rate * s.t_valid) if hasattr(s, "pressure") else s
+            for s in run.samples
+        ]
         result = run_service(run, LocalizationConfig(), P0, seed=seed, samples=samples)
         nees.append(result.nees)
         k = run.index(result.service.filter.t)
@@ -146,12 +183,16 @@ def test_a_filter_with_a_wrong_velocity_is_corrected_by_a_coherent_dvl_stream():
     svc = LocalizationService(cfg, run.tag_priors, run.scenario.camera)
     p0 = P0.copy()
     p0[6:9, 6:9] = np.eye(3) * 0.005**2
-    svc.initialize(0.0, run.position[0], run.c_b_n[0], p0, run.velocity[0] + np.array([0.3, 0.0, 0.0]))
+    svc.initialize(
+        0.0, run.position[0], run.c_b_n[0], p0, run.velocity[0] + np.array([0.3, 0.0, 0.0])
+    )
     for s in run.samples:
         svc.push(s)
     svc.advance(run.t[-1])
     h = svc.health()
-    assert cfg.dvl.consensus_count - 1 <= h.rejected["dvl"]["chi2"] <= 2 * cfg.dvl.consensus_count  # locked out no longer
+    assert (
+        cfg.dvl.consensus_count - 1 <= h.rejected["dvl"]["chi2"] <= 2 * cfg.dvl.consensus_count
+    )  # locked out no longer
     assert h.accepted["dvl"] > 40
     f = svc.filter
     assert np.linalg.norm(nav_error(run, run.index(f.t), f)[6:9]) < 0.03
@@ -160,7 +201,9 @@ def test_a_filter_with_a_wrong_velocity_is_corrected_by_a_coherent_dvl_stream():
 def test_dvl_outlier_bursts_get_no_consensus():
     """Random 1–3 m/s outliers in a burst do not agree with each other: all rejected, none fused."""
     run = generate(12, NavScenario(duration=20.0))
-    samples, n_out = with_dvl_outliers(run, lambda s: 8.0 <= s.t_valid < 10.0, seed=1)  # ten in a row
+    samples, n_out = with_dvl_outliers(
+        run, lambda s: 8.0 <= s.t_valid < 10.0, seed=1
+    )  # ten in a row
     cfg = LocalizationConfig(aiding="dead_reckoning")
     clean = run_service(run, cfg, P0, seed=1, epoch=0.2)
     dirty = run_service(run, cfg, P0, seed=1, epoch=0.2, samples=samples)

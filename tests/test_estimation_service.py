@@ -6,15 +6,22 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from scipy.stats import chi2
-
 from icedock.config import InputError, load_text
 from icedock.contracts import DvlSample, ImuSample, PressureSample, UsblSample, matrix_to_euler
 from icedock.estimation import so3
 from icedock.estimation.config import DvlConfig, LocalizationConfig
 from icedock.estimation.service import LocalizationService
 from icedock.estimation.updates import implausible_speed_increase, is_deceleration
-from synthetic_nav import Axis, NavScenario, Trajectory, generate, nav_error, run_service, with_dvl_outliers
+from scipy.stats import chi2
+from synthetic_nav import (
+    Axis,
+    NavScenario,
+    Trajectory,
+    generate,
+    nav_error,
+    run_service,
+    with_dvl_outliers,
+)
 
 P0 = np.diag([0.1**2] * 3 + [np.deg2rad(0.5) ** 2] * 2 + [np.deg2rad(2.0) ** 2] + [0.02**2] * 3)
 Z3 = chi2.ppf(0.9973, 1) ** 0.5  # 3σ
@@ -39,7 +46,10 @@ def test_alignment_from_standstill(heading_from_tags):
     f = svc.filter
     err = nav_error(run, run.index(f.t), f)
     sig = np.sqrt(np.diag(f.p[:9, :9]))
-    assert np.all(np.abs(err[3:5]) <= Z3 * sig[3:5]), (err[3:6], sig[3:6])  # roll/pitch from gravity
+    assert np.all(np.abs(err[3:5]) <= Z3 * sig[3:5]), (
+        err[3:6],
+        sig[3:6],
+    )  # roll/pitch from gravity
     assert abs(err[5]) <= Z3 * sig[5]
     if heading_from_tags:
         assert sig[5] == pytest.approx(cfg.markers.reinit_sigma_yaw)
@@ -50,7 +60,9 @@ def test_alignment_from_standstill(heading_from_tags):
 
 
 def test_alignment_needs_a_heading_source():
-    run = generate(3, NavScenario(duration=3.0, trajectory=standstill(0.0, 0.0, 0.0), camera_every=10**6))
+    run = generate(
+        3, NavScenario(duration=3.0, trajectory=standstill(0.0, 0.0, 0.0), camera_every=10**6)
+    )
     svc = LocalizationService(LocalizationConfig(), run.tag_priors, run.scenario.camera)
     for s in run.samples:
         svc.push(s)
@@ -71,7 +83,9 @@ def test_reanchors_after_a_3m_jump():
             f.x = f.x.replace(e=e, c=so3.exp(np.array([0.0, 0.0, np.deg2rad(20.0)])) @ f.x.c)
             jumped.append(t)
 
-    result = run_service(run, LocalizationConfig(aiding="markers"), P0, seed=7, hook=jump, epoch=0.1)
+    result = run_service(
+        run, LocalizationConfig(aiding="markers"), P0, seed=7, hook=jump, epoch=0.1
+    )
     h = result.service.health()
     assert jumped and h.reinitializations == 1
     after = result.t >= 7.0  # within 2 s
@@ -85,7 +99,9 @@ def test_reanchors_after_a_3m_jump():
 def test_dvl_outliers_make_no_position_jump():
     """1–3 m/s outliers at 0.2 Hz, dead reckoning: the estimate stays within 2 cm of the clean run."""
     run = generate(11, NavScenario(duration=60.0))
-    samples, n_out = with_dvl_outliers(run, lambda s: round(s.t_valid / 0.2) % 25 == 0 and s.t_valid < 59.0, seed=0)  # 1 in 25 at 5 Hz
+    samples, n_out = with_dvl_outliers(
+        run, lambda s: round(s.t_valid / 0.2) % 25 == 0 and s.t_valid < 59.0, seed=0
+    )  # 1 in 25 at 5 Hz
     cfg = LocalizationConfig(aiding="dead_reckoning")
     clean = run_service(run, cfg, P0, seed=1, epoch=0.2)
     dirty = run_service(run, cfg, P0, seed=1, epoch=0.2, samples=samples)
@@ -103,9 +119,17 @@ def test_dvl_gate_rejects_increases_not_stops():
     assert is_deceleration(np.zeros(3), moving)
     # A sudden stop reaches the filter even though its χ² is huge.
     run = generate(2, NavScenario(duration=3.0))
-    svc = LocalizationService(LocalizationConfig(aiding="dead_reckoning"), run.tag_priors, run.scenario.camera)
+    svc = LocalizationService(
+        LocalizationConfig(aiding="dead_reckoning"), run.tag_priors, run.scenario.camera
+    )
     k = run.index(1.0)
-    svc.initialize(0.0, run.position[0], run.c_b_n[0], P0 * 1e-2, run.velocity[0] + run.c_b_n[0] @ np.array([0.5, 0.0, 0.0]))
+    svc.initialize(
+        0.0,
+        run.position[0],
+        run.c_b_n[0],
+        P0 * 1e-2,
+        run.velocity[0] + run.c_b_n[0] @ np.array([0.5, 0.0, 0.0]),
+    )
     svc.push(DvlSample(0.1, 0.1, np.zeros(3), True, 3.0, 0.01))
     for s in run.of_type(ImuSample)[:k]:
         svc.push(s)
@@ -142,13 +166,23 @@ def test_bad_samples_are_rejected_counted_and_harmless():
     assert np.allclose(dirty.error, clean.error, atol=5e-3)  # one stale DVL sample lost, no more
 
 
-@pytest.mark.parametrize("aiding, fused", [("dead_reckoning", {"imu", "dvl", "pressure"}), ("markers", {"imu", "dvl", "pressure", "camera"}), ("usbl", {"imu", "dvl", "pressure", "usbl"}), ("full", {"imu", "dvl", "pressure", "camera", "usbl"})])
+@pytest.mark.parametrize(
+    "aiding, fused",
+    [
+        ("dead_reckoning", {"imu", "dvl", "pressure"}),
+        ("markers", {"imu", "dvl", "pressure", "camera"}),
+        ("usbl", {"imu", "dvl", "pressure", "usbl"}),
+        ("full", {"imu", "dvl", "pressure", "camera", "usbl"}),
+    ],
+)
 def test_aiding_set_is_configuration(aiding, fused):
     cfg = load_text(LocalizationConfig, f"aiding: {aiding}\nusbl:\n  max_delay: 4.0\n")
     run = generate(4, NavScenario(duration=6.0))
     h = run_service(run, cfg, P0).service.health()
     assert set(h.accepted) == fused
-    assert set(h.rejected) == {"camera", "usbl"} - fused and all(r == {"disabled": r["disabled"]} for r in h.rejected.values())
+    assert set(h.rejected) == {"camera", "usbl"} - fused and all(
+        r == {"disabled": r["disabled"]} for r in h.rejected.values()
+    )
 
 
 def test_config_errors_name_the_line():
@@ -165,9 +199,14 @@ def test_estimate_predicts_through_the_fusion_lag():
     est = svc.estimate()
     assert est.t == pytest.approx(run.t[-1]) and svc.filter.t < est.t
     k = run.index(est.t)
-    assert np.all(np.abs(est.position - run.position[k]) <= Z3 * np.sqrt(np.diag(est.covariance)[:3]))
+    assert np.all(
+        np.abs(est.position - run.position[k]) <= Z3 * np.sqrt(np.diag(est.covariance)[:3])
+    )
     assert np.allclose(est.velocity_b, run.c_b_n[k].T @ run.velocity[k], atol=0.01)
-    assert est.covariance.shape == (9, 9) and abs(matrix_to_euler(est.c_b_n)[2] - matrix_to_euler(run.c_b_n[k])[2]) < 0.01
+    assert (
+        est.covariance.shape == (9, 9)
+        and abs(matrix_to_euler(est.c_b_n)[2] - matrix_to_euler(run.c_b_n[k])[2]) < 0.01
+    )
     h = svc.health()
     assert h.tags_in_view and np.isfinite(h.usbl_age) and h.nis["dvl"].count > 0
 
@@ -177,4 +216,9 @@ def test_estimation_imports_neither_mujoco_nor_the_simulator():
     import sys
 
     code = "import sys, icedock.estimation.service; print(any(m == 'mujoco' or m.startswith('icedock.sim') for m in sys.modules))"
-    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "False"
+    assert (
+        subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=True
+        ).stdout.strip()
+        == "False"
+    )

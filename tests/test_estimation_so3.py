@@ -5,13 +5,19 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.spatial.transform import Rotation
-
 from icedock.estimation import so3
 from icedock.estimation.ins import NAV_DIM, NavState, inv_retract, retract
+from scipy.spatial.transform import Rotation
 
-unit = st.tuples(*[st.floats(-1.0, 1.0)] * 3).map(np.array).filter(lambda a: np.linalg.norm(a) > 1e-3).map(lambda a: a / np.linalg.norm(a))
-angle = st.one_of(st.floats(0.0, np.pi - 1e-6), st.floats(0.0, 1e-6), st.floats(np.pi - 1e-3, np.pi - 1e-9))
+unit = (
+    st.tuples(*[st.floats(-1.0, 1.0)] * 3)
+    .map(np.array)
+    .filter(lambda a: np.linalg.norm(a) > 1e-3)
+    .map(lambda a: a / np.linalg.norm(a))
+)
+angle = st.one_of(
+    st.floats(0.0, np.pi - 1e-6), st.floats(0.0, 1e-6), st.floats(np.pi - 1e-3, np.pi - 1e-9)
+)
 rotvec = st.builds(lambda a, t: a * t, unit, angle)
 
 
@@ -51,7 +57,9 @@ def test_batch_shapes_and_random_rotations():
 
 
 def _state(draw_vec, draw_rot, k: int) -> NavState:
-    x = NavState.single(so3.exp(draw_rot()), draw_vec(), draw_vec(), draw_vec(), draw_vec(), float(draw_vec()[0]))
+    x = NavState.single(
+        so3.exp(draw_rot()), draw_vec(), draw_vec(), draw_vec(), draw_vec(), float(draw_vec()[0])
+    )
     for _ in range(k):
         x = x.append_marker(draw_vec(), so3.exp(draw_rot()))
     return x
@@ -72,10 +80,17 @@ def test_boxplus_boxminus_round_trips(seed, k, max_angle):
     x, y = _state(vec, rot, k), _state(vec, rot, k)
     # x ⊞ (y ⊟ x) = y
     z = retract(x, inv_retract(x, y))
-    assert np.allclose(z.c, y.c, atol=1e-9) and np.allclose(z.e, y.e) and np.allclose(z.mc, y.mc, atol=1e-9) and np.allclose(z.mp, y.mp)
+    assert (
+        np.allclose(z.c, y.c, atol=1e-9)
+        and np.allclose(z.e, y.e)
+        and np.allclose(z.mc, y.mc, atol=1e-9)
+        and np.allclose(z.mp, y.mp)
+    )
     # (x ⊞ ξ) ⊟ x = ξ for a batch of tangent vectors with rotation parts below π
     xi = rng.normal(size=(5, x.dim))
-    for block in [slice(3, 6)] + [slice(NAV_DIM + 6 * i + 3, NAV_DIM + 6 * i + 6) for i in range(k)]:
+    for block in [slice(3, 6)] + [
+        slice(NAV_DIM + 6 * i + 3, NAV_DIM + 6 * i + 6) for i in range(k)
+    ]:
         n = np.linalg.norm(xi[:, block], axis=1, keepdims=True)
         xi[:, block] *= np.minimum(1.0, max_angle / n)
     assert np.allclose(inv_retract(x, retract(x, xi)), xi, atol=1e-8)

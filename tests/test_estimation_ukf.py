@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
-
 from icedock.estimation.ukf import ManifoldUKF, psd_cholesky
 
 DT = 0.1
@@ -12,7 +11,9 @@ DT = 0.1
 
 def fx(x, dt=DT):
     """A nonlinear 4-state model (pendulum-like coupling) so the sigma points matter."""
-    return np.array([x[0] + dt * x[2], x[1] + dt * x[3], x[2] - dt * np.sin(x[0]), x[3] * np.cos(0.1 * x[1])])
+    return np.array(
+        [x[0] + dt * x[2], x[1] + dt * x[3], x[2] - dt * np.sin(x[0]), x[3] * np.cos(0.1 * x[1])]
+    )
 
 
 def hx(x):
@@ -62,19 +63,25 @@ def test_iterated_update_on_linear_model_is_the_kalman_update():
     h_mat = np.array([[1.0, 0.5, 0.0], [0.0, 1.0, -1.0]])
     x, p, r = np.array([0.3, -0.2, 1.0]), np.diag([1.0, 2.0, 0.5]), np.eye(2) * 0.1
     z = np.array([1.0, 0.4])
-    prior, final = ukf.iterated_innovation(x, p, lambda xs: xs @ h_mat.T, z, r, ret, first, iterations=5)
+    prior, final = ukf.iterated_innovation(
+        x, p, lambda xs: xs @ h_mat.T, z, r, ret, first, iterations=5
+    )
     k = p @ h_mat.T @ np.linalg.inv(h_mat @ p @ h_mat.T + r)
     x_new, p_new = ukf.correct(x, p, final, ret, first)
     assert np.allclose(x_new, x + k @ (z - h_mat @ x), atol=1e-9)
     assert np.allclose(p_new, p - k @ h_mat @ p, atol=1e-9)
-    assert np.isclose(prior.nis, (z - h_mat @ x) @ np.linalg.solve(h_mat @ p @ h_mat.T + r, z - h_mat @ x))
+    assert np.isclose(
+        prior.nis, (z - h_mat @ x) @ np.linalg.solve(h_mat @ p @ h_mat.T + r, z - h_mat @ x)
+    )
 
 
 def test_schmidt_update_leaves_considered_states_alone():
     ukf = ManifoldUKF()
     ret, _, first = euclidean()
     x, p = np.zeros(3), np.array([[1.0, 0.3, 0.2], [0.3, 1.0, 0.1], [0.2, 0.1, 0.5]])
-    innov = ukf.innovation(x, p, lambda xs: xs[:, :1] + xs[:, 2:3], np.array([1.0]), np.eye(1) * 0.1, ret)
+    innov = ukf.innovation(
+        x, p, lambda xs: xs[:, :1] + xs[:, 2:3], np.array([1.0]), np.eye(1) * 0.1, ret
+    )
     x_new, p_new = ukf.correct(x, p, innov, ret, first, consider=np.array([2]))
     assert x_new[2] == 0.0 and p_new[2, 2] == p[2, 2]
     assert p_new[0, 0] < p[0, 0] and p_new[0, 2] != p[0, 2]

@@ -5,14 +5,15 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-
 from icedock.contracts import UsblSample
 from icedock.estimation.config import LocalizationConfig
 from icedock.estimation.consensus import PositionConsensus
 from icedock.estimation.usbl import DisplacementBuffer
 from synthetic_nav import NavScenario, generate, hover_near_dock, run_service
 
-P_SMALL = np.diag([0.1**2] * 3 + [np.deg2rad(0.5) ** 2] * 2 + [np.deg2rad(2.0) ** 2] + [0.02**2] * 3)
+P_SMALL = np.diag(
+    [0.1**2] * 3 + [np.deg2rad(0.5) ** 2] * 2 + [np.deg2rad(2.0) ** 2] + [0.02**2] * 3
+)
 
 
 def test_buffer_interpolates_and_forgets():
@@ -49,7 +50,9 @@ def test_delay_compensation_beats_treating_fixes_as_current():
     err0 = np.zeros(9)
     err0[:2] = [3.0, -2.0]
     cfg = LocalizationConfig(aiding="usbl")
-    as_current = [replace(s, t_valid=s.t_arrival) if isinstance(s, UsblSample) else s for s in run.samples]
+    as_current = [
+        replace(s, t_valid=s.t_arrival) if isinstance(s, UsblSample) else s for s in run.samples
+    ]
     good = run_service(run, cfg, p0, initial_error=err0)
     naive = run_service(run, cfg, p0, initial_error=err0, samples=as_current)
     rms_good = np.sqrt(np.mean(horizontal_error(good, 20.0) ** 2))
@@ -70,7 +73,9 @@ def test_large_correction_after_dead_reckoning_accepted_outlier_rejected():
         samples.append(s)
     err0 = np.zeros(9)
     err0[:2] = [3.0, 4.0]  # 5 m
-    result = run_service(run, LocalizationConfig(aiding="usbl"), P_SMALL, initial_error=err0, samples=samples)
+    result = run_service(
+        run, LocalizationConfig(aiding="usbl"), P_SMALL, initial_error=err0, samples=samples
+    )
     assert np.all(horizontal_error(result, 0.0)[result.t < 119.0] > 4.0)  # still lost before USBL
     events = [e for e in result.events if e.sensor == "usbl"]
     accepted = [e for e in events if e.accepted]
@@ -78,4 +83,6 @@ def test_large_correction_after_dead_reckoning_accepted_outlier_rejected():
     outlier = [e for e in events if e.t_valid == 130.0]
     assert len(outlier) == 1 and not outlier[0].accepted
     assert np.all(horizontal_error(result, 126.0) < 0.5)
-    assert result.service.health().rejected["usbl"]["chi2"] == 3  # two before consensus, the outlier
+    assert (
+        result.service.health().rejected["usbl"]["chi2"] == 3
+    )  # two before consensus, the outlier

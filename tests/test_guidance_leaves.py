@@ -6,7 +6,6 @@ middleware would: the leaves only see these interfaces, the contracts and the bl
 
 import numpy as np
 import pytest
-
 from icedock.behaviors.clock import ManualClock
 from icedock.behaviors.node import Status
 from icedock.contracts import DockPose, PoseEstimate, YawMode, euler_to_matrix
@@ -21,7 +20,14 @@ class FakeLocalization:
         self.position, self.yaw = np.array(position, float), yaw
 
     def estimate(self):
-        return PoseEstimate(0.0, self.position.copy(), euler_to_matrix(0, 0, self.yaw), np.zeros(3), np.zeros(3), np.eye(9))
+        return PoseEstimate(
+            0.0,
+            self.position.copy(),
+            euler_to_matrix(0, 0, self.yaw),
+            np.zeros(3),
+            np.zeros(3),
+            np.eye(9),
+        )
 
 
 class FakeGuidance:
@@ -47,7 +53,9 @@ class FakeGuidance:
 
 def run(tmp_path, tree: str, guidance=None, loc=None, ticks=100):
     path = tmp_path / "m.yaml"
-    path.write_text("main: M\ntrees:\n  M:\n" + "".join(f"    {line}\n" for line in tree.strip().splitlines()))
+    path.write_text(
+        "main: M\ntrees:\n  M:\n" + "".join(f"    {line}\n" for line in tree.strip().splitlines())
+    )
     guidance, loc = guidance or FakeGuidance(), loc or FakeLocalization()
     clock = ManualClock()
     with Executive(load(path), clock=clock, localization=loc, guidance=guidance, dock=DOCK) as ex:
@@ -56,23 +64,36 @@ def run(tmp_path, tree: str, guidance=None, loc=None, ticks=100):
 
 
 def test_go_to_waypoint_in_the_dock_frame(tmp_path):
-    status, g, _ = run(tmp_path, "GoToWaypoint: {x: 5.0, y: 1.0, z: 3.0, yaw_deg: 10, frame: dock, yaw_mode: hold_yaw, speed: 0.2}")
+    status, g, _ = run(
+        tmp_path,
+        "GoToWaypoint: {x: 5.0, y: 1.0, z: 3.0, yaw_deg: 10, frame: dock, yaw_mode: hold_yaw, speed: 0.2}",
+    )
     assert status is Status.SUCCESS
     [wp] = g.commands
-    np.testing.assert_allclose(wp.position, [4.0, -1.0, 3.0])  # 5 m south of the goal, dock y = west
+    np.testing.assert_allclose(
+        wp.position, [4.0, -1.0, 3.0]
+    )  # 5 m south of the goal, dock y = west
     assert wp.attitude[2] == pytest.approx(np.deg2rad(10.0))  # yaw 0 faces the dock (north)
     assert wp.yaw_mode is YawMode.HOLD_YAW and wp.speed == 0.2
 
 
 def test_go_to_waypoint_fails_on_its_own_timeout_and_holds(tmp_path):
-    status, g, _ = run(tmp_path, "GoToWaypoint: {x: 1, y: 2, z: 3, timeout_s: 1.0}", guidance=FakeGuidance(ticks_to_reach=10**6))
+    status, g, _ = run(
+        tmp_path,
+        "GoToWaypoint: {x: 1, y: 2, z: 3, timeout_s: 1.0}",
+        guidance=FakeGuidance(ticks_to_reach=10**6),
+    )
     assert status is Status.FAILURE and g.holds == 1
 
 
 def test_follow_path_commands_each_waypoint_in_turn(tmp_path):
-    status, g, _ = run(tmp_path, "FollowPath: {waypoints: [[1, 0, 2, 0], [2, 1, 2, 90], [3, 1, 2.5, 180]]}")
+    status, g, _ = run(
+        tmp_path, "FollowPath: {waypoints: [[1, 0, 2, 0], [2, 1, 2, 90], [3, 1, 2.5, 180]]}"
+    )
     assert status is Status.SUCCESS
-    np.testing.assert_allclose([w.position for w in g.commands], [[1, 0, 2], [2, 1, 2], [3, 1, 2.5]])
+    np.testing.assert_allclose(
+        [w.position for w in g.commands], [[1, 0, 2], [2, 1, 2], [3, 1, 2.5]]
+    )
     np.testing.assert_allclose([w.attitude[2] for w in g.commands], np.deg2rad([0, 90, 180]))
 
 
@@ -81,7 +102,9 @@ def test_back_out_reverses_along_the_dock_axis_facing_the_dock(tmp_path):
     status, g, _ = run(tmp_path, "BackOut: {distance_m: 2.0}", loc=loc)
     assert status is Status.SUCCESS
     [wp] = g.commands
-    np.testing.assert_allclose(wp.position, [5.2, 0.1, 2.5], atol=1e-12)  # 2 m out of the dock (south)
+    np.testing.assert_allclose(
+        wp.position, [5.2, 0.1, 2.5], atol=1e-12
+    )  # 2 m out of the dock (south)
     assert wp.yaw_mode is YawMode.HOLD_YAW and wp.attitude[2] == pytest.approx(0.0, abs=1e-12)
 
 
@@ -100,7 +123,11 @@ def test_surface_succeeds_once_the_estimate_is_shallow(tmp_path):
 
 
 def test_hold_position_waits_its_duration_on_the_executive_clock(tmp_path):
-    status, g, _ = run(tmp_path, "Sequence:\n  - HoldPosition: {duration_s: 1.0}\n  - SetBlackboard: {value: 1, output_key: '{done}'}", ticks=8)
+    status, g, _ = run(
+        tmp_path,
+        "Sequence:\n  - HoldPosition: {duration_s: 1.0}\n  - SetBlackboard: {value: 1, output_key: '{done}'}",
+        ticks=8,
+    )
     assert status is Status.RUNNING and g.holds == 1  # 0.7 s of clock after 8 ticks: still holding
     status, _, _ = run(tmp_path, "HoldPosition: {duration_s: 1.0}", ticks=12)
     assert status is Status.SUCCESS
@@ -108,12 +135,19 @@ def test_hold_position_waits_its_duration_on_the_executive_clock(tmp_path):
 
 def test_a_halted_leaf_leaves_the_vehicle_holding(tmp_path):
     # Timeout halts the running GoToWaypoint: the vehicle must be told to hold, not keep going
-    status, g, _ = run(tmp_path, "Timeout:\n  msec: 500\n  child: {GoToWaypoint: {x: 1, y: 2, z: 3}}", guidance=FakeGuidance(10**6))
+    status, g, _ = run(
+        tmp_path,
+        "Timeout:\n  msec: 500\n  child: {GoToWaypoint: {x: 1, y: 2, z: 3}}",
+        guidance=FakeGuidance(10**6),
+    )
     assert status is Status.FAILURE and g.holds == 1
 
 
 def test_wrong_typed_entry_fails_the_leaf_with_a_fault_naming_it(tmp_path):
-    status, _, faults = run(tmp_path, "Sequence:\n  - SetBlackboard: {value: abc, output_key: '{x}'}\n  - GoToWaypoint: {x: '{x}', y: 0, z: 1}")
+    status, _, faults = run(
+        tmp_path,
+        "Sequence:\n  - SetBlackboard: {value: abc, output_key: '{x}'}\n  - GoToWaypoint: {x: '{x}', y: 0, z: 1}",
+    )
     assert status is Status.FAILURE
     [fault] = faults
     assert "'x'" in fault.message and "GoToWaypoint" in fault.message
@@ -125,13 +159,22 @@ def test_follow_path_round_trips_through_bt_cpp_xml(tmp_path):
     import sys
 
     yaml_file, xml_file = tmp_path / "p.yaml", tmp_path / "p.xml"
-    yaml_file.write_text("main: M\ntrees:\n  M:\n    FollowPath: {waypoints: [[1, 0, 2.5, 0], [2, -1, 2, 90]], frame: dock}\n")
+    yaml_file.write_text(
+        "main: M\ntrees:\n  M:\n    FollowPath: {waypoints: [[1, 0, 2.5, 0], [2, -1, 2, 90]], frame: dock}\n"
+    )
 
     def icedock(*args):
-        return subprocess.run([sys.executable, "-m", "icedock", *map(str, args)], capture_output=True, text=True, check=True).stdout
+        return subprocess.run(
+            [sys.executable, "-m", "icedock", *map(str, args)],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
 
     icedock("export-xml", yaml_file, "-o", xml_file)
     assert 'waypoints="1,0,2.5,0;2,-1,2,90"' in xml_file.read_text()
     assert icedock("fmt", xml_file) == icedock("fmt", yaml_file)
-    status, g, _ = run(tmp_path, "FollowPath: {waypoints: [[1, 0, 2.5, 0], [2, -1, 2, 90]], frame: dock}")
+    status, g, _ = run(
+        tmp_path, "FollowPath: {waypoints: [[1, 0, 2.5, 0], [2, -1, 2, 90]], frame: dock}"
+    )
     assert status is Status.SUCCESS and len(g.commands) == 2

@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from icedock.app.runtime import Run, RunOptions
 from icedock.contracts import matrix_to_euler, wrap_angle
 from icedock.estimation.updates import chi2_threshold
@@ -24,9 +23,15 @@ FIG7 = HERE.parent / "missions" / "basin_waypoints.yaml"
 DRIFT = HERE / "missions" / "pressure_drift_and_current.yaml"
 
 
-def fly(mission: Path, seed: int, camera: str, faults: Path | None = None, max_sim_time: float = 1800.0):
+def fly(
+    mission: Path, seed: int, camera: str, faults: Path | None = None, max_sim_time: float = 1800.0
+):
     """Run a mission; return its summary and the (t, position error, heading error) series."""
-    run = Run(RunOptions(mission=mission, seed=seed, camera=camera, faults=faults, max_sim_time=max_sim_time))
+    run = Run(
+        RunOptions(
+            mission=mission, seed=seed, camera=camera, faults=faults, max_sim_time=max_sim_time
+        )
+    )
     series = []
 
     def track(t, truth, est):
@@ -40,8 +45,10 @@ def fly(mission: Path, seed: int, camera: str, faults: Path | None = None, max_s
 
 def check_converged_flight(summary, series, cfg, position_m: float = 0.3, heading_deg: float = 2.0):
     late = series[series[:, 0] > 10.0]
-    print(f"after 10 s: position max {late[:, 1].max():.3f} m mean {late[:, 1].mean():.4f} m, heading max {late[:, 2].max():.2f}°; "
-          f"re-anchorings {summary['localization']['reinitializations']}, camera rejected {summary['sensors'].get('camera', {}).get('rejected_by_estimator')}")
+    print(
+        f"after 10 s: position max {late[:, 1].max():.3f} m mean {late[:, 1].mean():.4f} m, heading max {late[:, 2].max():.2f}°; "
+        f"re-anchorings {summary['localization']['reinitializations']}, camera rejected {summary['sensors'].get('camera', {}).get('rejected_by_estimator')}"
+    )
     assert late[:, 1].max() <= position_m, f"position error {late[:, 1].max():.3f} m after 10 s"
     assert late[:, 2].max() <= heading_deg, f"heading error {late[:, 2].max():.2f}° after 10 s"
     loc = summary["localization"]
@@ -78,8 +85,10 @@ def test_fig7_rendered(seed):
 @pytest.mark.parametrize("seed", range(21, 26))
 def test_fig7_under_pressure_drift_and_current(seed):
     summary, series, _ = fly(FIG7, seed, "geometric", DRIFT)
-    print(f"{summary['outcome']} at {summary['sim_time_s']:.0f} s, position max {series[:, 1].max():.3f} m, "
-          f"after 10 s {series[series[:, 0] > 10.0][:, 1].max():.3f} m, re-anchorings {summary['localization']['reinitializations']}")
+    print(
+        f"{summary['outcome']} at {summary['sim_time_s']:.0f} s, position max {series[:, 1].max():.3f} m, "
+        f"after 10 s {series[series[:, 0] > 10.0][:, 1].max():.3f} m, re-anchorings {summary['localization']['reinitializations']}"
+    )
     assert summary["outcome"] == "success"
     assert series[:, 1].max() <= 0.5, f"position error {series[:, 1].max():.3f} m"
     assert summary["localization"]["covariance_repairs"] == 0

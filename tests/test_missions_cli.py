@@ -6,7 +6,6 @@ import json
 from pathlib import Path
 
 from click.testing import CliRunner
-
 from icedock.app import mission_commands
 from icedock.app.cli import main
 
@@ -25,7 +24,10 @@ def test_validate(tmp_path):
     bad.write_text("trees:\n  Main: {Sleep: {msec: -1}}\n")
     result = run("validate", RETRY, bad)
     assert result.exit_code == 2
-    assert result.stderr == f"error: {bad}:2:24: trees.Main/Sleep: parameter 'msec': value -1 out of range [0, inf]\n"
+    assert (
+        result.stderr
+        == f"error: {bad}:2:24: trees.Main/Sleep: parameter 'msec': value -1 out of range [0, inf]\n"
+    )
     assert result.stdout == f"{RETRY}: ok\n"  # the good file is still listed (issue 17)
 
 
@@ -33,7 +35,9 @@ def test_nodes_reference_lists_every_node_and_port():
     out = run("nodes").output
     assert "RetryUntilSuccessful (Decorator, exactly 1 child)" in out
     assert "    msec (input, int in [0, inf], ms, required): time allowed to the child" in out
-    assert "    hz (input, float in [0.001, inf], Hz, default 10.0): ticking rate of the child" in out
+    assert (
+        "    hz (input, float in [0.001, inf], Hz, default 10.0): ticking rate of the child" in out
+    )
 
 
 def test_tree_text_and_dot():
@@ -58,10 +62,15 @@ def test_fmt_prints_the_canonical_form():
 def test_tick_prints_status_and_blackboard():
     result = run("tick", RETRY)
     assert result.exit_code == 0
-    assert result.output == ('status: SUCCESS\nticks: 7\ntime: 0.6 s\nblackboard:\n'
-                             '  docked: true\n  stage: "final"\n')
+    assert result.output == (
+        'status: SUCCESS\nticks: 7\ntime: 0.6 s\nblackboard:\n  docked: true\n  stage: "final"\n'
+    )
     failing = run("tick", EXAMPLES / "guarded_transit.yaml", "--step-ms", 250)
-    assert failing.exit_code == 1 and "status: FAILURE" in failing.output and "time: 1.5 s" in failing.output
+    assert (
+        failing.exit_code == 1
+        and "status: FAILURE" in failing.output
+        and "time: 1.5 s" in failing.output
+    )
 
 
 def test_tick_initial_entries_and_timeouts(tmp_path):
@@ -72,7 +81,9 @@ def test_tick_initial_entries_and_timeouts(tmp_path):
     running = run("tick", mission, "--set", "ms=300", "--max-ticks", 2)
     assert running.exit_code == 1 and "status: RUNNING" in running.output
     unresolved = run("tick", mission)
-    assert unresolved.exit_code == 2 and "blackboard entry 'ms' is never written" in unresolved.stderr
+    assert (
+        unresolved.exit_code == 2 and "blackboard entry 'ms' is never written" in unresolved.stderr
+    )
     assert run("tick", mission, "--set", "nonsense").exit_code == 2
 
 

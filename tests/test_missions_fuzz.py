@@ -13,7 +13,6 @@ import pytest
 from bt_scripted import TEST_REGISTRY
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
 from icedock.config import InputError
 from icedock.missions import load
 from icedock.missions.canonical import dump
@@ -25,14 +24,69 @@ SEEDS = [p.read_text() for p in sorted((ROOT / "missions").rglob("*.yaml"))] + [
 ]
 # replacement values: other node types and typos, wrong types, out-of-range numbers, references
 VALUES = [
-    "Sequence", "Fallback", "Inverter", "SubTree", "Sleep", "Parallel", "Switch2", "Sequense", "Main", "Dock",
-    "id", "child", "children", "name", "msec", "num_attempts", "main", "trees", "include", "_autoremap",
-    "-1", "0", "3", "1e309", ".nan", "-.inf", "2.5", "true", "null", "''", "'{x}'", "{x}", "'{bad key}'",
-    "'{@root}'", "[1, 2]", "[]", "{}", "{a: b}", "SKIPPED", "RUNNING", "~", "0x1F", "2001-12-14",
+    "Sequence",
+    "Fallback",
+    "Inverter",
+    "SubTree",
+    "Sleep",
+    "Parallel",
+    "Switch2",
+    "Sequense",
+    "Main",
+    "Dock",
+    "id",
+    "child",
+    "children",
+    "name",
+    "msec",
+    "num_attempts",
+    "main",
+    "trees",
+    "include",
+    "_autoremap",
+    "-1",
+    "0",
+    "3",
+    "1e309",
+    ".nan",
+    "-.inf",
+    "2.5",
+    "true",
+    "null",
+    "''",
+    "'{x}'",
+    "{x}",
+    "'{bad key}'",
+    "'{@root}'",
+    "[1, 2]",
+    "[]",
+    "{}",
+    "{a: b}",
+    "SKIPPED",
+    "RUNNING",
+    "~",
+    "0x1F",
+    "2001-12-14",
 ]
 # and YAML oddities: aliases, tags, complex keys, stray indicators
-ODDITIES = ["&a [*a]", "*a", "!!binary aGk=", "!!set {a}", "? [k]", "- x", ":", "{", "[", "'", '"', "#", "|",
-            ">", "%YAML 1.1", "\t"]
+ODDITIES = [
+    "&a [*a]",
+    "*a",
+    "!!binary aGk=",
+    "!!set {a}",
+    "? [k]",
+    "- x",
+    ":",
+    "{",
+    "[",
+    "'",
+    '"',
+    "#",
+    "|",
+    ">",
+    "%YAML 1.1",
+    "\t",
+]
 STRUCTURAL = ("delete", "duplicate", "swap", "indent", "dedent", "insert")
 
 

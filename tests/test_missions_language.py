@@ -7,7 +7,6 @@ from pathlib import Path
 
 import pytest
 from bt_scripted import TEST_REGISTRY
-
 from icedock.behaviors.registry import REGISTRY
 from icedock.missions import load
 from icedock.missions.canonical import dump
@@ -16,7 +15,9 @@ from icedock.missions.render import dot_tree, text_tree
 from icedock.missions.schema import mission_schema
 
 ROOT = Path(__file__).parent.parent
-FILES = sorted((ROOT / "missions").rglob("*.yaml")) + sorted((ROOT / "tests" / "conformance").glob("[!e]*.yaml"))
+FILES = sorted((ROOT / "missions").rglob("*.yaml")) + sorted(
+    (ROOT / "tests" / "conformance").glob("[!e]*.yaml")
+)
 
 
 def shape(spec: NodeSpec):
@@ -25,7 +26,11 @@ def shape(spec: NodeSpec):
 
 
 def meaning(mission):
-    return mission.main, [i.path for i in mission.includes], {t.id: shape(t.root) for t in mission.own_trees()}
+    return (
+        mission.main,
+        [i.path for i in mission.includes],
+        {t.id: shape(t.root) for t in mission.own_trees()},
+    )
 
 
 @pytest.mark.parametrize("path", FILES, ids=lambda p: p.name)
@@ -52,7 +57,9 @@ trees:   # comment dropped
         - Inverter: [{Sleep: {msec: 5, name: nap}}]
         - Timeout: {child: {SetBlackboard: {output_key: x, value: {y}}}, msec: 10}
 """)
-    assert dump(load(path, provided=["y"])) == """\
+    assert (
+        dump(load(path, provided=["y"]))
+        == """\
 main: Main
 trees:
   Main:
@@ -66,6 +73,7 @@ trees:
           child:
             SetBlackboard: {value: '{y}', output_key: '{x}'}
 """
+    )
 
 
 def test_schema_is_driven_by_the_registry():
@@ -78,7 +86,10 @@ def test_schema_is_driven_by_the_registry():
     assert retry["properties"]["num_attempts"]["anyOf"][0] == {"type": "integer", "minimum": -1}
     sequence = defs["node-Sequence"]["properties"]["Sequence"]["anyOf"]
     assert {"type": "array", "items": {"$ref": "#/$defs/node"}} in sequence
-    assert "AlwaysSuccess" in defs["node"]["anyOf"][0]["enum"] and "Sleep" not in defs["node"]["anyOf"][0]["enum"]
+    assert (
+        "AlwaysSuccess" in defs["node"]["anyOf"][0]["enum"]
+        and "Sleep" not in defs["node"]["anyOf"][0]["enum"]
+    )
     subtree = defs["node-SubTree"]["properties"]["SubTree"]["anyOf"][0]
     assert subtree["additionalProperties"] != False  # noqa: E712  (remappings are free-form)
 
@@ -86,8 +97,15 @@ def test_schema_is_driven_by_the_registry():
 def test_text_and_dot_expand_subtrees():
     mission = load(ROOT / "missions" / "examples" / "retry_demo.yaml")
     text = text_tree(mission)
-    assert text.splitlines()[:3] == ["RetryDemo", "└── Sequence",
-                                     "    ├── SetBlackboard  value=approach output_key={stage}"]
+    assert text.splitlines()[:3] == [
+        "RetryDemo",
+        "└── Sequence",
+        "    ├── SetBlackboard  value=approach output_key={stage}",
+    ]
     assert "Switch2  variable={stage} case_1=approach case_2=final" in text
     dot = dot_tree(mission)
-    assert dot.startswith('digraph "RetryDemo" {') and 'shape=box3d' in dot and dot.count("->") == text.count("── ") - 1
+    assert (
+        dot.startswith('digraph "RetryDemo" {')
+        and "shape=box3d" in dot
+        and dot.count("->") == text.count("── ") - 1
+    )

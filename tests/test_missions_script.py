@@ -7,7 +7,6 @@ from pathlib import Path
 
 import pytest
 from bt_scripted import TEST_REGISTRY
-
 from icedock.behaviors.blackboard import Scope
 from icedock.behaviors.node import Status
 from icedock.behaviors.script import ScriptError, ScriptRuntimeError, compile_script
@@ -27,33 +26,36 @@ def run(scope, text, enums=None):
     return compile_script(text)(scope, enums or {})
 
 
-@pytest.mark.parametrize("text, value", [
-    ("2 + 3 * 4", 14.0),
-    ("(2 + 3) * 4", 20.0),
-    ("10 - 4 - 3", 3.0),           # left associative
-    ("12 / 3 / 2", 2.0),
-    ("-2 * 3", -6.0),
-    ("7 / 2", 3.5),                # BT.CPP computes in double
-    ("1 / 0", float("inf")),       # as C++ doubles, not an exception
-    ("3", 3),                      # an integer literal stays an integer
-    ("0x1F", 31),
-    ("1e3", 1000.0),
-    ("'a' + 'b'", "ab"),
-    ("'n=' .. 3", "n=3"),
-    ("'x' .. 2.5", "x2.500000"),   # std::to_string
-    ("(1 + 2) .. 'x'", "3.000000x"),  # '..' and arithmetic only mix with parentheses
-    ("1 < 2 < 3", True),           # chained
-    ("3 > 2 > 1", True),
-    ("0.1 + 0.2 == 0.3", True),    # float epsilon
-    ("'abc' < 'abd'", True),
-    ("'3' == 3", True),            # text read as a number against a number
-    ("true || true && false", False),  # one precedence level, left to right
-    ("!false && true", True),
-    ("6 & 3 | 8", 10.0),
-    ("~0", -1.0),
-    ("2 > 1 ? 'yes' : 'no'", "yes"),
-    ("0 ? 1 : 2", 2),
-])
+@pytest.mark.parametrize(
+    "text, value",
+    [
+        ("2 + 3 * 4", 14.0),
+        ("(2 + 3) * 4", 20.0),
+        ("10 - 4 - 3", 3.0),  # left associative
+        ("12 / 3 / 2", 2.0),
+        ("-2 * 3", -6.0),
+        ("7 / 2", 3.5),  # BT.CPP computes in double
+        ("1 / 0", float("inf")),  # as C++ doubles, not an exception
+        ("3", 3),  # an integer literal stays an integer
+        ("0x1F", 31),
+        ("1e3", 1000.0),
+        ("'a' + 'b'", "ab"),
+        ("'n=' .. 3", "n=3"),
+        ("'x' .. 2.5", "x2.500000"),  # std::to_string
+        ("(1 + 2) .. 'x'", "3.000000x"),  # '..' and arithmetic only mix with parentheses
+        ("1 < 2 < 3", True),  # chained
+        ("3 > 2 > 1", True),
+        ("0.1 + 0.2 == 0.3", True),  # float epsilon
+        ("'abc' < 'abd'", True),
+        ("'3' == 3", True),  # text read as a number against a number
+        ("true || true && false", False),  # one precedence level, left to right
+        ("!false && true", True),
+        ("6 & 3 | 8", 10.0),
+        ("~0", -1.0),
+        ("2 > 1 ? 'yes' : 'no'", "yes"),
+        ("0 ? 1 : 2", 2),
+    ],
+)
 def test_expressions(scope, text, value):
     result = run(scope, text)
     assert result == value and type(result) is type(value)
@@ -74,7 +76,9 @@ def test_assignment_rules(scope):
         run(scope, "z + 1")
     with pytest.raises(ScriptRuntimeError, match="'-' cannot take the text"):
         run(scope, "s - 1")
-    assert run(scope, "x = '12'") == 12.0  # BT.CPP reads the text as a number (the entry becomes real)
+    assert (
+        run(scope, "x = '12'") == 12.0
+    )  # BT.CPP reads the text as a number (the entry becomes real)
 
 
 def test_enums_come_before_entries(scope):
@@ -92,23 +96,26 @@ def test_declared_entries_exist_for_assignment(scope):
         run(scope, "later + 1")
 
 
-@pytest.mark.parametrize("text, column, message", [
-    ("", 1, "empty script"),
-    ("x :=", 5, "expected a value"),
-    ("x := 3;", 8, "expected a value"),           # BT.CPP: no trailing ';'
-    ("1 := 2", 1, "left side of ':=' must be a blackboard entry"),
-    ("a = b = c", 7, "assignments do not chain"),
-    ("a + 1 & 2", 7, "mixes bitwise and arithmetic"),
-    ("!a + 1", 4, "mixes arithmetic and bitwise"),
-    ("1 + 2 .. 'x'", 7, "mixes '..' and arithmetic"),  # as BT.CPP 4.8.2's parser
-    ("'x' .. -1", 8, "mixes arithmetic and '..'"),
-    ("a ? b : c ? d : e", 11, "nested '?'"),
-    ("3abc", 2, "invalid suffix"),
-    ("x := 'abc", 6, "unterminated string"),
-    ("x := 2 $ 3", 8, "unexpected character '$'"),
-    ("(1 + 2", 7, "expected ')'"),
-    ("x == 1 y", 8, "expected ';' or the end"),
-])
+@pytest.mark.parametrize(
+    "text, column, message",
+    [
+        ("", 1, "empty script"),
+        ("x :=", 5, "expected a value"),
+        ("x := 3;", 8, "expected a value"),  # BT.CPP: no trailing ';'
+        ("1 := 2", 1, "left side of ':=' must be a blackboard entry"),
+        ("a = b = c", 7, "assignments do not chain"),
+        ("a + 1 & 2", 7, "mixes bitwise and arithmetic"),
+        ("!a + 1", 4, "mixes arithmetic and bitwise"),
+        ("1 + 2 .. 'x'", 7, "mixes '..' and arithmetic"),  # as BT.CPP 4.8.2's parser
+        ("'x' .. -1", 8, "mixes arithmetic and '..'"),
+        ("a ? b : c ? d : e", 11, "nested '?'"),
+        ("3abc", 2, "invalid suffix"),
+        ("x := 'abc", 6, "unterminated string"),
+        ("x := 2 $ 3", 8, "unexpected character '$'"),
+        ("(1 + 2", 7, "expected ')'"),
+        ("x == 1 y", 8, "expected ';' or the end"),
+    ],
+)
 def test_syntax_errors_give_the_column(text, column, message):
     with pytest.raises(ScriptError) as exc:
         compile_script(text)
@@ -133,7 +140,9 @@ def problems(path: Path) -> list[tuple[int, int, str]]:
 
 
 def test_syntax_errors_are_found_at_validation_at_their_character(tmp_path):
-    path = write(tmp_path, """\
+    path = write(
+        tmp_path,
+        """\
         trees:
           Main:
             Sequence:
@@ -143,29 +152,49 @@ def test_syntax_errors_are_found_at_validation_at_their_character(tmp_path):
               - ScriptCondition:
                   code: >-
                     x ==
-        """)
+        """,
+    )
     assert problems(path) == [
-        (4, 33, "trees.Main/Sequence[0]/Script: parameter 'code': script error at column 9: expected a value,"
-                " a blackboard entry or '(', found the end of the script"),
-        (5, 40, "trees.Main/Sequence[1]/AlwaysSuccess: _skipIf: script error at column 6: expected a value,"
-                " a blackboard entry or '(', found '='"),
-        (6, 32, "trees.Main/Sequence[2]/Precondition: parameter 'if': script error at column 4: expected a value,"
-                " a blackboard entry or '(', found the end of the script"),
+        (
+            4,
+            33,
+            "trees.Main/Sequence[0]/Script: parameter 'code': script error at column 9: expected a value,"
+            " a blackboard entry or '(', found the end of the script",
+        ),
+        (
+            5,
+            40,
+            "trees.Main/Sequence[1]/AlwaysSuccess: _skipIf: script error at column 6: expected a value,"
+            " a blackboard entry or '(', found '='",
+        ),
+        (
+            6,
+            32,
+            "trees.Main/Sequence[2]/Precondition: parameter 'if': script error at column 4: expected a value,"
+            " a blackboard entry or '(', found the end of the script",
+        ),
         # a folded scalar is not the text verbatim: the value's position, the column in the message
-        (8, 17, "trees.Main/Sequence[3]/ScriptCondition: parameter 'code': script error at column 5: expected a"
-                " value, a blackboard entry or '(', found the end of the script"),
+        (
+            8,
+            17,
+            "trees.Main/Sequence[3]/ScriptCondition: parameter 'code': script error at column 5: expected a"
+            " value, a blackboard entry or '(', found the end of the script",
+        ),
     ]
 
 
 def test_script_entries_are_checked_like_references(tmp_path):
-    path = write(tmp_path, """\
+    path = write(
+        tmp_path,
+        """\
         trees:
           Main:
             Sequence:
               - Script: {code: "total := 0"}
               - Script: {code: "totl += 1; y := count"}
               - AlwaysSuccess: {_onSuccess: "done := total"}
-        """)
+        """,
+    )
     assert [m for _, _, m in problems(path)] == [
         "trees.Main/Sequence[1]/Script: parameter 'code': blackboard entry 'count' is never written",
         "trees.Main/Sequence[1]/Script: parameter 'code': blackboard entry 'totl' is never written"
@@ -192,7 +221,9 @@ def tick_all(tmp_path, text, ticks, **kwargs):
 def test_skip_if_is_checked_only_when_starting_while_every_tick(tmp_path):
     """BT.CPP checkPreConditions: _skipIf is evaluated when the node starts (IDLE), _while also
     while it runs; a false _while halts the running node, which is then SKIPPED."""
-    statuses, trace, board, _ = tick_all(tmp_path, """\
+    statuses, trace, board, _ = tick_all(
+        tmp_path,
+        """\
         trees:
           Main:
             Sequence:
@@ -204,39 +235,67 @@ def test_skip_if_is_checked_only_when_starting_while_every_tick(tmp_path):
                       - Scripted: {id: Wait, script: [RUNNING, SUCCESS]}
                       - Script: {code: "stop := true"}
                       - Scripted: {id: Hold, script: [RUNNING]}
-        """, 3)
+        """,
+        3,
+    )
     assert statuses == ["RUNNING", "RUNNING", "RUNNING"]
-    assert trace == ["Skip", "While", "Wait", "Skip", "While", "Wait", "Hold", "Skip", "While.halt", "Hold"]
+    assert trace == [
+        "Skip",
+        "While",
+        "Wait",
+        "Skip",
+        "While",
+        "Wait",
+        "Hold",
+        "Skip",
+        "While.halt",
+        "Hold",
+    ]
     assert board == {"stop": True, "halted": True}
 
 
 def test_runtime_script_error_fails_the_node_with_the_key(tmp_path):
-    statuses, _, board, faults = tick_all(tmp_path, """\
+    statuses, _, board, faults = tick_all(
+        tmp_path,
+        """\
         trees:
           Main:
             Fallback:
               - Script: {code: "count = 1"}
               - Script: {code: "count := 0"}
-        """, 1)
+        """,
+        1,
+    )
     assert statuses == ["SUCCESS"] and board == {"count": 0}
-    assert faults == ["trees.Main/Fallback[0]/Script: parameter 'code': 'count = ...': blackboard entry 'count'"
-                      " does not exist (create it with 'count := ...')"]
+    assert faults == [
+        "trees.Main/Fallback[0]/Script: parameter 'code': 'count = ...': blackboard entry 'count'"
+        " does not exist (create it with 'count := ...')"
+    ]
 
 
 def test_post_condition_error_fails_the_node(tmp_path):
-    statuses, _, _, faults = tick_all(tmp_path, """\
+    statuses, _, _, faults = tick_all(
+        tmp_path,
+        """\
         trees:
           Main: {Script: {code: "s := 'text'", _post: "s -= 1"}}
-        """, 1)
+        """,
+        1,
+    )
     assert statuses == ["FAILURE"] and faults == [
-        "trees.Main/Script: post-condition: operator '-=' cannot take the text 'text' and number 1"]
+        "trees.Main/Script: post-condition: operator '-=' cannot take the text 'text' and number 1"
+    ]
 
 
 def test_enums_from_the_registry(tmp_path):
     registry = TEST_REGISTRY.extend()
     registry.register_enums({"IDLE_MODE": 0, "DOCKING": 2})
-    mission = load(write(tmp_path, "trees:\n  Main: {ScriptCondition: {code: 'mode := DOCKING; mode == 2'}}\n"),
-                   registry)
+    mission = load(
+        write(
+            tmp_path, "trees:\n  Main: {ScriptCondition: {code: 'mode := DOCKING; mode == 2'}}\n"
+        ),
+        registry,
+    )
     with Executive(mission, registry=registry) as ex:
         assert ex.tick() is Status.SUCCESS and ex.blackboard() == {"mode": 2.0}
     with pytest.raises(ValueError, match="already registered"):

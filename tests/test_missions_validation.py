@@ -6,14 +6,15 @@ import textwrap
 from pathlib import Path
 
 import pytest
-
 from icedock.config import InputError
 from icedock.missions import load
 
 MISSIONS = Path(__file__).parent.parent / "missions"
 
 
-def problems(tmp_path: Path, text: str, name: str = "m.yaml", **files: str) -> list[tuple[str, int, int, str]]:
+def problems(
+    tmp_path: Path, text: str, name: str = "m.yaml", **files: str
+) -> list[tuple[str, int, int, str]]:
     """Write the mission (and extra files), load it, return its diagnostics (file name only)."""
     for other, body in files.items():
         (tmp_path / other.replace("__", ".")).write_text(textwrap.dedent(body))
@@ -25,26 +26,41 @@ def problems(tmp_path: Path, text: str, name: str = "m.yaml", **files: str) -> l
 
 
 def test_yaml_syntax_error(tmp_path):
-    [(f, line, col, msg)] = problems(tmp_path, """\
+    [(f, line, col, msg)] = problems(
+        tmp_path,
+        """\
         trees:
           Main:
             Sequence: [AlwaysSuccess
-        """)
+        """,
+    )
     assert (f, line) == ("m.yaml", 4) and msg.startswith("YAML syntax error")
 
 
 def test_unknown_node_type_suggests(tmp_path):
-    assert problems(tmp_path, """\
+    assert problems(
+        tmp_path,
+        """\
         trees:
           Main:
             Sequence:
               - AlwaysSucess
-        """) == [("m.yaml", 4, 9, "trees.Main/Sequence[0]/AlwaysSucess: unknown node type 'AlwaysSucess'"
-                                   " (did you mean 'AlwaysSuccess'?)")]
+        """,
+    ) == [
+        (
+            "m.yaml",
+            4,
+            9,
+            "trees.Main/Sequence[0]/AlwaysSucess: unknown node type 'AlwaysSucess'"
+            " (did you mean 'AlwaysSuccess'?)",
+        )
+    ]
 
 
 def test_unknown_parameter_suggests(tmp_path):
-    assert problems(tmp_path, """\
+    assert problems(
+        tmp_path,
+        """\
         main: DockMission
         trees:
           DockMission: {SubTree: {id: Dock}}
@@ -54,49 +70,94 @@ def test_unknown_parameter_suggests(tmp_path):
               - RetryUntilSuccessful:
                   num_attempt: 3
                   child: AlwaysSuccess
-        """) == [
-        ("m.yaml", 7, 9, "trees.Dock/Sequence[1]/RetryUntilSuccessful: missing required parameter 'num_attempts'"),
-        ("m.yaml", 8, 11, "trees.Dock/Sequence[1]/RetryUntilSuccessful: unknown parameter 'num_attempt'"
-                          " (did you mean 'num_attempts'?)"),
+        """,
+    ) == [
+        (
+            "m.yaml",
+            7,
+            9,
+            "trees.Dock/Sequence[1]/RetryUntilSuccessful: missing required parameter 'num_attempts'",
+        ),
+        (
+            "m.yaml",
+            8,
+            11,
+            "trees.Dock/Sequence[1]/RetryUntilSuccessful: unknown parameter 'num_attempt'"
+            " (did you mean 'num_attempts'?)",
+        ),
     ]
 
 
 def test_wrong_type_and_out_of_range(tmp_path):
-    assert problems(tmp_path, """\
+    assert problems(
+        tmp_path,
+        """\
         trees:
           Main:
             Sequence:
               - Repeat: {num_cycles: three, child: AlwaysSuccess}
               - Timeout: {msec: -5, child: AlwaysSuccess}
               - RunOnce: {then_skip: maybe, child: AlwaysSuccess}
-        """) == [
-        ("m.yaml", 4, 30, "trees.Main/Sequence[0]/Repeat: parameter 'num_cycles': expected an integer, got 'three'"),
-        ("m.yaml", 5, 25, "trees.Main/Sequence[1]/Timeout: parameter 'msec': value -5 out of range [0, inf]"),
-        ("m.yaml", 6, 30, "trees.Main/Sequence[2]/RunOnce: parameter 'then_skip': expected true or false, got 'maybe'"),
+        """,
+    ) == [
+        (
+            "m.yaml",
+            4,
+            30,
+            "trees.Main/Sequence[0]/Repeat: parameter 'num_cycles': expected an integer, got 'three'",
+        ),
+        (
+            "m.yaml",
+            5,
+            25,
+            "trees.Main/Sequence[1]/Timeout: parameter 'msec': value -5 out of range [0, inf]",
+        ),
+        (
+            "m.yaml",
+            6,
+            30,
+            "trees.Main/Sequence[2]/RunOnce: parameter 'then_skip': expected true or false, got 'maybe'",
+        ),
     ]
 
 
 def test_wrong_child_count(tmp_path):
-    assert problems(tmp_path, """\
+    assert problems(
+        tmp_path,
+        """\
         trees:
           Main:
             Sequence:
               - Inverter: [AlwaysSuccess, AlwaysFailure]
               - IfThenElse: [AlwaysSuccess]
               - AlwaysSuccess: [AlwaysSuccess]
-        """) == [
+        """,
+    ) == [
         ("m.yaml", 4, 9, "trees.Main/Sequence[0]/Inverter: Inverter takes exactly 1 child, got 2"),
-        ("m.yaml", 5, 9, "trees.Main/Sequence[1]/IfThenElse: IfThenElse takes 2 to 3 children, got 1"),
-        ("m.yaml", 6, 9, "trees.Main/Sequence[2]/AlwaysSuccess: AlwaysSuccess takes no children, got 1"),
+        (
+            "m.yaml",
+            5,
+            9,
+            "trees.Main/Sequence[1]/IfThenElse: IfThenElse takes 2 to 3 children, got 1",
+        ),
+        (
+            "m.yaml",
+            6,
+            9,
+            "trees.Main/Sequence[2]/AlwaysSuccess: AlwaysSuccess takes no children, got 1",
+        ),
     ]
 
 
 def test_undefined_main_tree(tmp_path):
-    assert problems(tmp_path, """\
+    assert problems(
+        tmp_path,
+        """\
         main: DockMision
         trees:
           DockMission: AlwaysSuccess
-        """) == [("m.yaml", 1, 7, "main: tree 'DockMision' is not defined (did you mean 'DockMission'?)")]
+        """,
+    ) == [("m.yaml", 1, 7, "main: tree 'DockMision' is not defined (did you mean 'DockMission'?)")]
 
 
 def test_main_required_with_several_trees(tmp_path):
@@ -105,7 +166,9 @@ def test_main_required_with_several_trees(tmp_path):
 
 
 def test_undefined_and_recursive_subtrees(tmp_path):
-    assert problems(tmp_path, """\
+    assert problems(
+        tmp_path,
+        """\
         main: A
         trees:
           A:
@@ -115,26 +178,43 @@ def test_undefined_and_recursive_subtrees(tmp_path):
           Base:
             Fallback:
               - SubTree: {id: A}
-        """) == [
-        ("m.yaml", 6, 23, "trees.A/Sequence[1]/SubTree: tree 'Bsae' is not defined (did you mean 'Base'?)"),
+        """,
+    ) == [
+        (
+            "m.yaml",
+            6,
+            23,
+            "trees.A/Sequence[1]/SubTree: tree 'Bsae' is not defined (did you mean 'Base'?)",
+        ),
         ("m.yaml", 9, 9, "trees.Base/Fallback[0]/SubTree: recursive subtree: A -> Base -> A"),
     ]
 
 
 def test_unresolvable_blackboard_reference(tmp_path):
-    assert problems(tmp_path, """\
+    assert problems(
+        tmp_path,
+        """\
         trees:
           Main:
             Sequence:
               - SetBlackboard: {value: 2, output_key: "{dock_id}"}
               - SetBlackboard: {value: "{dok_id}", output_key: "{copy}"}
-        """) == [("m.yaml", 5, 32, "trees.Main/Sequence[1]/SetBlackboard: parameter 'value':"
-                                   " blackboard entry 'dok_id' is never written (did you mean 'dock_id'?)")]
+        """,
+    ) == [
+        (
+            "m.yaml",
+            5,
+            32,
+            "trees.Main/Sequence[1]/SetBlackboard: parameter 'value':"
+            " blackboard entry 'dok_id' is never written (did you mean 'dock_id'?)",
+        )
+    ]
 
 
 def test_references_resolve_through_subtree_remapping(tmp_path):
     mission = tmp_path / "ok.yaml"
-    mission.write_text(textwrap.dedent("""\
+    mission.write_text(
+        textwrap.dedent("""\
         main: Main
         trees:
           Main:
@@ -147,42 +227,68 @@ def test_references_resolve_through_subtree_remapping(tmp_path):
             Sequence:
               - SetBlackboard: {value: "{made}", output_key: "{got}"}
               - SetBlackboard: {value: 3, output_key: "{@shared}"}
-        """))
+        """)
+    )
     assert load(mission).main == "Main"
     # the same subtree without the remapping cannot see 'made'
-    assert problems(tmp_path, mission.read_text().replace("_autoremap: true", "got: x"), "bad.yaml") == [
-        ("bad.yaml", 11, 32, "trees.Consume/Sequence[0]/SetBlackboard: parameter 'value':"
-                             " blackboard entry 'made' is never written"),
+    assert problems(
+        tmp_path, mission.read_text().replace("_autoremap: true", "got: x"), "bad.yaml"
+    ) == [
+        (
+            "bad.yaml",
+            11,
+            32,
+            "trees.Consume/Sequence[0]/SetBlackboard: parameter 'value':"
+            " blackboard entry 'made' is never written",
+        ),
     ]
 
 
 def test_subtree_remap_of_unknown_entry(tmp_path):
-    assert problems(tmp_path, """\
+    assert problems(
+        tmp_path,
+        """\
         main: Main
         trees:
           Main: {SubTree: {id: Dock, dok: "3"}}
           Dock: {SetBlackboard: {value: "{dock}", output_key: "{x}"}}
-        """) == [
-        ("m.yaml", 3, 30, "trees.Main/SubTree: unknown parameter 'dok': tree 'Dock' uses no entry 'dok'"
-                          " (did you mean 'dock'?)"),
-        ("m.yaml", 4, 33, "trees.Dock/SetBlackboard: parameter 'value': blackboard entry 'dock' is never written"),
+        """,
+    ) == [
+        (
+            "m.yaml",
+            3,
+            30,
+            "trees.Main/SubTree: unknown parameter 'dok': tree 'Dock' uses no entry 'dok'"
+            " (did you mean 'dock'?)",
+        ),
+        (
+            "m.yaml",
+            4,
+            33,
+            "trees.Dock/SetBlackboard: parameter 'value': blackboard entry 'dock' is never written",
+        ),
     ]
 
 
 def test_parallel_that_can_never_succeed(tmp_path):
-    [(_, line, col, msg)] = problems(tmp_path, """\
+    [(_, line, col, msg)] = problems(
+        tmp_path,
+        """\
         trees:
           Main:
             Parallel:
               success_count: 3
               children: [AlwaysSuccess, AlwaysSuccess]
-        """)
+        """,
+    )
     assert (line, col) == (3, 5)
     assert msg == "trees.Main/Parallel: success_count=3 but only 2 children: it can never succeed"
 
 
 def test_shape_errors(tmp_path):
-    assert problems(tmp_path, """\
+    assert problems(
+        tmp_path,
+        """\
         trees:
           Main:
             Sequence:
@@ -191,18 +297,31 @@ def test_shape_errors(tmp_path):
               - Delay: 300
               - 42
         colour: blue
-        """) == [
-        ("m.yaml", 4, 9, "trees.Main/Sequence[0]: a node is written Type or {Type: ...} with a single key, got keys"
-                         " 'Sleep', 'name'; 'name', 'children' and 'child' go inside the node: {Type: {name: ...}}"),
-        ("m.yaml", 6, 16, "trees.Main/Sequence[1]/Delay: expected parameters (a mapping), children (a list) or"
-                          " nothing, got 300"),
+        """,
+    ) == [
+        (
+            "m.yaml",
+            4,
+            9,
+            "trees.Main/Sequence[0]: a node is written Type or {Type: ...} with a single key, got keys"
+            " 'Sleep', 'name'; 'name', 'children' and 'child' go inside the node: {Type: {name: ...}}",
+        ),
+        (
+            "m.yaml",
+            6,
+            16,
+            "trees.Main/Sequence[1]/Delay: expected parameters (a mapping), children (a list) or"
+            " nothing, got 300",
+        ),
         ("m.yaml", 7, 9, "trees.Main/Sequence[2]: expected a node (Type or {Type: ...}), got 42"),
         ("m.yaml", 8, 1, "unknown top-level key 'colour'"),
     ]
 
 
 def test_all_errors_at_once_across_includes(tmp_path):
-    found = problems(tmp_path, """\
+    found = problems(
+        tmp_path,
+        """\
         main: Main
         include: [lib.yaml, missing.yaml]
         trees:
@@ -210,49 +329,68 @@ def test_all_errors_at_once_across_includes(tmp_path):
             Sequence:
               - SubTree: {id: Helper}
               - Sleep: {msec: soon}
-        """, lib__yaml="""\
+        """,
+        lib__yaml="""\
         trees:
           Helper:
             Sequence: [AlwaysSuccess, Wait]
-        """)
+        """,
+    )
     assert found == [
         ("lib.yaml", 3, 31, "trees.Helper/Sequence[1]/Wait: unknown node type 'Wait'"),
         ("m.yaml", 2, 21, "included file not found: missing.yaml"),
-        ("m.yaml", 7, 23, "trees.Main/Sequence[1]/Sleep: parameter 'msec': expected an integer, got 'soon'"),
+        (
+            "m.yaml",
+            7,
+            23,
+            "trees.Main/Sequence[1]/Sleep: parameter 'msec': expected an integer, got 'soon'",
+        ),
     ]
 
 
 def test_include_cycle_and_duplicate_tree(tmp_path):
-    found = problems(tmp_path, """\
+    found = problems(
+        tmp_path,
+        """\
         main: Main
         include: a.yaml
         trees:
           Main: {SubTree: {id: Shared}}
           Shared: AlwaysSuccess
-        """, a__yaml="""\
+        """,
+        a__yaml="""\
         include: m.yaml
         trees:
           Shared: AlwaysFailure
-        """)
+        """,
+    )
     assert ("a.yaml", 1, 10, "include cycle: m.yaml -> a.yaml -> m.yaml") in found
-    assert any(f == "m.yaml" and line == 5 and "tree 'Shared' is already defined at" in msg
-               for f, line, _, msg in found)
+    assert any(
+        f == "m.yaml" and line == 5 and "tree 'Shared' is already defined at" in msg
+        for f, line, _, msg in found
+    )
 
 
 def test_unquoted_reference_is_accepted(tmp_path):
     path = tmp_path / "m.yaml"
-    path.write_text("trees:\n  Main:\n    Sequence:\n      - SetBlackboard: {value: 1, output_key: x}\n"
-                    "      - SetBlackboard: {value: {x}, output_key: {y}}\n")
+    path.write_text(
+        "trees:\n  Main:\n    Sequence:\n      - SetBlackboard: {value: 1, output_key: x}\n"
+        "      - SetBlackboard: {value: {x}, output_key: {y}}\n"
+    )
     node = load(path).main_tree.root.children[1]
     assert node.params["value"].value == "{x}" and node.params["output_key"].value == "{y}"
 
 
 def test_output_port_rejects_literal(tmp_path):
-    [(_, _, _, msg)] = problems(tmp_path, "trees:\n  Main: {SetBlackboard: {value: 1, output_key: 3}}\n")
+    [(_, _, _, msg)] = problems(
+        tmp_path, "trees:\n  Main: {SetBlackboard: {value: 1, output_key: 3}}\n"
+    )
     assert "an output port takes a blackboard key" in msg
 
 
-@pytest.mark.parametrize("path", sorted(MISSIONS.rglob("*.yaml")), ids=lambda p: str(p.relative_to(MISSIONS)))
+@pytest.mark.parametrize(
+    "path", sorted(MISSIONS.rglob("*.yaml")), ids=lambda p: str(p.relative_to(MISSIONS))
+)
 def test_every_mission_file_validates(path):
     assert load(path).main is not None
 

@@ -18,20 +18,23 @@ from bt_scripted import TEST_REGISTRY
 from click.testing import CliRunner
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from ruamel.yaml import YAML
-
 from icedock.app.cli import main as cli
 from icedock.behaviors.node import CONDITIONS, ActionNode, Status
 from icedock.behaviors.ports import Float, List, input_port, output_port
 from icedock.config import InputError
 from icedock.missions import canonical, load, xml
 from icedock.missions.executive import Executive
+from ruamel.yaml import YAML
 
 ROOT = Path(__file__).parent.parent
 CASES = ROOT / "tests" / "conformance" / "xml"
 EXPECTED = YAML(typ="safe").load((CASES / "expected.yaml").read_text())
-YAML_FILES = sorted((ROOT / "missions").rglob("*.yaml")) + sorted((ROOT / "tests" / "conformance").glob("[!e]*.yaml"))
-XML_FILES = sorted((ROOT / "missions").rglob("*.xml")) + sorted(CASES.glob("*.xml"))  # lib/: included only
+YAML_FILES = sorted((ROOT / "missions").rglob("*.yaml")) + sorted(
+    (ROOT / "tests" / "conformance").glob("[!e]*.yaml")
+)
+XML_FILES = sorted((ROOT / "missions").rglob("*.xml")) + sorted(
+    CASES.glob("*.xml")
+)  # lib/: included only
 # the round trips and format checks see every case's enums
 REGISTRY = TEST_REGISTRY.extend()
 for _expect in EXPECTED.values():
@@ -102,7 +105,9 @@ def test_text_that_reads_as_a_number_keeps_its_type():
     exported = xml.dump(mission, TEST_REGISTRY)
     assert '<SetBlackboard value="2.0" output_key="n" _icedock_text="value"/>' in exported
     plain = through(CASES / "x.xml", exported.replace(' _icedock_text="value"', ""), ".xml")
-    values = [c.params["value"].value for c in plain.main_tree.root.children if c.type == "SetBlackboard"]
+    values = [
+        c.params["value"].value for c in plain.main_tree.root.children if c.type == "SetBlackboard"
+    ]
     assert values == ["b", 2.0]
 
 
@@ -118,7 +123,9 @@ def check_btcpp_structure(text: str, registry, tree_ids) -> None:
     trees = root.findall("BehaviorTree")
     assert root.get("main_tree_to_execute") in {t.get("ID") for t in trees}
     includes = root.findall("include")
-    assert [c.tag for c in root] == ["include"] * len(includes) + ["BehaviorTree"] * len(trees) + ["TreeNodesModel"]
+    assert [c.tag for c in root] == ["include"] * len(includes) + ["BehaviorTree"] * len(trees) + [
+        "TreeNodesModel"
+    ]
     assert all(i.get("path", "").endswith(".xml") for i in includes)
     models = {m.get("ID"): m for m in root.find("TreeNodesModel")}
     for tree in trees:
@@ -137,15 +144,22 @@ def check_btcpp_structure(text: str, registry, tree_ids) -> None:
                 assert lo <= len(element) and (hi is None or len(element) <= hi)
                 ports = model.ports
             for name in element.attrib:
-                assert (name in ports or name in ("name", "ID", "_autoremap", xml.TEXT_HINT) or name in CONDITIONS
-                        or (element.tag == "SubTree" and PORT_NAME.fullmatch(name)))
+                assert (
+                    name in ports
+                    or name in ("name", "ID", "_autoremap", xml.TEXT_HINT)
+                    or name in CONDITIONS
+                    or (element.tag == "SubTree" and PORT_NAME.fullmatch(name))
+                )
     for model_id, model in models.items():
         entry = registry[model_id]
         assert model.tag == entry.kind.value and model_id not in xml.BUILTIN_NODES
         ports = [p for p in model if p.tag != "description"]
         assert [p.get("name") for p in ports] == list(entry.ports)
-        assert all(p.tag in ("input_port", "output_port", "inout_port") and PORT_NAME.fullmatch(p.get("name"))
-                   for p in ports)
+        assert all(
+            p.tag in ("input_port", "output_port", "inout_port")
+            and PORT_NAME.fullmatch(p.get("name"))
+            for p in ports
+        )
 
 
 @pytest.mark.parametrize("path", YAML_FILES + XML_FILES, ids=lambda p: p.name)
@@ -170,7 +184,9 @@ def test_tree_nodes_model_comes_from_the_registry():
         def on_start(self):
             return Status.SUCCESS
 
-    model = ET.fromstring(xml.dump(load(CASES / "inverter.xml", registry), registry)).find("TreeNodesModel")
+    model = ET.fromstring(xml.dump(load(CASES / "inverter.xml", registry), registry)).find(
+        "TreeNodesModel"
+    )
     goto = model.find("Action[@ID='GoTo']")
     assert [(p.tag, p.attrib, p.text) for p in goto] == [
         ("input_port", {"name": "target", "type": "std::vector<double>"}, "NED point [m]"),
@@ -179,7 +195,10 @@ def test_tree_nodes_model_comes_from_the_registry():
         ("description", {}, "Drive to a point."),
     ]
     assert model.find("Control[@ID='RecoveryNode']/input_port").attrib == {
-        "name": "number_of_retries", "type": "int", "default": "1"}
+        "name": "number_of_retries",
+        "type": "int",
+        "default": "1",
+    }
     assert model.find("*[@ID='Sequence']") is None  # BT.CPP's own nodes: Groot2 knows them
 
 
@@ -190,7 +209,9 @@ def test_groot2_example_runs():
 
 
 # --------------------------------------------------------------------------- bad input
-def problems(tmp_path: Path, body: str, name: str = "m.xml", **files: str) -> list[tuple[str, int, int, str]]:
+def problems(
+    tmp_path: Path, body: str, name: str = "m.xml", **files: str
+) -> list[tuple[str, int, int, str]]:
     for other, text in files.items():
         (tmp_path / other.replace("__", ".")).write_text(textwrap.dedent(text))
     path = tmp_path / name
@@ -203,18 +224,23 @@ def problems(tmp_path: Path, body: str, name: str = "m.xml", **files: str) -> li
 
 
 def test_malformed_xml(tmp_path):
-    [(f, line, col, msg)] = problems(tmp_path, """\
+    [(f, line, col, msg)] = problems(
+        tmp_path,
+        """\
         <root BTCPP_format="4">
           <BehaviorTree ID="Main">
             <Sequence>
           </BehaviorTree>
         </root>
-        """)
+        """,
+    )
     assert (f, line, col) == ("m.xml", 4, 5) and msg == "XML syntax error: mismatched tag"
 
 
 def test_unknown_node_and_attribute_and_bad_value(tmp_path):
-    assert problems(tmp_path, """\
+    assert problems(
+        tmp_path,
+        """\
         <root BTCPP_format="4">
           <BehaviorTree ID="Main">
             <Sequence>
@@ -224,18 +250,41 @@ def test_unknown_node_and_attribute_and_bad_value(tmp_path):
             </Sequence>
           </BehaviorTree>
         </root>
-        """) == [
-        ("m.xml", 4, 7, "trees.Main/Sequence[0]/AlwaysSucess: unknown node type 'AlwaysSucess'"
-                        " (did you mean 'AlwaysSuccess'?)"),
-        ("m.xml", 5, 20, "trees.Main/Sequence[1]/Sleep: parameter 'msec': expected an integer, got 'soon'"),
+        """,
+    ) == [
+        (
+            "m.xml",
+            4,
+            7,
+            "trees.Main/Sequence[0]/AlwaysSucess: unknown node type 'AlwaysSucess'"
+            " (did you mean 'AlwaysSuccess'?)",
+        ),
+        (
+            "m.xml",
+            5,
+            20,
+            "trees.Main/Sequence[1]/Sleep: parameter 'msec': expected an integer, got 'soon'",
+        ),
         ("m.xml", 6, 7, "trees.Main/Sequence[2]/Timeout: missing required parameter 'msec'"),
-        ("m.xml", 6, 16, "trees.Main/Sequence[2]/Timeout: unknown parameter 'mesc' (did you mean 'msec'?)"),
-        ("m.xml", 6, 26, "trees.Main/Sequence[2]/Timeout: unknown parameter '_skipif' (did you mean '_skipIf'?)"),
+        (
+            "m.xml",
+            6,
+            16,
+            "trees.Main/Sequence[2]/Timeout: unknown parameter 'mesc' (did you mean 'msec'?)",
+        ),
+        (
+            "m.xml",
+            6,
+            26,
+            "trees.Main/Sequence[2]/Timeout: unknown parameter '_skipif' (did you mean '_skipIf'?)",
+        ),
     ]
 
 
 def test_undefined_and_recursive_subtrees(tmp_path):
-    assert problems(tmp_path, """\
+    assert problems(
+        tmp_path,
+        """\
         <root BTCPP_format="4" main_tree_to_execute="A">
           <BehaviorTree ID="A">
             <Sequence>
@@ -249,30 +298,51 @@ def test_undefined_and_recursive_subtrees(tmp_path):
             </Fallback>
           </BehaviorTree>
         </root>
-        """) == [
-        ("m.xml", 5, 20, "trees.A/Sequence[1]/SubTree: tree 'Bsae' is not defined (did you mean 'Base'?)"),
+        """,
+    ) == [
+        (
+            "m.xml",
+            5,
+            20,
+            "trees.A/Sequence[1]/SubTree: tree 'Bsae' is not defined (did you mean 'Base'?)",
+        ),
         ("m.xml", 10, 7, "trees.Base/Fallback[0]/SubTree: recursive subtree: A -> Base -> A"),
     ]
 
 
 def test_script_syntax_error_points_into_the_attribute(tmp_path):
-    assert problems(tmp_path, """\
+    assert problems(
+        tmp_path,
+        """\
         <root BTCPP_format="4">
           <BehaviorTree ID="Main">
             <Script code="x := 1 +* 2" _post="y := x &amp;&amp;"/>
           </BehaviorTree>
         </root>
-        """) == [
-        ("m.xml", 3, 27, "trees.Main/Script: parameter 'code': script error at column 9: expected a value,"
-                         " a blackboard entry or '(', found '*'"),
+        """,
+    ) == [
+        (
+            "m.xml",
+            3,
+            27,
+            "trees.Main/Script: parameter 'code': script error at column 9: expected a value,"
+            " a blackboard entry or '(', found '*'",
+        ),
         # an entity in the attribute: the text is not verbatim, the value's start is given
-        ("m.xml", 3, 39, "trees.Main/Script: _post: script error at column 10: expected a value,"
-                         " a blackboard entry or '(', found the end of the script"),
+        (
+            "m.xml",
+            3,
+            39,
+            "trees.Main/Script: _post: script error at column 10: expected a value,"
+            " a blackboard entry or '(', found the end of the script",
+        ),
     ]
 
 
 def test_document_shape_errors(tmp_path):
-    assert problems(tmp_path, """\
+    assert problems(
+        tmp_path,
+        """\
         <root BTCPP_format="3" main_tree_to_execute="Mian">
           <BehaviorTree ID="Main">
             <Sequence ID="x">
@@ -281,12 +351,18 @@ def test_document_shape_errors(tmp_path):
           </BehaviorTree>
           <Tree/>
         </root>
-        """) == [
+        """,
+    ) == [
         ("m.xml", 1, 21, 'BTCPP_format="3": only BehaviorTree.CPP 4\'s format is supported'),
         ("m.xml", 1, 46, "main: tree 'Mian' is not defined (did you mean 'Main'?)"),
         ("m.xml", 3, 15, "trees.Main/Sequence: attribute ID is not allowed in <Sequence>"),
         ("m.xml", 4, 7, "trees.Main/Sequence[0]/SubTree: <SubTree> needs an ID attribute"),
-        ("m.xml", 7, 3, "unexpected <Tree> in <root> (expected <BehaviorTree>, <include> or <TreeNodesModel>)"),
+        (
+            "m.xml",
+            7,
+            3,
+            "unexpected <Tree> in <root> (expected <BehaviorTree>, <include> or <TreeNodesModel>)",
+        ),
     ]
 
 
@@ -313,18 +389,37 @@ def test_subtree_models_give_defaults_and_mandatory_ports(tmp_path):
     missing = "declares port 'depth' without default, and this call does not remap it"
     found = problems(tmp_path, body.replace("CALL", ""))
     assert {  # (and, as for any missing remapping, the subtree's reads of 'depth' are reported)
-        ("m.xml", 4, 7, f"trees.Main/Sequence[0]/SubTree: the <TreeNodesModel> of subtree 'Approach' (line 12) {missing}"),
-        ("m.xml", 5, 7, f"trees.Main/Sequence[1]/SubTree: the <TreeNodesModel> of subtree 'Approach' (line 12) {missing}"),
-        ("m.xml", 4, 37, "trees.Main/Sequence[0]/SubTree: parameter 'speed': blackboard entry 'fast' is never written"),
+        (
+            "m.xml",
+            4,
+            7,
+            f"trees.Main/Sequence[0]/SubTree: the <TreeNodesModel> of subtree 'Approach' (line 12) {missing}",
+        ),
+        (
+            "m.xml",
+            5,
+            7,
+            f"trees.Main/Sequence[1]/SubTree: the <TreeNodesModel> of subtree 'Approach' (line 12) {missing}",
+        ),
+        (
+            "m.xml",
+            4,
+            37,
+            "trees.Main/Sequence[0]/SubTree: parameter 'speed': blackboard entry 'fast' is never written",
+        ),
     } <= set(found)
     path = tmp_path / "ok.xml"
-    path.write_text(textwrap.dedent(body).replace('speed="{fast}"', 'depth="2"').replace("CALL", 'depth="3"'))
+    path.write_text(
+        textwrap.dedent(body).replace('speed="{fast}"', 'depth="2"').replace("CALL", 'depth="3"')
+    )
     with Executive(load(path)) as ex:
         assert ex.tick() is Status.SUCCESS and ex.blackboard() == {"used": 0.5, "at": 3}
 
 
 def test_unreadable_input_is_bad_input(tmp_path):
-    assert problems(tmp_path, "<Root/>\n") == [("m.xml", 1, 1, "the document element must be <root>, got <Root>")]
+    assert problems(tmp_path, "<Root/>\n") == [
+        ("m.xml", 1, 1, "the document element must be <root>, got <Root>")
+    ]
     assert problems(tmp_path, "") == [("m.xml", 1, 1, "XML syntax error: no element found")]
 
 
@@ -355,43 +450,82 @@ def test_export_refuses_what_xml_cannot_say(tmp_path):
     path.write_text("trees:\n  Main: {SetBlackboard: {value: [1, 2], output_key: x}}\n")
     result = invoke("export-xml", path)
     assert result.exit_code == 2
-    assert result.stderr == (f"error: {path}:2:33: SetBlackboard: parameter 'value': [1, 2] has no BT.CPP XML"
-                             " spelling (an untyped port takes text, not a list)\n")
+    assert result.stderr == (
+        f"error: {path}:2:33: SetBlackboard: parameter 'value': [1, 2] has no BT.CPP XML"
+        " spelling (an untyped port takes text, not a list)\n"
+    )
 
 
 def test_tick_reports_script_faults(tmp_path):
     path = tmp_path / "m.xml"
-    path.write_text('<root BTCPP_format="4"><BehaviorTree ID="M"><Script code="n = 1"/></BehaviorTree></root>\n')
+    path.write_text(
+        '<root BTCPP_format="4"><BehaviorTree ID="M"><Script code="n = 1"/></BehaviorTree></root>\n'
+    )
     result = invoke("tick", path)
     assert result.exit_code == 1 and "status: FAILURE" in result.output
-    assert result.stderr == (f"fault: {path}:1:45: trees.M/Script: parameter 'code': 'n = ...': blackboard entry"
-                             " 'n' does not exist (create it with 'n := ...')\n")
+    assert result.stderr == (
+        f"fault: {path}:1:45: trees.M/Script: parameter 'code': 'n = ...': blackboard entry"
+        " 'n' does not exist (create it with 'n := ...')\n"
+    )
 
 
 # --------------------------------------------------------------------------- fuzzing
 SEEDS = [p.read_text() for p in XML_FILES]
-TOKENS = ["<", ">", '"', "/", "&", "=", "{x}", "{", "Sequence", "SubTree", ' _skipIf="x"', ' _while="(("',
-          ' msec="-1"', ' ID="Main"', ":=", ";", "'", "&amp;", "<AlwaysSuccess/>", "</Sequence>", "<!--", "\n"]
+TOKENS = [
+    "<",
+    ">",
+    '"',
+    "/",
+    "&",
+    "=",
+    "{x}",
+    "{",
+    "Sequence",
+    "SubTree",
+    ' _skipIf="x"',
+    ' _while="(("',
+    ' msec="-1"',
+    ' ID="Main"',
+    ":=",
+    ";",
+    "'",
+    "&amp;",
+    "<AlwaysSuccess/>",
+    "</Sequence>",
+    "<!--",
+    "\n",
+]
 
 
-@settings(max_examples=1000, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
-@given(seed=st.sampled_from(SEEDS), ops=st.lists(st.tuples(st.booleans(), st.integers(0, 10**6),
-                                                          st.sampled_from(TOKENS)), min_size=1, max_size=3))
+@settings(
+    max_examples=1000, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow]
+)
+@given(
+    seed=st.sampled_from(SEEDS),
+    ops=st.lists(
+        st.tuples(st.booleans(), st.integers(0, 10**6), st.sampled_from(TOKENS)),
+        min_size=1,
+        max_size=3,
+    ),
+)
 def test_mutated_xml_is_loaded_or_rejected_with_a_position(tmp_path_factory, seed, ops):
     """Every mutant loads (and then converts both ways and runs) or is bad input located in the file."""
     text = seed
     for insert, at, token in ops:
         i = at % (len(text) + 1)
-        text = text[:i] + token + text[i:] if insert else text[:i] + text[i + 1:]
+        text = text[:i] + token + text[i:] if insert else text[:i] + text[i + 1 :]
     path = tmp_path_factory.getbasetemp() / "fuzz.xml"
     path.write_text(text)
     try:
         mission = load(path, REGISTRY)
     except InputError as exc:
-        assert exc.diagnostics and all(d.file == str(path) and d.line >= 1 and d.column >= 1 for d in exc.diagnostics)
+        assert exc.diagnostics and all(
+            d.file == str(path) and d.line >= 1 and d.column >= 1 for d in exc.diagnostics
+        )
         return
-    assert canonical.dump(through(path, canonical.dump(mission, REGISTRY), ".yaml"), REGISTRY) == \
-        canonical.dump(mission, REGISTRY)
+    assert canonical.dump(
+        through(path, canonical.dump(mission, REGISTRY), ".yaml"), REGISTRY
+    ) == canonical.dump(mission, REGISTRY)
     try:
         ex = Executive(mission, registry=REGISTRY)
     except InputError as exc:  # vehicle nodes without the vehicle's services: refused, located

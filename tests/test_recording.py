@@ -15,7 +15,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-
 from icedock.app.recording import free_port, read_chunks, rerun_command
 
 HERE = Path(__file__).parent
@@ -25,7 +24,12 @@ RERUN = rerun_command()
 
 
 def icedock(*args, timeout=600):
-    return subprocess.run([sys.executable, "-m", "icedock", *map(str, args)], capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "icedock", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 def series(chunks, entity: str, component: str = "Scalars:scalars"):
@@ -41,20 +45,38 @@ def series(chunks, entity: str, component: str = "Scalars:scalars"):
 
 
 def verify(rrd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([*RERUN, "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [*RERUN, "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=120
+    )
 
 
 @pytest.fixture(scope="module")
 def docking(tmp_path_factory):
     out = tmp_path_factory.mktemp("rec")
-    res = icedock("run", DOCK, "--seed", 1, "--record", out / "r.rrd", "--summary", out / "s.json", "--max-sim-time", 200)
+    res = icedock(
+        "run",
+        DOCK,
+        "--seed",
+        1,
+        "--record",
+        out / "r.rrd",
+        "--summary",
+        out / "s.json",
+        "--max-sim-time",
+        200,
+    )
     assert res.returncode == 0, res.stderr
     return json.loads((out / "s.json").read_text()), read_chunks(out / "r.rrd"), out / "r.rrd"
 
 
 def documented_paths() -> list[str]:
     """The entity paths in docs/recording.md's table (`<name>` stands for one path element)."""
-    table = (ROOT / "docs" / "recording.md").read_text().split("## Entity paths", 1)[1].split("\n## ", 1)[0]
+    table = (
+        (ROOT / "docs" / "recording.md")
+        .read_text()
+        .split("## Entity paths", 1)[1]
+        .split("\n## ", 1)[0]
+    )
     paths = []
     for line in table.splitlines():
         if line.startswith("| `"):
@@ -71,11 +93,19 @@ def test_every_documented_entity_path_is_in_a_docking_recording(docking):
     paths = documented_paths()
     assert len(paths) > 30
     recorded = set(chunks)
-    image_only = {"world/vehicle/truth/camera/image"}  # present here as the Pinhole; the JPEGs in rendered mode
+    image_only = {
+        "world/vehicle/truth/camera/image"
+    }  # present here as the Pinhole; the JPEGs in rendered mode
     for p in paths:
-        pattern = re.compile("^/" + re.sub(r"<[^>]+>", "[^/]+", re.escape(p).replace(r"\<", "<").replace(r"\>", ">")) + "$")
+        pattern = re.compile(
+            "^/"
+            + re.sub(r"<[^>]+>", "[^/]+", re.escape(p).replace(r"\<", "<").replace(r"\>", ">"))
+            + "$"
+        )
         assert any(pattern.match(e) for e in recorded), p
-        assert p in image_only or any(sum(b.num_rows for b in chunks[e]) > 0 for e in recorded if pattern.match(e)), p
+        assert p in image_only or any(
+            sum(b.num_rows for b in chunks[e]) > 0 for e in recorded if pattern.match(e)
+        ), p
 
 
 def test_the_blueprint_travels_with_the_recording(docking):
@@ -92,7 +122,14 @@ def test_the_blueprint_travels_with_the_recording(docking):
                 names += [v[0] for v in batch.column(column).to_pylist()]
             if column.endswith("ViewBlueprint:space_origin"):
                 origins += [v[0] for v in batch.column(column).to_pylist()]
-    for view in ("World (NED)", "Camera", "Docking-condition scores", "Position error ± 3σ (truth − estimate)", "Tree", "Log"):
+    for view in (
+        "World (NED)",
+        "Camera",
+        "Docking-condition scores",
+        "Position error ± 3σ (truth − estimate)",
+        "Tree",
+        "Log",
+    ):
         assert view in names, view
     assert {"world", "world/vehicle/truth/camera/image", "docking", "tree", "log"} <= set(origins)
 
@@ -104,14 +141,18 @@ def test_the_estimate_trajectory_ends_within_the_final_error_of_the_truth(dockin
     final = np.linalg.norm(np.subtract(truth[-1], est[-1]))
     # the summary's final error is taken at the last 50 Hz step, the recording's at the last tick
     # (≤ 0.1 s before): the error cannot change faster than the vehicle moves, ≤ 0.02 m/s docked
-    assert final == pytest.approx(s["localization"]["position_error_m"]["final"], abs=0.1 * 0.02 + 1e-3)
+    assert final == pytest.approx(
+        s["localization"]["position_error_m"]["final"], abs=0.1 * 0.02 + 1e-3
+    )
     # the trajectory chunks join up into the path the poses trace
     _, path = series(chunks, "/world/vehicle/truth_path/0", "LineStrips3D:strips")
     assert np.allclose(path[-1][0][0], truth[0], atol=1e-9)
     # and the per-axis error series is the difference of the two, inside its own 3σ mostly
     _, north = series(chunks, "/errors/position/north_m")
     north = np.array([r for r in north])
-    assert north.shape[1] == 3 and np.all(north[:, 1] > 0) and np.allclose(north[:, 2], -north[:, 1])
+    assert (
+        north.shape[1] == 3 and np.all(north[:, 1] > 0) and np.allclose(north[:, 2], -north[:, 1])
+    )
     assert np.mean(np.abs(north[:, 0]) <= north[:, 1]) > 0.9
 
 
@@ -151,8 +192,24 @@ def test_nis_series_carry_their_chi2_bound(docking):
 
 def test_rendered_images_match_the_camera_frames_at_the_configured_rate(tmp_path):
     rrd, summary = tmp_path / "r.rrd", tmp_path / "s.json"
-    res = icedock("run", DOCK, "--seed", 2, "--camera", "render", "--record", rrd, "--summary", summary,
-                  "--image-rate", 2.5, "--image-quality", 60, "--max-sim-time", 12)
+    res = icedock(
+        "run",
+        DOCK,
+        "--seed",
+        2,
+        "--camera",
+        "render",
+        "--record",
+        rrd,
+        "--summary",
+        summary,
+        "--image-rate",
+        2.5,
+        "--image-quality",
+        60,
+        "--max-sim-time",
+        12,
+    )
     assert res.returncode == 1, res.stderr  # timed out on purpose: a short rendered stretch
     frames = json.loads(summary.read_text())["sensors"]["camera"]["produced"]
     chunks = read_chunks(rrd)
@@ -162,12 +219,21 @@ def test_rendered_images_match_the_camera_frames_at_the_configured_rate(tmp_path
     assert {k[0] for k in kinds} == {"image/jpeg"}
     image = cv2.imdecode(np.array(blobs[len(blobs) // 2][0], np.uint8), cv2.IMREAD_COLOR)
     assert image.shape == (480, 640, 3) and image.std() > 5.0  # a real frame, not a blank
-    _, detections = series(chunks, "/world/vehicle/truth/camera/image/detections", "LineStrips2D:strips")
+    _, detections = series(
+        chunks, "/world/vehicle/truth/camera/image/detections", "LineStrips2D:strips"
+    )
     assert len(detections) == len(blobs) and any(len(d) for d in detections)
 
 
 def test_a_run_ended_by_an_exception_leaves_a_recording_rerun_verifies(tmp_path):
-    res = icedock("run", HERE / "missions" / "bad_value_at_run_time.yaml", "--summary", tmp_path / "s.json", "--record", tmp_path / "r.rrd")
+    res = icedock(
+        "run",
+        HERE / "missions" / "bad_value_at_run_time.yaml",
+        "--summary",
+        tmp_path / "s.json",
+        "--record",
+        tmp_path / "r.rrd",
+    )
     assert res.returncode == 3
     assert json.loads((tmp_path / "s.json").read_text())["outcome"] == "error"
     check = verify(tmp_path / "r.rrd")
@@ -178,8 +244,12 @@ def test_a_run_ended_by_an_exception_leaves_a_recording_rerun_verifies(tmp_path)
 def test_icedock_view_web_serves_the_viewer_and_stops(docking):
     _, _, rrd = docking
     port = free_port()
-    viewer = subprocess.Popen([sys.executable, "-m", "icedock", "view", str(rrd), "--web", "--port", str(port)],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    viewer = subprocess.Popen(
+        [sys.executable, "-m", "icedock", "view", str(rrd), "--web", "--port", str(port)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         deadline, status = time.monotonic() + 60, None
         while time.monotonic() < deadline and status is None:
@@ -199,19 +269,37 @@ def test_view_refuses_a_file_that_is_not_a_recording(tmp_path):
     bogus = tmp_path / "x.rrd"
     bogus.write_text("not a recording")
     res = icedock("view", bogus)
-    assert res.returncode == 2 and "not a Rerun recording" in res.stderr and "Traceback" not in res.stderr
+    assert (
+        res.returncode == 2
+        and "not a Rerun recording" in res.stderr
+        and "Traceback" not in res.stderr
+    )
 
 
 def test_connect_streams_the_same_run_to_a_listening_server(tmp_path):
     port = free_port()
     saved = tmp_path / "live.rrd"
-    server = subprocess.Popen([*RERUN, "--serve-grpc", "--port", str(port), "--bind", "127.0.0.1", "--save", str(saved)],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    server = subprocess.Popen(
+        [*RERUN, "--serve-grpc", "--port", str(port), "--bind", "127.0.0.1", "--save", str(saved)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         url = f"rerun+http://127.0.0.1:{port}/proxy"
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline:
-            res = icedock("run", DOCK, "--seed", 1, "--max-sim-time", 5, "--connect", url, "--record", tmp_path / "r.rrd")
+            res = icedock(
+                "run",
+                DOCK,
+                "--seed",
+                1,
+                "--max-sim-time",
+                5,
+                "--connect",
+                url,
+                "--record",
+                tmp_path / "r.rrd",
+            )
             if "nothing listens" not in res.stderr:
                 break
             time.sleep(0.5)
@@ -222,21 +310,40 @@ def test_connect_streams_the_same_run_to_a_listening_server(tmp_path):
         server.wait(timeout=30)
     live, file = read_chunks(saved), read_chunks(tmp_path / "r.rrd")
     for entity in ("/world/vehicle/truth", "/errors/position/north_m", "/tree"):
-        assert sum(b.num_rows for b in live[entity]) == sum(b.num_rows for b in file[entity]) > 0, entity
+        assert sum(b.num_rows for b in live[entity]) == sum(b.num_rows for b in file[entity]) > 0, (
+            entity
+        )
 
 
 def test_connect_to_nothing_is_refused_before_the_run(tmp_path):
-    res = icedock("run", DOCK, "--connect", f"rerun+http://127.0.0.1:{free_port()}/proxy", "--summary", tmp_path / "s.json")
-    assert res.returncode == 2 and "nothing listens" in res.stderr and not (tmp_path / "s.json").exists()
+    res = icedock(
+        "run",
+        DOCK,
+        "--connect",
+        f"rerun+http://127.0.0.1:{free_port()}/proxy",
+        "--summary",
+        tmp_path / "s.json",
+    )
+    assert (
+        res.returncode == 2
+        and "nothing listens" in res.stderr
+        and not (tmp_path / "s.json").exists()
+    )
     res = icedock("run", DOCK, "--connect", "localhost:9876")
     assert res.returncode == 2 and "not a Rerun gRPC URL" in res.stderr
 
 
-def test_rerun_processes_icedock_starts_run_with_analytics_off_and_leave_the_user_config_alone(tmp_path, docking):
+def test_rerun_processes_icedock_starts_run_with_analytics_off_and_leave_the_user_config_alone(
+    tmp_path, docking
+):
     from icedock.app.recording import rerun_environment
 
     env = rerun_environment({"FORCE_RERUN_ANALYTICS": "1", "PATH": "/bin"})
-    assert env["CI"] == "1" and env["TELEMETRY_ENABLED"] == "false" and "FORCE_RERUN_ANALYTICS" not in env
+    assert (
+        env["CI"] == "1"
+        and env["TELEMETRY_ENABLED"] == "false"
+        and "FORCE_RERUN_ANALYTICS" not in env
+    )
     assert env["PATH"] == "/bin"
     # a viewer started by icedock view under a fresh HOME: Rerun's own analytics report says off,
     # and nothing is written to the user's Rerun configuration
@@ -244,8 +351,12 @@ def test_rerun_processes_icedock_starts_run_with_analytics_off_and_leave_the_use
     home = tmp_path / "home"
     home.mkdir()
     port = free_port()
-    viewer = subprocess.Popen([sys.executable, "-m", "icedock", "view", str(rrd), "--web", "--port", str(port)],
-                              env={"HOME": str(home), "PATH": "/usr/bin:/bin"}, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    viewer = subprocess.Popen(
+        [sys.executable, "-m", "icedock", "view", str(rrd), "--web", "--port", str(port)],
+        env={"HOME": str(home), "PATH": "/usr/bin:/bin"},
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
@@ -259,17 +370,34 @@ def test_rerun_processes_icedock_starts_run_with_analytics_off_and_leave_the_use
         viewer.wait(timeout=30)
     assert not (home / ".config" / "rerun" / "analytics.json").exists()
     time.sleep(0.5)
-    stray = subprocess.run(["pgrep", "-f", f"web-viewer-port {port}"], capture_output=True, text=True)
+    stray = subprocess.run(
+        ["pgrep", "-f", f"web-viewer-port {port}"], capture_output=True, text=True
+    )
     assert stray.stdout.strip() == "", "icedock view left its viewer running after SIGTERM"
 
 
 def test_no_images_keeps_the_detections_and_drops_the_frames(tmp_path):
     rrd, summary = tmp_path / "r.rrd", tmp_path / "s.json"
-    res = icedock("run", DOCK, "--seed", 2, "--camera", "render", "--record", rrd, "--summary", summary, "--no-images",
-                  "--max-sim-time", 3)
+    res = icedock(
+        "run",
+        DOCK,
+        "--seed",
+        2,
+        "--camera",
+        "render",
+        "--record",
+        rrd,
+        "--summary",
+        summary,
+        "--no-images",
+        "--max-sim-time",
+        3,
+    )
     assert res.returncode == 1, res.stderr
     chunks = read_chunks(rrd)
     _, blobs = series(chunks, "/world/vehicle/truth/camera/image", "EncodedImage:blob")
-    _, detections = series(chunks, "/world/vehicle/truth/camera/image/detections", "LineStrips2D:strips")
+    _, detections = series(
+        chunks, "/world/vehicle/truth/camera/image/detections", "LineStrips2D:strips"
+    )
     frames = json.loads(summary.read_text())["sensors"]["camera"]["produced"]
     assert blobs == [] and len(detections) == math.ceil(frames / 2)

@@ -7,7 +7,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from icedock.app.recording import read_chunks
 from icedock.app.runtime import Run, RunOptions
 from icedock.behaviors.clock import ManualClock
@@ -19,17 +18,35 @@ REPO = HERE.parent
 
 
 def icedock(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "icedock", *map(str, args)], capture_output=True, text=True, cwd=cwd)
+    return subprocess.run(
+        [sys.executable, "-m", "icedock", *map(str, args)], capture_output=True, text=True, cwd=cwd
+    )
 
 
 def without_wall_time(summary: dict) -> dict:
-    return {k: v for k, v in summary.items() if k not in ("wall_time_s", "real_time_factor", "wall_time_breakdown_s")}
+    return {
+        k: v
+        for k, v in summary.items()
+        if k not in ("wall_time_s", "real_time_factor", "wall_time_breakdown_s")
+    }
 
 
 @pytest.fixture(scope="module")
 def short_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("run")
-    res = icedock("run", MISSIONS / "two_waypoints.yaml", "--seed", 1, "--summary", out / "s.json", "--record", out / "r.rrd", "--max-sim-time", 300, cwd=out)
+    res = icedock(
+        "run",
+        MISSIONS / "two_waypoints.yaml",
+        "--seed",
+        1,
+        "--summary",
+        out / "s.json",
+        "--record",
+        out / "r.rrd",
+        "--max-sim-time",
+        300,
+        cwd=out,
+    )
     return res, json.loads((out / "s.json").read_text()), out / "r.rrd"
 
 
@@ -38,7 +55,9 @@ def test_short_mission_flies_on_the_estimate_and_succeeds(short_run):
     assert res.returncode == 0, res.stderr
     assert s["outcome"] == "success" and s["tree_status"] == "SUCCESS"
     # both legs ended SUCCESS on the estimate, in order
-    done = [e["node"] for e in s["events"] if e["status"] == "SUCCESS" and "GoToWaypoint" in e["node"]]
+    done = [
+        e["node"] for e in s["events"] if e["status"] == "SUCCESS" and "GoToWaypoint" in e["node"]
+    ]
     assert [d.rsplit("(", 1)[-1] for d in done] == ["visit)", "return_to_dock)"]
     loc = s["localization"]["position_error_m"]
     assert loc["max"] < 0.5  # truth − estimate stays below 0.5 m throughout
@@ -48,15 +67,33 @@ def test_short_mission_flies_on_the_estimate_and_succeeds(short_run):
 
 def test_same_seed_gives_the_same_summary(short_run, tmp_path):
     _, first, _ = short_run
-    icedock("run", MISSIONS / "two_waypoints.yaml", "--seed", 1, "--summary", tmp_path / "s.json", "--max-sim-time", 300)
-    assert without_wall_time(json.loads((tmp_path / "s.json").read_text())) == without_wall_time(first)
+    icedock(
+        "run",
+        MISSIONS / "two_waypoints.yaml",
+        "--seed",
+        1,
+        "--summary",
+        tmp_path / "s.json",
+        "--max-sim-time",
+        300,
+    )
+    assert without_wall_time(json.loads((tmp_path / "s.json").read_text())) == without_wall_time(
+        first
+    )
 
 
 def test_recording_reads_back_with_rerun(short_run):
     _, s, rrd = short_run
     chunks = read_chunks(rrd)
     rows = {k: sum(b.num_rows for b in v) for k, v in chunks.items()}
-    for entity in ("/world/vehicle/truth", "/world/vehicle/estimate", "/world/guidance/waypoint", "/tree", "/log", "/metrics/position_error_m"):
+    for entity in (
+        "/world/vehicle/truth",
+        "/world/vehicle/estimate",
+        "/world/guidance/waypoint",
+        "/tree",
+        "/log",
+        "/metrics/position_error_m",
+    ):
         assert rows.get(entity, 0) > 0, entity
     # one pose per tree tick (10 Hz) of the run
     assert rows["/world/vehicle/truth"] == pytest.approx(s["sim_time_s"] * 10, abs=2)
@@ -75,7 +112,14 @@ def test_held_out_tree_of_built_in_nodes_agrees_with_the_executive(tmp_path):
 
 
 def test_leaf_that_raises_fails_to_the_safe_branch_and_the_run_ends_in_error(tmp_path):
-    res = icedock("run", MISSIONS / "bad_value_at_run_time.yaml", "--summary", tmp_path / "s.json", "--record", tmp_path / "r.rrd")
+    res = icedock(
+        "run",
+        MISSIONS / "bad_value_at_run_time.yaml",
+        "--summary",
+        tmp_path / "s.json",
+        "--record",
+        tmp_path / "r.rrd",
+    )
     s = json.loads((tmp_path / "s.json").read_text())
     assert res.returncode == 3
     assert s["outcome"] == "error" and s["tree_status"] == "SUCCESS"  # the safe branch ran
@@ -87,7 +131,11 @@ def test_leaf_that_raises_fails_to_the_safe_branch_and_the_run_ends_in_error(tmp
 @pytest.mark.parametrize(
     "kind, text, line",
     [
-        ("mission", "main: M\ntrees:\n  M:\n    Sequence:\n      - GoToWaypont: {x: 1, y: 2, z: 3}\n", 5),
+        (
+            "mission",
+            "main: M\ntrees:\n  M:\n    Sequence:\n      - GoToWaypont: {x: 1, y: 2, z: 3}\n",
+            5,
+        ),
         ("scenario", "name: s\nbasin:\n  depth: deep\n", 3),
         ("faults", "- type: dvl_outlier\n  rate_hz: 0.2\n- type: usbl_outlyer\n", 3),
     ],
@@ -95,7 +143,11 @@ def test_leaf_that_raises_fails_to_the_safe_branch_and_the_run_ends_in_error(tmp
 def test_bad_input_files_exit_2_with_file_and_line(tmp_path, kind, text, line):
     bad = tmp_path / f"bad_{kind}.yaml"
     bad.write_text(text)
-    args = {"mission": [bad], "scenario": [MISSIONS / "holdout_counter.yaml", "--scenario", bad], "faults": [MISSIONS / "holdout_counter.yaml", "--faults", bad]}[kind]
+    args = {
+        "mission": [bad],
+        "scenario": [MISSIONS / "holdout_counter.yaml", "--scenario", bad],
+        "faults": [MISSIONS / "holdout_counter.yaml", "--faults", bad],
+    }[kind]
     res = icedock("run", *args, "--summary", tmp_path / "s.json")
     assert res.returncode == 2
     assert f"{bad}:{line}:" in res.stderr and "Traceback" not in res.stderr
@@ -105,7 +157,11 @@ def test_bad_input_files_exit_2_with_file_and_line(tmp_path, kind, text, line):
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", range(1, 11))
 def test_fig7_mission_reaches_every_waypoint_geometric(tmp_path, seed):
-    s = Run(RunOptions(mission=REPO / "missions" / "basin_waypoints.yaml", seed=seed, camera="geometric")).execute()
+    s = Run(
+        RunOptions(
+            mission=REPO / "missions" / "basin_waypoints.yaml", seed=seed, camera="geometric"
+        )
+    ).execute()
     assert s["outcome"] == "success"
     assert sum(e["status"] == "SUCCESS" and "GoToWaypoint" in e["node"] for e in s["events"]) == 20
     assert s["localization"]["position_error_m"]["max"] < 0.5
@@ -113,15 +169,28 @@ def test_fig7_mission_reaches_every_waypoint_geometric(tmp_path, seed):
 
 @pytest.mark.slow
 def test_fig7_mission_reaches_every_waypoint_rendered():
-    s = Run(RunOptions(mission=REPO / "missions" / "basin_waypoints.yaml", seed=1, camera="render")).execute()
+    s = Run(
+        RunOptions(mission=REPO / "missions" / "basin_waypoints.yaml", seed=1, camera="render")
+    ).execute()
     assert s["outcome"] == "success"
     assert s["localization"]["position_error_m"]["max"] < 0.5
 
 
 def test_xml_mission_as_groot_saves_it_flies(tmp_path):
-    res = icedock("run", REPO / "missions" / "survey_and_return.xml", "--seed", 3, "--summary", tmp_path / "s.json", "--max-sim-time", 300)
+    res = icedock(
+        "run",
+        REPO / "missions" / "survey_and_return.xml",
+        "--seed",
+        3,
+        "--summary",
+        tmp_path / "s.json",
+        "--max-sim-time",
+        300,
+    )
     s = json.loads((tmp_path / "s.json").read_text())
     assert res.returncode == 0 and s["outcome"] == "success"
-    assert s["blackboard"]["legs"] == 2  # the Script nodes ran in both subtree instances (autoremapped)
+    assert (
+        s["blackboard"]["legs"] == 2
+    )  # the Script nodes ran in both subtree instances (autoremapped)
     # the _skipIf held the second leg's HoldPosition back
     assert [e["status"] for e in s["events"] if "HoldPosition" in e["node"]].count("SKIPPED") == 1

@@ -9,24 +9,35 @@ from importlib import resources
 
 import numpy as np
 import pytest
-
 from icedock.config import InputError
-from icedock.contracts import CameraSample, DvlSample, ImuSample, PressureSample, TagPrior, UsblSample
-from icedock.sim import camera_rig, faults as fl
+from icedock.contracts import (
+    CameraSample,
+    DvlSample,
+    ImuSample,
+    PressureSample,
+    TagPrior,
+    UsblSample,
+)
+from icedock.sim import camera_rig
+from icedock.sim import faults as fl
 from icedock.sim.imu import DEG_PER_H
 from icedock.sim.sensor_suite import SensorSuite
-
 from sensor_world import box, tank
 
 BASE = (10.0, 0.0, 2.0)
-TAGS = [TagPrior(tag_id=i, size=0.3, position=np.array([6.0, east, 2.0]), c_m_n=camera_rig.C_M_N_WALL) for i, east in ((3, -0.4), (4, 0.4))]
+TAGS = [
+    TagPrior(tag_id=i, size=0.3, position=np.array([6.0, east, 2.0]), c_m_n=camera_rig.C_M_N_WALL)
+    for i, east in ((3, -0.4), (4, 0.4))
+]
 
 
 def run(faults=(), seconds=3.0, seed=7, command=None, sim=None):
     """Samples by type of one run in the tank (geometric camera, USBL at BASE), plus the sim."""
     sim = sim or tank()
     schedule = fl.FaultSchedule(faults, seed)
-    suite = SensorSuite(sim, camera_mode="geometric", tags=TAGS, usbl_base_position=BASE, seed=seed, faults=schedule)
+    suite = SensorSuite(
+        sim, camera_mode="geometric", tags=TAGS, usbl_base_position=BASE, seed=seed, faults=schedule
+    )
     world = fl.WorldFaults(sim, schedule)
     out = {}
     while sim.time < seconds:
@@ -68,24 +79,46 @@ def test_unknown_field_wrong_type_and_range_are_all_reported():
     text = "- type: dvl_outlier\n  rate_hz: fast\n  magnitude: 0.5\n- {type: usbl_outlier, probability: 1.5, magnitude_m: 2}\n"
     found = errors(text)  # positions are the keys'
     assert "faults.yaml:2:3: faults[0](dvl_outlier).rate_hz: expected a number, got 'fast'" in found
-    assert "faults.yaml:3:3: faults[0](dvl_outlier): unknown field 'magnitude' (did you mean 'magnitude_mps'?)" in found
-    assert "faults.yaml:4:24: faults[1](usbl_outlier).probability: value 1.5 out of range [0.0, 1.0]" in found
+    assert (
+        "faults.yaml:3:3: faults[0](dvl_outlier): unknown field 'magnitude' (did you mean 'magnitude_mps'?)"
+        in found
+    )
+    assert (
+        "faults.yaml:4:24: faults[1](usbl_outlier).probability: value 1.5 out of range [0.0, 1.0]"
+        in found
+    )
 
 
 def test_ids_window_and_calibration_checks():
     assert errors("- {type: marker_occlusion, ids: some}") == [
         "faults.yaml:1:28: faults[0].ids: expected 'all' or a list of tag ids (integers ≥ 0), got 'some'"
     ]
-    assert "end_s (2.0) must be after start_s (5.0)" in errors("- {type: dvl_dropout, start_s: 5, end_s: 2}")[0]
-    assert "holds for the whole run" in errors("- {type: dock_calibration_error, yaw_deg: 1, start_s: 4}")[0]
-    assert errors("- {type: thruster_failure, thruster: surge_port, mode: broken}")[0].startswith("faults.yaml:1:50:")
-    assert fl.load_faults_text("faults:\n  - {type: marker_occlusion, ids: [4, 2]}")[0].ids == (2, 4)
+    assert (
+        "end_s (2.0) must be after start_s (5.0)"
+        in errors("- {type: dvl_dropout, start_s: 5, end_s: 2}")[0]
+    )
+    assert (
+        "holds for the whole run"
+        in errors("- {type: dock_calibration_error, yaw_deg: 1, start_s: 4}")[0]
+    )
+    assert errors("- {type: thruster_failure, thruster: surge_port, mode: broken}")[0].startswith(
+        "faults.yaml:1:50:"
+    )
+    assert fl.load_faults_text("faults:\n  - {type: marker_occlusion, ids: [4, 2]}")[0].ids == (
+        2,
+        4,
+    )
 
 
 def test_schedule_windows():
     f = fl.DvlDropout(start_s=1.0, end_s=2.0)
     schedule = fl.FaultSchedule([f, fl.UsblDropout(start_s=3.0)])
-    assert [bool(schedule.active(fl.DvlDropout, t)) for t in (0.99, 1.0, 1.99, 2.0)] == [False, True, True, False]
+    assert [bool(schedule.active(fl.DvlDropout, t)) for t in (0.99, 1.0, 1.99, 2.0)] == [
+        False,
+        True,
+        True,
+        False,
+    ]
     assert schedule.transitions((fl.DvlDropout, fl.UsblDropout)) == [1.0, 2.0, 3.0]
 
 
@@ -97,7 +130,10 @@ def clean():
 
 def test_dvl_outlier_jumps_only_at_its_pings(clean):
     faulted = run([fl.DvlOutlier(rate_hz=1.0, magnitude_mps=0.5, start_s=1.0)], seconds=6.0)
-    jumps = [(f.t_valid, np.linalg.norm(f.velocity - c.velocity)) for f, c in pairs(faulted, clean, DvlSample)]
+    jumps = [
+        (f.t_valid, np.linalg.norm(f.velocity - c.velocity))
+        for f, c in pairs(faulted, clean, DvlSample)
+    ]
     hits = [(t, j) for t, j in jumps if j > 1e-12]
     assert len(hits) == faulted["suite"].counters()["dvl"]["outliers"] >= 2
     assert all(t >= 1.0 and j == pytest.approx(0.5) for t, j in hits)
@@ -160,7 +196,9 @@ def test_turbidity_hides_tags_beyond_the_visibility(clean):
 
 
 def test_gyro_bias_step_on_its_axis_in_its_window(clean):
-    faulted = run([fl.GyroBiasStep(deg_per_h=3600.0, axis="z", start_s=1.0, end_s=2.0)], seconds=6.0)
+    faulted = run(
+        [fl.GyroBiasStep(deg_per_h=3600.0, axis="z", start_s=1.0, end_s=2.0)], seconds=6.0
+    )
     for f, c in pairs(faulted, clean, ImuSample):
         step = np.deg2rad(1.0) if 1.0 <= f.t_valid < 2.0 else 0.0
         np.testing.assert_allclose(f.gyro - c.gyro, [0.0, 0.0, step], atol=1e-15)
@@ -170,7 +208,9 @@ def test_gyro_bias_step_on_its_axis_in_its_window(clean):
 
 # --------------------------------------------------------------------------- what the vehicle is told
 def test_tag_calibration_error_moves_the_priors_not_the_world():
-    schedule = fl.FaultSchedule([fl.TagCalibrationError(position_m=0.05, angle_deg=2.0, ids=[4])], seed=3)
+    schedule = fl.FaultSchedule(
+        [fl.TagCalibrationError(position_m=0.05, angle_deg=2.0, ids=[4])], seed=3
+    )
     told = fl.faulted_tag_priors(TAGS, schedule)
     assert told[0] is TAGS[0]
     assert np.linalg.norm(told[1].position - TAGS[1].position) == pytest.approx(0.05)
@@ -181,11 +221,17 @@ def test_tag_calibration_error_moves_the_priors_not_the_world():
 
 
 def test_dock_calibration_error_in_the_dock_frame():
-    c_d_n = np.array([[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]])  # cone axis pointing south
-    schedule = fl.FaultSchedule([fl.DockCalibrationError(lateral_m=0.1, vertical_m=-0.05, yaw_deg=90.0)])
+    c_d_n = np.array(
+        [[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]
+    )  # cone axis pointing south
+    schedule = fl.FaultSchedule(
+        [fl.DockCalibrationError(lateral_m=0.1, vertical_m=-0.05, yaw_deg=90.0)]
+    )
     p, c = fl.faulted_dock_pose(np.array([9.0, 0.0, 3.0]), c_d_n, schedule)
     np.testing.assert_allclose(p, [9.0, -0.1, 2.95])  # dock y is west here
-    np.testing.assert_allclose(c @ [1.0, 0.0, 0.0], [0.0, -1.0, 0.0], atol=1e-12)  # yawed by +90° about down
+    np.testing.assert_allclose(
+        c @ [1.0, 0.0, 0.0], [0.0, -1.0, 0.0], atol=1e-12
+    )  # yawed by +90° about down
 
 
 # --------------------------------------------------------------------------- world-side faults
@@ -198,7 +244,9 @@ def test_current_carries_the_vehicle_and_ends():
     np.testing.assert_array_equal(faulted["sim"].hydro.current_ned, 0.0)
 
 
-@pytest.mark.parametrize("mode,command", [("dead", [0.5, 0.5, 0, 0, 0, 0]), ("stuck_at", [0.0] * 6)])
+@pytest.mark.parametrize(
+    "mode,command", [("dead", [0.5, 0.5, 0, 0, 0, 0]), ("stuck_at", [0.0] * 6)]
+)
 def test_thruster_failure_yaws_the_vehicle(mode, command):
     """One surge thruster out of two (dead) or stuck at 0.5 (while told 0): a yaw the gyro sees."""
     failure = fl.ThrusterFailure(thruster="surge_port", mode=mode, value=0.5)
@@ -213,11 +261,15 @@ def test_thruster_failure_yaws_the_vehicle(mode, command):
 
 def test_unknown_thruster_is_refused():
     with pytest.raises(ValueError, match="did you mean 'surge_port'"):
-        fl.WorldFaults(tank(), fl.FaultSchedule([fl.ThrusterFailure(thruster="surge_prt", mode="dead")]))
+        fl.WorldFaults(
+            tank(), fl.FaultSchedule([fl.ThrusterFailure(thruster="surge_prt", mode="dead")])
+        )
 
 
 def test_snag_raises_the_arms_friction_in_its_window():
-    arms = box("dock_arm_0", (3.0, 0.0, 2.0), (0.05, 0.5, 0.05)) + box("dock_tube_0", (3.5, 0.0, 2.0), (0.1, 0.1, 0.1))
+    arms = box("dock_arm_0", (3.0, 0.0, 2.0), (0.05, 0.5, 0.05)) + box(
+        "dock_tube_0", (3.5, 0.0, 2.0), (0.1, 0.1, 0.1)
+    )
     sim = tank(extra_geoms=arms)
     schedule = fl.FaultSchedule([fl.Snag(friction=2.0, start_s=0.01, end_s=0.02)])
     world = fl.WorldFaults(sim, schedule)
@@ -230,4 +282,3 @@ def test_snag_raises_the_arms_friction_in_its_window():
         seen.append(sim.model.geom_friction[arm, 0])
     assert 2.0 in seen and seen[-1] == base and base != 2.0
     assert sim.model.geom_friction[tube, 0] == base
-

@@ -15,9 +15,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco
 import numpy as np
 import pytest
-
 from icedock.contracts import CameraModel
-from icedock.sim import camera_calibration as cc, camera_rig as rig
+from icedock.sim import camera_calibration as cc
+from icedock.sim import camera_rig as rig
 from icedock.sim.camera import RenderedCamera
 from icedock.sim.frames import fmt_vec, ned_to_mj
 from icedock.sim.geometric_camera import GeometricCamera
@@ -45,7 +45,10 @@ def test_geometric_matches_rendered_per_range_bin_in_clear_water():
 def test_geometric_matches_rendered_per_range_bin_in_turbid_water():
     """V = 6 m: tags vanish between 5 and 6 m (the fog contrast), in both modes."""
     visibility = 6.0
-    stats = cc.compare(cc.approach_poses(runs=5, start=1.3 * visibility, end=0.5, step=0.1, seed=1), visibility=visibility)
+    stats = cc.compare(
+        cc.approach_poses(runs=5, start=1.3 * visibility, end=0.5, step=0.1, seed=1),
+        visibility=visibility,
+    )
     assert check(stats) >= 12
     far = [s for s in stats if s.range_bin >= visibility and s.frames >= MIN_FRAMES]
     assert far and all(s.rendered_detection == 0.0 and s.geometric_detection < 0.02 for s in far)
@@ -53,10 +56,14 @@ def test_geometric_matches_rendered_per_range_bin_in_turbid_water():
 
 def rig_cameras(extra_geoms=""):
     camera = CameraModel()
-    model = mujoco.MjModel.from_xml_string(rig.rig_mjcf(list(cc.TAGS), camera, extra_geoms=extra_geoms))
+    model = mujoco.MjModel.from_xml_string(
+        rig.rig_mjcf(list(cc.TAGS), camera, extra_geoms=extra_geoms)
+    )
     data = mujoco.MjData(model)
     rendered = RenderedCamera(model, rig.CAMERA_NAME, camera)
-    geometric = GeometricCamera(model, camera, cc.TAGS, exclude_body=model.body("vehicle").id, rng=np.random.default_rng(0))
+    geometric = GeometricCamera(
+        model, camera, cc.TAGS, exclude_body=model.body("vehicle").id, rng=np.random.default_rng(0)
+    )
     return model, data, rendered, geometric
 
 
@@ -76,17 +83,23 @@ def test_occluder_hides_a_tag_in_both_modes():
 
 def test_geometric_observations_are_seeded_and_consistent():
     model, data, _, geometric = rig_cameras()
-    p_b, c_b_n = rig.look_at(cc.TAGS[0].position - [3.0, 0.3, 0.0], cc.TAGS[0].position + [0.0, 0.5, 0.0])
+    p_b, c_b_n = rig.look_at(
+        cc.TAGS[0].position - [3.0, 0.3, 0.0], cc.TAGS[0].position + [0.0, 0.5, 0.0]
+    )
     rig.place(model, data, p_b, c_b_n)
     runs = []
     for _ in range(2):
         geometric.rng = np.random.default_rng(5)
         runs.append(geometric.detect(data, p_b, c_b_n))
-    assert [o.tag_id for o in runs[0]] == [o.tag_id for o in runs[1]] and sorted(o.tag_id for o in runs[0]) == [0, 11]
+    assert [o.tag_id for o in runs[0]] == [o.tag_id for o in runs[1]] and sorted(
+        o.tag_id for o in runs[0]
+    ) == [0, 11]
     for a, b in zip(*runs):
         np.testing.assert_array_equal(a.pixels, b.pixels)
         np.testing.assert_allclose(np.linalg.norm(a.bearings, axis=1), 1.0)
-        np.testing.assert_allclose(a.pixels, rig.true_pixels(cc.TAGS[[0, 11].index(a.tag_id)], p_b, c_b_n), atol=2.0)
+        np.testing.assert_allclose(
+            a.pixels, rig.true_pixels(cc.TAGS[[0, 11].index(a.tag_id)], p_b, c_b_n), atol=2.0
+        )
 
 
 # --------------------------------------------------------------------------- the real basin
@@ -104,18 +117,28 @@ def basin():
     params = load_params()
     sim = Simulator(basin_world(world, params), params)
     rendered = RenderedCamera(sim.model, "front")
-    geometric = GeometricCamera(sim.model, CameraModel(), world.true_tags, exclude_body=sim.hydro.body, rng=np.random.default_rng(0))
+    geometric = GeometricCamera(
+        sim.model,
+        CameraModel(),
+        world.true_tags,
+        exclude_body=sim.hydro.body,
+        rng=np.random.default_rng(0),
+    )
     dock, c_b_n = scenario.dock, euler_to_matrix(0.0, 0.0, scenario.dock.docked_heading)
 
     def on_axis(tag_x: float, distance: float):
         """Both modes with the camera on the cone axis, ``distance`` in front of tags at dock-frame x."""
-        p_b = dock.to_nav([tag_x + distance, 0.0, 0.0]) - c_b_n @ np.asarray(CameraModel().position_b)
+        p_b = dock.to_nav([tag_x + distance, 0.0, 0.0]) - c_b_n @ np.asarray(
+            CameraModel().position_b
+        )
         h = sim.hydro
         sim.data.qpos[h.qpos : h.qpos + 3] = frames.ned_to_mj(p_b)
         sim.data.qpos[h.qpos + 3 : h.qpos + 7] = frames.quat_mj_from_c_b_n(c_b_n)
         mujoco.mj_forward(sim.model, sim.data)
         seen = {o.tag_id for o in rendered.detect(rendered.render(sim.data))}
-        return seen, {v.tag_id for v in geometric.views(sim.data, p_b, c_b_n) if v.probability > 0.5}
+        return seen, {
+            v.tag_id for v in geometric.views(sim.data, p_b, c_b_n) if v.probability > 0.5
+        }
 
     yield scenario, on_axis
     rendered.close()
@@ -150,7 +173,9 @@ def test_basin_both_modes_agree_on_the_centre_tag_down_the_receptacle(basin):
 def test_geometric_detections_come_in_a_per_frame_order_like_opencvs():
     """Consumers must not depend on the order: OpenCV lists tags in contour order, which changes."""
     model, data, _, geometric = rig_cameras()
-    p_b, c_b_n = rig.look_at(cc.TAGS[0].position - [3.0, 0.3, 0.0], cc.TAGS[0].position + [0.0, 0.5, 0.0])
+    p_b, c_b_n = rig.look_at(
+        cc.TAGS[0].position - [3.0, 0.3, 0.0], cc.TAGS[0].position + [0.0, 0.5, 0.0]
+    )
     rig.place(model, data, p_b, c_b_n)
     geometric.rng = np.random.default_rng(0)
     orders = {tuple(o.tag_id for o in geometric.detect(data, p_b, c_b_n)) for _ in range(40)}
@@ -176,7 +201,11 @@ def test_geometric_camera_reproduces_the_rendered_detector_in_the_basin():
             se = np.sqrt(max(model * (1 - model), 0.01) / len(sel))
             assert abs(rendered - model) <= 3 * se + 0.05, (kind, cls, len(sel), rendered, model)
             det = [r for r in sel if r.rendered]
-            if cls != "hidden" and len(det) >= 10:  # the model decodes none there; the rare rendered ones are garbage
-                rms = np.sqrt(np.mean(np.concatenate([r.corner_error_px.ravel() for r in det]) ** 2))
+            if (
+                cls != "hidden" and len(det) >= 10
+            ):  # the model decodes none there; the rare rendered ones are garbage
+                rms = np.sqrt(
+                    np.mean(np.concatenate([r.corner_error_px.ravel() for r in det]) ** 2)
+                )
                 sigma = np.sqrt(np.mean([np.mean(r.corner_rms_px**2) for r in det]))
                 assert 0.5 <= rms / sigma <= 2.0, (kind, cls, rms, sigma)

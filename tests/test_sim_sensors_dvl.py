@@ -3,13 +3,11 @@
 import mujoco
 import numpy as np
 import pytest
-
 from icedock.contracts import euler_to_matrix
 from icedock.sim import frames
 from icedock.sim.dvl import Dvl, DvlConfig
 from icedock.sim.faults import FaultSchedule
 from icedock.sim.sensing import read_truth
-
 from sensor_world import tank
 
 FLOOR = 8.0
@@ -88,7 +86,9 @@ def test_beams_on_a_wall_keep_the_velocity_but_shorten_the_altitude():
     cos25 = np.cos(np.deg2rad(25.0))
     altitude = FLOOR - 2.0 - DvlConfig().position_b[2]
     forward = beams[:, 0] > 0
-    np.testing.assert_allclose(ranges[forward], 1.0 / beams[forward, 0], rtol=1e-9)  # slant range to the wall
+    np.testing.assert_allclose(
+        ranges[forward], 1.0 / beams[forward, 0], rtol=1e-9
+    )  # slant range to the wall
     np.testing.assert_allclose(ranges[~forward], altitude / cos25, rtol=1e-9)
     sample = dvl.measure(sim.data, truth)
     assert sample.bottom_lock

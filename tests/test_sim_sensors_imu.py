@@ -10,12 +10,10 @@ that sizing before checking the value.
 
 import numpy as np
 import pytest
-
 from icedock.contracts import GRAVITY
 from icedock.sim.imu import IMU_PRESETS, TriadNoiseGenerator, allan_deviation
 from icedock.sim.sensing import read_truth
 from icedock.streams import stream
-
 from sensor_world import tank
 
 TRIADS = [(preset, triad) for preset in IMU_PRESETS for triad in ("gyro", "accel")]
@@ -44,7 +42,9 @@ def test_white_noise_density_from_allan_deviation_at_1s(preset, triad):
     assert measured == pytest.approx(noise.noise_density, rel=0.10)
 
 
-def bias_walk_estimate(noise, rate_hz: float, clusters: int, multiple: float = 10.0, seed: int = 0) -> tuple[float, float]:
+def bias_walk_estimate(
+    noise, rate_hz: float, clusters: int, multiple: float = 10.0, seed: int = 0
+) -> tuple[float, float]:
     """K from the Allan variance at τ = multiple × τ* (where the walk is ``multiple`` × the white
     part), and its 4σ bound."""
     tau_star = np.sqrt(3.0) * noise.noise_density / noise.bias_walk
@@ -64,7 +64,9 @@ def test_bias_random_walk_from_allan_slope(preset, triad):
     giving 20 samples a cluster (the model is rate-independent; the next test uses 100 Hz)."""
     noise = getattr(IMU_PRESETS[preset], triad)
     tau = 10.0 * np.sqrt(3.0) * noise.noise_density / noise.bias_walk
-    k, bound = bias_walk_estimate(noise, 20.0 / tau, clusters=800, seed=TRIADS.index((preset, triad)))
+    k, bound = bias_walk_estimate(
+        noise, 20.0 / tau, clusters=800, seed=TRIADS.index((preset, triad))
+    )
     assert bound <= 0.10
     assert k == pytest.approx(noise.bias_walk, rel=bound)
 
@@ -81,12 +83,16 @@ def test_allan_minimum_is_the_datasheet_bias_instability():
     for model in IMU_PRESETS.values():
         for noise in (model.gyro, model.accel):
             taus = np.geomspace(0.01, 1e6, 4000)
-            assert noise.allan_deviation(taus).min() == pytest.approx(noise.bias_instability, rel=1e-4)
+            assert noise.allan_deviation(taus).min() == pytest.approx(
+                noise.bias_instability, rel=1e-4
+            )
 
 
 def test_turn_on_bias_spread():
     noise = IMU_PRESETS["kvh1750"].gyro
-    biases = np.array([TriadNoiseGenerator(noise, 100.0, stream(s, "imu")).bias for s in range(2000)])
+    biases = np.array(
+        [TriadNoiseGenerator(noise, 100.0, stream(s, "imu")).bias for s in range(2000)]
+    )
     # std of a std from 6000 normals: 0.9 %; 4σ
     assert biases.std() == pytest.approx(noise.turn_on_bias, rel=0.04)
 
@@ -105,5 +111,7 @@ def test_truth_specific_force_matches_finite_differences_with_lever_arm():
     v_point_n = [s.c_b_n @ s.point_velocity_b(r) for s in (before, after)]
     a_n = (v_point_n[1] - v_point_n[0]) / (after.t - before.t)
     expected = now.c_b_n.T @ (a_n - np.array([0.0, 0.0, GRAVITY]))
-    assert np.linalg.norm(now.omega_b) > 0.05 and np.linalg.norm(now.accel_n) > 0.02  # a real test of the terms
+    assert (
+        np.linalg.norm(now.omega_b) > 0.05 and np.linalg.norm(now.accel_n) > 0.02
+    )  # a real test of the terms
     np.testing.assert_allclose(now.specific_force_b(r), expected, atol=2e-3)

@@ -8,8 +8,15 @@ import dataclasses
 
 import numpy as np
 import pytest
-
-from icedock.contracts import GRAVITY, CameraSample, DvlSample, ImuSample, PressureSample, TagPrior, UsblSample
+from icedock.contracts import (
+    GRAVITY,
+    CameraSample,
+    DvlSample,
+    ImuSample,
+    PressureSample,
+    TagPrior,
+    UsblSample,
+)
 from icedock.sim import camera_rig
 from icedock.sim.camera import camera_mjcf
 from icedock.sim.sensing import read_truth
@@ -17,16 +24,29 @@ from icedock.sim.sensor_suite import SensorSuite
 from icedock.sim.simulator import Simulator
 from icedock.sim.world import open_water
 from icedock.vehicle.params import load_params
-
 from sensor_world import tank
 
-TAGS = [TagPrior(tag_id=2, size=0.3, position=np.array([6.0, 0.0, 2.0]), c_m_n=camera_rig.C_M_N_WALL)]
-RATES = {ImuSample: 100.0, PressureSample: 50.0, DvlSample: 5.0, CameraSample: 10.0, UsblSample: 1.0}
+TAGS = [
+    TagPrior(tag_id=2, size=0.3, position=np.array([6.0, 0.0, 2.0]), c_m_n=camera_rig.C_M_N_WALL)
+]
+RATES = {
+    ImuSample: 100.0,
+    PressureSample: 50.0,
+    DvlSample: 5.0,
+    CameraSample: 10.0,
+    UsblSample: 1.0,
+}
 
 
 def stream(seed=1, seconds=5.0, usbl=True, camera_mode="geometric", sim=None):
     sim = sim or tank()
-    suite = SensorSuite(sim, camera_mode=camera_mode, tags=TAGS, usbl_base_position=(10.0, 0.0, 2.0) if usbl else None, seed=seed)
+    suite = SensorSuite(
+        sim,
+        camera_mode=camera_mode,
+        tags=TAGS,
+        usbl_base_position=(10.0, 0.0, 2.0) if usbl else None,
+        seed=seed,
+    )
     polls = []
     while sim.time < seconds:
         sim.step()
@@ -47,7 +67,10 @@ def same(a, b) -> bool:
         for f in dataclasses.fields(x):
             u, v = getattr(x, f.name), getattr(y, f.name)
             if f.name == "tags":
-                if len(u) != len(v) or any(p.tag_id != q.tag_id or not np.array_equal(p.pixels, q.pixels) for p, q in zip(u, v)):
+                if len(u) != len(v) or any(
+                    p.tag_id != q.tag_id or not np.array_equal(p.pixels, q.pixels)
+                    for p, q in zip(u, v)
+                ):
                     return False
             elif not np.array_equal(u, v, equal_nan=True):
                 return False
@@ -82,7 +105,9 @@ def test_same_seed_same_streams_other_seed_other_noise(run):
     assert same(flat(polls), flat(again))
     _, other = stream(seed=2)
     for kind in RATES:
-        if kind is not CameraSample:  # the geometric camera's noise too, checked through its pixels below
+        if (
+            kind is not CameraSample
+        ):  # the geometric camera's noise too, checked through its pixels below
             assert not same(flat(polls, kind), flat(other, kind))
     assert not same(flat(polls, CameraSample), flat(other, CameraSample))
 
@@ -97,13 +122,17 @@ def test_adding_a_sensor_leaves_the_others_noise_alone(run):
 
 def test_pressure_is_atmosphere_plus_water_column():
     sim = tank(position_ned=(0.0, 0.0, 3.0))
-    suite = SensorSuite(sim, camera_mode="off", seed=4, water_density=998.2, atmospheric_pressure=100_000.0)
+    suite = SensorSuite(
+        sim, camera_mode="off", seed=4, water_density=998.2, atmospheric_pressure=100_000.0
+    )
     residuals = []
     while sim.time < 20.0:
         sim.step()
         for s in suite.poll(sim):
             if isinstance(s, PressureSample):
-                residuals.append(s.pressure - (100_000.0 + 998.2 * GRAVITY * read_truth(sim).position[2]))
+                residuals.append(
+                    s.pressure - (100_000.0 + 998.2 * GRAVITY * read_truth(sim).position[2])
+                )
     residuals = np.array(residuals)
     n = len(residuals)
     assert abs(n - 1000) <= 1  # 50 Hz for 20 s
@@ -113,8 +142,12 @@ def test_pressure_is_atmosphere_plus_water_column():
 
 def test_rendered_mode_samples_the_vehicles_camera():
     params = load_params()
-    xml = open_water(params, (0.0, 0.0, 2.0)).replace('<freejoint name="auv"/>', '<freejoint name="auv"/>' + camera_mjcf("front"))
-    suite, polls = stream(camera_mode="render", seconds=0.56, usbl=False, sim=Simulator(xml, params))
+    xml = open_water(params, (0.0, 0.0, 2.0)).replace(
+        '<freejoint name="auv"/>', '<freejoint name="auv"/>' + camera_mjcf("front")
+    )
+    suite, polls = stream(
+        camera_mode="render", seconds=0.56, usbl=False, sim=Simulator(xml, params)
+    )
     frames = flat(polls, CameraSample)
     assert len(frames) == 5 and all(f.tags == () for f in frames)  # open water: nothing to see
     assert frames[0].t_arrival - frames[0].t_valid == pytest.approx(0.05)

@@ -3,11 +3,10 @@ the fix statistics.  The vehicle is a scripted track, so positions are known at 
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq
-
 from icedock.sim import frames
 from icedock.sim.faults import FaultSchedule
 from icedock.sim.usbl import Usbl, UsblConfig
+from scipy.optimize import brentq
 
 BODY = 1
 
@@ -30,7 +29,15 @@ class Track:
         return self
 
 
-def run(track, seconds, config=UsblConfig(), dt=0.002, seed=0, faults=FaultSchedule(), base=(0.0, 0.0, 0.0)):
+def run(
+    track,
+    seconds,
+    config=UsblConfig(),
+    dt=0.002,
+    seed=0,
+    faults=FaultSchedule(),
+    base=(0.0, 0.0, 0.0),
+):
     usbl = Usbl(config, base, BODY, np.random.default_rng(seed), faults)
     out = []
     for k in range(int(round(seconds / dt)) + 1):
@@ -43,7 +50,12 @@ def expected_chain(track, t_ping, config, base):
     c, b = config.sound_speed_mps, np.asarray(base, float)
 
     def heard(t_emit):
-        return brentq(lambda t: c * (t - t_emit) - np.linalg.norm(track.position(t) - b), t_emit, t_emit + 10.0, xtol=1e-12)
+        return brentq(
+            lambda t: c * (t - t_emit) - np.linalg.norm(track.position(t) - b),
+            t_emit,
+            t_emit + 10.0,
+            xtol=1e-12,
+        )
 
     t_reply = heard(t_ping) + config.turnaround_s
     t_base = t_reply + np.linalg.norm(track.position(t_reply) - b) / c
@@ -51,7 +63,9 @@ def expected_chain(track, t_ping, config, base):
     return t_reply, heard(t_end) + config.processing_latency_s
 
 
-@pytest.mark.parametrize("start,velocity", [((15.0, 3.0, 2.0), (0.0, 0.0, 0.0)), ((800.0, 0.0, 10.0), (0.7, 0.7, 0.0))])
+@pytest.mark.parametrize(
+    "start,velocity", [((15.0, 3.0, 2.0), (0.0, 0.0, 0.0)), ((800.0, 0.0, 10.0), (0.7, 0.7, 0.0))]
+)
 def test_delay_is_the_message_chain_and_validity_is_the_reply(start, velocity):
     config = UsblConfig(dropout_probability=0.0)
     track = Track(start, velocity)
@@ -85,7 +99,9 @@ def test_fix_errors_follow_the_reported_covariance(slant_range):
         nis.append(e @ np.linalg.solve(f.covariance, e))
     assert np.mean(nis) == pytest.approx(2.0, abs=4 * 2.0 / np.sqrt(n))
     cross_range_sigma = np.sqrt(np.linalg.eigvalsh(fixes[0].covariance).max())
-    assert cross_range_sigma == pytest.approx(slant_range * np.deg2rad(config.bearing_sigma_deg), rel=0.05)
+    assert cross_range_sigma == pytest.approx(
+        slant_range * np.deg2rad(config.bearing_sigma_deg), rel=0.05
+    )
 
 
 def test_dropouts_at_the_configured_rate():

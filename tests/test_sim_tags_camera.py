@@ -19,7 +19,6 @@ import cv2
 import mujoco
 import numpy as np
 import pytest
-
 from icedock.contracts import C_B_C, CameraModel, DetectorModel, outward, quad_size
 from icedock.sim import camera_rig as rig
 from icedock.sim.camera import RenderedCamera, camera_mjcf, check_renderable
@@ -40,7 +39,11 @@ CAMERA = CameraModel()
 
 def make_camera(tags, extra_geoms="", visibility=None, camera=CAMERA):
     model = mujoco.MjModel.from_xml_string(rig.rig_mjcf(tags, camera, extra_geoms=extra_geoms))
-    return model, mujoco.MjData(model), RenderedCamera(model, rig.CAMERA_NAME, camera, visibility=visibility)
+    return (
+        model,
+        mujoco.MjData(model),
+        RenderedCamera(model, rig.CAMERA_NAME, camera, visibility=visibility),
+    )
 
 
 def view(model, data, cam, tag, distance, yaw_deg=0.0, roll_deg=0.0, aim_offset=(0.0, 0.0)):
@@ -65,7 +68,9 @@ def test_texture_decodes_and_has_its_quiet_zone(tmp_path):
     inner = np.zeros(image.shape, bool)
     inner[q:-q, q:-q] = True
     assert (image[~inner] == 255).all()  # quiet zone white
-    assert (image[q, q:-q] == 0).all() and (image[q:-q, -q - 1] == 0).all()  # black border inside it
+    assert (image[q, q:-q] == 0).all() and (
+        image[q:-q, -q - 1] == 0
+    ).all()  # black border inside it
     detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(DICTIONARY))
     _, found, _ = detector.detectMarkers(image)
     assert found.ravel().tolist() == [42]
@@ -91,9 +96,13 @@ def test_camera_pose_in_mujoco_matches_the_contracts():
     model, data, cam = make_camera([])
     p_b, c_b_n = rig.look_at([1.0, 2.0, 3.0], [5.0, -1.0, 4.0], roll=0.3)
     rig.place(model, data, p_b, c_b_n)
-    np.testing.assert_allclose(mj_to_ned(data.cam_xpos[0]), p_b + c_b_n @ np.array(CAMERA.position_b), atol=1e-9)
+    np.testing.assert_allclose(
+        mj_to_ned(data.cam_xpos[0]), p_b + c_b_n @ np.array(CAMERA.position_b), atol=1e-9
+    )
     c_c_n = c_b_n @ C_B_C.T
-    np.testing.assert_allclose(data.cam_xmat[0].reshape(3, 3), mj_camera_from_opencv(c_c_n), atol=1e-9)
+    np.testing.assert_allclose(
+        data.cam_xmat[0].reshape(3, 3), mj_camera_from_opencv(c_c_n), atol=1e-9
+    )
     assert model.cam_fovy[0] == pytest.approx(np.rad2deg(CAMERA.vfov))
 
 
@@ -119,13 +128,21 @@ def test_corner_reprojection_error(distance):
     tag = rig.wall_tag(3, CENTRE_TAG_SIZE)
     model, data, cam = make_camera([tag])
     errors, pull = [], []
-    for yaw, roll, aim in [(0, 0, (0, 0)), (30, 15, (0.1, -0.05)), (-45, -20, (-0.1, 0.08)), (50, 40, (0.05, 0.1))]:
+    for yaw, roll, aim in [
+        (0, 0, (0, 0)),
+        (30, 15, (0.1, -0.05)),
+        (-45, -20, (-0.1, 0.08)),
+        (50, 40, (0.05, 0.1)),
+    ]:
         aim = tuple(distance * np.array(aim))  # moves the tag across the image
         p_b, c_b_n, seen = view(model, data, cam, tag, distance, yaw, roll, aim)
         assert ids(seen) == [3], (yaw, roll)
         true = rig.true_pixels(tag, p_b, c_b_n)
         errors.append(seen[0].pixels - true)
-        pull.append(-np.sum(errors[-1] * outward(true), axis=1).mean() - DetectorModel().corner_bias(quad_size(true)))
+        pull.append(
+            -np.sum(errors[-1] * outward(true), axis=1).mean()
+            - DetectorModel().corner_bias(quad_size(true))
+        )
     errors = np.concatenate(errors)
     assert np.sqrt(np.mean(errors**2)) <= 0.5
     assert np.abs(errors.mean(axis=0)).max() <= 0.2
@@ -187,7 +204,9 @@ def test_rendered_contrast_follows_the_fog_model(depth):
     model = mujoco.MjModel.from_xml_string(rig.rig_mjcf([], extra_geoms=plates))
     data = mujoco.MjData(model)
     rig.place(model, data, *rig.look_at([0.0, 0.0, rig.DEPTH], [1.0, 0.0, rig.DEPTH]))
-    px = np.round(CAMERA.project(np.array([[east - 0.2, 0.0, depth], [east + 0.2, 0.0, depth]]))).astype(int)
+    px = np.round(
+        CAMERA.project(np.array([[east - 0.2, 0.0, depth], [east + 0.2, 0.0, depth]]))
+    ).astype(int)
 
     def white_minus_black(visibility):
         cam = RenderedCamera(model, rig.CAMERA_NAME, CAMERA, visibility=visibility)
@@ -197,7 +216,9 @@ def test_rendered_contrast_follows_the_fog_model(depth):
 
     clear = white_minus_black(None)
     assert clear > 250
-    assert white_minus_black(visibility) / clear == pytest.approx(contrast(fog_for_visibility(visibility), depth), abs=2 / 255)
+    assert white_minus_black(visibility) / clear == pytest.approx(
+        contrast(fog_for_visibility(visibility), depth), abs=2 / 255
+    )
 
 
 def test_tag_seen_at_0_6_visibility_lost_at_1_2():

@@ -2,16 +2,15 @@
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq
-from scipy.signal import find_peaks
-from scipy.spatial.transform import Rotation
-
 from icedock.contracts import euler_to_matrix, matrix_to_euler
 from icedock.sim.simulator import Simulator
 from icedock.sim.world import open_water
 from icedock.vehicle import model
 from icedock.vehicle.model import FossenModel, VehicleState
 from icedock.vehicle.params import Mismatch, draw_truth, load_params
+from scipy.optimize import brentq
+from scipy.signal import find_peaks
+from scipy.spatial.transform import Rotation
 
 FRESH = 1000.0
 REF_DT = 0.01  # s: RK4 step of the reference (5 physics steps, commands held between)
@@ -59,7 +58,11 @@ def rotation_angle_deg(a, b):
 
 @pytest.mark.parametrize("heading", [0, 45, 90])
 @pytest.mark.parametrize("profile", sorted(PROFILES))
-@pytest.mark.parametrize("current", [CURRENT, pytest.param((0.0, 0.0, 0.0), marks=pytest.mark.slow)], ids=["current", "still"])
+@pytest.mark.parametrize(
+    "current",
+    [CURRENT, pytest.param((0.0, 0.0, 0.0), marks=pytest.mark.slow)],
+    ids=["current", "still"],
+)
 def test_mujoco_body_matches_rk4_fossen_model(truth, profile, heading, current):
     mj, rk, start = fly_both(truth, PROFILES[profile], heading, current)
     travelled = np.linalg.norm(rk.position - start)
@@ -96,9 +99,13 @@ def test_hover_rises_at_terminal_speed_and_floats(level_truth):
     sim.step(round(150.0 / sim.dt))  # reach the surface and settle
     st = sim.truth()
     assert abs(st.nu[2]) < 1e-3
+
     # floats where buoyancy of the submerged part equals the weight: the hull breaks the surface
     def net_force(z):
-        return model.buoyancy_wrench(truth, np.array([0, 0, z]), np.eye(3), FRESH)[2] * -1 - truth.weight()
+        return (
+            model.buoyancy_wrench(truth, np.array([0, 0, z]), np.eye(3), FRESH)[2] * -1
+            - truth.weight()
+        )
 
     z_eq = brentq(net_force, -truth.diameter / 2, truth.diameter / 2)
     assert st.position[2] == pytest.approx(z_eq, abs=2e-3)
@@ -109,10 +116,20 @@ def test_hover_rises_at_terminal_speed_and_floats(level_truth):
 def roll_mode(truth):
     """Damped natural frequency and damping ratio of the linear sway-roll system about CO."""
     m, zg, w = truth.mass, truth.cg[2], truth.weight()
-    mass = np.array([[m + truth.added_mass[1], -m * zg], [-m * zg, model.inertia_about_co(truth)[0, 0] + truth.added_mass[3]]])
+    mass = np.array(
+        [
+            [m + truth.added_mass[1], -m * zg],
+            [-m * zg, model.inertia_about_co(truth)[0, 0] + truth.added_mass[3]],
+        ]
+    )
     stiffness = np.array([[0.0, 0.0], [0.0, w * zg]])  # roll restoring W·BG·φ (CB at CO)
     damp = np.diag([truth.linear_damping[1], truth.linear_damping[3]])
-    a = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.linalg.solve(mass, stiffness), -np.linalg.solve(mass, damp)]])
+    a = np.block(
+        [
+            [np.zeros((2, 2)), np.eye(2)],
+            [-np.linalg.solve(mass, stiffness), -np.linalg.solve(mass, damp)],
+        ]
+    )
     lam = max(np.linalg.eigvals(a), key=lambda x: abs(x.imag))
     return abs(lam.imag), -lam.real / abs(lam), mass, stiffness
 
@@ -120,7 +137,9 @@ def roll_mode(truth):
 def test_roll_returns_upright_with_metacentric_period_and_damping(level_truth):
     truth = level_truth
     wd, zeta, mass, stiffness = roll_mode(truth)
-    sim = Simulator(open_water(truth, (0, 0, 6.0), euler_to_matrix(np.deg2rad(20), 0, 0)), truth, FRESH)
+    sim = Simulator(
+        open_water(truth, (0, 0, 6.0), euler_to_matrix(np.deg2rad(20), 0, 0)), truth, FRESH
+    )
     t, roll = [], []
     for _ in range(round(15.0 / 0.01)):
         sim.step(5)
@@ -139,7 +158,9 @@ def test_roll_returns_upright_with_metacentric_period_and_damping(level_truth):
     m_eff = stiffness[1, 1] / omega_n**2
     for a0, a1 in zip(amps[:5], amps[1:6]):
         amp = np.sqrt(a0 * a1)
-        zeta_eq = zeta + 8 / (3 * np.pi) * truth.quadratic_damping[3] * omega_n * amp / (2 * m_eff * omega_n)
+        zeta_eq = zeta + 8 / (3 * np.pi) * truth.quadratic_damping[3] * omega_n * amp / (
+            2 * m_eff * omega_n
+        )
         predicted = np.exp(-np.pi * zeta_eq / np.sqrt(1 - zeta_eq**2))
         assert a1 / a0 == pytest.approx(predicted, rel=0.05)
     assert abs(roll[-1]) < np.deg2rad(0.5)

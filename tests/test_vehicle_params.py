@@ -5,7 +5,6 @@ from importlib import resources
 
 import numpy as np
 import pytest
-
 from icedock.config import InputError
 from icedock.vehicle import model
 from icedock.vehicle.params import Mismatch, draw_truth, load_params, spheroid_added_mass
@@ -20,10 +19,14 @@ def p():
 
 def test_geometry_and_inertia_follow_their_formulas(p):
     r = p.diameter / 2
-    assert p.volume == pytest.approx(np.pi * r**2 * (p.length - 2 * r) + 4 / 3 * np.pi * r**3, rel=1e-4)
+    assert p.volume == pytest.approx(
+        np.pi * r**2 * (p.length - 2 * r) + 4 / 3 * np.pi * r**3, rel=1e-4
+    )
     assert p.inertia[0] == pytest.approx(p.mass * r**2 / 2, rel=1e-4)
     assert p.inertia[1] == pytest.approx(p.mass * (3 * r**2 + p.length**2) / 12, rel=1e-4)
-    np.testing.assert_allclose(p.added_mass, spheroid_added_mass(p.length, p.volume, FRESH), rtol=1e-4)
+    np.testing.assert_allclose(
+        p.added_mass, spheroid_added_mass(p.length, p.volume, FRESH), rtol=1e-4
+    )
 
 
 def test_vehicle_is_slightly_buoyant_and_stable(p):
@@ -55,27 +58,40 @@ def test_truth_draw_is_seeded_bounded_and_keeps_trim(p):
     c = draw_truth(p, mm, np.random.default_rng(8), FRESH)
     assert a == b and a != c
     assert abs(a.mass / p.mass - 1) <= mm.mass
-    np.testing.assert_array_less(np.abs(np.array(a.quadratic_damping) / p.quadratic_damping - 1), mm.damping + 1e-12)
+    np.testing.assert_array_less(
+        np.abs(np.array(a.quadratic_damping) / p.quadratic_damping - 1), mm.damping + 1e-12
+    )
     net_a, net_p = a.buoyancy(FRESH) - a.weight(), p.buoyancy(FRESH) - p.weight()
     assert abs(net_a - net_p) <= mm.net_buoyancy_n + 1e-9
-    assert draw_truth(p, Mismatch.none(), np.random.default_rng(1), FRESH) == dataclasses.replace(p, name=p.name + " (truth)")
+    assert draw_truth(p, Mismatch.none(), np.random.default_rng(1), FRESH) == dataclasses.replace(
+        p, name=p.name + " (truth)"
+    )
 
 
 def test_bad_parameter_file_names_file_line_and_field(tmp_path, p):
     src = (resources.files("icedock.vehicle") / "data" / "auv.yaml").read_text()
     bad = tmp_path / "auv.yaml"
-    bad.write_text(src.replace("mass: 104.5", "mass: heavy").replace("diameter: 0.28", "diamter: 0.28"))
+    bad.write_text(
+        src.replace("mass: 104.5", "mass: heavy").replace("diameter: 0.28", "diamter: 0.28")
+    )
     with pytest.raises(InputError) as exc:
         load_params(bad)
     text = str(exc.value)
-    line_of = {k: i + 1 for i, l in enumerate(bad.read_text().splitlines()) for k in ("mass:", "diamter:") if l.startswith(k)}
+    line_of = {
+        k: i + 1
+        for i, l in enumerate(bad.read_text().splitlines())
+        for k in ("mass:", "diamter:")
+        if l.startswith(k)
+    }
     assert f"{bad}:{line_of['mass:']}:" in text and "expected a number" in text
     assert f"{bad}:{line_of['diamter:']}:" in text and "did you mean 'diameter'" in text
 
 
 def test_max_acceleration_bounds_the_model_from_rest(p):
     # full surge thrust from rest: the model's acceleration must not exceed the bound
-    nu_dot = np.linalg.solve(model.mass_matrix(p), p.allocation_matrix() @ p.max_thrusts() * [1, 1, 0, 0, 0, 0])
+    nu_dot = np.linalg.solve(
+        model.mass_matrix(p), p.allocation_matrix() @ p.max_thrusts() * [1, 1, 0, 0, 0, 0]
+    )
     bound = model.max_acceleration(p, FRESH)
     assert 0 < nu_dot[0] <= bound[0]
     assert bound[0] == pytest.approx(2 * 40.0 / (p.mass + p.added_mass[0]), rel=0.05)

@@ -25,11 +25,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import lsq_linear
-from scipy.spatial.transform import Rotation
-
 from icedock.vehicle import model
 from icedock.vehicle.params import VehicleParams
+from scipy.optimize import lsq_linear
+from scipy.spatial.transform import Rotation
 
 ACTUATED = [0, 1, 2, 4, 5]  # X, Y, Z, M, N (no roll authority)
 
@@ -38,13 +37,35 @@ ACTUATED = [0, 1, 2, 4, 5]  # X, Y, Z, M, N (no roll authority)
 class ControlConfig:
     """Gains as closed-loop natural frequency (rad/s) and damping ratio per DOF (x y z roll pitch yaw)."""
 
-    natural_frequency: tuple[float, float, float, float, float, float] = (0.6, 0.6, 0.6, 0.0, 1.5, 2.0)
+    natural_frequency: tuple[float, float, float, float, float, float] = (
+        0.6,
+        0.6,
+        0.6,
+        0.0,
+        1.5,
+        2.0,
+    )
     damping_ratio: tuple[float, float, float, float, float, float] = (1.0, 1.0, 1.0, 0.0, 1.0, 1.0)
     # integral gain as a fraction of ω_n³ (0.1: the integrator's pole an order below the PD's)
     integral_fraction: float = field(default=0.1, metadata={"min": 0.0, "max": 1.0})
-    integral_limit: tuple[float, float, float, float, float, float] = (0.5, 0.5, 0.5, 0.0, 0.2, 0.2)  # m, rad
-    allocation_weights: tuple[float, float, float, float, float] = (1.0, 1.0, 4.0, 4.0, 2.0)  # X Y Z M N
-    water_density: float = field(default=1000.0, metadata={"min": 900.0, "max": 1100.0, "unit": "kg/m^3"})
+    integral_limit: tuple[float, float, float, float, float, float] = (
+        0.5,
+        0.5,
+        0.5,
+        0.0,
+        0.2,
+        0.2,
+    )  # m, rad
+    allocation_weights: tuple[float, float, float, float, float] = (
+        1.0,
+        1.0,
+        4.0,
+        4.0,
+        2.0,
+    )  # X Y Z M N
+    water_density: float = field(
+        default=1000.0, metadata={"min": 900.0, "max": 1100.0, "unit": "kg/m^3"}
+    )
     rate_hz: float = field(default=50.0, metadata={"min": 1.0, "unit": "Hz"})
 
 
@@ -56,7 +77,9 @@ class Reference:
     c_ref_n: np.ndarray  # desired attitude C_b^n
     velocity_n: np.ndarray = field(default_factory=lambda: np.zeros(3))  # m/s, NED feed-forward
     yaw_rate: float = 0.0  # rad/s feed-forward
-    wrench_b: np.ndarray = field(default_factory=lambda: np.zeros(6))  # N, N m: body wrench feed-forward (e.g. "thrust forward")
+    wrench_b: np.ndarray = field(
+        default_factory=lambda: np.zeros(6)
+    )  # N, N m: body wrench feed-forward (e.g. "thrust forward")
     # N: when set, surge is open loop: exactly this force, no position, velocity or drag terms
     # (pushing into the dock, where the end stop, not the controller, decides where it stops)
     surge_force: float | None = None
@@ -77,7 +100,9 @@ class Allocator:
         f = self.pinv @ t
         if np.all(np.abs(f) <= self.f_max):
             return f, False
-        sol = lsq_linear(self.w @ self.b, self.w @ t, bounds=(-self.f_max, self.f_max), method="bvls")
+        sol = lsq_linear(
+            self.w @ self.b, self.w @ t, bounds=(-self.f_max, self.f_max), method="bvls"
+        )
         return sol.x, True
 
 
@@ -107,7 +132,9 @@ class Controller:
     def update(self, position, c_b_n, nu, ref: Reference) -> np.ndarray:
         """Normalised thruster commands (−1…1) for the estimated state (p, C_b^n, ν)."""
         e = self.error(position, c_b_n, ref)
-        nu_ref = np.concatenate([c_b_n.T @ ref.velocity_n, c_b_n.T @ np.array([0.0, 0.0, ref.yaw_rate])])
+        nu_ref = np.concatenate(
+            [c_b_n.T @ ref.velocity_n, c_b_n.T @ np.array([0.0, 0.0, ref.yaw_rate])]
+        )
         if not self.saturated:
             lim = np.asarray(self.cfg.integral_limit)
             self.integral = np.clip(self.integral + e * self.dt, -lim, lim)

@@ -64,4 +64,6 @@ class DockContactFeed:
             self.last = sample
 
     def closed(self, now: float) -> bool:
-        return self.last is not None and self.last.closed and now - self.last.t_valid <= self.max_age_s
+        return (
+            self.last is not None and self.last.closed and now - self.last.t_valid <= self.max_age_s
+        )

@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-
 from icedock.contracts import Push, Waypoint, YawMode, euler_to_matrix, matrix_to_euler, wrap_angle
 from icedock.vehicle.control import Reference
 
@@ -27,17 +26,24 @@ from icedock.vehicle.control import Reference
 @dataclass(frozen=True)
 class GuidanceConfig:
     acceleration: float = field(default=0.05, metadata={"min": 0.001, "unit": "m/s^2"})  # carrot's
-    max_lead: float = field(default=1.0, metadata={"min": 0.05, "unit": "m"})  # carrot ahead of vehicle at most
+    max_lead: float = field(
+        default=1.0, metadata={"min": 0.05, "unit": "m"}
+    )  # carrot ahead of vehicle at most
     face_radius: float = field(default=1.0, metadata={"min": 0.0, "unit": "m"})
-    align_before_moving_deg: float = field(default=20.0, metadata={"min": 0.0, "max": 180.0, "unit": "deg"})
-    settle_speed: float = field(default=0.05, metadata={"min": 0.0, "unit": "m/s"})  # reached only when slower
+    align_before_moving_deg: float = field(
+        default=20.0, metadata={"min": 0.0, "max": 180.0, "unit": "deg"}
+    )
+    settle_speed: float = field(
+        default=0.05, metadata={"min": 0.0, "unit": "m/s"}
+    )  # reached only when slower
 
 
 def same_waypoint(a: Waypoint, b: Waypoint) -> bool:
     return (
         np.array_equal(a.position, b.position)
         and np.array_equal(a.attitude, b.attitude)
-        and (a.yaw_mode, a.tolerance_position, a.tolerance_yaw, a.speed) == (b.yaw_mode, b.tolerance_position, b.tolerance_yaw, b.speed)
+        and (a.yaw_mode, a.tolerance_position, a.tolerance_yaw, a.speed)
+        == (b.yaw_mode, b.tolerance_position, b.tolerance_yaw, b.speed)
     )
 
 
@@ -77,7 +83,11 @@ class LineOfSight:
         aligned = abs(wrap_angle(yaw_d - yaw)) < np.deg2rad(self.cfg.align_before_moving_deg)
         # the carrot's speed: accelerate to cruise, brake to stop at the end, wait while turning
         remaining = length - self._s
-        target = min(wp.speed, np.sqrt(2.0 * self.cfg.acceleration * max(remaining, 0.0))) if aligned else 0.0
+        target = (
+            min(wp.speed, np.sqrt(2.0 * self.cfg.acceleration * max(remaining, 0.0)))
+            if aligned
+            else 0.0
+        )
         along_vehicle = float((position - self._start) @ unit)
         if self._s - along_vehicle > self.cfg.max_lead:
             target = 0.0
@@ -125,7 +135,9 @@ class GuidanceService:
     def hold(self) -> None:
         est = self.loc.estimate()
         yaw = matrix_to_euler(est.c_b_n)[2]
-        self.go_to(Waypoint(est.position.copy(), np.array([0.0, 0.0, yaw]), YawMode.HOLD_YAW, speed=0.1))
+        self.go_to(
+            Waypoint(est.position.copy(), np.array([0.0, 0.0, yaw]), YawMode.HOLD_YAW, speed=0.1)
+        )
 
     def push(self, command: Push) -> None:
         self.pushing = command
@@ -143,4 +155,6 @@ class GuidanceService:
             return self.los.reference(position, c_b_n, dt)
         along = float((position - p.origin) @ p.direction)
         target = p.origin + along * p.direction  # on the axis, where the vehicle is along it
-        return Reference(position=target, c_ref_n=euler_to_matrix(0.0, 0.0, p.heading), surge_force=p.surge_force)
+        return Reference(
+            position=target, c_ref_n=euler_to_matrix(0.0, 0.0, p.heading), surge_force=p.surge_force
+        )

@@ -15,15 +15,16 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
-
 from icedock.contracts import GRAVITY
 from icedock.vehicle.params import VehicleParams
+from scipy.spatial.transform import Rotation
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a × b for 3-vectors (numpy.cross costs ~50 µs a call, which the 500 Hz physics loop cannot afford)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
@@ -87,7 +88,9 @@ def damping(p: VehicleParams, nu_r: np.ndarray) -> np.ndarray:
 
 # --------------------------------------------------------------------------- hydrostatics
 @functools.lru_cache(maxsize=16)
-def _hull_slices(length: float, diameter: float, volume: float, n: int = 36) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _hull_slices(
+    length: float, diameter: float, volume: float, n: int = 36
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Slice centres x (body), local radius and volume weight (summing to ``volume``).
 
     The hull is a cylinder with semi-ellipsoidal ends of semi-axis equal to its radius.
@@ -112,7 +115,9 @@ def fully_submerged(p: VehicleParams, position: np.ndarray, sin_pitch_down: floa
     return position[2] - abs(sin_pitch_down) * p.length / 2.0 > p.diameter / 2.0
 
 
-def buoyancy_wrench(p: VehicleParams, position: np.ndarray, c_b_n: np.ndarray, water_density: float) -> np.ndarray:
+def buoyancy_wrench(
+    p: VehicleParams, position: np.ndarray, c_b_n: np.ndarray, water_density: float
+) -> np.ndarray:
     """Buoyancy on the vehicle as a body wrench about CO (force up in NED, i.e. −z).
 
     Slices of the hull that break the surface lose their share, so a buoyant vehicle floats
@@ -125,7 +130,9 @@ def buoyancy_wrench(p: VehicleParams, position: np.ndarray, c_b_n: np.ndarray, w
     depth = position[2] + x * c_b_n[2, 0]  # slice centres lie on the body x axis
     forces_per_slice = water_density * GRAVITY * vol * submerged_fraction(depth, radius)
     moment_arm = float(forces_per_slice @ x)
-    return np.concatenate([forces_per_slice.sum() * up_b, cross(np.array([moment_arm, 0.0, 0.0]), up_b)])
+    return np.concatenate(
+        [forces_per_slice.sum() * up_b, cross(np.array([moment_arm, 0.0, 0.0]), up_b)]
+    )
 
 
 def weight_wrench(p: VehicleParams, c_b_n: np.ndarray) -> np.ndarray:
@@ -139,7 +146,9 @@ def current_in_body(c_b_n: np.ndarray, current_ned: np.ndarray) -> np.ndarray:
     return np.concatenate([c_b_n.T @ current_ned, np.zeros(3)])
 
 
-def hydrodynamic_wrench(p: VehicleParams, nu: np.ndarray, c_b_n: np.ndarray, current_ned: np.ndarray) -> np.ndarray:
+def hydrodynamic_wrench(
+    p: VehicleParams, nu: np.ndarray, c_b_n: np.ndarray, current_ned: np.ndarray
+) -> np.ndarray:
     """The velocity-dependent fluid wrench −C_A(ν_r)ν_r − D(ν_r)ν_r (body, about CO)."""
     return hydrodynamic_wrench_body(p, nu - current_in_body(c_b_n, current_ned))
 
@@ -178,7 +187,9 @@ class VehicleState:
 class FossenModel:
     """RK4 integration of the Fossen model with thruster lag: the reference the MuJoCo body must match."""
 
-    def __init__(self, params: VehicleParams, water_density: float = 1000.0, current_ned=(0.0, 0.0, 0.0)):
+    def __init__(
+        self, params: VehicleParams, water_density: float = 1000.0, current_ned=(0.0, 0.0, 0.0)
+    ):
         self.p = params
         self.rho = water_density
         self.current = np.asarray(current_ned, dtype=float)
@@ -228,6 +239,9 @@ class FossenModel:
         k2 = self._derivatives(*add(y0, k1, dt / 2), command)
         k3 = self._derivatives(*add(y0, k2, dt / 2), command)
         k4 = self._derivatives(*add(y0, k3, dt), command)
-        y = tuple(a + dt / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(y0, k1, k2, k3, k4))
+        y = tuple(
+            a + dt / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
+            for a, b1, b2, b3, b4 in zip(y0, k1, k2, k3, k4)
+        )
         quat = y[1] / np.linalg.norm(y[1])
         return VehicleState(y[0], Rotation.from_quat(quat).as_matrix(), y[2], y[3])

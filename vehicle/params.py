@@ -15,7 +15,6 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-
 from icedock import config
 from icedock.contracts import GRAVITY
 
@@ -24,9 +23,13 @@ from icedock.contracts import GRAVITY
 class Thruster:
     name: str
     position: tuple[float, float, float]  # m, in body FRD, from CO
-    direction: tuple[float, float, float]  # unit thrust direction in body FRD for a positive command
+    direction: tuple[
+        float, float, float
+    ]  # unit thrust direction in body FRD for a positive command
     max_thrust: float = field(metadata={"min": 0.0, "unit": "N"})
-    time_constant: float = field(default=0.15, metadata={"min": 0.0, "unit": "s"})  # first-order lag
+    time_constant: float = field(
+        default=0.15, metadata={"min": 0.0, "unit": "s"}
+    )  # first-order lag
 
     def __post_init__(self):
         if abs(np.linalg.norm(self.direction) - 1.0) > 1e-6:
@@ -101,7 +104,13 @@ class Mismatch:
     @classmethod
     def uniform(cls, fraction: float) -> "Mismatch":
         """Every relative group at ``fraction`` (e.g. 0.2 for the "20 % model error" runs)."""
-        return cls(mass=fraction, inertia=fraction, added_mass=fraction, damping=fraction, thruster_gain=fraction)
+        return cls(
+            mass=fraction,
+            inertia=fraction,
+            added_mass=fraction,
+            damping=fraction,
+            thruster_gain=fraction,
+        )
 
     @classmethod
     def none(cls) -> "Mismatch":
@@ -119,7 +128,9 @@ def load_params(path: str | Path | None = None) -> VehicleParams:
     return config.load(VehicleParams, path)
 
 
-def draw_truth(nominal: VehicleParams, mismatch: Mismatch, rng: np.random.Generator, water_density: float) -> VehicleParams:
+def draw_truth(
+    nominal: VehicleParams, mismatch: Mismatch, rng: np.random.Generator, water_density: float
+) -> VehicleParams:
     """The truth set the simulator integrates (sim/ only).
 
     Trim is kept: the truth volume is chosen so that the truth net buoyancy equals the nominal
@@ -139,9 +150,16 @@ def draw_truth(nominal: VehicleParams, mismatch: Mismatch, rng: np.random.Genera
     net_nominal = nominal.buoyancy(water_density) - nominal.weight()
     net_truth = net_nominal + rng.uniform(-mismatch.net_buoyancy_n, mismatch.net_buoyancy_n)
     volume = (net_truth + mass * GRAVITY) / (water_density * GRAVITY)
-    cg = tuple(np.asarray(nominal.cg) + rng.uniform(-mismatch.cg_m, mismatch.cg_m, size=3) * np.array([1.0, 1.0, 0.5]))
+    cg = tuple(
+        np.asarray(nominal.cg)
+        + rng.uniform(-mismatch.cg_m, mismatch.cg_m, size=3) * np.array([1.0, 1.0, 0.5])
+    )
     thrusters = [
-        dataclasses.replace(t, max_thrust=t.max_thrust * rng.uniform(1 - mismatch.thruster_gain, 1 + mismatch.thruster_gain))
+        dataclasses.replace(
+            t,
+            max_thrust=t.max_thrust
+            * rng.uniform(1 - mismatch.thruster_gain, 1 + mismatch.thruster_gain),
+        )
         for t in nominal.thrusters
     ]
     return dataclasses.replace(
@@ -171,7 +189,9 @@ def spheroid_added_mass(length: float, volume: float, water_density: float) -> n
     beta0 = 1.0 / e**2 - (1.0 - e**2) / (2.0 * e**3) * log_term
     k1 = alpha0 / (2.0 - alpha0)
     k2 = beta0 / (2.0 - beta0)
-    k_rot = e**4 * (beta0 - alpha0) / ((2.0 - e**2) * (2.0 * e**2 - (2.0 - e**2) * (beta0 - alpha0)))
+    k_rot = (
+        e**4 * (beta0 - alpha0) / ((2.0 - e**2) * (2.0 * e**2 - (2.0 - e**2) * (beta0 - alpha0)))
+    )
     m = 4.0 / 3.0 * np.pi * water_density * a * b * b
     i_y = 4.0 / 15.0 * np.pi * water_density * a * b * b * (a * a + b * b)
     return np.array([k1 * m, k2 * m, k2 * m, 0.0, k_rot * i_y, k_rot * i_y])

@@ -11,7 +11,6 @@ import math
 import sys
 
 import click
-
 from icedock import __version__
 from icedock.config import InputError
 
@@ -57,6 +56,7 @@ def main() -> None:
 
 
 from icedock.app import mission_commands  # noqa: E402
+
 mission_commands.register(main)
 
 from icedock.app.run_command import run  # noqa: E402

@@ -23,9 +23,7 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import asdict, dataclass
 
-import mujoco
 import numpy as np
-
 from icedock.sim.faults import DOCK_ARM_PREFIX
 from icedock.sim.scenario import Dock
 
@@ -58,18 +56,24 @@ class DockingJudge:
         self.nose_b = np.array([nose_offset, 0.0, 0.0])
         model = sim.model
         self._hull = {i for i in range(model.ngeom) if model.geom_bodyid[i] == sim.hydro.body}
-        self._arms = {i for i in range(model.ngeom) if model.geom(i).name.startswith(DOCK_ARM_PREFIX)}
+        self._arms = {
+            i for i in range(model.ngeom) if model.geom(i).name.startswith(DOCK_ARM_PREFIX)
+        }
         self.attempts: list[Attempt] = []
         self.state = ""
         self.seen = 0  # entries of docking_history handled
         self.events: list[dict] = []
         rate = 50.0  # the runtime calls sample() at the control rate
-        self._window: deque[tuple[float, float, float, float]] = deque(maxlen=round(WINDOW_S * rate))  # axial, radial, force, speed
+        self._window: deque[tuple[float, float, float, float]] = deque(
+            maxlen=round(WINDOW_S * rate)
+        )  # axial, radial, force, speed
 
     def nose_in_dock(self, st=None) -> np.ndarray:
         """The true nose tip in the true dock frame (``st``: the true state, if already read)."""
         st = self.sim.truth() if st is None else st
-        return self.dock.c_d_n.T @ (st.position + st.c_b_n @ self.nose_b - np.asarray(self.dock.position))
+        return self.dock.c_d_n.T @ (
+            st.position + st.c_b_n @ self.nose_b - np.asarray(self.dock.position)
+        )
 
     def docked(self) -> bool:
         """The rule of the module docstring, on the window of true states up to now."""
@@ -97,7 +101,9 @@ class DockingJudge:
         nose = self.nose_in_dock(st)
         nu = st.nu
         nose_speed = float(np.linalg.norm(nu[:3] + np.cross(nu[3:], self.nose_b)))
-        self._window.append((float(nose[0]), float(np.hypot(nose[1], nose[2])), self.sim.switch_force(), nose_speed))
+        self._window.append(
+            (float(nose[0]), float(np.hypot(nose[1], nose[2])), self.sim.switch_force(), nose_speed)
+        )
         if not self.attempts or self.attempts[-1].end_s is not None:
             return
         a = self.attempts[-1]
@@ -106,7 +112,7 @@ class DockingJudge:
 
     def observe(self, history: list[tuple[float, str, str]]) -> None:
         """After each tick: the tree's docking-state changes (``docking_history``) not seen yet."""
-        for t, state, error in history[self.seen:]:
+        for t, state, error in history[self.seen :]:
             self._change(t, state, error)
         self.seen = len(history)
 
@@ -124,7 +130,9 @@ class DockingJudge:
                 a.claimed = state == "COMPLETED"
                 self._end(t)
                 if a.claimed and not a.truth:
-                    self.events.append({"t": round(t, 3), "false_claim": True, "attempt": len(self.attempts)})
+                    self.events.append(
+                        {"t": round(t, 3), "false_claim": True, "attempt": len(self.attempts)}
+                    )
 
     def _end(self, t: float) -> None:
         if self.attempts and self.attempts[-1].end_s is None:

@@ -19,8 +19,6 @@ import tempfile
 from pathlib import Path
 
 import click
-from ruamel.yaml import YAML
-
 from icedock.behaviors.node import Status
 from icedock.behaviors.ports import REQUIRED
 from icedock.behaviors.registry import REGISTRY
@@ -30,6 +28,7 @@ from icedock.missions.canonical import dump
 from icedock.missions.executive import Executive
 from icedock.missions.render import dot_tree, text_tree
 from icedock.missions.schema import mission_schema
+from ruamel.yaml import YAML
 
 _FILE = click.Path(dir_okay=False, path_type=Path)
 
@@ -100,7 +99,9 @@ def _port_line(port) -> str:
         bits.append(f"default {json.dumps(port.default)}")
     elif port.default is REQUIRED:
         bits.append("required")
-    return f"    {port.name} ({', '.join(bits)})" + (f": {port.description}" if port.description else "")
+    return f"    {port.name} ({', '.join(bits)})" + (
+        f": {port.description}" if port.description else ""
+    )
 
 
 @click.command("nodes")
@@ -113,7 +114,9 @@ def nodes_cmd() -> None:
         for port in model.ports.values():
             click.echo(_port_line(port))
         if model.open_ports:
-            click.echo("    <entry> (input): remaps the subtree's entry to {key} of the caller, or sets it")
+            click.echo(
+                "    <entry> (input): remaps the subtree's entry to {key} of the caller, or sets it"
+            )
         click.echo()
 
 
@@ -171,9 +174,21 @@ def _assignment(text: str) -> tuple[str, object]:
 
 @click.command("tick")
 @click.argument("file", type=_FILE)
-@click.option("--step-ms", default=100, show_default=True, type=click.IntRange(min=1), help="Clock step per tick.")
+@click.option(
+    "--step-ms",
+    default=100,
+    show_default=True,
+    type=click.IntRange(min=1),
+    help="Clock step per tick.",
+)
 @click.option("--max-ticks", default=10_000, show_default=True, type=click.IntRange(min=1))
-@click.option("--set", "assignments", multiple=True, metavar="KEY=VALUE", help="Initial root blackboard entry.")
+@click.option(
+    "--set",
+    "assignments",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Initial root blackboard entry.",
+)
 @_command
 def tick_cmd(file: Path, step_ms: int, max_ticks: int, assignments: tuple[str, ...]) -> None:
     """Run a tree of built-in nodes without a vehicle, on a clock advancing --step-ms per tick.
@@ -198,5 +213,14 @@ def tick_cmd(file: Path, step_ms: int, max_ticks: int, assignments: tuple[str, .
 
 
 def register(group: click.Group) -> None:
-    for command in (validate_cmd, nodes_cmd, tree_cmd, schema_cmd, fmt_cmd, tick_cmd, import_xml_cmd, export_xml_cmd):
+    for command in (
+        validate_cmd,
+        nodes_cmd,
+        tree_cmd,
+        schema_cmd,
+        fmt_cmd,
+        tick_cmd,
+        import_xml_cmd,
+        export_xml_cmd,
+    ):
         group.add_command(command)

@@ -28,11 +28,19 @@ import numpy as np
 import py_trees
 import rerun as rr
 import rerun.blueprint as rrb
+from icedock.behaviors.node import Status, py_trees_status
+from icedock.contracts import (
+    C_B_C,
+    CameraModel,
+    DockPose,
+    PoseEstimate,
+    TagPrior,
+    UsblSample,
+    Waypoint,
+    tag_corners,
+)
 from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
-
-from icedock.behaviors.node import Status, py_trees_status
-from icedock.contracts import C_B_C, CameraModel, DockPose, PoseEstimate, TagPrior, UsblSample, Waypoint, tag_corners
 
 TIMELINE = "sim_time"
 TRAIL_CHUNK = 64  # vertices per trajectory chunk (one every TRAIL_EVERY ticks)
@@ -49,15 +57,29 @@ REJECTION_EVERY_S = 1.0  # s: a repeated refusal of one sensor is logged at most
 VEHICLE, TRUTH, ESTIMATE = "world/vehicle", "world/vehicle/truth", "world/vehicle/estimate"
 CAMERA = f"{TRUTH}/camera"
 IMAGE = f"{CAMERA}/image"  # the Pinhole: the camera view's 2-D space
-COLOURS = {"truth": (40, 160, 60), "estimate": (230, 120, 20), "told": (200, 60, 200), "true": (30, 30, 30),
-           "returned": (60, 200, 90), "lost": (220, 40, 40), "usbl": (40, 120, 230), "plan": (0, 170, 200)}
+COLOURS = {
+    "truth": (40, 160, 60),
+    "estimate": (230, 120, 20),
+    "told": (200, 60, 200),
+    "true": (30, 30, 30),
+    "returned": (60, 200, 90),
+    "lost": (220, 40, 40),
+    "usbl": (40, 120, 230),
+    "plan": (0, 170, 200),
+}
 
 
 STYLES = {
-    f"{VEHICLE}/dvl_beams/returned": rr.LineStrips3D.from_fields(colors=[COLOURS["returned"]], radii=0.006),
+    f"{VEHICLE}/dvl_beams/returned": rr.LineStrips3D.from_fields(
+        colors=[COLOURS["returned"]], radii=0.006
+    ),
     f"{VEHICLE}/dvl_beams/lost": rr.LineStrips3D.from_fields(colors=[COLOURS["lost"]], radii=0.006),
-    f"{VEHICLE}/usbl/measured": rr.Points3D.from_fields(colors=[COLOURS["usbl"]], radii=0.05, show_labels=False),
-    f"{VEHICLE}/usbl/at_validity": rr.Points3D.from_fields(colors=[(130, 180, 255)], radii=0.05, show_labels=False),
+    f"{VEHICLE}/usbl/measured": rr.Points3D.from_fields(
+        colors=[COLOURS["usbl"]], radii=0.05, show_labels=False
+    ),
+    f"{VEHICLE}/usbl/at_validity": rr.Points3D.from_fields(
+        colors=[(130, 180, 255)], radii=0.05, show_labels=False
+    ),
     f"{IMAGE}/tags_projected": rr.LineStrips2D.from_fields(colors=[(120, 120, 120)]),
     f"{IMAGE}/detections": rr.LineStrips2D.from_fields(colors=[(0, 230, 0)], radii=1.0),
     f"{IMAGE}/corners": rr.Points2D.from_fields(colors=[(255, 40, 40)], radii=2.5),
@@ -72,7 +94,9 @@ class RecordingOptions:
     connect: str | None = None  # stream live to a viewer or server listening here (gRPC URL)
     images: bool = True  # camera images in rendered mode
     image_quality: int = field(default=75, metadata={"min": 1, "max": 100})  # JPEG quality
-    image_rate_hz: float = field(default=5.0, metadata={"min": 0.01, "unit": "Hz"})  # at most the camera rate
+    image_rate_hz: float = field(
+        default=5.0, metadata={"min": 0.01, "unit": "Hz"}
+    )  # at most the camera rate
 
     @property
     def enabled(self) -> bool:
@@ -101,7 +125,12 @@ def rerun_command() -> list[str]:
     """
     import rerun_cli
 
-    return [str(Path(rerun_cli.__file__).parent / ("rerun.exe" if sys.platform.startswith("win") else "rerun"))]
+    return [
+        str(
+            Path(rerun_cli.__file__).parent
+            / ("rerun.exe" if sys.platform.startswith("win") else "rerun")
+        )
+    ]
 
 
 def free_port() -> int:
@@ -117,14 +146,22 @@ def spawn_viewer(wait_s: float = 15.0) -> str:
     not listen within ``wait_s``.
     """
     port = free_port()
-    viewer = subprocess.Popen([*rerun_command(), "--port", str(port), "--expect-data-soon"], env=rerun_environment(),
-                              stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                              start_new_session=True, text=True)
+    viewer = subprocess.Popen(
+        [*rerun_command(), "--port", str(port), "--expect-data-soon"],
+        env=rerun_environment(),
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+        text=True,
+    )
     deadline = time.monotonic() + wait_s
     while time.monotonic() < deadline:
         if viewer.poll() is not None:
             reason = (viewer.stderr.read() if viewer.stderr else "").strip().splitlines()
-            raise RuntimeError(f"the Rerun viewer exited ({reason[-1] if reason else viewer.returncode})")
+            raise RuntimeError(
+                f"the Rerun viewer exited ({reason[-1] if reason else viewer.returncode})"
+            )
         try:
             socket.create_connection(("127.0.0.1", port), timeout=0.5).close()
             return f"rerun+http://127.0.0.1:{port}/proxy"
@@ -140,8 +177,12 @@ def blueprint(focus: Sequence[float] = (0.0, 0.0, 0.0)) -> rrb.Blueprint:
     above and behind ``focus`` (the dock) and follows the true vehicle."""
     series = lambda name, origin: rrb.TimeSeriesView(name=name, origin=origin)  # noqa: E731
     focus = np.asarray(focus, float)
-    eye = rrb.EyeControls3D(position=focus + [-4.0, -4.0, -3.0], look_target=focus, eye_up=[0.0, 0.0, -1.0],
-                            tracking_entity=TRUTH)
+    eye = rrb.EyeControls3D(
+        position=focus + [-4.0, -4.0, -3.0],
+        look_target=focus,
+        eye_up=[0.0, 0.0, -1.0],
+        tracking_entity=TRUTH,
+    )
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
@@ -187,7 +228,9 @@ class _Trail:
         self.vertices.append(np.asarray(p, float).copy())
         entity = f"{self.entity}/{self.chunk}"
         if len(self.vertices) <= 2:  # a new chunk: its style, once
-            rec.log(entity, rr.LineStrips3D.from_fields(colors=[self.colour], radii=0.01), static=True)
+            rec.log(
+                entity, rr.LineStrips3D.from_fields(colors=[self.colour], radii=0.01), static=True
+            )
         log(entity, rr.LineStrips3D([np.array(self.vertices)]))
         if len(self.vertices) == TRAIL_CHUNK:
             self.chunk += 1
@@ -216,13 +259,19 @@ class _Columns:
             columns = {}
             for name, values in data.items():
                 a = np.asarray(values, float)
-                columns[name] = Rotation.from_matrix(a).as_quat() if name.startswith("quaternion") and a.ndim == 3 else a
+                columns[name] = (
+                    Rotation.from_matrix(a).as_quat()
+                    if name.startswith("quaternion") and a.ndim == 3
+                    else a
+                )
             if archetype is rr.Scalars:  # rows of k scalars each
                 a = columns["scalars"]
                 cols = rr.Scalars.columns(scalars=a.ravel()).partition(np.full(len(a), a.shape[1]))
             else:
                 cols = archetype.columns(**columns)
-            self.rec.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, duration=times)], columns=cols)
+            self.rec.send_columns(
+                entity, indexes=[rr.TimeColumn(TIMELINE, duration=times)], columns=cols
+            )
             times.clear()
             data.clear()
 
@@ -235,14 +284,23 @@ def _chi2_bound(dof: int) -> float:
 class RunRecorder:
     """One run's recording; the runtime calls it, see docs/recording.md for what lands where."""
 
-    def __init__(self, options: RecordingOptions, run_id: str, camera: CameraModel, camera_rate_hz: float,
-                 focus: Sequence[float] = (0.0, 0.0, 0.0)):
+    def __init__(
+        self,
+        options: RecordingOptions,
+        run_id: str,
+        camera: CameraModel,
+        camera_rate_hz: float,
+        focus: Sequence[float] = (0.0, 0.0, 0.0),
+    ):
         self.options = options
         # Chunks: Rerun's default flushes every 8 ms of wall time, ~1 small chunk per entity per
         # flush, and each chunk carries an Arrow schema: 3.2 MB for 35 s of docking.  A longer
         # tick makes fewer, fuller chunks (0.5 s live, so a viewer still follows the run).
-        batcher = rr.ChunkBatcherConfig(flush_tick=0.5 if options.connect else FLUSH_TICK_S,
-                                        flush_num_bytes=8 << 20, flush_num_rows=1 << 20)
+        batcher = rr.ChunkBatcherConfig(
+            flush_tick=0.5 if options.connect else FLUSH_TICK_S,
+            flush_num_bytes=8 << 20,
+            flush_num_rows=1 << 20,
+        )
         self.rec = rr.RecordingStream("icedock", recording_id=run_id, batcher_config=batcher)
         sinks: list[Any] = []
         if options.path is not None:
@@ -256,8 +314,10 @@ class RunRecorder:
         self.image_every = max(1, round(camera_rate_hz / options.image_rate_hz))
         self.frames = 0  # camera frames seen
         self.images = 0  # images logged
-        self._trails = {"truth": _Trail(f"{VEHICLE}/truth_path", COLOURS["truth"]),
-                        "estimate": _Trail(f"{VEHICLE}/estimate_path", COLOURS["estimate"])}
+        self._trails = {
+            "truth": _Trail(f"{VEHICLE}/truth_path", COLOURS["truth"]),
+            "estimate": _Trail(f"{VEHICLE}/estimate_path", COLOURS["estimate"]),
+        }
         self._ticks = 0
         self._plan: Any = None
         self._condition_ticks: dict[Any, int] = {}
@@ -266,8 +326,12 @@ class RunRecorder:
         self._flush_every = FLUSH_EVERY_TICKS_LIVE if self._streaming else FLUSH_EVERY_TICKS
         self._t, self._sent_t = 0.0, None
         self._waypoint: Any = None
-        self._rejections: dict[tuple[str, str], tuple[float, int]] = {}  # → (last logged t, held back since)
-        self.rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)  # NED: down is down
+        self._rejections: dict[
+            tuple[str, str], tuple[float, int]
+        ] = {}  # → (last logged t, held back since)
+        self.rec.log(
+            "world", rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True
+        )  # NED: down is down
         # styles of what is logged often, sent once (colours and radii cost 3x the geometry to log)
         for entity, style in STYLES.items():
             self.rec.log(entity, style, static=True)
@@ -288,34 +352,91 @@ class RunRecorder:
         self._log("log", rr.TextLog(message, level=level))
 
     # ------------------------------------------------------------------ static
-    def scene(self, shapes: Iterable[Any], true_tags: Sequence[TagPrior], told_tags: Sequence[TagPrior],
-              usbl_position: np.ndarray | None, hull_length: float, hull_radius: float) -> None:
+    def scene(
+        self,
+        shapes: Iterable[Any],
+        true_tags: Sequence[TagPrior],
+        told_tags: Sequence[TagPrior],
+        usbl_position: np.ndarray | None,
+        hull_length: float,
+        hull_radius: float,
+    ) -> None:
         """The basin and dock as the MuJoCo geoms are, the tags (true and as told), the USBL
         transceiver, the hull shapes under both vehicle transforms and the camera's projection."""
         groups: dict[tuple[str, str], list] = {}
         for s in shapes:
             if not s.name.startswith("tag_"):  # tags are drawn below, with their ids
-                groups.setdefault(("basin" if s.name.startswith("basin_") else s.body, s.kind), []).append(s)
+                groups.setdefault(
+                    ("basin" if s.name.startswith("basin_") else s.body, s.kind), []
+                ).append(s)
         for (group, kind), members in groups.items():
-            self._shapes(f"world/{group}/{'boxes' if kind == 'box' else kind + 's'}", kind, members, wireframe=group == "basin")
+            self._shapes(
+                f"world/{group}/{'boxes' if kind == 'box' else kind + 's'}",
+                kind,
+                members,
+                wireframe=group == "basin",
+            )
         for name, tags in (("true", true_tags), ("told", told_tags)):
             outlines = [t.position + tag_corners(t.size)[[0, 1, 2, 3, 0]] @ t.c_m_n.T for t in tags]
-            self.rec.log(f"world/tags/{name}", rr.LineStrips3D(outlines, colors=[COLOURS[name]], radii=0.004, show_labels=name == "true",
-                                                              labels=[f"tag {t.tag_id} ({name})" for t in tags]), static=True)
+            self.rec.log(
+                f"world/tags/{name}",
+                rr.LineStrips3D(
+                    outlines,
+                    colors=[COLOURS[name]],
+                    radii=0.004,
+                    show_labels=name == "true",
+                    labels=[f"tag {t.tag_id} ({name})" for t in tags],
+                ),
+                static=True,
+            )
         if usbl_position is not None:
-            self.rec.log("world/usbl_transceiver", rr.Points3D([usbl_position], radii=0.06, colors=[COLOURS["usbl"]],
-                                                                 labels=["USBL transceiver"]), static=True)
+            self.rec.log(
+                "world/usbl_transceiver",
+                rr.Points3D(
+                    [usbl_position],
+                    radii=0.06,
+                    colors=[COLOURS["usbl"]],
+                    labels=["USBL transceiver"],
+                ),
+                static=True,
+            )
         for who in ("truth", "estimate"):
-            self.rec.log(f"{VEHICLE}/{who}/hull", rr.Capsules3D(
-                lengths=[hull_length - 2 * hull_radius], radii=[hull_radius], translations=[[-(hull_length / 2 - hull_radius), 0, 0]],
-                quaternions=[_quat(Rotation.from_euler("y", 90, degrees=True).as_matrix())],  # capsule z → body x
-                colors=[COLOURS[who] + ((255,) if who == "truth" else (110,))]), static=True)
-        self.rec.log(f"{VEHICLE}/estimate_3sigma", rr.Ellipsoids3D.from_fields(
-            colors=[COLOURS["estimate"] + (70,)], fill_mode=rr.components.FillMode.MajorWireframe), static=True)
+            self.rec.log(
+                f"{VEHICLE}/{who}/hull",
+                rr.Capsules3D(
+                    lengths=[hull_length - 2 * hull_radius],
+                    radii=[hull_radius],
+                    translations=[[-(hull_length / 2 - hull_radius), 0, 0]],
+                    quaternions=[
+                        _quat(Rotation.from_euler("y", 90, degrees=True).as_matrix())
+                    ],  # capsule z → body x
+                    colors=[COLOURS[who] + ((255,) if who == "truth" else (110,))],
+                ),
+                static=True,
+            )
+        self.rec.log(
+            f"{VEHICLE}/estimate_3sigma",
+            rr.Ellipsoids3D.from_fields(
+                colors=[COLOURS["estimate"] + (70,)],
+                fill_mode=rr.components.FillMode.MajorWireframe,
+            ),
+            static=True,
+        )
         cam = self.camera
-        self.rec.log(CAMERA, rr.Transform3D(translation=cam.position_b, mat3x3=C_B_C.T), static=True)
-        self.rec.log(IMAGE, rr.Pinhole(focal_length=[cam.fx, cam.fy], principal_point=[cam.cx, cam.cy],
-                                       width=cam.width, height=cam.height, image_plane_distance=0.3), static=True)
+        self.rec.log(
+            CAMERA, rr.Transform3D(translation=cam.position_b, mat3x3=C_B_C.T), static=True
+        )
+        self.rec.log(
+            IMAGE,
+            rr.Pinhole(
+                focal_length=[cam.fx, cam.fy],
+                principal_point=[cam.cx, cam.cy],
+                width=cam.width,
+                height=cam.height,
+                image_plane_distance=0.3,
+            ),
+            static=True,
+        )
 
     def _shapes(self, entity: str, kind: str, shapes: list, wireframe: bool) -> None:
         """Geoms of one kind as one batch (MuJoCo's size: box half sizes; capsule and cylinder
@@ -324,29 +445,59 @@ class RunRecorder:
         quats = [_quat(s.c_g_n) for s in shapes]
         if kind == "box":
             fill = rr.components.FillMode.MajorWireframe if wireframe else None
-            arch = rr.Boxes3D(centers=[s.position for s in shapes], half_sizes=[s.size for s in shapes], quaternions=quats,
-                              colors=colours, fill_mode=fill)
+            arch = rr.Boxes3D(
+                centers=[s.position for s in shapes],
+                half_sizes=[s.size for s in shapes],
+                quaternions=quats,
+                colors=colours,
+                fill_mode=fill,
+            )
         elif kind == "capsule":  # Rerun's capsule runs from its origin along +z
-            arch = rr.Capsules3D(lengths=[2 * s.size[1] for s in shapes], radii=[s.size[0] for s in shapes], quaternions=quats,
-                                 translations=[s.position - s.c_g_n[:, 2] * s.size[1] for s in shapes], colors=colours)
+            arch = rr.Capsules3D(
+                lengths=[2 * s.size[1] for s in shapes],
+                radii=[s.size[0] for s in shapes],
+                quaternions=quats,
+                translations=[s.position - s.c_g_n[:, 2] * s.size[1] for s in shapes],
+                colors=colours,
+            )
         elif kind == "cylinder":  # Rerun's cylinder is centred on its origin
-            arch = rr.Cylinders3D(lengths=[2 * s.size[1] for s in shapes], radii=[s.size[0] for s in shapes], quaternions=quats,
-                                  centers=[s.position for s in shapes], colors=colours)
+            arch = rr.Cylinders3D(
+                lengths=[2 * s.size[1] for s in shapes],
+                radii=[s.size[0] for s in shapes],
+                quaternions=quats,
+                centers=[s.position for s in shapes],
+                colors=colours,
+            )
         else:
-            arch = rr.Ellipsoids3D(centers=[s.position for s in shapes], half_sizes=[[s.size[0]] * 3 for s in shapes], colors=colours)
+            arch = rr.Ellipsoids3D(
+                centers=[s.position for s in shapes],
+                half_sizes=[[s.size[0]] * 3 for s in shapes],
+                colors=colours,
+            )
         self.rec.log(entity, arch, static=True)
 
-    def glideslope(self, name: str, dock: DockPose, half_angle_deg: float, apex_m: float, max_range_m: float) -> None:
+    def glideslope(
+        self, name: str, dock: DockPose, half_angle_deg: float, apex_m: float, max_range_m: float
+    ) -> None:
         """A Glideslope checker's cone on the told dock axis, as generator lines and rings."""
         tan = np.tan(np.deg2rad(half_angle_deg))
         phi = np.linspace(0.0, 2 * np.pi, 25)
-        ring = lambda x: np.stack([np.full_like(phi, x), (x + apex_m) * tan * np.cos(phi), (x + apex_m) * tan * np.sin(phi)], axis=1)  # noqa: E731
+
+        def ring(x: float) -> np.ndarray:  # in the dock frame: x out of the dock
+            r = (x + apex_m) * tan
+            return np.stack([np.full_like(phi, x), r * np.cos(phi), r * np.sin(phi)], axis=1)
+
         strips = [ring(x) for x in np.linspace(0.0, max_range_m, 5)]
-        far = ring(max_range_m)[:-1:3]
-        strips += [np.array([[-apex_m, 0.0, 0.0], p]) for p in far]
-        to_n = lambda p: dock.position + p @ dock.c_d_n.T  # noqa: E731
-        self.rec.log(f"world/docking/glideslope/{name}", rr.LineStrips3D([to_n(s) for s in strips], colors=[(90, 90, 230, 120)],
-                                                                         radii=0.003), static=True)
+        strips += [np.array([[-apex_m, 0.0, 0.0], p]) for p in ring(max_range_m)[:-1:3]]
+        self.rec.log(
+            f"world/docking/glideslope/{name}",
+            rr.LineStrips3D(
+                [dock.position + s @ dock.c_d_n.T for s in strips],
+                colors=[(90, 90, 230, 120)],
+                radii=0.003,
+            ),
+            static=True,
+        )
 
     def faults(self, faults: Iterable[Any]) -> None:
         """Each fault in the log at the time it starts (calibration errors at 0 s)."""
@@ -358,13 +509,26 @@ class RunRecorder:
             self.log(start, f"fault {f.type} applied{window}: {params}", level="WARN")
 
     # ------------------------------------------------------------------ at the tick rate
-    def step(self, t: float, truth: Any, est: PoseEstimate, *, thrusters: np.ndarray, switch_force: float,
-             pressure_offset: tuple[float, float], position_error: float, heading_error_deg: float) -> None:
+    def step(
+        self,
+        t: float,
+        truth: Any,
+        est: PoseEstimate,
+        *,
+        thrusters: np.ndarray,
+        switch_force: float,
+        pressure_offset: tuple[float, float],
+        position_error: float,
+        heading_error_deg: float,
+    ) -> None:
         """Poses, trajectories, the 3σ ellipsoid, the errors with their 3σ, thrusters, depth."""
-        rec = self.rec
         self.time(t)
-        self._columns.add(TRUTH, rr.Transform3D, t, translation=truth.position, quaternion=truth.c_b_n)
-        self._columns.add(ESTIMATE, rr.Transform3D, t, translation=est.position, quaternion=est.c_b_n)
+        self._columns.add(
+            TRUTH, rr.Transform3D, t, translation=truth.position, quaternion=truth.c_b_n
+        )
+        self._columns.add(
+            ESTIMATE, rr.Transform3D, t, translation=est.position, quaternion=est.c_b_n
+        )
         if self._ticks % self._flush_every == 0:
             self._columns.flush()
         if self._ticks % TRAIL_EVERY == 0:
@@ -375,23 +539,38 @@ class RunRecorder:
         values, vectors = np.linalg.eigh(0.5 * (p_cov + p_cov.T))
         if np.linalg.det(vectors) < 0:
             vectors[:, 0] *= -1.0  # a proper rotation for the quaternion
-        self._columns.add(f"{VEHICLE}/estimate_3sigma", rr.Ellipsoids3D, t, centers=est.position,
-                          half_sizes=3.0 * np.sqrt(np.maximum(values, 0.0)), quaternions=vectors)
+        self._columns.add(
+            f"{VEHICLE}/estimate_3sigma",
+            rr.Ellipsoids3D,
+            t,
+            centers=est.position,
+            half_sizes=3.0 * np.sqrt(np.maximum(values, 0.0)),
+            quaternions=vectors,
+        )
         error = truth.position - est.position
         sigma = np.sqrt(np.maximum(np.diag(p_cov), 0.0))
         for axis, e, s in zip(("north", "east", "down"), error, sigma):
             self._band(f"errors/position/{axis}_m", e, s, axis)
         yaw = lambda c: np.arctan2(c[1, 0], c[0, 0])  # noqa: E731
         heading = np.rad2deg(np.angle(np.exp(1j * (yaw(truth.c_b_n) - yaw(est.c_b_n)))))
-        self._band("errors/heading/yaw_deg", heading, np.rad2deg(np.sqrt(max(est.covariance[5, 5], 0.0))), "heading")
+        self._band(
+            "errors/heading/yaw_deg",
+            heading,
+            np.rad2deg(np.sqrt(max(est.covariance[5, 5], 0.0))),
+            "heading",
+        )
         self.series("metrics/position_error_m", [position_error])
         self.series("metrics/heading_error_deg", [heading_error_deg])
         self.series("metrics/switch_force_n", [switch_force])
-        self.series("control/thrusters", thrusters, [f"thruster {i}" for i in range(len(thrusters))])
+        self.series(
+            "control/thrusters", thrusters, [f"thruster {i}" for i in range(len(thrusters))]
+        )
         self.series("depth/depth_m", [truth.position[2], est.position[2]], ["truth", "estimate"])
         self._band("depth/pressure_offset_pa", *pressure_offset, "pressure offset")
 
-    def series(self, entity: str, values: Sequence[float], names: Sequence[str] | None = None) -> None:
+    def series(
+        self, entity: str, values: Sequence[float], names: Sequence[str] | None = None
+    ) -> None:
         """Scalars at the current time; several values make one row with named series."""
         if names is not None and entity not in self._named:
             self.rec.log(entity, rr.SeriesLines(names=list(names)), static=True)
@@ -400,10 +579,19 @@ class RunRecorder:
 
     def _band(self, entity: str, value: float, sigma: float, name: str) -> None:
         """A value with its ±3σ, one row of three series."""
-        self.series(entity, [value, 3.0 * sigma, -3.0 * sigma], [name, f"{name} +3σ", f"{name} −3σ"])
+        self.series(
+            entity, [value, 3.0 * sigma, -3.0 * sigma], [name, f"{name} +3σ", f"{name} −3σ"]
+        )
 
-    def tree_step(self, t: float, board: dict[str, Any], conditions: Sequence[Any], waypoint: Waypoint | None,
-                  plan: Any, plan_start: np.ndarray) -> None:
+    def tree_step(
+        self,
+        t: float,
+        board: dict[str, Any],
+        conditions: Sequence[Any],
+        waypoint: Waypoint | None,
+        plan: Any,
+        plan_start: np.ndarray,
+    ) -> None:
         """After a tick: the scores, their sums and thresholds, the waypoint and a new docking plan."""
         self.time(t)
         for key, value in board.items():
@@ -412,25 +600,47 @@ class RunRecorder:
         for node in conditions:  # the DockingConditions that ticked since the last call
             if node.ticks != self._condition_ticks.get(node.id, 0):
                 self._condition_ticks[node.id] = node.ticks
-                self.series("docking/conditions", [node.last_sum, node.last_required], ["sum of scores", "threshold"])
+                self.series(
+                    "docking/conditions",
+                    [node.last_sum, node.last_required],
+                    ["sum of scores", "threshold"],
+                )
         if waypoint is not self._waypoint:
             self._waypoint = waypoint
-            self._log("world/guidance/waypoint", rr.Points3D([waypoint.position], radii=0.06, colors=[(255, 200, 0)])
-                         if waypoint is not None else rr.Clear(recursive=False))
+            self._log(
+                "world/guidance/waypoint",
+                rr.Points3D([waypoint.position], radii=0.06, colors=[(255, 200, 0)])
+                if waypoint is not None
+                else rr.Clear(recursive=False),
+            )
         if plan is not None and plan is not self._plan:
             points = [plan_start] + [w.position for w in plan.waypoints]
-            self._log("world/docking/plan", rr.LineStrips3D([np.array(points)], colors=[COLOURS["plan"]], radii=0.008))
-            self._log("world/docking/plan/waypoints", rr.Points3D([w.position for w in plan.waypoints], radii=0.025,
-                                                                      colors=[COLOURS["plan"]]))
+            self._log(
+                "world/docking/plan",
+                rr.LineStrips3D([np.array(points)], colors=[COLOURS["plan"]], radii=0.008),
+            )
+            self._log(
+                "world/docking/plan/waypoints",
+                rr.Points3D(
+                    [w.position for w in plan.waypoints], radii=0.025, colors=[COLOURS["plan"]]
+                ),
+            )
         self._plan = plan
 
     def docking_stage(self, t: float, state: str, error: str, previous: str | None) -> None:
         """A docking-stage change in ``docking/state`` and in the log, named for what it means:
         a score abort, a stuck detection, a recovery after an error."""
         self.time(t)
-        self._log("docking/state", rr.TextLog(f"{state} {error}".strip(), level="WARN" if state == "ERROR" else "INFO"))
+        self._log(
+            "docking/state",
+            rr.TextLog(f"{state} {error}".strip(), level="WARN" if state == "ERROR" else "INFO"),
+        )
         if state == "ERROR":
-            kind = "score abort" if error.startswith("score:") else ("stuck detected" if error == "stuck" else "docking error")
+            kind = (
+                "score abort"
+                if error.startswith("score:")
+                else ("stuck detected" if error == "stuck" else "docking error")
+            )
             message, level = f"docking: {kind} ({error})", "WARN"
         elif previous == "ERROR":
             message, level = f"docking: recovery, now {state}", "INFO"
@@ -438,7 +648,9 @@ class RunRecorder:
             message, level = f"docking: {state}" + (f" ({error})" if error else ""), "INFO"
         self._log("log", rr.TextLog(message, level=level))
 
-    def tree(self, t: float, root: py_trees.behaviour.Behaviour, last_status: dict[str, Status]) -> None:
+    def tree(
+        self, t: float, root: py_trees.behaviour.Behaviour, last_status: dict[str, Status]
+    ) -> None:
         """The tree as py_trees renders it (unicode), each node with the status it last returned.
 
         py_trees draws a node's current status, but BT.CPP resets finished children to IDLE
@@ -471,7 +683,9 @@ class RunRecorder:
         self.time(t)
         origin = truth.position + truth.c_b_n @ dvl.position_b
         returned = np.isfinite(ranges)
-        ends = origin + (dvl.beams @ truth.c_b_n.T) * np.where(returned, ranges, 1.0)[:, None]  # a lost beam: 1 m
+        ends = (
+            origin + (dvl.beams @ truth.c_b_n.T) * np.where(returned, ranges, 1.0)[:, None]
+        )  # a lost beam: 1 m
         strips = np.stack([np.broadcast_to(origin, ends.shape), ends], axis=1)
         self._log(f"{VEHICLE}/dvl_beams/returned", rr.LineStrips3D(strips[returned]))
         self._log(f"{VEHICLE}/dvl_beams/lost", rr.LineStrips3D(strips[~returned]))
@@ -488,11 +702,24 @@ class RunRecorder:
             self.images += 1
         projected = camera.last_projections()
         if projected or image is None:
-            self._log(f"{IMAGE}/tags_projected", rr.LineStrips2D([px[[0, 1, 2, 3, 0]] for _, px in projected],
-                                                                 labels=[f"tag {i}" for i, _ in projected]))
-        self._log(f"{IMAGE}/detections", rr.LineStrips2D([o.pixels[[0, 1, 2, 3, 0]] for o in sample.tags],
-                                                          labels=[f"id {o.tag_id}" for o in sample.tags]))
-        self._log(f"{IMAGE}/corners", rr.Points2D(np.array([o.pixels for o in sample.tags]).reshape(-1, 2)))
+            self._log(
+                f"{IMAGE}/tags_projected",
+                rr.LineStrips2D(
+                    [px[[0, 1, 2, 3, 0]] for _, px in projected],
+                    labels=[f"tag {i}" for i, _ in projected],
+                ),
+            )
+        self._log(
+            f"{IMAGE}/detections",
+            rr.LineStrips2D(
+                [o.pixels[[0, 1, 2, 3, 0]] for o in sample.tags],
+                labels=[f"id {o.tag_id}" for o in sample.tags],
+            ),
+        )
+        self._log(
+            f"{IMAGE}/corners",
+            rr.Points2D(np.array([o.pixels for o in sample.tags]).reshape(-1, 2)),
+        )
 
     def usbl(self, s: UsblSample, depth: float) -> None:
         """A USBL fix on arrival, and placed at its time of validity (its delay made visible);
@@ -510,10 +737,20 @@ class RunRecorder:
         if event.dof <= 0 or not np.isfinite(event.nis):
             return
         self.time(event.t_valid)
-        self.series(f"nis/{event.sensor}", [event.nis, _chi2_bound(event.dof)], ["NIS", f"χ² {NIS_PROBABILITY:.0%} bound"])
+        self.series(
+            f"nis/{event.sensor}",
+            [event.nis, _chi2_bound(event.dof)],
+            ["NIS", f"χ² {NIS_PROBABILITY:.0%} bound"],
+        )
         if not event.accepted:
-            self._log("log", rr.TextLog(f"{event.sensor} sample of t={event.t_valid:.2f} s rejected: {event.reason} "
-                                           f"(NIS {event.nis:.1f} over {event.dof} dof)", level="WARN"))
+            self._log(
+                "log",
+                rr.TextLog(
+                    f"{event.sensor} sample of t={event.t_valid:.2f} s rejected: {event.reason} "
+                    f"(NIS {event.nis:.1f} over {event.dof} dof)",
+                    level="WARN",
+                ),
+            )
 
     def rejection(self, sensor: str, reason: str, t_valid: float) -> None:
         """A sample refused before any innovation, in the log.  A run of the same refusal (a DVL
@@ -527,19 +764,28 @@ class RunRecorder:
         self._rejections[key] = (t_valid, 0)
         more = f" (and {held} more since the last report)" if held else ""
         if reason == "disabled":
-            message = f"{sensor} samples are withheld from localization (disabled); not logged again"
+            message = (
+                f"{sensor} samples are withheld from localization (disabled); not logged again"
+            )
         else:
             message = f"{sensor} sample of t={t_valid:.2f} s rejected: {reason}{more}"
         if np.isfinite(t_valid):
             self.time(t_valid)
-        self._log("log", rr.TextLog(message, level="DEBUG" if reason in ("disabled", "no_bottom_lock") else "WARN"))
+        self._log(
+            "log",
+            rr.TextLog(
+                message, level="DEBUG" if reason in ("disabled", "no_bottom_lock") else "WARN"
+            ),
+        )
 
     def close(self) -> None:
         self._columns.flush()
         try:  # a viewer that went away must not hold the run's end; the file is written by then
             self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S if self._streaming else 1e38)
         except Exception as exc:  # noqa: BLE001 (Rerun raises a bare RuntimeError)
-            print(f"warning: the live viewer did not take the whole recording: {exc}", file=sys.stderr)
+            print(
+                f"warning: the live viewer did not take the whole recording: {exc}", file=sys.stderr
+            )
         self.rec.disconnect()
 
 

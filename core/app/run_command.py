@@ -5,19 +5,30 @@ from __future__ import annotations
 import json
 import socket
 import sys
-import urllib.parse
 import traceback
+import urllib.parse
 from importlib import resources
 from pathlib import Path
 
 import click
+from icedock.app.cli import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILURE,
+    EXIT_INTERNAL,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    PositiveFinite,
+)
+from icedock.config import InputError
 from tqdm import tqdm
 
-from icedock.app.cli import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, PositiveFinite
-from icedock.config import InputError
-
-EXIT_BY_OUTCOME = {"success": EXIT_OK, "failure": EXIT_FAILURE, "timeout": EXIT_FAILURE, "error": EXIT_INTERNAL,
-                   "interrupted": EXIT_INTERRUPTED}
+EXIT_BY_OUTCOME = {
+    "success": EXIT_OK,
+    "failure": EXIT_FAILURE,
+    "timeout": EXIT_FAILURE,
+    "error": EXIT_INTERNAL,
+    "interrupted": EXIT_INTERRUPTED,
+}
 
 
 def resolve_mission(path: Path) -> Path:
@@ -34,13 +45,23 @@ def listening_viewer(url: str | None) -> str | None:
     if url is None:
         return None
     parts = urllib.parse.urlsplit(url)
-    if parts.scheme not in ("rerun", "rerun+http", "rerun+https") or not parts.hostname or parts.port is None:
-        raise click.BadParameter(f"{url!r} is not a Rerun gRPC URL such as rerun+http://127.0.0.1:9876/proxy", param_hint="--connect")
+    if (
+        parts.scheme not in ("rerun", "rerun+http", "rerun+https")
+        or not parts.hostname
+        or parts.port is None
+    ):
+        raise click.BadParameter(
+            f"{url!r} is not a Rerun gRPC URL such as rerun+http://127.0.0.1:9876/proxy",
+            param_hint="--connect",
+        )
     try:
         socket.create_connection((parts.hostname, parts.port), timeout=2.0).close()
     except OSError as exc:
-        raise click.BadParameter(f"nothing listens at {url} ({exc.strerror or exc}); start a viewer "
-                                 "(rerun, or icedock view) or use --live", param_hint="--connect") from None
+        raise click.BadParameter(
+            f"nothing listens at {url} ({exc.strerror or exc}); start a viewer "
+            "(rerun, or icedock view) or use --live",
+            param_hint="--connect",
+        ) from None
     return url
 
 
@@ -48,39 +69,131 @@ def human_summary(s: dict) -> str:
     loc = s["localization"]
     pe, he = loc["position_error_m"], loc["heading_error_deg"]
     lines = [
-        f"outcome      {s['outcome']} (tree {s['tree_status']})" + (f": {s['last_error']}" if s["last_error"] else "")
-        + (f": --max-sim-time {s['sim_time_s']:.0f} s reached" if s["outcome"] == "timeout" else ""),
+        f"outcome      {s['outcome']} (tree {s['tree_status']})"
+        + (f": {s['last_error']}" if s["last_error"] else "")
+        + (
+            f": --max-sim-time {s['sim_time_s']:.0f} s reached" if s["outcome"] == "timeout" else ""
+        ),
         f"time         {s['sim_time_s']:.1f} s simulated in {s['wall_time_s']:.1f} s ({s['real_time_factor']}x real time)",
         f"localization position error mean {pe['mean']:.3f} / max {pe['max']:.3f} / final {pe['final']:.3f} m; "
         f"heading error mean {he['mean']:.2f} / max {he['max']:.2f} deg",
     ]
     if s["attempts"]:
-        tries = ", ".join(a["final_stage"] + (f" ({a['error']})" if a["error"] else "") for a in s["attempts"])
-        lines.append(f"docked       claimed {str(s['docked']['claimed']).lower()}, truth {str(s['docked']['truth']).lower()}; "
-                     f"attempts: {tries}")
+        tries = ", ".join(
+            a["final_stage"] + (f" ({a['error']})" if a["error"] else "") for a in s["attempts"]
+        )
+        lines.append(
+            f"docked       claimed {str(s['docked']['claimed']).lower()}, truth {str(s['docked']['truth']).lower()}; "
+            f"attempts: {tries}"
+        )
     for name, c in s["sensors"].items():
-        extra = ", ".join(f"{k} " + (", ".join(f"{r} {n}" for r, n in v.items()) if isinstance(v, dict) else str(v))
-                          for k, v in c.items() if k != "produced" and v)
-        lines.append(f"{name:<12} {c.get('produced', 0)} samples" + (f" ({extra})" if extra else ""))
+        extra = ", ".join(
+            f"{k} "
+            + (", ".join(f"{r} {n}" for r, n in v.items()) if isinstance(v, dict) else str(v))
+            for k, v in c.items()
+            if k != "produced" and v
+        )
+        lines.append(
+            f"{name:<12} {c.get('produced', 0)} samples" + (f" ({extra})" if extra else "")
+        )
     return "\n".join(lines)
 
 
 @click.command("run")
 @click.argument("mission", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--scenario", default=None, help="a packaged scenario (NAME or NAME:START, e.g. basin:docked) or a scenario file  [default: the mission's 'scenario:', else basin]")
-@click.option("--seed", type=click.IntRange(min=0, max=2**63 - 1), default=0, show_default=True, help="the run is a pure function of mission, scenario, faults and seed")
-@click.option("--faults", type=click.Path(dir_okay=False, path_type=Path), default=None, help="fault spec (YAML list)")
-@click.option("--camera", type=click.Choice(["render", "geometric"]), default="geometric", show_default=True)
-@click.option("--record", type=click.Path(dir_okay=False, path_type=Path), default=None, help="write a Rerun recording (.rrd); see docs/recording.md")
-@click.option("--live", is_flag=True, help="stream the recording to a Rerun viewer it spawns (with --connect: to that one)")
-@click.option("--connect", "connect_url", metavar="URL", default=None, callback=lambda ctx, param, value: listening_viewer(value), help="stream to a Rerun viewer already listening, e.g. rerun+http://127.0.0.1:9876/proxy")
-@click.option("--image-quality", type=click.IntRange(1, 100), default=75, show_default=True, help="JPEG quality of recorded camera images")
-@click.option("--image-rate", type=PositiveFinite("Hz"), default=5.0, show_default=True, metavar="HZ", help="recorded camera images per second (at most the camera's 10 Hz)")
-@click.option("--no-images", is_flag=True, help="record no camera images (detections and outlines are still recorded)")
-@click.option("--summary", "summary_path", type=click.Path(dir_okay=False, path_type=Path), default=None, help="write the summary JSON here")
-@click.option("--max-sim-time", type=PositiveFinite(), default=1800.0, show_default=True, help="simulated seconds before the run times out")
-@click.option("--json", "as_json", is_flag=True, help="print the summary JSON instead of the human summary")
-def run(mission, scenario, seed, faults, camera, record, live, connect_url, image_quality, image_rate, no_images, summary_path, max_sim_time, as_json):
+@click.option(
+    "--scenario",
+    default=None,
+    help="a packaged scenario (NAME or NAME:START, e.g. basin:docked) or a scenario file  [default: the mission's 'scenario:', else basin]",
+)
+@click.option(
+    "--seed",
+    type=click.IntRange(min=0, max=2**63 - 1),
+    default=0,
+    show_default=True,
+    help="the run is a pure function of mission, scenario, faults and seed",
+)
+@click.option(
+    "--faults",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="fault spec (YAML list)",
+)
+@click.option(
+    "--camera", type=click.Choice(["render", "geometric"]), default="geometric", show_default=True
+)
+@click.option(
+    "--record",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="write a Rerun recording (.rrd); see docs/recording.md",
+)
+@click.option(
+    "--live",
+    is_flag=True,
+    help="stream the recording to a Rerun viewer it spawns (with --connect: to that one)",
+)
+@click.option(
+    "--connect",
+    "connect_url",
+    metavar="URL",
+    default=None,
+    callback=lambda ctx, param, value: listening_viewer(value),
+    help="stream to a Rerun viewer already listening, e.g. rerun+http://127.0.0.1:9876/proxy",
+)
+@click.option(
+    "--image-quality",
+    type=click.IntRange(1, 100),
+    default=75,
+    show_default=True,
+    help="JPEG quality of recorded camera images",
+)
+@click.option(
+    "--image-rate",
+    type=PositiveFinite("Hz"),
+    default=5.0,
+    show_default=True,
+    metavar="HZ",
+    help="recorded camera images per second (at most the camera's 10 Hz)",
+)
+@click.option(
+    "--no-images",
+    is_flag=True,
+    help="record no camera images (detections and outlines are still recorded)",
+)
+@click.option(
+    "--summary",
+    "summary_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="write the summary JSON here",
+)
+@click.option(
+    "--max-sim-time",
+    type=PositiveFinite(),
+    default=1800.0,
+    show_default=True,
+    help="simulated seconds before the run times out",
+)
+@click.option(
+    "--json", "as_json", is_flag=True, help="print the summary JSON instead of the human summary"
+)
+def run(
+    mission,
+    scenario,
+    seed,
+    faults,
+    camera,
+    record,
+    live,
+    connect_url,
+    image_quality,
+    image_rate,
+    no_images,
+    summary_path,
+    max_sim_time,
+    as_json,
+):
     """Fly MISSION (YAML or BT.CPP XML) on the simulated vehicle's own estimate.
 
     Exit status: 0 the tree succeeded, 1 it failed or timed out, 2 bad input, 3 internal error
@@ -105,14 +218,35 @@ def run(mission, scenario, seed, faults, camera, record, live, connect_url, imag
         try:
             connect_url = spawn_viewer()
         except RuntimeError as exc:
-            click.echo(f"error: --live: {exc}; on a machine without a display, record with --record and "
-                       "open it with icedock view --web, or --connect to a viewer elsewhere", err=True)
+            click.echo(
+                f"error: --live: {exc}; on a machine without a display, record with --record and "
+                "open it with icedock view --web, or --connect to a viewer elsewhere",
+                err=True,
+            )
             sys.exit(EXIT_BAD_INPUT)
-    recording = RecordingOptions(path=record, connect=connect_url, images=not no_images, image_quality=image_quality,
-                                 image_rate_hz=image_rate)
-    opts = RunOptions(mission=resolve_mission(mission), scenario=scenario, seed=seed, faults=faults, camera=camera,
-                      recording=recording, max_sim_time=max_sim_time)
-    bar = tqdm(total=round(max_sim_time), unit="sim s", file=sys.stderr, disable=not sys.stderr.isatty(), leave=False)
+    recording = RecordingOptions(
+        path=record,
+        connect=connect_url,
+        images=not no_images,
+        image_quality=image_quality,
+        image_rate_hz=image_rate,
+    )
+    opts = RunOptions(
+        mission=resolve_mission(mission),
+        scenario=scenario,
+        seed=seed,
+        faults=faults,
+        camera=camera,
+        recording=recording,
+        max_sim_time=max_sim_time,
+    )
+    bar = tqdm(
+        total=round(max_sim_time),
+        unit="sim s",
+        file=sys.stderr,
+        disable=not sys.stderr.isatty(),
+        leave=False,
+    )
 
     def progress(t, wall, node):
         bar.update(min(round(t), bar.total) - bar.n)  # update(), so tqdm computes the sim s/s rate

@@ -26,12 +26,23 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-
 from icedock.app.recording import RecordingOptions
 from icedock.behaviors.clock import ManualClock
-from icedock.behaviors.docking import HISTORY as DOCKING_HISTORY, PLAN as DOCKING_PLAN
+from icedock.behaviors.docking import HISTORY as DOCKING_HISTORY
+from icedock.behaviors.docking import PLAN as DOCKING_PLAN
 from icedock.behaviors.node import Status
-from icedock.contracts import CameraModel, CameraSample, DockContactSample, UsblSample, DockPose, PoseEstimate, VehicleGeometry, euler_to_matrix, matrix_to_euler, wrap_angle
+from icedock.contracts import (
+    CameraModel,
+    CameraSample,
+    DockContactSample,
+    DockPose,
+    PoseEstimate,
+    UsblSample,
+    VehicleGeometry,
+    euler_to_matrix,
+    matrix_to_euler,
+    wrap_angle,
+)
 from icedock.estimation.config import LocalizationConfig
 from icedock.estimation.service import LocalizationService
 from icedock.missions import load as load_mission
@@ -83,20 +94,29 @@ class ErrorStats:
         self.final = e
 
     def as_dict(self) -> dict[str, float]:
-        return {"mean": self.total / self.count if self.count else 0.0, "max": self.max, "final": self.final}
+        return {
+            "mean": self.total / self.count if self.count else 0.0,
+            "max": self.max,
+            "final": self.final,
+        }
 
 
 class Run:
     """Build everything for one run; :meth:`execute` flies it and returns the summary dict."""
 
     def __init__(self, opts: RunOptions):
-        from icedock.sim.faults import FaultSchedule, WorldFaults, faulted_dock_pose, faulted_tag_priors, load_faults
+        from icedock.app.judge import DockingJudge
+        from icedock.sim.faults import (
+            FaultSchedule,
+            WorldFaults,
+            faulted_dock_pose,
+            faulted_tag_priors,
+            load_faults,
+        )
         from icedock.sim.scenario import load_scenario, realise
         from icedock.sim.sensor_suite import SensorSuite
         from icedock.sim.simulator import Simulator
         from icedock.sim.world import basin_world
-
-        from icedock.app.judge import DockingJudge
 
         self.opts = opts
         self.mission = load_mission(opts.mission)
@@ -105,12 +125,18 @@ class Run:
         self.schedule = FaultSchedule(faults, opts.seed)
         rho = self.scenario.basin.water_density
         self.nominal = load_params()
-        self.body = VehicleGeometry(np.array([self.nominal.length / 2.0, 0.0, 0.0]), self.nominal.diameter / 2.0)
-        self.world = realise(self.scenario, stream(opts.seed, "world"), nose_offset=self.body.nose_b[0])
+        self.body = VehicleGeometry(
+            np.array([self.nominal.length / 2.0, 0.0, 0.0]), self.nominal.diameter / 2.0
+        )
+        self.world = realise(
+            self.scenario, stream(opts.seed, "world"), nose_offset=self.body.nose_b[0]
+        )
         truth = draw_truth(self.nominal, opts.mismatch, stream(opts.seed, "truth"), rho)
         self.sensors_camera_model = camera = CameraModel()
         # ---- the simulator (truth)
-        self.sim = Simulator(basin_world(self.world, truth, camera), truth, rho, self.world.current_ned)
+        self.sim = Simulator(
+            basin_world(self.world, truth, camera), truth, rho, self.world.current_ned
+        )
         self.world_faults = WorldFaults(self.sim, self.schedule)
         dock = self.scenario.dock
         self.sensors = SensorSuite(
@@ -129,15 +155,21 @@ class Run:
         # ---- what the vehicle is told: calibration (maybe faulted), nominal start, nominal params
         self.told_tags = told_tags = faulted_tag_priors(self.world.calibrated_tags, self.schedule)
         surveyed_position, surveyed_yaw = self.world.calibrated_dock
-        p_dock, c_dock = faulted_dock_pose(surveyed_position, euler_to_matrix(0.0, 0.0, surveyed_yaw), self.schedule)
+        p_dock, c_dock = faulted_dock_pose(
+            surveyed_position, euler_to_matrix(0.0, 0.0, surveyed_yaw), self.schedule
+        )
         self.told_dock = DockPose(p_dock, float(np.arctan2(c_dock[1, 0], c_dock[0, 0])))
-        self.loc = LocalizationService(opts.localization, told_tags, camera, tuple(max_acceleration(self.nominal, rho)))
+        self.loc = LocalizationService(
+            opts.localization, told_tags, camera, tuple(max_acceleration(self.nominal, rho))
+        )
         start = self.scenario.start
         # the vehicle is told its nominal start; one in the dock it places from the told dock pose
         position, yaw = start.pose(self.told_dock if start.docked else dock, self.body.nose_b[0])
         sigma_p = 0.05 if start.docked else max(start.position_jitter_m, 0.05)
         sigma_yaw = np.deg2rad(1.0 if start.docked else max(start.yaw_jitter_deg, 1.0))
-        cov = np.diag([sigma_p**2] * 3 + [np.deg2rad(1.0) ** 2] * 2 + [sigma_yaw**2] + [0.01**2] * 3)
+        cov = np.diag(
+            [sigma_p**2] * 3 + [np.deg2rad(1.0) ** 2] * 2 + [sigma_yaw**2] + [0.01**2] * 3
+        )
         self.loc.initialize(0.0, position, euler_to_matrix(0.0, 0.0, yaw), cov)
         # ---- guidance, control, the feeds leaves read, executive
         self.controller = Controller(self.nominal, opts.control)
@@ -147,15 +179,26 @@ class Run:
         self.clock = ManualClock()  # tells the leaves the time, and nothing else of the simulator
         self.events: list[dict[str, Any]] = []
         self._reported: dict[str, Status] = {}
-        self._last_result: dict[str, Status] = {}  # node path → the last status it returned (not IDLE)
+        self._last_result: dict[
+            str, Status
+        ] = {}  # node path → the last status it returned (not IDLE)
         # the tree appends (node, status) here as it ticks; the runtime reads it after each tick, so
         # nothing the leaves can reach leads back to the runtime (and from there to truth)
         self._status_changes: list[tuple[Any, Status]] = []
         self.executive = Executive(
-            self.mission, clock=self.clock, localization=self.loc, guidance=self.guidance, dock=self.told_dock,
-            detections=self.detections, dock_contact=self.dock_contact, body=self.body, on_status=_appender(self._status_changes),
+            self.mission,
+            clock=self.clock,
+            localization=self.loc,
+            guidance=self.guidance,
+            dock=self.told_dock,
+            detections=self.detections,
+            dock_contact=self.dock_contact,
+            body=self.body,
+            on_status=_appender(self._status_changes),
         )
-        self.wall_breakdown = dict.fromkeys(("physics", "sensors", "estimator", "control", "tree", "evaluation_and_recording"), 0.0)
+        self.wall_breakdown = dict.fromkeys(
+            ("physics", "sensors", "estimator", "control", "tree", "evaluation_and_recording"), 0.0
+        )
         self.position_error, self.heading_error = ErrorStats(), ErrorStats()
         # evaluation listeners, fn(t, truth, estimate) at 50 Hz: tests and tools that need the
         # error's time series (truth stays on this side; nothing here reaches the vehicle)
@@ -171,21 +214,41 @@ class Run:
         from icedock.sim.scene import static_shapes
 
         camera = self.sensors.camera
-        r = RunRecorder(options, f"{Path(self.opts.mission).stem}-seed{self.opts.seed}", self.sensors_camera_model,
-                        camera.config.rate_hz if camera is not None else 1.0, focus=self.scenario.dock.position)
+        r = RunRecorder(
+            options,
+            f"{Path(self.opts.mission).stem}-seed{self.opts.seed}",
+            self.sensors_camera_model,
+            camera.config.rate_hz if camera is not None else 1.0,
+            focus=self.scenario.dock.position,
+        )
         sim = self.sim
-        r.scene(static_shapes(sim.model, sim.data, sim.hydro.body), self.world.true_tags, self.told_tags,
-                self.scenario.dock.position, self.nominal.length, self.nominal.diameter / 2.0)
+        r.scene(
+            static_shapes(sim.model, sim.data, sim.hydro.body),
+            self.world.true_tags,
+            self.told_tags,
+            self.scenario.dock.position,
+            self.nominal.length,
+            self.nominal.diameter / 2.0,
+        )
         nodes = list(self.executive.root.iterate())
         for node in nodes:
             if isinstance(node, Glideslope):
-                cone = {p.name: node.input_or(p.name, p.default) for p in node.PORTS if p.name in ("half_angle_deg", "apex_m", "max_range_m")}
+                cone = {
+                    p.name: node.input_or(p.name, p.default)
+                    for p in node.PORTS
+                    if p.name in ("half_angle_deg", "apex_m", "max_range_m")
+                }
                 r.glideslope(node.name, self.told_dock, **cone)
-        self._conditions = [n for n in nodes if isinstance(n, DockingConditions)]  # recorded by tree position
+        self._conditions = [
+            n for n in nodes if isinstance(n, DockingConditions)
+        ]  # recorded by tree position
         r.faults(faults)
         r.tree(0.0, self.executive.root, {})
-        self.sensors.listeners.append(lambda name, sample: r.measured(name, sample, sim, self.sensors)
-                                      if name in ("dvl", "camera") else None)
+        self.sensors.listeners.append(
+            lambda name, sample: (
+                r.measured(name, sample, sim, self.sensors) if name in ("dvl", "camera") else None
+            )
+        )
         self.loc.listeners.append(r.innovation)
         self.loc.rejection_listeners.append(r.rejection)
         return r
@@ -234,7 +297,11 @@ class Run:
                     if progress is not None:
                         progress(sim.time, clock() - wall0, self._running_leaf())
                 if status is not Status.RUNNING:
-                    outcome = "error" if self.executive.faults else ("success" if status is Status.SUCCESS else "failure")
+                    outcome = (
+                        "error"
+                        if self.executive.faults
+                        else ("success" if status is Status.SUCCESS else "failure")
+                    )
                 elif sim.time >= opts.max_sim_time:
                     outcome = "timeout"
                 elif self._interrupted:
@@ -285,7 +352,7 @@ class Run:
         history = board.get(DOCKING_HISTORY)
         if self.recorder is not None:
             previous = history[self.judge.seen - 1][1] if self.judge.seen else None
-            for t, state, error in history[self.judge.seen:]:
+            for t, state, error in history[self.judge.seen :]:
                 self.recorder.docking_stage(t, state, error, previous)
                 previous = state
         self.judge.observe(history)
@@ -317,9 +384,16 @@ class Run:
         for listener in self.evaluation_listeners:
             listener(self.sim.time, truth, est)
         if record and self.recorder is not None:
-            self.recorder.step(self.sim.time, truth, est, thrusters=self._u, switch_force=self.sim.switch_force(),
-                               pressure_offset=self.loc.pressure_offset(), position_error=self.position_error.final,
-                               heading_error_deg=self.heading_error.final)
+            self.recorder.step(
+                self.sim.time,
+                truth,
+                est,
+                thrusters=self._u,
+                switch_force=self.sim.switch_force(),
+                pressure_offset=self.loc.pressure_offset(),
+                position_error=self.position_error.final,
+                heading_error_deg=self.heading_error.final,
+            )
         return truth
 
     def _log_status_changes(self) -> None:
@@ -332,9 +406,15 @@ class Run:
             self._reported[node.args.path] = status
             if status is not Status.IDLE:
                 self._last_result[node.args.path] = status
-            self.events.append({"t": round(self.sim.time, 3), "node": node.args.path, "status": status.value})
+            self.events.append(
+                {"t": round(self.sim.time, 3), "node": node.args.path, "status": status.value}
+            )
             if self.recorder is not None:
-                self.recorder.log(self.sim.time, f"{node.args.path}: {status.value}", level="WARN" if status is Status.FAILURE else "INFO")
+                self.recorder.log(
+                    self.sim.time,
+                    f"{node.args.path}: {status.value}",
+                    level="WARN" if status is Status.FAILURE else "INFO",
+                )
                 changed = True
         if changed:
             self.recorder.tree(self.sim.time, self.executive.root, self._last_result)
@@ -346,11 +426,21 @@ class Run:
             return
         board = self.executive.scope
         plan = board.get(DOCKING_PLAN) if DOCKING_PLAN in board else None
-        self.recorder.tree_step(self.sim.time, self.executive.blackboard(), self._conditions, self.guidance.active, plan,
-                                self.loc.estimate().position)
+        self.recorder.tree_step(
+            self.sim.time,
+            self.executive.blackboard(),
+            self._conditions,
+            self.guidance.active,
+            plan,
+            self.loc.estimate().position,
+        )
 
     def _running_leaf(self) -> str:
-        running = [n for n in self.executive.root.iterate() if n.result is Status.RUNNING and not n.children]
+        running = [
+            n
+            for n in self.executive.root.iterate()
+            if n.result is Status.RUNNING and not n.children
+        ]
         return running[-1].name if running else ""
 
     def _summary(self, outcome: Outcome, status: Status, wall: float) -> dict[str, Any]:
@@ -359,7 +449,11 @@ class Run:
         sensors = self.sensors.counters()
         for name, rejected in health.rejected.items():
             sensors.setdefault(name, {})["rejected_by_estimator"] = rejected
-        blackboard = {k: v for k, v in self.executive.blackboard().items() if isinstance(v, (bool, int, float, str))}
+        blackboard = {
+            k: v
+            for k, v in self.executive.blackboard().items()
+            if isinstance(v, (bool, int, float, str))
+        }
         return {
             "outcome": outcome,
             "tree_status": status.value,
@@ -375,7 +469,13 @@ class Run:
                 "position_error_m": self.position_error.as_dict(),
                 "heading_error_deg": self.heading_error.as_dict(),
                 "reinitializations": health.reinitializations,
-                "reanchorings": [{k: round(v, 4) if isinstance(v, float) else v for k, v in dataclasses.asdict(r).items()} for r in self.loc.reanchorings],
+                "reanchorings": [
+                    {
+                        k: round(v, 4) if isinstance(v, float) else v
+                        for k, v in dataclasses.asdict(r).items()
+                    }
+                    for r in self.loc.reanchorings
+                ],
                 "covariance_repairs": health.covariance_repairs,
             },
             "sensors": sensors,
@@ -389,4 +489,3 @@ class Run:
 def run(opts: RunOptions, progress=None) -> dict[str, Any]:
     """Load, build and execute one run (bad input raises :class:`icedock.config.InputError`)."""
     return Run(opts).execute(progress)
-

@@ -7,7 +7,6 @@ import sys
 from pathlib import Path
 
 import click
-
 from icedock.app.cli import EXIT_BAD_INPUT
 
 RRD_MAGIC = b"RRF2"  # the first bytes of every .rrd Rerun writes
@@ -15,9 +14,18 @@ RRD_MAGIC = b"RRF2"  # the first bytes of every .rrd Rerun writes
 
 @click.command("view")
 @click.argument("recording", type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.option("--web", is_flag=True, help="serve Rerun's web viewer on localhost (for a machine without a display)")
-@click.option("--port", type=click.IntRange(0, 65535), default=9090, show_default=True,
-              help="the web viewer's HTTP port with --web (0: a free one)")
+@click.option(
+    "--web",
+    is_flag=True,
+    help="serve Rerun's web viewer on localhost (for a machine without a display)",
+)
+@click.option(
+    "--port",
+    type=click.IntRange(0, 65535),
+    default=9090,
+    show_default=True,
+    help="the web viewer's HTTP port with --web (0: a free one)",
+)
 def view(recording: Path, web: bool, port: int) -> None:
     """Open RECORDING (an .rrd from ``icedock run --record``) in the Rerun viewer.
 
@@ -34,15 +42,30 @@ def view(recording: Path, web: bool, port: int) -> None:
     if magic != RRD_MAGIC:
         click.echo(f"error: {recording}: not a Rerun recording (.rrd)", err=True)
         sys.exit(EXIT_BAD_INPUT)
-    from icedock.app.recording import free_port, rerun_command, rerun_environment  # rerun loads only here
+    from icedock.app.recording import (
+        free_port,
+        rerun_command,
+        rerun_environment,
+    )  # rerun loads only here
 
     command = [*rerun_command()]
     if web:
         port = port or free_port()
         grpc = free_port()
-        command += ["--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(port), "--port", str(grpc)]
-        click.echo(f"Rerun web viewer: http://127.0.0.1:{port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy "
-                   "(Ctrl-C to stop)", err=True)
+        command += [
+            "--serve-web",
+            "--bind",
+            "127.0.0.1",
+            "--web-viewer-port",
+            str(port),
+            "--port",
+            str(grpc),
+        ]
+        click.echo(
+            f"Rerun web viewer: http://127.0.0.1:{port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy "
+            "(Ctrl-C to stop)",
+            err=True,
+        )
     command.append(str(recording))
     sys.stderr.flush()
     # become the viewer: Ctrl-C, SIGTERM and the exit status are the viewer's own, and no
