@@ -5,9 +5,10 @@ display and introspection tools see them — but every run gets its own namespac
 (``/icedock/run7/``) and every subtree instance a namespace inside its parent's
 (``/icedock/run7/Dock#1/``).  A subtree sees only its own entries, except those its ``SubTree``
 node remaps to the parent (``dock: "{dock_id}"``), all of them with ``_autoremap`` (but for the
-private ``_key`` entries and the literals the SubTree sets, as BT.CPP 4's ``Blackboard::getEntry``), and
-``@key``, which always means the run's root blackboard.  Two runs in one process therefore never see each
-other, and :meth:`Scope.clear` on the root removes a finished run's entries.
+private ``_key`` entries and the literals the SubTree sets, as BT.CPP 4's
+``Blackboard::getEntry``), and ``@key``, which always means the run's root blackboard.  Two runs in
+one process therefore never see each other, and :meth:`Scope.clear` on the root removes a finished
+run's entries.
 
 An entry *exists* once written or once a port refers to it: BT.CPP 4 creates an (empty) entry
 for every ``{key}`` of a node's ports when it builds the tree, and a script's ``key = ...``
@@ -55,6 +56,7 @@ class Scope:
 
     @classmethod
     def for_run(cls) -> Scope:
+        """A new root blackboard, in a namespace of its own (one per run)."""
         return cls(f"/icedock/run{next(_RUNS)}/")
 
     def subtree(
@@ -64,6 +66,8 @@ class Scope:
         autoremap: bool,
         local: frozenset[str] = frozenset(),
     ) -> Scope:
+        """The blackboard of a subtree instance inside this one, remapping ``remap``'s keys (and
+        with ``autoremap`` all but ``local`` and private ones) to this scope's entries."""
         return Scope(
             f"{self.prefix}{tree_id}#{next(self._children)}/", self, remap, autoremap, local
         )
@@ -77,21 +81,30 @@ class Scope:
         if key.startswith("@"):
             full = self.root.storage_key(key[1:])
         elif key in self._remap:
-            full = self.parent.storage_key(self._remap[key])
+            full = self._up().storage_key(self._remap[key])
         elif self._autoremap and not key.startswith("_") and key not in self._local:
-            full = self.parent.storage_key(key)
+            full = self._up().storage_key(key)
         else:
             full = self.prefix + key
         self._resolved[key] = full
         return full
 
+    def _up(self) -> Scope:
+        """The parent scope, which remapping (``remap``, ``autoremap``) reads through: only a
+        subtree's scope remaps, and :meth:`subtree` always gives it its parent."""
+        if self.parent is None:
+            raise TypeError(f"scope {self.prefix!r} remaps entries but has no parent scope")
+        return self.parent
+
     def get(self, key: str) -> Any:
+        """The entry's value; :class:`BlackboardError` if it has none."""
         try:
             return Blackboard.storage[self.storage_key(key)]
         except KeyError:
             raise BlackboardError(f"blackboard entry '{key}' has not been written yet") from None
 
     def set(self, key: str, value: Any) -> None:
+        """Write the entry (where ``key`` means in this scope: here, the parent or the root)."""
         Blackboard.storage[self.storage_key(key)] = value
 
     def __contains__(self, key: str) -> bool:

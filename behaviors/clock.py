@@ -1,4 +1,5 @@
-"""The executive's clock: the only time source of time-based nodes (Timeout, Delay, Sleep, RateController).
+"""The executive's clock: the only time source of time-based nodes (Timeout, Delay, Sleep,
+RateController).
 
 Nodes never read ``time.time()``: during a simulated run the runtime passes a clock that follows
 simulation time, so runs are deterministic and faster than real time; on a vehicle it would pass

@@ -9,7 +9,10 @@ with the roles of SUCCESS and FAILURE swapped.
 
 from __future__ import annotations
 
-from icedock.behaviors.node import ControlNode, Status, reset
+from collections import abc
+from typing import Any, cast
+
+from icedock.behaviors.node import BtNode, ControlNode, Execution, NodeArgs, Status, reset
 from icedock.behaviors.ports import Int, Scalar, input_port
 from icedock.behaviors.registry import register
 
@@ -29,17 +32,18 @@ class _Ordered(ControlNode):
     BREAK: Status
     CONTINUE: Status
 
-    def __init__(self, args, children):
+    def __init__(self, args: NodeArgs, children: abc.Sequence[BtNode]) -> None:
         super().__init__(args, children)
         self.index = 0
         self.skipped = 0
 
-    def execute(self):
-        n = len(self.children)
+    def execute(self) -> Execution:
+        children = cast("list[BtNode]", self.children)  # see ControlNode
+        n = len(children)
         if self.result is IDLE or self.result is SKIPPED:
             self.skipped = 0
         while self.index < n:
-            child = self.children[self.index]
+            child = children[self.index]
             was_idle = child.result is IDLE
             yield from child.tick()
             status = child.result
@@ -73,7 +77,8 @@ class _Ordered(ControlNode):
 
 @register
 class Sequence(_Ordered):
-    """Tick children in order while they succeed; fail at the first failure, restarting from the first child next time.
+    """Tick children in order while they succeed; fail at the first failure, restarting from the
+    first child next time.
 
     A RUNNING child is resumed without re-ticking the children before it; skipped children
     are ignored and if all were skipped the Sequence is SKIPPED.
@@ -104,7 +109,7 @@ class SequenceWithMemory(Sequence):
     """
 
     def on_break(self) -> None:
-        for child in self.children[self.index :]:
+        for child in cast("list[BtNode]", self.children)[self.index :]:  # see ControlNode
             reset(child)
 
     def yields_after_success(self, was_idle: bool) -> bool:
@@ -125,14 +130,15 @@ class _Reactive(ControlNode):
     BREAK: Status
     CONTINUE: Status
 
-    def execute(self):
+    def execute(self) -> Execution:
+        children = cast("list[BtNode]", self.children)  # see ControlNode
         all_skipped = True
-        for i, child in enumerate(self.children):
+        for i, child in enumerate(children):
             yield from child.tick()
             status = child.result
             all_skipped = all_skipped and status is SKIPPED
             if status is RUNNING:
-                for j, other in enumerate(self.children):
+                for j, other in enumerate(children):
                     if j != i:
                         reset(other)
                 return RUNNING
@@ -147,7 +153,8 @@ class _Reactive(ControlNode):
 
 @register
 class ReactiveSequence(_Reactive):
-    """Tick all children from the first on every tick; fail as soon as one fails, halting a running one.
+    """Tick all children from the first on every tick; fail as soon as one fails, halting a
+    running one.
 
     Source: BehaviorTree.CPP src/controls/reactive_sequence.cpp.
     """
@@ -172,7 +179,8 @@ def _threshold(value: int, n: int) -> int:
 
 @register
 class Parallel(ControlNode):
-    """Tick all children each tick; succeed when success_count of them succeeded, fail when failure_count failed.
+    """Tick all children each tick; succeed when success_count of them succeeded, fail when
+    failure_count failed.
 
     Finished children are not ticked again until the Parallel completes; it completes as
     soon as a threshold is reached (halting the rest), or fails when success is no longer
@@ -195,7 +203,7 @@ class Parallel(ControlNode):
         ),
     )
 
-    def __init__(self, args, children):
+    def __init__(self, args: NodeArgs, children: abc.Sequence[BtNode]) -> None:
         super().__init__(args, children)
         self.clear()
 
@@ -204,7 +212,7 @@ class Parallel(ControlNode):
         self.successes = self.failures = 0
 
     @classmethod
-    def check_static(cls, params, n_children):
+    def check_static(cls, params: abc.Mapping[str, Any], n_children: int) -> list[str]:
         problems = []
         for port, what in (("success_count", "succeed"), ("failure_count", "fail")):
             if port in params and _threshold(params[port], n_children) > n_children:
@@ -213,8 +221,9 @@ class Parallel(ControlNode):
                 )
         return problems
 
-    def execute(self):
-        n = len(self.children)
+    def execute(self) -> Execution:
+        children = cast("list[BtNode]", self.children)  # see ControlNode
+        n = len(children)
         success_count, failure_count = (
             self.get_input("success_count"),
             self.get_input("failure_count"),
@@ -223,7 +232,7 @@ class Parallel(ControlNode):
         if need_success > n or need_failure > n:
             raise self.error(f"thresholds {success_count}/{failure_count} exceed the {n} children")
         skipped = 0
-        for i, child in enumerate(self.children):
+        for i, child in enumerate(children):
             if i not in self.completed:
                 yield from child.tick()
                 status = child.result
@@ -268,26 +277,28 @@ class ParallelAll(ControlNode):
         ),
     )
 
-    def __init__(self, args, children):
+    def __init__(self, args: NodeArgs, children: abc.Sequence[BtNode]) -> None:
         super().__init__(args, children)
         self.completed: set[int] = set()
         self.failures = 0
 
     @classmethod
-    def check_static(cls, params, n_children):
+    def check_static(cls, params: abc.Mapping[str, Any], n_children: int) -> list[str]:
         if "max_failures" in params and _threshold(params["max_failures"], n_children) > n_children:
             return [
-                f"max_failures={params['max_failures']} but only {n_children} children: it can never fail"
+                f"max_failures={params['max_failures']} but only {n_children} children:"
+                " it can never fail"
             ]
         return []
 
-    def execute(self):
-        n = len(self.children)
+    def execute(self) -> Execution:
+        children = cast("list[BtNode]", self.children)  # see ControlNode
+        n = len(children)
         threshold = _threshold(self.get_input("max_failures"), n)
         if threshold > n:
             raise self.error(f"max_failures exceeds the {n} children")
         skipped = 0
-        for i, child in enumerate(self.children):
+        for i, child in enumerate(children):
             if i in self.completed:
                 continue
             yield from child.tick()
@@ -326,24 +337,25 @@ class IfThenElse(ControlNode):
 
     CHILDREN = (2, 3)
 
-    def __init__(self, args, children):
+    def __init__(self, args: NodeArgs, children: abc.Sequence[BtNode]) -> None:
         super().__init__(args, children)
         self.branch = 0
 
-    def execute(self):
+    def execute(self) -> Execution:
+        children = cast("list[BtNode]", self.children)  # see ControlNode
         if self.branch == 0:
-            condition = self.children[0]
+            condition = children[0]
             yield from condition.tick()
             status = condition.result
             if status is RUNNING or status is SKIPPED:
                 return status
             if status is SUCCESS:
                 self.branch = 1
-            elif len(self.children) == 3:
+            elif len(children) == 3:
                 self.branch = 2
             else:
                 return FAILURE
-        child = self.children[self.branch]
+        child = children[self.branch]
         yield from child.tick()
         status = child.result
         if status is RUNNING:
@@ -368,19 +380,20 @@ class WhileDoElse(ControlNode):
 
     CHILDREN = (2, 3)
 
-    def execute(self):
-        condition = self.children[0]
+    def execute(self) -> Execution:
+        children = cast("list[BtNode]", self.children)  # see ControlNode
+        condition = children[0]
         yield from condition.tick()
         status = condition.result
         if status is RUNNING or status is SKIPPED:
             return status
-        three = len(self.children) == 3
+        three = len(children) == 3
         if status is SUCCESS or three:
             chosen, other = (1, 2) if status is SUCCESS else (2, 1)
             if three:
-                reset(self.children[other])
-            yield from self.children[chosen].tick()
-            status = self.children[chosen].result
+                reset(children[other])
+            yield from children[chosen].tick()
+            status = children[chosen].result
         if status is RUNNING:
             return RUNNING
         self.reset_children()
@@ -390,7 +403,7 @@ class WhileDoElse(ControlNode):
 _UNSET = object()
 
 
-def _same(a, b) -> bool:
+def _same(a: Any, b: Any) -> bool:
     """BT.CPP's CheckStringEquality: equal as text, or equal as numbers."""
     if str(a) == str(b):
         return True
@@ -410,11 +423,12 @@ class _Switch(ControlNode):
 
     CASES = 0
 
-    def __init__(self, args, children):
+    def __init__(self, args: NodeArgs, children: abc.Sequence[BtNode]) -> None:
         super().__init__(args, children)
         self.running = -1
 
-    def execute(self):
+    def execute(self) -> Execution:
+        children = cast("list[BtNode]", self.children)  # see ControlNode
         match = self.CASES
         variable = self.input_or("variable", _UNSET)  # BT.CPP: no variable, the default child
         if variable is not _UNSET:
@@ -423,8 +437,8 @@ class _Switch(ControlNode):
                     match = i
                     break
         if self.running != -1 and self.running != match:
-            reset(self.children[self.running])
-        child = self.children[match]
+            reset(children[self.running])
+        child = children[match]
         yield from child.tick()
         status = child.result
         if status is SKIPPED:
@@ -448,18 +462,22 @@ def _make_switch(cases: int) -> type[_Switch]:
         input_port(f"case_{i}", Scalar(), description=f"value selecting child {i}")
         for i in range(1, cases + 1)
     )
-    cls = type(
-        f"Switch{cases}",
-        (_Switch,),
-        {
-            "CASES": cases,
-            "PORTS": ports,
-            "CHILDREN": (cases + 1, cases + 1),
-            "__doc__": _Switch.__doc__.replace(
-                "the last (default) child", f"the last (default) child; {cases} cases"
-            ),
-            "__module__": __name__,
-        },
+    # type() makes a subclass of _Switch, which mypy only knows as a ``type``
+    cls = cast(
+        "type[_Switch]",
+        type(
+            f"Switch{cases}",
+            (_Switch,),
+            {
+                "CASES": cases,
+                "PORTS": ports,
+                "CHILDREN": (cases + 1, cases + 1),
+                "__doc__": (_Switch.__doc__ or "").replace(
+                    "the last (default) child", f"the last (default) child; {cases} cases"
+                ),
+                "__module__": __name__,
+            },
+        ),
     )
     return register(cls)
 
@@ -481,14 +499,15 @@ class RecoveryNode(ControlNode):
         input_port("number_of_retries", Int(min=0), default=1, description="recoveries to try"),
     )
 
-    def __init__(self, args, children):
+    def __init__(self, args: NodeArgs, children: abc.Sequence[BtNode]) -> None:
         super().__init__(args, children)
         self.index = self.retries = 0
 
-    def execute(self):
+    def execute(self) -> Execution:
+        children = cast("list[BtNode]", self.children)  # see ControlNode
         allowed = self.get_input("number_of_retries")
         while self.index < 2 and self.retries <= allowed:
-            child = self.children[self.index]
+            child = children[self.index]
             yield from child.tick()
             status = child.result
             if self.index == 0:
@@ -523,20 +542,22 @@ class RecoveryNode(ControlNode):
 
 @register
 class PipelineSequence(ControlNode):
-    """Tick children in order every tick, re-ticking the earlier ones (still RUNNING) while a later one runs.
+    """Tick children in order every tick, re-ticking the earlier ones (still RUNNING) while a
+    later one runs.
 
     Fails, halting all, when any child fails; succeeds when the last succeeds.  Skipped
     children are passed over (Nav2 raises an error for them).
     Source: Nav2 nav2_behavior_tree/plugins/control/pipeline_sequence.cpp.
     """
 
-    def __init__(self, args, children):
+    def __init__(self, args: NodeArgs, children: abc.Sequence[BtNode]) -> None:
         super().__init__(args, children)
         self.last = 0
 
-    def execute(self):
+    def execute(self) -> Execution:
+        children = cast("list[BtNode]", self.children)  # see ControlNode
         all_skipped = True
-        for i, child in enumerate(self.children):
+        for i, child in enumerate(children):
             yield from child.tick()
             status = child.result
             all_skipped = all_skipped and status is SKIPPED
@@ -566,15 +587,16 @@ class RoundRobin(ControlNode):
     Source: Nav2 nav2_behavior_tree/plugins/control/round_robin_node.cpp.
     """
 
-    def __init__(self, args, children):
+    def __init__(self, args: NodeArgs, children: abc.Sequence[BtNode]) -> None:
         super().__init__(args, children)
         self.index = self.failed = 0
 
-    def execute(self):
-        n = len(self.children)
+    def execute(self) -> Execution:
+        children = cast("list[BtNode]", self.children)  # see ControlNode
+        n = len(children)
         skipped = 0
         while self.failed + skipped < n:
-            child = self.children[self.index]
+            child = children[self.index]
             yield from child.tick()
             status = child.result
             if status is SUCCESS:

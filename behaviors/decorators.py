@@ -7,7 +7,17 @@ which gives the same statuses at the same ticks, deterministically.
 
 from __future__ import annotations
 
-from icedock.behaviors.node import DecoratorNode, NodeKind, Status, reset
+from collections.abc import Sequence
+
+from icedock.behaviors.node import (
+    BtNode,
+    DecoratorNode,
+    Execution,
+    NodeArgs,
+    NodeKind,
+    Status,
+    reset,
+)
 from icedock.behaviors.ports import Bool, Choice, Float, Int, Str, input_port
 from icedock.behaviors.registry import register
 from icedock.behaviors.script import Script, ScriptRuntimeError, truth
@@ -28,7 +38,7 @@ class Inverter(DecoratorNode):
     Source: BehaviorTree.CPP src/decorators/inverter_node.cpp.
     """
 
-    def execute(self):
+    def execute(self) -> Execution:
         yield from self.child.tick()
         status = self.child.result
         if status.completed:
@@ -38,9 +48,11 @@ class Inverter(DecoratorNode):
 
 
 class _Force(DecoratorNode):
+    """ForceSuccess / ForceFailure: a finished child gives ``FORCED``."""
+
     FORCED: Status
 
-    def execute(self):
+    def execute(self) -> Execution:
         yield from self.child.tick()
         status = self.child.result
         if status.completed:
@@ -80,11 +92,11 @@ class _Loop(DecoratorNode):
     LIMIT: str
     REFRESH: bool  # RetryUntilSuccessful re-reads its limit after each attempt; Repeat does not
 
-    def __init__(self, args, children):
+    def __init__(self, args: NodeArgs, children: Sequence[BtNode]) -> None:
         super().__init__(args, children)
         self.count = 0
 
-    def execute(self):
+    def execute(self) -> Execution:
         limit = self.get_input(self.LIMIT)
         loop = self.count < limit or limit == -1
         while loop:
@@ -116,7 +128,8 @@ class _Loop(DecoratorNode):
 
 @register
 class Repeat(_Loop):
-    """Tick the child until it has succeeded num_cycles times (-1: forever); fail as soon as it fails.
+    """Tick the child until it has succeeded num_cycles times (-1: forever); fail as soon as it
+    fails.
 
     Source: BehaviorTree.CPP src/decorators/repeat_node.cpp.
     """
@@ -127,7 +140,8 @@ class Repeat(_Loop):
 
 @register
 class RetryUntilSuccessful(_Loop):
-    """Tick the child until it succeeds, at most num_attempts times (-1: no limit); fail if it never does.
+    """Tick the child until it succeeds, at most num_attempts times (-1: no limit); fail if it
+    never does.
 
     Source: BehaviorTree.CPP src/decorators/retry_node.cpp.
     """
@@ -143,7 +157,7 @@ class KeepRunningUntilFailure(DecoratorNode):
     Source: BehaviorTree.CPP include/behaviortree_cpp/decorators/keep_running_until_failure_node.h.
     """
 
-    def execute(self):
+    def execute(self) -> Execution:
         yield from self.child.tick()
         status = self.child.result
         if status.completed:
@@ -154,17 +168,18 @@ class KeepRunningUntilFailure(DecoratorNode):
 class _Timed(DecoratorNode):
     """A decorator with a timer started on its first tick and cleared when it finishes or halts."""
 
-    def __init__(self, args, children):
+    def __init__(self, args: NodeArgs, children: Sequence[BtNode]) -> None:
         super().__init__(args, children)
         self.started = False
         self.start = 0.0
 
     def start_timer(self) -> None:
+        """Start the timer unless it is running."""
         if not self.started:
             self.started = True
             self.start = self.context.clock.now()
 
-    def tick_child(self):
+    def tick_child(self) -> Execution:
         """Tick the child; a finished child resets it and the timer."""
         yield from self.child.tick()
         status = self.child.result
@@ -187,7 +202,7 @@ class Timeout(_Timed):
 
     PORTS = (input_port("msec", Int(min=0), unit="ms", description="time allowed to the child"),)
 
-    def execute(self):
+    def execute(self) -> Execution:
         msec = self.get_input("msec")
         if (
             self.started and msec > 0 and self.waited(self.start, msec)
@@ -212,7 +227,7 @@ class Delay(_Timed):
         ),
     )
 
-    def execute(self):
+    def execute(self) -> Execution:
         self.start_timer()
         if not self.waited(self.start, self.get_input("delay_msec")):
             return RUNNING
@@ -221,7 +236,8 @@ class Delay(_Timed):
 
 @register
 class RunOnce(DecoratorNode):
-    """Tick the child until it finishes once; afterwards be SKIPPED (then_skip) or repeat its status.
+    """Tick the child until it finishes once; afterwards be SKIPPED (then_skip) or repeat its
+    status.
 
     Source: BehaviorTree.CPP include/behaviortree_cpp/decorators/run_once_node.h.
     """
@@ -235,11 +251,11 @@ class RunOnce(DecoratorNode):
         ),
     )
 
-    def __init__(self, args, children):
+    def __init__(self, args: NodeArgs, children: Sequence[BtNode]) -> None:
         super().__init__(args, children)
         self.done: Status | None = None
 
-    def execute(self):
+    def execute(self) -> Execution:
         skip = self.get_input("then_skip")
         if self.done is not None:
             return SKIPPED if skip else self.done
@@ -271,11 +287,11 @@ class Precondition(DecoratorNode):
         ),
     )
 
-    def __init__(self, args, children):
+    def __init__(self, args: NodeArgs, children: Sequence[BtNode]) -> None:
         super().__init__(args, children)
         self.running = False
 
-    def execute(self):
+    def execute(self) -> Execution:
         if not self.running:
             try:
                 self.running = truth(self.evaluate("if"))
@@ -308,12 +324,12 @@ class RateController(DecoratorNode):
         ),
     )
 
-    def __init__(self, args, children):
+    def __init__(self, args: NodeArgs, children: Sequence[BtNode]) -> None:
         super().__init__(args, children)
         self.start = 0.0
         self.first = False
 
-    def execute(self):
+    def execute(self) -> Execution:
         now = self.context.clock.now()
         if self.result is IDLE:
             self.start, self.first = now, True
@@ -337,7 +353,8 @@ class RateController(DecoratorNode):
 
 @register
 class SubTree(DecoratorNode):
-    """Run the tree `id` with its own blackboard; other parameters remap its entries ("{key}") or set them (literals).
+    """Run the tree `id` with its own blackboard; other parameters remap its entries ("{key}") or
+    set them (literals).
 
     With _autoremap every entry not remapped explicitly is shared with the parent.
     Source: BehaviorTree.CPP src/decorators/subtree_node.cpp.
@@ -352,7 +369,7 @@ class SubTree(DecoratorNode):
         ),
     )
 
-    def execute(self):
+    def execute(self) -> Execution:
         yield from self.child.tick()
         status = self.child.result
         if status.completed:

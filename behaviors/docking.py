@@ -27,8 +27,8 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from icedock.behaviors.node import ActionNode, Status
-from icedock.behaviors.ports import Float, input_port
+from icedock.behaviors.node import ActionNode, BtNode, Status
+from icedock.behaviors.ports import Float, Port, input_port
 from icedock.behaviors.registry import register
 from icedock.contracts import PoseEstimate, Push, Waypoint, YawMode, euler_to_matrix
 
@@ -49,7 +49,8 @@ class DockingState(enum.Enum):
     ERROR = "ERROR"
 
 
-def publish_state(node, state: DockingState, error: str = "") -> None:
+def publish_state(node: BtNode, state: DockingState, error: str = "") -> None:
+    """Set ``docking_state`` (and ``docking_error``), recording a change in the history."""
     scope = node.scope
     if STATE not in scope or scope.get(STATE) != state.value:
         history = scope.get(HISTORY) if HISTORY in scope else []
@@ -58,13 +59,14 @@ def publish_state(node, state: DockingState, error: str = "") -> None:
     scope.set(ERROR, error)
 
 
-def stage_epoch(node) -> int:
+def stage_epoch(node: BtNode) -> int:
     """How many times docking_state has changed in this run."""
     return len(node.scope.get(HISTORY)) if HISTORY in node.scope else 0
 
 
-def nose_in_dock(node, est: PoseEstimate) -> np.ndarray:
-    """The nose tip in the told dock frame (x out of the dock; 0 at the docking goal), on the estimate."""
+def nose_in_dock(node: BtNode, est: PoseEstimate) -> np.ndarray:
+    """The nose tip in the told dock frame (x out of the dock; 0 at the docking goal), on the
+    estimate."""
     nose_n = est.position + est.c_b_n @ node.context.body.nose_b
     return node.context.dock.to_dock(nose_n)
 
@@ -94,12 +96,16 @@ class StuckMonitor:
     by the arms or the tube gains nothing and is.
     """
 
+    since: float | None  # when the best distance last grew (None: not started)
+    t: float | None  # the time of the last sample
+
     def __init__(self, stuck_time_s: float, progress_m: float):
         self.stuck_time_s = stuck_time_s
         self.progress_m = progress_m
         self.restart()
 
     def restart(self) -> None:
+        """Forget the progress so far (a new stage)."""
         self.travelled, self.best, self.since, self.t = 0.0, 0.0, None, None
 
     def stuck(self, t: float, speed_in: float) -> bool:
@@ -113,13 +119,14 @@ class StuckMonitor:
         return t - self.since >= self.stuck_time_s
 
 
-def speed_into_dock(node, est: PoseEstimate) -> float:
+def speed_into_dock(node: BtNode, est: PoseEstimate) -> float:
     """The estimated velocity along the told dock axis, positive into the dock, m/s."""
     return float(-(est.c_b_n @ est.velocity_b) @ node.context.dock.c_d_n[:, 0])
 
 
-def _stage_ports(distance: str, what: str):
-    """A moving stage's own distance threshold, then stuck time and timeout (None: StartDocking's)."""
+def _stage_ports(distance: str, what: str) -> tuple[Port, Port, Port]:
+    """A moving stage's own distance threshold, then stuck time and timeout (None:
+    StartDocking's)."""
     return (
         input_port(
             distance,
@@ -133,7 +140,8 @@ def _stage_ports(distance: str, what: str):
             Float(min=0.5),
             default=None,
             unit="s",
-            description="no progress along the axis for this long while pushing forward: FAILURE stuck (default: StartDocking's)",
+            description="no progress along the axis for this long while pushing forward:"
+            " FAILURE stuck (default: StartDocking's)",
         ),
         input_port(
             "timeout_s",
@@ -165,7 +173,8 @@ class WaitForDockingCommand(ActionNode):
 
 @register
 class StartDocking(ActionNode):
-    """Read the told dock pose and plan the docking trajectory (paper III-B); publish it and the stages' thresholds.
+    """Read the told dock pose and plan the docking trajectory (paper III-B); publish it and the
+    stages' thresholds.
 
     The plan: go to the approach point (the nose ``approach_distance`` out along the dock axis,
     at the current lateral offset and depth) and align the heading with the axis; then the dock's
@@ -187,7 +196,8 @@ class StartDocking(ActionNode):
             Float(min=0.5, max=20.0),
             default=3.0,
             unit="m",
-            description="nose to goal along the axis where the approach starts (inside the centre tag's 0.5-6 m)",
+            description="nose to goal along the axis where the approach starts"
+            " (inside the centre tag's 0.5-6 m)",
         ),
         input_port(
             "speed",
@@ -215,7 +225,8 @@ class StartDocking(ActionNode):
             Float(min=0.0),
             default=1.6,
             unit="m",
-            description="nose this close to the goal: FINISHING (inside the funnel, past its mouth at 1.8 m)",
+            description="nose this close to the goal: FINISHING"
+            " (inside the funnel, past its mouth at 1.8 m)",
         ),
         input_port(
             "completion_distance",
@@ -296,7 +307,8 @@ class _DockingStage(ActionNode):
     def plan(self) -> DockingPlan:
         if PLAN not in self.scope:
             raise self.error("no docking plan: run StartDocking first")
-        return self.scope.get(PLAN)
+        plan: DockingPlan = self.scope.get(PLAN)  # written by StartDocking
+        return plan
 
     def threshold(self, port: str, plan_value: float) -> float:
         value = self.get_input(port)
@@ -331,7 +343,8 @@ class _DockingStage(ActionNode):
 
 @register
 class DockingInProgress(_DockingStage):
-    """Fly the plan: SUCCESS when the nose is within finish_distance of the goal; FAILURE when stuck or out of time.
+    """Fly the plan: SUCCESS when the nose is within finish_distance of the goal; FAILURE when
+    stuck or out of time.
 
     Each tick (paper Algorithm 1): nose inside the cone → SUCCESS; waypoint reached → the next
     one; the pose command goes to guidance.  Stuck detection runs during the forward steps.
@@ -364,7 +377,8 @@ class DockingInProgress(_DockingStage):
 
 @register
 class FinishDocking(_DockingStage):
-    """Push forward into the dock; SUCCESS (COMPLETED) when within completion_distance of the goal and still for still_time_s.
+    """Push forward into the dock; SUCCESS (COMPLETED) when within completion_distance of the goal
+    and still for still_time_s.
 
     The push (paper: "simply thrusts forwards until docked") is an open-loop surge force while
     depth, heading and the dock axis are held on the estimate; it goes on after SUCCESS, so the
@@ -424,7 +438,7 @@ class FinishDocking(_DockingStage):
         now = self.context.clock.now()
         est = self.context.localization.estimate()
         nose = nose_in_dock(self, est)
-        inside = np.linalg.norm(nose) <= self._completion
+        inside = bool(np.linalg.norm(nose) <= self._completion)
         self._reached = self._reached or inside
         window = self.get_input("still_time_s")
         if not inside:

@@ -12,16 +12,20 @@ frame the vehicle is told (x along the cone axis out of the dock, z down; yaw 0 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 import numpy as np
+import numpy.typing as npt
 from icedock.behaviors.node import ActionNode, Status
-from icedock.behaviors.ports import Choice, Float, List, input_port
+from icedock.behaviors.ports import Choice, Float, List, Port, input_port
 from icedock.behaviors.registry import register
-from icedock.contracts import Waypoint, YawMode, matrix_to_euler
+from icedock.contracts import PoseEstimate, Waypoint, YawMode, matrix_to_euler
 
 FRAMES = ("nav", "dock")
 
 
-def _common_ports(timeout_default: float):
+def _common_ports(timeout_default: float) -> tuple[Port, Port, Port, Port]:
     return (
         input_port(
             "speed",
@@ -63,7 +67,12 @@ class _GuidanceLeaf(ActionNode):
         raise NotImplementedError
 
     def _waypoint(
-        self, position_n, yaw: float, yaw_mode: YawMode, roll: float = 0.0, pitch: float = 0.0
+        self,
+        position_n: npt.ArrayLike,
+        yaw: float,
+        yaw_mode: YawMode,
+        roll: float = 0.0,
+        pitch: float = 0.0,
     ) -> Waypoint:
         return Waypoint(
             position=np.asarray(position_n, float),
@@ -74,13 +83,16 @@ class _GuidanceLeaf(ActionNode):
             speed=self.get_input("speed"),
         )
 
-    def _to_nav(self, position, yaw_deg: float, frame: str) -> tuple[np.ndarray, float]:
+    def _to_nav(
+        self, position: npt.ArrayLike, yaw_deg: float, frame: str
+    ) -> tuple[np.ndarray, float]:
         if frame == "dock":
             dock = self.context.dock
             return dock.to_nav(position), dock.docked_heading + np.deg2rad(yaw_deg)
         return np.asarray(position, float), float(np.deg2rad(yaw_deg))
 
-    def estimate(self):
+    def estimate(self) -> PoseEstimate:
+        """The vehicle's current estimate (``context.localization``)."""
         return self.context.localization.estimate()
 
     def on_start(self) -> Status:
@@ -108,7 +120,8 @@ YAW_MODE = input_port(
     "yaw_mode",
     Choice(tuple(m.value for m in YawMode)),
     default="face_path",
-    description="face_path: head along the line of sight, then take yaw_deg; hold_yaw: hold yaw_deg all the way",
+    description="face_path: head along the line of sight, then take yaw_deg;"
+    " hold_yaw: hold yaw_deg all the way",
 )
 FRAME = input_port(
     "frame",
@@ -174,7 +187,7 @@ class FollowPath(_GuidanceLeaf):
     )
 
     @classmethod
-    def check_static(cls, params, n_children):
+    def check_static(cls, params: Mapping[str, Any], n_children: int) -> list[str]:
         if "waypoints" in params and not params["waypoints"]:
             return ["parameter 'waypoints': the path needs at least one waypoint"]
         return []

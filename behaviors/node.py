@@ -37,9 +37,9 @@ a leaf that only defines ``on_start`` is re-evaluated every tick, like a SyncAct
 from __future__ import annotations
 
 import enum
-from collections.abc import Callable, Generator, Mapping
+from collections.abc import Callable, Generator, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, TypeAlias, cast
 
 import py_trees
 from icedock.behaviors.blackboard import BlackboardError, Scope
@@ -48,6 +48,16 @@ from icedock.behaviors.ports import Port, PortType, PortValueError, Ref
 from icedock.behaviors.script import NO_ENUMS, Program, ScriptRuntimeError, compile_script, truth
 from icedock.config import Diagnostic, InputError
 from py_trees.common import Status as PyStatus
+
+if TYPE_CHECKING:
+    from icedock.behaviors.services import (
+        Body,
+        Detections,
+        Dock,
+        DockContact,
+        Guidance,
+        Localization,
+    )
 
 # BT.CPP's PreCond and PostCond names (tree_node.h), in its order: the pre-conditions are
 # checked in this order, the post-conditions written (XML, canonical form) in it.
@@ -67,6 +77,7 @@ class Status(enum.Enum):
 
     @property
     def completed(self) -> bool:
+        """SUCCESS or FAILURE: the node finished (what resets it and runs post-conditions)."""
         return self is Status.SUCCESS or self is Status.FAILURE
 
 
@@ -102,14 +113,25 @@ class Context:
     """What every node of a run shares: the clock, and whatever the runtime adds (the
     localization service, the guidance command sink, ...) as keyword arguments."""
 
+    # The services of behaviors.services, for the type checker only: a run sets those it
+    # provides (``**services``), and the executive checks that a node's SERVICES are there
+    # before anything runs, so leaves use them as plain attributes.  No class attribute is
+    # created, so ``getattr(context, name, None)`` still tells a missing service.
+    localization: Localization
+    guidance: Guidance
+    dock: Dock
+    detections: Detections
+    dock_contact: DockContact
+    body: Body
+
     def __init__(self, clock: Clock, **services: Any):
         self.clock = clock
         self.woken = False
         self.enums: Mapping[str, int] = NO_ENUMS  # the registry's scripting enums
-        self.faults: list[
-            Diagnostic
-        ] = []  # script errors and leaf exceptions that failed a node while running
-        # called as on_status(node, status) whenever a node's status changes (the runtime's event log)
+        # script errors and leaf exceptions that failed a node while running
+        self.faults: list[Diagnostic] = []
+        # called as on_status(node, status) whenever a node's status changes (the runtime's
+        # event log)
         self.on_status: Callable[[BtNode, Status], None] | None = None
         self.__dict__.update(services)
 
@@ -180,15 +202,25 @@ class NodeArgs:
     conditions: Conditions | None = None  # pre/post-condition scripts
 
 
+# What a node's execute() is: a generator that yields the behaviours ticked (py_trees' tick
+# protocol) and returns the node's status.
+Execution: TypeAlias = Generator[py_trees.behaviour.Behaviour, None, Status]
+
+
 class BtNode(py_trees.behaviour.Behaviour):
     """Base of every node; see the module docstring for how it maps onto py_trees."""
 
     KIND: ClassVar[NodeKind]
     PORTS: ClassVar[tuple[Port, ...]] = ()
     CHILDREN: ClassVar[tuple[int, int | None]] = (0, 0)  # min, max (None: unbounded)
-    SERVICES: ClassVar[
-        tuple[str, ...]
-    ] = ()  # context services it uses (behaviors.services), checked at build
+    # context services it uses (behaviors.services), checked at build
+    SERVICES: ClassVar[tuple[str, ...]] = ()
+
+    if TYPE_CHECKING:
+        # How every node is built: ``model.cls(args, children)`` (the executive, through the
+        # registry).  Each family implements it on its own py_trees base (LeafNode,
+        # ControlNode, DecoratorNode); declared here so that ``type[BtNode]`` says so.
+        def __init__(self, args: NodeArgs, children: Sequence[BtNode] = ()) -> None: ...
 
     def _bind(self, args: NodeArgs) -> None:
         self.result = Status.IDLE
@@ -207,6 +239,9 @@ class BtNode(py_trees.behaviour.Behaviour):
 
     # ------------------------------------------------------------------ ports
     def get_input(self, name: str) -> Any:
+        """The value of input ``name``: its literal, or its blackboard entry converted to the
+        port's type (an unwritten entry or a value the type refuses is a :class:`MissionError`
+        at this node)."""
         value = self._inputs[name]
         if value.__class__ is BoundRef:
             try:
@@ -225,11 +260,13 @@ class BtNode(py_trees.behaviour.Behaviour):
         return self.get_input(name)
 
     def set_output(self, name: str, value: Any) -> None:
+        """Write ``value`` to the entry output ``name`` is connected to (if it is)."""
         ref = self._outputs.get(name)
         if ref is not None:  # optional outputs may be left unconnected
             self.scope.set(ref.key, value)
 
     def error(self, message: str) -> MissionError:
+        """A :class:`MissionError` at this node's position in the mission, to raise."""
         file, line, column = self.args.where
         return MissionError([Diagnostic(file, line, column, f"{self.args.path}: {message}")])
 
@@ -247,7 +284,7 @@ class BtNode(py_trees.behaviour.Behaviour):
         return compile_script(self.get_input(port))(self.scope, self.context.enums)
 
     # ------------------------------------------------------------------ lifecycle
-    def tick(self):
+    def tick(self) -> Iterator[py_trees.behaviour.Behaviour]:
         """py_trees' tick protocol; the node's logic is in :meth:`execute`."""
         if self._conditions is None:
             result = yield from self.execute()
@@ -256,7 +293,7 @@ class BtNode(py_trees.behaviour.Behaviour):
         self._settle(result)
         yield self
 
-    def _conditioned(self, conditions: Conditions):
+    def _conditioned(self, conditions: Conditions) -> Execution:
         """BT.CPP ``executeTick``: pre-conditions may replace the tick; a finished status runs
         the post-conditions (also when a pre-condition gave it)."""
         try:
@@ -272,7 +309,8 @@ class BtNode(py_trees.behaviour.Behaviour):
                 return self.fault(f"post-condition: {exc}")
         return result
 
-    def execute(self) -> Generator[py_trees.behaviour.Behaviour, None, Status]:
+    def execute(self) -> Execution:
+        """The node's BT.CPP ``tick()``: ``yield from`` the children's ticks, return the status."""
         raise NotImplementedError
 
     def _settle(self, result: Status) -> None:
@@ -329,18 +367,18 @@ def reset(node: BtNode) -> None:
 class LeafNode(BtNode):
     """An action or condition: no children."""
 
-    def __init__(self, args: NodeArgs, children=()):
+    def __init__(self, args: NodeArgs, children: Sequence[BtNode] = ()) -> None:
         py_trees.behaviour.Behaviour.__init__(self, args.name)
         self._bind(args)
 
-    def tick(self):
+    def tick(self) -> Iterator[py_trees.behaviour.Behaviour]:
         if self._conditions is not None:  # the general path; leaves without conditions skip it
             yield from BtNode.tick(self)
             return
         self._settle(self._step())
         yield self
 
-    def execute(self):
+    def execute(self) -> Execution:
         yield from ()  # a generator, for BtNode.tick's path with conditions
         return self._step()
 
@@ -373,18 +411,29 @@ class LeafNode(BtNode):
 
 
 class ActionNode(LeafNode):
+    """A leaf that acts (BT.CPP's ActionNode): commands, blackboard writes, waiting."""
+
     KIND = NodeKind.ACTION
 
 
 class ConditionNode(LeafNode):
+    """A leaf that checks something (BT.CPP's ConditionNode)."""
+
     KIND = NodeKind.CONDITION
 
 
 class ControlNode(BtNode, py_trees.composites.Composite):
-    KIND = NodeKind.CONTROL
-    CHILDREN = (1, None)
+    """A node with one or more children, which it ticks in its own order.
 
-    def __init__(self, args: NodeArgs, children):
+    py_trees declares ``children: list[Behaviour]``; here every child is a :class:`BtNode` (the
+    executive builds them all), which no override of that (invariant) list type can say, so
+    the controls read their children as ``cast("list[BtNode]", self.children)``.
+    """
+
+    KIND = NodeKind.CONTROL
+    CHILDREN: ClassVar[tuple[int, int | None]] = (1, None)
+
+    def __init__(self, args: NodeArgs, children: Sequence[BtNode]) -> None:
         py_trees.composites.Composite.__init__(self, args.name, list(children))
         self._bind(args)
 
@@ -392,16 +441,19 @@ class ControlNode(BtNode, py_trees.composites.Composite):
         self.reset_children()
 
     def reset_children(self) -> None:
-        for child in self.children:
+        """BT.CPP ``resetChildren``: every child back to IDLE (a RUNNING one is halted first)."""
+        for child in cast("list[BtNode]", self.children):
             if child.result is not Status.IDLE:
                 child.stop()
 
 
 class DecoratorNode(BtNode, py_trees.decorators.Decorator):
-    KIND = NodeKind.DECORATOR
-    CHILDREN = (1, 1)
+    """A node with exactly one child (``self.child``), whose status it transforms."""
 
-    def __init__(self, args: NodeArgs, children):
+    KIND = NodeKind.DECORATOR
+    CHILDREN: ClassVar[tuple[int, int | None]] = (1, 1)
+
+    def __init__(self, args: NodeArgs, children: Sequence[BtNode]) -> None:
         (child,) = children
         py_trees.decorators.Decorator.__init__(self, args.name, child)
         self.child: BtNode = child

@@ -18,7 +18,7 @@ import enum
 import math
 import re
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 from icedock.config import did_you_mean
 
@@ -38,6 +38,7 @@ _YAML_FLOAT = re.compile(
 )
 _REF = re.compile(r"\{(" + _KEY + r"|=)\}")
 _BARE_KEY = re.compile(_KEY)
+_Real = TypeVar("_Real", int, float)
 
 
 class PortValueError(ValueError):
@@ -121,21 +122,39 @@ class PortType:
     ``coerce`` converts what a node finds on the blackboard at tick time (BT.CPP stores strings
     there, e.g. from ``SetBlackboard``, and converts on read: so do we)."""
 
-    name = "any"
-    cpp_type = ""  # the C++ type BT.CPP's <TreeNodesModel> names ("" for untyped ports)
+    if TYPE_CHECKING:
+        # Read-only to the type checker: most types set them as class attributes, but Choice
+        # and List compute them from their fields (properties), which a plain attribute here
+        # would forbid.
+
+        @property
+        def name(self) -> str:
+            """The type as ``icedock nodes`` and error messages name it."""
+
+        @property
+        def cpp_type(self) -> str:
+            """The C++ type BT.CPP's <TreeNodesModel> names ("" for untyped ports)."""
+
+    else:
+        name = "any"
+        cpp_type = ""  # the C++ type BT.CPP's <TreeNodesModel> names ("" for untyped ports)
 
     def check(self, value: Any) -> Any:
+        """``value`` if this type accepts it (possibly normalised), else :class:`PortValueError`."""
         return value
 
     def coerce(self, value: Any) -> Any:
+        """What a node reads from the blackboard, converted: text is parsed, then checked."""
         if isinstance(value, str):
             value = self.from_string(value)
         return self.check(value)
 
     def from_string(self, text: str) -> Any:
+        """A value of this type from text (BT.CPP's ``convertFromString``)."""
         return text
 
-    def schema(self) -> dict:
+    def schema(self) -> dict[str, Any]:
+        """The JSON Schema of a literal of this type ({} for any value)."""
         return {}
 
     def from_text(self, text: str) -> Any:
@@ -162,10 +181,11 @@ class PortType:
         return []
 
     def describe(self) -> str:
+        """The type for people: its name and range (``icedock nodes``, the reference)."""
         return self.name
 
 
-def _range_text(lo, hi) -> str:
+def _range_text(lo: float | None, hi: float | None) -> str:
     return f"[{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}]"
 
 
@@ -173,14 +193,15 @@ def _range_text(lo, hi) -> str:
 class _Number(PortType):
     min: float | None = None
     max: float | None = None
+    json_type: ClassVar[str]  # the JSON Schema type of the subclass's values
 
-    def _range(self, v):
+    def _range(self, v: _Real) -> _Real:
         if (self.min is not None and v < self.min) or (self.max is not None and v > self.max):
             raise PortValueError(f"value {v} out of range {_range_text(self.min, self.max)}")
         return v
 
-    def schema(self) -> dict:
-        s = {"type": self.json_type}
+    def schema(self) -> dict[str, Any]:
+        s: dict[str, Any] = {"type": self.json_type}
         if self.min is not None:
             s["minimum"] = self.min
         if self.max is not None:
@@ -199,14 +220,14 @@ class Float(_Number):
     json_type = "number"
     cpp_type = "double"
 
-    def check(self, value):
+    def check(self, value: Any) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise PortValueError(f"expected a number, got {value!r}")
         if not math.isfinite(value):
             raise PortValueError(f"expected a finite number, got {value!r}")
         return self._range(float(value))
 
-    def from_string(self, text):
+    def from_string(self, text: str) -> float:
         try:
             return float(text)
         except ValueError:
@@ -219,12 +240,12 @@ class Int(_Number):
     json_type = "integer"
     cpp_type = "int"
 
-    def check(self, value):
+    def check(self, value: Any) -> int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise PortValueError(f"expected an integer, got {value!r}")
         return self._range(int(value))
 
-    def from_string(self, text):
+    def from_string(self, text: str) -> int:
         try:
             return int(text)
         except ValueError:
@@ -236,17 +257,17 @@ class Bool(PortType):
     name = "bool"
     cpp_type = "bool"
 
-    def check(self, value):
+    def check(self, value: Any) -> bool:
         if not isinstance(value, bool):
             raise PortValueError(f"expected true or false, got {value!r}")
         return value
 
-    def coerce(self, value):
+    def coerce(self, value: Any) -> Any:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             return value != 0  # BT.CPP casts numbers to bool (a script's 1 or 0)
         return super().coerce(value)
 
-    def from_string(self, text):
+    def from_string(self, text: str) -> bool:
         lowered = text.strip().lower()
         if lowered in ("true", "1"):
             return True
@@ -254,7 +275,7 @@ class Bool(PortType):
             return False
         raise PortValueError(f"expected true or false, got {text!r}")
 
-    def schema(self):
+    def schema(self) -> dict[str, Any]:
         return {"type": "boolean"}
 
 
@@ -263,27 +284,28 @@ class Str(PortType):
     name = "str"
     cpp_type = "std::string"
 
-    def check(self, value):
+    def check(self, value: Any) -> str:
         if not isinstance(value, str):
             raise PortValueError(f"expected a string, got {value!r}")
         return str(value)
 
-    def schema(self):
+    def schema(self) -> dict[str, Any]:
         return {"type": "string"}
 
 
 @dataclass(frozen=True)
 class Scalar(PortType):
-    """A string, number or boolean, compared loosely (BT.CPP's Switch compares as text or number)."""
+    """A string, number or boolean, compared loosely (BT.CPP's Switch compares as text or
+    number)."""
 
     name = "scalar"
 
-    def check(self, value):
+    def check(self, value: Any) -> str | int | float | bool:
         if not isinstance(value, (str, int, float, bool)):
             raise PortValueError(f"expected a string, number or boolean, got {value!r}")
         return value
 
-    def schema(self):
+    def schema(self) -> dict[str, Any]:
         return {"type": ["string", "number", "boolean"]}
 
 
@@ -295,10 +317,10 @@ class Choice(PortType):
     cpp_type = "std::string"
 
     @property
-    def name(self):
+    def name(self) -> str:
         return "|".join(self.choices)
 
-    def check(self, value):
+    def check(self, value: Any) -> Any:
         if value not in self.choices:
             raise PortValueError(
                 f"expected one of {', '.join(self.choices)}, got {value!r}"
@@ -306,7 +328,7 @@ class Choice(PortType):
             )
         return value
 
-    def schema(self):
+    def schema(self) -> dict[str, Any]:
         return {"enum": list(self.choices)}
 
 
@@ -318,15 +340,15 @@ class List(PortType):
     length: int | None = None
 
     @property
-    def cpp_type(self):
+    def cpp_type(self) -> str:
         return f"std::vector<{self.item.cpp_type or 'std::string'}>"
 
     @property
-    def name(self):
+    def name(self) -> str:
         n = "" if self.length is None else str(self.length)
         return f"list[{self.item.name}]{n and f'*{n}'}"
 
-    def check(self, value):
+    def check(self, value: Any) -> list[Any]:
         if not isinstance(value, (list, tuple)):
             raise PortValueError(f"expected a list, got {value!r}")
         if self.length is not None and len(value) != self.length:
@@ -339,15 +361,16 @@ class List(PortType):
                 raise PortValueError(f"item {i}: {exc}") from None
         return out
 
-    def from_string(self, text, sep=";"):
+    def from_string(self, text: str, sep: str = ";") -> list[Any]:
         # BT.CPP's convention for vectors in strings: "1;2;3"; nested lists split on "," inside
         parts = text.split(sep) if text else []
         if isinstance(self.item, List):
             return [self.item.from_string(part, ",") for part in parts]
         return [self.item.coerce(part) for part in parts]
 
-    def from_text(self, text):
+    def from_text(self, text: str) -> Any:
         parts = text.split(";") if text else []
+        items: list[Any]
         if isinstance(self.item, List):
             items = [[plain_scalar(x) for x in part.split(",")] for part in parts]
         else:
@@ -362,8 +385,8 @@ class List(PortType):
         except PortValueError:
             return text
 
-    def schema(self):
-        s = {"type": "array", "items": self.item.schema()}
+    def schema(self) -> dict[str, Any]:
+        s: dict[str, Any] = {"type": "array", "items": self.item.schema()}
         if self.length is not None:
             s["minItems"] = s["maxItems"] = self.length
         return s
@@ -374,6 +397,8 @@ ANY = PortType()
 
 # --------------------------------------------------------------------------- ports
 class Direction(enum.Enum):
+    """Which way a port's value goes: read by the node, written by it, or both."""
+
     IN = "input"
     OUT = "output"
     INOUT = "inout"
@@ -400,13 +425,15 @@ class Port:
 
     @property
     def required(self) -> bool:
+        """Whether the mission must give the port a value (it has no default)."""
         return self.default is REQUIRED
 
     @property
     def writes(self) -> bool:
+        """Whether the node writes the entry the port names (output or inout)."""
         return self.direction is not Direction.IN
 
-    def schema(self) -> dict:
+    def schema(self) -> dict[str, Any]:
         """JSON Schema of the port's value: a literal of its type or a blackboard reference."""
         ref = {"type": "string", "pattern": f"^{_REF.pattern}$"}
         if self.direction is Direction.OUT:
@@ -416,7 +443,7 @@ class Port:
                 "description": self.description,
             }
         literal = self.type.schema()
-        out = {"anyOf": [literal, ref]} if literal else {}
+        out: dict[str, Any] = {"anyOf": [literal, ref]} if literal else {}
         if self.description:
             out["description"] = self.description + (f" [{self.unit}]" if self.unit else "")
         if not self.required:
@@ -427,6 +454,7 @@ class Port:
 def input_port(
     name: str, type: PortType = ANY, default: Any = REQUIRED, unit: str = "", description: str = ""
 ) -> Port:
+    """An input port; without ``default`` the mission must give it."""
     return Port(name, type, Direction.IN, default, unit, description)
 
 

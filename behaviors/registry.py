@@ -35,15 +35,20 @@ from __future__ import annotations
 import enum
 import inspect
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import TypeVar, overload
 
 from icedock.behaviors.node import BtNode, NodeKind
 from icedock.behaviors.ports import Port
 
+_NodeClass = TypeVar("_NodeClass", bound=type[BtNode])
+
 
 @dataclass(frozen=True)
 class NodeModel:
+    """A registered node type: what validation, the schema and the reference know of it."""
+
     id: str
     cls: type[BtNode]
     kind: NodeKind
@@ -57,6 +62,7 @@ class NodeModel:
         return self.kind is NodeKind.SUBTREE
 
     def children_text(self) -> str:
+        """How many children the node takes, in words (for messages and the reference)."""
         lo, hi = self.children
         if hi == 0:
             return "no children"
@@ -67,6 +73,7 @@ class NodeModel:
         return f"{lo} to {hi} children"
 
     def accepts_children(self, n: int) -> bool:
+        """Whether ``n`` children are within the node's bounds."""
         lo, hi = self.children
         return n >= lo and (hi is None or n <= hi)
 
@@ -77,12 +84,15 @@ def _description(cls: type) -> str:
 
 
 class Registry:
+    """Node types by id, and the scripting enums; see the module docstring."""
+
     def __init__(self, parent: Registry | None = None):
         self._models: dict[str, NodeModel] = dict(parent._models) if parent else {}
         self.enums: dict[str, int] = dict(parent.enums) if parent else {}
 
     def register_enums(self, values: Mapping[str, int] | type[enum.IntEnum]) -> None:
-        """Make names usable in scripts as their integer values (BT.CPP ``registerScriptingEnums``)."""
+        """Make names usable in scripts as their integer values (BT.CPP
+        ``registerScriptingEnums``)."""
         items = {m.name: int(m.value) for m in values} if isinstance(values, type) else dict(values)
         for name, value in items.items():
             if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name) or name in ("true", "false"):
@@ -91,10 +101,20 @@ class Registry:
                 raise ValueError(f"enum '{name}' is already registered as {self.enums[name]}")
             self.enums[name] = int(value)
 
-    def register(self, cls: type[BtNode] | None = None, *, id: str | None = None):
+    @overload
+    def register(self, cls: _NodeClass, *, id: str | None = None) -> _NodeClass: ...
+
+    @overload
+    def register(
+        self, cls: None = None, *, id: str | None = None
+    ) -> Callable[[_NodeClass], _NodeClass]: ...
+
+    def register(
+        self, cls: _NodeClass | None = None, *, id: str | None = None
+    ) -> _NodeClass | Callable[[_NodeClass], _NodeClass]:
         """Class decorator (bare or with ``id=``) adding a node type; returns the class."""
 
-        def add(c: type[BtNode]) -> type[BtNode]:
+        def add(c: _NodeClass) -> _NodeClass:
             node_id = id or c.__name__
             if node_id in self._models:
                 raise ValueError(f"node type '{node_id}' is already registered")
@@ -113,6 +133,7 @@ class Registry:
         return Registry(self)
 
     def get(self, node_id: str) -> NodeModel | None:
+        """The model of node type ``node_id``, or None if there is no such type."""
         return self._models.get(node_id)
 
     def __getitem__(self, node_id: str) -> NodeModel:
@@ -122,9 +143,11 @@ class Registry:
         return node_id in self._models
 
     def ids(self) -> list[str]:
+        """Every registered node id, sorted."""
         return sorted(self._models)
 
     def models(self) -> list[NodeModel]:
+        """Every registered node type, sorted by id."""
         return [self._models[i] for i in self.ids()]
 
 

@@ -14,10 +14,20 @@ Adding a checker: subclass :class:`ScoreChecker`, implement :meth:`ScoreChecker.
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 from icedock.behaviors.docking import DockingState, nose_in_dock, publish_state, stage_epoch
-from icedock.behaviors.node import ActionNode, ControlNode, MissionError, Status
+from icedock.behaviors.node import (
+    ActionNode,
+    BtNode,
+    ControlNode,
+    Execution,
+    MissionError,
+    NodeArgs,
+    Status,
+)
 from icedock.behaviors.ports import Choice, Float, Int, input_port, output_port
 from icedock.behaviors.registry import register
 from icedock.config import Diagnostic
@@ -31,7 +41,7 @@ def score_key(name: str) -> str:
 class ScoreChecker(ActionNode):
     """A docking-condition checker: :meth:`score` each tick, published, then SUCCESS."""
 
-    def __init__(self, args, children=()):
+    def __init__(self, args: NodeArgs, children: Sequence[BtNode] = ()) -> None:
         super().__init__(args, children)
         self.last_score = 0.0
 
@@ -39,6 +49,7 @@ class ScoreChecker(ActionNode):
         """A new docking stage begins (its DockingConditions starts afresh): forget history."""
 
     def score(self) -> float:
+        """This tick's score; clipped to [0, 1] when published."""
         raise NotImplementedError
 
     def on_start(self) -> Status:
@@ -53,7 +64,8 @@ SCORE = output_port("score", Float(min=0.0, max=1.0), description="the score, 0.
 
 @register
 class MarkerVisibility(ScoreChecker):
-    """1.0 when the tag is in the newest camera frame, else it drops by decay for each frame without it.
+    """1.0 when the tag is in the newest camera frame, else it drops by decay for each frame
+    without it.
 
     The decay counts camera frames (``context.detections``), not ticks: a tree ticked faster or
     slower than the camera sees the same score.  Each frame with the tag sets the score back to
@@ -83,12 +95,13 @@ class MarkerVisibility(ScoreChecker):
             Float(min=0.0),
             default=0.6,
             unit="m",
-            description="nose this close to the docking goal: frames without the tag do not count (too close to decode)",
+            description="nose this close to the docking goal: frames without the tag do not count"
+            " (too close to decode)",
         ),
         SCORE,
     )
 
-    def __init__(self, args, children=()):
+    def __init__(self, args: NodeArgs, children: Sequence[BtNode] = ()) -> None:
         super().__init__(args, children)
         self.restart()
 
@@ -116,7 +129,8 @@ class MarkerVisibility(ScoreChecker):
 
 @register
 class Glideslope(ScoreChecker):
-    """1.0 when the nose (on the estimate) is inside the virtual cone in front of the dock (paper fig. 3), else 0.0.
+    """1.0 when the nose (on the estimate) is inside the virtual cone in front of the dock (paper
+    fig. 3), else 0.0.
 
     The cone's axis is the told dock axis; its apex ``apex_m`` behind the docking goal, its
     half-angle ``half_angle_deg``; it ends ``max_range_m`` out from the goal.
@@ -190,7 +204,8 @@ class ProbabilityScore(ScoreChecker):
 
 @register
 class DockingConditions(ControlNode):
-    """Tick every checker child and combine their scores: SUCCESS at or above the threshold, FAILURE below (the reason in docking_error).
+    """Tick every checker child and combine their scores: SUCCESS at or above the threshold,
+    FAILURE below (the reason in docking_error).
 
     No threshold: every score must be 1.0 (the paper's default). ``mode: sum`` compares the sum
     of the scores with ``threshold``, ``mode: probability`` their mean.  The scores of the last
@@ -213,13 +228,13 @@ class DockingConditions(ControlNode):
         ),
     )
 
-    def __init__(self, args, children):
+    def __init__(self, args: NodeArgs, children: Sequence[BtNode]) -> None:
         super().__init__(args, children)
         self._epoch = -1
         # the last tick's sum of scores and the sum it had to reach, and the ticks so far (a
         # recording plots the sums of the instance that ticked)
         self.last_sum, self.last_required, self.ticks = float("nan"), float("nan"), 0
-        for child in self.children:
+        for child in cast("list[BtNode]", self.children):  # see ControlNode
             if not isinstance(child, ScoreChecker):
                 file, line, column = child.args.where
                 raise MissionError(
@@ -234,16 +249,18 @@ class DockingConditions(ControlNode):
                     ]
                 )
 
-    def execute(self):
+    def execute(self) -> Execution:
+        # every child is a ScoreChecker: __init__ refused anything else
+        checkers = cast("list[ScoreChecker]", self.children)
         # a reactive parent halts this node every tick its action runs, so IDLE says nothing:
         # the checkers' history starts afresh when the docking stage changes (a new attempt)
         epoch = stage_epoch(self)
         if epoch != self._epoch:
             self._epoch = epoch
-            for child in self.children:
+            for child in checkers:
                 child.restart()
-        scores = {}
-        for child in self.children:
+        scores: dict[str, float] = {}
+        for child in checkers:
             yield from child.tick()
             if (
                 child.result is not Status.SUCCESS

@@ -40,9 +40,12 @@ import math
 import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, NoReturn, cast
 
 from icedock.behaviors.ports import PortType, PortValueError
+
+if TYPE_CHECKING:
+    from icedock.behaviors.blackboard import Scope
 
 FLOAT_EPSILON = 1.1920928955078125e-07  # std::numeric_limits<float>::epsilon(): BT.CPP's IsSame
 NO_ENUMS: Mapping[str, int] = {}
@@ -85,7 +88,8 @@ class _Token:
 
 
 def _tokenize(text: str) -> list[_Token]:
-    tokens, i = [], 0
+    tokens: list[_Token] = []
+    i = 0
     while i < len(text):
         m = _TOKEN.match(text, i)
         if m is None:
@@ -95,7 +99,8 @@ def _tokenize(text: str) -> list[_Token]:
                 else f"unexpected character {text[i]!r}"
             )
             raise ScriptError(what, i + 1)
-        kind = m.lastgroup
+        # every alternative of _TOKEN is a named group, so a match always has one
+        kind = cast(str, m.lastgroup)
         if kind in ("real", "int", "hex") and _SUFFIX.match(text, m.end()):
             raise ScriptError(
                 f"invalid suffix on number literal {text[m.start() : m.end() + 1]!r}", m.end() + 1
@@ -123,7 +128,7 @@ class _Node:
 class _Literal(_Node):
     value: Any
 
-    def evaluate(self, env):
+    def evaluate(self, env: _Env) -> Any:
         return self.value
 
 
@@ -131,15 +136,16 @@ class _Literal(_Node):
 class _Name(_Node):
     name: str
 
-    def evaluate(self, env):
+    def evaluate(self, env: _Env) -> Any:
         return env.read(self.name)
 
-    def names(self):
+    def names(self) -> tuple[set[str], set[str]]:
         return {self.name}, set()
 
 
 def _merge(*nodes: _Node) -> tuple[set[str], set[str]]:
-    reads, writes = set(), set()
+    reads: set[str] = set()
+    writes: set[str] = set()
     for node in nodes:
         r, w = node.names()
         reads |= r
@@ -152,7 +158,7 @@ class _Unary(_Node):
     op: str
     operand: _Node
 
-    def evaluate(self, env):
+    def evaluate(self, env: _Env) -> Any:
         value = _number(self.operand.evaluate(env), self.op)
         if self.op == "-":
             return -float(value)
@@ -160,7 +166,7 @@ class _Unary(_Node):
             return not value
         return float(~_integer(value, "~"))
 
-    def names(self):
+    def names(self) -> tuple[set[str], set[str]]:
         return self.operand.names()
 
 
@@ -175,7 +181,8 @@ def _kind(value: Any) -> str:
 def _number(value: Any, op: str) -> float | int | bool:
     if _kind(value) != "number":
         raise ScriptRuntimeError(f"operator '{op}' needs numbers, got {_describe(value)}")
-    return value
+    number: float | int | bool = value  # what _kind calls a number
+    return number
 
 
 def _integral(value: float) -> bool:
@@ -234,7 +241,7 @@ class _Binary(_Node):
     op: str
     right: _Node
 
-    def evaluate(self, env):
+    def evaluate(self, env: _Env) -> Any:
         a, b = self.left.evaluate(env), self.right.evaluate(env)
         ka, kb = _kind(a), _kind(b)
         if self.op == "..":
@@ -255,7 +262,7 @@ class _Binary(_Node):
             f"operator '{self.op}' cannot take {_describe(a)} and {_describe(b)}"
         )
 
-    def names(self):
+    def names(self) -> tuple[set[str], set[str]]:
         return _merge(self.left, self.right)
 
 
@@ -263,7 +270,8 @@ def _as_number(value: Any, env: _Env) -> float:
     """BT.CPP's ``StringToDouble``: text compared with a number is read as true/false, an enum
     name or a number."""
     if not isinstance(value, str):
-        return value
+        number: float = value  # a number (the callers checked its kind)
+        return number
     if value in ("true", "false"):
         return float(value == "true")
     if value in env.enums:
@@ -284,6 +292,7 @@ _COMPARE: dict[str, Callable[[Any, Any], bool]] = {
 
 def _compare(op: str, a: Any, b: Any, env: _Env) -> bool:
     ka, kb = _kind(a), _kind(b)
+    same: bool
     if ka == kb == "text":
         same = a == b
     elif {ka, kb} <= {"text", "number"}:
@@ -303,7 +312,7 @@ class _Comparison(_Node):
     operands: list[_Node]
     ops: list[str]
 
-    def evaluate(self, env):
+    def evaluate(self, env: _Env) -> bool:
         left = self.operands[0].evaluate(env)
         for op, operand in zip(self.ops, self.operands[1:]):
             right = operand.evaluate(env)
@@ -312,7 +321,7 @@ class _Comparison(_Node):
             left = right
         return True
 
-    def names(self):
+    def names(self) -> tuple[set[str], set[str]]:
         return _merge(*self.operands)
 
 
@@ -331,11 +340,11 @@ class _Conditional(_Node):
     then: _Node
     otherwise: _Node
 
-    def evaluate(self, env):
+    def evaluate(self, env: _Env) -> Any:
         branch = self.then if truth(self.condition.evaluate(env), env) else self.otherwise
         return branch.evaluate(env)
 
-    def names(self):
+    def names(self) -> tuple[set[str], set[str]]:
         return _merge(self.condition, self.then, self.otherwise)
 
 
@@ -365,7 +374,7 @@ class _Assignment(_Node):
     op: str
     value: _Node
 
-    def evaluate(self, env):
+    def evaluate(self, env: _Env) -> Any:
         if not env.exists(self.key):
             if self.op != ":=":
                 raise ScriptRuntimeError(
@@ -400,7 +409,7 @@ class _Assignment(_Node):
         env.write(self.key, result)
         return result
 
-    def names(self):
+    def names(self) -> tuple[set[str], set[str]]:
         reads, writes = self.value.names()
         if self.op in (":=", "="):
             return reads, writes | {self.key}
@@ -412,7 +421,8 @@ _ASSIGN = (":=", "=", "+=", "-=", "*=", "/=")
 _COMPARISONS = ("==", "!=", "<", ">", "<=", ">=")
 _ARITH_GROUP, _BIT_GROUP, _CONCAT_GROUP = "arithmetic", "bitwise", "'..'"
 # '..' is a group of its own (dsl::groups<math_sum, bit_or, string_concat>): BT.CPP 4.8.2 rejects
-# `1 + 2 .. 'x'`, `'x' .. 1 + 2` and `'x' .. -1` ("operator cannot be mixed with previous operators")
+# `1 + 2 .. 'x'`, `'x' .. 1 + 2` and `'x' .. -1` ("operator cannot be mixed with previous
+# operators")
 _GROUP_OF = {
     "..": _CONCAT_GROUP,
     "+": _ARITH_GROUP,
@@ -444,7 +454,7 @@ class _Parser:
         self.i += 1
         return token
 
-    def fail(self, message: str, token: _Token | None = None):
+    def fail(self, message: str, token: _Token | None = None) -> NoReturn:
         token = token or self.token
         found = "the end of the script" if token.kind == "end" else repr(token.text)
         raise ScriptError(f"{message}, found {found}", token.start + 1)
@@ -574,7 +584,7 @@ class _Parser:
 class _Env:
     """What a script sees: the node's blackboard scope and the registered enums."""
 
-    def __init__(self, scope: Any, enums: Mapping[str, int]):
+    def __init__(self, scope: Scope, enums: Mapping[str, int]):
         self.scope = scope
         self.enums = enums
 
@@ -607,7 +617,7 @@ class Program:
         self._statements = statements
         self.reads, self.writes = _merge(*statements)
 
-    def __call__(self, scope: Any, enums: Mapping[str, int] = NO_ENUMS) -> Any:
+    def __call__(self, scope: Scope, enums: Mapping[str, int] = NO_ENUMS) -> Any:
         env = _Env(scope, enums)
         result = None
         for statement in self._statements:
@@ -634,17 +644,17 @@ class Script(PortType):
     name = "script"
     cpp_type = "std::string"
 
-    def check(self, value):
+    def check(self, value: Any) -> str:
         if not isinstance(value, str):
             raise PortValueError(f"expected a script (a string), got {value!r}")
         compile_script(value)
         return value
 
-    def reads(self, value):
+    def reads(self, value: Any) -> list[str]:
         return sorted(compile_script(value).reads)
 
-    def writes(self, value):
+    def writes(self, value: Any) -> list[str]:
         return sorted(compile_script(value).writes)
 
-    def schema(self):
+    def schema(self) -> dict[str, Any]:
         return {"type": "string"}

@@ -10,7 +10,8 @@ or wrong service is an error naming the node and the service before anything run
 ``clock``          :class:`~icedock.behaviors.clock.Clock`: the time, and nothing else
 ``localization``   :class:`Localization`: the estimate (``icedock.estimation``)
 ``guidance``       :class:`Guidance`: waypoint, hold and push commands (``icedock.vehicle``)
-``dock``           :class:`Dock`: the dock pose the vehicle is told (:class:`~icedock.contracts.DockPose`)
+``dock``           :class:`Dock`: the dock pose the vehicle is told
+                   (:class:`~icedock.contracts.DockPose`)
 ``detections``     :class:`Detections`: each camera frame's tags (``icedock.vehicle.feeds``)
 ``dock_contact``   :class:`DockContact`: the end-stop switch as the dock reports it
 ``body``           :class:`Body`: the vehicle's nose tip and hull radius (nominal)
@@ -19,22 +20,27 @@ or wrong service is an error naming the node and the service before anything run
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+import numpy.typing as npt
 from icedock.behaviors.clock import Clock
 from icedock.contracts import PoseEstimate, Push, Waypoint
 
 
 @runtime_checkable
 class Localization(Protocol):
+    """The estimate the leaves judge everything on (never the truth)."""
+
     def estimate(self) -> PoseEstimate:
         """The current estimate of pose, velocity and their covariance."""
 
 
 @runtime_checkable
 class Guidance(Protocol):
+    """Where the leaves' commands go (the vehicle's guidance and control)."""
+
     def go_to(self, waypoint: Waypoint) -> None:
         """Make ``waypoint`` the active command (sending the same one again keeps its progress)."""
 
@@ -50,34 +56,57 @@ class Guidance(Protocol):
 
 @runtime_checkable
 class Dock(Protocol):
+    """The dock pose the vehicle is told, and conversions between NED and the dock frame."""
+
     position: np.ndarray  # the docking goal, NED
     yaw: float
     c_d_n: np.ndarray
     docked_heading: float
 
-    def to_nav(self, p_d) -> np.ndarray:
+    def to_nav(self, p_d: npt.ArrayLike) -> np.ndarray:
         """A point of the dock frame in NED."""
 
-    def to_dock(self, p_n) -> np.ndarray:
+    def to_dock(self, p_n: npt.ArrayLike) -> np.ndarray:
         """A NED point in the dock frame."""
+
+
+class Frame(Protocol):
+    """One camera frame of :class:`Detections` (``icedock.vehicle.feeds.DetectionFrame``)."""
+
+    @property
+    def index(self) -> int:
+        """1, 2, ... in arrival order."""
+
+    def has(self, tag_id: int) -> bool:
+        """Whether the tag ``tag_id`` was decoded in the frame."""
 
 
 @runtime_checkable
 class Detections(Protocol):
+    """The camera's recent frames, for checkers that judge per frame rather than per tick."""
+
     count: int
 
-    def since(self, index: int) -> list:
+    @property
+    def latest(self) -> Frame | None:
+        """The newest frame, or None before the first (MarkerVisibility starts from it)."""
+
+    def since(self, index: int) -> Sequence[Frame]:
         """The camera frames after frame ``index``, oldest first."""
 
 
 @runtime_checkable
 class DockContact(Protocol):
+    """The dock's end-stop switch, as the dock reports it over its link."""
+
     def closed(self, now: float) -> bool:
         """Whether the end-stop switch is reported closed (a stale report is open)."""
 
 
 @runtime_checkable
 class Body(Protocol):
+    """What the vehicle's software knows of its own shape (nominal)."""
+
     nose_b: np.ndarray
     hull_radius: float
 
@@ -98,13 +127,15 @@ def problem(context: Any, names: Iterable[str]) -> str | None:
     missing = [n for n in names if getattr(context, n, None) is None]
     if missing:
         return (
-            f"needs the service{'s' if len(missing) > 1 else ''} {', '.join(repr(m) for m in missing)}, which this run does not "
+            f"needs the service{'s' if len(missing) > 1 else ''}"
+            f" {', '.join(repr(m) for m in missing)}, which this run does not "
             f"provide (vehicle nodes run under `icedock run`, not `icedock tick`)"
         )
     wrong = [n for n in names if not isinstance(getattr(context, n), PROTOCOLS[n])]
     if wrong:
         return "; ".join(
-            f"needs a {PROTOCOLS[n].__name__} as service '{n}', but its {type(getattr(context, n)).__name__} "
+            f"needs a {PROTOCOLS[n].__name__} as service '{n}',"
+            f" but its {type(getattr(context, n)).__name__} "
             f"lacks {', '.join(_lacking(getattr(context, n), PROTOCOLS[n]))}"
             for n in wrong
         )

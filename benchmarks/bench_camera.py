@@ -65,7 +65,8 @@ def main() -> None:
             render_ms, detect_ms, found = bench(camera, visibility, frames)
             water = "clear" if visibility is None else f"V = {visibility:g} m"
             print(
-                f"{width:>4}×{height:<4} {water:>12} {render_ms:>10.1f} {detect_ms:>10.2f} {found:>10.0%}"
+                f"{width:>4}×{height:<4} {water:>12} "
+                f"{render_ms:>10.1f} {detect_ms:>10.2f} {found:>10.0%}"
             )
 
 

@@ -56,19 +56,23 @@ def main() -> None:
         plain, recorded = plain + a["wall_time_s"], recorded + b["wall_time_s"]
         size = (out / f"g{seed}.rrd").stat().st_size / 1e6
         print(
-            f"  seed {seed}: {a['sim_time_s']:.1f} s simulated; {a['wall_time_s']:.2f} s without, {b['wall_time_s']:.2f} s with "
+            f"  seed {seed}: {a['sim_time_s']:.1f} s simulated; {a['wall_time_s']:.2f} s without, "
+            f"{b['wall_time_s']:.2f} s with "
             f"a recording ({size:.2f} MB, {1e3 * size / b['sim_time_s']:.1f} kB per simulated s)"
         )
     ratio = recorded / plain
     print(
-        f"  slow-down {ratio:.3f}x (budget {SLOWDOWN_BUDGET:.2f}x): {'within' if ratio <= SLOWDOWN_BUDGET else 'OVER'}"
+        f"  slow-down {ratio:.3f}x (budget {SLOWDOWN_BUDGET:.2f}x): "
+        f"{'within' if ratio <= SLOWDOWN_BUDGET else 'OVER'}"
     )
     r = wall(args.mission, args.seeds[0], "render", out / "render.rrd", args.render_seconds)
     size = (out / "render.rrd").stat().st_size / 1e6
     scaled = size * SIZE_BUDGET_S / r["sim_time_s"]
     print(
-        f"rendered camera, seed {args.seeds[0]}: {r['sim_time_s']:.1f} s simulated, {r['sensors']['camera']['produced']} frames, "
-        f"{size:.1f} MB recorded -> {scaled:.1f} MB per {SIZE_BUDGET_S:.0f} s (budget {SIZE_BUDGET_MB:.0f} MB): "
+        f"rendered camera, seed {args.seeds[0]}: {r['sim_time_s']:.1f} s simulated, "
+        f"{r['sensors']['camera']['produced']} frames, "
+        f"{size:.1f} MB recorded -> {scaled:.1f} MB per {SIZE_BUDGET_S:.0f} s "
+        f"(budget {SIZE_BUDGET_MB:.0f} MB): "
         f"{'within' if scaled <= SIZE_BUDGET_MB else 'OVER'}"
     )
     print(f"recordings left in {out}")

@@ -49,11 +49,13 @@ def bench(mission: Path, camera: str, seconds: float, seed: int) -> None:
     parts["sensors"] -= extra["camera"]  # the camera is reported on its own line
     parts.update(extra)
     print(
-        f"\n{camera:>9} camera: {s['sim_time_s']:.0f} s simulated in {s['wall_time_s']:.1f} s -> real-time factor {s['real_time_factor']:.1f}x"
+        f"\n{camera:>9} camera: {s['sim_time_s']:.0f} s simulated in {s['wall_time_s']:.1f} s "
+        f"-> real-time factor {s['real_time_factor']:.1f}x"
     )
     for name, wall in parts.items():
         print(
-            f"    {name:<26} {wall:7.2f} s  {100 * wall / s['wall_time_s']:5.1f} %  ({1e3 * wall / s['sim_time_s']:6.1f} ms per simulated s)"
+            f"    {name:<26} {wall:7.2f} s  {100 * wall / s['wall_time_s']:5.1f} %  "
+            f"({1e3 * wall / s['sim_time_s']:6.1f} ms per simulated s)"
         )
 
 

@@ -1,7 +1,8 @@
-"""Cost of the simulated sensors: per physics step inside the 500 Hz loop, and per camera frame,
+r"""Cost of the simulated sensors: per physics step inside the 500 Hz loop, and per camera frame,
 rendered (the peer: MuJoCo render + OpenCV detection) against geometric.
 
-    MUJOCO_GL=egl .venv/bin/python benchmarks/bench_sensors.py [--seconds 20] [--frames 100] [--table]
+    MUJOCO_GL=egl .venv/bin/python benchmarks/bench_sensors.py \
+        [--seconds 20] [--frames 100] [--table]
 
 ``--table`` also prints the rendered-vs-geometric comparison per tag and 1-m range bin (clear
 water and V = 6 m) that docs/sensors.md quotes.
@@ -50,7 +51,8 @@ def physics_loop(seconds: float) -> None:
         suite.poll(sim)
         step_s, poll_s = step_s + t1 - t0, poll_s + time.perf_counter() - t1
     print(
-        f"500 Hz loop, {seconds:g} s simulated (IMU 100 Hz, pressure 50 Hz, DVL 5 Hz, USBL 1 Hz; camera off)"
+        f"500 Hz loop, {seconds:g} s simulated "
+        "(IMU 100 Hz, pressure 50 Hz, DVL 5 Hz, USBL 1 Hz; camera off)"
     )
     print(f"  physics step (icedock hydrodynamics)  {step_s / n * 1e6:7.1f} µs/step")
     print(f"  SensorSuite.poll                      {poll_s / n * 1e6:7.1f} µs/step on average")
@@ -79,7 +81,8 @@ def camera_frames(frames: int) -> None:
     t_place = per_frame(lambda p, c: None)
     rendered.close()
     print(
-        f"camera frame, 640×480, two tags in view, {len(poses)} frames (incl. {t_place * 1e3:.2f} ms of mj_forward)"
+        f"camera frame, 640×480, two tags in view, {len(poses)} frames "
+        f"(incl. {t_place * 1e3:.2f} ms of mj_forward)"
     )
     print(f"  rendered + ArucoDetector  {t_r * 1e3:8.2f} ms/frame")
     print(f"  geometric                 {t_g * 1e3:8.3f} ms/frame   ({t_r / t_g:.0f}× faster)")

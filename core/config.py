@@ -1,4 +1,4 @@
-"""Typed configuration: YAML files read into dataclasses, with errors that name file, line and field.
+"""Typed configuration: YAML files read into dataclasses, errors naming file, line and field.
 
 Every user-facing file (vehicle parameters, scenarios, fault specs, run settings) is a
 dataclass tree.  :func:`load` reads the YAML with ruamel (which keeps line and column of every
@@ -50,7 +50,8 @@ def did_you_mean(word: str, choices) -> str:
 
 
 def read_text(path: str | Path) -> str:
-    """A user's text file as UTF-8; unreadable or binary content is an :class:`InputError` at 1:1."""
+    """A user's text file as UTF-8; unreadable or binary content is an :class:`InputError` at
+    1:1."""
     path = Path(path)
     try:
         return path.read_text(encoding="utf-8")
@@ -65,7 +66,8 @@ def read_text(path: str | Path) -> str:
                     str(path),
                     1,
                     1,
-                    f"cannot read file: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset {exc.start})",
+                    f"cannot read file: not UTF-8 text (byte 0x{exc.object[exc.start]:02x}"
+                    f" at offset {exc.start})",
                 )
             ]
         ) from None
@@ -77,7 +79,8 @@ def read_yaml(path: str | Path) -> Any:
 
 
 def parse_yaml(text: str, name: str) -> Any:
-    """Parse YAML text keeping positions; syntax errors become an :class:`InputError` at ``name``."""
+    """Parse YAML text keeping positions; syntax errors become an :class:`InputError` at
+    ``name``."""
     try:
         return YAML(typ="rt").load(text)
     except MarkedYAMLError as exc:
@@ -212,9 +215,9 @@ def convert(tp: Any, value: Any, src: Source, parent: Any, key: Any, where: str)
         if not isinstance(value, dict):
             return bad(f"expected a mapping, got {value!r}")
         vt = args[1] if args else Any
-        out = {str(k): convert(vt, v, src, value, k, f"{where}.{k}") for k, v in value.items()}
-        return _MISSING if any(o is _MISSING for o in out.values()) else out
-    if dataclasses.is_dataclass(tp):
+        entries = {str(k): convert(vt, v, src, value, k, f"{where}.{k}") for k, v in value.items()}
+        return _MISSING if any(o is _MISSING for o in entries.values()) else entries
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):  # a hint is a class, not an instance
         return build(tp, value, src, where, parent, key)
     return bad(f"unsupported type {tp}")
 

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
+from typing import overload
 
 import numpy as np
 
@@ -70,7 +71,8 @@ def euler_to_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
 
 
 def matrix_to_euler(c_b_n: np.ndarray) -> np.ndarray:
-    """(roll, pitch, yaw) in rad from C_b^n; inverse of :func:`euler_to_matrix` (Fossen eq. 2.33)."""
+    """(roll, pitch, yaw) in rad from C_b^n; inverse of :func:`euler_to_matrix` (Fossen eq.
+    2.33)."""
     return np.array(
         [
             np.arctan2(c_b_n[2, 1], c_b_n[2, 2]),
@@ -80,9 +82,14 @@ def matrix_to_euler(c_b_n: np.ndarray) -> np.ndarray:
     )
 
 
-def wrap_angle(a):
+@overload
+def wrap_angle(a: float) -> float: ...
+@overload
+def wrap_angle(a: np.ndarray) -> np.ndarray: ...
+def wrap_angle(a: float | np.ndarray) -> float | np.ndarray:
     """Wrap an angle (or array of angles) to [-π, π)."""
-    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+    out: float | np.ndarray = (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+    return out
 
 
 def pose_matrix(position: np.ndarray, c_b_n: np.ndarray) -> np.ndarray:

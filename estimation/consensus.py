@@ -12,6 +12,7 @@ by the innovation) and fuses.
 from __future__ import annotations
 
 from collections import deque
+from typing import Any
 
 import numpy as np
 from icedock.estimation.updates import chi2_threshold
@@ -22,15 +23,18 @@ class RejectedSamples:
 
     def __init__(self, count: int, window: float):
         self.count, self.window = count, window
-        self._samples: deque[tuple] = deque(maxlen=count)
+        # (t_valid, *values): what the values are is the subclass's (see its ``add``)
+        self._samples: deque[tuple[Any, ...]] = deque(maxlen=count)
 
     def clear(self) -> None:
+        """Forget the kept samples: a sample was fused, so the run of rejections is over."""
         self._samples.clear()
 
-    def add(self, t_valid: float, *values) -> None:
+    def add(self, t_valid: float, *values: Any) -> None:
+        """Keep a gate-rejected sample; the oldest drops out beyond ``count``."""
         self._samples.append((t_valid, *values))
 
-    def recent(self, t_valid: float) -> list[tuple]:
+    def recent(self, t_valid: float) -> list[tuple[Any, ...]]:
         """The kept samples within the window before ``t_valid``; [] unless there are ``count``."""
         kept = [s for s in self._samples if t_valid - s[0] <= self.window]
         return kept if len(kept) >= self.count else []
@@ -49,6 +53,7 @@ class PositionConsensus(RejectedSamples):
         self.probability = probability
 
     def agree(self, t_valid: float) -> bool:
+        """Whether the last ``count`` fixes meet at one position (χ² test at ``probability``)."""
         fixes = self.recent(t_valid)
         if not fixes:
             return False
@@ -74,6 +79,7 @@ class VelocityConsensus(RejectedSamples):
         self.max_acceleration = np.asarray(max_acceleration, dtype=float)
 
     def agree(self, t_valid: float) -> bool:
+        """Whether the last ``count`` samples are one physically possible velocity stream."""
         samples = self.recent(t_valid)
         if not samples:
             return False

@@ -15,6 +15,7 @@ This keeps an IMU predict at 35 sigma points however many markers are in the sta
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from typing import Callable
 
 import numpy as np
@@ -34,6 +35,11 @@ from scipy.linalg import cho_solve
 
 
 class NavFilter:
+    """The navigation state with its covariance and time, and the INS model's predict and updates.
+
+    The localization service owns one and decides what is fused when; this class knows how.
+    """
+
     def __init__(
         self,
         ukf: ManifoldUKF,
@@ -48,12 +54,11 @@ class NavFilter:
         self.ukf, self.noise, self.t = ukf, noise, t
         self.x, self.p = x, symmetrize(np.asarray(p, dtype=float))
         self.marker_ids: list[int] = []  # tag id of each marker slot, in state order
-        self.schmidt_markers = (
-            schmidt_markers  # markers as consider states (see ManifoldUKF.correct)
-        )
+        # markers as consider states (see ManifoldUKF.correct)
+        self.schmidt_markers = schmidt_markers
 
     # ------------------------------------------------------------------ structure
-    def marker_indices(self, slots) -> np.ndarray:
+    def marker_indices(self, slots: Iterable[int]) -> np.ndarray:
         """Tangent indices of the markers at ``slots``."""
         return (
             NAV_DIM
@@ -61,11 +66,12 @@ class NavFilter:
             + np.arange(MARKER_DIM)
         ).ravel()
 
-    def active(self, slots=()) -> np.ndarray:
+    def active(self, slots: Iterable[int] = ()) -> np.ndarray:
+        """Tangent indices of the vehicle and the markers at ``slots``: what sigma points cover."""
         return np.concatenate([np.arange(NAV_DIM), self.marker_indices(slots)])
 
     def augment(self, prior: TagPrior) -> int:
-        """Add a marker with its calibration prior, uncorrelated with everything; return its slot."""
+        """Add a marker with its calibration prior, uncorrelated with the rest; return its slot."""
         self.x = self.x.append_marker(prior.position, prior.c_m_n)
         n = self.p.shape[0]
         p = np.zeros((n + MARKER_DIM, n + MARKER_DIM))
@@ -75,7 +81,7 @@ class NavFilter:
         self.marker_ids.append(prior.tag_id)
         return len(self.marker_ids) - 1
 
-    def marginalize(self, slots) -> None:
+    def marginalize(self, slots: Iterable[int]) -> None:
         """Drop markers from the state (marginalising a Gaussian is deleting its rows/columns)."""
         drop = set(slots)
         keep_slots = [s for s in range(len(self.marker_ids)) if s not in drop]
@@ -86,6 +92,7 @@ class NavFilter:
 
     # ------------------------------------------------------------------ predict
     def predict(self, gyro: np.ndarray, accel: np.ndarray, dt: float) -> None:
+        """Mechanise through one IMU sample held for ``dt``; markers follow by regression."""
         nav = slice(0, NAV_DIM)
         vehicle, p_new, p_cross = self.ukf.predict(
             self.x.vehicle(),
@@ -106,17 +113,29 @@ class NavFilter:
 
     # ------------------------------------------------------------------ update
     def innovation(
-        self, h: Callable[[NavState], np.ndarray], z: np.ndarray, r: np.ndarray, slots=()
+        self,
+        h: Callable[[NavState], np.ndarray],
+        z: np.ndarray,
+        r: np.ndarray,
+        slots: Sequence[int] = (),
     ) -> tuple[Innovation, np.ndarray]:
-        """Innovation of z = h(vehicle, markers at ``slots``) + noise(R); returns it with the active set."""
+        """Innovation of z = h(vehicle, markers at ``slots``) + noise(R), with the active set."""
         a = self.active(slots)
         sub = self.x.with_markers(slots)
         return self.ukf.innovation(sub, self.p[np.ix_(a, a)], h, z, r, retract), a
 
     def iterated_innovation(
-        self, h, z, r, slots, iterations: int
+        self,
+        h: Callable[[NavState], np.ndarray],
+        z: np.ndarray,
+        r: np.ndarray,
+        slots: Sequence[int],
+        iterations: int,
     ) -> tuple[Innovation, Innovation, np.ndarray]:
-        """As :meth:`innovation`, re-linearised at the posterior (see ManifoldUKF.iterated_innovation)."""
+        """As :meth:`innovation`, re-linearised at the posterior.
+
+        See ManifoldUKF.iterated_innovation; returns (prior, final, active set).
+        """
         a = self.active(slots)
         sub = self.x.with_markers(slots)
         prior, final = self.ukf.iterated_innovation(
@@ -125,7 +144,9 @@ class NavFilter:
         return prior, final, a
 
     def correct(self, innov: Innovation, a: np.ndarray) -> None:
-        """Apply an innovation computed on active set ``a`` (markers as consider states if so configured).
+        """Apply an innovation computed on active set ``a``.
+
+        Markers are consider states if so configured (``schmidt_markers``).
 
         ``a`` lists tangent indices in the order the measurement's markers came in (a camera
         frame's detection order), not in state order, so the cross-covariance is scattered
@@ -147,7 +168,10 @@ class NavFilter:
         self.x, self.p = self.ukf.correct(self.x, self.p, innov, retract, first, pxz, consider)
 
     def reset_block(self, idx: np.ndarray, sigmas: np.ndarray) -> None:
-        """Forget the correlations of tangent entries ``idx`` and give them 1σ ``sigmas`` (re-anchoring)."""
+        """Forget the correlations of tangent entries ``idx``, give them 1σ ``sigmas``.
+
+        Re-anchoring: what the tags reset starts afresh.
+        """
         self.p[idx, :] = 0.0
         self.p[:, idx] = 0.0
         self.p[idx, idx] = np.asarray(sigmas, dtype=float) ** 2

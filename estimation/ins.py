@@ -24,12 +24,14 @@ and accelerometer noise map to an attitude- and velocity-independent tangent noi
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
 from icedock.contracts import GRAVITY
 from icedock.estimation import so3
 from icedock.estimation.config import ImuConfig, PressureConfig
+from numpy.typing import ArrayLike
 
 NAV_DIM = 17
 MARKER_DIM = 6
@@ -61,27 +63,32 @@ class NavState:
 
     @property
     def dim(self) -> int:
-        return NAV_DIM + MARKER_DIM * self.mp.shape[1]
+        """Tangent dimension, 17 + 6k: what the covariance over these states must match."""
+        k: int = self.mp.shape[1]
+        return NAV_DIM + MARKER_DIM * k
 
     @property
     def p(self) -> np.ndarray:
+        """Positions (B, 3), a view into ``e``."""
         return self.e[:, E_POS]
 
     @property
     def v(self) -> np.ndarray:
+        """Velocities in n (B, 3), a view into ``e``."""
         return self.e[:, E_VEL]
 
     @classmethod
     def single(
         cls,
-        c: np.ndarray,
-        p,
-        v=(0.0, 0.0, 0.0),
-        bg=(0.0,) * 3,
-        ba=(0.0,) * 3,
+        c: ArrayLike,
+        p: ArrayLike,
+        v: ArrayLike = (0.0, 0.0, 0.0),
+        bg: ArrayLike = (0.0,) * 3,
+        ba: ArrayLike = (0.0,) * 3,
         bp: float = 0.0,
         bp_rate: float = 0.0,
     ) -> "NavState":
+        """One state (a batch of one) without markers, from its parts."""
         e = np.concatenate([p, v, bg, ba, [bp, bp_rate]]).astype(float)[None]
         return cls(np.asarray(c, dtype=float)[None], e, np.zeros((1, 0, 3)), np.zeros((1, 0, 3, 3)))
 
@@ -89,17 +96,19 @@ class NavState:
         """The same states without markers (what the dynamics act on)."""
         return NavState(self.c, self.e, self.mp[:, :0], self.mc[:, :0])
 
-    def with_markers(self, slots) -> "NavState":
+    def with_markers(self, slots: Iterable[int]) -> "NavState":
         """The same states keeping only the markers at ``slots`` (in that order)."""
         slots = list(slots)
         return NavState(self.c, self.e, self.mp[:, slots], self.mc[:, slots])
 
     def append_marker(self, position: np.ndarray, c_m_n: np.ndarray) -> "NavState":
+        """The same states with one more marker, at the same pose in every state of the batch."""
         mp = np.concatenate([self.mp, np.broadcast_to(position, (len(self.e), 1, 3))], axis=1)
         mc = np.concatenate([self.mc, np.broadcast_to(c_m_n, (len(self.e), 1, 3, 3))], axis=1)
         return NavState(self.c, self.e, mp, mc)
 
-    def replace(self, **kw) -> "NavState":
+    def replace(self, **kw: np.ndarray) -> "NavState":
+        """A copy with fields (``c``, ``e``, ``mp``, ``mc``) replaced: the state is frozen."""
         fields = {"c": self.c, "e": self.e, "mp": self.mp, "mc": self.mc} | kw
         return NavState(**fields)
 
@@ -133,12 +142,14 @@ def inv_retract(x: NavState, y: NavState) -> np.ndarray:
 
 
 def first(x: NavState) -> NavState:
+    """The state at index 0 of a batch, as a batch of one (the UKF's sigma point at the mean)."""
     return NavState(x.c[:1], x.e[:1], x.mp[:1], x.mc[:1])
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b over the last axis, as [a]× b (np.cross's generality costs more than the product here)."""
-    return np.einsum("...ij,...j->...i", so3.hat(a), b)
+    """a × b over the last axis, as [a]× b (np.cross's generality costs more than the product)."""
+    out: np.ndarray = np.einsum("...ij,...j->...i", so3.hat(a), b)
+    return out
 
 
 def _body_increments(
@@ -172,12 +183,13 @@ def mechanize(x: NavState, gyro: np.ndarray, accel: np.ndarray, dt: float) -> Na
 
 
 def dead_reckon(x: NavState, gyro: np.ndarray, accel: np.ndarray, dt: np.ndarray) -> NavState:
-    """:func:`mechanize` of a single state through T samples in turn (``gyro``, ``accel`` (T, 3), ``dt`` (T,)).
+    """:func:`mechanize` of a single state through T samples in turn.
 
-    The biases do not change along the way, so the rates, the body-frame specific forces and
-    the attitude increments exp(ω dt) of all samples are computed at once; only the product of
-    the increments is sequential.  Velocity and position are running sums taken in the same
-    order as step-by-step mechanisation, so the result is the same to the last bit.
+    ``gyro``, ``accel`` are (T, 3), ``dt`` (T,).  The biases do not change along the way, so
+    the rates, the body-frame specific forces and the attitude increments exp(ω dt) of all
+    samples are computed at once; only the product of the increments is sequential.  Velocity
+    and position are running sums taken in the same order as step-by-step mechanisation, so
+    the result is the same to the last bit.
     """
     dt = np.asarray(dt, dtype=float)[:, None]
     w, f_mid = _body_increments(x, gyro, accel, dt)
@@ -224,6 +236,7 @@ class ProcessNoise:
         self.q3[BP, BP] = sr2 / 3.0
 
     def __call__(self, dt: float) -> np.ndarray:
+        """Q over a step of ``dt`` s: IMU intervals jitter, and syncs to a measurement are short."""
         return (self.q1 + (self.q2 + self.q3 * dt) * dt) * dt
 
 

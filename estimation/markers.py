@@ -29,6 +29,7 @@ from icedock.contracts import (
 )
 from icedock.estimation.ins import NavState
 from icedock.estimation.updates import chi2_threshold
+from numpy.typing import ArrayLike
 from scipy.optimize import minimize_scalar
 
 
@@ -41,11 +42,13 @@ def tangent_basis(b: np.ndarray) -> np.ndarray:
 
 
 def s2_log(b: np.ndarray, basis: np.ndarray, b_hat: np.ndarray) -> np.ndarray:
-    """log_b(b̂) in b's tangent basis: (N,3) measured, (N,2,3) bases, (B,N,3) predicted → (B,N,2)."""
+    """log_b(b̂) in b's tangent basis: (N,3) measured, (N,2,3) bases, (B,N,3) predicted →
+    (B,N,2)."""
     v = np.einsum("nij,bnj->bni", basis, b_hat)
     s = np.linalg.norm(v, axis=-1)
     angle = np.arctan2(s, np.einsum("nj,bnj->bn", b, b_hat))
-    return v * np.where(s < 1e-12, 1.0, angle / np.where(s < 1e-12, 1.0, s))[..., None]
+    out: np.ndarray = v * np.where(s < 1e-12, 1.0, angle / np.where(s < 1e-12, 1.0, s))[..., None]
+    return out
 
 
 def corner_bearings(x: NavState, corners_m: np.ndarray, camera_b: np.ndarray) -> np.ndarray:
@@ -54,7 +57,8 @@ def corner_bearings(x: NavState, corners_m: np.ndarray, camera_b: np.ndarray) ->
     p_b = np.einsum("bji,bkcj->bkci", x.c, p_n - x.p[:, None, None, :])
     p_c = (p_b - camera_b) @ C_B_C.T
     p_c = p_c.reshape(len(x.e), -1, 3)
-    return p_c / np.linalg.norm(p_c, axis=-1, keepdims=True)
+    bearings: np.ndarray = p_c / np.linalg.norm(p_c, axis=-1, keepdims=True)
+    return bearings
 
 
 def calibrated_observation(
@@ -85,7 +89,7 @@ class TagMeasurement:
         observations: list[TagObservation],
         priors: list[TagPrior],
         camera: CameraModel,
-        sigma_px,
+        sigma_px: ArrayLike,
     ):
         self.b = np.concatenate([o.bearings for o in observations])
         self.basis = tangent_basis(self.b)
@@ -105,6 +109,7 @@ class TagMeasurement:
         self.z = np.zeros(2 * n)
 
     def h(self, x: NavState) -> np.ndarray:
+        """The measurement model: the predicted corners' charts at the measured bearings (B, 8k)."""
         return s2_log(
             self.b, self.basis, corner_bearings(x, self.corners_m, self.camera_b)
         ).reshape(len(x.e), -1)
@@ -116,7 +121,7 @@ def levelled_pose_from_tags(
     camera: CameraModel,
     roll: float,
     pitch: float,
-    sigma_px,
+    sigma_px: ArrayLike,
     yaw_hint: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """Vehicle pose (p, C_b^n) from the corners of known tags, with roll and pitch given.
@@ -148,7 +153,7 @@ def levelled_pose_from_tags(
     r_cam = np.asarray(camera.position_b, dtype=float)
     b_body = b @ C_B_C  # C_c^b b, rows
 
-    def solve(yaws) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def solve(yaws: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         c = np.array([euler_to_matrix(roll, pitch, y) for y in np.atleast_1d(yaws)])  # (Y, 3, 3)
         d = np.einsum("yij,nj->yni", c, b_body)  # ray directions in n
         proj = np.eye(3) - d[..., :, None] * d[..., None, :]  # (I − d dᵀ) = [d]×ᵀ[d]×

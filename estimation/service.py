@@ -65,7 +65,7 @@ from icedock.estimation.markers import (
     calibrated_observation,
     levelled_pose_from_tags,
 )
-from icedock.estimation.ukf import ManifoldUKF
+from icedock.estimation.ukf import Innovation, ManifoldUKF
 from icedock.estimation.updates import (
     chi2_threshold,
     dvl_model,
@@ -75,6 +75,7 @@ from icedock.estimation.updates import (
     usbl_model,
 )
 from icedock.estimation.usbl import DisplacementBuffer
+from numpy.typing import ArrayLike
 
 _SENSOR = {
     ImuSample: "imu",
@@ -83,6 +84,13 @@ _SENSOR = {
     UsblSample: "usbl",
     CameraSample: "camera",
 }
+
+# A tag of a camera frame as fused: (calibrated observation, prior, corner σ in px, marker slot).
+_FrameTag = tuple[TagObservation, TagPrior, float, int]
+# estimate()'s cache: (filter state, queued IMU samples, _predict_through's result for them).
+_Prediction = tuple[
+    NavState, tuple[ImuSample, ...], tuple[NavState, float, float, ImuSample | None]
+]
 
 
 @dataclass(frozen=True)
@@ -113,6 +121,8 @@ class Reanchoring:
 
 @dataclass
 class NisStats:
+    """Running NIS statistics of one sensor's evaluated measurements (the consistency check)."""
+
     count: int = 0
     nis_sum: float = 0.0
     dof_sum: int = 0
@@ -126,6 +136,8 @@ class NisStats:
 
 @dataclass(frozen=True)
 class Health:
+    """A snapshot of how the service is doing, for the recording, the judge and the tests."""
+
     t: float
     initialized: bool
     tags_in_view: tuple[int, ...]
@@ -139,16 +151,20 @@ class Health:
 
 @dataclass
 class _Counters:
-    accepted: dict = field(default_factory=lambda: defaultdict(int))
-    rejected: dict = field(default_factory=lambda: defaultdict(lambda: defaultdict(int)))
-    nis: dict = field(default_factory=lambda: defaultdict(NisStats))
+    accepted: defaultdict[str, int] = field(default_factory=lambda: defaultdict(int))
+    rejected: defaultdict[str, defaultdict[str, int]] = field(
+        default_factory=lambda: defaultdict(lambda: defaultdict(int))
+    )
+    nis: defaultdict[str, NisStats] = field(default_factory=lambda: defaultdict(NisStats))
 
 
-def _finite(*arrays) -> bool:
+def _finite(*arrays: ArrayLike) -> bool:
     return all(np.isfinite(a).all() for a in arrays)
 
 
 class LocalizationService:
+    """Sensor samples in, pose estimate and health out (see the module docstring)."""
+
     def __init__(
         self,
         config: LocalizationConfig,
@@ -169,14 +185,16 @@ class LocalizationService:
         # fn(sensor, reason, t_valid) for a sample refused before any innovation (stale, invalid,
         # disabled, ...): the log a recording shows beside the innovations
         self.rejection_listeners: list[Callable[[str, str, float], None]] = []
-        self._inbox: list = []  # (t_arrival, seq, sample) not yet arrived at the current time
-        self._ready: list = []  # (t_valid, not IMU, seq, sample) arrived, waiting for the fusion horizon
+        # (t_arrival, seq, sample) not yet arrived at the current time
+        self._inbox: list[tuple[float, int, Sample]] = []
+        # (t_valid, not IMU, seq, sample) arrived, waiting for the fusion horizon
+        self._ready: list[tuple[float, bool, int, Sample]] = []
         self._seq = itertools.count()
         self._now = -np.inf
         self._count = _Counters()
         self._last_t: dict[str, float] = {}
         self._last_imu: ImuSample | None = None
-        self._prediction: tuple | None = None  # estimate()'s (filter state, queued IMU, prediction)
+        self._prediction: _Prediction | None = None  # estimate()'s, see _Prediction
         self._alignment_imu: deque[ImuSample] = deque()
         self._last_tags: CameraSample | None = None  # newest camera frame with known tags
         self._tags_in_view: tuple[int, ...] = ()
@@ -202,7 +220,8 @@ class LocalizationService:
         heapq.heappush(self._inbox, (sample.t_arrival, next(self._seq), sample))
 
     def advance(self, t: float) -> None:
-        """Fuse everything that has arrived by t, in time-of-validity order, up to t − fusion_lag."""
+        """Fuse everything that has arrived by t, in time-of-validity order, up to
+        t − fusion_lag."""
         self._receive(t)
         self._fuse_until(t - self.cfg.fusion_lag)
 
@@ -219,16 +238,17 @@ class LocalizationService:
 
     @property
     def initialized(self) -> bool:
+        """Whether a pose was given or aligned: before that there is no estimate."""
         return self.filter is not None
 
     def initialize(
         self,
         t: float,
-        position,
-        c_b_n,
+        position: ArrayLike,
+        c_b_n: ArrayLike,
         covariance: np.ndarray,
-        velocity_n=(0.0, 0.0, 0.0),
-        gyro_bias=(0.0,) * 3,
+        velocity_n: ArrayLike = (0.0, 0.0, 0.0),
+        gyro_bias: ArrayLike = (0.0,) * 3,
     ) -> None:
         """Start from a given pose; ``covariance`` is 9×9 over (δp, δθ, δv) (δθ in n)."""
         imu = self.cfg.imu
@@ -248,7 +268,7 @@ class LocalizationService:
     def align(
         self,
         t: float,
-        position,
+        position: ArrayLike,
         sigma_position: float,
         heading: float | None = None,
         sigma_heading: float | None = None,
@@ -300,7 +320,7 @@ class LocalizationService:
         self.initialize(
             window[-1].t_valid, position, euler_to_matrix(roll, pitch, heading), cov, gyro_bias=gyro
         )
-        self.filter.p[BG, BG] = (
+        self._require().p[BG, BG] = (
             imu.gyro_noise_density**2 / duration + imu.gyro_bias_walk**2 * duration
         ) * np.eye(3)
         self._last_imu = window[-1]
@@ -365,6 +385,7 @@ class LocalizationService:
         return float(f.x.e[0, E_BP]), float(np.sqrt(f.p[BP, BP]))
 
     def health(self) -> Health:
+        """Counters and statistics so far (a copy: later samples do not change it)."""
         c = self._count
         t = self.filter.t if self.filter else self._now
         in_view = self._tags_in_view if t - self._tags_t <= self.cfg.markers.view_timeout else ()
@@ -421,7 +442,8 @@ class LocalizationService:
             return self._reject(sensor, "invalid", s.t_valid)
         if self.filter is None:
             return self._collect_for_alignment(sensor, s)
-        if sensor == "imu":
+        # isinstance narrows as the sensor name does (type(s) is one of _SENSOR's keys)
+        if isinstance(s, ImuSample):
             return self._imu(s)
         if s.t_valid == self._last_t.get(sensor):
             return self._reject(sensor, "duplicate", s.t_valid)
@@ -430,19 +452,24 @@ class LocalizationService:
                 return self._reject(sensor, "stale", s.t_valid)
             self._sync_to(s.t_valid)
         self._last_t[sensor] = s.t_valid
-        {"dvl": self._dvl, "pressure": self._pressure, "usbl": self._usbl, "camera": self._camera}[
-            sensor
-        ](s)
+        if isinstance(s, DvlSample):
+            self._dvl(s)
+        elif isinstance(s, PressureSample):
+            self._pressure(s)
+        elif isinstance(s, UsblSample):
+            self._usbl(s)
+        elif isinstance(s, CameraSample):
+            self._camera(s)
 
     def _collect_for_alignment(self, sensor: str, s: Sample) -> None:
-        if sensor == "imu" and _finite(s.gyro, s.accel):
+        if isinstance(s, ImuSample) and _finite(s.gyro, s.accel):
             self._alignment_imu.append(s)
             while (
                 self._alignment_imu
                 and self._alignment_imu[0].t_valid < s.t_valid - self.cfg.alignment_duration
             ):
                 self._alignment_imu.popleft()
-        elif sensor == "camera" and self._usable_tags(s, count=False):
+        elif isinstance(s, CameraSample) and self._usable_tags(s, count=False):
             self._last_tags = s
         else:
             self._reject(sensor, "uninitialized", s.t_valid)
@@ -451,7 +478,7 @@ class LocalizationService:
     def _imu(self, s: ImuSample) -> None:
         if not _finite(s.gyro, s.accel):
             return self._reject("imu", "invalid", s.t_valid)
-        dt = s.t_valid - self.filter.t
+        dt = s.t_valid - self._require().t
         if dt <= 0.0:
             return self._reject("imu", "duplicate" if dt == 0.0 else "stale", s.t_valid)
         self._predict(s, dt)
@@ -459,13 +486,14 @@ class LocalizationService:
         self._count.accepted["imu"] += 1
 
     def _predict(self, s: ImuSample, dt: float) -> None:
-        before = self.filter.x.p[0, :2].copy()
-        self.filter.predict(s.gyro, s.accel, dt)
-        self._usbl_buffer.push(self.filter.t, self.filter.x.p[0, :2] - before)
+        f = self._require()
+        before = f.x.p[0, :2].copy()
+        f.predict(s.gyro, s.accel, dt)
+        self._usbl_buffer.push(f.t, f.x.p[0, :2] - before)
 
     def _sync_to(self, t: float) -> None:
         """Predict exactly to a measurement's time of validity, holding the last IMU sample."""
-        dt = t - self.filter.t
+        dt = t - self._require().t
         if dt > self.cfg.sync_tolerance and self._last_imu is not None:
             self._predict(self._last_imu, dt)
 
@@ -475,7 +503,7 @@ class LocalizationService:
             return self._reject("dvl", "no_bottom_lock", s.t_valid)
         if not (_finite(s.velocity, s.sigma) and s.sigma > 0.0):
             return self._reject("dvl", "invalid", s.t_valid)
-        f, cfg = self.filter, self.cfg.dvl
+        f, cfg = self._require(), self.cfg.dvl
         gyro = self._last_imu.gyro if self._last_imu is not None else np.zeros(3)
         h, r = dvl_model(gyro, np.asarray(cfg.position_b)), s.sigma**2 * np.eye(3)
         innov, a = f.innovation(h, s.velocity, r)
@@ -505,14 +533,14 @@ class LocalizationService:
     def _pressure(self, s: PressureSample) -> None:
         if not _finite(s.pressure):
             return self._reject("pressure", "invalid", s.t_valid)
-        cfg = self.cfg.pressure
-        innov, a = self.filter.innovation(
+        f, cfg = self._require(), self.cfg.pressure
+        innov, a = f.innovation(
             pressure_model(cfg), np.array([s.pressure]), np.array([[cfg.sigma**2]])
         )
         nis = innov.nis
         if nis > chi2_threshold(cfg.gate_probability, 1):
             return self._record("pressure", s.t_valid, nis, 1, False, "chi2")
-        self.filter.correct(innov, a)
+        f.correct(innov, a)
         self._record("pressure", s.t_valid, nis, 1, True, "ok")
 
     def _usbl(self, s: UsblSample) -> None:
@@ -520,7 +548,7 @@ class LocalizationService:
             _finite(s.position, s.covariance) and np.all(np.linalg.eigvalsh(s.covariance) > 0.0)
         ):
             return self._reject("usbl", "invalid", s.t_valid)
-        f, cfg = self.filter, self.cfg.usbl
+        f, cfg = self._require(), self.cfg.usbl
         d_then = self._usbl_buffer.at(s.t_valid)
         if d_then is None:
             return self._reject("usbl", "too_old", s.t_valid)
@@ -547,9 +575,11 @@ class LocalizationService:
     def _usable_tags(
         self, s: CameraSample, count: bool = True
     ) -> list[tuple[TagObservation, TagPrior, float]]:
-        """The frame's known, unambiguous, finite detections, the detector's bias undone, with their σ (px).
+        """The frame's known, unambiguous, finite detections, the detector's bias undone, with
+        their σ (px).
 
-        Rejections are counted unless ``count`` is false (alignment re-reads a frame already seen).
+        Rejections are counted unless ``count`` is false (alignment re-reads a frame already
+        seen).
         """
         reject = self._reject if count else (lambda sensor, reason, t_valid: None)
         for o in s.tags:
@@ -578,7 +608,7 @@ class LocalizationService:
         usable = self._usable_tags(s)
         if not usable:
             return
-        f, cfg = self.filter, self.cfg.markers
+        f, cfg = self._require(), self.cfg.markers
         persistent = cfg.mode != "per_frame"
         # State order, then id: the posterior is the same whatever order the detector lists
         # the tags in (OpenCV's contour order changes from frame to frame), bit for bit.
@@ -612,18 +642,28 @@ class LocalizationService:
             f.marginalize(slots)
         self._record("camera", s.t_valid, nis, dof, accepted, reason if accepted else "chi2")
 
-    def _frame_innovation(self, frame, iterations: int | None = None):
-        """(prior, final innovation, active set, dof) of tags [(obs, prior, σ px, slot)] fused as one update."""
+    def _frame_innovation(
+        self, frame: list[_FrameTag], iterations: int | None = None
+    ) -> tuple[Innovation, Innovation, np.ndarray, int]:
+        """(prior, final innovation, active set, dof) of tags [(obs, prior, σ px, slot)] fused
+        as one update."""
         meas = TagMeasurement(
             [u[0] for u in frame], [u[1] for u in frame], self.camera, [u[2] for u in frame]
         )
         its = self.cfg.markers.iterations if iterations is None else iterations
-        prior, final, a = self.filter.iterated_innovation(
+        prior, final, a = self._require().iterated_innovation(
             meas.h, meas.z, meas.r, [u[3] for u in frame], its
         )
         return prior, final, a, len(meas.z)
 
-    def _drop_outlying_tags(self, frame, prior, final, a, dof):
+    def _drop_outlying_tags(
+        self,
+        frame: list[_FrameTag],
+        prior: Innovation,
+        final: Innovation,
+        a: np.ndarray,
+        dof: int,
+    ) -> tuple[list[_FrameTag], Innovation, Innovation, np.ndarray, int]:
         """A frame that fails its gate: drop the tags that fail on their own, if others pass.
 
         A rod or funnel arm over a tag's corner still lets it decode, with that corner pulled
@@ -636,11 +676,19 @@ class LocalizationService:
         if not keep or len(keep) == len(frame):
             return frame, prior, final, a, dof
         for _ in range(len(frame) - len(keep)):
-            self._reject("camera", "tag_outlier", self.filter.t)
+            self._reject("camera", "tag_outlier", self._require().t)
         return (keep, *self._frame_innovation(keep))
 
-    def _reanchor(self, obs, priors, sigmas, nis: float, dof: int) -> bool:
-        """Re-initialise position and heading from the tags when the filter is too far off to linearise.
+    def _reanchor(
+        self,
+        obs: list[TagObservation],
+        priors: list[TagPrior],
+        sigmas: list[float],
+        nis: float,
+        dof: int,
+    ) -> bool:
+        """Re-initialise position and heading from the tags when the filter is too far off to
+        linearise.
 
         Only what the tags pin down is reset: position and heading
         (:func:`~icedock.estimation.markers.levelled_pose_from_tags`, no initial guess but the
@@ -655,7 +703,7 @@ class LocalizationService:
         pressure readings at the old depth was wrong: it is moved so that the pressure
         prediction is unchanged and released to its prior σ, with its rate.
         """
-        f, cfg = self.filter, self.cfg.markers
+        f, cfg = self._require(), self.cfg.markers
         c_old = f.x.c[0]
         roll, pitch, yaw = matrix_to_euler(c_old)
         pose = levelled_pose_from_tags(obs, priors, self.camera, roll, pitch, sigmas, yaw_hint=yaw)

@@ -52,7 +52,7 @@ def exp(phi: np.ndarray) -> np.ndarray:
     half = 0.5 * theta
     b = np.sin(half) / half
     b *= 0.5 * b
-    out = b[..., None, None] * (phi[..., :, None] * phi[..., None, :])
+    out: np.ndarray = b[..., None, None] * (phi[..., :, None] * phi[..., None, :])
     out += hat(a[..., None] * phi)
     out += (1.0 - b * theta2)[..., None, None] * _EYE
     return out
@@ -68,7 +68,7 @@ def log(c: np.ndarray) -> np.ndarray:
     theta = np.arctan2(sin, cos)
     small = theta < _SMALL
     scale = np.where(small, 1.0 + theta * theta / 6.0, theta / np.where(small, 1.0, sin))
-    phi = axial * scale[..., None]
+    phi: np.ndarray = axial * scale[..., None]
     near_pi = cos < _NEAR_PI_COS
     if np.any(near_pi):
         phi[near_pi] = _log_near_pi(c[near_pi], axial[near_pi], theta[near_pi], cos[near_pi])
@@ -85,4 +85,5 @@ def _log_near_pi(
     col = np.argmax(diag, axis=-1)  # the best-conditioned column of a aᵀ
     axis = aat[np.arange(len(c)), :, col] / np.sqrt(diag[np.arange(len(c)), col])[:, None]
     sign = np.where(np.einsum("ni,ni->n", axis, axial) < 0.0, -1.0, 1.0)
-    return axis * (sign * theta)[:, None]
+    phi: np.ndarray = axis * (sign * theta)[:, None]
+    return phi

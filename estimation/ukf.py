@@ -27,11 +27,14 @@ covariance is formed about the weighted mean: with Σ Wc·d = m,
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Callable, TypeVar
 
 import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints
 from scipy.linalg import cho_factor, cho_solve
+
+# The model's state: whatever ``retract`` returns (a batch of states, or one as a batch of one).
+S = TypeVar("S")
 
 
 @dataclass(frozen=True)
@@ -49,7 +52,9 @@ class Innovation:
 
 
 def symmetrize(p: np.ndarray) -> np.ndarray:
-    return 0.5 * (p + p.T)
+    """(P + Pᵀ)/2: removes the round-off asymmetry products such as K S Kᵀ leave in P."""
+    out: np.ndarray = 0.5 * (p + p.T)
+    return out
 
 
 def psd_cholesky(p: np.ndarray, floor: float = 1e-15) -> tuple[np.ndarray, bool]:
@@ -76,7 +81,10 @@ class ManifoldUKF:
         self.repairs = 0  # covariance matrices that had to be restored to SPD
 
     def weights(self, n: int) -> tuple[np.ndarray, np.ndarray, float, float]:
-        """(Wm, Wc, √(n+λ), ΣWc − 2) for dimension n, cached: states change dimension with markers."""
+        """(Wm, Wc, √(n+λ), ΣWc − 2) for dimension n.
+
+        Cached: states change dimension with markers.
+        """
         if n not in self._weights:
             pts = MerweScaledSigmaPoints(n, self.alpha, self.beta, self.kappa)
             lam = self.alpha**2 * (n + self.kappa) - n
@@ -92,21 +100,21 @@ class ManifoldUKF:
         return np.concatenate([np.zeros((1, n)), scaled, -scaled])
 
     def _moments(self, d: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """Weighted mean m and covariance of offsets d (d₀ = 0), cancellation-free (see module)."""
+        """Weighted mean and covariance of offsets d (d₀ = 0), cancellation-free (see module)."""
         wm, wc, _, wc_sum_minus_2 = self.weights(n)
         m = wm @ d
         return m, (d.T * wc) @ d + wc_sum_minus_2 * np.outer(m, m)
 
     def predict(
         self,
-        x: Any,
+        x: S,
         p: np.ndarray,
-        f: Callable[[Any], Any],
+        f: Callable[[S], S],
         q: np.ndarray,
-        retract: Callable,
-        inv_retract: Callable,
-        first: Callable,
-    ) -> tuple[Any, np.ndarray, np.ndarray]:
+        retract: Callable[[S, np.ndarray], S],
+        inv_retract: Callable[[S, S], np.ndarray],
+        first: Callable[[S], S],
+    ) -> tuple[S, np.ndarray, np.ndarray]:
         """Propagate (x, P) through f; additive tangent noise Q.
 
         Returns ``(x⁺, P⁺, Pcross)`` with Pcross = Σ Wc (ξ⁺ − m) ξᵀ the cross-covariance between
@@ -125,12 +133,12 @@ class ManifoldUKF:
 
     def innovation(
         self,
-        x: Any,
+        x: S,
         p: np.ndarray,
-        h: Callable[[Any], np.ndarray],
+        h: Callable[[S], np.ndarray],
         z: np.ndarray,
         r: np.ndarray,
-        retract: Callable,
+        retract: Callable[[S, np.ndarray], S],
     ) -> Innovation:
         """Innovation of measurement z (in a vector space: h returns the measurement's chart)."""
         n = p.shape[0]
@@ -144,13 +152,13 @@ class ManifoldUKF:
 
     def iterated_innovation(
         self,
-        x: Any,
+        x: S,
         p: np.ndarray,
-        h: Callable[[Any], np.ndarray],
+        h: Callable[[S], np.ndarray],
         z: np.ndarray,
         r: np.ndarray,
-        retract: Callable,
-        first: Callable,
+        retract: Callable[[S, np.ndarray], S],
+        first: Callable[[S], S],
         iterations: int,
         tolerance: float = 1e-9,
     ) -> tuple[Innovation, Innovation]:
@@ -181,24 +189,28 @@ class ManifoldUKF:
 
     @staticmethod
     def gain(innov: Innovation, pxz: np.ndarray | None = None) -> np.ndarray:
-        """Kalman gain K = Pxz S⁻¹ (``pxz`` overrides the innovation's, e.g. extended to all states).
+        """Kalman gain K = Pxz S⁻¹ (``pxz`` overrides the innovation's, e.g. extended to all
+        states).
 
         S is small (1 to 8k) and finite by construction, so scipy's finiteness checks would
         cost more than the factorisation itself.
         """
         pxz = innov.Pxz if pxz is None else pxz
-        return cho_solve(cho_factor(innov.S, check_finite=False), pxz.T, check_finite=False).T
+        k_t: np.ndarray = cho_solve(  # Kᵀ = S⁻¹ Pxzᵀ
+            cho_factor(innov.S, check_finite=False), pxz.T, check_finite=False
+        )
+        return k_t.T
 
     def correct(
         self,
-        x: Any,
+        x: S,
         p: np.ndarray,
         innov: Innovation,
-        retract: Callable,
-        first: Callable,
+        retract: Callable[[S, np.ndarray], S],
+        first: Callable[[S], S],
         pxz: np.ndarray | None = None,
         consider: np.ndarray | None = None,
-    ) -> tuple[Any, np.ndarray]:
+    ) -> tuple[S, np.ndarray]:
         """x⁺ = x ⊞ Kν, P⁺ = P − K S Kᵀ; with ``consider`` indices, a Schmidt update.
 
         Schmidt ("consider") states keep their mean and covariance — their gain rows are

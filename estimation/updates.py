@@ -7,6 +7,7 @@ points) returning the predicted measurements (B, m); the UKF core does the rest.
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import Callable
 
 import numpy as np
 from icedock.contracts import GRAVITY
@@ -21,17 +22,18 @@ def chi2_threshold(probability: float, dof: int) -> float:
     return float(chi2.ppf(probability, dof))
 
 
-def dvl_model(gyro: np.ndarray, lever_b: np.ndarray):
+def dvl_model(gyro: np.ndarray, lever_b: np.ndarray) -> Callable[[NavState], np.ndarray]:
     """DVL: velocity over ground at the transducer, in b: C_n^b v + (ω − b_g) × r."""
 
     def h(x: NavState) -> np.ndarray:
         v_b = np.einsum("bji,bj->bi", x.c, x.v)
-        return v_b + cross(gyro - x.e[:, E_BG], lever_b)
+        z: np.ndarray = v_b + cross(gyro - x.e[:, E_BG], lever_b)
+        return z
 
     return h
 
 
-def pressure_model(cfg: PressureConfig):
+def pressure_model(cfg: PressureConfig) -> Callable[[NavState], np.ndarray]:
     """Absolute pressure p = p_atm + δp_atm + ρ g z (the sensor at the body origin)."""
     rho_g = cfg.water_density * GRAVITY
 

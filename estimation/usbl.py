@@ -28,11 +28,13 @@ class DisplacementBuffer:
         self.total = np.zeros(2)
 
     def reset(self, t: float) -> None:
+        """Empty the buffer and start it at ``t`` with zero displacement (a new initialisation)."""
         self._t[:] = -np.inf
         self.total = np.zeros(2)
         self.push(t, np.zeros(2))
 
     def push(self, t: float, step: np.ndarray) -> None:
+        """Add one prediction's horizontal position step, valid at ``t``."""
         self.total = self.total + step
         i = self._next % len(self._t)
         self._t[i], self._d[i] = t, self.total
@@ -40,6 +42,7 @@ class DisplacementBuffer:
 
     @property
     def oldest(self) -> float:
+        """Time of the oldest buffered epoch (inf when empty): older fixes cannot be shifted."""
         return float(self._t.min()) if np.isfinite(self._t).any() else np.inf
 
     def at(self, t: float) -> np.ndarray | None:
@@ -51,7 +54,9 @@ class DisplacementBuffer:
         if len(ts) == 0 or t < ts[0]:
             return None
         if t >= ts[-1]:
-            return ds[-1].copy()
+            newest: np.ndarray = ds[-1].copy()
+            return newest
         j = int(np.searchsorted(ts, t, side="right"))
         w = (t - ts[j - 1]) / (ts[j] - ts[j - 1])
-        return (1.0 - w) * ds[j - 1] + w * ds[j]
+        d: np.ndarray = (1.0 - w) * ds[j - 1] + w * ds[j]
+        return d

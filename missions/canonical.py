@@ -23,7 +23,7 @@ from ruamel.yaml import YAML
 from ruamel.yaml.comments import CommentedMap, CommentedSeq
 
 
-def _flow(values: list | dict) -> CommentedSeq | CommentedMap:
+def _flow(values: list[Any] | dict[str, Any]) -> CommentedSeq | CommentedMap:
     out = CommentedSeq(values) if isinstance(values, list) else CommentedMap(values)
     out.fa.set_flow_style()
     return out
@@ -40,7 +40,7 @@ def _output_spelling(value: Any, port: str) -> str:
 def _ordered_params(spec: NodeSpec, registry: Registry) -> dict[str, Any]:
     ports = registry[spec.type].ports
     keys = [k for k in ports if k in spec.params] + sorted(k for k in spec.params if k not in ports)
-    params = {"name": spec.name} if spec.name else {}
+    params: dict[str, Any] = {"name": spec.name} if spec.name else {}
     for k in keys:
         v = spec.params[k].value
         if k in ports and ports[k].writes:
@@ -79,7 +79,9 @@ def dump(mission: Mission, registry: Registry = REGISTRY) -> str:
         data["main"] = mission.main
     if mission.includes:
         data["include"] = CommentedSeq(i.path for i in mission.includes)
-    data["trees"] = CommentedMap((t.id, node_data(t.root, registry)) for t in mission.own_trees())
+    data["trees"] = CommentedMap(
+        (t.id, node_data(t.valid_root, registry)) for t in mission.own_trees()
+    )
     yaml = YAML(typ="rt")
     yaml.width = 100
     yaml.indent(mapping=2, sequence=4, offset=2)

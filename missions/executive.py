@@ -13,9 +13,9 @@ tick again at once — same clock instant — while a node asked to be woken up.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol, cast
 
 from icedock.behaviors import services
 from icedock.behaviors.blackboard import Scope
@@ -37,6 +37,12 @@ from icedock.missions import load
 from icedock.missions.model import Mission, NodeSpec, tree_path
 
 MAX_WAKE_UPS = 10_000  # re-ticks within one tick before we call it a tree that never yields
+
+
+class _SteppedClock(Clock, Protocol):
+    """A clock :meth:`Executive.run` can move: :class:`ManualClock`, or any with ``advance``."""
+
+    def advance(self, dt: float) -> None: ...
 
 
 class Executive:
@@ -62,7 +68,7 @@ class Executive:
             self.scope.set(key, value)
         main = mission.main_tree
         self._service_problems: list[Diagnostic] = []
-        self.root: BtNode = self._build(main.root, self.scope, tree_path(main.id))
+        self.root: BtNode = self._build(main.valid_root, self.scope, tree_path(main.id))
         if self._service_problems:
             self.scope.clear()
             raise MissionError(self._service_problems)
@@ -83,7 +89,7 @@ class Executive:
         if model.kind is NodeKind.SUBTREE:
             children = [self._subtree(spec, scope)]
         else:
-            step = (
+            step: Callable[[int], str] = (
                 (lambda i: here) if model.kind is NodeKind.DECORATOR else (lambda i: f"{here}[{i}]")
             )
             children = [self._build(c, scope, step(i)) for i, c in enumerate(spec.children)]
@@ -135,7 +141,7 @@ class Executive:
         inner = scope.subtree(tree.id, remap, autoremap, frozenset(literals))
         for key, value in literals.items():
             inner.set(key, value)
-        return self._build(tree.root, inner, tree_path(tree.id))
+        return self._build(tree.valid_root, inner, tree_path(tree.id))
 
     # ------------------------------------------------------------------ running
     def tick(self) -> Status:
@@ -148,14 +154,15 @@ class Executive:
             if status is not Status.RUNNING or not self.context.woken:
                 break
         else:
-            pos = self.mission.main_tree.pos
+            main = self.mission.main_tree
+            pos = main.pos
             raise MissionError(
                 [
                     Diagnostic(
                         pos.file,
                         pos.line,
                         pos.column,
-                        f"{tree_path(self.mission.main)}: the tree re-ticked itself "
+                        f"{tree_path(main.id)}: the tree re-ticked itself "
                         f"{MAX_WAKE_UPS} times without waiting (a Repeat -1 of instant children?)",
                     )
                 ]
@@ -172,7 +179,9 @@ class Executive:
         for _ in range(max_ticks):
             if self.tick() is not Status.RUNNING:
                 return self.status
-            self.clock.advance(step)
+            # a run moves the clock itself, so it needs one that can be moved (a ManualClock, as
+            # documented); the constructor takes any Clock, and no type can say which one came
+            cast(_SteppedClock, self.clock).advance(step)
         return Status.RUNNING
 
     def halt(self) -> None:
@@ -189,19 +198,27 @@ class Executive:
         return self.context.faults
 
     def close(self) -> None:
+        """Halt the tree and drop the run's blackboard (py_trees keeps it in global storage)."""
         self.halt()
         self.scope.clear()
 
     def __enter__(self) -> Executive:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
     @classmethod
     def from_file(
-        cls, path: str | Path, *, registry: Registry = REGISTRY, provided=(), **kwargs
+        cls,
+        path: str | Path,
+        *,
+        registry: Registry = REGISTRY,
+        provided: Iterable[str] = (),
+        **kwargs: Any,
     ) -> Executive:
+        """Load and validate ``path``, then build it; ``provided`` names root entries the caller
+        writes (the ``blackboard`` given counts too), ``kwargs`` go to the constructor."""
         blackboard = kwargs.get("blackboard") or {}
         mission = load(path, registry, provided=set(provided) | set(blackboard))
         return cls(mission, registry=registry, **kwargs)

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from icedock.behaviors.node import CONDITIONS
+from icedock.behaviors.ports import Port
 from icedock.behaviors.registry import REGISTRY, Registry
 from icedock.config import Diagnostic, InputError, did_you_mean, parse_yaml, read_text
 from icedock.missions import xml
@@ -54,6 +55,8 @@ def _plain(value: Any) -> Any:
 def _pos(file: str, container: Any, key: Any, what: str = "key") -> Pos:
     """Position of ``container[key]`` (its key, or its value) — falling back to the container's."""
     lc = getattr(container, "lc", None)
+    if lc is None:  # not a ruamel container: nothing to point at but the file
+        return Pos(file, 1, 1)
     try:
         if isinstance(container, CommentedSeq):
             line, col = lc.item(key)
@@ -63,7 +66,7 @@ def _pos(file: str, container: Any, key: Any, what: str = "key") -> Pos:
             line, col = lc.value(key)
         return Pos(file, line + 1, col + 1)
     except (AttributeError, KeyError, IndexError, TypeError):
-        if lc is not None and lc.line is not None:
+        if lc.line is not None:
             return Pos(file, lc.line + 1, lc.col + 1)
         return Pos(file, 1, 1)
 
@@ -236,7 +239,7 @@ class _Parser:
         (node_type,) = value
         return self.typed_node(name, value, node_type, path, depth)
 
-    def _ports(self, node_type: str) -> dict:
+    def _ports(self, node_type: str) -> dict[str, Port]:
         model = self.registry.get(node_type)
         return model.ports if model is not None else {}
 
@@ -258,7 +261,8 @@ class _Parser:
         elif body is not None:
             self.error(
                 _pos(name, value, node_type, "value"),
-                f"{here_path}: expected parameters (a mapping), children (a list) or nothing, got {body!r}",
+                f"{here_path}: expected parameters (a mapping), children (a list) or nothing,"
+                f" got {body!r}",
             )
             return NodeSpec(BROKEN, pos)
         return spec
@@ -312,8 +316,9 @@ class _Parser:
                 # written as a parameter.  Say so, and read it as the child it was meant to be.
                 self.error(
                     key_pos,
-                    f"{path}: '{key}' is a node, written here as a parameter of {spec.type}: children go in "
-                    f"a list, one '- ' per child (\"- {key}: ...\" under {spec.type}:)",
+                    f"{path}: '{key}' is a node, written here as a parameter of {spec.type}:"
+                    " children go in a list, one '- ' per child"
+                    f' ("- {key}: ..." under {spec.type}:)',
                 )
                 spec.children.append(self.typed_node(name, body, key, path, depth + 1))
             else:

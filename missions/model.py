@@ -1,7 +1,8 @@
 """The mission model: what a mission file means, independent of its format.
 
-YAML (:mod:`~icedock.missions.loader`) and BehaviorTree.CPP XML (:mod:`~icedock.missions.xml`) parse into these
-dataclasses; validation, the canonical form, rendering and the executive only ever see them.
+YAML (:mod:`~icedock.missions.loader`) and BehaviorTree.CPP XML (:mod:`~icedock.missions.xml`)
+parse into these dataclasses; validation, the canonical form, rendering and the executive only
+ever see them.
 A node is BT.CPP's element: its type (the registration ID), its attributes (``params``: port
 values and, for a SubTree, remappings; ``conditions``: the pre/post-condition scripts
 ``_skipIf``, ``_onSuccess``... named in :data:`icedock.behaviors.node.CONDITIONS`), an optional
@@ -58,9 +59,19 @@ class NodeSpec:
 
 @dataclass
 class TreeDef:
+    """One tree of a file: ``trees.<id>`` in YAML, ``<BehaviorTree ID="...">`` in XML."""
+
     id: str
     root: NodeSpec | None  # None if the tree's body could not be parsed
     pos: Pos
+
+    @property
+    def valid_root(self) -> NodeSpec:
+        """The root, for code that only sees validated missions (the parser reports a tree
+        without one, so validation never passes it)."""
+        if self.root is None:
+            raise ValueError(f"{tree_path(self.id)} has no root: the mission was not validated")
+        return self.root
 
 
 @dataclass
@@ -82,6 +93,9 @@ class Mission:
 
     @property
     def main_tree(self) -> TreeDef:
+        """The tree that runs; a KeyError if it is not defined (validation reports that)."""
+        if self.main is None:
+            raise KeyError(self.main)
         return self.trees[self.main]
 
     def own_trees(self) -> list[TreeDef]:
@@ -105,4 +119,5 @@ def walk(
 
 
 def tree_path(tree_id: str) -> str:
+    """How diagnostics name a tree (``trees.Dock``), the start of its nodes' paths."""
     return f"trees.{tree_id}"

@@ -31,12 +31,14 @@ def _label(spec: NodeSpec) -> str:
 
 def _children(mission: Mission, spec: NodeSpec) -> list[NodeSpec]:
     if spec.type == "SubTree":
-        return [mission.trees[spec.params["id"].value].root]
+        return [mission.trees[spec.params["id"].value].valid_root]
     return spec.children
 
 
 def text_tree(mission: Mission) -> str:
-    lines = [mission.main]
+    """The main tree as an indented outline (``icedock tree``), one node a line."""
+    main = mission.main_tree
+    lines = [main.id]
 
     def draw(spec: NodeSpec, prefix: str, last: bool) -> None:
         lines.append(f"{prefix}{'└── ' if last else '├── '}{_label(spec)}")
@@ -44,11 +46,12 @@ def text_tree(mission: Mission) -> str:
         for i, child in enumerate(children):
             draw(child, prefix + ("    " if last else "│   "), i == len(children) - 1)
 
-    draw(mission.main_tree.root, "", True)
+    draw(main.valid_root, "", True)
     return "\n".join(lines) + "\n"
 
 
 def dot_tree(mission: Mission, registry: Registry = REGISTRY) -> str:
+    """The main tree as a Graphviz digraph (``icedock tree --dot``), shapes by node kind."""
     lines = [
         f"digraph {json.dumps(mission.main)} {{",
         "  ordering=out;",
@@ -66,6 +69,6 @@ def dot_tree(mission: Mission, registry: Registry = REGISTRY) -> str:
             yield f"  {me} -> {child_lines[0].split()[0]};"
             yield from child_lines[1:]
 
-    lines.extend(draw(mission.main_tree.root))
+    lines.extend(draw(mission.main_tree.valid_root))
     lines.append("}")
     return "\n".join(lines) + "\n"

@@ -8,6 +8,8 @@ last word.
 
 from __future__ import annotations
 
+from typing import Any
+
 from icedock.behaviors.node import CONDITIONS, NodeKind
 from icedock.behaviors.registry import REGISTRY, NodeModel, Registry
 
@@ -15,8 +17,8 @@ SCHEMA_URI = "https://json-schema.org/draft/2020-12/schema"
 _NODE = {"$ref": "#/$defs/node"}
 
 
-def _node_schema(model: NodeModel) -> dict:
-    props: dict = {
+def _node_schema(model: NodeModel) -> dict[str, Any]:
+    props: dict[str, Any] = {
         "name": {"type": "string", "description": "the node's name in logs and displays"}
     }
     props.update({name: port.schema() for name, port in model.ports.items()})
@@ -26,7 +28,7 @@ def _node_schema(model: NodeModel) -> dict:
             for name in CONDITIONS
         }
     )
-    body: dict = {
+    body: dict[str, Any] = {
         "type": "object",
         "properties": props,
         "additionalProperties": {"type": ["string", "number", "boolean"]}
@@ -55,7 +57,8 @@ def _node_schema(model: NodeModel) -> dict:
     }
 
 
-def mission_schema(registry: Registry = REGISTRY) -> dict:
+def mission_schema(registry: Registry = REGISTRY) -> dict[str, Any]:
+    """The schema of mission files that use ``registry``'s nodes (``icedock schema``)."""
     models = registry.models()
     defs = {f"node-{m.id}": _node_schema(m) for m in models}
     bare = [
@@ -70,7 +73,9 @@ def mission_schema(registry: Registry = REGISTRY) -> dict:
             "main": {"type": "string", "description": "ID of the tree to run"},
             "scenario": {
                 "type": "string",
-                "description": "the scenario `icedock run` uses without --scenario, e.g. basin:docked",
+                "description": (
+                    "the scenario `icedock run` uses without --scenario, e.g. basin:docked"
+                ),
             },
             "include": {
                 "anyOf": [{"type": "string"}, {"type": "array", "items": {"type": "string"}}],

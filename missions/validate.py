@@ -265,7 +265,9 @@ class _Validator:
             self._interface[tree_id] = {k for k in out if not k.startswith("@")}
         return self._interface[tree_id]
 
-    def instance(self, tree_id: str, available: frozenset[str], seen: set) -> None:
+    def instance(
+        self, tree_id: str, available: frozenset[str], seen: set[tuple[str, frozenset[str]]]
+    ) -> None:
         """Check the references of one instance of a tree, given the entries available to it."""
         if (tree_id, available) in seen:
             return

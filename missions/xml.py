@@ -24,8 +24,8 @@ writer lists such attributes in ``_icedock_text="value"``, which BT.CPP ignores 
 starting with ``_`` is not a port) and the reader honours.
 
 Writing produces BT.CPP 4's format: ``<root BTCPP_format="4" main_tree_to_execute>``, one
-``<BehaviorTree ID>`` per tree of the file, ports as attributes in declaration order (SetBlackboard's
-``output_key`` as the bare entry name, see :data:`KEY_NAME_PORTS`), and a
+``<BehaviorTree ID>`` per tree of the file, ports as attributes in declaration order
+(SetBlackboard's ``output_key`` as the bare entry name, see :data:`KEY_NAME_PORTS`), and a
 ``<TreeNodesModel>`` of every registered node BT.CPP does not have built in, with port types,
 defaults and descriptions, so Groot2 (and BT.CPP's parser, given nodes registered from that
 model) accepts the file.
@@ -180,7 +180,7 @@ def _parse_elements(source: _Source) -> _Element:
     stack: list[_Element] = []
     root: list[_Element] = []
 
-    def start(tag, attributes):
+    def start(tag: str, attributes: list[str]) -> None:
         pos, offset = source.pos_of_byte(parser.CurrentByteIndex)
         element = _Element(tag, dict(zip(attributes[::2], attributes[1::2])), pos, offset)
         (stack[-1].children if stack else root).append(element)
@@ -346,7 +346,8 @@ class _Reader:
 
     @staticmethod
     def typed(text: str, port_type: PortType) -> Any:
-        """The attribute's value; a reference, or a broken one validation will report, stays text."""
+        """The attribute's value; a reference, or a broken one validation will report, stays
+        text."""
         return text if text.startswith("{") and text.endswith("}") else port_type.from_text(text)
 
     def subtree_defaults(self, spec: NodeSpec, path: str) -> None:
@@ -493,7 +494,7 @@ def dump(mission: Mission, registry: Registry = REGISTRY) -> str:
     writer.lines += [f"  <include path={_attr(_include_path(i.path))}/>" for i in mission.includes]
     for tree in mission.own_trees():
         writer.lines.append(f"  <BehaviorTree ID={_attr(tree.id)}>")
-        writer.node(tree.root, "    ")
+        writer.node(tree.valid_root, "    ")
         writer.lines.append("  </BehaviorTree>")
     writer.models()
     writer.lines.append("</root>")

@@ -62,9 +62,10 @@ def detector_parameters() -> cv2.aruco.DetectorParameters:
     """Detector settings for clean rendered images.
 
     Sub-pixel (cornerSubPix) refinement: against the true projected corners of a 0.30 m tag
-    it is unbiased (|mean| ≤ 0.03 px) with 0.13–0.15 px RMS out to 5 m (0.33 px at 7 m).  APRILTAG refinement reports corners in
-    AprilTag's pixel convention (+0.45 px in x and y here) and keeps a ~0.06 px bias after
-    a ½-px correction; NONE and CONTOUR are ~0.5 px RMS (docs/camera.md has the table).
+    it is unbiased (|mean| ≤ 0.03 px) with 0.13–0.15 px RMS out to 5 m (0.33 px at 7 m).
+    APRILTAG refinement reports corners in AprilTag's pixel convention (+0.45 px in x and y
+    here) and keeps a ~0.06 px bias after a ½-px correction; NONE and CONTOUR are ~0.5 px RMS
+    (docs/camera.md has the table).
     The refinement half-window is half a module (``relativeCornerRefinmentWinSize`` 0.5,
     at most ``cornerRefinementWinSize`` 5 px): the default 0.3 leaves a far tag a 1-px
     half-window, too small to fit an edge (0.40 px RMS at 33 px, against 0.18 px).
@@ -130,7 +131,7 @@ class RenderedCamera:
         when the context is made, so this rebuilds the renderer (~0.2 s here; not per frame).
         """
         fog = visibility is not None
-        if fog:
+        if visibility is not None:
             apply_visibility(self._model, visibility, self._water_rgb)
         if self._renderer is not None:
             self._renderer.close()
@@ -139,16 +140,18 @@ class RenderedCamera:
         )
         flags = self._renderer.scene.flags
         flags[mujoco.mjtRndFlag.mjRND_FOG] = fog
-        flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = (
-            fog or self._skybox
-        )  # the background fog blends into
+        # the skybox: the background fog blends into
+        flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = fog or self._skybox
         for flag, on in self._effects.items():
             flags[flag] = on
 
     def render(self, data: mujoco.MjData) -> np.ndarray:
         """RGB image (H, W, 3) uint8, top row first, at ``data``'s (forwarded) state."""
-        self._renderer.update_scene(data, camera=self._camera_id)
-        return self._renderer.render()
+        renderer = self._renderer
+        if renderer is None:
+            raise RuntimeError("the camera is closed")
+        renderer.update_scene(data, camera=self._camera_id)
+        return renderer.render()
 
     def detect(self, image: np.ndarray) -> tuple[TagObservation, ...]:
         """Tags in an RGB or gray image: corner pixels in tag_corners() order and bearings."""
@@ -172,6 +175,7 @@ class RenderedCamera:
         )
 
     def close(self) -> None:
+        """Free the renderer and its GL context; the camera cannot render afterwards."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

@@ -128,12 +128,15 @@ def compare(
 
 
 def table(stats: list[BinStats]) -> str:
+    """Rendered against geometric, per tag and range bin: the calibration's evidence."""
     lines = [
-        f"{'tag':>4} {'bin m':>6} {'frames':>6} {'P rend':>7} {'P geom':>7} {'rms rend':>9} {'rms geom':>9}"
+        f"{'tag':>4} {'bin m':>6} {'frames':>6} {'P rend':>7} {'P geom':>7} "
+        f"{'rms rend':>9} {'rms geom':>9}"
     ]
     for s in stats:
         lines.append(
-            f"{s.tag_id:>4} {s.range_bin:>3}-{s.range_bin + 1:<2} {s.frames:>6} {s.rendered_detection:>7.2f} {s.geometric_detection:>7.2f} "
+            f"{s.tag_id:>4} {s.range_bin:>3}-{s.range_bin + 1:<2} {s.frames:>6} "
+            f"{s.rendered_detection:>7.2f} {s.geometric_detection:>7.2f} "
             f"{s.rendered_corner_rms:>9.3f} {s.geometric_corner_rms:>9.3f}"
         )
     return "\n".join(lines)
@@ -143,7 +146,8 @@ def table(stats: list[BinStats]) -> str:
 def basin_approach_poses(
     count: int, seed: int = 0, scenario: str = "basin", camera: CameraModel = CameraModel()
 ):
-    """Vehicle poses (p_b^n, C_b^n) in front of the basin's dock, as approaches and finishing put it.
+    """Vehicle poses (p_b^n, C_b^n) in front of the basin's dock, as approaches and finishing
+    put it.
 
     The camera is 0.6–10 m from the docking goal along the cone axis, off it laterally and
     vertically by up to a third of that distance, looking at the goal with heading, pitch and
@@ -189,7 +193,8 @@ class TagFrame:
 def compare_basin(
     poses, scenario: str = "basin", camera: CameraModel = CameraModel()
 ) -> list[TagFrame]:
-    """Render and detect in the basin at each pose; the geometric camera's candidates at the same pose.
+    """Render and detect in the basin at each pose; the geometric camera's candidates at the
+    same pose.
 
     Every tag whose corners project into the image facing the camera is a row, whether the
     dock's rods and arms hide it or not, so partial decodes through the funnel are counted.
@@ -253,7 +258,8 @@ def compare_basin(
 def basin_table(rows: list[TagFrame]) -> str:
     """Rendered against geometric, per tag kind and occlusion class: detection and corner RMS."""
     lines = [
-        f"{'tags':>6} {'occlusion':>16} {'n':>6} {'P rend':>7} {'P geom':>7} {'rms rend':>9} {'rms geom':>9}"
+        f"{'tags':>6} {'occlusion':>16} {'n':>6} {'P rend':>7} {'P geom':>7} "
+        f"{'rms rend':>9} {'rms geom':>9}"
     ]
     for kind, is_kind in (("centre", lambda r: r.tag_id == 0), ("ring", lambda r: r.tag_id != 0)):
         for cls in ("clear", "corner clipped", "corner and edge", "hidden"):
@@ -261,7 +267,9 @@ def basin_table(rows: list[TagFrame]) -> str:
             if not sel:
                 continue
             det = [r for r in sel if r.rendered]
-            err = np.concatenate([r.corner_error_px.ravel() for r in det]) if det else np.zeros(0)
+            # rendered rows are those with a corner error: the check is for the type checker
+            errors = [r.corner_error_px.ravel() for r in det if r.corner_error_px is not None]
+            err = np.concatenate(errors) if det else np.zeros(0)
             p = np.array([r.probability for r in sel])
             s2 = np.array([np.mean(r.corner_rms_px**2) for r in sel])
             rms_geom = float(np.sqrt((p * s2).sum() / p.sum())) if p.sum() > 0 else np.nan

@@ -47,6 +47,10 @@ def rig_mjcf(
         tag_geom(t.tag_id, t.size, t.position, t.c_m_n, name=f"tag{k}") for k, t in enumerate(tags)
     )
     wall_centre = ned_to_mj([WALL_NORTH + THICKNESS + 0.001 + 0.05, 0.0, DEPTH])
+    wall = (
+        f'<geom name="wall" type="box" size="0.05 20 20" pos="{fmt_vec(wall_centre)}" '
+        f'rgba="{fmt_vec(wall_rgb)} 1"/>'
+    )
     return f"""<mujoco model="camera_rig">
   <statistic extent="10" center="{fmt_vec(ned_to_mj([WALL_NORTH / 2, 0, DEPTH]))}"/>
   <visual>
@@ -55,7 +59,7 @@ def rig_mjcf(
   </visual>
   <asset>{assets}</asset>
   <worldbody>
-    <geom name="wall" type="box" size="0.05 20 20" pos="{fmt_vec(wall_centre)}" rgba="{fmt_vec(wall_rgb)} 1"/>
+    {wall}
     {geoms}{extra_geoms}
     <body name="vehicle" mocap="true">{camera_mjcf(CAMERA_NAME, camera)}</body>
   </worldbody>

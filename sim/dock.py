@@ -37,8 +37,8 @@ def _mj(p_d) -> str:
 
 def _capsule(name: str, a, b, radius: float, rgba: str, friction: float = 0.3) -> str:
     return (
-        f'<geom name="{name}" type="capsule" fromto="{_mj(a)} {_mj(b)}" size="{radius:.9g}" rgba="{rgba}" '
-        f'friction="{friction:.9g} 0.005 0.0001"/>'
+        f'<geom name="{name}" type="capsule" fromto="{_mj(a)} {_mj(b)}" size="{radius:.9g}" '
+        f'rgba="{rgba}" friction="{friction:.9g} 0.005 0.0001"/>'
     )
 
 
@@ -60,7 +60,8 @@ def _ring(
     friction: float = 0.3,
     phase: float = 0.0,
 ) -> list[str]:
-    """A polygonal ring of capsules in the plane x = const, vertices at ``radius`` from ``phase``."""
+    """A polygonal ring of capsules in the plane x = const, vertices at ``radius`` from
+    ``phase``."""
     ang = phase + 2.0 * np.pi * np.arange(segments + 1) / segments
     pts = [np.array([x, radius * np.cos(a), radius * np.sin(a)]) for a in ang]
     return [
@@ -80,7 +81,8 @@ def tube_radius(dock: Dock, hull_radius: float) -> float:
 
 
 def dock_body(dock: Dock, hull_radius: float, tag_geoms: str = "") -> str:
-    """The dock's static ``<body>`` with its geoms, the switch site, and ``tag_geoms`` (in the dock frame)."""
+    """The dock's static ``<body>`` with its geoms, the switch site, and ``tag_geoms`` (in the
+    dock frame)."""
     metal, frame, panel = "0.6 0.6 0.62 1", "0.3 0.3 0.32 1", "0.85 0.85 0.85 1"
     x_stop = stop_plane_x(dock, hull_radius)
     r_tube = tube_radius(dock, hull_radius)
@@ -147,10 +149,17 @@ def dock_body(dock: Dock, hull_radius: float, tag_geoms: str = "") -> str:
         ),
     ]
     # group 4: sites of that group are hidden in renders by default
-    switch_site = f'<site name="{SWITCH}" type="box" group="4" pos="{_mj([x_stop, 0, 0])}" size="0.06 0.16 0.16" rgba="0 1 0 0.2"/>'
+    switch_site = (
+        f'<site name="{SWITCH}" type="box" group="4" pos="{_mj([x_stop, 0, 0])}" '
+        'size="0.06 0.16 0.16" rgba="0 1 0 0.2"/>'
+    )
     body = "\n      ".join(geoms)
+    pose = (
+        f'pos="{fmt_vec(ned_to_mj(dock.position))}" '
+        f'quat="{fmt_vec(quat_mj_from_c_b_n(dock.c_d_n))}"'
+    )
     return f"""
-  <body name="dock" pos="{fmt_vec(ned_to_mj(dock.position))}" quat="{fmt_vec(quat_mj_from_c_b_n(dock.c_d_n))}">
+  <body name="dock" {pose}>
       {body}
       {switch_site}
       {tag_geoms}

@@ -30,7 +30,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar, Literal, Sequence, TypeVar
+from typing import TYPE_CHECKING, Any, ClassVar, Literal, Sequence, TypeVar
 
 import numpy as np
 from icedock.config import Source, build, did_you_mean, parse_yaml, read_yaml
@@ -64,8 +64,12 @@ class Fault:
     start_s: float = field(default=0.0, metadata={"min": 0.0, "unit": "s"})
     end_s: float | None = field(default=None, metadata={"min": 0.0, "unit": "s"})
     WINDOWED: ClassVar[bool] = True
+    if TYPE_CHECKING:
+        # each fault type declares its own ``type`` field (a Literal with its name as default);
+        # declared here for the type checker only, so Fault itself gets no dataclass field
+        type: str
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.end_s is not None and self.end_s <= self.start_s:
             raise ValueError(f"end_s ({self.end_s}) must be after start_s ({self.start_s})")
         if not self.WINDOWED and (self.start_s != 0.0 or self.end_s is not None):
@@ -81,6 +85,7 @@ class Fault:
                 object.__setattr__(self, f.name, ALL if value == ALL else tuple(sorted(value)))
 
     def active(self, t: float) -> bool:
+        """Is ``t`` inside the window, start_s ≤ t < end_s?"""
         return self.start_s <= t and (self.end_s is None or t < self.end_s)
 
     def covers(self, tag_id: int) -> bool:
@@ -91,7 +96,8 @@ class Fault:
 
 @dataclass(frozen=True, kw_only=True)
 class DvlOutlier(Fault):
-    """Reverberation-like velocity jumps: each ping is an outlier with probability rate_hz / ping rate."""
+    """Reverberation-like velocity jumps: each ping is an outlier with probability
+    rate_hz / ping rate."""
 
     type: Literal["dvl_outlier"] = "dvl_outlier"
     rate_hz: float = field(metadata={"min": 0.0, "unit": "Hz"})
@@ -115,7 +121,8 @@ class PressureDrift(Fault):
 
 @dataclass(frozen=True, kw_only=True)
 class UsblOutlier(Fault):
-    """Each fix is displaced horizontally by magnitude_m (random direction) with this probability."""
+    """Each fix is displaced horizontally by magnitude_m (random direction) with this
+    probability."""
 
     type: Literal["usbl_outlier"] = "usbl_outlier"
     probability: float = field(metadata={"min": 0.0, "max": 1.0})
@@ -170,7 +177,8 @@ class DockCalibrationError(Fault):
 
 @dataclass(frozen=True, kw_only=True)
 class GyroBiasStep(Fault):
-    """A step in one gyro axis's bias (e.g. a FOG's bias jump after a shock or temperature change)."""
+    """A step in one gyro axis's bias (e.g. a FOG's bias jump after a shock or temperature
+    change)."""
 
     type: Literal["gyro_bias_step"] = "gyro_bias_step"
     deg_per_h: float = field(metadata={"unit": "deg/h"})
@@ -205,7 +213,8 @@ class ThrusterFailure(Fault):
 
 @dataclass(frozen=True, kw_only=True)
 class Snag(Fault):
-    """The cone's arms (geoms ``dock_arm_*``) get this sliding friction coefficient: the vehicle catches."""
+    """The cone's arms (geoms ``dock_arm_*``) get this sliding friction coefficient: the vehicle
+    catches."""
 
     type: Literal["snag"] = "snag"
     friction: float = field(default=1.5, metadata={"min": 0.0})
@@ -214,11 +223,12 @@ class Snag(Fault):
 FAULT_TYPES: dict[str, type[Fault]] = {
     f.default: cls
     for cls in (
-        DvlOutlier, DvlDropout, PressureDrift, UsblOutlier, UsblDropout, SoundSpeedError, MarkerOcclusion,
-        TagCalibrationError, DockCalibrationError, GyroBiasStep, Turbidity, Current, ThrusterFailure, Snag,
+        DvlOutlier, DvlDropout, PressureDrift, UsblOutlier, UsblDropout, SoundSpeedError,
+        MarkerOcclusion, TagCalibrationError, DockCalibrationError, GyroBiasStep, Turbidity,
+        Current, ThrusterFailure, Snag,
     )
     for f in dataclasses.fields(cls)
-    if f.name == "type"
+    if f.name == "type" and isinstance(f.default, str)  # every type's default is its name
 }  # fmt: skip
 
 F = TypeVar("F", bound=Fault)
@@ -226,7 +236,8 @@ F = TypeVar("F", bound=Fault)
 
 # --------------------------------------------------------------------------- parsing
 def parse_faults(node: Any, src: Source) -> tuple[Fault, ...]:
-    """Faults from a YAML node (a list, or a mapping with a ``faults`` list); problems go to ``src``."""
+    """Faults from a YAML node (a list, or a mapping with a ``faults`` list); problems go to
+    ``src``."""
     if isinstance(node, dict) and "faults" in node:
         node = node["faults"]
     if node is None:
@@ -295,6 +306,7 @@ class FaultSchedule:
         self._rngs = {id(f): stream(seed, f"fault{i}:{f.type}") for i, f in enumerate(self.faults)}
 
     def of(self, kind: type[F]) -> tuple[F, ...]:
+        """The faults of ``kind`` whatever their window (set-up, calibration errors)."""
         return tuple(f for f in self.faults if isinstance(f, kind))
 
     def active(self, kind: type[F], t: float) -> tuple[F, ...]:
@@ -386,7 +398,7 @@ class WorldFaults:
         return u
 
 
-# --------------------------------------------------------------------------- what the vehicle is told
+# --------------------------------------------------------------------- what the vehicle is told
 def faulted_tag_priors(priors: Sequence[TagPrior], schedule: FaultSchedule) -> list[TagPrior]:
     """The calibrated tag poses handed to the vehicle, with ``tag_calibration_error`` applied.
 

@@ -17,19 +17,22 @@ than converting by hand anywhere else.
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
 T = np.diag([1.0, -1.0, -1.0])
 
 
-def ned_to_mj(p_ned: np.ndarray) -> np.ndarray:
+def ned_to_mj(p_ned: npt.ArrayLike) -> np.ndarray:
+    """A NED vector (or rows of them) in MuJoCo's NWU world; also MuJoCo → NED (T = T⁻¹)."""
     return np.asarray(p_ned, dtype=float) * np.array([1.0, -1.0, -1.0])
 
 
 mj_to_ned = ned_to_mj  # T is its own inverse
 
 
-def frd_to_flu(v: np.ndarray) -> np.ndarray:
+def frd_to_flu(v: npt.ArrayLike) -> np.ndarray:
+    """An FRD body vector (or rows of them) in the FLU MuJoCo body; also FLU → FRD."""
     return np.asarray(v, dtype=float) * np.array([1.0, -1.0, -1.0])
 
 

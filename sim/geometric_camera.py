@@ -16,15 +16,16 @@ A tag is seen in a frame when
 * a draw succeeds with probability P = L((s − s50)/w_s) · L((C − C50)/w_c), L the logistic
   function: s = √(area of the projected black square) in px — the rendered detector's first
   detections fall off around the same s ≈ 11 px for both tag sizes and at any obliquity up
-  to 60° (measured: 50 % at 10.8 px, 90 % at 13 px) — and C the fog contrast at the tag's eye-space depth (the
-  quantity MuJoCo's fog uses, :mod:`icedock.sim.turbidity`).
+  to 60° (measured: 50 % at 10.8 px, 90 % at 13 px) — and C the fog contrast at the tag's
+  eye-space depth (the quantity MuJoCo's fog uses, :mod:`icedock.sim.turbidity`).
 
 Detected corners follow the detector model (:class:`icedock.contracts.DetectorModel`): pulled
 towards the tag's centre by b(s) along their diagonals (0.33 px at the detection limit, 0.12 px
-on large tags) and scattered by σ(s) per axis (0.28 px → 0.055 px).  The constants are fitted to rendered frames on the same trajectories
-(``sim/camera_calibration.py``, ``tests/test_sim_sensors_camera.py``; docs/sensors.md has the
-table).  Detections are listed in a random order per frame, as OpenCV lists them in contour
-order: consumers must not depend on it.
+on large tags) and scattered by σ(s) per axis (0.28 px → 0.055 px).  The constants are fitted
+to rendered frames on the same trajectories (``sim/camera_calibration.py``,
+``tests/test_sim_sensors_camera.py``; docs/sensors.md has the table).  Detections are listed
+in a random order per frame, as OpenCV lists them in contour order: consumers must not depend
+on it.
 """
 
 from __future__ import annotations
@@ -55,28 +56,21 @@ class GeometricCameraParams:
 
     size50_px: float = field(default=10.8, metadata={"min": 0.0, "unit": "px"})
     size_width_px: float = field(default=0.9, metadata={"min": 0.01, "unit": "px"})
-    # Edges aligned with the pixel grid alias (module boundaries fall mid-pixel): such tags need more pixels.
-    aligned_size50_px: float = field(
-        default=2.5, metadata={"min": 0.0, "unit": "px"}
-    )  # added to size50
-    aligned_width_px: float = field(
-        default=1.5, metadata={"min": 0.0, "unit": "px"}
-    )  # added to size_width
-    aligned_angle_deg: float = field(
-        default=2.5, metadata={"min": 0.01, "unit": "deg"}
-    )  # decay of both
+    # Edges aligned with the pixel grid alias (module boundaries fall mid-pixel): such tags need
+    # more pixels.  Added to size50 and size_width; aligned_angle_deg is the decay of both.
+    aligned_size50_px: float = field(default=2.5, metadata={"min": 0.0, "unit": "px"})
+    aligned_width_px: float = field(default=1.5, metadata={"min": 0.0, "unit": "px"})
+    aligned_angle_deg: float = field(default=2.5, metadata={"min": 0.01, "unit": "deg"})
     contrast50: float = field(default=0.065, metadata={"min": 0.0, "max": 1.0})
     contrast_width: float = field(default=0.005, metadata={"min": 1e-4})
     max_incidence_deg: float = field(
         default=75.0, metadata={"min": 0.0, "max": 90.0, "unit": "deg"}
     )
     edge_margin_px: float = field(default=2.0, metadata={"min": 0.0, "unit": "px"})
-    occlusion_grid: int = field(
-        default=5, metadata={"min": 2, "max": 20}
-    )  # n × n rays over the black square
-    detector: DetectorModel = field(
-        default_factory=DetectorModel
-    )  # corner bias and scatter by size
+    # n × n rays over the black square
+    occlusion_grid: int = field(default=5, metadata={"min": 2, "max": 20})
+    # corner bias and scatter by size
+    detector: DetectorModel = field(default_factory=DetectorModel)
     # Partial decodes through the dock's rods and arms (measured in the basin over 5000 frames,
     # docs/sensors.md): a geom over a corner only still decodes in ~65 % of frames, with that
     # corner pulled onto the occluder (2.5 px RMS); over a corner and one or two interior points
@@ -93,7 +87,8 @@ def _logistic(x):
 
 
 def occlusion_class(corners: int, interior: int) -> str:
-    """How geoms hide a tag, from the blocked rays of its grid: to corners, and to interior points."""
+    """How geoms hide a tag, from the blocked rays of its grid: to corners, and to interior
+    points."""
     if corners == 0:
         return "clear" if interior == 0 else "hidden"
     if interior == 0:
@@ -110,16 +105,15 @@ class TagView:
     bias_px: float  # how far the detector pulls each corner towards the centre
     probability: float  # of detection, partial decodes included
     occlusion: str  # occlusion_class(): clear, corner clipped, corner and edge, hidden
-    corner_blocked: (
-        np.ndarray
-    )  # (4,) bool, in tag_corners() order: a geom cuts the ray to that corner
-    corner_sigma_px: (
-        np.ndarray
-    )  # (4,) noise of each corner, px per axis (a clipped corner's is larger)
+    # (4,) bool, in tag_corners() order: a geom cuts the ray to that corner
+    corner_blocked: np.ndarray
+    # (4,) noise of each corner, px per axis (a clipped corner's is larger)
+    corner_sigma_px: np.ndarray
 
     @property
     def corner_rms_px(self) -> np.ndarray:
-        """(4,) each corner's RMS error per axis: its scatter, and the pull along its diagonal (½ per axis)."""
+        """(4,) each corner's RMS error per axis: its scatter, and the pull along its diagonal
+        (½ per axis)."""
         return np.sqrt(self.corner_sigma_px**2 + self.bias_px**2 / 2.0)
 
 
@@ -148,24 +142,20 @@ class GeometricCamera:
         ).reshape(-1, 4, 3)
         n = params.occlusion_grid
         u = np.linspace(-0.5, 0.5, n)
-        grid_m = np.array(
-            [[x, y, 0.0] for x in u for y in u]
-        )  # corners included, in units of the size
-        self._corner_rays = np.array(
-            [n - 1, n * n - 1, n * (n - 1), 0]
-        )  # TL, TR, BR, BL (tag_corners order)
+        # corners included, in units of the size
+        grid_m = np.array([[x, y, 0.0] for x in u for y in u])
+        # TL, TR, BR, BL (tag_corners order)
+        self._corner_rays = np.array([n - 1, n * n - 1, n * (n - 1), 0])
         self._grid = np.array(
             [t.position + (t.size * grid_m) @ t.c_m_n.T for t in self._tags]
         ).reshape(len(self._tags), -1, 3)
         self._centres = np.array([t.position for t in self._tags]).reshape(-1, 3)
-        self._normals = np.array([t.c_m_n[:, 2] for t in self._tags]).reshape(
-            -1, 3
-        )  # tag z: out towards a viewer
+        # tag z: out towards a viewer
+        self._normals = np.array([t.c_m_n[:, 2] for t in self._tags]).reshape(-1, 3)
         self._cos_max = np.cos(np.deg2rad(params.max_incidence_deg))
         self._dist, self._geom = np.zeros(0), np.zeros(0, np.int32)
-        self.last_views: list[
-            TagView
-        ] = []  # the newest frame's tags as geometry projects them (recording)
+        # the newest frame's tags as geometry projects them (recording)
+        self.last_views: list[TagView] = []
         self.set_visibility(visibility)
 
     def set_visibility(self, visibility: float | None) -> None:
@@ -178,7 +168,8 @@ class GeometricCamera:
     def candidates(
         self, data: mujoco.MjData, p_b_n: np.ndarray, c_b_n: np.ndarray
     ) -> list[TagView]:
-        """Every tag facing the camera with its corners in the image, occluded or not (statistics)."""
+        """Every tag facing the camera with its corners in the image, occluded or not
+        (statistics)."""
         cam, prm = self.camera, self.params
         camera_n = p_b_n + c_b_n @ np.asarray(cam.position_b)
         c_n_c = C_B_C @ c_b_n.T
@@ -262,7 +253,8 @@ class GeometricCamera:
     def _occluded(
         self, data: mujoco.MjData, camera_n: np.ndarray, rays_n: np.ndarray
     ) -> np.ndarray:
-        """Does a geom cut each segment camera → point on a tag?  (the tag's own plate lies at its end)"""
+        """Does a geom cut each segment camera → point on a tag?  (the tag's own plate lies at
+        its end)"""
         n = len(rays_n)
         if len(self._dist) < n:
             self._dist, self._geom = np.zeros(n), np.zeros(n, np.int32)
@@ -292,7 +284,8 @@ class GeometricCamera:
         obs = []
         self.last_views = self.views(data, p_b_n, c_b_n)
         for v in self.last_views:
-            # draw both numbers for every candidate so the noise of one tag does not depend on another's luck
+            # draw both numbers for every candidate so the noise of one tag does not depend on
+            # another's luck
             hit = self.rng.random() < v.probability
             noisy = (
                 v.pixels

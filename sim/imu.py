@@ -160,7 +160,8 @@ class Imu:
         )
 
     def _interval_means(self, truth: Truth) -> tuple[np.ndarray, np.ndarray]:
-        """(rate, specific force) in b, averaged since the previous sample (the first: instantaneous)."""
+        """(rate, specific force) in b, averaged since the previous sample (the first:
+        instantaneous)."""
         c, v_n = truth.c_b_n, truth.c_b_n @ truth.point_velocity_b(self._r)
         previous, self._previous = self._previous, (truth.t, c, v_n)
         if previous is None or truth.t <= previous[0]:
@@ -197,7 +198,8 @@ class Imu:
 
 
 def allan_deviation(x: np.ndarray, rate_hz: float, taus: np.ndarray) -> np.ndarray:
-    """Overlapping Allan deviation of rate samples ``x`` ((n,) or (n, k): per column) at ``taus`` (s).
+    """Overlapping Allan deviation of rate samples ``x`` ((n,) or (n, k): per column) at
+    ``taus`` (s).
 
     σ²(τ) = ⟨(x̄_(i+m) − x̄_i)²⟩ / 2 over all i, with x̄ averages over m = τ·f_s samples,
     computed from the cumulative sum (IEEE Std 1139 / Riley, *Handbook of Frequency

@@ -51,7 +51,8 @@ class PressureSensor:
         self._r = np.asarray(config.position_b, float)
 
     def atmospheric(self, t: float) -> float:
-        """True atmospheric pressure at ``t``: each drift integrated over the part of its window before t."""
+        """True atmospheric pressure at ``t``: each drift integrated over the part of its window
+        before t."""
         p = self.p_atm0
         for f in self._drifts:
             end = t if f.end_s is None else min(t, f.end_s)

@@ -17,7 +17,7 @@ from typing import Literal
 
 import numpy as np
 from icedock import config
-from icedock.contracts import TagPrior, euler_to_matrix
+from icedock.contracts import DockPose, TagPrior, euler_to_matrix
 from scipy.spatial.transform import Rotation
 
 # Tag frame in the dock frame for a tag facing out of the dock (towards an approaching
@@ -108,9 +108,10 @@ class Start:
     frame: Literal["nav", "dock"] = "nav"
     docked: bool = False
 
-    def pose(self, dock: Dock, nose_offset: float) -> tuple[np.ndarray, float]:
+    def pose(self, dock: Dock | DockPose, nose_offset: float) -> tuple[np.ndarray, float]:
         """The nominal start (CO position in NED, yaw) for a vehicle whose nose tip is
-        ``nose_offset`` ahead of its CO."""
+        ``nose_offset`` ahead of its CO.  ``dock``: the scenario's dock, or the
+        :class:`DockPose` the vehicle is told (for what it believes a docked start to be)."""
         if self.docked:
             # a millimetre out, so the hull does not start inside the end stop's rods
             return dock.to_nav([nose_offset + 0.001, 0.0, 0.0]), dock.docked_heading
@@ -139,7 +140,8 @@ class Scenario:
     current: Current = Current()
 
     def true_tags(self) -> list[TagPrior]:
-        """The tags as mounted: pose from the dock pose and the layout (what the simulator places)."""
+        """The tags as mounted: pose from the dock pose and the layout (what the simulator
+        places)."""
         c_m_n = self.dock.c_d_n @ C_TAG_IN_DOCK
         return [
             TagPrior(t.id, t.size, self.dock.to_nav(t.position), c_m_n, 0.0, 0.0) for t in self.tags
@@ -148,7 +150,8 @@ class Scenario:
 
 @dataclass(frozen=True)
 class Realisation:
-    """One seed's draw of a scenario: the calibration the vehicle is told, the start, the current."""
+    """One seed's draw of a scenario: the calibration the vehicle is told, the start, the
+    current."""
 
     scenario: Scenario
     calibrated_tags: list[TagPrior]  # with the calibration's sigmas: for the vehicle's software
@@ -207,7 +210,8 @@ def realise(scenario: Scenario, rng: np.random.Generator, nose_offset: float = 0
 
 
 def scenario_path(name_or_file: str) -> Path:
-    """A packaged scenario by name (``basin``) or a file path (a ``:start`` suffix is not part of it)."""
+    """A packaged scenario by name (``basin``) or a file path (a ``:start`` suffix is not part
+    of it)."""
     p = Path(name_or_file)
     if p.suffix in (".yaml", ".yml") or p.exists():
         return p

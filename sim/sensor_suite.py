@@ -25,7 +25,7 @@ from __future__ import annotations
 import heapq
 import itertools
 from dataclasses import dataclass, field
-from typing import Callable, Literal, Sequence
+from typing import TYPE_CHECKING, Callable, Literal, Protocol, Sequence
 
 from icedock.contracts import CameraModel, CameraSample, Sample, TagPrior
 from icedock.sim.dock_contact import DockContactConfig, DockContactSensor
@@ -38,18 +38,21 @@ from icedock.sim.sensing import Schedule, SensorCounters, read_truth
 from icedock.sim.usbl import Usbl, UsblConfig
 from icedock.streams import stream
 
+if TYPE_CHECKING:  # imported at run time only when rendering (it loads the GL stack)
+    from icedock.sim.camera import RenderedCamera
+
 CameraMode = Literal["render", "geometric", "off"]
 
 
 @dataclass(frozen=True)
 class CameraConfig:
+    """The ``camera`` section: rate, latency, water and the geometric model (both modes)."""
+
     rate_hz: float = field(default=10.0, metadata={"min": 0.1, "max": 60.0, "unit": "Hz"})
-    latency_s: float = field(
-        default=0.05, metadata={"min": 0.0, "unit": "s"}
-    )  # exposure to detections out
-    visibility_m: float | None = field(
-        default=None, metadata={"min": 0.01, "unit": "m"}
-    )  # None: clear water
+    # exposure to detections out
+    latency_s: float = field(default=0.05, metadata={"min": 0.0, "unit": "s"})
+    # None: clear water
+    visibility_m: float | None = field(default=None, metadata={"min": 0.01, "unit": "m"})
     name: str = "front"  # the MuJoCo camera rendered in "render" mode
     geometric: GeometricCameraParams = field(default_factory=GeometricCameraParams)
 
@@ -62,6 +65,12 @@ class SensorsConfig:
     usbl: UsblConfig = field(default_factory=UsblConfig)
     camera: CameraConfig = field(default_factory=CameraConfig)
     dock_contact: DockContactConfig = field(default_factory=DockContactConfig)
+
+
+class CountedSensor(Protocol):
+    """A sensor as the run summary sees it: its counters."""
+
+    counters: SensorCounters
 
 
 class Camera:
@@ -85,10 +94,9 @@ class Camera:
         self.faults = faults
         self.mode = mode
         self._visibility = config.visibility_m
+        self.impl: RenderedCamera | GeometricCamera
         if mode == "render":
-            from icedock.sim.camera import (
-                RenderedCamera,
-            )  # imports the GL stack only when rendering
+            from icedock.sim.camera import RenderedCamera  # the GL stack only when rendering
 
             self.impl = RenderedCamera(sim.model, config.name, model, visibility=self._visibility)
         else:
@@ -117,10 +125,11 @@ class Camera:
 
     def measure(self, data, truth) -> CameraSample:
         self._update_visibility(truth.t)
-        if self.mode == "render":
-            sample = self.impl.sample(data, self.config.latency_s)
-        else:
+        # impl is the geometric camera exactly when mode is not "render" (set once, above)
+        if isinstance(self.impl, GeometricCamera):
             sample = self.impl.sample(data, truth.position, truth.c_b_n, self.config.latency_s)
+        else:
+            sample = self.impl.sample(data, self.config.latency_s)
         self.counters.produced += 1
         occlusions = self.faults.active(MarkerOcclusion, truth.t)
         if occlusions:
@@ -132,14 +141,18 @@ class Camera:
     @property
     def last_image(self):
         """The newest rendered frame (RGB), or None in geometric mode."""
-        return self.impl.last_image if self.mode == "render" else None
+        return None if isinstance(self.impl, GeometricCamera) else self.impl.last_image
 
     def last_projections(self) -> list[tuple[int, object]]:
-        """(tag id, true corner pixels) of the newest frame's tags in geometric mode (else empty)."""
-        return [] if self.mode == "render" else [(v.tag_id, v.pixels) for v in self.impl.last_views]
+        """(tag id, true corner pixels) of the newest frame's tags in geometric mode (else
+        empty)."""
+        if isinstance(self.impl, GeometricCamera):
+            return [(v.tag_id, v.pixels) for v in self.impl.last_views]
+        return []
 
     def close(self) -> None:
-        if self.mode == "render":
+        """Free the renderer (render mode; the geometric camera holds nothing to free)."""
+        if not isinstance(self.impl, GeometricCamera):
             self.impl.close()
 
 
@@ -211,8 +224,9 @@ class SensorSuite:
         self.listeners: list[Callable[[str, Sample], None]] = []
 
     @property
-    def sensors(self) -> dict[str, object]:
-        found = {
+    def sensors(self) -> dict[str, CountedSensor]:
+        """The sensors this run has, by name (the optional ones only when configured)."""
+        found: dict[str, CountedSensor | None] = {
             "imu": self.imu,
             "dvl": self.dvl,
             "pressure": self.pressure,
@@ -223,7 +237,8 @@ class SensorSuite:
         return {name: s for name, s in found.items() if s is not None}
 
     def poll(self, sim) -> list[Sample]:
-        """Call after every physics step: the samples whose arrival time has now come, in arrival order."""
+        """Call after every physics step: the samples whose arrival time has now come, in
+        arrival order."""
         t = sim.time
         truth = None
         made: list[Sample] = []

@@ -15,7 +15,8 @@ from icedock.vehicle.params import VehicleParams  # noqa: E402
 
 
 class Simulator:
-    """Owns ``MjModel``/``MjData``; steps physics with thruster commands and the truth hydrodynamics.
+    """Owns ``MjModel``/``MjData``; steps physics with thruster commands and the truth
+    hydrodynamics.
 
     This is truth: its state is for sensors, evaluation and recording, never for the vehicle's
     software.

@@ -100,7 +100,8 @@ def tag_asset(tag_id: int, directory: Path | None = None) -> str:
     name = tag_material_name(tag_id)
     return (
         f'<texture name="{name}" type="2d" file="{tag_texture_path(tag_id, directory)}"/>'
-        f'<material name="{name}" texture="{name}" texrepeat="1 1" specular="0" shininess="0" reflectance="0"/>'
+        f'<material name="{name}" texture="{name}" texrepeat="1 1" '
+        'specular="0" shininess="0" reflectance="0"/>'
     )
 
 
@@ -118,7 +119,8 @@ def tag_geom(
     centre = ned_to_mj(position) - r_mj[:, 2] * THICKNESS / 2.0
     half = texture_side(size) / 2.0
     return (
-        f'<geom name="{name or f"tag{tag_id}"}" type="box" size="{fmt_vec([half, half, THICKNESS / 2.0])}" '
+        f'<geom name="{name or f"tag{tag_id}"}" type="box" '
+        f'size="{fmt_vec([half, half, THICKNESS / 2.0])}" '
         f'pos="{fmt_vec(centre)}" quat="{fmt_vec(matrix_to_quat_mj(r_mj))}" '
         f'material="{tag_material_name(tag_id)}" contype="0" conaffinity="0" group="1"/>'
     )

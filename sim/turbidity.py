@@ -67,4 +67,7 @@ def apply_visibility(model: mujoco.MjModel, visibility: float, water_rgb=WATER_R
 def background_asset(water_rgb=WATER_RGB) -> str:
     """``<texture type="skybox">`` (inside ``<asset>``) for the fog to blend the background into."""
     rgb = fmt_vec(water_rgb)
-    return f'<texture name="icedock_water" type="skybox" builtin="flat" rgb1="{rgb}" rgb2="{rgb}" width="16" height="16"/>'
+    return (
+        f'<texture name="icedock_water" type="skybox" builtin="flat" rgb1="{rgb}" rgb2="{rgb}" '
+        'width="16" height="16"/>'
+    )

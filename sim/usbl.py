@@ -86,6 +86,9 @@ class _At:
 
 
 class Usbl:
+    """The base station's fixes of the vehicle, delivered through the acoustic message chain of
+    the module docstring: late, and valid where the vehicle replied, not where it is."""
+
     NAME = "usbl"
 
     def __init__(
@@ -107,7 +110,9 @@ class Usbl:
         self._c = config.sound_speed_mps
         self._events: list[_Wavefront | _At] = []
         self._busy = False
-        self._prev: tuple[float, np.ndarray] | None = None
+        # the previous poll's time and modem position (n), or, after a poll that skipped the
+        # chain, the body's raw MuJoCo pose (xpos, xmat), converted only if an event needs it
+        self._prev: tuple[float, np.ndarray | tuple[np.ndarray, np.ndarray]] | None = None
         self._next_check = np.inf
         self._out: list[UsblSample] = []
 
@@ -161,7 +166,8 @@ class Usbl:
 
     def _reply(self, t_ping: float, t_reply: float, p_reply: np.ndarray) -> None:
         """The base hears the reply (the base is fixed, so this time is known now) and fixes it."""
-        t_base = t_reply + np.linalg.norm(p_reply - self.base) / self._c
+        # np.float64: the runtime type of the norm, which numpy's stubs give as floating[Any]
+        t_base = t_reply + np.float64(np.linalg.norm(p_reply - self.base)) / self._c
         fix = self._fix(t_base - t_ping - self.config.turnaround_s, p_reply, t_reply)
         t_send = t_base + self.config.fix_time_s
         if fix is None:
@@ -224,12 +230,14 @@ class Usbl:
     # ------------------------------------------------------------------ time between polls
     def _advance(self, t: float, p: np.ndarray) -> None:
         """Run every event that happened in (previous poll, t], earliest first."""
+        if self._prev is None:  # events are queued only by a ping, which sets _prev
+            raise RuntimeError("USBL events without a previous poll")
         t0, p0 = self._prev
         if isinstance(p0, tuple):  # a skipped poll kept the raw MuJoCo pose
             p0 = self._modem(*p0)
         while True:
-            due = [(self._when(e, t0, p0, t, p), k) for k, e in enumerate(self._events)]
-            due = [(when, k) for when, k in due if when is not None]
+            timed = [(self._when(e, t0, p0, t, p), k) for k, e in enumerate(self._events)]
+            due = [(when, k) for when, k in timed if when is not None]
             if not due:
                 return
             when, k = min(due)

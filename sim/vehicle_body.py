@@ -45,15 +45,28 @@ def body_xml(p: VehicleParams, position_ned, c_b_n, extra: str = "") -> str:
     half = p.length / 2.0 - r
     cg = frames.frd_to_flu(p.cg)
     sites = "\n".join(
-        f'    <site name="thr_{t.name}" pos="{fmt_vec(frames.frd_to_flu(t.position))}" size="0.02" group="4" rgba="1 .5 0 1"/>'
+        f'    <site name="thr_{t.name}" pos="{fmt_vec(frames.frd_to_flu(t.position))}" '
+        'size="0.02" group="4" rgba="1 .5 0 1"/>'
         for t in p.thrusters
     )
+    pose = (
+        f'pos="{fmt_vec(frames.ned_to_mj(position_ned))}" '
+        f'quat="{fmt_vec(frames.quat_mj_from_c_b_n(c_b_n))}"'
+    )
+    hull = (
+        f'<geom name="hull" type="capsule" fromto="{-half} 0 0 {half} 0 0" size="{r}" '
+        'rgba="0.95 0.75 0.1 1" friction="0.3 0.005 0.0001"/>'
+    )
+    nose_mark = (
+        f'<geom name="nose_mark" type="sphere" pos="{half + r * 0.7} 0 0" size="{r * 0.35}" '
+        'rgba="0.1 0.1 0.1 1" contype="0" conaffinity="0"/>'
+    )
     return f"""
-  <body name="{BODY}" pos="{fmt_vec(frames.ned_to_mj(position_ned))}" quat="{fmt_vec(frames.quat_mj_from_c_b_n(c_b_n))}">
+  <body name="{BODY}" {pose}>
     <freejoint name="{BODY}"/>
     <inertial pos="{fmt_vec(cg)}" mass="{p.mass:.9g}" diaginertia="{fmt_vec(p.inertia)}"/>
-    <geom name="hull" type="capsule" fromto="{-half} 0 0 {half} 0 0" size="{r}" rgba="0.95 0.75 0.1 1" friction="0.3 0.005 0.0001"/>
-    <geom name="nose_mark" type="sphere" pos="{half + r * 0.7} 0 0" size="{r * 0.35}" rgba="0.1 0.1 0.1 1" contype="0" conaffinity="0"/>
+    {hull}
+    {nose_mark}
     <body name="{ADDED_MASS_BODY}" gravcomp="1">
       <inertial pos="0 0 0" mass="{isotropic_added_mass(p):.9g}" diaginertia="1e-6 1e-6 1e-6"/>
     </body>
@@ -64,7 +77,8 @@ def body_xml(p: VehicleParams, position_ned, c_b_n, extra: str = "") -> str:
 
 def actuators_xml(p: VehicleParams) -> str:
     return "\n".join(
-        f'  <general name="{t.name}" site="thr_{t.name}" dyntype="filterexact" dynprm="{t.time_constant:.9g}" '
+        f'  <general name="{t.name}" site="thr_{t.name}" dyntype="filterexact" '
+        f'dynprm="{t.time_constant:.9g}" '
         f'gainprm="{t.max_thrust:.9g}" ctrllimited="true" ctrlrange="-1 1" '
         f'gear="{fmt_vec(frames.frd_to_flu(t.direction))} 0 0 0"/>'
         for t in p.thrusters

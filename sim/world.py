@@ -31,9 +31,13 @@ def _mujoco(
     statistic: str = "",
 ) -> str:
     # MuJoCo's own fluid model is off (density 0): the Fossen terms are applied by HydroBody.
+    option = (
+        f'<option timestep="{TIMESTEP}" gravity="0 0 -9.81" density="0" viscosity="0" '
+        'integrator="implicitfast"/>'
+    )
     return f"""<mujoco model="icedock">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{TIMESTEP}" gravity="0 0 -9.81" density="0" viscosity="0" integrator="implicitfast"/>
+  {option}
   {statistic}
   <visual>{visual}<quality shadowsize="0"/></visual>
   <asset>{assets}</asset>
@@ -63,11 +67,12 @@ def _basin_geoms(length: float, width: float, depth: float) -> str:
         "basin_wall_west": ((-n, -e - t, -top), (n, -e, d)),
     }
     out = []
-    for name, (lo, hi) in boxes.items():
-        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    for name, corners in boxes.items():
+        lo, hi = (np.asarray(c, float) for c in corners)
         material = "floor" if name == "basin_floor" else "wall"
         out.append(
-            f'<geom name="{name}" type="box" pos="{fmt_vec(ned_to_mj((lo + hi) / 2))}" size="{fmt_vec(np.abs(hi - lo) / 2)}" material="{material}"/>'
+            f'<geom name="{name}" type="box" pos="{fmt_vec(ned_to_mj((lo + hi) / 2))}" '
+            f'size="{fmt_vec(np.abs(hi - lo) / 2)}" material="{material}"/>'
         )
     return "\n    ".join(out)
 
@@ -75,14 +80,16 @@ def _basin_geoms(length: float, width: float, depth: float) -> str:
 def basin_world(
     world: Realisation, truth: VehicleParams, camera: CameraModel = CameraModel()
 ) -> str:
-    """The scenario's basin, dock and true tags, with the vehicle (truth parameters) at its start."""
+    """The scenario's basin, dock and true tags, with the vehicle (truth parameters) at its
+    start."""
     sc = world.scenario
     b = sc.basin
     tags = world.true_tags
     assets = (
         "".join(tag_asset(i) for i in sorted({t.tag_id for t in tags}))
         + background_asset()
-        + '<texture name="floor_grid" type="2d" builtin="checker" rgb1="0.55 0.55 0.5" rgb2="0.4 0.42 0.4" width="512" height="512"/>'
+        + '<texture name="floor_grid" type="2d" builtin="checker" rgb1="0.55 0.55 0.5" '
+        'rgb2="0.4 0.42 0.4" width="512" height="512"/>'
         + '<material name="floor" texture="floor_grid" texrepeat="10 10" texuniform="false"/>'
         + '<material name="wall" rgba="0.7 0.72 0.72 1"/>'
     )
@@ -90,8 +97,12 @@ def basin_world(
         tag_geom(t.tag_id, t.size, t.position, t.c_m_n, name=f"tag_{t.tag_id}") for t in tags
     )
     hull_radius = truth.diameter / 2.0
+    sun = (
+        '<light name="sun" directional="true" pos="0 0 10" dir="0 0.2 -1" diffuse="0.4 0.4 0.4" '
+        'specular="0 0 0"/>'
+    )
     worldbody = f"""
-    <light name="sun" directional="true" pos="0 0 10" dir="0 0.2 -1" diffuse="0.4 0.4 0.4" specular="0 0 0"/>
+    {sun}
     {_basin_geoms(b.length, b.width, b.depth)}
     {dock_mjcf.dock_body(sc.dock, hull_radius)}
     {tag_geoms}

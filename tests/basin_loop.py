@@ -95,7 +95,8 @@ def fly_to(
     timeout: float,
     hold: float = 0.0,
 ):
-    """Fly to ``wp`` on truth; returns (reached, time taken, per-step log of (position, rpy-free C))."""
+    """Fly to ``wp`` on truth; returns (reached, time taken, per-step log of (position,
+    rpy-free C))."""
     st = sim.truth()
     los.set_waypoint(wp, st.position)
     substeps = round(1.0 / (ctl.cfg.rate_hz * sim.dt))

@@ -11,7 +11,10 @@ from icedock.vehicle.params import load_params
 
 
 def box(name: str, centre_ned, half_sizes) -> str:
-    return f'<geom name="{name}" type="box" pos="{fmt_vec(ned_to_mj(centre_ned))}" size="{fmt_vec(half_sizes)}" rgba=".5 .5 .5 1"/>'
+    return (
+        f'<geom name="{name}" type="box" pos="{fmt_vec(ned_to_mj(centre_ned))}" '
+        f'size="{fmt_vec(half_sizes)}" rgba=".5 .5 .5 1"/>'
+    )
 
 
 def tank(

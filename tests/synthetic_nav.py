@@ -13,8 +13,9 @@ ring of AprilTags.  The sensors are generated as a real vehicle would see them:
 * Pressure: p_atm + δp_atm + ρ g z with δp_atm a random walk from an offset drawn per run.
 * USBL: (north, east) with white noise, arriving ``delay`` s after its time of validity.
 * Camera: tag corners projected with the pinhole model, pulled towards the tag's centre and
-  scattered as the detector model says (:class:`~icedock.contracts.DetectorModel`), back to bearings; a tag
-  counts only when all four corners are in the image and it faces the camera.  Or, with
+  scattered as the detector model says (:class:`~icedock.contracts.DetectorModel`), back to
+  bearings; a tag counts only when all four corners are in the image and it faces the camera.
+  Or, with
   ``camera_source="rendered"``, real images: the tags on a grey plate in a MuJoCo scene
   (:mod:`icedock.sim.camera_rig`), rendered at the vehicle's true pose and run through OpenCV's
   detector, with its own corner errors, misses and detection order.  The *true* tag poses make
@@ -229,7 +230,10 @@ def rendered_tag_observations(sc: NavScenario, poses) -> list[tuple[TagObservati
     assert np.allclose(np.abs(normal), [1.0, 0.0, 0.0]), (
         "the plate is written for tags facing north or south"
     )
-    plate_geom = f'<geom name="plate" type="box" size="0.01 1.5 1.5" pos="{fmt_vec(ned_to_mj(plate))}" rgba=".45 .45 .45 1" contype="0" conaffinity="0"/>'
+    plate_geom = (
+        f'<geom name="plate" type="box" size="0.01 1.5 1.5" pos="{fmt_vec(ned_to_mj(plate))}" '
+        'rgba=".45 .45 .45 1" contype="0" conaffinity="0"/>'
+    )
     model = mujoco.MjModel.from_xml_string(
         rig.rig_mjcf(list(sc.tags), sc.camera, extra_geoms=plate_geom)
     )
@@ -328,7 +332,8 @@ def with_dvl_outliers(
 # ----------------------------------------------------------------------------- harness
 @dataclass
 class FilterRun:
-    """A service run over a NavRun, sampled at epochs: errors are truth ⊟ estimate over (δp, δθ, δv)."""
+    """A service run over a NavRun, sampled at epochs: errors are truth ⊟ estimate over
+    (δp, δθ, δv)."""
 
     t: np.ndarray
     error: np.ndarray  # (K, 9)
@@ -360,8 +365,9 @@ def run_service(
     samples: list | None = None,
     hook=None,
 ) -> FilterRun:
-    """Initialise a LocalizationService at t=0 off the truth by a draw from P0 (or ``initial_error``),
-    feed it ``samples`` (default: the run's), and record its error at every ``epoch``.
+    """Initialise a LocalizationService at t=0 off the truth by a draw from P0 (or
+    ``initial_error``), feed it ``samples`` (default: the run's), and record its error at every
+    ``epoch``.
 
     ``hook(service, t)`` runs after each epoch (tests use it to inject faults).
     """

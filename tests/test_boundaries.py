@@ -27,7 +27,10 @@ MISSION = Path(__file__).parent / "missions" / "dock_from_front.yaml"
     ],
 )
 def test_vehicle_software_imports_neither_mujoco_nor_the_simulator(package):
-    code = f"import sys, {package}; print(sorted(m for m in sys.modules if m == 'mujoco' or m.startswith(('icedock.sim', 'icedock.app'))))"
+    code = (
+        f"import sys, {package}; print(sorted(m for m in sys.modules if m == 'mujoco' "
+        "or m.startswith(('icedock.sim', 'icedock.app'))))"
+    )
     assert (
         subprocess.run(
             [sys.executable, "-c", code], capture_output=True, text=True, check=True

@@ -57,8 +57,9 @@ STEP_S, MAX_TICKS = 0.1, 50  # as expected.yaml's header
 
 
 def _btcpp_version() -> str:
-    """The BT.CPP version compiled into the binding, which does not expose it: BT::LibraryVersionNumber()
-    (4.8.2 is 40802) is an exported C function of the extension module."""
+    """The BT.CPP version compiled into the binding, which does not expose it:
+    BT::LibraryVersionNumber() (4.8.2 is 40802) is an exported C function of the extension
+    module."""
     number = ctypes.CDLL(btpy._behaviortreepy.__file__)._ZN2BT20LibraryVersionNumberEv
     number.restype = ctypes.c_int
     n = number()
@@ -193,7 +194,8 @@ def export(path: Path, dest: Path, placeholders: bool = False) -> tuple[Path, Mi
 
 
 def placeholder_factory(registry: Registry):
-    """A factory knowing icedock's leaves and decorators by ID (without ports: the binding has none)."""
+    """A factory knowing icedock's leaves and decorators by ID (without ports: the binding has
+    none)."""
     factory = btpy.BehaviorTreeFactory()
     register = {
         NodeKind.ACTION: factory.register_simple_action,

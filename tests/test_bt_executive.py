@@ -117,8 +117,8 @@ def test_reading_an_unwritten_entry_is_reported_at_the_node(tmp_path):
         [d] = ex.faults
     assert (d.line, d.column) == (4, 9)
     assert (
-        d.message
-        == "trees.Main/Sequence[0]/Sleep: parameter 'msec': blackboard entry 'later' has not been written yet"
+        d.message == "trees.Main/Sequence[0]/Sleep: parameter 'msec': blackboard entry 'later' "
+        "has not been written yet"
     )
 
 
@@ -131,7 +131,8 @@ def test_a_tree_that_never_yields_is_stopped(tmp_path):
 def test_blackboard_strings_convert_to_the_port_type(tmp_path):
     m = mission(
         tmp_path,
-        "trees:\n  Main:\n    Sequence:\n      - SetBlackboard: {value: '150', output_key: '{ms}'}\n"
+        "trees:\n  Main:\n    Sequence:\n"
+        "      - SetBlackboard: {value: '150', output_key: '{ms}'}\n"
         "      - Sleep: {msec: '{ms}'}\n",
     )
     with Executive(m) as ex:

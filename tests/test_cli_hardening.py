@@ -144,7 +144,8 @@ def test_a_child_written_without_its_dash_is_explained(tmp_path):
     res = icedock("validate", path)
     assert res.returncode == 2
     assert res.stderr.strip().splitlines() == [
-        f"error: {path}:5:7: trees.M/Sequence: 'Sleep' is a node, written here as a parameter of Sequence: children go in a list, "
+        f"error: {path}:5:7: trees.M/Sequence: 'Sleep' is a node, written here as a parameter "
+        "of Sequence: children go in a list, "
         "one '- ' per child (\"- Sleep: ...\" under Sequence:)"
     ]
 

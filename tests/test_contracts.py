@@ -96,7 +96,8 @@ def test_projection_matches_opencv_and_bearings_invert_it(x, y, z):
 
 
 def test_tag_corner_order_matches_opencv_square_convention():
-    # OpenCV's SOLVEPNP_IPPE_SQUARE object points: (-s/2, s/2), (s/2, s/2), (s/2, -s/2), (-s/2, -s/2)
+    # OpenCV's SOLVEPNP_IPPE_SQUARE object points:
+    # (-s/2, s/2), (s/2, s/2), (s/2, -s/2), (-s/2, -s/2)
     s = 0.6
     corners = tag_corners(s)
     np.testing.assert_allclose(

@@ -296,7 +296,11 @@ def test_marker_absence_inside_the_blind_range_does_not_count(tmp_path):
     ],
 )
 def test_threshold_modes(tmp_path, params, scores, holds):
-    tree = f'DockingConditions: {{{params} children: [{{ProbabilityScore: {{score: "{{p}}", name: a}}}}, {{ProbabilityScore: {{score: "{{q}}", name: b}}}}]}}'
+    tree = (
+        f"DockingConditions: {{{params} children: "
+        '[{ProbabilityScore: {score: "{p}", name: a}}, '
+        '{ProbabilityScore: {score: "{q}", name: b}}]}'
+    )
     w = World(tmp_path, tree, blackboard={"p": scores[0], "q": scores[1]})
     assert w.tick() is (Status.SUCCESS if holds else Status.FAILURE)
     assert w.board("@score_a") == scores[0] and w.board("@score_b") == scores[1]

@@ -154,7 +154,8 @@ def fly_tracked(mission: Path, seed: int, faults: Path, record: Path | None = No
 
 
 def last_progress_before(track, t_start, t_end, progress=0.05):
-    """When the true nose last advanced ``progress`` along the axis between ``t_start`` and ``t_end``."""
+    """When the true nose last advanced ``progress`` along the axis between ``t_start`` and
+    ``t_end``."""
     ts = np.array([t for t, _ in track if t_start <= t <= t_end])
     xs = np.array([x for t, x in track if t_start <= t <= t_end])
     best, since = np.inf, ts[0]

@@ -88,9 +88,10 @@ def test_consistent_over_50_runs():
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="NEES 12.5 against [6.8, 11.6] over 12 runs (74 before the detector model undid the inward pull); "
-    "most of the excess comes with the calibration draws, and drawn corners given the same draws are nearly as "
-    "overconfident: the markers' calibration handling, not the camera (docs/localization.md, Robustness 3)",
+    reason="NEES 12.5 against [6.8, 11.6] over 12 runs (74 before the detector model undid the "
+    "inward pull); most of the excess comes with the calibration draws, and drawn corners given "
+    "the same draws are nearly as overconfident: the markers' calibration handling, not the "
+    "camera (docs/localization.md, Robustness 3)",
 )
 def test_consistent_with_rendered_detections():
     """The same checks with the tags rendered by MuJoCo and detected by OpenCV (its corner errors,
@@ -99,7 +100,8 @@ def test_consistent_with_rendered_detections():
 
 
 def test_per_frame_marker_augmentation_is_overconfident():
-    """The paper's augment-then-marginalise re-uses the prior each frame: NEES far above the bound."""
+    """The paper's augment-then-marginalise re-uses the prior each frame: NEES far above the
+    bound."""
     runs = 6
     nees, _ = monte_carlo(runs, mode="per_frame")
     mean, _, _, hi = check_nees(nees, runs)

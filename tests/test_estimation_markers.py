@@ -1,4 +1,5 @@
-"""AprilTag corners on S²: the chart, the pixel-derived noise, PnP, and convergence near the dock."""
+"""AprilTag corners on S²: the chart, the pixel-derived noise, PnP, and convergence near the
+dock."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Regression tests for the localization divergences of issue 18 (docs/localization.md, "Robustness").
+"""Regression tests for the localization divergences of issue 18 (docs/localization.md,
+"Robustness").
 
 * the order in which a frame lists its tags must not change the posterior (OpenCV lists them in
   contour order, which changes from frame to frame);
@@ -30,7 +31,8 @@ ORDER_RUN = generate(31, NavScenario(duration=4.0))
 
 
 def _permuted(samples, rng: np.random.Generator, keep: int | None = None):
-    """Each camera frame's tags in a random order (and only the first ``keep`` tags of the truth order, if given)."""
+    """Each camera frame's tags in a random order (and only the first ``keep`` tags of the truth
+    order, if given)."""
     out = []
     for s in samples:
         if isinstance(s, CameraSample) and s.tags:
@@ -51,7 +53,8 @@ def _posterior_by_tag(svc: LocalizationService):
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 2**31 - 1), keep=st.sampled_from([None, 2]))
 def test_posterior_does_not_depend_on_the_order_tags_come_in(seed, keep):
-    """Every frame sees all markers in the state (keep=None) or a subset of a growing state (keep=2)."""
+    """Every frame sees all markers in the state (keep=None) or a subset of a growing state
+    (keep=2)."""
     cfg = LocalizationConfig(aiding="markers")
     ref = run_service(
         ORDER_RUN,
@@ -80,7 +83,8 @@ def test_posterior_does_not_depend_on_the_order_tags_come_in(seed, keep):
 @pytest.mark.parametrize("order", [(2, 0, 1), (1, 2), (0, 2, 1), (2,)])
 def test_an_update_on_markers_listed_out_of_state_order_is_the_same_update(order):
     """NavFilter.correct with the active markers in any order: the same posterior (linear h, so the
-    unscented transform is exact whatever square root the order gives), all markers in view or not."""
+    unscented transform is exact whatever square root the order gives), all markers in view or
+    not."""
     rng = np.random.default_rng(4)
     x = NavState.single(so3.exp(rng.normal(0, 0.1, (1, 3)))[0], rng.normal(size=3))
     a = rng.normal(size=(NAV_DIM + 18, NAV_DIM + 18))
@@ -114,7 +118,8 @@ def test_an_update_on_markers_listed_out_of_state_order_is_the_same_update(order
 
 
 def test_reanchoring_keeps_the_levelled_attitude_and_releases_a_wrong_pressure_offset():
-    """A 2 m, 20° jump and a 0.5 m depth error hidden in the pressure offset, undone from the tags."""
+    """A 2 m, 20° jump and a 0.5 m depth error hidden in the pressure offset, undone from the
+    tags."""
     run = generate(7, NavScenario(duration=10.0))
     before = {}
 
@@ -155,7 +160,8 @@ def test_reanchoring_keeps_the_levelled_attitude_and_releases_a_wrong_pressure_o
 
 
 def test_a_120_hPa_per_hour_ramp_stays_consistent():
-    """Atmospheric pressure rising at 120 hPa/h (3.33 Pa/s) for 60 s near the tags: NEES inside its 95 % bound."""
+    """Atmospheric pressure rising at 120 hPa/h (3.33 Pa/s) for 60 s near the tags: NEES inside
+    its 95 % bound."""
     runs, rate = 6, 12000.0 / 3600.0
     nees = []
     for seed in range(runs):
@@ -177,7 +183,8 @@ def test_a_120_hPa_per_hour_ramp_stays_consistent():
 
 
 def test_a_filter_with_a_wrong_velocity_is_corrected_by_a_coherent_dvl_stream():
-    """0.3 m/s of velocity error the filter is sure it does not have: χ² rejects the DVL, consensus fuses it."""
+    """0.3 m/s of velocity error the filter is sure it does not have: χ² rejects the DVL,
+    consensus fuses it."""
     run = generate(9, NavScenario(duration=12.0))
     cfg = LocalizationConfig(aiding="dead_reckoning")
     svc = LocalizationService(cfg, run.tag_priors, run.scenario.camera)

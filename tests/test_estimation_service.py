@@ -97,7 +97,8 @@ def test_reanchors_after_a_3m_jump():
 
 
 def test_dvl_outliers_make_no_position_jump():
-    """1–3 m/s outliers at 0.2 Hz, dead reckoning: the estimate stays within 2 cm of the clean run."""
+    """1–3 m/s outliers at 0.2 Hz, dead reckoning: the estimate stays within 2 cm of the clean
+    run."""
     run = generate(11, NavScenario(duration=60.0))
     samples, n_out = with_dvl_outliers(
         run, lambda s: round(s.t_valid / 0.2) % 25 == 0 and s.t_valid < 59.0, seed=0
@@ -215,7 +216,10 @@ def test_estimation_imports_neither_mujoco_nor_the_simulator():
     import subprocess
     import sys
 
-    code = "import sys, icedock.estimation.service; print(any(m == 'mujoco' or m.startswith('icedock.sim') for m in sys.modules))"
+    code = (
+        "import sys, icedock.estimation.service; "
+        "print(any(m == 'mujoco' or m.startswith('icedock.sim') for m in sys.modules))"
+    )
     assert (
         subprocess.run(
             [sys.executable, "-c", code], capture_output=True, text=True, check=True

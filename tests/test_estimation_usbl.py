@@ -43,7 +43,8 @@ def horizontal_error(result, t_from: float) -> np.ndarray:
 
 
 def test_delay_compensation_beats_treating_fixes_as_current():
-    """1–3 s delays at ~0.45 m/s: compensated error ≥ 3× lower than the same fixes taken as current."""
+    """1–3 s delays at ~0.45 m/s: compensated error ≥ 3× lower than the same fixes taken as
+    current."""
     run = generate(21, NavScenario(duration=80.0, trajectory=hover_near_dock(speed_scale=3.0)))
     p0 = P_SMALL.copy()
     p0[:2, :2] = np.eye(2) * 3.0**2
@@ -61,7 +62,8 @@ def test_delay_compensation_beats_treating_fixes_as_current():
 
 
 def test_large_correction_after_dead_reckoning_accepted_outlier_rejected():
-    """120 s of dead reckoning 5 m off (the filter believes 10 cm), then USBL with a 20 m outlier."""
+    """120 s of dead reckoning 5 m off (the filter believes 10 cm), then USBL with a 20 m
+    outlier."""
     run = generate(22, NavScenario(duration=140.0, usbl_delay=(1.0, 2.0)))
     samples = []
     for s in run.samples:

@@ -66,7 +66,8 @@ def run(tmp_path, tree: str, guidance=None, loc=None, ticks=100):
 def test_go_to_waypoint_in_the_dock_frame(tmp_path):
     status, g, _ = run(
         tmp_path,
-        "GoToWaypoint: {x: 5.0, y: 1.0, z: 3.0, yaw_deg: 10, frame: dock, yaw_mode: hold_yaw, speed: 0.2}",
+        "GoToWaypoint: {x: 5.0, y: 1.0, z: 3.0, yaw_deg: 10, frame: dock, yaw_mode: hold_yaw, "
+        "speed: 0.2}",
     )
     assert status is Status.SUCCESS
     [wp] = g.commands
@@ -125,7 +126,8 @@ def test_surface_succeeds_once_the_estimate_is_shallow(tmp_path):
 def test_hold_position_waits_its_duration_on_the_executive_clock(tmp_path):
     status, g, _ = run(
         tmp_path,
-        "Sequence:\n  - HoldPosition: {duration_s: 1.0}\n  - SetBlackboard: {value: 1, output_key: '{done}'}",
+        "Sequence:\n  - HoldPosition: {duration_s: 1.0}\n"
+        "  - SetBlackboard: {value: 1, output_key: '{done}'}",
         ticks=8,
     )
     assert status is Status.RUNNING and g.holds == 1  # 0.7 s of clock after 8 ticks: still holding
@@ -146,7 +148,8 @@ def test_a_halted_leaf_leaves_the_vehicle_holding(tmp_path):
 def test_wrong_typed_entry_fails_the_leaf_with_a_fault_naming_it(tmp_path):
     status, _, faults = run(
         tmp_path,
-        "Sequence:\n  - SetBlackboard: {value: abc, output_key: '{x}'}\n  - GoToWaypoint: {x: '{x}', y: 0, z: 1}",
+        "Sequence:\n  - SetBlackboard: {value: abc, output_key: '{x}'}\n"
+        "  - GoToWaypoint: {x: '{x}', y: 0, z: 1}",
     )
     assert status is Status.FAILURE
     [fault] = faults
@@ -154,13 +157,15 @@ def test_wrong_typed_entry_fails_the_leaf_with_a_fault_naming_it(tmp_path):
 
 
 def test_follow_path_round_trips_through_bt_cpp_xml(tmp_path):
-    """A list of points has a BT.CPP spelling: points split by ';' (its vector convention), coordinates by ','."""
+    """A list of points has a BT.CPP spelling: points split by ';' (its vector convention),
+    coordinates by ','."""
     import subprocess
     import sys
 
     yaml_file, xml_file = tmp_path / "p.yaml", tmp_path / "p.xml"
     yaml_file.write_text(
-        "main: M\ntrees:\n  M:\n    FollowPath: {waypoints: [[1, 0, 2.5, 0], [2, -1, 2, 90]], frame: dock}\n"
+        "main: M\ntrees:\n  M:\n"
+        "    FollowPath: {waypoints: [[1, 0, 2.5, 0], [2, -1, 2, 90]], frame: dock}\n"
     )
 
     def icedock(*args):

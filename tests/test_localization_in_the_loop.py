@@ -1,4 +1,5 @@
-"""The localization service flying missions in the basin: rendered camera, atmospheric drift, current.
+"""The localization service flying missions in the basin: rendered camera, atmospheric drift,
+current.
 
 Issue 18's acceptance: after the first 10 s (the start covariance is 0.3 m / 10°) the heading
 error stays ≤ 2° and the position error ≤ 0.3 m with the rendered camera, the covariance is
@@ -46,8 +47,10 @@ def fly(
 def check_converged_flight(summary, series, cfg, position_m: float = 0.3, heading_deg: float = 2.0):
     late = series[series[:, 0] > 10.0]
     print(
-        f"after 10 s: position max {late[:, 1].max():.3f} m mean {late[:, 1].mean():.4f} m, heading max {late[:, 2].max():.2f}°; "
-        f"re-anchorings {summary['localization']['reinitializations']}, camera rejected {summary['sensors'].get('camera', {}).get('rejected_by_estimator')}"
+        f"after 10 s: position max {late[:, 1].max():.3f} m mean {late[:, 1].mean():.4f} m, "
+        f"heading max {late[:, 2].max():.2f}°; "
+        f"re-anchorings {summary['localization']['reinitializations']}, "
+        f"camera rejected {summary['sensors'].get('camera', {}).get('rejected_by_estimator')}"
     )
     assert late[:, 1].max() <= position_m, f"position error {late[:, 1].max():.3f} m after 10 s"
     assert late[:, 2].max() <= heading_deg, f"heading error {late[:, 2].max():.2f}° after 10 s"
@@ -86,8 +89,10 @@ def test_fig7_rendered(seed):
 def test_fig7_under_pressure_drift_and_current(seed):
     summary, series, _ = fly(FIG7, seed, "geometric", DRIFT)
     print(
-        f"{summary['outcome']} at {summary['sim_time_s']:.0f} s, position max {series[:, 1].max():.3f} m, "
-        f"after 10 s {series[series[:, 0] > 10.0][:, 1].max():.3f} m, re-anchorings {summary['localization']['reinitializations']}"
+        f"{summary['outcome']} at {summary['sim_time_s']:.0f} s, "
+        f"position max {series[:, 1].max():.3f} m, "
+        f"after 10 s {series[series[:, 0] > 10.0][:, 1].max():.3f} m, "
+        f"re-anchorings {summary['localization']['reinitializations']}"
     )
     assert summary["outcome"] == "success"
     assert series[:, 1].max() <= 0.5, f"position error {series[:, 1].max():.3f} m"

@@ -25,8 +25,8 @@ def test_validate(tmp_path):
     result = run("validate", RETRY, bad)
     assert result.exit_code == 2
     assert (
-        result.stderr
-        == f"error: {bad}:2:24: trees.Main/Sleep: parameter 'msec': value -1 out of range [0, inf]\n"
+        result.stderr == f"error: {bad}:2:24: trees.Main/Sleep: parameter 'msec': "
+        "value -1 out of range [0, inf]\n"
     )
     assert result.stdout == f"{RETRY}: ok\n"  # the good file is still listed (issue 17)
 

@@ -158,27 +158,27 @@ def test_syntax_errors_are_found_at_validation_at_their_character(tmp_path):
         (
             4,
             33,
-            "trees.Main/Sequence[0]/Script: parameter 'code': script error at column 9: expected a value,"
-            " a blackboard entry or '(', found the end of the script",
+            "trees.Main/Sequence[0]/Script: parameter 'code': script error at column 9: "
+            "expected a value, a blackboard entry or '(', found the end of the script",
         ),
         (
             5,
             40,
-            "trees.Main/Sequence[1]/AlwaysSuccess: _skipIf: script error at column 6: expected a value,"
-            " a blackboard entry or '(', found '='",
+            "trees.Main/Sequence[1]/AlwaysSuccess: _skipIf: script error at column 6: "
+            "expected a value, a blackboard entry or '(', found '='",
         ),
         (
             6,
             32,
-            "trees.Main/Sequence[2]/Precondition: parameter 'if': script error at column 4: expected a value,"
-            " a blackboard entry or '(', found the end of the script",
+            "trees.Main/Sequence[2]/Precondition: parameter 'if': script error at column 4: "
+            "expected a value, a blackboard entry or '(', found the end of the script",
         ),
         # a folded scalar is not the text verbatim: the value's position, the column in the message
         (
             8,
             17,
-            "trees.Main/Sequence[3]/ScriptCondition: parameter 'code': script error at column 5: expected a"
-            " value, a blackboard entry or '(', found the end of the script",
+            "trees.Main/Sequence[3]/ScriptCondition: parameter 'code': script error at column 5: "
+            "expected a value, a blackboard entry or '(', found the end of the script",
         ),
     ]
 
@@ -196,8 +196,10 @@ def test_script_entries_are_checked_like_references(tmp_path):
         """,
     )
     assert [m for _, _, m in problems(path)] == [
-        "trees.Main/Sequence[1]/Script: parameter 'code': blackboard entry 'count' is never written",
-        "trees.Main/Sequence[1]/Script: parameter 'code': blackboard entry 'totl' is never written"
+        "trees.Main/Sequence[1]/Script: parameter 'code': "
+        "blackboard entry 'count' is never written",
+        "trees.Main/Sequence[1]/Script: parameter 'code': "
+        "blackboard entry 'totl' is never written"
         " (did you mean 'total'?)",
     ]
 
@@ -230,7 +232,8 @@ def test_skip_if_is_checked_only_when_starting_while_every_tick(tmp_path):
               - Script: {code: "stop := false"}
               - Parallel:
                   - Scripted: {id: Skip, script: [RUNNING], _skipIf: "stop"}
-                  - Scripted: {id: While, script: [RUNNING], _while: "!stop", _onHalted: "halted := true"}
+                  - Scripted: {id: While, script: [RUNNING], _while: "!stop", \
+_onHalted: "halted := true"}
                   - Sequence:
                       - Scripted: {id: Wait, script: [RUNNING, SUCCESS]}
                       - Script: {code: "stop := true"}

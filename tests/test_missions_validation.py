@@ -76,7 +76,8 @@ def test_unknown_parameter_suggests(tmp_path):
             "m.yaml",
             7,
             9,
-            "trees.Dock/Sequence[1]/RetryUntilSuccessful: missing required parameter 'num_attempts'",
+            "trees.Dock/Sequence[1]/RetryUntilSuccessful: "
+            "missing required parameter 'num_attempts'",
         ),
         (
             "m.yaml",
@@ -104,7 +105,8 @@ def test_wrong_type_and_out_of_range(tmp_path):
             "m.yaml",
             4,
             30,
-            "trees.Main/Sequence[0]/Repeat: parameter 'num_cycles': expected an integer, got 'three'",
+            "trees.Main/Sequence[0]/Repeat: parameter 'num_cycles': "
+            "expected an integer, got 'three'",
         ),
         (
             "m.yaml",
@@ -116,7 +118,8 @@ def test_wrong_type_and_out_of_range(tmp_path):
             "m.yaml",
             6,
             30,
-            "trees.Main/Sequence[2]/RunOnce: parameter 'then_skip': expected true or false, got 'maybe'",
+            "trees.Main/Sequence[2]/RunOnce: parameter 'then_skip': "
+            "expected true or false, got 'maybe'",
         ),
     ]
 
@@ -303,8 +306,9 @@ def test_shape_errors(tmp_path):
             "m.yaml",
             4,
             9,
-            "trees.Main/Sequence[0]: a node is written Type or {Type: ...} with a single key, got keys"
-            " 'Sleep', 'name'; 'name', 'children' and 'child' go inside the node: {Type: {name: ...}}",
+            "trees.Main/Sequence[0]: a node is written Type or {Type: ...} with a single key, "
+            "got keys 'Sleep', 'name'; 'name', 'children' and 'child' go inside the node: "
+            "{Type: {name: ...}}",
         ),
         (
             "m.yaml",

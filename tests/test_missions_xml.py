@@ -84,7 +84,8 @@ def through(path: Path, text: str, suffix: str):
 def test_yaml_to_xml_to_yaml(path):
     original = load(path, REGISTRY)
     again = through(path, xml.dump(original, REGISTRY), ".xml")
-    # the export points a YAML include at its XML sibling (missions/basin_docking.xml for the series)
+    # the export points a YAML include at its XML sibling (missions/basin_docking.xml for the
+    # series)
     expected = canonical.dump(original, REGISTRY)
     for include in original.includes:
         expected = expected.replace(include.path, str(Path(include.path).with_suffix(".xml")))
@@ -393,19 +394,22 @@ def test_subtree_models_give_defaults_and_mandatory_ports(tmp_path):
             "m.xml",
             4,
             7,
-            f"trees.Main/Sequence[0]/SubTree: the <TreeNodesModel> of subtree 'Approach' (line 12) {missing}",
+            "trees.Main/Sequence[0]/SubTree: "
+            f"the <TreeNodesModel> of subtree 'Approach' (line 12) {missing}",
         ),
         (
             "m.xml",
             5,
             7,
-            f"trees.Main/Sequence[1]/SubTree: the <TreeNodesModel> of subtree 'Approach' (line 12) {missing}",
+            "trees.Main/Sequence[1]/SubTree: "
+            f"the <TreeNodesModel> of subtree 'Approach' (line 12) {missing}",
         ),
         (
             "m.xml",
             4,
             37,
-            "trees.Main/Sequence[0]/SubTree: parameter 'speed': blackboard entry 'fast' is never written",
+            "trees.Main/Sequence[0]/SubTree: parameter 'speed': "
+            "blackboard entry 'fast' is never written",
         ),
     } <= set(found)
     path = tmp_path / "ok.xml"
@@ -509,7 +513,8 @@ TOKENS = [
     ),
 )
 def test_mutated_xml_is_loaded_or_rejected_with_a_position(tmp_path_factory, seed, ops):
-    """Every mutant loads (and then converts both ways and runs) or is bad input located in the file."""
+    """Every mutant loads (and then converts both ways and runs) or is bad input located in the
+    file."""
     text = seed
     for insert, at, token in ops:
         i = at % (len(text) + 1)

@@ -60,7 +60,7 @@ def test_tick_refuses_vehicle_nodes_up_front():
     )
     assert res.returncode == 2
     assert (
-        "basin_docking.yaml:12:9: trees.BasinDocking/Sequence[0]/BackOut(undock): BackOut needs the services"
-        in res.stderr
+        "basin_docking.yaml:12:9: trees.BasinDocking/Sequence[0]/BackOut(undock): "
+        "BackOut needs the services" in res.stderr
     )
     assert "Traceback" not in res.stderr

@@ -76,12 +76,15 @@ def test_unknown_type_names_file_line_column_and_suggests():
 
 
 def test_unknown_field_wrong_type_and_range_are_all_reported():
-    text = "- type: dvl_outlier\n  rate_hz: fast\n  magnitude: 0.5\n- {type: usbl_outlier, probability: 1.5, magnitude_m: 2}\n"
+    text = (
+        "- type: dvl_outlier\n  rate_hz: fast\n  magnitude: 0.5\n"
+        "- {type: usbl_outlier, probability: 1.5, magnitude_m: 2}\n"
+    )
     found = errors(text)  # positions are the keys'
     assert "faults.yaml:2:3: faults[0](dvl_outlier).rate_hz: expected a number, got 'fast'" in found
     assert (
-        "faults.yaml:3:3: faults[0](dvl_outlier): unknown field 'magnitude' (did you mean 'magnitude_mps'?)"
-        in found
+        "faults.yaml:3:3: faults[0](dvl_outlier): unknown field 'magnitude' "
+        "(did you mean 'magnitude_mps'?)" in found
     )
     assert (
         "faults.yaml:4:24: faults[1](usbl_outlier).probability: value 1.5 out of range [0.0, 1.0]"
@@ -91,7 +94,8 @@ def test_unknown_field_wrong_type_and_range_are_all_reported():
 
 def test_ids_window_and_calibration_checks():
     assert errors("- {type: marker_occlusion, ids: some}") == [
-        "faults.yaml:1:28: faults[0].ids: expected 'all' or a list of tag ids (integers ≥ 0), got 'some'"
+        "faults.yaml:1:28: faults[0].ids: "
+        "expected 'all' or a list of tag ids (integers ≥ 0), got 'some'"
     ]
     assert (
         "end_s (2.0) must be after start_s (5.0)"
@@ -206,7 +210,7 @@ def test_gyro_bias_step_on_its_axis_in_its_window(clean):
     assert 3600.0 * DEG_PER_H == pytest.approx(np.deg2rad(1.0))
 
 
-# --------------------------------------------------------------------------- what the vehicle is told
+# --------------------------------------------------------------------- what the vehicle is told
 def test_tag_calibration_error_moves_the_priors_not_the_world():
     schedule = fl.FaultSchedule(
         [fl.TagCalibrationError(position_m=0.05, angle_deg=2.0, ids=[4])], seed=3
@@ -251,7 +255,10 @@ def test_thruster_failure_yaws_the_vehicle(mode, command):
     """One surge thruster out of two (dead) or stuck at 0.5 (while told 0): a yaw the gyro sees."""
     failure = fl.ThrusterFailure(thruster="surge_port", mode=mode, value=0.5)
     faulted, clean = run([failure], seconds=2.0, command=command), run(seconds=2.0, command=command)
-    yaw_rate = lambda r: np.mean([s.gyro[2] for s in r[ImuSample] if s.t_valid > 1.5])  # noqa: E731
+
+    def yaw_rate(r):
+        return np.mean([s.gyro[2] for s in r[ImuSample] if s.t_valid > 1.5])
+
     port_thrust = faulted["sim"].truth().thrust[0]
     assert port_thrust == pytest.approx(0.0 if mode == "dead" else 20.0, abs=0.1)
     assert abs(yaw_rate(faulted)) > 0.01 and abs(yaw_rate(clean)) < 1e-3

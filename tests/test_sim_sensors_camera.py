@@ -70,7 +70,10 @@ def rig_cameras(extra_geoms=""):
 def test_occluder_hides_a_tag_in_both_modes():
     """A plate between the camera and the centre tag: mj_ray sees it, the renderer too."""
     tag = cc.TAGS[0]
-    plate = f'<geom type="box" size="0.02 0.3 0.3" pos="{fmt_vec(ned_to_mj(tag.position - [2.0, 0.0, 0.0]))}" rgba=".3 .3 .3 1"/>'
+    plate = (
+        '<geom type="box" size="0.02 0.3 0.3" '
+        f'pos="{fmt_vec(ned_to_mj(tag.position - [2.0, 0.0, 0.0]))}" rgba=".3 .3 .3 1"/>'
+    )
     for extra, visible in (("", True), (plate, False)):
         model, data, rendered, geometric = rig_cameras(extra)
         p_b, c_b_n = rig.look_at(tag.position - [4.0, 0.0, 0.0], tag.position + [0.0, 0.5, 0.0])
@@ -127,7 +130,8 @@ def basin():
     dock, c_b_n = scenario.dock, euler_to_matrix(0.0, 0.0, scenario.dock.docked_heading)
 
     def on_axis(tag_x: float, distance: float):
-        """Both modes with the camera on the cone axis, ``distance`` in front of tags at dock-frame x."""
+        """Both modes with the camera on the cone axis, ``distance`` in front of tags at
+        dock-frame x."""
         p_b = dock.to_nav([tag_x + distance, 0.0, 0.0]) - c_b_n @ np.asarray(
             CameraModel().position_b
         )

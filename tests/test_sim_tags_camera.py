@@ -198,7 +198,8 @@ def test_rendered_contrast_follows_the_fog_model(depth):
     visibility = 6.0
     east = depth * np.tan(np.deg2rad(15.0))
     plates = "".join(
-        f'<geom type="box" size="0.01 0.15 0.15" pos="{fmt_vec(ned_to_mj([depth, east + dy, rig.DEPTH]))}" rgba="{c} {c} {c} 1"/>'
+        '<geom type="box" size="0.01 0.15 0.15" '
+        f'pos="{fmt_vec(ned_to_mj([depth, east + dy, rig.DEPTH]))}" rgba="{c} {c} {c} 1"/>'
         for dy, c in ((-0.2, 1), (0.2, 0))
     )
     model = mujoco.MjModel.from_xml_string(rig.rig_mjcf([], extra_geoms=plates))

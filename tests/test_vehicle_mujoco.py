@@ -15,7 +15,8 @@ from scipy.spatial.transform import Rotation
 FRESH = 1000.0
 REF_DT = 0.01  # s: RK4 step of the reference (5 physics steps, commands held between)
 
-# normalised thruster commands, order: surge_port, surge_starboard, sway_fore, sway_aft, heave_fore, heave_aft
+# normalised thruster commands, order: surge_port, surge_starboard, sway_fore, sway_aft,
+# heave_fore, heave_aft
 PROFILES = {
     "surge": [0.6, 0.6, 0, 0, 0, 0],
     "sway": [0, 0, 0.5, 0.5, 0, 0],
@@ -73,7 +74,8 @@ def test_mujoco_body_matches_rk4_fossen_model(truth, profile, heading, current):
 
 
 def test_added_mass_is_body_frame_at_any_heading(truth):
-    """Surge has ~5 % added mass, sway ~90 %: a yawed vehicle must still accelerate faster along its nose."""
+    """Surge has ~5 % added mass, sway ~90 %: a yawed vehicle must still accelerate faster along
+    its nose."""
     m = model.mass_matrix(truth)
     for heading in (0.0, 45.0, 90.0):
         c = euler_to_matrix(0.0, 0.0, np.deg2rad(heading))

@@ -79,9 +79,9 @@ def test_bad_parameter_file_names_file_line_and_field(tmp_path, p):
     text = str(exc.value)
     line_of = {
         k: i + 1
-        for i, l in enumerate(bad.read_text().splitlines())
+        for i, line in enumerate(bad.read_text().splitlines())
         for k in ("mass:", "diamter:")
-        if l.startswith(k)
+        if line.startswith(k)
     }
     assert f"{bad}:{line_of['mass:']}:" in text and "expected a number" in text
     assert f"{bad}:{line_of['diamter:']}:" in text and "did you mean 'diameter'" in text

@@ -35,7 +35,10 @@ ACTUATED = [0, 1, 2, 4, 5]  # X, Y, Z, M, N (no roll authority)
 
 @dataclass(frozen=True)
 class ControlConfig:
-    """Gains as closed-loop natural frequency (rad/s) and damping ratio per DOF (x y z roll pitch yaw)."""
+    """Gains as closed-loop natural frequency (rad/s) and damping ratio.
+
+    Per DOF, in the order x y z roll pitch yaw.
+    """
 
     natural_frequency: tuple[float, float, float, float, float, float] = (
         0.6,
@@ -121,6 +124,7 @@ class Controller:
         self.saturated = False
 
     def reset(self) -> None:
+        """Zero the integrators, so a new manoeuvre does not inherit the last one's wind-up."""
         self.integral[:] = 0.0
 
     def error(self, position, c_b_n, ref: Reference) -> np.ndarray:

@@ -64,6 +64,7 @@ class DockContactFeed:
             self.last = sample
 
     def closed(self, now: float) -> bool:
+        """Whether the switch reads closed in a report no older than ``max_age_s`` at ``now``."""
         return (
             self.last is not None and self.last.closed and now - self.last.t_valid <= self.max_age_s
         )

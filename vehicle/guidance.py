@@ -39,6 +39,7 @@ class GuidanceConfig:
 
 
 def same_waypoint(a: Waypoint, b: Waypoint) -> bool:
+    """Field-wise equality (Waypoint holds arrays, so ``==`` cannot say it)."""
     return (
         np.array_equal(a.position, b.position)
         and np.array_equal(a.attitude, b.attitude)
@@ -66,15 +67,21 @@ class LineOfSight:
         self._s = 0.0
         self._speed = 0.0
 
+    def _require_waypoint(self) -> Waypoint:
+        if self.waypoint is None:
+            raise RuntimeError("line-of-sight guidance has no waypoint (set_waypoint() first)")
+        return self.waypoint
+
     def _desired_yaw(self, position: np.ndarray, yaw: float) -> float:
-        wp = self.waypoint
+        wp = self._require_waypoint()
         to_wp = wp.position[:2] - position[:2]
         if wp.yaw_mode is YawMode.FACE_PATH and np.linalg.norm(to_wp) > self.cfg.face_radius:
             return float(np.arctan2(to_wp[1], to_wp[0]))
         return float(wp.attitude[2])
 
     def reference(self, position: np.ndarray, c_b_n: np.ndarray, dt: float) -> Reference:
-        wp = self.waypoint
+        """Advance the carrot by ``dt`` and return the controller's reference for it."""
+        wp = self._require_waypoint()
         yaw = matrix_to_euler(c_b_n)[2]
         yaw_d = self._desired_yaw(position, yaw)
         line = wp.position - self._start
@@ -128,11 +135,13 @@ class GuidanceService:
         self.pushing: Push | None = None
 
     def go_to(self, waypoint: Waypoint) -> None:
+        """Track ``waypoint`` from the estimated position (sent again, it keeps its progress)."""
         self.pushing = None
         self.active = waypoint
         self.los.set_waypoint(waypoint, self.loc.estimate().position)
 
     def hold(self) -> None:
+        """Hold the estimated position and heading, level, as a slow HOLD_YAW waypoint."""
         est = self.loc.estimate()
         yaw = matrix_to_euler(est.c_b_n)[2]
         self.go_to(
@@ -140,16 +149,19 @@ class GuidanceService:
         )
 
     def push(self, command: Push) -> None:
+        """Push along the command's axis, open loop in surge; replaces any waypoint."""
         self.pushing = command
         self.active = None
 
     def reached(self) -> bool:
+        """Whether the active waypoint is reached, on the estimate (never while pushing)."""
         if self.pushing is not None:
             return False
         est = self.loc.estimate()
         return self.los.reached(est.position, est.c_b_n, est.c_b_n @ est.velocity_b)
 
     def reference(self, position: np.ndarray, c_b_n: np.ndarray, dt: float) -> Reference:
+        """The controller's reference: line of sight to the waypoint, or the push's axis."""
         p = self.pushing
         if p is None:
             return self.los.reference(position, c_b_n, dt)

@@ -21,14 +21,17 @@ from scipy.spatial.transform import Rotation
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b for 3-vectors (numpy.cross costs ~50 µs a call, which the 500 Hz physics loop cannot afford)."""
+    """a × b for 3-vectors (numpy.cross costs ~50 µs a call: too much for the 500 Hz physics)."""
     return np.array(
         [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
     )
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix of a unit quaternion (x, y, z, w) — scipy's order; scipy is the reference in tests."""
+    """Rotation matrix of a unit quaternion (x, y, z, w) — scipy's order.
+
+    scipy is the reference in tests.
+    """
     x, y, z, w = q
     return np.array(
         [
@@ -104,7 +107,7 @@ def _hull_slices(
 
 
 def submerged_fraction(depth_of_centre: np.ndarray, radius: np.ndarray) -> np.ndarray:
-    """Fraction of a circular cross-section below the surface (z = 0, NED) given its centre depth."""
+    """Fraction of a circular cross-section below the surface (z = 0, NED), by its centre depth."""
     phi = np.arccos(np.clip(-depth_of_centre / np.maximum(radius, 1e-9), -1.0, 1.0))
     return (phi - np.sin(phi) * np.cos(phi)) / np.pi
 
@@ -184,8 +187,15 @@ class VehicleState:
     thrust: np.ndarray  # N, each thruster's present thrust (after its lag)
 
 
+# (position, quaternion (x, y, z, w), ν, thrust): what RK4 integrates, or its time derivative
+_Rk4State = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
 class FossenModel:
-    """RK4 integration of the Fossen model with thruster lag: the reference the MuJoCo body must match."""
+    """RK4 integration of the Fossen model with thruster lag.
+
+    The reference the MuJoCo body must match.
+    """
 
     def __init__(
         self, params: VehicleParams, water_density: float = 1000.0, current_ned=(0.0, 0.0, 0.0)
@@ -198,7 +208,15 @@ class FossenModel:
         self.f_max = params.max_thrusts()
         self.tau_thr = params.time_constants()
 
-    def _derivatives(self, position, quat, nu, thrust, command):
+    def _derivatives(
+        self,
+        position: np.ndarray,
+        quat: np.ndarray,
+        nu: np.ndarray,
+        thrust: np.ndarray,
+        command: np.ndarray,
+    ) -> _Rk4State:
+        """Time derivatives of (position, quaternion, ν, thrust) under ``command``."""
         c = quat_to_matrix(quat)
         tau = self.b @ thrust
         nu_c = current_in_body(c, self.current)
@@ -232,8 +250,8 @@ class FossenModel:
         """Advance by ``dt`` with thruster commands (normalised −1…1) held constant."""
         y0 = (state.position, Rotation.from_matrix(state.c_b_n).as_quat(), state.nu, state.thrust)
 
-        def add(y, k, h):
-            return tuple(a + h * b for a, b in zip(y, k))
+        def add(y: _Rk4State, k: _Rk4State, h: float) -> _Rk4State:
+            return (y[0] + h * k[0], y[1] + h * k[1], y[2] + h * k[2], y[3] + h * k[3])
 
         k1 = self._derivatives(*y0, command)
         k2 = self._derivatives(*add(y0, k1, dt / 2), command)

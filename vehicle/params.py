@@ -98,7 +98,8 @@ class Mismatch:
     damping: float = field(default=0.15, metadata={"min": 0.0, "max": 0.5})
     thruster_gain: float = field(default=0.05, metadata={"min": 0.0, "max": 0.5})
     net_buoyancy_n: float = field(default=1.5, metadata={"min": 0.0, "unit": "N"})
-    # CG error along x and y (half that along z); 0.5 mm against BG = 15 mm trims ±2° in pitch and roll
+    # CG error along x and y (half that along z);
+    # 0.5 mm against BG = 15 mm trims ±2° in pitch and roll
     cg_m: float = field(default=0.0005, metadata={"min": 0.0, "unit": "m"})
 
     @classmethod

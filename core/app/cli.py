@@ -9,13 +9,19 @@ from __future__ import annotations
 import functools
 import math
 import sys
+from typing import Final
 
 import click
 from icedock import __version__
 from icedock.config import InputError
 
-EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
-EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report a process ended by Ctrl-C
+# Final: the command modules import these while this module is still loading (it imports them
+# at its end), so their types must be declared, not inferred
+EXIT_OK: Final = 0
+EXIT_FAILURE: Final = 1
+EXIT_BAD_INPUT: Final = 2
+EXIT_INTERNAL: Final = 3
+EXIT_INTERRUPTED: Final = 130  # 128 + SIGINT, as shells report a process ended by Ctrl-C
 
 
 class PositiveFinite(click.ParamType):

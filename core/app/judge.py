@@ -5,16 +5,18 @@ Nothing here reaches the vehicle's software.  The tree *claims* a docking when i
 
     docked ⇔ over the last WINDOW_S of simulated time (sampled at the control rate):
              |nose tip − goal| along the dock axis ≤ AXIAL_TOLERANCE throughout,
-             the nose tip's radial offset ≤ radial_clearance + AXIAL_TOLERANCE throughout (in the tube),
+             the nose tip's radial offset ≤ radial_clearance + AXIAL_TOLERANCE throughout
+             (in the tube),
              the mean end-stop switch force > the scenario's switch_threshold,
              and the mean speed of the nose tip ≤ REST_SPEED (the docking point at rest; the
              hull may still pivot on it by a few mm/s)
 
-all in the *true* dock frame.  The window, not one instant, because a hull pressed on the end stop
-chatters on its contacts at the millisecond scale (the switch reads 0 for single steps).  Each docking attempt (``docking_state`` leaving anything for
-STARTING) gets a record: start, end, final stage, error, the minimum distance of the nose tip to
-the true goal, and whether the hull touched a funnel arm (a contact monitor on the MuJoCo
-contacts), so that campaigns tell "stuck and detected" from "stuck and undetected".  The stages
+all in the *true* dock frame.  The window, not one instant, because a hull pressed on the end
+stop chatters on its contacts at the millisecond scale (the switch reads 0 for single steps).
+Each docking attempt (``docking_state`` leaving anything for STARTING) gets a record: start, end,
+final stage, error, the minimum distance of the nose tip to the true goal, and whether the hull
+touched a funnel arm (a contact monitor on the MuJoCo contacts), so that campaigns tell "stuck
+and detected" from "stuck and undetected".  The stages
 come from ``docking_history``, every change in order, as several can happen within one tick.
 """
 
@@ -64,8 +66,9 @@ class DockingJudge:
         self.seen = 0  # entries of docking_history handled
         self.events: list[dict] = []
         rate = 50.0  # the runtime calls sample() at the control rate
+        self._window_len = round(WINDOW_S * rate)
         self._window: deque[tuple[float, float, float, float]] = deque(
-            maxlen=round(WINDOW_S * rate)
+            maxlen=self._window_len
         )  # axial, radial, force, speed
 
     def nose_in_dock(self, st=None) -> np.ndarray:
@@ -77,7 +80,7 @@ class DockingJudge:
 
     def docked(self) -> bool:
         """The rule of the module docstring, on the window of true states up to now."""
-        if len(self._window) < self._window.maxlen:
+        if len(self._window) < self._window_len:
             return False
         w = np.array(self._window)
         return bool(

@@ -160,7 +160,8 @@ def import_xml_cmd(file: Path, output: Path | None) -> None:
 @click.option("-o", "--output", type=_FILE, help="Write the XML to this file instead of stdout.")
 @_command
 def export_xml_cmd(file: Path, output: Path | None) -> None:
-    """Write a mission as BehaviorTree.CPP 4 XML, with a <TreeNodesModel> of icedock's nodes for Groot2."""
+    """Write a mission as BehaviorTree.CPP 4 XML, with a <TreeNodesModel> of icedock's nodes
+    for Groot2."""
     _emit(xml.dump(load(file)), output)
 
 

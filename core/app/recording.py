@@ -28,7 +28,7 @@ import numpy as np
 import py_trees
 import rerun as rr
 import rerun.blueprint as rrb
-from icedock.behaviors.node import Status, py_trees_status
+from icedock.behaviors.node import BtNode, Status, py_trees_status
 from icedock.contracts import (
     C_B_C,
     CameraModel,
@@ -123,7 +123,7 @@ def rerun_command() -> list[str]:
     The binary itself, not ``python -m rerun``: that wrapper runs it as a child, which a
     SIGTERM to the wrapper would leave running.
     """
-    import rerun_cli
+    import rerun_cli  # type: ignore[import-untyped]  # no py.typed; only __file__ is used
 
     return [
         str(
@@ -175,11 +175,14 @@ def blueprint(focus: Sequence[float] = (0.0, 0.0, 0.0)) -> rrb.Blueprint:
     """The layout a recording opens with: the 3-D world, the camera, the scores, the errors,
     the tree and the log (the other plots in tabs beside the errors).  The 3-D eye starts
     above and behind ``focus`` (the dock) and follows the true vehicle."""
-    series = lambda name, origin: rrb.TimeSeriesView(name=name, origin=origin)  # noqa: E731
-    focus = np.asarray(focus, float)
+
+    def series(name: str, origin: str) -> rrb.TimeSeriesView:
+        return rrb.TimeSeriesView(name=name, origin=origin)
+
+    target = np.asarray(focus, float)
     eye = rrb.EyeControls3D(
-        position=focus + [-4.0, -4.0, -3.0],
-        look_target=focus,
+        position=target + [-4.0, -4.0, -3.0],
+        look_target=target,
         eye_up=[0.0, 0.0, -1.0],
         tracking_entity=TRUTH,
     )
@@ -324,7 +327,8 @@ class RunRecorder:
         self._named: set[str] = set()  # entities whose series names were sent
         self._columns = _Columns(self.rec)
         self._flush_every = FLUSH_EVERY_TICKS_LIVE if self._streaming else FLUSH_EVERY_TICKS
-        self._t, self._sent_t = 0.0, None
+        self._t = 0.0
+        self._sent_t: float | None = None  # the time last sent to Rerun
         self._waypoint: Any = None
         self._rejections: dict[
             tuple[str, str], tuple[float, int]
@@ -357,7 +361,7 @@ class RunRecorder:
         shapes: Iterable[Any],
         true_tags: Sequence[TagPrior],
         told_tags: Sequence[TagPrior],
-        usbl_position: np.ndarray | None,
+        usbl_position: np.ndarray | Sequence[float] | None,
         hull_length: float,
         hull_radius: float,
     ) -> None:
@@ -443,6 +447,7 @@ class RunRecorder:
         radius and half length along local z; sphere radius)."""
         colours = [tuple(int(255 * c) for c in s.rgba) for s in shapes]
         quats = [_quat(s.c_g_n) for s in shapes]
+        arch: rr.AsComponents
         if kind == "box":
             fill = rr.components.FillMode.MajorWireframe if wireframe else None
             arch = rr.Boxes3D(
@@ -551,7 +556,10 @@ class RunRecorder:
         sigma = np.sqrt(np.maximum(np.diag(p_cov), 0.0))
         for axis, e, s in zip(("north", "east", "down"), error, sigma):
             self._band(f"errors/position/{axis}_m", e, s, axis)
-        yaw = lambda c: np.arctan2(c[1, 0], c[0, 0])  # noqa: E731
+
+        def yaw(c: np.ndarray) -> float:
+            return np.arctan2(c[1, 0], c[0, 0])
+
         heading = np.rad2deg(np.angle(np.exp(1j * (yaw(truth.c_b_n) - yaw(est.c_b_n)))))
         self._band(
             "errors/heading/yaw_deg",
@@ -569,7 +577,7 @@ class RunRecorder:
         self._band("depth/pressure_offset_pa", *pressure_offset, "pressure offset")
 
     def series(
-        self, entity: str, values: Sequence[float], names: Sequence[str] | None = None
+        self, entity: str, values: Sequence[float] | np.ndarray, names: Sequence[str] | None = None
     ) -> None:
         """Scalars at the current time; several values make one row with named series."""
         if names is not None and entity not in self._named:
@@ -592,7 +600,8 @@ class RunRecorder:
         plan: Any,
         plan_start: np.ndarray,
     ) -> None:
-        """After a tick: the scores, their sums and thresholds, the waypoint and a new docking plan."""
+        """After a tick: the scores, their sums and thresholds, the waypoint and a new docking
+        plan."""
         self.time(t)
         for key, value in board.items():
             if key.startswith("score_"):
@@ -662,7 +671,8 @@ class RunRecorder:
         current = [n.status for n in nodes]
         try:
             for n in nodes:
-                if n.args.path in last_status:
+                # py_trees types iterate() for its base class; the executive builds only BtNodes
+                if isinstance(n, BtNode) and n.args.path in last_status:
                     n.status = py_trees_status(last_status[n.args.path])
             text = _ANSI.sub("", py_trees.display.unicode_tree(root, show_status=True))
         finally:
@@ -790,7 +800,8 @@ class RunRecorder:
 
 
 def read_chunks(path: str | Path) -> dict[str, list]:
-    """A recording read back with Rerun's own reader: entity path → its chunks' Arrow record batches."""
+    """A recording read back with Rerun's own reader: entity path → its chunks' Arrow record
+    batches."""
     from rerun.chunk import RrdReader
 
     reader = RrdReader(Path(path))

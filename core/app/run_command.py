@@ -32,7 +32,8 @@ EXIT_BY_OUTCOME = {
 
 
 def resolve_mission(path: Path) -> Path:
-    """A mission file, or the name of a packaged one (``basin_waypoints``), so runs work from any folder."""
+    """A mission file, or the name of a packaged one (``basin_waypoints``), so runs work from any
+    folder."""
     if path.exists() or path.suffix:
         return path
     packaged = Path(str(resources.files("icedock.missions"))) / f"{path}.yaml"
@@ -66,6 +67,7 @@ def listening_viewer(url: str | None) -> str | None:
 
 
 def human_summary(s: dict) -> str:
+    """The summary as ``icedock run`` prints it without ``--json``: a few lines for a person."""
     loc = s["localization"]
     pe, he = loc["position_error_m"], loc["heading_error_deg"]
     lines = [
@@ -74,8 +76,10 @@ def human_summary(s: dict) -> str:
         + (
             f": --max-sim-time {s['sim_time_s']:.0f} s reached" if s["outcome"] == "timeout" else ""
         ),
-        f"time         {s['sim_time_s']:.1f} s simulated in {s['wall_time_s']:.1f} s ({s['real_time_factor']}x real time)",
-        f"localization position error mean {pe['mean']:.3f} / max {pe['max']:.3f} / final {pe['final']:.3f} m; "
+        f"time         {s['sim_time_s']:.1f} s simulated in {s['wall_time_s']:.1f} s"
+        f" ({s['real_time_factor']}x real time)",
+        f"localization position error mean {pe['mean']:.3f} / max {pe['max']:.3f}"
+        f" / final {pe['final']:.3f} m; "
         f"heading error mean {he['mean']:.2f} / max {he['max']:.2f} deg",
     ]
     if s["attempts"]:
@@ -83,7 +87,8 @@ def human_summary(s: dict) -> str:
             a["final_stage"] + (f" ({a['error']})" if a["error"] else "") for a in s["attempts"]
         )
         lines.append(
-            f"docked       claimed {str(s['docked']['claimed']).lower()}, truth {str(s['docked']['truth']).lower()}; "
+            f"docked       claimed {str(s['docked']['claimed']).lower()},"
+            f" truth {str(s['docked']['truth']).lower()}; "
             f"attempts: {tries}"
         )
     for name, c in s["sensors"].items():
@@ -104,7 +109,10 @@ def human_summary(s: dict) -> str:
 @click.option(
     "--scenario",
     default=None,
-    help="a packaged scenario (NAME or NAME:START, e.g. basin:docked) or a scenario file  [default: the mission's 'scenario:', else basin]",
+    help=(
+        "a packaged scenario (NAME or NAME:START, e.g. basin:docked) or a scenario file"
+        "  [default: the mission's 'scenario:', else basin]"
+    ),
 )
 @click.option(
     "--seed",

@@ -30,7 +30,7 @@ from icedock.app.recording import RecordingOptions
 from icedock.behaviors.clock import ManualClock
 from icedock.behaviors.docking import HISTORY as DOCKING_HISTORY
 from icedock.behaviors.docking import PLAN as DOCKING_PLAN
-from icedock.behaviors.node import Status
+from icedock.behaviors.node import BtNode, Status
 from icedock.contracts import (
     CameraModel,
     CameraSample,
@@ -74,7 +74,8 @@ class RunOptions:
 
 
 def _appender(log: list) -> Any:
-    """``on_status`` for the executive: appends (node, status) to ``log``, and reaches nothing else."""
+    """``on_status`` for the executive: appends (node, status) to ``log``, and reaches nothing
+    else."""
     return lambda node, status: log.append((node, status))
 
 
@@ -208,7 +209,8 @@ class Run:
         self.recorder = self._recorder(recording, faults) if recording.enabled else None
 
     def _recorder(self, options: RecordingOptions, faults):
-        """The recording, with the static scene drawn and its listeners on the sensors and the filter."""
+        """The recording, with the static scene drawn and its listeners on the sensors and the
+        filter."""
         from icedock.app.recording import RunRecorder
         from icedock.behaviors.scores import DockingConditions, Glideslope
         from icedock.sim.scene import static_shapes
@@ -260,7 +262,8 @@ class Run:
         substeps_control = round(1.0 / (opts.control.rate_hz * sim.dt))
         controls_per_tick = round(opts.control.rate_hz / opts.tick_hz)
         wall0 = time.perf_counter()
-        status, outcome, k = Status.RUNNING, None, 0
+        status, k = Status.RUNNING, 0
+        outcome: Outcome | None = None
         clock = time.perf_counter
         spent = self.wall_breakdown
         self._catch_sigint()
@@ -398,7 +401,8 @@ class Run:
 
     def _log_status_changes(self) -> None:
         """The tick's status changes, in order, into the events and the recording.  A node a
-        reactive parent resets to IDLE each tick and that returns the same status again is not news."""
+        reactive parent resets to IDLE each tick and that returns the same status again is not
+        news."""
         changed = False
         for node, status in self._status_changes:
             if self._reported.get(node.args.path) is status:
@@ -416,12 +420,13 @@ class Run:
                     level="WARN" if status is Status.FAILURE else "INFO",
                 )
                 changed = True
-        if changed:
+        if changed and self.recorder is not None:  # changed: something was recorded
             self.recorder.tree(self.sim.time, self.executive.root, self._last_result)
         self._status_changes.clear()
 
     def _record_tick(self) -> None:
-        """The tree's side of a tick in the recording: scores, thresholds, waypoint, docking plan."""
+        """The tree's side of a tick in the recording: scores, thresholds, waypoint, docking
+        plan."""
         if self.recorder is None:
             return
         board = self.executive.scope
@@ -439,7 +444,8 @@ class Run:
         running = [
             n
             for n in self.executive.root.iterate()
-            if n.result is Status.RUNNING and not n.children
+            # py_trees types iterate() for its base class; the executive builds only BtNodes
+            if isinstance(n, BtNode) and n.result is Status.RUNNING and not n.children
         ]
         return running[-1].name if running else ""
 

@@ -62,7 +62,8 @@ def view(recording: Path, web: bool, port: int) -> None:
             str(grpc),
         ]
         click.echo(
-            f"Rerun web viewer: http://127.0.0.1:{port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy "
+            f"Rerun web viewer: http://127.0.0.1:{port}/"
+            f"?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy "
             "(Ctrl-C to stop)",
             err=True,
         )
