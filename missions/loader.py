@@ -24,20 +24,11 @@ from icedock.behaviors.ports import Port
 from icedock.behaviors.registry import REGISTRY, Registry
 from icedock.config import Diagnostic, InputError, did_you_mean, parse_yaml, read_text
 from icedock.missions import xml
-from icedock.missions.model import (
-    BROKEN,
-    Include,
-    Mission,
-    NodeSpec,
-    Param,
-    Pos,
-    TreeDef,
-    tree_path,
-)
+from icedock.missions.frontend import MAX_DEPTH, FrontEnd
+from icedock.missions.model import Include, Mission, NodeSpec, Param, Pos, TreeDef, tree_path
 from ruamel.yaml.comments import CommentedMap, CommentedSeq
 
 TOP_KEYS = ("main", "include", "trees", "scenario")
-MAX_DEPTH = 64  # deeper is a mistake (or an alias loop), not a mission
 _TREE_ID = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
 _SCALARS = (str, bool, int, float)
 
@@ -91,16 +82,13 @@ class _Header:
     scenario: str | None = None  # the scenario the mission is written for (YAML only)
 
 
-class _Parser:
+class _Parser(FrontEnd):
     def __init__(self, registry: Registry):
+        super().__init__()
         self.registry = registry
-        self.diagnostics: list[Diagnostic] = []
         self.trees: dict[str, TreeDef] = {}
         self.loaded: set[Path] = set()
         self.lines: dict[str, list[str]] = {}  # each file's text, for positions inside values
-
-    def error(self, pos: Pos, message: str) -> None:
-        self.diagnostics.append(Diagnostic(pos.file, pos.line, pos.column, message))
 
     # ------------------------------------------------------------------ files
     def file(self, path: Path, text: str | None, stack: tuple[Path, ...]) -> _Header | None:
@@ -229,13 +217,11 @@ class _Parser:
         value = container[key]
         here = _pos(name, container, key, "value")
         if depth > MAX_DEPTH:
-            self.error(here, f"{path}: nodes nested deeper than {MAX_DEPTH} levels")
-            return NodeSpec(BROKEN, here)
+            return self.too_deep(here, path)
         if isinstance(value, str):
             return NodeSpec(str(value), here)
         if not isinstance(value, CommentedMap) or len(value) != 1:
-            self.error(here, f"{path}: {self.not_a_node(value)}")
-            return NodeSpec(BROKEN, here)
+            return self.broken(here, f"{path}: {self.not_a_node(value)}")
         (node_type,) = value
         return self.typed_node(name, value, node_type, path, depth)
 
@@ -249,8 +235,7 @@ class _Parser:
         """The node ``node_type`` whose body is ``value[node_type]``."""
         pos = _pos(name, value, node_type)
         if not isinstance(node_type, str):
-            self.error(pos, f"{path}: a node type is a name, got {node_type!r}")
-            return NodeSpec(BROKEN, pos)
+            return self.broken(pos, f"{path}: a node type is a name, got {node_type!r}")
         spec = NodeSpec(node_type, pos)
         here_path = f"{path}/{node_type}"
         body = value[node_type]
@@ -259,12 +244,12 @@ class _Parser:
         elif isinstance(body, CommentedMap):
             self.params(name, spec, body, here_path, depth)
         elif body is not None:
-            self.error(
-                _pos(name, value, node_type, "value"),
+            return self.broken(
+                pos,
                 f"{here_path}: expected parameters (a mapping), children (a list) or nothing,"
                 f" got {body!r}",
+                at=_pos(name, value, node_type, "value"),
             )
-            return NodeSpec(BROKEN, pos)
         return spec
 
     @staticmethod

@@ -20,16 +20,23 @@ BROKEN = "?"  # type of a node the parser could not read (already reported); val
 
 @dataclass(frozen=True)
 class Pos:
+    """Where something was written (file, line, column), so every diagnostic points at it."""
+
     file: str
     line: int  # 1-based
     column: int  # 1-based
 
     def as_tuple(self) -> tuple[str, int, int]:
+        """As :class:`~icedock.behaviors.node.NodeArgs` carries it (``where``): the behaviors
+        report run-time errors at their node without knowing the mission model."""
         return (self.file, self.line, self.column)
 
 
 @dataclass
 class Param:
+    """A node attribute's value with where its name and its value stand, so validation can
+    point at the one that is wrong."""
+
     value: Any
     key_pos: Pos  # where the parameter's name is (unknown parameter)
     value_pos: Pos  # where its value is (wrong type, out of range)
@@ -46,6 +53,9 @@ class Param:
 
 @dataclass
 class NodeSpec:
+    """A node as written, in either format (see above): what validation checks against the
+    registry and the executive builds a behavior from."""
+
     type: str
     pos: Pos
     params: dict[str, Param] = field(default_factory=dict)
@@ -54,6 +64,8 @@ class NodeSpec:
     conditions: dict[str, Param] = field(default_factory=dict)
 
     def values(self) -> dict[str, Any]:
+        """The parameters' values without their positions: what the node says, to compare
+        readings of one mission (a YAML file and its XML export) whatever their layout."""
         return {k: p.value for k, p in self.params.items()}
 
 
@@ -76,6 +88,8 @@ class TreeDef:
 
 @dataclass
 class Include:
+    """An ``include`` of another mission file, positioned for "not found" and cycle errors."""
+
     path: str  # as written, relative to the including file
     pos: Pos
 

@@ -51,18 +51,9 @@ from icedock.behaviors.ports import (
 )
 from icedock.behaviors.registry import REGISTRY, Registry
 from icedock.config import Diagnostic, InputError
-from icedock.missions.model import (
-    BROKEN,
-    Include,
-    Mission,
-    NodeSpec,
-    Param,
-    Pos,
-    TreeDef,
-    tree_path,
-)
+from icedock.missions.frontend import MAX_DEPTH, FrontEnd
+from icedock.missions.model import Include, Mission, NodeSpec, Param, Pos, TreeDef, tree_path
 
-MAX_DEPTH = 64
 TEXT_HINT = "_icedock_text"  # attributes whose value is text although it reads as a number
 BTCPP_METADATA = ("_uid", "_fullpath")  # BT.CPP writes these on exported trees; not ports
 EXPLICIT = ("Action", "Condition", "Control", "Decorator")  # <Action ID="Type">
@@ -215,15 +206,13 @@ class _SubtreeModel:
     pos: Pos
 
 
-class _Reader:
+class _Reader(FrontEnd):
     def __init__(self, source: _Source, registry: Registry):
         self.source = source
         self.registry = registry
         self.out = XmlFile()
+        super().__init__(self.out.diagnostics)
         self.subtree_models: dict[str, _SubtreeModel] = {}
-
-    def error(self, pos: Pos, message: str) -> None:
-        self.out.diagnostics.append(Diagnostic(pos.file, pos.line, pos.column, message))
 
     def document(self, root: _Element) -> XmlFile:
         if root.tag != "root":
@@ -300,16 +289,14 @@ class _Reader:
 
     def node(self, element: _Element, path: str, depth: int) -> NodeSpec:
         if depth > MAX_DEPTH:
-            self.error(element.pos, f"{path}: nodes nested deeper than {MAX_DEPTH} levels")
-            return NodeSpec(BROKEN, element.pos)
+            return self.too_deep(element.pos, path)
         node_type = element.tag
         attrs = dict(element.attrs)
         if element.tag in EXPLICIT or element.tag == "SubTree":
             if "ID" not in attrs:
-                self.error(
+                return self.broken(
                     element.pos, f"{path}/{element.tag}: <{element.tag}> needs an ID attribute"
                 )
-                return NodeSpec(BROKEN, element.pos)
             if element.tag in EXPLICIT:
                 node_type = attrs.pop("ID")
         elif "ID" in attrs:

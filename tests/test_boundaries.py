@@ -60,10 +60,10 @@ def reachable(root, limit=200_000):
 
 def test_nothing_the_leaves_are_given_leads_to_the_simulator():
     run = Run(RunOptions(mission=MISSION, seed=1))
-    context = run.executive.context
+    context = run.vehicle.executive.context
     found = reachable(context)
-    assert any(o is run.loc for o in found) and any(
-        o is run.detections for o in found
+    assert any(o is run.vehicle.loc for o in found) and any(
+        o is run.vehicle.detections for o in found
     )  # the walk does follow references
     leaks = [
         type(o).__name__

@@ -42,7 +42,7 @@ def fly(
             record=record,
         )
     )
-    run.evaluation_listeners.extend(listener(run) for listener in listeners)
+    run.evaluation.listeners.extend(listener(run) for listener in listeners)
     return run.execute()
 
 
@@ -148,7 +148,7 @@ def fly_tracked(mission: Path, seed: int, faults: Path, record: Path | None = No
     track: list[tuple[float, float]] = []
 
     def nose_track(run):
-        return lambda t, truth, est: track.append((t, run.judge.nose_in_dock()[0]))
+        return lambda t, truth, est: track.append((t, run.world.judge.nose_in_dock()[0]))
 
     return fly(mission, seed, faults=faults, listeners=[nose_track], record=record), track
 

@@ -39,7 +39,7 @@ def fly(
         heading = abs(wrap_angle(matrix_to_euler(truth.c_b_n)[2] - matrix_to_euler(est.c_b_n)[2]))
         series.append((t, np.linalg.norm(truth.position - est.position), np.rad2deg(heading)))
 
-    run.evaluation_listeners.append(track)
+    run.evaluation.listeners.append(track)
     summary = run.execute()
     return summary, np.array(series), run.opts.localization
 

@@ -22,7 +22,7 @@ import time
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import TYPE_CHECKING, Any, Iterable, Sequence
 
 import numpy as np
 import py_trees
@@ -41,6 +41,9 @@ from icedock.contracts import (
 )
 from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
+
+if TYPE_CHECKING:
+    from icedock.app.runtime import Run
 
 TIMELINE = "sim_time"
 TRAIL_CHUNK = 64  # vertices per trajectory chunk (one every TRAIL_EVERY ticks)
@@ -324,6 +327,7 @@ class RunRecorder:
         self._ticks = 0
         self._plan: Any = None
         self._condition_ticks: dict[Any, int] = {}
+        self.conditions: list[Any] = []  # the tree's DockingConditions nodes (attach_recorder)
         self._named: set[str] = set()  # entities whose series names were sent
         self._columns = _Columns(self.rec)
         self._flush_every = FLUSH_EVERY_TICKS_LIVE if self._streaming else FLUSH_EVERY_TICKS
@@ -595,7 +599,6 @@ class RunRecorder:
         self,
         t: float,
         board: dict[str, Any],
-        conditions: Sequence[Any],
         waypoint: Waypoint | None,
         plan: Any,
         plan_start: np.ndarray,
@@ -606,7 +609,7 @@ class RunRecorder:
         for key, value in board.items():
             if key.startswith("score_"):
                 self.series(f"docking/{key}", [value])
-        for node in conditions:  # the DockingConditions that ticked since the last call
+        for node in self.conditions:  # the DockingConditions that ticked since the last call
             if node.ticks != self._condition_ticks.get(node.id, 0):
                 self._condition_ticks[node.id] = node.ticks
                 self.series(
@@ -813,3 +816,49 @@ def read_chunks(path: str | Path) -> dict[str, list]:
     for chunk in chunks:
         out.setdefault(str(chunk.entity_path), []).append(chunk.to_record_batch())
     return out
+
+
+def attach_recorder(options: RecordingOptions, run: Run) -> RunRecorder:
+    """A run's recording: the static scene drawn, the glideslope cones of the tree's checkers,
+    the faults, the first tree, and its listeners on the sensors' truth side and the filter."""
+    from icedock.behaviors.scores import DockingConditions, Glideslope
+    from icedock.sim.scene import static_shapes
+
+    world, vehicle = run.world, run.vehicle
+    sim, camera = world.sim, world.sensors.camera
+    r = RunRecorder(
+        options,
+        f"{Path(run.opts.mission).stem}-seed{run.opts.seed}",
+        world.camera,
+        camera.config.rate_hz if camera is not None else 1.0,
+        focus=world.scenario.dock.position,
+    )
+    r.scene(
+        static_shapes(sim.model, sim.data, sim.hydro.body),
+        world.realisation.true_tags,
+        run.told.tags,
+        world.scenario.dock.position,
+        run.nominal.length,
+        run.nominal.diameter / 2.0,
+    )
+    nodes = list(vehicle.executive.root.iterate())
+    for node in nodes:
+        if isinstance(node, Glideslope):
+            cone = {
+                p.name: node.input_or(p.name, p.default)
+                for p in node.PORTS
+                if p.name in ("half_angle_deg", "apex_m", "max_range_m")
+            }
+            r.glideslope(node.name, run.told.dock, **cone)
+    r.conditions = [n for n in nodes if isinstance(n, DockingConditions)]
+    r.faults(run.fault_list)
+    r.tree(0.0, vehicle.executive.root, {})
+
+    def measured(name: str, sample: Any) -> None:
+        if name in ("dvl", "camera"):
+            r.measured(name, sample, sim, world.sensors)
+
+    world.sensors.listeners.append(measured)
+    vehicle.loc.listeners.append(r.innovation)
+    vehicle.loc.rejection_listeners.append(r.rejection)
+    return r

@@ -23,36 +23,21 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Callable, Literal
 
 import numpy as np
-from icedock.app.recording import RecordingOptions
-from icedock.behaviors.clock import ManualClock
+from icedock.app.parts import Evaluation, StartPrior, Told, VehicleSoftware, World
+from icedock.app.recording import RecordingOptions, attach_recorder
 from icedock.behaviors.docking import HISTORY as DOCKING_HISTORY
 from icedock.behaviors.docking import PLAN as DOCKING_PLAN
 from icedock.behaviors.node import BtNode, Status
-from icedock.contracts import (
-    CameraModel,
-    CameraSample,
-    DockContactSample,
-    DockPose,
-    PoseEstimate,
-    UsblSample,
-    VehicleGeometry,
-    euler_to_matrix,
-    matrix_to_euler,
-    wrap_angle,
-)
+from icedock.contracts import PoseEstimate, Sample, UsblSample
 from icedock.estimation.config import LocalizationConfig
-from icedock.estimation.service import LocalizationService
 from icedock.missions import load as load_mission
-from icedock.missions.executive import Executive
-from icedock.streams import stream
-from icedock.vehicle.control import ControlConfig, Controller
-from icedock.vehicle.feeds import DetectionFeed, DockContactFeed
-from icedock.vehicle.guidance import GuidanceService
-from icedock.vehicle.model import max_acceleration
-from icedock.vehicle.params import Mismatch, draw_truth, load_params
+from icedock.sim.faults import FaultSchedule, load_faults
+from icedock.sim.scenario import load_scenario
+from icedock.vehicle.control import ControlConfig
+from icedock.vehicle.params import Mismatch, load_params
 
 Outcome = Literal["success", "failure", "timeout", "error", "interrupted"]
 
@@ -71,194 +56,57 @@ class RunOptions:
     control: ControlConfig = field(default_factory=ControlConfig)
     localization: LocalizationConfig = field(default_factory=LocalizationConfig)
     mismatch: Mismatch = field(default_factory=Mismatch)
-
-
-def _appender(log: list) -> Any:
-    """``on_status`` for the executive: appends (node, status) to ``log``, and reaches nothing
-    else."""
-    return lambda node, status: log.append((node, status))
-
-
-@dataclass
-class ErrorStats:
-    """Running mean / max / final of a non-negative error."""
-
-    total: float = 0.0
-    count: int = 0
-    max: float = 0.0
-    final: float = 0.0
-
-    def add(self, e: float) -> None:
-        self.total += e
-        self.count += 1
-        self.max = max(self.max, e)
-        self.final = e
-
-    def as_dict(self) -> dict[str, float]:
-        return {
-            "mean": self.total / self.count if self.count else 0.0,
-            "max": self.max,
-            "final": self.final,
-        }
+    start_prior: StartPrior = field(default_factory=StartPrior)
 
 
 class Run:
-    """Build everything for one run; :meth:`execute` flies it and returns the summary dict."""
+    """One run composed of its named parts (:mod:`icedock.app.parts`): the world, what the
+    vehicle is told, the vehicle's software, the evaluation and, optionally, the recording.
+    :meth:`execute` flies it and returns the summary dict."""
 
     def __init__(self, opts: RunOptions):
-        from icedock.app.judge import DockingJudge
-        from icedock.sim.faults import (
-            FaultSchedule,
-            WorldFaults,
-            faulted_dock_pose,
-            faulted_tag_priors,
-            load_faults,
-        )
-        from icedock.sim.scenario import load_scenario, realise
-        from icedock.sim.sensor_suite import SensorSuite
-        from icedock.sim.simulator import Simulator
-        from icedock.sim.world import basin_world
-
         self.opts = opts
         self.mission = load_mission(opts.mission)
         self.scenario = load_scenario(self._scenario_name())
-        faults = load_faults(opts.faults) if opts.faults else ()
-        self.schedule = FaultSchedule(faults, opts.seed)
-        rho = self.scenario.basin.water_density
+        self.fault_list = load_faults(opts.faults) if opts.faults else ()
+        self.schedule = FaultSchedule(self.fault_list, opts.seed)
         self.nominal = load_params()
-        self.body = VehicleGeometry(
-            np.array([self.nominal.length / 2.0, 0.0, 0.0]), self.nominal.diameter / 2.0
+        self.world = World(
+            self.scenario, self.schedule, self.nominal, opts.mismatch, opts.camera, opts.seed
         )
-        self.world = realise(
-            self.scenario, stream(opts.seed, "world"), nose_offset=self.body.nose_b[0]
-        )
-        truth = draw_truth(self.nominal, opts.mismatch, stream(opts.seed, "truth"), rho)
-        self.sensors_camera_model = camera = CameraModel()
-        # ---- the simulator (truth)
-        self.sim = Simulator(
-            basin_world(self.world, truth, camera), truth, rho, self.world.current_ned
-        )
-        self.world_faults = WorldFaults(self.sim, self.schedule)
-        dock = self.scenario.dock
-        self.sensors = SensorSuite(
-            self.sim,
-            camera_mode=opts.camera,
-            tags=self.world.true_tags,
-            usbl_base_position=dock.position,
-            water_density=rho,
-            atmospheric_pressure=self.scenario.basin.atmospheric_pressure,
-            seed=opts.seed,
-            faults=self.schedule,
-            camera_model=camera,
-            dock_switch_threshold=dock.switch_threshold,
-        )
-        self.judge = DockingJudge(self.sim, dock, self.body.nose_b[0])
-        # ---- what the vehicle is told: calibration (maybe faulted), nominal start, nominal params
-        self.told_tags = told_tags = faulted_tag_priors(self.world.calibrated_tags, self.schedule)
-        surveyed_position, surveyed_yaw = self.world.calibrated_dock
-        p_dock, c_dock = faulted_dock_pose(
-            surveyed_position, euler_to_matrix(0.0, 0.0, surveyed_yaw), self.schedule
-        )
-        self.told_dock = DockPose(p_dock, float(np.arctan2(c_dock[1, 0], c_dock[0, 0])))
-        self.loc = LocalizationService(
-            opts.localization, told_tags, camera, tuple(max_acceleration(self.nominal, rho))
-        )
-        start = self.scenario.start
-        # the vehicle is told its nominal start; one in the dock it places from the told dock pose
-        position, yaw = start.pose(self.told_dock if start.docked else dock, self.body.nose_b[0])
-        sigma_p = 0.05 if start.docked else max(start.position_jitter_m, 0.05)
-        sigma_yaw = np.deg2rad(1.0 if start.docked else max(start.yaw_jitter_deg, 1.0))
-        cov = np.diag(
-            [sigma_p**2] * 3 + [np.deg2rad(1.0) ** 2] * 2 + [sigma_yaw**2] + [0.01**2] * 3
-        )
-        self.loc.initialize(0.0, position, euler_to_matrix(0.0, 0.0, yaw), cov)
-        # ---- guidance, control, the feeds leaves read, executive
-        self.controller = Controller(self.nominal, opts.control)
-        self.guidance = GuidanceService(self.loc)
-        self.guidance.hold()
-        self.detections, self.dock_contact = DetectionFeed(), DockContactFeed()
-        self.clock = ManualClock()  # tells the leaves the time, and nothing else of the simulator
-        self.events: list[dict[str, Any]] = []
-        self._reported: dict[str, Status] = {}
-        self._last_result: dict[
-            str, Status
-        ] = {}  # node path → the last status it returned (not IDLE)
-        # the tree appends (node, status) here as it ticks; the runtime reads it after each tick, so
-        # nothing the leaves can reach leads back to the runtime (and from there to truth)
-        self._status_changes: list[tuple[Any, Status]] = []
-        self.executive = Executive(
+        self.told = Told.of(self.world, self.nominal, opts.start_prior)
+        self.vehicle = VehicleSoftware(
             self.mission,
-            clock=self.clock,
-            localization=self.loc,
-            guidance=self.guidance,
-            dock=self.told_dock,
-            detections=self.detections,
-            dock_contact=self.dock_contact,
-            body=self.body,
-            on_status=_appender(self._status_changes),
+            self.told,
+            self.nominal,
+            self.world.camera,
+            self.scenario.basin.water_density,
+            opts.localization,
+            opts.control,
         )
+        self.evaluation = Evaluation()
+        self.events: list[dict[str, Any]] = []
+        self._reported: dict[str, Status] = {}  # node path → the last status reported
+        self._last_result: dict[str, Status] = {}  # node path → the last status returned (not IDLE)
         self.wall_breakdown = dict.fromkeys(
             ("physics", "sensors", "estimator", "control", "tree", "evaluation_and_recording"), 0.0
         )
-        self.position_error, self.heading_error = ErrorStats(), ErrorStats()
-        # evaluation listeners, fn(t, truth, estimate) at 50 Hz: tests and tools that need the
-        # error's time series (truth stays on this side; nothing here reaches the vehicle)
-        self.evaluation_listeners: list = []
-        self._u = np.zeros(len(self.sim.hydro.actuators))
+        self._u = np.zeros(len(self.world.sim.hydro.actuators))
         recording = opts.recording or RecordingOptions(path=opts.record)
-        self.recorder = self._recorder(recording, faults) if recording.enabled else None
-
-    def _recorder(self, options: RecordingOptions, faults):
-        """The recording, with the static scene drawn and its listeners on the sensors and the
-        filter."""
-        from icedock.app.recording import RunRecorder
-        from icedock.behaviors.scores import DockingConditions, Glideslope
-        from icedock.sim.scene import static_shapes
-
-        camera = self.sensors.camera
-        r = RunRecorder(
-            options,
-            f"{Path(self.opts.mission).stem}-seed{self.opts.seed}",
-            self.sensors_camera_model,
-            camera.config.rate_hz if camera is not None else 1.0,
-            focus=self.scenario.dock.position,
-        )
-        sim = self.sim
-        r.scene(
-            static_shapes(sim.model, sim.data, sim.hydro.body),
-            self.world.true_tags,
-            self.told_tags,
-            self.scenario.dock.position,
-            self.nominal.length,
-            self.nominal.diameter / 2.0,
-        )
-        nodes = list(self.executive.root.iterate())
-        for node in nodes:
-            if isinstance(node, Glideslope):
-                cone = {
-                    p.name: node.input_or(p.name, p.default)
-                    for p in node.PORTS
-                    if p.name in ("half_angle_deg", "apex_m", "max_range_m")
-                }
-                r.glideslope(node.name, self.told_dock, **cone)
-        self._conditions = [
-            n for n in nodes if isinstance(n, DockingConditions)
-        ]  # recorded by tree position
-        r.faults(faults)
-        r.tree(0.0, self.executive.root, {})
-        self.sensors.listeners.append(
-            lambda name, sample: (
-                r.measured(name, sample, sim, self.sensors) if name in ("dvl", "camera") else None
-            )
-        )
-        self.loc.listeners.append(r.innovation)
-        self.loc.rejection_listeners.append(r.rejection)
-        return r
+        self.recorder = attach_recorder(recording, self) if recording.enabled else None
 
     # ------------------------------------------------------------------ loop
-    def execute(self, progress=None) -> dict[str, Any]:
-        opts = self.opts
-        sim = self.sim
+    def execute(
+        self, progress: Callable[[float, float, str], None] | None = None
+    ) -> dict[str, Any]:
+        """Fly the mission until the tree finishes, the time runs out or Ctrl-C; the summary.
+
+        The schedule: physics at 500 Hz with the sensors polled after each step; at 50 Hz the
+        vehicle fuses what has arrived and commands the thrusters, and the evaluation compares
+        truth and estimate; at 10 Hz the tree ticks (and the recording is written).
+        """
+        opts, world, vehicle = self.opts, self.world, self.vehicle
+        sim = world.sim
         substeps_control = round(1.0 / (opts.control.rate_hz * sim.dt))
         controls_per_tick = round(opts.control.rate_hz / opts.tick_hz)
         wall0 = time.perf_counter()
@@ -271,28 +119,30 @@ class Run:
             while outcome is None:
                 for _ in range(substeps_control):
                     t0 = clock()
-                    sim.step()
-                    self.world_faults.update(sim)
+                    world.step()
                     t1 = clock()
-                    for sample in self.sensors.poll(sim):
+                    for sample in world.sensors.poll(sim):
                         self._deliver(sample)
                     spent["physics"] += t1 - t0
                     spent["sensors"] += clock() - t1
                 t0 = clock()
-                self.loc.advance(sim.time)
-                est = self.loc.estimate()
+                est, u = vehicle.control(sim.time)
                 t1 = clock()
-                self._control(est)
+                self._u = world.command(u)
                 t2 = clock()
                 k += 1
-                self.judge.sample(self._evaluate(est, record=k % controls_per_tick == 0))
+                tick = k % controls_per_tick == 0
+                truth = sim.truth()
+                self.evaluation.sample(sim.time, truth, est)
+                world.judge.sample(truth)
+                if tick and self.recorder is not None:
+                    self._record_step(truth, est)
                 t3 = clock()
                 spent["estimator"] += t1 - t0
                 spent["control"] += t2 - t1
                 spent["evaluation_and_recording"] += t3 - t2
-                if k % controls_per_tick == 0:
-                    self.clock.set(sim.time)
-                    status = self.executive.tick()
+                if tick:
+                    status = vehicle.tick(sim.time)
                     self._log_status_changes()
                     self._observe_docking()
                     self._record_tick()
@@ -300,10 +150,11 @@ class Run:
                     if progress is not None:
                         progress(sim.time, clock() - wall0, self._running_leaf())
                 if status is not Status.RUNNING:
+                    failed = status is not Status.SUCCESS
                     outcome = (
                         "error"
-                        if self.executive.faults
-                        else ("success" if status is Status.SUCCESS else "failure")
+                        if vehicle.executive.faults
+                        else ("failure" if failed else "success")
                     )
                 elif sim.time >= opts.max_sim_time:
                     outcome = "timeout"
@@ -311,7 +162,7 @@ class Run:
                     outcome = "interrupted"
         finally:
             self._restore_sigint()
-            self.sensors.close()
+            world.close()
             if self.recorder is not None:
                 self.recorder.close()
         return self._summary(outcome, status, time.perf_counter() - wall0)
@@ -335,30 +186,24 @@ class Run:
         if self._previous_sigint is not None:
             signal.signal(signal.SIGINT, self._previous_sigint)
 
-    def _deliver(self, sample) -> None:
-        """A sample at its arrival: the dock contact to its feed, the rest to localization
-        (and camera frames to the detection feed too)."""
-        if isinstance(sample, DockContactSample):
-            self.dock_contact.push(sample)
-            return
-        if isinstance(sample, CameraSample):
-            self.detections.push(sample)
-        elif isinstance(sample, UsblSample) and self.recorder is not None:
-            self.recorder.usbl(sample, float(self.loc.estimate().position[2]))
-        self.loc.push(sample)
+    def _deliver(self, sample: Sample) -> None:
+        """A sample at its arrival to the vehicle (a USBL fix to the recording too)."""
+        if isinstance(sample, UsblSample) and self.recorder is not None:
+            self.recorder.usbl(sample, float(self.vehicle.loc.estimate().position[2]))
+        self.vehicle.receive(sample)
 
     def _observe_docking(self) -> None:
         """After a tick: the docking-stage changes to the judge and the recording."""
-        board = self.executive.scope
+        board = self.vehicle.executive.scope
         if DOCKING_HISTORY not in board:
             return
         history = board.get(DOCKING_HISTORY)
         if self.recorder is not None:
-            previous = history[self.judge.seen - 1][1] if self.judge.seen else None
-            for t, state, error in history[self.judge.seen :]:
+            previous = history[self.world.judge.seen - 1][1] if self.world.judge.seen else None
+            for t, state, error in history[self.world.judge.seen :]:
                 self.recorder.docking_stage(t, state, error, previous)
                 previous = state
-        self.judge.observe(history)
+        self.world.judge.observe(history)
 
     def _scenario_name(self) -> str:
         """--scenario, else the mission's own (a file named relative to the mission), else basin."""
@@ -370,125 +215,112 @@ class Run:
         beside = Path(self.mission.file).parent / named
         return str(beside) if beside.suffix in (".yaml", ".yml") and beside.exists() else named
 
-    def _control(self, est: PoseEstimate) -> None:
-        ref = self.guidance.reference(est.position, est.c_b_n, self.controller.dt)
-        nu = np.concatenate([est.velocity_b, est.angular_rate_b])
-        u = self.controller.update(est.position, est.c_b_n, nu, ref)
-        self._u = self.world_faults.apply_thruster_faults(u, self.sim.time)
-        self.sim.command(self._u)
-
-    def _evaluate(self, est: PoseEstimate, record: bool):
-        """Truth − estimate, for the summary and the recording only (never fed back); recorded at
-        the tick rate.  Returns the true state it read."""
-        truth = self.sim.truth()
-        self.position_error.add(float(np.linalg.norm(truth.position - est.position)))
-        yaw_t, yaw_e = matrix_to_euler(truth.c_b_n)[2], matrix_to_euler(est.c_b_n)[2]
-        self.heading_error.add(float(abs(np.rad2deg(wrap_angle(yaw_t - yaw_e)))))
-        for listener in self.evaluation_listeners:
-            listener(self.sim.time, truth, est)
-        if record and self.recorder is not None:
-            self.recorder.step(
-                self.sim.time,
-                truth,
-                est,
-                thrusters=self._u,
-                switch_force=self.sim.switch_force(),
-                pressure_offset=self.loc.pressure_offset(),
-                position_error=self.position_error.final,
-                heading_error_deg=self.heading_error.final,
-            )
-        return truth
+    def _record_step(self, truth: Any, est: PoseEstimate) -> None:
+        """The tick's poses, errors, thrusters and depth into the recording."""
+        assert self.recorder is not None
+        ev = self.evaluation
+        self.recorder.step(
+            self.world.sim.time,
+            truth,
+            est,
+            thrusters=self._u,
+            switch_force=self.world.sim.switch_force(),
+            pressure_offset=self.vehicle.loc.pressure_offset(),
+            position_error=ev.position_error.final,
+            heading_error_deg=ev.heading_error.final,
+        )
 
     def _log_status_changes(self) -> None:
         """The tick's status changes, in order, into the events and the recording.  A node a
         reactive parent resets to IDLE each tick and that returns the same status again is not
         news."""
         changed = False
-        for node, status in self._status_changes:
+        for node, status in self.vehicle.status_changes:
             if self._reported.get(node.args.path) is status:
                 continue
             self._reported[node.args.path] = status
             if status is not Status.IDLE:
                 self._last_result[node.args.path] = status
             self.events.append(
-                {"t": round(self.sim.time, 3), "node": node.args.path, "status": status.value}
+                {"t": round(self.world.sim.time, 3), "node": node.args.path, "status": status.value}
             )
             if self.recorder is not None:
                 self.recorder.log(
-                    self.sim.time,
+                    self.world.sim.time,
                     f"{node.args.path}: {status.value}",
                     level="WARN" if status is Status.FAILURE else "INFO",
                 )
                 changed = True
         if changed and self.recorder is not None:  # changed: something was recorded
-            self.recorder.tree(self.sim.time, self.executive.root, self._last_result)
-        self._status_changes.clear()
+            self.recorder.tree(self.world.sim.time, self.vehicle.executive.root, self._last_result)
+        self.vehicle.status_changes.clear()
 
     def _record_tick(self) -> None:
         """The tree's side of a tick in the recording: scores, thresholds, waypoint, docking
         plan."""
         if self.recorder is None:
             return
-        board = self.executive.scope
+        board = self.vehicle.executive.scope
         plan = board.get(DOCKING_PLAN) if DOCKING_PLAN in board else None
         self.recorder.tree_step(
-            self.sim.time,
-            self.executive.blackboard(),
-            self._conditions,
-            self.guidance.active,
+            self.world.sim.time,
+            self.vehicle.executive.blackboard(),
+            self.vehicle.guidance.active,
             plan,
-            self.loc.estimate().position,
+            self.vehicle.loc.estimate().position,
         )
 
     def _running_leaf(self) -> str:
         running = [
             n
-            for n in self.executive.root.iterate()
+            for n in self.vehicle.executive.root.iterate()
             # py_trees types iterate() for its base class; the executive builds only BtNodes
             if isinstance(n, BtNode) and n.result is Status.RUNNING and not n.children
         ]
         return running[-1].name if running else ""
 
     def _summary(self, outcome: Outcome, status: Status, wall: float) -> dict[str, Any]:
-        docked = self.judge.finish(self.sim.time)
-        health = self.loc.health()
-        sensors = self.sensors.counters()
+        docked = self.world.judge.finish(self.world.sim.time)
+        health = self.vehicle.loc.health()
+        sensors = self.world.sensors.counters()
         for name, rejected in health.rejected.items():
             sensors.setdefault(name, {})["rejected_by_estimator"] = rejected
         blackboard = {
             k: v
-            for k, v in self.executive.blackboard().items()
+            for k, v in self.vehicle.executive.blackboard().items()
             if isinstance(v, (bool, int, float, str))
         }
         return {
             "outcome": outcome,
             "tree_status": status.value,
-            "last_error": str(self.executive.faults[-1]) if self.executive.faults else None,
-            "errors": [str(d) for d in self.executive.faults],
+            "last_error": str(self.vehicle.executive.faults[-1])
+            if self.vehicle.executive.faults
+            else None,
+            "errors": [str(d) for d in self.vehicle.executive.faults],
             "seed": self.opts.seed,
-            "sim_time_s": round(self.sim.time, 6),
+            "sim_time_s": round(self.world.sim.time, 6),
             "wall_time_s": round(wall, 3),
-            "real_time_factor": round(self.sim.time / wall, 2) if wall > 0 else None,
+            "real_time_factor": round(self.world.sim.time / wall, 2) if wall > 0 else None,
             "wall_time_breakdown_s": {k: round(v, 3) for k, v in self.wall_breakdown.items()},
             "blackboard": blackboard,
             "localization": {
-                "position_error_m": self.position_error.as_dict(),
-                "heading_error_deg": self.heading_error.as_dict(),
+                "position_error_m": self.evaluation.position_error.as_dict(),
+                "heading_error_deg": self.evaluation.heading_error.as_dict(),
                 "reinitializations": health.reinitializations,
                 "reanchorings": [
                     {
                         k: round(v, 4) if isinstance(v, float) else v
                         for k, v in dataclasses.asdict(r).items()
                     }
-                    for r in self.loc.reanchorings
+                    for r in self.vehicle.loc.reanchorings
                 ],
                 "covariance_repairs": health.covariance_repairs,
             },
             "sensors": sensors,
             "faults": [dataclasses.asdict(f) for f in self.schedule.faults],
-            "events": sorted(self.events + self.judge.events, key=lambda e: e["t"]),
+            "events": sorted(self.events + self.world.judge.events, key=lambda e: e["t"]),
             "docked": docked,
-            "attempts": [a.as_dict() for a in self.judge.attempts],
+            "attempts": [a.as_dict() for a in self.world.judge.attempts],
         }
 
 

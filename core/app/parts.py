@@ -1,0 +1,262 @@
+"""The named parts one run is made of, each built from configuration.
+
+    World            truth: the scenario realised in MuJoCo, its faults, the sensors, the judge
+    Told             what the vehicle is told: the tags, the dock pose, its start and its prior
+    VehicleSoftware  the vehicle's side: localization, guidance, controller, feeds, the tree
+    Evaluation       truth − estimate for the summary, and the listeners that want it
+
+:class:`icedock.app.runtime.Run` composes them; its loop only schedules them.  The order in
+which they are built matters only through the seed's named random streams
+(:func:`icedock.streams.stream`), so it does not matter at all: each part draws from its own.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+from icedock.app.judge import DockingJudge
+from icedock.behaviors.clock import ManualClock
+from icedock.behaviors.node import Status
+from icedock.contracts import (
+    CameraModel,
+    CameraSample,
+    DockContactSample,
+    DockPose,
+    PoseEstimate,
+    Sample,
+    TagPrior,
+    VehicleGeometry,
+    euler_to_matrix,
+    matrix_to_euler,
+    wrap_angle,
+)
+from icedock.estimation.config import LocalizationConfig
+from icedock.estimation.service import LocalizationService
+from icedock.missions.executive import Executive
+from icedock.missions.model import Mission
+from icedock.sim.faults import FaultSchedule, WorldFaults, faulted_dock_pose, faulted_tag_priors
+from icedock.sim.scenario import Scenario, realise
+from icedock.sim.sensor_suite import CameraMode, SensorSuite
+from icedock.sim.simulator import Simulator
+from icedock.sim.world import basin_world
+from icedock.streams import stream
+from icedock.vehicle.control import ControlConfig, Controller
+from icedock.vehicle.feeds import DetectionFeed, DockContactFeed
+from icedock.vehicle.guidance import GuidanceService
+from icedock.vehicle.model import max_acceleration
+from icedock.vehicle.params import Mismatch, VehicleParams, draw_truth
+
+
+@dataclass(frozen=True)
+class StartPrior:
+    """The vehicle's initial uncertainty (1σ): the scenario's stated start jitter, never below
+    these floors; a start in the dock is known to the floors (it is placed from the told dock)."""
+
+    position_m: float = field(default=0.05, metadata={"min": 0.0, "unit": "m"})
+    level_deg: float = field(default=1.0, metadata={"min": 0.0, "unit": "deg"})  # roll, pitch
+    heading_deg: float = field(default=1.0, metadata={"min": 0.0, "unit": "deg"})
+    velocity_mps: float = field(default=0.01, metadata={"min": 0.0, "unit": "m/s"})
+
+
+def vehicle_geometry(nominal: VehicleParams) -> VehicleGeometry:
+    """The nose tip (the point that docks) and hull radius, from the nominal parameters."""
+    return VehicleGeometry(np.array([nominal.length / 2.0, 0.0, 0.0]), nominal.diameter / 2.0)
+
+
+class World:
+    """The world as it is (truth): the realised scenario in MuJoCo with the truth vehicle, the
+    world-side faults, the sensors that turn it into samples, and the judge at the dock."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        schedule: FaultSchedule,
+        nominal: VehicleParams,
+        mismatch: Mismatch,
+        camera_mode: CameraMode,
+        seed: int,
+    ):
+        rho = scenario.basin.water_density
+        nose = vehicle_geometry(nominal).nose_b[0]
+        self.scenario, self.schedule = scenario, schedule
+        self.realisation = realise(scenario, stream(seed, "world"), nose_offset=nose)
+        truth = draw_truth(nominal, mismatch, stream(seed, "truth"), rho)
+        self.camera = CameraModel()
+        xml = basin_world(self.realisation, truth, self.camera)
+        self.sim = Simulator(xml, truth, rho, self.realisation.current_ned)
+        self.faults = WorldFaults(self.sim, schedule)
+        dock = scenario.dock
+        self.sensors = SensorSuite(
+            self.sim,
+            camera_mode=camera_mode,
+            tags=self.realisation.true_tags,
+            usbl_base_position=dock.position,
+            water_density=rho,
+            atmospheric_pressure=scenario.basin.atmospheric_pressure,
+            seed=seed,
+            faults=schedule,
+            camera_model=self.camera,
+            dock_switch_threshold=dock.switch_threshold,
+        )
+        self.judge = DockingJudge(self.sim, dock, nose)
+
+    def command(self, u: np.ndarray) -> np.ndarray:
+        """The controller's thruster commands, through the thruster faults, to the thrusters
+        until the next command; returns what the thrusters got."""
+        applied = self.faults.apply_thruster_faults(u, self.sim.time)
+        self.sim.command(applied)
+        return applied
+
+    def step(self) -> None:
+        """One physics step, then the world-side faults (current, snag)."""
+        self.sim.step()
+        self.faults.update(self.sim)
+
+    def close(self) -> None:
+        self.sensors.close()
+
+
+@dataclass(frozen=True)
+class Told:
+    """What the vehicle is told of the world: truth off by the seeded calibration draw, and by
+    the calibration faults on top; its nominal start and the prior on it."""
+
+    tags: list[TagPrior]
+    dock: DockPose
+    start_position: np.ndarray
+    start_yaw: float
+    start_covariance: np.ndarray  # 9×9 over (δp, δθ, δv)
+
+    @classmethod
+    def of(cls, world: World, nominal: VehicleParams, prior: StartPrior) -> Told:
+        """The told calibration from the world's realisation and the run's faults."""
+        r, schedule = world.realisation, world.schedule
+        surveyed_position, surveyed_yaw = r.calibrated_dock
+        p_dock, c_dock = faulted_dock_pose(
+            surveyed_position, euler_to_matrix(0.0, 0.0, surveyed_yaw), schedule
+        )
+        dock = DockPose(p_dock, float(np.arctan2(c_dock[1, 0], c_dock[0, 0])))
+        start = world.scenario.start
+        # a start in the dock is placed from the told dock pose; the others are nominal
+        nose = vehicle_geometry(nominal).nose_b[0]
+        position, yaw = start.pose(dock if start.docked else world.scenario.dock, nose)
+        sigma_p = (
+            prior.position_m if start.docked else max(start.position_jitter_m, prior.position_m)
+        )
+        yaw_deg = (
+            prior.heading_deg if start.docked else max(start.yaw_jitter_deg, prior.heading_deg)
+        )
+        level = np.deg2rad(prior.level_deg) ** 2
+        cov = np.diag(
+            [sigma_p**2] * 3
+            + [level] * 2
+            + [np.deg2rad(yaw_deg) ** 2]
+            + [prior.velocity_mps**2] * 3
+        )
+        tags = faulted_tag_priors(r.calibrated_tags, schedule)
+        return cls(tags, dock, np.asarray(position, float), float(yaw), cov)
+
+
+class VehicleSoftware:
+    """Everything that runs on the vehicle: the localization service, guidance, the controller,
+    the feeds the leaves read and the tree.  Built from what it is told and the nominal
+    parameters only; it never holds a simulator object (tests/test_boundaries.py)."""
+
+    def __init__(
+        self,
+        mission: Mission,
+        told: Told,
+        nominal: VehicleParams,
+        camera: CameraModel,
+        water_density: float,
+        localization: LocalizationConfig,
+        control: ControlConfig,
+    ):
+        self.loc = LocalizationService(
+            localization, told.tags, camera, tuple(max_acceleration(nominal, water_density))
+        )
+        c_start = euler_to_matrix(0.0, 0.0, told.start_yaw)
+        self.loc.initialize(0.0, told.start_position, c_start, told.start_covariance)
+        self.controller = Controller(nominal, control)
+        self.guidance = GuidanceService(self.loc)
+        self.guidance.hold()
+        self.detections, self.dock_contact = DetectionFeed(), DockContactFeed()
+        self.clock = ManualClock()  # tells the leaves the time, and nothing else of the simulator
+        # the tree appends (node, status) here as it ticks; the runtime reads it after each
+        # tick, so nothing the leaves can reach leads back to the runtime (and to truth)
+        self.status_changes: list[tuple[Any, Status]] = []
+        changes = self.status_changes
+        self.executive = Executive(
+            mission,
+            clock=self.clock,
+            localization=self.loc,
+            guidance=self.guidance,
+            dock=told.dock,
+            detections=self.detections,
+            dock_contact=self.dock_contact,
+            body=vehicle_geometry(nominal),
+            on_status=lambda node, status: changes.append((node, status)),
+        )
+
+    def receive(self, sample: Sample) -> None:
+        """A sample at its arrival: the dock contact to its feed, the rest to localization
+        (and camera frames to the detection feed too)."""
+        if isinstance(sample, DockContactSample):
+            self.dock_contact.push(sample)
+            return
+        if isinstance(sample, CameraSample):
+            self.detections.push(sample)
+        self.loc.push(sample)
+
+    def control(self, t: float) -> tuple[PoseEstimate, np.ndarray]:
+        """Fuse what has arrived by ``t``; the estimate and the thruster commands it leads to."""
+        self.loc.advance(t)
+        est = self.loc.estimate()
+        ref = self.guidance.reference(est.position, est.c_b_n, self.controller.dt)
+        nu = np.concatenate([est.velocity_b, est.angular_rate_b])
+        return est, self.controller.update(est.position, est.c_b_n, nu, ref)
+
+    def tick(self, t: float) -> Status:
+        """The tree's tick at simulation time ``t``."""
+        self.clock.set(t)
+        return self.executive.tick()
+
+
+@dataclass
+class ErrorStats:
+    """Running mean / max / final of a non-negative error."""
+
+    total: float = 0.0
+    count: int = 0
+    max: float = 0.0
+    final: float = 0.0
+
+    def add(self, e: float) -> None:
+        self.total += e
+        self.count += 1
+        self.max = max(self.max, e)
+        self.final = e
+
+    def as_dict(self) -> dict[str, float]:
+        """Mean, max and final, as the summary reports them."""
+        mean = self.total / self.count if self.count else 0.0
+        return {"mean": mean, "max": self.max, "final": self.final}
+
+
+@dataclass
+class Evaluation:
+    """Truth − estimate at the control rate, for the summary only (never fed back), and the
+    listeners fn(t, truth, estimate) of tests and tools that want the series."""
+
+    position_error: ErrorStats = field(default_factory=ErrorStats)
+    heading_error: ErrorStats = field(default_factory=ErrorStats)
+    listeners: list[Callable[[float, Any, PoseEstimate], None]] = field(default_factory=list)
+
+    def sample(self, t: float, truth: Any, est: PoseEstimate) -> None:
+        self.position_error.add(float(np.linalg.norm(truth.position - est.position)))
+        yaw_t, yaw_e = matrix_to_euler(truth.c_b_n)[2], matrix_to_euler(est.c_b_n)[2]
+        self.heading_error.add(float(abs(np.rad2deg(wrap_angle(yaw_t - yaw_e)))))
+        for listener in self.listeners:
+            listener(t, truth, est)
