@@ -69,6 +69,8 @@ from icedock.app.run_command import run  # noqa: E402
 
 main.add_command(run)
 
+from icedock.app import catalog_commands  # noqa: E402
 from icedock.app.view_command import view  # noqa: E402
 
 main.add_command(view)
+catalog_commands.register(main)

@@ -27,6 +27,7 @@ from icedock.contracts import (
     PoseEstimate,
     Sample,
     TagPrior,
+    UsblSample,
     VehicleGeometry,
     euler_to_matrix,
     matrix_to_euler,
@@ -260,3 +261,34 @@ class Evaluation:
         self.heading_error.add(float(abs(np.rad2deg(wrap_angle(yaw_t - yaw_e)))))
         for listener in self.listeners:
             listener(t, truth, est)
+
+
+@dataclass
+class Received:
+    """What reached the vehicle, for the summary's sensors section: the USBL fixes' delay (time
+    of validity to arrival) and the camera frames with the detections in them, per tag id."""
+
+    usbl_fixes: int = 0
+    usbl_delay_total_s: float = 0.0
+    camera_frames: int = 0
+    camera_detections: dict[int, int] = field(default_factory=dict)
+
+    def count(self, sample: Sample) -> None:
+        if isinstance(sample, UsblSample):
+            self.usbl_fixes += 1
+            self.usbl_delay_total_s += sample.t_arrival - sample.t_valid
+        elif isinstance(sample, CameraSample):
+            self.camera_frames += 1
+            for tag in sample.tags:
+                self.camera_detections[tag.tag_id] = self.camera_detections.get(tag.tag_id, 0) + 1
+
+    def add_to(self, sensors: dict[str, dict[str, Any]]) -> None:
+        """Into the summary's ``sensors`` (keys present even when nothing arrived)."""
+        usbl = sensors.setdefault("usbl", {})
+        usbl["fixes_received"] = self.usbl_fixes
+        usbl["mean_delay_s"] = (
+            round(self.usbl_delay_total_s / self.usbl_fixes, 4) if self.usbl_fixes else None
+        )
+        camera = sensors.setdefault("camera", {})
+        camera["frames_received"] = self.camera_frames
+        camera["detections_by_tag"] = {str(k): v for k, v in sorted(self.camera_detections.items())}

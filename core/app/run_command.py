@@ -186,6 +186,11 @@ def human_summary(s: dict) -> str:
 @click.option(
     "--json", "as_json", is_flag=True, help="print the summary JSON instead of the human summary"
 )
+@click.option(
+    "--dry-run",
+    is_flag=True,
+    help="check mission, scenario and faults together, report every error, and exit (0: ready)",
+)
 def run(
     mission,
     scenario,
@@ -201,6 +206,7 @@ def run(
     summary_path,
     max_sim_time,
     as_json,
+    dry_run,
 ):
     """Fly MISSION (YAML or BT.CPP XML) on the simulated vehicle's own estimate.
 
@@ -248,6 +254,16 @@ def run(
         recording=recording,
         max_sim_time=max_sim_time,
     )
+    if dry_run:
+        from icedock.app.runtime import check
+
+        problems = check(opts)
+        for d in problems:
+            click.echo(f"error: {d}", err=True)
+        if problems:
+            sys.exit(EXIT_BAD_INPUT)
+        click.echo(f"ok: {opts.mission}, its scenario and faults load and the run builds")
+        sys.exit(EXIT_OK)
     bar = tqdm(
         total=round(max_sim_time),
         unit="sim s",

@@ -26,20 +26,25 @@ from pathlib import Path
 from typing import Any, Callable, Literal
 
 import numpy as np
-from icedock.app.parts import Evaluation, StartPrior, Told, VehicleSoftware, World
+from icedock import __version__
+from icedock.app.parts import Evaluation, Received, StartPrior, Told, VehicleSoftware, World
 from icedock.app.recording import RecordingOptions, attach_recorder
 from icedock.behaviors.docking import HISTORY as DOCKING_HISTORY
 from icedock.behaviors.docking import PLAN as DOCKING_PLAN
 from icedock.behaviors.node import BtNode, Status
+from icedock.config import Diagnostic, InputError
 from icedock.contracts import PoseEstimate, Sample, UsblSample
 from icedock.estimation.config import LocalizationConfig
 from icedock.missions import load as load_mission
+from icedock.missions.model import Mission
 from icedock.sim.faults import FaultSchedule, load_faults
 from icedock.sim.scenario import load_scenario
 from icedock.vehicle.control import ControlConfig
 from icedock.vehicle.params import Mismatch, load_params
 
 Outcome = Literal["success", "failure", "timeout", "error", "interrupted"]
+# the summary's layout; raised when a field changes meaning or goes (docs/run.md lists them)
+SUMMARY_SCHEMA_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -57,6 +62,17 @@ class RunOptions:
     localization: LocalizationConfig = field(default_factory=LocalizationConfig)
     mismatch: Mismatch = field(default_factory=Mismatch)
     start_prior: StartPrior = field(default_factory=StartPrior)
+
+
+def scenario_name(mission: Mission, given: str | None) -> str:
+    """--scenario, else the mission's own (a file named relative to the mission), else basin."""
+    if given is not None:
+        return given
+    named = mission.scenario
+    if named is None:
+        return "basin"
+    beside = Path(mission.file).parent / named
+    return str(beside) if beside.suffix in (".yaml", ".yml") and beside.exists() else named
 
 
 class Run:
@@ -85,6 +101,7 @@ class Run:
             opts.control,
         )
         self.evaluation = Evaluation()
+        self.received = Received()
         self.events: list[dict[str, Any]] = []
         self._reported: dict[str, Status] = {}  # node path → the last status reported
         self._last_result: dict[str, Status] = {}  # node path → the last status returned (not IDLE)
@@ -188,6 +205,7 @@ class Run:
 
     def _deliver(self, sample: Sample) -> None:
         """A sample at its arrival to the vehicle (a USBL fix to the recording too)."""
+        self.received.count(sample)
         if isinstance(sample, UsblSample) and self.recorder is not None:
             self.recorder.usbl(sample, float(self.vehicle.loc.estimate().position[2]))
         self.vehicle.receive(sample)
@@ -206,14 +224,7 @@ class Run:
         self.world.judge.observe(history)
 
     def _scenario_name(self) -> str:
-        """--scenario, else the mission's own (a file named relative to the mission), else basin."""
-        if self.opts.scenario is not None:
-            return self.opts.scenario
-        named = self.mission.scenario
-        if named is None:
-            return "basin"
-        beside = Path(self.mission.file).parent / named
-        return str(beside) if beside.suffix in (".yaml", ".yml") and beside.exists() else named
+        return scenario_name(self.mission, self.opts.scenario)
 
     def _record_step(self, truth: Any, est: PoseEstimate) -> None:
         """The tick's poses, errors, thrusters and depth into the recording."""
@@ -285,12 +296,21 @@ class Run:
         sensors = self.world.sensors.counters()
         for name, rejected in health.rejected.items():
             sensors.setdefault(name, {})["rejected_by_estimator"] = rejected
+        self.received.add_to(sensors)
         blackboard = {
             k: v
             for k, v in self.vehicle.executive.blackboard().items()
             if isinstance(v, (bool, int, float, str))
         }
+        opts = self.opts
         return {
+            "schema_version": SUMMARY_SCHEMA_VERSION,
+            "icedock_version": __version__,
+            "mission": str(opts.mission),
+            "scenario": self._scenario_name(),
+            "camera": opts.camera,
+            "faults_file": str(opts.faults) if opts.faults is not None else None,
+            "max_sim_time_s": opts.max_sim_time,
             "outcome": outcome,
             "tree_status": status.value,
             "last_error": str(self.vehicle.executive.faults[-1])
@@ -322,6 +342,35 @@ class Run:
             "docked": docked,
             "attempts": [a.as_dict() for a in self.world.judge.attempts],
         }
+
+
+def check(opts: RunOptions) -> list[Diagnostic]:
+    """Every problem of the mission, the scenario and the fault file together (each file is
+    read even when another fails), then — if they all load — of building the run from them
+    (node services, the executive).  Empty: the run would start."""
+    problems: list[Diagnostic] = []
+    mission = None
+    try:
+        mission = load_mission(opts.mission)
+    except InputError as exc:
+        problems += exc.diagnostics
+    name = opts.scenario
+    if name is None and mission is not None:
+        name = scenario_name(mission, None)
+    for load in (
+        lambda: load_scenario(name or "basin"),
+        lambda: load_faults(opts.faults) if opts.faults else (),
+    ):
+        try:
+            load()
+        except InputError as exc:
+            problems += exc.diagnostics
+    if not problems:
+        try:
+            Run(opts).world.close()
+        except InputError as exc:
+            problems += exc.diagnostics
+    return problems
 
 
 def run(opts: RunOptions, progress=None) -> dict[str, Any]:

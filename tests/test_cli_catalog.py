@@ -1,0 +1,111 @@
+"""What comes packaged, listed (scenarios, faults, missions); ``run --dry-run``; the summary's
+metadata and the sensor figures of what reached the vehicle."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from icedock.sim.faults import FAULT_TYPES, load_faults
+from icedock.sim.scenario import load_scenario
+
+HERE = Path(__file__).parent
+REPO = HERE.parent
+
+
+def icedock(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "icedock", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=cwd,
+    )
+
+
+def test_faults_lists_every_type_with_fields_units_and_an_example_that_loads(tmp_path):
+    res = icedock("faults", "--json")
+    assert res.returncode == 0, res.stderr
+    rows = json.loads(res.stdout)
+    assert [r["type"] for r in rows] == list(FAULT_TYPES)
+    examples = tmp_path / "examples.yaml"
+    examples.write_text("\n".join(r["example"] for r in rows) + "\n")
+    assert [f.type for f in load_faults(examples)] == list(FAULT_TYPES)  # each example is valid
+    drift = next(r for r in rows if r["type"] == "pressure_drift")
+    assert {
+        "name": "rate_hpa_per_h",
+        "type": "float",
+        "unit": "hPa/h",
+        "required": True,
+        "default": None,
+    } in drift["fields"]
+    text = icedock("faults").stdout
+    assert "rate_hpa_per_h: float [hPa/h], required" in text and "example: - {type: snag" in text
+
+
+def test_scenarios_and_missions_list_what_run_accepts(tmp_path):
+    scenarios = json.loads(icedock("scenarios", "--json").stdout)
+    for s in scenarios:
+        for start in s["starts"]:
+            assert load_scenario(f"{s['name']}:{start}").start is not None
+    assert {"name": "basin", "starts": ["docked", "front"]}.items() <= next(
+        s for s in scenarios if s["name"] == "basin"
+    ).items()
+    missions = json.loads(icedock("missions", "--json").stdout)
+    names = [m["name"] for m in missions]
+    assert "basin_docking.yaml" in names and all(m["about"] for m in missions)
+    # a listed mission validates from any folder
+    res = icedock("validate", REPO / "missions" / names[0], cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+
+
+def test_dry_run_reports_every_file_error_at_once_and_writes_nothing(tmp_path):
+    mission, faults = tmp_path / "m.yaml", tmp_path / "f.yaml"
+    mission.write_text("main: M\ntrees:\n  M:\n    Sequence:\n      - GoToWaypont: {x: 1}\n")
+    faults.write_text("- {type: nosuch}\n")
+    res = icedock(
+        "run",
+        mission,
+        "--faults",
+        faults,
+        "--scenario",
+        "nosuch",
+        "--dry-run",
+        "--summary",
+        tmp_path / "s.json",
+    )
+    assert res.returncode == 2
+    errors = [line for line in res.stderr.splitlines() if line.startswith("error: ")]
+    assert len(errors) == 3
+    assert f"{mission}:5:9" in errors[0] and "GoToWaypoint" in errors[0]
+    assert "no such scenario" in errors[1] and f"{faults}:1:4" in errors[2]
+    assert not (tmp_path / "s.json").exists()
+    ok = icedock("run", REPO / "missions" / "basin_docking.yaml", "--dry-run")
+    assert ok.returncode == 0 and ok.stdout.startswith("ok: ")
+
+
+def test_the_summary_says_what_was_run_and_what_reached_the_vehicle(tmp_path):
+    res = icedock(
+        "run",
+        HERE / "missions" / "dock_from_front.yaml",
+        "--seed",
+        1,
+        "--max-sim-time",
+        20,
+        "--summary",
+        tmp_path / "s.json",
+    )
+    assert res.returncode == 1  # a timeout, on purpose
+    s = json.loads((tmp_path / "s.json").read_text())
+    assert s["schema_version"] == 2 and s["icedock_version"]
+    assert s["mission"].endswith("dock_from_front.yaml") and s["scenario"] == "basin:front"
+    assert s["camera"] == "geometric" and s["faults_file"] is None and s["max_sim_time_s"] == 20.0
+    usbl, camera = s["sensors"]["usbl"], s["sensors"]["camera"]
+    # the delayed USBL: each fix arrives after its message chain, about a second (docs/sensors.md)
+    assert usbl["fixes_received"] > 10 and 0.3 < usbl["mean_delay_s"] < 2.0
+    # 10 Hz frames, the last one or two still in flight (50 ms latency) at the end
+    assert 198 <= camera["frames_received"] <= camera["produced"] == 200
+    assert set(camera["detections_by_tag"]) <= {str(i) for i in range(16)}
+    assert sum(camera["detections_by_tag"].values()) > 0
