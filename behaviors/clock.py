@@ -13,6 +13,8 @@ from typing import Protocol, runtime_checkable
 
 @runtime_checkable
 class Clock(Protocol):
+    """Where time-based nodes read the time: anything with ``now()`` (see the module docstring)."""
+
     def now(self) -> float:
         """Current time in seconds (any origin; only differences are used)."""
 
@@ -24,6 +26,7 @@ class ManualClock:
         self._ns = round(start * 1e9)  # integer nanoseconds: no drift over many steps
 
     def now(self) -> float:
+        """The time last set or advanced to."""
         return self._ns / 1e9
 
     def set(self, t: float) -> None:
@@ -31,6 +34,7 @@ class ManualClock:
         self._ns = max(self._ns, round(t * 1e9))
 
     def advance(self, dt: float) -> None:
+        """Move forward by ``dt`` seconds (a fixed-step run's step); a negative one is an error."""
         if dt < 0:
             raise ValueError("a clock does not go backwards")
         self._ns += round(dt * 1e9)

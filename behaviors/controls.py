@@ -4,7 +4,7 @@ py_trees' own Sequence/Selector/Parallel differ from BT.CPP in ways missions not
 ``memory=True`` restarts on every re-entry, there is no SKIPPED, Parallel has no thresholds), so
 each node below re-implements the BT.CPP ``tick()`` it cites on py_trees' ``Composite``.
 The mirror pairs (Sequence/Fallback, ReactiveSequence/ReactiveFallback) share one implementation
-with the roles of SUCCESS and FAILURE swapped.
+with the roles of SUCCESS and FAILURE swapped; PipelineSequence shares the reactive pair's sweep.
 """
 
 from __future__ import annotations
@@ -12,17 +12,21 @@ from __future__ import annotations
 from collections import abc
 from typing import Any, cast
 
-from icedock.behaviors.node import BtNode, ControlNode, Execution, NodeArgs, Status, reset
+from icedock.behaviors.node import (
+    FAILURE,
+    IDLE,
+    RUNNING,
+    SKIPPED,
+    SUCCESS,
+    BtNode,
+    ControlNode,
+    Execution,
+    NodeArgs,
+    Status,
+    reset,
+)
 from icedock.behaviors.ports import Int, Scalar, input_port
 from icedock.behaviors.registry import register
-
-RUNNING, SUCCESS, FAILURE, SKIPPED, IDLE = (
-    Status.RUNNING,
-    Status.SUCCESS,
-    Status.FAILURE,
-    Status.SKIPPED,
-    Status.IDLE,
-)
 
 
 class _Ordered(ControlNode):
@@ -109,23 +113,32 @@ class SequenceWithMemory(Sequence):
     """
 
     def on_break(self) -> None:
+        """Keep the index, so that the next tick resumes at the failed child; only it and those
+        after it are reset."""
         for child in cast("list[BtNode]", self.children)[self.index :]:  # see ControlNode
             reset(child)
 
     def yields_after_success(self, was_idle: bool) -> bool:
+        """RUNNING with a wake-up after a child that started and succeeded within this tick, unless
+        it was the last (BT.CPP 4)."""
         if was_idle and self.index < len(self.children):
             self.emit_wake_up()
             return True
         return False
 
     def halt(self) -> None:
-        ControlNode.halt(self)  # keeps index, as BT.CPP does
+        """Reset the children only: a halted sequence resumes where it was, as in BT.CPP."""
+        ControlNode.halt(self)
 
 
-class _Reactive(ControlNode):
-    """ReactiveSequence / ReactiveFallback: every tick starts again from the first child, and a
-    child that returns RUNNING halts all the others (so an earlier condition that changes its
-    answer halts the running action after it)."""
+class _FromFirst(ControlNode):
+    """The controls that tick their children in order from the first on every tick
+    (ReactiveSequence, ReactiveFallback, PipelineSequence); they differ only in what a RUNNING
+    or a SKIPPED child does.
+
+    A ``BREAK`` child ends the tick with its status; past the last child the node gives
+    ``CONTINUE``, or SKIPPED if every child was skipped.  Either way the node halts itself: the
+    children go back to IDLE and its own state is reset."""
 
     BREAK: Status
     CONTINUE: Status
@@ -138,17 +151,37 @@ class _Reactive(ControlNode):
             status = child.result
             all_skipped = all_skipped and status is SKIPPED
             if status is RUNNING:
-                for j, other in enumerate(children):
-                    if j != i:
-                        reset(other)
-                return RUNNING
-            if status is self.BREAK:
-                self.reset_children()
+                if self.stops_at_running(i):
+                    return RUNNING
+            elif status is self.BREAK:
+                self.halt()
                 return status
-            if status is SKIPPED:
-                reset(child)
-        self.reset_children()
+            elif status is SKIPPED:
+                self.on_skipped(child)
+        self.halt()
         return SKIPPED if all_skipped else self.CONTINUE
+
+    def stops_at_running(self, index: int) -> bool:
+        """Child ``index`` returned RUNNING: whether the tick ends there, returning RUNNING."""
+        raise NotImplementedError
+
+    def on_skipped(self, child: BtNode) -> None:
+        """``child`` was SKIPPED; the tick goes on with the next one."""
+
+
+class _Reactive(_FromFirst):
+    """ReactiveSequence / ReactiveFallback: every tick starts again from the first child, and a
+    child that returns RUNNING halts all the others (so an earlier condition that changes its
+    answer halts the running action after it)."""
+
+    def stops_at_running(self, index: int) -> bool:
+        for j, other in enumerate(cast("list[BtNode]", self.children)):  # see ControlNode
+            if j != index:
+                reset(other)
+        return True
+
+    def on_skipped(self, child: BtNode) -> None:
+        reset(child)  # BT.CPP halts it, so that it can be skipped again
 
 
 @register
@@ -175,6 +208,18 @@ class ReactiveFallback(_Reactive):
 def _threshold(value: int, n: int) -> int:
     """BT.CPP's negative thresholds count from the number of children: -1 means all."""
     return value if value >= 0 else max(n + value + 1, 0)
+
+
+def _unreachable(
+    params: abc.Mapping[str, Any], n_children: int, *thresholds: tuple[str, str]
+) -> list[str]:
+    """The parallels' ``check_static``: each ``(port, what reaching it does)`` whose literal
+    threshold asks for more children than there are."""
+    return [
+        f"{port}={params[port]} but only {n_children} children: it can never {what}"
+        for port, what in thresholds
+        if port in params and _threshold(params[port], n_children) > n_children
+    ]
 
 
 @register
@@ -208,20 +253,21 @@ class Parallel(ControlNode):
         self.clear()
 
     def clear(self) -> None:
+        """Forget which children finished and the counts, for the next round."""
         self.completed: set[int] = set()
         self.successes = self.failures = 0
 
     @classmethod
     def check_static(cls, params: abc.Mapping[str, Any], n_children: int) -> list[str]:
-        problems = []
-        for port, what in (("success_count", "succeed"), ("failure_count", "fail")):
-            if port in params and _threshold(params[port], n_children) > n_children:
-                problems.append(
-                    f"{port}={params[port]} but only {n_children} children: it can never {what}"
-                )
-        return problems
+        """A threshold above the number of children: the node could never succeed or fail."""
+        return _unreachable(
+            params, n_children, ("success_count", "succeed"), ("failure_count", "fail")
+        )
 
     def execute(self) -> Execution:
+        """Tick the unfinished children, checking after each: success_count successes (with a
+        negative one, successes and skips) succeed; failure_count failures, or too few children left
+        to succeed, fail."""
         children = cast("list[BtNode]", self.children)  # see ControlNode
         n = len(children)
         success_count, failure_count = (
@@ -257,6 +303,7 @@ class Parallel(ControlNode):
         return SKIPPED if skipped == n else RUNNING
 
     def halt(self) -> None:
+        """Forget the round so far, then halt the children."""
         self.clear()
         super().halt()
 
@@ -284,14 +331,12 @@ class ParallelAll(ControlNode):
 
     @classmethod
     def check_static(cls, params: abc.Mapping[str, Any], n_children: int) -> list[str]:
-        if "max_failures" in params and _threshold(params["max_failures"], n_children) > n_children:
-            return [
-                f"max_failures={params['max_failures']} but only {n_children} children:"
-                " it can never fail"
-            ]
-        return []
+        """max_failures above the number of children: the node could never fail."""
+        return _unreachable(params, n_children, ("max_failures", "fail"))
 
     def execute(self) -> Execution:
+        """Tick the unfinished children; once each has finished or was skipped, FAILURE if at least
+        max_failures failed, else SUCCESS."""
         children = cast("list[BtNode]", self.children)  # see ControlNode
         n = len(children)
         threshold = _threshold(self.get_input("max_failures"), n)
@@ -321,6 +366,7 @@ class ParallelAll(ControlNode):
         return RUNNING
 
     def halt(self) -> None:
+        """Forget the finished children and the failures, then halt the children."""
         self.completed.clear()
         self.failures = 0
         super().halt()
@@ -342,6 +388,8 @@ class IfThenElse(ControlNode):
         self.branch = 0
 
     def execute(self) -> Execution:
+        """Tick the condition only while no branch is chosen, then the chosen branch; its status is
+        the node's, and when it finishes the choice is forgotten."""
         children = cast("list[BtNode]", self.children)  # see ControlNode
         if self.branch == 0:
             condition = children[0]
@@ -365,6 +413,7 @@ class IfThenElse(ControlNode):
         return status
 
     def halt(self) -> None:
+        """Forget the chosen branch, so that the next tick checks the condition again."""
         self.branch = 0
         super().halt()
 
@@ -381,6 +430,8 @@ class WhileDoElse(ControlNode):
     CHILDREN = (2, 3)
 
     def execute(self) -> Execution:
+        """The condition first on every tick, then its branch; with an else branch, the one not
+        taken is halted."""
         children = cast("list[BtNode]", self.children)  # see ControlNode
         condition = children[0]
         yield from condition.tick()
@@ -504,6 +555,8 @@ class RecoveryNode(ControlNode):
         self.index = self.retries = 0
 
     def execute(self) -> Execution:
+        """Loops within one tick while the children finish at once, as Nav2's does: RUNNING from
+        either ends the tick, and the next one resumes there."""
         children = cast("list[BtNode]", self.children)  # see ControlNode
         allowed = self.get_input("number_of_retries")
         while self.index < 2 and self.retries <= allowed:
@@ -536,12 +589,13 @@ class RecoveryNode(ControlNode):
         return FAILURE
 
     def halt(self) -> None:
+        """Halt the children and start over at the first child, with no retry used."""
         super().halt()
         self.index = self.retries = 0
 
 
 @register
-class PipelineSequence(ControlNode):
+class PipelineSequence(_FromFirst):
     """Tick children in order every tick, re-ticking the earlier ones (still RUNNING) while a
     later one runs.
 
@@ -550,29 +604,21 @@ class PipelineSequence(ControlNode):
     Source: Nav2 nav2_behavior_tree/plugins/control/pipeline_sequence.cpp.
     """
 
+    BREAK, CONTINUE = FAILURE, SUCCESS
+
     def __init__(self, args: NodeArgs, children: abc.Sequence[BtNode]) -> None:
         super().__init__(args, children)
-        self.last = 0
+        self.last = 0  # the furthest child that returned RUNNING
 
-    def execute(self) -> Execution:
-        children = cast("list[BtNode]", self.children)  # see ControlNode
-        all_skipped = True
-        for i, child in enumerate(children):
-            yield from child.tick()
-            status = child.result
-            all_skipped = all_skipped and status is SKIPPED
-            if status is FAILURE:
-                self.reset_children()
-                self.last = 0
-                return FAILURE
-            if status is RUNNING and i >= self.last:
-                self.last = i
-                return RUNNING
-        self.reset_children()
-        self.last = 0
-        return SKIPPED if all_skipped else SUCCESS
+    def stops_at_running(self, index: int) -> bool:
+        """An earlier child still RUNNING is ticked past; the tick ends at the furthest one."""
+        if index < self.last:
+            return False
+        self.last = index
+        return True
 
     def halt(self) -> None:
+        """Halt the children and forget how far the pipeline got."""
         super().halt()
         self.last = 0
 
@@ -592,6 +638,8 @@ class RoundRobin(ControlNode):
         self.index = self.failed = 0
 
     def execute(self) -> Execution:
+        """From the current child on, until one succeeds or runs (resumed there next tick); failures
+        count across ticks, so FAILURE once each child has failed in turn."""
         children = cast("list[BtNode]", self.children)  # see ControlNode
         n = len(children)
         skipped = 0
@@ -616,5 +664,6 @@ class RoundRobin(ControlNode):
         return SKIPPED if all_skipped else FAILURE
 
     def halt(self) -> None:
+        """Halt the children and start again at the first, with no failure counted."""
         super().halt()
         self.index = self.failed = 0

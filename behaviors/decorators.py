@@ -10,6 +10,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from icedock.behaviors.node import (
+    FAILURE,
+    IDLE,
+    RUNNING,
+    SKIPPED,
+    SUCCESS,
     BtNode,
     DecoratorNode,
     Execution,
@@ -22,14 +27,6 @@ from icedock.behaviors.ports import Bool, Choice, Float, Int, Str, input_port
 from icedock.behaviors.registry import register
 from icedock.behaviors.script import Script, ScriptRuntimeError, truth
 
-RUNNING, SUCCESS, FAILURE, SKIPPED, IDLE = (
-    Status.RUNNING,
-    Status.SUCCESS,
-    Status.FAILURE,
-    Status.SKIPPED,
-    Status.IDLE,
-)
-
 
 @register
 class Inverter(DecoratorNode):
@@ -39,6 +36,7 @@ class Inverter(DecoratorNode):
     """
 
     def execute(self) -> Execution:
+        """Swap a finished child's status, resetting the child for the next tick."""
         yield from self.child.tick()
         status = self.child.result
         if status.completed:
@@ -158,6 +156,8 @@ class KeepRunningUntilFailure(DecoratorNode):
     """
 
     def execute(self) -> Execution:
+        """FAILURE when the child fails, else RUNNING; a finished child is reset, so that the next
+        tick starts it again."""
         yield from self.child.tick()
         status = self.child.result
         if status.completed:
@@ -203,6 +203,8 @@ class Timeout(_Timed):
     PORTS = (input_port("msec", Int(min=0), unit="ms", description="time allowed to the child"),)
 
     def execute(self) -> Execution:
+        """FAILURE, halting the child, once msec have passed since this node started it (msec 0:
+        never); until then the child's status."""
         msec = self.get_input("msec")
         if (
             self.started and msec > 0 and self.waited(self.start, msec)
@@ -228,6 +230,8 @@ class Delay(_Timed):
     )
 
     def execute(self) -> Execution:
+        """RUNNING until delay_msec have passed since the first tick, then the child's status; the
+        delay starts over once the child finishes."""
         self.start_timer()
         if not self.waited(self.start, self.get_input("delay_msec")):
             return RUNNING
@@ -256,6 +260,8 @@ class RunOnce(DecoratorNode):
         self.done: Status | None = None
 
     def execute(self) -> Execution:
+        """The child's status until it first finishes; from then on SKIPPED (then_skip) or that
+        status, without ticking the child again."""
         skip = self.get_input("then_skip")
         if self.done is not None:
             return SKIPPED if skip else self.done
@@ -292,6 +298,8 @@ class Precondition(DecoratorNode):
         self.running = False
 
     def execute(self) -> Execution:
+        """Check ``if`` only when the child is not running: false returns ``else`` without ticking
+        the child, a script error fails."""
         if not self.running:
             try:
                 self.running = truth(self.evaluate("if"))
@@ -307,6 +315,7 @@ class Precondition(DecoratorNode):
         return status
 
     def halt(self) -> None:
+        """Forget that the child was running, so that the next tick checks the condition again."""
         self.running = False
         super().halt()
 
@@ -330,6 +339,8 @@ class RateController(DecoratorNode):
         self.first = False
 
     def execute(self) -> Execution:
+        """Tick the child on the first tick, while it runs, and again once 1/hz has passed since the
+        start or the last success; RUNNING in between."""
         now = self.context.clock.now()
         if self.result is IDLE:
             self.start, self.first = now, True
@@ -370,6 +381,7 @@ class SubTree(DecoratorNode):
     )
 
     def execute(self) -> Execution:
+        """The referenced tree's status; a finished tree is reset, to run afresh next tick."""
         yield from self.child.tick()
         status = self.child.result
         if status.completed:

@@ -164,6 +164,8 @@ class WaitForDockingCommand(ActionNode):
     )
 
     def on_start(self) -> Status:
+        """SUCCESS for a true command (also 1 or "true", as scripts and XML write it) or an entry
+        nobody wrote; otherwise publish WAIT_FOR_COMMAND and check again next tick."""
         command = self.input_or("command", True)
         if command is True or command in (1, "true", "True", "1"):
             return Status.SUCCESS
@@ -252,6 +254,8 @@ class StartDocking(ActionNode):
     )
 
     def on_start(self) -> Status:
+        """Plan from the estimate and the told dock pose (see the class docstring) into
+        ``docking_plan``, going through STARTING to IN_PROGRESS in this one tick."""
         publish_state(self, DockingState.STARTING)
         dock, est = self.context.dock, self.context.localization.estimate()
         nose = self.context.body.nose_b
@@ -354,11 +358,16 @@ class DockingInProgress(_DockingStage):
     PORTS = _stage_ports("finish_distance", "SUCCESS when the nose is this close to the goal")
 
     def begin(self, plan: DockingPlan) -> None:
+        """Send the plan's first waypoint; finish_distance is this node's, or the plan's when not
+        given."""
         self._index = 0
         self._finish = self.threshold("finish_distance", plan.finish_distance)
         self.context.guidance.go_to(plan.waypoints[0])
 
     def on_running(self) -> Status:
+        """In this order: the nose within finish_distance succeeds; stuck (from the first forward
+        step on) or out of time fails; else the current waypoint, or the next once it is reached,
+        goes to guidance."""
         est = self.context.localization.estimate()
         nose = nose_in_dock(self, est)
         if np.linalg.norm(nose) <= self._finish:
@@ -419,6 +428,8 @@ class FinishDocking(_DockingStage):
     )
 
     def begin(self, plan: DockingPlan) -> None:
+        """Start the push into the dock (along the told axis, holding its heading) with an empty
+        stillness window."""
         self._completion = self.threshold("completion_distance", plan.completion_distance)
         self._track: deque[tuple[float, float]] = (
             deque()
@@ -435,6 +446,10 @@ class FinishDocking(_DockingStage):
         )
 
     def on_running(self) -> Status:
+        """COMPLETED once the nose has been inside completion_distance for a whole still_time_s
+        window and moved less than still_speed × still_time_s along the axis in it; leaving the
+        region empties the window.  Stuck counts only until the region was first reached, the
+        timeout always."""
         now = self.context.clock.now()
         est = self.context.localization.estimate()
         nose = nose_in_dock(self, est)

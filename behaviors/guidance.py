@@ -158,6 +158,8 @@ class GoToWaypoint(_GuidanceLeaf):
     )
 
     def waypoints(self) -> list[Waypoint]:
+        """The ports' one waypoint, in the navigation frame (``z`` stays a depth in the dock frame
+        too)."""
         p, yaw = self._to_nav(
             [self.get_input(k) for k in "xyz"], self.get_input("yaw_deg"), self.get_input("frame")
         )
@@ -188,11 +190,13 @@ class FollowPath(_GuidanceLeaf):
 
     @classmethod
     def check_static(cls, params: Mapping[str, Any], n_children: int) -> list[str]:
+        """An empty path is refused before the run: there would be nothing to go to."""
         if "waypoints" in params and not params["waypoints"]:
             return ["parameter 'waypoints': the path needs at least one waypoint"]
         return []
 
     def waypoints(self) -> list[Waypoint]:
+        """The path in the navigation frame; each point keeps its ``z`` as a depth."""
         out, frame = [], self.get_input("frame")
         for x, y, z, yaw_deg in self.get_input("waypoints"):
             p, yaw = self._to_nav([x, y, z], yaw_deg, frame)
@@ -210,11 +214,13 @@ class HoldPosition(ActionNode):
     PORTS = (input_port("duration_s", Float(min=0.0), unit="s", description="how long to hold"),)
 
     def on_start(self) -> Status:
+        """Command the hold and start the timer; duration_s 0 succeeds in this tick."""
         self._started = self.context.clock.now()
         self.context.guidance.hold()
         return self.on_running()
 
     def on_running(self) -> Status:
+        """SUCCESS once duration_s has passed on the executive's clock."""
         return (
             Status.SUCCESS
             if self.waited(self._started, 1000.0 * self.get_input("duration_s"))
@@ -238,6 +244,8 @@ class BackOut(_GuidanceLeaf):
     )
 
     def waypoints(self) -> list[Waypoint]:
+        """A point distance_m out along the told dock axis from the estimated position, at the same
+        depth, the nose still facing the dock."""
         dock = self.context.dock
         est = self.estimate()
         target = est.position + self.get_input("distance_m") * dock.c_d_n[:, 0] * np.array(
@@ -262,11 +270,14 @@ class Surface(_GuidanceLeaf):
     )
 
     def waypoints(self) -> list[Waypoint]:
+        """The point at depth 0 above the estimated position, keeping the current heading."""
         est = self.estimate()
         target = np.array([est.position[0], est.position[1], 0.0])
         return [self._waypoint(target, matrix_to_euler(est.c_b_n)[2], YawMode.HOLD_YAW)]
 
     def on_running(self) -> Status:
+        """SUCCESS, holding, once shallower than depth_m (before the waypoint at the surface is
+        reached); otherwise as any guidance leaf, with its timeout."""
         if self.estimate().position[2] < self.get_input("depth_m"):
             self.context.guidance.hold()
             return Status.SUCCESS

@@ -48,6 +48,7 @@ class SetBlackboard(ActionNode):
     )
 
     def on_start(self) -> Status:
+        """Write value, the literal or the other entry's current value, to output_key."""
         self.set_output("output_key", self.get_input("value"))
         return Status.SUCCESS
 
@@ -62,10 +63,12 @@ class Sleep(ActionNode):
     PORTS = (input_port("msec", Int(min=0), unit="ms", description="how long to sleep"),)
 
     def on_start(self) -> Status:
+        """Start the wait; msec 0 succeeds in this tick."""
         self.start = self.context.clock.now()
         return self.on_running()
 
     def on_running(self) -> Status:
+        """SUCCESS once msec have passed on the executive's clock since the start."""
         return Status.SUCCESS if self.waited(self.start, self.get_input("msec")) else Status.RUNNING
 
 
@@ -80,6 +83,7 @@ class Script(ActionNode):
     PORTS = (input_port("code", script.Script(), description="the script to run"),)
 
     def on_start(self) -> Status:
+        """Run code; a script error fails this node, with the message, rather than the run."""
         try:
             self.evaluate("code")
         except script.ScriptRuntimeError as exc:
@@ -97,6 +101,8 @@ class ScriptCondition(ConditionNode):
     PORTS = (input_port("code", script.Script(), description="the condition, e.g. battery > 0.3"),)
 
     def on_start(self) -> Status:
+        """SUCCESS if code is true; a script error fails the node too, but is reported as a
+        fault."""
         try:
             holds = script.truth(self.evaluate("code"))
         except script.ScriptRuntimeError as exc:

@@ -81,6 +81,16 @@ class Status(enum.Enum):
         return self is Status.SUCCESS or self is Status.FAILURE
 
 
+# The statuses as bare names, for the controls and decorators: their code then reads like the
+# BT.CPP source it follows, and a module global is quicker than ``Status.X`` on every tick.
+IDLE, RUNNING, SUCCESS, FAILURE, SKIPPED = (
+    Status.IDLE,
+    Status.RUNNING,
+    Status.SUCCESS,
+    Status.FAILURE,
+    Status.SKIPPED,
+)
+
 _TO_PY = {
     Status.RUNNING: PyStatus.RUNNING,
     Status.SUCCESS: PyStatus.SUCCESS,
@@ -354,7 +364,8 @@ class BtNode(py_trees.behaviour.Behaviour):
         """Ask the executive to tick again at once (BT.CPP ``emitWakeUpSignal``)."""
         self.context.woken = True
 
-    def update(self) -> PyStatus:  # py_trees' abstract hook, unused: execute() replaces it
+    def update(self) -> PyStatus:
+        """Unused: py_trees' abstract hook, which :meth:`execute` replaces."""
         return self.status
 
 
@@ -372,6 +383,8 @@ class LeafNode(BtNode):
         self._bind(args)
 
     def tick(self) -> Iterator[py_trees.behaviour.Behaviour]:
+        """As :meth:`BtNode.tick`, with a shorter path for a leaf without pre/post conditions (most
+        leaves, on every tick)."""
         if self._conditions is not None:  # the general path; leaves without conditions skip it
             yield from BtNode.tick(self)
             return
@@ -379,7 +392,9 @@ class LeafNode(BtNode):
         yield self
 
     def execute(self) -> Execution:
-        yield from ()  # a generator, for BtNode.tick's path with conditions
+        """The leaf's step as an :data:`Execution`, for :meth:`BtNode.tick`'s path with
+        conditions."""
+        yield from ()  # makes this a generator
         return self._step()
 
     def _step(self) -> Status:
@@ -407,6 +422,7 @@ class LeafNode(BtNode):
         """Called when the node is halted while RUNNING."""
 
     def halt(self) -> None:
+        """A halted leaf runs :meth:`on_halted`."""
         self.on_halted()
 
 
@@ -438,6 +454,7 @@ class ControlNode(BtNode, py_trees.composites.Composite):
         self._bind(args)
 
     def halt(self) -> None:
+        """BT.CPP ``ControlNode::halt``: every child back to IDLE, running ones halted first."""
         self.reset_children()
 
     def reset_children(self) -> None:
@@ -460,4 +477,5 @@ class DecoratorNode(BtNode, py_trees.decorators.Decorator):
         self._bind(args)
 
     def halt(self) -> None:
+        """BT.CPP ``DecoratorNode::halt``: the child back to IDLE, halted first if running."""
         reset(self.child)

@@ -39,6 +39,7 @@ _YAML_FLOAT = re.compile(
 _REF = re.compile(r"\{(" + _KEY + r"|=)\}")
 _BARE_KEY = re.compile(_KEY)
 _Real = TypeVar("_Real", int, float)
+_T = TypeVar("_T")
 
 
 class PortValueError(ValueError):
@@ -114,6 +115,15 @@ def value_text(value: Any) -> str:
             for v in value
         )
     return repr(value) if isinstance(value, float) else str(value)
+
+
+def expect(value: Any, kind: type[_T] | tuple[type[_T], ...], expected: str) -> _T:
+    """``value`` if it is a ``kind``, else :class:`PortValueError` "expected <expected>, got
+    <value>": the test most :meth:`PortType.check`\\ s begin with.  (Float and Int test for
+    themselves: they refuse bools, which Python counts as ints.)"""
+    if not isinstance(value, kind):
+        raise PortValueError(f"expected {expected}, got {value!r}")
+    return value
 
 
 # --------------------------------------------------------------------------- types
@@ -216,11 +226,15 @@ class _Number(PortType):
 
 @dataclass(frozen=True)
 class Float(_Number):
+    """A real number (C++ ``double``), optionally within ``min``..``max``."""
+
     name = "float"
     json_type = "number"
     cpp_type = "double"
 
     def check(self, value: Any) -> float:
+        """A finite int or float in range, as a float; a bool is refused, though Python counts it as
+        an int."""
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise PortValueError(f"expected a number, got {value!r}")
         if not math.isfinite(value):
@@ -228,6 +242,7 @@ class Float(_Number):
         return self._range(float(value))
 
     def from_string(self, text: str) -> float:
+        """Text as ``float()`` reads it; "nan" and "inf" are then refused by :meth:`check`."""
         try:
             return float(text)
         except ValueError:
@@ -236,16 +251,20 @@ class Float(_Number):
 
 @dataclass(frozen=True)
 class Int(_Number):
+    """An integer (C++ ``int``), optionally within ``min``..``max``."""
+
     name = "int"
     json_type = "integer"
     cpp_type = "int"
 
     def check(self, value: Any) -> int:
+        """An int in range; a bool, or a float even if whole (3.0), is refused."""
         if isinstance(value, bool) or not isinstance(value, int):
             raise PortValueError(f"expected an integer, got {value!r}")
         return self._range(int(value))
 
     def from_string(self, text: str) -> int:
+        """Decimal text as ``int()`` reads it: "3", not "3.0" or "0x10"."""
         try:
             return int(text)
         except ValueError:
@@ -254,20 +273,24 @@ class Int(_Number):
 
 @dataclass(frozen=True)
 class Bool(PortType):
+    """true or false (C++ ``bool``)."""
+
     name = "bool"
     cpp_type = "bool"
 
     def check(self, value: Any) -> bool:
-        if not isinstance(value, bool):
-            raise PortValueError(f"expected true or false, got {value!r}")
-        return value
+        """A bool only: a number or a string is refused (XML text and blackboard values are
+        converted before, by :meth:`from_text` and :meth:`coerce`)."""
+        return expect(value, bool, "true or false")
 
     def coerce(self, value: Any) -> Any:
+        """As BT.CPP converts an entry to bool: a number is true unless 0, text is parsed."""
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             return value != 0  # BT.CPP casts numbers to bool (a script's 1 or 0)
         return super().coerce(value)
 
     def from_string(self, text: str) -> bool:
+        """Text "true" or "1", "false" or "0", in any case and with blanks around."""
         lowered = text.strip().lower()
         if lowered in ("true", "1"):
             return True
@@ -276,21 +299,28 @@ class Bool(PortType):
         raise PortValueError(f"expected true or false, got {text!r}")
 
     def schema(self) -> dict[str, Any]:
+        """A JSON boolean."""
         return {"type": "boolean"}
 
 
 @dataclass(frozen=True)
 class Str(PortType):
+    """Text (C++ ``std::string``)."""
+
     name = "str"
     cpp_type = "std::string"
 
     def check(self, value: Any) -> str:
-        if not isinstance(value, str):
-            raise PortValueError(f"expected a string, got {value!r}")
-        return str(value)
+        """A string, as a plain ``str``."""
+        return str(expect(value, str, "a string"))
 
     def schema(self) -> dict[str, Any]:
+        """A JSON string."""
         return {"type": "string"}
+
+
+# what Scalar accepts, typed so that expect() returns their union (not ``object``)
+_SCALARS: tuple[type[str | int | float | bool], ...] = (str, int, float, bool)
 
 
 @dataclass(frozen=True)
@@ -301,11 +331,11 @@ class Scalar(PortType):
     name = "scalar"
 
     def check(self, value: Any) -> str | int | float | bool:
-        if not isinstance(value, (str, int, float, bool)):
-            raise PortValueError(f"expected a string, number or boolean, got {value!r}")
-        return value
+        """A string, number or bool, unchanged: Switch compares it loosely at tick time."""
+        return expect(value, _SCALARS, "a string, number or boolean")
 
     def schema(self) -> dict[str, Any]:
+        """A JSON string, number or boolean."""
         return {"type": ["string", "number", "boolean"]}
 
 
@@ -318,9 +348,11 @@ class Choice(PortType):
 
     @property
     def name(self) -> str:
+        """The choices joined by "|", as ``icedock nodes`` and messages show the type."""
         return "|".join(self.choices)
 
     def check(self, value: Any) -> Any:
+        """One of the choices exactly (case matters); the error suggests the closest."""
         if value not in self.choices:
             raise PortValueError(
                 f"expected one of {', '.join(self.choices)}, got {value!r}"
@@ -329,6 +361,7 @@ class Choice(PortType):
         return value
 
     def schema(self) -> dict[str, Any]:
+        """A JSON Schema ``enum`` of the choices."""
         return {"enum": list(self.choices)}
 
 
@@ -341,16 +374,19 @@ class List(PortType):
 
     @property
     def cpp_type(self) -> str:
+        """``std::vector`` of the item's C++ type, of strings for an untyped item."""
         return f"std::vector<{self.item.cpp_type or 'std::string'}>"
 
     @property
     def name(self) -> str:
+        """``list[<item>]``, with ``*<length>`` when the length is fixed: ``list[float]*4``."""
         n = "" if self.length is None else str(self.length)
         return f"list[{self.item.name}]{n and f'*{n}'}"
 
     def check(self, value: Any) -> list[Any]:
-        if not isinstance(value, (list, tuple)):
-            raise PortValueError(f"expected a list, got {value!r}")
+        """A list or tuple, of ``length`` items if fixed, each checked by the item type (the error
+        names the item); returned as a new list."""
+        value = expect(value, (list, tuple), "a list")
         if self.length is not None and len(value) != self.length:
             raise PortValueError(f"expected a list of {self.length} items, got {len(value)}")
         out = []
@@ -362,13 +398,16 @@ class List(PortType):
         return out
 
     def from_string(self, text: str, sep: str = ";") -> list[Any]:
-        # BT.CPP's convention for vectors in strings: "1;2;3"; nested lists split on "," inside
+        """BT.CPP's vector text, "1;2;3"; in a list of lists the inner ones split on ","
+        ("1,2;3,4").  ``sep`` is this level's separator."""
         parts = text.split(sep) if text else []
         if isinstance(self.item, List):
             return [self.item.from_string(part, ",") for part in parts]
         return [self.item.coerce(part) for part in parts]
 
     def from_text(self, text: str) -> Any:
+        """As :meth:`PortType.from_text`, by item: the parts as YAML reads them if the list accepts
+        them, else the text converted, else the text itself."""
         parts = text.split(";") if text else []
         items: list[Any]
         if isinstance(self.item, List):
@@ -386,6 +425,7 @@ class List(PortType):
             return text
 
     def schema(self) -> dict[str, Any]:
+        """A JSON array of the item's schema, of exactly ``length`` items if fixed."""
         s: dict[str, Any] = {"type": "array", "items": self.item.schema()}
         if self.length is not None:
             s["minItems"] = s["maxItems"] = self.length

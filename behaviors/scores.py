@@ -53,6 +53,8 @@ class ScoreChecker(ActionNode):
         raise NotImplementedError
 
     def on_start(self) -> Status:
+        """Score, clip to [0, 1], publish in ``score`` (if connected) and ``score_<name>``, and
+        succeed: a low score is for DockingConditions to judge, not a failure."""
         self.last_score = float(np.clip(self.score(), 0.0, 1.0))
         self.set_output("score", self.last_score)
         self.scope.set(score_key(self.name), self.last_score)
@@ -106,10 +108,14 @@ class MarkerVisibility(ScoreChecker):
         self.restart()
 
     def restart(self) -> None:
+        """Judge afresh from the newest frame (a new docking stage), as if the tag had been seen
+        before it."""
         self._value: float | None = None
         self._seen = 0  # the last frame index accounted for
 
     def score(self) -> float:
+        """Account for each camera frame since the last one seen: 1.0 with the tag, ``decay`` less
+        without (nothing less within blind_range_m of the goal)."""
         feed = self.context.detections
         latest = feed.latest
         if self._value is None:  # a fresh start judges from the newest frame alone
@@ -163,6 +169,8 @@ class Glideslope(ScoreChecker):
     )
 
     def score(self) -> float:
+        """1.0 if the nose is no further out than max_range_m and within half_angle_deg of the axis,
+        seen from the apex."""
         x, y, z = nose_in_dock(self, self.context.localization.estimate())
         depth_along = x + self.get_input("apex_m")
         if depth_along <= 0.0 or x > self.get_input("max_range_m"):
@@ -183,6 +191,7 @@ class DockContact(ScoreChecker):
     PORTS = (SCORE,)
 
     def score(self) -> float:
+        """The switch as sampled at the executive's current time: 1.0 closed, 0.0 open."""
         return 1.0 if self.context.dock_contact.closed(self.context.clock.now()) else 0.0
 
 
@@ -197,6 +206,8 @@ class ProbabilityScore(ScoreChecker):
     )
 
     def score(self) -> float:
+        """The score input as read this tick; a value outside [0, 1] fails the checker, which
+        DockingConditions then counts as 0."""
         return float(
             self.get_input("score")
         )  # its "score" is an input: ScoreChecker's set_output skips it
@@ -250,6 +261,8 @@ class DockingConditions(ControlNode):
                 )
 
     def execute(self) -> Execution:
+        """Tick every checker, then judge their scores (see the class docstring); a checker that
+        could not score counts 0.  A new docking stage restarts the checkers' history first."""
         # every child is a ScoreChecker: __init__ refused anything else
         checkers = cast("list[ScoreChecker]", self.children)
         # a reactive parent halts this node every tick its action runs, so IDLE says nothing:

@@ -42,7 +42,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, NoReturn, cast
 
-from icedock.behaviors.ports import PortType, PortValueError
+from icedock.behaviors.ports import PortType, PortValueError, expect
 
 if TYPE_CHECKING:
     from icedock.behaviors.blackboard import Scope
@@ -645,16 +645,20 @@ class Script(PortType):
     cpp_type = "std::string"
 
     def check(self, value: Any) -> str:
-        if not isinstance(value, str):
-            raise PortValueError(f"expected a script (a string), got {value!r}")
-        compile_script(value)
-        return value
+        """A string that compiles: a syntax error is bad input, with its column, before anything
+        runs."""
+        text = expect(value, str, "a script (a string)")
+        compile_script(text)
+        return text
 
     def reads(self, value: Any) -> list[str]:
+        """The entries the script needs to exist with a value (the validator's blackboard check)."""
         return sorted(compile_script(value).reads)
 
     def writes(self, value: Any) -> list[str]:
+        """The entries the script assigns (the validator's blackboard check)."""
         return sorted(compile_script(value).writes)
 
     def schema(self) -> dict[str, Any]:
+        """A JSON string; the syntax is checked by :meth:`check`, not the schema."""
         return {"type": "string"}

@@ -27,6 +27,9 @@ AIDING_SENSORS: dict[str, frozenset[str]] = {
 
 @dataclass(frozen=True)
 class ImuConfig:
+    """The INS's IMU error model, per axis: white-noise densities, bias random walks and the
+    biases' initial 1σ."""
+
     gyro_noise_density: float = field(default=3e-4, metadata={"min": 0.0, "unit": "rad/s/√Hz"})
     accel_noise_density: float = field(default=2e-3, metadata={"min": 0.0, "unit": "m/s²/√Hz"})
     gyro_bias_walk: float = field(default=3e-6, metadata={"min": 0.0, "unit": "rad/s²/√Hz"})
@@ -44,6 +47,9 @@ class ImuConfig:
 
 @dataclass(frozen=True)
 class DvlConfig:
+    """DVL updates: lever arm, χ² gate, and the checks that tell a bad velocity from a drifted
+    filter (the acceleration bound, the consensus fallback)."""
+
     # Largest acceleration the nominal vehicle can reach per body axis (thrust against drag);
     # the vehicle package provides it from nominal parameters.
     max_acceleration: tuple[float, float, float] = (0.5, 0.5, 0.5)  # m/s²
@@ -58,6 +64,9 @@ class DvlConfig:
 
 @dataclass(frozen=True)
 class PressureConfig:
+    """Pressure updates: the depth conversion (ρ, p_atm), the sensor σ and gate, and the
+    atmospheric offset and its rate, which the filter estimates as states."""
+
     water_density: float = field(
         default=1000.0, metadata={"min": 900.0, "max": 1100.0, "unit": "kg/m³"}
     )
@@ -76,6 +85,9 @@ class PressureConfig:
 
 @dataclass(frozen=True)
 class UsblConfig:
+    """USBL updates: how late a fix may arrive, its χ² gate and the consensus that accepts a
+    persistent correction."""
+
     # Longest delay between time of validity and arrival; sizes the state buffer
     # (max range / sound speed + modem latency).
     max_delay: float = field(default=5.0, metadata={"min": 0.0, "unit": "s"})
@@ -88,6 +100,9 @@ class UsblConfig:
 
 @dataclass(frozen=True)
 class MarkerConfig:
+    """Tag-corner updates: how markers enter the state (``mode``), gate, iterations,
+    re-anchoring from the tags and the detector's calibration."""
+
     # "persistent": a marker's pose joins the state when first seen and stays, with its
     # correlations, and is estimated.  "schmidt": the same, but the markers are consider
     # states (their mean and covariance stay the calibration's; only the correlations are
@@ -112,6 +127,8 @@ class MarkerConfig:
 
 @dataclass(frozen=True)
 class UkfConfig:
+    """The sigma-point scaling (Merwe's α, β, κ) of :class:`~icedock.estimation.ukf.ManifoldUKF`."""
+
     alpha: float = field(default=1e-3, metadata={"min": 0.0, "max": 1.0})
     beta: float = 2.0
     kappa: float = 0.0
@@ -119,6 +136,8 @@ class UkfConfig:
 
 @dataclass(frozen=True)
 class LocalizationConfig:
+    """The ``localization`` section: what is fused (``aiding``), when, and each sensor's update."""
+
     aiding: Aiding = "full"
     # Samples are fused in time-of-validity order this long after the newest IMU sample, so
     # a camera frame (detector latency) or a DVL sample arriving a little late is still fused
@@ -137,4 +156,6 @@ class LocalizationConfig:
 
     @property
     def sensors(self) -> frozenset[str]:
+        """The sensors ``aiding`` fuses (:data:`AIDING_SENSORS`); the service refuses the others'
+        samples as "disabled"."""
         return AIDING_SENSORS[self.aiding]

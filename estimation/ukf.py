@@ -35,6 +35,8 @@ from scipy.linalg import cho_factor, cho_solve
 
 # The model's state: whatever ``retract`` returns (a batch of states, or one as a batch of one).
 S = TypeVar("S")
+# What a transform maps sigma points to: states (predict) or measurement vectors (innovation).
+Y = TypeVar("Y")
 
 
 @dataclass(frozen=True)
@@ -105,6 +107,25 @@ class ManifoldUKF:
         m = wm @ d
         return m, (d.T * wc) @ d + wc_sum_minus_2 * np.outer(m, m)
 
+    def _transform(
+        self,
+        x: S,
+        p: np.ndarray,
+        g: Callable[[S], Y],
+        retract: Callable[[S, np.ndarray], S],
+        deviations: Callable[[Y], tuple[Y, np.ndarray]],
+    ) -> tuple[np.ndarray, Y, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The unscented transform of (x, P) through g, which predict and innovation share.
+
+        ``deviations(Y)`` splits g's batch into its centre image and the offsets d of every
+        image from it (d₀ = 0).  Returns ``(ξ, centre, d, mean of d, covariance of d, Wc)``.
+        """
+        n = p.shape[0]
+        xi = self.sigma_offsets(p)
+        centre, d = deviations(g(retract(x, xi)))
+        m, cov = self._moments(d, n)
+        return xi, centre, d, m, cov, self.weights(n)[1]
+
     def predict(
         self,
         x: S,
@@ -121,13 +142,12 @@ class ManifoldUKF:
         the propagated and the prior tangent errors: Pcross P⁻¹ is f's statistical
         linearisation, which carries the correlations of states f does not touch (markers).
         """
-        n = p.shape[0]
-        xi = self.sigma_offsets(p)
-        y = f(retract(x, xi))
-        centre = first(y)
-        d = inv_retract(centre, y)
-        m, p_new = self._moments(d, n)
-        wc = self.weights(n)[1]
+
+        def deviations(y: S) -> tuple[S, np.ndarray]:
+            centre = first(y)
+            return centre, inv_retract(centre, y)
+
+        xi, centre, d, m, p_new, wc = self._transform(x, p, f, retract, deviations)
         p_cross = ((d - m).T * wc) @ xi
         return first(retract(centre, m[None])), symmetrize(p_new + q), p_cross
 
@@ -141,14 +161,9 @@ class ManifoldUKF:
         retract: Callable[[S, np.ndarray], S],
     ) -> Innovation:
         """Innovation of measurement z (in a vector space: h returns the measurement's chart)."""
-        n = p.shape[0]
-        xi = self.sigma_offsets(p)
-        zs = h(retract(x, xi))
-        dz = zs - zs[0]
-        m, s = self._moments(dz, n)
-        wc = self.weights(n)[1]
+        xi, z0, dz, m, s, wc = self._transform(x, p, h, retract, lambda zs: (zs[0], zs - zs[0]))
         pxz = (xi.T * wc) @ dz  # Σ Wc ξ = 0, so no mean correction is needed
-        return Innovation(nu=np.asarray(z, dtype=float) - (zs[0] + m), S=symmetrize(s + r), Pxz=pxz)
+        return Innovation(nu=np.asarray(z, dtype=float) - (z0 + m), S=symmetrize(s + r), Pxz=pxz)
 
     def iterated_innovation(
         self,

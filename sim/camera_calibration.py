@@ -60,6 +60,8 @@ def approach_poses(
 
 @dataclass(frozen=True)
 class BinStats:
+    """One tag in one 1-m range bin: rendered against geometric detection and corner noise."""
+
     tag_id: int
     range_bin: int  # m, lower edge of the 1-m bin
     frames: int

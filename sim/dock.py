@@ -69,6 +69,37 @@ def _ring(
     ]
 
 
+def _rods(
+    prefix: str,
+    start: tuple[float, float],
+    end: tuple[float, float],
+    count: int,
+    rod: float,
+    rgba: str,
+    *,
+    friction: float = 0.3,
+    offset: float = 0.0,
+) -> list[str]:
+    """``count`` capsules evenly around the x axis, each from (x, radius) ``start`` to ``end``
+    (``offset`` in steps of 2π / count): the tube's rods (equal radii) and the funnel's arms."""
+    (x0, r0), (x1, r1) = start, end
+    ang = 2.0 * np.pi * (np.arange(count) + offset) / count
+    geoms = []
+    for i, a in enumerate(ang):
+        lateral = np.array([0.0, np.cos(a), np.sin(a)])
+        geoms.append(
+            _capsule(
+                f"{prefix}{i}",
+                [x0, 0, 0] + r0 * lateral,
+                [x1, 0, 0] + r1 * lateral,
+                rod,
+                rgba,
+                friction,
+            )
+        )
+    return geoms
+
+
 def stop_plane_x(dock: Dock, hull_radius: float) -> float:
     """x of the end-stop ring such that the resting nose tip is exactly at the docking goal."""
     reach = np.sqrt((hull_radius + STOP_ROD_RADIUS) ** 2 - STOP_APOTHEM**2)
@@ -100,35 +131,28 @@ def dock_body(dock: Dock, hull_radius: float, tag_geoms: str = "") -> str:
         "0.9 0.9 0.9 1",
         phase=np.pi / 4,
     )
-    ang = 2.0 * np.pi * np.arange(dock.tube_rods) / dock.tube_rods
-    for i, a in enumerate(ang):
-        lateral = np.array([0.0, np.cos(a), np.sin(a)])
-        geoms.append(
-            _capsule(
-                f"dock_tube_rod{i}",
-                [x_stop, 0, 0] + r_tube * lateral,
-                [x_tube_end, 0, 0] + r_tube * lateral,
-                dock.rod_radius,
-                metal,
-            )
-        )
+    geoms += _rods(
+        "dock_tube_rod",
+        (x_stop, r_tube),
+        (x_tube_end, r_tube),
+        dock.tube_rods,
+        dock.rod_radius,
+        metal,
+    )
     geoms += _ring("dock_tube_ring_back", x_stop, r_tube, dock.tube_rods, dock.rod_radius, metal)
     geoms += _ring(
         "dock_tube_ring_front", x_tube_end, r_tube, dock.tube_rods, dock.rod_radius, metal
     )
-    ang = 2.0 * np.pi * (np.arange(dock.arms) + 0.5) / dock.arms
-    for i, a in enumerate(ang):
-        lateral = np.array([0.0, np.cos(a), np.sin(a)])
-        geoms.append(
-            _capsule(
-                f"dock_arm_{i}",
-                [x_tube_end, 0, 0] + r_tube * lateral,
-                [x_mouth, 0, 0] + r_mouth * lateral,
-                dock.arm_radius,
-                metal,
-                dock.arm_friction,
-            )
-        )
+    geoms += _rods(
+        "dock_arm_",
+        (x_tube_end, r_tube),
+        (x_mouth, r_mouth),
+        dock.arms,
+        dock.arm_radius,
+        metal,
+        friction=dock.arm_friction,
+        offset=0.5,
+    )
     geoms += _ring(
         "dock_arm_mouth", x_mouth, r_mouth, dock.arms, dock.arm_radius, metal, dock.arm_friction
     )
@@ -167,4 +191,6 @@ def dock_body(dock: Dock, hull_radius: float, tag_geoms: str = "") -> str:
 
 
 def switch_sensor() -> str:
+    """The end-stop switch's ``<touch>`` sensor (for ``<sensor>``): it sums the contact normal
+    forces, N, over the switch site."""
     return f'<touch name="{SWITCH}" site="{SWITCH}"/>'

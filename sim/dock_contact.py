@@ -17,11 +17,13 @@ import mujoco
 import numpy as np
 from icedock.contracts import DockContactSample
 from icedock.sim.dock import SWITCH
-from icedock.sim.sensing import Schedule, SensorCounters, Truth
+from icedock.sim.sensing import ScheduledSensor, Truth
 
 
 @dataclass(frozen=True)
 class DockContactConfig:
+    """The ``dock_contact`` section: report rate, link latency and the fraction of reports lost."""
+
     rate_hz: float = field(default=10.0, metadata={"min": 0.1, "max": 500.0, "unit": "Hz"})
     latency_s: float = field(default=0.2, metadata={"min": 0.0, "unit": "s"})
     dropout: float = field(
@@ -29,7 +31,10 @@ class DockContactConfig:
     )  # fraction of messages lost
 
 
-class DockContactSensor:
+class DockContactSensor(ScheduledSensor[DockContactConfig]):
+    """The end-stop switch as the dock reports it: closed above ``threshold_n`` N of contact
+    force, late by the latency, sometimes lost."""
+
     NAME = "dock_contact"
 
     def __init__(
@@ -42,9 +47,7 @@ class DockContactSensor:
         sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, SWITCH)
         if sid < 0:
             raise ValueError(f"the world has no touch sensor '{SWITCH}' (no dock)")
-        self.config = config
-        self.schedule = Schedule(config.rate_hz)
-        self.counters = SensorCounters()
+        super().__init__(config)
         self.rng = rng
         self.threshold = threshold_n
         self._adr = int(model.sensor_adr[sid])

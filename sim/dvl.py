@@ -35,13 +35,15 @@ import numpy as np
 from icedock.contracts import DVL_POSITION_B, DvlSample
 from icedock.sim import frames
 from icedock.sim.faults import DvlDropout, DvlOutlier, FaultSchedule
-from icedock.sim.sensing import Schedule, SensorCounters, Truth
+from icedock.sim.sensing import ScheduledSensor, Truth
 
 NO_LOCK = "no_bottom_lock"
 
 
 @dataclass(frozen=True)
 class DvlConfig:
+    """The ``dvl`` section: ping rate, mounting, beams, altitude window, noise and latency."""
+
     rate_hz: float = field(default=5.0, metadata={"min": 1.0, "max": 8.0, "unit": "Hz"})
     position_b: tuple[float, float, float] = DVL_POSITION_B  # m, on the hull's underside below CO
     beam_angle_deg: float = field(default=25.0, metadata={"min": 5.0, "max": 45.0, "unit": "deg"})
@@ -72,7 +74,10 @@ class DvlConfig:
         )
 
 
-class Dvl:
+class Dvl(ScheduledSensor[DvlConfig]):
+    """Bottom-track pings from the four beams ray-cast against the world (see the module
+    docstring)."""
+
     NAME = "dvl"
 
     def __init__(
@@ -83,9 +88,7 @@ class Dvl:
         rng: np.random.Generator,
         faults: FaultSchedule,
     ):
-        self.config = config
-        self.schedule = Schedule(config.rate_hz)
-        self.counters = SensorCounters()
+        super().__init__(config)
         self.faults = faults
         self.rng = rng
         self._model = model
@@ -103,10 +106,12 @@ class Dvl:
 
     @property
     def position_b(self) -> np.ndarray:
+        """The DVL's lever arm from CO in b, m."""
         return self._r
 
     @property
     def beams(self) -> np.ndarray:
+        """Unit beam directions in b, (4, 3)."""
         return self._beams
 
     def beam_ranges(self, data: mujoco.MjData, truth: Truth) -> np.ndarray:
@@ -129,6 +134,8 @@ class Dvl:
         return ranges
 
     def measure(self, data: mujoco.MjData, truth: Truth) -> DvlSample:
+        """One ping: the least-squares velocity of the returning beams with noise, scale error and
+        any outlier fault, or no bottom lock with fewer than three."""
         t = truth.t
         ranges = (
             np.full(4, np.nan)

@@ -366,6 +366,8 @@ class WorldFaults:
         self._next = self._times[0] if self._times else np.inf
 
     def update(self, sim) -> None:
+        """Set current, thruster gains and arm friction for the faults active at ``sim.time``
+        (only at a transition; otherwise one comparison)."""
         t = sim.time
         if t < self._next:
             return

@@ -40,11 +40,13 @@ flu_to_frd = frd_to_flu
 
 
 def quat_mj_to_matrix(q_wxyz: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a MuJoCo quaternion (w, x, y, z; scipy's order is x, y, z, w)."""
     w, x, y, z = q_wxyz
     return Rotation.from_quat([x, y, z, w]).as_matrix()
 
 
 def matrix_to_quat_mj(r: np.ndarray) -> np.ndarray:
+    """MuJoCo quaternion (w, x, y, z) of a rotation matrix, as MJCF's ``quat`` wants it."""
     x, y, z, w = Rotation.from_matrix(r).as_quat()
     return np.array([w, x, y, z])
 
@@ -60,10 +62,12 @@ def mj_from_c_b_n(c_b_n: np.ndarray) -> np.ndarray:
 
 
 def quat_mj_from_c_b_n(c_b_n: np.ndarray) -> np.ndarray:
+    """MuJoCo body quaternion (FLU → NWU) of C_b^n (FRD → NED), for MJCF poses and ``qpos``."""
     return matrix_to_quat_mj(mj_from_c_b_n(c_b_n))
 
 
 def c_b_n_from_quat_mj(q_wxyz: np.ndarray) -> np.ndarray:
+    """C_b^n (FRD → NED) of a MuJoCo body quaternion: :func:`quat_mj_from_c_b_n` inverted."""
     return c_b_n_from_mj(quat_mj_to_matrix(q_wxyz))
 
 

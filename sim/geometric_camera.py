@@ -159,6 +159,8 @@ class GeometricCamera:
         self.set_visibility(visibility)
 
     def set_visibility(self, visibility: float | None) -> None:
+        """Turbidity from now on: visibility in m, or None for clear water; the fog's contrast at
+        each tag then scales its detection probability."""
         self._fog = None if visibility is None else fog_for_visibility(visibility)
 
     def views(self, data: mujoco.MjData, p_b_n: np.ndarray, c_b_n: np.ndarray) -> list[TagView]:
@@ -303,5 +305,6 @@ class GeometricCamera:
     def sample(
         self, data: mujoco.MjData, p_b_n: np.ndarray, c_b_n: np.ndarray, latency: float = 0.0
     ) -> CameraSample:
+        """This frame's detections, valid at ``data.time`` and arriving ``latency`` s later."""
         t = float(data.time)
         return CameraSample(t_valid=t, t_arrival=t + latency, tags=self.detect(data, p_b_n, c_b_n))

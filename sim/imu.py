@@ -33,7 +33,7 @@ import numpy as np
 from icedock.contracts import GRAVITY, ImuSample
 from icedock.estimation import so3  # the tested SO(3) log, 2x cheaper than scipy's at 100 Hz
 from icedock.sim.faults import FaultSchedule, GyroBiasStep
-from icedock.sim.sensing import G_N, Schedule, SensorCounters, Truth
+from icedock.sim.sensing import G_N, ScheduledSensor, Truth
 
 DEG_PER_H = np.pi / 180.0 / 3600.0  # rad/s
 MILLI_G = 1e-3 * GRAVITY  # m/s²
@@ -66,6 +66,8 @@ class TriadNoise:
 
 @dataclass(frozen=True)
 class ImuModel:
+    """A unit's error model: one :class:`TriadNoise` for the gyros, one for the accelerometers."""
+
     gyro: TriadNoise
     accel: TriadNoise
 
@@ -107,6 +109,8 @@ IMU_PRESETS: dict[str, ImuModel] = {
 
 @dataclass(frozen=True)
 class ImuConfig:
+    """The ``imu`` section: which unit (``preset``), rate, lever arm and latency."""
+
     preset: Literal["kvh1750", "mti"] = "kvh1750"
     rate_hz: float = field(default=100.0, metadata={"min": 1.0, "max": 500.0, "unit": "Hz"})
     position_b: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m, lever arm from CO (FRD)
@@ -114,6 +118,7 @@ class ImuConfig:
 
     @property
     def model(self) -> ImuModel:
+        """The preset's error model (:data:`IMU_PRESETS`)."""
         return IMU_PRESETS[self.preset]
 
 
@@ -139,16 +144,14 @@ class TriadNoiseGenerator:
         return bias + self._white * w[1]
 
 
-class Imu:
+class Imu(ScheduledSensor[ImuConfig]):
     """100 Hz gyro and accelerometer samples of the truth at the IMU's position."""
 
     NAME = "imu"
     BLOCK = 256  # samples of noise drawn at once: one RNG call every 2.56 s instead of every sample
 
     def __init__(self, config: ImuConfig, rng: np.random.Generator, faults: FaultSchedule):
-        self.config = config
-        self.schedule = Schedule(config.rate_hz)
-        self.counters = SensorCounters()
+        super().__init__(config)
         self.faults = faults
         self._r = np.asarray(config.position_b, float)
         gyro_rng, accel_rng = rng.spawn(2)  # independent triads, whatever the block size
@@ -186,6 +189,8 @@ class Imu:
         return step
 
     def measure(self, data, truth: Truth) -> ImuSample:
+        """One sample: the interval-mean rate and specific force, plus the triads' errors and any
+        gyro bias step."""
         e = self._next_errors()
         self.counters.produced += 1
         rate, force = self._interval_means(truth)

@@ -17,20 +17,24 @@ from dataclasses import dataclass, field
 import numpy as np
 from icedock.contracts import GRAVITY, PressureSample
 from icedock.sim.faults import FaultSchedule, PressureDrift
-from icedock.sim.sensing import Schedule, SensorCounters, Truth
+from icedock.sim.sensing import ScheduledSensor, Truth
 
 HPA = 100.0  # Pa
 
 
 @dataclass(frozen=True)
 class PressureConfig:
+    """The ``pressure`` section: rate, lever arm, white-noise σ and latency."""
+
     rate_hz: float = field(default=50.0, metadata={"min": 1.0, "max": 500.0, "unit": "Hz"})
     position_b: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m, lever arm from CO (FRD)
     sigma_pa: float = field(default=20.0, metadata={"min": 0.0, "unit": "Pa"})
     latency_s: float = field(default=0.0, metadata={"min": 0.0, "unit": "s"})
 
 
-class PressureSensor:
+class PressureSensor(ScheduledSensor[PressureConfig]):
+    """Absolute pressure at the sensor: atmosphere (with any drift fault) + ρ g depth + noise."""
+
     NAME = "pressure"
 
     def __init__(
@@ -41,9 +45,7 @@ class PressureSensor:
         rng: np.random.Generator,
         faults: FaultSchedule,
     ):
-        self.config = config
-        self.schedule = Schedule(config.rate_hz)
-        self.counters = SensorCounters()
+        super().__init__(config)
         self.rng = rng
         self.rho = water_density
         self.p_atm0 = atmospheric_pressure
@@ -60,6 +62,7 @@ class PressureSensor:
         return p
 
     def measure(self, data, truth: Truth) -> PressureSample:
+        """One sample; out of the water the sensor reads the atmosphere alone."""
         depth = max(0.0, truth.point_position(self._r)[2])  # out of the water it reads p_atm
         self.counters.produced += 1
         return PressureSample(

@@ -65,6 +65,7 @@ class Dock:
         return euler_to_matrix(0.0, 0.0, np.deg2rad(self.yaw_deg))
 
     def to_nav(self, p_d) -> np.ndarray:
+        """NED position, m, of the point ``p_d`` given in the dock frame."""
         return np.asarray(self.position) + self.c_d_n @ np.asarray(p_d, dtype=float)
 
     @property
@@ -75,6 +76,8 @@ class Dock:
 
 @dataclass(frozen=True)
 class TagSpec:
+    """One tag of the dock's layout: its 36h11 id, size and place on the dock."""
+
     id: int = field(metadata={"min": 0, "max": 586})
     size: float = field(metadata={"min": 0.01, "unit": "m"})  # side of the black square
     position: tuple[float, float, float] = (
@@ -130,6 +133,9 @@ class Current:
 
 @dataclass(frozen=True)
 class Scenario:
+    """A basin, its dock and tags with their calibration σ, the start poses and the current: one
+    scenario file (``sim/scenarios/``)."""
+
     name: str
     basin: Basin = Basin()
     dock: Dock = Dock()
@@ -163,6 +169,7 @@ class Realisation:
 
     @property
     def true_tags(self) -> list[TagPrior]:
+        """The tags as mounted (what the simulator places), not as the vehicle is told."""
         return self.scenario.true_tags()
 
 

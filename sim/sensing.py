@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass, field
+from typing import Generic, Protocol, TypeVar
 
 import numpy as np
 from icedock.contracts import GRAVITY
@@ -28,6 +29,7 @@ class SensorCounters:
     outliers: int = 0
 
     def as_dict(self) -> dict:
+        """The counters as plain data, for the run summary's JSON."""
         return {"produced": self.produced, "dropped": dict(self.dropped), "outliers": self.outliers}
 
 
@@ -48,12 +50,32 @@ class Schedule:
         self.next_time = phase_s + self.period
 
     def due(self, t: float) -> bool:
+        """Whether the sensor samples at this poll (once at most); moves the due time on if so."""
         if t + self.EPS < self.next_time:  # the fast path, taken by almost every poll
             return False
         # skip instants missed by a coarse poll: one sample per poll, at the poll's time
         k = np.floor((t + self.EPS - self.phase) / self.period) + 1
         self.next_time = self.phase + k * self.period
         return True
+
+
+class _RatedConfig(Protocol):
+    @property
+    def rate_hz(self) -> float: ...
+
+
+C = TypeVar("C", bound=_RatedConfig)
+
+
+class ScheduledSensor(Generic[C]):
+    """The part of a sensor the suite drives: its config, a :class:`Schedule` at the config's
+    ``rate_hz`` and its :class:`SensorCounters`.  Subclasses add ``NAME`` (their stream's name)
+    and ``measure(data, truth)``."""
+
+    def __init__(self, config: C):
+        self.config = config
+        self.schedule = Schedule(config.rate_hz)
+        self.counters = SensorCounters()
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,7 @@ from icedock.sim.faults import FaultSchedule, MarkerOcclusion, Turbidity
 from icedock.sim.geometric_camera import GeometricCamera, GeometricCameraParams
 from icedock.sim.imu import Imu, ImuConfig
 from icedock.sim.pressure import PressureConfig, PressureSensor
-from icedock.sim.sensing import Schedule, SensorCounters, read_truth
+from icedock.sim.sensing import Schedule, ScheduledSensor, SensorCounters, read_truth
 from icedock.sim.usbl import Usbl, UsblConfig
 from icedock.streams import stream
 
@@ -59,6 +59,8 @@ class CameraConfig:
 
 @dataclass(frozen=True)
 class SensorsConfig:
+    """The ``sensors`` section: one subsection per sensor (see the module docstring)."""
+
     imu: ImuConfig = field(default_factory=ImuConfig)
     dvl: DvlConfig = field(default_factory=DvlConfig)
     pressure: PressureConfig = field(default_factory=PressureConfig)
@@ -73,7 +75,7 @@ class CountedSensor(Protocol):
     counters: SensorCounters
 
 
-class Camera:
+class Camera(ScheduledSensor[CameraConfig]):
     """The front camera at its rate, rendered or geometric, with the camera-side faults."""
 
     NAME = "camera"
@@ -88,9 +90,7 @@ class Camera:
         rng,
         faults: FaultSchedule,
     ):
-        self.config = config
-        self.schedule = Schedule(config.rate_hz)
-        self.counters = SensorCounters()
+        super().__init__(config)
         self.faults = faults
         self.mode = mode
         self._visibility = config.visibility_m
@@ -124,6 +124,7 @@ class Camera:
             self.impl.set_visibility(wanted)
 
     def measure(self, data, truth) -> CameraSample:
+        """One frame: turbidity faults set the water first, occlusion faults remove tags after."""
         self._update_visibility(truth.t)
         # impl is the geometric camera exactly when mode is not "render" (set once, above)
         if isinstance(self.impl, GeometricCamera):
@@ -265,5 +266,6 @@ class SensorSuite:
         return {name: s.counters.as_dict() for name, s in self.sensors.items()}
 
     def close(self) -> None:
+        """Free the camera's renderer, if there is one."""
         if self.camera is not None:
             self.camera.close()

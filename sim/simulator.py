@@ -39,9 +39,11 @@ class Simulator:
 
     @property
     def time(self) -> float:
+        """Simulated time, s (MuJoCo's ``data.time``)."""
         return float(self.data.time)
 
     def set_current(self, current_ned) -> None:
+        """Water current in NED, m/s, that the hydrodynamics see from the next step."""
         self.hydro.current_ned = np.asarray(current_ned, dtype=float)
 
     def command(self, u: np.ndarray) -> None:
@@ -49,11 +51,13 @@ class Simulator:
         self.data.ctrl[self.hydro.actuators] = u
 
     def step(self, n: int = 1) -> None:
+        """Advance ``n`` physics steps of ``dt``, applying the truth hydrodynamics before each."""
         for _ in range(n):
             self.hydro.apply(self.data)
             mujoco.mj_step(self.model, self.data)
 
     def truth(self) -> VehicleState:
+        """The vehicle's true state: for sensors, judging and recording, never for its software."""
         return self.hydro.state(self.data)
 
     def switch_force(self) -> float:

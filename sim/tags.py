@@ -88,6 +88,7 @@ class TagMjcf:
 
 
 def tag_material_name(tag_id: int) -> str:
+    """Name of tag ``tag_id``'s texture and material, which all its geoms share."""
     return f"tag36h11_{tag_id}"
 
 

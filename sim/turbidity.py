@@ -34,6 +34,8 @@ WATER_RGB = (0.22, 0.38, 0.40)  # greenish-blue coastal/basin water, the colour 
 
 @dataclass(frozen=True)
 class Fog:
+    """OpenGL linear fog in metres: full contrast up to ``start``, none from ``end`` on."""
+
     start: float  # m, range where the contrast starts to fall
     end: float  # m, range where the contrast reaches zero
 

@@ -35,7 +35,7 @@ import numpy as np
 from icedock.contracts import UsblSample
 from icedock.sim import frames
 from icedock.sim.faults import FaultSchedule, SoundSpeedError, UsblDropout, UsblOutlier
-from icedock.sim.sensing import Schedule, SensorCounters
+from icedock.sim.sensing import Schedule, ScheduledSensor
 
 SOUND_SPEED_FRESH_20C = 1482.0  # m/s
 MAX_SPEED = 5.0  # m/s, no vehicle here is faster: bounds when a wavefront can arrive
@@ -43,6 +43,9 @@ MAX_SPEED = 5.0  # m/s, no vehicle here is faster: bounds when a wavefront can a
 
 @dataclass(frozen=True)
 class UsblConfig:
+    """The ``usbl`` section: ping rate, sound speed, the fix's noise and dropouts, and the
+    message chain's timings."""
+
     rate_hz: float = field(default=1.0, metadata={"min": 0.01, "max": 10.0, "unit": "Hz"})
     sound_speed_mps: float = field(
         default=SOUND_SPEED_FRESH_20C, metadata={"min": 1300.0, "max": 1700.0, "unit": "m/s"}
@@ -66,6 +69,7 @@ class UsblConfig:
 
     @property
     def message_duration(self) -> float:
+        """How long sending the fix takes, s: preamble plus bits over the bit rate."""
         return self.preamble_s + self.message_bits / self.bit_rate_bps
 
 
@@ -85,7 +89,7 @@ class _At:
     run: Callable[[float, np.ndarray], None]
 
 
-class Usbl:
+class Usbl(ScheduledSensor[UsblConfig]):
     """The base station's fixes of the vehicle, delivered through the acoustic message chain of
     the module docstring: late, and valid where the vehicle replied, not where it is."""
 
@@ -99,9 +103,7 @@ class Usbl:
         rng: np.random.Generator,
         faults: FaultSchedule,
     ):
-        self.config = config
-        self.schedule = Schedule(config.rate_hz)
-        self.counters = SensorCounters()
+        super().__init__(config)
         self.base = np.asarray(base_position_n, float)
         self.rng = rng
         self.faults = faults
@@ -118,6 +120,7 @@ class Usbl:
 
     # ------------------------------------------------------------------ the runtime side
     def modem_position(self, data) -> np.ndarray:
+        """The vehicle modem's true position in n, m."""
         return self._modem(data.xpos[self._body], data.xmat[self._body])
 
     def _modem(self, xpos: np.ndarray, xmat: np.ndarray) -> np.ndarray:

@@ -36,6 +36,8 @@ ADDED_MASS_BODY = "auv_added_mass"
 
 
 def isotropic_added_mass(p: VehicleParams) -> float:
+    """A_iso, kg: the largest translational added mass, carried by the welded child body (see
+    the module docstring)."""
     return float(max(p.added_mass[:3]))
 
 
@@ -76,6 +78,8 @@ def body_xml(p: VehicleParams, position_ned, c_b_n, extra: str = "") -> str:
 
 
 def actuators_xml(p: VehicleParams) -> str:
+    """The thrusters' ``<general>`` actuators (for ``<actuator>``): a first-order lag of each
+    time constant, gain its max thrust, control clamped to [−1, 1]."""
     return "\n".join(
         f'  <general name="{t.name}" site="thr_{t.name}" dyntype="filterexact" '
         f'dynprm="{t.time_constant:.9g}" '
@@ -108,6 +112,8 @@ class HydroBody:
         return frames.c_b_n_from_mj(data.xmat[self.body].reshape(3, 3))
 
     def state(self, data: mujoco.MjData) -> VehicleState:
+        """The true state in icedock frames: CO in NED, C_b^n, ν in FRD and each thruster's present
+        thrust, N."""
         r_mj = data.xmat[self.body].reshape(3, 3)
         v_flu = r_mj.T @ data.qvel[self.dof : self.dof + 3]
         w_flu = data.qvel[self.dof + 3 : self.dof + 6]

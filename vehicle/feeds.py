@@ -23,6 +23,7 @@ class DetectionFrame:
     tags: tuple[TagObservation, ...]
 
     def has(self, tag_id: int) -> bool:
+        """Whether tag ``tag_id`` was detected in this frame (the per-frame marker check)."""
         return any(o.tag_id == tag_id for o in self.tags)
 
 
@@ -34,11 +35,13 @@ class DetectionFeed:
         self.count = 0  # frames received so far
 
     def push(self, sample: CameraSample) -> None:
+        """Keep a camera frame, numbered in arrival order; frames without tags count too."""
         self.count += 1
         self._frames.append(DetectionFrame(self.count, sample.t_valid, tuple(sample.tags)))
 
     @property
     def latest(self) -> DetectionFrame | None:
+        """The newest frame, or None before the first."""
         return self._frames[-1] if self._frames else None
 
     def since(self, index: int) -> list[DetectionFrame]:
@@ -59,6 +62,8 @@ class DockContactFeed:
         self.received = 0
 
     def push(self, sample: DockContactSample) -> None:
+        """Take a switch report; one valid before the kept report (a late arrival) is counted but
+        not kept."""
         self.received += 1
         if self.last is None or sample.t_valid >= self.last.t_valid:
             self.last = sample

@@ -25,6 +25,9 @@ from icedock.vehicle.control import Reference
 
 @dataclass(frozen=True)
 class GuidanceConfig:
+    """Line-of-sight tuning: the carrot's acceleration and lead, where the heading turns to the
+    waypoint's own, and how slow "reached" must be."""
+
     acceleration: float = field(default=0.05, metadata={"min": 0.001, "unit": "m/s^2"})  # carrot's
     max_lead: float = field(
         default=1.0, metadata={"min": 0.05, "unit": "m"}

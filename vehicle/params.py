@@ -21,6 +21,9 @@ from icedock.contracts import GRAVITY
 
 @dataclass(frozen=True)
 class Thruster:
+    """One thruster as allocation and simulator see it: where it pushes, along which axis, how
+    hard and how quickly."""
+
     name: str
     position: tuple[float, float, float]  # m, in body FRD, from CO
     direction: tuple[
@@ -58,9 +61,11 @@ class VehicleParams:
 
     @property
     def r_g(self) -> np.ndarray:
+        """The centre of gravity from CO in FRD, m, as an array (rigid-body and gravity terms)."""
         return np.asarray(self.cg)
 
     def weight(self) -> float:
+        """Gravity force on the vehicle, N; against :meth:`buoyancy` it gives the trim."""
         return self.mass * GRAVITY
 
     def buoyancy(self, water_density: float) -> float:
@@ -76,9 +81,11 @@ class VehicleParams:
         return np.array(cols).T
 
     def max_thrusts(self) -> np.ndarray:
+        """Each thruster's thrust limit, N, in :attr:`thrusters` order (allocation columns)."""
         return np.array([t.max_thrust for t in self.thrusters])
 
     def time_constants(self) -> np.ndarray:
+        """Each thruster's first-order lag, s, in :attr:`thrusters` order."""
         return np.array([t.time_constant for t in self.thrusters])
 
 
@@ -115,6 +122,7 @@ class Mismatch:
 
     @classmethod
     def none(cls) -> "Mismatch":
+        """A perfect model: :func:`draw_truth` then returns the nominal set, only renamed."""
         return cls(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
