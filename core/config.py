@@ -27,6 +27,9 @@ from ruamel.yaml.error import MarkedYAMLError
 
 @dataclass(frozen=True)
 class Diagnostic:
+    """One problem in a user's file; prints as ``file:line:column: message``, the form editors
+    jump to."""
+
     file: str
     line: int  # 1-based
     column: int  # 1-based
@@ -45,6 +48,8 @@ class InputError(Exception):
 
 
 def did_you_mean(word: str, choices) -> str:
+    """The " (did you mean 'x'?)" tail of an unknown-name message: the closest of ``choices``
+    (difflib ratio ≥ 0.6), or "" when none is that close."""
     close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
     return f" (did you mean '{close[0]}'?)" if close else ""
 
@@ -101,6 +106,7 @@ class Source:
         self.diagnostics: list[Diagnostic] = []
 
     def position(self, node: Any, key: Any = None) -> tuple[int, int]:
+        """1-based (line, column) of ``node[key]``, else of ``node``; (1, 1) if ruamel kept none."""
         lc = getattr(node, "lc", None)
         if lc is None:
             return (1, 1)
@@ -116,10 +122,12 @@ class Source:
         return (line + 1, col + 1)
 
     def error(self, node: Any, key: Any, message: str) -> None:
+        """Note a problem at ``node[key]``; collected, not raised, so one load reports them all."""
         line, col = self.position(node, key)
         self.diagnostics.append(Diagnostic(self.file, line, col, message))
 
     def raise_if_any(self) -> None:
+        """Raise every problem noted so far as one :class:`InputError`; nothing if there is none."""
         if self.diagnostics:
             raise InputError(self.diagnostics)
 

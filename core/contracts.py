@@ -143,6 +143,8 @@ class CameraModel:
 
     @classmethod
     def from_fov(cls, width: int, height: int, hfov_deg: float, **kw) -> "CameraModel":
+        """Square pixels giving a horizontal field of view of ``hfov_deg`` (degrees), principal
+        point at the image centre; ``kw``: the other fields (``dist``, ``position_b``)."""
         f = (width / 2.0) / np.tan(np.deg2rad(hfov_deg) / 2.0)
         return cls(
             width=width,
@@ -156,6 +158,7 @@ class CameraModel:
 
     @property
     def matrix(self) -> np.ndarray:
+        """The 3×3 intrinsic matrix K (px), as OpenCV's functions take it."""
         return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
 
     @property
@@ -232,18 +235,24 @@ def outward(pixels: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- samples
 @dataclass(frozen=True)
 class Sample:
+    """What every sensor sample carries: when it was true and when it reaches the vehicle."""
+
     t_valid: float  # s, simulation time at which the measurement was true
     t_arrival: float  # s, simulation time at which the vehicle's software receives it
 
 
 @dataclass(frozen=True)
 class ImuSample(Sample):
+    """One IMU reading in the body frame, integrated by the INS between aiding updates."""
+
     gyro: np.ndarray  # rad/s, angular rate of b w.r.t. n, in b
     accel: np.ndarray  # m/s², specific force (a − g) in b
 
 
 @dataclass(frozen=True)
 class DvlSample(Sample):
+    """One DVL ping: velocity over ground in the body frame, altitude (NaN without bottom lock)."""
+
     velocity: np.ndarray  # m/s, velocity over ground in b (NaN where there is no bottom lock)
     bottom_lock: bool
     altitude: float  # m, mean slant-corrected range of the returning beams (NaN if none)
@@ -252,17 +261,24 @@ class DvlSample(Sample):
 
 @dataclass(frozen=True)
 class PressureSample(Sample):
+    """One pressure reading, from which the estimator takes depth."""
+
     pressure: float  # Pa, absolute
 
 
 @dataclass(frozen=True)
 class UsblSample(Sample):
+    """A USBL fix of the horizontal position, made at the base station and sent acoustically, so
+    ``t_arrival`` lags ``t_valid`` by the travel and processing times."""
+
     position: np.ndarray  # m, (north, east) of the vehicle in n, as fixed by the base station
     covariance: np.ndarray  # m², 2×2
 
 
 @dataclass(frozen=True)
 class TagObservation:
+    """One tag detected in a camera frame: its corners as pixels and as bearings."""
+
     tag_id: int
     pixels: np.ndarray  # (4,2) undistorted corner pixels, in tag_corners() order
     bearings: np.ndarray  # (4,3) unit bearings in c, same order
@@ -270,6 +286,8 @@ class TagObservation:
 
 @dataclass(frozen=True)
 class CameraSample(Sample):
+    """One camera frame's tag detections (empty when no tag was seen)."""
+
     tags: tuple[TagObservation, ...]  # in the detector's order (OpenCV: by contour), not by id
 
 
@@ -283,6 +301,8 @@ class DockContactSample(Sample):
 
 # --------------------------------------------------------------------------- commands
 class YawMode(enum.Enum):
+    """How guidance steers the heading on the way to a :class:`Waypoint`."""
+
     FACE_PATH = "face_path"  # head along the line of sight to the waypoint, then take its yaw
     HOLD_YAW = "hold_yaw"  # hold the waypoint's yaw all the way (docking)
 
@@ -324,6 +344,7 @@ class PoseEstimate:
 
     @property
     def euler(self) -> np.ndarray:
+        """(roll, pitch, yaw) in rad of ``c_b_n``."""
         return matrix_to_euler(self.c_b_n)
 
 
@@ -346,6 +367,7 @@ class DockPose:
 
     @property
     def c_d_n(self) -> np.ndarray:
+        """C_d^n: dock frame → NED (yaw only, as the dock stands level)."""
         return euler_to_matrix(0.0, 0.0, self.yaw)
 
     def to_nav(self, p_d) -> np.ndarray:
@@ -353,6 +375,7 @@ class DockPose:
         return np.asarray(self.position, float) + self.c_d_n @ np.asarray(p_d, float)
 
     def to_dock(self, p_n) -> np.ndarray:
+        """A point given in NED, in the dock frame; inverse of :meth:`to_nav`."""
         return self.c_d_n.T @ (np.asarray(p_n, float) - np.asarray(self.position, float))
 
     @property

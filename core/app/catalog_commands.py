@@ -166,5 +166,6 @@ def missions_cmd(as_json: bool) -> None:
 
 
 def register(group: click.Group) -> None:
+    """Add the catalog commands (scenarios, faults, missions) to the ``icedock`` group."""
     for command in (scenarios_cmd, faults_cmd, missions_cmd):
         group.add_command(command)

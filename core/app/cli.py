@@ -31,6 +31,7 @@ class PositiveFinite(click.ParamType):
         self.name = unit
 
     def convert(self, value, param, ctx):
+        """click's hook: the value as a float, or a usage error naming the option and the unit."""
         try:
             number = float(value)
         except (TypeError, ValueError):

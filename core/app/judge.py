@@ -36,6 +36,8 @@ WINDOW_S = 1.0  # s
 
 @dataclass
 class Attempt:
+    """One docking attempt as the summary reports it; times in s of simulation time."""
+
     start_s: float
     end_s: float | None = None
     final_stage: str = "STARTING"
@@ -46,6 +48,7 @@ class Attempt:
     truth: bool | None = None  # the simulator's judgement when the attempt ended
 
     def as_dict(self) -> dict:
+        """The record for the summary JSON, floats rounded to 4 decimals."""
         return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in asdict(self).items()}
 
 

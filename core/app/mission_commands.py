@@ -214,6 +214,8 @@ def tick_cmd(file: Path, step_ms: int, max_ticks: int, assignments: tuple[str, .
 
 
 def register(group: click.Group) -> None:
+    """Add the mission-file commands (validate, nodes, tree, schema, fmt, tick, import-xml,
+    export-xml) to the ``icedock`` group."""
     for command in (
         validate_cmd,
         nodes_cmd,

@@ -116,6 +116,7 @@ class World:
         self.faults.update(self.sim)
 
     def close(self) -> None:
+        """Free the camera's renderer (render mode), at the end of the run."""
         self.sensors.close()
 
 
@@ -235,6 +236,7 @@ class ErrorStats:
     final: float = 0.0
 
     def add(self, e: float) -> None:
+        """One more error, in the series' own unit."""
         self.total += e
         self.count += 1
         self.max = max(self.max, e)
@@ -256,6 +258,8 @@ class Evaluation:
     listeners: list[Callable[[float, Any, PoseEstimate], None]] = field(default_factory=list)
 
     def sample(self, t: float, truth: Any, est: PoseEstimate) -> None:
+        """At the control rate: the position error (m) and heading error (deg) of ``est``, then
+        the listeners."""
         self.position_error.add(float(np.linalg.norm(truth.position - est.position)))
         yaw_t, yaw_e = matrix_to_euler(truth.c_b_n)[2], matrix_to_euler(est.c_b_n)[2]
         self.heading_error.add(float(abs(np.rad2deg(wrap_angle(yaw_t - yaw_e)))))
@@ -274,6 +278,7 @@ class Received:
     camera_detections: dict[int, int] = field(default_factory=dict)
 
     def count(self, sample: Sample) -> None:
+        """Tally a sample at its arrival; only USBL fixes and camera frames are counted."""
         if isinstance(sample, UsblSample):
             self.usbl_fixes += 1
             self.usbl_delay_total_s += sample.t_arrival - sample.t_valid

@@ -103,6 +103,7 @@ class RecordingOptions:
 
     @property
     def enabled(self) -> bool:
+        """Whether anything is recorded: a file, a live viewer, or both."""
         return self.path is not None or self.connect is not None
 
 
@@ -137,6 +138,7 @@ def rerun_command() -> list[str]:
 
 
 def free_port() -> int:
+    """A TCP port on 127.0.0.1 free at the time of the call (the OS picks it; not reserved)."""
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
@@ -792,6 +794,8 @@ class RunRecorder:
         )
 
     def close(self) -> None:
+        """Send the buffered columns and flush the stream (a live viewer gets
+        :data:`FLUSH_TIMEOUT_S` s to take the rest), then disconnect."""
         self._columns.flush()
         try:  # a viewer that went away must not hold the run's end; the file is written by then
             self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S if self._streaming else 1e38)

@@ -49,6 +49,9 @@ SUMMARY_SCHEMA_VERSION = 2
 
 @dataclass(frozen=True)
 class RunOptions:
+    """The inputs of one run (mission, scenario, faults, seed, limits, tuning); ``icedock run``
+    fills them from its options."""
+
     mission: Path
     scenario: str | None = None  # None: the mission's own 'scenario:', else "basin"
     seed: int = 0
