@@ -212,13 +212,16 @@ class VehicleSoftware:
             self.detections.push(sample)
         self.loc.push(sample)
 
-    def control(self, t: float) -> tuple[PoseEstimate, np.ndarray]:
-        """Fuse what has arrived by ``t``; the estimate and the thruster commands it leads to."""
+    def estimate(self, t: float) -> PoseEstimate:
+        """Fuse what has arrived by ``t``; the estimate now."""
         self.loc.advance(t)
-        est = self.loc.estimate()
+        return self.loc.estimate()
+
+    def control(self, est: PoseEstimate) -> np.ndarray:
+        """The thruster commands the guidance reference and the controller make of ``est``."""
         ref = self.guidance.reference(est.position, est.c_b_n, self.controller.dt)
         nu = np.concatenate([est.velocity_b, est.angular_rate_b])
-        return est, self.controller.update(est.position, est.c_b_n, nu, ref)
+        return self.controller.update(est.position, est.c_b_n, nu, ref)
 
     def tick(self, t: float) -> Status:
         """The tree's tick at simulation time ``t``."""

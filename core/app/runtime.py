@@ -146,9 +146,9 @@ class Run:
                     spent["physics"] += t1 - t0
                     spent["sensors"] += clock() - t1
                 t0 = clock()
-                est, u = vehicle.control(sim.time)
+                est = vehicle.estimate(sim.time)
                 t1 = clock()
-                self._u = world.command(u)
+                self._u = world.command(vehicle.control(est))
                 t2 = clock()
                 k += 1
                 tick = k % controls_per_tick == 0
