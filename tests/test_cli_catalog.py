@@ -109,3 +109,37 @@ def test_the_summary_says_what_was_run_and_what_reached_the_vehicle(tmp_path):
     assert 198 <= camera["frames_received"] <= camera["produced"] == 200
     assert set(camera["detections_by_tag"]) <= {str(i) for i in range(16)}
     assert sum(camera["detections_by_tag"].values()) > 0
+
+
+def test_nodes_name_and_formats_match_the_registry():
+    from icedock.behaviors.registry import REGISTRY
+
+    one = json.loads(icedock("nodes", "StartDocking", "--format", "json").stdout)
+    model = REGISTRY.get("StartDocking")
+    assert [n["id"] for n in one] == ["StartDocking"]
+    assert [p["name"] for p in one[0]["ports"]] == list(model.ports)
+    step = next(p for p in one[0]["ports"] if p["name"] == "step_size")
+    assert (
+        step["unit"] == "m"
+        and step["default"] == model.ports["step_size"].default
+        and not step["required"]
+    )
+    every = json.loads(icedock("nodes", "--format", "json").stdout)
+    assert [n["id"] for n in every] == REGISTRY.ids()
+    md = icedock("nodes", "Glideslope", "--format", "markdown").stdout
+    assert md.startswith("### Glideslope") and "| `half_angle_deg` | input |" in md
+    bad = icedock("nodes", "StartDockin")
+    assert bad.returncode == 2 and "did you mean 'StartDocking'" in bad.stderr
+
+
+def test_validate_json_reports_every_file_and_keeps_the_exit_status(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("main: M\ntrees:\n  M:\n    Sequence:\n      - GoToWaypont: {x: 1}\n")
+    good = REPO / "missions" / "basin_docking.yaml"
+    res = icedock("validate", good, bad, "--json")
+    assert res.returncode == 2
+    report = json.loads(res.stdout)
+    assert [r["ok"] for r in report] == [True, False]
+    (problem,) = report[1]["problems"]
+    assert problem["line"] == 5 and problem["column"] == 9 and "GoToWaypoint" in problem["message"]
+    assert icedock("validate", good, "--json").returncode == 0

@@ -11,6 +11,7 @@ reaches back into ``cli`` only when a command runs, so it can be imported in eit
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 import os
@@ -20,7 +21,7 @@ from pathlib import Path
 
 import click
 from icedock.behaviors.node import Status
-from icedock.behaviors.ports import REQUIRED
+from icedock.behaviors.ports import REQUIRED, Port
 from icedock.behaviors.registry import REGISTRY
 from icedock.config import Diagnostic, InputError
 from icedock.missions import load, xml
@@ -77,17 +78,35 @@ def _emit(text: str, output: Path | None) -> None:
 
 @click.command("validate")
 @click.argument("files", nargs=-1, required=True, type=_FILE)
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON report of all files.")
 @_command
-def validate_cmd(files: tuple[Path, ...]) -> None:
-    """Check mission files; report every problem with file, line and column."""
+def validate_cmd(files: tuple[Path, ...], as_json: bool) -> None:
+    """Check mission files; report every problem with file, line and column.
+
+    With --json, stdout is one report, [{"file", "ok", "problems": [{"file", "line", "column",
+    "message"}]}], and the exit status is still 2 when any file has a problem.
+    """
     problems: list[Diagnostic] = []
+    report = []
     for f in files:
         try:
             load(f)
-            click.echo(f"{f}: ok")  # the good files are listed whatever the others say
+            found: list[Diagnostic] = []
+            if not as_json:
+                click.echo(f"{f}: ok")  # the good files are listed whatever the others say
         except InputError as exc:
-            problems += exc.diagnostics
-    if problems:
+            found = list(exc.diagnostics)
+        problems += found
+        report.append(
+            {"file": str(f), "ok": not found, "problems": [dataclasses.asdict(d) for d in found]}
+        )
+    if as_json:
+        click.echo(json.dumps(report, indent=2))
+        if problems:
+            from icedock.app import cli
+
+            sys.exit(cli.EXIT_BAD_INPUT)
+    elif problems:
         raise InputError(problems)
 
 
@@ -104,11 +123,88 @@ def _port_line(port) -> str:
     )
 
 
+def _port_dict(port: Port) -> dict[str, object]:
+    """A port as the JSON and markdown references show it."""
+    default = None if port.default is REQUIRED else port.default
+    return {
+        "name": port.name,
+        "direction": port.direction.value,
+        "type": port.type.describe(),
+        "unit": port.unit,
+        "required": port.default is REQUIRED,
+        "default": default,
+        "description": port.description,
+    }
+
+
 @click.command("nodes")
+@click.argument("names", nargs=-1)
+@click.option(
+    "--format",
+    "fmt",
+    type=click.Choice(["text", "json", "markdown"]),
+    default="text",
+    show_default=True,
+    help="text for reading, json for tools, markdown for docs.",
+)
 @_command
-def nodes_cmd() -> None:
-    """Reference of every node type: kind, children, ports."""
-    for model in REGISTRY.models():
+def nodes_cmd(names: tuple[str, ...], fmt: str) -> None:
+    """Reference of every node type (or of NAMES): kind, children, ports.
+
+    Examples: icedock nodes StartDocking; icedock nodes --format markdown > nodes.md
+    """
+    unknown = [n for n in names if REGISTRY.get(n) is None]
+    if unknown:
+        from icedock.config import did_you_mean
+
+        raise InputError(
+            [
+                Diagnostic(
+                    "nodes", 1, 1, f"unknown node type {n!r}" + did_you_mean(n, REGISTRY.ids())
+                )
+                for n in unknown
+            ]
+        )
+    models = [m for m in map(REGISTRY.get, names) if m is not None] if names else REGISTRY.models()
+    if fmt == "json":
+        click.echo(
+            json.dumps(
+                [
+                    {
+                        "id": m.id,
+                        "kind": m.kind.value,
+                        "children": m.children_text(),
+                        "description": m.description,
+                        "ports": [_port_dict(p) for p in m.ports.values()],
+                    }
+                    for m in models
+                ],
+                indent=2,
+                default=str,
+            )
+        )
+        return
+    for model in models:
+        if fmt == "markdown":
+            kind = f"{model.kind.value}, {model.children_text()}"
+            click.echo(f"### {model.id}\n\n{kind}. {model.description}\n")
+            if model.ports:
+                click.echo("| port | direction | type | unit | default | description |")
+                click.echo("| --- | --- | --- | --- | --- | --- |")
+                for p in model.ports.values():
+                    d = _port_dict(p)
+                    default = "required" if d["required"] else json.dumps(d["default"], default=str)
+                    cells = [
+                        f"`{p.name}`",
+                        p.direction.value,
+                        p.type.describe(),
+                        p.unit,
+                        default,
+                        p.description,
+                    ]
+                    click.echo("| " + " | ".join(cells) + " |")
+            click.echo()
+            continue
         click.echo(f"{model.id} ({model.kind.value}, {model.children_text()})")
         click.echo(f"    {model.description}")
         for port in model.ports.values():
