@@ -11,7 +11,11 @@ lacks is layered here:
   BT.CPP.
 * **Ticking.**  ``tick()`` keeps py_trees' generator protocol; a control's ``execute()`` is a
   generator that ``yield from``\\ s its children's ticks and *returns* its status, so each node's
-  code reads like the BT.CPP ``tick()`` it mirrors.
+  code reads like the BT.CPP ``tick()`` it mirrors.  :meth:`BtNode.tick` is the one path for
+  every node (conditions, logic, settling the status); a leaf's logic is a plain call there,
+  not a generator, because leaves are most of the ticks.  The rule for reading a status:
+  nodes read ``result`` (BT.CPP's); ``status`` is only py_trees' mirror, for its display and
+  visitors.
 * **Halting.**  py_trees interrupts with ``stop(INVALID)``; here that is BT.CPP's
   ``haltNode(); resetStatus()``: a RUNNING node is halted (a control halts its children, a leaf
   gets ``on_halted()``), then it goes back to IDLE.  So halting a running subtree calls every
@@ -225,6 +229,7 @@ class BtNode(py_trees.behaviour.Behaviour):
     CHILDREN: ClassVar[tuple[int, int | None]] = (0, 0)  # min, max (None: unbounded)
     # context services it uses (behaviors.services), checked at build
     SERVICES: ClassVar[tuple[str, ...]] = ()
+    LEAF: ClassVar[bool] = False  # a leaf's logic is a plain call (_step), not a generator
 
     if TYPE_CHECKING:
         # How every node is built: ``model.cls(args, children)`` (the executive, through the
@@ -240,6 +245,8 @@ class BtNode(py_trees.behaviour.Behaviour):
         self._inputs = args.inputs
         self._outputs = args.outputs
         self._conditions = args.conditions
+        # the most frequent tick, a leaf without conditions, bound once: a plain call in tick()
+        self._plain_step = self._step if self.LEAF and args.conditions is None else None
 
     @classmethod
     def check_static(cls, params: Mapping[str, Any], n_children: int) -> list[str]:
@@ -295,11 +302,17 @@ class BtNode(py_trees.behaviour.Behaviour):
 
     # ------------------------------------------------------------------ lifecycle
     def tick(self) -> Iterator[py_trees.behaviour.Behaviour]:
-        """py_trees' tick protocol; the node's logic is in :meth:`execute`."""
-        if self._conditions is None:
-            result = yield from self.execute()
-        else:
+        """py_trees' tick protocol, the one path every node takes: the pre/post conditions if
+        the node has any, its logic (:meth:`execute`, or a leaf's :meth:`LeafNode._step`
+        called directly: no generator for the most frequent node), then the status settled
+        into ``result`` and py_trees' ``status``."""
+        step = self._plain_step
+        if step is not None:
+            result = step()
+        elif self._conditions is not None:
             result = yield from self._conditioned(self._conditions)
+        else:
+            result = yield from self.execute()
         self._settle(result)
         yield self
 
@@ -321,6 +334,10 @@ class BtNode(py_trees.behaviour.Behaviour):
 
     def execute(self) -> Execution:
         """The node's BT.CPP ``tick()``: ``yield from`` the children's ticks, return the status."""
+        raise NotImplementedError
+
+    def _step(self) -> Status:
+        """A leaf's logic for one tick (LEAF nodes only; see :class:`LeafNode`)."""
         raise NotImplementedError
 
     def _settle(self, result: Status) -> None:
@@ -378,18 +395,11 @@ def reset(node: BtNode) -> None:
 class LeafNode(BtNode):
     """An action or condition: no children."""
 
+    LEAF = True
+
     def __init__(self, args: NodeArgs, children: Sequence[BtNode] = ()) -> None:
         py_trees.behaviour.Behaviour.__init__(self, args.name)
         self._bind(args)
-
-    def tick(self) -> Iterator[py_trees.behaviour.Behaviour]:
-        """As :meth:`BtNode.tick`, with a shorter path for a leaf without pre/post conditions (most
-        leaves, on every tick)."""
-        if self._conditions is not None:  # the general path; leaves without conditions skip it
-            yield from BtNode.tick(self)
-            return
-        self._settle(self._step())
-        yield self
 
     def execute(self) -> Execution:
         """The leaf's step as an :data:`Execution`, for :meth:`BtNode.tick`'s path with
