@@ -15,12 +15,11 @@ accepts; the unit and description live on the port because they document it.
 from __future__ import annotations
 
 import enum
-import math
 import re
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
-from icedock.config import did_you_mean
+from icedock.config import ValueTypeError, check_scalar, did_you_mean
 
 _KEY = r"@?[A-Za-z_][A-Za-z0-9_]*"
 # YAML 1.2 plain scalars (what ruamel reads unquoted): XML attributes are read the same way
@@ -117,10 +116,20 @@ def value_text(value: Any) -> str:
     return repr(value) if isinstance(value, float) else str(value)
 
 
+def scalar(tp: type[_T], value: Any) -> _T:
+    """``config.check_scalar`` for a port: the one scalar check icedock has, its refusal
+    as a :class:`PortValueError`."""
+    try:
+        checked: _T = check_scalar(tp, value)
+    except ValueTypeError as exc:
+        raise PortValueError(str(exc)) from None
+    return checked
+
+
 def expect(value: Any, kind: type[_T] | tuple[type[_T], ...], expected: str) -> _T:
     """``value`` if it is a ``kind``, else :class:`PortValueError` "expected <expected>, got
-    <value>": the test most :meth:`PortType.check`\\ s begin with.  (Float and Int test for
-    themselves: they refuse bools, which Python counts as ints.)"""
+    <value>": the test the non-scalar :meth:`PortType.check`\\ s begin with (the scalars go
+    through :func:`scalar`)."""
     if not isinstance(value, kind):
         raise PortValueError(f"expected {expected}, got {value!r}")
     return value
@@ -235,11 +244,7 @@ class Float(_Number):
     def check(self, value: Any) -> float:
         """A finite int or float in range, as a float; a bool is refused, though Python counts it as
         an int."""
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise PortValueError(f"expected a number, got {value!r}")
-        if not math.isfinite(value):
-            raise PortValueError(f"expected a finite number, got {value!r}")
-        return self._range(float(value))
+        return self._range(scalar(float, value))
 
     def from_string(self, text: str) -> float:
         """Text as ``float()`` reads it; "nan" and "inf" are then refused by :meth:`check`."""
@@ -259,9 +264,7 @@ class Int(_Number):
 
     def check(self, value: Any) -> int:
         """An int in range; a bool, or a float even if whole (3.0), is refused."""
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise PortValueError(f"expected an integer, got {value!r}")
-        return self._range(int(value))
+        return self._range(scalar(int, value))
 
     def from_string(self, text: str) -> int:
         """Decimal text as ``int()`` reads it: "3", not "3.0" or "0x10"."""
@@ -281,7 +284,7 @@ class Bool(PortType):
     def check(self, value: Any) -> bool:
         """A bool only: a number or a string is refused (XML text and blackboard values are
         converted before, by :meth:`from_text` and :meth:`coerce`)."""
-        return expect(value, bool, "true or false")
+        return scalar(bool, value)
 
     def coerce(self, value: Any) -> Any:
         """As BT.CPP converts an entry to bool: a number is true unless 0, text is parsed."""
@@ -312,7 +315,7 @@ class Str(PortType):
 
     def check(self, value: Any) -> str:
         """A string, as a plain ``str``."""
-        return str(expect(value, str, "a string"))
+        return scalar(str, value)
 
     def schema(self) -> dict[str, Any]:
         """A JSON string."""

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import enum
+import math
 import types
 import typing
 from dataclasses import dataclass
@@ -148,6 +149,39 @@ def _type_name(tp: Any) -> str:
     return str(tp).replace("typing.", "")
 
 
+class ValueTypeError(ValueError):
+    """A value of the wrong kind; the message reads "expected …, got …"."""
+
+
+def check_scalar(tp: type, value: Any) -> Any:
+    """The one check of a scalar written in a user's file, for configuration fields and
+    mission ports alike: ``bool`` takes a bool only; ``int`` an int but not a bool; ``float``
+    a finite int or float but not a bool (returned as float); ``str`` a string.  Anything else
+    raises :class:`ValueTypeError`."""
+    if tp is bool:
+        if isinstance(value, bool):
+            return value
+        raise ValueTypeError(f"expected true or false, got {value!r}")
+    if tp is int:
+        if isinstance(value, int) and not isinstance(value, bool):
+            return int(value)
+        raise ValueTypeError(f"expected an integer, got {value!r}")
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueTypeError(f"expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ValueTypeError(f"expected a finite number, got {value!r}")
+        return float(value)
+    if tp is str:
+        if isinstance(value, str):
+            return str(value)
+        raise ValueTypeError(f"expected a string, got {value!r}")
+    raise TypeError(f"not a scalar type: {tp!r}")
+
+
+SCALARS = (bool, int, float, str)
+
+
 def convert(tp: Any, value: Any, src: Source, parent: Any, key: Any, where: str) -> Any:
     """Convert ``value`` (at ``parent[key]``) to type ``tp``, recording problems in ``src``.
 
@@ -184,25 +218,11 @@ def convert(tp: Any, value: Any, src: Source, parent: Any, key: Any, where: str)
             f"expected one of {_type_name(tp)}, got {value!r}"
             + did_you_mean(str(value), [str(m.value) for m in tp])
         )
-    if tp is bool:
-        if isinstance(value, bool):
-            return value
-        return bad(f"expected a boolean, got {value!r}")
-    if tp is int:
-        if isinstance(value, int) and not isinstance(value, bool):
-            return int(value)
-        return bad(f"expected an integer, got {value!r}")
-    if tp is float:
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            v = float(value)
-            if v != v or v in (float("inf"), float("-inf")):
-                return bad(f"expected a finite number, got {value!r}")
-            return v
-        return bad(f"expected a number, got {value!r}")
-    if tp is str:
-        if isinstance(value, str):
-            return str(value)
-        return bad(f"expected a string, got {value!r}")
+    if tp in SCALARS:
+        try:
+            return check_scalar(tp, value)
+        except ValueTypeError as exc:
+            return bad(str(exc))
     if origin in (list, tuple):
         if not isinstance(value, (list, tuple)):
             return bad(f"expected a list, got {value!r}")
