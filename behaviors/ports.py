@@ -439,6 +439,16 @@ ANY = PortType()
 
 
 # --------------------------------------------------------------------------- ports
+@dataclass(frozen=True)
+class PortMeaning:
+    """A port's value, read (:meth:`Port.meaning`)."""
+
+    writes: str | None  # the entry an output or inout port writes
+    reads: str | None  # the entry a reference reads
+    is_literal: bool
+    literal: Any  # the literal as written, when is_literal
+
+
 class Direction(enum.Enum):
     """Which way a port's value goes: read by the node, written by it, or both."""
 
@@ -475,6 +485,20 @@ class Port:
     def writes(self) -> bool:
         """Whether the node writes the entry the port names (output or inout)."""
         return self.direction is not Direction.IN
+
+    def meaning(self, value: Any, given: bool = True) -> PortMeaning:
+        """What ``value`` means for this port — the one reading the executive and the validator
+        share: the entry it writes (an output or inout port, when the mission gave it), the
+        entry it reads (``"{key}"``; a default may name one too), or a literal (unchecked:
+        the caller checks it with ``type.check``, as it reports problems its own way).
+        Raises :class:`PortValueError` for a malformed reference or output key."""
+        writes = parse_output_key(value, self.name).key if self.writes and given else None
+        if self.direction is Direction.OUT:
+            return PortMeaning(writes, None, False, None)
+        ref = parse_ref(value, self.name)
+        if ref is not None:
+            return PortMeaning(writes, ref.key, False, None)
+        return PortMeaning(writes, None, True, value)
 
     def schema(self) -> dict[str, Any]:
         """JSON Schema of the port's value: a literal of its type or a blackboard reference."""

@@ -30,7 +30,7 @@ from icedock.behaviors.node import (
     NodeKind,
     Status,
 )
-from icedock.behaviors.ports import Direction, parse_output_key, parse_ref
+from icedock.behaviors.ports import Ref, parse_ref
 from icedock.behaviors.registry import REGISTRY, Registry
 from icedock.config import Diagnostic
 from icedock.missions import load
@@ -97,18 +97,15 @@ class Executive:
         outputs = {}
         for name, port in model.ports.items():
             given = name in spec.params
-            value = spec.params[name].value if given else port.default
-            if port.writes and given:
-                outputs[name] = parse_output_key(value, name)
-                scope.declare(outputs[name].key)
-            if port.direction is Direction.OUT:
-                continue
-            ref = parse_ref(value, name)  # a default may name an entry too ("{dock_command}")
-            if ref is not None:
-                scope.declare(ref.key)  # BT.CPP creates the entries a node's ports name
-            inputs[name] = (
-                BoundRef(ref.key, port.type) if ref else port.type.check(value) if given else value
-            )
+            meaning = port.meaning(spec.params[name].value if given else port.default, given)
+            if meaning.writes is not None:
+                outputs[name] = Ref(meaning.writes)
+                scope.declare(meaning.writes)
+            if meaning.reads is not None:
+                scope.declare(meaning.reads)  # BT.CPP creates the entries a node's ports name
+                inputs[name] = BoundRef(meaning.reads, port.type)
+            elif meaning.is_literal:
+                inputs[name] = port.type.check(meaning.literal) if given else meaning.literal
         conditions = (
             Conditions({k: p.value for k, p in spec.conditions.items()})
             if spec.conditions

@@ -25,11 +25,9 @@ from typing import Any
 
 from icedock.behaviors.node import CONDITIONS, NodeKind
 from icedock.behaviors.ports import (
-    Direction,
     PortType,
     PortValueError,
     Ref,
-    parse_output_key,
     parse_ref,
 )
 from icedock.behaviors.registry import REGISTRY, Registry
@@ -136,19 +134,18 @@ class _Validator:
                 continue
             where = f"{path}: parameter '{key}'"
             try:
-                if port.writes:
-                    facts.writes.add(parse_output_key(param.value, key).key)
-                    if port.direction is Direction.OUT:
-                        continue
-                ref = parse_ref(param.value, key)
-                if ref is not None:
-                    facts.reads.append(_Read(ref.key, param.value_pos, where))
-                else:
-                    value = self.literal(port.type, param, where, facts)
-                    if value is not None:
-                        literals[key] = value
+                meaning = port.meaning(param.value)
             except PortValueError as exc:
                 self.error(param.value_pos, f"{where}: {exc}")
+                continue
+            if meaning.writes is not None:
+                facts.writes.add(meaning.writes)
+            if meaning.reads is not None:
+                facts.reads.append(_Read(meaning.reads, param.value_pos, where))
+            elif meaning.is_literal:
+                value = self.literal(port.type, param, where, facts)
+                if value is not None:
+                    literals[key] = value
         for key, param in node.conditions.items():
             self.literal(_CONDITION, param, f"{path}: {key}", facts)
         for port in model.ports.values():
