@@ -143,3 +143,22 @@ def test_validate_json_reports_every_file_and_keeps_the_exit_status(tmp_path):
     (problem,) = report[1]["problems"]
     assert problem["line"] == 5 and problem["column"] == 9 and "GoToWaypoint" in problem["message"]
     assert icedock("validate", good, "--json").returncode == 0
+
+
+def test_every_mission_command_takes_a_packaged_mission_by_name_from_any_folder(tmp_path):
+    for args in (
+        ("validate", "basin_docking", "basin_docking.xml"),
+        ("tree", "examples/retry_demo"),
+        ("tick", "examples/retry_demo"),
+        ("fmt", "basin_waypoints"),
+        ("export-xml", "survey_and_return"),
+        ("run", "basin_docking", "--dry-run"),
+    ):
+        res = icedock(*args, cwd=tmp_path)
+        assert res.returncode == 0, (args, res.stderr)
+    # a file in the folder wins over a packaged mission of the same name
+    (tmp_path / "basin_docking.yaml").write_text("main: M\ntrees:\n  M:\n    AlwaysSuccess: {}\n")
+    res = icedock("tree", "basin_docking.yaml", cwd=tmp_path)
+    assert res.returncode == 0 and "AlwaysSuccess" in res.stdout
+    missing = icedock("validate", "nosuch", cwd=tmp_path)
+    assert missing.returncode == 2 and "nosuch:1:1: cannot read file" in missing.stderr

@@ -20,6 +20,7 @@ import tempfile
 from pathlib import Path
 
 import click
+from icedock.app.params import MissionPath
 from icedock.behaviors.node import Status
 from icedock.behaviors.ports import REQUIRED, Port
 from icedock.behaviors.registry import REGISTRY
@@ -77,7 +78,7 @@ def _emit(text: str, output: Path | None) -> None:
 
 
 @click.command("validate")
-@click.argument("files", nargs=-1, required=True, type=_FILE)
+@click.argument("files", nargs=-1, required=True, type=MissionPath())
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON report of all files.")
 @_command
 def validate_cmd(files: tuple[Path, ...], as_json: bool) -> None:
@@ -217,7 +218,7 @@ def nodes_cmd(names: tuple[str, ...], fmt: str) -> None:
 
 
 @click.command("tree")
-@click.argument("file", type=_FILE)
+@click.argument("file", type=MissionPath())
 @click.option("--dot", is_flag=True, help="Graphviz DOT instead of text.")
 @_command
 def tree_cmd(file: Path, dot: bool) -> None:
@@ -235,7 +236,7 @@ def schema_cmd(output: Path | None) -> None:
 
 
 @click.command("fmt")
-@click.argument("file", type=_FILE)
+@click.argument("file", type=MissionPath())
 @_command
 def fmt_cmd(file: Path) -> None:
     """Print the mission in canonical form (comments are dropped)."""
@@ -243,7 +244,7 @@ def fmt_cmd(file: Path) -> None:
 
 
 @click.command("import-xml")
-@click.argument("file", type=_FILE)
+@click.argument("file", type=MissionPath())
 @click.option("-o", "--output", type=_FILE, help="Write the YAML to this file instead of stdout.")
 @_command
 def import_xml_cmd(file: Path, output: Path | None) -> None:
@@ -252,7 +253,7 @@ def import_xml_cmd(file: Path, output: Path | None) -> None:
 
 
 @click.command("export-xml")
-@click.argument("file", type=_FILE)
+@click.argument("file", type=MissionPath())
 @click.option("-o", "--output", type=_FILE, help="Write the XML to this file instead of stdout.")
 @_command
 def export_xml_cmd(file: Path, output: Path | None) -> None:
@@ -270,7 +271,7 @@ def _assignment(text: str) -> tuple[str, object]:
 
 
 @click.command("tick")
-@click.argument("file", type=_FILE)
+@click.argument("file", type=MissionPath())
 @click.option(
     "--step-ms",
     default=100,

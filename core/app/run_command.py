@@ -7,7 +7,6 @@ import socket
 import sys
 import traceback
 import urllib.parse
-from importlib import resources
 from pathlib import Path
 
 import click
@@ -19,6 +18,7 @@ from icedock.app.cli import (
     EXIT_OK,
     PositiveFinite,
 )
+from icedock.app.params import MissionPath
 from icedock.config import InputError
 from tqdm import tqdm
 
@@ -29,15 +29,6 @@ EXIT_BY_OUTCOME = {
     "error": EXIT_INTERNAL,
     "interrupted": EXIT_INTERRUPTED,
 }
-
-
-def resolve_mission(path: Path) -> Path:
-    """A mission file, or the name of a packaged one (``basin_waypoints``), so runs work from any
-    folder."""
-    if path.exists() or path.suffix:
-        return path
-    packaged = Path(str(resources.files("icedock.missions"))) / f"{path}.yaml"
-    return packaged if packaged.exists() else path
 
 
 def listening_viewer(url: str | None) -> str | None:
@@ -105,7 +96,7 @@ def human_summary(s: dict) -> str:
 
 
 @click.command("run")
-@click.argument("mission", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("mission", type=MissionPath())
 @click.option(
     "--scenario",
     default=None,
@@ -246,7 +237,7 @@ def run(
         image_rate_hz=image_rate,
     )
     opts = RunOptions(
-        mission=resolve_mission(mission),
+        mission=mission,
         scenario=scenario,
         seed=seed,
         faults=faults,
