@@ -162,3 +162,15 @@ def test_every_mission_command_takes_a_packaged_mission_by_name_from_any_folder(
     assert res.returncode == 0 and "AlwaysSuccess" in res.stdout
     missing = icedock("validate", "nosuch", cwd=tmp_path)
     assert missing.returncode == 2 and "nosuch:1:1: cannot read file" in missing.stderr
+
+
+def test_tick_json_gives_the_same_result_as_the_text_output():
+    text = icedock("tick", "examples/retry_demo")
+    as_json = icedock("tick", "examples/retry_demo", "--json")
+    assert text.returncode == as_json.returncode == 0
+    result = json.loads(as_json.stdout)
+    assert (
+        f"status: {result['status']}" in text.stdout and f"ticks: {result['ticks']}" in text.stdout
+    )
+    assert result["blackboard"] == {"docked": True, "stage": "final"} and result["faults"] == []
+    assert f"time: {result['time_s']:g} s" in text.stdout

@@ -279,7 +279,13 @@ def _assignment(text: str) -> tuple[str, object]:
     type=click.IntRange(min=1),
     help="Clock step per tick.",
 )
-@click.option("--max-ticks", default=10_000, show_default=True, type=click.IntRange(min=1))
+@click.option(
+    "--max-ticks",
+    default=10_000,
+    show_default=True,
+    type=click.IntRange(min=1),
+    help="Stop after this many ticks if the tree is still running (exit 1).",
+)
 @click.option(
     "--set",
     "assignments",
@@ -287,24 +293,39 @@ def _assignment(text: str) -> tuple[str, object]:
     metavar="KEY=VALUE",
     help="Initial root blackboard entry.",
 )
+@click.option("--json", "as_json", is_flag=True, help="Print the result as one JSON object.")
 @_command
-def tick_cmd(file: Path, step_ms: int, max_ticks: int, assignments: tuple[str, ...]) -> None:
+def tick_cmd(
+    file: Path, step_ms: int, max_ticks: int, assignments: tuple[str, ...], as_json: bool
+) -> None:
     """Run a tree of built-in nodes without a vehicle, on a clock advancing --step-ms per tick.
 
     Prints the final status and the root blackboard, and on stderr the script errors that failed
-    nodes; exits 1 if the tree failed or was still running after --max-ticks.
+    nodes; exits 1 if the tree failed or was still running after --max-ticks.  With --json:
+    {"status", "ticks", "time_s", "blackboard", "faults"} on stdout.
+    Example: icedock tick examples/retry_demo --set attempts=2
     """
     blackboard = dict(_assignment(a) for a in assignments)
     with Executive.from_file(file, blackboard=blackboard) as ex:
         status = ex.run(step_ms / 1000.0, max_ticks)
-        click.echo(f"status: {status.value}")
-        click.echo(f"ticks: {ex.ticks}")
-        click.echo(f"time: {ex.clock.now():g} s")
-        click.echo("blackboard:")
-        for key, value in ex.blackboard().items():
-            click.echo(f"  {key}: {json.dumps(value, default=str)}")
-        for fault in ex.faults:
-            click.echo(f"fault: {fault}", err=True)
+        if as_json:
+            result = {
+                "status": status.value,
+                "ticks": ex.ticks,
+                "time_s": ex.clock.now(),
+                "blackboard": ex.blackboard(),
+                "faults": [str(f) for f in ex.faults],
+            }
+            click.echo(json.dumps(result, indent=2, default=str))
+        else:
+            click.echo(f"status: {status.value}")
+            click.echo(f"ticks: {ex.ticks}")
+            click.echo(f"time: {ex.clock.now():g} s")
+            click.echo("blackboard:")
+            for key, value in ex.blackboard().items():
+                click.echo(f"  {key}: {json.dumps(value, default=str)}")
+            for fault in ex.faults:
+                click.echo(f"fault: {fault}", err=True)
     from icedock.app import cli
 
     sys.exit(cli.EXIT_OK if status in (Status.SUCCESS, Status.SKIPPED) else cli.EXIT_FAILURE)
