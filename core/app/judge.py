@@ -60,10 +60,11 @@ class DockingJudge:
         self.dock = dock
         self.nose_b = np.array([nose_offset, 0.0, 0.0])
         model = sim.model
-        self._hull = {i for i in range(model.ngeom) if model.geom_bodyid[i] == sim.hydro.body}
-        self._arms = {
-            i for i in range(model.ngeom) if model.geom(i).name.startswith(DOCK_ARM_PREFIX)
-        }
+        # per geom: 1 on the hull, 2 a funnel arm, 0 anything else (a contact's pair is 1 and 2)
+        self._role = np.zeros(model.ngeom, np.int8)
+        self._role[model.geom_bodyid == sim.hydro.body] = 1
+        arms = [i for i in range(model.ngeom) if model.geom(i).name.startswith(DOCK_ARM_PREFIX)]
+        self._role[arms] = 2
         self.attempts: list[Attempt] = []
         self.state = ""
         self.seen = 0  # entries of docking_history handled
@@ -94,12 +95,13 @@ class DockingJudge:
         )
 
     def _touching_arm(self) -> bool:
+        """Whether any MuJoCo contact joins the hull and a funnel arm (one array operation over
+        the contacts: a docked vehicle has dozens, and this runs at 50 Hz)."""
         d = self.sim.data
-        for c in d.contact[: d.ncon]:
-            g1, g2 = int(c.geom1), int(c.geom2)
-            if (g1 in self._hull and g2 in self._arms) or (g2 in self._hull and g1 in self._arms):
-                return True
-        return False
+        if d.ncon == 0:
+            return False
+        roles = self._role[d.contact.geom[: d.ncon]]  # (ncon, 2)
+        return bool(np.any(roles[:, 0] * roles[:, 1] == 2))
 
     def sample(self, st) -> None:
         """At the control rate, with the true state ``st``: the docked window, and the running
