@@ -3,6 +3,7 @@ images at the configured rate, files Rerun verifies after an error, and ``icedoc
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import re
@@ -48,6 +49,54 @@ def verify(rrd: Path) -> subprocess.CompletedProcess:
     return subprocess.run(
         [*RERUN, "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=120
     )
+
+
+@contextlib.contextmanager
+def served(rrd: Path, env: dict[str, str] | None = None):
+    """``icedock view RRD --web`` on a free port, up once its page answers; (port, HTTP status,
+    the page's start) while it runs, then SIGTERM."""
+    port = free_port()
+    viewer = subprocess.Popen(
+        [sys.executable, "-m", "icedock", "view", str(rrd), "--web", "--port", str(port)],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline, status, body = time.monotonic() + 60, None, ""
+        while time.monotonic() < deadline and status is None:
+            try:
+                with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=2) as page:
+                    status, body = page.status, page.read(2000).decode("utf-8", "replace")
+            except OSError:
+                assert viewer.poll() is None, viewer.communicate()[1]
+                time.sleep(0.3)
+        yield port, status, body
+    finally:
+        viewer.terminate()
+        viewer.wait(timeout=30)
+
+
+def rendered(tmp_path: Path, *options) -> tuple[dict, dict]:
+    """A short rendered stretch of the docking from the front (it times out on purpose):
+    its summary and its recording's chunks."""
+    rrd, summary = tmp_path / "r.rrd", tmp_path / "s.json"
+    res = icedock(
+        "run",
+        DOCK,
+        "--seed",
+        2,
+        "--camera",
+        "render",
+        "--record",
+        rrd,
+        "--summary",
+        summary,
+        *options,
+    )
+    assert res.returncode == 1, res.stderr
+    return json.loads(summary.read_text()), read_chunks(rrd)
 
 
 @pytest.fixture(scope="module")
@@ -191,28 +240,8 @@ def test_nis_series_carry_their_chi2_bound(docking):
 
 
 def test_rendered_images_match_the_camera_frames_at_the_configured_rate(tmp_path):
-    rrd, summary = tmp_path / "r.rrd", tmp_path / "s.json"
-    res = icedock(
-        "run",
-        DOCK,
-        "--seed",
-        2,
-        "--camera",
-        "render",
-        "--record",
-        rrd,
-        "--summary",
-        summary,
-        "--image-rate",
-        2.5,
-        "--image-quality",
-        60,
-        "--max-sim-time",
-        12,
-    )
-    assert res.returncode == 1, res.stderr  # timed out on purpose: a short rendered stretch
-    frames = json.loads(summary.read_text())["sensors"]["camera"]["produced"]
-    chunks = read_chunks(rrd)
+    s, chunks = rendered(tmp_path, "--image-rate", 2.5, "--image-quality", 60, "--max-sim-time", 12)
+    frames = s["sensors"]["camera"]["produced"]
     _, blobs = series(chunks, "/world/vehicle/truth/camera/image", "EncodedImage:blob")
     _, kinds = series(chunks, "/world/vehicle/truth/camera/image", "EncodedImage:media_type")
     assert len(blobs) == math.ceil(frames / 4)  # every 4th frame: 10 Hz / 2.5 Hz
@@ -243,26 +272,8 @@ def test_a_run_ended_by_an_exception_leaves_a_recording_rerun_verifies(tmp_path)
 
 def test_icedock_view_web_serves_the_viewer_and_stops(docking):
     _, _, rrd = docking
-    port = free_port()
-    viewer = subprocess.Popen(
-        [sys.executable, "-m", "icedock", "view", str(rrd), "--web", "--port", str(port)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        deadline, status = time.monotonic() + 60, None
-        while time.monotonic() < deadline and status is None:
-            try:
-                with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=2) as page:
-                    status, body = page.status, page.read(2000).decode("utf-8", "replace")
-            except OSError:
-                assert viewer.poll() is None, viewer.communicate()[1]
-                time.sleep(0.3)
+    with served(rrd) as (_, status, body):
         assert status == 200 and "<html" in body.lower()
-    finally:
-        viewer.terminate()
-        viewer.wait(timeout=30)
 
 
 def test_view_refuses_a_file_that_is_not_a_recording(tmp_path):
@@ -345,29 +356,13 @@ def test_rerun_processes_icedock_starts_run_with_analytics_off_and_leave_the_use
         and "FORCE_RERUN_ANALYTICS" not in env
     )
     assert env["PATH"] == "/bin"
-    # a viewer started by icedock view under a fresh HOME: Rerun's own analytics report says off,
-    # and nothing is written to the user's Rerun configuration
+    # a viewer started by icedock view under a fresh HOME writes nothing to the user's Rerun
+    # configuration (without these variables it writes analytics.json there at start)
     _, _, rrd = docking
     home = tmp_path / "home"
     home.mkdir()
-    port = free_port()
-    viewer = subprocess.Popen(
-        [sys.executable, "-m", "icedock", "view", str(rrd), "--web", "--port", str(port)],
-        env={"HOME": str(home), "PATH": "/usr/bin:/bin"},
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            try:
-                urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=2).close()
-                break
-            except OSError:
-                time.sleep(0.3)
-    finally:
-        viewer.terminate()
-        viewer.wait(timeout=30)
+    with served(rrd, env={"HOME": str(home), "PATH": "/usr/bin:/bin"}) as (port, status, _):
+        assert status == 200
     assert not (home / ".config" / "rerun" / "analytics.json").exists()
     time.sleep(0.5)
     stray = subprocess.run(
@@ -377,27 +372,10 @@ def test_rerun_processes_icedock_starts_run_with_analytics_off_and_leave_the_use
 
 
 def test_no_images_keeps_the_detections_and_drops_the_frames(tmp_path):
-    rrd, summary = tmp_path / "r.rrd", tmp_path / "s.json"
-    res = icedock(
-        "run",
-        DOCK,
-        "--seed",
-        2,
-        "--camera",
-        "render",
-        "--record",
-        rrd,
-        "--summary",
-        summary,
-        "--no-images",
-        "--max-sim-time",
-        3,
-    )
-    assert res.returncode == 1, res.stderr
-    chunks = read_chunks(rrd)
+    s, chunks = rendered(tmp_path, "--no-images", "--max-sim-time", 3)
+    frames = s["sensors"]["camera"]["produced"]
     _, blobs = series(chunks, "/world/vehicle/truth/camera/image", "EncodedImage:blob")
     _, detections = series(
         chunks, "/world/vehicle/truth/camera/image/detections", "LineStrips2D:strips"
     )
-    frames = json.loads(summary.read_text())["sensors"]["camera"]["produced"]
     assert blobs == [] and len(detections) == math.ceil(frames / 2)
