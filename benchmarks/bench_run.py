@@ -39,7 +39,7 @@ def timed(obj, name: str, bucket: dict, key: str) -> None:
 def bench(mission: Path, camera: str, seconds: float, seed: int) -> None:
     run = Run(RunOptions(mission=mission, seed=seed, camera=camera, max_sim_time=seconds))
     extra: dict[str, float] = {}
-    cam = run.world.sensors.camera
+    cam = run.world.sensors.get("camera")
     timed(cam, "measure", extra, "camera")
     if camera == "render":
         timed(cam.impl, "render", extra, "  rendering")

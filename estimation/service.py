@@ -19,7 +19,7 @@ import itertools
 import operator
 from collections import defaultdict, deque
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 from icedock.contracts import (
@@ -76,14 +76,6 @@ from icedock.estimation.updates import (
 )
 from icedock.estimation.usbl import DisplacementBuffer
 from numpy.typing import ArrayLike
-
-_SENSOR = {
-    ImuSample: "imu",
-    DvlSample: "dvl",
-    PressureSample: "pressure",
-    UsblSample: "usbl",
-    CameraSample: "camera",
-}
 
 # A tag of a camera frame as fused: (calibrated observation, prior, corner σ in px, marker slot).
 _FrameTag = tuple[TagObservation, TagPrior, float, int]
@@ -433,36 +425,29 @@ class LocalizationService:
             listener(event)
 
     def _process(self, s: Sample) -> None:
-        sensor = _SENSOR.get(type(s))
-        if sensor is None:
-            raise TypeError(f"not a sensor sample: {type(s).__name__}")
-        if sensor not in self.cfg.sensors and sensor != "imu":
+        if isinstance(s, ImuSample):
+            return self._imu(s)
+        aiding = AIDING.get(type(s))
+        if aiding is None:
+            raise TypeError(f"not a sensor sample the estimator fuses: {type(s).__name__}")
+        sensor = aiding.name
+        if sensor not in self.cfg.sensors:
             return self._reject(sensor, "disabled", s.t_valid)
         if not np.isfinite(s.t_valid):
             return self._reject(sensor, "invalid", s.t_valid)
         if self.filter is None:
             return self._collect_for_alignment(sensor, s)
-        # isinstance narrows as the sensor name does (type(s) is one of _SENSOR's keys)
-        if isinstance(s, ImuSample):
-            return self._imu(s)
         if s.t_valid == self._last_t.get(sensor):
             return self._reject(sensor, "duplicate", s.t_valid)
-        if sensor != "usbl":
+        if not aiding.delayed:
             if s.t_valid < self.filter.t - 1e-9:
                 return self._reject(sensor, "stale", s.t_valid)
             self._sync_to(s.t_valid)
         self._last_t[sensor] = s.t_valid
-        if isinstance(s, DvlSample):
-            self._dvl(s)
-        elif isinstance(s, PressureSample):
-            self._pressure(s)
-        elif isinstance(s, UsblSample):
-            self._usbl(s)
-        elif isinstance(s, CameraSample):
-            self._camera(s)
+        aiding.update(self, s)
 
     def _collect_for_alignment(self, sensor: str, s: Sample) -> None:
-        if isinstance(s, ImuSample) and _finite(s.gyro, s.accel):
+        if isinstance(s, ImuSample):  # finite (checked by _imu)
             self._alignment_imu.append(s)
             while (
                 self._alignment_imu
@@ -476,9 +461,12 @@ class LocalizationService:
 
     # ================================================================== prediction
     def _imu(self, s: ImuSample) -> None:
-        if not _finite(s.gyro, s.accel):
+        """The prediction: every IMU sample, before or after alignment (it is not an aiding)."""
+        if not (np.isfinite(s.t_valid) and _finite(s.gyro, s.accel)):
             return self._reject("imu", "invalid", s.t_valid)
-        dt = s.t_valid - self._require().t
+        if self.filter is None:
+            return self._collect_for_alignment("imu", s)
+        dt = s.t_valid - self.filter.t
         if dt <= 0.0:
             return self._reject("imu", "duplicate" if dt == 0.0 else "stale", s.t_valid)
         self._predict(s, dt)
@@ -748,3 +736,26 @@ class LocalizationService:
         )
         self.reanchorings.append(event)
         return True
+
+
+@dataclass(frozen=True)
+class Aiding:
+    """How the estimator fuses one sensor's samples: its name (as in ``LocalizationConfig.
+    sensors``, the counters and the innovation events), the update, and whether its samples
+    come late by design and are fused at their own past time through a delay buffer (USBL),
+    so that an old time of validity is not stale."""
+
+    name: str
+    update: Callable[[LocalizationService, Any], None]
+    delayed: bool = False
+
+
+# The aiding sensors, by sample type: a new sensor the estimator fuses is one entry here and its
+# update method.  (IMU samples are the prediction, not an aiding; a sensor the leaves read
+# directly, like the dock contact, is routed past the estimator by the vehicle's software.)
+AIDING: dict[type[Sample], Aiding] = {
+    DvlSample: Aiding("dvl", LocalizationService._dvl),
+    PressureSample: Aiding("pressure", LocalizationService._pressure),
+    UsblSample: Aiding("usbl", LocalizationService._usbl, delayed=True),
+    CameraSample: Aiding("camera", LocalizationService._camera),
+}

@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 from icedock.contracts import DockContactSample
 from icedock.sim.dock import SWITCH
-from icedock.sim.sensing import ScheduledSensor, Truth
+from icedock.sim.sensing import ScheduledSensor, SensorSetup, SensorSpec, Truth
 
 
 @dataclass(frozen=True)
@@ -62,3 +62,15 @@ class DockContactSensor(ScheduledSensor[DockContactConfig]):
         return DockContactSample(
             t_valid=truth.t, t_arrival=truth.t + self.config.latency_s, closed=closed
         )
+
+
+def _build(config: DockContactConfig, run: SensorSetup) -> DockContactSensor | None:
+    """A switch only where the scenario's dock has one (a closing force)."""
+    if run.dock_switch_threshold is None:
+        return None
+    return DockContactSensor(
+        config, run.sim.model, run.dock_switch_threshold, run.rng(DockContactSensor.NAME)
+    )
+
+
+SENSOR = SensorSpec(DockContactSensor.NAME, DockContactConfig, DockContactSample, _build)

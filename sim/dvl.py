@@ -35,7 +35,7 @@ import numpy as np
 from icedock.contracts import DVL_POSITION_B, DvlSample
 from icedock.sim import frames
 from icedock.sim.faults import DvlDropout, DvlOutlier, FaultSchedule
-from icedock.sim.sensing import ScheduledSensor, Truth
+from icedock.sim.sensing import ScheduledSensor, SensorSpec, Truth
 
 NO_LOCK = "no_bottom_lock"
 
@@ -181,3 +181,14 @@ class Dvl(ScheduledSensor[DvlConfig]):
                 jump += f.magnitude_mps * u / np.linalg.norm(u)
                 self.counters.outliers += 1
         return jump
+
+
+SENSOR = SensorSpec(
+    Dvl.NAME,
+    DvlConfig,
+    DvlSample,
+    lambda config, run: Dvl(
+        config, run.sim.model, run.sim.hydro.body, run.rng(Dvl.NAME), run.faults
+    ),
+    faults=(DvlOutlier, DvlDropout),
+)

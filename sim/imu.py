@@ -33,7 +33,7 @@ import numpy as np
 from icedock.contracts import GRAVITY, ImuSample
 from icedock.estimation import so3  # the tested SO(3) log, 2x cheaper than scipy's at 100 Hz
 from icedock.sim.faults import FaultSchedule, GyroBiasStep
-from icedock.sim.sensing import G_N, ScheduledSensor, Truth
+from icedock.sim.sensing import G_N, ScheduledSensor, SensorSpec, Truth
 
 DEG_PER_H = np.pi / 180.0 / 3600.0  # rad/s
 MILLI_G = 1e-3 * GRAVITY  # m/s²
@@ -219,3 +219,12 @@ def allan_deviation(x: np.ndarray, rate_hz: float, taus: np.ndarray) -> np.ndarr
         d = avg[m:] - avg[:-m]
         out.append(np.sqrt(0.5 * np.mean(d**2, axis=0)))
     return np.array(out)
+
+
+SENSOR = SensorSpec(
+    Imu.NAME,
+    ImuConfig,
+    ImuSample,
+    lambda config, run: Imu(config, run.rng(Imu.NAME), run.faults),
+    faults=(GyroBiasStep,),
+)

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from icedock.contracts import GRAVITY, PressureSample
 from icedock.sim.faults import FaultSchedule, PressureDrift
-from icedock.sim.sensing import ScheduledSensor, Truth
+from icedock.sim.sensing import ScheduledSensor, SensorSpec, Truth
 
 HPA = 100.0  # Pa
 
@@ -72,3 +72,18 @@ class PressureSensor(ScheduledSensor[PressureConfig]):
             + self.rho * GRAVITY * depth
             + self.config.sigma_pa * self.rng.standard_normal(),
         )
+
+
+SENSOR = SensorSpec(
+    PressureSensor.NAME,
+    PressureConfig,
+    PressureSample,
+    lambda config, run: PressureSensor(
+        config,
+        run.water_density,
+        run.atmospheric_pressure,
+        run.rng(PressureSensor.NAME),
+        run.faults,
+    ),
+    faults=(PressureDrift,),
+)

@@ -1,23 +1,33 @@
-"""What every simulated sensor shares: its own random stream, its firing schedule, its counters,
-and the one read-out of MuJoCo truth the sensors use.
+"""What every simulated sensor shares: its declaration (:class:`SensorSpec`), its own random
+stream, its firing schedule, its counters, and the one read-out of MuJoCo truth the sensors use.
 
 This module (with the sensors built on it) is the only place simulator truth flows into
 samples.  Each sensor draws from its own stream, :func:`icedock.streams.stream` of its name, so
 adding a sensor, or a fault with its own stream, leaves every other stream unchanged.
+
+A sensor is one module in ``sim/`` that ends with its :class:`SensorSpec` (name, config
+section, fault types, builder) and one entry in ``sensor_suite.SENSORS``; see
+docs/sensors.md, "Adding a sensor".
 """
 
 from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import Generic, Protocol, TypeVar
+from typing import TYPE_CHECKING, Any, Callable, Generic, Literal, Protocol, Sequence, TypeVar
 
 import numpy as np
-from icedock.contracts import GRAVITY
+from icedock.contracts import GRAVITY, CameraModel, Sample, TagPrior
 from icedock.sim import frames
+from icedock.streams import stream
 from icedock.vehicle.model import cross  # written out: numpy's cross costs ~50 µs a call
 
+if TYPE_CHECKING:
+    from icedock.sim.faults import Fault, FaultSchedule
+
 G_N = np.array([0.0, 0.0, GRAVITY])  # gravity in NED
+
+CameraMode = Literal["render", "geometric", "off"]  # "off": no camera in the run
 
 
 @dataclass
@@ -67,15 +77,76 @@ class _RatedConfig(Protocol):
 C = TypeVar("C", bound=_RatedConfig)
 
 
+class PolledSensor(Protocol):
+    """What the suite drives: after every physics step, ``poll`` hands back the samples made
+    at the simulator's time ``t`` (``truth()`` reads the truth of this step, once for all
+    sensors, only if one needs it); the counters go into the run summary."""
+
+    NAME: str
+    counters: SensorCounters
+
+    def poll(self, sim: Any, t: float, truth: Callable[[], Truth]) -> Sequence[Sample]: ...
+
+
 class ScheduledSensor(Generic[C]):
-    """The part of a sensor the suite drives: its config, a :class:`Schedule` at the config's
-    ``rate_hz`` and its :class:`SensorCounters`.  Subclasses add ``NAME`` (their stream's name)
-    and ``measure(data, truth)``."""
+    """A sensor that samples at its config's ``rate_hz``: its config, a :class:`Schedule` and its
+    :class:`SensorCounters`.  Subclasses add ``NAME`` (their stream's name) and
+    ``measure(data, truth) -> Sample | None`` (None: lost on the way, counted by the sensor)."""
+
+    NAME: str
 
     def __init__(self, config: C):
         self.config = config
         self.schedule = Schedule(config.rate_hz)
         self.counters = SensorCounters()
+
+    def measure(self, data: Any, truth: Truth) -> Sample | None:
+        """The sample made at ``truth.t``; each sensor's own model."""
+        raise NotImplementedError
+
+    def poll(self, sim: Any, t: float, truth: Callable[[], Truth]) -> Sequence[Sample]:
+        """One sample when the schedule is due (the fast path is one float comparison)."""
+        if t + Schedule.EPS < self.schedule.next_time or not self.schedule.due(t):
+            return ()
+        sample = self.measure(sim.data, truth())
+        return () if sample is None else (sample,)
+
+
+@dataclass(frozen=True)
+class SensorSetup:
+    """What the run tells a sensor's builder: the simulator, the run's seed and fault schedule,
+    and the facts of the world some sensors need (each ``None`` or empty when the world has no
+    such thing, and then the sensors that need it are left out)."""
+
+    sim: Any  # icedock.sim.simulator.Simulator
+    seed: int
+    faults: FaultSchedule
+    camera_mode: CameraMode = "geometric"
+    camera_model: CameraModel = CameraModel()
+    tags: Sequence[TagPrior] = ()  # the tags' *true* poses (the geometric camera's world)
+    usbl_base_position: Sequence[float] | None = None  # the base transceiver in n
+    water_density: float = 1000.0  # kg/m³
+    atmospheric_pressure: float = 101325.0  # Pa
+    dock_switch_threshold: float | None = None  # N: the end-stop switch's closing force
+
+    def rng(self, name: str) -> np.random.Generator:
+        """The sensor's own noise stream (:func:`icedock.streams.stream` of its name)."""
+        return stream(self.seed, name)
+
+
+@dataclass(frozen=True)
+class SensorSpec(Generic[C]):
+    """A sensor declared once: its name (the config section, the summary's key, its stream's
+    name), its config dataclass, the sample type it hands the vehicle (``core/contracts.py``;
+    the estimator's :data:`~icedock.estimation.service.AIDING` or a vehicle feed reads it), the
+    fault types that act on it, and how it is built for a run (``build(config, setup)``; None
+    leaves it out of this run, e.g. USBL with no base)."""
+
+    name: str
+    config: type[C]
+    sample: type[Sample]
+    build: Callable[[C, SensorSetup], PolledSensor | None]
+    faults: tuple[type[Fault], ...] = ()
 
 
 @dataclass(frozen=True)

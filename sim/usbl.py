@@ -35,7 +35,7 @@ import numpy as np
 from icedock.contracts import UsblSample
 from icedock.sim import frames
 from icedock.sim.faults import FaultSchedule, SoundSpeedError, UsblDropout, UsblOutlier
-from icedock.sim.sensing import Schedule, ScheduledSensor
+from icedock.sim.sensing import Schedule, ScheduledSensor, SensorSetup, SensorSpec, Truth
 
 SOUND_SPEED_FRESH_20C = 1482.0  # m/s
 MAX_SPEED = 5.0  # m/s, no vehicle here is faster: bounds when a wavefront can arrive
@@ -129,7 +129,12 @@ class Usbl(ScheduledSensor[UsblConfig]):
             p = p + frames.c_b_n_from_mj(xmat.reshape(3, 3)) @ self._r
         return p
 
-    def poll(self, data) -> list[UsblSample]:
+    def poll(self, sim, t: float, truth: Callable[[], Truth]) -> list[UsblSample]:
+        """The suite's poll: :meth:`advance` to the simulator's time (the chain reads the
+        modem's pose itself, only when an event needs it)."""
+        return self.advance(sim.data)
+
+    def advance(self, data) -> list[UsblSample]:
         """Advance the message chain to ``data.time``; returns fixes whose message has now been
         received (their t_arrival may still lie ahead, by the processing latency)."""
         t = float(data.time)
@@ -267,3 +272,15 @@ class Usbl(ScheduledSensor[UsblConfig]):
             return None
         g0 = self._c * (t0 - e.t_emit) - np.linalg.norm(p0 - self.base)
         return t1 if g0 >= 0.0 or g1 == g0 else t0 + (t1 - t0) * (-g0) / (g1 - g0)
+
+
+def _build(config: UsblConfig, run: SensorSetup) -> Usbl | None:
+    """A USBL only where the world has a base transceiver."""
+    if run.usbl_base_position is None:
+        return None
+    return Usbl(config, run.usbl_base_position, run.sim.hydro.body, run.rng(Usbl.NAME), run.faults)
+
+
+SENSOR = SensorSpec(
+    Usbl.NAME, UsblConfig, UsblSample, _build, faults=(UsblOutlier, UsblDropout, SoundSpeedError)
+)

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from icedock.sim.faults import FAULT_TYPES, load_faults
 from icedock.sim.scenario import load_scenario
+from icedock.sim.sensor_suite import SENSORS
 
 HERE = Path(__file__).parent
 REPO = HERE.parent
@@ -43,6 +44,11 @@ def test_faults_lists_every_type_with_fields_units_and_an_example_that_loads(tmp
     } in drift["fields"]
     text = icedock("faults").stdout
     assert "rate_hpa_per_h: float [hPa/h], required" in text and "example: - {type: snag" in text
+    # what each acts on: the sensor whose spec declares it, the world, or a told calibration
+    on = {r["type"]: r["acts_on"] for r in rows}
+    assert on["dvl_outlier"] == "dvl" and on["turbidity"] == "camera" and on["snag"] == "world"
+    assert on["dock_calibration_error"] == "calibration"
+    assert set(on.values()) <= {spec.name for spec in SENSORS} | {"world", "calibration"}
 
 
 def test_scenarios_and_missions_list_what_run_accepts(tmp_path):

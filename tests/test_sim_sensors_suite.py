@@ -11,16 +11,18 @@ import pytest
 from icedock.contracts import (
     GRAVITY,
     CameraSample,
+    DockContactSample,
     DvlSample,
     ImuSample,
     PressureSample,
     TagPrior,
     UsblSample,
 )
+from icedock.estimation.service import AIDING
 from icedock.sim import camera_rig
 from icedock.sim.camera import camera_mjcf
-from icedock.sim.sensing import read_truth
-from icedock.sim.sensor_suite import SensorSuite
+from icedock.sim.sensing import ScheduledSensor, SensorSpec, read_truth
+from icedock.sim.sensor_suite import SENSORS, SensorsConfig, SensorSuite
 from icedock.sim.simulator import Simulator
 from icedock.sim.world import open_water
 from icedock.vehicle.params import load_params
@@ -153,3 +155,59 @@ def test_rendered_mode_samples_the_vehicles_camera():
     assert frames[0].t_arrival - frames[0].t_valid == pytest.approx(0.05)
     with pytest.raises(ValueError, match="needs the tags"):
         SensorSuite(tank(), camera_mode="geometric")
+
+
+@dataclasses.dataclass(frozen=True)
+class _EchoConfig:
+    rate_hz: float = 4.0
+    latency_s: float = 0.1
+
+
+class _DepthEcho(ScheduledSensor[_EchoConfig]):
+    """A sensor written the way docs/sensors.md says: a config, a ScheduledSensor, a spec."""
+
+    NAME = "depth_echo"
+
+    def measure(self, data, truth):
+        self.counters.produced += 1
+        p = 101325.0 + 1000.0 * GRAVITY * truth.position[2]
+        return PressureSample(
+            t_valid=truth.t, t_arrival=truth.t + self.config.latency_s, pressure=p
+        )
+
+
+def test_a_sensor_is_its_spec_the_suite_needs_nothing_else():
+    echo = SensorSpec("depth_echo", _EchoConfig, PressureSample, lambda c, run: _DepthEcho(c))
+    sim = tank(position_ned=(0.0, 0.0, 3.0))
+    suite = SensorSuite(sim, camera_mode="off", seed=3, specs=SENSORS + (echo,))
+    made = {}  # id → (sample, true depth when it was made)
+    suite.listeners.append(
+        lambda name, s: name == "depth_echo" and made.update({id(s): (s, sim.truth().position[2])})
+    )
+    arrived = []
+    while sim.time < 2.0:
+        sim.step()
+        arrived += [s for s in suite.poll(sim) if id(s) in made]
+    # 4 Hz for 2 s, the last one still on its way (0.1 s latency), each as its model made it
+    assert suite.counters()["depth_echo"]["produced"] == len(made) == 8
+    assert len(arrived) == 7
+    for s in arrived:
+        assert s.t_arrival == pytest.approx(s.t_valid + 0.1)
+        assert s.pressure == pytest.approx(101325.0 + 1000.0 * GRAVITY * made[id(s)][1])
+    plain = SensorSuite(tank(), camera_mode="off", seed=3)
+    assert plain.sensors.keys() == suite.sensors.keys() - {"depth_echo"}
+
+
+def test_the_declared_sensors_have_unique_names_sections_and_a_reader():
+    names = [spec.name for spec in SENSORS]
+    assert len(set(names)) == len(names)
+    assert [f.name for f in dataclasses.fields(SensorsConfig)] == names
+    suite = SensorSuite(
+        tank(), camera_mode="geometric", tags=TAGS, usbl_base_position=(10.0, 0.0, 2.0)
+    )
+    # every one built when the world has what it needs (the tank has no dock, so no switch)
+    assert list(suite.sensors) == [n for n in names if n != "dock_contact"]
+    assert all(sensor.NAME == name for name, sensor in suite.sensors.items())
+    # every sample type reaches the vehicle's software: the IMU is the prediction, the aiding
+    # sensors the estimator's table, the dock contact the leaves' feed (VehicleSoftware.routes)
+    assert {spec.sample for spec in SENSORS} <= {ImuSample, *AIDING, DockContactSample}

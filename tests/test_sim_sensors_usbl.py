@@ -41,7 +41,7 @@ def run(
     usbl = Usbl(config, base, BODY, np.random.default_rng(seed), faults)
     out = []
     for k in range(int(round(seconds / dt)) + 1):
-        out += usbl.poll(track.at(k * dt))
+        out += usbl.advance(track.at(k * dt))
     return usbl, out
 
 

@@ -85,9 +85,11 @@ def faults_cmd(as_json: bool) -> None:
     sim/fault_specs/snag_in_funnel.yaml``; docs/sensors.md describes each model.
     """
     from icedock.sim.faults import FAULT_TYPES
+    from icedock.sim.sensor_suite import SENSORS
 
     rows: list[dict[str, Any]] = []
     examples = _examples()
+    sensor_of = {fault: spec.name for spec in SENSORS for fault in spec.faults}
     for name, cls in FAULT_TYPES.items():
         hints = typing.get_type_hints(cls)
         fields: list[dict[str, Any]] = []
@@ -117,6 +119,8 @@ def faults_cmd(as_json: bool) -> None:
                 "type": name,
                 "about": " ".join((cls.__doc__ or "").split()),
                 "windowed": cls.WINDOWED,
+                # a sensor's name (its spec's faults), the world, or what the vehicle is told
+                "acts_on": sensor_of.get(cls, "world" if cls.WINDOWED else "calibration"),
                 "fields": fields,
                 "example": example,
             }
@@ -124,7 +128,8 @@ def faults_cmd(as_json: bool) -> None:
     lines = []
     for r in rows:
         lines.append(
-            f"{r['type']}{'' if r['windowed'] else '  (a calibration error: the whole run)'}"
+            f"{r['type']}  (on: {r['acts_on']}"
+            f"{'' if r['windowed'] else '; a calibration error: the whole run'})"
         )
         lines.append(f"    {r['about']}")
         for f in r["fields"]:

@@ -39,7 +39,8 @@ from icedock.missions.executive import Executive
 from icedock.missions.model import Mission
 from icedock.sim.faults import FaultSchedule, WorldFaults, faulted_dock_pose, faulted_tag_priors
 from icedock.sim.scenario import Scenario, realise
-from icedock.sim.sensor_suite import CameraMode, SensorSuite
+from icedock.sim.sensing import CameraMode
+from icedock.sim.sensor_suite import SensorSuite
 from icedock.sim.simulator import Simulator
 from icedock.sim.world import basin_world
 from icedock.streams import stream
@@ -185,6 +186,13 @@ class VehicleSoftware:
         self.guidance = GuidanceService(self.loc)
         self.guidance.hold()
         self.detections, self.dock_contact = DetectionFeed(), DockContactFeed()
+        self._to_localization: tuple[Callable[[Any], None], ...] = (self.loc.push,)
+        # the sample types read by more than (or other than) localization: camera frames by
+        # the leaves' detection feed too, the dock's switch by its feed alone
+        self.routes: dict[type[Sample], tuple[Callable[[Any], None], ...]] = {
+            CameraSample: (self.detections.push, self.loc.push),
+            DockContactSample: (self.dock_contact.push,),
+        }
         self.clock = ManualClock()  # tells the leaves the time, and nothing else of the simulator
         # the tree appends (node, status) here as it ticks; the runtime reads it after each
         # tick, so nothing the leaves can reach leads back to the runtime (and to truth)
@@ -203,14 +211,10 @@ class VehicleSoftware:
         )
 
     def receive(self, sample: Sample) -> None:
-        """A sample at its arrival: the dock contact to its feed, the rest to localization
-        (and camera frames to the detection feed too)."""
-        if isinstance(sample, DockContactSample):
-            self.dock_contact.push(sample)
-            return
-        if isinstance(sample, CameraSample):
-            self.detections.push(sample)
-        self.loc.push(sample)
+        """A sample at its arrival, to whoever reads its type (:attr:`routes`; localization
+        for the rest)."""
+        for deliver in self.routes.get(type(sample), self._to_localization):
+            deliver(sample)
 
     def estimate(self, t: float) -> PoseEstimate:
         """Fuse what has arrived by ``t``; the estimate now."""

@@ -689,9 +689,9 @@ class RunRecorder:
     def measured(self, name: str, sample: Any, sim: Any, sensors: Any) -> None:
         """A sample as the simulator made it (truth side): DVL beams, camera frames."""
         if name == "dvl":
-            self._dvl(sim.truth(), sensors.dvl)
+            self._dvl(sim.truth(), sensors.get("dvl"))
         elif name == "camera":
-            self._camera_frame(sample, sensors.camera)
+            self._camera_frame(sample, sensors.get("camera"))
 
     def _dvl(self, truth: Any, dvl: Any) -> None:
         t, ranges = dvl.last_ping
@@ -829,7 +829,7 @@ def attach_recorder(options: RecordingOptions, run: Run) -> RunRecorder:
     from icedock.sim.scene import static_shapes
 
     world, vehicle = run.world, run.vehicle
-    sim, camera = world.sim, world.sensors.camera
+    sim, camera = world.sim, world.sensors.get("camera")
     r = RunRecorder(
         options,
         f"{Path(run.opts.mission).stem}-seed{run.opts.seed}",
