@@ -74,6 +74,13 @@ def parse_ref(value: Any, port_name: str) -> Ref | None:
     return Ref(port_name if key == "=" else key)
 
 
+def from_text(text: str, port_type: PortType) -> Any:
+    """An XML attribute's text as a port's value: braces stay text (a reference, or a broken
+    one that :meth:`Port.meaning` will report), anything else is read as ``port_type`` reads
+    text (YAML 1.2 plain scalars where the type does not say)."""
+    return text if text.startswith("{") and text.endswith("}") else port_type.from_text(text)
+
+
 def parse_output_key(value: Any, port_name: str) -> Ref:
     """The key an output port writes: ``{key}``, ``{=}`` or, as BT.CPP 4 allows, a bare name."""
     ref = parse_ref(value, port_name)
@@ -499,6 +506,13 @@ class Port:
         if ref is not None:
             return PortMeaning(writes, ref.key, False, None)
         return PortMeaning(writes, None, True, value)
+
+    def spelled(self, value: Any) -> Any:
+        """The canonical spelling of a value given for this port: the entry a port writes as
+        ``"{key}"`` (BT.CPP 4 also takes the bare name), anything else as given."""
+        if not self.writes or parse_ref(value, self.name) is not None:
+            return value
+        return f"{{{parse_output_key(value, self.name).key}}}"
 
     def schema(self) -> dict[str, Any]:
         """JSON Schema of the port's value: a literal of its type or a blackboard reference."""

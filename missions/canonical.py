@@ -16,7 +16,6 @@ import io
 from typing import Any
 
 from icedock.behaviors.node import CONDITIONS, NodeKind
-from icedock.behaviors.ports import parse_output_key, parse_ref
 from icedock.behaviors.registry import REGISTRY, Registry
 from icedock.missions.model import Mission, NodeSpec
 from ruamel.yaml import YAML
@@ -29,22 +28,14 @@ def _flow(values: list[Any] | dict[str, Any]) -> CommentedSeq | CommentedMap:
     return out
 
 
-def _output_spelling(value: Any, port: str) -> str:
-    """An output port's entry as a reference: ``x`` and ``"{x}"`` name the same entry (BT.CPP 4
-    takes both), and XML export writes SetBlackboard's as the bare name BT.CPP needs there."""
-    return (
-        value if parse_ref(value, port) is not None else f"{{{parse_output_key(value, port).key}}}"
-    )
-
-
 def _ordered_params(spec: NodeSpec, registry: Registry) -> dict[str, Any]:
     ports = registry[spec.type].ports
     keys = [k for k in ports if k in spec.params] + sorted(k for k in spec.params if k not in ports)
     params: dict[str, Any] = {"name": spec.name} if spec.name else {}
     for k in keys:
         v = spec.params[k].value
-        if k in ports and ports[k].writes:
-            v = _output_spelling(v, k)
+        if k in ports:
+            v = ports[k].spelled(v)  # x and "{x}" name the same entry: one spelling
         params[k] = _flow(list(v)) if isinstance(v, list) else v
     params.update((k, spec.conditions[k].value) for k in CONDITIONS if k in spec.conditions)
     return params

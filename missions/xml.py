@@ -44,9 +44,8 @@ from icedock.behaviors.node import CONDITIONS, NodeKind
 from icedock.behaviors.ports import (
     ANY,
     Direction,
-    PortType,
+    from_text,
     parse_output_key,
-    parse_ref,
     value_text,
 )
 from icedock.behaviors.registry import REGISTRY, Registry
@@ -320,7 +319,7 @@ class _Reader(FrontEnd):
                 key = "id"
             port = model.ports.get(key) if model is not None else None
             if key not in text:
-                param.value = self.typed(param.value, port.type if port is not None else ANY)
+                param.value = from_text(param.value, port.type if port is not None else ANY)
             spec.params[key] = param
         if node_type == "SubTree":
             self.subtree_defaults(spec, here)
@@ -330,12 +329,6 @@ class _Reader(FrontEnd):
             for i, child in enumerate(element.children)
         ]
         return spec
-
-    @staticmethod
-    def typed(text: str, port_type: PortType) -> Any:
-        """The attribute's value; a reference, or a broken one validation will report, stays
-        text."""
-        return text if text.startswith("{") and text.endswith("}") else port_type.from_text(text)
 
     def subtree_defaults(self, spec: NodeSpec, path: str) -> None:
         """BT.CPP's SubTree models: unremapped ports take the default, or must be remapped."""
@@ -354,7 +347,7 @@ class _Reader(FrontEnd):
                     f" declares port '{port}' without default, and this call does not remap it",
                 )
             else:
-                spec.params[port] = Param(self.typed(default, ANY), model.pos, model.pos)
+                spec.params[port] = Param(from_text(default, ANY), model.pos, model.pos)
 
 
 def read(path: str | Path, text: str | None = None, registry: Registry = REGISTRY) -> XmlFile:
@@ -414,7 +407,7 @@ class _Writer:
                 continue
             port_type = model.ports[key].type if key in model.ports else ANY
             text = value_text(value)
-            if parse_ref(value, key) is None and not _same(port_type.from_text(text), value):
+            if not _same(from_text(text, port_type), value):  # as _Reader reads it back
                 if not isinstance(value, str):
                     pos = spec.params[key].value_pos
                     raise ExportError(
