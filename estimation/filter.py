@@ -124,6 +124,22 @@ class NavFilter:
         sub = self.x.with_markers(slots)
         return self.ukf.innovation(sub, self.p[np.ix_(a, a)], h, z, r, retract), a
 
+    def linear_innovation(
+        self, h: Callable[[NavState], np.ndarray], jac: np.ndarray, z: np.ndarray, r: np.ndarray
+    ) -> tuple[Innovation, np.ndarray]:
+        """Innovation of a measurement affine in the vehicle's tangent error, h(x ⊞ ξ) = h(x) +
+        H ξ exactly (``jac``: H, m × NAV_DIM; depth, pressure offset and horizontal position
+        are Euclidean parts of the state, so pressure and USBL are).
+
+        The unscented transform of such an h returns these moments exactly, to round-off, at
+        35 sigma points' cost; here they are two small products.  The cross-covariance is
+        over the whole state (markers included), so :meth:`correct` needs no regression.
+        """
+        pxz = self.p[:, :NAV_DIM] @ jac.T
+        nu = np.asarray(z, dtype=float) - h(self.x.with_markers(()))[0]
+        innov = Innovation(nu=nu, S=symmetrize(jac @ pxz[:NAV_DIM] + r), Pxz=pxz)
+        return innov, np.arange(self.p.shape[0])
+
     def iterated_innovation(
         self,
         h: Callable[[NavState], np.ndarray],

@@ -67,10 +67,12 @@ from icedock.estimation.markers import (
 )
 from icedock.estimation.ukf import Innovation, ManifoldUKF
 from icedock.estimation.updates import (
+    USBL_JACOBIAN,
     chi2_threshold,
     dvl_model,
     implausible_speed_increase,
     is_deceleration,
+    pressure_jacobian,
     pressure_model,
     usbl_model,
 )
@@ -522,8 +524,11 @@ class LocalizationService:
         if not _finite(s.pressure):
             return self._reject("pressure", "invalid", s.t_valid)
         f, cfg = self._require(), self.cfg.pressure
-        innov, a = f.innovation(
-            pressure_model(cfg), np.array([s.pressure]), np.array([[cfg.sigma**2]])
+        innov, a = f.linear_innovation(
+            pressure_model(cfg),
+            pressure_jacobian(cfg),
+            np.array([s.pressure]),
+            np.array([[cfg.sigma**2]]),
         )
         nis = innov.nis
         if nis > chi2_threshold(cfg.gate_probability, 1):
@@ -542,7 +547,7 @@ class LocalizationService:
             return self._reject("usbl", "too_old", s.t_valid)
         d_now = self._usbl_buffer.total
         z = np.asarray(s.position) + d_now - d_then  # paper eq. 2
-        innov, a = f.innovation(usbl_model, z, np.asarray(s.covariance))
+        innov, a = f.linear_innovation(usbl_model, USBL_JACOBIAN, z, np.asarray(s.covariance))
         nis = innov.nis
         if nis <= chi2_threshold(cfg.gate_probability, 2):
             self._usbl_consensus.clear()
@@ -554,7 +559,7 @@ class LocalizationService:
             # The filter is wrong, not the fixes: admit the discrepancy, then fuse.
             f.p[:2, :2] += np.outer(innov.nu, innov.nu)
             self._usbl_consensus.clear()
-            innov, a = f.innovation(usbl_model, z, np.asarray(s.covariance))
+            innov, a = f.linear_innovation(usbl_model, USBL_JACOBIAN, z, np.asarray(s.covariance))
             reason = "consensus"
         f.correct(innov, a)
         self._last_usbl_t = max(self._last_usbl_t, s.t_valid)

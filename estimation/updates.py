@@ -1,7 +1,9 @@
 """Measurement models of the DVL, pressure and USBL updates, and the gates that guard them.
 
 Each model is a function of a batch of :class:`~icedock.estimation.ins.NavState` (the sigma
-points) returning the predicted measurements (B, m); the UKF core does the rest.
+points) returning the predicted measurements (B, m); the UKF core does the rest.  The pressure
+and USBL models are affine in the tangent error, so they also give their Jacobian H, and the
+filter updates them in closed form (:meth:`~icedock.estimation.filter.NavFilter.linear_innovation`).
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from typing import Callable
 import numpy as np
 from icedock.contracts import GRAVITY
 from icedock.estimation.config import DvlConfig, PressureConfig
-from icedock.estimation.ins import E_BG, E_BP, NavState, cross
+from icedock.estimation.ins import BP, E_BG, E_BP, NAV_DIM, POS, NavState, cross
 from scipy.stats import chi2
 
 
@@ -43,9 +45,19 @@ def pressure_model(cfg: PressureConfig) -> Callable[[NavState], np.ndarray]:
     return h
 
 
+def pressure_jacobian(cfg: PressureConfig) -> np.ndarray:
+    """H of :func:`pressure_model` over the vehicle's tangent: ρg on depth, 1 on the offset."""
+    jac = np.zeros((1, NAV_DIM))
+    jac[0, POS.start + 2], jac[0, BP] = cfg.water_density * GRAVITY, 1.0
+    return jac
+
+
 def usbl_model(x: NavState) -> np.ndarray:
     """USBL fix shifted to the filter's time (paper eq. 3): ẑ = p(t), north and east."""
     return x.p[:, :2]
+
+
+USBL_JACOBIAN = np.eye(2, NAV_DIM, POS.start)  # H of usbl_model: north and east
 
 
 def implausible_speed_increase(
