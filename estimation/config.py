@@ -127,11 +127,20 @@ class MarkerConfig:
 
 @dataclass(frozen=True)
 class UkfConfig:
-    """The sigma-point scaling (Merwe's α, β, κ) of :class:`~icedock.estimation.ukf.ManifoldUKF`."""
+    """The sigma-point scaling (Merwe's α, β, κ) of :class:`~icedock.estimation.ukf.ManifoldUKF`,
+    and how the IMU step propagates the covariance.
+
+    ``propagation``: ``jacobian`` (P⁺ = F P Fᵀ + Q with the strapdown model's error Jacobian,
+    :func:`~icedock.estimation.ins.error_jacobian`) or ``unscented`` (the sigma points through
+    the strapdown model).  Over a 10 ms IMU step the model is linear in the error to well
+    below the noise, and the Jacobian form costs a seventh as much (docs/performance.md); the
+    updates, which are not linear, stay unscented either way.
+    """
 
     alpha: float = field(default=1e-3, metadata={"min": 0.0, "max": 1.0})
     beta: float = 2.0
     kappa: float = 0.0
+    propagation: Literal["jacobian", "unscented"] = "jacobian"
 
 
 @dataclass(frozen=True)

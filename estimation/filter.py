@@ -25,6 +25,7 @@ from icedock.estimation.ins import (
     NAV_DIM,
     NavState,
     ProcessNoise,
+    error_jacobian,
     first,
     inv_retract,
     mechanize,
@@ -48,6 +49,7 @@ class NavFilter:
         x: NavState,
         p: np.ndarray,
         schmidt_markers: bool = False,
+        jacobian_predict: bool = False,
     ):
         if p.shape != (NAV_DIM, NAV_DIM):
             raise ValueError(f"initial covariance must be {NAV_DIM}×{NAV_DIM}, got {p.shape}")
@@ -56,6 +58,8 @@ class NavFilter:
         self.marker_ids: list[int] = []  # tag id of each marker slot, in state order
         # markers as consider states (see ManifoldUKF.correct)
         self.schmidt_markers = schmidt_markers
+        # the IMU step's covariance by the error Jacobian, not sigma points (see predict)
+        self.jacobian_predict = jacobian_predict
 
     # ------------------------------------------------------------------ structure
     def marker_indices(self, slots: Iterable[int]) -> np.ndarray:
@@ -92,8 +96,25 @@ class NavFilter:
 
     # ------------------------------------------------------------------ predict
     def predict(self, gyro: np.ndarray, accel: np.ndarray, dt: float) -> None:
-        """Mechanise through one IMU sample held for ``dt``; markers follow by regression."""
+        """Mechanise through one IMU sample held for ``dt``.
+
+        With ``jacobian_predict`` the mean is mechanised and the covariance propagated by the
+        error Jacobian F: P⁺ = F P Fᵀ + Q on the vehicle block, F P on its cross-covariance
+        with the markers (which the IMU does not move).  Otherwise the sigma points go through
+        the mechanisation and the markers follow by regression on their statistical
+        linearisation.
+        """
         nav = slice(0, NAV_DIM)
+        if self.jacobian_predict:
+            vehicle = self.x.vehicle()
+            after = mechanize(vehicle, gyro, accel, dt)
+            jac = error_jacobian(vehicle, after.c, gyro, accel, dt)
+            self.x = self.x.replace(c=after.c, e=after.e)
+            self.p[nav, :] = jac @ self.p[nav, :]
+            self.p[:, nav] = self.p[:, nav] @ jac.T
+            self.p[nav, nav] = symmetrize(self.p[nav, nav] + self.noise(dt))
+            self.t += dt
+            return
         vehicle, p_new, p_cross = self.ukf.predict(
             self.x.vehicle(),
             self.p[nav, nav],

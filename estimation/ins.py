@@ -50,6 +50,7 @@ _EUCLIDEAN = np.r_[0:3, 6:NAV_DIM]
 # Where p, v, bg, ba, bp, ṗa sit inside e.
 E_POS, E_VEL, E_BG, E_BA, E_BP, E_BPR = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), 12, 13
 _G_N = np.array([0.0, 0.0, GRAVITY])
+_EYE3 = np.eye(3)
 
 
 @dataclass(frozen=True)
@@ -180,6 +181,52 @@ def mechanize(x: NavState, gyro: np.ndarray, accel: np.ndarray, dt: float) -> Na
     e[:, E_VEL] += a_n * dt
     e[:, E_BP] += x.e[:, E_BPR] * dt
     return NavState(x.c @ so3.exp(w * dt), e, x.mp, x.mc)
+
+
+def error_jacobian(
+    x: NavState, c_after: np.ndarray, gyro: np.ndarray, accel: np.ndarray, dt: float
+) -> np.ndarray:
+    """F = ∂ξ⁺/∂ξ of :func:`mechanize` at a single state x: how a tangent error before the step
+    becomes one after it, to first order in the error (NAV_DIM × NAV_DIM).  ``c_after``: the
+    step's attitude Ĉ⁺ (the mechanised mean's, (1, 3, 3)).
+
+    With the left error C = exp(δθ) Ĉ and a_n = C f_mid + g:
+
+    * δa_n = −[Ĉ f_mid]× δθ − Ĉ (I + ½dt [ω]×) δba + ½dt Ĉ [f]× δbg (f_mid's bias terms);
+    * δp⁺ = δp + dt δv + ½dt² δa_n,  δv⁺ = δv + dt δa_n;
+    * δθ⁺ = δθ − dt Ĉ⁺ J_r(ω dt) δbg, with the right Jacobian of SO(3) to first order,
+      J_r(φ) ≈ I − ½[φ]× (|ω dt| is a few mrad at 100 Hz);
+    * δbp⁺ = δbp + dt δṗa; the biases and the offset rate are constant over the step.
+    """
+    c = x.c[0]
+    w = gyro - x.e[0, E_BG]
+    f = accel - x.e[0, E_BA]
+    f_mid = f + 0.5 * dt * _cross3(w, f)
+    # ∂a_n/∂(δθ, δbg, δba), side by side (3 × 9)
+    d_a = np.hstack(
+        [-_hat3(c @ f_mid), 0.5 * dt * c @ _hat3(f), -c @ (_EYE3 + 0.5 * dt * _hat3(w))]
+    )
+    jac = np.eye(NAV_DIM)
+    jac[POS, VEL] = dt * _EYE3
+    jac[POS, _A_COLUMNS] = 0.5 * dt * dt * d_a
+    jac[VEL, _A_COLUMNS] = dt * d_a
+    jac[ATT, BG] = -dt * c_after[0] @ (_EYE3 - 0.5 * dt * _hat3(w))
+    jac[BP, BPR] = dt
+    return jac
+
+
+_A_COLUMNS = np.r_[ATT, BG, BA]  # the tangent columns of error_jacobian's ∂a_n block
+
+
+def _hat3(a: np.ndarray) -> np.ndarray:
+    """[a]× of one vector, from its floats (so3.hat is for batches; this runs at 100 Hz)."""
+    x, y, z = a
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out: np.ndarray = _hat3(a) @ b
+    return out
 
 
 def dead_reckon(x: NavState, gyro: np.ndarray, accel: np.ndarray, dt: np.ndarray) -> NavState:

@@ -254,7 +254,13 @@ class LocalizationService:
         p0[BPR, BPR] = self.cfg.pressure.offset_rate_sigma**2
         x = NavState.single(c_b_n, position, velocity_n, gyro_bias)
         self.filter = NavFilter(
-            self.ukf, self.noise, t, x, p0, schmidt_markers=self.cfg.markers.mode == "schmidt"
+            self.ukf,
+            self.noise,
+            t,
+            x,
+            p0,
+            schmidt_markers=self.cfg.markers.mode == "schmidt",
+            jacobian_predict=self.cfg.ukf.propagation == "jacobian",
         )
         self._usbl_buffer.reset(t)
         self._last_dvl_t = t

@@ -207,10 +207,14 @@ class ManifoldUKF:
         """Kalman gain K = Pxz S⁻¹ (``pxz`` overrides the innovation's, e.g. extended to all
         states).
 
-        S is small (1 to 8k) and finite by construction, so scipy's finiteness checks would
-        cost more than the factorisation itself.
+        S is small (1 to 8k) and finite by construction: one measurement is a division, and
+        for the rest a Cholesky solve, without scipy's finiteness checks (they would cost more
+        than the factorisation itself).
         """
         pxz = innov.Pxz if pxz is None else pxz
+        if innov.S.shape == (1, 1):
+            k: np.ndarray = pxz / innov.S[0, 0]
+            return k
         k_t: np.ndarray = cho_solve(  # Kᵀ = S⁻¹ Pxzᵀ
             cho_factor(innov.S, check_finite=False), pxz.T, check_finite=False
         )

@@ -25,10 +25,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from icedock.estimation import so3  # the tested SO(3) log: scipy's Rotation costs 10x more here
 from icedock.vehicle import model
 from icedock.vehicle.params import VehicleParams
 from scipy.optimize import lsq_linear
-from scipy.spatial.transform import Rotation
 
 ACTUATED = [0, 1, 2, 4, 5]  # X, Y, Z, M, N (no roll authority)
 
@@ -130,7 +130,7 @@ class Controller:
     def error(self, position, c_b_n, ref: Reference) -> np.ndarray:
         """Body-frame pose error (position, rotation vector of C_refᵀ C)."""
         e_p = c_b_n.T @ (position - ref.position)
-        e_r = Rotation.from_matrix(ref.c_ref_n.T @ c_b_n).as_rotvec()
+        e_r = so3.log(ref.c_ref_n.T @ c_b_n)
         return np.concatenate([e_p, e_r])
 
     def update(self, position, c_b_n, nu, ref: Reference) -> np.ndarray:
