@@ -96,7 +96,10 @@ class RenderedCamera:
         shadows: bool = False,
         reflections: bool = False,
         skybox: bool = False,
+        cull_corners: np.ndarray | None = None,
     ):
+        """``cull_corners``: every tag's black-square corners in MuJoCo's world (N, 3); a frame
+        in which none of them falls inside the view is not rendered (see :meth:`sample`)."""
         check_renderable(camera)
         self._model = model
         self._camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera_name)
@@ -112,6 +115,13 @@ class RenderedCamera:
         self._water_rgb = water_rgb
         self._renderer: mujoco.Renderer | None = None
         self.last_image: np.ndarray | None = None  # the newest frame, for the recording
+        self._cull = None if cull_corners is None else np.asarray(cull_corners, float)
+        # the view's half-width and half-height over depth, 2 % wider than the image: culling
+        # must never drop a frame a tag could be detected in
+        self._half_view = 1.02 * np.array(
+            [(camera.width / 2.0) / camera.fx, (camera.height / 2.0) / camera.fy]
+        )
+        self.culled = 0  # frames not rendered because no tag corner was in view
         self._detector = cv2.aruco.ArucoDetector(
             cv2.aruco.getPredefinedDictionary(DICTIONARY), detector_parameters()
         )
@@ -167,12 +177,37 @@ class RenderedCamera:
     def _observation(self, tag_id: int, pixels: np.ndarray) -> TagObservation:
         return TagObservation(tag_id=tag_id, pixels=pixels, bearings=self.camera.bearings(pixels))
 
-    def sample(self, data: mujoco.MjData, latency: float = 0.0) -> CameraSample:
-        """Render and detect at ``data.time``; the sample arrives ``latency`` s later."""
-        self.last_image = self.render(data)
-        return CameraSample(
-            t_valid=data.time, t_arrival=data.time + latency, tags=self.detect(self.last_image)
-        )
+    def corner_in_view(self, data: mujoco.MjData) -> bool:
+        """Whether any culling corner lies in front of the camera and inside its view, at the
+        pose the renderer would draw (MuJoCo's camera frame: x right, y up, looking along −z).
+
+        A tag is detected only with its whole square in the image, so a frame with no corner
+        in view holds no detection, whatever the water and the occlusions: culling it gives
+        exactly the empty result rendering would (tests/test_sim_sensors_camera.py).
+        """
+        if self._cull is None or not len(self._cull):
+            return self._cull is None
+        rel = (self._cull - data.cam_xpos[self._camera_id]) @ data.cam_xmat[
+            self._camera_id
+        ].reshape(3, 3)
+        depth = -rel[:, 2]
+        ahead = depth > 1e-6
+        ratio = np.abs(rel[ahead, :2]) / depth[ahead, None]
+        return bool(np.any(np.all(ratio <= self._half_view, axis=1)))
+
+    def sample(
+        self, data: mujoco.MjData, latency: float = 0.0, *, image_wanted: bool = False
+    ) -> CameraSample:
+        """Render and detect at ``data.time``; the sample arrives ``latency`` s later.  A frame
+        with no tag corner in view is culled (no image, no detection) unless ``image_wanted``
+        (a recording that shows it)."""
+        if image_wanted or self.corner_in_view(data):
+            self.last_image = self.render(data)
+            tags = self.detect(self.last_image)
+        else:
+            self.culled += 1
+            self.last_image, tags = None, ()
+        return CameraSample(t_valid=data.time, t_arrival=data.time + latency, tags=tags)
 
     def close(self) -> None:
         """Free the renderer and its GL context; the camera cannot render afterwards."""

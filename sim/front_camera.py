@@ -7,12 +7,20 @@ geometric (projected corners with the detector's calibrated errors), with the ca
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
-from icedock.contracts import CameraModel, CameraSample, TagPrior
+import numpy as np
+from icedock.contracts import CameraModel, CameraSample, TagPrior, tag_corners
+from icedock.sim import frames
 from icedock.sim.faults import FaultSchedule, MarkerOcclusion, Turbidity
 from icedock.sim.geometric_camera import GeometricCamera, GeometricCameraParams
-from icedock.sim.sensing import CameraMode, ScheduledSensor, SensorSetup, SensorSpec
+from icedock.sim.sensing import (
+    CameraMode,
+    ScheduledSensor,
+    SensorCounters,
+    SensorSetup,
+    SensorSpec,
+)
 
 if TYPE_CHECKING:  # imported at run time only when rendering (it loads the GL stack)
     from icedock.sim.camera import RenderedCamera
@@ -29,6 +37,17 @@ class CameraConfig:
     visibility_m: float | None = field(default=None, metadata={"min": 0.01, "unit": "m"})
     name: str = "front"  # the MuJoCo camera rendered in "render" mode
     geometric: GeometricCameraParams = field(default_factory=GeometricCameraParams)
+
+
+@dataclass
+class CameraCounters(SensorCounters):
+    """A sensor's counters plus the frames culled (not rendered: no tag corner in view)."""
+
+    culled: int = 0
+
+    def as_dict(self) -> dict:
+        """As :meth:`SensorCounters.as_dict`, with ``culled`` (0 in geometric mode)."""
+        return super().as_dict() | {"culled": self.culled}
 
 
 class Camera(ScheduledSensor[CameraConfig]):
@@ -49,12 +68,22 @@ class Camera(ScheduledSensor[CameraConfig]):
         super().__init__(config)
         self.faults = faults
         self.mode = mode
+        self.counters: CameraCounters = CameraCounters()
+        # fn() -> whether this frame's image is wanted though it shows no tag (a recording
+        # that logs it): set by the recorder, so culling never leaves a stale image in view
+        self.image_wanted: Callable[[], bool] | None = None
         self._visibility = config.visibility_m
         self.impl: RenderedCamera | GeometricCamera
         if mode == "render":
             from icedock.sim.camera import RenderedCamera  # the GL stack only when rendering
 
-            self.impl = RenderedCamera(sim.model, config.name, model, visibility=self._visibility)
+            self.impl = RenderedCamera(
+                sim.model,
+                config.name,
+                model,
+                visibility=self._visibility,
+                cull_corners=_corners_mj(tags) if tags else None,
+            )
         else:
             if not tags:
                 raise ValueError("the geometric camera needs the tags' true poses (tags=...)")
@@ -86,7 +115,9 @@ class Camera(ScheduledSensor[CameraConfig]):
         if isinstance(self.impl, GeometricCamera):
             sample = self.impl.sample(data, truth.position, truth.c_b_n, self.config.latency_s)
         else:
-            sample = self.impl.sample(data, self.config.latency_s)
+            wanted = self.image_wanted is not None and self.image_wanted()
+            sample = self.impl.sample(data, self.config.latency_s, image_wanted=wanted)
+            self.counters.culled = self.impl.culled
         self.counters.produced += 1
         occlusions = self.faults.active(MarkerOcclusion, truth.t)
         if occlusions:
@@ -111,6 +142,13 @@ class Camera(ScheduledSensor[CameraConfig]):
         """Free the renderer (render mode; the geometric camera holds nothing to free)."""
         if not isinstance(self.impl, GeometricCamera):
             self.impl.close()
+
+
+def _corners_mj(tags: Sequence[TagPrior]) -> np.ndarray:
+    """Every tag's black-square corners, in MuJoCo's world (4N, 3): what culling looks for."""
+    return frames.ned_to_mj(
+        np.concatenate([t.position + tag_corners(t.size) @ t.c_m_n.T for t in tags])
+    )
 
 
 def _build(config: CameraConfig, run: SensorSetup) -> Camera | None:

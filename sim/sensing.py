@@ -83,7 +83,9 @@ class PolledSensor(Protocol):
     sensors, only if one needs it); the counters go into the run summary."""
 
     NAME: str
-    counters: SensorCounters
+
+    @property
+    def counters(self) -> SensorCounters: ...
 
     def poll(self, sim: Any, t: float, truth: Callable[[], Truth]) -> Sequence[Sample]: ...
 

@@ -106,10 +106,8 @@ def test_geometric_observations_are_seeded_and_consistent():
 
 
 # --------------------------------------------------------------------------- the real basin
-@pytest.fixture(scope="module")
-def basin():
-    from icedock.contracts import euler_to_matrix
-    from icedock.sim import frames
+def _basin():
+    """The basin scenario, one seed's realisation and its simulator."""
     from icedock.sim.scenario import load_scenario, realise
     from icedock.sim.simulator import Simulator
     from icedock.sim.world import basin_world
@@ -118,7 +116,23 @@ def basin():
     scenario = load_scenario("basin")
     world = realise(scenario, np.random.default_rng(0))
     params = load_params()
-    sim = Simulator(basin_world(world, params), params)
+    return scenario, world, Simulator(basin_world(world, params), params)
+
+
+def _place(sim, p_b, c_b_n) -> None:
+    from icedock.sim import frames
+
+    h = sim.hydro
+    sim.data.qpos[h.qpos : h.qpos + 3] = frames.ned_to_mj(p_b)
+    sim.data.qpos[h.qpos + 3 : h.qpos + 7] = frames.quat_mj_from_c_b_n(c_b_n)
+    mujoco.mj_forward(sim.model, sim.data)
+
+
+@pytest.fixture(scope="module")
+def basin():
+    from icedock.contracts import euler_to_matrix
+
+    scenario, world, sim = _basin()
     rendered = RenderedCamera(sim.model, "front")
     geometric = GeometricCamera(
         sim.model,
@@ -135,10 +149,7 @@ def basin():
         p_b = dock.to_nav([tag_x + distance, 0.0, 0.0]) - c_b_n @ np.asarray(
             CameraModel().position_b
         )
-        h = sim.hydro
-        sim.data.qpos[h.qpos : h.qpos + 3] = frames.ned_to_mj(p_b)
-        sim.data.qpos[h.qpos + 3 : h.qpos + 7] = frames.quat_mj_from_c_b_n(c_b_n)
-        mujoco.mj_forward(sim.model, sim.data)
+        _place(sim, p_b, c_b_n)
         seen = {o.tag_id for o in rendered.detect(rendered.render(sim.data))}
         return seen, {
             v.tag_id for v in geometric.views(sim.data, p_b, c_b_n) if v.probability > 0.5
@@ -172,6 +183,35 @@ def test_basin_both_modes_agree_on_the_centre_tag_down_the_receptacle(basin):
         rendered, geometric = on_axis(centre.position[0], distance)
         assert (centre.id in rendered) == (centre.id in geometric), distance
     assert centre.id in on_axis(centre.position[0], 0.5)[0]
+
+
+def test_culled_frames_are_the_frames_rendering_finds_no_tag_in():
+    """200 poses over the basin in front of the dock, half of them facing it: every frame culling skips
+    (no tag corner in view) gives no detection when rendered anyway, so a culled frame is
+    exactly the empty sample rendering returns; and culling does skip frames, and keeps the
+    frames with detections."""
+    from icedock.contracts import euler_to_matrix
+    from icedock.sim.front_camera import _corners_mj
+
+    scenario, world, sim = _basin()
+    camera = RenderedCamera(sim.model, "front", cull_corners=_corners_mj(world.true_tags))
+    rng = np.random.default_rng(5)
+    culled = detected = 0
+    for k in range(200):
+        p_b = scenario.dock.to_nav([rng.uniform(1.5, 10.0), rng.uniform(-4.0, 4.0), 0.0])
+        p_b[2] = rng.uniform(1.0, 4.0)
+        # every other pose looks roughly at the dock, the rest anywhere
+        off = rng.normal(0.0, 0.3) if k % 2 else rng.uniform(-np.pi, np.pi)
+        yaw = scenario.dock.docked_heading + off
+        _place(sim, p_b, euler_to_matrix(*rng.normal(0.0, 0.05, 2), yaw))
+        tags = camera.detect(camera.render(sim.data))
+        if not camera.corner_in_view(sim.data):
+            assert tags == (), (p_b, np.rad2deg(yaw))
+            assert camera.sample(sim.data).tags == () and camera.last_image is None
+            culled += 1
+        detected += bool(tags)
+    camera.close()
+    assert culled >= 50 and detected >= 30, (culled, detected)
 
 
 def test_geometric_detections_come_in_a_per_frame_order_like_opencvs():

@@ -863,6 +863,10 @@ def attach_recorder(options: RecordingOptions, run: Run) -> RunRecorder:
             r.measured(name, sample, sim, world.sensors)
 
     world.sensors.listeners.append(measured)
+    if camera is not None and options.images:
+        # the frames the recording shows are rendered even with no tag in view (culled
+        # otherwise), so the viewer never holds on to an old image
+        camera.image_wanted = lambda: r.frames % r.image_every == 0
     vehicle.loc.listeners.append(r.innovation)
     vehicle.loc.rejection_listeners.append(r.rejection)
     return r
