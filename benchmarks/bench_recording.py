@@ -16,8 +16,7 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from icedock.app.recording import RecordingOptions
-from icedock.app.runtime import Run, RunOptions
+from icedock.app.runtime import RecordingOptions, Run, RunOptions
 
 REPO = Path(__file__).resolve().parent.parent
 SLOWDOWN_BUDGET = 1.20

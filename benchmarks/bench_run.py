@@ -9,7 +9,12 @@ measured by the same invocation, on the same model:
 * **physics floor**: 500 bare ``mj_step`` of the run's own MuJoCo model (one simulated second
   of physics with no hydrodynamics, sensors or software);
 * **render floor**: one bare ``mujoco.Renderer`` frame of the vehicle's camera, 640x480, in the
-  basin, plus OpenCV's AprilTag detection on it (shadows and reflections off, as the runs);
+  basin, plus OpenCV's AprilTag detection on it (shadows and reflections off, as the runs).
+  A frame's cost depends on what is in view (11 ms at the start, facing away from the dock;
+  18-29 ms with the dock in view, here), and culling renders only frames with tags in view,
+  so each rendered run's floor is the bare render + detect of its own rendered frames (60 of
+  them, replayed from the recorded states); the fixed frames on the cone axis are printed
+  for reference;
 * **UKF floor**: filterpy's ``UnscentedKalmanFilter`` predict and update at the INS dimension
   (17) with linear models, the cost of the unscented algebra alone.
 
@@ -31,7 +36,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse
 import multiprocessing
-import resource
 import statistics
 import time
 from pathlib import Path
@@ -67,16 +71,15 @@ def physics_floor(model, qpos: np.ndarray, steps: int = 1000) -> float:
     return _best_of(run) * STEPS_PER_SIM_S / steps
 
 
-def render_floor(model, qpos: np.ndarray, frames: int = 20) -> float:
-    """Seconds for one bare 640x480 render of the front camera plus tag detection."""
+def render_floor(model, states: list[np.ndarray], repeats: int = 2) -> float:
+    """Mean seconds for one bare 640x480 render of the front camera plus tag detection, over
+    the vehicle states ``states`` (qpos; each the best of ``repeats``)."""
     import cv2
     import mujoco
     from icedock.sim.camera import detector_parameters
     from icedock.sim.tags import DICTIONARY
 
     data = mujoco.MjData(model)
-    data.qpos[:] = qpos
-    mujoco.mj_forward(model, data)
     renderer = mujoco.Renderer(model, height=480, width=640)
     for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
         renderer.scene.flags[flag] = False
@@ -84,29 +87,73 @@ def render_floor(model, qpos: np.ndarray, frames: int = 20) -> float:
         cv2.aruco.getPredefinedDictionary(DICTIONARY), detector_parameters()
     )
 
-    def run() -> None:
-        for _ in range(frames):
-            renderer.update_scene(data, camera="front")
-            detector.detectMarkers(cv2.cvtColor(renderer.render(), cv2.COLOR_RGB2GRAY))
+    def frame() -> None:
+        renderer.update_scene(data, camera="front")
+        detector.detectMarkers(cv2.cvtColor(renderer.render(), cv2.COLOR_RGB2GRAY))
 
-    best = _best_of(run, 3) / frames
+    total = 0.0
+    for qpos in states:
+        data.qpos[:] = qpos
+        mujoco.mj_forward(model, data)
+        total += _best_of(frame, repeats)
     renderer.close()
-    return best
+    return total / len(states)
+
+
+def approach_states(model, qpos: np.ndarray, adr: int, dock) -> list[np.ndarray]:
+    """The vehicle on the dock's cone axis 1 to 8 m out, facing it: frames with the dock's
+    tags in view, the kind a culling camera renders (``adr``: the vehicle's qpos address)."""
+    import mujoco
+    from icedock.contracts import CameraModel, euler_to_matrix
+    from icedock.sim import frames
+
+    c_b_n = euler_to_matrix(0.0, 0.0, dock.docked_heading)
+    data = mujoco.MjData(model)
+    states = []
+    for distance in (1.0, 2.0, 3.0, 5.0, 8.0):
+        p_b = dock.to_nav([distance, 0.0, 0.0]) - c_b_n @ np.asarray(CameraModel().position_b)
+        data.qpos[:] = qpos
+        data.qpos[adr : adr + 3] = frames.ned_to_mj(p_b)
+        data.qpos[adr + 3 : adr + 7] = frames.quat_mj_from_c_b_n(c_b_n)
+        states.append(data.qpos.copy())
+    return states
 
 
 def ukf_floor(dim: int = 17, repeats: int = 2000) -> tuple[float, float]:
-    """filterpy's UKF predict and update (3-D measurement) at ``dim`` states, s each."""
+    """filterpy's UKF predict and update (3-D measurement) at ``dim`` states, s each: the
+    unscented algebra alone (identity dynamics, a linear measurement; P reset before each
+    predict-only step, so it stays as conditioned as a filter's)."""
     from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
-    f = np.eye(dim) + np.eye(dim, k=3) * 0.01
     ukf = UnscentedKalmanFilter(
-        dim, 3, 0.01, lambda x: x[:3], lambda x, dt: f @ x, MerweScaledSigmaPoints(dim, 1e-3, 2, 0)
+        dim, 3, 0.01, lambda x: x[:3], lambda x, dt: x, MerweScaledSigmaPoints(dim, 1e-3, 2, 0)
     )
+    p0 = np.eye(dim)
     ukf.Q, ukf.R = np.eye(dim) * 1e-6, np.eye(3) * 1e-4
     z = np.zeros(3)
-    predict = _best_of(lambda: [ukf.predict() for _ in range(repeats)], 3) / repeats
-    update = _best_of(lambda: [(ukf.predict(), ukf.update(z)) for _ in range(repeats)], 3)
-    return predict, update / repeats - predict
+
+    def predict_only() -> None:
+        for _ in range(repeats):
+            ukf.P = p0
+            ukf.predict()
+
+    def predict_update() -> None:
+        for _ in range(repeats):
+            ukf.P = p0
+            ukf.predict()
+            ukf.update(z)
+
+    predict = _best_of(predict_only, 3) / repeats
+    return predict, _best_of(predict_update, 3) / repeats - predict
+
+
+def peak_rss_mb() -> float:
+    """This process's peak resident memory, MB: VmHWM, which starts afresh at exec (getrusage's
+    ru_maxrss does not: a spawned worker would report the parent's size at fork)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024.0
+    raise RuntimeError("no VmHWM in /proc/self/status (Linux only)")
 
 
 def one_run(mission: str, camera: str, seed: int, seconds: float | None) -> dict:
@@ -119,8 +166,23 @@ def one_run(mission: str, camera: str, seed: int, seconds: float | None) -> dict
     t0 = time.perf_counter()
     run = Run(opts)
     setup = time.perf_counter() - t0
+    rendered: list[np.ndarray] = []  # the vehicle's state at each frame the run rendered
+    camera_sensor = run.world.sensors.get("camera")
+    if camera == "render":
+        data = run.world.sim.data
+        run.world.sensors.listeners.append(
+            lambda name, _: (
+                name == "camera"
+                and camera_sensor.last_image is not None
+                and rendered.append(data.qpos.copy())
+            )
+        )
     s = run.execute()
+    rss_mb = peak_rss_mb()  # before the render floor's replay
     counters = s["sensors"].get("camera", {})
+    # the render floor of this run's own frames: a bare render + detect of ≤ 60 of them
+    picked = rendered[:: max(1, len(rendered) // 60)]
+    floor = render_floor(run.world.sim.model, picked) if picked else None
     return {
         "camera": camera,
         "seed": seed,
@@ -133,26 +195,23 @@ def one_run(mission: str, camera: str, seed: int, seconds: float | None) -> dict
         if camera == "render"
         else 0,
         "frames_culled": counters.get("culled", 0),
-        "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "render_floor_s": floor,
+        "rss_mb": rss_mb,
     }
 
 
-def model_and_start(mission: str, seed: int):
-    """The run's MuJoCo model and its start qpos (for the floors)."""
+def floors(mission: str, seed: int) -> dict:
+    """The floors, measured here and now, on the run's own model."""
     from icedock.app.runtime import Run, RunOptions
 
-    run = Run(RunOptions(mission=Path(mission), seed=seed, camera="geometric"))
-    sim = run.world.sim
-    return sim.model, sim.data.qpos.copy()
-
-
-def floors(mission: str, seed: int) -> dict:
-    """The three floors, measured here and now."""
-    model, qpos = model_and_start(mission, seed)
+    world = Run(RunOptions(mission=Path(mission), seed=seed, camera="geometric")).world
+    model, qpos = world.sim.model, world.sim.data.qpos.copy()
     predict, update = ukf_floor()
     return {
         "physics_s": physics_floor(model, qpos),
-        "render_s": render_floor(model, qpos),
+        "render_s": render_floor(
+            model, approach_states(model, qpos, world.sim.hydro.qpos, world.scenario.dock)
+        ),
         "ukf_predict_s": predict,
         "ukf_update_s": update,
     }
@@ -170,7 +229,7 @@ def main() -> None:
 
     before = floors(args.mission, args.seeds[0])
     runs: list[dict] = []
-    with ctx.Pool(1) as pool:
+    with ctx.Pool(1, maxtasksperchild=1) as pool:  # a fresh process per run: its own RSS
         for camera in ("geometric",) + (() if args.no_render else ("render",)):
             for seed in args.seeds:
                 t0 = time.perf_counter()
@@ -178,7 +237,7 @@ def main() -> None:
                 runs[-1]["process_wall_s"] = time.perf_counter() - t0
     pair_wall = None
     if not args.no_pair:
-        with ctx.Pool(2) as pool:
+        with ctx.Pool(2, maxtasksperchild=1) as pool:
             t0 = time.perf_counter()
             pool.starmap(
                 one_run, [(args.mission, "geometric", s, args.seconds) for s in args.seeds[:2]]
@@ -204,7 +263,8 @@ def report(args, floor, before, after, runs, pair_wall) -> None:
     )
     print(
         f"  render + detect, 640x480    {1e3 * before['render_s']:6.2f} / "
-        f"{1e3 * after['render_s']:6.2f} ms a frame"
+        f"{1e3 * after['render_s']:6.2f} ms a frame on the cone axis 1-8 m out "
+        "(each rendered run's own frames below)"
     )
     print(
         f"  filterpy UKF, 17 states     predict {1e6 * floor['ukf_predict_s']:.0f} µs, "
@@ -213,7 +273,8 @@ def report(args, floor, before, after, runs, pair_wall) -> None:
     print("runs")
     for r in runs:
         extra = (
-            f", {r['frames_rendered']} frames rendered, {r['frames_culled']} culled"
+            f", {r['frames_rendered']} frames rendered ({1e3 * r['render_floor_s']:.1f} ms "
+            f"bare each), {r['frames_culled']} culled"
             if r["camera"] == "render"
             else ""
         )
@@ -240,10 +301,11 @@ def report(args, floor, before, after, runs, pair_wall) -> None:
     print(f"  geometric / physics floor                {ratio_geo:6.1f}x (<= 25)")
     rendered = [r for r in runs if r["camera"] == "render"]
     if rendered:
+        # the floor of each run's frames is their own bare render + detect
         ratios = [
             r["wall_s"]
             / (
-                r["frames_rendered"] * floor["render_s"]
+                r["frames_rendered"] * r["render_floor_s"]
                 + _ms_per_sim_s(by_seed[r["seed"]]) * r["sim_s"] / 1e3
             )
             for r in rendered

@@ -16,7 +16,9 @@ def test_on_axis_vehicle_enters_and_closes_the_switch():
     # nose hemisphere by acos(reach / (r + r_rod)) from the axis; 10 % for the truth thruster gains
     r = 0.14 + dock.STOP_ROD_RADIUS
     expected = 0.1 * 80.0 * r / np.sqrt(r**2 - dock.STOP_APOTHEM**2)
-    assert abs(switch[-50:].mean() - expected) < 0.1 * expected
+    # the contact force chatters by ±2 N from one 50 Hz sample to the next, so a 1 s mean
+    # still moves by ~1 N with round-off in the controller; the last 10 s average that out
+    assert abs(switch[-500:].mean() - expected) < 0.1 * expected
     assert np.linalg.norm(sim.truth().nu[:3]) < 0.005
 
 

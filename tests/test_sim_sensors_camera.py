@@ -186,10 +186,10 @@ def test_basin_both_modes_agree_on_the_centre_tag_down_the_receptacle(basin):
 
 
 def test_culled_frames_are_the_frames_rendering_finds_no_tag_in():
-    """200 poses over the basin in front of the dock, half of them facing it: every frame culling skips
-    (no tag corner in view) gives no detection when rendered anyway, so a culled frame is
-    exactly the empty sample rendering returns; and culling does skip frames, and keeps the
-    frames with detections."""
+    """200 poses over the basin in front of the dock, half of them facing it: every frame
+    culling skips (no tag corner in view) gives no detection when rendered anyway, so a culled
+    frame is exactly the empty sample rendering returns; and culling does skip frames, and
+    keeps the frames with detections."""
     from icedock.contracts import euler_to_matrix
     from icedock.sim.front_camera import _corners_mj
 

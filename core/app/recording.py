@@ -19,7 +19,6 @@ import socket
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Iterable, Sequence
@@ -43,7 +42,7 @@ from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
 if TYPE_CHECKING:
-    from icedock.app.runtime import Run
+    from icedock.app.runtime import RecordingOptions, Run
 
 TIMELINE = "sim_time"
 TRAIL_CHUNK = 64  # vertices per trajectory chunk (one every TRAIL_EVERY ticks)
@@ -87,24 +86,6 @@ STYLES = {
     f"{IMAGE}/detections": rr.LineStrips2D.from_fields(colors=[(0, 230, 0)], radii=1.0),
     f"{IMAGE}/corners": rr.Points2D.from_fields(colors=[(255, 40, 40)], radii=2.5),
 }
-
-
-@dataclass(frozen=True)
-class RecordingOptions:
-    """Where a run's recording goes and how much image data it carries."""
-
-    path: Path | None = None  # an .rrd file
-    connect: str | None = None  # stream live to a viewer or server listening here (gRPC URL)
-    images: bool = True  # camera images in rendered mode
-    image_quality: int = field(default=75, metadata={"min": 1, "max": 100})  # JPEG quality
-    image_rate_hz: float = field(
-        default=5.0, metadata={"min": 0.01, "unit": "Hz"}
-    )  # at most the camera rate
-
-    @property
-    def enabled(self) -> bool:
-        """Whether anything is recorded: a file, a live viewer, or both."""
-        return self.path is not None or self.connect is not None
 
 
 def rerun_environment(base: dict[str, str] | None = None) -> dict[str, str]:

@@ -204,8 +204,8 @@ def run(
     Exit status: 0 the tree succeeded, 1 it failed or timed out, 2 bad input, 3 internal error
     (including a leaf that raised).
     """
-    from icedock.app.recording import RecordingOptions, spawn_viewer
-    from icedock.app.runtime import RunOptions
+    from icedock.app.recording import spawn_viewer
+    from icedock.app.runtime import RecordingOptions, RunOptions
     from icedock.app.runtime import run as run_mission
 
     if summary_path is not None:  # fail now, not after a long run whose result would be lost

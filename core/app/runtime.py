@@ -28,7 +28,6 @@ from typing import Any, Callable, Literal
 import numpy as np
 from icedock import __version__
 from icedock.app.parts import Evaluation, Received, StartPrior, Told, VehicleSoftware, World
-from icedock.app.recording import RecordingOptions, attach_recorder
 from icedock.behaviors.docking import HISTORY as DOCKING_HISTORY
 from icedock.behaviors.docking import PLAN as DOCKING_PLAN
 from icedock.behaviors.node import BtNode, Status
@@ -45,6 +44,25 @@ from icedock.vehicle.params import Mismatch, load_params
 Outcome = Literal["success", "failure", "timeout", "error", "interrupted"]
 # the summary's layout; raised when a field changes meaning or goes (docs/run.md lists them)
 SUMMARY_SCHEMA_VERSION = 2
+
+
+@dataclass(frozen=True)
+class RecordingOptions:
+    """Where a run's recording goes and how much image data it carries (recording.py writes
+    it; kept here so that a run without a recording never imports Rerun)."""
+
+    path: Path | None = None  # an .rrd file
+    connect: str | None = None  # stream live to a viewer or server listening here (gRPC URL)
+    images: bool = True  # camera images in rendered mode
+    image_quality: int = field(default=75, metadata={"min": 1, "max": 100})  # JPEG quality
+    image_rate_hz: float = field(
+        default=5.0, metadata={"min": 0.01, "unit": "Hz"}
+    )  # at most the camera rate
+
+    @property
+    def enabled(self) -> bool:
+        """Whether anything is recorded: a file, a live viewer, or both."""
+        return self.path is not None or self.connect is not None
 
 
 @dataclass(frozen=True)
@@ -113,7 +131,11 @@ class Run:
         )
         self._u = np.zeros(len(self.world.sim.hydro.actuators))
         recording = opts.recording or RecordingOptions(path=opts.record)
-        self.recorder = attach_recorder(recording, self) if recording.enabled else None
+        self.recorder = None
+        if recording.enabled:
+            from icedock.app.recording import attach_recorder  # Rerun only when recording
+
+            self.recorder = attach_recorder(recording, self)
 
     # ------------------------------------------------------------------ loop
     def execute(
