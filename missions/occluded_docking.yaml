@@ -10,17 +10,19 @@ trees:
     Sequence:
       - BackOut: {distance_m: 3.0, name: undock}
       - GoToWaypoint: {x: 6.06, y: 3.50, z: 1.5, yaw_deg: 0.0, frame: dock, name: visit}
-      - Fallback:
-          - RecoveryNode:
-              number_of_retries: 2
-              children:
-                - SubTree: {id: DockBlind}
-                - BackOut: {distance_m: 2.5, name: back_out}
-          - Sequence:
-              name: give_up
-              children:
-                - GoToWaypoint: {x: 6.0, y: 0.0, z: 1.5, yaw_deg: 0.0, frame: dock, name: safe_waypoint}
-                - AlwaysFailure
+      - SubTree: {id: DockBlindWithRetries}
+  DockBlindWithRetries:
+    Fallback:
+      - RecoveryNode:
+          number_of_retries: 2
+          children:
+            - SubTree: {id: DockBlind}
+            - BackOut: {distance_m: 2.5, name: back_out}
+      - Sequence:
+          name: give_up
+          children:
+            - GoToWaypoint: {x: 6.0, y: 0.0, z: 1.5, yaw_deg: 0.0, frame: dock, name: safe_waypoint}
+            - AlwaysFailure
   DockBlind:
     Sequence:
       - GoToWaypoint: {x: 4.0, y: 0.0, z: 2.5, yaw_deg: 0.0, frame: dock, name: approach}

@@ -9,19 +9,14 @@ from __future__ import annotations
 import functools
 import math
 import sys
-from typing import Final
 
 import click
 from icedock import __version__
+from icedock.app.exits import EXIT_BAD_INPUT
 from icedock.config import InputError
 
 # Final: the command modules import these while this module is still loading (it imports them
 # at its end), so their types must be declared, not inferred
-EXIT_OK: Final = 0
-EXIT_FAILURE: Final = 1
-EXIT_BAD_INPUT: Final = 2
-EXIT_INTERNAL: Final = 3
-EXIT_INTERRUPTED: Final = 130  # 128 + SIGINT, as shells report a process ended by Ctrl-C
 
 
 class PositiveFinite(click.ParamType):
@@ -75,3 +70,7 @@ from icedock.app.view_command import view  # noqa: E402
 
 main.add_command(view)
 catalog_commands.register(main)
+
+from icedock.app import campaign_command  # noqa: E402
+
+main.add_command(campaign_command.campaign_cmd)

@@ -20,6 +20,7 @@ import tempfile
 from pathlib import Path
 
 import click
+from icedock.app import exits
 from icedock.app.params import MissionPath
 from icedock.behaviors.node import Status
 from icedock.behaviors.ports import REQUIRED, Port
@@ -48,7 +49,7 @@ def _command(fn):
             raise
         except Exception as exc:
             click.echo(f"internal error: {type(exc).__name__}: {exc}", err=True)
-            sys.exit(cli.EXIT_INTERNAL)
+            sys.exit(exits.EXIT_INTERNAL)
 
     return guarded
 
@@ -104,9 +105,7 @@ def validate_cmd(files: tuple[Path, ...], as_json: bool) -> None:
     if as_json:
         click.echo(json.dumps(report, indent=2))
         if problems:
-            from icedock.app import cli
-
-            sys.exit(cli.EXIT_BAD_INPUT)
+            sys.exit(exits.EXIT_BAD_INPUT)
     elif problems:
         raise InputError(problems)
 
@@ -326,9 +325,7 @@ def tick_cmd(
                 click.echo(f"  {key}: {json.dumps(value, default=str)}")
             for fault in ex.faults:
                 click.echo(f"fault: {fault}", err=True)
-    from icedock.app import cli
-
-    sys.exit(cli.EXIT_OK if status in (Status.SUCCESS, Status.SKIPPED) else cli.EXIT_FAILURE)
+    sys.exit(exits.EXIT_OK if status in (Status.SUCCESS, Status.SKIPPED) else exits.EXIT_FAILURE)
 
 
 def register(group: click.Group) -> None:

@@ -10,13 +10,13 @@ import urllib.parse
 from pathlib import Path
 
 import click
-from icedock.app.cli import (
+from icedock.app.cli import PositiveFinite
+from icedock.app.exits import (
     EXIT_BAD_INPUT,
     EXIT_FAILURE,
     EXIT_INTERNAL,
     EXIT_INTERRUPTED,
     EXIT_OK,
-    PositiveFinite,
 )
 from icedock.app.params import MissionPath
 from icedock.config import InputError

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 import click
-from icedock.app.cli import EXIT_BAD_INPUT
+from icedock.app.exits import EXIT_BAD_INPUT
 
 RRD_MAGIC = b"RRF2"  # the first bytes of every .rrd Rerun writes
 

@@ -1,0 +1,519 @@
+"""Docking campaigns: the paper's experiment protocol (sec. V) over many series, judged by the
+simulator, stored in SQLite, resumable, reported with intervals and failure classes.
+
+A **series** is one run of a generated mission: the sequences of a waypoints file (the paper's
+5 waypoints x 2 depths by default), each one undocking, visiting its waypoint, returning and
+docking, back to back on one continuing estimate.  A failed sequence does not end the series
+(each is wrapped in ``ForceSuccess``); the next one starts from wherever the vehicle is.
+
+Each sequence is judged from the run's truth monitors and events, never by hand: its window is
+its SubTree's RUNNING → SUCCESS/FAILURE events, its attempts the judge's attempt records in the
+window, and it succeeded when its last attempt was docked in truth *and* claimed.  A failure
+gets one class (:data:`FAILURE_CLASSES`, first match wins).
+
+The parent process owns the database: a series' rows are written in one transaction when its
+result arrives, so a killed campaign never leaves half a series, and a restart with the same
+``--out`` skips the series already stored.  Reports read only the database, so they are the
+same however many workers made the rows.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+import sqlite3
+import time
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Iterable, Literal
+
+import numpy as np
+from icedock import __version__, config
+
+Protocol = Literal["paper", "occluded"]
+Config = Literal["icedock", "paper-replica"]
+# a sequence's estimate error above this (m, truth - estimate) is a localization divergence: the
+# funnel's mouth is 1 m across, so beyond half of it the vehicle cannot find the dock
+DIVERGENCE_M = 0.5
+SEQUENCE_BUDGET_S = 400.0  # simulated seconds a sequence may take before the series times out
+TRACK_EVERY_S = 0.5  # the stored trajectory's sampling, s of simulated time
+
+# failure classes, in the order they are tested (the first that fits is the failure's class)
+FAILURE_CLASSES = (
+    "internal_error",  # the run raised
+    "false_claim",  # the tree claimed docked, the simulator did not confirm it
+    "thruster_failure",  # a thruster_failure fault was active in the sequence
+    "localization_divergence",  # the estimate's error passed DIVERGENCE_M in the sequence
+    "stuck_undetected",  # caught on an arm, and no attempt ended "stuck"
+    "stuck_detected",  # an attempt ended "stuck" (detected, backed out), yet no docking
+    "score_abort",  # attempts ended by a condition score below its threshold
+    "timeout",  # anything else: attempts timed out, or the series ran out of time
+)
+
+# what each protocol flies: the mission whose DockWithRetries-like subtree docks, and the fault
+# file it runs under (the paper's occlusion withholds every marker detection)
+PROTOCOLS: dict[str, tuple[str, str, str | None]] = {
+    "paper": ("basin_docking.yaml", "DockWithRetries", None),
+    "occluded": ("occluded_docking.yaml", "DockBlindWithRetries", "occlude_all_tags.yaml"),
+}
+PAPER = {  # the paper's headline figures (sec. V), for the report
+    "paper": {"n": 201, "successes": 194},
+    "occluded": {"n": 76, "successes": 73},
+}
+
+
+# --------------------------------------------------------------------------- the series plan
+@dataclass(frozen=True)
+class WaypointSpec:
+    """One waypoint of a series, in the dock frame (x out of the dock, y to its right), m."""
+
+    name: str
+    x: float
+    y: float
+
+
+@dataclass(frozen=True)
+class SeriesPlan:
+    """A waypoints file: every waypoint at every depth, waypoints first, is one series."""
+
+    waypoints: list[WaypointSpec]
+    depths_m: list[float] = field(default_factory=lambda: [1.5, 3.5])
+
+    def sequences(self) -> list[tuple[WaypointSpec, float]]:
+        """(waypoint, depth) of each sequence, in flying order (depth-major, as fig. 7)."""
+        return [(w, d) for d in self.depths_m for w in self.waypoints]
+
+
+def default_waypoints() -> Path:
+    """The packaged fig. 7 series (missions/campaigns/fig7_series.yaml)."""
+    return Path(str(resources.files("icedock.missions"))) / "campaigns" / "fig7_series.yaml"
+
+
+def load_plan(path: Path) -> SeriesPlan:
+    """A waypoints file, checked: InputError with file and line for anything wrong."""
+    plan: SeriesPlan = config.load(SeriesPlan, path)
+    problems = []
+    if not plan.waypoints:
+        problems.append("'waypoints' is empty: a series needs at least one")
+    if not plan.depths_m or any(not (0.3 <= d <= 20.0) for d in plan.depths_m):
+        problems.append("'depths_m' needs one or more depths between 0.3 and 20 m")
+    names = [w.name for w in plan.waypoints]
+    if len(set(names)) != len(names):
+        problems.append("waypoint names must be unique")
+    if problems:
+        raise config.InputError([config.Diagnostic(str(path), 1, 1, p) for p in problems])
+    return plan
+
+
+def series_mission(plan: SeriesPlan, protocol: str) -> str:
+    """The YAML of one series under ``protocol``: each sequence a ForceSuccess-wrapped SubTree
+    named ``seqNN``, so a failed one does not end the series."""
+    mission, retries, _ = PROTOCOLS[protocol]
+    base = Path(str(resources.files("icedock.missions"))) / mission
+    lines = [
+        "scenario: basin:docked",
+        f"include: {json.dumps(str(base))}",
+        "main: CampaignSeries",
+        "trees:",
+        "  CampaignSeries:",
+        "    Sequence:",
+    ]
+    for k, (w, depth) in enumerate(plan.sequences(), start=1):
+        lines += [
+            "      - ForceSuccess:",
+            "          child:",
+            f"            SubTree: {{id: UndockVisitDock, x: {w.x}, y: {w.y}, z: {depth},"
+            f" name: {sequence_name(k)}}}",
+        ]
+    lines += [
+        "  UndockVisitDock:",
+        "    Sequence:",
+        "      - BackOut: {distance_m: 3.0, name: undock}",
+        '      - GoToWaypoint: {x: "{x}", y: "{y}", z: "{z}", yaw_deg: 0.0, frame: dock,'
+        " name: visit}",
+        f"      - SubTree: {{id: {retries}}}",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def sequence_name(k: int) -> str:
+    """The SubTree name of the k-th sequence (1-based) in a series mission."""
+    return f"seq{k:02d}"
+
+
+# --------------------------------------------------------------------------- the campaign
+@dataclass(frozen=True)
+class CampaignSpec:
+    """Everything that decides a campaign's results (its id is a hash of these and of the
+    files' contents), and how many series to run."""
+
+    protocol: str = "paper"
+    config: str = "icedock"
+    camera: str = "geometric"
+    seed: int = 0
+    series: int = 1
+    waypoints: Path = field(default_factory=default_waypoints)
+    faults: Path | None = None
+
+    def key(self) -> str:
+        """The campaign's id: the same settings and file contents give the same id (and so
+        resume), any change a new campaign beside it in the database."""
+        parts = [self.protocol, self.config, self.camera, str(self.seed)]
+        parts += [config.read_text(self.waypoints)]
+        parts += [config.read_text(self.faults) if self.faults is not None else ""]
+        return hashlib.sha256("\x00".join(parts).encode()).hexdigest()[:16]
+
+    def series_seed(self, index: int) -> int:
+        """Series ``index``'s run seed: its own, from the campaign seed (SeedSequence)."""
+        return int(np.random.SeedSequence([self.seed, index]).generate_state(1)[0])
+
+
+def fault_file(spec: CampaignSpec) -> Path | None:
+    """The faults a series runs under: the user's file, else the protocol's own."""
+    if spec.faults is not None:
+        return spec.faults
+    packaged = PROTOCOLS[spec.protocol][2]
+    if packaged is None:
+        return None
+    return Path(str(resources.files("icedock.sim"))) / "fault_specs" / packaged
+
+
+def localization_config(name: str):
+    """The estimator the configuration names: icedock's defaults, or the paper's choices as
+    far as the simulator can express them (per-frame marker augmentation, no USBL)."""
+    from icedock.estimation.config import LocalizationConfig, MarkerConfig
+
+    if name == "icedock":
+        return LocalizationConfig()
+    return LocalizationConfig(aiding="markers", markers=MarkerConfig(mode="per_frame"))
+
+
+# --------------------------------------------------------------------------- one series (worker)
+def run_series(spec: CampaignSpec, index: int, mission_file: Path) -> dict[str, Any]:
+    """Fly series ``index`` in this (worker) process; its sequences judged, and its track."""
+    from icedock.app.runtime import Run, RunOptions
+
+    plan = load_plan(spec.waypoints)
+    count = len(plan.sequences())
+    seed = spec.series_seed(index)
+    opts = RunOptions(
+        mission=mission_file,
+        seed=seed,
+        faults=fault_file(spec),
+        camera=spec.camera,  # type: ignore[arg-type]  # checked by the CLI's choice
+        max_sim_time=SEQUENCE_BUDGET_S * count,
+        localization=localization_config(spec.config),
+    )
+    t0 = time.perf_counter()
+    track: list[tuple[float, float, float, float, float, float]] = []
+    try:
+        run = Run(opts)
+        next_t = [0.0]
+
+        def sample(t: float, truth: Any, est: Any) -> None:
+            if t + 1e-9 >= next_t[0]:
+                next_t[0] = t + TRACK_EVERY_S
+                err = float(np.linalg.norm(truth.position - est.position))
+                track.append((t, *truth.position[:2], *est.position[:2], err))
+
+        run.evaluation.listeners.append(sample)
+        summary = run.execute()
+    except Exception as exc:  # an internal error is a result, classed, not a crash
+        summary = {"outcome": "error", "errors": [repr(exc)], "events": [], "attempts": []}
+    return {
+        "index": index,
+        "seed": seed,
+        "outcome": summary["outcome"],
+        "sim_s": summary.get("sim_time_s", 0.0),
+        "wall_s": time.perf_counter() - t0,
+        "sequences": judge_sequences(summary, plan, track, index),
+        "track": track,
+    }
+
+
+def judge_sequences(
+    summary: dict[str, Any], plan: SeriesPlan, track: list, series: int
+) -> list[dict[str, Any]]:
+    """Each sequence's window, attempts, outcome and failure class, from a series summary."""
+    windows: dict[str, list[float | str | None]] = {}
+    for e in summary.get("events", []):
+        node = e.get("node", "")
+        for k in range(1, len(plan.sequences()) + 1):
+            if node.endswith(f"SubTree({sequence_name(k)})"):
+                window = windows.setdefault(sequence_name(k), [None, None, None])
+                if e["status"] == "RUNNING" and window[0] is None:
+                    window[0] = e["t"]
+                elif e["status"] in ("SUCCESS", "FAILURE"):
+                    window[1], window[2] = e["t"], e["status"]
+    faults = summary.get("faults", [])
+    out = []
+    end_of_run = summary.get("sim_time_s", 0.0)
+    for k, (w, depth) in enumerate(plan.sequences(), start=1):
+        start, end, status = windows.get(sequence_name(k), [None, None, None])
+        lo = start if isinstance(start, float | int) else math.inf
+        hi = end if isinstance(end, float | int) else end_of_run
+        attempts = [a for a in summary.get("attempts", []) if lo <= a["start_s"] <= hi]
+        errors = [t[5] for t in track if lo <= t[0] <= hi]
+        last = attempts[-1] if attempts else None
+        docked = bool(last and last["claimed"] and last["truth"] and status == "SUCCESS")
+        row = {
+            "series": series,
+            "index": k,
+            "waypoint": w.name,
+            "depth_m": depth,
+            "outcome": "success" if docked else "failure",
+            "failure_class": None,
+            "start_s": start,
+            "end_s": end,
+            "docking_time_s": round(last["end_s"] - attempts[0]["start_s"], 3)
+            if docked and last
+            else None,
+            "attempts": len(attempts),
+            "max_error_m": round(max(errors), 4) if errors else None,
+        }
+        if not docked:
+            row["failure_class"] = _failure_class(summary, attempts, errors, faults, lo, hi)
+        out.append(row)
+    return out
+
+
+def _failure_class(summary, attempts, errors, faults, lo: float, hi: float) -> str:
+    """The first of FAILURE_CLASSES that fits a failed sequence."""
+    if summary.get("outcome") == "error":
+        return "internal_error"
+    if any(a["claimed"] and not a["truth"] for a in attempts):
+        return "false_claim"
+    for f in faults:
+        if f.get("type") == "thruster_failure" and f.get("start_s", 0.0) <= hi:
+            if f.get("end_s") is None or f["end_s"] >= lo:
+                return "thruster_failure"
+    if errors and max(errors) > DIVERGENCE_M:
+        return "localization_divergence"
+    stuck = [a for a in attempts if a["error"] == "stuck"]
+    if any(a["arm_contact"] for a in attempts) and not stuck:
+        return "stuck_undetected"
+    if stuck:
+        return "stuck_detected"
+    if any(a["error"].startswith("score:") for a in attempts):
+        return "score_abort"
+    return "timeout"
+
+
+# --------------------------------------------------------------------------- the database
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS campaigns (
+    id TEXT PRIMARY KEY, protocol TEXT, config TEXT, camera TEXT, seed INTEGER,
+    waypoints TEXT, faults TEXT, code_version TEXT, created REAL);
+CREATE TABLE IF NOT EXISTS series (
+    campaign TEXT, series INTEGER, seed INTEGER, outcome TEXT, sim_s REAL, wall_s REAL,
+    track TEXT, PRIMARY KEY (campaign, series));
+CREATE TABLE IF NOT EXISTS sequences (
+    campaign TEXT, series INTEGER, idx INTEGER, waypoint TEXT, depth_m REAL, outcome TEXT,
+    failure_class TEXT, start_s REAL, end_s REAL, docking_time_s REAL, attempts INTEGER,
+    max_error_m REAL, PRIMARY KEY (campaign, series, idx));
+"""
+_SEQUENCE_COLUMNS = (
+    "series",
+    "index",
+    "waypoint",
+    "depth_m",
+    "outcome",
+    "failure_class",
+    "start_s",
+    "end_s",
+    "docking_time_s",
+    "attempts",
+    "max_error_m",
+)
+
+
+class Store:
+    """The campaign database (``campaign.sqlite``): one row per campaign, series and sequence."""
+
+    def __init__(self, path: Path):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.db = sqlite3.connect(path)
+        self.db.executescript(SCHEMA)
+
+    def register(self, spec: CampaignSpec) -> str:
+        """The campaign's row (made once); returns its id."""
+        key = spec.key()
+        with self.db:
+            self.db.execute(
+                "INSERT OR IGNORE INTO campaigns VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                (
+                    key,
+                    spec.protocol,
+                    spec.config,
+                    spec.camera,
+                    spec.seed,
+                    str(spec.waypoints),
+                    str(spec.faults) if spec.faults else None,
+                    __version__,
+                    time.time(),
+                ),
+            )
+        return key
+
+    def done(self, key: str) -> set[int]:
+        """The series of campaign ``key`` already stored."""
+        rows = self.db.execute("SELECT series FROM series WHERE campaign = ?", (key,))
+        return {r[0] for r in rows}
+
+    def add_series(self, key: str, result: dict[str, Any]) -> None:
+        """A finished series and its sequences, in one transaction."""
+        with self.db:
+            self.db.execute(
+                "INSERT INTO series VALUES (?, ?, ?, ?, ?, ?, ?)",
+                (
+                    key,
+                    result["index"],
+                    result["seed"],
+                    result["outcome"],
+                    result["sim_s"],
+                    result["wall_s"],
+                    json.dumps(result["track"]),
+                ),
+            )
+            self.db.executemany(
+                "INSERT INTO sequences VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                [(key, *(s[c] for c in _SEQUENCE_COLUMNS)) for s in result["sequences"]],
+            )
+
+    def sequences(self, key: str, series: Iterable[int]) -> list[dict[str, Any]]:
+        """The sequences of the given series, in (series, index) order."""
+        wanted = sorted(series)
+        rows = self.db.execute(
+            f"SELECT {', '.join(c if c != 'index' else 'idx' for c in _SEQUENCE_COLUMNS)} "
+            "FROM sequences WHERE campaign = ? ORDER BY series, idx",
+            (key,),
+        )
+        return [dict(zip(_SEQUENCE_COLUMNS, r)) for r in rows if r[0] in set(wanted)]
+
+    def tracks(self, key: str, series: Iterable[int]) -> dict[int, list]:
+        """The stored trajectories (t, truth n/e, estimate n/e, error) by series."""
+        rows = self.db.execute("SELECT series, track FROM series WHERE campaign = ?", (key,))
+        wanted = set(series)
+        return {s: json.loads(t) for s, t in rows if s in wanted}
+
+    def close(self) -> None:
+        """Close the connection."""
+        self.db.close()
+
+
+# --------------------------------------------------------------------------- the report
+def wilson(successes: int, n: int) -> tuple[float, float]:
+    """The 95 % Wilson score interval of a success rate (scipy's binomtest)."""
+    from scipy.stats import binomtest
+
+    if n == 0:
+        return (0.0, 1.0)
+    ci = binomtest(successes, n).proportion_ci(confidence_level=0.95, method="wilson")
+    return (round(float(ci.low), 6), round(float(ci.high), 6))
+
+
+def _rate(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    n = len(rows)
+    k = sum(r["outcome"] == "success" for r in rows)
+    return {
+        "n": n,
+        "successes": k,
+        "success_rate": round(k / n, 6) if n else None,
+        "wilson_95": list(wilson(k, n)),
+    }
+
+
+def report(spec: CampaignSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """report.json's content: totals with the Wilson interval, failure classes, per waypoint
+    and depth, and every sequence."""
+    failures = [r for r in rows if r["outcome"] != "success"]
+    by_place: dict[str, list[dict[str, Any]]] = {}
+    for r in rows:
+        by_place.setdefault(f"{r['waypoint']}@{r['depth_m']:g}m", []).append(r)
+    times = [r["docking_time_s"] for r in rows if r["docking_time_s"] is not None]
+    return {
+        "protocol": spec.protocol,
+        "config": spec.config,
+        "camera": spec.camera,
+        "seed": spec.seed,
+        "series": spec.series,
+        "code_version": __version__,
+        **_rate(rows),
+        "failure_classes": {
+            c: sum(r["failure_class"] == c for r in failures) for c in FAILURE_CLASSES
+        },
+        "false_claims": sum(r["failure_class"] == "false_claim" for r in rows),
+        "per_waypoint_depth": {place: _rate(rs) for place, rs in by_place.items()},
+        "per_config": {spec.config: _rate(rows)},
+        "docking_time_s": {
+            "mean": round(float(np.mean(times)), 3) if times else None,
+            "max": round(float(np.max(times)), 3) if times else None,
+        },
+        "paper": PAPER.get(spec.protocol),
+        "sequences": rows,
+    }
+
+
+def markdown(rep: dict[str, Any]) -> str:
+    """report.md: the totals beside the paper's, the failure classes, the per-place table."""
+    paper = rep["paper"]
+    lo, hi = rep["wilson_95"]
+    lines = [
+        f"# Campaign: protocol `{rep['protocol']}`, configuration `{rep['config']}`",
+        "",
+        f"Camera {rep['camera']}, seed {rep['seed']}, {rep['series']} series, icedock "
+        f"{rep['code_version']}. Success is judged by the simulator (`docked.truth`) and must "
+        "agree with the tree's claim.",
+        "",
+        "| | sequences | docked | rate | Wilson 95 % |",
+        "| --- | --- | --- | --- | --- |",
+        f"| icedock | {rep['n']} | {rep['successes']} | {100 * (rep['success_rate'] or 0):.1f} % "
+        f"| {100 * lo:.1f}–{100 * hi:.1f} % |",
+    ]
+    if paper:
+        plo, phi = wilson(paper["successes"], paper["n"])
+        lines.append(
+            f"| the paper (sec. V) | {paper['n']} | {paper['successes']} | "
+            f"{100 * paper['successes'] / paper['n']:.1f} % | {100 * plo:.1f}–{100 * phi:.1f} % |"
+        )
+    lines += ["", "| failure class | sequences |", "| --- | --- |"]
+    lines += [f"| {c} | {n} |" for c, n in rep["failure_classes"].items()]
+    lines += ["", "| waypoint @ depth | sequences | docked | rate |", "| --- | --- | --- | --- |"]
+    for place, r in rep["per_waypoint_depth"].items():
+        lines.append(
+            f"| {place} | {r['n']} | {r['successes']} | {100 * (r['success_rate'] or 0):.1f} % |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def write_report(spec: CampaignSpec, store: Store, key: str, out: Path) -> dict[str, Any]:
+    """report.json, report.md and the plots of the campaign's series, from the database."""
+    series = range(spec.series)
+    rep = report(spec, store.sequences(key, series))
+    (out / "report.json").write_text(json.dumps(rep, indent=1) + "\n", encoding="utf-8")
+    (out / "report.md").write_text(markdown(rep), encoding="utf-8")
+    from icedock.app.campaign_plots import plot_all
+
+    plot_all(rep, store.tracks(key, series), out)
+    return rep
+
+
+def worker_environment() -> dict[str, str]:
+    """The variables a worker starts with: one BLAS and one llvmpipe thread each, so K workers
+    use K cores and no more."""
+    return {
+        "OMP_NUM_THREADS": "1",
+        "OPENBLAS_NUM_THREADS": "1",
+        "MKL_NUM_THREADS": "1",
+        "LP_NUM_THREADS": "1",
+        "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"),
+    }
+
+
+def spec_dict(spec: CampaignSpec) -> dict[str, Any]:
+    """The spec as plain data (paths as text), for the worker's arguments and the logs."""
+    return {k: (str(v) if isinstance(v, Path) else v) for k, v in dataclasses.asdict(spec).items()}

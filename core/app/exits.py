@@ -1,0 +1,10 @@
+"""The exit status of every ``icedock`` command (the README's table): 0 ok, 1 the mission failed
+or timed out, 2 bad input, 3 internal error, 130 interrupted."""
+
+from typing import Final
+
+EXIT_OK: Final = 0
+EXIT_FAILURE: Final = 1
+EXIT_BAD_INPUT: Final = 2
+EXIT_INTERNAL: Final = 3
+EXIT_INTERRUPTED: Final = 130  # 128 + SIGINT, as shells report a process ended by Ctrl-C

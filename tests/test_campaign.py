@@ -1,0 +1,124 @@
+"""``icedock campaign``: a small campaign's report, its Wilson interval, its plots; resume after a
+SIGKILL counts every sequence once and gives the report of an uninterrupted campaign (made with
+another number of workers); bad input stops before anything is written."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import matplotlib.image
+import numpy as np
+import pytest
+from icedock.app import campaign
+
+# one sequence a series (the fig. 7 waypoint 30° to starboard, 1.5 m): ≈ 100 s simulated each
+ONE = "waypoints:\n  - {name: p30, x: 6.06, y: 3.50}\ndepths_m: [1.5]\n"
+
+
+def icedock(*args, **kw):
+    return subprocess.run(
+        [sys.executable, "-m", "icedock", *args], capture_output=True, text=True, **kw
+    )
+
+
+def wilson_closed_form(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """Wilson (1927): (p + z²/2n ± z √(p(1−p)/n + z²/4n²)) / (1 + z²/n)."""
+    p = k / n
+    centre, half = p + z * z / (2 * n), z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return (centre - half) / (1 + z * z / n), (centre + half) / (1 + z * z / n)
+
+
+@pytest.mark.parametrize("k, n", [(194, 201), (73, 76), (10, 10), (0, 5), (37, 50)])
+def test_wilson_interval_is_the_closed_form(k, n):
+    np.testing.assert_allclose(campaign.wilson(k, n), wilson_closed_form(k, n), atol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """Two one-sequence series, two workers, uninterrupted."""
+    root = tmp_path_factory.mktemp("campaign")
+    (root / "one.yaml").write_text(ONE)
+    out = root / "ref"
+    res = icedock(
+        "campaign",
+        "--waypoints",
+        str(root / "one.yaml"),
+        "--series",
+        "2",
+        "--workers",
+        "2",
+        "--out",
+        str(out),
+    )
+    assert res.returncode == 0, res.stderr
+    return root, out, res
+
+
+def test_a_small_campaign_reports_every_sequence_judged_with_plots(reference):
+    _, out, res = reference
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["protocol"] == "paper" and rep["config"] == "icedock" and rep["n"] == 2
+    assert rep["successes"] == sum(s["outcome"] == "success" for s in rep["sequences"])
+    assert rep["success_rate"] == pytest.approx(rep["successes"] / rep["n"])
+    np.testing.assert_allclose(rep["wilson_95"], wilson_closed_form(rep["successes"], 2), atol=1e-6)
+    assert set(rep["failure_classes"]) == set(campaign.FAILURE_CLASSES)
+    assert sum(rep["failure_classes"].values()) == rep["n"] - rep["successes"]
+    assert rep["false_claims"] == 0
+    for s in rep["sequences"]:
+        assert s["waypoint"] == "p30" and s["depth_m"] == 1.5 and s["attempts"] >= 1
+        if s["outcome"] == "success":
+            assert s["failure_class"] is None and 0 < s["docking_time_s"] < s["end_s"]
+    assert f"{rep['successes']}/2 sequences docked" in res.stdout
+    assert "| the paper (sec. V) | 201 | 194 |" in (out / "report.md").read_text()
+    for name in ("trajectories.png", "success.png", "docking_times.png", "errors.png"):
+        image = matplotlib.image.imread(out / name)
+        assert image.shape[0] > 200 and image.shape[1] > 200
+        assert image[..., :3].std() > 0.05, name  # something drawn, not a blank canvas
+
+
+def test_a_killed_campaign_resumes_and_counts_each_sequence_once(reference):
+    root, ref, _ = reference
+    out = root / "killed"
+    args = [sys.executable, "-m", "icedock", "campaign", "--waypoints", str(root / "one.yaml")]
+    args += ["--series", "2", "--workers", "1", "--out", str(out)]
+    parent = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    db = out / "campaign.sqlite"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline:  # until the first series is stored
+        if db.exists():
+            with sqlite3.connect(db) as con:
+                if con.execute("SELECT count(*) FROM series").fetchone()[0] >= 1:
+                    break
+        assert parent.poll() is None, "the campaign ended before it could be killed"
+        time.sleep(0.2)
+    os.kill(parent.pid, signal.SIGKILL)
+    parent.wait()
+    with sqlite3.connect(db) as con:
+        assert con.execute("SELECT count(*) FROM series").fetchone()[0] == 1
+        assert con.execute("SELECT count(*) FROM sequences").fetchone()[0] == 1
+    res = icedock(*args[3:])
+    assert res.returncode == 0, res.stderr
+    with sqlite3.connect(db) as con:
+        assert con.execute("SELECT count(*) FROM sequences").fetchone()[0] == 2
+    # one worker, resumed, against two workers in one go: the same report
+    assert json.loads((out / "report.json").read_text()) == json.loads(
+        (ref / "report.json").read_text()
+    )
+
+
+def test_a_bad_waypoints_file_names_file_and_line_and_writes_nothing(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("waypoints:\n  - {name: a, x: far, y: 1.0}\n")
+    out = tmp_path / "out"
+    res = icedock("campaign", "--waypoints", str(bad), "--out", str(out))
+    assert res.returncode == 2
+    assert f"{bad}:2:" in res.stderr and "x" in res.stderr
+    assert not out.exists()
+    res = icedock("campaign", "--faults", str(bad), "--out", str(out))
+    assert res.returncode == 2 and str(bad) in res.stderr and not out.exists()
