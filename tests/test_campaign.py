@@ -122,3 +122,44 @@ def test_a_bad_waypoints_file_names_file_and_line_and_writes_nothing(tmp_path):
     assert not out.exists()
     res = icedock("campaign", "--faults", str(bad), "--out", str(out))
     assert res.returncode == 2 and str(bad) in res.stderr and not out.exists()
+
+
+def test_the_faults_protocol_reports_each_case_with_its_faults(tmp_path):
+    (tmp_path / "one.yaml").write_text(ONE)
+    cases = tmp_path / "cases.yaml"
+    cases.write_text(
+        "cases:\n  - name: current\n    series: 1\n"
+        "    faults: [{type: current, velocity_mps: [0.05, -0.03, 0.0]}]\n"
+    )
+    out = tmp_path / "out"
+    res = icedock(
+        "campaign",
+        "--protocol",
+        "faults",
+        "--faults",
+        str(cases),
+        "--waypoints",
+        str(tmp_path / "one.yaml"),
+        "--out",
+        str(out),
+    )
+    assert res.returncode == 0, res.stderr
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["protocol"] == "faults" and rep["n"] == 1
+    assert (
+        list(rep["per_fault"]) == ["current"] and "current" in rep["per_fault"]["current"]["faults"]
+    )
+    assert rep["sequences"][0]["case"] == "current"
+    assert "| current |" in (out / "report.md").read_text()
+    assert (out / "faults" / "current" / "report.json").exists()
+    # a bad case stops everything before anything is written
+    cases.write_text("cases:\n  - name: x\n    faults: [{type: curent}]\n")
+    res = icedock(
+        "campaign", "--protocol", "faults", "--faults", str(cases), "--out", str(tmp_path / "o2")
+    )
+    assert (
+        res.returncode == 2
+        and f"{cases}:3:" in res.stderr
+        and "did you mean 'current'" in res.stderr
+    )
+    assert not (tmp_path / "o2").exists()

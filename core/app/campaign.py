@@ -19,7 +19,6 @@ same however many workers made the rows.
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import math
@@ -47,7 +46,7 @@ FAILURE_CLASSES = (
     "internal_error",  # the run raised
     "false_claim",  # the tree claimed docked, the simulator did not confirm it
     "thruster_failure",  # a thruster_failure fault was active in the sequence
-    "localization_divergence",  # the estimate's error passed DIVERGENCE_M in the sequence
+    "localization_divergence",  # the estimate's error passed DIVERGENCE_M while docking
     "stuck_undetected",  # caught on an arm, and no attempt ended "stuck"
     "stuck_detected",  # an attempt ended "stuck" (detected, backed out), yet no docking
     "score_abort",  # attempts ended by a condition score below its threshold
@@ -91,6 +90,56 @@ class SeriesPlan:
 def default_waypoints() -> Path:
     """The packaged fig. 7 series (missions/campaigns/fig7_series.yaml)."""
     return Path(str(resources.files("icedock.missions"))) / "campaigns" / "fig7_series.yaml"
+
+
+def default_fault_cases() -> Path:
+    """The packaged cases of the faults protocol (missions/campaigns/fault_cases.yaml)."""
+    return Path(str(resources.files("icedock.missions"))) / "campaigns" / "fault_cases.yaml"
+
+
+@dataclass(frozen=True)
+class FaultCase:
+    """One case of the faults protocol: its name, its series count and its faults' YAML."""
+
+    name: str
+    series: int
+    faults_yaml: str
+
+
+def load_fault_cases(path: Path) -> list[FaultCase]:
+    """The faults protocol's cases file, every fault checked: InputError with file and line."""
+    from icedock.sim.faults import parse_faults
+    from ruamel.yaml import YAML
+
+    src = config.Source(str(path))
+    node = config.read_yaml(path)
+    cases: list[FaultCase] = []
+    entries = node.get("cases") if isinstance(node, dict) else None
+    if not isinstance(entries, list) or not entries:
+        src.error(node, None, "expected 'cases:', a list of {name, series, faults}")
+        src.raise_if_any()
+    for i, entry in enumerate(entries or []):
+        if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
+            src.error(entries, i, f"cases[{i}]: expected a mapping with a 'name'")
+            continue
+        series = entry.get("series", 1)
+        if not isinstance(series, int) or isinstance(series, bool) or series < 1:
+            src.error(entry, "series", f"cases[{i}].series: a whole number ≥ 1, got {series!r}")
+        parse_faults(entry.get("faults"), src)
+        text = _yaml_text(YAML(), entry.get("faults") or [])
+        cases.append(FaultCase(entry["name"], series if isinstance(series, int) else 1, text))
+    if len({c.name for c in cases}) != len(cases):
+        src.error(node, "cases", "case names must be unique")
+    src.raise_if_any()
+    return cases
+
+
+def _yaml_text(yaml: Any, data: Any) -> str:
+    import io
+
+    buf = io.StringIO()
+    yaml.dump(data, buf)
+    return buf.getvalue()
 
 
 def load_plan(path: Path) -> SeriesPlan:
@@ -193,8 +242,11 @@ def localization_config(name: str):
 
 
 # --------------------------------------------------------------------------- one series (worker)
-def run_series(spec: CampaignSpec, index: int, mission_file: Path) -> dict[str, Any]:
-    """Fly series ``index`` in this (worker) process; its sequences judged, and its track."""
+def run_series(
+    spec: CampaignSpec, index: int, mission_file: Path, recording: Path | None = None
+) -> dict[str, Any]:
+    """Fly series ``index`` in this (worker) process; its sequences judged, and its track.
+    ``recording``: record the series there, and keep the file only if a sequence failed."""
     from icedock.app.runtime import Run, RunOptions
 
     plan = load_plan(spec.waypoints)
@@ -207,6 +259,7 @@ def run_series(spec: CampaignSpec, index: int, mission_file: Path) -> dict[str, 
         camera=spec.camera,  # type: ignore[arg-type]  # checked by the CLI's choice
         max_sim_time=SEQUENCE_BUDGET_S * count,
         localization=localization_config(spec.config),
+        record=recording,
     )
     t0 = time.perf_counter()
     track: list[tuple[float, float, float, float, float, float]] = []
@@ -224,13 +277,16 @@ def run_series(spec: CampaignSpec, index: int, mission_file: Path) -> dict[str, 
         summary = run.execute()
     except Exception as exc:  # an internal error is a result, classed, not a crash
         summary = {"outcome": "error", "errors": [repr(exc)], "events": [], "attempts": []}
+    sequences = judge_sequences(summary, plan, track, index)
+    if recording is not None and all(s["outcome"] == "success" for s in sequences):
+        recording.unlink(missing_ok=True)
     return {
         "index": index,
         "seed": seed,
         "outcome": summary["outcome"],
         "sim_s": summary.get("sim_time_s", 0.0),
         "wall_s": time.perf_counter() - t0,
-        "sequences": judge_sequences(summary, plan, track, index),
+        "sequences": sequences,
         "track": track,
     }
 
@@ -276,7 +332,12 @@ def judge_sequences(
             "max_error_m": round(max(errors), 4) if errors else None,
         }
         if not docked:
-            row["failure_class"] = _failure_class(summary, attempts, errors, faults, lo, hi)
+            # the estimate while docking (from 10 s before the first attempt): a transient that
+            # recovered before it did not cause the failure
+            since = attempts[0]["start_s"] - 10.0 if attempts else lo
+            until = attempts[-1]["end_s"] if attempts else hi
+            docking = [t[5] for t in track if since <= t[0] <= until]
+            row["failure_class"] = _failure_class(summary, attempts, docking, faults, lo, hi)
         out.append(row)
     return out
 
@@ -458,6 +519,28 @@ def report(spec: CampaignSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def faults_report(parts: dict[str, dict[str, Any]], seed: int) -> dict[str, Any]:
+    """The faults protocol's report: totals over every case, then each case's own report
+    (without its sequences, which are listed once, tagged with their case)."""
+    rows = [dict(s, case=name) for name, rep in parts.items() for s in rep["sequences"]]
+    failures = [r for r in rows if r["outcome"] != "success"]
+    return {
+        "protocol": "faults",
+        "config": next(iter(parts.values()))["config"] if parts else "icedock",
+        "seed": seed,
+        "code_version": __version__,
+        **_rate(rows),
+        "failure_classes": {
+            c: sum(r["failure_class"] == c for r in failures) for c in FAILURE_CLASSES
+        },
+        "false_claims": sum(r["failure_class"] == "false_claim" for r in rows),
+        "per_fault": {
+            name: {k: v for k, v in rep.items() if k != "sequences"} for name, rep in parts.items()
+        },
+        "sequences": rows,
+    }
+
+
 def markdown(rep: dict[str, Any]) -> str:
     """report.md: the totals beside the paper's, the failure classes, the per-place table."""
     paper = rep["paper"]
@@ -490,6 +573,26 @@ def markdown(rep: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def faults_markdown(rep: dict[str, Any]) -> str:
+    """report.md of the faults protocol: one row per case, its faults and failure classes."""
+    lo, hi = rep["wilson_95"]
+    lines = [
+        "# Campaign: protocol `faults`",
+        "",
+        f"Seed {rep['seed']}, icedock {rep['code_version']}; {rep['successes']}/{rep['n']} "
+        f"docked ({100 * (rep['success_rate'] or 0):.1f} %, Wilson 95 % {100 * lo:.1f}–"
+        f"{100 * hi:.1f} %), {rep['false_claims']} false claims.",
+        "",
+        "| case | faults | sequences | docked | failure classes |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for name, r in rep["per_fault"].items():
+        classes = ", ".join(f"{c} {n}" for c, n in r["failure_classes"].items() if n) or "none"
+        faults = " ".join(r["faults"].split())
+        lines.append(f"| {name} | `{faults}` | {r['n']} | {r['successes']} | {classes} |")
+    return "\n".join(lines) + "\n"
+
+
 def write_report(spec: CampaignSpec, store: Store, key: str, out: Path) -> dict[str, Any]:
     """report.json, report.md and the plots of the campaign's series, from the database."""
     series = range(spec.series)
@@ -512,8 +615,3 @@ def worker_environment() -> dict[str, str]:
         "LP_NUM_THREADS": "1",
         "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"),
     }
-
-
-def spec_dict(spec: CampaignSpec) -> dict[str, Any]:
-    """The spec as plain data (paths as text), for the worker's arguments and the logs."""
-    return {k: (str(v) if isinstance(v, Path) else v) for k, v in dataclasses.asdict(spec).items()}

@@ -5,6 +5,8 @@ icedock campaign --protocol paper --series 50 --workers 2 --out campaigns/paper
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import multiprocessing
 import os
 import sys
@@ -35,20 +37,22 @@ def _environment(values: dict[str, str]):
                 os.environ[k] = v
 
 
-def _series_task(args: tuple) -> dict:
+def _series_task(args: tuple) -> tuple[str, dict]:
     """A worker's task (module level, so spawn can pickle it)."""
-    spec, index, mission = args
-    return campaign.run_series(spec, index, Path(mission))
+    key, spec, index, mission, recordings = args
+    recording = None if recordings is None else Path(recordings) / f"series_{index:04d}.rrd"
+    return key, campaign.run_series(spec, index, Path(mission), recording)
 
 
 @click.command("campaign")
 @click.option(
     "--protocol",
-    type=click.Choice(sorted(campaign.PROTOCOLS)),
+    type=click.Choice(sorted(campaign.PROTOCOLS) + ["faults"]),
     default="paper",
     show_default=True,
     help="paper: markers in localization and as confirmation; occluded: every marker "
-    "detection withheld, conditions reduced to the glideslope.",
+    "detection withheld, conditions reduced to the glideslope; faults: each case of the "
+    "cases file (--faults, default missions/campaigns/fault_cases.yaml) in turn.",
 )
 @click.option(
     "--config",
@@ -61,7 +65,8 @@ def _series_task(args: tuple) -> dict:
 @click.option(
     "--faults",
     type=click.Path(dir_okay=False, path_type=Path),
-    help="a fault file every series runs under (instead of the protocol's own)",
+    help="a fault file every series runs under (instead of the protocol's own); with "
+    "--protocol faults, the cases file",
 )
 @click.option(
     "--waypoints",
@@ -87,7 +92,15 @@ def _series_task(args: tuple) -> dict:
     help="the folder of campaign.sqlite, report.json, report.md and the plots; a campaign "
     "started again with the same --out resumes",
 )
-def campaign_cmd(protocol, config_name, faults, waypoints, series, seed, workers, camera, out):
+@click.option(
+    "--record-failures",
+    is_flag=True,
+    help="record every series, and keep OUT/recordings/series_NNNN.rrd of those with a failed "
+    "sequence (icedock view FILE)",
+)
+def campaign_cmd(
+    protocol, config_name, faults, waypoints, series, seed, workers, camera, out, record_failures
+):
     """Run docking series in parallel and report the success rate with its Wilson interval.
 
     Each series flies the waypoints file's sequences back to back on one estimate; each
@@ -97,36 +110,61 @@ def campaign_cmd(protocol, config_name, faults, waypoints, series, seed, workers
       icedock campaign --series 2 --workers 2 --out /tmp/c     # 20 sequences
       icedock campaign --protocol occluded --series 20 --out campaigns/occluded
     """
-    spec = campaign.CampaignSpec(
-        protocol=protocol,
+    base = campaign.CampaignSpec(
+        protocol="paper" if protocol == "faults" else protocol,
         config=config_name,
         camera=camera,
         seed=seed,
         series=series,
         waypoints=waypoints or campaign.default_waypoints(),
-        faults=faults,
+        faults=None if protocol == "faults" else faults,
     )
-    try:
-        plan = campaign.load_plan(spec.waypoints)
-        fault_path = campaign.fault_file(spec)
+    try:  # every input checked before anything is written
+        plan = campaign.load_plan(base.waypoints)
+        cases = (
+            campaign.load_fault_cases(faults or campaign.default_fault_cases())
+            if protocol == "faults"
+            else None
+        )
+        fault_path = campaign.fault_file(base)
         if fault_path is not None:
             from icedock.sim.faults import load_faults
 
-            load_faults(fault_path)  # bad files stop here, before anything is written
-        key = spec.key()
+            load_faults(fault_path)
     except InputError as exc:
         for d in exc.diagnostics:
             click.echo(f"error: {d}", err=True)
         sys.exit(EXIT_BAD_INPUT)
     out.mkdir(parents=True, exist_ok=True)
-    mission = out / f"series_{protocol}.yaml"
-    mission.write_text(campaign.series_mission(plan, protocol), encoding="utf-8")
+    mission = out / f"series_{base.protocol}.yaml"
+    mission.write_text(campaign.series_mission(plan, base.protocol), encoding="utf-8")
+    specs = {None: base} if cases is None else _case_specs(base, cases, out)
     store = campaign.Store(out / "campaign.sqlite")
     try:
-        store.register(spec)
-        todo = [i for i in range(series) if i not in store.done(key)]
-        _run(spec, key, todo, str(mission), workers or os.cpu_count() or 1, store)
-        rep = campaign.write_report(spec, store, key, out)
+        recordings = out / "recordings" if record_failures else None
+        if recordings is not None:
+            recordings.mkdir(exist_ok=True)
+        tasks = []
+        for name, spec in specs.items():
+            key = store.register(spec)
+            rec = recordings / name if recordings is not None and name else recordings
+            if rec is not None:
+                rec.mkdir(exist_ok=True)
+            done = store.done(key)
+            tasks += [(key, spec, i, str(mission), rec and str(rec)) for i in range(spec.series)]
+            tasks = [t for t in tasks if t[0] != key or t[2] not in done]
+        _run(tasks, workers or os.cpu_count() or 1, store)
+        if cases is None:
+            rep = campaign.write_report(base, store, base.key(), out)
+        else:
+            parts = {}
+            for name, spec in specs.items():
+                (out / "faults" / name).mkdir(parents=True, exist_ok=True)
+                parts[name] = campaign.write_report(spec, store, spec.key(), out / "faults" / name)
+                parts[name]["faults"] = next(c.faults_yaml for c in cases if c.name == name)
+            rep = campaign.faults_report(parts, seed)
+            (out / "report.json").write_text(json.dumps(rep, indent=1) + "\n", encoding="utf-8")
+            (out / "report.md").write_text(campaign.faults_markdown(rep), encoding="utf-8")
     except KeyboardInterrupt:
         click.echo(f"interrupted: the finished series are in {out}; run again to resume", err=True)
         sys.exit(EXIT_INTERRUPTED)
@@ -144,17 +182,28 @@ def campaign_cmd(protocol, config_name, faults, waypoints, series, seed, workers
     sys.exit(EXIT_OK)
 
 
-def _run(spec, key: str, todo: list[int], mission: str, workers: int, store) -> None:
+def _case_specs(base, cases, out: Path) -> dict:
+    """One campaign per case of the faults protocol, its faults written to OUT/faults/."""
+    folder = out / "faults"
+    folder.mkdir(exist_ok=True)
+    specs = {}
+    for case in cases:
+        path = folder / f"{case.name}.yaml"
+        path.write_text(case.faults_yaml, encoding="utf-8")
+        specs[case.name] = dataclasses.replace(base, series=case.series, faults=path)
+    return specs
+
+
+def _run(tasks: list[tuple], workers: int, store) -> None:
     """The series still to do, in spawned workers, each stored as it finishes."""
-    if not todo:
+    if not tasks:
         return
-    bar = tqdm(total=len(todo), unit="series", file=sys.stderr, disable=not sys.stderr.isatty())
-    tasks = [(spec, i, mission) for i in todo]
+    bar = tqdm(total=len(tasks), unit="series", file=sys.stderr, disable=not sys.stderr.isatty())
     ctx = multiprocessing.get_context("spawn")  # GL is not fork-safe
     with _environment(campaign.worker_environment()):
-        pool = ctx.Pool(min(workers, len(todo)), maxtasksperchild=1)
+        pool = ctx.Pool(min(workers, len(tasks)), maxtasksperchild=1)
     try:
-        for result in pool.imap_unordered(_series_task, tasks):
+        for key, result in pool.imap_unordered(_series_task, tasks):
             store.add_series(key, result)
             bar.update(1)
         pool.close()
