@@ -286,6 +286,7 @@ def run_series(
         "outcome": summary["outcome"],
         "sim_s": summary.get("sim_time_s", 0.0),
         "wall_s": time.perf_counter() - t0,
+        "errors": summary.get("errors", []),
         "sequences": sequences,
         "track": track,
     }
@@ -371,7 +372,7 @@ CREATE TABLE IF NOT EXISTS campaigns (
     waypoints TEXT, faults TEXT, code_version TEXT, created REAL);
 CREATE TABLE IF NOT EXISTS series (
     campaign TEXT, series INTEGER, seed INTEGER, outcome TEXT, sim_s REAL, wall_s REAL,
-    track TEXT, PRIMARY KEY (campaign, series));
+    errors TEXT, track TEXT, PRIMARY KEY (campaign, series));
 CREATE TABLE IF NOT EXISTS sequences (
     campaign TEXT, series INTEGER, idx INTEGER, waypoint TEXT, depth_m REAL, outcome TEXT,
     failure_class TEXT, start_s REAL, end_s REAL, docking_time_s REAL, attempts INTEGER,
@@ -429,7 +430,7 @@ class Store:
         """A finished series and its sequences, in one transaction."""
         with self.db:
             self.db.execute(
-                "INSERT INTO series VALUES (?, ?, ?, ?, ?, ?, ?)",
+                "INSERT INTO series VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
                 (
                     key,
                     result["index"],
@@ -437,6 +438,7 @@ class Store:
                     result["outcome"],
                     result["sim_s"],
                     result["wall_s"],
+                    json.dumps(result["errors"]),
                     json.dumps(result["track"]),
                 ),
             )
