@@ -88,13 +88,13 @@ class SeriesPlan:
 
 
 def default_waypoints() -> Path:
-    """The packaged fig. 7 series (missions/campaigns/fig7_series.yaml)."""
-    return Path(str(resources.files("icedock.missions"))) / "campaigns" / "fig7_series.yaml"
+    """The packaged fig. 7 series (core/app/data/fig7_series.yaml)."""
+    return Path(str(resources.files("icedock.app"))) / "data" / "fig7_series.yaml"
 
 
 def default_fault_cases() -> Path:
-    """The packaged cases of the faults protocol (missions/campaigns/fault_cases.yaml)."""
-    return Path(str(resources.files("icedock.missions"))) / "campaigns" / "fault_cases.yaml"
+    """The packaged cases of the faults protocol (core/app/data/fault_cases.yaml)."""
+    return Path(str(resources.files("icedock.app"))) / "data" / "fault_cases.yaml"
 
 
 @dataclass(frozen=True)

@@ -52,7 +52,7 @@ def _series_task(args: tuple) -> tuple[str, dict]:
     show_default=True,
     help="paper: markers in localization and as confirmation; occluded: every marker "
     "detection withheld, conditions reduced to the glideslope; faults: each case of the "
-    "cases file (--faults, default missions/campaigns/fault_cases.yaml) in turn.",
+    "cases file (--faults, default core/app/data/fault_cases.yaml) in turn.",
 )
 @click.option(
     "--config",
