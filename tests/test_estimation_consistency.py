@@ -3,7 +3,11 @@
 Bounds (Bar-Shalom, Li & Kirubarajan, ch. 5.4): over R independent runs, R·ANEES at an epoch is
 χ²(9R) for the 9 pose states, and R·ANIS of an update type is χ²(dR) for measurements of
 dimension d.  The 95 % interval of an epoch's average is [χ²₀.₀₂₅(nR), χ²₀.₉₇₅(nR)] / R; at
-least 90 % of epochs must fall inside.  The time average of identically distributed,
+least 90 % of epochs must fall inside — or, where there are few epochs (the USBL's 36 fixes in
+40 s), no more outside than a consistent filter leaves there by chance in 999 cases of 1000
+(the binomial quantile of 5 % outside, 7 of 36).  "90 %" alone allows 3 of 36, and a
+consistent filter has 4 or more outside 10 % of the time, in each of the six checks a test
+makes.  The time average of identically distributed,
 correlated epoch averages has no more variance than one epoch, so the same interval is a
 conservative 95 % bound for it, which is what is asserted for the time average.
 
@@ -21,7 +25,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from icedock.estimation.config import LocalizationConfig
-from scipy.stats import chi2
+from scipy.stats import binom, chi2
 from synthetic_nav import NavScenario, generate, run_service
 
 P0 = np.diag([0.1**2] * 3 + [np.deg2rad(0.5) ** 2] * 2 + [np.deg2rad(2.0) ** 2] + [0.02**2] * 3)
@@ -48,18 +52,24 @@ def monte_carlo(runs: int, mode: str = "schmidt", scenario: NavScenario = SCENAR
     return np.array(nees), nis
 
 
-def check_nees(nees: np.ndarray, runs: int) -> tuple[float, float, float, float]:
+def enough_inside(inside: np.ndarray) -> bool:
+    """Whether few enough epochs fall outside their 95 % interval (see the module docstring)."""
+    n = len(inside)
+    allowed = max(np.floor(0.1 * n), binom.ppf(0.999, n, 0.05))
+    return bool(n - inside.sum() <= allowed)
+
+
+def check_nees(nees: np.ndarray, runs: int) -> tuple[float, np.ndarray, float, float]:
     lo, hi = bounds(9, runs)
     per_epoch = nees.mean(axis=0)
-    inside = np.mean((per_epoch >= lo) & (per_epoch <= hi))
-    return per_epoch.mean(), inside, lo, hi
+    return per_epoch.mean(), (per_epoch >= lo) & (per_epoch <= hi), lo, hi
 
 
 def check_all(runs: int, scenario: NavScenario = SCENARIO) -> None:
     nees, nis = monte_carlo(runs, scenario=scenario)
     mean, inside, lo, hi = check_nees(nees, runs)
     assert lo <= mean <= hi, f"time-averaged NEES {mean:.2f} outside [{lo:.2f}, {hi:.2f}]"
-    assert inside >= 0.9, f"only {inside:.0%} of epochs inside the NEES bounds"
+    assert enough_inside(inside), f"only {inside.mean():.0%} of epochs inside the NEES bounds"
     for sensor in ("dvl", "pressure", "usbl", "camera"):
         # Epochs where every run evaluated the measurement (camera: all runs saw tags).
         epochs = [v for v in nis[sensor].values() if len(v) == runs]
@@ -72,8 +82,10 @@ def check_all(runs: int, scenario: NavScenario = SCENARIO) -> None:
         assert lo <= per_epoch.mean() <= hi, (
             f"{sensor}: time-averaged NIS {per_epoch.mean():.2f} outside [{lo:.2f}, {hi:.2f}]"
         )
-        inside = np.mean((per_epoch >= lo) & (per_epoch <= hi))
-        assert inside >= 0.9, f"{sensor}: only {inside:.0%} of epochs inside the NIS bounds"
+        inside = (per_epoch >= lo) & (per_epoch <= hi)
+        assert enough_inside(inside), (
+            f"{sensor}: only {inside.sum()} of {len(inside)} epochs inside the NIS bounds"
+        )
 
 
 def test_consistent_over_12_runs():
