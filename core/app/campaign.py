@@ -19,6 +19,7 @@ same however many workers made the rows.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -209,9 +210,9 @@ class CampaignSpec:
     faults: Path | None = None
 
     def key(self) -> str:
-        """The campaign's id: the same settings and file contents give the same id (and so
-        resume), any change a new campaign beside it in the database."""
-        parts = [self.protocol, self.config, self.camera, str(self.seed)]
+        """The campaign's id: the same settings, file contents and code give the same id (and
+        so resume), any change a new campaign beside it in the database."""
+        parts = [code_version(), self.protocol, self.config, self.camera, str(self.seed)]
         parts += [config.read_text(self.waypoints)]
         parts += [config.read_text(self.faults) if self.faults is not None else ""]
         return hashlib.sha256("\x00".join(parts).encode()).hexdigest()[:16]
@@ -219,6 +220,28 @@ class CampaignSpec:
     def series_seed(self, index: int) -> int:
         """Series ``index``'s run seed: its own, from the campaign seed (SeedSequence)."""
         return int(np.random.SeedSequence([self.seed, index]).generate_state(1)[0])
+
+
+@functools.lru_cache(maxsize=1)
+def code_version() -> str:
+    """icedock's version and a hash of its source and data files (every subpackage, wherever
+    the install put it): results made by other code are another campaign, never mixed into
+    this one on resume."""
+    import importlib
+
+    digest = hashlib.sha256()
+    for name in ("icedock", "app", "behaviors", "estimation", "missions", "sim", "vehicle"):
+        package = importlib.import_module(name if name == "icedock" else f"icedock.{name}")
+        root = Path(str(package.__file__)).resolve().parent
+        for path in sorted(root.rglob("*")):
+            inner = path.relative_to(root).parents
+            if path.suffix not in (".py", ".yaml", ".xml") or any(
+                (root / d / "__init__.py").exists() for d in list(inner)[:-1]
+            ):
+                continue  # not source, or a subpackage's (hashed as its own package)
+            digest.update(f"{name}:{path.relative_to(root).as_posix()}".encode())
+            digest.update(path.read_bytes())
+    return f"{__version__}+{digest.hexdigest()[:12]}"
 
 
 def fault_file(spec: CampaignSpec) -> Path | None:
@@ -415,7 +438,7 @@ class Store:
                     spec.seed,
                     str(spec.waypoints),
                     str(spec.faults) if spec.faults else None,
-                    __version__,
+                    code_version(),
                     time.time(),
                 ),
             )
@@ -504,7 +527,7 @@ def report(spec: CampaignSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
         "camera": spec.camera,
         "seed": spec.seed,
         "series": spec.series,
-        "code_version": __version__,
+        "code_version": code_version(),
         **_rate(rows),
         "failure_classes": {
             c: sum(r["failure_class"] == c for r in failures) for c in FAILURE_CLASSES
@@ -530,7 +553,7 @@ def faults_report(parts: dict[str, dict[str, Any]], seed: int) -> dict[str, Any]
         "protocol": "faults",
         "config": next(iter(parts.values()))["config"] if parts else "icedock",
         "seed": seed,
-        "code_version": __version__,
+        "code_version": code_version(),
         **_rate(rows),
         "failure_classes": {
             c: sum(r["failure_class"] == c for r in failures) for c in FAILURE_CLASSES
