@@ -203,7 +203,11 @@ class PortType:
         return []
 
     def writes(self, value: Any) -> list[str]:
-        """Blackboard entries a literal of this type writes when used (a script's assignments)."""
+        """Blackboard entries a literal of this type creates when used (a script's ``:=``)."""
+        return []
+
+    def assigns(self, value: Any) -> list[str]:
+        """Entries a literal of this type sets, which must exist already (a script's ``=``)."""
         return []
 
     def describe(self) -> str:

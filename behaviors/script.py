@@ -36,6 +36,7 @@ strings are ``str``; ``true``/``false``, comparisons and logic give ``bool`` whe
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from collections.abc import Callable, Mapping
@@ -410,9 +411,13 @@ class _Assignment(_Node):
         return result
 
     def names(self) -> tuple[set[str], set[str]]:
+        """(entries read, entries created): only ``:=`` creates; the compound operators read
+        the entry too; ``=`` writes an entry that must exist (see Program.assigns)."""
         reads, writes = self.value.names()
-        if self.op in (":=", "="):
+        if self.op == ":=":
             return reads, writes | {self.key}
+        if self.op == "=":
+            return reads, writes
         return reads | {self.key}, writes  # updates an entry that must already have a value
 
 
@@ -609,13 +614,16 @@ class _Env:
 
 class Program:
     """A compiled script: call it with a scope (and enums) to run it; returns the last
-    statement's value.  ``reads`` are the entries it needs to exist with a value, ``writes``
-    those it assigns (for the validator's blackboard check)."""
+    statement's value.  For the validator's blackboard check: ``reads`` are the entries it
+    needs to exist with a value, ``writes`` those it creates (``:=``), ``assigns`` those it
+    sets with ``=``, which must exist already (BT.CPP creates an entry only with ``:=`` or
+    for a port that names it)."""
 
     def __init__(self, text: str, statements: list[_Node]):
         self.text = text
         self._statements = statements
         self.reads, self.writes = _merge(*statements)
+        self.assigns = {a.key for a in _assignments(statements) if a.op == "="}
 
     def __call__(self, scope: Scope, enums: Mapping[str, int] = NO_ENUMS) -> Any:
         env = _Env(scope, enums)
@@ -623,6 +631,19 @@ class Program:
         for statement in self._statements:
             result = statement.evaluate(env)
         return result
+
+
+def _assignments(nodes: Any) -> list[_Assignment]:
+    """Every assignment in a syntax tree (statements, or a node and its operands)."""
+    if isinstance(nodes, list):
+        return [a for n in nodes for a in _assignments(n)]
+    if not isinstance(nodes, _Node):
+        return []
+    found: list[_Assignment] = [nodes] if isinstance(nodes, _Assignment) else []
+    if dataclasses.is_dataclass(nodes):
+        for f in dataclasses.fields(nodes):
+            found += _assignments(getattr(nodes, f.name))
+    return found
 
 
 _CACHE: dict[str, Program] = {}
@@ -656,8 +677,12 @@ class Script(PortType):
         return sorted(compile_script(value).reads)
 
     def writes(self, value: Any) -> list[str]:
-        """The entries the script assigns (the validator's blackboard check)."""
+        """The entries the script creates with ``:=`` (the validator's blackboard check)."""
         return sorted(compile_script(value).writes)
+
+    def assigns(self, value: Any) -> list[str]:
+        """The entries the script sets with ``=``, which must exist already."""
+        return sorted(compile_script(value).assigns)
 
     def schema(self) -> dict[str, Any]:
         """A JSON string; the syntax is checked by :meth:`check`, not the schema."""

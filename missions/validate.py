@@ -65,8 +65,12 @@ class _Call:
 @dataclass
 class _TreeFacts:
     reads: list[_Read] = field(default_factory=list)
-    writes: set[str] = field(default_factory=set)
+    writes: set[str] = field(default_factory=set)  # created: output ports, scripts' ':='
     calls: list[_Call] = field(default_factory=list)
+    # scripts' '=': they need the entry to exist (created, or named by a port of the tree,
+    # which BT.CPP creates for the port), and then they write it
+    assigns: list[_Read] = field(default_factory=list)
+    named: set[str] = field(default_factory=set)  # entries the tree's ports name
 
 
 class _Validator:
@@ -140,8 +144,10 @@ class _Validator:
                 continue
             if meaning.writes is not None:
                 facts.writes.add(meaning.writes)
+                facts.named.add(meaning.writes)
             if meaning.reads is not None:
                 facts.reads.append(_Read(meaning.reads, param.value_pos, where))
+                facts.named.add(meaning.reads)
             elif meaning.is_literal:
                 value = self.literal(port.type, param, where, facts)
                 if value is not None:
@@ -173,6 +179,7 @@ class _Validator:
             if k not in self.registry.enums
         )
         facts.writes.update(port_type.writes(value))
+        facts.assigns.extend(_Read(k, param.value_pos, where) for k in port_type.assigns(value))
         return value
 
     def call(self, node: NodeSpec, path: str, literals: dict[str, Any]) -> _Call:
@@ -255,6 +262,7 @@ class _Validator:
         if tree_id not in self._interface:
             facts = self.facts[tree_id]
             out = {r.key for r in facts.reads} | facts.writes
+            out |= {a.key for a in facts.assigns}
             for c in self.calls(tree_id):
                 out |= {v.key for v in c.remaps.values() if isinstance(v, Ref)}
                 if c.autoremap:
@@ -270,8 +278,19 @@ class _Validator:
             return
         seen.add((tree_id, available))
         facts = self.facts[tree_id]
+        existing = available | facts.named  # what an '=' may set
+        assigned = {a.key for a in facts.assigns if a.key.lstrip("@") in existing}
+        for a in facts.assigns:
+            key = a.key.lstrip("@")
+            pool = self.root_keys if a.key.startswith("@") else existing
+            if key not in pool:
+                self.error(
+                    a.pos,
+                    f"{a.where}: '{key} = ...' sets an entry nothing creates (create it with"
+                    f" '{key} := ...', or name it in a port)" + did_you_mean(key, pool),
+                )
         for r in facts.reads:
-            pool = self.root_keys if r.key.startswith("@") else available
+            pool = self.root_keys if r.key.startswith("@") else available | assigned
             key = r.key.lstrip("@")
             if key not in pool:
                 self.error(

@@ -162,3 +162,18 @@ def test_a_timeout_names_the_option():
     assert (
         res.returncode == 1 and "timeout (tree RUNNING): --max-sim-time 2 s reached" in res.stdout
     )
+
+
+def test_assignment_to_an_entry_nothing_creates_is_a_validation_error(tmp_path):
+    """Issue 17 item 8: '=' needs the entry to exist; ':=' or a port naming it creates it."""
+    body = 'main: T\ntrees:\n  T:\n    Sequence:\n{}      - Script: {{code: "count = count + 1"}}\n'
+    bad, created, named = tmp_path / "bad.yaml", tmp_path / "created.yaml", tmp_path / "named.yaml"
+    bad.write_text(body.format(""))
+    created.write_text(body.format('      - Script: {code: "count := 0"}\n'))
+    named.write_text(body.format('      - SetBlackboard: {output_key: count, value: "0"}\n'))
+    res = icedock("validate", str(bad))
+    assert res.returncode == 2
+    assert f"{bad}:5:" in res.stderr and "'count = ...' sets an entry nothing creates" in res.stderr
+    for good in (created, named):
+        assert icedock("validate", str(good)).returncode == 0, good
+    assert icedock("tick", str(created)).returncode == 0

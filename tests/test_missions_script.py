@@ -124,7 +124,8 @@ def test_syntax_errors_give_the_column(text, column, message):
 
 def test_reads_and_writes_for_validation():
     program = compile_script("a := b + 1; c += 2; d = e")
-    assert program.reads == {"b", "c", "e"} and program.writes == {"a", "d"}
+    assert program.reads == {"b", "c", "e"} and program.writes == {"a"}
+    assert program.assigns == {"d"}  # '=' needs 'd' to exist: created elsewhere, or a port's
 
 
 def write(tmp_path: Path, text: str, name: str = "m.yaml") -> Path:

@@ -462,15 +462,19 @@ def test_export_refuses_what_xml_cannot_say(tmp_path):
 
 def test_tick_reports_script_faults(tmp_path):
     path = tmp_path / "m.xml"
-    path.write_text(
-        '<root BTCPP_format="4"><BehaviorTree ID="M"><Script code="n = 1"/></BehaviorTree></root>\n'
-    )
+    tree = '<root BTCPP_format="4"><BehaviorTree ID="M"><Script code="{}"/></BehaviorTree></root>\n'
+    path.write_text(tree.format("n := true; n = &apos;x&apos;"))
     result = invoke("tick", path)
     assert result.exit_code == 1 and "status: FAILURE" in result.output
     assert result.stderr == (
-        f"fault: {path}:1:45: trees.M/Script: parameter 'code': 'n = ...': blackboard entry"
-        " 'n' does not exist (create it with 'n := ...')\n"
+        f"fault: {path}:1:45: trees.M/Script: parameter 'code': cannot use the text 'x' as a"
+        " number\n"
     )
+    # '=' to an entry nothing creates fails every run, so validation refuses it (issue 17)
+    path.write_text(tree.format("n = 1"))
+    result = invoke("tick", path)
+    assert result.exit_code == 2
+    assert "'n = ...' sets an entry nothing creates (create it with 'n := ...'" in result.stderr
 
 
 # --------------------------------------------------------------------------- fuzzing
