@@ -472,13 +472,13 @@ class Store:
 
     def sequences(self, key: str, series: Iterable[int]) -> list[dict[str, Any]]:
         """The sequences of the given series, in (series, index) order."""
-        wanted = sorted(series)
+        wanted = set(series)
         rows = self.db.execute(
             f"SELECT {', '.join(c if c != 'index' else 'idx' for c in _SEQUENCE_COLUMNS)} "
             "FROM sequences WHERE campaign = ? ORDER BY series, idx",
             (key,),
         )
-        return [dict(zip(_SEQUENCE_COLUMNS, r)) for r in rows if r[0] in set(wanted)]
+        return [dict(zip(_SEQUENCE_COLUMNS, r)) for r in rows if r[0] in wanted]
 
     def tracks(self, key: str, series: Iterable[int]) -> dict[int, list]:
         """The stored trajectories (t, truth n/e, estimate n/e, error) by series."""
@@ -502,6 +502,15 @@ def wilson(successes: int, n: int) -> tuple[float, float]:
     return (round(float(ci.low), 6), round(float(ci.high), 6))
 
 
+def _totals(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The rate with its interval, the failure classes and the false claims of ``rows``."""
+    return {
+        **_rate(rows),
+        "failure_classes": {c: sum(r["failure_class"] == c for r in rows) for c in FAILURE_CLASSES},
+        "false_claims": sum(r["failure_class"] == "false_claim" for r in rows),
+    }
+
+
 def _rate(rows: list[dict[str, Any]]) -> dict[str, Any]:
     n = len(rows)
     k = sum(r["outcome"] == "success" for r in rows)
@@ -516,7 +525,6 @@ def _rate(rows: list[dict[str, Any]]) -> dict[str, Any]:
 def report(spec: CampaignSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
     """report.json's content: totals with the Wilson interval, failure classes, per waypoint
     and depth, and every sequence."""
-    failures = [r for r in rows if r["outcome"] != "success"]
     by_place: dict[str, list[dict[str, Any]]] = {}
     for r in rows:
         by_place.setdefault(f"{r['waypoint']}@{r['depth_m']:g}m", []).append(r)
@@ -528,11 +536,7 @@ def report(spec: CampaignSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
         "seed": spec.seed,
         "series": spec.series,
         "code_version": code_version(),
-        **_rate(rows),
-        "failure_classes": {
-            c: sum(r["failure_class"] == c for r in failures) for c in FAILURE_CLASSES
-        },
-        "false_claims": sum(r["failure_class"] == "false_claim" for r in rows),
+        **_totals(rows),
         "per_waypoint_depth": {place: _rate(rs) for place, rs in by_place.items()},
         "per_config": {spec.config: _rate(rows)},
         "docking_time_s": {
@@ -548,17 +552,12 @@ def faults_report(parts: dict[str, dict[str, Any]], seed: int) -> dict[str, Any]
     """The faults protocol's report: totals over every case, then each case's own report
     (without its sequences, which are listed once, tagged with their case)."""
     rows = [dict(s, case=name) for name, rep in parts.items() for s in rep["sequences"]]
-    failures = [r for r in rows if r["outcome"] != "success"]
     return {
         "protocol": "faults",
         "config": next(iter(parts.values()))["config"] if parts else "icedock",
         "seed": seed,
         "code_version": code_version(),
-        **_rate(rows),
-        "failure_classes": {
-            c: sum(r["failure_class"] == c for r in failures) for c in FAILURE_CLASSES
-        },
-        "false_claims": sum(r["failure_class"] == "false_claim" for r in rows),
+        **_totals(rows),
         "per_fault": {
             name: {k: v for k, v in rep.items() if k != "sequences"} for name, rep in parts.items()
         },

@@ -151,8 +151,11 @@ def campaign_cmd(
             if rec is not None:
                 rec.mkdir(exist_ok=True)
             done = store.done(key)
-            tasks += [(key, spec, i, str(mission), rec and str(rec)) for i in range(spec.series)]
-            tasks = [t for t in tasks if t[0] != key or t[2] not in done]
+            tasks += [
+                (key, spec, i, str(mission), rec and str(rec))
+                for i in range(spec.series)
+                if i not in done
+            ]
         _run(tasks, workers or os.cpu_count() or 1, store)
         if cases is None:
             rep = campaign.write_report(base, store, base.key(), out)
