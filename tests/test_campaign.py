@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import socket
 import sqlite3
 import subprocess
 import sys
@@ -163,3 +164,81 @@ def test_the_faults_protocol_reports_each_case_with_its_faults(tmp_path):
         and "did you mean 'current'" in res.stderr
     )
     assert not (tmp_path / "o2").exists()
+
+
+def test_the_ray_backend_on_a_local_head_gives_the_local_backends_report(reference, tmp_path):
+    root, ref, _ = reference
+    ray_cli = [sys.executable, "-m", "ray.scripts.scripts"]
+    with socket.socket() as s:  # a free loopback port for the head
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    head = [*ray_cli, "start", "--head", "--node-ip-address", "127.0.0.1", "--port", str(port)]
+    head += ["--num-cpus", "2", "--include-dashboard", "false", "--disable-usage-stats"]
+    started = subprocess.run(head, capture_output=True, text=True)
+    assert started.returncode == 0, started.stderr
+    try:
+        out = tmp_path / "ray"
+        res = icedock(
+            "campaign",
+            "--waypoints",
+            str(root / "one.yaml"),
+            "--series",
+            "2",
+            "--backend",
+            "ray",
+            "--address",
+            f"127.0.0.1:{port}",
+            "--out",
+            str(out),
+        )
+        assert res.returncode == 0, res.stderr
+        assert json.loads((out / "report.json").read_text()) == json.loads(
+            (ref / "report.json").read_text()
+        )
+    finally:
+        subprocess.run([*ray_cli, "stop"], capture_output=True)
+
+
+def test_results_of_other_code_are_refused_and_not_stored(tmp_path):
+    from icedock.app import campaign_backends, campaign_command
+
+    store = campaign.Store(tmp_path / "campaign.sqlite")
+    alien = {"code_version": "0.0.1+000000000000", "key": "k", "index": 0, "recording": None}
+    with pytest.raises(campaign_backends.BackendError, match="install the same icedock"):
+        campaign_command._store_all(iter([alien]), 1, store, {})
+    assert store.done("k") == set()
+    store.close()
+
+
+def test_address_without_ray_backend_is_refused(tmp_path):
+    res = icedock("campaign", "--address", "127.0.0.1:1", "--out", str(tmp_path / "o"))
+    assert res.returncode == 2 and "--address needs --backend ray" in res.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_record_failures_keeps_the_failed_series_recording_only(tmp_path):
+    from icedock.app.recording import read_chunks
+
+    (tmp_path / "one.yaml").write_text(ONE)
+    dead = tmp_path / "dead.yaml"  # both surge thrusters dead: the sequence cannot dock
+    dead.write_text(
+        "- {type: thruster_failure, thruster: surge_port, mode: dead, start_s: 0.0}\n"
+        "- {type: thruster_failure, thruster: surge_starboard, mode: dead, start_s: 0.0}\n"
+    )
+    out = tmp_path / "out"
+    res = icedock(
+        "campaign",
+        "--waypoints",
+        str(tmp_path / "one.yaml"),
+        "--faults",
+        str(dead),
+        "--record-failures",
+        "--out",
+        str(out),
+    )
+    assert res.returncode == 0, res.stderr
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["successes"] == 0 and rep["sequences"][0]["failure_class"] == "thruster_failure"
+    kept = list((out / "recordings").iterdir())
+    assert [p.name for p in kept] == ["series_0000.rrd"]
+    assert sum(b.num_rows for b in read_chunks(kept[0])["/world/vehicle/truth"]) > 0

@@ -265,53 +265,93 @@ def localization_config(name: str):
 
 
 # --------------------------------------------------------------------------- one series (worker)
-def run_series(
-    spec: CampaignSpec, index: int, mission_file: Path, recording: Path | None = None
-) -> dict[str, Any]:
-    """Fly series ``index`` in this (worker) process; its sequences judged, and its track.
-    ``recording``: record the series there, and keep the file only if a sequence failed."""
+@dataclass(frozen=True)
+class SeriesTask:
+    """One series to fly, self-contained: texts and data, never the driver's paths, so that any
+    worker (a local process, or a Ray task on another machine with icedock installed) can run
+    it and gets the same result."""
+
+    key: str  # the campaign's id
+    index: int
+    seed: int
+    protocol: str
+    config: str
+    camera: str
+    plan: SeriesPlan
+    faults_yaml: str | None  # the fault file's text the series runs under
+    record: bool  # record the series and send the recording back if a sequence failed
+
+
+def series_tasks(spec: CampaignSpec, key: str, done: set[int], record: bool) -> list[SeriesTask]:
+    """The tasks of ``spec``'s series not yet ``done``."""
+    plan = load_plan(spec.waypoints)
+    faults = fault_file(spec)
+    text = None if faults is None else config.read_text(faults)
+    return [
+        SeriesTask(
+            key, i, spec.series_seed(i), spec.protocol, spec.config, spec.camera, plan, text, record
+        )
+        for i in range(spec.series)
+        if i not in done
+    ]
+
+
+def run_series(task: SeriesTask) -> dict[str, Any]:
+    """Fly ``task`` in this (worker) process: its sequences judged, and its track.  The mission
+    and faults are written to a scratch folder here; with ``task.record`` the recording comes
+    back as ``result["recording"]`` (bytes), only if a sequence failed."""
+    import tempfile
+
     from icedock.app.runtime import Run, RunOptions
 
-    plan = load_plan(spec.waypoints)
-    count = len(plan.sequences())
-    seed = spec.series_seed(index)
-    opts = RunOptions(
-        mission=mission_file,
-        seed=seed,
-        faults=fault_file(spec),
-        camera=spec.camera,  # type: ignore[arg-type]  # checked by the CLI's choice
-        max_sim_time=SEQUENCE_BUDGET_S * count,
-        localization=localization_config(spec.config),
-        record=recording,
-    )
     t0 = time.perf_counter()
     track: list[tuple[float, float, float, float, float, float]] = []
-    try:
-        run = Run(opts)
-        next_t = [0.0]
+    with tempfile.TemporaryDirectory(prefix="icedock-series-") as scratch:
+        mission = Path(scratch) / f"series_{task.protocol}.yaml"
+        mission.write_text(series_mission(task.plan, task.protocol), encoding="utf-8")
+        faults = None
+        if task.faults_yaml is not None:
+            faults = Path(scratch) / "faults.yaml"
+            faults.write_text(task.faults_yaml, encoding="utf-8")
+        recording = Path(scratch) / "series.rrd" if task.record else None
+        opts = RunOptions(
+            mission=mission,
+            seed=task.seed,
+            faults=faults,
+            camera=task.camera,  # type: ignore[arg-type]  # checked by the CLI's choice
+            max_sim_time=SEQUENCE_BUDGET_S * len(task.plan.sequences()),
+            localization=localization_config(task.config),
+            record=recording,
+        )
+        try:
+            run = Run(opts)
+            next_t = [0.0]
 
-        def sample(t: float, truth: Any, est: Any) -> None:
-            if t + 1e-9 >= next_t[0]:
-                next_t[0] = t + TRACK_EVERY_S
-                err = float(np.linalg.norm(truth.position - est.position))
-                track.append((t, *truth.position[:2], *est.position[:2], err))
+            def sample(t: float, truth: Any, est: Any) -> None:
+                if t + 1e-9 >= next_t[0]:
+                    next_t[0] = t + TRACK_EVERY_S
+                    err = float(np.linalg.norm(truth.position - est.position))
+                    track.append((t, *truth.position[:2], *est.position[:2], err))
 
-        run.evaluation.listeners.append(sample)
-        summary = run.execute()
-    except Exception as exc:  # an internal error is a result, classed, not a crash
-        summary = {"outcome": "error", "errors": [repr(exc)], "events": [], "attempts": []}
-    sequences = judge_sequences(summary, plan, track, index)
-    if recording is not None and all(s["outcome"] == "success" for s in sequences):
-        recording.unlink(missing_ok=True)
+            run.evaluation.listeners.append(sample)
+            summary = run.execute()
+        except Exception as exc:  # an internal error is a result, classed, not a crash
+            summary = {"outcome": "error", "errors": [repr(exc)], "events": [], "attempts": []}
+        sequences = judge_sequences(summary, task.plan, track, task.index)
+        failed = any(s["outcome"] != "success" for s in sequences)
+        kept = recording.read_bytes() if recording and failed and recording.exists() else None
     return {
-        "index": index,
-        "seed": seed,
+        "key": task.key,
+        "code_version": code_version(),
+        "index": task.index,
+        "seed": task.seed,
         "outcome": summary["outcome"],
         "sim_s": summary.get("sim_time_s", 0.0),
         "wall_s": time.perf_counter() - t0,
         "errors": summary.get("errors", []),
         "sequences": sequences,
         "track": track,
+        "recording": kept,
     }
 
 

@@ -7,41 +7,16 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import multiprocessing
 import os
 import sys
 import traceback
-from contextlib import contextmanager
 from pathlib import Path
 
 import click
-from icedock.app import campaign
+from icedock.app import campaign, campaign_backends
 from icedock.app.exits import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK
 from icedock.config import InputError
 from tqdm import tqdm
-
-
-@contextmanager
-def _environment(values: dict[str, str]):
-    """``os.environ`` with ``values`` while workers are spawned (they inherit it), then as
-    it was."""
-    saved = {k: os.environ.get(k) for k in values}
-    os.environ.update(values)
-    try:
-        yield
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
-
-
-def _series_task(args: tuple) -> tuple[str, dict]:
-    """A worker's task (module level, so spawn can pickle it)."""
-    key, spec, index, mission, recordings = args
-    recording = None if recordings is None else Path(recordings) / f"series_{index:04d}.rrd"
-    return key, campaign.run_series(spec, index, Path(mission), recording)
 
 
 @click.command("campaign")
@@ -82,6 +57,19 @@ def _series_task(args: tuple) -> tuple[str, dict]:
     help="worker processes (default: all cores)",
 )
 @click.option(
+    "--backend",
+    type=click.Choice(["local", "ray"]),
+    default="local",
+    show_default=True,
+    help="local: spawned worker processes; ray: Ray tasks (pip install 'icedock[ray]') on the "
+    "cluster at --address, or on a local one of --workers CPUs started for the campaign",
+)
+@click.option(
+    "--address",
+    metavar="ADDR",
+    help="a running Ray cluster's address (host:port, or 'auto'); only with --backend ray",
+)
+@click.option(
     "--camera", type=click.Choice(["geometric", "render"]), default="geometric", show_default=True
 )
 @click.option(
@@ -99,7 +87,18 @@ def _series_task(args: tuple) -> tuple[str, dict]:
     "sequence (icedock view FILE)",
 )
 def campaign_cmd(
-    protocol, config_name, faults, waypoints, series, seed, workers, camera, out, record_failures
+    protocol,
+    config_name,
+    faults,
+    waypoints,
+    series,
+    seed,
+    workers,
+    backend,
+    address,
+    camera,
+    out,
+    record_failures,
 ):
     """Run docking series in parallel and report the success rate with its Wilson interval.
 
@@ -109,7 +108,11 @@ def campaign_cmd(
     \b
       icedock campaign --series 2 --workers 2 --out /tmp/c     # 20 sequences
       icedock campaign --protocol occluded --series 20 --out campaigns/occluded
+      icedock campaign --series 50 --backend ray --address 10.0.0.5:6379 --out c/paper
     """
+    if address is not None and backend != "ray":
+        click.echo("error: --address needs --backend ray", err=True)
+        sys.exit(EXIT_BAD_INPUT)
     base = campaign.CampaignSpec(
         protocol="paper" if protocol == "faults" else protocol,
         config=config_name,
@@ -131,9 +134,13 @@ def campaign_cmd(
             from icedock.sim.faults import load_faults
 
             load_faults(fault_path)
+        campaign_backends.check(backend)
     except InputError as exc:
         for d in exc.diagnostics:
             click.echo(f"error: {d}", err=True)
+        sys.exit(EXIT_BAD_INPUT)
+    except campaign_backends.BackendError as exc:
+        click.echo(f"error: {exc}", err=True)
         sys.exit(EXIT_BAD_INPUT)
     out.mkdir(parents=True, exist_ok=True)
     mission = out / f"series_{base.protocol}.yaml"
@@ -144,19 +151,21 @@ def campaign_cmd(
         recordings = out / "recordings" if record_failures else None
         if recordings is not None:
             recordings.mkdir(exist_ok=True)
-        tasks = []
+        tasks, folders = [], {}
         for name, spec in specs.items():
             key = store.register(spec)
-            rec = recordings / name if recordings is not None and name else recordings
-            if rec is not None:
-                rec.mkdir(exist_ok=True)
-            done = store.done(key)
-            tasks += [
-                (key, spec, i, str(mission), rec and str(rec))
-                for i in range(spec.series)
-                if i not in done
-            ]
-        _run(tasks, workers or os.cpu_count() or 1, store)
+            if recordings is not None:
+                folders[key] = recordings / name if name else recordings
+                folders[key].mkdir(exist_ok=True)
+            tasks += campaign.series_tasks(spec, key, store.done(key), recordings is not None)
+        if tasks:
+            workers = workers or os.cpu_count() or 1
+            results = (
+                campaign_backends.ray(tasks, workers, address)
+                if backend == "ray"
+                else campaign_backends.local(tasks, workers)
+            )
+            _store_all(results, len(tasks), store, folders)
         if cases is None:
             rep = campaign.write_report(base, store, base.key(), out)
         else:
@@ -168,6 +177,9 @@ def campaign_cmd(
             rep = campaign.faults_report(parts, seed)
             (out / "report.json").write_text(json.dumps(rep, indent=1) + "\n", encoding="utf-8")
             (out / "report.md").write_text(campaign.faults_markdown(rep), encoding="utf-8")
+    except campaign_backends.BackendError as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(EXIT_BAD_INPUT)
     except KeyboardInterrupt:
         click.echo(f"interrupted: the finished series are in {out}; run again to resume", err=True)
         sys.exit(EXIT_INTERRUPTED)
@@ -197,22 +209,19 @@ def _case_specs(base, cases, out: Path) -> dict:
     return specs
 
 
-def _run(tasks: list[tuple], workers: int, store) -> None:
-    """The series still to do, in spawned workers, each stored as it finishes."""
-    if not tasks:
-        return
-    bar = tqdm(total=len(tasks), unit="series", file=sys.stderr, disable=not sys.stderr.isatty())
-    ctx = multiprocessing.get_context("spawn")  # GL is not fork-safe
-    with _environment(campaign.worker_environment()):
-        pool = ctx.Pool(min(workers, len(tasks)), maxtasksperchild=1)
-    try:
-        for key, result in pool.imap_unordered(_series_task, tasks):
-            store.add_series(key, result)
+def _store_all(results, count: int, store, folders: dict[str, Path]) -> None:
+    """Store each series' result as it arrives (its recording, if it sent one, into its
+    campaign's folder), with a progress bar; refuse results of other code."""
+    mine = campaign.code_version()
+    with tqdm(total=count, unit="series", file=sys.stderr, disable=not sys.stderr.isatty()) as bar:
+        for result in results:
+            if result["code_version"] != mine:
+                raise campaign_backends.BackendError(
+                    f"a worker runs icedock {result['code_version']}, this is {mine}: install "
+                    "the same icedock on every node"
+                )
+            if result["recording"] is not None:
+                path = folders[result["key"]] / f"series_{result['index']:04d}.rrd"
+                path.write_bytes(result["recording"])
+            store.add_series(result["key"], result)
             bar.update(1)
-        pool.close()
-    except BaseException:
-        pool.terminate()
-        raise
-    finally:
-        pool.join()
-        bar.close()

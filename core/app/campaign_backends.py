@@ -1,0 +1,97 @@
+"""Where a campaign's series run: spawned local processes, or Ray tasks on a cluster.
+
+Each backend takes the self-contained :class:`~icedock.app.campaign.SeriesTask` list and yields
+each series' result as it finishes, in any order.  The driver stores every result as it
+arrives, and the reports read only the database, so the backends can differ only in where the
+work happens, never in the report.
+
+Every series gets a fresh process with one BLAS and one llvmpipe thread (GL is not fork-safe,
+and a K-worker campaign should use K cores): ``spawn`` and ``maxtasksperchild=1`` locally,
+``max_calls=1`` and the same environment variables under Ray.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import logging
+import multiprocessing
+import os
+from contextlib import contextmanager
+from typing import Iterator
+
+from icedock.app import campaign
+from icedock.app.campaign import SeriesTask
+
+
+class BackendError(Exception):
+    """The backend cannot run the campaign (Ray missing, no cluster at the address)."""
+
+
+def check(backend: str) -> None:
+    """Refuse, before anything is written, a backend this installation cannot run."""
+    if backend == "ray" and importlib.util.find_spec("ray") is None:
+        raise BackendError("--backend ray needs Ray, an optional extra: pip install 'icedock[ray]'")
+
+
+@contextmanager
+def _environment(values: dict[str, str]):
+    """``os.environ`` with ``values`` while workers are spawned (they inherit it), then as
+    it was."""
+    saved = {k: os.environ.get(k) for k in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def local(tasks: list[SeriesTask], workers: int) -> Iterator[dict]:
+    """The series in ``workers`` spawned processes on this machine, a fresh one per series."""
+    ctx = multiprocessing.get_context("spawn")
+    with _environment(campaign.worker_environment()):
+        pool = ctx.Pool(min(workers, len(tasks)), maxtasksperchild=1)
+    try:
+        yield from pool.imap_unordered(campaign.run_series, tasks)
+        pool.close()
+    except BaseException:
+        pool.terminate()
+        raise
+    finally:
+        pool.join()
+
+
+def ray(tasks: list[SeriesTask], workers: int, address: str | None) -> Iterator[dict]:
+    """The series as Ray tasks: on the cluster at ``address``, whose CPUs decide how many run
+    at once, or else on a local cluster of ``workers`` CPUs started for this campaign.  The
+    cluster's nodes must have this icedock installed (the driver checks each result's code
+    version)."""
+    import ray as ray_lib  # an optional extra: check() has made sure it is there
+
+    try:
+        ray_lib.init(
+            address=address,
+            num_cpus=None if address else workers,
+            runtime_env={"env_vars": campaign.worker_environment()},
+            include_dashboard=False,
+            log_to_driver=False,
+            logging_level=logging.WARNING,
+        )
+    except (ConnectionError, ValueError, RuntimeError) as exc:
+        raise BackendError(f"no Ray cluster at {address}: {exc}") from None
+    try:
+        remote = ray_lib.remote(num_cpus=1, max_calls=1)(campaign.run_series)
+        pending = [remote.remote(t) for t in tasks]
+        try:
+            while pending:
+                ready, pending = ray_lib.wait(pending, num_returns=1)
+                yield ray_lib.get(ready[0])
+        except BaseException:
+            for ref in pending:
+                ray_lib.cancel(ref, force=True)
+            raise
+    finally:
+        ray_lib.shutdown()
