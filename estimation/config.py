@@ -60,6 +60,10 @@ class DvlConfig:
     # window whose innovations agree with each other mean the filter's velocity is wrong.
     consensus_count: int = field(default=5, metadata={"min": 2})
     consensus_window: float = field(default=2.0, metadata={"min": 0.0, "unit": "s"})
+    # The paper's simple rule instead of all of the above (the paper-replica configuration):
+    # reject a sample whose speed exceeds the predicted speed by more than this, fuse
+    # every other one (no χ² gate, no consensus).  None: icedock's checks.
+    jump_mps: float | None = field(default=None, metadata={"min": 0.0, "unit": "m/s"})
 
 
 @dataclass(frozen=True)

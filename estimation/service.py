@@ -505,12 +505,15 @@ class LocalizationService:
         innov, a = f.innovation(h, s.velocity, r)
         nis = innov.nis
         z_pred = s.velocity - innov.nu
-        if implausible_speed_increase(
+        reason = "ok"
+        if cfg.jump_mps is not None:  # the paper's rule alone (paper-replica)
+            if np.linalg.norm(s.velocity) - np.linalg.norm(z_pred) > cfg.jump_mps:
+                return self._record("dvl", s.t_valid, nis, 3, False, "jump")
+        elif implausible_speed_increase(
             s.velocity, z_pred, innov.S, s.t_valid - self._last_dvl_t, cfg, self.max_acceleration
         ):
             return self._record("dvl", s.t_valid, nis, 3, False, "implausible_acceleration")
-        reason = "ok"
-        if nis > chi2_threshold(cfg.gate_probability, 3) and not is_deceleration(
+        elif nis > chi2_threshold(cfg.gate_probability, 3) and not is_deceleration(
             s.velocity, z_pred
         ):
             self._dvl_consensus.add(s.t_valid, s.velocity, s.sigma)

@@ -18,7 +18,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from icedock.contracts import CameraSample, TagPrior
 from icedock.estimation import so3
-from icedock.estimation.config import ImuConfig, LocalizationConfig, PressureConfig
+from icedock.estimation.config import DvlConfig, ImuConfig, LocalizationConfig, PressureConfig
 from icedock.estimation.filter import NavFilter
 from icedock.estimation.ins import BP, NAV_DIM, NavState, ProcessNoise
 from icedock.estimation.service import LocalizationService
@@ -216,6 +216,31 @@ def test_dvl_outlier_bursts_get_no_consensus():
     dirty = run_service(run, cfg, P0, seed=1, epoch=0.2, samples=samples)
     assert sum(dirty.service.health().rejected["dvl"].values()) == n_out
     assert np.max(np.linalg.norm(dirty.error[:, :3] - clean.error[:, :3], axis=1)) < 0.05
+
+
+def test_the_paper_replica_jump_rule_rejects_only_jumps_above_3_mps():
+    """The paper's rule (DvlConfig.jump_mps, the paper-replica configuration): 4–6 m/s jumps
+    are rejected and leave the estimate as it was; 0.5 m/s outliers pass it and are fused,
+    where icedock's checks reject them: that is the difference the campaigns measure."""
+    run = generate(12, NavScenario(duration=20.0))
+    hit = lambda s: 8.0 <= s.t_valid < 10.0  # noqa: E731  # ten samples in a row
+    replica = LocalizationConfig(aiding="dead_reckoning", dvl=DvlConfig(jump_mps=3.0))
+    clean = run_service(run, replica, P0, seed=1, epoch=0.2)
+    jumps, n_jumps = with_dvl_outliers(run, hit, seed=1, magnitude=(4.0, 6.0))
+    jumped = run_service(run, replica, P0, seed=1, epoch=0.2, samples=jumps)
+    rejected = jumped.service.health().rejected["dvl"]
+    assert rejected == {"jump": n_jumps}
+    assert np.max(np.linalg.norm(jumped.error[:, :3] - clean.error[:, :3], axis=1)) < 0.05
+    small, n_small = with_dvl_outliers(run, hit, seed=1, magnitude=(0.5, 0.5))
+    fused = run_service(run, replica, P0, seed=1, epoch=0.2, samples=small)
+    assert sum(fused.service.health().rejected.get("dvl", {}).values()) == 0
+    ours = run_service(
+        run, LocalizationConfig(aiding="dead_reckoning"), P0, seed=1, epoch=0.2, samples=small
+    )
+    assert sum(ours.service.health().rejected["dvl"].values()) == n_small
+    moved = lambda r: np.max(np.linalg.norm(r.error[:, :3] - clean.error[:, :3], axis=1))  # noqa: E731
+    # ten 0.5 m/s samples over 2 s, fused at the DVL's σ: a tenth of a metre and more
+    assert moved(ours) < 0.05 and moved(fused) > 0.1
 
 
 def test_a_tag_with_a_clipped_corner_is_dropped_not_the_frame():

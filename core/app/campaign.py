@@ -256,12 +256,15 @@ def fault_file(spec: CampaignSpec) -> Path | None:
 
 def localization_config(name: str):
     """The estimator the configuration names: icedock's defaults, or the paper's choices as
-    far as the simulator can express them (per-frame marker augmentation, no USBL)."""
-    from icedock.estimation.config import LocalizationConfig, MarkerConfig
+    far as the simulator can express them (per-frame marker augmentation, no USBL, the DVL
+    jump rule of 3 m/s)."""
+    from icedock.estimation.config import DvlConfig, LocalizationConfig, MarkerConfig
 
     if name == "icedock":
         return LocalizationConfig()
-    return LocalizationConfig(aiding="markers", markers=MarkerConfig(mode="per_frame"))
+    return LocalizationConfig(
+        aiding="markers", markers=MarkerConfig(mode="per_frame"), dvl=DvlConfig(jump_mps=3.0)
+    )
 
 
 # --------------------------------------------------------------------------- one series (worker)

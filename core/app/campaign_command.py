@@ -35,7 +35,8 @@ from tqdm import tqdm
     type=click.Choice(["icedock", "paper-replica"]),
     default="icedock",
     show_default=True,
-    help="icedock's defaults, or the paper's estimator choices (per-frame markers, no USBL).",
+    help="icedock's defaults, or the paper's estimator choices (per-frame markers, no USBL, "
+    "the 3 m/s DVL jump rule).",
 )
 @click.option(
     "--faults",
