@@ -242,3 +242,29 @@ def test_record_failures_keeps_the_failed_series_recording_only(tmp_path):
     kept = list((out / "recordings").iterdir())
     assert [p.name for p in kept] == ["series_0000.rrd"]
     assert sum(b.num_rows for b in read_chunks(kept[0])["/world/vehicle/truth"]) > 0
+
+
+@pytest.mark.parametrize("k1, n1, k2, n2", [(56, 70, 48, 80), (500, 500, 194, 201), (3, 10, 9, 10)])
+def test_the_config_difference_interval_is_newcombes(k1, n1, k2, n2):
+    from statsmodels.stats.proportion import confint_proportions_2indep
+
+    ref = confint_proportions_2indep(k1, n1, k2, n2, method="newcomb", compare="diff")
+    np.testing.assert_allclose(campaign.newcombe(k1, n1, k2, n2), ref, atol=1e-5)
+
+
+def test_both_configurations_on_the_same_seeds_report_their_difference(reference):
+    root, ref, _ = reference
+    out = root / "both"
+    args = ["campaign", "--waypoints", str(root / "one.yaml"), "--series", "2", "--out", str(out)]
+    assert icedock(*args).returncode == 0
+    res = icedock(*args, "--config", "paper-replica")
+    assert res.returncode == 0, res.stderr
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["config"] == "paper-replica" and set(rep["per_config"]) == set(campaign.CONFIGS)
+    ours = json.loads((ref / "report.json").read_text())
+    assert rep["per_config"]["icedock"]["successes"] == ours["successes"]
+    assert rep["per_config"]["paper-replica"]["successes"] == rep["successes"]
+    diff = rep["config_difference"]
+    assert diff["difference"] == pytest.approx((ours["successes"] - rep["successes"]) / 2)
+    assert diff["newcombe_95"][0] <= diff["difference"] <= diff["newcombe_95"][1]
+    assert "Newcombe 95 %" in (out / "report.md").read_text()

@@ -26,7 +26,7 @@ import math
 import os
 import sqlite3
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any, Iterable, Literal
@@ -36,6 +36,7 @@ from icedock import __version__, config
 
 Protocol = Literal["paper", "occluded"]
 Config = Literal["icedock", "paper-replica"]
+CONFIGS: tuple[Config, ...] = ("icedock", "paper-replica")
 # a sequence's estimate error above this (m, truth - estimate) is a localization divergence: the
 # funnel's mouth is 1 m across, so beyond half of it the vehicle cannot find the dock
 DIVERGENCE_M = 0.5
@@ -545,6 +546,37 @@ def wilson(successes: int, n: int) -> tuple[float, float]:
     return (round(float(ci.low), 6), round(float(ci.high), 6))
 
 
+def newcombe(k1: int, n1: int, k2: int, n2: int) -> tuple[float, float]:
+    """The 95 % interval of the difference of two success rates, k1/n1 − k2/n2 (Newcombe 1998,
+    method 10: the hybrid score interval from each rate's Wilson interval)."""
+    p1, p2 = k1 / n1, k2 / n2
+    (l1, u1), (l2, u2) = wilson(k1, n1), wilson(k2, n2)
+    d = p1 - p2
+    low = d - math.sqrt((p1 - l1) ** 2 + (u2 - p2) ** 2)
+    high = d + math.sqrt((u1 - p1) ** 2 + (p2 - l2) ** 2)
+    return (round(low, 6), round(high, 6))
+
+
+def config_comparison(spec: CampaignSpec, store: Store) -> dict[str, Any]:
+    """Every configuration the database holds for this campaign's settings (the same code,
+    seeds and files: ``spec`` with only the configuration changed), over the series they all
+    have; with both, icedock − paper-replica and its Newcombe interval."""
+    keys = {c: replace(spec, config=c).key() for c in CONFIGS}
+    done = {c: store.done(k) & set(range(spec.series)) for c, k in keys.items()}
+    present = [c for c in CONFIGS if done[c]]
+    common = sorted(set.intersection(*(done[c] for c in present))) if present else []
+    rates = {c: {**_rate(store.sequences(keys[c], common)), "series": len(common)} for c in present}
+    out: dict[str, Any] = {"per_config": rates}
+    if len(present) == 2:
+        a, b = (rates[c] for c in CONFIGS)
+        out["config_difference"] = {
+            "between": list(CONFIGS),
+            "difference": round(a["successes"] / a["n"] - b["successes"] / b["n"], 6),
+            "newcombe_95": list(newcombe(a["successes"], a["n"], b["successes"], b["n"])),
+        }
+    return out
+
+
 def _totals(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """The rate with its interval, the failure classes and the false claims of ``rows``."""
     return {
@@ -565,9 +597,11 @@ def _rate(rows: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-def report(spec: CampaignSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
+def report(
+    spec: CampaignSpec, rows: list[dict[str, Any]], configs: dict[str, Any]
+) -> dict[str, Any]:
     """report.json's content: totals with the Wilson interval, failure classes, per waypoint
-    and depth, and every sequence."""
+    and depth, per configuration (``configs``: :func:`config_comparison`), every sequence."""
     by_place: dict[str, list[dict[str, Any]]] = {}
     for r in rows:
         by_place.setdefault(f"{r['waypoint']}@{r['depth_m']:g}m", []).append(r)
@@ -581,7 +615,7 @@ def report(spec: CampaignSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
         "code_version": code_version(),
         **_totals(rows),
         "per_waypoint_depth": {place: _rate(rs) for place, rs in by_place.items()},
-        "per_config": {spec.config: _rate(rows)},
+        **configs,
         "docking_time_s": {
             "mean": round(float(np.mean(times)), 3) if times else None,
             "max": round(float(np.max(times)), 3) if times else None,
@@ -630,6 +664,22 @@ def markdown(rep: dict[str, Any]) -> str:
             f"| the paper (sec. V) | {paper['n']} | {paper['successes']} | "
             f"{100 * paper['successes'] / paper['n']:.1f} % | {100 * plo:.1f}–{100 * phi:.1f} % |"
         )
+    lines += ["", "| configuration (series all have) | sequences | docked | Wilson 95 % |"]
+    lines += ["| --- | --- | --- | --- |"]
+    for name, r in rep["per_config"].items():
+        clo, chi = r["wilson_95"]
+        lines.append(
+            f"| {name} ({r['series']}) | {r['n']} | {r['successes']} | "
+            f"{100 * clo:.1f}–{100 * chi:.1f} % |"
+        )
+    if "config_difference" in rep:
+        diff = rep["config_difference"]
+        dlo, dhi = diff["newcombe_95"]
+        lines += [
+            "",
+            f"{' − '.join(diff['between'])}: {100 * diff['difference']:+.1f} points, "
+            f"Newcombe 95 % {100 * dlo:+.1f} to {100 * dhi:+.1f}.",
+        ]
     lines += ["", "| failure class | sequences |", "| --- | --- |"]
     lines += [f"| {c} | {n} |" for c, n in rep["failure_classes"].items()]
     lines += ["", "| waypoint @ depth | sequences | docked | rate |", "| --- | --- | --- | --- |"]
@@ -663,7 +713,7 @@ def faults_markdown(rep: dict[str, Any]) -> str:
 def write_report(spec: CampaignSpec, store: Store, key: str, out: Path) -> dict[str, Any]:
     """report.json, report.md and the plots of the campaign's series, from the database."""
     series = range(spec.series)
-    rep = report(spec, store.sequences(key, series))
+    rep = report(spec, store.sequences(key, series), config_comparison(spec, store))
     (out / "report.json").write_text(json.dumps(rep, indent=1) + "\n", encoding="utf-8")
     (out / "report.md").write_text(markdown(rep), encoding="utf-8")
     from icedock.app.campaign_plots import plot_all
