@@ -100,10 +100,24 @@ def _rods(
     return geoms
 
 
+def _seat_depth(inner: float, hull_radius: float) -> float:
+    """How far behind a rod's axis the nose hemisphere's centre rests on it, the rod ``inner``
+    from the centre sideways (sphere and rod touch at hull radius + rod radius)."""
+    return float(np.sqrt((hull_radius + STOP_ROD_RADIUS) ** 2 - inner**2))
+
+
 def stop_plane_x(dock: Dock, hull_radius: float) -> float:
     """x of the end-stop ring such that the resting nose tip is exactly at the docking goal."""
-    reach = np.sqrt((hull_radius + STOP_ROD_RADIUS) ** 2 - STOP_APOTHEM**2)
-    return hull_radius - reach
+    return hull_radius - _seat_depth(STOP_APOTHEM, hull_radius)
+
+
+def seat_shortfall(lateral, hull_radius: float) -> float:
+    """How far out of the dock (m, along x) from the goal the resting nose tip sits when the
+    nose hemisphere's centre is ``lateral`` (dock y, z) off the axis.  The frame's rods face
+    ±y and ±z: moved towards one, the nose rests on it at apothem − max(|y|, |z|) from its
+    centre, so higher up its curve than on all four at the apothem (a centred nose)."""
+    inner = max(STOP_APOTHEM - float(np.max(np.abs(lateral))), 0.0)
+    return _seat_depth(inner, hull_radius) - _seat_depth(STOP_APOTHEM, hull_radius)
 
 
 def tube_radius(dock: Dock, hull_radius: float) -> float:

@@ -2,8 +2,10 @@
 gets physically stuck when it comes in wrong — the case the docking algorithm must detect."""
 
 import numpy as np
-from basin_loop import DOCK, drive_into_dock, nose_in_dock
+from basin_loop import DOCK, NOSE, basin, drive_into_dock, nose_in_dock
+from icedock.contracts import euler_to_matrix
 from icedock.sim import dock
+from icedock.vehicle.control import ControlConfig, Controller, Reference
 
 
 def test_on_axis_vehicle_enters_and_closes_the_switch():
@@ -38,3 +40,35 @@ def test_35_degree_approach_gets_stuck_on_an_arm_with_switch_open():
     assert np.linalg.norm(sim.truth().nu[:3]) < 0.01  # stopped despite 30 % thrust
     # mouth, stop and goal figures the docs quote
     assert DOCK.entrance_diameter <= 3.5 * 0.28
+
+
+def test_a_nose_pushed_off_centre_rests_short_of_the_goal_by_the_seat_geometry_and_is_docked():
+    """Pushed sideways as well as forward, the nose climbs one rod of the end-stop frame and
+    rests on it higher up its curve than a centred nose on all four: short of the goal by
+    seat_shortfall, which the judge allows; a rule on the nose tip alone (within 5 mm of the
+    goal) would call this vehicle, pressed on the switch and at rest, undocked."""
+    from icedock.app.judge import AXIAL_TOLERANCE, DockingJudge
+    from icedock.vehicle.params import load_params
+
+    hull_radius = load_params().diameter / 2.0
+    c = euler_to_matrix(0.0, 0.0, DOCK.docked_heading)
+    start = DOCK.to_nav([0.03, 0.0, 0.0]) - c @ [NOSE, 0.0, 0.0]  # nose in the tube, 3 cm out
+    sim, nominal = basin(start=start, c_b_n=c)
+    judge = DockingJudge(sim, DOCK, NOSE, hull_radius)
+    wn = list(ControlConfig().natural_frequency)
+    wn[0] = wn[1] = 0.0  # surge and sway free: the push decides them
+    ctl = Controller(nominal, ControlConfig(natural_frequency=tuple(wn)))
+    push = np.array([0.1 * nominal.max_thrusts()[:2].sum(), 20.0, 0, 0, 0, 0])  # N, 20 N sway
+    for _ in range(round(10.0 * ctl.cfg.rate_hz)):
+        st = sim.truth()
+        ref = Reference(position=start.copy(), c_ref_n=c, wrench_b=push)
+        sim.command(ctl.update(st.position, st.c_b_n, st.nu, ref))
+        sim.step(round(1.0 / (ctl.cfg.rate_hz * sim.dt)))
+        judge.sample(sim.truth())
+    nose = nose_in_dock(sim)
+    centre = judge.nose_in_dock(point_b=np.array([NOSE - hull_radius, 0.0, 0.0]))
+    seat = dock.seat_shortfall(centre[1:], hull_radius)
+    assert seat > 3 * AXIAL_TOLERANCE  # the seat is well out of the goal
+    assert abs(nose[0] - seat) < 0.002  # resting on the rod: contact penetration only
+    assert sim.switch_force() > DOCK.switch_threshold
+    assert judge.docked()

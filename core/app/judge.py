@@ -4,7 +4,10 @@ Nothing here reaches the vehicle's software.  The tree *claims* a docking when i
 ``docking_state`` reaches COMPLETED; the simulator says whether it is true:
 
     docked ⇔ over the last WINDOW_S of simulated time (sampled at the control rate):
-             |nose tip − goal| along the dock axis ≤ AXIAL_TOLERANCE throughout,
+             the nose tip within AXIAL_TOLERANCE, along the dock axis, of where a nose resting
+             on the end stop sits (the goal for a centred nose; further out by
+             :func:`~icedock.sim.dock.seat_shortfall` for one off the axis, which rests on the
+             frame's nearer rod higher up its curve) throughout,
              the nose tip's radial offset ≤ radial_clearance + AXIAL_TOLERANCE throughout
              (in the tube),
              the mean end-stop switch force > the scenario's switch_threshold,
@@ -26,6 +29,7 @@ from collections import deque
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from icedock.sim.dock import seat_shortfall
 from icedock.sim.faults import DOCK_ARM_PREFIX
 from icedock.sim.scenario import Dock
 
@@ -55,10 +59,12 @@ class Attempt:
 class DockingJudge:
     """Watches the true state at the control rate and the tree's ``docking_state`` at each tick."""
 
-    def __init__(self, sim, dock: Dock, nose_offset: float):
+    def __init__(self, sim, dock: Dock, nose_offset: float, hull_radius: float):
         self.sim = sim
         self.dock = dock
         self.nose_b = np.array([nose_offset, 0.0, 0.0])
+        self.hull_radius = hull_radius
+        self._nose_centre_b = np.array([nose_offset - hull_radius, 0.0, 0.0])  # its hemisphere
         model = sim.model
         # per geom: 1 on the hull, 2 a funnel arm, 0 anything else (a contact's pair is 1 and 2)
         self._role = np.zeros(model.ngeom, np.int8)
@@ -73,14 +79,14 @@ class DockingJudge:
         self._window_len = round(WINDOW_S * rate)
         self._window: deque[tuple[float, float, float, float]] = deque(
             maxlen=self._window_len
-        )  # axial, radial, force, speed
+        )  # axial (from the seat), radial, force, speed
 
-    def nose_in_dock(self, st=None) -> np.ndarray:
-        """The true nose tip in the true dock frame (``st``: the true state, if already read)."""
+    def nose_in_dock(self, st=None, point_b=None) -> np.ndarray:
+        """The true nose tip (or ``point_b``) in the true dock frame (``st``: the true state, if
+        already read)."""
         st = self.sim.truth() if st is None else st
-        return self.dock.c_d_n.T @ (
-            st.position + st.c_b_n @ self.nose_b - np.asarray(self.dock.position)
-        )
+        p_b = self.nose_b if point_b is None else point_b
+        return self.dock.c_d_n.T @ (st.position + st.c_b_n @ p_b - np.asarray(self.dock.position))
 
     def docked(self) -> bool:
         """The rule of the module docstring, on the window of true states up to now."""
@@ -107,10 +113,16 @@ class DockingJudge:
         """At the control rate, with the true state ``st``: the docked window, and the running
         attempt's truth monitors."""
         nose = self.nose_in_dock(st)
+        seat = seat_shortfall(self.nose_in_dock(st, self._nose_centre_b)[1:], self.hull_radius)
         nu = st.nu
         nose_speed = float(np.linalg.norm(nu[:3] + np.cross(nu[3:], self.nose_b)))
         self._window.append(
-            (float(nose[0]), float(np.hypot(nose[1], nose[2])), self.sim.switch_force(), nose_speed)
+            (
+                float(nose[0]) - seat,
+                float(np.hypot(nose[1], nose[2])),
+                self.sim.switch_force(),
+                nose_speed,
+            )
         )
         if not self.attempts or self.attempts[-1].end_s is not None:
             return

@@ -102,7 +102,7 @@ class World:
             camera_model=self.camera,
             dock_switch_threshold=dock.switch_threshold,
         )
-        self.judge = DockingJudge(self.sim, dock, nose)
+        self.judge = DockingJudge(self.sim, dock, nose, truth.diameter / 2.0)
 
     def command(self, u: np.ndarray) -> np.ndarray:
         """The controller's thruster commands, through the thruster faults, to the thrusters
