@@ -47,6 +47,7 @@ from icedock.estimation.ins import (
     BG,
     BP,
     BPR,
+    E_BA,
     E_BG,
     E_BP,
     E_POS,
@@ -67,13 +68,13 @@ from icedock.estimation.markers import (
 )
 from icedock.estimation.ukf import Innovation, ManifoldUKF
 from icedock.estimation.updates import (
-    USBL_JACOBIAN,
     chi2_threshold,
     dvl_model,
     implausible_speed_increase,
     is_deceleration,
     pressure_jacobian,
     pressure_model,
+    usbl_jacobian,
     usbl_model,
 )
 from icedock.estimation.usbl import DisplacementBuffer
@@ -556,7 +557,10 @@ class LocalizationService:
             return self._reject("usbl", "too_old", s.t_valid)
         d_now = self._usbl_buffer.total
         z = np.asarray(s.position) + d_now - d_then  # paper eq. 2
-        innov, a = f.linear_innovation(usbl_model, USBL_JACOBIAN, z, np.asarray(s.covariance))
+        imu = self._last_imu
+        f_b = np.zeros(3) if imu is None else np.asarray(imu.accel) - f.x.e[0, E_BA]
+        jac = usbl_jacobian(f.t - s.t_valid, f.x.c[0], f.x.c[0] @ f_b)
+        innov, a = f.linear_innovation(usbl_model, jac, z, np.asarray(s.covariance))
         nis = innov.nis
         if nis <= chi2_threshold(cfg.gate_probability, 2):
             self._usbl_consensus.clear()
@@ -568,7 +572,7 @@ class LocalizationService:
             # The filter is wrong, not the fixes: admit the discrepancy, then fuse.
             f.p[:2, :2] += np.outer(innov.nu, innov.nu)
             self._usbl_consensus.clear()
-            innov, a = f.linear_innovation(usbl_model, USBL_JACOBIAN, z, np.asarray(s.covariance))
+            innov, a = f.linear_innovation(usbl_model, jac, z, np.asarray(s.covariance))
             reason = "consensus"
         f.correct(innov, a)
         self._last_usbl_t = max(self._last_usbl_t, s.t_valid)

@@ -13,8 +13,9 @@ from typing import Callable
 
 import numpy as np
 from icedock.contracts import GRAVITY
+from icedock.estimation import so3
 from icedock.estimation.config import DvlConfig, PressureConfig
-from icedock.estimation.ins import BP, E_BG, E_BP, NAV_DIM, POS, NavState, cross
+from icedock.estimation.ins import ATT, BA, BP, E_BG, E_BP, NAV_DIM, POS, VEL, NavState, cross
 from scipy.stats import chi2
 
 
@@ -57,7 +58,27 @@ def usbl_model(x: NavState) -> np.ndarray:
     return x.p[:, :2]
 
 
-USBL_JACOBIAN = np.eye(2, NAV_DIM, POS.start)  # H of usbl_model: north and east
+def usbl_jacobian(delay: float, c_b_n: np.ndarray, specific_force_n: np.ndarray) -> np.ndarray:
+    """H (2 × NAV_DIM) of the shifted fix over the tangent error.
+
+    ẑ = p(t) (:func:`usbl_model`), but the shift p(t) − p(t − k) added to the fix was dead
+    reckoned by the filter itself, so the shifted fix errs by the filter's own velocity and
+    acceleration error carried back over the delay k.  To first order, over a constant δa:
+
+        δp(t − k) = δp(t) − k δv(t) + ½ k² δa,   δa = −[f_n]× δθ − Ĉ δb_a
+
+    (f_n: the specific force in n; the INS's own δa, :func:`~icedock.estimation.ins.
+    error_jacobian`).  With a velocity the DVL pins, this is Solution E's H = [I 0 0]; without
+    it (in the dock, inside the DVL's blanking distance) a fix is no longer taken to pin p(t)
+    when it speaks of p(t − k), and the filter does not mistake an offset for a velocity.
+    """
+    h = np.zeros((2, NAV_DIM))
+    h[:, POS.start : POS.start + 2] = np.eye(2)
+    h[:, VEL.start : VEL.start + 2] = -delay * np.eye(2)
+    half_k2 = 0.5 * delay * delay
+    h[:, ATT] = -half_k2 * so3.hat(np.asarray(specific_force_n, float))[:2]
+    h[:, BA] = -half_k2 * c_b_n[:2]
+    return h
 
 
 def implausible_speed_increase(

@@ -88,3 +88,35 @@ def test_large_correction_after_dead_reckoning_accepted_outlier_rejected():
     assert (
         result.service.health().rejected["usbl"]["chi2"] == 3
     )  # two before consensus, the outlier
+
+
+def test_fixes_in_the_dock_without_dvl_keep_the_filter_consistent():
+    """A vehicle at rest with no DVL (in the dock, inside the DVL's blanking distance), a 1°
+    level prior and 1 cm fixes 1 s late: the shift p(t) − p(t − k) is the filter's own dead
+    reckoning, as uncertain as its velocity and tilt, and the fix's H says so
+    (updates.usbl_jacobian). Taking the shifted fix as a measurement of p(t) alone, as Solution E
+    does, made this filter 10× overconfident (NEES 45 against [2.0, 4.2], 132 of 200 fixes
+    rejected, 20 m off); it must stay consistent on average and keep taking the fixes."""
+    from test_estimation_consistency import bounds
+
+    p0 = np.diag([0.05**2] * 3 + [np.deg2rad(1.0) ** 2] * 3 + [0.01**2] * 3)  # a docked start
+    still = NavScenario(
+        duration=12.0,
+        trajectory=hover_near_dock(speed_scale=0.0),
+        dvl_every=10**9,  # no DVL sample at all
+        usbl_sigma=0.01,
+        usbl_delay=(1.0, 1.0),
+        camera_range=0.0,
+    )
+    cfg = LocalizationConfig(aiding="usbl")
+    runs, nees, fixes, rejected = 20, [], 0, 0
+    for seed in range(runs):
+        r = run_service(generate(500 + seed, still), cfg, p0, seed=seed, epoch=0.5)
+        nees.append(
+            [e @ np.linalg.solve(p, e) for e, p in zip(r.error[:, :3], r.covariance[:, :3, :3])]
+        )
+        usbl = [ev for ev in r.events if ev.sensor == "usbl"]
+        fixes, rejected = fixes + len(usbl), rejected + sum(not ev.accepted for ev in usbl)
+    lo, hi = bounds(3, runs)
+    assert lo <= np.mean(nees) <= hi
+    assert rejected <= 0.05 * fixes
