@@ -120,6 +120,8 @@ class Source:
                 line, col = lc.line, lc.col
         except (KeyError, IndexError, TypeError):
             line, col = lc.line, lc.col
+        if line is None or col is None:  # a node ruamel made, not read (an empty document)
+            return (1, 1)
         return (line + 1, col + 1)
 
     def error(self, node: Any, key: Any, message: str) -> None:

@@ -85,7 +85,7 @@ class Camera(ScheduledSensor[CameraConfig]):
                 cull_corners=_corners_mj(tags) if tags else None,
             )
         else:
-            if not tags:
+            if tags is None:  # a scenario without tags passes [], and sees none
                 raise ValueError("the geometric camera needs the tags' true poses (tags=...)")
             self.impl = GeometricCamera(
                 sim.model,

@@ -148,7 +148,7 @@ class GeometricCamera:
         self._corner_rays = np.array([n - 1, n * n - 1, n * (n - 1), 0])
         self._grid = np.array(
             [t.position + (t.size * grid_m) @ t.c_m_n.T for t in self._tags]
-        ).reshape(len(self._tags), -1, 3)
+        ).reshape(len(self._tags), n * n, 3)
         self._centres = np.array([t.position for t in self._tags]).reshape(-1, 3)
         # tag z: out towards a viewer
         self._normals = np.array([t.c_m_n[:, 2] for t in self._tags]).reshape(-1, 3)

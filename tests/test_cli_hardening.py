@@ -177,3 +177,27 @@ def test_assignment_to_an_entry_nothing_creates_is_a_validation_error(tmp_path):
     for good in (created, named):
         assert icedock("validate", str(good)).returncode == 0, good
     assert icedock("tick", str(created)).returncode == 0
+
+
+def test_a_scenario_with_only_a_comment_names_its_file_and_first_line(tmp_path):
+    """Found by the command fuzz (tests/test_cli_fuzz.py): an empty document made the
+    position of its diagnostic a TypeError."""
+    empty = tmp_path / "empty.yaml"
+    empty.write_text("# The built-in test basin (in the spirit")
+    res = icedock("run", "--dry-run", MISSION, "--scenario", empty)
+    assert res.returncode == 2 and f"{empty}:1:1:" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_a_scenario_without_tags_builds_and_flies(tmp_path):
+    """Found by the command fuzz: the geometric camera refused an empty tag list as if no tags
+    had been given, and then could not shape its occlusion grid for zero tags."""
+    text = (HERE.parent / "sim" / "scenarios" / "basin.yaml").read_text()
+    start, end = text.index("tags:\n"), text.index("calibration:")
+    bare = tmp_path / "bare.yaml"
+    bare.write_text(text[:start] + text[end:])
+    waypoints = HERE.parent / "missions" / "basin_waypoints.yaml"
+    res = icedock("run", "--json", waypoints, "--scenario", bare, "--max-sim-time", "3")
+    summary = json.loads(res.stdout)
+    assert res.returncode == 1 and summary["outcome"] == "timeout", res.stderr
+    assert summary["sensors"]["camera"]["frames_received"] > 0
+    assert not summary["sensors"]["camera"].get("detections_by_tag")
