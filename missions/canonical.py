@@ -6,13 +6,17 @@ node declares its ports (``name`` first, SubTree remappings after, sorted, then 
 conditions in BT.CPP's order); a control's children
 are a list (``Type: [...]``, or ``children:`` after its parameters); a decorator's child is
 ``child:``; blackboard references are quoted strings, and so are output ports' entries (``x`` is
-written ``"{x}"``).  Comments are not kept: the canonical form
-is for comparing and round-tripping (YAML and XML), not for rewriting files in place.
+written ``"{x}"``).  :func:`dump` keeps no comments: it is for comparing and round-tripping
+(YAML and XML).  :func:`formatted` is the same text with the source's comments put back, for
+``icedock fmt`` to rewrite files in place: a comment on its own line travels with the node,
+tree or top-level key on the next line of the source, an end-of-line comment with the node on
+its line (or the node before it).
 """
 
 from __future__ import annotations
 
 import io
+import re
 from typing import Any
 
 from icedock.behaviors.node import CONDITIONS, NodeKind
@@ -20,6 +24,7 @@ from icedock.behaviors.registry import REGISTRY, Registry
 from icedock.missions.model import Mission, NodeSpec
 from ruamel.yaml import YAML
 from ruamel.yaml.comments import CommentedMap, CommentedSeq
+from ruamel.yaml.tokens import CommentToken
 
 
 def _flow(values: list[Any] | dict[str, Any]) -> CommentedSeq | CommentedMap:
@@ -79,3 +84,113 @@ def dump(mission: Mission, registry: Registry = REGISTRY) -> str:
     out = io.StringIO()
     yaml.dump(data, out)
     return out.getvalue()
+
+
+# --------------------------------------------------------------------------- comments kept
+_TOP_KEY = re.compile(r"^(scenario|main|include|trees)\s*:")
+
+
+def formatted(mission: Mission, source: str, registry: Registry = REGISTRY) -> str:
+    """The canonical text (:func:`dump`) with the comments of ``source``, the mission file's
+    text, put back (module docstring).  The result reads as the same YAML data as the
+    canonical text; if placing the comments ever changed that, they are left out."""
+    text = dump(mission, registry)
+    comments = _comments(source)
+    if not comments:
+        return text
+    out = text.splitlines()
+    anchors = sorted(_anchors(mission, source.splitlines(), text))  # (source line, output line)
+    before: dict[int, list[str]] = {}  # output line -> comment lines to insert above it
+    after: dict[int, list[str]] = {}  # output line -> end-of-line comments
+    tail: list[str] = []
+    for line, comment, eol in comments:
+        if eol:
+            at = [o for s, o in anchors if s <= line]
+            after.setdefault(at[-1] if at else 0, []).append(comment)
+            continue
+        following = [a for a in anchors if a[0] > line]  # sorted: the first is the next line's
+        if following:
+            before.setdefault(following[0][1], []).append(comment)
+        else:
+            tail.append(comment)
+    lines: list[str] = []
+    for i, code in enumerate(out):
+        indent = " " * (len(code) - len(code.lstrip(" ")))
+        lines += [indent + c for c in before.get(i, [])]
+        lines.append("  ".join([code, *after.get(i, [])]))
+    lines += tail
+    result = "\n".join(lines) + "\n"
+    yaml = YAML(typ="rt")
+    return result if yaml.load(result) == yaml.load(text) else text
+
+
+def _comments(source: str) -> list[tuple[int, str, bool]]:
+    """(0-based line, text, end-of-line?) of every comment of a YAML text.  ruamel tells which
+    ``#`` start comments (not those in strings); the lines are found in the text, as ruamel's
+    marks for comment tokens are not reliable."""
+    tokens: list[str] = []
+
+    def gather(x: Any) -> None:
+        if isinstance(x, CommentToken):
+            tokens.extend(seg.strip() for seg in x.value.split("\n") if seg.strip())
+        elif isinstance(x, list | tuple):
+            for y in x:
+                gather(y)
+        elif isinstance(x, dict):
+            for y in x.values():
+                gather(y)
+
+    def walk(node: Any) -> None:
+        ca = getattr(node, "ca", None)
+        if ca is not None:
+            gather([ca.comment, ca.items, ca.end])
+        for child in (
+            node.values() if isinstance(node, dict) else node if isinstance(node, list) else ()
+        ):
+            walk(child)
+
+    walk(YAML(typ="rt").load(source))
+    known = set(tokens)
+    found = []
+    for i, line in enumerate(source.splitlines()):
+        for m in re.finditer(r"(?:^|\s)(#.*)$", line):
+            if m.group(1).strip() in known:
+                found.append((i, m.group(1).strip(), bool(line[: m.start(1)].strip())))
+                break
+    return found
+
+
+def _anchors(mission: Mission, source_lines: list[str], text: str) -> list[tuple[int, int]]:
+    """(source line, output line), 0-based, of every top-level key, tree and node."""
+    out_lines = text.splitlines()
+    pairs = []
+    tops_src = {m.group(1): i for i, s in enumerate(source_lines) if (m := _TOP_KEY.match(s))}
+    tops_out = {m.group(1): i for i, s in enumerate(out_lines) if (m := _TOP_KEY.match(s))}
+    pairs += [(tops_src[k], tops_out[k]) for k in tops_src if k in tops_out]
+    data = YAML(typ="rt").load(text)
+    trees = data["trees"]
+    for tree in mission.own_trees():
+        pairs.append((tree.pos.line - 1, trees.lc.key(tree.id)[0]))
+        root = trees[tree.id]
+        line = root.lc.line if isinstance(root, CommentedMap) else trees.lc.value(tree.id)[0]
+        _node_anchors(tree.valid_root, root, line, pairs)
+    return pairs
+
+
+def _node_anchors(spec: NodeSpec, value: Any, line: int, pairs: list[tuple[int, int]]) -> None:
+    """``spec``'s anchor, written at output ``line`` as ``value``, then its children's."""
+    pairs.append((spec.pos.line - 1, line))
+    if not spec.children or not isinstance(value, CommentedMap):
+        return
+    body = value[spec.type]
+    if isinstance(body, CommentedSeq):
+        items = body
+    elif "child" in body:
+        child = body["child"]
+        at = child.lc.line if isinstance(child, CommentedMap) else body.lc.value("child")[0]
+        _node_anchors(spec.children[0], child, at, pairs)
+        return
+    else:
+        items = body["children"]
+    for i, (child_spec, child) in enumerate(zip(spec.children, items)):
+        _node_anchors(child_spec, child, items.lc.item(i)[0], pairs)

@@ -53,10 +53,104 @@ def test_schema_to_stdout_and_file(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["mission.schema.json"]  # no temporary left
 
 
-def test_fmt_prints_the_canonical_form():
+def test_fmt_prints_the_canonical_form_with_the_comments():
     out = run("fmt", RETRY).output
-    assert out.startswith("main: RetryDemo\ntrees:\n  RetryDemo:\n    Sequence:\n")
-    assert "#" not in out
+    code = [line for line in out.splitlines() if not line.lstrip().startswith("#")]
+    assert code[:4] == ["main: RetryDemo", "trees:", "  RetryDemo:", "    Sequence:"]
+    source = Path(RETRY).read_text()
+    comments = [line.strip() for line in source.splitlines() if line.lstrip().startswith("#")]
+    assert comments and all(c in out for c in comments)
+
+
+COMMENTED = """# header
+scenario: basin:front   # the start
+main: M
+trees:
+  # the main tree
+  M:
+    Sequence:
+      # first, wait
+      - Sleep: {msec: 10}   # ten ms
+      - Sleep:
+          msec: 20  # twenty
+      # a hash in a string is no comment
+      - Script: {code: "x := '#not'"}
+      - Inverter:
+          # the child
+          child: AlwaysFailure
+  # a second tree
+  Other: AlwaysSuccess  # trailing
+# end of file
+"""
+FORMATTED = """# header
+scenario: basin:front  # the start
+main: M
+trees:
+  # the main tree
+  M:
+    Sequence:
+      # first, wait
+      - Sleep: {msec: 10}  # ten ms
+      - Sleep: {msec: 20}  # twenty
+      # a hash in a string is no comment
+      - Script: {code: x := '#not'}
+      - Inverter:
+          # the child
+          child: AlwaysFailure
+  # a second tree
+  Other: AlwaysSuccess  # trailing
+# end of file
+"""
+
+
+def test_fmt_keeps_each_comment_with_its_node_and_checks_diffs_and_rewrites(tmp_path):
+    messy, tidy = tmp_path / "messy.yaml", tmp_path / "tidy.yaml"
+    messy.write_text(COMMENTED)
+    tidy.write_text(FORMATTED)
+    assert run("fmt", messy).output == FORMATTED
+    check = run("fmt", "--check", messy, tidy)
+    assert check.exit_code == 1 and check.stdout == f"would reformat {messy}\n"
+    assert "1 would change, 1 already formatted" in check.stderr
+    assert messy.read_text() == COMMENTED  # --check writes nothing
+    diff = run("fmt", "--diff", messy)
+    assert diff.exit_code == 1 and "-      - Sleep:\n-          msec: 20  # twenty\n" in diff.stdout
+    assert "+      - Sleep: {msec: 20}  # twenty\n" in diff.stdout
+    assert run("fmt", "-i", messy, tidy).stdout == f"reformatted {messy}\n"
+    assert messy.read_text() == FORMATTED and run("fmt", "--check", messy).exit_code == 0
+    assert run("fmt", messy).output == FORMATTED  # idempotent
+
+
+def test_fmt_in_place_writes_nothing_when_one_file_is_bad(tmp_path):
+    messy, bad = tmp_path / "messy.yaml", tmp_path / "bad.yaml"
+    messy.write_text(COMMENTED)
+    bad.write_text("trees:\n  Main: {Sleep: {msec: -1}}\n")
+    result = run("fmt", "-i", messy, bad)
+    assert result.exit_code == 2 and f"{bad}:2:" in result.stderr
+    assert messy.read_text() == COMMENTED
+    xml = run("fmt", "--check", EXAMPLES / "groot_dock_check.xml")
+    assert xml.exit_code == 2 and "import-xml" in xml.stderr
+    both = run("fmt", "--check", "-i", messy)
+    assert both.exit_code == 2 and "exclude each other" in both.stderr
+
+
+def test_fmt_keeps_every_comment_of_every_packaged_mission_and_its_meaning(tmp_path):
+    import shutil
+
+    from icedock.missions import load
+    from icedock.missions.canonical import dump, formatted
+
+    root = tmp_path / "missions"  # a copy: includes resolve as in the original
+    shutil.copytree(Path(__file__).parent.parent / "missions", root)
+    for path in sorted(root.rglob("*.yaml")):
+        source = path.read_text()
+        mission = load(path)
+        text = formatted(mission, source)
+        comments = [line.strip() for line in source.splitlines() if line.lstrip().startswith("#")]
+        assert all(c in text for c in comments), path
+        path.write_text(text)
+        again = load(path)
+        assert dump(again) == dump(mission), path
+        assert formatted(again, text) == text, path  # idempotent
 
 
 def test_tick_prints_status_and_blackboard():

@@ -27,7 +27,7 @@ from icedock.behaviors.ports import REQUIRED, Port
 from icedock.behaviors.registry import REGISTRY
 from icedock.config import Diagnostic, InputError
 from icedock.missions import load, xml
-from icedock.missions.canonical import dump
+from icedock.missions.canonical import dump, formatted
 from icedock.missions.executive import Executive
 from icedock.missions.render import dot_tree, text_tree
 from icedock.missions.schema import mission_schema
@@ -235,11 +235,95 @@ def schema_cmd(output: Path | None) -> None:
 
 
 @click.command("fmt")
-@click.argument("file", type=MissionPath())
+@click.argument("files", nargs=-1, required=True, type=MissionPath())
+@click.option(
+    "--check",
+    is_flag=True,
+    help="Write nothing; list the files not in canonical form and exit 1 if there are any "
+    "(for CI and pre-commit).",
+)
+@click.option(
+    "--diff",
+    "show_diff",
+    is_flag=True,
+    help="Print a unified diff of what would change; exit 1 if any.",
+)
+@click.option(
+    "-i",
+    "--in-place",
+    is_flag=True,
+    help="Rewrite the files that change, comments kept (YAML only).",
+)
 @_command
-def fmt_cmd(file: Path) -> None:
-    """Print the mission in canonical form (comments are dropped)."""
-    click.echo(dump(load(file)), nl=False)
+def fmt_cmd(files: tuple[Path, ...], check: bool, show_diff: bool, in_place: bool) -> None:
+    """Print a mission in canonical form (docs/missions.md), its comments kept: each travels
+    with the node on the line after it, or stays at the end of its node's line.  An XML mission
+    prints as canonical YAML.
+
+    \b
+    Examples:
+      icedock fmt mission.yaml              # print the canonical form
+      icedock fmt --check missions/*.yaml   # exit 1 if any would change (CI, pre-commit)
+      icedock fmt --diff mission.yaml       # what would change
+      icedock fmt -i mission.yaml           # rewrite it
+    """
+    import difflib
+
+    modes = sum((check, show_diff, in_place))
+    if modes > 1:
+        raise click.UsageError("--check, --diff and -i exclude each other")
+    if modes == 0 and len(files) > 1:
+        raise click.UsageError("give one FILE to print, or --check, --diff or -i for several")
+    xml_files = [f for f in files if f.suffix == ".xml"]
+    if modes and xml_files:
+        raise InputError(
+            [
+                Diagnostic(
+                    str(f),
+                    1,
+                    1,
+                    "fmt --check, --diff and -i work on YAML missions "
+                    "(icedock import-xml converts this one)",
+                )
+                for f in xml_files
+            ]
+        )
+    texts: dict[Path, tuple[str, str]] = {}  # all read and formatted before anything is written
+    for f in files:
+        mission = load(f)
+        if f.suffix == ".xml":  # printed only (refused above otherwise): no YAML comments
+            texts[f] = ("", dump(mission))
+        else:
+            source = f.read_text(encoding="utf-8")
+            texts[f] = (source, formatted(mission, source))
+    if modes == 0:
+        click.echo(texts[files[0]][1], nl=False)
+        return
+    changed = [f for f, (source, text) in texts.items() if source != text]
+    for f in changed:
+        source, text = texts[f]
+        if in_place:
+            _write_atomically(f, text)
+            click.echo(f"reformatted {f}")
+        elif show_diff:
+            click.echo(
+                "".join(
+                    difflib.unified_diff(
+                        source.splitlines(keepends=True),
+                        text.splitlines(keepends=True),
+                        f"{f}",
+                        f"{f} (formatted)",
+                    )
+                ),
+                nl=False,
+            )
+        else:
+            click.echo(f"would reformat {f}")
+    if not in_place:
+        unchanged = len(files) - len(changed)
+        click.echo(f"{len(changed)} would change, {unchanged} already formatted", err=True)
+        if changed:
+            sys.exit(exits.EXIT_FAILURE)
 
 
 @click.command("import-xml")
