@@ -28,7 +28,8 @@ Writing produces BT.CPP 4's format: ``<root BTCPP_format="4" main_tree_to_execut
 (SetBlackboard's ``output_key`` as the bare entry name, see :data:`KEY_NAME_PORTS`), and a
 ``<TreeNodesModel>`` of every registered node BT.CPP does not have built in, with port types,
 defaults and descriptions, so Groot2 (and BT.CPP's parser, given nodes registered from that
-model) accepts the file.
+model) accepts the file, and of every subtree the file calls, with the ports its calls remap,
+so Groot2 shows a subtree's ports.
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ from icedock.behaviors.ports import (
     Direction,
     from_text,
     parse_output_key,
+    parse_ref,
     value_text,
 )
 from icedock.behaviors.registry import REGISTRY, Registry
@@ -435,8 +437,15 @@ class _Writer:
             self.node(child, indent + "  ")
         self.lines.append(f"{indent}</{spec.type}>")
 
-    def models(self) -> None:
+    def models(self, mission: Mission) -> None:
         self.lines.append("  <TreeNodesModel>")
+        for tree_id, ports in _subtree_ports(mission).items():
+            if not ports:
+                self.lines.append(f"    <SubTree ID={_attr(tree_id)}/>")
+                continue
+            self.lines.append(f"    <SubTree ID={_attr(tree_id)}>")
+            self.lines += [f"      <{tag} name={_attr(name)}/>" for name, tag in ports]
+            self.lines.append("    </SubTree>")
         for model in self.registry.models():
             if model.id in BUILTIN_NODES or model.kind is NodeKind.SUBTREE:
                 continue
@@ -458,6 +467,38 @@ class _Writer:
         self.lines.append("  </TreeNodesModel>")
 
 
+_SUBTREE_OWN = ("id", "name", "_autoremap")  # a SubTree call's attributes that are not ports
+
+
+def _subtree_ports(mission: Mission) -> dict[str, list[tuple[str, str]]]:
+    """Groot2's models of the subtrees this file calls: the ports every call remaps (a port in
+    the model that some call left out would have to take a default there, as BT.CPP reads
+    models), as ``inout_port`` when every call passes an entry, else ``input_port``."""
+    calls: dict[str, list[NodeSpec]] = {}
+
+    def visit(spec: NodeSpec) -> None:
+        if spec.type == "SubTree" and isinstance(spec.params.get("id"), Param):
+            calls.setdefault(str(spec.params["id"].value), []).append(spec)
+        for child in spec.children:
+            visit(child)
+
+    for tree in mission.own_trees():
+        visit(tree.valid_root)
+    models = {}
+    for tree_id, specs in sorted(calls.items()):
+        names = set.intersection(*(set(c.params) - set(_SUBTREE_OWN) for c in specs))
+        models[tree_id] = [
+            (
+                name,
+                "inout_port"
+                if all(parse_ref(c.params[name].value, name) for c in specs)
+                else "input_port",
+            )
+            for name in sorted(names)
+        ]
+    return models
+
+
 def _include_path(path: str) -> str:
     """BT.CPP includes XML: a YAML include becomes the XML file exported next to it."""
     p = Path(path)
@@ -476,6 +517,6 @@ def dump(mission: Mission, registry: Registry = REGISTRY) -> str:
         writer.lines.append(f"  <BehaviorTree ID={_attr(tree.id)}>")
         writer.node(tree.valid_root, "    ")
         writer.lines.append("  </BehaviorTree>")
-    writer.models()
+    writer.models(mission)
     writer.lines.append("</root>")
     return "\n".join(writer.lines) + "\n"

@@ -152,6 +152,13 @@ def check_btcpp_structure(text: str, registry, tree_ids) -> None:
                     or (element.tag == "SubTree" and PORT_NAME.fullmatch(name))
                 )
     for model_id, model in models.items():
+        if model.tag == "SubTree":  # a called subtree's ports, for Groot2
+            assert model_id in tree_ids
+            assert all(
+                p.tag in ("input_port", "inout_port") and PORT_NAME.fullmatch(p.get("name"))
+                for p in model
+            )
+            continue
         entry = registry[model_id]
         assert model.tag == entry.kind.value and model_id not in xml.BUILTIN_NODES
         ports = [p for p in model if p.tag != "description"]
@@ -201,6 +208,43 @@ def test_tree_nodes_model_comes_from_the_registry():
         "default": "1",
     }
     assert model.find("*[@ID='Sequence']") is None  # BT.CPP's own nodes: Groot2 knows them
+
+
+def test_tree_nodes_model_gives_each_called_subtree_the_ports_every_call_remaps(tmp_path):
+    """Groot2 shows a subtree's ports from its <SubTree> model (issue 17); a port only some
+    calls remap is left out, as the model would make it mandatory or defaulted for the rest."""
+    path = tmp_path / "calls.yaml"
+    path.write_text(
+        textwrap.dedent(
+            """\
+            main: Main
+            trees:
+              Main:
+                Sequence:
+                  - SetBlackboard: {output_key: target, value: 1.0}
+                  - SubTree: {id: Leg, name: first, speed: 0.5, goal: "{target}"}
+                  - SubTree: {id: Leg, speed: 0.3, goal: "{target}", extra: "{result}"}
+                  - SubTree: {id: Plain}
+              Leg:
+                Sequence:
+                  - SetBlackboard: {output_key: a, value: "{speed}"}
+                  - SetBlackboard: {output_key: b, value: "{goal}"}
+                  - SetBlackboard: {output_key: extra, value: 2}
+              Plain: AlwaysSuccess
+            """
+        )
+    )
+    mission = load(path, REGISTRY)
+    exported = xml.dump(mission, REGISTRY)
+    model = ET.fromstring(exported).find("TreeNodesModel")
+    assert [(p.tag, p.attrib) for p in model.find("SubTree[@ID='Leg']")] == [
+        ("inout_port", {"name": "goal"}),
+        ("input_port", {"name": "speed"}),
+    ]
+    assert list(model.find("SubTree[@ID='Plain']")) == []
+    # read back, the models change nothing: every call remaps what its model declares
+    again = through(path, exported, ".xml")
+    assert canonical.dump(again, REGISTRY) == canonical.dump(mission, REGISTRY)
 
 
 def test_groot2_example_runs():
