@@ -180,3 +180,42 @@ def test_tick_json_gives_the_same_result_as_the_text_output():
     )
     assert result["blackboard"] == {"docked": True, "stage": "final"} and result["faults"] == []
     assert f"time: {result['time_s']:g} s" in text.stdout
+
+
+def test_every_command_has_examples_and_every_option_a_description():
+    """Issue 17: help with examples on every command, each option described, defaults shown."""
+    import click
+    from icedock.app.cli import main
+
+    for name, command in main.commands.items():
+        assert "Example" in (command.help or ""), name
+        for p in command.params:
+            if isinstance(p, click.Option) and p.name != "help":
+                assert p.help, (name, p.opts)
+                unset = type(click.Option(["--x"]).default)  # click's "no default"
+                has_default = not (
+                    p.default is None or p.default is False or p.default == ()
+                ) and not isinstance(p.default, unset)
+                assert p.show_default or p.is_flag or not has_default, (name, p.opts)
+
+
+def test_shell_completion_offers_commands_options_and_choices():
+    """The README's completion lines: click's protocol, as bash calls it."""
+    import os
+    import subprocess
+    import sys
+
+    def complete(words: str, cword: int) -> list[str]:
+        env = dict(os.environ, COMP_WORDS=words, COMP_CWORD=str(cword))
+        env["_ICEDOCK_COMPLETE"] = "bash_complete"
+        res = subprocess.run(
+            [sys.executable, "-m", "icedock"], env=env, capture_output=True, text=True
+        )
+        return [line.split(",", 1)[1] for line in res.stdout.splitlines()]
+
+    assert complete("icedock cam", 1) == ["campaign"]
+    assert complete("icedock campaign --prot", 2) == ["--protocol"]
+    assert sorted(complete("icedock campaign --protocol ", 3)) == ["faults", "occluded", "paper"]
+    env = dict(os.environ, _ICEDOCK_COMPLETE="bash_source")
+    script = subprocess.run([sys.executable, "-m", "icedock"], env=env, capture_output=True)
+    assert b"complete -o nosort -F _icedock_completion icedock" in script.stdout

@@ -49,8 +49,20 @@ from tqdm import tqdm
     type=click.Path(dir_okay=False, path_type=Path),
     help="the series' waypoints and depths (default: the paper's fig. 7 series)",
 )
-@click.option("--series", type=click.IntRange(min=1), default=1, show_default=True)
-@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@click.option(
+    "--series",
+    type=click.IntRange(min=1),
+    default=1,
+    show_default=True,
+    help="series to fly (each the waypoints file's sequences, 10 for fig. 7)",
+)
+@click.option(
+    "--seed",
+    type=click.IntRange(min=0),
+    default=0,
+    show_default=True,
+    help="the campaign's seed: series i flies with SeedSequence([seed, i])",
+)
 @click.option(
     "--workers",
     type=click.IntRange(min=1),
@@ -71,7 +83,11 @@ from tqdm import tqdm
     help="a running Ray cluster's address (host:port, or 'auto'); only with --backend ray",
 )
 @click.option(
-    "--camera", type=click.Choice(["geometric", "render"]), default="geometric", show_default=True
+    "--camera",
+    type=click.Choice(["geometric", "render"]),
+    default="geometric",
+    show_default=True,
+    help="as icedock run --camera (render is about 4x slower)",
 )
 @click.option(
     "--out",

@@ -85,6 +85,11 @@ def _emit(text: str, output: Path | None) -> None:
 def validate_cmd(files: tuple[Path, ...], as_json: bool) -> None:
     """Check mission files; report every problem with file, line and column.
 
+    \b
+    Examples:
+      icedock validate mission.yaml other.xml
+      icedock validate --json missions/*.yaml > report.json
+
     With --json, stdout is one report, [{"file", "ok", "problems": [{"file", "line", "column",
     "message"}]}], and the exit status is still 2 when any file has a problem.
     """
@@ -221,7 +226,13 @@ def nodes_cmd(names: tuple[str, ...], fmt: str) -> None:
 @click.option("--dot", is_flag=True, help="Graphviz DOT instead of text.")
 @_command
 def tree_cmd(file: Path, dot: bool) -> None:
-    """Print the mission's main tree, subtrees expanded."""
+    """Print the mission's main tree, subtrees expanded.
+
+    \b
+    Examples:
+      icedock tree basin_docking
+      icedock tree mission.yaml --dot | dot -Tsvg > tree.svg
+    """
     mission = load(file)
     click.echo(dot_tree(mission) if dot else text_tree(mission), nl=False)
 
@@ -230,7 +241,12 @@ def tree_cmd(file: Path, dot: bool) -> None:
 @click.option("-o", "--output", type=_FILE, help="Write to this file instead of stdout.")
 @_command
 def schema_cmd(output: Path | None) -> None:
-    """JSON Schema of mission files, for editors."""
+    """JSON Schema of mission files, for editors.
+
+    \b
+    Example (VS Code's YAML extension: "yaml.schemas": {"mission.schema.json": "missions/*.yaml"}):
+      icedock schema -o mission.schema.json
+    """
     _emit(json.dumps(mission_schema(), indent=2) + "\n", output)
 
 
@@ -331,7 +347,12 @@ def fmt_cmd(files: tuple[Path, ...], check: bool, show_diff: bool, in_place: boo
 @click.option("-o", "--output", type=_FILE, help="Write the YAML to this file instead of stdout.")
 @_command
 def import_xml_cmd(file: Path, output: Path | None) -> None:
-    """Convert a BehaviorTree.CPP 4 / Groot2 XML mission to YAML (canonical form)."""
+    """Convert a BehaviorTree.CPP 4 / Groot2 XML mission to YAML (canonical form).
+
+    \b
+    Example:
+      icedock import-xml groot_tree.xml -o mission.yaml
+    """
     _emit(dump(load(file)), output)
 
 
@@ -341,7 +362,12 @@ def import_xml_cmd(file: Path, output: Path | None) -> None:
 @_command
 def export_xml_cmd(file: Path, output: Path | None) -> None:
     """Write a mission as BehaviorTree.CPP 4 XML, with a <TreeNodesModel> of icedock's nodes
-    for Groot2."""
+    and of the subtrees it calls, for Groot2.
+
+    \b
+    Example:
+      icedock export-xml mission.yaml -o mission.xml
+    """
     _emit(xml.dump(load(file)), output)
 
 

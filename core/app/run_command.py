@@ -119,7 +119,12 @@ def human_summary(s: dict) -> str:
     help="fault spec (YAML list)",
 )
 @click.option(
-    "--camera", type=click.Choice(["render", "geometric"]), default="geometric", show_default=True
+    "--camera",
+    type=click.Choice(["render", "geometric"]),
+    default="geometric",
+    show_default=True,
+    help="render: MuJoCo-rendered images through OpenCV's AprilTag detector (real, slower); "
+    "geometric: the tags' corners projected, with the rendered detector's measured errors",
 )
 @click.option(
     "--record",
@@ -202,7 +207,13 @@ def run(
     """Fly MISSION (YAML or BT.CPP XML) on the simulated vehicle's own estimate.
 
     Exit status: 0 the tree succeeded, 1 it failed or timed out, 2 bad input, 3 internal error
-    (including a leaf that raised).
+    (including a leaf that raised), 130 interrupted (its summary still written).
+
+    \b
+    Examples:
+      icedock run basin_docking --seed 1 --record out/run.rrd --summary out/run.json
+      icedock run mission.yaml --faults faults.yaml --camera render --live
+      icedock run mission.yaml --dry-run     # check everything, fly nothing
     """
     from icedock.app.recording import spawn_viewer
     from icedock.app.runtime import RecordingOptions, RunOptions

@@ -32,6 +32,11 @@ def view(recording: Path, web: bool, port: int) -> None:
     It opens laid out by the blueprint the run sent (docs/recording.md).  With --web the
     viewer is served on http://127.0.0.1:PORT until Ctrl-C.  Rerun's analytics are off for the
     viewer this starts; your own Rerun configuration is left alone.
+
+    \b
+    Examples:
+      icedock view out/basin_docking.rrd
+      icedock view out/basin_docking.rrd --web --port 9090   # on a machine without a display
     """
     try:
         with recording.open("rb") as f:
