@@ -40,25 +40,29 @@ def test_wilson_interval_is_the_closed_form(k, n):
     np.testing.assert_allclose(campaign.wilson(k, n), wilson_closed_form(k, n), atol=1e-6)
 
 
-@pytest.fixture(scope="module")
-def reference(tmp_path_factory):
-    """Two one-sequence series, two workers, uninterrupted."""
-    root = tmp_path_factory.mktemp("campaign")
-    (root / "one.yaml").write_text(ONE)
-    out = root / "ref"
+def small_campaign(root, out, *options):
+    """The small campaign (two one-sequence series of ONE, in root/one.yaml) into ``out``."""
     res = icedock(
         "campaign",
         "--waypoints",
         str(root / "one.yaml"),
         "--series",
         "2",
-        "--workers",
-        "2",
+        *options,
         "--out",
         str(out),
     )
     assert res.returncode == 0, res.stderr
-    return root, out, res
+    return res
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """Two one-sequence series, two workers, uninterrupted."""
+    root = tmp_path_factory.mktemp("campaign")
+    (root / "one.yaml").write_text(ONE)
+    out = root / "ref"
+    return root, out, small_campaign(root, out, "--workers", "2")
 
 
 def test_a_small_campaign_reports_every_sequence_judged_with_plots(reference):
@@ -178,20 +182,7 @@ def test_the_ray_backend_on_a_local_head_gives_the_local_backends_report(referen
     assert started.returncode == 0, started.stderr
     try:
         out = tmp_path / "ray"
-        res = icedock(
-            "campaign",
-            "--waypoints",
-            str(root / "one.yaml"),
-            "--series",
-            "2",
-            "--backend",
-            "ray",
-            "--address",
-            f"127.0.0.1:{port}",
-            "--out",
-            str(out),
-        )
-        assert res.returncode == 0, res.stderr
+        small_campaign(root, out, "--backend", "ray", "--address", f"127.0.0.1:{port}")
         assert json.loads((out / "report.json").read_text()) == json.loads(
             (ref / "report.json").read_text()
         )
@@ -255,10 +246,8 @@ def test_the_config_difference_interval_is_newcombes(k1, n1, k2, n2):
 def test_both_configurations_on_the_same_seeds_report_their_difference(reference):
     root, ref, _ = reference
     out = root / "both"
-    args = ["campaign", "--waypoints", str(root / "one.yaml"), "--series", "2", "--out", str(out)]
-    assert icedock(*args).returncode == 0
-    res = icedock(*args, "--config", "paper-replica")
-    assert res.returncode == 0, res.stderr
+    small_campaign(root, out)
+    small_campaign(root, out, "--config", "paper-replica")
     rep = json.loads((out / "report.json").read_text())
     assert rep["config"] == "paper-replica" and set(rep["per_config"]) == set(campaign.CONFIGS)
     ours = json.loads((ref / "report.json").read_text())
