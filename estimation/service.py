@@ -777,3 +777,28 @@ AIDING: dict[type[Sample], Aiding] = {
     UsblSample: Aiding("usbl", LocalizationService._usbl, delayed=True),
     CameraSample: Aiding("camera", LocalizationService._camera),
 }
+
+
+@dataclass(frozen=True)
+class LocalizationSetup:
+    """Everything a vehicle's localization service is built and started from: its
+    configuration, the tags and camera it is told, the vehicle's acceleration bound and the
+    start (pose at t = 0, heading, 9×9 covariance over δp, δθ, δv).  A sensor log keeps it,
+    so that a replay builds the very service the run had."""
+
+    config: LocalizationConfig
+    tags: tuple[TagPrior, ...]
+    camera: CameraModel
+    max_acceleration: tuple[float, float, float]
+    start_position: np.ndarray
+    start_yaw: float
+    start_covariance: np.ndarray
+
+    def build(self) -> LocalizationService:
+        """The service, initialized at t = 0 (level, at the start heading)."""
+        service = LocalizationService(
+            self.config, list(self.tags), self.camera, self.max_acceleration
+        )
+        c_start = euler_to_matrix(0.0, 0.0, self.start_yaw)
+        service.initialize(0.0, self.start_position, c_start, self.start_covariance)
+        return service

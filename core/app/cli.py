@@ -74,3 +74,7 @@ catalog_commands.register(main)
 from icedock.app import campaign_command  # noqa: E402
 
 main.add_command(campaign_command.campaign_cmd)
+
+from icedock.app.replay_command import replay_cmd  # noqa: E402
+
+main.add_command(replay_cmd)

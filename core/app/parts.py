@@ -34,7 +34,7 @@ from icedock.contracts import (
     wrap_angle,
 )
 from icedock.estimation.config import LocalizationConfig
-from icedock.estimation.service import LocalizationService
+from icedock.estimation.service import LocalizationSetup
 from icedock.missions.executive import Executive
 from icedock.missions.model import Mission
 from icedock.sim.faults import FaultSchedule, WorldFaults, faulted_dock_pose, faulted_tag_priors
@@ -177,11 +177,17 @@ class VehicleSoftware:
         localization: LocalizationConfig,
         control: ControlConfig,
     ):
-        self.loc = LocalizationService(
-            localization, told.tags, camera, tuple(max_acceleration(nominal, water_density))
+        bound = max_acceleration(nominal, water_density)
+        self.setup = LocalizationSetup(
+            localization,
+            tuple(told.tags),
+            camera,
+            (float(bound[0]), float(bound[1]), float(bound[2])),
+            told.start_position,
+            told.start_yaw,
+            told.start_covariance,
         )
-        c_start = euler_to_matrix(0.0, 0.0, told.start_yaw)
-        self.loc.initialize(0.0, told.start_position, c_start, told.start_covariance)
+        self.loc = self.setup.build()
         self.controller = Controller(nominal, control)
         self.guidance = GuidanceService(self.loc)
         self.guidance.hold()

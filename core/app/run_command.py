@@ -173,6 +173,14 @@ def human_summary(s: dict) -> str:
     help="write the summary JSON here",
 )
 @click.option(
+    "--log",
+    "log_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="write an MCAP sensor log: every sample as received, the setup, the estimate and "
+    "truth (icedock replay, eval-localization; docs/localization_eval.md)",
+)
+@click.option(
     "--max-sim-time",
     type=PositiveFinite(),
     default=1800.0,
@@ -200,6 +208,7 @@ def run(
     image_rate,
     no_images,
     summary_path,
+    log_path,
     max_sim_time,
     as_json,
     dry_run,
@@ -219,16 +228,18 @@ def run(
     from icedock.app.runtime import RecordingOptions, RunOptions
     from icedock.app.runtime import run as run_mission
 
-    if summary_path is not None:  # fail now, not after a long run whose result would be lost
+    for option, path in (("--summary", summary_path), ("--log", log_path)):
+        if path is None:  # fail now, not after a long run whose result would be lost
+            continue
         try:
-            summary_path.parent.mkdir(parents=True, exist_ok=True)
-            existed = summary_path.exists()
-            with summary_path.open("a"):  # the real test of writability, leaving the file as it was
+            path.parent.mkdir(parents=True, exist_ok=True)
+            existed = path.exists()
+            with path.open("a"):  # the real test of writability, leaving the file as it was
                 pass
             if not existed:
-                summary_path.unlink()
+                path.unlink()
         except OSError as exc:
-            click.echo(f"error: --summary {summary_path}: cannot write: {exc.strerror}", err=True)
+            click.echo(f"error: {option} {path}: cannot write: {exc.strerror}", err=True)
             sys.exit(EXIT_BAD_INPUT)
     if live and connect_url is None:
         try:
@@ -254,6 +265,7 @@ def run(
         faults=faults,
         camera=camera,
         recording=recording,
+        log=log_path,
         max_sim_time=max_sim_time,
     )
     if dry_run:

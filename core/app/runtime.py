@@ -77,6 +77,7 @@ class RunOptions:
     camera: Literal["render", "geometric"] = "geometric"
     record: Path | None = None  # shorthand for recording=RecordingOptions(path=record)
     recording: RecordingOptions | None = None
+    log: Path | None = None  # an MCAP sensor log (sensor_log.py) for icedock replay
     max_sim_time: float = 1800.0  # s
     tick_hz: float = 10.0
     control: ControlConfig = field(default_factory=ControlConfig)
@@ -130,6 +131,18 @@ class Run:
             ("physics", "sensors", "estimator", "control", "tree", "evaluation_and_recording"), 0.0
         )
         self._u = np.zeros(len(self.world.sim.hydro.actuators))
+        self.log = None
+        if opts.log is not None:
+            from icedock.app.sensor_log import SensorLog
+
+            run = {
+                "mission": str(opts.mission),
+                "scenario": self._scenario_name(),
+                "seed": opts.seed,
+                "camera": opts.camera,
+                "faults_file": str(opts.faults) if opts.faults else None,
+            }
+            self.log = SensorLog(opts.log, self.vehicle.setup, run, list(self.fault_list))
         recording = opts.recording or RecordingOptions(path=opts.record)
         self.recorder = None
         if recording.enabled:
@@ -175,6 +188,8 @@ class Run:
                 k += 1
                 tick = k % controls_per_tick == 0
                 truth = sim.truth()
+                if self.log is not None:
+                    self.log.step(sim.time, est, truth)
                 self.evaluation.sample(sim.time, truth, est)
                 world.judge.sample(truth)
                 if tick and self.recorder is not None:
@@ -207,6 +222,8 @@ class Run:
             world.close()
             if self.recorder is not None:
                 self.recorder.close()
+            if self.log is not None:
+                self.log.close()
         return self._summary(outcome, status, time.perf_counter() - wall0)
 
     def _catch_sigint(self) -> None:
@@ -231,6 +248,8 @@ class Run:
     def _deliver(self, sample: Sample) -> None:
         """A sample at its arrival to the vehicle (a USBL fix to the recording too)."""
         self.received.count(sample)
+        if self.log is not None:
+            self.log.sample(sample)
         if isinstance(sample, UsblSample) and self.recorder is not None:
             self.recorder.usbl(sample, float(self.vehicle.loc.estimate().position[2]))
         self.vehicle.receive(sample)

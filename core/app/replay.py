@@ -1,0 +1,140 @@
+"""``icedock replay``: the localization service alone over a sensor log, no simulator.
+
+The service is built from the log's setup (:class:`~icedock.estimation.service.LocalizationSetup`),
+with another aiding set or configuration if asked, and given the log's events in their order:
+each sample as it arrived, and at each control step of the run ``advance`` and ``estimate``,
+as the vehicle did.  With the run's own configuration the estimate is the run's, to the bit
+(:attr:`Replay.max_difference_m` says by how much it is not).
+
+Metrics against truth (evaluation only: truth is in the log on its own channel) and against
+the USBL fixes, the paper's pseudo-truth for Table I, each fix compared with the estimate at
+its time of validity.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from icedock.app.sensor_log import Log, Step
+from icedock.contracts import ImuSample, PoseEstimate, UsblSample, matrix_to_euler, wrap_angle
+from icedock.estimation import so3
+from icedock.estimation.config import LocalizationConfig
+from icedock.estimation.service import AIDING
+
+# the command line's names of the aiding sets (the paper's Table I rows)
+AIDING_SETS = {"dr": "dead_reckoning", "markers": "markers", "usbl": "usbl", "full": "full"}
+
+
+@dataclass
+class Replay:
+    """The replayed estimate at every control step, with the logged truth and run estimate."""
+
+    t: np.ndarray  # (K,)
+    position: np.ndarray  # (K, 3) estimate
+    heading: np.ndarray  # (K,) rad
+    truth_position: np.ndarray  # (K, 3)
+    truth_heading: np.ndarray  # (K,)
+    nees: np.ndarray  # (K,) over (δp, δθ, δv), 9 dof
+    sigma_position: np.ndarray  # (K, 3) 1σ
+    fixes: list[UsblSample]  # every USBL fix in the log (used or not)
+    max_difference_m: float  # from the run's own logged estimate
+
+    def errors(self) -> np.ndarray:
+        """|truth − estimate| (m, 3-D) at every step."""
+        return np.linalg.norm(self.truth_position - self.position, axis=1)
+
+    def fix_errors(self) -> np.ndarray:
+        """Horizontal distance (m) of each fix from the estimate at the fix's time of validity
+        (linear between control steps): the paper's error against USBL pseudo-truth."""
+        if not self.fixes:
+            return np.zeros(0)
+        tv = np.array([f.t_valid for f in self.fixes])
+        inside = (tv >= self.t[0]) & (tv <= self.t[-1])
+        north = np.interp(tv[inside], self.t, self.position[:, 0])
+        east = np.interp(tv[inside], self.t, self.position[:, 1])
+        fix = np.array([f.position for f in self.fixes])[inside]
+        return np.hypot(fix[:, 0] - north, fix[:, 1] - east)
+
+    def metrics(self) -> dict[str, Any]:
+        """The figures of one aiding set: errors against truth and fixes, heading, NEES."""
+        heading = np.rad2deg(np.abs(wrap_angle(self.truth_heading - self.heading)))
+        return {
+            "truth": _stats(self.errors()),
+            "usbl_fixes": _stats(self.fix_errors()),
+            "heading_deg": _stats(heading),
+            "nees_mean": round(float(np.mean(self.nees)), 3),
+            "nees_dof": 9,
+            "steps": len(self.t),
+            "max_difference_from_run_m": self.max_difference_m,
+        }
+
+
+def _stats(x: np.ndarray) -> dict[str, float | None]:
+    if len(x) == 0:
+        return {"mean": None, "std": None, "max": None, "p50": None, "p95": None}
+    return {
+        "mean": round(float(np.mean(x)), 4),
+        "std": round(float(np.std(x)), 4),
+        "max": round(float(np.max(x)), 4),
+        "p50": round(float(np.percentile(x, 50)), 4),
+        "p95": round(float(np.percentile(x, 95)), 4),
+    }
+
+
+def _nees(est: PoseEstimate, truth: dict[str, Any]) -> float:
+    c_true = np.array(truth["c_b_n"], np.float64)
+    error = np.concatenate(
+        [
+            np.array(truth["position"], np.float64) - est.position,
+            so3.log(c_true @ est.c_b_n.T),  # left, navigation-frame attitude error
+            np.array(truth["velocity_n"], np.float64) - est.c_b_n @ est.velocity_b,
+        ]
+    )
+    return float(error @ np.linalg.solve(est.covariance, error))
+
+
+def replay(log: Log, aiding: str | None = None, config: LocalizationConfig | None = None) -> Replay:
+    """Run the service over ``log``: the log's configuration, or ``config``, with ``aiding``
+    (a Table I name: dr, markers, usbl, full) if given."""
+    cfg = config if config is not None else log.setup.config
+    if aiding is not None:
+        cfg = dataclasses.replace(cfg, aiding=AIDING_SETS[aiding])  # type: ignore[arg-type]
+    service = dataclasses.replace(log.setup, config=cfg).build()
+    rows: list[tuple[PoseEstimate, Step]] = []
+    fixes: list[UsblSample] = []
+    for event in log.events:
+        if isinstance(event, Step):
+            service.advance(event.t)
+            rows.append((service.estimate(), event))
+        elif isinstance(event, ImuSample) or type(event) in AIDING:
+            service.push(event)
+            if isinstance(event, UsblSample):
+                fixes.append(event)
+    steps: list[tuple[PoseEstimate, Step, dict[str, Any]]] = []
+    for est, step in rows:
+        if step.truth is not None:
+            steps.append((est, step, step.truth))
+    est_positions = np.array([est.position for est, _, _ in steps]).reshape(-1, 3)
+    logged = np.array([step.estimate["position"] for _, step, _ in steps], np.float64)
+    return Replay(
+        t=np.array([step.t for _, step, _ in steps]),
+        position=est_positions,
+        heading=np.array([matrix_to_euler(est.c_b_n)[2] for est, _, _ in steps]),
+        truth_position=np.array([truth["position"] for _, _, truth in steps], np.float64).reshape(
+            -1, 3
+        ),
+        truth_heading=np.array(
+            [matrix_to_euler(np.array(truth["c_b_n"], np.float64))[2] for _, _, truth in steps]
+        ),
+        nees=np.array([_nees(est, truth) for est, _, truth in steps]),
+        sigma_position=np.array(
+            [np.sqrt(np.diag(est.covariance)[:3]) for est, _, _ in steps]
+        ).reshape(-1, 3),
+        fixes=fixes,
+        max_difference_m=float(np.max(np.abs(est_positions - logged.reshape(-1, 3))))
+        if steps
+        else 0.0,
+    )

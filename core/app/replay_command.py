@@ -1,0 +1,88 @@
+"""``icedock replay``: the localization service alone over a sensor log (see replay.py)."""
+
+from __future__ import annotations
+
+import json
+import sys
+import traceback
+from pathlib import Path
+from typing import Any
+
+import click
+import numpy as np
+from icedock.app.exits import EXIT_INTERNAL
+
+
+@click.command("replay")
+@click.argument("log", type=click.Path(dir_okay=False, path_type=Path))
+@click.option(
+    "--aiding",
+    type=click.Choice(["dr", "markers", "usbl", "full"]),
+    default=None,
+    help="the aiding set (Table I's rows: dead reckoning, +markers, +USBL, full)  "
+    "[default: the run's own]",
+)
+@click.option(
+    "--config",
+    "config_file",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="a localization configuration (YAML, docs/localization.md) instead of the run's",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=Path("replay"),
+    show_default=True,
+    help="the folder of trajectory.csv and metrics.json",
+)
+def replay_cmd(log: Path, aiding: str | None, config_file: Path | None, out: Path) -> None:
+    """Run the localization service alone over LOG (an MCAP log from ``icedock run --log``),
+    with no simulator, and write the estimated trajectory and its metrics against truth and
+    against the USBL fixes.  With the run's own configuration the estimate is the run's.
+
+    \b
+    Examples:
+      icedock run basin_docking --seed 1 --log out/run.mcap
+      icedock replay out/run.mcap --aiding dr --out out/dr
+    """
+    from icedock import config
+    from icedock.app.cli import handles_input_errors
+    from icedock.app.replay import replay
+    from icedock.app.sensor_log import read_log
+    from icedock.estimation.config import LocalizationConfig
+
+    @handles_input_errors
+    def load():  # everything read and checked before anything is written
+        cfg = config.load(LocalizationConfig, config_file) if config_file else None
+        return read_log(log), cfg
+
+    contents, cfg = load()
+    try:
+        result = replay(contents, aiding, cfg)
+        out.mkdir(parents=True, exist_ok=True)
+        metrics: dict[str, Any] = {
+            "log": str(log),
+            "aiding": aiding or contents.setup.config.aiding,
+        }
+        metrics |= result.metrics()
+        (out / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n", encoding="utf-8")
+        table = np.column_stack(
+            [
+                result.t,
+                result.position,
+                result.heading,
+                result.sigma_position,
+                result.truth_position,
+            ]
+        )
+        header = "t_s,north_m,east_m,down_m,heading_rad,sigma_north_m,sigma_east_m,sigma_down_m,"
+        header += "truth_north_m,truth_east_m,truth_down_m"
+        np.savetxt(out / "trajectory.csv", table, delimiter=",", header=header, comments="")
+    except Exception:
+        click.echo("internal error:\n" + traceback.format_exc(), err=True)
+        sys.exit(EXIT_INTERNAL)
+    t = metrics["truth"]
+    click.echo(
+        f"{metrics['aiding']}: error against truth mean {t['mean']} m, max {t['max']} m; "
+        f"NEES {metrics['nees_mean']} (9 dof); {out / 'metrics.json'}"
+    )

@@ -1,0 +1,124 @@
+"""Sensor logs in MCAP and their replay (issue 16): the log is a real MCAP file that the mcap
+library reads, every channel's messages match its JSON Schema, a replay with the run's own
+configuration gives the run's estimate to the bit, and bad logs are refused with exit 2."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import jsonschema
+import numpy as np
+import pytest
+from icedock.app import sensor_log
+from icedock.app.replay import replay
+from mcap.reader import make_reader
+from mcap.writer import Writer
+
+ROOT = Path(__file__).parent.parent
+SECONDS = 30.0  # in the dock, backing out and on the way: every sensor reports
+
+
+def icedock(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "icedock", *map(str, args)], capture_output=True, text=True
+    )
+
+
+@pytest.fixture(scope="module")
+def logged(tmp_path_factory):
+    out = tmp_path_factory.mktemp("log")
+    res = icedock(
+        "run", "basin_docking", "--seed", 1, "--max-sim-time", SECONDS,
+        "--log", out / "run.mcap", "--summary", out / "s.json",
+    )  # fmt: skip
+    assert res.returncode == 1, res.stderr  # timed out on purpose
+    return out, json.loads((out / "s.json").read_text())
+
+
+def test_the_log_is_mcap_with_a_json_schema_per_channel(logged):
+    out, summary = logged
+    counts: dict[str, int] = {}
+    with (out / "run.mcap").open("rb") as f:
+        reader = make_reader(f)
+        assert reader.get_header().profile == "icedock"
+        checked = set()
+        for schema, channel, message in reader.iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            assert channel.message_encoding == "json" and schema.encoding == "jsonschema"
+            if channel.topic not in checked:  # the first message of each channel
+                jsonschema.validate(json.loads(message.data), json.loads(schema.data))
+                checked.add(channel.topic)
+    steps = round(summary["sim_time_s"] * 50)  # the control rate
+    assert counts[sensor_log.ESTIMATE] == counts[sensor_log.TRUTH] == steps
+    assert counts[sensor_log.SETUP] == counts[sensor_log.FAULTS] == 1
+    # every sample the vehicle received: at the sensors' rates, and as the summary counts them
+    seconds = summary["sim_time_s"]
+    for topic, rate in (("imu", 100.0), ("pressure", 50.0), ("dvl", 5.0)):
+        assert abs(counts[f"/sensors/{topic}"] - rate * seconds) <= 2, topic
+    assert counts["/sensors/camera"] == summary["sensors"]["camera"]["frames_received"]
+    assert counts["/sensors/usbl"] == summary["sensors"]["usbl"]["fixes_received"]
+
+
+def test_replay_with_the_runs_configuration_is_the_run(logged):
+    out, summary = logged
+    log = sensor_log.read_log(out / "run.mcap")
+    result = replay(log)
+    assert result.max_difference_m == 0.0
+    metrics = result.metrics()
+    run_error = summary["localization"]["position_error_m"]
+    assert metrics["truth"]["mean"] == pytest.approx(run_error["mean"], abs=1e-4)
+    assert metrics["truth"]["max"] == pytest.approx(run_error["max"], abs=1e-4)
+    # dead reckoning over the same samples is another estimate: no fix, no tag moves it
+    dr = replay(log, "dr")
+    assert dr.max_difference_m > 0.01
+    assert len(result.fixes) == len(dr.fixes) > 20  # the fixes are in the log either way
+
+
+def test_replay_command_writes_trajectory_and_metrics(logged, tmp_path):
+    out, _ = logged
+    res = icedock("replay", out / "run.mcap", "--aiding", "full", "--out", tmp_path / "r")
+    assert res.returncode == 0, res.stderr
+    metrics = json.loads((tmp_path / "r" / "metrics.json").read_text())
+    assert metrics["aiding"] == "full" and metrics["steps"] > SECONDS * 50
+    assert set(metrics["truth"]) == {"mean", "std", "max", "p50", "p95"}
+    table = np.loadtxt(tmp_path / "r" / "trajectory.csv", delimiter=",", skiprows=1)
+    assert table.shape == (metrics["steps"], 11)
+
+
+def _log_with(path: Path, topic: str, data: dict, profile: str = "icedock") -> None:
+    with path.open("wb") as f:
+        w = Writer(f)
+        w.start(profile=profile, library="test")
+        sid = w.register_schema(name="x", encoding="jsonschema", data=b"{}")
+        cid = w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
+        w.add_message(cid, log_time=0, publish_time=0, data=json.dumps(data).encode())
+        w.finish()
+
+
+def test_bad_logs_are_refused_with_the_file_named_and_nothing_written(logged, tmp_path):
+    out, _ = logged
+    whole = (out / "run.mcap").read_bytes()
+    cases = {
+        "truncated.mcap": whole[: len(whole) // 2],
+        "text.mcap": b"not an mcap file\n",
+    }
+    for name, data in cases.items():
+        (tmp_path / name).write_bytes(data)
+    _log_with(tmp_path / "unknown.mcap", "/sensors/sonar", {"t_valid": 0.0})
+    _log_with(tmp_path / "version.mcap", sensor_log.SETUP, {"log_schema_version": 99})
+    _log_with(tmp_path / "profile.mcap", "/x", {}, profile="ros2")
+    expected = {
+        "truncated.mcap": "not a complete MCAP file",
+        "text.mcap": "not a complete MCAP file",
+        "unknown.mcap": "unknown channel '/sensors/sonar'",
+        "version.mcap": "log schema version 99",
+        "profile.mcap": "not an icedock sensor log",
+    }
+    for name, message in expected.items():
+        res = icedock("replay", tmp_path / name, "--out", tmp_path / f"out_{name}")
+        assert res.returncode == 2, (name, res.stderr)
+        assert f"{tmp_path / name}:1:1:" in res.stderr and message in res.stderr, res.stderr
+        assert "Traceback" not in res.stderr and not (tmp_path / f"out_{name}").exists()
