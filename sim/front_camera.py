@@ -61,7 +61,7 @@ class Camera(ScheduledSensor[CameraConfig]):
         config: CameraConfig,
         mode: CameraMode,
         model: CameraModel,
-        tags: Sequence[TagPrior],
+        tags: Sequence[TagPrior] | None,
         rng,
         faults: FaultSchedule,
     ):

@@ -125,7 +125,8 @@ class SensorSetup:
     faults: FaultSchedule
     camera_mode: CameraMode = "geometric"
     camera_model: CameraModel = CameraModel()
-    tags: Sequence[TagPrior] = ()  # the tags' *true* poses (the geometric camera's world)
+    # the tags' *true* poses (the geometric camera's world); None: not given, () a world without
+    tags: Sequence[TagPrior] | None = None
     usbl_base_position: Sequence[float] | None = None  # the base transceiver in n
     water_density: float = 1000.0  # kg/m³
     atmospheric_pressure: float = 101325.0  # Pa

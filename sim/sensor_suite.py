@@ -74,7 +74,7 @@ class SensorSuite:
         config: Any = None,
         *,
         camera_mode: CameraMode = "render",
-        tags: Sequence[TagPrior] = (),
+        tags: Sequence[TagPrior] | None = None,
         usbl_base_position: Sequence[float] | None = None,
         water_density: float = 1000.0,
         atmospheric_pressure: float = 101325.0,
