@@ -122,3 +122,25 @@ def test_bad_logs_are_refused_with_the_file_named_and_nothing_written(logged, tm
         assert res.returncode == 2, (name, res.stderr)
         assert f"{tmp_path / name}:1:1:" in res.stderr and message in res.stderr, res.stderr
         assert "Traceback" not in res.stderr and not (tmp_path / f"out_{name}").exists()
+
+
+def test_eval_localization_writes_table_i_and_the_plots(logged, tmp_path):
+    import matplotlib.image
+
+    out, _ = logged
+    res = icedock("eval-localization", out / "run.mcap", "--out", tmp_path / "e")
+    assert res.returncode == 0, res.stderr
+    table = json.loads((tmp_path / "e" / "table.json").read_text())
+    assert list(table) == ["dr", "markers", "usbl", "full"]
+    for row in table.values():
+        for against in ("truth", "usbl_fixes"):
+            assert {"mean", "std", "max"} <= set(row[against])
+            assert 0 < row[against]["mean"] <= row[against]["max"]
+    # the replay with the run's own set (full) is the run
+    assert table["full"]["max_difference_from_run_m"] == 0.0
+    assert table["dr"]["max_difference_from_run_m"] > 0.0
+    md = (tmp_path / "e" / "table.md").read_text()
+    assert "| Full Localization |" in md and "5.2759" in md  # beside the paper's figures
+    for name in ("fig5.png", "errors.png"):
+        image = matplotlib.image.imread(tmp_path / "e" / name)
+        assert image.shape[0] > 200 and image[..., :3].std() > 0.05

@@ -75,6 +75,7 @@ from icedock.app import campaign_command  # noqa: E402
 
 main.add_command(campaign_command.campaign_cmd)
 
-from icedock.app.replay_command import replay_cmd  # noqa: E402
+from icedock.app.replay_command import eval_localization_cmd, replay_cmd  # noqa: E402
 
 main.add_command(replay_cmd)
+main.add_command(eval_localization_cmd)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -138,3 +139,86 @@ def replay(log: Log, aiding: str | None = None, config: LocalizationConfig | Non
         if steps
         else 0.0,
     )
+
+
+# --------------------------------------------------------------------------- Table I
+# the paper's Table I (m, against USBL pseudo-truth on the Abisko under-ice dataset)
+PAPER_TABLE_I = {
+    "dr": {"mean": 5.2759, "std": 4.6931, "max": 16.04568},
+    "markers": {"mean": 3.1603, "std": 2.1335, "max": 8.7491},
+    "usbl": {"mean": 0.6487, "std": 0.9040, "max": 5.6105},
+    "full": {"mean": 0.6760, "std": 0.9180, "max": 5.8587},
+}
+SET_NAMES = {
+    "dr": "Dead Reckoning",
+    "markers": "Dead Reckoning + Markers",
+    "usbl": "Dead Reckoning + USBL",
+    "full": "Full Localization",
+}
+
+
+def evaluate(log: Log) -> tuple[dict[str, dict[str, Any]], dict[str, Replay]]:
+    """Table I over one log: each aiding set replayed, and its metrics."""
+    replays = {name: replay(log, name) for name in AIDING_SETS}
+    return {name: r.metrics() for name, r in replays.items()}, replays
+
+
+def table_markdown(table: dict[str, dict[str, Any]], log_name: str) -> str:
+    """Table I as Markdown, beside the paper's figures."""
+
+    def cells(stats: dict[str, Any]) -> str:
+        return " | ".join(
+            "–" if stats[k] is None else f"{stats[k]:.3f}" for k in ("mean", "std", "max")
+        )
+
+    lines = [
+        f"# Table I on `{log_name}`",
+        "",
+        "Position error in m: against truth, and against the USBL fixes (the paper's",
+        "pseudo-truth, each fix against the estimate at its time of validity). The paper's figures",
+        "are against USBL on the Abisko under-ice dataset.",
+        "",
+        "| version | truth: mean | std | max | USBL fixes: mean | std | max | heading mean (°) |"
+        " NEES (9 dof) | the paper: mean | std | max |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, m in table.items():
+        paper = PAPER_TABLE_I[name]
+        lines.append(
+            f"| {SET_NAMES[name]} | {cells(m['truth'])} | {cells(m['usbl_fixes'])} | "
+            f"{m['heading_deg']['mean']:.2f} | {m['nees_mean']:.1f} | "
+            f"{paper['mean']} | {paper['std']} | {paper['max']} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def plot_evaluation(replays: dict[str, Replay], out: Path) -> None:
+    """fig5.png (top view of the four estimates, truth and the fixes, like the paper's fig. 5)
+    and errors.png (error against time, per set)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    any_run = next(iter(replays.values()))
+    fig, ax = plt.subplots(figsize=(8, 7))
+    ax.plot(any_run.truth_position[:, 1], any_run.truth_position[:, 0], "k-", lw=2, label="truth")
+    for name, r in replays.items():
+        ax.plot(r.position[:, 1], r.position[:, 0], lw=1, label=SET_NAMES[name])
+    if any_run.fixes:
+        fixes = np.array([f.position for f in any_run.fixes])
+        ax.plot(fixes[:, 1], fixes[:, 0], ".", ms=3, color="grey", label="USBL fixes")
+    ax.set(xlabel="east (m)", ylabel="north (m)", title="estimates by aiding set (cf. fig. 5)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "fig5.png", dpi=120)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(9, 4))
+    for name, r in replays.items():
+        ax.plot(r.t, r.errors(), lw=1, label=SET_NAMES[name])
+    ax.set(xlabel="t (s)", ylabel="|truth − estimate| (m)", yscale="log", title="position error")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "errors.png", dpi=120)
+    plt.close(fig)

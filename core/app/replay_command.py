@@ -86,3 +86,41 @@ def replay_cmd(log: Path, aiding: str | None, config_file: Path | None, out: Pat
         f"{metrics['aiding']}: error against truth mean {t['mean']} m, max {t['max']} m; "
         f"NEES {metrics['nees_mean']} (9 dof); {out / 'metrics.json'}"
     )
+
+
+@click.command("eval-localization")
+@click.argument("log", type=click.Path(dir_okay=False, path_type=Path))
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=Path("eval"),
+    show_default=True,
+    help="the folder of table.json, table.md, fig5.png and errors.png",
+)
+def eval_localization_cmd(log: Path, out: Path) -> None:
+    """The paper's Table I on LOG: the four aiding sets (dead reckoning, +markers, +USBL,
+    full) replayed over the same samples, their errors against truth and against the USBL
+    fixes, heading and NEES, with a plot like fig. 5.
+
+    \b
+    Example:
+      icedock run basin_docking --seed 1 --log out/run.mcap
+      icedock eval-localization out/run.mcap --out out/eval
+    """
+    from icedock.app.cli import handles_input_errors
+    from icedock.app.replay import evaluate, plot_evaluation, table_markdown
+    from icedock.app.sensor_log import read_log
+
+    contents = handles_input_errors(read_log)(log)  # read and checked before anything is written
+    try:
+        table, replays = evaluate(contents)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "table.json").write_text(json.dumps(table, indent=1) + "\n", encoding="utf-8")
+        (out / "table.md").write_text(table_markdown(table, log.name), encoding="utf-8")
+        plot_evaluation(replays, out)
+    except Exception:
+        click.echo("internal error:\n" + traceback.format_exc(), err=True)
+        sys.exit(EXIT_INTERNAL)
+    for name, m in table.items():
+        click.echo(f"{name:8s} truth mean {m['truth']['mean']} m, max {m['truth']['max']} m")
+    click.echo(f"{out / 'table.md'}")
