@@ -61,6 +61,8 @@ def test_short_mission_flies_on_the_estimate_and_succeeds(short_run):
     assert [d.rsplit("(", 1)[-1] for d in done] == ["visit)", "return_to_dock)"]
     loc = s["localization"]["position_error_m"]
     assert loc["max"] < 0.5  # truth − estimate stays below 0.5 m throughout
+    late = loc["after_convergence"]
+    assert loc["p50"] <= loc["p95"] <= loc["max"] and late["p95"] <= late["max"] <= loc["max"]
     assert s["sensors"]["camera"]["produced"] > 0 and s["sensors"]["imu"]["produced"] > 0
     assert "outcome      success" in res.stdout  # the human summary
 

@@ -239,26 +239,49 @@ class VehicleSoftware:
         return self.executive.tick()
 
 
+CONVERGED_AFTER_S = 10.0  # s: the summary's "after convergence" figures start here
+
+
 @dataclass
 class ErrorStats:
-    """Running mean / max / final of a non-negative error."""
+    """A non-negative error at the control rate: mean, max, final and percentiles, over the
+    run and after the first CONVERGED_AFTER_S seconds (the start offset, the told dock's error
+    at t = 0, says nothing about the filter)."""
 
-    total: float = 0.0
-    count: int = 0
-    max: float = 0.0
-    final: float = 0.0
+    values: list[float] = field(default_factory=list)
+    times: list[float] = field(default_factory=list)
 
-    def add(self, e: float) -> None:
-        """One more error, in the series' own unit."""
-        self.total += e
-        self.count += 1
-        self.max = max(self.max, e)
-        self.final = e
+    def add(self, t: float, e: float) -> None:
+        """The error ``e`` (in the series' own unit) at time ``t``."""
+        self.times.append(t)
+        self.values.append(e)
 
-    def as_dict(self) -> dict[str, float]:
-        """Mean, max and final, as the summary reports them."""
-        mean = self.total / self.count if self.count else 0.0
-        return {"mean": mean, "max": self.max, "final": self.final}
+    @property
+    def final(self) -> float:
+        """The newest error (0 before any)."""
+        return self.values[-1] if self.values else 0.0
+
+    def as_dict(self) -> dict[str, Any]:
+        """{mean, max, final, p50, p95, after_convergence: {mean, max, p95}}."""
+        x = np.asarray(self.values)
+        late = x[np.asarray(self.times) >= CONVERGED_AFTER_S]
+
+        def stats(v: np.ndarray, *keys: str) -> dict[str, float | None]:
+            if not len(v):
+                return dict.fromkeys(keys)
+            figures = {
+                "mean": float(np.mean(v)),
+                "max": float(np.max(v)),
+                "p50": float(np.percentile(v, 50)),
+                "p95": float(np.percentile(v, 95)),
+            }
+            return {k: figures[k] for k in keys}
+
+        return {
+            **stats(x, "mean", "max", "p50", "p95"),
+            "final": self.final,
+            "after_convergence": stats(late, "mean", "max", "p95"),
+        }
 
 
 @dataclass
@@ -273,9 +296,9 @@ class Evaluation:
     def sample(self, t: float, truth: Any, est: PoseEstimate) -> None:
         """At the control rate: the position error (m) and heading error (deg) of ``est``, then
         the listeners."""
-        self.position_error.add(float(np.linalg.norm(truth.position - est.position)))
+        self.position_error.add(t, float(np.linalg.norm(truth.position - est.position)))
         yaw_t, yaw_e = matrix_to_euler(truth.c_b_n)[2], matrix_to_euler(est.c_b_n)[2]
-        self.heading_error.add(float(abs(np.rad2deg(wrap_angle(yaw_t - yaw_e)))))
+        self.heading_error.add(t, float(abs(np.rad2deg(wrap_angle(yaw_t - yaw_e)))))
         for listener in self.listeners:
             listener(t, truth, est)
 
