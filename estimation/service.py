@@ -157,6 +157,17 @@ def _finite(*arrays: ArrayLike) -> bool:
     return all(np.isfinite(a).all() for a in arrays)
 
 
+TIME_QUANTUM_S = 1e-6
+
+
+def time_tick(t: float) -> int:
+    """``t`` in whole microseconds: which samples have arrived, which are due for fusion and
+    which go first are decided on these, so that a time exactly at a boundary stays on its side
+    whatever round-off it carries (the runtime's summed clock, a log's or a ROS bag's
+    nanosecond stamps)."""
+    return round(t / TIME_QUANTUM_S)
+
+
 class LocalizationService:
     """Sensor samples in, pose estimate and health out (see the module docstring)."""
 
@@ -183,7 +194,7 @@ class LocalizationService:
         # (t_arrival, seq, sample) not yet arrived at the current time
         self._inbox: list[tuple[float, int, Sample]] = []
         # (t_valid, not IMU, seq, sample) arrived, waiting for the fusion horizon
-        self._ready: list[tuple[float, bool, int, Sample]] = []
+        self._ready: list[tuple[int, bool, int, Sample]] = []  # (µs of validity, …)
         self._seq = itertools.count()
         self._now = -np.inf
         self._count = _Counters()
@@ -222,13 +233,14 @@ class LocalizationService:
 
     def _receive(self, t: float) -> None:
         self._now = max(self._now, t)
-        while self._inbox and self._inbox[0][0] <= t:
+        while self._inbox and time_tick(self._inbox[0][0]) <= time_tick(t):
             _, seq, s = heapq.heappop(self._inbox)
             # At equal times of validity the IMU goes first: predict to t, then update at t.
-            heapq.heappush(self._ready, (s.t_valid, not isinstance(s, ImuSample), seq, s))
+            key = (time_tick(s.t_valid), not isinstance(s, ImuSample), seq, s)
+            heapq.heappush(self._ready, key)
 
     def _fuse_until(self, horizon: float) -> None:
-        while self._ready and self._ready[0][0] <= horizon:
+        while self._ready and self._ready[0][0] <= time_tick(horizon):
             self._process(heapq.heappop(self._ready)[-1])
 
     @property
@@ -336,7 +348,9 @@ class LocalizationService:
         """
         f = self._require()
         queued = tuple(
-            s for tv, _, _, s in sorted(self._ready) if tv > f.t and isinstance(s, ImuSample)
+            s
+            for tv, _, _, s in sorted(self._ready)
+            if tv > time_tick(f.t) and isinstance(s, ImuSample)
         )
         cached = self._prediction
         if (

@@ -144,3 +144,38 @@ def test_eval_localization_writes_table_i_and_the_plots(logged, tmp_path):
     for name in ("fig5.png", "errors.png"):
         image = matplotlib.image.imread(tmp_path / "e" / name)
         assert image.shape[0] > 200 and image[..., :3].std() > 0.05
+
+
+def test_a_ros2_bag_written_from_the_log_replays_to_the_logs_estimate(logged, tmp_path):
+    """rosbags writes the log's samples as standard ROS 2 messages (MCAP storage); read back
+    through its topic map, the replay is the run's estimate to within what nanosecond stamps
+    change (the run's own float times are not kept)."""
+    from icedock.app.ros_bag import read_bag, write_bag
+
+    out, _ = logged
+    log = sensor_log.read_log(out / "run.mcap")
+    topics = write_bag(log, tmp_path / "bag")
+    from_bag = replay(read_bag(tmp_path / "bag", topics))
+    from_log = replay(log)
+    assert len(from_bag.t) == len(from_log.t)
+    assert np.max(np.abs(from_bag.position - from_log.position)) < 1e-6  # m
+    assert from_log.max_difference_m == 0.0  # and the log's is the run's
+    res = icedock(
+        "eval-localization", tmp_path / "bag", "--topics", topics, "--out", tmp_path / "ev"
+    )
+    assert res.returncode == 0, res.stderr
+    table = json.loads((tmp_path / "ev" / "table.json").read_text())
+    assert table["full"]["max_difference_from_run_m"] is None  # a bag has no run estimate
+    # a topic the bag does not have, and one of the wrong type, name the topic map
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(
+        topics.read_text()
+        .replace("imu: /icedock/imu", "imu: /imu/data")
+        .replace("  usbl: /icedock/usbl\n", "")
+        .replace("dvl: /icedock/dvl", "dvl: /icedock/usbl")
+        .replace("setup: ", f"setup: {topics.parent}/")
+    )
+    res = icedock("replay", tmp_path / "bag", "--topics", bad, "--out", tmp_path / "r")
+    assert res.returncode == 2 and not (tmp_path / "r").exists()
+    assert f"{bad}:1:1: topic /imu/data is not in" in res.stderr
+    assert "/icedock/usbl is geometry_msgs/msg/PoseWithCovarianceStamped, expected" in res.stderr

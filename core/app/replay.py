@@ -41,7 +41,7 @@ class Replay:
     nees: np.ndarray  # (K,) over (δp, δθ, δv), 9 dof
     sigma_position: np.ndarray  # (K, 3) 1σ
     fixes: list[UsblSample]  # every USBL fix in the log (used or not)
-    max_difference_m: float  # from the run's own logged estimate
+    max_difference_m: float | None  # from the run's own logged estimate (None: not logged)
 
     def errors(self) -> np.ndarray:
         """|truth − estimate| (m, 3-D) at every step."""
@@ -119,7 +119,14 @@ def replay(log: Log, aiding: str | None = None, config: LocalizationConfig | Non
         if step.truth is not None:
             steps.append((est, step, step.truth))
     est_positions = np.array([est.position for est, _, _ in steps]).reshape(-1, 3)
-    logged = np.array([step.estimate["position"] for _, step, _ in steps], np.float64)
+    run = [(est, step) for est, step, _ in steps if "position" in step.estimate]  # a bag has none
+    difference = max(
+        (
+            float(np.max(np.abs(est.position - np.asarray(step.estimate["position"]))))
+            for est, step in run
+        ),
+        default=None,
+    )
     return Replay(
         t=np.array([step.t for _, step, _ in steps]),
         position=est_positions,
@@ -135,9 +142,7 @@ def replay(log: Log, aiding: str | None = None, config: LocalizationConfig | Non
             [np.sqrt(np.diag(est.covariance)[:3]) for est, _, _ in steps]
         ).reshape(-1, 3),
         fixes=fixes,
-        max_difference_m=float(np.max(np.abs(est_positions - logged.reshape(-1, 3))))
-        if steps
-        else 0.0,
+        max_difference_m=difference,
     )
 
 

@@ -13,14 +13,32 @@ import numpy as np
 from icedock.app.exits import EXIT_INTERNAL
 
 
+def read_input(log: Path, topic_map: Path | None):
+    """An icedock sensor log, or a ROS 2 bag read through its topic map."""
+    if topic_map is None:
+        from icedock.app.sensor_log import read_log
+
+        return read_log(log)
+    from icedock.app.ros_bag import read_bag
+
+    return read_bag(log, topic_map)
+
+
 @click.command("replay")
-@click.argument("log", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("log", type=click.Path(path_type=Path))
 @click.option(
     "--aiding",
     type=click.Choice(["dr", "markers", "usbl", "full"]),
     default=None,
     help="the aiding set (Table I's rows: dead reckoning, +markers, +USBL, full)  "
     "[default: the run's own]",
+)
+@click.option(
+    "--topics",
+    "topic_map",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="LOG is a ROS 2 bag (MCAP or sqlite3): this topic map names its topics, frames and "
+    "setup file (docs/localization_eval.md)",
 )
 @click.option(
     "--config",
@@ -35,7 +53,9 @@ from icedock.app.exits import EXIT_INTERNAL
     show_default=True,
     help="the folder of trajectory.csv and metrics.json",
 )
-def replay_cmd(log: Path, aiding: str | None, config_file: Path | None, out: Path) -> None:
+def replay_cmd(
+    log: Path, topic_map: Path | None, aiding: str | None, config_file: Path | None, out: Path
+) -> None:
     """Run the localization service alone over LOG (an MCAP log from ``icedock run --log``),
     with no simulator, and write the estimated trajectory and its metrics against truth and
     against the USBL fixes.  With the run's own configuration the estimate is the run's.
@@ -48,13 +68,12 @@ def replay_cmd(log: Path, aiding: str | None, config_file: Path | None, out: Pat
     from icedock import config
     from icedock.app.cli import handles_input_errors
     from icedock.app.replay import replay
-    from icedock.app.sensor_log import read_log
     from icedock.estimation.config import LocalizationConfig
 
     @handles_input_errors
     def load():  # everything read and checked before anything is written
         cfg = config.load(LocalizationConfig, config_file) if config_file else None
-        return read_log(log), cfg
+        return read_input(log, topic_map), cfg
 
     contents, cfg = load()
     try:
@@ -89,7 +108,14 @@ def replay_cmd(log: Path, aiding: str | None, config_file: Path | None, out: Pat
 
 
 @click.command("eval-localization")
-@click.argument("log", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("log", type=click.Path(path_type=Path))
+@click.option(
+    "--topics",
+    "topic_map",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="LOG is a ROS 2 bag (MCAP or sqlite3): this topic map names its topics, frames and "
+    "setup file (docs/localization_eval.md)",
+)
 @click.option(
     "--out",
     type=click.Path(file_okay=False, path_type=Path),
@@ -97,7 +123,7 @@ def replay_cmd(log: Path, aiding: str | None, config_file: Path | None, out: Pat
     show_default=True,
     help="the folder of table.json, table.md, fig5.png and errors.png",
 )
-def eval_localization_cmd(log: Path, out: Path) -> None:
+def eval_localization_cmd(log: Path, topic_map: Path | None, out: Path) -> None:
     """The paper's Table I on LOG: the four aiding sets (dead reckoning, +markers, +USBL,
     full) replayed over the same samples, their errors against truth and against the USBL
     fixes, heading and NEES, with a plot like fig. 5.
@@ -109,9 +135,8 @@ def eval_localization_cmd(log: Path, out: Path) -> None:
     """
     from icedock.app.cli import handles_input_errors
     from icedock.app.replay import evaluate, plot_evaluation, table_markdown
-    from icedock.app.sensor_log import read_log
 
-    contents = handles_input_errors(read_log)(log)  # read and checked before anything is written
+    contents = handles_input_errors(read_input)(log, topic_map)  # all read before any write
     try:
         table, replays = evaluate(contents)
         out.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,334 @@
+"""ROS 2 bags (MCAP or sqlite3, read with ``rosbags``) as input of ``replay`` and
+``eval-localization``, through a topic map (docs/localization_eval.md).
+
+Standard messages map to icedock's samples; the header stamp is the time of validity and the
+bag's receive time the arrival:
+
+    sensor_msgs/Imu                          → ImuSample (angular velocity, linear acceleration)
+    sensor_msgs/FluidPressure                → PressureSample (Pa)
+    geometry_msgs/TwistWithCovarianceStamped → DvlSample (body velocity; σ from the covariance)
+    geometry_msgs/PoseWithCovarianceStamped  → UsblSample (x, y and their 2×2 covariance)
+    apriltag_msgs/AprilTagDetectionArray     → CameraSample (corners, undistorted by the camera
+                                               model, and their bearings)
+    nav_msgs/Odometry                        → truth, optional (evaluation only)
+
+Frames are stated in the map (body FRD or FLU, navigation NED or ENU) and converted to
+icedock's FRD and NED.  What the localization service is built from (configuration, tags,
+camera, start) is a setup file of the same fields as a sensor log's ``/icedock/setup``.
+ROS time has nanosecond stamps, so a bag written from an icedock log replays to within
+those nanoseconds of the log's estimate, not to the bit.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from icedock import config
+from icedock.app.sensor_log import TRUTH, Log, Step, _plain, _setup
+from icedock.config import Diagnostic, InputError
+from icedock.contracts import (
+    CameraSample,
+    DvlSample,
+    ImuSample,
+    PressureSample,
+    Sample,
+    TagObservation,
+    UsblSample,
+)
+from icedock.estimation.service import time_tick
+
+APRILTAG_MSGS = {  # christianrauch/apriltag_msgs, as ROS 2's apriltag_ros publishes them
+    "apriltag_msgs/msg/Point": "float64 x\nfloat64 y\n",
+    "apriltag_msgs/msg/AprilTagDetection": (
+        "string family\nint32 id\nint32 hamming\nfloat32 goodness\nfloat32 decision_margin\n"
+        "apriltag_msgs/Point centre\napriltag_msgs/Point[4] corners\nfloat64[9] homography\n"
+    ),
+    "apriltag_msgs/msg/AprilTagDetectionArray": (
+        "std_msgs/Header header\napriltag_msgs/AprilTagDetection[] detections\n"
+    ),
+}
+MSGTYPES = {
+    "imu": "sensor_msgs/msg/Imu",
+    "pressure": "sensor_msgs/msg/FluidPressure",
+    "dvl": "geometry_msgs/msg/TwistWithCovarianceStamped",
+    "usbl": "geometry_msgs/msg/PoseWithCovarianceStamped",
+    "camera": "apriltag_msgs/msg/AprilTagDetectionArray",
+    "truth": "nav_msgs/msg/Odometry",
+}
+_FLIP = np.diag([1.0, -1.0, -1.0])  # FLU ↔ FRD, and ENU → NED after the swap below
+
+
+@dataclass(frozen=True)
+class Topics:
+    """The bag's topic of each sensor (only the IMU is required)."""
+
+    imu: str
+    pressure: str | None = None
+    dvl: str | None = None
+    usbl: str | None = None
+    camera: str | None = None
+    truth: str | None = None
+
+
+@dataclass(frozen=True)
+class TopicMap:
+    """A topic-map file: which topic carries what, in which frames, and the setup file."""
+
+    topics: Topics
+    setup: str  # the setup file (JSON or YAML), relative to the topic map
+    body_frame: Literal["frd", "flu"] = "frd"
+    nav_frame: Literal["ned", "enu"] = "ned"
+    corner_order: Literal["opencv"] = "opencv"  # TL, TR, BR, BL: OpenCV's and icedock's
+    step_hz: float = field(default=50.0, metadata={"min": 1.0, "unit": "Hz"})  # without truth
+
+
+def typestore():
+    """ROS 2 Humble's types plus apriltag_msgs."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    for name, text in APRILTAG_MSGS.items():
+        store.register(get_types_from_msg(text, name))
+    return store
+
+
+def _t(stamp: Any) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _vec(v: Any) -> np.ndarray:
+    return np.array([v.x, v.y, v.z], float)
+
+
+def _nav(p: np.ndarray, frame: str) -> np.ndarray:
+    return p if frame == "ned" else np.array([p[1], p[0], -p[2]])
+
+
+class _Converter:
+    """Messages of one bag → samples, in icedock's frames."""
+
+    def __init__(self, tmap: TopicMap, setup):
+        self.tmap, self.camera = tmap, setup.camera
+        self.body = np.eye(3) if tmap.body_frame == "frd" else _FLIP
+
+    def imu(self, m: Any, arrival: float) -> Sample:
+        gyro, accel = self.body @ _vec(m.angular_velocity), self.body @ _vec(m.linear_acceleration)
+        return ImuSample(_t(m.header.stamp), arrival, gyro, accel)
+
+    def pressure(self, m: Any, arrival: float) -> Sample:
+        return PressureSample(_t(m.header.stamp), arrival, float(m.fluid_pressure))
+
+    def dvl(self, m: Any, arrival: float) -> Sample:
+        v = self.body @ _vec(m.twist.twist.linear)
+        locked = bool(np.all(np.isfinite(v)))
+        sigma = float(np.sqrt(m.twist.covariance[0]))
+        return DvlSample(_t(m.header.stamp), arrival, v, locked, float("nan"), sigma)
+
+    def usbl(self, m: Any, arrival: float) -> Sample:
+        cov = np.asarray(m.pose.covariance, float).reshape(6, 6)[:2, :2]
+        position = _nav(_vec(m.pose.pose.position), self.tmap.nav_frame)[:2]
+        if self.tmap.nav_frame == "enu":
+            cov = cov[::-1, ::-1]
+        return UsblSample(_t(m.header.stamp), arrival, position, cov)
+
+    def camera_frame(self, m: Any, arrival: float) -> Sample:
+        tags = []
+        for d in m.detections:
+            pixels = np.array([[c.x, c.y] for c in d.corners], float)
+            if any(self.camera.dist):
+                import cv2
+
+                k = self.camera.matrix
+                pixels = cv2.undistortPoints(
+                    pixels.reshape(-1, 1, 2), k, np.array(self.camera.dist), P=k
+                ).reshape(4, 2)
+            tags.append(TagObservation(int(d.id), pixels, self.camera.bearings(pixels)))
+        return CameraSample(_t(m.header.stamp), arrival, tuple(tags))
+
+
+def _truth(m: Any, nav: str) -> dict[str, Any]:
+    q = m.pose.pose.orientation
+    from scipy.spatial.transform import Rotation
+
+    c = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix()
+    return {
+        "t": _t(m.header.stamp),
+        "position": _plain(_nav(_vec(m.pose.pose.position), nav)),
+        "c_b_n": _plain(c),
+        "velocity_n": _plain(c @ _vec(m.twist.twist.linear)),
+    }
+
+
+def _bad(path: Path, message: str) -> InputError:
+    return InputError([Diagnostic(str(path), 1, 1, message)])
+
+
+def read_bag(bag: Path, topic_map: Path) -> Log:
+    """A ROS 2 bag as a :class:`~icedock.app.sensor_log.Log`: InputError naming the bag or the
+    topic map for a missing topic, a wrong message type or an unreadable bag."""
+    from rosbags.highlevel import AnyReader
+
+    tmap: TopicMap = config.load(TopicMap, topic_map)
+    setup_path = topic_map.parent / tmap.setup
+    try:
+        setup = _setup(setup_path, config.read_yaml(setup_path))
+    except (ValueError, KeyError, TypeError) as exc:
+        raise _bad(
+            setup_path, f"not a setup file (the fields of /icedock/setup): {exc!r}"
+        ) from None
+    convert = _Converter(tmap, setup)
+    readers = {
+        "imu": convert.imu,
+        "pressure": convert.pressure,
+        "dvl": convert.dvl,
+        "usbl": convert.usbl,
+        "camera": convert.camera_frame,
+    }
+    named = [(getattr(tmap.topics, n), n) for n in MSGTYPES]
+    named = [(t, n) for t, n in named if t is not None]
+    wanted = dict(named)
+    if len(wanted) < len(named):
+        twice = sorted({t for t, _ in named if [u for u, _ in named].count(t) > 1})
+        raise _bad(topic_map, f"a topic is given for two sensors: {', '.join(twice)}")
+    events: list[Sample | Step] = []
+    try:
+        with AnyReader([bag], default_typestore=typestore()) as reader:
+            have = {c.topic: c for c in reader.connections}
+            missing = [t for t in wanted if t not in have]
+            wrong = [
+                f"{t} is {have[t].msgtype}, expected {MSGTYPES[n]}"
+                for t, n in wanted.items()
+                if t in have and have[t].msgtype != MSGTYPES[n]
+            ]
+            if missing or wrong:
+                raise InputError(
+                    [
+                        Diagnostic(str(topic_map), 1, 1, f"topic {t} is not in {bag}")
+                        for t in missing
+                    ]
+                    + [Diagnostic(str(topic_map), 1, 1, w) for w in wrong]
+                )
+            connections = [have[t] for t in wanted]
+            for conn, stamp, raw in reader.messages(connections=connections):
+                msg = reader.deserialize(raw, conn.msgtype)
+                name = wanted[conn.topic]
+                if name == "truth":
+                    truth = _truth(msg, tmap.nav_frame)
+                    events.append(Step(truth["t"], {}, truth))
+                else:
+                    events.append(readers[name](msg, stamp * 1e-9))
+    except InputError:
+        raise
+    except Exception as exc:  # rosbags raises its own errors for unreadable bags
+        raise _bad(bag, f"cannot read the ROS 2 bag: {type(exc).__name__}: {exc}") from None
+    if not any(isinstance(e, Step) for e in events):  # control steps on a grid, as a run's
+        imu = [e.t_arrival for e in events if isinstance(e, ImuSample)]
+        if imu:
+            grid = np.arange(imu[0], imu[-1], 1.0 / tmap.step_hz)
+            events += [Step(float(t), {}) for t in grid]
+    # what arrived by a step's time (to the service's µs) is pushed before it, as delivered
+    events.sort(
+        key=lambda e: (time_tick(e.t), 1) if isinstance(e, Step) else (time_tick(e.t_arrival), 0)
+    )
+    return Log(setup, {"bag": str(bag), "topic_map": str(topic_map)}, [], events)
+
+
+def write_bag(log: Log, bag: Path) -> Path:
+    """Write ``log``'s samples and truth as a ROS 2 bag (MCAP storage) in icedock's frames
+    (FRD, NED), with the topic map and setup file beside it; returns the topic map's path.
+    For tests, and for users who want their icedock runs in ROS tools."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    store = typestore()
+    types = store.types
+    header_t, time_t = types["std_msgs/msg/Header"], types["builtin_interfaces/msg/Time"]
+    vec3, point = types["geometry_msgs/msg/Vector3"], types["geometry_msgs/msg/Point"]
+    quat = types["geometry_msgs/msg/Quaternion"]
+
+    def header(t: float):
+        ns = round(t * 1e9)
+        return header_t(time_t(ns // 1_000_000_000, ns % 1_000_000_000), "base_link")
+
+    def v3(a) -> Any:
+        return vec3(*map(float, a))
+
+    topics = {name: f"/icedock/{name}" for name in MSGTYPES}
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conns = {
+            n: writer.add_connection(topics[n], MSGTYPES[n], typestore=store) for n in MSGTYPES
+        }
+
+        def write(name: str, t: float, msg: Any) -> None:
+            writer.write(conns[name], round(t * 1e9), store.serialize_cdr(msg, MSGTYPES[name]))
+
+        zeros9 = np.zeros(9)
+        for e in log.events:
+            if isinstance(e, ImuSample):
+                msg = types[MSGTYPES["imu"]](
+                    header(e.t_valid), quat(0.0, 0.0, 0.0, 1.0), np.full(9, -1.0),
+                    v3(e.gyro), zeros9, v3(e.accel), zeros9,
+                )  # fmt: skip
+                write("imu", e.t_arrival, msg)
+            elif isinstance(e, PressureSample):
+                fp = types[MSGTYPES["pressure"]](header(e.t_valid), float(e.pressure), 0.0)
+                write("pressure", e.t_arrival, fp)
+            elif isinstance(e, DvlSample):
+                cov = np.zeros(36)
+                cov[[0, 7, 14]] = e.sigma**2
+                v = e.velocity if e.bottom_lock else np.full(3, np.nan)
+                twist = types["geometry_msgs/msg/Twist"](v3(v), v3((0.0, 0.0, 0.0)))
+                tw = types["geometry_msgs/msg/TwistWithCovariance"](twist, cov)
+                write("dvl", e.t_arrival, types[MSGTYPES["dvl"]](header(e.t_valid), tw))
+            elif isinstance(e, UsblSample):
+                cov = np.zeros((6, 6))
+                cov[:2, :2] = e.covariance
+                pose = types["geometry_msgs/msg/Pose"](point(*e.position, 0.0), quat(0, 0, 0, 1.0))
+                pc = types["geometry_msgs/msg/PoseWithCovariance"](pose, cov.ravel())
+                write("usbl", e.t_arrival, types[MSGTYPES["usbl"]](header(e.t_valid), pc))
+            elif isinstance(e, CameraSample):
+                ap = types["apriltag_msgs/msg/Point"]
+                detections = [
+                    types["apriltag_msgs/msg/AprilTagDetection"](
+                        "36h11",
+                        o.tag_id,
+                        0,
+                        0.0,
+                        0.0,
+                        ap(*o.pixels.mean(axis=0)),
+                        [ap(*c) for c in o.pixels],
+                        np.zeros(9),
+                    )  # fmt: skip
+                    for o in e.tags
+                ]
+                arr = types[MSGTYPES["camera"]](header(e.t_valid), detections)
+                write("camera", e.t_arrival, arr)
+            elif isinstance(e, Step) and e.truth is not None:
+                from scipy.spatial.transform import Rotation
+
+                c = np.array(e.truth["c_b_n"], float)
+                q = Rotation.from_matrix(c).as_quat()
+                pose = types["geometry_msgs/msg/Pose"](point(*e.truth["position"]), quat(*q))
+                twist = types["geometry_msgs/msg/Twist"](
+                    v3(c.T @ np.array(e.truth["velocity_n"], float)), v3((0.0, 0.0, 0.0))
+                )
+                odom = types[MSGTYPES["truth"]](
+                    header(e.t),
+                    "base_link",
+                    types["geometry_msgs/msg/PoseWithCovariance"](pose, np.zeros(36)),
+                    types["geometry_msgs/msg/TwistWithCovariance"](twist, np.zeros(36)),
+                )
+                write("truth", e.t, odom)
+    setup_file = bag.parent / f"{bag.name}.setup.json"
+    setup_file.write_text(json.dumps(_plain(log.setup)), encoding="utf-8")
+    tmap = bag.parent / f"{bag.name}.topics.yaml"
+    lines = ["topics:"] + [f"  {n}: {t}" for n, t in topics.items()]
+    lines += [f"setup: {setup_file.name}", "body_frame: frd", "nav_frame: ned"]
+    tmap.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return tmap
+
+
+__all__ = ["TRUTH", "TopicMap", "Topics", "read_bag", "write_bag"]
