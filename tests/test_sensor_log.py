@@ -146,7 +146,8 @@ def test_eval_localization_writes_table_i_and_the_plots(logged, tmp_path):
         assert image.shape[0] > 200 and image[..., :3].std() > 0.05
 
 
-def test_a_ros2_bag_written_from_the_log_replays_to_the_logs_estimate(logged, tmp_path):
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_a_ros2_bag_written_from_the_log_replays_to_the_logs_estimate(logged, tmp_path, storage):
     """rosbags writes the log's samples as standard ROS 2 messages (MCAP storage); read back
     through its topic map, the replay is the run's estimate to within what nanosecond stamps
     change (the run's own float times are not kept)."""
@@ -154,7 +155,7 @@ def test_a_ros2_bag_written_from_the_log_replays_to_the_logs_estimate(logged, tm
 
     out, _ = logged
     log = sensor_log.read_log(out / "run.mcap")
-    topics = write_bag(log, tmp_path / "bag")
+    topics = write_bag(log, tmp_path / "bag", storage)
     from_bag = replay(read_bag(tmp_path / "bag", topics))
     from_log = replay(log)
     assert len(from_bag.t) == len(from_log.t)

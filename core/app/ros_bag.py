@@ -237,8 +237,8 @@ def read_bag(bag: Path, topic_map: Path) -> Log:
     return Log(setup, {"bag": str(bag), "topic_map": str(topic_map)}, [], events)
 
 
-def write_bag(log: Log, bag: Path) -> Path:
-    """Write ``log``'s samples and truth as a ROS 2 bag (MCAP storage) in icedock's frames
+def write_bag(log: Log, bag: Path, storage: Literal["mcap", "sqlite3"] = "mcap") -> Path:
+    """Write ``log``'s samples and truth as a ROS 2 bag (``storage``) in icedock's frames
     (FRD, NED), with the topic map and setup file beside it; returns the topic map's path.
     For tests, and for users who want their icedock runs in ROS tools."""
     from rosbags.rosbag2 import StoragePlugin, Writer
@@ -257,7 +257,8 @@ def write_bag(log: Log, bag: Path) -> Path:
         return vec3(*map(float, a))
 
     topics = {name: f"/icedock/{name}" for name in MSGTYPES}
-    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+    plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+    with Writer(bag, version=9, storage_plugin=plugin) as writer:
         conns = {
             n: writer.add_connection(topics[n], MSGTYPES[n], typestore=store) for n in MSGTYPES
         }
