@@ -75,6 +75,26 @@ def test_replay_with_the_runs_configuration_is_the_run(logged):
     dr = replay(log, "dr")
     assert dr.max_difference_m > 0.01
     assert len(result.fixes) == len(dr.fixes) > 20  # the fixes are in the log either way
+    # the jitter at USBL updates: one step per fused fix, none without USBL
+    steps = metrics["position_step_mm"]
+    fused = sum(e.accepted for e in svc_events(log) if e.sensor == "usbl")
+    assert steps["at_usbl"]["n"] == fused and dr.metrics()["position_step_mm"]["at_usbl"]["n"] == 0
+    assert steps["between"]["n"] + fused == metrics["steps"] - 1
+
+
+def svc_events(log):
+    """Every innovation event of the log's own service over the log (fused or not)."""
+    from icedock.contracts import ImuSample
+    from icedock.estimation.service import AIDING
+
+    service, events = log.setup.build(), []
+    service.listeners.append(events.append)
+    for e in log.events:
+        if isinstance(e, sensor_log.Step):
+            service.advance(e.t)
+        elif isinstance(e, ImuSample) or type(e) in AIDING:
+            service.push(e)
+    return events
 
 
 def test_replay_command_writes_trajectory_and_metrics(logged, tmp_path):

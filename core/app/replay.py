@@ -42,6 +42,28 @@ class Replay:
     sigma_position: np.ndarray  # (K, 3) 1σ
     fixes: list[UsblSample]  # every USBL fix in the log (used or not)
     max_difference_m: float | None  # from the run's own logged estimate (None: not logged)
+    jumps: np.ndarray  # (K,) m: horizontal step of the estimate beyond its own motion, per step
+    at_usbl: np.ndarray  # (K,) bool: a USBL fix was fused in this step
+
+    def jump_stats(self) -> dict[str, dict[str, float | int | None]]:
+        """The estimate's horizontal steps (mm) beyond its own velocity × Δt: at steps that fused
+        a USBL fix, and at the others (the paper's jitter at each USBL arrival)."""
+
+        def mm(x: np.ndarray) -> dict[str, float | int | None]:
+            if not len(x):
+                return {"n": 0, "p50": None, "p95": None, "max": None}
+            return {
+                "n": int(len(x)),
+                "p50": round(1e3 * float(np.percentile(x, 50)), 3),
+                "p95": round(1e3 * float(np.percentile(x, 95)), 3),
+                "max": round(1e3 * float(np.max(x)), 3),
+            }
+
+        inner = np.arange(len(self.jumps)) > 0
+        return {
+            "at_usbl": mm(self.jumps[inner & self.at_usbl]),
+            "between": mm(self.jumps[inner & ~self.at_usbl]),
+        }
 
     def errors(self) -> np.ndarray:
         """|truth − estimate| (m, 3-D) at every step."""
@@ -69,6 +91,7 @@ class Replay:
             "nees_mean": round(float(np.mean(self.nees)), 3),
             "nees_dof": 9,
             "steps": len(self.t),
+            "position_step_mm": self.jump_stats(),
             "max_difference_from_run_m": self.max_difference_m,
         }
 
@@ -104,21 +127,34 @@ def replay(log: Log, aiding: str | None = None, config: LocalizationConfig | Non
     if aiding is not None:
         cfg = dataclasses.replace(cfg, aiding=AIDING_SETS[aiding])  # type: ignore[arg-type]
     service = dataclasses.replace(log.setup, config=cfg).build()
-    rows: list[tuple[PoseEstimate, Step]] = []
+    rows: list[tuple[PoseEstimate, Step, bool]] = []
     fixes: list[UsblSample] = []
+    fused: list[bool] = [False]  # a USBL fix fused since the last step
+    service.listeners.append(
+        lambda e: fused.__setitem__(0, fused[0] or (e.sensor == "usbl" and e.accepted))
+    )
     for event in log.events:
         if isinstance(event, Step):
             service.advance(event.t)
-            rows.append((service.estimate(), event))
+            rows.append((service.estimate(), event, fused[0]))
+            fused[0] = False
         elif isinstance(event, ImuSample) or type(event) in AIDING:
             service.push(event)
             if isinstance(event, UsblSample):
                 fixes.append(event)
     steps: list[tuple[PoseEstimate, Step, dict[str, Any]]] = []
-    for est, step in rows:
+    usbl_steps = []
+    for est, step, usbl in rows:
         if step.truth is not None:
             steps.append((est, step, step.truth))
+            usbl_steps.append(usbl)
     est_positions = np.array([est.position for est, _, _ in steps]).reshape(-1, 3)
+    times = np.array([step.t for _, step, _ in steps])
+    velocity = np.array([est.c_b_n @ est.velocity_b for est, _, _ in steps]).reshape(-1, 3)
+    jumps = np.zeros(len(steps))
+    if len(steps) > 1:
+        motion = 0.5 * (velocity[1:] + velocity[:-1]) * np.diff(times)[:, None]
+        jumps[1:] = np.linalg.norm((np.diff(est_positions, axis=0) - motion)[:, :2], axis=1)
     run = [(est, step) for est, step, _ in steps if "position" in step.estimate]  # a bag has none
     difference = max(
         (
@@ -128,7 +164,7 @@ def replay(log: Log, aiding: str | None = None, config: LocalizationConfig | Non
         default=None,
     )
     return Replay(
-        t=np.array([step.t for _, step, _ in steps]),
+        t=times,
         position=est_positions,
         heading=np.array([matrix_to_euler(est.c_b_n)[2] for est, _, _ in steps]),
         truth_position=np.array([truth["position"] for _, _, truth in steps], np.float64).reshape(
@@ -143,6 +179,8 @@ def replay(log: Log, aiding: str | None = None, config: LocalizationConfig | Non
         ).reshape(-1, 3),
         fixes=fixes,
         max_difference_m=difference,
+        jumps=jumps,
+        at_usbl=np.array(usbl_steps, bool),
     )
 
 
