@@ -12,6 +12,15 @@ import click
 import numpy as np
 from icedock.app.exits import EXIT_INTERNAL
 
+LOG = click.argument("log", type=click.Path(path_type=Path))
+TOPICS = click.option(
+    "--topics",
+    "topic_map",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="LOG is a ROS 2 bag (MCAP or sqlite3): this topic map names its topics, frames and "
+    "setup file (docs/localization_eval.md)",
+)
+
 
 def read_input(log: Path, topic_map: Path | None):
     """An icedock sensor log, or a ROS 2 bag read through its topic map."""
@@ -25,7 +34,7 @@ def read_input(log: Path, topic_map: Path | None):
 
 
 @click.command("replay")
-@click.argument("log", type=click.Path(path_type=Path))
+@LOG
 @click.option(
     "--aiding",
     type=click.Choice(["dr", "markers", "usbl", "full"]),
@@ -33,13 +42,7 @@ def read_input(log: Path, topic_map: Path | None):
     help="the aiding set (Table I's rows: dead reckoning, +markers, +USBL, full)  "
     "[default: the run's own]",
 )
-@click.option(
-    "--topics",
-    "topic_map",
-    type=click.Path(dir_okay=False, path_type=Path),
-    help="LOG is a ROS 2 bag (MCAP or sqlite3): this topic map names its topics, frames and "
-    "setup file (docs/localization_eval.md)",
-)
+@TOPICS
 @click.option(
     "--config",
     "config_file",
@@ -108,14 +111,8 @@ def replay_cmd(
 
 
 @click.command("eval-localization")
-@click.argument("log", type=click.Path(path_type=Path))
-@click.option(
-    "--topics",
-    "topic_map",
-    type=click.Path(dir_okay=False, path_type=Path),
-    help="LOG is a ROS 2 bag (MCAP or sqlite3): this topic map names its topics, frames and "
-    "setup file (docs/localization_eval.md)",
-)
+@LOG
+@TOPICS
 @click.option(
     "--out",
     type=click.Path(file_okay=False, path_type=Path),
