@@ -15,6 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
 import numpy as np  # noqa: E402
 
 PLOTS = ("trajectories.png", "success.png", "docking_times.png", "errors.png")
+LEGEND_SERIES = 6  # a legend entry per series only while the legend stays readable
 
 
 def plot_all(rep: dict[str, Any], tracks: dict[int, list], out: Path) -> list[Path]:
@@ -38,12 +39,15 @@ def _trajectories(tracks: dict[int, list], scenario: Any, path: Path) -> None:
             (-b.width / 2, -b.length / 2), b.width, b.length, fill=False, color="0.5", lw=1.5
         )
     )
+    named = len(tracks) <= LEGEND_SERIES
     for k, (index, track) in enumerate(sorted(tracks.items())):
         t = np.asarray(track, float).reshape(-1, 6)
         colour = f"C{k % 10}"
+        truth = f"series {index} truth" if named else ("truth, every series" if k == 0 else None)
+        estimate = None if named or k else "estimate, every series"
         # east to the right, north up, as a chart
-        ax.plot(t[:, 2], t[:, 1], color=colour, lw=0.8, label=f"series {index} truth")
-        ax.plot(t[:, 4], t[:, 3], color=colour, lw=0.8, ls="--", alpha=0.7)
+        ax.plot(t[:, 2], t[:, 1], color=colour, lw=0.8, label=truth)
+        ax.plot(t[:, 4], t[:, 3], color=colour, lw=0.8, ls="--", alpha=0.7, label=estimate)
     dock = scenario.dock
     axis = np.array([dock.to_nav([0.0, 0.0, 0.0]), dock.to_nav([2.0, 0.0, 0.0])])
     ax.plot(axis[:, 1], axis[:, 0], color="k", lw=3, label="dock (axis out)")
@@ -88,11 +92,13 @@ def _errors(tracks: dict[int, list], path: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 4))
     for k, (index, track) in enumerate(sorted(tracks.items())):
         t = np.asarray(track, float).reshape(-1, 6)
-        ax.plot(t[:, 0], t[:, 5], color=f"C{k % 10}", lw=0.8, label=f"series {index}")
+        label = f"series {index}" if len(tracks) <= LEGEND_SERIES else None
+        ax.plot(t[:, 0], t[:, 5], color=f"C{k % 10}", lw=0.8, label=label)
     ax.set_xlabel("simulated time in the series (s)")
     ax.set_ylabel("|truth − estimate| (m)")
-    ax.set_title("Estimate error along each series")
-    ax.legend(fontsize=7)
+    ax.set_title(f"Estimate error along each of {len(tracks)} series")
+    if len(tracks) <= LEGEND_SERIES:
+        ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
