@@ -257,3 +257,21 @@ def test_both_configurations_on_the_same_seeds_report_their_difference(reference
     assert diff["difference"] == pytest.approx((ours["successes"] - rep["successes"]) / 2)
     assert diff["newcombe_95"][0] <= diff["difference"] <= diff["newcombe_95"][1]
     assert "Newcombe 95 %" in (out / "report.md").read_text()
+
+
+def test_an_attempt_that_reached_the_end_stop_was_not_stuck():
+    """Occluded campaign, series 4 sequence 8 (docs/campaigns.md): three glideslope aborts,
+    two after brushing an arm, twice with the vehicle docked in truth. That is a score abort;
+    stuck-undetected is an attempt caught on an arm, short of the end stop."""
+
+    def attempt(error, arm, distance):
+        return {"error": error, "arm_contact": arm, "min_distance_m": distance, "claimed": False,
+                "truth": distance < 0.01}  # fmt: skip
+
+    aborted = [attempt("score:Glideslope=0.00", arm, d) for arm, d in
+               ((False, 0.0022), (True, 0.0141), (True, 0.0034))]  # fmt: skip
+    assert campaign._failure_class({}, aborted, [], [], 0.0, 1.0) == "score_abort"
+    caught = [attempt("timeout", True, 1.2)]
+    assert campaign._failure_class({}, caught, [], [], 0.0, 1.0) == "stuck_undetected"
+    detected = [attempt("stuck", True, 1.2), attempt("timeout", True, 1.1)]
+    assert campaign._failure_class({}, detected, [], [], 0.0, 1.0) == "stuck_detected"

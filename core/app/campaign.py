@@ -40,6 +40,7 @@ CONFIGS: tuple[Config, ...] = ("icedock", "paper-replica")
 # a sequence's estimate error above this (m, truth - estimate) is a localization divergence: the
 # funnel's mouth is 1 m across, so beyond half of it the vehicle cannot find the dock
 DIVERGENCE_M = 0.5
+REACHED_M = 0.05  # an attempt whose nose came this close to the goal got into the dock
 SEQUENCE_BUDGET_S = 400.0  # simulated seconds a sequence may take before the series times out
 TRACK_EVERY_S = 0.5  # the stored trajectory's sampling, s of simulated time
 
@@ -49,7 +50,7 @@ FAILURE_CLASSES = (
     "false_claim",  # the tree claimed docked, the simulator did not confirm it
     "thruster_failure",  # a thruster_failure fault was active in the sequence
     "localization_divergence",  # the estimate's error passed DIVERGENCE_M while docking
-    "stuck_undetected",  # caught on an arm, and no attempt ended "stuck"
+    "stuck_undetected",  # caught on an arm (never reached the end stop), no attempt "stuck"
     "stuck_detected",  # an attempt ended "stuck" (detected, backed out), yet no docking
     "score_abort",  # attempts ended by a condition score below its threshold
     "timeout",  # anything else: attempts timed out, or the series ran out of time
@@ -423,7 +424,10 @@ def _failure_class(summary, attempts, errors, faults, lo: float, hi: float) -> s
     if errors and max(errors) > DIVERGENCE_M:
         return "localization_divergence"
     stuck = [a for a in attempts if a["error"] == "stuck"]
-    if any(a["arm_contact"] for a in attempts) and not stuck:
+    # caught on an arm: touched one and never got the nose to the end stop (an attempt that
+    # reached it and was then aborted was not stuck, whatever it brushed on the way in)
+    caught = [a for a in attempts if a["arm_contact"] and a["min_distance_m"] > REACHED_M]
+    if caught and not stuck:
         return "stuck_undetected"
     if stuck:
         return "stuck_detected"
