@@ -233,14 +233,16 @@ class LocalizationService:
 
     def _receive(self, t: float) -> None:
         self._now = max(self._now, t)
-        while self._inbox and time_tick(self._inbox[0][0]) <= time_tick(t):
+        now = time_tick(t)
+        while self._inbox and time_tick(self._inbox[0][0]) <= now:
             _, seq, s = heapq.heappop(self._inbox)
             # At equal times of validity the IMU goes first: predict to t, then update at t.
             key = (time_tick(s.t_valid), not isinstance(s, ImuSample), seq, s)
             heapq.heappush(self._ready, key)
 
     def _fuse_until(self, horizon: float) -> None:
-        while self._ready and self._ready[0][0] <= time_tick(horizon):
+        due = time_tick(horizon)
+        while self._ready and self._ready[0][0] <= due:
             self._process(heapq.heappop(self._ready)[-1])
 
     @property

@@ -16,7 +16,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 from icedock.app.sensor_log import Log, Step
@@ -50,14 +50,7 @@ class Replay:
         a USBL fix, and at the others (the paper's jitter at each USBL arrival)."""
 
         def mm(x: np.ndarray) -> dict[str, float | int | None]:
-            if not len(x):
-                return {"n": 0, "p50": None, "p95": None, "max": None}
-            return {
-                "n": int(len(x)),
-                "p50": round(1e3 * float(np.percentile(x, 50)), 3),
-                "p95": round(1e3 * float(np.percentile(x, 95)), 3),
-                "max": round(1e3 * float(np.max(x)), 3),
-            }
+            return {"n": int(len(x)), **_stats(x, ("p50", "p95", "max"), scale=1e3, digits=3)}
 
         inner = np.arange(len(self.jumps)) > 0
         return {
@@ -96,16 +89,23 @@ class Replay:
         }
 
 
-def _stats(x: np.ndarray) -> dict[str, float | None]:
-    if len(x) == 0:
-        return {"mean": None, "std": None, "max": None, "p50": None, "p95": None}
-    return {
-        "mean": round(float(np.mean(x)), 4),
-        "std": round(float(np.std(x)), 4),
-        "max": round(float(np.max(x)), 4),
-        "p50": round(float(np.percentile(x, 50)), 4),
-        "p95": round(float(np.percentile(x, 95)), 4),
-    }
+_FIGURES: dict[str, Callable[[np.ndarray], Any]] = {
+    "mean": np.mean,
+    "std": np.std,
+    "max": np.max,
+    "p50": lambda x: np.percentile(x, 50),
+    "p95": lambda x: np.percentile(x, 95),
+}
+
+
+def _stats(
+    x: np.ndarray,
+    keys: tuple[str, ...] = ("mean", "std", "max", "p50", "p95"),
+    scale: float = 1.0,
+    digits: int = 4,
+) -> dict[str, float | None]:
+    """The figures ``keys`` of ``x`` × ``scale``, rounded (None for an empty series)."""
+    return {k: round(scale * float(_FIGURES[k](x)), digits) if len(x) else None for k in keys}
 
 
 def _nees(est: PoseEstimate, truth: dict[str, Any]) -> float:

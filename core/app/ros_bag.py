@@ -28,7 +28,7 @@ from typing import Any, Literal
 
 import numpy as np
 from icedock import config
-from icedock.app.sensor_log import TRUTH, Log, Step, _plain, _setup
+from icedock.app.sensor_log import TRUTH, Log, Step, _bad, _plain, _setup
 from icedock.config import Diagnostic, InputError
 from icedock.contracts import (
     CameraSample,
@@ -161,10 +161,6 @@ def _truth(m: Any, nav: str) -> dict[str, Any]:
         "c_b_n": _plain(c),
         "velocity_n": _plain(c @ _vec(m.twist.twist.linear)),
     }
-
-
-def _bad(path: Path, message: str) -> InputError:
-    return InputError([Diagnostic(str(path), 1, 1, message)])
 
 
 def read_bag(bag: Path, topic_map: Path) -> Log:
