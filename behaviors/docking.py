@@ -393,12 +393,16 @@ class FinishDocking(_DockingStage):
     depth, heading and the dock axis are held on the estimate; it goes on after SUCCESS, so the
     vehicle stays pressed on the end stop until the tree commands something else.
 
-    "Still" is judged on the nose's along-axis position over the last ``still_time_s``: it
-    moved less than ``still_speed`` × ``still_time_s``.  Inside the tube the estimate runs
-    without DVL lock (the rods are inside the DVL's blanking distance) and without the centre
-    tag, so its instantaneous velocity wanders by a few cm/s around a vehicle at rest; its
-    displacement over seconds does not.  Stuck detection applies until the nose has reached the
-    completion region once: a vehicle that got there and cannot settle times out instead.
+    "Still" is judged on the estimated nose's 3-D displacement over the last ``still_time_s``:
+    the window's positions span less than ``still_speed`` × ``still_time_s``.  Inside the tube
+    the estimate runs without DVL lock (the rods are inside the DVL's blanking distance) and
+    without the centre tag, so its instantaneous velocity wanders by a few cm/s around a vehicle
+    at rest; its displacement over seconds does not.  A nose that rocks on the end stop after a
+    hard arrival moves little on the estimate, though (a 500-sequence campaign had one such
+    false claim), so ``contact_share`` can ask the dock's end-stop switch to confirm: closed in
+    that share of the window's ticks (the switch chatters while the nose rocks and reads closed
+    steadily once it is pressed at rest).  Stuck detection applies until the nose has reached
+    the completion region once: a vehicle that got there and cannot settle times out instead.
     """
 
     STATE = DockingState.FINISHING
@@ -424,16 +428,24 @@ class FinishDocking(_DockingStage):
             unit="s",
             description="still for this long within completion_distance: COMPLETED",
         ),
+        input_port(
+            "contact_share",
+            Float(min=0.0, max=1.0),
+            default=0.0,
+            description="share of the still window's ticks the dock's end-stop switch must read "
+            "closed (0: the switch is not asked, as in the paper)",
+        ),
         *_stage_ports("completion_distance", "docked within this distance of the goal"),
     )
+    SERVICES = (*_DockingStage.SERVICES, "dock_contact")
 
     def begin(self, plan: DockingPlan) -> None:
         """Start the push into the dock (along the told axis, holding its heading) with an empty
         stillness window."""
         self._completion = self.threshold("completion_distance", plan.completion_distance)
-        self._track: deque[tuple[float, float]] = (
+        self._track: deque[tuple[float, np.ndarray, bool]] = (
             deque()
-        )  # (t, nose along the axis) over the still window
+        )  # (t, nose, switch closed) over the still window
         self._reached = False
         dock = self.context.dock
         self.context.guidance.push(
@@ -447,9 +459,9 @@ class FinishDocking(_DockingStage):
 
     def on_running(self) -> Status:
         """COMPLETED once the nose has been inside completion_distance for a whole still_time_s
-        window and moved less than still_speed × still_time_s along the axis in it; leaving the
-        region empties the window.  Stuck counts only until the region was first reached, the
-        timeout always."""
+        window, its positions in it span less than still_speed × still_time_s, and the switch
+        read closed in contact_share of its ticks; leaving the region empties the window.  Stuck
+        counts only until the region was first reached, the timeout always."""
         now = self.context.clock.now()
         est = self.context.localization.estimate()
         nose = nose_in_dock(self, est)
@@ -459,13 +471,15 @@ class FinishDocking(_DockingStage):
         if not inside:
             self._track.clear()
         else:
-            self._track.append((now, float(nose[0])))
+            self._track.append((now, nose, self.context.dock_contact.closed(now)))
             while now - self._track[0][0] > window + 1e-9:
                 self._track.popleft()
-            along = [x for _, x in self._track]
+            noses = np.array([p for _, p, _ in self._track])
+            closed = np.mean([c for _, _, c in self._track])
             if (
                 now - self._track[0][0] >= window - 1e-9
-                and max(along) - min(along) < self.get_input("still_speed") * window
+                and np.linalg.norm(np.ptp(noses, axis=0)) < self.get_input("still_speed") * window
+                and closed >= self.get_input("contact_share")
             ):
                 publish_state(self, DockingState.COMPLETED)
                 return Status.SUCCESS

@@ -38,11 +38,13 @@
         <DockingConditions>
           <MarkerVisibility/>
         </DockingConditions>
-        <FinishDocking/>
+        <FinishDocking contact_share="0.8"/>
       </ReactiveSequence>
     </Sequence>
   </BehaviorTree>
   <TreeNodesModel>
+    <SubTree ID="Dock"/>
+    <SubTree ID="DockWithRetries"/>
     <Action ID="BackOut">
       <input_port name="distance_m" type="double" default="2.0">how far to back out [m]</input_port>
       <input_port name="speed" type="double" default="0.3">cruise speed along the line of sight [m/s]</input_port>
@@ -70,6 +72,7 @@
       <input_port name="surge_force_n" type="double" default="10.0">forward thrust [N]</input_port>
       <input_port name="still_speed" type="double" default="0.02">slower than this counts as not moving [m/s]</input_port>
       <input_port name="still_time_s" type="double" default="3.0">still for this long within completion_distance: COMPLETED [s]</input_port>
+      <input_port name="contact_share" type="double" default="0.0">share of the still window's ticks the dock's end-stop switch must read closed (0: the switch is not asked, as in the paper)</input_port>
       <input_port name="completion_distance" type="double">docked within this distance of the goal (default: StartDocking's) [m]</input_port>
       <input_port name="stuck_time_s" type="double">no progress along the axis for this long while pushing forward: FAILURE stuck (default: StartDocking's) [s]</input_port>
       <input_port name="timeout_s" type="double" default="180.0">FAILURE timeout after this long [s]</input_port>

@@ -34,4 +34,4 @@ trees:
           - DockingInProgress
       - ReactiveSequence:
           - DockingConditions: [MarkerVisibility]
-          - FinishDocking
+          - FinishDocking: {contact_share: 0.8}

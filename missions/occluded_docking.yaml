@@ -1,8 +1,9 @@
 # The paper's occluded configuration (sec. V): every marker detection is withheld from
 # localization and from the checks (run it with sim/fault_specs/occlude_all_tags.yaml, a
 # marker_occlusion of every tag), and the docking conditions are reduced to the glideslope
-# score.  The vehicle starts in the dock, backs out, visits a fig. 7 waypoint, returns and docks
-# blind, on dead reckoning with USBL; errors back out and retry as in basin_docking.yaml.
+# score while approaching and to none while finishing.  The vehicle starts in the dock, backs
+# out, visits a fig. 7 waypoint, returns and docks blind, on dead reckoning with USBL; errors
+# back out and retry as in basin_docking.yaml.  Completion is confirmed by the end-stop switch.
 scenario: basin:docked
 main: OccludedDocking
 trees:
@@ -31,6 +32,7 @@ trees:
       - ReactiveSequence:
           - DockingConditions: [Glideslope]
           - DockingInProgress
-      - ReactiveSequence:
-          - DockingConditions: [Glideslope]
-          - FinishDocking
+      # the paper's finishing condition is the marker check alone; with every marker withheld
+      # none is left (a glideslope check here, on a dead-reckoned estimate at the cone's apex,
+      # aborted vehicles that were in the dock); stuck and timeout still apply
+      - FinishDocking: {contact_share: 0.8}

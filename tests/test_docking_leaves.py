@@ -85,6 +85,9 @@ class FakeVehicle:
             and np.linalg.norm(self.v) < 0.05
         )
 
+    def switch_closed(self):
+        return bool(self.nose_d()[0] < 0.01)
+
     def step(self, dt):
         old = self.p.copy()
         if self.target is not None:
@@ -155,7 +158,7 @@ class World:
             self.clock.advance(DT)
             self.contact.push(
                 DockContactSample(
-                    self.clock.now(), self.clock.now(), closed=bool(self.vehicle.nose_d()[0] < 0.01)
+                    self.clock.now(), self.clock.now(), closed=self.vehicle.switch_closed()
                 )
             )
         return status
@@ -250,6 +253,47 @@ def test_stuck_while_finishing_is_detected(tmp_path):
     w = World(tmp_path, DOCKING, FakeVehicle(blocked_at=0.4))
     assert w.run(400.0) is Status.FAILURE
     assert w.states[-2:] == ["FINISHING", "ERROR"] and w.board("@docking_error") == "stuck"
+
+
+class RockingVehicle(FakeVehicle):
+    """Arrives hard: for ``rock_s`` after reaching the end stop it rocks sideways by ±10 mm at
+    1 Hz with the switch open most of the time (as a 500-sequence campaign's one false claim
+    did), then rests pressed on the stop, the switch closed."""
+
+    def __init__(self, rock_s=6.0, **kw):
+        super().__init__(**kw)
+        self.rock_s, self.t, self.arrived = rock_s, 0.0, None
+
+    def rocking(self):
+        return self.arrived is not None and self.t - self.arrived < self.rock_s
+
+    def switch_closed(self):
+        return super().switch_closed() and not self.rocking()
+
+    def step(self, dt):
+        super().step(dt)
+        self.t += dt
+        if self.arrived is None and self.nose_d()[0] <= 0.0:
+            self.arrived = self.t
+        if self.rocking():
+            y = 0.01 * np.sin(2 * np.pi * (self.t - self.arrived))
+            self.p = DOCK.to_nav([0.0, y, 0.0]) - self.c @ BODY.nose_b
+
+
+@pytest.mark.parametrize("share", [0.0, 0.8])
+def test_completion_asks_the_end_stop_switch_to_confirm(tmp_path, share):
+    # the rocking spans 20 mm, inside the still window's 0.02 m/s x 3 s: only the switch tells
+    w = World(
+        tmp_path,
+        DOCKING.replace("- FinishDocking", f"- FinishDocking: {{contact_share: {share}}}"),
+        RockingVehicle(nose_d=(1.0, 0.0, 0.0), yaw_offset_deg=0.0),
+    )
+    assert w.run(300.0) is Status.SUCCESS and w.states[-1] == "COMPLETED"
+    settled = w.vehicle.arrived + w.vehicle.rock_s
+    if share == 0.0:
+        assert w.clock.now() < settled  # the paper's "still" claims while it rocks
+    else:  # closed in 80 % of a 3 s window: 2.4 s after settling, to a tick
+        assert settled + 0.8 * 3.0 - DT <= w.clock.now() <= settled + 0.8 * 3.0 + 2 * DT
 
 
 def test_marker_decay_counts_frames_not_ticks(tmp_path):
