@@ -393,13 +393,16 @@ class FinishDocking(_DockingStage):
     depth, heading and the dock axis are held on the estimate; it goes on after SUCCESS, so the
     vehicle stays pressed on the end stop until the tree commands something else.
 
-    "Still" is judged on the estimated nose's 3-D displacement over the last ``still_time_s``:
-    the window's positions span less than ``still_speed`` × ``still_time_s``.  Inside the tube
-    the estimate runs without DVL lock (the rods are inside the DVL's blanking distance) and
-    without the centre tag, so its instantaneous velocity wanders by a few cm/s around a vehicle
-    at rest; its displacement over seconds does not.  A nose that rocks on the end stop after a
-    hard arrival moves little on the estimate, though (a 500-sequence campaign had one such
-    false claim), so ``contact_share`` can ask the dock's end-stop switch to confirm: closed in
+    "Still" is judged on the vehicle's odometry over the last ``still_time_s`` (the estimated
+    velocity integrated over the ticks, as :class:`StuckMonitor` measures progress): its 3-D
+    path spans less than ``still_speed`` × ``still_time_s``.  Inside the tube the estimate runs
+    without DVL lock (the rods are inside the DVL's blanking distance) and without the centre
+    tag, so its instantaneous velocity wanders by a few cm/s around a vehicle at rest; its
+    displacement over seconds does not.  The estimated *position* is no measure of motion there:
+    each USBL fix moves it by centimetres (by 7–13 cm in a 3 s window under the ice, where the
+    transceiver is 5 m away), though the vehicle is pressed on the stop.  A nose that rocks on
+    the end stop after a hard arrival moves little on the estimate, though (a 500-sequence
+    campaign had one such false claim), so ``contact_share`` can ask the end-stop switch: closed in
     that share of the window's ticks (the switch chatters while the nose rocks and reads closed
     steadily once it is pressed at rest).  Stuck detection applies until the nose has reached
     the completion region once: a vehicle that got there and cannot settle times out instead.
@@ -445,7 +448,9 @@ class FinishDocking(_DockingStage):
         self._completion = self.threshold("completion_distance", plan.completion_distance)
         self._track: deque[tuple[float, np.ndarray, bool]] = (
             deque()
-        )  # (t, nose, switch closed) over the still window
+        )  # (t, odometry, switch closed) over the still window
+        self._odometry = np.zeros(3)  # m, the estimated velocity integrated over the ticks
+        self._last_t: float | None = None
         self._reached = False
         dock = self.context.dock
         self.context.guidance.push(
@@ -464,6 +469,9 @@ class FinishDocking(_DockingStage):
         counts only until the region was first reached, the timeout always."""
         now = self.context.clock.now()
         est = self.context.localization.estimate()
+        if self._last_t is not None:
+            self._odometry = self._odometry + est.c_b_n @ est.velocity_b * (now - self._last_t)
+        self._last_t = now
         nose = nose_in_dock(self, est)
         inside = bool(np.linalg.norm(nose) <= self._completion)
         self._reached = self._reached or inside
@@ -471,14 +479,14 @@ class FinishDocking(_DockingStage):
         if not inside:
             self._track.clear()
         else:
-            self._track.append((now, nose, self.context.dock_contact.closed(now)))
+            self._track.append((now, self._odometry, self.context.dock_contact.closed(now)))
             while now - self._track[0][0] > window + 1e-9:
                 self._track.popleft()
-            noses = np.array([p for _, p, _ in self._track])
+            path = np.array([p for _, p, _ in self._track])
             closed = np.mean([c for _, _, c in self._track])
             if (
                 now - self._track[0][0] >= window - 1e-9
-                and np.linalg.norm(np.ptp(noses, axis=0)) < self.get_input("still_speed") * window
+                and np.linalg.norm(np.ptp(path, axis=0)) < self.get_input("still_speed") * window
                 and closed >= self.get_input("contact_share")
             ):
                 publish_state(self, DockingState.COMPLETED)

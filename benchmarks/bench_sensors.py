@@ -27,6 +27,7 @@ from icedock.sim.frames import fmt_vec, ned_to_mj
 from icedock.sim.geometric_camera import GeometricCamera
 from icedock.sim.sensor_suite import SensorSuite
 from icedock.sim.simulator import Simulator
+from icedock.sim.usbl import UsblBase
 from icedock.sim.world import open_water
 from icedock.vehicle.params import load_params
 
@@ -39,7 +40,7 @@ def physics_loop(seconds: float) -> None:
     xml = open_water(params, (0.0, 0.0, 2.0)).replace("</worldbody>", floor + "</worldbody>")
     sim = Simulator(xml, params)
     sim.command(np.array([0.4, 0.3, 0.1, -0.1, 0.05, 0.05]))
-    suite = SensorSuite(sim, camera_mode="off", usbl_base_position=(10.0, 0.0, 2.0), seed=0)
+    suite = SensorSuite(sim, camera_mode="off", usbl_base=UsblBase.at((10.0, 0.0, 2.0)), seed=0)
     n = round(seconds / sim.dt)
     step_s = poll_s = 0.0
     for _ in range(

@@ -70,6 +70,17 @@ def euler_to_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     )
 
 
+def rotvec_to_matrix(v: np.ndarray) -> np.ndarray:
+    """The rotation matrix of the rotation vector ``v`` (rad), by Rodrigues' formula; tests
+    check it against scipy."""
+    angle = float(np.linalg.norm(v))
+    if angle < 1e-12:
+        return np.eye(3)
+    k = np.asarray(v, float) / angle
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * kx + (1.0 - np.cos(angle)) * kx @ kx
+
+
 def matrix_to_euler(c_b_n: np.ndarray) -> np.ndarray:
     """(roll, pitch, yaw) in rad from C_b^n; inverse of :func:`euler_to_matrix` (Fossen eq.
     2.33)."""
@@ -140,6 +151,8 @@ class CameraModel:
         0.0,
         0.0,
     )  # m, behind a dome port at the nose tip
+    # rad, rotation vector (in b) of the mounting away from looking straight along body x
+    mount_rotvec_b: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @classmethod
     def from_fov(cls, width: int, height: int, hfov_deg: float, **kw) -> "CameraModel":
@@ -155,6 +168,12 @@ class CameraModel:
             cy=(height - 1) / 2.0,
             **kw,
         )
+
+    @property
+    def c_b_c(self) -> np.ndarray:
+        """Body FRD → camera (OpenCV) for this mounting: :data:`C_B_C` turned by the mounting's
+        rotation, p_c = c_b_c @ (p_b − position_b)."""
+        return C_B_C @ rotvec_to_matrix(np.asarray(self.mount_rotvec_b, float)).T
 
     @property
     def matrix(self) -> np.ndarray:

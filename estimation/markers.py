@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import numpy as np
 from icedock.contracts import (
-    C_B_C,
     CameraModel,
     DetectorModel,
     TagObservation,
@@ -51,11 +50,14 @@ def s2_log(b: np.ndarray, basis: np.ndarray, b_hat: np.ndarray) -> np.ndarray:
     return out
 
 
-def corner_bearings(x: NavState, corners_m: np.ndarray, camera_b: np.ndarray) -> np.ndarray:
-    """Predicted corner bearings (B, 4k, 3) for the k markers in x; corners_m is (k, 4, 3)."""
+def corner_bearings(
+    x: NavState, corners_m: np.ndarray, camera_b: np.ndarray, c_b_c: np.ndarray
+) -> np.ndarray:
+    """Predicted corner bearings (B, 4k, 3) for the k markers in x; corners_m is (k, 4, 3);
+    the camera at ``camera_b`` in b, turned by ``c_b_c`` (b → camera)."""
     p_n = x.mp[:, :, None, :] + np.einsum("bkij,kcj->bkci", x.mc, corners_m)
     p_b = np.einsum("bji,bkcj->bkci", x.c, p_n - x.p[:, None, None, :])
-    p_c = (p_b - camera_b) @ C_B_C.T
+    p_c = (p_b - camera_b) @ c_b_c.T
     p_c = p_c.reshape(len(x.e), -1, 3)
     bearings: np.ndarray = p_c / np.linalg.norm(p_c, axis=-1, keepdims=True)
     return bearings
@@ -95,6 +97,7 @@ class TagMeasurement:
         self.basis = tangent_basis(self.b)
         self.corners_m = np.stack([tag_corners(p.size) for p in priors])
         self.camera_b = np.asarray(camera.position_b, dtype=float)
+        self.c_b_c = camera.c_b_c
         sigma = np.repeat(np.asarray(sigma_px, dtype=float), 4)  # per corner
         jac = (
             self.basis[:, :, :2]
@@ -111,7 +114,7 @@ class TagMeasurement:
     def h(self, x: NavState) -> np.ndarray:
         """The measurement model: the predicted corners' charts at the measured bearings (B, 8k)."""
         return s2_log(
-            self.b, self.basis, corner_bearings(x, self.corners_m, self.camera_b)
+            self.b, self.basis, corner_bearings(x, self.corners_m, self.camera_b, self.c_b_c)
         ).reshape(len(x.e), -1)
 
 
@@ -151,7 +154,7 @@ def levelled_pose_from_tags(
     if len(b) < 4 or np.any(b[:, 2] <= 0.0):
         return None
     r_cam = np.asarray(camera.position_b, dtype=float)
-    b_body = b @ C_B_C  # C_c^b b, rows
+    b_body = b @ camera.c_b_c  # C_c^b b, rows
 
     def solve(yaws: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         c = np.array([euler_to_matrix(roll, pitch, y) for y in np.atleast_1d(yaws)])  # (Y, 3, 3)

@@ -20,7 +20,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # headless; must precede the mujoco i
 import cv2
 import mujoco
 import numpy as np
-from icedock.contracts import C_B_C, CameraModel, CameraSample, TagObservation
+from icedock.contracts import CameraModel, CameraSample, TagObservation
 from icedock.sim.frames import fmt_vec, frd_to_flu, matrix_to_quat_mj, mj_camera_from_opencv
 from icedock.sim.tags import DICTIONARY
 from icedock.sim.turbidity import WATER_RGB, apply_visibility
@@ -47,11 +47,12 @@ def check_renderable(camera: CameraModel) -> None:
 def camera_mjcf(name: str, camera: CameraModel = CameraModel()) -> str:
     """``<camera>`` element to put inside the vehicle's (FLU) body.
 
-    Placed at ``camera.position_b`` (FRD), looking along body x as :data:`C_B_C` says, with
-    ``fovy`` from the intrinsics so the rendered image follows ``camera.project``.
+    Placed at ``camera.position_b`` (FRD), looking along body x as :data:`C_B_C` says, turned by
+    its mounting (``c_b_c``), with ``fovy`` from the intrinsics so the rendered image follows
+    ``camera.project``.
     """
     check_renderable(camera)
-    r_mj = mj_camera_from_opencv(C_B_C.T)  # C_c^b: camera (OpenCV) → body (FRD)
+    r_mj = mj_camera_from_opencv(camera.c_b_c.T)  # C_c^b: camera (OpenCV) → body (FRD)
     return (
         f'<camera name="{name}" mode="fixed" pos="{fmt_vec(frd_to_flu(camera.position_b))}" '
         f'quat="{fmt_vec(matrix_to_quat_mj(r_mj))}" fovy="{np.rad2deg(camera.vfov):.9g}"/>'

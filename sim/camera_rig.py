@@ -10,7 +10,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # headless; must precede the mujoco i
 
 import mujoco
 import numpy as np
-from icedock.contracts import C_B_C, CameraModel, TagPrior, euler_to_matrix, tag_corners
+from icedock.contracts import CameraModel, TagPrior, euler_to_matrix, tag_corners
 from icedock.sim.camera import camera_mjcf
 from icedock.sim.frames import fmt_vec, ned_to_mj, quat_mj_from_c_b_n
 from icedock.sim.tags import THICKNESS, tag_asset, tag_geom
@@ -93,4 +93,4 @@ def true_pixels(
     """Where the contracts say the tag's corners project, in tag_corners() order (4, 2)."""
     corners_n = tag.position + tag_corners(tag.size) @ tag.c_m_n.T
     camera_n = p_b_n + c_b_n @ np.array(camera.position_b)
-    return camera.project((corners_n - camera_n) @ c_b_n @ C_B_C.T)
+    return camera.project((corners_n - camera_n) @ c_b_n @ camera.c_b_c.T)

@@ -87,14 +87,19 @@ class Dvl(ScheduledSensor[DvlConfig]):
         vehicle_body: int,
         rng: np.random.Generator,
         faults: FaultSchedule,
+        misalignment: np.ndarray | None = None,
     ):
+        """``misalignment``: C from the DVL head to b, the mounting's error from the nominal
+        alignment the vehicle is told (None: exact).  The head measures along its own beams and
+        solves for the velocity in its own frame, which the vehicle takes for b."""
         super().__init__(config)
         self.faults = faults
         self.rng = rng
         self._model = model
         self._body = vehicle_body
         self._r = np.asarray(config.position_b, float)
-        self._beams = config.beams_b
+        self._head_beams = config.beams_b  # in the head's frame: what the DVL solves with
+        self._beams = self._head_beams @ (np.eye(3) if misalignment is None else misalignment).T
         cos_a = np.cos(np.deg2rad(config.beam_angle_deg))
         self._cos = cos_a
         self._range = (config.min_altitude_m / cos_a, config.max_altitude_m / cos_a)
@@ -111,7 +116,7 @@ class Dvl(ScheduledSensor[DvlConfig]):
 
     @property
     def beams(self) -> np.ndarray:
-        """Unit beam directions in b, (4, 3)."""
+        """Unit beam directions in b as mounted, (4, 3)."""
         return self._beams
 
     def beam_ranges(self, data: mujoco.MjData, truth: Truth) -> np.ndarray:
@@ -152,9 +157,9 @@ class Dvl(ScheduledSensor[DvlConfig]):
             4
         )  # every ping: later pings keep their noise
         if valid.sum() >= 3:
-            beams = self._beams[valid]
-            radial = self.scale * beams @ truth.point_velocity_b(self._r) + noise[valid]
-            velocity, *_ = np.linalg.lstsq(beams, radial, rcond=None)
+            beams = self._head_beams[valid]
+            radial = self.scale * self._beams[valid] @ truth.point_velocity_b(self._r)
+            velocity, *_ = np.linalg.lstsq(beams, radial + noise[valid], rcond=None)
             sigma = float(
                 self.config.beam_sigma_mps
                 * np.sqrt(np.max(np.diag(np.linalg.inv(beams.T @ beams))))
@@ -188,7 +193,7 @@ SENSOR = SensorSpec(
     DvlConfig,
     DvlSample,
     lambda config, run: Dvl(
-        config, run.sim.model, run.sim.hydro.body, run.rng(Dvl.NAME), run.faults
+        config, run.sim.model, run.sim.hydro.body, run.rng(Dvl.NAME), run.faults, run.dvl_alignment
     ),
     faults=(DvlOutlier, DvlDropout),
 )

@@ -36,7 +36,6 @@ from typing import Sequence
 import mujoco
 import numpy as np
 from icedock.contracts import (
-    C_B_C,
     CameraModel,
     CameraSample,
     DetectorModel,
@@ -174,7 +173,7 @@ class GeometricCamera:
         (statistics)."""
         cam, prm = self.camera, self.params
         camera_n = p_b_n + c_b_n @ np.asarray(cam.position_b)
-        c_n_c = C_B_C @ c_b_n.T
+        c_n_c = cam.c_b_c @ c_b_n.T
         # facing the camera within the incidence limit
         to_camera = camera_n - self._centres
         facing = np.einsum("ij,ij->i", self._normals, to_camera) >= self._cos_max * np.linalg.norm(

@@ -39,6 +39,35 @@ class Basin:
 
 
 @dataclass(frozen=True)
+class Trough:
+    """A deep part of a lake: the depth falls to ``depth_m`` at ``centre`` (north, east), as a
+    Gaussian of 1σ ``radius_m``."""
+
+    centre: tuple[float, float] = (0.0, 0.0)
+    radius_m: float = field(default=40.0, metadata={"min": 1.0, "unit": "m"})
+    depth_m: float = field(default=95.0, metadata={"min": 0.0, "unit": "m"})
+
+
+@dataclass(frozen=True)
+class Lake:
+    """An ice-covered lake instead of the basin's box (``sim/lake.py``): a heightfield bottom
+    over ``north_m`` × ``east_m`` (NED origin: the water line in the hole), an ice sheet with one
+    square hole.  The bottom's shape is the lake's (``terrain_seed``), the same on every run."""
+
+    north_m: tuple[float, float] = (-100.0, 300.0)
+    east_m: tuple[float, float] = (-150.0, 150.0)
+    cell_m: float = field(default=4.0, metadata={"min": 0.5, "unit": "m"})
+    depth_m: float = field(default=20.0, metadata={"min": 1.0, "unit": "m"})  # mean
+    relief_m: float = field(default=4.0, metadata={"min": 0.0, "unit": "m"})  # its 1σ
+    min_depth_m: float = field(default=8.0, metadata={"min": 1.0, "unit": "m"})
+    terrain_seed: int = 1
+    trough: Trough = Trough()
+    ice_thickness_m: float = field(default=0.6, metadata={"min": 0.0, "unit": "m"})
+    hole_centre: tuple[float, float] = (0.0, 0.0)
+    hole_size_m: float = field(default=4.0, metadata={"min": 0.5, "unit": "m"})
+
+
+@dataclass(frozen=True)
 class Dock:
     """The docking station; dimensions documented in docs/basin.md.
 
@@ -88,11 +117,39 @@ class TagSpec:
 
 
 @dataclass(frozen=True)
+class MountCalibration:
+    """1σ (per axis) of one mounting's calibration: its lever arm and its orientation."""
+
+    sigma_position_m: float = field(default=0.0, metadata={"min": 0.0, "unit": "m"})
+    sigma_angle_deg: float = field(default=0.0, metadata={"min": 0.0, "unit": "deg"})
+
+
+@dataclass(frozen=True)
 class Calibration:
-    """1σ of the tag calibration (per axis), the paper's "calibration process"."""
+    """1σ of what is calibrated, per axis: the tags and the dock (the paper's "calibration
+    process"), the USBL transceiver's survey, and the vehicle's camera and DVL mountings.
+
+    The tags, the dock and the transceiver are where the scenario says; what the vehicle (and
+    the USBL base) is told is off by the draw.  The camera and the DVL are told at their nominal
+    mountings; the real ones are off by the draw.  Either way the draw is the calibration's
+    error.  Defaults: a transceiver surveyed to 5 cm and 0.1° (a CASIUS-class calibration), a
+    camera mounting known to 2 mm and 0.2°, a DVL aligned to 0.2° (docs/localization_eval.md).
+    """
 
     sigma_position_m: float = field(default=0.02, metadata={"min": 0.0, "unit": "m"})
     sigma_angle_deg: float = field(default=1.0, metadata={"min": 0.0, "unit": "deg"})
+    usbl: MountCalibration = MountCalibration(0.05, 0.1)
+    camera: MountCalibration = MountCalibration(0.002, 0.2)
+    dvl: MountCalibration = MountCalibration(0.0, 0.2)
+
+
+@dataclass(frozen=True)
+class UsblTransceiver:
+    """The USBL base transceiver: where it is, in NED (None: at the docking goal), and its
+    attitude (roll, pitch, yaw of its frame in NED; its x axis is its azimuth 0)."""
+
+    position: tuple[float, float, float] | None = None
+    rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -137,13 +194,21 @@ class Scenario:
     scenario file (``sim/scenarios/``)."""
 
     name: str
-    basin: Basin = Basin()
+    basin: Basin = Basin()  # with a lake: only its water density and air pressure count
+    lake: Lake | None = None
     dock: Dock = Dock()
     tags: list[TagSpec] = field(default_factory=list)
     calibration: Calibration = Calibration()
     start: Start = Start()
     starts: dict[str, Start] = field(default_factory=dict)  # named alternatives: "basin:docked"
     current: Current = Current()
+    usbl: UsblTransceiver = UsblTransceiver()
+
+    def usbl_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The USBL transceiver's true position (NED) and attitude C_t^n."""
+        u = self.usbl
+        position = self.dock.position if u.position is None else u.position
+        return np.asarray(position, float), euler_to_matrix(*np.deg2rad(u.rpy_deg))
 
     def true_tags(self) -> list[TagPrior]:
         """The tags as mounted: pose from the dock pose and the layout (what the simulator
@@ -166,21 +231,34 @@ class Realisation:
     current_ned: np.ndarray
     # the dock pose as surveyed, off the true one by the calibration's sigmas: (goal in NED, yaw)
     calibrated_dock: tuple[np.ndarray, float] = (np.zeros(3), 0.0)
+    # the USBL transceiver as surveyed (position in NED, C_t^n), what the base computes fixes with
+    surveyed_usbl: tuple[np.ndarray, np.ndarray] = (np.zeros(3), np.eye(3))
+    # the real mountings' errors from the nominal ones the vehicle is told, in b: the camera's
+    # lever arm (m) and rotation vector (rad), the DVL head's rotation vector (rad)
+    camera_mount_error: tuple[np.ndarray, np.ndarray] = (np.zeros(3), np.zeros(3))
+    dvl_misalignment: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     @property
     def true_tags(self) -> list[TagPrior]:
         """The tags as mounted (what the simulator places), not as the vehicle is told."""
         return self.scenario.true_tags()
 
+    @property
+    def true_usbl(self) -> tuple[np.ndarray, np.ndarray]:
+        """The USBL transceiver as it is: position in NED and C_t^n."""
+        return self.scenario.usbl_pose()
+
 
 def realise(scenario: Scenario, rng: np.random.Generator, nose_offset: float = 0.91) -> Realisation:
-    """Draw the tag and dock calibration, the start pose and the current for one run.
+    """Draw the tag and dock calibration, the start pose, the current, and the USBL, camera
+    and DVL calibrations for one run.
 
     The calibration is the true pose perturbed by the calibration's own uncertainty, so the
     σ the vehicle is told is the σ of its actual error: per axis for the tags' positions and
-    orientations, per axis for the docking goal and about z for the dock's yaw.  (The dock is
-    drawn last, so adding it left every earlier draw of a seed as it was.)  ``nose_offset``:
-    the nose tip ahead of CO, m, for a start in the dock.
+    orientations, per axis for the docking goal and about z for the dock's yaw, per axis for
+    the transceiver and the mountings.  (Each later addition is drawn after the earlier ones, so
+    adding it left every earlier draw of a seed as it was.)  ``nose_offset``: the nose tip ahead
+    of CO, m, for a start in the dock.
     """
     cal = scenario.calibration
     sigma_p, sigma_a = cal.sigma_position_m, np.deg2rad(cal.sigma_angle_deg)
@@ -211,8 +289,27 @@ def realise(scenario: Scenario, rng: np.random.Generator, nose_offset: float = 0
             position + (dock.c_d_n @ jitter if s.frame == "dock" else jitter),
             yaw + yaw_jitter,
         )
+
+    def mount_error(m: MountCalibration) -> tuple[np.ndarray, np.ndarray]:
+        return rng.normal(0.0, m.sigma_position_m, 3), rng.normal(
+            0.0, np.deg2rad(m.sigma_angle_deg), 3
+        )
+
+    usbl_p, usbl_c = scenario.usbl_pose()
+    dp, dtheta = mount_error(cal.usbl)
+    surveyed_usbl = (usbl_p + dp, Rotation.from_rotvec(dtheta).as_matrix() @ usbl_c)
+    camera_error = mount_error(cal.camera)
+    dvl_misalignment = mount_error(cal.dvl)[1]
     return Realisation(
-        scenario, calibrated, position, euler_to_matrix(0.0, 0.0, yaw), current, calibrated_dock
+        scenario,
+        calibrated,
+        position,
+        euler_to_matrix(0.0, 0.0, yaw),
+        current,
+        calibrated_dock,
+        surveyed_usbl,
+        camera_error,
+        dvl_misalignment,
     )
 
 

@@ -127,7 +127,8 @@ class SensorSetup:
     camera_model: CameraModel = CameraModel()
     # the tags' *true* poses (the geometric camera's world); None: not given, () a world without
     tags: Sequence[TagPrior] | None = None
-    usbl_base_position: Sequence[float] | None = None  # the base transceiver in n
+    usbl_base: Any = None  # icedock.sim.usbl.UsblBase: the base transceiver (None: no USBL)
+    dvl_alignment: np.ndarray | None = None  # C from the DVL head to b as mounted (None: exact)
     water_density: float = 1000.0  # kg/m³
     atmospheric_pressure: float = 101325.0  # Pa
     dock_switch_threshold: float | None = None  # N: the end-stop switch's closing force

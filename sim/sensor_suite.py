@@ -1,7 +1,7 @@
 """All of the vehicle's simulated sensors behind one object the runtime drives.
 
     suite = SensorSuite(sim, config, camera_mode="geometric", tags=tag_truth,
-                        usbl_base_position=dock_position, seed=seed, faults=schedule)
+                        usbl_base=UsblBase.at(dock_position), seed=seed, faults=schedule)
     while running:
         sim.step()
         for sample in suite.poll(sim):      # samples whose t_arrival has been reached, in order
@@ -31,6 +31,7 @@ import itertools
 from dataclasses import field, make_dataclass
 from typing import Any, Callable, Sequence
 
+import numpy as np
 from icedock.contracts import CameraModel, Sample, TagPrior
 from icedock.sim import dock_contact, dvl, front_camera, imu, pressure, usbl
 from icedock.sim.faults import FaultSchedule
@@ -43,6 +44,7 @@ from icedock.sim.sensing import (
     Truth,
     read_truth,
 )
+from icedock.sim.usbl import UsblBase
 
 # Every sensor a run can have, in the order the suite polls them (the order samples made at
 # the same instant are handed on in).  Adding a sensor: its module, and one entry here.
@@ -75,7 +77,8 @@ class SensorSuite:
         *,
         camera_mode: CameraMode = "render",
         tags: Sequence[TagPrior] | None = None,
-        usbl_base_position: Sequence[float] | None = None,
+        usbl_base: UsblBase | None = None,
+        dvl_alignment: np.ndarray | None = None,
         water_density: float = 1000.0,
         atmospheric_pressure: float = 101325.0,
         seed: int = 0,
@@ -96,7 +99,8 @@ class SensorSuite:
             camera_mode=camera_mode,
             camera_model=camera_model,
             tags=tags,
-            usbl_base_position=usbl_base_position,
+            usbl_base=usbl_base,
+            dvl_alignment=dvl_alignment,
             water_density=water_density,
             atmospheric_pressure=atmospheric_pressure,
             dock_switch_threshold=dock_switch_threshold,

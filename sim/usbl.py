@@ -73,6 +73,29 @@ class UsblConfig:
         return self.preamble_s + self.message_bits / self.bit_rate_bps
 
 
+@dataclass(frozen=True)
+class UsblBase:
+    """The base transceiver: where it is (the acoustics), and where the base station believes
+    it is (its survey, which turns a measured range and direction into a fix in n).
+
+    ``c_t_n`` is the transceiver's frame in n; it measures azimuth about its z axis from its x
+    axis and elevation towards its z.  Unsurveyed (None): the base knows the true pose."""
+
+    position_n: np.ndarray
+    c_t_n: np.ndarray = field(default_factory=lambda: np.eye(3))
+    surveyed: tuple[np.ndarray, np.ndarray] | None = None  # (position in n, C_t^n)
+
+    @classmethod
+    def at(cls, position_n) -> UsblBase:
+        """A transceiver aligned with n at ``position_n``, surveyed exactly."""
+        return cls(np.asarray(position_n, float))
+
+    @property
+    def survey(self) -> tuple[np.ndarray, np.ndarray]:
+        """The pose the base computes fixes with."""
+        return self.surveyed if self.surveyed is not None else (self.position_n, self.c_t_n)
+
+
 @dataclass
 class _Wavefront:
     """Sound emitted at the base at ``t_emit``; ``arrive(t, p)`` runs when it reaches the modem."""
@@ -98,13 +121,15 @@ class Usbl(ScheduledSensor[UsblConfig]):
     def __init__(
         self,
         config: UsblConfig,
-        base_position_n,
+        base: UsblBase,
         vehicle_body: int,
         rng: np.random.Generator,
         faults: FaultSchedule,
     ):
         super().__init__(config)
-        self.base = np.asarray(base_position_n, float)
+        self.base = np.asarray(base.position_n, float)
+        self._c_t_n = np.asarray(base.c_t_n, float)
+        self._survey = tuple(np.asarray(a, float) for a in base.survey)
         self.rng = rng
         self.faults = faults
         self._body = vehicle_body
@@ -197,7 +222,7 @@ class Usbl(ScheduledSensor[UsblConfig]):
         drop_u = self.rng.random()
         noise = self.rng.standard_normal(3)
         c_base = self._c + sum(f.mps for f in self.faults.active(SoundSpeedError, t_reply))
-        rel = p_reply - self.base
+        rel = self._c_t_n.T @ (p_reply - self.base)  # in the transceiver's frame
         rng_true = np.linalg.norm(rel)
         az, el = np.arctan2(rel[1], rel[0]), np.arcsin(rel[2] / rng_true)
         sigma_r = cfg.range_sigma_m + cfg.range_sigma_fraction * rng_true
@@ -211,17 +236,26 @@ class Usbl(ScheduledSensor[UsblConfig]):
             self.counters.dropped["fault_dropout"] += 1
             return None
         ce, se, ca, sa = np.cos(el), np.sin(el), np.cos(az), np.sin(az)
-        position = self.base[:2] + r * ce * np.array([ca, sa])
+        # the base turns the measurement into n with its survey of the transceiver
+        p_survey, c_survey = self._survey
+        position = (p_survey + c_survey @ (r * np.array([ce * ca, ce * sa, se])))[:2]
         for f in self.faults.active(UsblOutlier, t_reply):
             frng = self.faults.rng(f)
             if frng.random() < f.probability:
                 heading = frng.uniform(0.0, 2.0 * np.pi)
                 position = position + f.magnitude_m * np.array([np.cos(heading), np.sin(heading)])
                 self.counters.outliers += 1
-        # ∂(north, east)/∂(range, azimuth, elevation)
-        jac = np.array(
-            [[ce * ca, -r * ce * sa, -r * se * ca], [ce * sa, r * ce * ca, -r * se * sa]]
-        )
+        # ∂(north, east)/∂(range, azimuth, elevation), through the surveyed attitude
+        jac = (
+            c_survey
+            @ np.array(
+                [
+                    [ce * ca, -r * ce * sa, -r * se * ca],
+                    [ce * sa, r * ce * ca, -r * se * sa],
+                    [se, 0.0, r * ce],
+                ]
+            )
+        )[:2]
         return position, jac @ np.diag([sigma_r**2, sigma_b**2, sigma_b**2]) @ jac.T
 
     def _deliver(self, fix: tuple[np.ndarray, np.ndarray], t_reply: float, t_rx: float) -> None:
@@ -276,9 +310,9 @@ class Usbl(ScheduledSensor[UsblConfig]):
 
 def _build(config: UsblConfig, run: SensorSetup) -> Usbl | None:
     """A USBL only where the world has a base transceiver."""
-    if run.usbl_base_position is None:
+    if run.usbl_base is None:
         return None
-    return Usbl(config, run.usbl_base_position, run.sim.hydro.body, run.rng(Usbl.NAME), run.faults)
+    return Usbl(config, run.usbl_base, run.sim.hydro.body, run.rng(Usbl.NAME), run.faults)
 
 
 SENSOR = SensorSpec(

@@ -1,7 +1,7 @@
-"""MJCF worlds: water, vehicle, and the basin with its dock and tags.
+"""MJCF worlds: water, vehicle, and the basin (or the ice-covered lake) with its dock and tags.
 
 Worlds are generated from the scenario (there is no hand-written XML to drift from it); the
-geometry helpers live beside them (``dock.py``, ``tags.py``, ``camera.py``).
+geometry helpers live beside them (``dock.py``, ``tags.py``, ``camera.py``, ``lake.py``).
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ from icedock.contracts import CameraModel
 from icedock.sim import dock as dock_mjcf
 from icedock.sim.camera import camera_mjcf
 from icedock.sim.frames import fmt_vec, ned_to_mj
+from icedock.sim.lake import ice_draft, lake_assets, lake_geoms
 from icedock.sim.scenario import Realisation
 from icedock.sim.tags import tag_asset, tag_geom
 from icedock.sim.turbidity import background_asset
@@ -20,6 +21,7 @@ from icedock.vehicle.params import VehicleParams
 TIMESTEP = 0.002  # s: 500 Hz physics
 CAMERA = "front"
 WALL = 0.3  # m, thickness of floor and walls
+LAKE_VIEW_EXTENT = 20.0  # m: a lake's rendering scale (fog, clipping) is the basin's
 
 
 def _mujoco(
@@ -77,6 +79,17 @@ def _basin_geoms(length: float, width: float, depth: float) -> str:
     return "\n    ".join(out)
 
 
+def _hanger(dock, draft: float) -> str:
+    """The post a dock under the ice hangs from: up from its support to the ice's underside."""
+    x = dock_mjcf.BACK_PLATE_X - 0.5
+    bottom = dock.to_nav([x, 0.0, -0.1])
+    top = np.array([*bottom[:2], draft])
+    return (
+        f'\n    <geom name="dock_hanger" type="capsule" fromto="{fmt_vec(ned_to_mj(bottom))} '
+        f'{fmt_vec(ned_to_mj(top))}" size="0.04" rgba="0.3 0.3 0.32 1"/>'
+    )
+
+
 def basin_world(
     world: Realisation, truth: VehicleParams, camera: CameraModel = CameraModel()
 ) -> str:
@@ -101,9 +114,16 @@ def basin_world(
         '<light name="sun" directional="true" pos="0 0 10" dir="0 0.2 -1" diffuse="0.4 0.4 0.4" '
         'specular="0 0 0"/>'
     )
+    if sc.lake is None:
+        water = _basin_geoms(b.length, b.width, b.depth)
+        extent, centre_depth = max(b.length, b.width, b.depth), b.depth / 2
+    else:
+        assets += lake_assets(sc.lake)
+        water = lake_geoms(sc.lake) + _hanger(sc.dock, ice_draft(sc.lake))
+        extent, centre_depth = LAKE_VIEW_EXTENT, sc.dock.position[2]
     worldbody = f"""
     {sun}
-    {_basin_geoms(b.length, b.width, b.depth)}
+    {water}
     {dock_mjcf.dock_body(sc.dock, hull_radius)}
     {tag_geoms}
     {body_xml(truth, world.start_position, world.start_c_b_n, extra=camera_mjcf(CAMERA, camera))}"""
@@ -113,9 +133,8 @@ def basin_world(
         '<map znear="0.01" zfar="3"/>'
     )
     # a fixed extent, so fog (a multiple of it) and clipping planes do not depend on layout details
-    extent = max(b.length, b.width, b.depth)
     statistic = (
-        f'<statistic extent="{extent:.9g}" center="{fmt_vec(ned_to_mj([0, 0, b.depth / 2]))}"/>'
+        f'<statistic extent="{extent:.9g}" center="{fmt_vec(ned_to_mj([0, 0, centre_depth]))}"/>'
     )
     return _mujoco(
         worldbody, actuators_xml(truth), assets, visual, dock_mjcf.switch_sensor(), statistic

@@ -10,6 +10,7 @@ from icedock.contracts import (
     CameraModel,
     euler_to_matrix,
     matrix_to_euler,
+    rotvec_to_matrix,
     tag_corners,
     wrap_angle,
 )
@@ -38,6 +39,21 @@ def test_euler_formulas_match_scipy(rpy):
         Rotation.from_euler("ZYX", [yaw, pitch, roll]).as_matrix(),
         atol=1e-12,
     )
+
+
+@given(st.tuples(*[st.floats(-3.0, 3.0)] * 3))
+def test_rotation_vectors_match_scipy(v):
+    np.testing.assert_allclose(
+        rotvec_to_matrix(np.array(v)), Rotation.from_rotvec(v).as_matrix(), atol=1e-12
+    )
+
+
+def test_a_turned_camera_mounting_turns_what_it_sees():
+    # turned 1° to starboard (about body z), a point dead ahead appears 1° to the left
+    turned = CameraModel(mount_rotvec_b=(0.0, 0.0, np.deg2rad(1.0)))
+    p_c = turned.c_b_c @ np.array([10.0, 0.0, 0.0])
+    assert np.rad2deg(np.arctan2(p_c[0], p_c[2])) == pytest.approx(-1.0, abs=1e-9)
+    np.testing.assert_array_equal(CameraModel().c_b_c, C_B_C)
 
 
 def test_euler_convention_is_fossen_zyx():

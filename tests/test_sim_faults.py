@@ -22,6 +22,7 @@ from icedock.sim import camera_rig
 from icedock.sim import faults as fl
 from icedock.sim.imu import DEG_PER_H
 from icedock.sim.sensor_suite import SensorSuite
+from icedock.sim.usbl import UsblBase
 from sensor_world import box, tank
 
 BASE = (10.0, 0.0, 2.0)
@@ -36,7 +37,12 @@ def run(faults=(), seconds=3.0, seed=7, command=None, sim=None):
     sim = sim or tank()
     schedule = fl.FaultSchedule(faults, seed)
     suite = SensorSuite(
-        sim, camera_mode="geometric", tags=TAGS, usbl_base_position=BASE, seed=seed, faults=schedule
+        sim,
+        camera_mode="geometric",
+        tags=TAGS,
+        usbl_base=UsblBase.at(BASE),
+        seed=seed,
+        faults=schedule,
     )
     world = fl.WorldFaults(sim, schedule)
     out = {}

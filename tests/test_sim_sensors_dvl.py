@@ -95,3 +95,20 @@ def test_beams_on_a_wall_keep_the_velocity_but_shorten_the_altitude():
     np.testing.assert_allclose(sample.velocity, v, atol=1e-12)
     assert sample.altitude == pytest.approx(np.mean(ranges) * cos25)
     assert sample.altitude < altitude - 1.0
+
+
+def test_a_misaligned_head_reports_the_velocity_in_its_own_frame():
+    """The vehicle is told the nominal alignment; a head turned 0.5° in yaw reports the body
+    velocity turned back by it, so dead reckoning on it drifts across track by 0.87 % of the
+    distance run."""
+    yaw = np.deg2rad(0.5)
+    turn = euler_to_matrix(0.0, 0.0, yaw)  # C from the head to b
+    config = DvlConfig(beam_sigma_mps=0.0, scale_error=0.0)
+    sim = tank(floor_depth=FLOOR)
+    dvl = Dvl(config, sim.model, sim.hydro.body, np.random.default_rng(0), FaultSchedule(), turn)
+    v = np.array([1.0, 0.0, 0.0])
+    place(sim, [0.0, 0.0, 3.0], velocity_b=v)
+    sample = dvl.measure(sim.data, read_truth(sim))
+    assert sample.bottom_lock
+    np.testing.assert_allclose(sample.velocity, turn.T @ v, atol=1e-9)
+    assert -sample.velocity[1] == pytest.approx(np.sin(yaw), rel=1e-6)  # 8.7 mm/s at 1 m/s

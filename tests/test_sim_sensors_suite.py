@@ -24,6 +24,7 @@ from icedock.sim.camera import camera_mjcf
 from icedock.sim.sensing import ScheduledSensor, SensorSpec, read_truth
 from icedock.sim.sensor_suite import SENSORS, SensorsConfig, SensorSuite
 from icedock.sim.simulator import Simulator
+from icedock.sim.usbl import UsblBase
 from icedock.sim.world import open_water
 from icedock.vehicle.params import load_params
 from sensor_world import tank
@@ -46,7 +47,7 @@ def stream(seed=1, seconds=5.0, usbl=True, camera_mode="geometric", sim=None):
         sim,
         camera_mode=camera_mode,
         tags=TAGS,
-        usbl_base_position=(10.0, 0.0, 2.0) if usbl else None,
+        usbl_base=UsblBase.at((10.0, 0.0, 2.0)) if usbl else None,
         seed=seed,
     )
     polls = []
@@ -203,7 +204,7 @@ def test_the_declared_sensors_have_unique_names_sections_and_a_reader():
     assert len(set(names)) == len(names)
     assert [f.name for f in dataclasses.fields(SensorsConfig)] == names
     suite = SensorSuite(
-        tank(), camera_mode="geometric", tags=TAGS, usbl_base_position=(10.0, 0.0, 2.0)
+        tank(), camera_mode="geometric", tags=TAGS, usbl_base=UsblBase.at((10.0, 0.0, 2.0))
     )
     # every one built when the world has what it needs (the tank has no dock, so no switch)
     assert list(suite.sensors) == [n for n in names if n != "dock_contact"]

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from icedock.sim import frames
 from icedock.sim.faults import FaultSchedule
-from icedock.sim.usbl import Usbl, UsblConfig
+from icedock.sim.usbl import Usbl, UsblBase, UsblConfig
 from scipy.optimize import brentq
 
 BODY = 1
@@ -38,7 +38,7 @@ def run(
     faults=FaultSchedule(),
     base=(0.0, 0.0, 0.0),
 ):
-    usbl = Usbl(config, base, BODY, np.random.default_rng(seed), faults)
+    usbl = Usbl(config, UsblBase.at(base), BODY, np.random.default_rng(seed), faults)
     out = []
     for k in range(int(round(seconds / dt)) + 1):
         out += usbl.advance(track.at(k * dt))
@@ -112,3 +112,31 @@ def test_dropouts_at_the_configured_rate():
     assert pings >= 480
     # binomial: 4σ = 4 √(p(1−p)/n)
     assert dropped / pings == pytest.approx(0.2, abs=4 * np.sqrt(0.16 / pings))
+
+
+def test_a_surveyed_transceiver_pose_off_the_true_one_biases_the_fixes_by_its_geometry():
+    """The base turns range and direction into a fix with its survey: a 0.5° yaw and 5 cm
+    position error move a fix at 300 m by the survey's offset plus 300 m × 0.5° across the
+    line of sight (2.6 m), which the covariance does not know of."""
+    yaw = np.deg2rad(0.5)
+    c = np.array([[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0], [0, 0, 1]])
+    survey = (np.array([0.05, -0.03, 0.0]), c)
+    config = UsblConfig(dropout_probability=0.0, range_sigma_m=0.0, range_sigma_fraction=0.0)
+    config = UsblConfig(**{**config.__dict__, "bearing_sigma_deg": 0.0})
+    track = Track((180.0, 240.0, 0.0), (0.0, 0.0, 0.0))
+    usbl = Usbl(
+        config,
+        UsblBase(np.zeros(3), surveyed=survey),
+        BODY,
+        np.random.default_rng(0),
+        FaultSchedule(),
+    )
+    fixes = []
+    for k in range(int(round(10.0 / 0.01)) + 1):
+        fixes += usbl.advance(track.at(k * 0.01))
+    assert fixes
+    expected = (survey[0] + c @ track.position(0.0))[:2]
+    for f in fixes:
+        np.testing.assert_allclose(f.position, expected, atol=1e-6)
+    across = np.linalg.norm(fixes[0].position - survey[0][:2] - track.position(0.0)[:2])
+    assert across == pytest.approx(300.0 * yaw, rel=1e-3)

@@ -12,6 +12,7 @@ which they are built matters only through the seed's named random streams
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -31,6 +32,7 @@ from icedock.contracts import (
     VehicleGeometry,
     euler_to_matrix,
     matrix_to_euler,
+    rotvec_to_matrix,
     wrap_angle,
 )
 from icedock.estimation.config import LocalizationConfig
@@ -42,6 +44,7 @@ from icedock.sim.scenario import Scenario, realise
 from icedock.sim.sensing import CameraMode
 from icedock.sim.sensor_suite import SensorSuite
 from icedock.sim.simulator import Simulator
+from icedock.sim.usbl import UsblBase
 from icedock.sim.world import basin_world
 from icedock.streams import stream
 from icedock.vehicle.control import ControlConfig, Controller
@@ -85,7 +88,15 @@ class World:
         self.scenario, self.schedule = scenario, schedule
         self.realisation = realise(scenario, stream(seed, "world"), nose_offset=nose)
         truth = draw_truth(nominal, mismatch, stream(seed, "truth"), rho)
-        self.camera = CameraModel()
+        r = self.realisation
+        # the camera and the DVL as mounted: the nominal mountings off by the calibration draw
+        lever, turn = r.camera_mount_error
+        nominal_camera = CameraModel()
+        self.camera = dataclasses.replace(
+            nominal_camera,
+            position_b=tuple(np.add(nominal_camera.position_b, lever)),
+            mount_rotvec_b=tuple(turn),
+        )
         xml = basin_world(self.realisation, truth, self.camera)
         self.sim = Simulator(xml, truth, rho, self.realisation.current_ned)
         self.faults = WorldFaults(self.sim, schedule)
@@ -94,7 +105,8 @@ class World:
             self.sim,
             camera_mode=camera_mode,
             tags=self.realisation.true_tags,
-            usbl_base_position=dock.position,
+            usbl_base=UsblBase(*r.true_usbl, surveyed=r.surveyed_usbl),
+            dvl_alignment=rotvec_to_matrix(r.dvl_misalignment),
             water_density=rho,
             atmospheric_pressure=scenario.basin.atmospheric_pressure,
             seed=seed,
@@ -131,6 +143,7 @@ class Told:
     start_position: np.ndarray
     start_yaw: float
     start_covariance: np.ndarray  # 9×9 over (δp, δθ, δv)
+    camera: CameraModel = CameraModel()  # the nominal mounting (the real one: World.camera)
 
     @classmethod
     def of(cls, world: World, nominal: VehicleParams, prior: StartPrior) -> Told:
@@ -172,7 +185,6 @@ class VehicleSoftware:
         mission: Mission,
         told: Told,
         nominal: VehicleParams,
-        camera: CameraModel,
         water_density: float,
         localization: LocalizationConfig,
         control: ControlConfig,
@@ -181,7 +193,7 @@ class VehicleSoftware:
         self.setup = LocalizationSetup(
             localization,
             tuple(told.tags),
-            camera,
+            told.camera,
             (float(bound[0]), float(bound[1]), float(bound[2])),
             told.start_position,
             told.start_yaw,

@@ -29,7 +29,6 @@ import rerun as rr
 import rerun.blueprint as rrb
 from icedock.behaviors.node import BtNode, Status, py_trees_status
 from icedock.contracts import (
-    C_B_C,
     CameraModel,
     DockPose,
     PoseEstimate,
@@ -415,7 +414,7 @@ class RunRecorder:
         )
         cam = self.camera
         self.rec.log(
-            CAMERA, rr.Transform3D(translation=cam.position_b, mat3x3=C_B_C.T), static=True
+            CAMERA, rr.Transform3D(translation=cam.position_b, mat3x3=cam.c_b_c.T), static=True
         )
         self.rec.log(
             IMAGE,

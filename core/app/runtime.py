@@ -117,7 +117,6 @@ class Run:
             self.mission,
             self.told,
             self.nominal,
-            self.world.camera,
             self.scenario.basin.water_density,
             opts.localization,
             opts.control,

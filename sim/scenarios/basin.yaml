@@ -28,9 +28,12 @@ tags:
   - {id: 4, size: 0.70, position: [1.783, -1.3000, 0.0000]}
   - {id: 5, size: 0.70, position: [1.783, -0.6500, -1.1258]}
   - {id: 6, size: 0.70, position: [1.783, 0.6500, -1.1258]}
-calibration:
-  sigma_position_m: 0.02
+calibration:                    # 1 sigma per axis (sim/scenario.py: Calibration)
+  sigma_position_m: 0.02        # the tags and the dock, as the vehicle is told them
   sigma_angle_deg: 1.0
+  usbl: {sigma_position_m: 0.02, sigma_angle_deg: 0.1}   # the transceiver's survey, on the dock
+  camera: {sigma_position_m: 0.002, sigma_angle_deg: 0.2} # the camera's mounting on the hull
+  dvl: {sigma_position_m: 0.0, sigma_angle_deg: 0.2}      # the DVL head's alignment
 start:
   position: [0.0, 0.0, 1.5]
   yaw_deg: 0.0
