@@ -25,6 +25,7 @@ from __future__ import annotations
 import enum
 from collections import deque
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from icedock.behaviors.node import ActionNode, BtNode, Status
@@ -306,7 +307,7 @@ class _DockingStage(ActionNode):
     """What both moving stages share: the plan, the clock, stuck detection, the timeout."""
 
     STATE: DockingState
-    SERVICES = ("localization", "guidance", "dock", "body")
+    SERVICES: ClassVar[tuple[str, ...]] = ("localization", "guidance", "dock", "body")
 
     def plan(self) -> DockingPlan:
         if PLAN not in self.scope:
