@@ -105,7 +105,14 @@ class World:
             self.sim,
             camera_mode=camera_mode,
             tags=self.realisation.true_tags,
-            usbl_base=UsblBase(*r.true_usbl, surveyed=r.surveyed_usbl),
+            usbl_base=UsblBase(
+                *r.true_usbl,
+                surveyed=r.surveyed_usbl,
+                survey_sigma=(
+                    scenario.calibration.usbl.sigma_position_m,
+                    float(np.deg2rad(scenario.calibration.usbl.sigma_angle_deg)),
+                ),
+            ),
             dvl_alignment=rotvec_to_matrix(r.dvl_misalignment),
             water_density=rho,
             atmospheric_pressure=scenario.basin.atmospheric_pressure,
