@@ -80,7 +80,10 @@ class NavFilter:
         n = self.p.shape[0]
         p = np.zeros((n + MARKER_DIM, n + MARKER_DIM))
         p[:n, :n] = self.p
-        p[n:, n:] = np.diag([prior.sigma_position**2] * 3 + [prior.sigma_angle**2] * 3)
+        # a tag told exactly (σ 0) still gets a 0.1 mm / 1e-4 rad prior: a zero-variance block
+        # makes the sigma points degenerate and the innovation covariance singular
+        sp, sa = max(prior.sigma_position, 1e-4), max(prior.sigma_angle, 1e-4)
+        p[n:, n:] = np.diag([sp**2] * 3 + [sa**2] * 3)
         self.p = p
         self.marker_ids.append(prior.tag_id)
         return len(self.marker_ids) - 1

@@ -6,11 +6,12 @@ dock hangs under the ice beside the hole the vehicle was deployed through.
 
 * **The bottom** is a MuJoCo heightfield, so the DVL's beams (``mujoco.mj_ray``) and contacts
   meet real geometry.  Its depth is the lake's mean depth plus a smooth relief (a few seeded
-  plane waves, 60–250 m long, of standard deviation ``relief_m``) and a Gaussian trough deeper
-  than the
-  DVL's range, where bottom lock is lost.  The shape is the lake's own (``terrain_seed``), not
-  the run's: a lake is the same lake on every run.
-* **The ice** is four boxes around the hole, from ``freeboard`` above the water line down to
+  plane waves, 60–250 m long, of standard deviation ``relief_m``) and a steep-walled trough,
+  ``depth_m · exp(−(r/radius_m)⁴)``, deeper than the DVL's range, where bottom lock is lost
+  (its beams, 25° off the vertical, would meet a Gaussian's sloping walls within range).  The
+  shape is the lake's own (``terrain_seed``), not the run's: a lake is the same lake on every
+  run.
+* **The ice** is four boxes around the hole, from its freeboard above the water line down to
   the draft (0.9 of the thickness, floating ice): the vehicle cannot surface.  The water line
   in the hole is the NED origin's depth 0, so the pressure under the ice is hydrostatic from it
   and the pressure sensor needs nothing new.
@@ -48,7 +49,7 @@ def bottom_depth(lake: Lake, north: np.ndarray, east: np.ndarray) -> np.ndarray:
     depth = lake.depth_m + lake.relief_m * relief / np.sqrt(WAVES / 2.0)  # relief_m: its 1σ
     t = lake.trough
     r2 = (north - t.centre[0]) ** 2 + (east - t.centre[1]) ** 2
-    trough = t.depth_m * np.exp(-r2 / (2.0 * t.radius_m**2))
+    trough = t.depth_m * np.exp(-((r2 / t.radius_m**2) ** 2))
     return np.maximum(np.maximum(depth, trough), lake.min_depth_m)
 
 

@@ -52,6 +52,7 @@ from icedock.vehicle.feeds import DetectionFeed, DockContactFeed
 from icedock.vehicle.guidance import GuidanceService
 from icedock.vehicle.model import max_acceleration
 from icedock.vehicle.params import Mismatch, VehicleParams, draw_truth
+from scipy.spatial.transform import Rotation
 
 
 @dataclass(frozen=True)
@@ -122,6 +123,24 @@ class World:
             dock_switch_threshold=dock.switch_threshold,
         )
         self.judge = DockingJudge(self.sim, dock, nose, truth.diameter / 2.0)
+
+    def calibration_record(self) -> dict[str, Any]:
+        """The calibrations of this run for a log: the scenario's σ, what the USBL base was told
+        of its transceiver, and the true errors of the told calibrations (truth: evaluation
+        only, never the vehicle's)."""
+        r, cal = self.realisation, self.scenario.calibration
+        (p_true, c_true), (p_told, c_told) = r.true_usbl, r.surveyed_usbl
+        return {
+            "sigma": dataclasses.asdict(cal),
+            "usbl_transceiver_told": {"position": p_told.tolist(), "c_t_n": c_told.tolist()},
+            "truth_errors": {
+                "usbl_position_m": (p_told - p_true).tolist(),
+                "usbl_rotvec_rad": Rotation.from_matrix(c_told @ c_true.T).as_rotvec().tolist(),
+                "camera_lever_arm_m": r.camera_mount_error[0].tolist(),
+                "camera_rotvec_rad": r.camera_mount_error[1].tolist(),
+                "dvl_rotvec_rad": r.dvl_misalignment.tolist(),
+            },
+        }
 
     def command(self, u: np.ndarray) -> np.ndarray:
         """The controller's thruster commands, through the thruster faults, to the thrusters

@@ -140,6 +140,7 @@ class Run:
                 "seed": opts.seed,
                 "camera": opts.camera,
                 "faults_file": str(opts.faults) if opts.faults else None,
+                "calibration": self.world.calibration_record(),
             }
             self.log = SensorLog(opts.log, self.vehicle.setup, run, list(self.fault_list))
         recording = opts.recording or RecordingOptions(path=opts.record)

@@ -333,10 +333,12 @@ def read_log(path: Path) -> Log:
             elif topic == ESTIMATE:
                 events.append(Step(float(data["t"]), data))
             elif topic == TRUTH:
+                # the control step's time is truth's: the estimate's own t is the filter's, which
+                # lags the step by a sample at times (seen 8 ms behind at 627 s of a survey)
                 step = events[-1] if events else None
-                if not isinstance(step, Step) or step.t != data["t"]:
+                if not isinstance(step, Step) or step.truth is not None:
                     raise _bad(path, f"{TRUTH}: message {sequence} does not follow its estimate")
-                step.truth = data
+                step.t, step.truth = float(data["t"]), data
             else:
                 raise _bad(path, f"unknown channel {topic!r} (message {sequence})")
         except (KeyError, TypeError, ValueError) as exc:

@@ -1,6 +1,6 @@
 # An ice-covered lake in the spirit of the paper's Abisko field site (sec. IV, Table I): 400 x 300
 # m of fresh water 20 m deep on average (1 sigma 4 m of relief, 8 m at the shallowest), with a
-# trough to 95 m where the DVL (75 m range) loses bottom lock, under 0.5 m of ice.  The vehicle
+# trough to 150 m where the DVL (75 m range) loses bottom lock, under 0.5 m of ice.  The vehicle
 # was deployed through a 4 m hole at the NED origin; the dock hangs from the ice 5 m east of it,
 # 2.5 m deep, facing north over the survey area, and the USBL transceiver hangs in the hole.  A
 # weak current flows.  The bottom is a heightfield (sim/lake.py); the tag layout is the basin's.
@@ -16,7 +16,7 @@ lake:
   relief_m: 4.0
   min_depth_m: 8.0
   terrain_seed: 1
-  trough: {centre: [140.0, 60.0], radius_m: 40.0, depth_m: 95.0}
+  trough: {centre: [140.0, 60.0], radius_m: 50.0, depth_m: 150.0}
   ice_thickness_m: 0.5
   hole_centre: [0.0, 0.0]
   hole_size_m: 4.0
