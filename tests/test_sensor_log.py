@@ -156,6 +156,12 @@ def test_eval_localization_writes_table_i_and_the_plots(logged, tmp_path):
         for against in ("truth", "usbl_fixes"):
             assert {"mean", "std", "max"} <= set(row[against])
             assert 0 < row[against]["mean"] <= row[against]["max"]
+    # the drift figure: the largest error per km of the path truth travelled
+    for row in table.values():
+        assert row["path_length_m"] > 1.0
+        km = row["path_length_m"] / 1000.0
+        rel = 0.05 / row["path_length_m"] + 1e-3  # the path is rounded to 0.1 m, the rest finer
+        assert row["max_error_per_km"] == pytest.approx(row["truth"]["max"] / km, rel=rel)
     # the replay with the run's own set (full) is the run
     assert table["full"]["max_difference_from_run_m"] == 0.0
     assert table["dr"]["max_difference_from_run_m"] > 0.0

@@ -77,8 +77,15 @@ class Replay:
     def metrics(self) -> dict[str, Any]:
         """The figures of one aiding set: errors against truth and fixes, heading, NEES."""
         heading = np.rad2deg(np.abs(wrap_angle(self.truth_heading - self.heading)))
+        path_m = float(np.sum(np.linalg.norm(np.diff(self.truth_position, axis=0), axis=1)))
+        errors = self.errors()
         return {
-            "truth": _stats(self.errors()),
+            "truth": _stats(errors),
+            "path_length_m": round(path_m, 1),
+            # the drift figure: the largest error per km of the path travelled (truth's)
+            "max_error_per_km": round(float(errors.max()) / (path_m / 1000.0), 3)
+            if path_m > 0.0 and len(errors)
+            else None,
             "usbl_fixes": _stats(self.fix_errors()),
             "heading_deg": _stats(heading),
             "nees_mean": round(float(np.mean(self.nees)), 3),
@@ -232,6 +239,13 @@ def table_markdown(table: dict[str, dict[str, Any]], log_name: str) -> str:
             f"{m['heading_deg']['mean']:.2f} | {m['nees_mean']:.1f} | "
             f"{paper['mean']} | {paper['std']} | {paper['max']} |"
         )
+    dr = table.get("dr", {})
+    if dr.get("max_error_per_km") is not None:
+        lines += [
+            "",
+            f"Path travelled: {dr['path_length_m'] / 1000.0:.2f} km. Dead reckoning's drift: "
+            f"{dr['max_error_per_km']:.2f} m of largest error per km.",
+        ]
     return "\n".join(lines) + "\n"
 
 

@@ -188,7 +188,7 @@ def human_summary(s: dict) -> str:
 @click.option(
     "--max-sim-time",
     type=PositiveFinite(),
-    default=1800.0,
+    default=3600.0,  # RunOptions.max_sim_time's (runtime is imported only when a run starts)
     show_default=True,
     help="simulated seconds before the run times out",
 )

@@ -78,7 +78,7 @@ class RunOptions:
     record: Path | None = None  # shorthand for recording=RecordingOptions(path=record)
     recording: RecordingOptions | None = None
     log: Path | None = None  # an MCAP sensor log (sensor_log.py) for icedock replay
-    max_sim_time: float = 1800.0  # s
+    max_sim_time: float = 3600.0  # s: an hour (the under-ice survey docks at 1958 s)
     tick_hz: float = 10.0
     control: ControlConfig = field(default_factory=ControlConfig)
     localization: LocalizationConfig = field(default_factory=LocalizationConfig)
