@@ -16,16 +16,11 @@ import time
 import matplotlib.image
 import numpy as np
 import pytest
+from cli_runner import icedock
 from icedock.app import campaign
 
 # one sequence a series (the fig. 7 waypoint 30° to starboard, 1.5 m): ≈ 100 s simulated each
 ONE = "waypoints:\n  - {name: p30, x: 6.06, y: 3.50}\ndepths_m: [1.5]\n"
-
-
-def icedock(*args, **kw):
-    return subprocess.run(
-        [sys.executable, "-m", "icedock", *args], capture_output=True, text=True, **kw
-    )
 
 
 def wilson_closed_form(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:

@@ -10,16 +10,11 @@ import time
 from pathlib import Path
 
 import pytest
+from cli_runner import icedock
 from icedock.app.recording import read_chunks
 
 HERE = Path(__file__).parent
 MISSION = HERE / "missions" / "dock_from_front.yaml"
-
-
-def icedock(*args, cwd=None):
-    return subprocess.run(
-        [sys.executable, "-m", "icedock", *map(str, args)], capture_output=True, text=True, cwd=cwd
-    )
 
 
 @pytest.fixture

@@ -2,11 +2,10 @@
 determinism, bad input and a recording Rerun reads back."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from cli_runner import icedock
 from icedock.app.recording import read_chunks
 from icedock.app.runtime import Run, RunOptions
 from icedock.behaviors.clock import ManualClock
@@ -15,12 +14,6 @@ from icedock.missions.executive import Executive
 HERE = Path(__file__).parent
 MISSIONS = HERE / "missions"
 REPO = HERE.parent
-
-
-def icedock(*args, cwd=None):
-    return subprocess.run(
-        [sys.executable, "-m", "icedock", *map(str, args)], capture_output=True, text=True, cwd=cwd
-    )
 
 
 def without_wall_time(summary: dict) -> dict:

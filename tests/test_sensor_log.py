@@ -5,13 +5,12 @@ configuration gives the run's estimate to the bit, and bad logs are refused with
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import jsonschema
 import numpy as np
 import pytest
+from cli_runner import icedock
 from icedock.app import sensor_log
 from icedock.app.replay import replay
 from mcap.reader import make_reader
@@ -19,12 +18,6 @@ from mcap.writer import Writer
 
 ROOT = Path(__file__).parent.parent
 SECONDS = 30.0  # in the dock, backing out and on the way: every sensor reports
-
-
-def icedock(*args):
-    return subprocess.run(
-        [sys.executable, "-m", "icedock", *map(str, args)], capture_output=True, text=True
-    )
 
 
 @pytest.fixture(scope="module")

@@ -7,19 +7,12 @@ and the replay with the run's own set is the run.  The full survey is a document
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from cli_runner import icedock
 
 HERE = Path(__file__).parent
-
-
-def icedock(*args):
-    return subprocess.run(
-        [sys.executable, "-m", "icedock", *map(str, args)], capture_output=True, text=True
-    )
 
 
 @pytest.fixture(scope="module")
