@@ -69,3 +69,37 @@ def _rgba(model: mujoco.MjModel, g: int) -> np.ndarray:
     """The geom's colour, its material's when it has one (MuJoCo draws the material's)."""
     material = int(model.geom_matid[g])
     return (model.mat_rgba[material] if material >= 0 else model.geom_rgba[g]).copy()
+
+
+@dataclass(frozen=True)
+class Terrain:
+    """A heightfield geom as a triangle mesh in NED (the lake's bottom), for drawing."""
+
+    name: str
+    vertices: np.ndarray  # (rows · cols, 3) m, NED
+    triangles: np.ndarray  # (2 (rows − 1)(cols − 1), 3) vertex indices
+
+
+def terrains(model: mujoco.MjModel, data: mujoco.MjData) -> list[Terrain]:
+    """Every heightfield geom as the compiled model has it: MuJoCo's samples (rescaled to
+    [0, 1]) times the elevation size, on the grid its half sizes span, placed by the geom."""
+    out = []
+    for g in np.flatnonzero(model.geom_type == mujoco.mjtGeom.mjGEOM_HFIELD):
+        h = int(model.geom_dataid[g])
+        rows, cols = int(model.hfield_nrow[h]), int(model.hfield_ncol[h])
+        rx, ry, ez, _ = model.hfield_size[h]
+        adr = int(model.hfield_adr[h])
+        z = model.hfield_data[adr : adr + rows * cols].reshape(rows, cols) * ez
+        y, x = np.meshgrid(np.linspace(-ry, ry, rows), np.linspace(-rx, rx, cols), indexing="ij")
+        local = np.column_stack([x.ravel(), y.ravel(), z.ravel()])
+        world = data.geom_xpos[g] + local @ data.geom_xmat[g].reshape(3, 3).T
+        k = np.arange(rows * cols).reshape(rows, cols)
+        a, b, c, d = k[:-1, :-1].ravel(), k[:-1, 1:].ravel(), k[1:, 1:].ravel(), k[1:, :-1].ravel()
+        out.append(
+            Terrain(
+                mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, int(g)) or f"geom_{g}",
+                frames.mj_to_ned(world),
+                np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])]),
+            )
+        )
+    return out

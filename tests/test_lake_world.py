@@ -104,3 +104,27 @@ def test_the_dvl_tracks_the_bottom_except_over_the_trough(north, east, lock):
         below = np.mean([float(bottom_depth(LAKE, n, e)) for n, e in footprints]) - z
         # the footprints move with the bottom's own slope (< 0.15 over these points): 2 %
         assert sample.altitude == pytest.approx(below, rel=0.02)
+
+
+def test_a_lake_recording_draws_the_bottom_and_the_transceiver_where_they_are(tmp_path):
+    from cli_runner import icedock
+    from icedock.app.recording import read_chunks
+
+    res = icedock(
+        "run", "under_ice_survey", "--seed", 1, "--max-sim-time", 1.0, "--record", tmp_path / "r.rrd"
+    )  # fmt: skip
+    assert res.returncode == 1, res.stderr  # timed out on purpose
+    chunks = read_chunks(tmp_path / "r.rrd")
+    mesh = chunks["/world/lake_bottom"]
+    positions = np.concatenate(
+        [np.asarray(v) for b in mesh for v in b.column("Mesh3D:vertex_positions").to_pylist() if v]
+    ).reshape(-1, 3)
+    north, east = grid(LAKE)
+    assert len(positions) == len(north) * len(east)
+    # the mesh is the bottom the physics has (MuJoCo stores the samples in single precision)
+    np.testing.assert_allclose(
+        positions[:, 2], bottom_depth(LAKE, positions[:, 0], positions[:, 1]), atol=1e-3
+    )
+    usbl = chunks["/world/usbl_transceiver"]
+    point = [v for b in usbl for v in b.column("Points3D:positions").to_pylist() if v][0]
+    np.testing.assert_allclose(point[0], SCENARIO.usbl.position, atol=1e-6)

@@ -350,9 +350,26 @@ class RunRecorder:
         usbl_position: np.ndarray | Sequence[float] | None,
         hull_length: float,
         hull_radius: float,
+        terrains: Iterable[Any] = (),
     ) -> None:
-        """The basin and dock as the MuJoCo geoms are, the tags (true and as told), the USBL
-        transceiver, the hull shapes under both vehicle transforms and the camera's projection."""
+        """The basin (or the lake's bottom and ice) and dock as the MuJoCo geoms are, the tags
+        (true and as told), the USBL transceiver, the hull shapes under both vehicle transforms
+        and the camera's projection."""
+        for t in terrains:  # shaded by depth: light where shallow, dark where deep
+            depth = t.vertices[:, 2]
+            shade = (depth - depth.min()) / max(float(np.ptp(depth)), 1e-9)
+            colours = (
+                np.outer(1.0 - shade, [170, 160, 120]) + np.outer(shade, [40, 45, 60])
+            ).astype(np.uint8)
+            self.rec.log(
+                f"world/{t.name}",
+                rr.Mesh3D(
+                    vertex_positions=t.vertices,
+                    triangle_indices=t.triangles,
+                    vertex_colors=colours,
+                ),
+                static=True,
+            )
         groups: dict[tuple[str, str], list] = {}
         for s in shapes:
             if not s.name.startswith("tag_"):  # tags are drawn below, with their ids
@@ -806,7 +823,7 @@ def attach_recorder(options: RecordingOptions, run: Run) -> RunRecorder:
     """A run's recording: the static scene drawn, the glideslope cones of the tree's checkers,
     the faults, the first tree, and its listeners on the sensors' truth side and the filter."""
     from icedock.behaviors.scores import DockingConditions, Glideslope
-    from icedock.sim.scene import static_shapes
+    from icedock.sim.scene import static_shapes, terrains
 
     world, vehicle = run.world, run.vehicle
     sim, camera = world.sim, world.sensors.get("camera")
@@ -821,9 +838,10 @@ def attach_recorder(options: RecordingOptions, run: Run) -> RunRecorder:
         static_shapes(sim.model, sim.data, sim.hydro.body),
         world.realisation.true_tags,
         run.told.tags,
-        world.scenario.dock.position,
+        world.realisation.true_usbl[0],
         run.nominal.length,
         run.nominal.diameter / 2.0,
+        terrains(sim.model, sim.data),
     )
     nodes = list(vehicle.executive.root.iterate())
     for node in nodes:
