@@ -111,7 +111,8 @@ def test_a_lake_recording_draws_the_bottom_and_the_transceiver_where_they_are(tm
     from icedock.app.recording import read_chunks
 
     res = icedock(
-        "run", "under_ice_survey", "--seed", 1, "--max-sim-time", 1.0, "--record", tmp_path / "r.rrd"
+        "run", "under_ice_survey", "--seed", 1, "--max-sim-time", 1.0,
+        "--record", tmp_path / "r.rrd",
     )  # fmt: skip
     assert res.returncode == 1, res.stderr  # timed out on purpose
     chunks = read_chunks(tmp_path / "r.rrd")
