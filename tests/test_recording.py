@@ -145,7 +145,11 @@ def test_every_documented_entity_path_is_in_a_docking_recording(docking):
     image_only = {
         "world/vehicle/truth/camera/image"
     }  # present here as the Pinhole; the JPEGs in rendered mode
+    # a lake's bottom is in lake recordings (test_lake_world.py reads one back), not the basin's
+    lake_only = {"world/lake_bottom"}
     for p in paths:
+        if p in lake_only:
+            continue
         pattern = re.compile(
             "^/"
             + re.sub(r"<[^>]+>", "[^/]+", re.escape(p).replace(r"\<", "<").replace(r"\>", ">"))
