@@ -126,6 +126,7 @@ def test_a_lake_recording_draws_the_bottom_and_the_transceiver_where_they_are(tm
     np.testing.assert_allclose(
         positions[:, 2], bottom_depth(LAKE, positions[:, 0], positions[:, 1]), atol=1e-3
     )
+    assert sum(b.num_rows for b in chunks["/world/ice/boxes"]) > 0  # the ice, as wireframes
     usbl = chunks["/world/usbl_transceiver"]
     point = [v for b in usbl for v in b.column("Points3D:positions").to_pylist() if v][0]
     np.testing.assert_allclose(point[0], SCENARIO.usbl.position, atol=1e-6)

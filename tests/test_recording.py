@@ -146,7 +146,7 @@ def test_every_documented_entity_path_is_in_a_docking_recording(docking):
         "world/vehicle/truth/camera/image"
     }  # present here as the Pinhole; the JPEGs in rendered mode
     # a lake's bottom is in lake recordings (test_lake_world.py reads one back), not the basin's
-    lake_only = {"world/lake_bottom"}
+    lake_only = {"world/lake_bottom", "world/ice/boxes"}
     for p in paths:
         if p in lake_only:
             continue

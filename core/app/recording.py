@@ -371,17 +371,17 @@ class RunRecorder:
                 static=True,
             )
         groups: dict[tuple[str, str], list] = {}
+        enclosures = ("basin", "ice")  # drawn as wireframes, so they do not hide the dock
         for s in shapes:
             if not s.name.startswith("tag_"):  # tags are drawn below, with their ids
-                groups.setdefault(
-                    ("basin" if s.name.startswith("basin_") else s.body, s.kind), []
-                ).append(s)
+                group = next((e for e in enclosures if s.name.startswith(e + "_")), s.body)
+                groups.setdefault((group, s.kind), []).append(s)
         for (group, kind), members in groups.items():
             self._shapes(
                 f"world/{group}/{'boxes' if kind == 'box' else kind + 's'}",
                 kind,
                 members,
-                wireframe=group == "basin",
+                wireframe=group in enclosures,
             )
         for name, tags in (("true", true_tags), ("told", told_tags)):
             outlines = [t.position + tag_corners(t.size)[[0, 1, 2, 3, 0]] @ t.c_m_n.T for t in tags]
