@@ -53,17 +53,18 @@ def bottom_depth(lake: Lake, north: np.ndarray, east: np.ndarray) -> np.ndarray:
     return np.maximum(np.maximum(depth, trough), lake.min_depth_m)
 
 
-def lake_assets(lake: Lake) -> str:
-    """The heightfield asset and the ice's material.  MuJoCo rescales elevation data to span
-    [0, 1], so it is given so: 0 at the deepest point, 1 at the shallowest, scaled by their
-    difference."""
+def lake_mjcf(lake: Lake) -> tuple[str, str]:
+    """(assets, geoms): the heightfield asset with the bed's and the ice's materials, and the
+    bottom's geom with the ice's boxes around the hole.  MuJoCo rescales elevation data to span
+    [0, 1], so it is given so (0 at the deepest point, 1 at the shallowest, scaled by their
+    difference) and the geom is placed so that elevation 0 is at the deepest point's depth."""
     north, east = grid(lake)
     depth = bottom_depth(lake, north[:, None], east[None, :])
     deepest, span = float(depth.max()), float(np.ptp(depth))
     elevation = ((deepest - depth) / span).T  # rows along east, columns along north
     values = " ".join(f"{v:.6f}" for v in elevation.ravel())
     rx, ry = (north[-1] - north[0]) / 2.0, (east[-1] - east[0]) / 2.0
-    return (
+    assets = (
         f'<hfield name="lake_bottom" nrow="{len(east)}" ncol="{len(north)}" '
         f'size="{rx:.9g} {ry:.9g} {span:.9g} 1" elevation="{values}"/>'
         '<texture name="lake_bed" type="2d" builtin="checker" rgb1="0.42 0.40 0.32" '
@@ -71,20 +72,13 @@ def lake_assets(lake: Lake) -> str:
         '<material name="lake_bed" texture="lake_bed" texrepeat="40 40"/>'
         '<material name="ice" rgba="0.85 0.9 0.95 1"/>'
     )
-
-
-def lake_geoms(lake: Lake) -> str:
-    """The bottom (the heightfield, placed so its elevation 0 is the deepest point) and the ice
-    around the hole."""
-    north, east = grid(lake)
-    deepest = float(bottom_depth(lake, north[:, None], east[None, :]).max())
     centre = ned_to_mj([(north[0] + north[-1]) / 2.0, (east[0] + east[-1]) / 2.0, deepest])
-    out = [
+    geoms = [
         f'<geom name="lake_bottom" type="hfield" hfield="lake_bottom" pos="{fmt_vec(centre)}" '
         'material="lake_bed"/>'
     ]
-    draft = ICE_DENSITY_RATIO * lake.ice_thickness_m
-    top = -(1.0 - ICE_DENSITY_RATIO) * lake.ice_thickness_m  # NED z of the ice's upper face
+    draft = ice_draft(lake)
+    top = draft - lake.ice_thickness_m  # NED z of the ice's upper face (its freeboard)
     (n0, n1), (e0, e1) = lake.north_m, lake.east_m
     hn, he = lake.hole_centre
     h = lake.hole_size_m / 2.0
@@ -96,11 +90,11 @@ def lake_geoms(lake: Lake) -> str:
     }
     for name, ((a, b), (c, d)) in pieces.items():
         lo, hi = np.array([a, c, top]), np.array([b, d, draft])
-        out.append(
+        geoms.append(
             f'<geom name="{name}" type="box" pos="{fmt_vec(ned_to_mj((lo + hi) / 2.0))}" '
             f'size="{fmt_vec(np.abs(hi - lo) / 2.0)}" material="ice"/>'
         )
-    return "\n    ".join(out)
+    return assets, "\n    ".join(geoms)
 
 
 def ice_draft(lake: Lake) -> float:

@@ -11,7 +11,7 @@ from icedock.contracts import CameraModel
 from icedock.sim import dock as dock_mjcf
 from icedock.sim.camera import camera_mjcf
 from icedock.sim.frames import fmt_vec, ned_to_mj
-from icedock.sim.lake import ice_draft, lake_assets, lake_geoms
+from icedock.sim.lake import ice_draft, lake_mjcf
 from icedock.sim.scenario import Realisation
 from icedock.sim.tags import tag_asset, tag_geom
 from icedock.sim.turbidity import background_asset
@@ -118,8 +118,9 @@ def basin_world(
         water = _basin_geoms(b.length, b.width, b.depth)
         extent, centre_depth = max(b.length, b.width, b.depth), b.depth / 2
     else:
-        assets += lake_assets(sc.lake)
-        water = lake_geoms(sc.lake) + _hanger(sc.dock, ice_draft(sc.lake))
+        lake_assets, water = lake_mjcf(sc.lake)
+        assets += lake_assets
+        water += _hanger(sc.dock, ice_draft(sc.lake))
         extent, centre_depth = LAKE_VIEW_EXTENT, sc.dock.position[2]
     worldbody = f"""
     {sun}
