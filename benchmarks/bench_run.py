@@ -16,7 +16,7 @@ measured by the same invocation, on the same model:
   them, replayed from the recorded states); the fixed frames on the cone axis are printed
   for reference;
 * **UKF floor**: filterpy's ``UnscentedKalmanFilter`` predict and update at the INS dimension
-  (17) with linear models, the cost of the unscented algebra alone.
+  (``NAV_DIM``, 27) with linear models, the cost of the unscented algebra alone.
 
 Then each seed's docking run, geometric and rendered, each in its own spawned process (one
 BLAS thread, as campaign workers), reports wall time per simulated second by component and its
@@ -41,6 +41,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from icedock.estimation.ins import NAV_DIM
 
 REPO = Path(__file__).resolve().parent.parent
 STEPS_PER_SIM_S = 500  # the 2 ms physics step
@@ -119,7 +120,7 @@ def approach_states(model, qpos: np.ndarray, adr: int, dock) -> list[np.ndarray]
     return states
 
 
-def ukf_floor(dim: int = 17, repeats: int = 2000) -> tuple[float, float]:
+def ukf_floor(dim: int = NAV_DIM, repeats: int = 2000) -> tuple[float, float]:
     """filterpy's UKF predict and update (3-D measurement) at ``dim`` states, s each: the
     unscented algebra alone (identity dynamics, a linear measurement; P reset before each
     predict-only step, so it stays as conditioned as a filter's)."""
@@ -267,7 +268,7 @@ def report(args, floor, before, after, runs, pair_wall) -> None:
         "(each rendered run's own frames below)"
     )
     print(
-        f"  filterpy UKF, 17 states     predict {1e6 * floor['ukf_predict_s']:.0f} µs, "
+        f"  filterpy UKF, {NAV_DIM} states     predict {1e6 * floor['ukf_predict_s']:.0f} µs, "
         f"update {1e6 * floor['ukf_update_s']:.0f} µs"
     )
     print("runs")

@@ -134,6 +134,36 @@ class TagPrior:
     sigma_angle: float = np.deg2rad(1.0)  # rad, 1σ per axis
 
 
+@dataclass(frozen=True)
+class UsblTransceiverPrior:
+    """Where the USBL base's transceiver was surveyed (the pose the base turns its measurements
+    into fixes with), and the survey's 1σ.
+
+    A survey error is the same on every fix: a horizontal offset, and a heading error that turns
+    every fix about the transceiver (0.1° is 0.35 m at 200 m).  The vehicle's filter estimates
+    both as states with this prior (:mod:`icedock.estimation.ins`); white noise on each fix
+    could not say that the error does not average out.  The transceiver's tilt error moves a
+    fix by its angle times the depth below the transceiver (a few mm here) and is left out.
+    """
+
+    position: np.ndarray  # m, in n
+    sigma_position: float = 0.0  # m, 1σ per horizontal axis
+    sigma_heading: float = 0.0  # rad, 1σ
+
+
+@dataclass(frozen=True)
+class CalibrationPrior:
+    """What the vehicle is told of its aiding sensors' calibration, beyond the tags: the USBL
+    transceiver's survey, and the 1σ per axis of its DVL's and camera's alignment (it is told
+    their nominal mountings).  Each error is the same on every measurement, so the filter
+    carries them as states with these priors, not as white noise on each measurement.  None or
+    0: taken as exact."""
+
+    usbl_transceiver: UsblTransceiverPrior | None = None
+    dvl_alignment_sigma: float = 0.0  # rad
+    camera_alignment_sigma: float = 0.0  # rad
+
+
 # --------------------------------------------------------------------------- camera
 @dataclass(frozen=True)
 class CameraModel:

@@ -56,6 +56,8 @@ class DvlConfig:
     acceleration_margin: float = field(default=0.2, metadata={"min": 0.0, "unit": "m/s²"})
     gate_probability: float = field(default=0.9999, metadata={"min": 0.5, "max": 1.0})
     position_b: tuple[float, float, float] = DVL_POSITION_B  # m, lever arm in b
+    # 1σ of the scale-factor error, a state (a 600 kHz DVL's datasheet: ±0.1 % … 0.2 %)
+    scale_sigma: float = field(default=0.001, metadata={"min": 0.0})
     # Robust fallback of the χ² gate (as for USBL): this many χ²-rejected samples within the
     # window whose innovations agree with each other mean the filter's velocity is wrong.
     consensus_count: int = field(default=5, metadata={"min": 2})

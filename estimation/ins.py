@@ -1,6 +1,6 @@
 """The INS model: state on the manifold, its retractions, strapdown mechanisation, process noise.
 
-State (one point on SO(3) × R¹⁴, plus k marker poses on (R³ × SO(3))ᵏ):
+State (one point on SO(3) × R²⁴, plus k marker poses on (R³ × SO(3))ᵏ):
 
     C    C_b^n, attitude (SO(3))
     p    position in n (NED), m
@@ -9,12 +9,20 @@ State (one point on SO(3) × R¹⁴, plus k marker poses on (R³ × SO(3))ᵏ):
     ba   accelerometer bias, m/s²
     bp   atmospheric-pressure offset from the configured value, Pa
     ṗa   rate of that offset, Pa/s (weather moves the air pressure in ramps, not in steps)
+    ut   the USBL fixes' offset (north, east), m, and uψ their heading error, rad: the error of
+         the transceiver's survey, the same on every fix (contracts.UsblTransceiverPrior)
+    dθ   the DVL head's misalignment from the alignment the vehicle is told (a rotation vector
+         in b, rad), and ds its scale-factor error: what the head measures is (1 + ds)
+         exp(−[dθ]×) of the velocity at the head
+    cθ   the camera's misalignment from the mounting the vehicle is told (a rotation vector in
+         the camera frame, rad): it sees a tag's corners turned by exp(−[cθ]×)
     mp_i, mC_i   pose of marker i in n (only while markers are in the state)
 
-Tangent (error) vector, dimension 17 + 6k, ordered so that its first 9 entries are the
+Tangent (error) vector, dimension 27 + 6k, ordered so that its first 9 entries are the
 (δp, δθ, δv) of :class:`icedock.contracts.PoseEstimate`:
 
-    [δp(3), δθ(3), δv(3), δbg(3), δba(3), δbp(1), δṗa(1), (δmp_i(3), δmθ_i(3))...]
+    [δp(3), δθ(3), δv(3), δbg(3), δba(3), δbp, δṗa, δut(2), δuψ, δdθ(3), δds, δcθ(3),
+     (δmp_i(3), δmθ_i(3))...]
 
 Retraction: vectors add; rotations are perturbed on the *left*, in the navigation frame,
 C = exp(δθ) Ĉ, so δθ_z is the heading error whatever the attitude (the marker prior, the
@@ -33,9 +41,9 @@ from icedock.estimation import so3
 from icedock.estimation.config import ImuConfig, PressureConfig
 from numpy.typing import ArrayLike
 
-NAV_DIM = 17
+NAV_DIM = 27
 MARKER_DIM = 6
-POS, ATT, VEL, BG, BA, BP, BPR = (
+POS, ATT, VEL, BG, BA, BP, BPR, UT, UY, DA, DS, CA = (
     slice(0, 3),
     slice(3, 6),
     slice(6, 9),
@@ -43,12 +51,30 @@ POS, ATT, VEL, BG, BA, BP, BPR = (
     slice(12, 15),
     15,
     16,
+    slice(17, 19),
+    19,
+    slice(20, 23),
+    23,
+    slice(24, 27),
 )
 YAW = ATT.stop - 1  # δθ_z: the heading error (a left, navigation-frame attitude error)
-# Tangent indices of the vector part e = [p, v, bg, ba, bp, ṗa] (everything but the attitude).
+# Tangent indices of the vector part e = [p, v, bg, ba, bp, ṗa, ut, uψ, dθ, ds, cθ] (all but
+# the attitude; dθ and cθ are small, so vectors).
 _EUCLIDEAN = np.r_[0:3, 6:NAV_DIM]
-# Where p, v, bg, ba, bp, ṗa sit inside e.
-E_POS, E_VEL, E_BG, E_BA, E_BP, E_BPR = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), 12, 13
+# Where p, v, bg, ba, bp, ṗa, ut, uψ, dθ, ds, cθ sit inside e.
+E_POS, E_VEL, E_BG, E_BA, E_BP, E_BPR, E_UT, E_UY, E_DA, E_DS, E_CA = (
+    slice(0, 3),
+    slice(3, 6),
+    slice(6, 9),
+    slice(9, 12),
+    12,
+    13,
+    slice(14, 16),
+    16,
+    slice(17, 20),
+    20,
+    slice(21, 24),
+)
 _G_N = np.array([0.0, 0.0, GRAVITY])
 _EYE3 = np.eye(3)
 
@@ -58,13 +84,13 @@ class NavState:
     """A batch of B navigation states; a single state is a batch of one."""
 
     c: np.ndarray  # (B, 3, 3) C_b^n
-    e: np.ndarray  # (B, 14) [p, v, bg, ba, bp, ṗa]
+    e: np.ndarray  # (B, 24) [p, v, bg, ba, bp, ṗa, ut, uψ, dθ, ds, cθ]
     mp: np.ndarray  # (B, k, 3)   marker positions in n
     mc: np.ndarray  # (B, k, 3, 3) C_m^n
 
     @property
     def dim(self) -> int:
-        """Tangent dimension, 17 + 6k: what the covariance over these states must match."""
+        """Tangent dimension, 27 + 6k: what the covariance over these states must match."""
         k: int = self.mp.shape[1]
         return NAV_DIM + MARKER_DIM * k
 
@@ -88,9 +114,13 @@ class NavState:
         ba: ArrayLike = (0.0,) * 3,
         bp: float = 0.0,
         bp_rate: float = 0.0,
+        usbl: ArrayLike = (0.0,) * 3,
+        dvl: ArrayLike = (0.0,) * 4,
+        camera: ArrayLike = (0.0,) * 3,
     ) -> "NavState":
-        """One state (a batch of one) without markers, from its parts."""
-        e = np.concatenate([p, v, bg, ba, [bp, bp_rate]]).astype(float)[None]
+        """One state (a batch of one) without markers, from its parts (``usbl``: ut, uψ;
+        ``dvl``: dθ, ds; ``camera``: cθ)."""
+        e = np.concatenate([p, v, bg, ba, [bp, bp_rate], usbl, dvl, camera]).astype(float)[None]
         return cls(np.asarray(c, dtype=float)[None], e, np.zeros((1, 0, 3)), np.zeros((1, 0, 3, 3)))
 
     def vehicle(self) -> "NavState":
@@ -115,7 +145,7 @@ class NavState:
 
 
 def retract(x: NavState, xi: np.ndarray) -> NavState:
-    """x ⊞ ξ for a single state x and tangent vectors ξ (B, 17 + 6k)."""
+    """x ⊞ ξ for a single state x and tangent vectors ξ (B, 27 + 6k)."""
     c = so3.exp(xi[:, ATT]) @ x.c
     e = x.e + xi[:, _EUCLIDEAN]
     k = x.mp.shape[1]
@@ -196,7 +226,8 @@ def error_jacobian(
     * δp⁺ = δp + dt δv + ½dt² δa_n,  δv⁺ = δv + dt δa_n;
     * δθ⁺ = δθ − dt Ĉ⁺ J_r(ω dt) δbg, with the right Jacobian of SO(3) to first order,
       J_r(φ) ≈ I − ½[φ]× (|ω dt| is a few mrad at 100 Hz);
-    * δbp⁺ = δbp + dt δṗa; the biases and the offset rate are constant over the step.
+    * δbp⁺ = δbp + dt δṗa; the biases, the offset rate and the USBL, DVL and camera calibration
+      errors are constant over the step.
     """
     c = x.c[0]
     w = gyro - x.e[0, E_BG]
@@ -263,7 +294,7 @@ class ProcessNoise:
     random walk (its rate walks, the same exact blocks as velocity and position) plus a walk
     of its own for short fluctuations.  With isotropic noise densities and a left
     (navigation-frame) attitude error these do not depend on the attitude, so Q is three
-    constant matrices.
+    constant matrices.  The USBL, DVL and camera calibration errors are constants: no noise.
     """
 
     def __init__(self, imu: ImuConfig, pressure: PressureConfig):

@@ -26,7 +26,8 @@ from icedock.contracts import (
     tag_corners,
     wrap_angle,
 )
-from icedock.estimation.ins import NavState
+from icedock.estimation import so3
+from icedock.estimation.ins import E_CA, NavState
 from icedock.estimation.updates import chi2_threshold
 from numpy.typing import ArrayLike
 from scipy.optimize import minimize_scalar
@@ -54,11 +55,12 @@ def corner_bearings(
     x: NavState, corners_m: np.ndarray, camera_b: np.ndarray, c_b_c: np.ndarray
 ) -> np.ndarray:
     """Predicted corner bearings (B, 4k, 3) for the k markers in x; corners_m is (k, 4, 3);
-    the camera at ``camera_b`` in b, turned by ``c_b_c`` (b → camera)."""
+    the camera at ``camera_b`` in b, turned by ``c_b_c`` (b → camera) as the vehicle is told,
+    and off that by the state's misalignment cθ."""
     p_n = x.mp[:, :, None, :] + np.einsum("bkij,kcj->bkci", x.mc, corners_m)
     p_b = np.einsum("bji,bkcj->bkci", x.c, p_n - x.p[:, None, None, :])
     p_c = (p_b - camera_b) @ c_b_c.T
-    p_c = p_c.reshape(len(x.e), -1, 3)
+    p_c = np.einsum("bij,bkcj->bkci", so3.exp(-x.e[:, E_CA]), p_c).reshape(len(x.e), -1, 3)
     bearings: np.ndarray = p_c / np.linalg.norm(p_c, axis=-1, keepdims=True)
     return bearings
 

@@ -24,6 +24,7 @@ from typing import Any, Callable
 import numpy as np
 from icedock.contracts import (
     GRAVITY,
+    CalibrationPrior,
     CameraModel,
     CameraSample,
     DvlSample,
@@ -34,6 +35,7 @@ from icedock.contracts import (
     TagObservation,
     TagPrior,
     UsblSample,
+    UsblTransceiverPrior,
     euler_to_matrix,
     matrix_to_euler,
     quad_size,
@@ -47,6 +49,9 @@ from icedock.estimation.ins import (
     BG,
     BP,
     BPR,
+    CA,
+    DA,
+    DS,
     E_BA,
     E_BG,
     E_BP,
@@ -54,6 +59,8 @@ from icedock.estimation.ins import (
     E_VEL,
     NAV_DIM,
     POS,
+    UT,
+    UY,
     VEL,
     YAW,
     NavState,
@@ -177,9 +184,15 @@ class LocalizationService:
         tag_priors: list[TagPrior],
         camera: CameraModel,
         max_acceleration: tuple[float, float, float] | None = None,
+        calibration: CalibrationPrior = CalibrationPrior(),
     ):
         self.cfg = config
         self.priors = {p.tag_id: p for p in tag_priors}
+        self.calibration = calibration
+        # None: the fixes' survey is taken as exact (a 0.1 mm / 1 µrad floor keeps the states'
+        # covariance definite, as for a tag told exactly)
+        self.transceiver = calibration.usbl_transceiver or UsblTransceiverPrior(np.zeros(3))
+        self._usbl_model = usbl_model(self.transceiver.position)
         self.camera = camera
         self.max_acceleration = np.asarray(
             max_acceleration if max_acceleration is not None else config.dvl.max_acceleration, float
@@ -267,6 +280,11 @@ class LocalizationService:
         p0[BA, BA] = imu.accel_bias_sigma**2 * np.eye(3)
         p0[BP, BP] = self.cfg.pressure.offset_sigma**2
         p0[BPR, BPR] = self.cfg.pressure.offset_rate_sigma**2
+        p0[UT, UT] = max(self.transceiver.sigma_position, 1e-4) ** 2 * np.eye(2)
+        p0[UY, UY] = max(self.transceiver.sigma_heading, 1e-6) ** 2
+        p0[DA, DA] = max(self.calibration.dvl_alignment_sigma, 1e-6) ** 2 * np.eye(3)
+        p0[DS, DS] = max(self.cfg.dvl.scale_sigma, 1e-6) ** 2
+        p0[CA, CA] = max(self.calibration.camera_alignment_sigma, 1e-6) ** 2 * np.eye(3)
         x = NavState.single(c_b_n, position, velocity_n, gyro_bias)
         self.filter = NavFilter(
             self.ukf,
@@ -575,8 +593,10 @@ class LocalizationService:
         z = np.asarray(s.position) + d_now - d_then  # paper eq. 2
         imu = self._last_imu
         f_b = np.zeros(3) if imu is None else np.asarray(imu.accel) - f.x.e[0, E_BA]
-        jac = usbl_jacobian(f.t - s.t_valid, f.x.c[0], f.x.c[0] @ f_b)
-        innov, a = f.linear_innovation(usbl_model, jac, z, np.asarray(s.covariance))
+        jac = usbl_jacobian(
+            f.x, self.transceiver.position, f.t - s.t_valid, f.x.c[0], f.x.c[0] @ f_b
+        )
+        innov, a = f.linear_innovation(self._usbl_model, jac, z, np.asarray(s.covariance))
         nis = innov.nis
         if nis <= chi2_threshold(cfg.gate_probability, 2):
             self._usbl_consensus.clear()
@@ -588,7 +608,7 @@ class LocalizationService:
             # The filter is wrong, not the fixes: admit the discrepancy, then fuse.
             f.p[:2, :2] += np.outer(innov.nu, innov.nu)
             self._usbl_consensus.clear()
-            innov, a = f.linear_innovation(usbl_model, jac, z, np.asarray(s.covariance))
+            innov, a = f.linear_innovation(self._usbl_model, jac, z, np.asarray(s.covariance))
             reason = "consensus"
         f.correct(innov, a)
         self._last_usbl_t = max(self._last_usbl_t, s.t_valid)
@@ -799,8 +819,9 @@ AIDING: dict[type[Sample], Aiding] = {
 class LocalizationSetup:
     """Everything a vehicle's localization service is built and started from: its
     configuration, the tags and camera it is told, the vehicle's acceleration bound and the
-    start (pose at t = 0, heading, 9×9 covariance over δp, δθ, δv).  A sensor log keeps it,
-    so that a replay builds the very service the run had."""
+    start (pose at t = 0, heading, 9×9 covariance over δp, δθ, δv), and the calibration priors
+    of its USBL, DVL and camera.  A sensor log keeps it, so that a replay builds the very
+    service the run had."""
 
     config: LocalizationConfig
     tags: tuple[TagPrior, ...]
@@ -809,11 +830,16 @@ class LocalizationSetup:
     start_position: np.ndarray
     start_yaw: float
     start_covariance: np.ndarray
+    calibration: CalibrationPrior = CalibrationPrior()
 
     def build(self) -> LocalizationService:
         """The service, initialized at t = 0 (level, at the start heading)."""
         service = LocalizationService(
-            self.config, list(self.tags), self.camera, self.max_acceleration
+            self.config,
+            list(self.tags),
+            self.camera,
+            self.max_acceleration,
+            self.calibration,
         )
         c_start = euler_to_matrix(0.0, 0.0, self.start_yaw)
         service.initialize(0.0, self.start_position, c_start, self.start_covariance)

@@ -15,7 +15,24 @@ import numpy as np
 from icedock.contracts import GRAVITY
 from icedock.estimation import so3
 from icedock.estimation.config import DvlConfig, PressureConfig
-from icedock.estimation.ins import ATT, BA, BP, E_BG, E_BP, NAV_DIM, POS, VEL, NavState, cross
+from icedock.estimation.ins import (
+    ATT,
+    BA,
+    BP,
+    E_BG,
+    E_BP,
+    E_DA,
+    E_DS,
+    E_UT,
+    E_UY,
+    NAV_DIM,
+    POS,
+    UT,
+    UY,
+    VEL,
+    NavState,
+    cross,
+)
 from scipy.stats import chi2
 
 
@@ -26,11 +43,14 @@ def chi2_threshold(probability: float, dof: int) -> float:
 
 
 def dvl_model(gyro: np.ndarray, lever_b: np.ndarray) -> Callable[[NavState], np.ndarray]:
-    """DVL: velocity over ground at the transducer, in b: C_n^b v + (ω − b_g) × r."""
+    """DVL: velocity over ground at the transducer, in b, as the head mounted off its told
+    alignment by dθ and scaled by 1 + ds measures it: (1 + ds) exp(−[dθ]×) (C_n^b v + (ω − b_g)
+    × r)."""
 
     def h(x: NavState) -> np.ndarray:
-        v_b = np.einsum("bji,bj->bi", x.c, x.v)
-        z: np.ndarray = v_b + cross(gyro - x.e[:, E_BG], lever_b)
+        u = np.einsum("bji,bj->bi", x.c, x.v) + cross(gyro - x.e[:, E_BG], lever_b)
+        head = np.einsum("bij,bj->bi", so3.exp(-x.e[:, E_DA]), u)
+        z: np.ndarray = (1.0 + x.e[:, E_DS, None]) * head
         return z
 
     return h
@@ -53,17 +73,39 @@ def pressure_jacobian(cfg: PressureConfig) -> np.ndarray:
     return jac
 
 
-def usbl_model(x: NavState) -> np.ndarray:
-    """USBL fix shifted to the filter's time (paper eq. 3): ẑ = p(t), north and east."""
-    return x.p[:, :2]
+_QUARTER_TURN = np.array([[0.0, -1.0], [1.0, 0.0]])  # d/dψ of a 2-D rotation by ψ, at ψ = 0
 
 
-def usbl_jacobian(delay: float, c_b_n: np.ndarray, specific_force_n: np.ndarray) -> np.ndarray:
-    """H (2 × NAV_DIM) of the shifted fix over the tangent error.
+def usbl_model(transceiver_n: np.ndarray) -> Callable[[NavState], np.ndarray]:
+    """USBL fix shifted to the filter's time (paper eq. 3), as the base computes it with its
+    survey of the transceiver at ``transceiver_n``: ẑ = p + ut + uψ J (p − p_t), north and east
+    (the survey's offset, and its heading error turning the fix about the transceiver, to first
+    order in the angle)."""
+    t_ne = np.asarray(transceiver_n, float)[:2]
 
-    ẑ = p(t) (:func:`usbl_model`), but the shift p(t) − p(t − k) added to the fix was dead
-    reckoned by the filter itself, so the shifted fix errs by the filter's own velocity and
-    acceleration error carried back over the delay k.  To first order, over a constant δa:
+    def h(x: NavState) -> np.ndarray:
+        r = x.p[:, :2] - t_ne
+        turn = x.e[:, E_UY, None] * (r @ _QUARTER_TURN.T)
+        z: np.ndarray = x.p[:, :2] + x.e[:, E_UT] + turn
+        return z
+
+    return h
+
+
+def usbl_jacobian(
+    x: NavState,
+    transceiver_n: np.ndarray,
+    delay: float,
+    c_b_n: np.ndarray,
+    specific_force_n: np.ndarray,
+) -> np.ndarray:
+    """H (2 × NAV_DIM) of the shifted fix (:func:`usbl_model`) over the tangent error, at x.
+
+    The survey terms: I on ut, J (p − p_t) on uψ, and I + uψ J on the position (the model is
+    bilinear in uψ and p; at uψ ~ 1e-3 rad the second-order term is far below a millimetre).
+    The shift p(t) − p(t − k) added to the fix was dead reckoned by the filter itself, so the
+    shifted fix errs by the filter's own velocity and acceleration error carried back over the
+    delay k.  To first order, over a constant δa:
 
         δp(t − k) = δp(t) − k δv(t) + ½ k² δa,   δa = −[f_n]× δθ − Ĉ δb_a
 
@@ -72,12 +114,15 @@ def usbl_jacobian(delay: float, c_b_n: np.ndarray, specific_force_n: np.ndarray)
     it (in the dock, inside the DVL's blanking distance) a fix is no longer taken to pin p(t)
     when it speaks of p(t − k), and the filter does not mistake an offset for a velocity.
     """
+    rotation = np.eye(2) + x.e[0, E_UY] * _QUARTER_TURN
     h = np.zeros((2, NAV_DIM))
-    h[:, POS.start : POS.start + 2] = np.eye(2)
-    h[:, VEL.start : VEL.start + 2] = -delay * np.eye(2)
+    h[:, POS.start : POS.start + 2] = rotation
+    h[:, VEL.start : VEL.start + 2] = -delay * rotation
     half_k2 = 0.5 * delay * delay
-    h[:, ATT] = -half_k2 * so3.hat(np.asarray(specific_force_n, float))[:2]
-    h[:, BA] = -half_k2 * c_b_n[:2]
+    h[:, ATT] = -half_k2 * rotation @ so3.hat(np.asarray(specific_force_n, float))[:2]
+    h[:, BA] = -half_k2 * rotation @ c_b_n[:2]
+    h[:, UT] = np.eye(2)
+    h[:, UY] = _QUARTER_TURN @ (x.p[0, :2] - np.asarray(transceiver_n, float)[:2])
     return h
 
 

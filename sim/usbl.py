@@ -79,16 +79,14 @@ class UsblBase:
     it is (its survey, which turns a measured range and direction into a fix in n).
 
     ``c_t_n`` is the transceiver's frame in n; it measures azimuth about its z axis from its x
-    axis and elevation towards its z.  Unsurveyed (None): the base knows the true pose.  The
-    base adds its survey's 1σ (per axis: position, m, and angle, rad) to each fix's covariance:
-    σ_p² + (σ_θ R)² per horizontal axis at horizontal range R.  The error itself is the same on
-    every fix (a bias), which white covariance cannot say; leaving it out would make every fix
-    claim a precision the survey does not have."""
+    axis and elevation towards its z.  Unsurveyed (None): the base knows the true pose.  A
+    fix's covariance is the measurement's alone: the survey's error is the same on every fix (a
+    bias), which white covariance cannot say; the vehicle is told the survey and its σ and
+    estimates the error (contracts.UsblTransceiverPrior)."""
 
     position_n: np.ndarray
     c_t_n: np.ndarray = field(default_factory=lambda: np.eye(3))
     surveyed: tuple[np.ndarray, np.ndarray] | None = None  # (position in n, C_t^n)
-    survey_sigma: tuple[float, float] = (0.0, 0.0)  # (m, rad)
 
     @classmethod
     def at(cls, position_n) -> UsblBase:
@@ -135,7 +133,6 @@ class Usbl(ScheduledSensor[UsblConfig]):
         self.base = np.asarray(base.position_n, float)
         self._c_t_n = np.asarray(base.c_t_n, float)
         self._survey = tuple(np.asarray(a, float) for a in base.survey)
-        self._survey_sigma = base.survey_sigma
         self.rng = rng
         self.faults = faults
         self._body = vehicle_body
@@ -262,9 +259,7 @@ class Usbl(ScheduledSensor[UsblConfig]):
                 ]
             )
         )[:2]
-        sp, sa = self._survey_sigma
-        survey = (sp**2 + (sa * np.linalg.norm(position - p_survey[:2])) ** 2) * np.eye(2)
-        return position, jac @ np.diag([sigma_r**2, sigma_b**2, sigma_b**2]) @ jac.T + survey
+        return position, jac @ np.diag([sigma_r**2, sigma_b**2, sigma_b**2]) @ jac.T
 
     def _deliver(self, fix: tuple[np.ndarray, np.ndarray], t_reply: float, t_rx: float) -> None:
         self.counters.produced += 1

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import secrets
 import signal
 import socket
 import sqlite3
@@ -35,7 +36,7 @@ def test_wilson_interval_is_the_closed_form(k, n):
     np.testing.assert_allclose(campaign.wilson(k, n), wilson_closed_form(k, n), atol=1e-6)
 
 
-def small_campaign(root, out, *options):
+def small_campaign(root, out, *options, **run):
     """The small campaign (two one-sequence series of ONE, in root/one.yaml) into ``out``."""
     res = icedock(
         "campaign",
@@ -46,6 +47,7 @@ def small_campaign(root, out, *options):
         *options,
         "--out",
         str(out),
+        **run,
     )
     assert res.returncode == 0, res.stderr
     return res
@@ -173,16 +175,19 @@ def test_the_ray_backend_on_a_local_head_gives_the_local_backends_report(referen
         port = s.getsockname()[1]
     head = [*ray_cli, "start", "--head", "--node-ip-address", "127.0.0.1", "--port", str(port)]
     head += ["--num-cpus", "2", "--include-dashboard", "false", "--disable-usage-stats"]
-    started = subprocess.run(head, capture_output=True, text=True)
+    # Ray >= 2.61 authenticates every cluster: the head and the driver share one token
+    env = {**os.environ, "RAY_AUTH_TOKEN": secrets.token_hex(32)}
+    started = subprocess.run(head, capture_output=True, text=True, env=env)
     assert started.returncode == 0, started.stderr
     try:
         out = tmp_path / "ray"
-        small_campaign(root, out, "--backend", "ray", "--address", f"127.0.0.1:{port}")
+        address = f"127.0.0.1:{port}"
+        small_campaign(root, out, "--backend", "ray", "--address", address, env=env)
         assert json.loads((out / "report.json").read_text()) == json.loads(
             (ref / "report.json").read_text()
         )
     finally:
-        subprocess.run([*ray_cli, "stop"], capture_output=True)
+        subprocess.run([*ray_cli, "stop"], capture_output=True, env=env)
 
 
 def test_results_of_other_code_are_refused_and_not_stored(tmp_path):

@@ -140,23 +140,3 @@ def test_a_surveyed_transceiver_pose_off_the_true_one_biases_the_fixes_by_its_ge
         np.testing.assert_allclose(f.position, expected, atol=1e-6)
     across = np.linalg.norm(fixes[0].position - survey[0][:2] - track.position(0.0)[:2])
     assert across == pytest.approx(300.0 * yaw, rel=1e-3)
-
-
-def test_the_base_adds_its_survey_sigma_to_each_fix():
-    """σ_p² + (σ_θ R)² per horizontal axis: 5 cm and 0.1° add 0.52 m at 300 m."""
-    track = Track((180.0, 240.0, 0.0), (0.0, 0.0, 0.0))
-    config = UsblConfig(dropout_probability=0.0)
-
-    def first_fix(base):
-        usbl = Usbl(config, base, BODY, np.random.default_rng(0), FaultSchedule())
-        for k in range(int(round(10.0 / 0.01)) + 1):
-            fixes = usbl.advance(track.at(k * 0.01))
-            if fixes:
-                return fixes[0]
-
-    plain = first_fix(UsblBase.at(np.zeros(3)))
-    sigma = (0.05, np.deg2rad(0.1))
-    surveyed = first_fix(UsblBase(np.zeros(3), survey_sigma=sigma))
-    added = sigma[0] ** 2 + (sigma[1] * 300.0) ** 2
-    np.testing.assert_allclose(surveyed.covariance - plain.covariance, added * np.eye(2), rtol=1e-3)
-    assert np.sqrt(added) == pytest.approx(0.52, abs=0.01)

@@ -21,6 +21,7 @@ from icedock.app.judge import DockingJudge
 from icedock.behaviors.clock import ManualClock
 from icedock.behaviors.node import Status
 from icedock.contracts import (
+    CalibrationPrior,
     CameraModel,
     CameraSample,
     DockContactSample,
@@ -29,6 +30,7 @@ from icedock.contracts import (
     Sample,
     TagPrior,
     UsblSample,
+    UsblTransceiverPrior,
     VehicleGeometry,
     euler_to_matrix,
     matrix_to_euler,
@@ -109,10 +111,6 @@ class World:
             usbl_base=UsblBase(
                 *r.true_usbl,
                 surveyed=r.surveyed_usbl,
-                survey_sigma=(
-                    scenario.calibration.usbl.sigma_position_m,
-                    float(np.deg2rad(scenario.calibration.usbl.sigma_angle_deg)),
-                ),
             ),
             dvl_alignment=rotvec_to_matrix(r.dvl_misalignment),
             water_density=rho,
@@ -170,6 +168,7 @@ class Told:
     start_yaw: float
     start_covariance: np.ndarray  # 9×9 over (δp, δθ, δv)
     camera: CameraModel = CameraModel()  # the nominal mounting (the real one: World.camera)
+    calibration: CalibrationPrior = CalibrationPrior()  # the USBL's survey, DVL's, camera's σ
 
     @classmethod
     def of(cls, world: World, nominal: VehicleParams, prior: StartPrior) -> Told:
@@ -198,7 +197,19 @@ class Told:
             + [prior.velocity_mps**2] * 3
         )
         tags = faulted_tag_priors(r.calibrated_tags, schedule)
-        return cls(tags, dock, np.asarray(position, float), float(yaw), cov)
+        sigma = world.scenario.calibration
+        calibration = CalibrationPrior(
+            UsblTransceiverPrior(
+                r.surveyed_usbl[0].copy(),
+                sigma.usbl.sigma_position_m,
+                float(np.deg2rad(sigma.usbl.sigma_angle_deg)),
+            ),
+            float(np.deg2rad(sigma.dvl.sigma_angle_deg)),
+            float(np.deg2rad(sigma.camera.sigma_angle_deg)),
+        )
+        return cls(
+            tags, dock, np.asarray(position, float), float(yaw), cov, calibration=calibration
+        )
 
 
 class VehicleSoftware:
@@ -224,6 +235,7 @@ class VehicleSoftware:
             told.start_position,
             told.start_yaw,
             told.start_covariance,
+            told.calibration,
         )
         self.loc = self.setup.build()
         self.controller = Controller(nominal, control)

@@ -30,6 +30,7 @@ import numpy as np
 from icedock import __version__, config
 from icedock.config import Diagnostic, InputError
 from icedock.contracts import (
+    CalibrationPrior,
     CameraModel,
     CameraSample,
     DockContactSample,
@@ -41,6 +42,7 @@ from icedock.contracts import (
     TagObservation,
     TagPrior,
     UsblSample,
+    UsblTransceiverPrior,
 )
 from icedock.estimation.config import LocalizationConfig
 from icedock.estimation.service import LocalizationSetup
@@ -294,6 +296,20 @@ def _setup(path: Path, data: dict[str, Any]) -> LocalizationSetup:
         for t in data["tags"]
     )
     bound = [float(a) for a in data["max_acceleration"]]
+    # absent from logs before the calibration states: every calibration taken as exact
+    told = data.get("calibration", {})
+    survey = told.get("usbl_transceiver")
+    calibration = CalibrationPrior(
+        None
+        if survey is None
+        else UsblTransceiverPrior(
+            _array(survey["position"]),
+            float(survey["sigma_position"]),
+            float(survey["sigma_heading"]),
+        ),
+        float(told.get("dvl_alignment_sigma", 0.0)),
+        float(told.get("camera_alignment_sigma", 0.0)),
+    )
     return LocalizationSetup(
         cfg,
         tags,
@@ -302,6 +318,7 @@ def _setup(path: Path, data: dict[str, Any]) -> LocalizationSetup:
         _array(data["start_position"]),
         float(data["start_yaw"]),
         _array(data["start_covariance"]),
+        calibration,
     )
 
 
