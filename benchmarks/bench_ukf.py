@@ -77,8 +77,18 @@ def main() -> None:
     cfg = LocalizationConfig()
     x0 = NavState.single(euler_to_matrix(0.05, -0.03, 2.0), [1.0, 2.0, 3.0], [0.3, 0.0, 0.0])
     p0 = np.diag(
-        [0.1] * 3 + [1e-3] * 3 + [1e-3] * 3 + [1e-7] * 3 + [1e-4] * 3 + [100.0, 4.0]
-    )  # ..., offset Pa², its rate (Pa/s)²
+        [0.1] * 3
+        + [1e-3] * 3
+        + [1e-3] * 3
+        + [1e-7] * 3
+        + [1e-4] * 3
+        + [100.0, 4.0]
+        + [2.5e-3] * 2
+        + [3e-6]
+        + [1e-5] * 3
+        + [1e-6]
+        + [1e-5] * 3
+    )  # ..., offset Pa², its rate (Pa/s)², then the USBL, DVL and camera calibrations
 
     ours = NavFilter(
         ManifoldUKF(cfg.ukf.alpha, cfg.ukf.beta, cfg.ukf.kappa),
