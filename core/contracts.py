@@ -255,7 +255,8 @@ class DetectorModel:
     Measured on rendered frames with OpenCV's detector and sub-pixel refinement (docs/camera.md):
     every corner is pulled *towards the tag's centre* along its diagonal by ``corner_bias``
     (0.33 px near the detection limit, 0.12 px on large tags: the refinement's gradient fit of a
-    blurred L-shaped corner), and scattered around that by ``corner_sigma`` per axis.  Averaged
+    blurred L-shaped corner), by an amount that varies from view to view by ``pull_sigma``,
+    and scattered around that by ``corner_sigma`` per axis.  Averaged
     over the four corners the bias cancels; on a tag it shrinks the square, which reads as range.
     The simulated cameras draw from it; the estimator is told it as the detector's calibration
     and undoes the bias.
@@ -266,6 +267,12 @@ class DetectorModel:
     )  # px
     corner_sigma: SizeCurve = field(
         default_factory=lambda: SizeCurve(near=0.055, far=0.28, knee_px=22.0, power=4.0)
+    )  # px
+    # The pull is not the same in every view: how the tag's edges sit on the pixel grid moves
+    # all four of its corners in or out together, by this 1σ (px) — a scale error of the tag,
+    # which reads as range, where the scatter above is independent per corner.
+    pull_sigma: SizeCurve = field(
+        default_factory=lambda: SizeCurve(near=0.031, far=0.07, knee_px=30.0, power=6.0)
     )  # px
 
 

@@ -85,7 +85,9 @@ class TagMeasurement:
     """One camera frame's corners of k known tags, as a vector measurement of dimension 8k.
 
     ``sigma_px``: each observation's corner 1σ in pixels (its R follows through the pinhole
-    Jacobian, see the module docstring).
+    Jacobian, see the module docstring); ``pull_sigma_px``: each observation's 1σ of the
+    detector's pull varying by view, which moves the tag's four corners along their diagonals
+    together (a rank-one term of the tag's 8×8 block).
     """
 
     def __init__(
@@ -94,6 +96,7 @@ class TagMeasurement:
         priors: list[TagPrior],
         camera: CameraModel,
         sigma_px: ArrayLike,
+        pull_sigma_px: ArrayLike | None = None,
     ):
         self.b = np.concatenate([o.bearings for o in observations])
         self.basis = tangent_basis(self.b)
@@ -111,6 +114,11 @@ class TagMeasurement:
         self.r = np.zeros((2 * n, 2 * n))
         for i, block in enumerate(blocks):
             self.r[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] = block
+        if pull_sigma_px is not None:
+            pulls = np.asarray(pull_sigma_px, dtype=float)
+            for k, (o, pull) in enumerate(zip(observations, pulls)):
+                w = np.einsum("cij,cj->ci", jac[4 * k : 4 * k + 4], outward(o.pixels)).ravel()
+                self.r[8 * k : 8 * k + 8, 8 * k : 8 * k + 8] += pull**2 * np.outer(w, w)
         self.z = np.zeros(2 * n)
 
     def h(self, x: NavState) -> np.ndarray:

@@ -689,8 +689,13 @@ class LocalizationService:
     ) -> tuple[Innovation, Innovation, np.ndarray, int]:
         """(prior, final innovation, active set, dof) of tags [(obs, prior, σ px, slot)] fused
         as one update."""
+        pull = self.cfg.markers.detector.pull_sigma
         meas = TagMeasurement(
-            [u[0] for u in frame], [u[1] for u in frame], self.camera, [u[2] for u in frame]
+            [u[0] for u in frame],
+            [u[1] for u in frame],
+            self.camera,
+            [u[2] for u in frame],
+            [float(pull(quad_size(u[0].pixels))) for u in frame],
         )
         its = self.cfg.markers.iterations if iterations is None else iterations
         prior, final, a = self._require().iterated_innovation(

@@ -102,6 +102,7 @@ class TagView:
     tag_id: int
     pixels: np.ndarray  # (4, 2) true corner pixels
     bias_px: float  # how far the detector pulls each corner towards the centre
+    pull_sigma_px: float  # 1σ of that pull's variation by view (all four corners together)
     probability: float  # of detection, partial decodes included
     occlusion: str  # occlusion_class(): clear, corner clipped, corner and edge, hidden
     # (4,) bool, in tag_corners() order: a geom cuts the ray to that corner
@@ -112,8 +113,8 @@ class TagView:
     @property
     def corner_rms_px(self) -> np.ndarray:
         """(4,) each corner's RMS error per axis: its scatter, and the pull along its diagonal
-        (½ per axis)."""
-        return np.sqrt(self.corner_sigma_px**2 + self.bias_px**2 / 2.0)
+        with its variation (½ per axis)."""
+        return np.sqrt(self.corner_sigma_px**2 + (self.bias_px**2 + self.pull_sigma_px**2) / 2.0)
 
 
 class GeometricCamera:
@@ -208,12 +209,13 @@ class GeometricCamera:
             corners = hit[self._corner_rays]
             occlusion = occlusion_class(int(corners.sum()), int(hit.sum() - corners.sum()))
             clip, clip_sigma = self._clipping(occlusion)
-            bias = float(self.params.detector.corner_bias(quad_size(q)))
+            detector, size = self.params.detector, quad_size(q)
             out.append(
                 TagView(
                     self._tags[i].tag_id,
                     q,
-                    bias,
+                    float(detector.corner_bias(size)),
+                    float(detector.pull_sigma(size)),
                     prob * clip,
                     occlusion,
                     corners,
@@ -288,9 +290,10 @@ class GeometricCamera:
             # draw both numbers for every candidate so the noise of one tag does not depend on
             # another's luck
             hit = self.rng.random() < v.probability
+            pull = v.bias_px + v.pull_sigma_px * self.rng.standard_normal()
             noisy = (
                 v.pixels
-                - v.bias_px * outward(v.pixels)
+                - pull * outward(v.pixels)
                 + v.corner_sigma_px[:, None] * self.rng.standard_normal((4, 2))
             )
             if hit:

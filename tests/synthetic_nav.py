@@ -12,8 +12,8 @@ ring of AprilTags.  The sensors are generated as a real vehicle would see them:
   magnitude uniform in a range) at a given rate.
 * Pressure: p_atm + δp_atm + ρ g z with δp_atm a random walk from an offset drawn per run.
 * USBL: (north, east) with white noise, arriving ``delay`` s after its time of validity.
-* Camera: tag corners projected with the pinhole model, pulled towards the tag's centre and
-  scattered as the detector model says (:class:`~icedock.contracts.DetectorModel`), back to
+* Camera: tag corners projected with the pinhole model, pulled towards the tag's centre (by
+  an amount drawn per tag and frame) and scattered as the detector model says (:class:`~icedock.contracts.DetectorModel`), back to
   bearings; a tag counts only when all four corners are in the image and it faces the camera.
   Or, with
   ``camera_source="rendered"``, real images: the tags on a grey plate in a MuJoCo scene
@@ -152,6 +152,10 @@ class NavScenario:
     camera_range: float = 10.0
     camera_source: str = "projected"  # or "rendered"
     calibration_error: bool = True
+    # Draw the trajectory's phases per seed, so that Monte-Carlo runs fly different paths.  A
+    # rendered camera errs the same way at the same pose (its images have no noise of their
+    # own), so runs over one path would share their corner errors and not average them out.
+    vary_trajectory: bool = False
 
 
 @dataclass
@@ -173,6 +177,21 @@ class NavRun:
 
     def of_type(self, cls) -> list:
         return [s for s in self.samples if isinstance(s, cls)]
+
+
+def with_drawn_phases(traj: Trajectory, rng: np.random.Generator) -> Trajectory:
+    """The trajectory with every sinusoid's phase drawn uniformly: the same motion, elsewhere
+    on its cycles."""
+
+    def draw(axis: Axis) -> Axis:
+        return Axis(
+            axis.offset,
+            tuple((a, period, rng.uniform(0.0, 2.0 * np.pi)) for a, period, _ in axis.terms),
+        )
+
+    return Trajectory(
+        *(draw(getattr(traj, f)) for f in ("north", "east", "down", "roll", "pitch", "yaw"))
+    )
 
 
 def calibrated(tag: TagPrior, rng: np.random.Generator) -> TagPrior:
@@ -202,7 +221,8 @@ def tag_observations(
         size = quad_size(true)
         px = (
             true
-            - sc.detector.corner_bias(size) * outward(true)
+            - (sc.detector.corner_bias(size) + rng.normal(0.0, sc.detector.pull_sigma(size)))
+            * outward(true)
             + rng.normal(0.0, sc.detector.corner_sigma(size), (4, 2))
         )
         if (
@@ -249,10 +269,13 @@ def rendered_tag_observations(sc: NavScenario, poses) -> list[tuple[TagObservati
 
 def generate(seed: int, sc: NavScenario = NavScenario()) -> NavRun:
     rng = np.random.default_rng(seed)
+    # streams of their own, so that a seed's path and calibration are the same whichever
+    # camera source draws the corners
+    path_rng, calibration_rng = (np.random.default_rng([seed, k]) for k in (1, 2))
     dt = 1.0 / sc.imu.rate
     n = int(round(sc.duration / dt)) + 1
     t = np.arange(n) * dt
-    traj = sc.trajectory
+    traj = with_drawn_phases(sc.trajectory, path_rng) if sc.vary_trajectory else sc.trajectory
     pos, vel = traj.position(t), traj.position(t, 1)
     c = traj.attitude(t)
 
@@ -308,7 +331,7 @@ def generate(seed: int, sc: NavScenario = NavScenario()) -> NavRun:
     for k, tags in zip(epochs, frames):
         samples.append(CameraSample(t[k], t[k] + sc.camera_latency, tags))
 
-    priors = [calibrated(tag, rng) if sc.calibration_error else tag for tag in sc.tags]
+    priors = [calibrated(tag, calibration_rng) if sc.calibration_error else tag for tag in sc.tags]
     samples.sort(key=lambda s: s.t_arrival)
     return NavRun(sc, t, pos, c, vel, bg, ba, bp, samples, priors, dt)
 

@@ -11,10 +11,13 @@ makes.  The time average of identically distributed,
 correlated epoch averages has no more variance than one epoch, so the same interval is a
 conservative 95 % bound for it, which is what is asserted for the time average.
 
-The default run uses 12 runs; ``-m slow`` runs the 50 of the acceptance criterion.  The same
-checks on rendered detections (MuJoCo images, OpenCV's detector) run with ``-m slow`` and fail
-today, as a strict xfail: rendered corner errors are correlated from frame to frame.  The same
-runs with the paper's per-frame marker augmentation must fail the NEES bound (overconfidence).
+Each run flies its own path (the trajectory's phases drawn per seed): a rendered camera errs
+the same way at the same pose, so runs over one path would share their corner errors, and the
+bounds, which assume independent runs, would not hold for a consistent filter.
+
+The default run uses 12 runs; ``-m slow`` runs the 50 of the acceptance criterion, and the same
+checks on rendered detections (MuJoCo images, OpenCV's detector).  The same runs with the
+paper's per-frame marker augmentation must fail the NEES bound (overconfidence).
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from scipy.stats import binom, chi2
 from synthetic_nav import NavScenario, generate, run_service
 
 P0 = np.diag([0.1**2] * 3 + [np.deg2rad(0.5) ** 2] * 2 + [np.deg2rad(2.0) ** 2] + [0.02**2] * 3)
-SCENARIO = NavScenario(duration=40.0)
+SCENARIO = NavScenario(duration=40.0, vary_trajectory=True)
 
 
 def bounds(dof: int, runs: int, probability: float = 0.95) -> tuple[float, float]:
@@ -65,25 +68,35 @@ def check_nees(nees: np.ndarray, runs: int) -> tuple[float, np.ndarray, float, f
     return per_epoch.mean(), (per_epoch >= lo) & (per_epoch <= hi), lo, hi
 
 
-def check_all(runs: int, scenario: NavScenario = SCENARIO) -> None:
-    nees, nis = monte_carlo(runs, scenario=scenario)
+SENSORS = ("dvl", "pressure", "usbl", "camera")
+
+
+def nis_per_epoch(nis, sensor: str, runs: int) -> tuple[np.ndarray, float, float]:
+    """A sensor's NIS averaged over the runs at each epoch, with its 95 % interval."""
+    # Epochs where every run evaluated the measurement (camera: all runs saw tags).
+    epochs = [v for v in nis[sensor].values() if len(v) == runs]
+    assert len(epochs) > 10, sensor
+    # Camera frames see different numbers of tags per run: normalise NIS by dof per run
+    # and bound with the smallest dof (the widest interval).
+    dof = min(d for v in epochs for _, d in v)
+    lo, hi = bounds(dof, runs)
+    return np.array([np.mean([n / d for n, d in v]) for v in epochs]) * dof, lo, hi
+
+
+def check_all(runs: int, result=None, epochs_checked: tuple[str, ...] = SENSORS) -> None:
+    """NEES and every sensor's NIS inside their bounds, on average and at enough epochs (the
+    NIS epochs of the sensors in ``epochs_checked``)."""
+    nees, nis = monte_carlo(runs) if result is None else result
     mean, inside, lo, hi = check_nees(nees, runs)
     assert lo <= mean <= hi, f"time-averaged NEES {mean:.2f} outside [{lo:.2f}, {hi:.2f}]"
     assert enough_inside(inside), f"only {inside.mean():.0%} of epochs inside the NEES bounds"
-    for sensor in ("dvl", "pressure", "usbl", "camera"):
-        # Epochs where every run evaluated the measurement (camera: all runs saw tags).
-        epochs = [v for v in nis[sensor].values() if len(v) == runs]
-        assert len(epochs) > 10, sensor
-        # Camera frames see different numbers of tags per run: normalise NIS by dof per run
-        # and bound with the smallest dof (the widest interval).
-        dof = min(d for v in epochs for _, d in v)
-        lo, hi = bounds(dof, runs)
-        per_epoch = np.array([np.mean([n / d for n, d in v]) for v in epochs]) * dof
+    for sensor in SENSORS:
+        per_epoch, lo, hi = nis_per_epoch(nis, sensor, runs)
         assert lo <= per_epoch.mean() <= hi, (
             f"{sensor}: time-averaged NIS {per_epoch.mean():.2f} outside [{lo:.2f}, {hi:.2f}]"
         )
         inside = (per_epoch >= lo) & (per_epoch <= hi)
-        assert enough_inside(inside), (
+        assert sensor not in epochs_checked or enough_inside(inside), (
             f"{sensor}: only {inside.sum()} of {len(inside)} epochs inside the NIS bounds"
         )
 
@@ -97,18 +110,35 @@ def test_consistent_over_50_runs():
     check_all(50)
 
 
+RENDERED_RUNS = 12
+
+
+@pytest.fixture(scope="module")
+def rendered():
+    """The Monte Carlo with the tags rendered by MuJoCo and detected by OpenCV (its corner
+    errors, misses and per-frame detection order) instead of corners drawn from the detector
+    model."""
+    return monte_carlo(
+        RENDERED_RUNS, scenario=replace(SCENARIO, duration=20.0, camera_source="rendered")
+    )
+
+
+@pytest.mark.slow
+def test_consistent_with_rendered_detections(rendered):
+    """NEES, and every NIS on average and at enough epochs but the camera's (below)."""
+    check_all(RENDERED_RUNS, rendered, epochs_checked=("dvl", "pressure", "usbl"))
+
+
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="NEES 12.5 against [6.8, 11.6] over 12 runs (74 before the detector model undid the "
-    "inward pull); most of the excess comes with the calibration draws, and drawn corners given "
-    "the same draws are nearly as overconfident: the markers' calibration handling, not the "
-    "camera (docs/localization.md, Robustness 3)",
+    reason="155 of 190 camera epochs inside (171 needed), 32 above: the time-averaged camera NIS "
+    "is inside (17.2 in [13.0, 19.4]) but rendered frames scatter more from pose to pose than "
+    "the detector model's σ(s) says (docs/localization.md, Robustness 3)",
 )
-def test_consistent_with_rendered_detections():
-    """The same checks with the tags rendered by MuJoCo and detected by OpenCV (its corner errors,
-    misses and per-frame detection order) instead of corners drawn from the detector model."""
-    check_all(12, replace(SCENARIO, duration=20.0, camera_source="rendered"))
+def test_rendered_camera_nis_inside_at_enough_epochs(rendered):
+    per_epoch, lo, hi = nis_per_epoch(rendered[1], "camera", RENDERED_RUNS)
+    assert enough_inside((per_epoch >= lo) & (per_epoch <= hi))
 
 
 def test_per_frame_marker_augmentation_is_overconfident():

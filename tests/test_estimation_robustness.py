@@ -143,9 +143,10 @@ def test_reanchoring_keeps_the_levelled_attitude_and_releases_a_wrong_pressure_o
     svc = result.service
     (event,) = svc.reanchorings
     assert event.pressure_offset_released and event.depth_shift_m == pytest.approx(-0.5, abs=0.1)
-    assert (
-        -20.0 < event.heading_shift_deg < -10.0
-    )  # towards the truth, as far as the ring tells heading
+    # towards the truth, as far as the ring tells heading: at 4.5 m a heading error and a
+    # lateral offset look alike (over the seeds 3–11 the shift ranges from −3° to −32°), and the
+    # filter then settles it (below)
+    assert abs(20.0 + event.heading_shift_deg) < 20.0
     k = int(np.searchsorted(result.t, event.t))
     # roll and pitch error unchanged by the re-anchoring (free PnP's is 17° off here)
     assert np.allclose(result.error[k, 3:5], before["level"], atol=np.deg2rad(0.05))

@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from icedock.config import InputError, load_text
-from icedock.contracts import DvlSample, ImuSample, PressureSample, UsblSample, matrix_to_euler
+from icedock.contracts import DvlSample, ImuSample, PressureSample, UsblSample
 from icedock.estimation import so3
 from icedock.estimation.config import DvlConfig, LocalizationConfig
 from icedock.estimation.service import LocalizationService
@@ -204,9 +204,9 @@ def test_estimate_predicts_through_the_fusion_lag():
         np.abs(est.position - run.position[k]) <= Z3 * np.sqrt(np.diag(est.covariance)[:3])
     )
     assert np.allclose(est.velocity_b, run.c_b_n[k].T @ run.velocity[k], atol=0.01)
-    assert (
-        est.covariance.shape == (9, 9)
-        and abs(matrix_to_euler(est.c_b_n)[2] - matrix_to_euler(run.c_b_n[k])[2]) < 0.01
+    heading_error = so3.log(run.c_b_n[k] @ est.c_b_n.T)[2]  # δθ in n, as the covariance's
+    assert est.covariance.shape == (9, 9) and abs(heading_error) <= Z3 * np.sqrt(
+        est.covariance[5, 5]
     )
     h = svc.health()
     assert h.tags_in_view and np.isfinite(h.usbl_age) and h.nis["dvl"].count > 0
