@@ -13,9 +13,9 @@ ring of AprilTags.  The sensors are generated as a real vehicle would see them:
 * Pressure: p_atm + δp_atm + ρ g z with δp_atm a random walk from an offset drawn per run.
 * USBL: (north, east) with white noise, arriving ``delay`` s after its time of validity.
 * Camera: tag corners projected with the pinhole model, pulled towards the tag's centre (by
-  an amount drawn per tag and frame) and scattered as the detector model says (:class:`~icedock.contracts.DetectorModel`), back to
-  bearings; a tag counts only when all four corners are in the image and it faces the camera.
-  Or, with
+  an amount drawn per tag and frame) and scattered as the detector model says
+  (:class:`~icedock.contracts.DetectorModel`), back to bearings; a tag counts only when all
+  four corners are in the image and it faces the camera.  Or, with
   ``camera_source="rendered"``, real images: the tags on a grey plate in a MuJoCo scene
   (:mod:`icedock.sim.camera_rig`), rendered at the vehicle's true pose and run through OpenCV's
   detector, with its own corner errors, misses and detection order.  The *true* tag poses make
