@@ -14,8 +14,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from icedock.app.judge import AXIAL_TOLERANCE
 from icedock.app.recording import read_chunks
 from icedock.app.runtime import Run, RunOptions
+from icedock.sim.scenario import Dock
 
 HERE = Path(__file__).parent
 REPO = HERE.parent
@@ -51,9 +53,10 @@ def assert_docked(s: dict) -> None:
     assert s["docked"] == {"claimed": True, "truth": True}, s["attempts"]
     last = s["attempts"][-1]
     assert last["final_stage"] == "COMPLETED" and last["truth"] is True
-    assert (
-        last["min_distance_m"] < 0.005
-    )  # the nose tip reached the goal (contact penetration is mm)
+    # the nose tip reached the goal: at the end stop (contact penetration is millimetres), and
+    # inside the tube's radial clearance of its axis, as the judge's "docked" asks
+    reach = np.hypot(AXIAL_TOLERANCE, Dock().radial_clearance + AXIAL_TOLERANCE)
+    assert last["min_distance_m"] < reach
 
 
 def assert_no_false_claim(s: dict) -> None:
