@@ -317,7 +317,8 @@ def scenario_path(name_or_file: str) -> Path:
     """A packaged scenario by name (``basin``) or a file path (a ``:start`` suffix is not part
     of it)."""
     p = Path(name_or_file)
-    if p.suffix in (".yaml", ".yml") or p.exists():
+    # a file, not a folder: a folder called "basin" where the user stands is not the scenario
+    if p.suffix in (".yaml", ".yml") or p.is_file():
         return p
     return Path(str(resources.files("icedock.sim") / "scenarios" / f"{name_or_file}.yaml"))
 
@@ -326,7 +327,7 @@ def load_scenario(name_or_file: str = "basin") -> Scenario:
     """A scenario by name or path; ``NAME:START`` takes the scenario's named start START
     (``basin:docked``) instead of its default one."""
     name_or_file, _, start = (
-        name_or_file.partition(":") if not Path(name_or_file).exists() else (name_or_file, "", "")
+        name_or_file.partition(":") if not Path(name_or_file).is_file() else (name_or_file, "", "")
     )
     path = scenario_path(name_or_file)
     if not path.exists():

@@ -133,6 +133,16 @@ def test_fault_files_are_not_scenarios_and_an_unknown_scenario_lists_the_package
     assert len(res.stderr) < 300  # no repr dump
 
 
+def test_a_folder_named_like_a_scenario_does_not_shadow_it(tmp_path, monkeypatch):
+    """Standing in a folder that holds a folder called ``basin`` (a user's run outputs, say),
+    ``basin`` is still the packaged scenario, with or without a named start."""
+    from icedock.sim.scenario import load_scenario
+
+    (tmp_path / "basin").mkdir()
+    monkeypatch.chdir(tmp_path)
+    assert load_scenario("basin").tags and load_scenario("basin:docked").tags
+
+
 def test_a_child_written_without_its_dash_is_explained(tmp_path):
     path = tmp_path / "m.yaml"
     path.write_text("main: M\ntrees:\n  M:\n    Sequence:\n      Sleep: {msec: 1}\n")
