@@ -659,8 +659,8 @@ def markdown(rep: dict[str, Any]) -> str:
         "",
         "| | sequences | docked | rate | Wilson 95 % |",
         "| --- | --- | --- | --- | --- |",
-        f"| icedock | {rep['n']} | {rep['successes']} | {100 * (rep['success_rate'] or 0):.1f} % "
-        f"| {100 * lo:.1f}–{100 * hi:.1f} % |",
+        f"| {rep['config']} | {rep['n']} | {rep['successes']} "
+        f"| {100 * (rep['success_rate'] or 0):.1f} % | {100 * lo:.1f}–{100 * hi:.1f} % |",
     ]
     if paper:
         plo, phi = wilson(paper["successes"], paper["n"])
