@@ -14,6 +14,8 @@ shrinks towards the image edges.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from icedock.contracts import (
     CameraModel,
@@ -65,10 +67,18 @@ def corner_bearings(
     return bearings
 
 
+class CalibratedTag(NamedTuple):
+    """A detection with the detector's bias undone, and the detector model's noise for its size."""
+
+    observation: TagObservation
+    sigma_px: float  # each corner's 1σ
+    pull_sigma_px: float  # 1σ of the pull's variation by view, the four corners together
+
+
 def calibrated_observation(
     o: TagObservation, camera: CameraModel, detector: DetectorModel
-) -> tuple[TagObservation, float]:
-    """A detection with the detector's known inward bias undone, and its corners' 1σ in px.
+) -> CalibratedTag:
+    """A detection with the detector's known inward bias undone, and its noise in px.
 
     The detector pulls every corner towards the tag's centre by b(s) (s the tag's size in px,
     :class:`~icedock.contracts.DetectorModel`); left in, it shrinks every tag and reads as range,
@@ -76,8 +86,10 @@ def calibrated_observation(
     """
     size = quad_size(o.pixels)
     pixels = o.pixels + float(detector.corner_bias(size)) * outward(o.pixels)
-    return TagObservation(o.tag_id, pixels, camera.bearings(pixels)), float(
-        detector.corner_sigma(size)
+    return CalibratedTag(
+        TagObservation(o.tag_id, pixels, camera.bearings(pixels)),
+        float(detector.corner_sigma(size)),
+        float(detector.pull_sigma(size)),
     )
 
 

@@ -69,6 +69,7 @@ from icedock.estimation.ins import (
     level_from_specific_force,
 )
 from icedock.estimation.markers import (
+    CalibratedTag,
     TagMeasurement,
     calibrated_observation,
     levelled_pose_from_tags,
@@ -87,8 +88,8 @@ from icedock.estimation.updates import (
 from icedock.estimation.usbl import DisplacementBuffer
 from numpy.typing import ArrayLike
 
-# A tag of a camera frame as fused: (calibrated observation, prior, corner σ in px, marker slot).
-_FrameTag = tuple[TagObservation, TagPrior, float, int]
+# A tag of a camera frame as fused: (calibrated observation and its noise, prior, marker slot).
+_FrameTag = tuple[CalibratedTag, TagPrior, int]
 # estimate()'s cache: (filter state, queued IMU samples, _predict_through's result for them).
 _Prediction = tuple[
     NavState, tuple[ImuSample, ...], tuple[NavState, float, float, ImuSample | None]
@@ -327,12 +328,12 @@ class LocalizationService:
                 )
             usable = self._usable_tags(self._last_tags, count=False)
             pose = levelled_pose_from_tags(
-                [u[0] for u in usable],
-                [u[1] for u in usable],
+                [c.observation for c, _ in usable],
+                [p for _, p in usable],
                 self.camera,
                 roll,
                 pitch,
-                [u[2] for u in usable],
+                [c.sigma_px for c, _ in usable],
             )
             if pose is None:
                 raise RuntimeError("the tags in view do not give a pose")
@@ -616,9 +617,9 @@ class LocalizationService:
 
     def _usable_tags(
         self, s: CameraSample, count: bool = True
-    ) -> list[tuple[TagObservation, TagPrior, float]]:
+    ) -> list[tuple[CalibratedTag, TagPrior]]:
         """The frame's known, unambiguous, finite detections, the detector's bias undone, with
-        their σ (px).
+        their noise (px), and their priors.
 
         Rejections are counted unless ``count`` is false (alignment re-reads a frame already
         seen).
@@ -638,10 +639,9 @@ class LocalizationService:
             if o.tag_id in twice:
                 reject("camera", "ambiguous_id", s.t_valid)
             elif np.shape(o.pixels) == (4, 2) and _finite(o.pixels) and quad_size(o.pixels) > 0.0:
-                calibrated, sigma = calibrated_observation(
-                    o, self.camera, self.cfg.markers.detector
+                usable.append(
+                    (calibrated_observation(o, self.camera, self.cfg.markers.detector), p)
                 )
-                usable.append((calibrated, p, sigma))
             else:
                 reject("camera", "invalid", s.t_valid)
         return usable
@@ -655,24 +655,24 @@ class LocalizationService:
         # State order, then id: the posterior is the same whatever order the detector lists
         # the tags in (OpenCV's contour order changes from frame to frame), bit for bit.
         rank = {tag_id: i for i, tag_id in enumerate(f.marker_ids)} if persistent else {}
-        usable.sort(key=lambda u: (rank.get(u[0].tag_id, len(rank)), u[0].tag_id))
-        self._tags_in_view, self._tags_t = tuple(u[0].tag_id for u in usable), s.t_valid
+        usable.sort(key=lambda u: (rank.get(u[1].tag_id, len(rank)), u[1].tag_id))
+        self._tags_in_view, self._tags_t = tuple(p.tag_id for _, p in usable), s.t_valid
         slots = [
             f.marker_ids.index(p.tag_id)
             if persistent and p.tag_id in f.marker_ids
             else f.augment(p)
-            for _, p, _ in usable
+            for _, p in usable
         ]
-        frame = [(o, p, sigma, slot) for (o, p, sigma), slot in zip(usable, slots)]
+        frame = [(c, p, slot) for (c, p), slot in zip(usable, slots)]
         prior, final, a, dof = self._frame_innovation(frame)
         if prior.nis > chi2_threshold(cfg.gate_probability, dof) and len(frame) > 1:
             frame, prior, final, a, dof = self._drop_outlying_tags(frame, prior, final, a, dof)
         nis, reason = prior.nis, "ok"
         if nis > chi2_threshold(cfg.reinit_probability, dof) and len(frame) >= cfg.reinit_min_tags:
             obs, priors, sigmas = (
-                [u[0] for u in frame],
-                [u[1] for u in frame],
-                [u[2] for u in frame],
+                [c.observation for c, _, _ in frame],
+                [p for _, p, _ in frame],
+                [c.sigma_px for c, _, _ in frame],
             )
             if self._reanchor(obs, priors, sigmas, nis, dof):
                 prior, final, a, dof = self._frame_innovation(frame)
@@ -687,19 +687,17 @@ class LocalizationService:
     def _frame_innovation(
         self, frame: list[_FrameTag], iterations: int | None = None
     ) -> tuple[Innovation, Innovation, np.ndarray, int]:
-        """(prior, final innovation, active set, dof) of tags [(obs, prior, σ px, slot)] fused
-        as one update."""
-        pull = self.cfg.markers.detector.pull_sigma
+        """(prior, final innovation, active set, dof) of a frame's tags fused as one update."""
         meas = TagMeasurement(
-            [u[0] for u in frame],
-            [u[1] for u in frame],
+            [c.observation for c, _, _ in frame],
+            [p for _, p, _ in frame],
             self.camera,
-            [u[2] for u in frame],
-            [float(pull(quad_size(u[0].pixels))) for u in frame],
+            [c.sigma_px for c, _, _ in frame],
+            [c.pull_sigma_px for c, _, _ in frame],
         )
         its = self.cfg.markers.iterations if iterations is None else iterations
         prior, final, a = self._require().iterated_innovation(
-            meas.h, meas.z, meas.r, [u[3] for u in frame], its
+            meas.h, meas.z, meas.r, [slot for _, _, slot in frame], its
         )
         return prior, final, a, len(meas.z)
 

@@ -287,8 +287,8 @@ class GeometricCamera:
         obs = []
         self.last_views = self.views(data, p_b_n, c_b_n)
         for v in self.last_views:
-            # draw both numbers for every candidate so the noise of one tag does not depend on
-            # another's luck
+            # draw every candidate's detection, pull and corner noise, seen or not, so that the
+            # noise of one tag does not depend on another's luck
             hit = self.rng.random() < v.probability
             pull = v.bias_px + v.pull_sigma_px * self.rng.standard_normal()
             noisy = (

@@ -73,12 +73,12 @@ def test_levelled_pose_recovers_heading_and_position_from_true_tags():
         roll, pitch, yaw = matrix_to_euler(run.c_b_n[k])
         obs = [calibrated_observation(o, run.scenario.camera, DetectorModel()) for o in s.tags]
         position, c_b_n = levelled_pose_from_tags(
-            [o for o, _ in obs],
+            [c.observation for c in obs],
             [priors[o.tag_id] for o in s.tags],
             run.scenario.camera,
             roll,
             pitch,
-            [sig for _, sig in obs],
+            [c.sigma_px for c in obs],
         )
         assert (
             np.linalg.norm(position - run.position[k]) < 0.3
