@@ -125,6 +125,17 @@ def tube_radius(dock: Dock, hull_radius: float) -> float:
     return hull_radius + dock.radial_clearance + dock.rod_radius
 
 
+def free_radius(dock: Dock, hull_radius: float) -> float:
+    """How far the hull's axis can move off the tube's axis among its rods: furthest towards
+    the gap between two neighbours, where it touches both.  With the rods' axes at R, π/n
+    either side of that direction, the hull's axis at d touches them when
+    d² − 2 R d cos(π/n) + R² = (hull + rod)², which gives d a little beyond the clearance
+    (31.3 mm for the basin's 30 mm and 12 rods)."""
+    r, reach = tube_radius(dock, hull_radius), hull_radius + dock.rod_radius
+    half = r * np.cos(np.pi / dock.tube_rods)
+    return float(half - np.sqrt(half**2 - r**2 + reach**2))
+
+
 def dock_body(dock: Dock, hull_radius: float, tag_geoms: str = "") -> str:
     """The dock's static ``<body>`` with its geoms, the switch site, and ``tag_geoms`` (in the
     dock frame)."""

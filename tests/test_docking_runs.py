@@ -54,7 +54,8 @@ def assert_docked(s: dict) -> None:
     last = s["attempts"][-1]
     assert last["final_stage"] == "COMPLETED" and last["truth"] is True
     # the nose tip reached the goal: at the end stop (contact penetration is millimetres), and
-    # inside the tube's radial clearance of its axis, as the judge's "docked" asks
+    # inside the tube's radial clearance of its axis, a hull not tilted (the judge allows a
+    # tilted hull's tip further out; these missions fly the nose to the axis)
     reach = np.hypot(AXIAL_TOLERANCE, Dock().radial_clearance + AXIAL_TOLERANCE)
     assert last["min_distance_m"] < reach
 

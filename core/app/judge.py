@@ -8,8 +8,10 @@ Nothing here reaches the vehicle's software.  The tree *claims* a docking when i
              on the end stop sits (the goal for a centred nose; further out by
              :func:`~icedock.sim.dock.seat_shortfall` for one off the axis, which rests on the
              frame's nearer rod higher up its curve) throughout,
-             the nose tip's radial offset ≤ radial_clearance + AXIAL_TOLERANCE throughout
-             (in the tube),
+             the nose hemisphere's centre off the axis by no more than the tube's rods allow
+             (:func:`~icedock.sim.dock.free_radius`) + AXIAL_TOLERANCE throughout (in the
+             tube; the centre, not the tip: a hull resting on the stop and on one side of the
+             tube's front ring is tilted, and its tip is further off),
              the mean end-stop switch force > the scenario's switch_threshold,
              and the mean speed of the nose tip ≤ REST_SPEED (the docking point at rest; the
              hull may still pivot on it by a few mm/s)
@@ -29,7 +31,7 @@ from collections import deque
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from icedock.sim.dock import seat_shortfall
+from icedock.sim.dock import free_radius, seat_shortfall
 from icedock.sim.faults import DOCK_ARM_PREFIX
 from icedock.sim.scenario import Dock
 
@@ -65,6 +67,7 @@ class DockingJudge:
         self.nose_b = np.array([nose_offset, 0.0, 0.0])
         self.hull_radius = hull_radius
         self._nose_centre_b = np.array([nose_offset - hull_radius, 0.0, 0.0])  # its hemisphere
+        self._radial_bound = free_radius(dock, hull_radius) + AXIAL_TOLERANCE
         model = sim.model
         # per geom: 1 on the hull, 2 a funnel arm, 0 anything else (a contact's pair is 1 and 2)
         self._role = np.zeros(model.ngeom, np.int8)
@@ -79,7 +82,7 @@ class DockingJudge:
         self._window_len = round(WINDOW_S * rate)
         self._window: deque[tuple[float, float, float, float]] = deque(
             maxlen=self._window_len
-        )  # axial (from the seat), radial, force, speed
+        )  # axial (from the seat), radial (the hemisphere's centre), force, speed
 
     def nose_in_dock(self, st=None, point_b=None) -> np.ndarray:
         """The true nose tip (or ``point_b``) in the true dock frame (``st``: the true state, if
@@ -95,7 +98,7 @@ class DockingJudge:
         w = np.array(self._window)
         return bool(
             np.all(np.abs(w[:, 0]) <= AXIAL_TOLERANCE)
-            and np.all(w[:, 1] <= self.dock.radial_clearance + AXIAL_TOLERANCE)
+            and np.all(w[:, 1] <= self._radial_bound)
             and w[:, 2].mean() > self.dock.switch_threshold
             and w[:, 3].mean() <= REST_SPEED
         )
@@ -113,13 +116,14 @@ class DockingJudge:
         """At the control rate, with the true state ``st``: the docked window, and the running
         attempt's truth monitors."""
         nose = self.nose_in_dock(st)
-        seat = seat_shortfall(self.nose_in_dock(st, self._nose_centre_b)[1:], self.hull_radius)
+        centre = self.nose_in_dock(st, self._nose_centre_b)
+        seat = seat_shortfall(centre[1:], self.hull_radius)
         nu = st.nu
         nose_speed = float(np.linalg.norm(nu[:3] + np.cross(nu[3:], self.nose_b)))
         self._window.append(
             (
                 float(nose[0]) - seat,
-                float(np.hypot(nose[1], nose[2])),
+                float(np.hypot(centre[1], centre[2])),
                 self.sim.switch_force(),
                 nose_speed,
             )
