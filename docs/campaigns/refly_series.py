@@ -4,7 +4,9 @@
         --until 420 --out refly
 
 The series is the campaign's own (the same series seed, mission and faults as
-``icedock campaign --protocol P --config C --seed S`` gives its series ``--index``), flown with
+``icedock campaign --protocol P --config C --seed S`` gives its series ``--index``; a case of
+``--protocol faults`` is ``--protocol paper --faults OUT/faults/CASE.yaml``, the case's fault
+file as that campaign wrote it, index 0), flown with
 ``campaign.series_mission`` through ``Run``, geometric camera.  It writes ``OUT/series.rrd``,
 ``OUT/summary.json`` and ``OUT/trace.csv``: per control step the time, truth and estimated
 position (n, e, d), the estimated body velocity and the estimate's 1σ of north and east
@@ -26,11 +28,12 @@ def main() -> None:
     ap.add_argument("--config", default="icedock", choices=campaign.CONFIGS)
     ap.add_argument("--seed", type=int, default=1, help="the campaign's --seed")
     ap.add_argument("--index", type=int, required=True, help="the series' index (from 0)")
+    ap.add_argument("--faults", type=Path, default=None, help="the campaign's fault file")
     ap.add_argument("--until", type=float, default=None, help="simulated s to stop at")
     ap.add_argument("--out", type=Path, default=Path("refly"))
     a = ap.parse_args()
     spec = campaign.CampaignSpec(
-        protocol=a.protocol, config=a.config, seed=a.seed, series=a.index + 1
+        protocol=a.protocol, config=a.config, seed=a.seed, series=a.index + 1, faults=a.faults
     )
     (task,) = campaign.series_tasks(spec, spec.key(), set(range(a.index)), record=True)
     a.out.mkdir(parents=True, exist_ok=True)
