@@ -4,13 +4,13 @@ USBL transceiver, against range (docs/localization_eval.md, "What the numbers sa
     python docs/localization_eval/line_of_sight.py LOG
 
 A heading error δψ of the transceiver's survey turns every fix about the transceiver, so it
-puts the fixes R·δψ across the line of sight at range R (an error, truth − estimate, of −R·δψ),
-and nothing else the vehicle carries tells that rotation from its own heading and the DVL's
-alignment.  The script replays the log
-(aiding set `full`), splits the error against truth into along- and across-track parts, fits
-the across-track part to R (beyond 50 m), and prints the fitted angle beside the run's true δψ
-(from the log's evaluation-only calibration record) and the error left once that rotation is
-taken out.
+puts the fixes R·δψ across the line of sight at range R (an error, truth − estimate, of −R·δψ).
+With the track dead-reckoned from a dock next to the transceiver, that turn looks like the
+track's own (the vehicle's heading error plus the DVL's yaw misalignment), so the filter cannot
+learn it.  The script replays the log (aiding set `full`), splits the error against truth into
+along- and across-track parts, fits the across-track part to R (beyond 50 m), and prints the
+fitted angle beside the run's true δψ (from the log's evaluation-only calibration record) and
+the error left once that rotation is taken out.
 """
 
 import argparse
