@@ -105,6 +105,32 @@ class UsblConfig:
 
 
 @dataclass(frozen=True)
+class ZeroVelocityConfig:
+    """Zero-velocity updates from the dock's end-stop switch (beyond the paper, which has none).
+
+    A switch reported closed says the nose is pressed on the end stop, which is fixed: the
+    vehicle is still to within the hull's wobble in the tube.  That is the velocity aiding a
+    docked vehicle otherwise lacks (the DVL is inside its blanking distance, the tags may be
+    hidden).  Closed is not yet still: at first contact the hull bounces on the stop, closing
+    and opening the switch for about a second at up to 0.15 m/s, so a report is fused only once
+    the switch has been reported closed without a break for ``hold`` s (an open report, or a
+    silence longer than ``max_gap``, breaks it).  ``sigma`` bounds the settled motion
+    (docs/localization.md: 2.0 mm/s rms, 5.3 mm/s at most, at the body origin).
+    """
+
+    enabled: bool = True
+    hold: float = field(default=1.0, metadata={"min": 0.0, "unit": "s"})
+    max_gap: float = field(default=0.5, metadata={"min": 0.0, "unit": "s"})
+    sigma: float = field(default=0.005, metadata={"min": 1e-4, "unit": "m/s"})
+    # Longest latency of a report (the dock's link); sizes the velocity buffer.
+    max_delay: float = field(default=1.0, metadata={"min": 0.0, "unit": "s"})
+    gate_probability: float = field(default=0.9999, metadata={"min": 0.5, "max": 1.0})
+    # So many gate-rejected reports in a row while held: the filter's velocity is wrong, not
+    # the switch (a hull pressed on a fixed stop), and it is corrected.
+    consensus_count: int = field(default=5, metadata={"min": 2})
+
+
+@dataclass(frozen=True)
 class MarkerConfig:
     """Tag-corner updates: how markers enter the state (``mode``), gate, iterations,
     re-anchoring from the tags and the detector's calibration."""
@@ -167,10 +193,12 @@ class LocalizationConfig:
     pressure: PressureConfig = field(default_factory=PressureConfig)
     usbl: UsblConfig = field(default_factory=UsblConfig)
     markers: MarkerConfig = field(default_factory=MarkerConfig)
+    zero_velocity: ZeroVelocityConfig = field(default_factory=ZeroVelocityConfig)
     ukf: UkfConfig = field(default_factory=UkfConfig)
 
     @property
     def sensors(self) -> frozenset[str]:
-        """The sensors ``aiding`` fuses (:data:`AIDING_SENSORS`); the service refuses the others'
-        samples as "disabled"."""
-        return AIDING_SENSORS[self.aiding]
+        """The sensors ``aiding`` fuses (:data:`AIDING_SENSORS`), and the dock's switch unless
+        zero-velocity updates are off; the service refuses the others' samples as "disabled"."""
+        switch = frozenset({"dock_contact"} if self.zero_velocity.enabled else ())
+        return AIDING_SENSORS[self.aiding] | switch

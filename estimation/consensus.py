@@ -44,7 +44,7 @@ class PositionConsensus(RejectedSamples):
     """Delayed USBL fixes: do they fit one position once each is moved to a common time?
 
     ``add(t_valid, z, R, d)`` with d the dead-reckoned displacement at the fix's time of
-    validity (:class:`~icedock.estimation.usbl.DisplacementBuffer`): z − d is the fix carried
+    validity (:class:`~icedock.estimation.delay.DisplacementBuffer`): z − d is the fix carried
     back to the buffer's origin, where all of them must meet (χ² with 2(n − 1) dof).
     """
 

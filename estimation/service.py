@@ -8,8 +8,9 @@ camera model and the nominal vehicle's limits.
 Time handling.  Samples are fused in time-of-validity order, ``fusion_lag`` seconds behind the
 current time, so samples that arrive out of order or a little late (a camera frame after the
 detector) are fused at their own time.  A sample older than the filter when it arrives is
-rejected as stale — except USBL fixes, which the delay buffer exists for.  :meth:`estimate`
-predicts the lagged filter forward through the IMU samples already received.
+rejected as stale — except USBL fixes and the dock switch's reports, which the delay buffers
+exist for.  :meth:`estimate` predicts the lagged filter forward through the IMU samples already
+received.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from icedock.contracts import (
     CalibrationPrior,
     CameraModel,
     CameraSample,
+    DockContactSample,
     DvlSample,
     ImuSample,
     PoseEstimate,
@@ -43,6 +45,7 @@ from icedock.contracts import (
 )
 from icedock.estimation.config import LocalizationConfig
 from icedock.estimation.consensus import PositionConsensus, VelocityConsensus
+from icedock.estimation.delay import DisplacementBuffer
 from icedock.estimation.filter import NavFilter
 from icedock.estimation.ins import (
     BA,
@@ -84,8 +87,9 @@ from icedock.estimation.updates import (
     pressure_model,
     usbl_jacobian,
     usbl_model,
+    velocity_model,
+    zero_velocity_jacobian,
 )
-from icedock.estimation.usbl import DisplacementBuffer
 from numpy.typing import ArrayLike
 
 # A tag of a camera frame as fused: (calibrated observation and its noise, prior, marker slot).
@@ -224,6 +228,14 @@ class LocalizationService:
         self._usbl_buffer = DisplacementBuffer(
             config.usbl.max_delay + config.fusion_lag, config.imu.rate
         )
+        self._velocity_buffer = DisplacementBuffer(
+            config.zero_velocity.max_delay + config.fusion_lag, config.imu.rate, dim=3
+        )
+        # the switch's unbroken run of "closed" reports: since when, the latest, and how many
+        # zero-velocity updates in a row the χ² gate has refused
+        self._closed_since: float | None = None
+        self._last_switch_t = -np.inf
+        self._still_rejections = 0
         self._usbl_consensus = PositionConsensus(
             config.usbl.consensus_count, config.usbl.consensus_window, config.usbl.gate_probability
         )
@@ -250,6 +262,9 @@ class LocalizationService:
         now = time_tick(t)
         while self._inbox and time_tick(self._inbox[0][0]) <= now:
             _, seq, s = heapq.heappop(self._inbox)
+            if not np.isfinite(s.t_valid):  # no place in time: refused now, as invalid
+                self._process(s)
+                continue
             # At equal times of validity the IMU goes first: predict to t, then update at t.
             key = (time_tick(s.t_valid), not isinstance(s, ImuSample), seq, s)
             heapq.heappush(self._ready, key)
@@ -297,6 +312,7 @@ class LocalizationService:
             jacobian_predict=self.cfg.ukf.propagation == "jacobian",
         )
         self._usbl_buffer.reset(t)
+        self._velocity_buffer.reset(t)
         self._last_dvl_t = t
 
     def align(
@@ -519,9 +535,10 @@ class LocalizationService:
 
     def _predict(self, s: ImuSample, dt: float) -> None:
         f = self._require()
-        before = f.x.p[0, :2].copy()
+        p_before, v_before = f.x.p[0, :2].copy(), f.x.v[0].copy()
         f.predict(s.gyro, s.accel, dt)
-        self._usbl_buffer.push(f.t, f.x.p[0, :2] - before)
+        self._usbl_buffer.push(f.t, f.x.p[0, :2] - p_before)
+        self._velocity_buffer.push(f.t, f.x.v[0] - v_before)
 
     def _sync_to(self, t: float) -> None:
         """Predict exactly to a measurement's time of validity, holding the last IMU sample."""
@@ -614,6 +631,47 @@ class LocalizationService:
         f.correct(innov, a)
         self._last_usbl_t = max(self._last_usbl_t, s.t_valid)
         self._record("usbl", s.t_valid, nis, 2, True, reason)
+
+    def _dock_contact(self, s: DockContactSample) -> None:
+        """A zero-velocity update while the end-stop switch holds the vehicle
+        (:class:`~icedock.estimation.config.ZeroVelocityConfig`).
+
+        The report is late by the dock's link, so it is fused as USBL fixes are: the velocity
+        change the INS integrated since its time of validity stands for the zero then
+        (:func:`~icedock.estimation.updates.zero_velocity_jacobian`).  Reports before the
+        switch has been held closed for ``hold`` s are not an update (the hull still bounces).
+        """
+        cfg = self.cfg.zero_velocity
+        if s.t_valid < self._last_switch_t:
+            return self._reject("dock_contact", "stale", s.t_valid)
+        since = self._closed_since
+        if since is None or s.t_valid - self._last_switch_t > cfg.max_gap:
+            since = s.t_valid  # a new run of closed reports starts here (if this one is)
+        self._last_switch_t = s.t_valid
+        self._closed_since = since if s.closed else None
+        if not s.closed or s.t_valid - since < cfg.hold:
+            return
+        f = self._require()
+        v_then = self._velocity_buffer.at(s.t_valid)
+        if v_then is None:
+            return self._reject("dock_contact", "too_old", s.t_valid)
+        imu = self._last_imu
+        f_b = np.zeros(3) if imu is None else np.asarray(imu.accel) - f.x.e[0, E_BA]
+        jac = zero_velocity_jacobian(f.t - s.t_valid, f.x.c[0], f.x.c[0] @ f_b)
+        z, r = self._velocity_buffer.total - v_then, cfg.sigma**2 * np.eye(3)
+        innov, a = f.linear_innovation(velocity_model, jac, z, r)
+        nis, reason = innov.nis, "ok"
+        if nis > chi2_threshold(cfg.gate_probability, 3):
+            self._still_rejections += 1
+            if self._still_rejections < cfg.consensus_count:
+                return self._record("dock_contact", s.t_valid, nis, 3, False, "chi2")
+            # A hull pressed on a fixed stop is still: the filter's velocity is what is wrong.
+            f.p[VEL, VEL] += np.outer(innov.nu, innov.nu)
+            innov, a = f.linear_innovation(velocity_model, jac, z, r)
+            reason = "consensus"
+        self._still_rejections = 0
+        f.correct(innov, a)
+        self._record("dock_contact", s.t_valid, nis, 3, True, reason)
 
     def _usable_tags(
         self, s: CameraSample, count: bool = True
@@ -799,8 +857,8 @@ class LocalizationService:
 class Aiding:
     """How the estimator fuses one sensor's samples: its name (as in ``LocalizationConfig.
     sensors``, the counters and the innovation events), the update, and whether its samples
-    come late by design and are fused at their own past time through a delay buffer (USBL),
-    so that an old time of validity is not stale."""
+    come late by design and are fused at their own past time through a delay buffer (USBL, the
+    dock's switch), so that an old time of validity is not stale."""
 
     name: str
     update: Callable[[LocalizationService, Any], None]
@@ -808,13 +866,13 @@ class Aiding:
 
 
 # The aiding sensors, by sample type: a new sensor the estimator fuses is one entry here and its
-# update method.  (IMU samples are the prediction, not an aiding; a sensor the leaves read
-# directly, like the dock contact, is routed past the estimator by the vehicle's software.)
+# update method.  (IMU samples are the prediction, not an aiding.)
 AIDING: dict[type[Sample], Aiding] = {
     DvlSample: Aiding("dvl", LocalizationService._dvl),
     PressureSample: Aiding("pressure", LocalizationService._pressure),
     UsblSample: Aiding("usbl", LocalizationService._usbl, delayed=True),
     CameraSample: Aiding("camera", LocalizationService._camera),
+    DockContactSample: Aiding("dock_contact", LocalizationService._dock_contact, delayed=True),
 }
 
 

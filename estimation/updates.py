@@ -1,9 +1,10 @@
-"""Measurement models of the DVL, pressure and USBL updates, and the gates that guard them.
+"""Measurement models of the DVL, pressure, USBL and zero-velocity updates, and their gates.
 
 Each model is a function of a batch of :class:`~icedock.estimation.ins.NavState` (the sigma
-points) returning the predicted measurements (B, m); the UKF core does the rest.  The pressure
-and USBL models are affine in the tangent error, so they also give their Jacobian H, and the
-filter updates them in closed form (:meth:`~icedock.estimation.filter.NavFilter.linear_innovation`).
+points) returning the predicted measurements (B, m); the UKF core does the rest.  The
+pressure, USBL and zero-velocity models are affine in the tangent error, so they also give
+their Jacobian H, and the filter updates them in closed form
+(:meth:`~icedock.estimation.filter.NavFilter.linear_innovation`).
 """
 
 from __future__ import annotations
@@ -123,6 +124,35 @@ def usbl_jacobian(
     h[:, BA] = -half_k2 * rotation @ c_b_n[:2]
     h[:, UT] = np.eye(2)
     h[:, UY] = _QUARTER_TURN @ (x.p[0, :2] - np.asarray(transceiver_n, float)[:2])
+    return h
+
+
+def velocity_model(x: NavState) -> np.ndarray:
+    """The velocity in n: what a zero-velocity update compares with the INS's change since the
+    switch's report (:func:`zero_velocity_jacobian`)."""
+    v: np.ndarray = x.v
+    return v
+
+
+def zero_velocity_jacobian(
+    delay: float, c_b_n: np.ndarray, specific_force_n: np.ndarray
+) -> np.ndarray:
+    """H (3 × NAV_DIM) of a zero velocity valid ``delay`` s before the filter's time.
+
+    The switch says v(t − k) = 0, and v̂(t − k) = v̂(t) − Δv with Δv the INS's own velocity
+    change over the delay (:class:`~icedock.estimation.delay.DisplacementBuffer`), so Δv is
+    measured with h(x) = v(t).  Δv was integrated by the filter itself and errs by its
+    acceleration error carried over the delay, to first order over a constant δa:
+
+        δv(t − k) = δv(t) − k δa,   δa = −[f_n]× δθ − Ĉ δb_a
+
+    (as :func:`usbl_jacobian`): a tilt error read as an acceleration is not a velocity error
+    at the report's time.
+    """
+    h = np.zeros((3, NAV_DIM))
+    h[:, VEL] = np.eye(3)
+    h[:, ATT] = delay * so3.hat(np.asarray(specific_force_n, float))
+    h[:, BA] = delay * c_b_n
     return h
 
 

@@ -8,7 +8,7 @@ import numpy as np
 from icedock.contracts import UsblSample
 from icedock.estimation.config import LocalizationConfig
 from icedock.estimation.consensus import PositionConsensus
-from icedock.estimation.usbl import DisplacementBuffer
+from icedock.estimation.delay import DisplacementBuffer
 from synthetic_nav import NavScenario, generate, hover_near_dock, run_service
 
 P_SMALL = np.diag(

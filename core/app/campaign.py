@@ -259,13 +259,21 @@ def fault_file(spec: CampaignSpec) -> Path | None:
 def localization_config(name: str):
     """The estimator the configuration names: icedock's defaults, or the paper's choices as
     far as the simulator can express them (per-frame marker augmentation, no USBL, the DVL
-    jump rule of 3 m/s)."""
-    from icedock.estimation.config import DvlConfig, LocalizationConfig, MarkerConfig
+    jump rule of 3 m/s, no end-stop switch to hold the velocity at zero in the dock)."""
+    from icedock.estimation.config import (
+        DvlConfig,
+        LocalizationConfig,
+        MarkerConfig,
+        ZeroVelocityConfig,
+    )
 
     if name == "icedock":
         return LocalizationConfig()
     return LocalizationConfig(
-        aiding="markers", markers=MarkerConfig(mode="per_frame"), dvl=DvlConfig(jump_mps=3.0)
+        aiding="markers",
+        markers=MarkerConfig(mode="per_frame"),
+        dvl=DvlConfig(jump_mps=3.0),
+        zero_velocity=ZeroVelocityConfig(enabled=False),
     )
 
 

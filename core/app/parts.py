@@ -243,11 +243,11 @@ class VehicleSoftware:
         self.guidance.hold()
         self.detections, self.dock_contact = DetectionFeed(), DockContactFeed()
         self._to_localization: tuple[Callable[[Any], None], ...] = (self.loc.push,)
-        # the sample types read by more than (or other than) localization: camera frames by
-        # the leaves' detection feed too, the dock's switch by its feed alone
+        # the sample types read by more than localization: camera frames by the leaves'
+        # detection feed too, the dock's switch by its feed too (the DockContact checker)
         self.routes: dict[type[Sample], tuple[Callable[[Any], None], ...]] = {
             CameraSample: (self.detections.push, self.loc.push),
-            DockContactSample: (self.dock_contact.push,),
+            DockContactSample: (self.dock_contact.push, self.loc.push),
         }
         self.clock = ManualClock()  # tells the leaves the time, and nothing else of the simulator
         # the tree appends (node, status) here as it ticks; the runtime reads it after each

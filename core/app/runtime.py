@@ -338,6 +338,8 @@ class Run:
         docked = self.world.judge.finish(self.world.sim.time)
         health = self.vehicle.loc.health()
         sensors = self.world.sensors.counters()
+        for name, fused in health.accepted.items():
+            sensors.setdefault(name, {})["fused_by_estimator"] = fused
         for name, rejected in health.rejected.items():
             sensors.setdefault(name, {})["rejected_by_estimator"] = rejected
         self.received.add_to(sensors)
