@@ -81,8 +81,17 @@ class VelocityConsensus(RejectedSamples):
     def agree(self, t_valid: float) -> bool:
         """Whether the last ``count`` samples are one physically possible velocity stream."""
         samples = self.recent(t_valid)
-        if not samples:
-            return False
+        return bool(samples) and self._physical(samples)
+
+    def continued_by(self, t_valid: float, v_b: np.ndarray, sigma: float) -> bool:
+        """Whether a sample the gate passed continues the rejected ones kept within the window
+        as one physical stream: the filter's covariance has grown until a velocity error it
+        kept rejecting fits, and the filter would now explain it by whatever grew most (the
+        tilt, through g·δθ) rather than by its velocity."""
+        kept = [s for s in self._samples if t_valid - s[0] <= self.window]
+        return bool(kept) and self._physical([*kept, (t_valid, v_b, sigma)])
+
+    def _physical(self, samples: list[tuple[Any, ...]]) -> bool:
         for (t0, v0, s0), (t1, v1, s1) in zip(samples, samples[1:]):
             allowed = self.max_acceleration * (t1 - t0) + 3.0 * np.hypot(s0, s1)
             if np.any(np.abs(np.asarray(v1) - np.asarray(v0)) > allowed):

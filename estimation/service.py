@@ -82,7 +82,6 @@ from icedock.estimation.updates import (
     chi2_threshold,
     dvl_model,
     implausible_speed_increase,
-    is_deceleration,
     pressure_jacobian,
     pressure_model,
     usbl_jacobian,
@@ -566,17 +565,21 @@ class LocalizationService:
             s.velocity, z_pred, innov.S, s.t_valid - self._last_dvl_t, cfg, self.max_acceleration
         ):
             return self._record("dvl", s.t_valid, nis, 3, False, "implausible_acceleration")
-        elif nis > chi2_threshold(cfg.gate_probability, 3) and not is_deceleration(
-            s.velocity, z_pred
-        ):
+        elif nis > chi2_threshold(cfg.gate_probability, 3):
             self._dvl_consensus.add(s.t_valid, s.velocity, s.sigma)
             if not self._dvl_consensus.agree(s.t_valid):
                 return self._record("dvl", s.t_valid, nis, 3, False, "chi2")
-            # A physically coherent stream the filter keeps rejecting: its velocity is wrong.
+            reason = "consensus"
+        elif self._dvl_consensus.continued_by(s.t_valid, s.velocity, s.sigma):
+            reason = "consensus"
+        if reason != "ok":
+            # A physically coherent stream the filter rejected (a stop on the cone, or a
+            # velocity gone wrong): the filter's velocity is what is wrong, and it says so
+            # before the sample is fused, or the gain would spread the surprise over whatever
+            # it believes least (the tilt, through g·δθ).
             c = f.x.c[0]
             f.p[VEL, VEL] += c @ np.outer(innov.nu, innov.nu) @ c.T
             innov, a = f.innovation(h, s.velocity, r)
-            reason = "consensus"
         self._dvl_consensus.clear()
         f.correct(innov, a)
         self._last_dvl_t = s.t_valid

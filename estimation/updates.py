@@ -169,13 +169,8 @@ def implausible_speed_increase(
     Per axis, |z| may exceed the predicted |ẑ| by at most what the vehicle's maximum
     acceleration (plus margin) achieves over the time since the last accepted DVL sample,
     plus 3σ of the predicted measurement.  Only *increases* are tested: a sudden stop is
-    physical (the vehicle hit the cone) and must reach the filter, or a stuck vehicle would be
-    hidden behind the gate.
+    physical (the vehicle hit the cone), and a stream of them must reach the filter (through
+    the χ² gate's consensus), or a stuck vehicle would be hidden behind the gate.
     """
     allowed = (max_acceleration + cfg.acceleration_margin) * elapsed + 3.0 * np.sqrt(np.diag(s))
     return bool(np.any(np.abs(z) - np.abs(z_pred) > allowed))
-
-
-def is_deceleration(z: np.ndarray, z_pred: np.ndarray) -> bool:
-    """The measured speed is below the predicted one (the χ² gate lets these through)."""
-    return bool(np.linalg.norm(z) < np.linalg.norm(z_pred))

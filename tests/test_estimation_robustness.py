@@ -11,11 +11,13 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from icedock import config
 from icedock.contracts import CameraSample, TagPrior
 from icedock.estimation import so3
 from icedock.estimation.config import DvlConfig, ImuConfig, LocalizationConfig, PressureConfig
@@ -27,6 +29,11 @@ from synthetic_nav import NavScenario, generate, nav_error, run_service, with_dv
 from test_estimation_consistency import bounds
 
 P0 = np.diag([0.1**2] * 3 + [np.deg2rad(0.5) ** 2] * 2 + [np.deg2rad(2.0) ** 2] + [0.02**2] * 3)
+# A FOG-grade unit, whose small process noise leaves the velocity's uncertainty to grow mostly
+# from the tilt (the estimator's model of the simulated KVH 1750, docs/localization_eval.md)
+KVH1750 = config.load(
+    LocalizationConfig, Path(__file__).parents[1] / "docs/localization_eval/kvh1750_imu.yaml"
+).imu
 ORDER_RUN = generate(31, NavScenario(duration=4.0))
 
 
@@ -183,25 +190,40 @@ def test_a_120_hPa_per_hour_ramp_stays_consistent():
     assert np.mean((mean >= lo) & (mean <= hi)) >= 0.9
 
 
-def test_a_filter_with_a_wrong_velocity_is_corrected_by_a_coherent_dvl_stream():
-    """0.3 m/s of velocity error the filter is sure it does not have: χ² rejects the DVL,
-    consensus fuses it."""
-    run = generate(9, NavScenario(duration=12.0))
-    cfg = LocalizationConfig(aiding="dead_reckoning")
+@pytest.mark.parametrize("error", [0.3, -0.3], ids=["too_fast", "too_slow"])
+@pytest.mark.parametrize("imu", [ImuConfig(), KVH1750], ids=["mems", "kvh1750"])
+def test_a_filter_with_a_wrong_velocity_is_corrected_by_the_dvl_not_tilted(error, imu):
+    """0.3 m/s of velocity error the filter is sure it does not have (σ 5 mm/s).
+
+    χ² rejects the samples until the filter's covariance has grown into the error, and the
+    first sample through the gate continues the rejected ones: the filter must take it as the
+    velocity error it is.  Its velocity covariance grew mostly through its tilt (g·δθ), and
+    fused as it comes the sample explains the 0.3 m/s as a 2° tilt, which then drives the
+    velocity off again (13 rejections and an error back at 0.055 m/s with the KVH model, before
+    the consensus released the velocity for a sample that continues a rejected stream).
+    """
+    run = generate(9, NavScenario(duration=12.0, imu=imu))
+    cfg = LocalizationConfig(aiding="dead_reckoning", imu=imu)
     svc = LocalizationService(cfg, run.tag_priors, run.scenario.camera)
     p0 = P0.copy()
     p0[6:9, 6:9] = np.eye(3) * 0.005**2
     svc.initialize(
-        0.0, run.position[0], run.c_b_n[0], p0, run.velocity[0] + np.array([0.3, 0.0, 0.0])
+        0.0, run.position[0], run.c_b_n[0], p0, run.velocity[0] + np.array([error, 0.0, 0.0])
     )
+    events = []
+    svc.listeners.append(events.append)
     for s in run.samples:
         svc.push(s)
+    svc.advance(2.0)
+    f = svc.filter
+    e = nav_error(run, run.index(f.t), f)
+    assert np.linalg.norm(e[6:9]) < 0.03  # corrected within 2 s (10 DVL samples)
+    assert np.all(np.abs(e[3:5]) < 3.0 * np.sqrt(p0[3, 3]))  # and not blamed on the tilt
+    released = [ev for ev in events if ev.sensor == "dvl" and ev.reason == "consensus"]
+    assert released and released[0].accepted
     svc.advance(run.t[-1])
     h = svc.health()
-    assert (
-        cfg.dvl.consensus_count - 1 <= h.rejected["dvl"]["chi2"] <= 2 * cfg.dvl.consensus_count
-    )  # locked out no longer
-    assert h.accepted["dvl"] > 40
+    assert h.rejected.get("dvl", {}).get("chi2", 0) < cfg.dvl.consensus_count
     f = svc.filter
     assert np.linalg.norm(nav_error(run, run.index(f.t), f)[6:9]) < 0.03
 

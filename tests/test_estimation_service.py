@@ -11,7 +11,7 @@ from icedock.contracts import DvlSample, ImuSample, PressureSample, UsblSample
 from icedock.estimation import so3
 from icedock.estimation.config import DvlConfig, LocalizationConfig
 from icedock.estimation.service import LocalizationService
-from icedock.estimation.updates import implausible_speed_increase, is_deceleration
+from icedock.estimation.updates import implausible_speed_increase
 from scipy.stats import chi2
 from synthetic_nav import (
     Axis,
@@ -117,8 +117,9 @@ def test_dvl_gate_rejects_increases_not_stops():
     moving = np.array([0.5, 0.0, 0.0])
     assert implausible_speed_increase(np.array([2.0, 0.0, 0.0]), moving, s, 0.2, cfg, a_max)
     assert not implausible_speed_increase(np.zeros(3), moving, s, 0.2, cfg, a_max)  # hit the cone
-    assert is_deceleration(np.zeros(3), moving)
-    # A sudden stop reaches the filter even though its χ² is huge.
+    # A sudden stop the filter did not expect (0.5 m/s believed, 0.05 m/s σ) fails χ², but a
+    # vehicle held on the cone goes on reading it: one physical stream, fused by consensus
+    # within ``consensus_count`` samples, so a stuck vehicle is not hidden behind the gate.
     run = generate(2, NavScenario(duration=3.0))
     svc = LocalizationService(
         LocalizationConfig(aiding="dead_reckoning"), run.tag_priors, run.scenario.camera
@@ -131,11 +132,15 @@ def test_dvl_gate_rejects_increases_not_stops():
         P0 * 1e-2,
         run.velocity[0] + run.c_b_n[0] @ np.array([0.5, 0.0, 0.0]),
     )
-    svc.push(DvlSample(0.1, 0.1, np.zeros(3), True, 3.0, 0.01))
+    for t in np.arange(0.1, 1.0, 0.2):
+        svc.push(DvlSample(t, t, np.zeros(3), True, 3.0, 0.01))
     for s in run.of_type(ImuSample)[:k]:
         svc.push(s)
     svc.advance(1.0)
-    assert svc.health().accepted.get("dvl") == 1
+    h = svc.health()
+    assert h.accepted.get("dvl") >= 1
+    assert h.rejected["dvl"]["chi2"] <= svc.cfg.dvl.consensus_count - 1
+    assert np.linalg.norm(svc.filter.x.v[0]) < 0.05  # taken as the stop it is
 
 
 def test_bad_samples_are_rejected_counted_and_harmless():
