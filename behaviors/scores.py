@@ -75,6 +75,13 @@ class MarkerVisibility(ScoreChecker):
     ``blind_range_m`` (the nose, on the estimate) a frame without the tag takes nothing off:
     the centre tag fills the view and no longer decodes there (below 0.5 m), so its absence
     says nothing.  Set it to 0 for a tag that stays decodable to the end.
+
+    ``acquire_range_m`` (0, the paper's rule, by default): in turbid water the tag comes into
+    view only some metres out, closer than where docking starts, and near the edge of the
+    visibility it decodes in one frame and not the next.  Further from the goal than this, a
+    frame without it takes nothing off, so the vehicle approaches on its estimate (the
+    Glideslope keeps it in the cone); from there on the decay holds: the tag must be in view by
+    ``acquire_range_m``.
     """
 
     SERVICES = ("detections", "localization", "dock", "body")
@@ -100,6 +107,14 @@ class MarkerVisibility(ScoreChecker):
             description="nose this close to the docking goal: frames without the tag do not count"
             " (too close to decode)",
         ),
+        input_port(
+            "acquire_range_m",
+            Float(min=0.0),
+            default=0.0,
+            unit="m",
+            description="nose further than this from the goal: frames without the tag do not"
+            " count (turbid water; 0: in view from the start)",
+        ),
         SCORE,
     )
 
@@ -121,11 +136,10 @@ class MarkerVisibility(ScoreChecker):
         if self._value is None:  # a fresh start judges from the newest frame alone
             self._value, self._seen = 1.0, (latest.index - 1 if latest is not None else 0)
         tag, decay = self.get_input("tag_id"), self.get_input("decay")
-        blind = self.get_input("blind_range_m") > 0.0 and (
-            np.linalg.norm(nose_in_dock(self, self.context.localization.estimate()))
-            < self.get_input("blind_range_m")
-        )
-        if blind:
+        to_goal = float(np.linalg.norm(nose_in_dock(self, self.context.localization.estimate())))
+        if to_goal < self.get_input("blind_range_m") or to_goal > (
+            self.get_input("acquire_range_m") or np.inf
+        ):
             decay = 0.0
         for frame in feed.since(self._seen):
             self._value = 1.0 if frame.has(tag) else max(0.0, self._value - decay)

@@ -30,7 +30,9 @@ trees:
       - WaitForDockingCommand
       - StartDocking
       - ReactiveSequence:
-          - DockingConditions: [MarkerVisibility, Glideslope]
+          # in turbid water the centre tag comes into view closer than the approach point:
+          # approach on the estimate inside the glideslope, and have it in view by 2 m
+          - DockingConditions: [{MarkerVisibility: {acquire_range_m: 2.0}}, Glideslope]
           - DockingInProgress
       - ReactiveSequence:
           - DockingConditions: [MarkerVisibility]

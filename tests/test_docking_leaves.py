@@ -328,6 +328,27 @@ def test_marker_absence_inside_the_blind_range_does_not_count(tmp_path):
     assert w.board("@score_MarkerVisibility") == 1.0
 
 
+def test_in_turbid_water_the_tag_must_be_in_view_by_the_acquire_range(tmp_path):
+    """``acquire_range_m``: further out, frames without the tag do not count, seen before or
+    not (it flickers at the edge of the visibility); inside, the paper's decay holds."""
+    checker = "{MarkerVisibility: {acquire_range_m: 2.5}}"
+    conditions = f"DockingConditions: {{threshold: 0.0, children: [{checker}]}}"
+    (tmp_path / "far").mkdir(), (tmp_path / "near").mkdir()
+    far = World(tmp_path / "far", conditions, FakeVehicle(nose_d=(3.0, 0.0, 0.0)))
+    far.tag_hidden = True
+    far.tick(frames=5)
+    far.tag_hidden = False
+    far.tick()
+    far.tag_hidden = True
+    far.tick(frames=3)
+    assert far.board("@score_MarkerVisibility") == 1.0
+    near = World(tmp_path / "near", conditions, FakeVehicle(nose_d=(2.0, 0.0, 0.0)))
+    near.tag_hidden = True
+    near.tick()  # a stage's first tick judges the newest frame alone
+    near.tick(frames=2)
+    assert near.board("@score_MarkerVisibility") == pytest.approx(0.7)
+
+
 @pytest.mark.parametrize(
     "params, scores, holds",
     [

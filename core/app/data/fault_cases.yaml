@@ -4,8 +4,9 @@
 # Expected: no failure from DVL outliers, pressure drift, USBL outliers, current or
 # turbidity; every snag and calibration catch detected (stuck_detected or score_abort, never
 # stuck_undetected); a thruster failure ends in a safe, reported state; no false claim.
-# Measured (docs/campaigns.md, "The faults campaign"): all of it but turbidity, whose 3 m
-# visibility hides the centre tag where docking starts (score_abort, safe, not docked).
+# Measured (docs/campaigns.md, "The faults campaign"): all of it; turbidity since the
+# missions' MarkerVisibility waits for the centre tag until 2 m (acquire_range_m), as its 3 m
+# visibility hides the tag where docking starts.
 cases:
   - name: dvl_outliers        # one outlier ping in 20 (5 Hz DVL), 0.5 m/s each
     series: 1
