@@ -115,7 +115,7 @@ class ZeroVelocityConfig:
     and opening the switch for about a second at up to 0.15 m/s, so a report is fused only once
     the switch has been reported closed without a break for ``hold`` s (an open report, or a
     silence longer than ``max_gap``, breaks it).  ``sigma`` bounds the settled motion
-    (docs/localization.md: 2.0 mm/s rms, 5.3 mm/s at most, at the body origin).
+    (docs/localization.md: 0.5 mm/s rms, 5.3 mm/s at most, at the body origin).
     """
 
     enabled: bool = True

@@ -3,7 +3,8 @@
 Delay compensation (Mandt et al.'s "solution E"): a USBL fix valid at t − k is shifted by the
 vehicle's motion since then, z(t) = z(t − k) + p(t) − p(t − k), and fused with h(x) = p(t).
 The same holds for any quantity the INS integrates: the dock's end-stop switch, reported
-closed at t − k over a link with latency, says v(t − k) = 0, that is v(t) = v(t) − v(t − k).
+closed at t − k over a link with latency, says v(t − k) = 0: the velocity now is the change
+v(t) − v(t − k) since then.
 The buffer holds the *dead-reckoned change* — the running sum of each prediction's step of the
 quantity — rather than the estimated values themselves: the two agree while nothing is fused,
 but a correction between t − k and t (a tag re-anchoring, another fix) moves the estimate

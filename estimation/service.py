@@ -650,6 +650,7 @@ class LocalizationService:
         since = self._closed_since
         if since is None or s.t_valid - self._last_switch_t > cfg.max_gap:
             since = s.t_valid  # a new run of closed reports starts here (if this one is)
+            self._still_rejections = 0
         self._last_switch_t = s.t_valid
         self._closed_since = since if s.closed else None
         if not s.closed or s.t_valid - since < cfg.hold:
@@ -668,7 +669,12 @@ class LocalizationService:
             self._still_rejections += 1
             if self._still_rejections < cfg.consensus_count:
                 return self._record("dock_contact", s.t_valid, nis, 3, False, "chi2")
-            # A hull pressed on a fixed stop is still: the filter's velocity is what is wrong.
+            reason = "consensus"
+        elif self._still_rejections:
+            reason = "consensus"  # through the gate after refusals: the covariance grew into it
+        if reason == "consensus":
+            # A hull pressed on a fixed stop is still: the filter's velocity is what is wrong,
+            # not its tilt (as for the DVL's consensus).
             f.p[VEL, VEL] += np.outer(innov.nu, innov.nu)
             innov, a = f.linear_innovation(velocity_model, jac, z, r)
             reason = "consensus"

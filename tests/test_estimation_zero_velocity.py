@@ -168,3 +168,28 @@ def test_bad_reports_are_counted_not_fused(docked_run):
     assert rejected["invalid"] == 1
     assert rejected["stale"] == 1
     assert rejected["too_old"] == 1
+
+
+def test_a_filter_sure_of_a_wrong_velocity_is_stopped_by_consensus(docked_run):
+    """0.3 m/s of velocity error the filter believes to 1 mm/s (its accelerometer bias grows
+    that to 0.02 m/s by the first report, a second in): the gate refuses the switch's zero, but
+    a hull pressed on a fixed stop is still, so the first report through the gate after
+    refusals (or the ``consensus_count``-th refused) releases the velocity, and it is
+    corrected, not explained as a tilt."""
+    p0 = P0.copy()
+    p0[6:9, 6:9] = np.eye(3) * 0.001**2
+    err0 = np.zeros(9)
+    err0[6] = 0.3
+    result = run_service(
+        docked_run,
+        LocalizationConfig(aiding="dead_reckoning"),
+        p0,
+        initial_error=err0,
+        samples=docked_samples(docked_run, switch_reports(5, 90.0, lambda t: True)),
+    )
+    zupt = [e for e in result.events if e.sensor == "dock_contact"]
+    first = next(i for i, e in enumerate(zupt) if e.accepted)
+    assert 1 <= first < ZeroVelocityConfig().consensus_count
+    assert zupt[first].reason == "consensus" and all(e.accepted for e in zupt[first:])
+    late = result.t >= 10.0
+    assert np.linalg.norm(result.error[late, 6:9], axis=1).max() < 3.0 * ZeroVelocityConfig().sigma
