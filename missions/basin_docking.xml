@@ -29,7 +29,7 @@
       <StartDocking/>
       <ReactiveSequence>
         <DockingConditions>
-          <MarkerVisibility/>
+          <MarkerVisibility acquire_range_m="2.0"/>
           <Glideslope/>
         </DockingConditions>
         <DockingInProgress/>
@@ -118,6 +118,7 @@
       <input_port name="tag_id" type="int" default="0">the tag to look for (0: the centre tag)</input_port>
       <input_port name="decay" type="double" default="0.1">score lost per frame without the tag [1/frame]</input_port>
       <input_port name="blind_range_m" type="double" default="0.6">nose this close to the docking goal: frames without the tag do not count (too close to decode) [m]</input_port>
+      <input_port name="acquire_range_m" type="double" default="0.0">nose further than this from the goal: frames without the tag do not count (turbid water; 0: in view from the start) [m]</input_port>
       <output_port name="score" type="double">the score, 0..1</output_port>
       <description>1.0 when the tag is in the newest camera frame, else it drops by decay for each frame without it.</description>
     </Action>
