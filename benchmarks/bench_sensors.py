@@ -2,10 +2,12 @@ r"""Cost of the simulated sensors: per physics step inside the 500 Hz loop, and 
 rendered (the peer: MuJoCo render + OpenCV detection) against geometric.
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/bench_sensors.py \
-        [--seconds 20] [--frames 100] [--table]
+        [--seconds 20] [--frames 100] [--table] [--detector]
 
 ``--table`` also prints the rendered-vs-geometric comparison per tag and 1-m range bin (clear
-water and V = 6 m) that docs/sensors.md quotes.
+water and V = 6 m) that docs/sensors.md quotes.  ``--detector`` prints the detector's corner
+errors per tag size (inward pull, its spread, the scatter) on the rig's approaches and in front
+of the basin's dock, against ``contracts.DetectorModel`` (docs/camera.md, "The inward pull").
 """
 
 from __future__ import annotations
@@ -89,12 +91,32 @@ def camera_frames(frames: int) -> None:
     print(f"  geometric                 {t_g * 1e3:8.3f} ms/frame   ({t_r / t_g:.0f}× faster)")
 
 
+def detector_statistics() -> None:
+    rig_pairs = cc.rig_detections(cc.approach_poses(runs=12, start=14.0, end=0.8, step=0.1))
+    basin_pairs = [
+        (r.true_pixels, r.true_pixels + r.corner_error_px)
+        for r in cc.compare_basin(cc.basin_approach_poses(1500, seed=11))
+        if r.corner_error_px is not None and r.occlusion == "clear"
+    ]
+    for title, pairs in (
+        ("rig, 12 approaches 14 → 0.8 m", rig_pairs),
+        ("basin, 1500 views of the dock, tags in clear view", basin_pairs),
+        ("both", rig_pairs + basin_pairs),
+    ):
+        print(f"\n{title} ({len(pairs)} detections); measured (model):")
+        print(cc.detector_table(cc.detector_statistics(pairs)))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--frames", type=int, default=100)
     ap.add_argument("--table", action="store_true")
+    ap.add_argument("--detector", action="store_true")
     args = ap.parse_args()
+    if args.detector:
+        detector_statistics()
+        return
     physics_loop(args.seconds)
     camera_frames(args.frames)
     if args.table:

@@ -233,19 +233,33 @@ class CameraModel:
 
 @dataclass(frozen=True)
 class SizeCurve:
-    """q(s) = near + (far − near) / (1 + (s / knee_px)^power): a detector property of the tag's
-    size s in pixels (√area of the black square), from ``far`` at the detection limit to
-    ``near`` on large tags."""
+    """A detector property q(s) of the tag's size s in pixels (√area of the black square),
+    measured per size bin: linear between the knots ``sizes_px``, held beyond the end ones.
 
-    near: float
-    far: float
-    knee_px: float = field(default=30.0, metadata={"min": 1.0, "unit": "px"})
-    power: float = field(default=3.0, metadata={"min": 0.0})
+    A table rather than a formula because the detector's refinement window is a whole number
+    of pixels (half a module, rounded): its errors fall in steps as the tag grows (at about 25
+    and 40 px here), which no smooth curve follows (docs/camera.md, "The inward pull").
+    """
+
+    sizes_px: tuple[float, ...]
+    values: tuple[float, ...]
+
+    def __post_init__(self):
+        if len(self.sizes_px) != len(self.values) or len(self.sizes_px) < 1:
+            raise ValueError("sizes_px and values must be as long as each other, and not empty")
+        if np.any(np.diff(self.sizes_px) <= 0.0):
+            raise ValueError("sizes_px must increase")
+        if min(self.values) < 0.0:
+            raise ValueError("values must not be negative")
 
     def __call__(self, size_px):
-        return self.near + (self.far - self.near) / (
-            1.0 + (np.asarray(size_px) / self.knee_px) ** self.power
-        )
+        return np.interp(size_px, self.sizes_px, self.values)
+
+
+# Measured on rendered frames (OpenCV's detector, sub-pixel refinement), pooled over the rig's
+# approaches, the synthetic hover in front of a tag ring and the basin's dock: the table printed
+# by ``benchmarks/bench_sensors.py --detector`` (docs/camera.md).
+_DETECTOR_SIZES_PX = (16.0, 24.4, 25.2, 39.5, 40.8, 53.0, 68.0, 93.0)
 
 
 @dataclass(frozen=True)
@@ -254,25 +268,31 @@ class DetectorModel:
 
     Measured on rendered frames with OpenCV's detector and sub-pixel refinement (docs/camera.md):
     every corner is pulled *towards the tag's centre* along its diagonal by ``corner_bias``
-    (0.33 px near the detection limit, 0.12 px on large tags: the refinement's gradient fit of a
-    blurred L-shaped corner), by an amount that varies from view to view by ``pull_sigma``,
-    and scattered around that by ``corner_sigma`` per axis.  Averaged
+    (0.33 px below 25 px, 0.21 px up to 40 px, 0.11 px on large tags: the refinement's gradient
+    fit of a blurred L-shaped corner), by an amount that varies from view to view by
+    ``pull_sigma``, and scattered around that by ``corner_sigma`` per axis.  Averaged
     over the four corners the bias cancels; on a tag it shrinks the square, which reads as range.
     The simulated cameras draw from it; the estimator is told it as the detector's calibration
     and undoes the bias.
     """
 
     corner_bias: SizeCurve = field(
-        default_factory=lambda: SizeCurve(near=0.12, far=0.33, knee_px=32.0, power=3.0)
+        default_factory=lambda: SizeCurve(
+            _DETECTOR_SIZES_PX, (0.33, 0.33, 0.209, 0.209, 0.168, 0.157, 0.128, 0.112)
+        )
     )  # px
     corner_sigma: SizeCurve = field(
-        default_factory=lambda: SizeCurve(near=0.055, far=0.28, knee_px=22.0, power=4.0)
+        default_factory=lambda: SizeCurve(
+            _DETECTOR_SIZES_PX, (0.23, 0.23, 0.092, 0.086, 0.081, 0.083, 0.075, 0.078)
+        )
     )  # px
     # The pull is not the same in every view: how the tag's edges sit on the pixel grid moves
     # all four of its corners in or out together, by this 1σ (px) — a scale error of the tag,
     # which reads as range, where the scatter above is independent per corner.
     pull_sigma: SizeCurve = field(
-        default_factory=lambda: SizeCurve(near=0.031, far=0.07, knee_px=30.0, power=6.0)
+        default_factory=lambda: SizeCurve(
+            _DETECTOR_SIZES_PX, (0.048, 0.048, 0.033, 0.030, 0.034, 0.035, 0.031, 0.035)
+        )
     )  # px
 
 

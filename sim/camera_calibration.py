@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-from icedock.contracts import CameraModel, euler_to_matrix, quad_size
+from icedock.contracts import CameraModel, DetectorModel, euler_to_matrix, outward, quad_size
 from icedock.sim import camera_rig as rig
 from icedock.sim.camera import RenderedCamera
 from icedock.sim.geometric_camera import GeometricCamera, GeometricCameraParams
@@ -129,6 +129,90 @@ def compare(
     return out
 
 
+@dataclass(frozen=True)
+class SizeBinStats:
+    """The detector's corner errors on tags of one size bin: what ``DetectorModel`` tabulates."""
+
+    lo_px: float
+    hi_px: float
+    detections: int
+    size_px: float  # median size in the bin
+    pull_px: float  # mean inward pull of a tag's corners (contracts.DetectorModel.corner_bias)
+    pull_sigma_px: float  # its spread from view to view (pull_sigma)
+    corner_sigma_px: float  # per-axis scatter around the tag's own pull (corner_sigma)
+
+
+SIZE_BINS_PX = (14, 18, 22, 24, 25, 26, 28, 33, 38, 40, 42, 50, 60, 80, 120, 200, 600)
+
+
+def pull_and_scatter(true_px: np.ndarray, detected_px: np.ndarray) -> tuple[float, np.ndarray]:
+    """A detection's inward pull (the mean over its corners, px) and its corners' errors
+    (4, 2) with that pull taken out."""
+    d = detected_px - true_px
+    u = outward(true_px)
+    pull = -float(np.mean(np.sum(d * u, axis=1)))
+    return pull, d + pull * u
+
+
+def detector_statistics(
+    detections: list[tuple[np.ndarray, np.ndarray]], edges=SIZE_BINS_PX
+) -> list[SizeBinStats]:
+    """Per size bin, from (true, detected) corner pairs: the pull, its spread and the scatter."""
+    sizes = np.array([quad_size(true) for true, _ in detections])
+    parts = [pull_and_scatter(true, det) for true, det in detections]
+    pulls = np.array([p for p, _ in parts])
+    scatter = np.array([r for _, r in parts])
+    out = []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        m = (sizes >= lo) & (sizes < hi)
+        if m.sum() < 10:
+            continue
+        out.append(
+            SizeBinStats(
+                lo_px=lo,
+                hi_px=hi,
+                detections=int(m.sum()),
+                size_px=float(np.median(sizes[m])),
+                pull_px=float(pulls[m].mean()),
+                pull_sigma_px=float(pulls[m].std()),
+                # 8 coordinates per tag, one degree of freedom spent on its own pull
+                corner_sigma_px=float(np.sqrt(np.mean(scatter[m] ** 2) * 8.0 / 7.0)),
+            )
+        )
+    return out
+
+
+def detector_table(stats: list[SizeBinStats], model: DetectorModel = DetectorModel()) -> str:
+    """Measured per size bin, with the model's value at the bin's median size in brackets."""
+    lines = [f"{'s px':>8} {'n':>6} {'pull':>14} {'pull σ':>14} {'scatter σ':>14}"]
+    for b in stats:
+        s = b.size_px
+        lines.append(
+            f"{b.lo_px:>3.0f}-{b.hi_px:<4.0f} {b.detections:>6} "
+            f"{b.pull_px:>6.3f} ({model.corner_bias(s):.3f}) "
+            f"{b.pull_sigma_px:>6.3f} ({model.pull_sigma(s):.3f}) "
+            f"{b.corner_sigma_px:>6.3f} ({model.corner_sigma(s):.3f})"
+        )
+    return "\n".join(lines)
+
+
+def rig_detections(
+    poses, camera: CameraModel = CameraModel()
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(true, detected) corners of every rendered detection on the rig at ``poses``."""
+    model = mujoco.MjModel.from_xml_string(rig.rig_mjcf(list(TAGS), camera))
+    data = mujoco.MjData(model)
+    rendered = RenderedCamera(model, rig.CAMERA_NAME, camera)
+    tags = {t.tag_id: t for t in TAGS}
+    out = []
+    for p_b, c_b_n in poses:
+        rig.place(model, data, p_b, c_b_n)
+        for o in rendered.detect(rendered.render(data)):
+            out.append((rig.true_pixels(tags[o.tag_id], p_b, c_b_n, camera), o.pixels))
+    rendered.close()
+    return out
+
+
 def table(stats: list[BinStats]) -> str:
     """Rendered against geometric, per tag and range bin: the calibration's evidence."""
     lines = [
@@ -186,6 +270,7 @@ class TagFrame:
     occlusion: str  # geometric_camera.occlusion_class(): how the dock's rods and arms hide it
     corner_blocked: np.ndarray  # (4,) bool: a geom cuts the ray to that corner
     size_px: float  # √area of the projected black square
+    true_pixels: np.ndarray  # (4, 2) the true projection
     rendered: bool
     corner_error_px: np.ndarray | None  # (4, 2) rendered − true projection
     probability: float  # geometric model
@@ -245,6 +330,7 @@ def compare_basin(
                     occlusion=v.occlusion,
                     corner_blocked=v.corner_blocked,
                     size_px=quad_size(v.pixels),
+                    true_pixels=v.pixels,
                     rendered=o is not None,
                     corner_error_px=None
                     if o is None

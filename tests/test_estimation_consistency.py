@@ -83,9 +83,8 @@ def nis_per_epoch(nis, sensor: str, runs: int) -> tuple[np.ndarray, float, float
     return np.array([np.mean([n / d for n, d in v]) for v in epochs]) * dof, lo, hi
 
 
-def check_all(runs: int, result=None, epochs_checked: tuple[str, ...] = SENSORS) -> None:
-    """NEES and every sensor's NIS inside their bounds, on average and at enough epochs (the
-    NIS epochs of the sensors in ``epochs_checked``)."""
+def check_all(runs: int, result=None) -> None:
+    """NEES and every sensor's NIS inside their bounds, on average and at enough epochs."""
     nees, nis = monte_carlo(runs) if result is None else result
     mean, inside, lo, hi = check_nees(nees, runs)
     assert lo <= mean <= hi, f"time-averaged NEES {mean:.2f} outside [{lo:.2f}, {hi:.2f}]"
@@ -96,7 +95,7 @@ def check_all(runs: int, result=None, epochs_checked: tuple[str, ...] = SENSORS)
             f"{sensor}: time-averaged NIS {per_epoch.mean():.2f} outside [{lo:.2f}, {hi:.2f}]"
         )
         inside = (per_epoch >= lo) & (per_epoch <= hi)
-        assert sensor not in epochs_checked or enough_inside(inside), (
+        assert enough_inside(inside), (
             f"{sensor}: only {inside.sum()} of {len(inside)} epochs inside the NIS bounds"
         )
 
@@ -125,22 +124,11 @@ def rendered():
 
 @pytest.mark.slow
 def test_consistent_with_rendered_detections(rendered):
-    """NEES, and every NIS on average and at enough epochs but the camera's (below)."""
-    check_all(RENDERED_RUNS, rendered, epochs_checked=("dvl", "pressure", "usbl"))
+    """NEES, and every NIS on average and at enough epochs."""
+    check_all(RENDERED_RUNS, rendered)
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="155 of 190 camera epochs inside (171 needed), 32 above: the time-averaged camera NIS "
-    "is inside (17.2 in [13.0, 19.4]) but rendered frames scatter more from pose to pose than "
-    "the detector model's σ(s) says (docs/localization.md, Robustness 3)",
-)
-def test_rendered_camera_nis_inside_at_enough_epochs(rendered):
-    per_epoch, lo, hi = nis_per_epoch(rendered[1], "camera", RENDERED_RUNS)
-    assert enough_inside((per_epoch >= lo) & (per_epoch <= hi))
-
-
 def test_per_frame_marker_augmentation_is_overconfident():
     """The paper's augment-then-marginalise re-uses the prior each frame: NEES far above the
     bound."""

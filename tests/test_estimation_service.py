@@ -196,6 +196,19 @@ def test_config_errors_name_the_line():
         load_text(LocalizationConfig, "aiding: full\nmakers:\n  mode: schmidt\n")
     with pytest.raises(InputError, match="aiding"):
         load_text(LocalizationConfig, "aiding: gps\n")
+    # a detector table whose sizes do not increase: the line and the field
+    bad = "markers:\n  detector:\n    corner_sigma: {sizes_px: [30, 20], values: [0.1, 0.2]}\n"
+    with pytest.raises(InputError, match=r"<string>:3:.*corner_sigma.*sizes_px must increase"):
+        load_text(LocalizationConfig, bad)
+
+
+def test_detector_table_set_in_yaml_is_what_the_estimator_uses():
+    cfg = load_text(
+        LocalizationConfig,
+        "markers:\n  detector:\n    corner_bias: {sizes_px: [20, 40], values: [0.3, 0.1]}\n",
+    )
+    curve = cfg.markers.detector.corner_bias
+    assert curve(10.0) == 0.3 and curve(30.0) == pytest.approx(0.2) and curve(400.0) == 0.1
 
 
 def test_estimate_predicts_through_the_fusion_lag():

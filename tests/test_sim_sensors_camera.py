@@ -15,7 +15,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco
 import numpy as np
 import pytest
-from icedock.contracts import CameraModel
+from icedock.contracts import CameraModel, DetectorModel
 from icedock.sim import camera_calibration as cc
 from icedock.sim import camera_rig as rig
 from icedock.sim.camera import RenderedCamera
@@ -65,6 +65,33 @@ def rig_cameras(extra_geoms=""):
         model, camera, cc.TAGS, exclude_body=model.body("vehicle").id, rng=np.random.default_rng(0)
     )
     return model, data, rendered, geometric
+
+
+def test_detector_model_is_the_rendered_detectors_per_tag_size():
+    """Fresh approaches (not the calibration's): per size bin with ≥ 30 detections, the rendered
+    pull, its spread and the scatter match ``DetectorModel`` within 3 standard errors + 0.01 px
+    (the table's resolution).  The 24–25 px bin straddles the refinement window's step and
+    mixes both sides of it, so it is left out."""
+    stats = cc.detector_statistics(
+        cc.rig_detections(cc.approach_poses(runs=4, start=14.0, end=0.8, step=0.1, seed=3))
+    )
+    det = DetectorModel()
+    checked = 0
+    for b in stats:
+        if b.detections < 30 or b.lo_px == 24:
+            continue
+        n, s = b.detections, b.size_px
+        assert abs(b.pull_px - det.corner_bias(s)) <= 3 * b.pull_sigma_px / np.sqrt(n) + 0.01, b
+        # σ estimated from n values: standard error σ/√(2n) (n tags; 7n corner coordinates)
+        assert (
+            abs(b.pull_sigma_px - det.pull_sigma(s)) <= 3 * b.pull_sigma_px / np.sqrt(2 * n) + 0.01
+        ), b
+        assert (
+            abs(b.corner_sigma_px - det.corner_sigma(s))
+            <= 3 * b.corner_sigma_px / np.sqrt(14 * n) + 0.01
+        ), b
+        checked += 1
+    assert checked >= 8
 
 
 def test_occluder_hides_a_tag_in_both_modes():
