@@ -102,6 +102,10 @@ class UsblConfig:
     # other are a genuine correction (after long dead reckoning), not an outlier.
     consensus_count: int = field(default=3, metadata={"min": 2})
     consensus_window: float = field(default=10.0, metadata={"min": 0.0, "unit": "s"})
+    # The estimate the vehicle flies on takes each fix's position correction over this time
+    # constant instead of at once (estimation/output.py, the paper's "jitter"); the filter
+    # takes it whole.  0: at once.
+    blend_time_constant: float = field(default=0.5, metadata={"min": 0.0, "unit": "s"})
 
 
 @dataclass(frozen=True)

@@ -77,6 +77,7 @@ from icedock.estimation.markers import (
     calibrated_observation,
     levelled_pose_from_tags,
 )
+from icedock.estimation.output import CorrectionBlend
 from icedock.estimation.ukf import Innovation, ManifoldUKF
 from icedock.estimation.updates import (
     chi2_threshold,
@@ -244,6 +245,7 @@ class LocalizationService:
             self.max_acceleration + config.dvl.acceleration_margin,
         )
         self.reanchorings: list[Reanchoring] = []
+        self._blend = CorrectionBlend(config.usbl.blend_time_constant)
 
     # ================================================================== public API
     def push(self, sample: Sample) -> None:
@@ -313,6 +315,7 @@ class LocalizationService:
         self._usbl_buffer.reset(t)
         self._velocity_buffer.reset(t)
         self._last_dvl_t = t
+        self._blend.reset()
 
     def align(
         self,
@@ -399,13 +402,18 @@ class LocalizationService:
         x, t, q_dt, imu = cached[2]
         gyro = imu.gyro if imu is not None else np.zeros(3)
         c = x.c[0]
+        position, covariance = self._blend.output(
+            t,
+            x.p[0].copy(),
+            (f.p[:9, :9] + self.noise(q_dt)[:9, :9]) if q_dt else f.p[:9, :9].copy(),
+        )
         return PoseEstimate(
             t=t,
-            position=x.p[0].copy(),
+            position=position,
             c_b_n=c.copy(),
             velocity_b=c.T @ x.v[0],
             angular_rate_b=gyro - x.e[0, E_BG],
-            covariance=(f.p[:9, :9] + self.noise(q_dt)[:9, :9]) if q_dt else f.p[:9, :9].copy(),
+            covariance=covariance,
         )
 
     def _predict_through(
@@ -631,7 +639,10 @@ class LocalizationService:
             self._usbl_consensus.clear()
             innov, a = f.linear_innovation(self._usbl_model, jac, z, np.asarray(s.covariance))
             reason = "consensus"
+        before = f.x.p[0].copy()
         f.correct(innov, a)
+        if reason == "ok":  # a consensus fix corrects a filter gone wrong: the vehicle must know
+            self._blend.hold(f.x.p[0] - before)
         self._last_usbl_t = max(self._last_usbl_t, s.t_valid)
         self._record("usbl", s.t_valid, nis, 2, True, reason)
 
@@ -848,6 +859,7 @@ class LocalizationService:
             ]
         f.x = f.x.replace(c=(turn @ c_old)[None], e=e)
         f.reset_block(np.array(idx), np.array(reset_sigmas))
+        self._blend.reset()
         event = Reanchoring(
             f.t,
             nis,
