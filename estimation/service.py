@@ -443,6 +443,11 @@ class LocalizationService:
         f = self._require()
         return float(f.x.e[0, E_BP]), float(np.sqrt(f.p[BP, BP]))
 
+    def held_correction(self) -> np.ndarray:
+        """Filter minus published position (m, n/e/d): the USBL corrections the output blend
+        still holds back, as of the last :meth:`estimate` (plotted in a recording)."""
+        return self._blend.offset.copy()
+
     def health(self) -> Health:
         """Counters and statistics so far (a copy: later samples do not change it)."""
         c = self._count

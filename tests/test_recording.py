@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 import pytest
 from icedock.app.recording import free_port, read_chunks, rerun_command
+from icedock.estimation.config import UsblConfig
 
 HERE = Path(__file__).parent
 ROOT = HERE.parent
@@ -229,6 +230,25 @@ def test_scores_stay_in_the_unit_interval_and_the_stages_are_logged(docking):
     assert max(f[0] for f in forces) > 2.0  # the switch closed at the end
     _, trees = series(chunks, "/tree", "TextDocument:text")
     assert "FinishDocking [✓]" in trees[-1][0]  # the last tree shows what the final tick returned
+
+
+def test_the_held_usbl_correction_decays_with_the_blend_time_constant(docking):
+    s, chunks, _ = docking
+    times, rows = series(chunks, "/metrics/held_correction_m")
+    held = np.array(rows).ravel()
+    assert np.all(held >= 0.0) and held.max() > 0.0
+    # between fixes the held offset only decays, by exp(−Δt/τ) per tick; each accepted fix adds
+    # its correction, so it breaks the decay of at most one tick (fixes are ~1 s apart, ticks
+    # 0.1 s), and of exactly one unless nothing was held before it.  A consensus fix, which
+    # corrects a filter gone wrong, is not blended; it follows rejections, and none are here.
+    tau = UsblConfig().blend_time_constant
+    before, after = held[:-1], held[1:]
+    decayed = np.isclose(after, before * np.exp(-np.diff(times) / tau), rtol=1e-6, atol=0.0)
+    breaks = int(np.sum((before > 0.0) & ~decayed))
+    usbl = s["sensors"]["usbl"]
+    fixes = usbl["fused_by_estimator"]
+    assert fixes > 10 and "rejected_by_estimator" not in usbl
+    assert fixes - int(np.sum(before == 0.0)) <= breaks <= fixes
 
 
 def test_nis_series_carry_their_chi2_bound(docking):

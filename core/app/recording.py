@@ -526,10 +526,12 @@ class RunRecorder:
         thrusters: np.ndarray,
         switch_force: float,
         pressure_offset: tuple[float, float],
+        held_correction: np.ndarray,
         position_error: float,
         heading_error_deg: float,
     ) -> None:
-        """Poses, trajectories, the 3σ ellipsoid, the errors with their 3σ, thrusters, depth."""
+        """Poses, trajectories, the 3σ ellipsoid, the errors with their 3σ, the USBL correction
+        the output blend holds back, thrusters, depth."""
         self.time(t)
         self._columns.add(
             TRUTH, rr.Transform3D, t, translation=truth.position, quaternion=truth.c_b_n
@@ -573,6 +575,7 @@ class RunRecorder:
         self.series("metrics/position_error_m", [position_error])
         self.series("metrics/heading_error_deg", [heading_error_deg])
         self.series("metrics/switch_force_n", [switch_force])
+        self.series("metrics/held_correction_m", [float(np.linalg.norm(held_correction))])
         self.series(
             "control/thrusters", thrusters, [f"thruster {i}" for i in range(len(thrusters))]
         )

@@ -281,6 +281,7 @@ class Run:
             thrusters=self._u,
             switch_force=self.world.sim.switch_force(),
             pressure_offset=self.vehicle.loc.pressure_offset(),
+            held_correction=self.vehicle.loc.held_correction(),
             position_error=ev.position_error.final,
             heading_error_deg=ev.heading_error.final,
         )
