@@ -9,8 +9,10 @@ The series is the campaign's own (the same series seed, mission and faults as
 file as that campaign wrote it, index 0), flown with
 ``campaign.series_mission`` through ``Run``, geometric camera.  It writes ``OUT/series.rrd``,
 ``OUT/summary.json`` and ``OUT/trace.csv``: per control step the time, truth and estimated
-position (n, e, d), the estimated body velocity and the estimate's 1σ of north and east
-position and velocity — what docs/campaigns.md's failure analyses read.
+position (n, e, d), the estimated body velocity, the estimate's 1σ of north and east
+position and velocity, of depth, the estimated nose in the told dock frame (what FinishDocking
+measures against its completion distance) and whether the end-stop switch last read closed —
+what docs/campaigns.md's failure analyses read.
 """
 
 import argparse
@@ -55,17 +57,23 @@ def main() -> None:
         )
     )
     rows: list[list[float]] = []
+    told = run.vehicle.executive.context  # what the vehicle is told and reads, not truth
 
     def trace(t, truth, est) -> None:
-        sd = np.sqrt(np.diag(est.covariance)[[0, 1, 6, 7]])
-        rows.append([t, *truth.position, *est.position, *est.velocity_b, *sd])
+        sd = np.sqrt(np.diag(est.covariance)[[0, 1, 6, 7, 2]])
+        nose = told.dock.to_dock(est.position + est.c_b_n @ told.body.nose_b)
+        closed = float(told.dock_contact.closed(t))
+        rows.append([t, *truth.position, *est.position, *est.velocity_b, *sd, *nose, closed])
 
     run.evaluation.listeners.append(trace)
     summary = run.execute()
     (a.out / "summary.json").write_text(
         json.dumps(summary, default=str, indent=1), encoding="utf-8"
     )
-    header = "t,truth_n,truth_e,truth_d,est_n,est_e,est_d,v_fwd,v_stbd,v_down,sd_n,sd_e,sd_vn,sd_ve"
+    header = (
+        "t,truth_n,truth_e,truth_d,est_n,est_e,est_d,v_fwd,v_stbd,v_down,sd_n,sd_e,sd_vn,sd_ve,"
+        "sd_d,nose_x,nose_y,nose_z,switch_closed"
+    )
     np.savetxt(a.out / "trace.csv", np.array(rows), delimiter=",", header=header, comments="")
     print(
         f"series {a.index}, seed {task.seed}: {summary['outcome']} at {summary['sim_time_s']:.1f} s"
