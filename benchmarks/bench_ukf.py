@@ -1,6 +1,6 @@
 """Benchmark: our manifold UKF's IMU predict and DVL update against filterpy's, same run.
 
-Both filters carry the same INS state (``NAV_DIM``, 27 dimensions) and run the same strapdown
+Both filters carry the same INS state (``NAV_DIM``, 29 dimensions) and run the same strapdown
 model and DVL model.  filterpy's UnscentedKalmanFilter needs a flat vector, so its state stores
 the attitude as a rotation vector and calls our mechanisation once per sigma point (that is how
 filterpy is used: its fx/hx take one state); ours calls it once for the whole batch of sigma

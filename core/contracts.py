@@ -336,6 +336,16 @@ class DvlSample(Sample):
 
 
 @dataclass(frozen=True)
+class WaterTrackSample(Sample):
+    """One DVL water-track ping: the head's velocity through a layer of water below it, in the
+    body frame.  It needs no bottom (it is what a DVL has over deep water), but it is velocity
+    over the *water*: the current separates it from velocity over ground."""
+
+    velocity: np.ndarray  # m/s, velocity through the water layer in b, at the DVL
+    sigma: float  # m/s, 1σ per axis reported by the DVL
+
+
+@dataclass(frozen=True)
 class PressureSample(Sample):
     """One pressure reading, from which the estimator takes depth."""
 

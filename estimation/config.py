@@ -69,6 +69,21 @@ class DvlConfig:
 
 
 @dataclass(frozen=True)
+class WaterTrackConfig:
+    """DVL water-track updates (beyond the paper): the head's velocity through the water, which
+    a DVL still measures where the bottom is out of its range.  It is velocity over ground less
+    the current, so the current is a state (north, east), learnt while bottom track and water
+    track run together and carried through a stretch without bottom lock.  The samples go
+    through the DVL's checks (``dvl``: gate, acceleration bound, consensus)."""
+
+    enabled: bool = True
+    current_sigma: float = field(default=0.1, metadata={"min": 0.0, "unit": "m/s"})  # initial 1σ
+    # The tracked water's velocity wanders: a first-order process of 1σ s and time constant τ
+    # walks at √(2/τ)·s; 5 mm/s over 60 s is 0.9 mm/s/√s.
+    current_walk: float = field(default=1e-3, metadata={"min": 0.0, "unit": "m/s/√s"})
+
+
+@dataclass(frozen=True)
 class PressureConfig:
     """Pressure updates: the depth conversion (ρ, p_atm), the sensor σ and gate, and the
     atmospheric offset and its rate, which the filter estimates as states."""
@@ -194,6 +209,7 @@ class LocalizationConfig:
     alignment_duration: float = field(default=2.0, metadata={"min": 0.0, "unit": "s"})
     imu: ImuConfig = field(default_factory=ImuConfig)
     dvl: DvlConfig = field(default_factory=DvlConfig)
+    water_track: WaterTrackConfig = field(default_factory=WaterTrackConfig)
     pressure: PressureConfig = field(default_factory=PressureConfig)
     usbl: UsblConfig = field(default_factory=UsblConfig)
     markers: MarkerConfig = field(default_factory=MarkerConfig)
@@ -202,7 +218,9 @@ class LocalizationConfig:
 
     @property
     def sensors(self) -> frozenset[str]:
-        """The sensors ``aiding`` fuses (:data:`AIDING_SENSORS`), and the dock's switch unless
-        zero-velocity updates are off; the service refuses the others' samples as "disabled"."""
+        """The sensors ``aiding`` fuses (:data:`AIDING_SENSORS`), the DVL's water track in every
+        set (it is part of the DVL) unless it is off, and the dock's switch unless zero-velocity
+        updates are off; the service refuses the others' samples as "disabled"."""
+        water = frozenset({"water_track"} if self.water_track.enabled else ())
         switch = frozenset({"dock_contact"} if self.zero_velocity.enabled else ())
-        return AIDING_SENSORS[self.aiding] | switch
+        return AIDING_SENSORS[self.aiding] | water | switch

@@ -1,6 +1,6 @@
 """The INS model: state on the manifold, its retractions, strapdown mechanisation, process noise.
 
-State (one point on SO(3) × R²⁴, plus k marker poses on (R³ × SO(3))ᵏ):
+State (one point on SO(3) × R²⁶, plus k marker poses on (R³ × SO(3))ᵏ):
 
     C    C_b^n, attitude (SO(3))
     p    position in n (NED), m
@@ -16,12 +16,14 @@ State (one point on SO(3) × R²⁴, plus k marker poses on (R³ × SO(3))ᵏ):
          exp(−[dθ]×) of the velocity at the head
     cθ   the camera's misalignment from the mounting the vehicle is told (a rotation vector in
          the camera frame, rad): it sees a tag's corners turned by exp(−[cθ]×)
+    w    the water current (north, east), m/s: what separates the DVL's water track (velocity
+         through the water) from velocity over ground
     mp_i, mC_i   pose of marker i in n (only while markers are in the state)
 
-Tangent (error) vector, dimension 27 + 6k, ordered so that its first 9 entries are the
+Tangent (error) vector, dimension 29 + 6k, ordered so that its first 9 entries are the
 (δp, δθ, δv) of :class:`icedock.contracts.PoseEstimate`:
 
-    [δp(3), δθ(3), δv(3), δbg(3), δba(3), δbp, δṗa, δut(2), δuψ, δdθ(3), δds, δcθ(3),
+    [δp(3), δθ(3), δv(3), δbg(3), δba(3), δbp, δṗa, δut(2), δuψ, δdθ(3), δds, δcθ(3), δw(2),
      (δmp_i(3), δmθ_i(3))...]
 
 Retraction: vectors add; rotations are perturbed on the *left*, in the navigation frame,
@@ -38,12 +40,12 @@ from dataclasses import dataclass
 import numpy as np
 from icedock.contracts import GRAVITY
 from icedock.estimation import so3
-from icedock.estimation.config import ImuConfig, PressureConfig
+from icedock.estimation.config import ImuConfig, PressureConfig, WaterTrackConfig
 from numpy.typing import ArrayLike
 
-NAV_DIM = 27
+NAV_DIM = 29
 MARKER_DIM = 6
-POS, ATT, VEL, BG, BA, BP, BPR, UT, UY, DA, DS, CA = (
+POS, ATT, VEL, BG, BA, BP, BPR, UT, UY, DA, DS, CA, CW = (
     slice(0, 3),
     slice(3, 6),
     slice(6, 9),
@@ -56,13 +58,14 @@ POS, ATT, VEL, BG, BA, BP, BPR, UT, UY, DA, DS, CA = (
     slice(20, 23),
     23,
     slice(24, 27),
+    slice(27, 29),
 )
 YAW = ATT.stop - 1  # δθ_z: the heading error (a left, navigation-frame attitude error)
-# Tangent indices of the vector part e = [p, v, bg, ba, bp, ṗa, ut, uψ, dθ, ds, cθ] (all but
-# the attitude; dθ and cθ are small, so vectors).
+# Tangent indices of the vector part e = [p, v, bg, ba, bp, ṗa, ut, uψ, dθ, ds, cθ, w] (all
+# but the attitude; dθ and cθ are small, so vectors).
 _EUCLIDEAN = np.r_[0:3, 6:NAV_DIM]
-# Where p, v, bg, ba, bp, ṗa, ut, uψ, dθ, ds, cθ sit inside e.
-E_POS, E_VEL, E_BG, E_BA, E_BP, E_BPR, E_UT, E_UY, E_DA, E_DS, E_CA = (
+# Where p, v, bg, ba, bp, ṗa, ut, uψ, dθ, ds, cθ, w sit inside e.
+E_POS, E_VEL, E_BG, E_BA, E_BP, E_BPR, E_UT, E_UY, E_DA, E_DS, E_CA, E_CW = (
     slice(0, 3),
     slice(3, 6),
     slice(6, 9),
@@ -74,6 +77,7 @@ E_POS, E_VEL, E_BG, E_BA, E_BP, E_BPR, E_UT, E_UY, E_DA, E_DS, E_CA = (
     slice(17, 20),
     20,
     slice(21, 24),
+    slice(24, 26),
 )
 _G_N = np.array([0.0, 0.0, GRAVITY])
 _EYE3 = np.eye(3)
@@ -84,13 +88,13 @@ class NavState:
     """A batch of B navigation states; a single state is a batch of one."""
 
     c: np.ndarray  # (B, 3, 3) C_b^n
-    e: np.ndarray  # (B, 24) [p, v, bg, ba, bp, ṗa, ut, uψ, dθ, ds, cθ]
+    e: np.ndarray  # (B, 26) [p, v, bg, ba, bp, ṗa, ut, uψ, dθ, ds, cθ, w]
     mp: np.ndarray  # (B, k, 3)   marker positions in n
     mc: np.ndarray  # (B, k, 3, 3) C_m^n
 
     @property
     def dim(self) -> int:
-        """Tangent dimension, 27 + 6k: what the covariance over these states must match."""
+        """Tangent dimension, 29 + 6k: what the covariance over these states must match."""
         k: int = self.mp.shape[1]
         return NAV_DIM + MARKER_DIM * k
 
@@ -117,10 +121,12 @@ class NavState:
         usbl: ArrayLike = (0.0,) * 3,
         dvl: ArrayLike = (0.0,) * 4,
         camera: ArrayLike = (0.0,) * 3,
+        current: ArrayLike = (0.0,) * 2,
     ) -> "NavState":
         """One state (a batch of one) without markers, from its parts (``usbl``: ut, uψ;
-        ``dvl``: dθ, ds; ``camera``: cθ)."""
-        e = np.concatenate([p, v, bg, ba, [bp, bp_rate], usbl, dvl, camera]).astype(float)[None]
+        ``dvl``: dθ, ds; ``camera``: cθ; ``current``: w)."""
+        parts = [p, v, bg, ba, [bp, bp_rate], usbl, dvl, camera, current]
+        e = np.concatenate(parts).astype(float)[None]
         return cls(np.asarray(c, dtype=float)[None], e, np.zeros((1, 0, 3)), np.zeros((1, 0, 3, 3)))
 
     def vehicle(self) -> "NavState":
@@ -145,7 +151,7 @@ class NavState:
 
 
 def retract(x: NavState, xi: np.ndarray) -> NavState:
-    """x ⊞ ξ for a single state x and tangent vectors ξ (B, 27 + 6k)."""
+    """x ⊞ ξ for a single state x and tangent vectors ξ (B, 29 + 6k)."""
     c = so3.exp(xi[:, ATT]) @ x.c
     e = x.e + xi[:, _EUCLIDEAN]
     k = x.mp.shape[1]
@@ -226,8 +232,8 @@ def error_jacobian(
     * δp⁺ = δp + dt δv + ½dt² δa_n,  δv⁺ = δv + dt δa_n;
     * δθ⁺ = δθ − dt Ĉ⁺ J_r(ω dt) δbg, with the right Jacobian of SO(3) to first order,
       J_r(φ) ≈ I − ½[φ]× (|ω dt| is a few mrad at 100 Hz);
-    * δbp⁺ = δbp + dt δṗa; the biases, the offset rate and the USBL, DVL and camera calibration
-      errors are constant over the step.
+    * δbp⁺ = δbp + dt δṗa; the biases, the offset rate, the USBL, DVL and camera calibration
+      errors and the current are constant over the step.
     """
     c = x.c[0]
     w = gyro - x.e[0, E_BG]
@@ -295,9 +301,15 @@ class ProcessNoise:
     of its own for short fluctuations.  With isotropic noise densities and a left
     (navigation-frame) attitude error these do not depend on the attitude, so Q is three
     constant matrices.  The USBL, DVL and camera calibration errors are constants: no noise.
+    The current walks: the water a DVL tracks moves with eddies and the current's own changes.
     """
 
-    def __init__(self, imu: ImuConfig, pressure: PressureConfig):
+    def __init__(
+        self,
+        imu: ImuConfig,
+        pressure: PressureConfig,
+        water_track: WaterTrackConfig = WaterTrackConfig(),
+    ):
         self.q1, self.q2, self.q3 = (np.zeros((NAV_DIM, NAV_DIM)) for _ in range(3))
         i3 = np.eye(3)
         sa2 = imu.accel_noise_density**2
@@ -312,6 +324,7 @@ class ProcessNoise:
         self.q1[BPR, BPR] = sr2
         self.q2[BP, BPR] = self.q2[BPR, BP] = 0.5 * sr2
         self.q3[BP, BP] = sr2 / 3.0
+        self.q1[CW, CW] = water_track.current_walk**2 * np.eye(2)
 
     def __call__(self, dt: float) -> np.ndarray:
         """Q over a step of ``dt`` s: IMU intervals jitter, and syncs to a measurement are short."""

@@ -38,6 +38,7 @@ from icedock.contracts import (
     TagPrior,
     UsblSample,
     UsblTransceiverPrior,
+    WaterTrackSample,
     euler_to_matrix,
     matrix_to_euler,
     quad_size,
@@ -53,6 +54,7 @@ from icedock.estimation.ins import (
     BP,
     BPR,
     CA,
+    CW,
     DA,
     DS,
     E_BA,
@@ -165,6 +167,14 @@ class _Counters:
     nis: defaultdict[str, NisStats] = field(default_factory=lambda: defaultdict(NisStats))
 
 
+@dataclass
+class _VelocityStream:
+    """One of the DVL's velocity streams: its consensus, and when it was last fused."""
+
+    consensus: VelocityConsensus
+    last_t: float = -np.inf
+
+
 def _finite(*arrays: ArrayLike) -> bool:
     return all(np.isfinite(a).all() for a in arrays)
 
@@ -203,7 +213,7 @@ class LocalizationService:
             max_acceleration if max_acceleration is not None else config.dvl.max_acceleration, float
         )
         self.ukf = ManifoldUKF(config.ukf.alpha, config.ukf.beta, config.ukf.kappa)
-        self.noise = ProcessNoise(config.imu, config.pressure)
+        self.noise = ProcessNoise(config.imu, config.pressure, config.water_track)
         self.filter: NavFilter | None = None
         self.listeners: list[Callable[[InnovationEvent], None]] = []
         # fn(sensor, reason, t_valid) for a sample refused before any innovation (stale, invalid,
@@ -223,7 +233,6 @@ class LocalizationService:
         self._last_tags: CameraSample | None = None  # newest camera frame with known tags
         self._tags_in_view: tuple[int, ...] = ()
         self._tags_t = -np.inf
-        self._last_dvl_t = -np.inf
         self._last_usbl_t = -np.inf
         self._usbl_buffer = DisplacementBuffer(
             config.usbl.max_delay + config.fusion_lag, config.imu.rate
@@ -239,11 +248,18 @@ class LocalizationService:
         self._usbl_consensus = PositionConsensus(
             config.usbl.consensus_count, config.usbl.consensus_window, config.usbl.gate_probability
         )
-        self._dvl_consensus = VelocityConsensus(
-            config.dvl.consensus_count,
-            config.dvl.consensus_window,
-            self.max_acceleration + config.dvl.acceleration_margin,
-        )
+        # the DVL's two velocity streams, over ground and through the water: each has its own
+        # consensus and its own last fused time (the acceleration bound's interval)
+        self._velocity_streams = {
+            name: _VelocityStream(
+                VelocityConsensus(
+                    config.dvl.consensus_count,
+                    config.dvl.consensus_window,
+                    self.max_acceleration + config.dvl.acceleration_margin,
+                )
+            )
+            for name in ("dvl", "water_track")
+        }
         self.reanchorings: list[Reanchoring] = []
         self._blend = CorrectionBlend(config.usbl.blend_time_constant)
 
@@ -302,6 +318,7 @@ class LocalizationService:
         p0[DA, DA] = max(self.calibration.dvl_alignment_sigma, 1e-6) ** 2 * np.eye(3)
         p0[DS, DS] = max(self.cfg.dvl.scale_sigma, 1e-6) ** 2
         p0[CA, CA] = max(self.calibration.camera_alignment_sigma, 1e-6) ** 2 * np.eye(3)
+        p0[CW, CW] = max(self.cfg.water_track.current_sigma, 1e-6) ** 2 * np.eye(2)
         x = NavState.single(c_b_n, position, velocity_n, gyro_bias)
         self.filter = NavFilter(
             self.ukf,
@@ -314,7 +331,8 @@ class LocalizationService:
         )
         self._usbl_buffer.reset(t)
         self._velocity_buffer.reset(t)
-        self._last_dvl_t = t
+        for stream in self._velocity_streams.values():
+            stream.last_t = t
         self._blend.reset()
 
     def align(
@@ -562,41 +580,56 @@ class LocalizationService:
     def _dvl(self, s: DvlSample) -> None:
         if not s.bottom_lock:
             return self._reject("dvl", "no_bottom_lock", s.t_valid)
+        self._fuse_velocity("dvl", s)
+
+    def _water_track(self, s: WaterTrackSample) -> None:
+        self._fuse_velocity("water_track", s)
+
+    def _fuse_velocity(self, name: str, s: DvlSample | WaterTrackSample) -> None:
+        """A DVL velocity, over ground (``dvl``) or through the water (``water_track``), through
+        the DVL's checks: the paper's jump rule alone, or the acceleration bound, the χ² gate
+        and the consensus that tells a drifted filter from a bad sample."""
         if not (_finite(s.velocity, s.sigma) and s.sigma > 0.0):
-            return self._reject("dvl", "invalid", s.t_valid)
-        f, cfg = self._require(), self.cfg.dvl
+            return self._reject(name, "invalid", s.t_valid)
+        f, cfg, stream = self._require(), self.cfg.dvl, self._velocity_streams[name]
+        water = name == "water_track"
         gyro = self._last_imu.gyro if self._last_imu is not None else np.zeros(3)
-        h, r = dvl_model(gyro, np.asarray(cfg.position_b)), s.sigma**2 * np.eye(3)
+        h, r = dvl_model(gyro, np.asarray(cfg.position_b), water), s.sigma**2 * np.eye(3)
         innov, a = f.innovation(h, s.velocity, r)
         nis = innov.nis
         z_pred = s.velocity - innov.nu
         reason = "ok"
         if cfg.jump_mps is not None:  # the paper's rule alone (paper-replica)
             if np.linalg.norm(s.velocity) - np.linalg.norm(z_pred) > cfg.jump_mps:
-                return self._record("dvl", s.t_valid, nis, 3, False, "jump")
+                return self._record(name, s.t_valid, nis, 3, False, "jump")
         elif implausible_speed_increase(
-            s.velocity, z_pred, innov.S, s.t_valid - self._last_dvl_t, cfg, self.max_acceleration
+            s.velocity, z_pred, innov.S, s.t_valid - stream.last_t, cfg, self.max_acceleration
         ):
-            return self._record("dvl", s.t_valid, nis, 3, False, "implausible_acceleration")
+            return self._record(name, s.t_valid, nis, 3, False, "implausible_acceleration")
         elif nis > chi2_threshold(cfg.gate_probability, 3):
-            self._dvl_consensus.add(s.t_valid, s.velocity, s.sigma)
-            if not self._dvl_consensus.agree(s.t_valid):
-                return self._record("dvl", s.t_valid, nis, 3, False, "chi2")
+            stream.consensus.add(s.t_valid, s.velocity, s.sigma)
+            if not stream.consensus.agree(s.t_valid):
+                return self._record(name, s.t_valid, nis, 3, False, "chi2")
             reason = "consensus"
-        elif self._dvl_consensus.continued_by(s.t_valid, s.velocity, s.sigma):
+        elif stream.consensus.continued_by(s.t_valid, s.velocity, s.sigma):
             reason = "consensus"
         if reason != "ok":
-            # A physically coherent stream the filter rejected (a stop on the cone, or a
-            # velocity gone wrong): the filter's velocity is what is wrong, and it says so
-            # before the sample is fused, or the gain would spread the surprise over whatever
-            # it believes least (the tilt, through g·δθ).
-            c = f.x.c[0]
-            f.p[VEL, VEL] += c @ np.outer(innov.nu, innov.nu) @ c.T
+            # A physically coherent stream the filter rejected says what the filter has wrong,
+            # and it says so before the sample is fused, or the gain would spread the surprise
+            # over whatever it believes least (the tilt, through g·δθ).  That is the velocity
+            # (a stop on the cone, or a velocity gone wrong), unless bottom track holds it:
+            # then a water track that disagrees says the current changed.
+            surprise = f.x.c[0] @ np.outer(innov.nu, innov.nu) @ f.x.c[0].T
+            held = s.t_valid - self._velocity_streams["dvl"].last_t <= cfg.consensus_window
+            if water and held:
+                f.p[CW, CW] += surprise[:2, :2]
+            else:
+                f.p[VEL, VEL] += surprise
             innov, a = f.innovation(h, s.velocity, r)
-        self._dvl_consensus.clear()
+        stream.consensus.clear()
         f.correct(innov, a)
-        self._last_dvl_t = s.t_valid
-        self._record("dvl", s.t_valid, nis, 3, True, reason)
+        stream.last_t = s.t_valid
+        self._record(name, s.t_valid, nis, 3, True, reason)
 
     def _pressure(self, s: PressureSample) -> None:
         if not _finite(s.pressure):
@@ -895,6 +928,7 @@ class Aiding:
 # update method.  (IMU samples are the prediction, not an aiding.)
 AIDING: dict[type[Sample], Aiding] = {
     DvlSample: Aiding("dvl", LocalizationService._dvl),
+    WaterTrackSample: Aiding("water_track", LocalizationService._water_track),
     PressureSample: Aiding("pressure", LocalizationService._pressure),
     UsblSample: Aiding("usbl", LocalizationService._usbl, delayed=True),
     CameraSample: Aiding("camera", LocalizationService._camera),

@@ -22,6 +22,7 @@ from icedock.estimation.ins import (
     BP,
     E_BG,
     E_BP,
+    E_CW,
     E_DA,
     E_DS,
     E_UT,
@@ -43,13 +44,18 @@ def chi2_threshold(probability: float, dof: int) -> float:
     return float(chi2.ppf(probability, dof))
 
 
-def dvl_model(gyro: np.ndarray, lever_b: np.ndarray) -> Callable[[NavState], np.ndarray]:
+def dvl_model(
+    gyro: np.ndarray, lever_b: np.ndarray, through_water: bool = False
+) -> Callable[[NavState], np.ndarray]:
     """DVL: velocity over ground at the transducer, in b, as the head mounted off its told
     alignment by dθ and scaled by 1 + ds measures it: (1 + ds) exp(−[dθ]×) (C_n^b v + (ω − b_g)
-    × r)."""
+    × r).  ``through_water``: the water track, the same with v − w (the current w, horizontal)."""
 
     def h(x: NavState) -> np.ndarray:
-        u = np.einsum("bji,bj->bi", x.c, x.v) + cross(gyro - x.e[:, E_BG], lever_b)
+        v = x.v
+        if through_water:
+            v = v - np.pad(x.e[:, E_CW], ((0, 0), (0, 1)))
+        u = np.einsum("bji,bj->bi", x.c, v) + cross(gyro - x.e[:, E_BG], lever_b)
         head = np.einsum("bij,bj->bi", so3.exp(-x.e[:, E_DA]), u)
         z: np.ndarray = (1.0 + x.e[:, E_DS, None]) * head
         return z

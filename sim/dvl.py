@@ -1,5 +1,5 @@
 """The simulated DVL: four Janus beams ray-cast against the world, bottom-track velocity by least
-squares, bottom lock within the altitude window.
+squares, bottom lock within the altitude window, and water track where the water is clear.
 
 Each ping (5 Hz by default; the DVL1000 triggers internally at 1–8 Hz):
 
@@ -18,6 +18,17 @@ the *altitude* (the mean slant-corrected range), which then reports the distance
 A wall closer than the minimum range (a beam in the blanking distance) gives no return.  That is
 what is simulated: no wall detection, no special case.
 
+Water track.  With ``water_track`` on, every ping also measures the head's velocity through a
+layer of water ``water_layer_m`` below it (vertically), as DVLs do over deep water: each beam
+whose water cell is clear (nothing hit nearer than the cell's far edge) measures b_i · (v − w)
+with the water layer's velocity w, plus white noise ``water_beam_sigma_mps`` (the echo of the
+water's scatterers is weaker and broader than the bottom's: 2× the bottom track's σ here) and
+the head's scale error; with ≥ 3 such beams the least-squares velocity is a
+:class:`~icedock.contracts.WaterTrackSample`.  The layer moves with the run's current plus a
+horizontal first-order (Gauss–Markov) wander of 1σ ``water_layer_sigma_mps`` and time constant
+``water_layer_tau_s`` (eddies; the vehicle does not know it, and its filter models the current
+as a random walk).  A dropout fault silences the water track too.
+
 Defaults: a Nortek DVL1000-class unit (1 MHz, 25° beams, altitude 0.1–75 m, long-term accuracy
 ±0.1 % ±0.1 cm/s; single-ping precision of order 1 cm/s horizontally at low speed, here a
 0.5 cm/s per-beam σ, which maps to 0.5 / (√2 sin 25°) = 0.84 cm/s horizontally and
@@ -29,15 +40,18 @@ velocity jump the DVL reports with its usual σ.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Sequence
 
 import mujoco
 import numpy as np
-from icedock.contracts import DVL_POSITION_B, DvlSample
+from icedock.contracts import DVL_POSITION_B, DvlSample, Sample, WaterTrackSample
 from icedock.sim import frames
 from icedock.sim.faults import DvlDropout, DvlOutlier, FaultSchedule
-from icedock.sim.sensing import ScheduledSensor, SensorSpec, Truth
+from icedock.sim.sensing import Schedule, ScheduledSensor, SensorCounters, SensorSpec, Truth
 
 NO_LOCK = "no_bottom_lock"
+NO_WATER_LAYER = "no_water_layer"
+WATER_TRACK_STREAM = "dvl_water_track"
 
 
 @dataclass(frozen=True)
@@ -59,10 +73,17 @@ class DvlConfig:
     latency_s: float = field(
         default=0.02, metadata={"min": 0.0, "unit": "s"}
     )  # processing and transfer
+    water_track: bool = True
+    water_layer_m: tuple[float, float] = (1.0, 3.0)  # m below the head: the tracked cell
+    water_beam_sigma_mps: float = field(default=0.01, metadata={"min": 0.0, "unit": "m/s"})
+    water_layer_sigma_mps: float = field(default=0.005, metadata={"min": 0.0, "unit": "m/s"})
+    water_layer_tau_s: float = field(default=60.0, metadata={"min": 1.0, "unit": "s"})
 
     def __post_init__(self):
         if self.max_altitude_m <= self.min_altitude_m:
             raise ValueError("max_altitude_m must exceed min_altitude_m")
+        if not 0.0 <= self.water_layer_m[0] < self.water_layer_m[1]:
+            raise ValueError("water_layer_m must be (near, far) with 0 <= near < far")
 
     @property
     def beams_b(self) -> np.ndarray:
@@ -75,8 +96,8 @@ class DvlConfig:
 
 
 class Dvl(ScheduledSensor[DvlConfig]):
-    """Bottom-track pings from the four beams ray-cast against the world (see the module
-    docstring)."""
+    """Bottom-track (and water-track) pings from the four beams ray-cast against the world (see
+    the module docstring)."""
 
     NAME = "dvl"
 
@@ -88,13 +109,23 @@ class Dvl(ScheduledSensor[DvlConfig]):
         rng: np.random.Generator,
         faults: FaultSchedule,
         misalignment: np.ndarray | None = None,
+        water_rng: np.random.Generator | None = None,
     ):
         """``misalignment``: C from the DVL head to b, the mounting's error from the nominal
         alignment the vehicle is told (None: exact).  The head measures along its own beams and
-        solves for the velocity in its own frame, which the vehicle takes for b."""
+        solves for the velocity in its own frame, which the vehicle takes for b.
+        ``water_rng``: the water track's own stream (its noise and the layer's wander), so that
+        the bottom track's draws do not depend on it (None: a child of ``rng``, which leaves
+        its draws as they were)."""
         super().__init__(config)
         self.faults = faults
         self.rng = rng
+        self._water_rng = water_rng if water_rng is not None else rng.spawn(1)[0]
+        tau, sigma = config.water_layer_tau_s, config.water_layer_sigma_mps
+        self._layer = sigma * self._water_rng.standard_normal(2)  # the wander, NE (m/s)
+        self._layer_decay = np.exp(-1.0 / (config.rate_hz * tau))  # per ping
+        self._raw_ranges = np.full(4, np.nan)  # the last ping's, before the altitude window
+        self.stream_counters = {"water_track": SensorCounters()}  # the summary's entry
         self._model = model
         self._body = vehicle_body
         self._r = np.asarray(config.position_b, float)
@@ -148,6 +179,7 @@ class Dvl(ScheduledSensor[DvlConfig]):
             else self.beam_ranges(data, truth)
         )
         valid = ranges >= self._range[0]  # NaN compares False: no return
+        self._raw_ranges = ranges
         self.last_ping = (t, np.where(valid, ranges, np.nan))
         altitude = float(np.mean(ranges[valid]) * self._cos) if valid.any() else np.nan
         self.counters.produced += 1
@@ -176,6 +208,50 @@ class Dvl(ScheduledSensor[DvlConfig]):
             sigma=sigma,
         )
 
+    def poll(self, sim, t: float, truth) -> Sequence[Sample]:
+        """A ping when due: its bottom-track sample and, with water track on, its water-track
+        sample when the water cell is clear for three beams."""
+        if t + Schedule.EPS < self.schedule.next_time or not self.schedule.due(t):
+            return ()
+        now = truth()
+        bottom = self.measure(sim.data, now)
+        if not self.config.water_track:
+            return (bottom,)
+        water = self.water_track(now, sim.hydro.current_ned)
+        return (bottom,) if water is None else (bottom, water)
+
+    def water_track(self, truth: Truth, current_ned: np.ndarray) -> WaterTrackSample | None:
+        """The water-track solution of the ping :meth:`measure` just made (its beam ranges), in
+        water moving at ``current_ned`` plus the layer's wander; None with fewer than three
+        beams whose water cell is clear (counted as ``no_water_layer``)."""
+        cfg = self.config
+        g = self._layer_decay
+        self._layer = g * self._layer + cfg.water_layer_sigma_mps * np.sqrt(
+            1.0 - g * g
+        ) * self._water_rng.standard_normal(2)
+        noise = cfg.water_beam_sigma_mps * self._water_rng.standard_normal(4)
+        far_slant = cfg.water_layer_m[1] / self._cos
+        # a beam sees its cell unless something is nearer than the cell's far edge (a dropout
+        # silences the head: no returns of any kind)
+        clear = ~(self._raw_ranges < far_slant)
+        counters = self.stream_counters["water_track"]
+        counters.produced += 1
+        if clear.sum() < 3 or self.faults.active(DvlDropout, truth.t):
+            counters.dropped[NO_WATER_LAYER] += 1
+            return None
+        water_n = np.asarray(current_ned, float) + np.r_[self._layer, 0.0]
+        relative_b = truth.point_velocity_b(self._r) - truth.c_b_n.T @ water_n
+        beams = self._head_beams[clear]
+        radial = self.scale * self._beams[clear] @ relative_b
+        velocity, *_ = np.linalg.lstsq(beams, radial + noise[clear], rcond=None)
+        sigma = cfg.water_beam_sigma_mps * np.sqrt(np.max(np.diag(np.linalg.inv(beams.T @ beams))))
+        return WaterTrackSample(
+            t_valid=truth.t,
+            t_arrival=truth.t + cfg.latency_s,
+            velocity=velocity,
+            sigma=float(sigma),
+        )
+
     def _outlier(self, t: float) -> np.ndarray:
         """A reverberation jump (random direction, the fault's magnitude), or zero."""
         jump = np.zeros(3)
@@ -193,7 +269,13 @@ SENSOR = SensorSpec(
     DvlConfig,
     DvlSample,
     lambda config, run: Dvl(
-        config, run.sim.model, run.sim.hydro.body, run.rng(Dvl.NAME), run.faults, run.dvl_alignment
+        config,
+        run.sim.model,
+        run.sim.hydro.body,
+        run.rng(Dvl.NAME),
+        run.faults,
+        run.dvl_alignment,
+        run.rng(WATER_TRACK_STREAM),
     ),
     faults=(DvlOutlier, DvlDropout),
 )

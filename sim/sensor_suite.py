@@ -150,8 +150,14 @@ class SensorSuite:
         return self._truth[1]
 
     def counters(self) -> dict[str, dict]:
-        """Per sensor: samples produced, dropped by reason, outliers injected."""
-        return {name: s.counters.as_dict() for name, s in self.sensors.items()}
+        """Per sensor: samples produced, dropped by reason, outliers injected; a sensor with a
+        second stream of samples (the DVL's water track) has its ``stream_counters`` too."""
+        out = {}
+        for name, sensor in self.sensors.items():
+            out[name] = sensor.counters.as_dict()
+            for stream, counters in getattr(sensor, "stream_counters", {}).items():
+                out[stream] = counters.as_dict()
+        return out
 
     def close(self) -> None:
         """Free what sensors hold (the camera's renderer), at the end of the run."""

@@ -9,7 +9,8 @@ ring of AprilTags.  The sensors are generated as a real vehicle would see them:
   doing a random walk.  An integrating IMU reports the mean over its interval; its value at
   the interval midpoint is that mean to second order, and is what is sampled here.
 * DVL: body-frame velocity over ground, white noise, optional outliers (random direction,
-  magnitude uniform in a range) at a given rate.
+  magnitude uniform in a range) at a given rate; and, in water with a current
+  (``water_current``), its water track: velocity through the water, white noise.
 * Pressure: p_atm + δp_atm + ρ g z with δp_atm a random walk from an offset drawn per run.
 * USBL: (north, east) with white noise, arriving ``delay`` s after its time of validity.
 * Camera: tag corners projected with the pinhole model, pulled towards the tag's centre (by
@@ -45,6 +46,7 @@ from icedock.contracts import (
     TagObservation,
     TagPrior,
     UsblSample,
+    WaterTrackSample,
     euler_to_matrix,
     outward,
     quad_size,
@@ -143,6 +145,8 @@ class NavScenario:
     dvl_latency: float = 0.02
     dvl_outlier_rate: float = 0.0  # Hz
     dvl_outlier_magnitude: tuple[float, float] = (1.0, 3.0)  # m/s
+    water_current: tuple[float, float] | None = None  # m/s (north, east); None: no water track
+    water_sigma: float = 0.02  # m/s, the water track's σ per axis
     pressure_every: int = 5
     usbl_every: int = 100
     usbl_sigma: float = 0.3
@@ -307,6 +311,12 @@ def generate(seed: int, sc: NavScenario = NavScenario()) -> NavRun:
             d = rng.normal(size=3)
             v = v + d / np.linalg.norm(d) * rng.uniform(*sc.dvl_outlier_magnitude)
         samples.append(DvlSample(t[k], t[k] + sc.dvl_latency, v, True, 5.0, sc.dvl_sigma))
+    if sc.water_current is not None:  # its own stream: the other samples stay as they were
+        water_rng = np.random.default_rng([seed, 3])
+        w_b = v_b - np.einsum("nji,j->ni", c, np.r_[sc.water_current, 0.0])
+        for k in range(sc.dvl_every, n, sc.dvl_every):
+            v = w_b[k] + water_rng.normal(0.0, sc.water_sigma, 3)
+            samples.append(WaterTrackSample(t[k], t[k] + sc.dvl_latency, v, sc.water_sigma))
 
     pc = sc.pressure
     for k in range(sc.pressure_every, n, sc.pressure_every):

@@ -91,6 +91,7 @@ def test_jacobian_and_unscented_propagation_agree_between_updates(markers):
         + [np.deg2rad(0.2) ** 2] * 3
         + [1e-6]
         + [np.deg2rad(0.2) ** 2] * 3
+        + [0.05**2] * 2
     )
     filters = [
         NavFilter(ManifoldUKF(1e-3, 2.0, 0.0), noise, 0.0, STATE, p0, jacobian_predict=j)

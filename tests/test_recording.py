@@ -253,7 +253,7 @@ def test_the_held_usbl_correction_decays_with_the_blend_time_constant(docking):
 
 def test_nis_series_carry_their_chi2_bound(docking):
     _, chunks, _ = docking
-    for sensor, dof in (("pressure", 1), ("dvl", 3), ("usbl", 2)):
+    for sensor, dof in (("pressure", 1), ("dvl", 3), ("water_track", 3), ("usbl", 2)):
         _, rows = series(chunks, f"/nis/{sensor}")
         rows = np.array(rows)
         from scipy.stats import chi2

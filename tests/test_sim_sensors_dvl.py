@@ -112,3 +112,43 @@ def test_a_misaligned_head_reports_the_velocity_in_its_own_frame():
     assert sample.bottom_lock
     np.testing.assert_allclose(sample.velocity, turn.T @ v, atol=1e-9)
     assert -sample.velocity[1] == pytest.approx(np.sin(yaw), rel=1e-6)  # 8.7 mm/s at 1 m/s
+
+
+def test_water_track_is_the_velocity_through_the_water_where_the_water_is_clear():
+    """Exact without noise: b-frame velocity less the current, C_n^b w.  With the floor inside
+    the tracked cell (1.36 m below the head, the cell reaching 3 m) there is no water track, and
+    it is counted."""
+    config = DvlConfig(
+        beam_sigma_mps=0.0, scale_error=0.0, water_beam_sigma_mps=0.0, water_layer_sigma_mps=0.0
+    )
+    sim, dvl = make(config)
+    c = euler_to_matrix(0.05, -0.1, 0.7)
+    v, current = np.array([0.5, -0.1, 0.02]), np.array([0.08, -0.05, 0.0])
+    place(sim, [0.0, 0.0, 3.0], c, velocity_b=v)
+    truth = read_truth(sim)
+    dvl.measure(sim.data, truth)
+    sample = dvl.water_track(truth, current)
+    np.testing.assert_allclose(sample.velocity, v - c.T @ current, atol=1e-12)
+    np.testing.assert_allclose(dvl.measure(sim.data, truth).velocity, v, atol=1e-12)
+    place(sim, [0.0, 0.0, 6.5], c, velocity_b=v)
+    truth = read_truth(sim)
+    dvl.measure(sim.data, truth)
+    assert dvl.water_track(truth, current) is None
+    assert dvl.stream_counters["water_track"].dropped["no_water_layer"] == 1
+
+
+def test_the_water_layer_wanders_as_a_first_order_process():
+    """The tracked water's own motion: 1σ and time constant as configured (here 5 mm/s and
+    1 s, so that 20 000 pings hold 4 000 time constants: about 4 000 independent draws, which
+    give σ to ±1.1 % and ρ(1 s) = e⁻¹ to ±0.014 (1σ); the bounds are ~4σ)."""
+    config = DvlConfig(beam_sigma_mps=0.0, water_beam_sigma_mps=0.0, water_layer_tau_s=1.0)
+    sim, dvl = make(config)
+    place(sim, [0.0, 0.0, 3.0])
+    truth = read_truth(sim)
+    dvl.measure(sim.data, truth)
+    wander = -np.array([dvl.water_track(truth, np.zeros(3)).velocity[:2] for _ in range(20000)])
+    wander /= dvl.scale
+    np.testing.assert_allclose(wander.std(axis=0), 0.005, rtol=0.045)
+    lag = int(config.rate_hz * config.water_layer_tau_s)
+    rho = [np.corrcoef(w[:-lag], w[lag:])[0, 1] for w in wander.T]
+    np.testing.assert_allclose(rho, np.exp(-1.0), atol=0.05)

@@ -259,11 +259,13 @@ def fault_file(spec: CampaignSpec) -> Path | None:
 def localization_config(name: str):
     """The estimator the configuration names: icedock's defaults, or the paper's choices as
     far as the simulator can express them (per-frame marker augmentation, no USBL, the DVL
-    jump rule of 3 m/s, no end-stop switch to hold the velocity at zero in the dock)."""
+    jump rule of 3 m/s, no DVL water track, no end-stop switch to hold the velocity at zero in
+    the dock)."""
     from icedock.estimation.config import (
         DvlConfig,
         LocalizationConfig,
         MarkerConfig,
+        WaterTrackConfig,
         ZeroVelocityConfig,
     )
 
@@ -273,6 +275,7 @@ def localization_config(name: str):
         aiding="markers",
         markers=MarkerConfig(mode="per_frame"),
         dvl=DvlConfig(jump_mps=3.0),
+        water_track=WaterTrackConfig(enabled=False),
         zero_velocity=ZeroVelocityConfig(enabled=False),
     )
 

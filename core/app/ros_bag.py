@@ -6,7 +6,9 @@ bag's receive time the arrival:
 
     sensor_msgs/Imu                          → ImuSample (angular velocity, linear acceleration)
     sensor_msgs/FluidPressure                → PressureSample (Pa)
-    geometry_msgs/TwistWithCovarianceStamped → DvlSample (body velocity; σ from the covariance)
+    geometry_msgs/TwistWithCovarianceStamped → DvlSample (body velocity; σ from the covariance),
+                                               and on its own topic WaterTrackSample (the
+                                               DVL's velocity through the water)
     geometry_msgs/PoseWithCovarianceStamped  → UsblSample (x, y and their 2×2 covariance)
     apriltag_msgs/AprilTagDetectionArray     → CameraSample (corners, undistorted by the camera
                                                model, and their bearings)
@@ -38,6 +40,7 @@ from icedock.contracts import (
     Sample,
     TagObservation,
     UsblSample,
+    WaterTrackSample,
 )
 from icedock.estimation.service import time_tick
 
@@ -55,6 +58,7 @@ MSGTYPES = {
     "imu": "sensor_msgs/msg/Imu",
     "pressure": "sensor_msgs/msg/FluidPressure",
     "dvl": "geometry_msgs/msg/TwistWithCovarianceStamped",
+    "water_track": "geometry_msgs/msg/TwistWithCovarianceStamped",
     "usbl": "geometry_msgs/msg/PoseWithCovarianceStamped",
     "camera": "apriltag_msgs/msg/AprilTagDetectionArray",
     "truth": "nav_msgs/msg/Odometry",
@@ -69,6 +73,7 @@ class Topics:
     imu: str
     pressure: str | None = None
     dvl: str | None = None
+    water_track: str | None = None  # the DVL's water track, if the bag has it
     usbl: str | None = None
     camera: str | None = None
     truth: str | None = None
@@ -122,11 +127,16 @@ class _Converter:
     def pressure(self, m: Any, arrival: float) -> Sample:
         return PressureSample(_t(m.header.stamp), arrival, float(m.fluid_pressure))
 
+    def _twist(self, m: Any) -> tuple[np.ndarray, float]:
+        return self.body @ _vec(m.twist.twist.linear), float(np.sqrt(m.twist.covariance[0]))
+
     def dvl(self, m: Any, arrival: float) -> Sample:
-        v = self.body @ _vec(m.twist.twist.linear)
+        v, sigma = self._twist(m)
         locked = bool(np.all(np.isfinite(v)))
-        sigma = float(np.sqrt(m.twist.covariance[0]))
         return DvlSample(_t(m.header.stamp), arrival, v, locked, float("nan"), sigma)
+
+    def water_track(self, m: Any, arrival: float) -> Sample:
+        return WaterTrackSample(_t(m.header.stamp), arrival, *self._twist(m))
 
     def usbl(self, m: Any, arrival: float) -> Sample:
         cov = np.asarray(m.pose.covariance, float).reshape(6, 6)[:2, :2]
@@ -181,6 +191,7 @@ def read_bag(bag: Path, topic_map: Path) -> Log:
         "imu": convert.imu,
         "pressure": convert.pressure,
         "dvl": convert.dvl,
+        "water_track": convert.water_track,
         "usbl": convert.usbl,
         "camera": convert.camera_frame,
     }
@@ -273,13 +284,15 @@ def write_bag(log: Log, bag: Path, storage: Literal["mcap", "sqlite3"] = "mcap")
             elif isinstance(e, PressureSample):
                 fp = types[MSGTYPES["pressure"]](header(e.t_valid), float(e.pressure), 0.0)
                 write("pressure", e.t_arrival, fp)
-            elif isinstance(e, DvlSample):
+            elif isinstance(e, (DvlSample, WaterTrackSample)):
                 cov = np.zeros(36)
                 cov[[0, 7, 14]] = e.sigma**2
-                v = e.velocity if e.bottom_lock else np.full(3, np.nan)
+                lost = isinstance(e, DvlSample) and not e.bottom_lock
+                v = np.full(3, np.nan) if lost else e.velocity
                 twist = types["geometry_msgs/msg/Twist"](v3(v), v3((0.0, 0.0, 0.0)))
                 tw = types["geometry_msgs/msg/TwistWithCovariance"](twist, cov)
-                write("dvl", e.t_arrival, types[MSGTYPES["dvl"]](header(e.t_valid), tw))
+                name = "dvl" if isinstance(e, DvlSample) else "water_track"
+                write(name, e.t_arrival, types[MSGTYPES[name]](header(e.t_valid), tw))
             elif isinstance(e, UsblSample):
                 cov = np.zeros((6, 6))
                 cov[:2, :2] = e.covariance

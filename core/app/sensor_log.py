@@ -43,6 +43,7 @@ from icedock.contracts import (
     TagPrior,
     UsblSample,
     UsblTransceiverPrior,
+    WaterTrackSample,
 )
 from icedock.estimation.config import LocalizationConfig
 from icedock.estimation.service import LocalizationSetup
@@ -53,6 +54,7 @@ SETUP, FAULTS, ESTIMATE, TRUTH = "/icedock/setup", "/icedock/faults", "/estimate
 SAMPLE_TOPICS: dict[type[Sample], str] = {
     ImuSample: "/sensors/imu",
     DvlSample: "/sensors/dvl",
+    WaterTrackSample: "/sensors/water_track",
     PressureSample: "/sensors/pressure",
     UsblSample: "/sensors/usbl",
     CameraSample: "/sensors/camera",
