@@ -90,10 +90,14 @@ def test_the_ice_is_a_ceiling_at_its_draft_except_over_the_hole():
     ],
 )
 def test_the_dvl_tracks_the_bottom_except_over_the_trough(north, east, lock):
+    """Bottom track everywhere but over the trough; water track everywhere, the trough too (the
+    bottom is at least 8 m deep, the tracked layer 3 m below the head)."""
     sim = lake_sim([north, east, 4.0])
     dvl = Dvl(DvlConfig(), sim.model, sim.hydro.body, np.random.default_rng(0), FaultSchedule())
-    sample = dvl.measure(sim.data, read_truth(sim))
+    truth = read_truth(sim)
+    sample = dvl.measure(sim.data, truth)
     assert sample.bottom_lock is lock
+    assert dvl.water_track(truth, sim.hydro.current_ned) is not None
     if lock:  # the mean of the four beams' slant ranges × cos 25°: the bottom at their footprints
         z = 4.0 + DvlConfig().position_b[2]
         beams = DvlConfig().beams_b
