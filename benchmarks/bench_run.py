@@ -16,7 +16,7 @@ measured by the same invocation, on the same model:
   them, replayed from the recorded states); the fixed frames on the cone axis are printed
   for reference;
 * **UKF floor**: filterpy's ``UnscentedKalmanFilter`` predict and update at the INS dimension
-  (``NAV_DIM``, 27) with linear models, the cost of the unscented algebra alone.
+  (``NAV_DIM``, 29) with linear models, the cost of the unscented algebra alone.
 
 Then each seed's docking run, geometric and rendered, each in its own spawned process (one
 BLAS thread, as campaign workers), reports wall time per simulated second by component and its

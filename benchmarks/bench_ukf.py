@@ -88,7 +88,8 @@ def main() -> None:
         + [1e-5] * 3
         + [1e-6]
         + [1e-5] * 3
-    )  # ..., offset Pa², its rate (Pa/s)², then the USBL, DVL and camera calibrations
+        + [1e-2] * 2
+    )  # ..., offset Pa², its rate (Pa/s)², the USBL, DVL and camera calibrations, the current
 
     ours = NavFilter(
         ManifoldUKF(cfg.ukf.alpha, cfg.ukf.beta, cfg.ukf.kappa),

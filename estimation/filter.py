@@ -1,6 +1,6 @@
 """The navigation filter: the INS state with its marker poses, and updates on a sub-state.
 
-The full state is the vehicle (27 tangent dimensions) plus every marker that has joined it.
+The full state is the vehicle (29 tangent dimensions) plus every marker that has joined it.
 Neither the dynamics nor most measurements touch most markers, so sigma points are drawn only
 for the *active* sub-state — the vehicle, plus the markers a measurement sees — and the rest of
 the covariance follows by linear regression on it:
@@ -10,7 +10,7 @@ the covariance follows by linear regression on it:
 * update: the states outside the active set a enter h only through their correlation with it,
   so P_xz = P_{·a} P_aa⁻¹ P_az (exact: they do not appear in h).
 
-This keeps an IMU predict at 55 sigma points however many markers are in the state.
+This keeps an IMU predict at 59 sigma points however many markers are in the state.
 """
 
 from __future__ import annotations
@@ -156,7 +156,7 @@ class NavFilter:
         are Euclidean parts of the state, so pressure and USBL are).
 
         The unscented transform of such an h returns these moments exactly, to round-off, at
-        55 sigma points' cost; here they are two small products.  The cross-covariance is
+        59 sigma points' cost; here they are two small products.  The cross-covariance is
         over the whole state (markers included), so :meth:`correct` needs no regression.
         """
         pxz = self.p[:, :NAV_DIM] @ jac.T

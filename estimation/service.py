@@ -60,6 +60,7 @@ from icedock.estimation.ins import (
     E_BA,
     E_BG,
     E_BP,
+    E_CW,
     E_POS,
     E_VEL,
     NAV_DIM,
@@ -169,10 +170,12 @@ class _Counters:
 
 @dataclass
 class _VelocityStream:
-    """One of the DVL's velocity streams: its consensus, and when it was last fused."""
+    """One of the DVL's velocity streams: its consensus, the time its acceleration bound counts
+    from (the last fused sample, or the start), and when a sample of it was last fused."""
 
     consensus: VelocityConsensus
     last_t: float = -np.inf
+    fused_t: float = -np.inf
 
 
 def _finite(*arrays: ArrayLike) -> bool:
@@ -617,18 +620,18 @@ class LocalizationService:
             # A physically coherent stream the filter rejected says what the filter has wrong,
             # and it says so before the sample is fused, or the gain would spread the surprise
             # over whatever it believes least (the tilt, through g·δθ).  That is the velocity
-            # (a stop on the cone, or a velocity gone wrong), unless bottom track holds it:
-            # then a water track that disagrees says the current changed.
+            # (a stop on the cone, or a velocity gone wrong), unless bottom track holds it
+            # (fused since this stream began to disagree): then the current changed.
             surprise = f.x.c[0] @ np.outer(innov.nu, innov.nu) @ f.x.c[0].T
-            held = s.t_valid - self._velocity_streams["dvl"].last_t <= cfg.consensus_window
-            if water and held:
+            since = min((r[0] for r in stream.consensus.recent(s.t_valid)), default=s.t_valid)
+            if water and self._velocity_streams["dvl"].fused_t >= since:
                 f.p[CW, CW] += surprise[:2, :2]
             else:
                 f.p[VEL, VEL] += surprise
             innov, a = f.innovation(h, s.velocity, r)
         stream.consensus.clear()
         f.correct(innov, a)
-        stream.last_t = s.t_valid
+        stream.last_t = stream.fused_t = s.t_valid
         self._record(name, s.t_valid, nis, 3, True, reason)
 
     def _pressure(self, s: PressureSample) -> None:
@@ -877,9 +880,14 @@ class LocalizationService:
         depth_shift = position[2] - e[0, E_POS][2]
         position_shift = float(np.linalg.norm(position - e[0, E_POS]))
         e[0, E_POS] = position
+        # the velocity and the current were learnt through body-frame measurements (the DVL's
+        # two tracks), so both turn with the heading: P ← J P Jᵀ, J the identity but for them
         e[0, E_VEL] = turn @ e[0, E_VEL]
-        f.p[VEL, :] = turn @ f.p[VEL, :]  # P ← J P Jᵀ, J the identity but for the velocity block
+        e[0, E_CW] = turn[:2, :2] @ e[0, E_CW]
+        f.p[VEL, :] = turn @ f.p[VEL, :]
         f.p[:, VEL] = f.p[:, VEL] @ turn.T
+        f.p[CW, :] = turn[:2, :2] @ f.p[CW, :]
+        f.p[:, CW] = f.p[:, CW] @ turn[:2, :2].T
         sig_p = cfg.reinit_sigma_position
         # with the tilt known the tags fix depth about as well as they are calibrated
         sig_depth = max(p.sigma_position for p in priors)

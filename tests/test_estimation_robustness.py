@@ -18,11 +18,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from icedock import config
-from icedock.contracts import CameraSample, TagPrior
+from icedock.contracts import CameraSample, TagPrior, euler_to_matrix
 from icedock.estimation import so3
 from icedock.estimation.config import DvlConfig, ImuConfig, LocalizationConfig, PressureConfig
 from icedock.estimation.filter import NavFilter
-from icedock.estimation.ins import BP, NAV_DIM, NavState, ProcessNoise
+from icedock.estimation.ins import BP, E_CW, NAV_DIM, NavState, ProcessNoise
 from icedock.estimation.service import LocalizationService
 from icedock.estimation.ukf import ManifoldUKF
 from synthetic_nav import NavScenario, generate, nav_error, run_service, with_dvl_outliers
@@ -126,7 +126,8 @@ def test_an_update_on_markers_listed_out_of_state_order_is_the_same_update(order
 
 def test_reanchoring_keeps_the_levelled_attitude_and_releases_a_wrong_pressure_offset():
     """A 2 m, 20° jump and a 0.5 m depth error hidden in the pressure offset, undone from the
-    tags."""
+    tags.  The current, learnt (as the velocity) through body-frame measurements, turns with
+    the heading."""
     run = generate(7, NavScenario(duration=10.0))
     before = {}
 
@@ -138,6 +139,7 @@ def test_reanchoring_keeps_the_levelled_attitude_and_releases_a_wrong_pressure_o
             e[0, 12] -= (
                 1000.0 * 9.81 * 0.5
             )  # the offset that keeps the pressure prediction: a confident, wrong depth
+            e[0, E_CW] = CURRENT  # no water track here: nothing else moves it
             f.x = f.x.replace(e=e, c=so3.exp(np.array([0.0, 0.0, np.deg2rad(20.0)])) @ f.x.c)
             before.update(
                 level=so3.log(run.c_b_n[run.index(t)] @ f.x.c[0].T)[:2],
@@ -165,6 +167,11 @@ def test_reanchoring_keeps_the_levelled_attitude_and_releases_a_wrong_pressure_o
     assert np.all(np.abs(result.error[after, 5]) < np.deg2rad(5.0))
     offset_error = run.pressure_offset[run.index(svc.filter.t)] - svc.filter.x.e[0, 12]
     assert abs(offset_error) < 3.0 * np.sqrt(svc.filter.p[BP, BP])
+    turn = euler_to_matrix(0.0, 0.0, np.deg2rad(event.heading_shift_deg))[:2, :2]
+    np.testing.assert_allclose(svc.filter.x.e[0, E_CW], turn @ CURRENT, atol=1e-12)
+
+
+CURRENT = np.array([0.05, 0.0])  # m/s
 
 
 def test_a_120_hPa_per_hour_ramp_stays_consistent():

@@ -31,6 +31,7 @@ from icedock.behaviors.node import BtNode, Status, py_trees_status
 from icedock.contracts import (
     CameraModel,
     DockPose,
+    DvlSample,
     PoseEstimate,
     TagPrior,
     UsblSample,
@@ -688,7 +689,7 @@ class RunRecorder:
     # ------------------------------------------------------------------ sensors
     def measured(self, name: str, sample: Any, sim: Any, sensors: Any) -> None:
         """A sample as the simulator made it (truth side): DVL beams, camera frames."""
-        if name == "dvl":
+        if name == "dvl" and isinstance(sample, DvlSample):  # once a ping, not per track
             self._dvl(sim.truth(), sensors.get("dvl"))
         elif name == "camera":
             self._camera_frame(sample, sensors.get("camera"))

@@ -13,6 +13,7 @@ from icedock.app import sensor_log
 from icedock.app.replay import AIDING_SETS
 from icedock.app.sensor_log import Step
 from icedock.contracts import ImuSample
+from icedock.estimation.ins import BG, E_BG
 from icedock.estimation.service import AIDING
 
 DEG_PER_H = np.rad2deg(1.0) * 3600.0
@@ -26,8 +27,8 @@ for name in sys.argv[2:]:
             service.advance(event.t)
             if event.t >= every and service.filter is not None:
                 every += 40.0
-                bias = service.filter.x.e[0, 6:9] * DEG_PER_H
-                sigma = np.sqrt(service.filter.p[8, 8]) * DEG_PER_H
+                bias = service.filter.x.e[0, E_BG] * DEG_PER_H
+                sigma = np.sqrt(service.filter.p[BG, BG][2, 2]) * DEG_PER_H
                 print(
                     f"{name} {event.t:7.1f} s  gyro bias {np.round(bias, 1)} °/h, σ_z {sigma:.0f}"
                 )
