@@ -47,7 +47,7 @@ import numpy as np
 from icedock.contracts import DVL_POSITION_B, DvlSample, Sample, WaterTrackSample
 from icedock.sim import frames
 from icedock.sim.faults import DvlDropout, DvlOutlier, FaultSchedule
-from icedock.sim.sensing import Schedule, ScheduledSensor, SensorCounters, SensorSpec, Truth
+from icedock.sim.sensing import ScheduledSensor, SensorCounters, SensorSpec, Truth
 
 NO_LOCK = "no_bottom_lock"
 NO_WATER_LAYER = "no_water_layer"
@@ -189,12 +189,8 @@ class Dvl(ScheduledSensor[DvlConfig]):
             4
         )  # every ping: later pings keep their noise
         if valid.sum() >= 3:
-            beams = self._head_beams[valid]
-            radial = self.scale * self._beams[valid] @ truth.point_velocity_b(self._r)
-            velocity, *_ = np.linalg.lstsq(beams, radial + noise[valid], rcond=None)
-            sigma = float(
-                self.config.beam_sigma_mps
-                * np.sqrt(np.max(np.diag(np.linalg.inv(beams.T @ beams))))
+            velocity, sigma = self._solve(
+                valid, truth.point_velocity_b(self._r), noise, self.config.beam_sigma_mps
             )
             velocity = velocity + self._outlier(t)
         else:
@@ -208,16 +204,13 @@ class Dvl(ScheduledSensor[DvlConfig]):
             sigma=sigma,
         )
 
-    def poll(self, sim, t: float, truth) -> Sequence[Sample]:
-        """A ping when due: its bottom-track sample and, with water track on, its water-track
-        sample when the water cell is clear for three beams."""
-        if t + Schedule.EPS < self.schedule.next_time or not self.schedule.due(t):
-            return ()
-        now = truth()
-        bottom = self.measure(sim.data, now)
+    def samples(self, sim, truth: Truth) -> Sequence[Sample]:
+        """A ping: its bottom-track sample and, with water track on, its water-track sample
+        when the water cell is clear for three beams."""
+        bottom = self.measure(sim.data, truth)
         if not self.config.water_track:
             return (bottom,)
-        water = self.water_track(now, sim.hydro.current_ned)
+        water = self.water_track(truth, sim.hydro.current_ned)
         return (bottom,) if water is None else (bottom, water)
 
     def water_track(self, truth: Truth, current_ned: np.ndarray) -> WaterTrackSample | None:
@@ -241,16 +234,22 @@ class Dvl(ScheduledSensor[DvlConfig]):
             return None
         water_n = np.asarray(current_ned, float) + np.r_[self._layer, 0.0]
         relative_b = truth.point_velocity_b(self._r) - truth.c_b_n.T @ water_n
-        beams = self._head_beams[clear]
-        radial = self.scale * self._beams[clear] @ relative_b
-        velocity, *_ = np.linalg.lstsq(beams, radial + noise[clear], rcond=None)
-        sigma = cfg.water_beam_sigma_mps * np.sqrt(np.max(np.diag(np.linalg.inv(beams.T @ beams))))
+        velocity, sigma = self._solve(clear, relative_b, noise, cfg.water_beam_sigma_mps)
         return WaterTrackSample(
-            t_valid=truth.t,
-            t_arrival=truth.t + cfg.latency_s,
-            velocity=velocity,
-            sigma=float(sigma),
+            t_valid=truth.t, t_arrival=truth.t + cfg.latency_s, velocity=velocity, sigma=sigma
         )
+
+    def _solve(
+        self, used: np.ndarray, velocity_b: np.ndarray, noise: np.ndarray, beam_sigma: float
+    ) -> tuple[np.ndarray, float]:
+        """The head's least-squares velocity from the ``used`` beams, each measuring its mounted
+        direction · ``velocity_b`` × scale + noise, and the σ per axis it reports (its worst:
+        beam σ √max diag((BᵀB)⁻¹) of its own beam geometry)."""
+        beams = self._head_beams[used]
+        radial = self.scale * self._beams[used] @ velocity_b
+        velocity, *_ = np.linalg.lstsq(beams, radial + noise[used], rcond=None)
+        sigma = beam_sigma * np.sqrt(np.max(np.diag(np.linalg.inv(beams.T @ beams))))
+        return velocity, float(sigma)
 
     def _outlier(self, t: float) -> np.ndarray:
         """A reverberation jump (random direction, the fault's magnitude), or zero."""

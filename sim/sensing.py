@@ -93,7 +93,8 @@ class PolledSensor(Protocol):
 class ScheduledSensor(Generic[C]):
     """A sensor that samples at its config's ``rate_hz``: its config, a :class:`Schedule` and its
     :class:`SensorCounters`.  Subclasses add ``NAME`` (their stream's name) and
-    ``measure(data, truth) -> Sample | None`` (None: lost on the way, counted by the sensor)."""
+    ``measure(data, truth) -> Sample | None`` (None: lost on the way, counted by the sensor);
+    one that makes more than one sample at an instant overrides :meth:`samples`."""
 
     NAME: str
 
@@ -110,7 +111,11 @@ class ScheduledSensor(Generic[C]):
         """One sample when the schedule is due (the fast path is one float comparison)."""
         if t + Schedule.EPS < self.schedule.next_time or not self.schedule.due(t):
             return ()
-        sample = self.measure(sim.data, truth())
+        return self.samples(sim, truth())
+
+    def samples(self, sim: Any, truth: Truth) -> Sequence[Sample]:
+        """What the sensor hands on when due: its one measurement, if not lost."""
+        sample = self.measure(sim.data, truth)
         return () if sample is None else (sample,)
 
 
