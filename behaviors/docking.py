@@ -466,29 +466,37 @@ class FinishDocking(_DockingStage):
     def on_running(self) -> Status:
         """COMPLETED once the nose has been inside completion_distance for a whole still_time_s
         window, its positions in it span less than still_speed × still_time_s, and the switch
-        read closed in contact_share of its ticks; leaving the region empties the window.  Stuck
-        counts only until the region was first reached, the timeout always."""
+        read closed in contact_share of its ticks; leaving the region empties the window (with
+        contact_share > 0, a tick with the switch closed measures the axial distance only).
+        Stuck counts only until the region was first reached, the timeout always."""
         now = self.context.clock.now()
         est = self.context.localization.estimate()
         if self._last_t is not None:
             self._odometry = self._odometry + est.c_b_n @ est.velocity_b * (now - self._last_t)
         self._last_t = now
         nose = nose_in_dock(self, est)
-        inside = bool(np.linalg.norm(nose) <= self._completion)
+        closed = self.context.dock_contact.closed(now)
+        # The switch closes only with the nose on the end stop, in the tube: across the axis it
+        # is where the tube holds it, whatever the estimate says (with the tags hidden nothing
+        # observes absolute depth, and the estimate can be a completion distance off in it),
+        # so while the switch is asked and reads closed only the axial distance counts.
+        asked = self.get_input("contact_share") > 0.0
+        distance = abs(nose[0]) if asked and closed else np.linalg.norm(nose)
+        inside = bool(distance <= self._completion)
         self._reached = self._reached or inside
         window = self.get_input("still_time_s")
         if not inside:
             self._track.clear()
         else:
-            self._track.append((now, self._odometry, self.context.dock_contact.closed(now)))
+            self._track.append((now, self._odometry, closed))
             while now - self._track[0][0] > window + 1e-9:
                 self._track.popleft()
             path = np.array([p for _, p, _ in self._track])
-            closed = np.mean([c for _, _, c in self._track])
+            closed_share = np.mean([c for _, _, c in self._track])
             if (
                 now - self._track[0][0] >= window - 1e-9
                 and np.linalg.norm(np.ptp(path, axis=0)) < self.get_input("still_speed") * window
-                and closed >= self.get_input("contact_share")
+                and closed_share >= self.get_input("contact_share")
             ):
                 publish_state(self, DockingState.COMPLETED)
                 return Status.SUCCESS
