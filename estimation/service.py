@@ -178,6 +178,17 @@ class _VelocityStream:
     fused_t: float = -np.inf
 
 
+@dataclass(frozen=True)
+class _RestStart:
+    """A start at rest (:meth:`LocalizationService.start_at_rest`): when, where, the heading, and
+    the 9×9 prior its 1σ are read from."""
+
+    t: float
+    position: np.ndarray
+    yaw: float
+    covariance: np.ndarray
+
+
 def _finite(*arrays: ArrayLike) -> bool:
     return all(np.isfinite(a).all() for a in arrays)
 
@@ -265,6 +276,7 @@ class LocalizationService:
         }
         self.reanchorings: list[Reanchoring] = []
         self._blend = CorrectionBlend(config.usbl.blend_time_constant)
+        self._rest: _RestStart | None = None  # a start at rest, see start_at_rest
 
     # ================================================================== public API
     def push(self, sample: Sample) -> None:
@@ -273,7 +285,11 @@ class LocalizationService:
 
     def advance(self, t: float) -> None:
         """Fuse everything that has arrived by t, in time-of-validity order, up to
-        t − fusion_lag."""
+        t − fusion_lag (after aligning, on the first call at or after a start at rest)."""
+        rest = self._rest
+        if rest is not None and time_tick(t) >= time_tick(rest.t):
+            self._rest = None
+            self._start_from_rest(rest)
         self._receive(t)
         self._fuse_until(t - self.cfg.fusion_lag)
 
@@ -338,6 +354,34 @@ class LocalizationService:
             stream.last_t = t
         self._blend.reset()
 
+    def start_at_rest(
+        self, t: float, position: ArrayLike, yaw: float, covariance: np.ndarray
+    ) -> None:
+        """Start at ``t`` by aligning (:meth:`align`) over the samples of a vehicle resting
+        until then, at the given position and heading; ``covariance`` (9×9, as for
+        :meth:`initialize`) gives their 1σ, and is the start if no IMU sample came.
+
+        A vehicle that leaves its dock has rested in it with the INS running.  Started instead
+        from a prior levelled only to the dock's fit (1°), gravity leaks 0.17 m/s² of
+        velocity uncertainty per degree into the first seconds without a velocity aid, and the
+        first delayed USBL fix is taken as a sideways velocity (docs/localization.md, "A start
+        at rest").  Levelled from the accelerometer it is known to the bias over g.
+        """
+        self._rest = _RestStart(t, np.asarray(position, float), float(yaw), covariance)
+
+    def _start_from_rest(self, rest: _RestStart) -> None:
+        self._receive(rest.t)
+        self._fuse_until(rest.t)
+        sigma = np.sqrt(np.diag(rest.covariance))
+        if self._alignment_window(rest.t):
+            self.align(rest.t, rest.position, float(sigma[0]), rest.yaw, float(sigma[5]))
+        else:
+            c_start = euler_to_matrix(0.0, 0.0, rest.yaw)
+            self.initialize(rest.t, rest.position, c_start, rest.covariance)
+
+    def _alignment_window(self, t: float) -> list[ImuSample]:
+        return [s for s in self._alignment_imu if s.t_valid >= t - self.cfg.alignment_duration]
+
     def align(
         self,
         t: float,
@@ -354,7 +398,7 @@ class LocalizationService:
         """
         self._receive(t)
         self._fuse_until(t)
-        window = [s for s in self._alignment_imu if s.t_valid >= t - self.cfg.alignment_duration]
+        window = self._alignment_window(t)
         if not window:
             raise RuntimeError("alignment needs IMU samples from a standstill")
         accel = np.mean([s.accel for s in window], axis=0)
@@ -948,9 +992,10 @@ AIDING: dict[type[Sample], Aiding] = {
 class LocalizationSetup:
     """Everything a vehicle's localization service is built and started from: its
     configuration, the tags and camera it is told, the vehicle's acceleration bound and the
-    start (pose at t = 0, heading, 9×9 covariance over δp, δθ, δv), and the calibration priors
-    of its USBL, DVL and camera.  A sensor log keeps it, so that a replay builds the very
-    service the run had."""
+    start (pose, heading, 9×9 covariance over δp, δθ, δv), and the calibration priors of its
+    USBL, DVL and camera.  ``rest_s`` > 0: the vehicle rests (in its dock) from t = 0, and the
+    service aligns over that rest and starts at t = ``rest_s``; 0: it starts at t = 0 from the
+    covariance.  A sensor log keeps it, so that a replay builds the very service the run had."""
 
     config: LocalizationConfig
     tags: tuple[TagPrior, ...]
@@ -960,9 +1005,11 @@ class LocalizationSetup:
     start_yaw: float
     start_covariance: np.ndarray
     calibration: CalibrationPrior = CalibrationPrior()
+    rest_s: float = 0.0
 
     def build(self) -> LocalizationService:
-        """The service, initialized at t = 0 (level, at the start heading)."""
+        """The service, initialized at t = 0 (level, at the start heading), or to align at the
+        end of the rest."""
         service = LocalizationService(
             self.config,
             list(self.tags),
@@ -970,6 +1017,11 @@ class LocalizationSetup:
             self.max_acceleration,
             self.calibration,
         )
-        c_start = euler_to_matrix(0.0, 0.0, self.start_yaw)
-        service.initialize(0.0, self.start_position, c_start, self.start_covariance)
+        if self.rest_s > 0.0:
+            service.start_at_rest(
+                self.rest_s, self.start_position, self.start_yaw, self.start_covariance
+            )
+        else:
+            c_start = euler_to_matrix(0.0, 0.0, self.start_yaw)
+            service.initialize(0.0, self.start_position, c_start, self.start_covariance)
         return service

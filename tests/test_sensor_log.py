@@ -44,7 +44,10 @@ def test_the_log_is_mcap_with_a_json_schema_per_channel(logged):
             if channel.topic not in checked:  # the first message of each channel
                 jsonschema.validate(json.loads(message.data), json.loads(schema.data))
                 checked.add(channel.topic)
-    steps = round(summary["sim_time_s"] * 50)  # the control rate
+    # the control rate, from the end of the rest in the dock on (no estimate before it)
+    rest = sensor_log.read_log(out / "run.mcap").setup.rest_s
+    assert rest > 0.0
+    steps = round((summary["sim_time_s"] - rest) * 50) + 1
     assert counts[sensor_log.ESTIMATE] == counts[sensor_log.TRUTH] == steps
     assert counts[sensor_log.SETUP] == counts[sensor_log.FAULTS] == 1
     # every sample the vehicle received: at the sensors' rates, and as the summary counts them
@@ -95,7 +98,8 @@ def test_replay_command_writes_trajectory_and_metrics(logged, tmp_path):
     res = icedock("replay", out / "run.mcap", "--aiding", "full", "--out", tmp_path / "r")
     assert res.returncode == 0, res.stderr
     metrics = json.loads((tmp_path / "r" / "metrics.json").read_text())
-    assert metrics["aiding"] == "full" and metrics["steps"] > SECONDS * 50
+    rest = sensor_log.read_log(out / "run.mcap").setup.rest_s
+    assert metrics["aiding"] == "full" and metrics["steps"] > (SECONDS - rest) * 50
     assert set(metrics["truth"]) == {"mean", "std", "max", "p50", "p95"}
     table = np.loadtxt(tmp_path / "r" / "trajectory.csv", delimiter=",", skiprows=1)
     assert table.shape == (metrics["steps"], 11)

@@ -56,13 +56,23 @@ from icedock.vehicle.model import max_acceleration
 from icedock.vehicle.params import Mismatch, VehicleParams, draw_truth
 from scipy.spatial.transform import Rotation
 
+REST_PUSH_N = 10.0  # N: the push on the end stop while resting (FinishDocking's surge_force_n)
+
 
 @dataclass(frozen=True)
 class StartPrior:
     """The vehicle's initial uncertainty (1σ): the scenario's stated start jitter, never below
-    these floors; a start in the dock is known to the floors (it is placed from the told dock)."""
+    these floors; a start in the dock is known to the floors (it is placed from the told dock).
+
+    A start in the dock begins with a rest: the vehicle presses on the end stop for
+    ``dock_rest_s`` (pushed as FinishDocking pushes, so as every later sequence starts) while
+    the INS aligns over the rest's last ``localization.alignment_duration``; the tree's first
+    tick follows it.  Placed in the dock, the vehicle settles for about 2 s (it floats up 2 cm
+    and heels to 1.5° roll and 1.6° pitch in the basin), so the rest is twice the alignment.
+    """
 
     position_m: float = field(default=0.05, metadata={"min": 0.0, "unit": "m"})
+    dock_rest_s: float = field(default=4.0, metadata={"min": 0.0, "unit": "s"})
     level_deg: float = field(default=1.0, metadata={"min": 0.0, "unit": "deg"})  # roll, pitch
     heading_deg: float = field(default=1.0, metadata={"min": 0.0, "unit": "deg"})
     velocity_mps: float = field(default=0.01, metadata={"min": 0.0, "unit": "m/s"})
@@ -169,6 +179,7 @@ class Told:
     start_covariance: np.ndarray  # 9×9 over (δp, δθ, δv)
     camera: CameraModel = CameraModel()  # the nominal mounting (the real one: World.camera)
     calibration: CalibrationPrior = CalibrationPrior()  # the USBL's survey, DVL's, camera's σ
+    rest_s: float = 0.0  # s resting in the dock from t = 0 before the start (0: no rest)
 
     @classmethod
     def of(cls, world: World, nominal: VehicleParams, prior: StartPrior) -> Told:
@@ -208,7 +219,13 @@ class Told:
             float(np.deg2rad(sigma.camera.sigma_angle_deg)),
         )
         return cls(
-            tags, dock, np.asarray(position, float), float(yaw), cov, calibration=calibration
+            tags,
+            dock,
+            np.asarray(position, float),
+            float(yaw),
+            cov,
+            calibration=calibration,
+            rest_s=prior.dock_rest_s if start.docked else 0.0,
         )
 
 
@@ -236,11 +253,13 @@ class VehicleSoftware:
             told.start_yaw,
             told.start_covariance,
             told.calibration,
+            told.rest_s,
         )
         self.loc = self.setup.build()
         self.controller = Controller(nominal, control)
         self.guidance = GuidanceService(self.loc)
-        self.guidance.hold()
+        self._holding_start = False
+        self._hold_start()
         self.detections, self.dock_contact = DetectionFeed(), DockContactFeed()
         self._to_localization: tuple[Callable[[Any], None], ...] = (self.loc.push,)
         # the sample types read by more than localization: camera frames by the leaves'
@@ -272,10 +291,25 @@ class VehicleSoftware:
         for deliver in self.routes.get(type(sample), self._to_localization):
             deliver(sample)
 
-    def estimate(self, t: float) -> PoseEstimate:
-        """Fuse what has arrived by ``t``; the estimate now."""
+    def estimate(self, t: float) -> PoseEstimate | None:
+        """Fuse what has arrived by ``t``; the estimate now (None while resting in the dock
+        before the start, as the INS aligns)."""
         self.loc.advance(t)
-        return self.loc.estimate()
+        self._hold_start()
+        return self.loc.estimate() if self.loc.initialized else None
+
+    def rest_command(self) -> np.ndarray:
+        """The thruster commands while resting in the dock before the start: an open-loop
+        push on the end stop, nothing else (there is no estimate yet to hold)."""
+        allocator = self.controller.allocator
+        force, _ = allocator.allocate(np.array([REST_PUSH_N, 0.0, 0.0, 0.0, 0.0, 0.0]))
+        return force / allocator.f_max
+
+    def _hold_start(self) -> None:
+        """Hold the start pose from the first estimate on, until the tree commands."""
+        if self.loc.initialized and not self._holding_start:
+            self._holding_start = True
+            self.guidance.hold()
 
     def control(self, est: PoseEstimate) -> np.ndarray:
         """The thruster commands the guidance reference and the controller make of ``est``."""
@@ -313,8 +347,8 @@ class ErrorStats:
 
     def as_dict(self) -> dict[str, Any]:
         """{mean, max, final, p50, p95, after_convergence: {mean, max, p95}}."""
-        x = np.asarray(self.values)
-        late = x[np.asarray(self.times) >= CONVERGED_AFTER_S]
+        x, t = np.asarray(self.values), np.asarray(self.times)
+        late = x[t >= t[0] + CONVERGED_AFTER_S] if len(t) else x
 
         def stats(v: np.ndarray, *keys: str) -> dict[str, float | None]:
             if not len(v):

@@ -158,7 +158,9 @@ class Run:
 
         The schedule: physics at 500 Hz with the sensors polled after each step; at 50 Hz the
         vehicle fuses what has arrived and commands the thrusters, and the evaluation compares
-        truth and estimate; at 10 Hz the tree ticks (and the recording is written).
+        truth and estimate; at 10 Hz the tree ticks (and the recording is written).  A run that
+        starts in the dock first rests there, pressed on the end stop, while the INS aligns
+        (:class:`~icedock.app.parts.StartPrior`); the tree's first tick follows the rest.
         """
         opts, world, vehicle = self.opts, self.world, self.vehicle
         sim = world.sim
@@ -182,6 +184,10 @@ class Run:
                     spent["sensors"] += clock() - t1
                 t0 = clock()
                 est = vehicle.estimate(sim.time)
+                if est is None:  # resting in the dock, pressed on the stop, as the INS aligns
+                    self._u = world.command(vehicle.rest_command())
+                    spent["estimator"] += clock() - t0
+                    continue
                 t1 = clock()
                 self._u = world.command(vehicle.control(est))
                 t2 = clock()
@@ -250,7 +256,11 @@ class Run:
         self.received.count(sample)
         if self.log is not None:
             self.log.sample(sample)
-        if isinstance(sample, UsblSample) and self.recorder is not None:
+        if (
+            isinstance(sample, UsblSample)
+            and self.recorder is not None
+            and self.vehicle.loc.initialized  # drawn at the estimated depth, so not at rest
+        ):
             self.recorder.usbl(sample, float(self.vehicle.loc.estimate().position[2]))
         self.vehicle.receive(sample)
 

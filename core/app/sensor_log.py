@@ -321,6 +321,7 @@ def _setup(path: Path, data: dict[str, Any]) -> LocalizationSetup:
         float(data["start_yaw"]),
         _array(data["start_covariance"]),
         calibration,
+        float(data.get("rest_s", 0.0)),  # absent from logs before the start at rest
     )
 
 
