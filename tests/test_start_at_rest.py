@@ -3,10 +3,12 @@ leaves the dock without the transient a start levelled only to the dock's fit ha
 
 from __future__ import annotations
 
+import json
 import os
 
 import numpy as np
 import pytest
+from cli_runner import icedock
 from icedock.app import campaign
 from icedock.app.runtime import Run, RunOptions
 from icedock.contracts import euler_to_matrix
@@ -97,3 +99,15 @@ def test_the_first_sequence_leaves_the_dock_within_the_start_uncertainty(tmp_pat
     assert len(errors) == pytest.approx((16.0 - rest) * 50, abs=2)  # the rest is not evaluated
     radius = 0.05 * chi2.ppf(0.997, 3) ** 0.5
     assert max(errors) < radius, max(errors)
+
+
+def test_a_run_that_ends_within_the_rest_says_so(tmp_path):
+    """No estimate exists before the rest ends: the summary's error series are null, the
+    printed summary says why, and the time limit holds during the rest."""
+    out = tmp_path / "s.json"
+    res = icedock("run", "basin_docking", "--max-sim-time", 2, "--summary", out)
+    assert res.returncode == 1, res.stderr  # a timeout
+    assert "no estimate yet" in res.stdout
+    summary = json.loads(out.read_text())
+    assert summary["outcome"] == "timeout" and summary["sim_time_s"] == pytest.approx(2.0)
+    assert summary["localization"]["position_error_m"]["mean"] is None

@@ -69,14 +69,18 @@ def human_summary(s: dict) -> str:
         ),
         f"time         {s['sim_time_s']:.1f} s simulated in {s['wall_time_s']:.1f} s"
         f" ({s['real_time_factor']}x real time)",
-        f"localization position error mean {pe['mean']:.3f} / p95 {pe['p95']:.3f} / max"
-        f" {pe['max']:.3f} / final {pe['final']:.3f} m"
-        + (
-            f" (after 10 s: max {pe['after_convergence']['max']:.3f} m)"
-            if pe["after_convergence"]["max"] is not None
-            else ""
-        )
-        + f"; heading error mean {he['mean']:.2f} / max {he['max']:.2f} deg",
+        (
+            f"localization position error mean {pe['mean']:.3f} / p95 {pe['p95']:.3f} / max"
+            f" {pe['max']:.3f} / final {pe['final']:.3f} m"
+            + (
+                f" (after 10 s: max {pe['after_convergence']['max']:.3f} m)"
+                if pe["after_convergence"]["max"] is not None
+                else ""
+            )
+            + f"; heading error mean {he['mean']:.2f} / max {he['max']:.2f} deg"
+            if pe["mean"] is not None
+            else "localization no estimate yet (the run ended in the rest before the start)"
+        ),
     ]
     if s["attempts"]:
         tries = ", ".join(

@@ -187,6 +187,8 @@ class Run:
                 if est is None:  # resting in the dock, pressed on the stop, as the INS aligns
                     self._u = world.command(vehicle.rest_command())
                     spent["estimator"] += clock() - t0
+                    if self._interrupted or sim.time >= opts.max_sim_time:
+                        outcome = "interrupted" if self._interrupted else "timeout"
                     continue
                 t1 = clock()
                 self._u = world.command(vehicle.control(est))
