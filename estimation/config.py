@@ -206,8 +206,8 @@ class LocalizationConfig:
     # A non-IMU sample further than this ahead of the filter's time is fused after predicting
     # exactly to its time of validity with the last IMU sample.
     sync_tolerance: float = field(default=0.002, metadata={"min": 0.0, "unit": "s"})
-    # A self-alignment levels the INS over this much IMU data at a standstill; a run that
-    # starts in the dock rests there this long first (0: no rest, the start prior as given).
+    # A self-alignment levels the INS over this much IMU data at a standstill (the end of a
+    # start's rest in the dock, whose length is the runtime's StartPrior.dock_rest_s).
     alignment_duration: float = field(default=2.0, metadata={"min": 0.0, "unit": "s"})
     imu: ImuConfig = field(default_factory=ImuConfig)
     dvl: DvlConfig = field(default_factory=DvlConfig)

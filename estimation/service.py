@@ -359,7 +359,8 @@ class LocalizationService:
     ) -> None:
         """Start at ``t`` by aligning (:meth:`align`) over the samples of a vehicle resting
         until then, at the given position and heading; ``covariance`` (9×9, as for
-        :meth:`initialize`) gives their 1σ, and is the start if no IMU sample came.
+        :meth:`initialize`) gives their 1σ (δp's first and δψ's diagonal entries; the velocity
+        is the standstill's, as :meth:`align` takes it), and is the start if no IMU sample came.
 
         A vehicle that leaves its dock has rested in it with the INS running.  Started instead
         from a prior levelled only to the dock's fit (1°), gravity leaks 0.17 m/s² of

@@ -296,6 +296,37 @@ def test_completion_asks_the_end_stop_switch_to_confirm(tmp_path, share):
         assert settled + 0.8 * 3.0 - DT <= w.clock.now() <= settled + 0.8 * 3.0 + 2 * DT
 
 
+class DepthBlindVehicle(FakeVehicle):
+    """Pressed on the end stop, its estimated depth is 0.12 m shallow, beyond the 0.1 m
+    completion distance (as with every tag hidden, where nothing observes absolute depth)."""
+
+    def estimate(self):
+        est = super().estimate()
+        if not self.switch_closed():
+            return est
+        shallow = est.position + np.array([0.0, 0.0, -0.12])
+        return PoseEstimate(
+            est.t, shallow, est.c_b_n, est.velocity_b, est.angular_rate_b, est.covariance
+        )
+
+
+@pytest.mark.parametrize("share", [0.0, 0.8])
+def test_a_closed_switch_leaves_the_cross_axis_to_the_tube(tmp_path, share):
+    """Asked and closed, the switch puts the nose on the stop: only the axial distance counts,
+    and the estimate's depth error no longer keeps the claim away.  Not asked, the 3-D region
+    holds, the nose never reaches it on the estimate, and the docking ends without a claim."""
+    w = World(
+        tmp_path,
+        DOCKING.replace("- FinishDocking", f"- FinishDocking: {{contact_share: {share}}}"),
+        DepthBlindVehicle(nose_d=(1.0, 0.0, 0.0), yaw_offset_deg=0.0),
+    )
+    status = w.run(300.0)
+    if share == 0.0:
+        assert status is Status.FAILURE and w.states[-2:] == ["FINISHING", "ERROR"]
+    else:
+        assert status is Status.SUCCESS and w.states[-1] == "COMPLETED"
+
+
 def test_marker_decay_counts_frames_not_ticks(tmp_path):
     w = World(
         tmp_path,

@@ -190,6 +190,16 @@ def test_a_ros2_bag_written_from_the_log_replays_to_the_logs_estimate(logged, tm
     assert res.returncode == 0, res.stderr
     table = json.loads((tmp_path / "ev" / "table.json").read_text())
     assert table["full"]["max_difference_from_run_m"] is None  # a bag has no run estimate
+    # a vehicle's own bag has no truth: control steps on a grid from the rest's end, and the
+    # paper's pseudo-truth (the fixes) is still measured, the same as with truth's steps
+    no_truth = tmp_path / "no_truth.yaml"
+    no_truth.write_text(topics.read_text().replace("  truth: /icedock/truth\n", ""))
+    assert "truth" not in no_truth.read_text().split("setup:")[0]
+    blind = replay(read_bag(tmp_path / "bag", no_truth))
+    assert blind.t[0] >= log.setup.rest_s > 0.0
+    assert blind.metrics()["truth"]["mean"] is None and blind.metrics()["nees_mean"] is None
+    with_truth = from_bag.metrics()["usbl_fixes"]["mean"]
+    assert blind.metrics()["usbl_fixes"]["mean"] == pytest.approx(with_truth, abs=1e-3)
     # a topic the bag does not have, and one of the wrong type, name the topic map
     bad = tmp_path / "bad.yaml"
     bad.write_text(

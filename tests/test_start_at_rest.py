@@ -105,9 +105,14 @@ def test_a_run_that_ends_within_the_rest_says_so(tmp_path):
     """No estimate exists before the rest ends: the summary's error series are null, the
     printed summary says why, and the time limit holds during the rest."""
     out = tmp_path / "s.json"
-    res = icedock("run", "basin_docking", "--max-sim-time", 2, "--summary", out)
+    log = tmp_path / "short.mcap"
+    res = icedock("run", "basin_docking", "--max-sim-time", 2, "--summary", out, "--log", log)
     assert res.returncode == 1, res.stderr  # a timeout
     assert "no estimate yet" in res.stdout
     summary = json.loads(out.read_text())
     assert summary["outcome"] == "timeout" and summary["sim_time_s"] == pytest.approx(2.0)
     assert summary["localization"]["position_error_m"]["mean"] is None
+    # its log holds no estimate to replay: a clear refusal, and nothing written
+    res = icedock("replay", log, "--out", tmp_path / "r")
+    assert res.returncode == 2 and not (tmp_path / "r").exists()
+    assert "ended before its estimate began" in res.stderr

@@ -334,6 +334,7 @@ class ErrorStats:
 
     values: list[float] = field(default_factory=list)
     times: list[float] = field(default_factory=list)
+    start_s: float = 0.0  # when the estimate began (after a rest in the dock)
 
     def add(self, t: float, e: float) -> None:
         """The error ``e`` (in the series' own unit) at time ``t``."""
@@ -347,8 +348,8 @@ class ErrorStats:
 
     def as_dict(self) -> dict[str, Any]:
         """{mean, max, final, p50, p95, after_convergence: {mean, max, p95}}."""
-        x, t = np.asarray(self.values), np.asarray(self.times)
-        late = x[t >= t[0] + CONVERGED_AFTER_S] if len(t) else x
+        x = np.asarray(self.values)
+        late = x[np.asarray(self.times) >= self.start_s + CONVERGED_AFTER_S]
 
         def stats(v: np.ndarray, *keys: str) -> dict[str, float | None]:
             if not len(v):
@@ -373,9 +374,13 @@ class Evaluation:
     """Truth − estimate at the control rate, for the summary only (never fed back), and the
     listeners fn(t, truth, estimate) of tests and tools that want the series."""
 
+    start_s: float = 0.0  # when the estimate began (after a rest in the dock)
     position_error: ErrorStats = field(default_factory=ErrorStats)
     heading_error: ErrorStats = field(default_factory=ErrorStats)
     listeners: list[Callable[[float, Any, PoseEstimate], None]] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.position_error.start_s = self.heading_error.start_s = self.start_s
 
     def sample(self, t: float, truth: Any, est: PoseEstimate) -> None:
         """At the control rate: the position error (m) and heading error (deg) of ``est``, then

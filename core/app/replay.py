@@ -25,6 +25,8 @@ from icedock.estimation import so3
 from icedock.estimation.config import LocalizationConfig
 from icedock.estimation.service import AIDING
 
+NO_TRUTH = (np.nan, np.nan, np.nan)  # a step of a bag without a truth topic
+
 # the command line's names of the aiding sets (the paper's Table I rows)
 AIDING_SETS = {"dr": "dead_reckoning", "markers": "markers", "usbl": "usbl", "full": "full"}
 
@@ -36,9 +38,9 @@ class Replay:
     t: np.ndarray  # (K,)
     position: np.ndarray  # (K, 3) estimate
     heading: np.ndarray  # (K,) rad
-    truth_position: np.ndarray  # (K, 3)
-    truth_heading: np.ndarray  # (K,)
-    nees: np.ndarray  # (K,) over (δp, δθ, δv), 9 dof
+    truth_position: np.ndarray  # (K, 3), NaN at steps without truth (a bag without its topic)
+    truth_heading: np.ndarray  # (K,), NaN likewise
+    nees: np.ndarray  # (K,) over (δp, δθ, δv), 9 dof; NaN likewise
     sigma_position: np.ndarray  # (K, 3) 1σ
     fixes: list[UsblSample]  # every USBL fix in the log (used or not)
     max_difference_m: float | None  # from the run's own logged estimate (None: not logged)
@@ -59,7 +61,7 @@ class Replay:
         }
 
     def errors(self) -> np.ndarray:
-        """|truth − estimate| (m, 3-D) at every step."""
+        """|truth − estimate| (m, 3-D) at every step (NaN without truth)."""
         return np.linalg.norm(self.truth_position - self.position, axis=1)
 
     def fix_errors(self) -> np.ndarray:
@@ -76,9 +78,11 @@ class Replay:
 
     def metrics(self) -> dict[str, Any]:
         """The figures of one aiding set: errors against truth and fixes, heading, NEES."""
-        heading = np.rad2deg(np.abs(wrap_angle(self.truth_heading - self.heading)))
-        path_m = float(np.sum(np.linalg.norm(np.diff(self.truth_position, axis=0), axis=1)))
-        errors = self.errors()
+        known = np.isfinite(self.truth_heading)  # the steps with truth
+        heading = np.rad2deg(np.abs(wrap_angle(self.truth_heading - self.heading)))[known]
+        path = self.truth_position[known]
+        path_m = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
+        errors = self.errors()[known]
         return {
             "truth": _stats(errors),
             "path_length_m": round(path_m, 1),
@@ -88,7 +92,7 @@ class Replay:
             else None,
             "usbl_fixes": _stats(self.fix_errors()),
             "heading_deg": _stats(heading),
-            "nees_mean": round(float(np.mean(self.nees)), 3),
+            "nees_mean": round(float(np.mean(self.nees[known])), 3) if known.any() else None,
             "nees_dof": 9,
             "steps": len(self.t),
             "position_step_mm": self.jump_stats(),
@@ -149,12 +153,11 @@ def replay(log: Log, aiding: str | None = None, config: LocalizationConfig | Non
             service.push(event)
             if isinstance(event, UsblSample):
                 fixes.append(event)
-    steps: list[tuple[PoseEstimate, Step, dict[str, Any]]] = []
+    steps: list[tuple[PoseEstimate, Step, dict[str, Any] | None]] = []
     usbl_steps = []
     for est, step, usbl in rows:
-        if step.truth is not None:
-            steps.append((est, step, step.truth))
-            usbl_steps.append(usbl)
+        steps.append((est, step, step.truth))
+        usbl_steps.append(usbl)
     est_positions = np.array([est.position for est, _, _ in steps]).reshape(-1, 3)
     times = np.array([step.t for _, step, _ in steps])
     velocity = np.array([est.c_b_n @ est.velocity_b for est, _, _ in steps]).reshape(-1, 3)
@@ -174,13 +177,16 @@ def replay(log: Log, aiding: str | None = None, config: LocalizationConfig | Non
         t=times,
         position=est_positions,
         heading=np.array([matrix_to_euler(est.c_b_n)[2] for est, _, _ in steps]),
-        truth_position=np.array([truth["position"] for _, _, truth in steps], np.float64).reshape(
-            -1, 3
-        ),
+        truth_position=np.array(
+            [NO_TRUTH if truth is None else truth["position"] for _, _, truth in steps], np.float64
+        ).reshape(-1, 3),
         truth_heading=np.array(
-            [matrix_to_euler(np.array(truth["c_b_n"], np.float64))[2] for _, _, truth in steps]
+            [
+                np.nan if truth is None else matrix_to_euler(np.array(truth["c_b_n"]))[2]
+                for _, _, truth in steps
+            ]
         ),
-        nees=np.array([_nees(est, truth) for est, _, truth in steps]),
+        nees=np.array([np.nan if truth is None else _nees(est, truth) for est, _, truth in steps]),
         sigma_position=np.array(
             [np.sqrt(np.diag(est.covariance)[:3]) for est, _, _ in steps]
         ).reshape(-1, 3),
@@ -213,13 +219,15 @@ def evaluate(log: Log) -> tuple[dict[str, dict[str, Any]], dict[str, Replay]]:
     return {name: r.metrics() for name, r in replays.items()}, replays
 
 
+def _cell(x: float | None, digits: int) -> str:
+    return "–" if x is None else f"{x:.{digits}f}"
+
+
 def table_markdown(table: dict[str, dict[str, Any]], log_name: str) -> str:
     """Table I as Markdown, beside the paper's figures."""
 
     def cells(stats: dict[str, Any]) -> str:
-        return " | ".join(
-            "–" if stats[k] is None else f"{stats[k]:.3f}" for k in ("mean", "std", "max")
-        )
+        return " | ".join(_cell(stats[k], 3) for k in ("mean", "std", "max"))
 
     lines = [
         f"# Table I on `{log_name}`",
@@ -236,7 +244,7 @@ def table_markdown(table: dict[str, dict[str, Any]], log_name: str) -> str:
         paper = PAPER_TABLE_I[name]
         lines.append(
             f"| {SET_NAMES[name]} | {cells(m['truth'])} | {cells(m['usbl_fixes'])} | "
-            f"{m['heading_deg']['mean']:.2f} | {m['nees_mean']:.1f} | "
+            f"{_cell(m['heading_deg']['mean'], 2)} | {_cell(m['nees_mean'], 1)} | "
             f"{paper['mean']} | {paper['std']} | {paper['max']} |"
         )
     dr = table.get("dr", {})

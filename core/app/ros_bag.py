@@ -237,6 +237,10 @@ def read_bag(bag: Path, topic_map: Path) -> Log:
         if imu:
             grid = np.arange(imu[0], imu[-1], 1.0 / tmap.step_hz)
             events += [Step(float(t), {}) for t in grid]
+    # no estimate exists before a rest's end (the setup's rest_s, on the bag's clock)
+    events = [
+        e for e in events if not isinstance(e, Step) or time_tick(e.t) >= time_tick(setup.rest_s)
+    ]
     # what arrived by a step's time (to the service's µs) is pushed before it, as delivered
     events.sort(
         key=lambda e: (time_tick(e.t), 1) if isinstance(e, Step) else (time_tick(e.t_arrival), 0)

@@ -121,7 +121,7 @@ class Run:
             opts.localization,
             opts.control,
         )
-        self.evaluation = Evaluation()
+        self.evaluation = Evaluation(self.told.rest_s)
         self.received = Received()
         self.events: list[dict[str, Any]] = []
         self._reported: dict[str, Status] = {}  # node path → the last status reported

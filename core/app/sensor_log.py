@@ -365,4 +365,10 @@ def read_log(path: Path) -> Log:
             raise _bad(path, f"{topic}: message {sequence}: bad field: {exc!r}") from None
     if setup is None:
         raise _bad(path, f"no {SETUP} message: not an icedock sensor log")
+    if not any(isinstance(e, Step) for e in events):
+        raise _bad(
+            path,
+            f"no {ESTIMATE} message: the run ended before its estimate began (a start in the"
+            f" dock has none during its {setup.rest_s:g} s rest), so there is nothing to replay",
+        )
     return Log(setup, run, faults, events)
