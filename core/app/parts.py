@@ -374,13 +374,14 @@ class Evaluation:
     """Truth − estimate at the control rate, for the summary only (never fed back), and the
     listeners fn(t, truth, estimate) of tests and tools that want the series."""
 
-    start_s: float = 0.0  # when the estimate began (after a rest in the dock)
     position_error: ErrorStats = field(default_factory=ErrorStats)
     heading_error: ErrorStats = field(default_factory=ErrorStats)
     listeners: list[Callable[[float, Any, PoseEstimate], None]] = field(default_factory=list)
 
-    def __post_init__(self) -> None:
-        self.position_error.start_s = self.heading_error.start_s = self.start_s
+    @classmethod
+    def from_start(cls, start_s: float) -> Evaluation:
+        """The evaluation of an estimate that begins at ``start_s`` (after a rest in the dock)."""
+        return cls(ErrorStats(start_s=start_s), ErrorStats(start_s=start_s))
 
     def sample(self, t: float, truth: Any, est: PoseEstimate) -> None:
         """At the control rate: the position error (m) and heading error (deg) of ``est``, then

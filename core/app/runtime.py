@@ -121,7 +121,7 @@ class Run:
             opts.localization,
             opts.control,
         )
-        self.evaluation = Evaluation(self.told.rest_s)
+        self.evaluation = Evaluation.from_start(self.told.rest_s)
         self.received = Received()
         self.events: list[dict[str, Any]] = []
         self._reported: dict[str, Status] = {}  # node path → the last status reported
@@ -187,8 +187,7 @@ class Run:
                 if est is None:  # resting in the dock, pressed on the stop, as the INS aligns
                     self._u = world.command(vehicle.rest_command())
                     spent["estimator"] += clock() - t0
-                    if self._interrupted or sim.time >= opts.max_sim_time:
-                        outcome = "interrupted" if self._interrupted else "timeout"
+                    outcome = self._outcome(status)
                     continue
                 t1 = clock()
                 self._u = world.command(vehicle.control(est))
@@ -214,17 +213,7 @@ class Run:
                     spent["tree"] += clock() - t3
                     if progress is not None:
                         progress(sim.time, clock() - wall0, self._running_leaf())
-                if status is not Status.RUNNING:
-                    failed = status is not Status.SUCCESS
-                    outcome = (
-                        "error"
-                        if vehicle.executive.faults
-                        else ("failure" if failed else "success")
-                    )
-                elif sim.time >= opts.max_sim_time:
-                    outcome = "timeout"
-                elif self._interrupted:
-                    outcome = "interrupted"
+                outcome = self._outcome(status)
         finally:
             self._restore_sigint()
             world.close()
@@ -233,6 +222,17 @@ class Run:
             if self.log is not None:
                 self.log.close()
         return self._summary(outcome, status, time.perf_counter() - wall0)
+
+    def _outcome(self, status: Status) -> Outcome | None:
+        """How the run ends after this control step (None: it goes on): the tree's result, else
+        the time limit, else Ctrl-C."""
+        if status is not Status.RUNNING:
+            if self.vehicle.executive.faults:
+                return "error"
+            return "failure" if status is not Status.SUCCESS else "success"
+        if self.world.sim.time >= self.opts.max_sim_time:
+            return "timeout"
+        return "interrupted" if self._interrupted else None
 
     def _catch_sigint(self) -> None:
         """Ctrl-C ends the run at the next control step with outcome ``interrupted`` (summary
