@@ -16,6 +16,8 @@ import numpy as np  # noqa: E402
 
 PLOTS = ("trajectories.png", "success.png", "docking_times.png", "errors.png")
 LEGEND_SERIES = 6  # a legend entry per series only while the legend stays readable
+VIEW_MARGIN = 0.25  # the top view shows the basin and this share of its size around it
+ERROR_FLOOR_M = 1e-3  # the error plot's log axis starts at a millimetre
 
 
 def plot_all(rep: dict[str, Any], tracks: dict[int, list], out: Path) -> list[Path]:
@@ -40,6 +42,10 @@ def _trajectories(tracks: dict[int, list], scenario: Any, path: Path) -> None:
         )
     )
     named = len(tracks) <= LEGEND_SERIES
+    # The view is the basin and a margin: an estimate that diverged kilometres away would
+    # otherwise shrink every other series to a dot. The title counts those that leave it.
+    half_e, half_n = (1 + VIEW_MARGIN) * b.width / 2, (1 + VIEW_MARGIN) * b.length / 2
+    leaving = 0
     for k, (index, track) in enumerate(sorted(tracks.items())):
         t = np.asarray(track, float).reshape(-1, 6)
         colour = f"C{k % 10}"
@@ -48,13 +54,19 @@ def _trajectories(tracks: dict[int, list], scenario: Any, path: Path) -> None:
         # east to the right, north up, as a chart
         ax.plot(t[:, 2], t[:, 1], color=colour, lw=0.8, label=truth)
         ax.plot(t[:, 4], t[:, 3], color=colour, lw=0.8, ls="--", alpha=0.7, label=estimate)
+        leaving += bool(np.any((np.abs(t[:, 4]) > half_e) | (np.abs(t[:, 3]) > half_n)))
     dock = scenario.dock
     axis = np.array([dock.to_nav([0.0, 0.0, 0.0]), dock.to_nav([2.0, 0.0, 0.0])])
     ax.plot(axis[:, 1], axis[:, 0], color="k", lw=3, label="dock (axis out)")
     ax.set_aspect("equal")
+    ax.set_xlim(-half_e, half_e)
+    ax.set_ylim(-half_n, half_n)
     ax.set_xlabel("east (m)")
     ax.set_ylabel("north (m)")
-    ax.set_title("Top view: truth (solid) and estimate (dashed)")
+    title = "Top view: truth (solid) and estimate (dashed)"
+    if leaving:
+        title += f"\nthe estimates of {leaving} series leave the view"
+    ax.set_title(title)
     ax.legend(loc="upper right", fontsize=7)
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -93,7 +105,11 @@ def _errors(tracks: dict[int, list], path: Path) -> None:
     for k, (index, track) in enumerate(sorted(tracks.items())):
         t = np.asarray(track, float).reshape(-1, 6)
         label = f"series {index}" if len(tracks) <= LEGEND_SERIES else None
-        ax.plot(t[:, 0], t[:, 5], color=f"C{k % 10}", lw=0.8, label=label)
+        ax.plot(
+            t[:, 0], np.maximum(t[:, 5], ERROR_FLOOR_M), color=f"C{k % 10}", lw=0.8, label=label
+        )
+    # log: centimetres while docking and a divergence of kilometres on the same axes
+    ax.set_yscale("log")
     ax.set_xlabel("simulated time in the series (s)")
     ax.set_ylabel("|truth − estimate| (m)")
     ax.set_title(f"Estimate error along each of {len(tracks)} series")
