@@ -84,6 +84,21 @@ def test_a_small_campaign_reports_every_sequence_judged_with_plots(reference):
         assert image[..., :3].std() > 0.05, name  # something drawn, not a blank canvas
 
 
+def test_the_top_view_stays_on_the_basin_when_an_estimate_diverges():
+    from icedock.app.campaign_plots import VIEW_MARGIN, top_view
+    from icedock.sim.scenario import load_scenario
+
+    basin = load_scenario("basin")
+    # (t, truth n/e, estimate n/e, error): one series docks, one's estimate runs 10 km away
+    near = [[0.0, 5.0, 0.0, 5.0, 0.1, 0.1], [10.0, 8.0, 0.0, 8.0, 0.0, 0.0]]
+    away = [[0.0, 5.0, 0.0, 5.0, 0.0, 0.0], [10.0, 8.0, 0.0, 8000.0, 6000.0, 1e4]]
+    ax = top_view({0: near, 1: away}, basin).axes[0]
+    half_width = (1 + VIEW_MARGIN) * basin.basin.width / 2
+    np.testing.assert_allclose(ax.get_xlim(), (-half_width, half_width))
+    assert "the estimates of 1 series leave the view" in ax.get_title()
+    assert "leave" not in top_view({0: near}, basin).axes[0].get_title()
+
+
 def test_a_killed_campaign_resumes_and_counts_each_sequence_once(reference):
     root, ref, _ = reference
     out = root / "killed"

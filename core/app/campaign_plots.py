@@ -26,14 +26,17 @@ def plot_all(rep: dict[str, Any], tracks: dict[int, list], out: Path) -> list[Pa
 
     scenario = load_scenario("basin")
     paths = [out / name for name in PLOTS]
-    _trajectories(tracks, scenario, paths[0])
+    fig = top_view(tracks, scenario)
+    fig.savefig(paths[0], dpi=110)
+    plt.close(fig)
     _success(rep, paths[1])
     _docking_times(rep, paths[2])
     _errors(tracks, paths[3])
     return paths
 
 
-def _trajectories(tracks: dict[int, list], scenario: Any, path: Path) -> None:
+def top_view(tracks: dict[int, list], scenario: Any) -> Any:
+    """The top view of every series (truth solid, estimate dashed) over the basin, as a figure."""
     fig, ax = plt.subplots(figsize=(7, 7))
     b = scenario.basin
     ax.add_patch(
@@ -68,8 +71,7 @@ def _trajectories(tracks: dict[int, list], scenario: Any, path: Path) -> None:
         title += f"\nthe estimates of {leaving} series leave the view"
     ax.set_title(title)
     ax.legend(loc="upper right", fontsize=7)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig
 
 
 def _success(rep: dict[str, Any], path: Path) -> None:
