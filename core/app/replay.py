@@ -153,19 +153,16 @@ def replay(log: Log, aiding: str | None = None, config: LocalizationConfig | Non
             service.push(event)
             if isinstance(event, UsblSample):
                 fixes.append(event)
-    steps: list[tuple[PoseEstimate, Step, dict[str, Any] | None]] = []
-    usbl_steps = []
-    for est, step, usbl in rows:
-        steps.append((est, step, step.truth))
-        usbl_steps.append(usbl)
-    est_positions = np.array([est.position for est, _, _ in steps]).reshape(-1, 3)
-    times = np.array([step.t for _, step, _ in steps])
-    velocity = np.array([est.c_b_n @ est.velocity_b for est, _, _ in steps]).reshape(-1, 3)
-    jumps = np.zeros(len(steps))
-    if len(steps) > 1:
+    estimates = [est for est, _, _ in rows]
+    truths = [step.truth for _, step, _ in rows]  # None at a bag's steps without truth
+    est_positions = np.array([est.position for est in estimates]).reshape(-1, 3)
+    times = np.array([step.t for _, step, _ in rows])
+    velocity = np.array([est.c_b_n @ est.velocity_b for est in estimates]).reshape(-1, 3)
+    jumps = np.zeros(len(rows))
+    if len(rows) > 1:
         motion = 0.5 * (velocity[1:] + velocity[:-1]) * np.diff(times)[:, None]
         jumps[1:] = np.linalg.norm((np.diff(est_positions, axis=0) - motion)[:, :2], axis=1)
-    run = [(est, step) for est, step, _ in steps if "position" in step.estimate]  # a bag has none
+    run = [(est, step) for est, step, _ in rows if "position" in step.estimate]  # a bag has none
     difference = max(
         (
             float(np.max(np.abs(est.position - np.asarray(step.estimate["position"]))))
@@ -176,24 +173,29 @@ def replay(log: Log, aiding: str | None = None, config: LocalizationConfig | Non
     return Replay(
         t=times,
         position=est_positions,
-        heading=np.array([matrix_to_euler(est.c_b_n)[2] for est, _, _ in steps]),
+        heading=np.array([matrix_to_euler(est.c_b_n)[2] for est in estimates]),
         truth_position=np.array(
-            [NO_TRUTH if truth is None else truth["position"] for _, _, truth in steps], np.float64
+            [NO_TRUTH if truth is None else truth["position"] for truth in truths], np.float64
         ).reshape(-1, 3),
         truth_heading=np.array(
             [
                 np.nan if truth is None else matrix_to_euler(np.array(truth["c_b_n"]))[2]
-                for _, _, truth in steps
+                for truth in truths
             ]
         ),
-        nees=np.array([np.nan if truth is None else _nees(est, truth) for est, _, truth in steps]),
+        nees=np.array(
+            [
+                np.nan if truth is None else _nees(est, truth)
+                for est, truth in zip(estimates, truths)
+            ]
+        ),
         sigma_position=np.array(
-            [np.sqrt(np.diag(est.covariance)[:3]) for est, _, _ in steps]
+            [np.sqrt(np.diag(est.covariance)[:3]) for est in estimates]
         ).reshape(-1, 3),
         fixes=fixes,
         max_difference_m=difference,
         jumps=jumps,
-        at_usbl=np.array(usbl_steps, bool),
+        at_usbl=np.array([usbl for _, _, usbl in rows], bool),
     )
 
 
