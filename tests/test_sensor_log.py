@@ -167,6 +167,10 @@ def test_eval_localization_writes_table_i_and_the_plots(logged, tmp_path):
     for name in ("fig5.png", "errors.png"):
         image = matplotlib.image.imread(tmp_path / "e" / name)
         assert image.shape[0] > 200 and image[..., :3].std() > 0.05
+    # the sets replayed one after another (the default above spreads them over the cores)
+    res = icedock("eval-localization", out / "run.mcap", "--workers", 1, "--out", tmp_path / "e1")
+    assert res.returncode == 0, res.stderr
+    assert json.loads((tmp_path / "e1" / "table.json").read_text()) == table
 
 
 @pytest.mark.parametrize("storage", ["mcap", "sqlite3"])

@@ -14,6 +14,8 @@ its time of validity.
 from __future__ import annotations
 
 import dataclasses
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -215,9 +217,33 @@ SET_NAMES = {
 }
 
 
-def evaluate(log: Log) -> tuple[dict[str, dict[str, Any]], dict[str, Replay]]:
-    """Table I over one log: each aiding set replayed, and its metrics."""
-    replays = {name: replay(log, name) for name in AIDING_SETS}
+_held: list[Log] = []  # a worker's copy of the log, given once rather than with each set
+
+
+def _hold(log: Log) -> None:
+    _held.append(log)
+
+
+def _replay_held(aiding: str) -> Replay:
+    return replay(_held[0], aiding)
+
+
+def evaluate(log: Log, workers: int = 1) -> tuple[dict[str, dict[str, Any]], dict[str, Replay]]:
+    """Table I over one log: each aiding set replayed, and its metrics.  The sets are
+    independent and each replay is deterministic, so ``workers`` processes give the same table
+    in a fraction of the time (spawned: the log is copied to each once)."""
+    if workers <= 1:
+        replays = {name: replay(log, name) for name in AIDING_SETS}
+    else:
+        with ProcessPoolExecutor(
+            min(workers, len(AIDING_SETS)),
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_hold,
+            initargs=(log,),
+        ) as pool:
+            order = list(reversed(AIDING_SETS))  # the most aided first: they take longest
+            done = dict(zip(order, pool.map(_replay_held, order)))
+        replays = {name: done[name] for name in AIDING_SETS}
     return {name: r.metrics() for name, r in replays.items()}, replays
 
 

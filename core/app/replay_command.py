@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 import traceback
 from pathlib import Path
@@ -120,7 +121,15 @@ def replay_cmd(
     show_default=True,
     help="the folder of table.json, table.md, fig5.png and errors.png",
 )
-def eval_localization_cmd(log: Path, topic_map: Path | None, out: Path) -> None:
+@click.option(
+    "--workers",
+    type=click.IntRange(min=1),
+    default=None,
+    help="processes replaying the four sets at once (default: all cores, at most 4)",
+)
+def eval_localization_cmd(
+    log: Path, topic_map: Path | None, out: Path, workers: int | None
+) -> None:
     """The paper's Table I on LOG: the four aiding sets (dead reckoning, +markers, +USBL,
     full) replayed over the same samples, their errors against truth and against the USBL
     fixes, heading and NEES, with a plot like fig. 5.
@@ -135,7 +144,7 @@ def eval_localization_cmd(log: Path, topic_map: Path | None, out: Path) -> None:
 
     contents = handles_input_errors(read_input)(log, topic_map)  # all read before any write
     try:
-        table, replays = evaluate(contents)
+        table, replays = evaluate(contents, workers or os.cpu_count() or 1)
         out.mkdir(parents=True, exist_ok=True)
         (out / "table.json").write_text(json.dumps(table, indent=1) + "\n", encoding="utf-8")
         (out / "table.md").write_text(table_markdown(table, log.name), encoding="utf-8")

@@ -85,8 +85,19 @@ def _schema_of(tp: Any) -> dict[str, Any]:
     return {}
 
 
+_HINTS: dict[type, dict[str, Any]] = {}
+
+
+def _hints(cls: type) -> dict[str, Any]:
+    """A sample class's field types, resolved once: resolving them per message was a sixth of
+    a replay's time (the annotations are strings, compiled on each call)."""
+    if cls not in _HINTS:
+        _HINTS[cls] = typing.get_type_hints(cls)
+    return _HINTS[cls]
+
+
 def _object_schema(cls: Any) -> dict[str, Any]:
-    hints = typing.get_type_hints(cls)
+    hints = _hints(cls)
     fields = [f.name for f in dataclasses.fields(cls)]
     return {
         "type": "object",
@@ -122,7 +133,7 @@ def _array(value: Any) -> np.ndarray:
 
 def _sample(cls: type[Sample], data: dict[str, Any]) -> Sample:
     """A sample back from its message (the inverse of :func:`_plain`)."""
-    hints = typing.get_type_hints(cls)
+    hints = _hints(cls)
     kwargs: dict[str, Any] = {}
     for f in dataclasses.fields(cls):
         value, tp = data[f.name], hints[f.name]
