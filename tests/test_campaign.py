@@ -77,6 +77,11 @@ def test_a_small_campaign_reports_every_sequence_judged_with_plots(reference):
         if s["outcome"] == "success":
             assert s["failure_class"] is None and 0 < s["docking_time_s"] < s["end_s"]
     assert f"{rep['successes']}/2 sequences docked" in res.stdout
+    # no terminal here, so a line per series as it is stored instead of the progress bar
+    for i in (0, 1):
+        docked = sum(s["outcome"] == "success" for s in rep["sequences"] if s["series"] == i)
+        assert f"series {i}: {docked}/1 docked" in res.stderr, res.stderr
+    assert "[2/2]" in res.stderr
     assert "| the paper (sec. V) | 201 | 194 |" in (out / "report.md").read_text()
     for name in ("trajectories.png", "success.png", "docking_times.png", "errors.png"):
         image = matplotlib.image.imread(out / name)
@@ -211,7 +216,7 @@ def test_results_of_other_code_are_refused_and_not_stored(tmp_path):
     store = campaign.Store(tmp_path / "campaign.sqlite")
     alien = {"code_version": "0.0.1+000000000000", "key": "k", "index": 0, "recording": None}
     with pytest.raises(campaign_backends.BackendError, match="install the same icedock"):
-        campaign_command._store_all(iter([alien]), 1, store, {})
+        campaign_command._store_all(iter([alien]), 1, store, {}, {})
     assert store.done("k") == set()
     store.close()
 

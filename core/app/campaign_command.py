@@ -5,6 +5,7 @@ icedock campaign --protocol paper --series 50 --workers 2 --out campaigns/paper
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import json
 import os
@@ -168,9 +169,10 @@ def campaign_cmd(
         recordings = out / "recordings" if record_failures else None
         if recordings is not None:
             recordings.mkdir(exist_ok=True)
-        tasks, folders = [], {}
+        tasks, folders, labels = [], {}, {}
         for name, spec in specs.items():
             key = store.register(spec)
+            labels[key] = f"{name}: " if name else ""
             if recordings is not None:
                 folders[key] = recordings / name if name else recordings
                 folders[key].mkdir(exist_ok=True)
@@ -182,7 +184,7 @@ def campaign_cmd(
                 if backend == "ray"
                 else campaign_backends.local(tasks, workers)
             )
-            _store_all(results, len(tasks), store, folders)
+            _store_all(results, len(tasks), store, folders, labels)
         if cases is None:
             rep = campaign.write_report(base, store, base.key(), out)
         else:
@@ -226,12 +228,16 @@ def _case_specs(base, cases, out: Path) -> dict:
     return specs
 
 
-def _store_all(results, count: int, store, folders: dict[str, Path]) -> None:
+def _store_all(
+    results, count: int, store, folders: dict[str, Path], labels: dict[str, str]
+) -> None:
     """Store each series' result as it arrives (its recording, if it sent one, into its
-    campaign's folder), with a progress bar; refuse results of other code."""
+    campaign's folder), with a progress bar; refuse results of other code.  Without a terminal
+    (a log file, a batch job) the bar is a line per series, so a long campaign's log shows
+    where it is."""
     mine = campaign.code_version()
     with tqdm(total=count, unit="series", file=sys.stderr, disable=not sys.stderr.isatty()) as bar:
-        for result in results:
+        for done, result in enumerate(results, start=1):
             if result["code_version"] != mine:
                 raise campaign_backends.BackendError(
                     f"a worker runs icedock {result['code_version']}, this is {mine}: install "
@@ -242,3 +248,21 @@ def _store_all(results, count: int, store, folders: dict[str, Path]) -> None:
                 path.write_bytes(result["recording"])
             store.add_series(result["key"], result)
             bar.update(1)
+            if bar.disable:
+                click.echo(
+                    f"{labels.get(result['key'], '')}{_series_line(result)} [{done}/{count}]",
+                    err=True,
+                )
+
+
+def _series_line(result: dict) -> str:
+    """``series 3: 9/10 docked (1 localization_divergence), 624 s``."""
+    sequences = result["sequences"]
+    docked = sum(s["outcome"] == "success" for s in sequences)
+    failed = collections.Counter(
+        s["failure_class"] or s["outcome"] for s in sequences if s["outcome"] != "success"
+    )
+    why = " (" + ", ".join(f"{n} {c}" for c, n in sorted(failed.items())) + ")" if failed else ""
+    return (
+        f"series {result['index']}: {docked}/{len(sequences)} docked{why}, {result['wall_s']:.0f} s"
+    )
