@@ -140,7 +140,11 @@ def replay(log: Log, aiding: str | None = None, config: LocalizationConfig | Non
     if aiding is not None:
         cfg = dataclasses.replace(cfg, aiding=AIDING_SETS[aiding])  # type: ignore[arg-type]
     service = dataclasses.replace(log.setup, config=cfg).build()
-    rows: list[tuple[PoseEstimate, Step, bool]] = []
+    # per control step: what the metrics need, not the estimate itself (its covariance and
+    # the rest would hold a survey's ~100 000 steps in memory for nothing)
+    rows: list[tuple[float, np.ndarray, float, np.ndarray, np.ndarray, float, bool]] = []
+    truth_rows: list[tuple[Any, ...]] = []
+    differences: list[float] = []
     fixes: list[UsblSample] = []
     fused: list[bool] = [False]  # a USBL fix fused since the last step
     service.listeners.append(
@@ -149,55 +153,53 @@ def replay(log: Log, aiding: str | None = None, config: LocalizationConfig | Non
     for event in log.events:
         if isinstance(event, Step):
             service.advance(event.t)
-            rows.append((service.estimate(), event, fused[0]))
+            est, truth = service.estimate(), event.truth
+            rows.append(
+                (
+                    event.t,
+                    est.position,
+                    matrix_to_euler(est.c_b_n)[2],
+                    est.c_b_n @ est.velocity_b,
+                    np.sqrt(np.diag(est.covariance)[:3]),
+                    np.nan if truth is None else _nees(est, truth),
+                    fused[0],
+                )
+            )
+            truth_rows.append(
+                (NO_TRUTH, np.nan)
+                if truth is None
+                else (truth["position"], matrix_to_euler(np.asarray(truth["c_b_n"]))[2])
+            )
+            if "position" in event.estimate:  # the run's own estimate (a bag has none)
+                differences.append(
+                    float(np.max(np.abs(est.position - np.asarray(event.estimate["position"]))))
+                )
             fused[0] = False
         elif isinstance(event, ImuSample) or type(event) in AIDING:
             service.push(event)
             if isinstance(event, UsblSample):
                 fixes.append(event)
-    estimates = [est for est, _, _ in rows]
-    truths = [step.truth for _, step, _ in rows]  # None at a bag's steps without truth
-    est_positions = np.array([est.position for est in estimates]).reshape(-1, 3)
-    times = np.array([step.t for _, step, _ in rows])
-    velocity = np.array([est.c_b_n @ est.velocity_b for est in estimates]).reshape(-1, 3)
+    columns = list(zip(*rows)) or [()] * 7  # a bag whose steps all fall in the rest has none
+    times, positions, heading, velocity, sigma, nees, at_usbl = columns
+    est_positions = np.array(positions, np.float64).reshape(-1, 3)
+    times_a = np.array(times)
+    velocity_a = np.array(velocity).reshape(-1, 3)
     jumps = np.zeros(len(rows))
     if len(rows) > 1:
-        motion = 0.5 * (velocity[1:] + velocity[:-1]) * np.diff(times)[:, None]
+        motion = 0.5 * (velocity_a[1:] + velocity_a[:-1]) * np.diff(times_a)[:, None]
         jumps[1:] = np.linalg.norm((np.diff(est_positions, axis=0) - motion)[:, :2], axis=1)
-    run = [(est, step) for est, step, _ in rows if "position" in step.estimate]  # a bag has none
-    difference = max(
-        (
-            float(np.max(np.abs(est.position - np.asarray(step.estimate["position"]))))
-            for est, step in run
-        ),
-        default=None,
-    )
     return Replay(
-        t=times,
+        t=times_a,
         position=est_positions,
-        heading=np.array([matrix_to_euler(est.c_b_n)[2] for est in estimates]),
-        truth_position=np.array(
-            [NO_TRUTH if truth is None else truth["position"] for truth in truths], np.float64
-        ).reshape(-1, 3),
-        truth_heading=np.array(
-            [
-                np.nan if truth is None else matrix_to_euler(np.array(truth["c_b_n"]))[2]
-                for truth in truths
-            ]
-        ),
-        nees=np.array(
-            [
-                np.nan if truth is None else _nees(est, truth)
-                for est, truth in zip(estimates, truths)
-            ]
-        ),
-        sigma_position=np.array(
-            [np.sqrt(np.diag(est.covariance)[:3]) for est in estimates]
-        ).reshape(-1, 3),
+        heading=np.array(heading),
+        truth_position=np.array([p for p, _ in truth_rows], np.float64).reshape(-1, 3),
+        truth_heading=np.array([h for _, h in truth_rows]),
+        nees=np.array(nees),
+        sigma_position=np.array(sigma).reshape(-1, 3),
         fixes=fixes,
-        max_difference_m=difference,
+        max_difference_m=max(differences, default=None),
         jumps=jumps,
-        at_usbl=np.array([usbl for _, _, usbl in rows], bool),
+        at_usbl=np.array(at_usbl, bool),
     )
 
 

@@ -150,6 +150,12 @@ def _sample(cls: type[Sample], data: dict[str, Any]) -> Sample:
     return cls(**kwargs)
 
 
+def _arrays(data: dict[str, Any]) -> dict[str, Any]:
+    """A control step's message with its vectors and matrices as arrays: as nested lists of
+    floats a step took 7 kB, the bulk of a log read back."""
+    return {k: _array(v) if isinstance(v, list) else v for k, v in data.items()}
+
+
 def _ns(t: float) -> int:
     return max(0, round(t * 1e9))
 
@@ -362,14 +368,14 @@ def read_log(path: Path) -> Log:
             elif topic in TOPIC_SAMPLES:
                 events.append(_sample(TOPIC_SAMPLES[topic], data))
             elif topic == ESTIMATE:
-                events.append(Step(float(data["t"]), data))
+                events.append(Step(float(data["t"]), _arrays(data)))
             elif topic == TRUTH:
                 # the control step's time is truth's: the estimate's own t is the filter's, which
                 # lags the step by a sample at times (seen 8 ms behind at 627 s of a survey)
                 step = events[-1] if events else None
                 if not isinstance(step, Step) or step.truth is not None:
                     raise _bad(path, f"{TRUTH}: message {sequence} does not follow its estimate")
-                step.t, step.truth = float(data["t"]), data
+                step.t, step.truth = float(data["t"]), _arrays(data)
             else:
                 raise _bad(path, f"unknown channel {topic!r} (message {sequence})")
         except (KeyError, TypeError, ValueError) as exc:
