@@ -9,6 +9,7 @@ withheld).  ``-m slow``: the acceptance runs of docs/docking.md — basin_dockin
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -105,6 +106,27 @@ def test_occluded_sequence_docks_blind():
         s["sensors"]["camera"]["dropped"]["fault_occlusion"] > 0
     )  # markers were in view, and withheld
     assert s["localization"]["reanchorings"] == []
+
+
+def test_a_false_claim_fails_the_run(tmp_path):
+    """The tree ends SUCCESS with docking_state COMPLETED 3 m from the goal: the run's outcome
+    is failure (exit 1), with a false_claim event, whatever the tree says."""
+    from click.testing import CliRunner
+    from icedock.app.cli import main
+
+    summary = tmp_path / "s.json"
+    result = CliRunner().invoke(
+        main,
+        ["run", str(HERE / "missions" / "false_claim.yaml"), "--seed", "1"]
+        + ["--max-sim-time", "60", "--summary", str(summary)],
+    )
+    assert result.exit_code == 1, result.output
+    assert "the tree claimed docked, the simulator saw no dock" in result.output
+    s = json.loads(summary.read_text())
+    assert (s["outcome"], s["tree_status"]) == ("failure", "SUCCESS")
+    assert s["docked"] == {"claimed": True, "truth": False}
+    assert [e["attempt"] for e in s["events"] if e.get("false_claim")] == [1]
+    assert s["attempts"][0]["min_distance_m"] > 1.0  # nowhere near the end stop
 
 
 # --------------------------------------------------------------------------- acceptance (slow)

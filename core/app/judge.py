@@ -164,6 +164,11 @@ class DockingJudge:
             a.end_s = round(t, 3)
             a.truth = self.docked()
 
+    def false_claim(self) -> bool:
+        """An attempt ended COMPLETED where the simulator saw no dock (its ``false_claim``
+        event)."""
+        return any(a.claimed and not a.truth for a in self.attempts)
+
     def finish(self, t: float) -> dict:
         """At the end of the run: close the attempt and give the summary's ``docked``."""
         self._end(t)

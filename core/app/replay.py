@@ -219,21 +219,24 @@ SET_NAMES = {
 }
 
 
-_held: list[Log] = []  # a worker's copy of the log, given once rather than with each set
+_held: list[Log] = []  # a worker's log, read or given once rather than sent with each set
 
 
-def _hold(log: Log) -> None:
-    _held.append(log)
+def _hold(log: Log | Callable[[], Log]) -> None:
+    _held.append(log if isinstance(log, Log) else log())
 
 
 def _replay_held(aiding: str) -> Replay:
     return replay(_held[0], aiding)
 
 
-def evaluate(log: Log, workers: int = 1) -> tuple[dict[str, dict[str, Any]], dict[str, Replay]]:
+def evaluate(
+    log: Log, workers: int = 1, reader: Callable[[], Log] | None = None
+) -> tuple[dict[str, dict[str, Any]], dict[str, Replay]]:
     """Table I over one log: each aiding set replayed, and its metrics.  The sets are
     independent and each replay is deterministic, so ``workers`` processes give the same table
-    in a fraction of the time (spawned: the log is copied to each once)."""
+    in a fraction of the time.  They are spawned, and each reads the log again with ``reader``
+    when one is given: sent to two workers by pickle, a survey's log took 5.8 GB in all."""
     if workers <= 1:
         replays = {name: replay(log, name) for name in AIDING_SETS}
     else:
@@ -241,7 +244,7 @@ def evaluate(log: Log, workers: int = 1) -> tuple[dict[str, dict[str, Any]], dic
             min(workers, len(AIDING_SETS)),
             mp_context=multiprocessing.get_context("spawn"),
             initializer=_hold,
-            initargs=(log,),
+            initargs=(reader or log,),
         ) as pool:
             order = list(reversed(AIDING_SETS))  # the most aided first: they take longest
             done = dict(zip(order, pool.map(_replay_held, order)))

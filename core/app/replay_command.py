@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import sys
@@ -144,7 +145,8 @@ def eval_localization_cmd(
 
     contents = handles_input_errors(read_input)(log, topic_map)  # all read before any write
     try:
-        table, replays = evaluate(contents, workers or os.cpu_count() or 1)
+        reader = functools.partial(read_input, log, topic_map)
+        table, replays = evaluate(contents, workers or os.cpu_count() or 1, reader)
         out.mkdir(parents=True, exist_ok=True)
         (out / "table.json").write_text(json.dumps(table, indent=1) + "\n", encoding="utf-8")
         (out / "table.md").write_text(table_markdown(table, log.name), encoding="utf-8")

@@ -65,6 +65,11 @@ def human_summary(s: dict) -> str:
         f"outcome      {s['outcome']} (tree {s['tree_status']})"
         + (f": {s['last_error']}" if s["last_error"] else "")
         + (
+            ": the tree claimed docked, the simulator saw no dock"
+            if any(e.get("false_claim") for e in s["events"])
+            else ""
+        )
+        + (
             f": --max-sim-time {s['sim_time_s']:.0f} s reached" if s["outcome"] == "timeout" else ""
         ),
         f"time         {s['sim_time_s']:.1f} s simulated in {s['wall_time_s']:.1f} s"

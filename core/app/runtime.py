@@ -349,6 +349,8 @@ class Run:
 
     def _summary(self, outcome: Outcome, status: Status, wall: float) -> dict[str, Any]:
         docked = self.world.judge.finish(self.world.sim.time)
+        if outcome == "success" and self.world.judge.false_claim():
+            outcome = "failure"  # a claim the simulator does not confirm fails the run
         health = self.vehicle.loc.health()
         sensors = self.world.sensors.counters()
         for name, fused in health.accepted.items():
