@@ -38,6 +38,10 @@ from icedock.contracts import TagPrior
 from icedock.streams import stream
 from scipy.spatial.transform import Rotation
 
+if TYPE_CHECKING:
+    from icedock.sim.scenario import Scenario
+    from icedock.vehicle.params import VehicleParams
+
 ALL = "all"
 
 
@@ -235,9 +239,51 @@ F = TypeVar("F", bound=Fault)
 
 
 # --------------------------------------------------------------------------- parsing
-def parse_faults(node: Any, src: Source) -> tuple[Fault, ...]:
+@dataclass(frozen=True)
+class FaultTargets:
+    """What a fault may name in this run: the vehicle's thrusters and the scenario's tags.  Given
+    to the parser, a fault naming another is an error at its line, not a failed build."""
+
+    thrusters: tuple[str, ...]
+    tag_ids: tuple[int, ...]
+
+    @classmethod
+    def of(cls, scenario: Scenario, vehicle: VehicleParams) -> FaultTargets:
+        return cls(tuple(t.name for t in vehicle.thrusters), tuple(t.id for t in scenario.tags))
+
+    def problems(self, fault: Fault) -> list[tuple[str, str]]:
+        """(field, message) for each name in ``fault`` that is not here."""
+        out = []
+        if isinstance(fault, ThrusterFailure) and fault.thruster not in self.thrusters:
+            out.append(
+                (
+                    "thruster",
+                    f"no thruster {fault.thruster!r}"
+                    + did_you_mean(fault.thruster, self.thrusters)
+                    + f"; the vehicle's: {', '.join(self.thrusters)}",
+                )
+            )
+        for f in dataclasses.fields(fault):
+            ids = getattr(fault, f.name)
+            unknown = (
+                []
+                if not f.metadata.get("tag_ids") or ids == ALL
+                else sorted(set(ids) - set(self.tag_ids))
+            )
+            if unknown:
+                out.append(
+                    (
+                        f.name,
+                        f"no tag {', '.join(map(str, unknown))} in the scenario; its tags: "
+                        + ", ".join(map(str, sorted(self.tag_ids))),
+                    )
+                )
+        return out
+
+
+def parse_faults(node: Any, src: Source, targets: FaultTargets | None = None) -> tuple[Fault, ...]:
     """Faults from a YAML node (a list, or a mapping with a ``faults`` list); problems go to
-    ``src``."""
+    ``src``, among them names that ``targets`` does not hold."""
     if isinstance(node, dict) and "faults" in node:
         node = node["faults"]
     if node is None:
@@ -275,15 +321,20 @@ def parse_faults(node: Any, src: Source) -> tuple[Fault, ...]:
             for name in bad:
                 del checked[name]
         fault = build(cls, checked, src, f"faults[{i}]({kind})")
-        if isinstance(fault, Fault) and not bad:
+        if not isinstance(fault, Fault) or bad:
+            continue
+        missing = targets.problems(fault) if targets is not None else []
+        for name, message in missing:
+            src.error(entry, name, f"faults[{i}].{name}: {message}")
+        if not missing:
             faults.append(fault)
     return tuple(faults)
 
 
-def load_faults(path: str | Path) -> tuple[Fault, ...]:
+def load_faults(path: str | Path, targets: FaultTargets | None = None) -> tuple[Fault, ...]:
     """Read a fault file; raises :class:`InputError` naming file, line and column."""
     src = Source(str(path))
-    faults = parse_faults(read_yaml(path), src)
+    faults = parse_faults(read_yaml(path), src, targets)
     src.raise_if_any()
     return faults
 

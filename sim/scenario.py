@@ -204,6 +204,12 @@ class Scenario:
     current: Current = Current()
     usbl: UsblTransceiver = UsblTransceiver()
 
+    def __post_init__(self) -> None:
+        ids = [t.id for t in self.tags]
+        twice = sorted({i for i in ids if ids.count(i) > 1})
+        if twice:  # a detection names its tag by id: two tags with one id are one tag
+            raise ValueError(f"tags: id {', '.join(map(str, twice))} appears more than once")
+
     def usbl_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """The USBL transceiver's true position (NED) and attitude C_t^n."""
         u = self.usbl

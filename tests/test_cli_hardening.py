@@ -206,3 +206,47 @@ def test_a_scenario_without_tags_builds_and_flies(tmp_path):
     assert res.returncode == 1 and summary["outcome"] == "timeout", res.stderr
     assert summary["sensors"]["camera"]["frames_received"] > 0
     assert not summary["sensors"]["camera"].get("detections_by_tag")
+
+
+@pytest.fixture
+def unknown_names(tmp_path):
+    path = tmp_path / "faults.yaml"
+    path.write_text(
+        "faults:\n"
+        "  - {type: thruster_failure, thruster: surge_prot, mode: dead}\n"
+        "  - {type: marker_occlusion, ids: [0, 99]}\n"
+    )
+    return path
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["run", str(MISSION), "--faults", "{f}", "--summary", "{out}/s.json"],
+        ["run", str(MISSION), "--faults", "{f}", "--dry-run"],
+        ["campaign", "--faults", "{f}", "--series", "1", "--workers", "1", "--out", "{out}"],
+    ],
+)
+def test_a_fault_naming_a_thruster_or_tag_the_run_lacks_is_bad_input(
+    unknown_names, command, tmp_path
+):
+    """Well-formed, but the vehicle has no such thruster and the scenario no tag 99: before,
+    the run's build raised (exit 3, a campaign classed every sequence internal_error)."""
+    out = tmp_path / "out"
+    res = icedock(*[c.format(f=unknown_names, out=out) for c in command])
+    assert res.returncode == 2, res.stderr
+    assert f"{unknown_names}:2:30: faults[0].thruster: no thruster 'surge_prot'" in res.stderr
+    assert "did you mean 'surge_port'?" in res.stderr
+    assert f"{unknown_names}:3:30: faults[1].ids: no tag 99 in the scenario" in res.stderr
+    assert "Traceback" not in res.stderr and not out.exists()
+
+
+def test_a_scenario_with_two_tags_of_one_id_is_bad_input(tmp_path):
+    from icedock.sim.scenario import scenario_path
+
+    text = scenario_path("basin").read_text()
+    path = tmp_path / "scenario.yaml"
+    path.write_text(text.replace("{id: 1,", "{id: 0,", 1))
+    res = icedock("run", MISSION, "--scenario", path, "--dry-run")
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+    assert f"{path}:" in res.stderr and "tags: id 0 appears more than once" in res.stderr

@@ -43,6 +43,7 @@ DIVERGENCE_M = 0.5
 REACHED_M = 0.05  # an attempt whose nose came this close to the goal got into the dock
 SEQUENCE_BUDGET_S = 400.0  # simulated seconds a sequence may take before the series times out
 TRACK_EVERY_S = 0.5  # the stored trajectory's sampling, s of simulated time
+SCENARIO = "basin:docked"  # every series starts and ends in the dock
 
 # failure classes, in the order they are tested (the first that fits is the failure's class)
 FAILURE_CLASSES = (
@@ -116,6 +117,7 @@ def load_fault_cases(path: Path) -> list[FaultCase]:
 
     src = config.Source(str(path))
     node = config.read_yaml(path)
+    targets = fault_targets()
     cases: list[FaultCase] = []
     entries = node.get("cases") if isinstance(node, dict) else None
     if not isinstance(entries, list) or not entries:
@@ -128,7 +130,7 @@ def load_fault_cases(path: Path) -> list[FaultCase]:
         series = entry.get("series", 1)
         if not isinstance(series, int) or isinstance(series, bool) or series < 1:
             src.error(entry, "series", f"cases[{i}].series: a whole number ≥ 1, got {series!r}")
-        parse_faults(entry.get("faults"), src)
+        parse_faults(entry.get("faults"), src, targets)
         text = _yaml_text(YAML(), entry.get("faults") or [])
         cases.append(FaultCase(entry["name"], series if isinstance(series, int) else 1, text))
     if len({c.name for c in cases}) != len(cases):
@@ -167,7 +169,7 @@ def series_mission(plan: SeriesPlan, protocol: str) -> str:
     mission, retries, _ = PROTOCOLS[protocol]
     base = Path(str(resources.files("icedock.missions"))) / mission
     lines = [
-        "scenario: basin:docked",
+        f"scenario: {SCENARIO}",
         f"include: {json.dumps(str(base))}",
         "main: CampaignSeries",
         "trees:",
@@ -244,6 +246,15 @@ def code_version() -> str:
             digest.update(f"{name}:{path.relative_to(root).as_posix()}".encode())
             digest.update(path.read_bytes())
     return f"{__version__}+{digest.hexdigest()[:12]}"
+
+
+def fault_targets():
+    """The thrusters and tags a campaign's fault may name (its scenario's, its vehicle's)."""
+    from icedock.sim.faults import FaultTargets
+    from icedock.sim.scenario import load_scenario
+    from icedock.vehicle.params import load_params
+
+    return FaultTargets.of(load_scenario(SCENARIO), load_params())
 
 
 def fault_file(spec: CampaignSpec) -> Path | None:

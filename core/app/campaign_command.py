@@ -151,7 +151,7 @@ def campaign_cmd(
         if fault_path is not None:
             from icedock.sim.faults import load_faults
 
-            load_faults(fault_path)
+            load_faults(fault_path, campaign.fault_targets())
         campaign_backends.check(backend)
     except InputError as exc:
         for d in exc.diagnostics:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import socket
 import sys
 import traceback
@@ -245,12 +246,17 @@ def run(
     for option, path in (("--summary", summary_path), ("--log", log_path)):
         if path is None:  # fail now, not after a long run whose result would be lost
             continue
+        # the real test of writability, leaving the disk as it was: a run refused for bad
+        # input writes nothing, not even the folders
+        created = next((p for p in reversed(path.parents) if not p.exists()), None)
+        existed = path.exists()
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
-            existed = path.exists()
-            with path.open("a"):  # the real test of writability, leaving the file as it was
+            with path.open("a"):
                 pass
-            if not existed:
+            if created is not None:
+                shutil.rmtree(created)
+            elif not existed:
                 path.unlink()
         except OSError as exc:
             click.echo(f"error: {option} {path}: cannot write: {exc.strerror}", err=True)

@@ -36,7 +36,7 @@ from icedock.contracts import PoseEstimate, Sample, UsblSample
 from icedock.estimation.config import LocalizationConfig
 from icedock.missions import load as load_mission
 from icedock.missions.model import Mission
-from icedock.sim.faults import FaultSchedule, load_faults
+from icedock.sim.faults import FaultSchedule, FaultTargets, load_faults
 from icedock.sim.scenario import load_scenario
 from icedock.vehicle.control import ControlConfig
 from icedock.vehicle.params import Mismatch, load_params
@@ -106,9 +106,10 @@ class Run:
         self.opts = opts
         self.mission = load_mission(opts.mission)
         self.scenario = load_scenario(self._scenario_name())
-        self.fault_list = load_faults(opts.faults) if opts.faults else ()
-        self.schedule = FaultSchedule(self.fault_list, opts.seed)
         self.nominal = load_params()
+        targets = FaultTargets.of(self.scenario, self.nominal)
+        self.fault_list = load_faults(opts.faults, targets) if opts.faults else ()
+        self.schedule = FaultSchedule(self.fault_list, opts.seed)
         self.world = World(
             self.scenario, self.schedule, self.nominal, opts.mismatch, opts.camera, opts.seed
         )
@@ -418,14 +419,16 @@ def check(opts: RunOptions) -> list[Diagnostic]:
     name = opts.scenario
     if name is None and mission is not None:
         name = scenario_name(mission, None)
-    for load in (
-        lambda: load_scenario(name or "basin"),
-        lambda: load_faults(opts.faults) if opts.faults else (),
-    ):
-        try:
-            load()
-        except InputError as exc:
-            problems += exc.diagnostics
+    targets = None
+    try:
+        targets = FaultTargets.of(load_scenario(name or "basin"), load_params())
+    except InputError as exc:
+        problems += exc.diagnostics
+    try:
+        if opts.faults:
+            load_faults(opts.faults, targets)  # without a scenario, the names go unchecked
+    except InputError as exc:
+        problems += exc.diagnostics
     if not problems:
         try:
             Run(opts).world.close()
