@@ -69,7 +69,7 @@ def main() -> None:
     scaled = size * SIZE_BUDGET_S / r["sim_time_s"]
     print(
         f"rendered camera, seed {args.seeds[0]}: {r['sim_time_s']:.1f} s simulated, "
-        f"{r['sensors']['camera']['produced']} frames, "
+        f"{r['sensors']['camera']['samples']} frames, "
         f"{size:.1f} MB recorded -> {scaled:.1f} MB per {SIZE_BUDGET_S:.0f} s "
         f"(budget {SIZE_BUDGET_MB:.0f} MB): "
         f"{'within' if scaled <= SIZE_BUDGET_MB else 'OVER'}"

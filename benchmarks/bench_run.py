@@ -192,7 +192,7 @@ def one_run(mission: str, camera: str, seed: int, seconds: float | None) -> dict
         "wall_s": s["wall_time_s"],
         "setup_s": setup,
         "parts": s["wall_time_breakdown_s"],
-        "frames_rendered": counters.get("produced", 0) - counters.get("culled", 0)
+        "frames_rendered": counters.get("samples", 0) - counters.get("culled", 0)
         if camera == "render"
         else 0,
         "frames_culled": counters.get("culled", 0),

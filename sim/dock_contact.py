@@ -54,7 +54,7 @@ class DockContactSensor(ScheduledSensor[DockContactConfig]):
 
     def measure(self, data: mujoco.MjData, truth: Truth) -> DockContactSample | None:
         """The switch state now, or None when the message is lost on the way."""
-        self.counters.produced += 1
+        self.counters.samples += 1
         if self.rng.random() < self.config.dropout:
             self.counters.dropped["link_dropout"] += 1
             return None

@@ -182,7 +182,7 @@ class Dvl(ScheduledSensor[DvlConfig]):
         self._raw_ranges = ranges
         self.last_ping = (t, np.where(valid, ranges, np.nan))
         altitude = float(np.mean(ranges[valid]) * self._cos) if valid.any() else np.nan
-        self.counters.produced += 1
+        self.counters.samples += 1
         sigma = np.nan
         velocity = np.full(3, np.nan)
         noise = self.config.beam_sigma_mps * self.rng.standard_normal(
@@ -228,7 +228,7 @@ class Dvl(ScheduledSensor[DvlConfig]):
         # silences the head: no returns of any kind)
         clear = ~(self._raw_ranges < far_slant)
         counters = self.stream_counters["water_track"]
-        counters.produced += 1
+        counters.samples += 1
         if clear.sum() < 3 or self.faults.active(DvlDropout, truth.t):
             counters.dropped[NO_WATER_LAYER] += 1
             return None

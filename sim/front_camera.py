@@ -118,7 +118,7 @@ class Camera(ScheduledSensor[CameraConfig]):
             wanted = self.image_wanted is not None and self.image_wanted()
             sample = self.impl.sample(data, self.config.latency_s, image_wanted=wanted)
             self.counters.culled = self.impl.culled
-        self.counters.produced += 1
+        self.counters.samples += 1
         occlusions = self.faults.active(MarkerOcclusion, truth.t)
         if occlusions:
             kept = tuple(o for o in sample.tags if not any(f.covers(o.tag_id) for f in occlusions))

@@ -192,7 +192,7 @@ class Imu(ScheduledSensor[ImuConfig]):
         """One sample: the interval-mean rate and specific force, plus the triads' errors and any
         gyro bias step."""
         e = self._next_errors()
-        self.counters.produced += 1
+        self.counters.samples += 1
         rate, force = self._interval_means(truth)
         return ImuSample(
             t_valid=truth.t,

@@ -64,7 +64,7 @@ class PressureSensor(ScheduledSensor[PressureConfig]):
     def measure(self, data, truth: Truth) -> PressureSample:
         """One sample; out of the water the sensor reads the atmosphere alone."""
         depth = max(0.0, truth.point_position(self._r)[2])  # out of the water it reads p_atm
-        self.counters.produced += 1
+        self.counters.samples += 1
         return PressureSample(
             t_valid=truth.t,
             t_arrival=truth.t + self.config.latency_s,

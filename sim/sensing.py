@@ -34,13 +34,13 @@ CameraMode = Literal["render", "geometric", "off"]  # "off": no camera in the ru
 class SensorCounters:
     """Per-sensor figures for the run summary."""
 
-    produced: int = 0
+    samples: int = 0  # made by the simulated sensor
     dropped: Counter = field(default_factory=Counter)  # reason → count
     outliers: int = 0
 
     def as_dict(self) -> dict:
         """The counters as plain data, for the run summary's JSON."""
-        return {"produced": self.produced, "dropped": dict(self.dropped), "outliers": self.outliers}
+        return {"samples": self.samples, "dropped": dict(self.dropped), "outliers": self.outliers}
 
 
 class Schedule:

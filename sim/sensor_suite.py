@@ -150,7 +150,7 @@ class SensorSuite:
         return self._truth[1]
 
     def counters(self) -> dict[str, dict]:
-        """Per sensor: samples produced, dropped by reason, outliers injected; a sensor with a
+        """Per sensor: samples made, dropped by reason, outliers injected; a sensor with a
         second stream of samples (the DVL's water track) has its ``stream_counters`` too."""
         out = {}
         for name, sensor in self.sensors.items():

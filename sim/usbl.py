@@ -262,7 +262,7 @@ class Usbl(ScheduledSensor[UsblConfig]):
         return position, jac @ np.diag([sigma_r**2, sigma_b**2, sigma_b**2]) @ jac.T
 
     def _deliver(self, fix: tuple[np.ndarray, np.ndarray], t_reply: float, t_rx: float) -> None:
-        self.counters.produced += 1
+        self.counters.samples += 1
         self._out.append(
             UsblSample(
                 t_valid=t_reply,

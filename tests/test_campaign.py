@@ -73,7 +73,9 @@ def test_a_small_campaign_reports_every_sequence_judged_with_plots(reference):
     assert sum(rep["failure_classes"].values()) == rep["n"] - rep["successes"]
     assert rep["false_claims"] == 0
     for s in rep["sequences"]:
-        assert s["waypoint"] == "p30" and s["depth_m"] == 1.5 and s["attempts"] >= 1
+        assert s["waypoint"] == "p30" and s["depth"] == 1.5 and s["attempts"] >= 1
+        seed = campaign.CampaignSpec("paper", seed=rep["seed"]).series_seed(s["series"])
+        assert (s["seed"], s["config"], s["code_version"]) == (seed, "icedock", rep["code_version"])
         if s["outcome"] == "success":
             assert s["failure_class"] is None and 0 < s["docking_time_s"] < s["end_s"]
     assert f"{rep['successes']}/2 sequences docked" in res.stdout
@@ -132,6 +134,49 @@ def test_a_killed_campaign_resumes_and_counts_each_sequence_once(reference):
     assert json.loads((out / "report.json").read_text()) == json.loads(
         (ref / "report.json").read_text()
     )
+
+
+# the schema of databases written before the series and sequence rows carried their seed,
+# configuration and code version (the campaigns of docs/campaigns were stored in it)
+EARLIER_SCHEMA = """
+CREATE TABLE campaigns (id TEXT PRIMARY KEY, protocol TEXT, config TEXT, camera TEXT,
+    seed INTEGER, waypoints TEXT, faults TEXT, code_version TEXT, created REAL);
+CREATE TABLE series (campaign TEXT, series INTEGER, seed INTEGER, outcome TEXT, sim_s REAL,
+    wall_s REAL, errors TEXT, track TEXT, PRIMARY KEY (campaign, series));
+CREATE TABLE sequences (campaign TEXT, series INTEGER, idx INTEGER, waypoint TEXT,
+    depth_m REAL, outcome TEXT, failure_class TEXT, start_s REAL, end_s REAL,
+    docking_time_s REAL, attempts INTEGER, max_error_m REAL, PRIMARY KEY (campaign, series, idx));
+INSERT INTO campaigns VALUES ('c', 'paper', 'paper-replica', 'geometric', 1, 'w', NULL,
+    '0.1.0+7b007606aed2', 0);
+INSERT INTO series VALUES ('c', 0, 17, 'success', 300, 60, '[]', '[]');
+INSERT INTO series VALUES ('c', 1, 23, 'success', 300, 60, '[]', '[]');
+INSERT INTO sequences VALUES ('c', 0, 1, 'p30', 1.5, 'success', NULL, 4, 40, 33, 1, 0.05);
+INSERT INTO sequences VALUES ('c', 1, 1, 'p30', 2.5, 'failure', 'timeout', 4, 400, NULL, 2, 0.1);
+"""
+
+
+def test_an_earlier_database_is_brought_to_the_schema_with_its_rows(tmp_path):
+    """Resuming or reporting on a database of an earlier version keeps its results: each row
+    gains its series' seed and its campaign's configuration and code version."""
+    db = tmp_path / "campaign.sqlite"
+    with sqlite3.connect(db) as con:
+        con.executescript(EARLIER_SCHEMA)
+    for _ in range(2):  # opened twice: the second finds nothing to do
+        store = campaign.Store(db)
+        rows = store.sequences("c", [0, 1])
+        store.close()
+    assert [(r["series"], r["depth"], r["seed"], r["outcome"]) for r in rows] == [
+        (0, 1.5, 17, "success"),
+        (1, 2.5, 23, "failure"),
+    ]
+    assert {(r["config"], r["code_version"]) for r in rows} == {
+        ("paper-replica", "0.1.0+7b007606aed2")
+    }
+    with sqlite3.connect(db) as con:
+        assert con.execute("SELECT seed, config FROM series ORDER BY series").fetchall() == [
+            (17, "paper-replica"),
+            (23, "paper-replica"),
+        ]
 
 
 def test_a_bad_waypoints_file_names_file_and_line_and_writes_nothing(tmp_path):

@@ -105,14 +105,14 @@ def test_the_summary_says_what_was_run_and_what_reached_the_vehicle(tmp_path):
     )
     assert res.returncode == 1  # a timeout, on purpose
     s = json.loads((tmp_path / "s.json").read_text())
-    assert s["schema_version"] == 2 and s["icedock_version"]
+    assert s["schema_version"] == 3 and s["icedock_version"]
     assert s["mission"].endswith("dock_from_front.yaml") and s["scenario"] == "basin:front"
     assert s["camera"] == "geometric" and s["faults_file"] is None and s["max_sim_time_s"] == 20.0
     usbl, camera = s["sensors"]["usbl"], s["sensors"]["camera"]
     # the delayed USBL: each fix arrives after its message chain, about a second (docs/sensors.md)
     assert usbl["fixes_received"] > 10 and 0.3 < usbl["mean_delay_s"] < 2.0
     # 10 Hz frames, the last one or two still in flight (50 ms latency) at the end
-    assert 198 <= camera["frames_received"] <= camera["produced"] == 200
+    assert 198 <= camera["frames_received"] <= camera["samples"] == 200
     assert set(camera["detections_by_tag"]) <= {str(i) for i in range(16)}
     assert sum(camera["detections_by_tag"].values()) > 0
 

@@ -80,7 +80,7 @@ def test_docks_from_in_front_of_the_dock(tmp_path):
     # first time; the arms may guide the nose (the estimate's lateral error at the tube, a few
     # cm from the dock's and the camera's calibration, is beyond the tube's 3 cm clearance)
     assert len(s["attempts"]) == 1
-    assert s["sensors"]["dock_contact"]["produced"] > 0
+    assert s["sensors"]["dock_contact"]["samples"] > 0
     # the recording, read back by Rerun's reader, shows the stages, the scores and the switch
     chunks = read_chunks(tmp_path / "r.rrd")
     texts = [str(v) for b in chunks["/docking/state"] for v in b.column("TextLog:text").to_pylist()]

@@ -50,7 +50,7 @@ def check_converged_flight(summary, series, cfg, position_m: float = 0.3, headin
         f"after 10 s: position max {late[:, 1].max():.3f} m mean {late[:, 1].mean():.4f} m, "
         f"heading max {late[:, 2].max():.2f}°; "
         f"re-anchorings {summary['localization']['reinitializations']}, "
-        f"camera rejected {summary['sensors'].get('camera', {}).get('rejected_by_estimator')}"
+        f"camera rejected {summary['sensors'].get('camera', {}).get('rejected')}"
     )
     assert late[:, 1].max() <= position_m, f"position error {late[:, 1].max():.3f} m after 10 s"
     assert late[:, 2].max() <= heading_deg, f"heading error {late[:, 2].max():.2f}° after 10 s"
@@ -65,7 +65,7 @@ def test_short_rendered_flight_keeps_heading_and_covariance():
     non-definite at 2.3 s and the gyro bias was corrupted by 2.5 s."""
     summary, series, cfg = fly(DIAMOND, 43, "render", max_sim_time=25.0)
     check_converged_flight(summary, series, cfg)
-    assert summary["sensors"]["camera"]["produced"] >= 240
+    assert summary["sensors"]["camera"]["samples"] >= 240
 
 
 @pytest.mark.slow

@@ -247,7 +247,7 @@ def test_the_held_usbl_correction_decays_with_the_blend_time_constant(docking):
     breaks = int(np.sum((before > 0.0) & ~decayed))
     usbl = s["sensors"]["usbl"]
     fixes = usbl["fused_by_estimator"]
-    assert fixes > 10 and "rejected_by_estimator" not in usbl
+    assert fixes > 10 and "rejected" not in usbl
     assert fixes - int(np.sum(before == 0.0)) <= breaks <= fixes
 
 
@@ -265,7 +265,7 @@ def test_nis_series_carry_their_chi2_bound(docking):
 
 def test_rendered_images_match_the_camera_frames_at_the_configured_rate(tmp_path):
     s, chunks = rendered(tmp_path, "--image-rate", 2.5, "--image-quality", 60, "--max-sim-time", 12)
-    frames = s["sensors"]["camera"]["produced"]
+    frames = s["sensors"]["camera"]["samples"]
     _, blobs = series(chunks, "/world/vehicle/truth/camera/image", "EncodedImage:blob")
     _, kinds = series(chunks, "/world/vehicle/truth/camera/image", "EncodedImage:media_type")
     assert len(blobs) == math.ceil(frames / 4)  # every 4th frame: 10 Hz / 2.5 Hz
@@ -397,7 +397,7 @@ def test_rerun_processes_icedock_starts_run_with_analytics_off_and_leave_the_use
 
 def test_no_images_keeps_the_detections_and_drops_the_frames(tmp_path):
     s, chunks = rendered(tmp_path, "--no-images", "--max-sim-time", 3)
-    frames = s["sensors"]["camera"]["produced"]
+    frames = s["sensors"]["camera"]["samples"]
     _, blobs = series(chunks, "/world/vehicle/truth/camera/image", "EncodedImage:blob")
     _, detections = series(
         chunks, "/world/vehicle/truth/camera/image/detections", "LineStrips2D:strips"

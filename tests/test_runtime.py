@@ -2,6 +2,7 @@
 determinism, bad input and a recording Rerun reads back."""
 
 import json
+from collections import Counter
 from pathlib import Path
 
 import pytest
@@ -43,20 +44,27 @@ def short_run(tmp_path_factory):
     return res, json.loads((out / "s.json").read_text()), out / "r.rrd"
 
 
+def node_events(s: dict) -> list[dict]:
+    """The summary's node status changes (its events also hold rejections and errors)."""
+    return [e for e in s["events"] if "node" in e]
+
+
 def test_short_mission_flies_on_the_estimate_and_succeeds(short_run):
     res, s, _ = short_run
     assert res.returncode == 0, res.stderr
     assert s["outcome"] == "success" and s["tree_status"] == "SUCCESS"
     # both legs ended SUCCESS on the estimate, in order
     done = [
-        e["node"] for e in s["events"] if e["status"] == "SUCCESS" and "GoToWaypoint" in e["node"]
+        e["node"]
+        for e in node_events(s)
+        if e["status"] == "SUCCESS" and "GoToWaypoint" in e["node"]
     ]
     assert [d.rsplit("(", 1)[-1] for d in done] == ["visit)", "return_to_dock)"]
     loc = s["localization"]["position_error_m"]
     assert loc["max"] < 0.5  # truth − estimate stays below 0.5 m throughout
     late = loc["after_convergence"]
     assert loc["p50"] <= loc["p95"] <= loc["max"] and late["p95"] <= late["max"] <= loc["max"]
-    assert s["sensors"]["camera"]["produced"] > 0 and s["sensors"]["imu"]["produced"] > 0
+    assert s["sensors"]["camera"]["samples"] > 0 and s["sensors"]["imu"]["samples"] > 0
     assert "outcome      success" in res.stdout  # the human summary
 
 
@@ -119,7 +127,12 @@ def test_leaf_that_raises_fails_to_the_safe_branch_and_the_run_ends_in_error(tmp
     assert res.returncode == 3
     assert s["outcome"] == "error" and s["tree_status"] == "SUCCESS"  # the safe branch ran
     assert "target_x" in s["last_error"] and "bad_value_at_run_time.yaml:" in s["last_error"]
-    assert any("safe_branch" in e["node"] and e["status"] == "SUCCESS" for e in s["events"])
+    assert any("safe_branch" in e["node"] and e["status"] == "SUCCESS" for e in node_events(s))
+    # the fault is an event too, before the safe branch's
+    (error,) = [e for e in s["events"] if "error" in e]
+    assert error["error"] == s["last_error"]
+    safe = [e["t"] for e in node_events(s) if "safe_branch" in e["node"]]
+    assert error["t"] <= min(safe)
     assert sum(b.num_rows for b in read_chunks(tmp_path / "r.rrd")["/world/vehicle/truth"]) > 0
 
 
@@ -158,7 +171,9 @@ def test_fig7_mission_reaches_every_waypoint_geometric(tmp_path, seed):
         )
     ).execute()
     assert s["outcome"] == "success"
-    assert sum(e["status"] == "SUCCESS" and "GoToWaypoint" in e["node"] for e in s["events"]) == 20
+    assert (
+        sum(e["status"] == "SUCCESS" and "GoToWaypoint" in e["node"] for e in node_events(s)) == 20
+    )
     assert s["localization"]["position_error_m"]["max"] < 0.5
 
 
@@ -188,4 +203,36 @@ def test_xml_mission_as_groot_saves_it_flies(tmp_path):
         s["blackboard"]["legs"] == 2
     )  # the Script nodes ran in both subtree instances (autoremapped)
     # the _skipIf held the second leg's HoldPosition back
-    assert [e["status"] for e in s["events"] if "HoldPosition" in e["node"]].count("SKIPPED") == 1
+    assert [e["status"] for e in node_events(s) if "HoldPosition" in e["node"]].count(
+        "SKIPPED"
+    ) == 1
+
+
+def test_rejections_are_listed_in_the_events_and_all_counted(tmp_path):
+    """DVL outliers at 2 Hz of a 5 Hz DVL, 1 m/s each: the estimator's acceleration gate refuses
+    each; the events list the first LISTED_REJECTIONS of each sensor and reason, in time order
+    among the rest, and sensors.dvl.rejected counts every one."""
+    from icedock.app.runtime import LISTED_REJECTIONS
+
+    faults = tmp_path / "faults.yaml"
+    faults.write_text("- {type: dvl_outlier, rate_hz: 2.0, magnitude_mps: 1.0}\n")
+    res = icedock(
+        "run",
+        MISSIONS / "two_waypoints.yaml",
+        "--faults",
+        faults,
+        "--max-sim-time",
+        40,
+        "--summary",
+        tmp_path / "s.json",
+    )
+    assert res.returncode in (0, 1), res.stderr
+    s = json.loads((tmp_path / "s.json").read_text())
+    dvl = s["sensors"]["dvl"]
+    # (an outlier that follows another can pass the gate: not every one is refused)
+    assert LISTED_REJECTIONS < dvl["rejected"]["implausible_acceleration"] <= dvl["outliers"]
+    listed = Counter((e["sensor"], e["rejected"]) for e in s["events"] if "rejected" in e)
+    counted = {(n, r): k for n, c in s["sensors"].items() for r, k in c.get("rejected", {}).items()}
+    assert listed == {key: min(k, LISTED_REJECTIONS) for key, k in counted.items()}
+    times = [e["t"] for e in s["events"]]
+    assert times == sorted(times)

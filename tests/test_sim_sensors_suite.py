@@ -99,7 +99,7 @@ def test_each_sensor_fires_at_its_rate_and_samples_arrive_in_order(run):
         if kind is not UsblSample:  # the USBL's validity is the reply, after the ping's travel
             np.testing.assert_allclose(np.diff(valid), 1.0 / rate, atol=1e-9)
     counts = suite.counters()
-    assert counts["imu"]["produced"] == len(flat(polls, ImuSample))
+    assert counts["imu"]["samples"] == len(flat(polls, ImuSample))
 
 
 def test_same_seed_same_streams_other_seed_other_noise(run):
@@ -170,7 +170,7 @@ class _DepthEcho(ScheduledSensor[_EchoConfig]):
     NAME = "depth_echo"
 
     def measure(self, data, truth):
-        self.counters.produced += 1
+        self.counters.samples += 1
         p = 101325.0 + 1000.0 * GRAVITY * truth.position[2]
         return PressureSample(
             t_valid=truth.t, t_arrival=truth.t + self.config.latency_s, pressure=p
@@ -190,7 +190,7 @@ def test_a_sensor_is_its_spec_the_suite_needs_nothing_else():
         sim.step()
         arrived += [s for s in suite.poll(sim) if id(s) in made]
     # 4 Hz for 2 s, the last one still on its way (0.1 s latency), each as its model made it
-    assert suite.counters()["depth_echo"]["produced"] == len(made) == 8
+    assert suite.counters()["depth_echo"]["samples"] == len(made) == 8
     assert len(arrived) == 7
     for s in arrived:
         assert s.t_arrival == pytest.approx(s.t_valid + 0.1)

@@ -34,9 +34,9 @@ def test_the_short_survey_docks_back_under_the_ice(survey):
     assert summary["outcome"] == "success"
     assert summary["docked"]["claimed"] and summary["docked"]["truth"]
     # out and back: the USBL fixed it all the way, the DVL kept lock over the bottom
-    assert summary["sensors"]["usbl"]["produced"] > 300
+    assert summary["sensors"]["usbl"]["samples"] > 300
     dvl = summary["sensors"]["dvl"]
-    assert dvl["dropped"].get("no_bottom_lock", 0) < 0.05 * dvl["produced"]
+    assert dvl["dropped"].get("no_bottom_lock", 0) < 0.05 * dvl["samples"]
 
 
 def test_table_i_keeps_the_papers_ordering_and_the_replay_is_the_run(survey):

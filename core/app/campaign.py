@@ -411,7 +411,7 @@ def judge_sequences(
             "series": series,
             "index": k,
             "waypoint": w.name,
-            "depth_m": depth,
+            "depth": depth,
             "outcome": "success" if docked else "failure",
             "failure_class": None,
             "start_s": start,
@@ -465,17 +465,22 @@ CREATE TABLE IF NOT EXISTS campaigns (
     waypoints TEXT, faults TEXT, code_version TEXT, created REAL);
 CREATE TABLE IF NOT EXISTS series (
     campaign TEXT, series INTEGER, seed INTEGER, outcome TEXT, sim_s REAL, wall_s REAL,
-    errors TEXT, track TEXT, PRIMARY KEY (campaign, series));
+    errors TEXT, track TEXT, config TEXT, code_version TEXT, PRIMARY KEY (campaign, series));
 CREATE TABLE IF NOT EXISTS sequences (
-    campaign TEXT, series INTEGER, idx INTEGER, waypoint TEXT, depth_m REAL, outcome TEXT,
+    campaign TEXT, series INTEGER, idx INTEGER, waypoint TEXT, depth REAL, outcome TEXT,
     failure_class TEXT, start_s REAL, end_s REAL, docking_time_s REAL, attempts INTEGER,
-    max_error_m REAL, PRIMARY KEY (campaign, series, idx));
+    max_error_m REAL, seed INTEGER, config TEXT, code_version TEXT,
+    PRIMARY KEY (campaign, series, idx));
 """
+# a sequence's record (report.json's and the database's, whose column for index is idx)
 _SEQUENCE_COLUMNS = (
     "series",
     "index",
     "waypoint",
-    "depth_m",
+    "depth",
+    "seed",
+    "config",
+    "code_version",
     "outcome",
     "failure_class",
     "start_s",
@@ -484,15 +489,50 @@ _SEQUENCE_COLUMNS = (
     "attempts",
     "max_error_m",
 )
+# the columns a database of an earlier version lacks, and how they are filled
+_ADDED = {
+    "series": {
+        "config": "(SELECT config FROM campaigns WHERE id = series.campaign)",
+        "code_version": "(SELECT code_version FROM campaigns WHERE id = series.campaign)",
+    },
+    "sequences": {
+        "seed": "(SELECT seed FROM series s WHERE s.campaign = sequences.campaign"
+        " AND s.series = sequences.series)",
+        "config": "(SELECT config FROM campaigns WHERE id = sequences.campaign)",
+        "code_version": "(SELECT code_version FROM campaigns WHERE id = sequences.campaign)",
+    },
+}
+
+
+def _insert(db: sqlite3.Connection, table: str, row: dict[str, Any]) -> None:
+    columns = ", ".join("idx" if c == "index" else c for c in row)
+    db.execute(
+        f"INSERT INTO {table} ({columns}) VALUES ({', '.join('?' * len(row))})", tuple(row.values())
+    )
 
 
 class Store:
-    """The campaign database (``campaign.sqlite``): one row per campaign, series and sequence."""
+    """The campaign database (``campaign.sqlite``): one row per campaign, series and sequence;
+    each series and sequence row carries its seed, configuration and code version."""
 
     def __init__(self, path: Path):
         path.parent.mkdir(parents=True, exist_ok=True)
         self.db = sqlite3.connect(path)
         self.db.executescript(SCHEMA)
+        self._upgrade()
+
+    def _upgrade(self) -> None:
+        """Bring a database of an earlier version to this schema, its rows kept: the columns it
+        lacks are added and filled from its campaign and series rows."""
+        with self.db:
+            for table, added in _ADDED.items():
+                have = {r[1] for r in self.db.execute(f"PRAGMA table_info({table})")}
+                if table == "sequences" and "depth_m" in have:
+                    self.db.execute("ALTER TABLE sequences RENAME COLUMN depth_m TO depth")
+                for column, value in added.items():
+                    if column not in have:
+                        self.db.execute(f"ALTER TABLE {table} ADD COLUMN {column}")
+                        self.db.execute(f"UPDATE {table} SET {column} = {value}")
 
     def register(self, spec: CampaignSpec) -> str:
         """The campaign's row (made once); returns its id."""
@@ -521,24 +561,25 @@ class Store:
 
     def add_series(self, key: str, result: dict[str, Any]) -> None:
         """A finished series and its sequences, in one transaction."""
+        (config,) = self.db.execute("SELECT config FROM campaigns WHERE id = ?", (key,)).fetchone()
+        labels = {"config": config, "code_version": result["code_version"]}
         with self.db:
-            self.db.execute(
-                "INSERT INTO series VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-                (
-                    key,
-                    result["index"],
-                    result["seed"],
-                    result["outcome"],
-                    result["sim_s"],
-                    result["wall_s"],
-                    json.dumps(result["errors"]),
-                    json.dumps(result["track"]),
-                ),
+            _insert(
+                self.db,
+                "series",
+                {
+                    "campaign": key,
+                    "series": result["index"],
+                    **{c: result[c] for c in ("seed", "outcome", "sim_s", "wall_s")},
+                    **labels,
+                    "errors": json.dumps(result["errors"]),
+                    "track": json.dumps(result["track"]),
+                },
             )
-            self.db.executemany(
-                "INSERT INTO sequences VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                [(key, *(s[c] for c in _SEQUENCE_COLUMNS)) for s in result["sequences"]],
-            )
+            for s in result["sequences"]:
+                _insert(
+                    self.db, "sequences", {"campaign": key, **s, "seed": result["seed"], **labels}
+                )
 
     def sequences(self, key: str, series: Iterable[int]) -> list[dict[str, Any]]:
         """The sequences of the given series, in (series, index) order."""
@@ -630,7 +671,7 @@ def report(
     and depth, per configuration (``configs``: :func:`config_comparison`), every sequence."""
     by_place: dict[str, list[dict[str, Any]]] = {}
     for r in rows:
-        by_place.setdefault(f"{r['waypoint']}@{r['depth_m']:g}m", []).append(r)
+        by_place.setdefault(f"{r['waypoint']}@{r['depth']:g}m", []).append(r)
     times = [r["docking_time_s"] for r in rows if r["docking_time_s"] is not None]
     return {
         "protocol": spec.protocol,

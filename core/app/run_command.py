@@ -102,11 +102,9 @@ def human_summary(s: dict) -> str:
             f"{k} "
             + (", ".join(f"{r} {n}" for r, n in v.items()) if isinstance(v, dict) else str(v))
             for k, v in c.items()
-            if k != "produced" and v
+            if k != "samples" and v
         )
-        lines.append(
-            f"{name:<12} {c.get('produced', 0)} samples" + (f" ({extra})" if extra else "")
-        )
+        lines.append(f"{name:<12} {c.get('samples', 0)} samples" + (f" ({extra})" if extra else ""))
     return "\n".join(lines)
 
 

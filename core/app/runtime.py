@@ -21,6 +21,7 @@ import dataclasses
 import signal
 import threading
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Literal
@@ -43,7 +44,8 @@ from icedock.vehicle.params import Mismatch, load_params
 
 Outcome = Literal["success", "failure", "timeout", "error", "interrupted"]
 # the summary's layout; raised when a field changes meaning or goes (docs/run.md lists them)
-SUMMARY_SCHEMA_VERSION = 2
+SUMMARY_SCHEMA_VERSION = 3
+LISTED_REJECTIONS = 20  # events per (sensor, reason) of estimator rejections; all are counted
 
 
 @dataclass(frozen=True)
@@ -125,6 +127,11 @@ class Run:
         self.evaluation = Evaluation.from_start(self.told.rest_s)
         self.received = Received()
         self.events: list[dict[str, Any]] = []
+        self._rejections: Counter[tuple[str, str]] = Counter()  # (sensor, reason) → listed
+        self._errors_seen = 0  # entries of the executive's faults already in the events
+        loc = self.vehicle.loc
+        loc.rejection_listeners.append(self._rejected)
+        loc.listeners.append(lambda e: None if e.accepted else self._rejected(e.sensor, e.reason))
         self._reported: dict[str, Status] = {}  # node path → the last status reported
         self._last_result: dict[str, Status] = {}  # node path → the last status returned (not IDLE)
         self.wall_breakdown = dict.fromkeys(
@@ -209,6 +216,7 @@ class Run:
                 if tick:
                     status = vehicle.tick(sim.time)
                     self._log_status_changes()
+                    self._log_errors()
                     self._observe_docking()
                     self._record_tick()
                     spent["tree"] += clock() - t3
@@ -299,6 +307,26 @@ class Run:
             heading_error_deg=ev.heading_error.final,
         )
 
+    def _rejected(self, sensor: str, reason: str, t_valid: float | None = None) -> None:
+        """A sample the estimator refused, into the events: each (sensor, reason) up to
+        LISTED_REJECTIONS times, as a fault can make thousands (all are counted in
+        ``sensors``); the samples of the rest in the dock, refused as ``uninitialized``, are
+        counted only."""
+        if reason == "uninitialized":
+            return
+        self._rejections[sensor, reason] += 1
+        if self._rejections[sensor, reason] <= LISTED_REJECTIONS:
+            self.events.append(
+                {"t": round(self.world.sim.time, 3), "sensor": sensor, "rejected": reason}
+            )
+
+    def _log_errors(self) -> None:
+        """The tick's faults (a leaf that raised, a script error) into the events."""
+        faults = self.vehicle.executive.faults
+        for fault in faults[self._errors_seen :]:
+            self.events.append({"t": round(self.world.sim.time, 3), "error": str(fault)})
+        self._errors_seen = len(faults)
+
     def _log_status_changes(self) -> None:
         """The tick's status changes, in order, into the events and the recording.  A node a
         reactive parent resets to IDLE each tick and that returns the same status again is not
@@ -357,7 +385,7 @@ class Run:
         for name, fused in health.accepted.items():
             sensors.setdefault(name, {})["fused_by_estimator"] = fused
         for name, rejected in health.rejected.items():
-            sensors.setdefault(name, {})["rejected_by_estimator"] = rejected
+            sensors.setdefault(name, {})["rejected"] = rejected
         self.received.add_to(sensors)
         blackboard = {
             k: v
