@@ -231,6 +231,12 @@ class BtNode(py_trees.behaviour.Behaviour):
     SERVICES: ClassVar[tuple[str, ...]] = ()
     LEAF: ClassVar[bool] = False  # a leaf's logic is a plain call (_step), not a generator
 
+    @classmethod
+    def child_problem(cls, child: type[BtNode]) -> str | None:
+        """Why a node of type ``child`` cannot be this node's child (None: it can); validation
+        and the build both ask."""
+        return None
+
     if TYPE_CHECKING:
         # How every node is built: ``model.cls(args, children)`` (the executive, through the
         # registry).  Each family implements it on its own py_trees base (LeafNode,

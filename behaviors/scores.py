@@ -260,19 +260,21 @@ class DockingConditions(ControlNode):
         # recording plots the sums of the instance that ticked)
         self.last_sum, self.last_required, self.ticks = float("nan"), float("nan"), 0
         for child in cast("list[BtNode]", self.children):  # see ControlNode
-            if not isinstance(child, ScoreChecker):
+            problem = self.child_problem(type(child))
+            if problem is not None:
                 file, line, column = child.args.where
                 raise MissionError(
-                    [
-                        Diagnostic(
-                            file,
-                            line,
-                            column,
-                            f"{child.args.path}: DockingConditions takes score checkers only "
-                            f"(MarkerVisibility, Glideslope, DockContact, ProbabilityScore, ...)",
-                        )
-                    ]
+                    [Diagnostic(file, line, column, f"{child.args.path}: {problem}")]
                 )
+
+    @classmethod
+    def child_problem(cls, child: type[BtNode]) -> str | None:
+        if issubclass(child, ScoreChecker):
+            return None
+        return (
+            "DockingConditions takes score checkers only "
+            "(MarkerVisibility, Glideslope, DockContact, ProbabilityScore, ...)"
+        )
 
     def execute(self) -> Execution:
         """Tick every checker, then judge their scores (see the class docstring); a checker that

@@ -470,6 +470,18 @@ def test_docking_conditions_takes_checkers_only(tmp_path):
         InputError, match=r"m.yaml:\d+:\d+: .*DockingConditions takes score checkers only"
     ):
         World(tmp_path, "DockingConditions: [MarkerVisibility, AlwaysSuccess]")
+    # icedock validate says so too, at the child's line, without building the tree
+    from cli_runner import icedock
+
+    text = "main: M\ntrees:\n  M:\n    DockingConditions:\n      - MarkerVisibility\n"
+    (tmp_path / "v.yaml").write_text(text + "      - AlwaysSuccess\n")
+    res = icedock("validate", tmp_path / "v.yaml")
+    assert res.returncode == 2
+    assert "v.yaml:6:9: trees.M/DockingConditions/AlwaysSuccess: DockingConditions takes" in (
+        res.stderr
+    )
+    (tmp_path / "v.yaml").write_text(text + "      - Glideslope\n")
+    assert icedock("validate", tmp_path / "v.yaml").returncode == 0
 
 
 def test_later_stages_need_a_plan(tmp_path):

@@ -103,6 +103,19 @@ def test_replay_command_writes_trajectory_and_metrics(logged, tmp_path):
     assert set(metrics["truth"]) == {"mean", "std", "max", "p50", "p95"}
     table = np.loadtxt(tmp_path / "r" / "trajectory.csv", delimiter=",", skiprows=1)
     assert table.shape == (metrics["steps"], 11)
+    # a --config's aiding set is the one replayed and named, as --aiding names it
+    (tmp_path / "dr.yaml").write_text("aiding: dead_reckoning\n")
+    res = icedock(
+        "replay", out / "run.mcap", "--config", tmp_path / "dr.yaml", "--out", tmp_path / "c"
+    )
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.startswith("dr: ")
+    by_config = json.loads((tmp_path / "c" / "metrics.json").read_text())
+    res = icedock("replay", out / "run.mcap", "--aiding", "dr", "--out", tmp_path / "d")
+    assert by_config == {
+        **json.loads((tmp_path / "d" / "metrics.json").read_text()),
+        "aiding": "dr",
+    }
 
 
 def _log_with(path: Path, topic: str, data: dict, profile: str = "icedock") -> None:

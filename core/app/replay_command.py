@@ -72,7 +72,7 @@ def replay_cmd(
     """
     from icedock import config
     from icedock.app.cli import handles_input_errors
-    from icedock.app.replay import replay
+    from icedock.app.replay import AIDING_SETS, replay
     from icedock.estimation.config import LocalizationConfig
 
     @handles_input_errors
@@ -84,9 +84,11 @@ def replay_cmd(
     try:
         result = replay(contents, aiding, cfg)
         out.mkdir(parents=True, exist_ok=True)
+        used = AIDING_SETS[aiding] if aiding else (cfg or contents.setup.config).aiding
         metrics: dict[str, Any] = {
             "log": str(log),
-            "aiding": aiding or contents.setup.config.aiding,
+            # the set as the CLI and table.json name it, whether --aiding, --config or the run's
+            "aiding": next(name for name, value in AIDING_SETS.items() if value == used),
         }
         metrics |= result.metrics()
         (out / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n", encoding="utf-8")
