@@ -58,6 +58,11 @@ def check_converged_flight(summary, series, cfg, position_m: float = 0.3, headin
     assert loc["covariance_repairs"] == 0
     for r in loc["reanchorings"]:
         assert r["nis"] > chi2_threshold(cfg.markers.reinit_probability, r["dof"]), r
+    # each is in the events with the frame that justified it
+    events = [e for e in summary["events"] if "reanchoring" in e]
+    assert [e["reanchoring"] for e in events] == list(range(1, len(loc["reanchorings"]) + 1))
+    for e, r in zip(events, loc["reanchorings"]):
+        assert (e["t"], e["nis"], e["dof"]) == (round(r["t"], 3), round(r["nis"], 2), r["dof"])
 
 
 def test_short_rendered_flight_keeps_heading_and_covariance():

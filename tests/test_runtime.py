@@ -236,3 +236,25 @@ def test_rejections_are_listed_in_the_events_and_all_counted(tmp_path):
     assert listed == {key: min(k, LISTED_REJECTIONS) for key, k in counted.items()}
     times = [e["t"] for e in s["events"]]
     assert times == sorted(times)
+
+
+def test_each_reanchoring_is_in_the_events_with_the_frame_that_justified_it(tmp_path):
+    """A 1 °/s gyro bias step at 10 s (a shock's worth): the heading runs off, tag frames fail
+    their χ² test and the filter re-anchors from them; each re-anchoring is an event whose NIS
+    is above the threshold that triggers one."""
+    from icedock.estimation.config import LocalizationConfig
+    from icedock.estimation.updates import chi2_threshold
+
+    faults = tmp_path / "faults.yaml"
+    faults.write_text("- {type: gyro_bias_step, deg_per_h: 3600, start_s: 10}\n")
+    summary = tmp_path / "s.json"
+    mission = MISSIONS / "two_waypoints.yaml"
+    icedock("run", mission, "--faults", faults, "--max-sim-time", 60, "--summary", summary)
+    s = json.loads(summary.read_text())
+    loc = s["localization"]
+    events = [e for e in s["events"] if "reanchoring" in e]
+    assert len(events) == len(loc["reanchorings"]) == loc["reinitializations"] > 0
+    probability = LocalizationConfig().markers.reinit_probability
+    for k, (e, r) in enumerate(zip(events, loc["reanchorings"]), start=1):
+        assert e["reanchoring"] == k and e["t"] == round(r["t"], 3) and e["dof"] == r["dof"]
+        assert e["nis"] > chi2_threshold(probability, e["dof"])

@@ -320,6 +320,14 @@ class Run:
                 {"t": round(self.world.sim.time, 3), "sensor": sensor, "rejected": reason}
             )
 
+    def _reanchoring_events(self) -> list[dict[str, Any]]:
+        """Each re-anchoring from tags with the frame that justified it (its NIS against its
+        dof); ``localization.reanchorings[k - 1]`` has the rest."""
+        return [
+            {"t": round(r.t, 3), "reanchoring": k, "nis": round(r.nis, 2), "dof": r.dof}
+            for k, r in enumerate(self.vehicle.loc.reanchorings, start=1)
+        ]
+
     def _log_errors(self) -> None:
         """The tick's faults (a leaf that raised, a script error) into the events."""
         faults = self.vehicle.executive.faults
@@ -428,7 +436,10 @@ class Run:
             },
             "sensors": sensors,
             "faults": [dataclasses.asdict(f) for f in self.schedule.faults],
-            "events": sorted(self.events + self.world.judge.events, key=lambda e: e["t"]),
+            "events": sorted(
+                self.events + self.world.judge.events + self._reanchoring_events(),
+                key=lambda e: e["t"],
+            ),
             "docked": docked,
             "attempts": [a.as_dict() for a in self.world.judge.attempts],
         }
