@@ -146,9 +146,13 @@ def eval_localization_cmd(
     from icedock.app.replay import evaluate, plot_evaluation, table_markdown
 
     contents = handles_input_errors(read_input)(log, topic_map)  # all read before any write
+    workers = workers or os.cpu_count() or 1
     try:
-        reader = functools.partial(read_input, log, topic_map)
-        table, replays = evaluate(contents, workers or os.cpu_count() or 1, reader)
+        if workers > 1:  # each worker reads the log itself; this process needs no copy
+            del contents
+            table, replays = evaluate(functools.partial(read_input, log, topic_map), workers)
+        else:
+            table, replays = evaluate(contents, workers)
         out.mkdir(parents=True, exist_ok=True)
         (out / "table.json").write_text(json.dumps(table, indent=1) + "\n", encoding="utf-8")
         (out / "table.md").write_text(table_markdown(table, log.name), encoding="utf-8")
