@@ -125,11 +125,13 @@ class _Validator:
         n = len(node.children)
         if not model.accepts_children(n):
             self.error(node.pos, f"{path}: {node.type} takes {model.children_text()}, got {n}")
-        for child in node.children:
+        for i, child in enumerate(node.children):
             child_model = self.registry.get(child.type)
             problem = child_model and model.cls.child_problem(child_model.cls)
             if problem:
-                self.error(child.pos, f"{path}/{child.type}: {problem}")
+                where = path if self.is_decorator(node.type) else f"{path}[{i}]"
+                _, child_path = next(walk(child, where))  # as the walk names it
+                self.error(child.pos, f"{child_path}: {problem}")
         literals: dict[str, Any] = {}
         for key, param in node.params.items():
             port = model.ports.get(key)

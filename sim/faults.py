@@ -275,7 +275,7 @@ class FaultTargets:
                     (
                         f.name,
                         f"no tag {', '.join(map(str, unknown))} in the scenario; its tags: "
-                        + ", ".join(map(str, sorted(self.tag_ids))),
+                        + (", ".join(map(str, sorted(self.tag_ids))) or "none"),
                     )
                 )
         return out

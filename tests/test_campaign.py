@@ -13,6 +13,7 @@ import sqlite3
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import matplotlib.image
 import numpy as np
@@ -155,19 +156,52 @@ INSERT INTO sequences VALUES ('c', 1, 1, 'p30', 2.5, 'failure', 'timeout', 4, 40
 """
 
 
-def test_an_earlier_database_is_brought_to_the_schema_with_its_rows(tmp_path):
+def _columns(db: Path) -> dict[str, list[tuple]]:
+    with sqlite3.connect(db) as con:
+        return {
+            t: con.execute(f"PRAGMA table_info({t})").fetchall()
+            for t in ("campaigns", "series", "sequences")
+        }
+
+
+def test_an_earlier_database_is_brought_to_the_schema_with_its_rows(tmp_path, monkeypatch):
     """Resuming or reporting on a database of an earlier version keeps its results: each row
-    gains its series' seed and its campaign's configuration and code version."""
+    gains its series' seed and its campaign's configuration and code version, all at once or
+    not at all, and new series go in beside them."""
     db = tmp_path / "campaign.sqlite"
     with sqlite3.connect(db) as con:
         con.executescript(EARLIER_SCHEMA)
-    for _ in range(2):  # opened twice: the second finds nothing to do
-        store = campaign.Store(db)
-        rows = store.sequences("c", [0, 1])
-        store.close()
+    earlier = _columns(db)
+    # an upgrade that fails on its last column leaves the earlier schema whole
+    broken = {t: dict(c) for t, c in campaign._ADDED.items()}
+    broken["sequences"]["code_version TEXT"] = "(SELECT nosuch FROM campaigns)"
+    monkeypatch.setattr(campaign, "_ADDED", broken)
+    with pytest.raises(sqlite3.OperationalError, match="nosuch"):
+        campaign.Store(db)
+    assert _columns(db) == earlier
+    monkeypatch.undo()
+
+    store = campaign.Store(db)
+    upgraded = _columns(db)
+    fresh = tmp_path / "fresh.sqlite"
+    campaign.Store(fresh).close()
+    names = {t: [(c[1], c[2]) for c in cols] for t, cols in upgraded.items()}
+    # the same columns and types as a database made now (the added ones last)
+    assert {t: sorted(c) for t, c in names.items()} == {
+        t: sorted((c[1], c[2]) for c in cols) for t, cols in _columns(fresh).items()
+    }
+    row = dict(store.sequences("c", [0])[0], series=2, outcome="success")
+    store.add_series(
+        "c",
+        {"index": 2, "seed": 29, "outcome": "success", "sim_s": 1.0, "wall_s": 1.0, "errors": []}
+        | {"track": [], "code_version": "0.1.0+7b007606aed2", "sequences": [row]},
+    )
+    rows = store.sequences("c", [0, 1, 2])
+    store.close()
     assert [(r["series"], r["depth"], r["seed"], r["outcome"]) for r in rows] == [
         (0, 1.5, 17, "success"),
         (1, 2.5, 23, "failure"),
+        (2, 1.5, 29, "success"),
     ]
     assert {(r["config"], r["code_version"]) for r in rows} == {
         ("paper-replica", "0.1.0+7b007606aed2")
@@ -176,7 +210,10 @@ def test_an_earlier_database_is_brought_to_the_schema_with_its_rows(tmp_path):
         assert con.execute("SELECT seed, config FROM series ORDER BY series").fetchall() == [
             (17, "paper-replica"),
             (23, "paper-replica"),
+            (29, "paper-replica"),
         ]
+    campaign.Store(db).close()  # opened again: nothing left to change
+    assert _columns(db) == upgraded
 
 
 def test_a_bad_waypoints_file_names_file_and_line_and_writes_nothing(tmp_path):

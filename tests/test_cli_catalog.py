@@ -88,8 +88,21 @@ def test_dry_run_reports_every_file_error_at_once_and_writes_nothing(tmp_path):
     assert f"{mission}:5:9" in errors[0] and "GoToWaypoint" in errors[0]
     assert "no such scenario" in errors[1] and f"{faults}:1:4" in errors[2]
     assert not (tmp_path / "s.json").exists()
-    ok = icedock("run", REPO / "missions" / "basin_docking.yaml", "--dry-run")
+    # a dry run that builds leaves the outputs of an earlier run as they were
+    earlier = {tmp_path / "run.mcap": b"an earlier log", tmp_path / "run.rrd": b"a recording"}
+    for path, content in earlier.items():
+        path.write_bytes(content)
+    ok = icedock(
+        "run",
+        REPO / "missions" / "basin_docking.yaml",
+        "--dry-run",
+        "--log",
+        tmp_path / "run.mcap",
+        "--record",
+        tmp_path / "run.rrd",
+    )
     assert ok.returncode == 0 and ok.stdout.startswith("ok: ")
+    assert {path: path.read_bytes() for path in earlier} == earlier
 
 
 def test_the_summary_says_what_was_run_and_what_reached_the_vehicle(tmp_path):

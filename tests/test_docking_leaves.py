@@ -477,7 +477,7 @@ def test_docking_conditions_takes_checkers_only(tmp_path):
     (tmp_path / "v.yaml").write_text(text + "      - AlwaysSuccess\n")
     res = icedock("validate", tmp_path / "v.yaml")
     assert res.returncode == 2
-    assert "v.yaml:6:9: trees.M/DockingConditions/AlwaysSuccess: DockingConditions takes" in (
+    assert "v.yaml:6:9: trees.M/DockingConditions[1]/AlwaysSuccess: DockingConditions takes" in (
         res.stderr
     )
     (tmp_path / "v.yaml").write_text(text + "      - Glideslope\n")

@@ -62,7 +62,11 @@ def check_converged_flight(summary, series, cfg, position_m: float = 0.3, headin
     events = [e for e in summary["events"] if "reanchoring" in e]
     assert [e["reanchoring"] for e in events] == list(range(1, len(loc["reanchorings"]) + 1))
     for e, r in zip(events, loc["reanchorings"]):
-        assert (e["t"], e["nis"], e["dof"]) == (round(r["t"], 3), round(r["nis"], 2), r["dof"])
+        assert e["dof"] == r["dof"]  # the event rounds to 3 and 2 digits, the record to 4
+        assert (e["t"], e["nis"]) == (
+            pytest.approx(r["t"], abs=1e-3),
+            pytest.approx(r["nis"], abs=0.01),
+        )
 
 
 def test_short_rendered_flight_keeps_heading_and_covariance():

@@ -256,5 +256,6 @@ def test_each_reanchoring_is_in_the_events_with_the_frame_that_justified_it(tmp_
     assert len(events) == len(loc["reanchorings"]) == loc["reinitializations"] > 0
     probability = LocalizationConfig().markers.reinit_probability
     for k, (e, r) in enumerate(zip(events, loc["reanchorings"]), start=1):
-        assert e["reanchoring"] == k and e["t"] == round(r["t"], 3) and e["dof"] == r["dof"]
+        assert e["reanchoring"] == k and e["dof"] == r["dof"]
+        assert e["t"] == pytest.approx(r["t"], abs=1e-3)  # rounded to 3 digits, the record to 4
         assert e["nis"] > chi2_threshold(probability, e["dof"])

@@ -112,10 +112,9 @@ def test_replay_command_writes_trajectory_and_metrics(logged, tmp_path):
     assert res.stdout.startswith("dr: ")
     by_config = json.loads((tmp_path / "c" / "metrics.json").read_text())
     res = icedock("replay", out / "run.mcap", "--aiding", "dr", "--out", tmp_path / "d")
-    assert by_config == {
-        **json.loads((tmp_path / "d" / "metrics.json").read_text()),
-        "aiding": "dr",
-    }
+    assert res.returncode == 0, res.stderr
+    assert by_config == json.loads((tmp_path / "d" / "metrics.json").read_text())
+    assert by_config["aiding"] == "dr" and by_config["truth"] != metrics["truth"]
 
 
 def _log_with(path: Path, topic: str, data: dict, profile: str = "icedock") -> None:

@@ -492,14 +492,14 @@ _SEQUENCE_COLUMNS = (
 # the columns a database of an earlier version lacks, and how they are filled
 _ADDED = {
     "series": {
-        "config": "(SELECT config FROM campaigns WHERE id = series.campaign)",
-        "code_version": "(SELECT code_version FROM campaigns WHERE id = series.campaign)",
+        "config TEXT": "(SELECT config FROM campaigns WHERE id = series.campaign)",
+        "code_version TEXT": "(SELECT code_version FROM campaigns WHERE id = series.campaign)",
     },
     "sequences": {
-        "seed": "(SELECT seed FROM series s WHERE s.campaign = sequences.campaign"
+        "seed INTEGER": "(SELECT seed FROM series s WHERE s.campaign = sequences.campaign"
         " AND s.series = sequences.series)",
-        "config": "(SELECT config FROM campaigns WHERE id = sequences.campaign)",
-        "code_version": "(SELECT code_version FROM campaigns WHERE id = sequences.campaign)",
+        "config TEXT": "(SELECT config FROM campaigns WHERE id = sequences.campaign)",
+        "code_version TEXT": "(SELECT code_version FROM campaigns WHERE id = sequences.campaign)",
     },
 }
 
@@ -524,15 +524,26 @@ class Store:
     def _upgrade(self) -> None:
         """Bring a database of an earlier version to this schema, its rows kept: the columns it
         lacks are added and filled from its campaign and series rows."""
-        with self.db:
+        # sqlite3 commits before an ALTER TABLE by itself; an explicit transaction makes the
+        # upgrade all or nothing, so a kill in the middle leaves the earlier schema
+        previous, self.db.isolation_level = self.db.isolation_level, None
+        self.db.execute("BEGIN")
+        try:
             for table, added in _ADDED.items():
                 have = {r[1] for r in self.db.execute(f"PRAGMA table_info({table})")}
                 if table == "sequences" and "depth_m" in have:
                     self.db.execute("ALTER TABLE sequences RENAME COLUMN depth_m TO depth")
-                for column, value in added.items():
+                for declaration, value in added.items():
+                    column = declaration.split()[0]
                     if column not in have:
-                        self.db.execute(f"ALTER TABLE {table} ADD COLUMN {column}")
+                        self.db.execute(f"ALTER TABLE {table} ADD COLUMN {declaration}")
                         self.db.execute(f"UPDATE {table} SET {column} = {value}")
+            self.db.execute("COMMIT")
+        except BaseException:
+            self.db.execute("ROLLBACK")
+            raise
+        finally:
+            self.db.isolation_level = previous
 
     def register(self, spec: CampaignSpec) -> str:
         """The campaign's row (made once); returns its id."""
@@ -561,8 +572,14 @@ class Store:
 
     def add_series(self, key: str, result: dict[str, Any]) -> None:
         """A finished series and its sequences, in one transaction."""
-        (config,) = self.db.execute("SELECT config FROM campaigns WHERE id = ?", (key,)).fetchone()
-        labels = {"config": config, "code_version": result["code_version"]}
+        registered = self.db.execute("SELECT config FROM campaigns WHERE id = ?", (key,)).fetchone()
+        if registered is None:
+            raise KeyError(f"campaign {key} is not in the database (register it first)")
+        labels = {
+            "seed": result["seed"],
+            "config": registered[0],
+            "code_version": result["code_version"],
+        }
         with self.db:
             _insert(
                 self.db,
@@ -570,16 +587,15 @@ class Store:
                 {
                     "campaign": key,
                     "series": result["index"],
-                    **{c: result[c] for c in ("seed", "outcome", "sim_s", "wall_s")},
+                    **{c: result[c] for c in ("outcome", "sim_s", "wall_s")},
                     **labels,
                     "errors": json.dumps(result["errors"]),
                     "track": json.dumps(result["track"]),
                 },
             )
-            for s in result["sequences"]:
-                _insert(
-                    self.db, "sequences", {"campaign": key, **s, "seed": result["seed"], **labels}
-                )
+            for s in result["sequences"]:  # the judged record, labelled (KeyError if short)
+                row = {c: labels[c] if c in labels else s[c] for c in _SEQUENCE_COLUMNS}
+                _insert(self.db, "sequences", {"campaign": key, **row})
 
     def sequences(self, key: str, series: Iterable[int]) -> list[dict[str, Any]]:
         """The sequences of the given series, in (series, index) order."""

@@ -1,7 +1,8 @@
 """The ``icedock`` command line.
 
-Exit status, for every command: 0 ok, 1 the mission failed or timed out, 2 bad input (the
-message on stderr names file and line, or the option), 3 internal error, 130 interrupted (Ctrl-C).
+Exit status, for every command: 0 ok, 1 the mission failed, timed out or falsely claimed a
+docking, 2 bad input (the message on stderr names file and line, or the option), 3 internal
+error, 130 interrupted (Ctrl-C).
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""The exit status of every ``icedock`` command (the README's table): 0 ok, 1 the mission failed
-or timed out, 2 bad input, 3 internal error, 130 interrupted."""
+"""The exit status of every ``icedock`` command (the README's table): 0 ok, 1 the mission failed,
+timed out or falsely claimed a docking, 2 bad input, 3 internal error, 130 interrupted."""
 
 from typing import Final
 

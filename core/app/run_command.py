@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
-import shutil
 import socket
 import sys
 import traceback
@@ -228,8 +228,9 @@ def run(
 ):
     """Fly MISSION (YAML or BT.CPP XML) on the simulated vehicle's own estimate.
 
-    Exit status: 0 the tree succeeded, 1 it failed or timed out, 2 bad input, 3 internal error
-    (including a leaf that raised), 130 interrupted (its summary still written).
+    Exit status: 0 the tree succeeded, 1 it failed, timed out or falsely claimed a docking, 2 bad
+    input, 3 internal error (including a leaf that raised), 130 interrupted (its summary still
+    written).
 
     \b
     Examples:
@@ -246,19 +247,20 @@ def run(
             continue
         # the real test of writability, leaving the disk as it was: a run refused for bad
         # input writes nothing, not even the folders
-        created = next((p for p in reversed(path.parents) if not p.exists()), None)
+        missing = [p for p in path.parents if not p.exists()]  # deepest first
         existed = path.exists()
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             with path.open("a"):
                 pass
-            if created is not None:
-                shutil.rmtree(created)
-            elif not existed:
-                path.unlink()
         except OSError as exc:
             click.echo(f"error: {option} {path}: cannot write: {exc.strerror}", err=True)
             sys.exit(EXIT_BAD_INPUT)
+        finally:
+            undo = ([] if existed else [path.unlink]) + [folder.rmdir for folder in missing]
+            for step in undo:  # a folder only if empty: another run may be writing into it
+                with contextlib.suppress(OSError):
+                    step()
     if live and connect_url is None:
         try:
             connect_url = spawn_viewer()

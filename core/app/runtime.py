@@ -460,17 +460,19 @@ def check(opts: RunOptions) -> list[Diagnostic]:
         name = scenario_name(mission, None)
     targets = None
     try:
-        targets = FaultTargets.of(load_scenario(name or "basin"), load_params())
+        scenario = load_scenario(name or "basin")
+        if mission is not None or opts.scenario is not None:  # else not the run's scenario
+            targets = FaultTargets.of(scenario, load_params())
     except InputError as exc:
         problems += exc.diagnostics
     try:
         if opts.faults:
-            load_faults(opts.faults, targets)  # without a scenario, the names go unchecked
+            load_faults(opts.faults, targets)  # without the scenario, the names go unchecked
     except InputError as exc:
         problems += exc.diagnostics
     if not problems:
-        try:
-            Run(opts).world.close()
+        try:  # built without its outputs: a dry run leaves an earlier log or recording alone
+            Run(dataclasses.replace(opts, log=None, record=None, recording=None)).world.close()
         except InputError as exc:
             problems += exc.diagnostics
     return problems
