@@ -292,6 +292,29 @@ def test_the_ray_backend_on_a_local_head_gives_the_local_backends_report(referen
         subprocess.run([*ray_cli, "stop"], capture_output=True, env=env)
 
 
+def test_the_code_version_covers_the_packages_the_numbers_depend_on(monkeypatch):
+    """Another mujoco (or numpy, scipy, OpenCV, py_trees) is another campaign: its series are
+    not resumed into one flown with the installed ones."""
+    import importlib.metadata
+
+    def version() -> str:
+        campaign.code_version.cache_clear()  # it is computed once per process
+        return campaign.code_version()
+
+    installed = version()
+    assert version() == installed  # a function of what is installed only
+    real = importlib.metadata.version
+    for dependency in campaign.RESULT_DEPENDENCIES:
+        monkeypatch.setattr(
+            importlib.metadata,
+            "version",
+            lambda name, d=dependency: real(name) + (".post1" if name == d else ""),
+        )
+        assert version() != installed, dependency
+    monkeypatch.undo()
+    assert version() == installed
+
+
 def test_results_of_other_code_are_refused_and_not_stored(tmp_path):
     from icedock.app import campaign_backends, campaign_command
 

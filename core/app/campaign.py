@@ -226,14 +226,22 @@ class CampaignSpec:
         return int(np.random.SeedSequence([self.seed, index]).generate_state(1)[0])
 
 
+# the packages whose numbers a run's result depends on: another version of one can fly another
+# trajectory from the same seed (contacts, solvers, the tag detector), so it is other code
+RESULT_DEPENDENCIES = ("mujoco", "numpy", "scipy", "opencv-python-headless", "py_trees")
+
+
 @functools.lru_cache(maxsize=1)
 def code_version() -> str:
     """icedock's version and a hash of its source and data files (every subpackage, wherever
-    the install put it): results made by other code are another campaign, never mixed into
-    this one on resume."""
+    the install put it) and of the versions of RESULT_DEPENDENCIES: results made by other code
+    are another campaign, never mixed into this one on resume."""
     import importlib
+    from importlib.metadata import version
 
     digest = hashlib.sha256()
+    for dependency in RESULT_DEPENDENCIES:
+        digest.update(f"{dependency}=={version(dependency)}".encode())
     for name in ("icedock", "app", "behaviors", "estimation", "missions", "sim", "vehicle"):
         package = importlib.import_module(name if name == "icedock" else f"icedock.{name}")
         root = Path(str(package.__file__)).resolve().parent
