@@ -35,6 +35,7 @@ from icedock.behaviors.node import BtNode, Status
 from icedock.config import Diagnostic, InputError
 from icedock.contracts import PoseEstimate, Sample, UsblSample
 from icedock.estimation.config import LocalizationConfig
+from icedock.estimation.service import LocalizationService
 from icedock.missions import load as load_mission
 from icedock.missions.model import Mission
 from icedock.sim.faults import FaultSchedule, FaultTargets, load_faults
@@ -99,6 +100,31 @@ def scenario_name(mission: Mission, given: str | None) -> str:
     return str(beside) if beside.suffix in (".yaml", ".yml") and beside.exists() else named
 
 
+class RejectionEvents:
+    """The samples the estimator refused, as summary events ``{t (their time of validity),
+    sensor, rejected}``: each (sensor, reason) up to LISTED_REJECTIONS times, as a fault can
+    make thousands (all are counted in the summary's ``sensors``); those of the rest in the
+    dock, refused as ``uninitialized``, are counted only.  It holds nothing but its events: the
+    service it listens to is the vehicle's, which must not reach the run or the simulator."""
+
+    def __init__(self) -> None:
+        self.events: list[dict[str, Any]] = []
+        self._listed: Counter[tuple[str, str]] = Counter()
+
+    def listen(self, service: LocalizationService) -> None:
+        service.rejection_listeners.append(self.rejected)
+        service.listeners.append(
+            lambda e: None if e.accepted else self.rejected(e.sensor, e.reason, e.t_valid)
+        )
+
+    def rejected(self, sensor: str, reason: str, t_valid: float) -> None:
+        if reason == "uninitialized":
+            return
+        self._listed[sensor, reason] += 1
+        if self._listed[sensor, reason] <= LISTED_REJECTIONS:
+            self.events.append({"t": round(t_valid, 3), "sensor": sensor, "rejected": reason})
+
+
 class Run:
     """One run composed of its named parts (:mod:`icedock.app.parts`): the world, what the
     vehicle is told, the vehicle's software, the evaluation and, optionally, the recording.
@@ -127,11 +153,9 @@ class Run:
         self.evaluation = Evaluation.from_start(self.told.rest_s)
         self.received = Received()
         self.events: list[dict[str, Any]] = []
-        self._rejections: Counter[tuple[str, str]] = Counter()  # (sensor, reason) → listed
         self._errors_seen = 0  # entries of the executive's faults already in the events
-        loc = self.vehicle.loc
-        loc.rejection_listeners.append(self._rejected)
-        loc.listeners.append(lambda e: None if e.accepted else self._rejected(e.sensor, e.reason))
+        self.rejections = RejectionEvents()
+        self.rejections.listen(self.vehicle.loc)
         self._reported: dict[str, Status] = {}  # node path → the last status reported
         self._last_result: dict[str, Status] = {}  # node path → the last status returned (not IDLE)
         self.wall_breakdown = dict.fromkeys(
@@ -307,19 +331,6 @@ class Run:
             heading_error_deg=ev.heading_error.final,
         )
 
-    def _rejected(self, sensor: str, reason: str, t_valid: float | None = None) -> None:
-        """A sample the estimator refused, into the events: each (sensor, reason) up to
-        LISTED_REJECTIONS times, as a fault can make thousands (all are counted in
-        ``sensors``); the samples of the rest in the dock, refused as ``uninitialized``, are
-        counted only."""
-        if reason == "uninitialized":
-            return
-        self._rejections[sensor, reason] += 1
-        if self._rejections[sensor, reason] <= LISTED_REJECTIONS:
-            self.events.append(
-                {"t": round(self.world.sim.time, 3), "sensor": sensor, "rejected": reason}
-            )
-
     def _reanchoring_events(self) -> list[dict[str, Any]]:
         """Each re-anchoring from tags with the frame that justified it (its NIS against its
         dof); ``localization.reanchorings[k - 1]`` has the rest."""
@@ -437,7 +448,10 @@ class Run:
             "sensors": sensors,
             "faults": [dataclasses.asdict(f) for f in self.schedule.faults],
             "events": sorted(
-                self.events + self.world.judge.events + self._reanchoring_events(),
+                self.events
+                + self.world.judge.events
+                + self.rejections.events
+                + self._reanchoring_events(),
                 key=lambda e: e["t"],
             ),
             "docked": docked,
