@@ -299,7 +299,8 @@ def build(
     try:
         obj = cls(**kwargs)
     except (ValueError, TypeError) as exc:  # __post_init__ cross-field checks
-        src.error(node, None, f"{label}: {exc}")
+        named = str(exc).split(":", 1)[0]  # "field: why" points at that field's line
+        src.error(node, named if named in fields and named in node else None, f"{label}: {exc}")
         return _MISSING
     return obj
 
