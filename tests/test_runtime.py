@@ -210,9 +210,9 @@ def test_xml_mission_as_groot_saves_it_flies(tmp_path):
 
 def test_rejections_are_listed_in_the_events_and_all_counted(tmp_path):
     """DVL outliers at 2 Hz of a 5 Hz DVL, 1 m/s each: the estimator's acceleration gate refuses
-    each; the events list the first LISTED_REJECTIONS of each sensor and reason, in time order
+    each; the events list the first LISTED_EVENTS of each sensor and reason, in time order
     among the rest, and sensors.dvl.rejected counts every one."""
-    from icedock.app.runtime import LISTED_REJECTIONS
+    from icedock.app.runtime import LISTED_EVENTS
 
     faults = tmp_path / "faults.yaml"
     faults.write_text("- {type: dvl_outlier, rate_hz: 2.0, magnitude_mps: 1.0}\n")
@@ -230,10 +230,10 @@ def test_rejections_are_listed_in_the_events_and_all_counted(tmp_path):
     s = json.loads((tmp_path / "s.json").read_text())
     dvl = s["sensors"]["dvl"]
     # (an outlier that follows another can pass the gate: not every one is refused)
-    assert LISTED_REJECTIONS < dvl["rejected"]["implausible_acceleration"] <= dvl["outliers"]
+    assert LISTED_EVENTS < dvl["rejected"]["implausible_acceleration"] <= dvl["outliers"]
     listed = Counter((e["sensor"], e["rejected"]) for e in s["events"] if "rejected" in e)
     counted = {(n, r): k for n, c in s["sensors"].items() for r, k in c.get("rejected", {}).items()}
-    assert listed == {key: min(k, LISTED_REJECTIONS) for key, k in counted.items()}
+    assert listed == {key: min(k, LISTED_EVENTS) for key, k in counted.items()}
     times = [e["t"] for e in s["events"]]
     assert times == sorted(times)
 
@@ -259,3 +259,15 @@ def test_each_reanchoring_is_in_the_events_with_the_frame_that_justified_it(tmp_
         assert e["reanchoring"] == k and e["dof"] == r["dof"]
         assert e["t"] == pytest.approx(r["t"], abs=1e-3)  # rounded to 3 digits, the record to 4
         assert e["nis"] > chi2_threshold(probability, e["dof"])
+
+
+def test_a_leaf_raising_at_every_retry_lists_the_first_faults_and_keeps_all(tmp_path):
+    from icedock.app.runtime import LISTED_EVENTS
+
+    summary = tmp_path / "s.json"
+    res = icedock("run", MISSIONS / "raises_on_every_retry.yaml", "--summary", summary)
+    assert res.returncode == 3, res.stderr
+    s = json.loads(summary.read_text())
+    listed = [e["error"] for e in s["events"] if "error" in e]
+    assert len(s["errors"]) == 50 > LISTED_EVENTS
+    assert listed == s["errors"][:LISTED_EVENTS]

@@ -46,7 +46,9 @@ from icedock.vehicle.params import Mismatch, load_params
 Outcome = Literal["success", "failure", "timeout", "error", "interrupted"]
 # the summary's layout; raised when a field changes meaning or goes (docs/run.md lists them)
 SUMMARY_SCHEMA_VERSION = 3
-LISTED_REJECTIONS = 20  # events per (sensor, reason) of estimator rejections; all are counted
+# events of one kind listed, as a fault can make thousands: per (sensor, reason) of the
+# estimator's rejections, and of the nodes' faults; all are counted (sensors, errors)
+LISTED_EVENTS = 20
 
 
 @dataclass(frozen=True)
@@ -102,7 +104,7 @@ def scenario_name(mission: Mission, given: str | None) -> str:
 
 class RejectionEvents:
     """The samples the estimator refused, as summary events ``{t (their time of validity),
-    sensor, rejected}``: each (sensor, reason) up to LISTED_REJECTIONS times, as a fault can
+    sensor, rejected}``: each (sensor, reason) up to LISTED_EVENTS times, as a fault can
     make thousands (all are counted in the summary's ``sensors``); those of the rest in the
     dock, refused as ``uninitialized``, are counted only.  It holds nothing but its events: the
     service it listens to is the vehicle's, which must not reach the run or the simulator."""
@@ -121,7 +123,7 @@ class RejectionEvents:
         if reason == "uninitialized":
             return
         self._listed[sensor, reason] += 1
-        if self._listed[sensor, reason] <= LISTED_REJECTIONS:
+        if self._listed[sensor, reason] <= LISTED_EVENTS:
             self.events.append({"t": round(t_valid, 3), "sensor": sensor, "rejected": reason})
 
 
@@ -340,9 +342,10 @@ class Run:
         ]
 
     def _log_errors(self) -> None:
-        """The tick's faults (a leaf that raised, a script error) into the events."""
+        """The tick's faults (a leaf that raised, a script error) into the events, the first
+        LISTED_EVENTS of them (a retried leaf can raise at every tick; ``errors`` has all)."""
         faults = self.vehicle.executive.faults
-        for fault in faults[self._errors_seen :]:
+        for fault in faults[self._errors_seen : LISTED_EVENTS]:
             self.events.append({"t": round(self.world.sim.time, 3), "error": str(fault)})
         self._errors_seen = len(faults)
 
