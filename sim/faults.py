@@ -395,13 +395,10 @@ class WorldFaults:
         self.schedule = schedule
         model = sim.model
         names = [t.name for t in sim.truth_params.thrusters]
+        targets = FaultTargets(tuple(names), ())  # checked at load; again for one built in code
         for f in schedule.of(ThrusterFailure):
-            if f.thruster not in names:
-                raise ValueError(
-                    f"thruster_failure: no thruster {f.thruster!r}"
-                    + did_you_mean(f.thruster, names)
-                    + f"; thrusters: {names}"
-                )
+            for _, message in targets.problems(f):
+                raise ValueError(f"thruster_failure: {message}")
         self._thruster_index = {n: i for i, n in enumerate(names)}
         self._actuators = sim.hydro.actuators
         self._base_gain = model.actuator_gainprm[self._actuators, 0].copy()
