@@ -382,6 +382,29 @@ def test_both_configurations_on_the_same_seeds_report_their_difference(reference
     assert diff["difference"] == pytest.approx((ours["successes"] - rep["successes"]) / 2)
     assert diff["newcombe_95"][0] <= diff["difference"] <= diff["newcombe_95"][1]
     assert "Newcombe 95 %" in (out / "report.md").read_text()
+    first_try = {
+        c: {(s["series"], s["index"]) for s in r["sequences"] if s["outcome"] == "success"
+            and s["attempts"] == 1} for c, r in (("icedock", ours), ("paper-replica", rep))
+    }  # fmt: skip
+    for c, keys in first_try.items():
+        assert rep["per_config"][c]["first_attempt"]["successes"] == len(keys)
+    paired = diff["first_attempt_paired"]
+    assert paired["only_first"] == len(first_try["icedock"] - first_try["paper-replica"])
+    assert paired["only_second"] == len(first_try["paper-replica"] - first_try["icedock"])
+    assert (
+        rep["per_config"]["paper-replica"]["docking_time_s"]["max"] == rep["docking_time_s"]["max"]
+    )
+
+
+def test_paired_first_attempts_count_the_discordant_sequences():
+    """Ten sequences both configurations fly: the second needs a retry in three and fails one.
+    The exact McNemar test of 4 discordant pairs all one way is 2 × (1/2)^4."""
+    first = [{"series": 0, "index": i, "outcome": "success", "attempts": 1} for i in range(10)]
+    second = [dict(r, attempts=2 if r["index"] < 3 else 1) for r in first]
+    second[9]["outcome"] = "failure"
+    paired = campaign._paired_first_attempts(first, second)
+    assert paired == {"only_first": 4, "only_second": 0, "mcnemar_p": 0.125}
+    assert campaign._paired_first_attempts(second, first)["only_second"] == 4
 
 
 def test_an_attempt_that_reached_the_end_stop_was_not_stuck():

@@ -29,7 +29,7 @@ import time
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
-from typing import Any, Iterable, Literal
+from typing import Any, Callable, Iterable, Literal
 
 import numpy as np
 from icedock import __version__, config
@@ -651,21 +651,77 @@ def newcombe(k1: int, n1: int, k2: int, n2: int) -> tuple[float, float]:
 def config_comparison(spec: CampaignSpec, store: Store) -> dict[str, Any]:
     """Every configuration the database holds for this campaign's settings (the same code,
     seeds and files: ``spec`` with only the configuration changed), over the series they all
-    have; with both, icedock − paper-replica and its Newcombe interval."""
+    have; with both, icedock − paper-replica and its Newcombe interval, for docking and for
+    docking on the first attempt (where two configurations that both dock every sequence still
+    differ), and the paired count of sequences only one of them docked at the first attempt."""
     keys = {c: replace(spec, config=c).key() for c in CONFIGS}
     done = {c: store.done(k) & set(range(spec.series)) for c, k in keys.items()}
     present = [c for c in CONFIGS if done[c]]
     common = sorted(set.intersection(*(done[c] for c in present))) if present else []
-    rates = {c: {**_rate(store.sequences(keys[c], common)), "series": len(common)} for c in present}
+    rows = {c: store.sequences(keys[c], common) for c in present}
+    rates = {c: {**_rate(rs), **_quality(rs), "series": len(common)} for c, rs in rows.items()}
     out: dict[str, Any] = {"per_config": rates}
     if len(present) == 2:
-        a, b = (rates[c] for c in CONFIGS)
         out["config_difference"] = {
             "between": list(CONFIGS),
-            "difference": round(a["successes"] / a["n"] - b["successes"] / b["n"], 6),
-            "newcombe_95": list(newcombe(a["successes"], a["n"], b["successes"], b["n"])),
+            **_difference(*(rates[c] for c in CONFIGS)),
+            "first_attempt": _difference(*(rates[c]["first_attempt"] for c in CONFIGS)),
+            "first_attempt_paired": _paired_first_attempts(*(rows[c] for c in CONFIGS)),
         }
     return out
+
+
+def _difference(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
+    """a's rate − b's, with Newcombe's 95 % interval."""
+    return {
+        "difference": round(a["successes"] / a["n"] - b["successes"] / b["n"], 6),
+        "newcombe_95": list(newcombe(a["successes"], a["n"], b["successes"], b["n"])),
+    }
+
+
+def _first_try(row: dict[str, Any]) -> bool:
+    return row["outcome"] == "success" and row["attempts"] == 1
+
+
+def _paired_first_attempts(a: list[dict[str, Any]], b: list[dict[str, Any]]) -> dict[str, Any]:
+    """The same series seeds fly the same sequences under both configurations, so they pair:
+    how many only ``a`` and only ``b`` docked at the first attempt, and the exact McNemar test
+    of those discordant pairs (a two-sided binomial test at 1/2)."""
+    from scipy.stats import binomtest
+
+    pairs = {(r["series"], r["index"]): [_first_try(r)] for r in a}
+    for r in b:
+        pairs[(r["series"], r["index"])].append(_first_try(r))
+    only_a = sum(x and not y for x, y in pairs.values())
+    only_b = sum(y and not x for x, y in pairs.values())
+    p = binomtest(only_a, only_a + only_b).pvalue if only_a + only_b else 1.0
+    return {"only_first": only_a, "only_second": only_b, "mcnemar_p": float(f"{p:.3g}")}
+
+
+def _quality(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """How well the sequences docked: on the first attempt (with its interval), the docking
+    time and the largest estimate error of a sequence."""
+    first = sum(_first_try(r) for r in rows)
+    times = [r["docking_time_s"] for r in rows if r["docking_time_s"] is not None]
+    errors = [r["max_error_m"] for r in rows if r["max_error_m"] is not None]
+    return {
+        "first_attempt": {
+            "n": len(rows),
+            "successes": first,
+            "wilson_95": list(wilson(first, len(rows))),
+        },
+        "docking_time_s": _stats(times, mean=np.mean, p95=_p95, max=np.max),
+        "max_error_m": _stats(errors, median=np.median, p95=_p95, max=np.max),
+    }
+
+
+def _p95(values: list[float]) -> float:
+    return float(np.percentile(values, 95))
+
+
+def _stats(values: list[float], **stats: Callable[[list[float]], Any]) -> dict[str, float | None]:
+    """Each named statistic of ``values``, to the millimetre or millisecond; None if empty."""
+    return {k: round(float(f(values)), 3) if values else None for k, f in stats.items()}
 
 
 def _totals(rows: list[dict[str, Any]]) -> dict[str, Any]:
@@ -707,10 +763,7 @@ def report(
         **_totals(rows),
         "per_waypoint_depth": {place: _rate(rs) for place, rs in by_place.items()},
         **configs,
-        "docking_time_s": {
-            "mean": round(float(np.mean(times)), 3) if times else None,
-            "max": round(float(np.max(times)), 3) if times else None,
-        },
+        "docking_time_s": _stats(times, mean=np.mean, max=np.max),
         "paper": PAPER.get(spec.protocol),
         "sequences": rows,
     }
@@ -736,7 +789,6 @@ def faults_report(parts: dict[str, dict[str, Any]], seed: int) -> dict[str, Any]
 def markdown(rep: dict[str, Any]) -> str:
     """report.md: the totals beside the paper's, the failure classes, the per-place table."""
     paper = rep["paper"]
-    lo, hi = rep["wilson_95"]
     lines = [
         f"# Campaign: protocol `{rep['protocol']}`, configuration `{rep['config']}`",
         "",
@@ -747,29 +799,38 @@ def markdown(rep: dict[str, Any]) -> str:
         "| | sequences | docked | rate | Wilson 95 % |",
         "| --- | --- | --- | --- | --- |",
         f"| {rep['config']} | {rep['n']} | {rep['successes']} "
-        f"| {100 * (rep['success_rate'] or 0):.1f} % | {100 * lo:.1f}–{100 * hi:.1f} % |",
+        f"| {100 * (rep['success_rate'] or 0):.1f} % | {_interval(rep)} |",
     ]
     if paper:
-        plo, phi = wilson(paper["successes"], paper["n"])
         lines.append(
             f"| the paper (sec. V) | {paper['n']} | {paper['successes']} | "
-            f"{100 * paper['successes'] / paper['n']:.1f} % | {100 * plo:.1f}–{100 * phi:.1f} % |"
+            f"{100 * paper['successes'] / paper['n']:.1f} % "
+            f"| {_interval({'wilson_95': wilson(paper['successes'], paper['n'])})} |"
         )
-    lines += ["", "| configuration (series all have) | sequences | docked | Wilson 95 % |"]
-    lines += ["| --- | --- | --- | --- |"]
+    lines += [
+        "",
+        "| configuration (series all have) | sequences | docked | Wilson 95 % | docked at the "
+        "first attempt | Wilson 95 % | docking time mean / p95 / max (s) | largest estimate "
+        "error median / p95 / max (m) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for name, r in rep["per_config"].items():
-        clo, chi = r["wilson_95"]
+        first = r["first_attempt"]
         lines.append(
-            f"| {name} ({r['series']}) | {r['n']} | {r['successes']} | "
-            f"{100 * clo:.1f}–{100 * chi:.1f} % |"
+            f"| {name} ({r['series']}) | {r['n']} | {r['successes']} | {_interval(r)} "
+            f"| {first['successes']} | {_interval(first)} "
+            f"| {_figures(r['docking_time_s'], 1)} | {_figures(r['max_error_m'], 3)} |"
         )
     if "config_difference" in rep:
         diff = rep["config_difference"]
-        dlo, dhi = diff["newcombe_95"]
+        a, b = diff["between"]
+        paired = diff["first_attempt_paired"]
         lines += [
             "",
-            f"{' − '.join(diff['between'])}: {100 * diff['difference']:+.1f} points, "
-            f"Newcombe 95 % {100 * dlo:+.1f} to {100 * dhi:+.1f}.",
+            f"{a} − {b}: {_points(diff)}; docked at the first attempt, "
+            f"{_points(diff['first_attempt'])}. Paired by series seed, {paired['only_first']} "
+            f"sequences docked at the first attempt only with {a}, {paired['only_second']} only "
+            f"with {b} (exact McNemar p = {paired['mcnemar_p']:.3g}).",
         ]
     lines += ["", "| failure class | sequences |", "| --- | --- |"]
     lines += [f"| {c} | {n} |" for c, n in rep["failure_classes"].items()]
@@ -779,6 +840,23 @@ def markdown(rep: dict[str, Any]) -> str:
             f"| {place} | {r['n']} | {r['successes']} | {100 * (r['success_rate'] or 0):.1f} % |"
         )
     return "\n".join(lines) + "\n"
+
+
+def _interval(rate: dict[str, Any]) -> str:
+    lo, hi = rate["wilson_95"]
+    return f"{100 * lo:.1f}–{100 * hi:.1f} %"
+
+
+def _points(diff: dict[str, Any]) -> str:
+    lo, hi = diff["newcombe_95"]
+    return (
+        f"{100 * diff['difference']:+.1f} points, Newcombe 95 % {100 * lo:+.1f} to {100 * hi:+.1f}"
+    )
+
+
+def _figures(stats: dict[str, float | None], digits: int) -> str:
+    """``a / b / c`` of a :func:`_stats` result."""
+    return " / ".join("–" if v is None else f"{v:.{digits}f}" for v in stats.values())
 
 
 def faults_markdown(rep: dict[str, Any]) -> str:
