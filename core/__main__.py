@@ -1,5 +1,5 @@
 """``python -m icedock`` is the ``icedock`` command (named so in its help and completion)."""
 
-from icedock.app.cli import main
+from icedock.app.cli import entry
 
-main(prog_name="icedock")
+entry()

@@ -107,9 +107,17 @@ def test_the_top_view_stays_on_the_basin_when_an_estimate_diverges():
     assert "leave" not in top_view({0: near}, basin).axes[0].get_title()
 
 
-def test_a_killed_campaign_resumes_and_counts_each_sequence_once(reference):
+def children(pid: int) -> list[int]:
+    return [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+
+
+@pytest.mark.parametrize("kill", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
+def test_a_killed_campaign_resumes_and_counts_each_sequence_once(reference, kill):
+    """SIGKILL cannot be handled: the stored series must survive it.  SIGTERM (``timeout``, a
+    batch system) is an interrupt: exit 130, and the worker flying the next series stops with
+    the campaign instead of running on, orphaned."""
     root, ref, _ = reference
-    out = root / "killed"
+    out = root / f"killed_{kill.name}"
     args = [sys.executable, "-m", "icedock", "campaign", "--waypoints", str(root / "one.yaml")]
     args += ["--series", "2", "--workers", "1", "--out", str(out)]
     parent = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -122,8 +130,15 @@ def test_a_killed_campaign_resumes_and_counts_each_sequence_once(reference):
                     break
         assert parent.poll() is None, "the campaign ended before it could be killed"
         time.sleep(0.2)
-    os.kill(parent.pid, signal.SIGKILL)
-    parent.wait()
+    workers = children(parent.pid)
+    os.kill(parent.pid, kill)
+    parent.wait(timeout=60)
+    if kill == signal.SIGTERM:
+        assert parent.returncode == 130
+        deadline = time.monotonic() + 30
+        while any(Path(f"/proc/{w}").exists() for w in workers) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not [w for w in workers if Path(f"/proc/{w}").exists()], "orphaned workers"
     with sqlite3.connect(db) as con:
         assert con.execute("SELECT count(*) FROM series").fetchone()[0] == 1
         assert con.execute("SELECT count(*) FROM sequences").fetchone()[0] == 1

@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import click
 import pytest
 from cli_runner import icedock
 from icedock.app.recording import read_chunks
@@ -79,7 +80,9 @@ def test_output_into_a_new_folder_honours_the_umask(tmp_path):
     json.loads(out.read_text())
 
 
-def test_ctrl_c_exits_130_with_a_summary_and_a_readable_recording(tmp_path):
+@pytest.mark.parametrize("interrupt", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "SIGTERM"])
+def test_an_interrupt_exits_130_with_a_summary_and_a_readable_recording(tmp_path, interrupt):
+    """Ctrl-C, or SIGTERM as ``timeout`` and batch systems send it, mid-run."""
     rrd, summary, mission = tmp_path / "r.rrd", tmp_path / "s.json", tmp_path / "hold.yaml"
     mission.write_text(
         "main: M\ntrees:\n  M:\n    HoldPosition: {duration_s: 3000}\n"
@@ -108,7 +111,7 @@ def test_ctrl_c_exits_130_with_a_summary_and_a_readable_recording(tmp_path):
     ) and time.monotonic() < deadline:  # the recording is open: the run is built
         time.sleep(0.2)
     time.sleep(3.0)  # and the loop has flown a few simulated seconds (the poses come at 10 Hz)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(interrupt)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     s = json.loads(summary.read_text())
@@ -251,3 +254,57 @@ def test_a_scenario_with_two_tags_of_one_id_is_bad_input(tmp_path):
     assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
     line = 1 + text.splitlines().index("tags:")  # at the scenario's tags
     assert f"{path}:{line}:" in res.stderr and "tags: id 0 appears more than once" in res.stderr
+
+
+def test_an_interrupt_in_any_command_exits_130_not_clicks_aborted():
+    """Click's own handling prints "Aborted!" and exits 1, which means a failed mission."""
+    from click.testing import CliRunner
+    from icedock.app.cli import Commands
+
+    @click.group(cls=Commands)
+    def group():
+        pass
+
+    @group.command()
+    def loading():
+        raise KeyboardInterrupt  # as Ctrl-C during a command's imports, before a run starts
+
+    res = CliRunner().invoke(group, ["loading"])
+    assert res.exit_code == 130 and "interrupted" in res.output and "Aborted" not in res.output
+
+
+@pytest.mark.parametrize(
+    "out", ["{file}/sub", "/proc/icedock_campaign"], ids=["under a file", "in /proc"]
+)
+def test_a_campaign_that_cannot_write_its_folder_is_bad_input(tmp_path, out):
+    (tmp_path / "file").write_text("")
+    res = icedock("campaign", "--out", out.format(file=tmp_path / "file"))
+    assert res.returncode == 2 and "--out" in res.stderr and "cannot write" in res.stderr
+    assert "Traceback" not in res.stderr
+
+
+@pytest.mark.parametrize("damage", ["noise", "overwritten page"])
+def test_an_unreadable_campaign_database_is_named_and_left_alone(tmp_path, damage):
+    from icedock.app import campaign
+
+    out = tmp_path / "c"
+    out.mkdir()
+    db = out / "campaign.sqlite"
+    if damage == "noise":
+        db.write_bytes(bytes(range(256)) * 20)
+    else:  # a campaign database whose schema page lost its b-tree header
+        campaign.Store(db).close()
+        with db.open("r+b") as f:
+            f.seek(100)
+            f.write(b"\xff" * 200)
+    before = db.read_bytes()
+    (tmp_path / "one.yaml").write_text("waypoints: [{name: a, x: 7.0, y: 0.0}]\ndepths_m: [1.5]\n")
+    res = icedock("campaign", "--waypoints", tmp_path / "one.yaml", "--series", "1", "--out", out)
+    assert res.returncode == 2 and str(db) in res.stderr and "Traceback" not in res.stderr
+    assert db.read_bytes() == before
+
+
+def test_a_recording_that_cannot_be_created_is_refused_before_the_run(tmp_path):
+    (tmp_path / "file").write_text("")
+    res = icedock("run", MISSION, "--record", tmp_path / "file" / "r.rrd")
+    assert res.returncode == 2 and "--record" in res.stderr and "Traceback" not in res.stderr

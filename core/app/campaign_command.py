@@ -9,9 +9,11 @@ import collections
 import dataclasses
 import json
 import os
+import sqlite3
 import sys
 import traceback
 from pathlib import Path
+from typing import NoReturn
 
 import click
 from icedock.app import campaign, campaign_backends
@@ -160,11 +162,17 @@ def campaign_cmd(
     except campaign_backends.BackendError as exc:
         click.echo(f"error: {exc}", err=True)
         sys.exit(EXIT_BAD_INPUT)
-    out.mkdir(parents=True, exist_ok=True)
-    mission = out / f"series_{base.protocol}.yaml"
-    mission.write_text(campaign.series_mission(plan, base.protocol), encoding="utf-8")
-    specs = {None: base} if cases is None else _case_specs(base, cases, out)
-    store = campaign.Store(out / "campaign.sqlite")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        mission = out / f"series_{base.protocol}.yaml"
+        mission.write_text(campaign.series_mission(plan, base.protocol), encoding="utf-8")
+        specs = {None: base} if cases is None else _case_specs(base, cases, out)
+        store = campaign.Store(out / "campaign.sqlite")
+    except OSError as exc:
+        click.echo(f"error: --out {out}: cannot write: {exc.strerror or exc}", err=True)
+        sys.exit(EXIT_BAD_INPUT)
+    except sqlite3.DatabaseError as exc:
+        _bad_database(out, exc)
     try:
         recordings = out / "recordings" if record_failures else None
         if recordings is not None:
@@ -199,6 +207,8 @@ def campaign_cmd(
     except campaign_backends.BackendError as exc:
         click.echo(f"error: {exc}", err=True)
         sys.exit(EXIT_BAD_INPUT)
+    except sqlite3.DatabaseError as exc:
+        _bad_database(out, exc)
     except KeyboardInterrupt:
         click.echo(f"interrupted: the finished series are in {out}; run again to resume", err=True)
         sys.exit(EXIT_INTERRUPTED)
@@ -214,6 +224,16 @@ def campaign_cmd(
         f" {out / 'report.md'}"
     )
     sys.exit(EXIT_OK)
+
+
+def _bad_database(out: Path, exc: sqlite3.DatabaseError) -> NoReturn:
+    """A campaign.sqlite that sqlite cannot read: named, and left as it is."""
+    click.echo(
+        f"error: {out / 'campaign.sqlite'}: not a readable campaign database ({exc}); it is left"
+        " untouched: move it away to start afresh, or restore a copy",
+        err=True,
+    )
+    sys.exit(EXIT_BAD_INPUT)
 
 
 def _case_specs(base, cases, out: Path) -> dict:

@@ -2,18 +2,20 @@
 
 Exit status, for every command: 0 ok, 1 the mission failed, timed out or falsely claimed a
 docking, 2 bad input (the message on stderr names file and line, or the option), 3 internal
-error, 130 interrupted (Ctrl-C).
+error, 130 interrupted (Ctrl-C, or SIGTERM as ``timeout``, batch systems and ``docker stop``
+send it).
 """
 
 from __future__ import annotations
 
 import functools
 import math
+import signal
 import sys
 
 import click
 from icedock import __version__
-from icedock.app.exits import EXIT_BAD_INPUT
+from icedock.app.exits import EXIT_BAD_INPUT, EXIT_INTERRUPTED
 from icedock.config import InputError
 
 # Final: the command modules import these while this module is still loading (it imports them
@@ -52,10 +54,35 @@ def handles_input_errors(fn):
     return wrapper
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class Commands(click.Group):
+    """The command group; an interrupt anywhere in a command exits 130.  Click's own handling
+    prints "Aborted!" and exits 1, which here means a failed mission."""
+
+    def invoke(self, ctx: click.Context):
+        """click's hook around the subcommand."""
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt:
+            click.echo("interrupted", err=True)
+            ctx.exit(EXIT_INTERRUPTED)
+
+
+@click.group(cls=Commands, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="icedock")
 def main() -> None:
     """icedock: behavior-tree mission executive for autonomous underwater docking."""
+
+
+def _terminated(signum, frame):
+    raise KeyboardInterrupt
+
+
+def entry() -> None:
+    """The ``icedock`` program: SIGTERM is an interrupt, like Ctrl-C, so that a killed run
+    still closes its recording and writes its summary and a killed campaign stops its workers
+    (without this they would run on, orphaned, for the rest of their series)."""
+    signal.signal(signal.SIGTERM, _terminated)
+    main(prog_name="icedock")
 
 
 from icedock.app import mission_commands  # noqa: E402

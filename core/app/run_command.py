@@ -242,7 +242,7 @@ def run(
     from icedock.app.runtime import RecordingOptions, RunOptions
     from icedock.app.runtime import run as run_mission
 
-    for option, path in (("--summary", summary_path), ("--log", log_path)):
+    for option, path in (("--summary", summary_path), ("--log", log_path), ("--record", record)):
         if path is None:  # fail now, not after a long run whose result would be lost
             continue
         # the real test of writability, leaving the disk as it was: a run refused for bad
@@ -324,8 +324,12 @@ def run(
         sys.exit(EXIT_INTERNAL)
     finally:
         bar.close()
-    if summary_path is not None:
-        summary_path.parent.mkdir(parents=True, exist_ok=True)
-        summary_path.write_text(json.dumps(summary, indent=2, default=float) + "\n")
     click.echo(json.dumps(summary, indent=2, default=float) if as_json else human_summary(summary))
+    if summary_path is not None:
+        try:  # it was writable at the start; a disk that filled since loses only the file
+            summary_path.parent.mkdir(parents=True, exist_ok=True)
+            summary_path.write_text(json.dumps(summary, indent=2, default=float) + "\n")
+        except OSError as exc:
+            click.echo(f"error: --summary {summary_path}: cannot write: {exc.strerror}", err=True)
+            sys.exit(EXIT_BAD_INPUT)
     sys.exit(EXIT_BY_OUTCOME[summary["outcome"]])

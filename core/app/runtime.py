@@ -205,7 +205,7 @@ class Run:
         outcome: Outcome | None = None
         clock = time.perf_counter
         spent = self.wall_breakdown
-        self._catch_sigint()
+        self._catch_interrupts()
         try:
             while outcome is None:
                 for _ in range(substeps_control):
@@ -250,7 +250,7 @@ class Run:
                         progress(sim.time, clock() - wall0, self._running_leaf())
                 outcome = self._outcome(status)
         finally:
-            self._restore_sigint()
+            self._restore_handlers()
             world.close()
             if self.recorder is not None:
                 self.recorder.close()
@@ -269,24 +269,28 @@ class Run:
             return "timeout"
         return "interrupted" if self._interrupted else None
 
-    def _catch_sigint(self) -> None:
+    def _catch_interrupts(self) -> None:
         """Ctrl-C ends the run at the next control step with outcome ``interrupted`` (summary
-        written, recording closed) instead of raising inside MuJoCo, Rerun or numpy; a second
-        Ctrl-C falls back to Python's default and stops at once."""
+        written, recording closed) instead of raising inside MuJoCo, Rerun or numpy; so does
+        SIGTERM where the program treats it as an interrupt (the ``icedock`` command does; a
+        campaign's worker keeps the default, so that stopping the pool stops it).  A second
+        signal gets the handler there was before, and stops at once."""
         self._interrupted = False
-        self._previous_sigint = None
+        self._previous_handlers: dict[int, Any] = {}
         if threading.current_thread() is not threading.main_thread():
             return
 
         def interrupted(signum, frame):
             self._interrupted = True
-            signal.signal(signal.SIGINT, signal.default_int_handler)
+            signal.signal(signum, self._previous_handlers.pop(signum))
 
-        self._previous_sigint = signal.signal(signal.SIGINT, interrupted)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            if callable(signal.getsignal(sig)):
+                self._previous_handlers[sig] = signal.signal(sig, interrupted)
 
-    def _restore_sigint(self) -> None:
-        if self._previous_sigint is not None:
-            signal.signal(signal.SIGINT, self._previous_sigint)
+    def _restore_handlers(self) -> None:
+        for sig, handler in self._previous_handlers.items():
+            signal.signal(sig, handler)
 
     def _deliver(self, sample: Sample) -> None:
         """A sample at its arrival to the vehicle (a USBL fix to the recording too)."""
