@@ -127,7 +127,8 @@ FRAME = input_port(
     "frame",
     Choice(FRAMES),
     default="nav",
-    description="nav: NED; dock: the dock frame (x out of the dock, z down), yaw 0 facing the dock",
+    description="nav: NED; dock: x, y in the dock frame (x out of the dock), yaw 0 facing the"
+    " dock; z is a depth in either frame",
 )
 
 

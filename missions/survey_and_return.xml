@@ -31,7 +31,7 @@
     <Action ID="FollowPath">
       <input_port name="waypoints" type="std::vector&lt;std::vector&lt;double&gt;&gt;">[[x, y, z, yaw_deg], ...] [m, m, m, deg]</input_port>
       <input_port name="yaw_mode" type="std::string" default="face_path">face_path: head along the line of sight, then take yaw_deg; hold_yaw: hold yaw_deg all the way</input_port>
-      <input_port name="frame" type="std::string" default="nav">nav: NED; dock: the dock frame (x out of the dock, z down), yaw 0 facing the dock</input_port>
+      <input_port name="frame" type="std::string" default="nav">nav: NED; dock: x, y in the dock frame (x out of the dock), yaw 0 facing the dock; z is a depth in either frame</input_port>
       <input_port name="speed" type="double" default="0.3">cruise speed along the line of sight [m/s]</input_port>
       <input_port name="tolerance_m" type="double" default="0.1">reached within this distance [m]</input_port>
       <input_port name="tolerance_yaw_deg" type="double" default="2.0">reached within this yaw error [deg]</input_port>
@@ -46,7 +46,7 @@
       <input_port name="roll_deg" type="double" default="0.0">roll [deg]</input_port>
       <input_port name="pitch_deg" type="double" default="0.0">pitch [deg]</input_port>
       <input_port name="yaw_mode" type="std::string" default="face_path">face_path: head along the line of sight, then take yaw_deg; hold_yaw: hold yaw_deg all the way</input_port>
-      <input_port name="frame" type="std::string" default="nav">nav: NED; dock: the dock frame (x out of the dock, z down), yaw 0 facing the dock</input_port>
+      <input_port name="frame" type="std::string" default="nav">nav: NED; dock: x, y in the dock frame (x out of the dock), yaw 0 facing the dock; z is a depth in either frame</input_port>
       <input_port name="speed" type="double" default="0.3">cruise speed along the line of sight [m/s]</input_port>
       <input_port name="tolerance_m" type="double" default="0.1">reached within this distance [m]</input_port>
       <input_port name="tolerance_yaw_deg" type="double" default="2.0">reached within this yaw error [deg]</input_port>

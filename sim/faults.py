@@ -289,7 +289,8 @@ def parse_faults(node: Any, src: Source, targets: FaultTargets | None = None) ->
     if node is None:
         return ()
     if not isinstance(node, list):
-        src.error(node, None, f"faults: expected a list of faults, got {type(node).__name__}")
+        got = "a mapping" if isinstance(node, dict) else repr(node)
+        src.error(node, None, f"faults: expected a list of faults (- type: ...), got {got}")
         return ()
     faults = []
     for i, entry in enumerate(node):

@@ -81,6 +81,12 @@ def test_unknown_type_names_file_line_column_and_suggests():
     ]
 
 
+def test_a_fault_written_without_its_list_says_what_was_expected():
+    assert errors("type: dvl_outlier\nrate_hz: 1\n") == [
+        "faults.yaml:1:1: faults: expected a list of faults (- type: ...), got a mapping"
+    ]
+
+
 def test_unknown_field_wrong_type_and_range_are_all_reported():
     text = (
         "- type: dvl_outlier\n  rate_hz: fast\n  magnitude: 0.5\n"

@@ -171,7 +171,7 @@ def human_summary(s: dict) -> str:
     default=5.0,
     show_default=True,
     metavar="HZ",
-    help="recorded camera images per second (at most the camera's 10 Hz)",
+    help="recorded camera images per second (above the camera's 10 Hz: every frame)",
 )
 @click.option(
     "--no-images",
