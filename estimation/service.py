@@ -9,8 +9,9 @@ Time handling.  Samples are fused in time-of-validity order, ``fusion_lag`` seco
 current time, so samples that arrive out of order or a little late (a camera frame after the
 detector) are fused at their own time.  A sample older than the filter when it arrives is
 rejected as stale — except USBL fixes and the dock switch's reports, which the delay buffers
-exist for.  :meth:`estimate` predicts the lagged filter forward through the IMU samples already
-received.
+exist for.  A sample with a non-finite time, or valid after it arrived, is refused when pushed
+(``invalid_time``, ``future``).  :meth:`estimate` predicts the lagged filter forward through the
+IMU samples already received.
 """
 
 from __future__ import annotations
@@ -280,7 +281,15 @@ class LocalizationService:
 
     # ================================================================== public API
     def push(self, sample: Sample) -> None:
-        """Hand over a sample (any type, in arrival order)."""
+        """Hand over a sample (any type, in arrival order).  A sample with no place in time is
+        refused here, before it could enter the queues ordered by time: a non-finite time of
+        arrival or validity (``invalid_time``), or a time of validity after its arrival
+        (``future``: nothing is measured before it is true).  A sample whose arrival is still
+        ahead waits for it, however far ahead."""
+        if not (np.isfinite(sample.t_arrival) and np.isfinite(sample.t_valid)):
+            return self._reject(sensor_name(sample), "invalid_time", sample.t_valid)
+        if time_tick(sample.t_valid) > time_tick(sample.t_arrival):
+            return self._reject(sensor_name(sample), "future", sample.t_valid)
         heapq.heappush(self._inbox, (sample.t_arrival, next(self._seq), sample))
 
     def advance(self, t: float) -> None:
@@ -298,9 +307,6 @@ class LocalizationService:
         now = time_tick(t)
         while self._inbox and time_tick(self._inbox[0][0]) <= now:
             _, seq, s = heapq.heappop(self._inbox)
-            if not np.isfinite(s.t_valid):  # no place in time: refused now, as invalid
-                self._process(s)
-                continue
             # At equal times of validity the IMU goes first: predict to t, then update at t.
             key = (time_tick(s.t_valid), not isinstance(s, ImuSample), seq, s)
             heapq.heappush(self._ready, key)
@@ -565,14 +571,10 @@ class LocalizationService:
     def _process(self, s: Sample) -> None:
         if isinstance(s, ImuSample):
             return self._imu(s)
-        aiding = AIDING.get(type(s))
-        if aiding is None:
-            raise TypeError(f"not a sensor sample the estimator fuses: {type(s).__name__}")
+        aiding = _aiding(s)
         sensor = aiding.name
         if sensor not in self.cfg.sensors:
             return self._reject(sensor, "disabled", s.t_valid)
-        if not np.isfinite(s.t_valid):
-            return self._reject(sensor, "invalid", s.t_valid)
         if self.filter is None:
             return self._collect_for_alignment(sensor, s)
         if s.t_valid == self._last_t.get(sensor):
@@ -600,7 +602,7 @@ class LocalizationService:
     # ================================================================== prediction
     def _imu(self, s: ImuSample) -> None:
         """The prediction: every IMU sample, before or after alignment (it is not an aiding)."""
-        if not (np.isfinite(s.t_valid) and _finite(s.gyro, s.accel)):
+        if not _finite(s.gyro, s.accel):
             return self._reject("imu", "invalid", s.t_valid)
         if self.filter is None:
             return self._collect_for_alignment("imu", s)
@@ -987,6 +989,18 @@ AIDING: dict[type[Sample], Aiding] = {
     CameraSample: Aiding("camera", LocalizationService._camera),
     DockContactSample: Aiding("dock_contact", LocalizationService._dock_contact, delayed=True),
 }
+
+
+def _aiding(s: Sample) -> Aiding:
+    aiding = AIDING.get(type(s))
+    if aiding is None:
+        raise TypeError(f"not a sensor sample the estimator fuses: {type(s).__name__}")
+    return aiding
+
+
+def sensor_name(s: Sample) -> str:
+    """The name the counters, the events and the run summary give ``s``'s sensor."""
+    return "imu" if isinstance(s, ImuSample) else _aiding(s).name
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,7 @@ from typing import Literal
 import numpy as np
 from icedock import config
 from icedock.contracts import DockPose, TagPrior, euler_to_matrix
+from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 # Tag frame in the dock frame for a tag facing out of the dock (towards an approaching
@@ -209,6 +210,53 @@ class Scenario:
         twice = sorted({i for i in ids if ids.count(i) > 1})
         if twice:  # a detection names its tag by id: two tags with one id are one tag
             raise ValueError(f"tags: id {', '.join(map(str, twice))} appears more than once")
+        # a place outside the water builds and flies, inside a wall or under the floor
+        for field_name, what, p_ned in self._placed():
+            outside = self.outside_water(p_ned)
+            if outside is not None:
+                where = ", ".join(f"{x:g}" for x in p_ned)
+                raise ValueError(f"{field_name}: {what} at NED [{where}] m is outside {outside}")
+
+    def _placed(self) -> list[tuple[str, str, tuple[float, ...]]]:
+        """(field, what, NED position) of everything the scenario places in the water."""
+        placed = [("dock", "the docking goal", tuple(self.dock.position))]
+        starts = [("start", "the start", self.start)]
+        starts += [("starts", f"start '{name}'", s) for name, s in self.starts.items()]
+        for field_name, what, start in starts:
+            if not start.docked:  # a docked start is where the dock is
+                placed.append((field_name, what, tuple(start.pose(self.dock, 0.0)[0])))
+        if self.usbl.position is not None:
+            placed.append(("usbl", "the transceiver", tuple(self.usbl.position)))
+        return placed
+
+    def outside_water(self, p_ned: ArrayLike) -> str | None:
+        """None when the NED point ``p_ned`` is in the scenario's water, else the extent it
+        leaves ("the basin: …"), for a message."""
+        n, e, d = (float(x) for x in np.asarray(p_ned, float))
+        if self.lake is None:
+            b = self.basin
+            half_n, half_e = b.length / 2.0, b.width / 2.0
+            if abs(n) <= half_n and abs(e) <= half_e and 0.0 <= d <= b.depth:
+                return None
+            return (
+                f"the basin: north {-half_n:g} to {half_n:g} m, east {-half_e:g} to {half_e:g} m,"
+                f" depth 0 (the surface) to {b.depth:g} m (the floor)"
+            )
+        from icedock.sim.lake import bottom_depth, ice_draft  # lake.py builds on this module
+
+        lake = self.lake
+        (n0, n1), (e0, e1) = lake.north_m, lake.east_m
+        hole = lake.hole_size_m / 2.0
+        in_hole = abs(n - lake.hole_centre[0]) <= hole and abs(e - lake.hole_centre[1]) <= hole
+        top = 0.0 if in_hole else ice_draft(lake)
+        bottom = float(bottom_depth(lake, np.array(n), np.array(e)))
+        if n0 <= n <= n1 and e0 <= e <= e1 and top <= d <= bottom:
+            return None
+        return (
+            f"the lake: north {n0:g} to {n1:g} m, east {e0:g} to {e1:g} m, depth from the ice's"
+            f" underside ({ice_draft(lake):g} m; 0 in the hole) to the bottom ({bottom:.1f} m"
+            " there)"
+        )
 
     def usbl_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """The USBL transceiver's true position (NED) and attitude C_t^n."""

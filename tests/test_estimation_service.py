@@ -149,7 +149,12 @@ def test_bad_samples_are_rejected_counted_and_harmless():
     dvl = run.of_type(DvlSample)
     bad = [
         replace(imu[500], gyro=np.array([np.nan, 0.0, 0.0])),
-        replace(imu[600], accel=np.array([np.inf, 0.0, 0.0]), t_valid=imu[600].t_valid + 0.001),
+        replace(
+            imu[600],
+            accel=np.array([np.inf, 0.0, 0.0]),
+            t_valid=imu[600].t_valid + 0.001,
+            t_arrival=imu[600].t_arrival + 0.001,  # not valid after it arrived: not `future`
+        ),
         imu[700],  # duplicate
         replace(dvl[10], velocity=np.array([np.nan, 0.0, 0.0]), t_valid=dvl[10].t_valid + 0.001),
         replace(dvl[20], t_valid=dvl[20].t_valid - 1.0),  # arrives 1 s late: stale

@@ -165,7 +165,7 @@ def test_bad_reports_are_counted_not_fused(docked_run):
         samples=docked_samples(docked_run, good + bad),
     )
     rejected = result.service.health().rejected["dock_contact"]
-    assert rejected["invalid"] == 1
+    assert rejected["invalid_time"] == 1
     assert rejected["stale"] == 1
     assert rejected["too_old"] == 1
 

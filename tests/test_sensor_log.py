@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Callable
 
 import jsonschema
 import numpy as np
@@ -115,6 +116,76 @@ def test_replay_command_writes_trajectory_and_metrics(logged, tmp_path):
     assert res.returncode == 0, res.stderr
     assert by_config == json.loads((tmp_path / "d" / "metrics.json").read_text())
     assert by_config["aiding"] == "dr" and by_config["truth"] != metrics["truth"]
+
+
+def test_replay_counts_samples_and_rejections_as_the_run_summary_does(logged, tmp_path):
+    out, summary = logged
+    res = icedock("replay", out / "run.mcap", "--out", tmp_path / "r")
+    assert res.returncode == 0, res.stderr
+    sensors = json.loads((tmp_path / "r" / "metrics.json").read_text())["sensors"]
+    assert set(sensors) == set(summary["sensors"])
+    for name, counts in sensors.items():
+        run = summary["sensors"][name]
+        assert counts["fused_by_estimator"] == run.get("fused_by_estimator", 0), name
+        assert counts["rejected"] == run.get("rejected", {}), name
+        # the log holds what was received: a run's last samples may still be on their way
+        assert 0 < counts["samples"] <= run["samples"], name
+
+
+def _rewritten(src: Path, dst: Path, edits: dict[tuple[str, int], Callable[[dict], None]]):
+    """A copy of the MCAP log ``src`` with the k-th message of a topic edited: (topic, k) →
+    a function changing its JSON in place."""
+    seen: dict[str, int] = {}
+    with src.open("rb") as f_in, dst.open("wb") as f_out:
+        reader = make_reader(f_in)
+        summary = reader.get_summary()
+        w = Writer(f_out)
+        w.start(profile=reader.get_header().profile, library="test")
+        schemas = {
+            k: w.register_schema(s.name, s.encoding, s.data) for k, s in summary.schemas.items()
+        }
+        channels = {
+            k: w.register_channel(c.topic, c.message_encoding, schemas[c.schema_id], c.metadata)
+            for k, c in summary.channels.items()
+        }
+        for _, channel, m in reader.iter_messages(log_time_order=False):
+            seen[channel.topic] = k = seen.get(channel.topic, 0) + 1
+            data = m.data
+            if (channel.topic, k) in edits:
+                message = json.loads(data)
+                edits[channel.topic, k](message)
+                data = json.dumps(message).encode()
+            w.add_message(channels[channel.id], m.log_time, data, m.publish_time, m.sequence)
+        w.finish()
+
+
+def test_samples_with_no_place_in_time_in_a_log_are_counted_rejections(logged, tmp_path):
+    """Found by an audit: one pressure message with a null (NaN) t_arrival made the replay
+    exit 3 with a traceback; one valid after it arrived was never fused, never counted."""
+    out, _ = logged
+    pressure = "/sensors/pressure"
+
+    def valid_after_arrival(m: dict) -> None:
+        m["t_valid"] = m["t_arrival"] + 100.0
+
+    edits = {
+        (pressure, 600): lambda m: m.update(t_arrival=None),
+        (pressure, 700): lambda m: m.update(t_valid=None),
+        (pressure, 800): valid_after_arrival,
+    }
+    _rewritten(out / "run.mcap", tmp_path / "bad.mcap", edits)
+    metrics = {}
+    for name in ("run", "bad"):
+        log = out / "run.mcap" if name == "run" else tmp_path / "bad.mcap"
+        res = icedock("replay", log, "--out", tmp_path / name)
+        assert res.returncode == 0 and "Traceback" not in res.stderr, res.stderr
+        metrics[name] = json.loads((tmp_path / name / "metrics.json").read_text())
+    good, bad = (metrics[k]["sensors"]["pressure"] for k in ("run", "bad"))
+    assert bad["rejected"] == good["rejected"] | {"invalid_time": 2, "future": 1}
+    assert bad["samples"] == good["samples"]
+    # three of some 1300 depth samples (50 Hz) fewer: the estimate is the same to a millimetre
+    truth = (metrics[k]["truth"]["mean"] for k in ("run", "bad"))
+    assert next(truth) == pytest.approx(next(truth), abs=1e-3)
 
 
 def _log_with(path: Path, topic: str, data: dict, profile: str = "icedock") -> None:

@@ -147,20 +147,95 @@ def _yaml_text(yaml: Any, data: Any) -> str:
     return buf.getvalue()
 
 
+MIN_DEPTH_M = 0.3  # the least depth of a sequence's waypoint: the hull under the surface
+
+
 def load_plan(path: Path) -> SeriesPlan:
-    """A waypoints file, checked: InputError with file and line for anything wrong."""
-    plan: SeriesPlan = config.load(SeriesPlan, path)
-    problems = []
-    if not plan.waypoints:
-        problems.append("'waypoints' is empty: a series needs at least one")
-    if not plan.depths_m or any(not (0.3 <= d <= 20.0) for d in plan.depths_m):
-        problems.append("'depths_m' needs one or more depths between 0.3 and 20 m")
-    names = [w.name for w in plan.waypoints]
-    if len(set(names)) != len(names):
-        problems.append("waypoint names must be unique")
-    if problems:
-        raise config.InputError([config.Diagnostic(str(path), 1, 1, p) for p in problems])
+    """A waypoints file, checked: InputError with file and line of each entry wrong, all at
+    once.  Every waypoint at every depth, placed through the dock of the scenario the series fly
+    (dock frame, depth below the surface), must lie in its water."""
+    src = config.Source(str(path))
+    node = config.read_yaml(path)
+    plan = config.build(SeriesPlan, node, src)
+    if isinstance(node, dict):
+        _check_places(node, src)
+    src.diagnostics.sort(key=lambda d: (d.line, d.column))  # in the file's order
+    src.raise_if_any()
     return plan
+
+
+def _number(value: Any) -> float | None:
+    """``value`` as the loader takes a number, or None (the loader reports it)."""
+    try:
+        return config.check_scalar(float, value)
+    except config.ValueTypeError:
+        return None
+
+
+def _check_places(node: Any, src: config.Source) -> None:
+    """The waypoints file's entries against the series' scenario, each at its own line."""
+    from icedock.sim.scenario import load_scenario
+
+    scenario = load_scenario(SCENARIO)
+    _check_waypoints(node, src, scenario, _checked_depths(node, src, scenario))
+
+
+def _checked_depths(node: Any, src: config.Source, scenario: Any) -> list[float]:
+    """The file's depths in the scenario's water; the others reported at their entries."""
+    entries = node.get("depths_m", SeriesPlan([]).depths_m)
+    if not isinstance(entries, list):
+        return []  # the loader says what it is instead
+    if not entries:
+        src.error(node, "depths_m", "'depths_m' is empty: a series needs at least one depth")
+    depths = []
+    for i, value in enumerate(entries):
+        depth = _number(value)
+        if depth is None:
+            continue
+        # tried below the docking goal: a column of water every series flies through
+        outside = scenario.outside_water([*scenario.dock.position[:2], depth])
+        if depth < MIN_DEPTH_M:
+            why = f"a sequence flies at least {MIN_DEPTH_M} m deep"
+            src.error(entries, i, f"depths_m[{i}]: {depth:g} m: {why}")
+        elif outside is not None:
+            src.error(entries, i, f"depths_m[{i}]: {depth:g} m is outside {outside}")
+        else:
+            depths.append(depth)
+    return depths
+
+
+def _check_waypoints(node: Any, src: config.Source, scenario: Any, depths: list[float]) -> None:
+    """Each waypoint at each of ``depths``, placed through the scenario's dock, in its water;
+    names unique."""
+    entries = node.get("waypoints")
+    if not isinstance(entries, list):
+        return  # the loader says what it is instead
+    if not entries:
+        src.error(node, "waypoints", "'waypoints' is empty: a series needs at least one")
+    names: set[str] = set()
+    for i, w in enumerate(entries):
+        if not isinstance(w, dict):
+            continue
+        name = w.get("name")
+        if isinstance(name, str):
+            if name in names:
+                src.error(entries, i, f"waypoints[{i}]: name {name!r} is used twice")
+            names.add(name)
+        x, y = _number(w.get("x")), _number(w.get("y"))
+        if x is None or y is None:
+            continue
+        for depth in depths:
+            p_ned = [*scenario.dock.to_nav([x, y, 0.0])[:2], depth]
+            outside = scenario.outside_water(p_ned)
+            if outside is not None:
+                where = ", ".join(f"{round(v, 2) + 0.0:g}" for v in p_ned)  # no "-0"
+                src.error(
+                    entries,
+                    i,
+                    f"waypoints[{i}] ({name}): x {x:g}, y {y:g} m in the dock frame at"
+                    f" {depth:g} m is NED [{where}] m, outside {outside}",
+                )
+                break
 
 
 def series_mission(plan: SeriesPlan, protocol: str) -> str:

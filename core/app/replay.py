@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import multiprocessing
+from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,7 +26,7 @@ from icedock.app.sensor_log import Log, Step
 from icedock.contracts import ImuSample, PoseEstimate, UsblSample, matrix_to_euler, wrap_angle
 from icedock.estimation import so3
 from icedock.estimation.config import LocalizationConfig
-from icedock.estimation.service import AIDING
+from icedock.estimation.service import AIDING, sensor_name
 
 NO_TRUTH = (np.nan, np.nan, np.nan)  # a step of a bag without a truth topic
 
@@ -48,6 +49,9 @@ class Replay:
     max_difference_m: float | None  # from the run's own logged estimate (None: not logged)
     jumps: np.ndarray  # (K,) m: horizontal step of the estimate beyond its own motion, per step
     at_usbl: np.ndarray  # (K,) bool: a USBL fix was fused in this step
+    # per sensor, as the run summary names them: samples in the log, fused_by_estimator,
+    # rejected {reason: n}
+    sensors: dict[str, dict[str, Any]]
 
     def jump_stats(self) -> dict[str, dict[str, float | int | None]]:
         """The estimate's horizontal steps (mm) beyond its own velocity × Δt: at steps that fused
@@ -99,6 +103,7 @@ class Replay:
             "steps": len(self.t),
             "position_step_mm": self.jump_stats(),
             "max_difference_from_run_m": self.max_difference_m,
+            "sensors": self.sensors,
         }
 
 
@@ -146,6 +151,7 @@ def replay(log: Log, aiding: str | None = None, config: LocalizationConfig | Non
     truth_rows: list[tuple[Any, ...]] = []
     differences: list[float] = []
     fixes: list[UsblSample] = []
+    samples: Counter[str] = Counter()
     fused: list[bool] = [False]  # a USBL fix fused since the last step
     service.listeners.append(
         lambda e: fused.__setitem__(0, fused[0] or (e.sensor == "usbl" and e.accepted))
@@ -177,6 +183,7 @@ def replay(log: Log, aiding: str | None = None, config: LocalizationConfig | Non
             fused[0] = False
         elif isinstance(event, ImuSample) or type(event) in AIDING:
             service.push(event)
+            samples[sensor_name(event)] += 1
             if isinstance(event, UsblSample):
                 fixes.append(event)
     columns = list(zip(*rows)) or [()] * 7  # a bag whose steps all fall in the rest has none
@@ -188,6 +195,7 @@ def replay(log: Log, aiding: str | None = None, config: LocalizationConfig | Non
     if len(rows) > 1:
         motion = 0.5 * (velocity_a[1:] + velocity_a[:-1]) * np.diff(times_a)[:, None]
         jumps[1:] = np.linalg.norm((np.diff(est_positions, axis=0) - motion)[:, :2], axis=1)
+    health = service.health()
     return Replay(
         t=times_a,
         position=est_positions,
@@ -200,6 +208,14 @@ def replay(log: Log, aiding: str | None = None, config: LocalizationConfig | Non
         max_difference_m=max(differences, default=None),
         jumps=jumps,
         at_usbl=np.array(at_usbl, bool),
+        sensors={
+            name: {
+                "samples": n,
+                "fused_by_estimator": health.accepted.get(name, 0),
+                "rejected": dict(health.rejected.get(name, {})),
+            }
+            for name, n in samples.items()
+        },
     )
 
 

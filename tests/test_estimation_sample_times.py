@@ -1,0 +1,58 @@
+"""Samples with no place in time: a non-finite time of arrival or validity, or a time of
+validity after the arrival, are refused when pushed, counted and logged; a sample pushed before
+it arrives waits for its arrival (the audit found the first crashing ``advance`` and the second
+never fused nor counted)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+from icedock.contracts import CameraModel, DvlSample, PressureSample, UsblSample
+from icedock.estimation.config import LocalizationConfig
+from icedock.estimation.service import LocalizationService
+from synthetic_nav import NavScenario, generate, run_service
+
+P0 = np.diag([0.1**2] * 3 + [np.deg2rad(0.5) ** 2] * 2 + [np.deg2rad(2.0) ** 2] + [0.02**2] * 3)
+NAN = float("nan")
+
+
+def test_samples_with_no_place_in_time_are_refused_and_change_nothing():
+    run = generate(5, NavScenario(duration=20.0))
+    pressure, dvl = run.of_type(PressureSample), run.of_type(DvlSample)
+    bad = [
+        replace(pressure[100], t_arrival=NAN),  # made the next advance() raise
+        replace(pressure[110], t_valid=NAN),
+        replace(pressure[120], t_arrival=np.inf, t_valid=-np.inf),
+        # valid 100 s ahead of the filter, but arrived now: it would have waited, uncounted
+        replace(pressure[130], t_valid=pressure[130].t_arrival + 100.0),
+        replace(dvl[40], t_valid=dvl[40].t_arrival + 1e-3),  # a millisecond after its arrival
+    ]
+    # every sample is pushed at once, up to 20 s before it arrives (the USBL fixes a few s after
+    # their time of validity): each waits for its arrival and is fused as in a live run
+    clean = run_service(run, LocalizationConfig(), P0, seed=2)
+    dirty = run_service(run, LocalizationConfig(), P0, seed=2, samples=run.samples + bad)
+    health, before = dirty.service.health(), clean.service.health()
+    assert health.rejected["pressure"] == before.rejected.get("pressure", {}) | {
+        "invalid_time": 3,
+        "future": 1,
+    }
+    assert health.rejected["dvl"] == before.rejected.get("dvl", {}) | {"future": 1}
+    assert health.accepted == before.accepted and health.accepted["usbl"] > 10
+    np.testing.assert_array_equal(dirty.error, clean.error)  # refused before any queue
+
+
+def test_a_refusal_at_push_is_logged_with_the_sensor_and_reason():
+    service = LocalizationService(LocalizationConfig(), [], CameraModel())
+    logged: list[tuple[str, str, float]] = []
+    service.rejection_listeners.append(lambda *r: logged.append(r))
+    fix = UsblSample(4.0, 6.5, np.zeros(2), np.eye(2))
+    service.push(replace(fix, t_arrival=NAN))
+    service.push(replace(fix, t_valid=7.0))
+    service.push(fix)  # 2.5 s late by design: valid before it arrived, not after
+    service.advance(10.0)  # not initialized: the good fix is refused only as such
+    refused = [("invalid_time", 4.0), ("future", 7.0), ("uninitialized", 4.0)]
+    assert logged == [("usbl", reason, t) for reason, t in refused]
+    assert service.health().rejected == {
+        "usbl": {"invalid_time": 1, "future": 1, "uninitialized": 1}
+    }

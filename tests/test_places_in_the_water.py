@@ -1,0 +1,118 @@
+"""Scenario places and campaign waypoints outside the water are bad input, named at their
+line (an audit found starts below the basin's floor or beyond its walls, a dock 30 m north and
+a waypoint 100 m to the side all accepted, flown into a wall or timed out)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from cli_runner import icedock
+from icedock.app import campaign
+from icedock.config import InputError, load_text
+from icedock.sim.scenario import Scenario, load_scenario, scenario_path
+
+ROOT = Path(__file__).parent.parent
+MISSION = ROOT / "missions" / "basin_docking.yaml"
+BASIN = "outside the basin: north -10 to 10 m, east -10 to 10 m, depth 0 (the surface) to 8 m"
+
+
+def _edited(name: str, old: str, new: str, field: str) -> tuple[str, int]:
+    """The packaged scenario ``name`` with ``old`` replaced by ``new`` once, and the 1-based
+    line of its top-level ``field``."""
+    text = scenario_path(name).read_text()
+    return text.replace(old, new, 1), 1 + text.splitlines().index(f"{field}:")
+
+
+@pytest.mark.parametrize(
+    "old, new, message",
+    [
+        ("position: [0.0, 0.0, 1.5]", "position: [0.0, 0.0, 20.0]", "start: the start at NED"),
+        ("position: [0.0, 0.0, 1.5]", "position: [50.0, 0.0, 1.5]", "start: the start at NED"),
+        ("position: [9.0, 0.0, 2.5]", "position: [30.0, 0.0, 2.5]", "dock: the docking goal"),
+        # 4 m out of the dock facing south is in the water; turned to face north, in the wall
+        ("yaw_deg: 180.0", "yaw_deg: 0.0", "starts: start 'front' at NED [13, 0, 2.5] m"),
+    ],
+    ids=["below_the_floor", "beyond_the_wall", "dock_outside", "dock_frame_start"],
+)
+def test_a_basin_scenario_placing_things_outside_the_basin_is_refused(tmp_path, old, new, message):
+    text, line = _edited("basin", old, new, message.split(":")[0])
+    path = tmp_path / "scenario.yaml"
+    path.write_text(text)
+    res = icedock("run", MISSION, "--scenario", path, "--dry-run")
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+    assert f"{path}:{line}:1: Scenario: {message}" in res.stderr and BASIN in res.stderr
+
+
+@pytest.mark.parametrize(
+    "new, where",
+    [
+        ("position: [0.0, 500.0, 2.5]", "[0, 500, 2.5]"),  # east of the lake's shore
+        ("position: [0.0, 50.0, 0.2]", "[0, 50, 0.2]"),  # in the ice (draft 0.45 m), not the hole
+        ("position: [0.0, 5.0, 40.0]", "[0, 5, 40]"),  # under the bottom, 24.1 m deep there
+    ],
+)
+def test_the_lake_scenario_refuses_a_dock_out_of_its_water(new, where):
+    text, line = _edited("lake_under_ice", "position: [0.0, 5.0, 2.5]", new, "dock")
+    with pytest.raises(InputError) as err:
+        load_text(Scenario, text)
+    message = str(err.value)
+    assert f"<string>:{line}:1: Scenario: dock: the docking goal at NED {where} m" in message
+    assert "outside the lake: north -100 to 300 m, east -150 to 150 m" in message
+
+
+@pytest.mark.parametrize("name", ["basin", "lake_under_ice"])
+def test_the_packaged_scenarios_and_their_starts_load(name):
+    scenario = load_scenario(name)
+    for start in scenario.starts:
+        assert load_scenario(f"{name}:{start}").start == scenario.starts[start]
+
+
+def _plan(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "waypoints.yaml"
+    path.write_text(text)
+    return path
+
+
+def test_a_waypoint_outside_the_basin_stops_the_campaign_before_it_starts(tmp_path):
+    path = _plan(
+        tmp_path, "waypoints:\n  - {name: ok, x: 7, y: 0}\n  - {name: near, x: 5, y: 100}\n"
+    )
+    out = tmp_path / "out"
+    res = icedock("campaign", "--waypoints", path, "--out", out)
+    assert res.returncode == 2 and "Traceback" not in res.stderr and not out.exists()
+    # the dock at 9 m north faces south: 5 m out and 100 m to its right is 100 m west
+    assert f"{path}:3:5: waypoints[1] (near): x 5, y 100 m in the dock frame at 1.5 m" in res.stderr
+    assert f"is NED [4, -100, 1.5] m, {BASIN}" in res.stderr
+
+
+def test_every_bad_depth_and_waypoint_is_named_at_its_line(tmp_path):
+    path = _plan(
+        tmp_path,
+        "waypoints:\n"
+        "  - {name: behind, x: -3, y: 0}\n"  # behind the dock: 12 m north, in the wall
+        "  - {name: behind, x: 7, y: 0}\n"
+        "depths_m:\n  - -1\n  - .nan\n  - 50\n  - 3.5\n",
+    )
+    with pytest.raises(InputError) as err:
+        campaign.load_plan(path)
+    lines = [(d.line, d.message.split(":")[0]) for d in err.value.diagnostics]
+    assert lines == [
+        (2, "waypoints[0] (behind)"),
+        (3, "waypoints[1]"),  # the name used twice
+        (5, "depths_m[0]"),
+        (6, "SeriesPlan.depths_m[1]"),
+        (7, "depths_m[2]"),
+    ]
+    messages = [d.message for d in err.value.diagnostics]
+    assert "at 3.5 m is NED [12, 0, 3.5] m" in messages[0] and "used twice" in messages[1]
+    assert "-1 m: a sequence flies at least 0.3 m deep" in messages[2]
+    assert "finite number" in messages[3] and f"50 m is {BASIN}" in messages[4]
+
+
+def test_the_paper_plan_and_a_plan_at_the_basins_edges_load(tmp_path):
+    assert len(campaign.load_plan(campaign.default_waypoints()).sequences()) == 10
+    # 19 m out of the dock is 1 m from the south wall, 9.9 m to its right 0.1 m from the west
+    # wall, 7.9 m deep 0.1 m above the floor: all in the water
+    path = _plan(tmp_path, "waypoints:\n  - {name: far, x: 19, y: 9.9}\ndepths_m: [0.3, 7.9]\n")
+    assert len(campaign.load_plan(path).sequences()) == 2
