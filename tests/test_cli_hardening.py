@@ -283,7 +283,7 @@ def test_a_campaign_that_cannot_write_its_folder_is_bad_input(tmp_path, out):
     assert "Traceback" not in res.stderr
 
 
-@pytest.mark.parametrize("damage", ["noise", "overwritten page"])
+@pytest.mark.parametrize("damage", ["noise", "overwritten page", "a damaged row"])
 def test_an_unreadable_campaign_database_is_named_and_left_alone(tmp_path, damage):
     from icedock.app import campaign
 
@@ -292,11 +292,21 @@ def test_an_unreadable_campaign_database_is_named_and_left_alone(tmp_path, damag
     db = out / "campaign.sqlite"
     if damage == "noise":
         db.write_bytes(bytes(range(256)) * 20)
-    else:  # a campaign database whose schema page lost its b-tree header
+    elif damage == "overwritten page":  # a campaign database whose schema page lost its header
         campaign.Store(db).close()
         with db.open("r+b") as f:
             f.seek(100)
             f.write(b"\xff" * 200)
+    else:  # a data page deep in the file, which opening the database never reads
+        store = campaign.Store(db)
+        rows = [(f"c{i}", i, i, "success", 1.0, 1.0, "[]", "x" * 500) for i in range(400)]
+        store.db.executemany("INSERT INTO series (campaign, series, seed, outcome, sim_s, wall_s,"
+                             " errors, track) VALUES (?, ?, ?, ?, ?, ?, ?, ?)", rows)  # fmt: skip
+        store.db.commit()
+        store.close()
+        with db.open("r+b") as f:  # the b-tree header of a page half way through
+            f.seek(db.stat().st_size // 4096 // 2 * 4096)
+            f.write(b"\xff" * 12)
     before = db.read_bytes()
     (tmp_path / "one.yaml").write_text("waypoints: [{name: a, x: 7.0, y: 0.0}]\ndepths_m: [1.5]\n")
     res = icedock("campaign", "--waypoints", tmp_path / "one.yaml", "--series", "1", "--out", out)
