@@ -26,9 +26,16 @@ from icedock.config import Diagnostic, InputError, did_you_mean, parse_yaml, rea
 from icedock.missions import xml
 from icedock.missions.frontend import MAX_DEPTH, FrontEnd
 from icedock.missions.model import Include, Mission, NodeSpec, Param, Pos, TreeDef, tree_path
+from ruamel.yaml import YAML
 from ruamel.yaml.comments import CommentedMap, CommentedSeq
+from ruamel.yaml.composer import Composer
+from ruamel.yaml.events import CollectionEndEvent, CollectionStartEvent
+from ruamel.yaml.nodes import ScalarNode
 
 TOP_KEYS = ("main", "include", "trees", "scenario")
+# The deepest collection of a mission: the file's and 'trees:' mappings, three per node level
+# (the node, its parameters, its children or a parameter's list) and a point in that list.
+_MAX_NESTING = 2 + 3 * (MAX_DEPTH + 1) + 1
 _TREE_ID = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
 _SCALARS = (str, bool, int, float)
 
@@ -62,6 +69,34 @@ def _pos(file: str, container: Any, key: Any, what: str = "key") -> Pos:
         return Pos(file, 1, 1)
 
 
+class _ShallowComposer(Composer):
+    """ruamel's composer, which composes a collection nested deeper than any mission's as null.
+    ruamel builds values with one recursive call per level, so a runaway nesting would exhaust
+    Python's stack before the parser could report it; what is left out lies inside a node
+    nested deeper than MAX_DEPTH, which the parser reports without reading it."""
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        if self.depth < _MAX_NESTING or not self.parser.check_event(CollectionStartEvent):
+            return super().compose_node(parent, index)
+        start = end = self.parser.get_event()
+        unclosed = 1
+        while unclosed:
+            end = self.parser.get_event()
+            unclosed += isinstance(end, CollectionStartEvent) - isinstance(end, CollectionEndEvent)
+        null = self.resolver.resolve(ScalarNode, "", (True, False))
+        return ScalarNode(null, "", start.start_mark, end.end_mark)
+
+
+def _read_yaml(text: str, name: str) -> Any:
+    """The YAML document of a mission file, however deep it nests (see _ShallowComposer)."""
+    yaml = YAML(typ="rt")
+    yaml.Composer = _ShallowComposer
+    try:
+        return yaml.load(text)
+    except Exception:  # bad YAML: reported as config.parse_yaml reports it for every file
+        return parse_yaml(text, name)
+
+
 def text_pos(line: str, pos: Pos, text: str) -> Pos | None:
     """Where ``text`` starts if it stands verbatim in ``line`` at ``pos`` (after an opening
     quote), else None (escapes, folded or multi-line scalars)."""
@@ -79,7 +114,8 @@ class _Header:
     main_pos: Pos
     has_main: bool  # given (even if wrong): then no "missing main" error
     includes: list[Include]
-    scenario: str | None = None  # the scenario the mission is written for (YAML only)
+    scenario: str | None = None  # the scenario the mission is written for
+    scenario_pos: Pos | None = None
 
 
 class _Parser(FrontEnd):
@@ -99,7 +135,7 @@ class _Parser(FrontEnd):
         name = str(path)
         try:
             text = read_text(path) if text is None else text
-            data = parse_yaml(text, name)
+            data = _read_yaml(text, name)
         except InputError as exc:
             self.diagnostics.extend(exc.diagnostics)
             return None
@@ -131,14 +167,13 @@ class _Parser(FrontEnd):
                 main = str(data["main"])
             else:
                 self.error(main_pos, f"'main' names a tree, got {data['main']!r}")
-        scenario = data.get("scenario")
+        scenario, scenario_pos = data.get("scenario"), _pos(name, data, "scenario", "value")
         if scenario is not None and not isinstance(scenario, str):
             self.error(
-                _pos(name, data, "scenario", "value"),
-                f"'scenario' names a scenario (e.g. basin:docked), got {scenario!r}",
+                scenario_pos, f"'scenario' names a scenario (e.g. basin:docked), got {scenario!r}"
             )
             scenario = None
-        return _Header(main, main_pos, "main" in data, includes, scenario)
+        return _Header(main, main_pos, "main" in data, includes, scenario, scenario_pos)
 
     def xml_file(self, path: Path, text: str | None, stack: tuple[Path, ...]) -> _Header:
         found = xml.read(path, text, self.registry)
@@ -150,7 +185,14 @@ class _Parser(FrontEnd):
             else:
                 self.add_tree(tree)
         main_pos = found.main_pos or Pos(str(path), 1, 1)
-        return _Header(found.main, main_pos, found.main is not None, includes, found.scenario)
+        return _Header(
+            found.main,
+            main_pos,
+            found.main is not None,
+            includes,
+            found.scenario,
+            found.scenario_pos,
+        )
 
     def includes(self, name: str, data: CommentedMap) -> list[Include]:
         if "include" not in data:
@@ -361,23 +403,27 @@ def parse(
     parser = _Parser(registry)
     header = parser.file(path, text, (path.resolve(),))
     name = str(path)
-    main, main_pos, includes, scenario = None, Pos(name, 1, 1), [], None
-    if header is not None:
-        main, main_pos, includes, scenario = (
-            header.main,
-            header.main_pos,
-            header.includes,
-            header.scenario,
-        )
-        if not header.has_main:
-            own = [t for t in parser.trees.values() if t.pos.file == name]
-            if len(own) == 1:  # as BT.CPP: a single tree is the main tree
-                main = own[0].id
-            elif own:
-                key = "main_tree_to_execute" if path.suffix.lower() == ".xml" else "main"
-                parser.error(
-                    main_pos,
-                    f"missing '{key}': which of the {len(own)} trees runs? "
-                    + ", ".join(t.id for t in own),
-                )
-    return Mission(name, main, main_pos, parser.trees, includes, scenario), parser.diagnostics
+    if header is None:
+        return Mission(name, None, Pos(name, 1, 1), parser.trees), parser.diagnostics
+    main = header.main
+    if not header.has_main:
+        own = [t for t in parser.trees.values() if t.pos.file == name]
+        if len(own) == 1:  # as BT.CPP: a single tree is the main tree
+            main = own[0].id
+        elif own:
+            key = "main_tree_to_execute" if path.suffix.lower() == ".xml" else "main"
+            parser.error(
+                header.main_pos,
+                f"missing '{key}': which of the {len(own)} trees runs? "
+                + ", ".join(t.id for t in own),
+            )
+    mission = Mission(
+        name,
+        main,
+        header.main_pos,
+        parser.trees,
+        header.includes,
+        header.scenario,
+        header.scenario_pos,
+    )
+    return mission, parser.diagnostics

@@ -104,6 +104,7 @@ class Mission:
     trees: dict[str, TreeDef]
     includes: list[Include] = field(default_factory=list)
     scenario: str | None = None  # what `icedock run` uses without --scenario (e.g. "basin:docked")
+    scenario_pos: Pos | None = None  # where the file names it: errors about it point there
 
     @property
     def main_tree(self) -> TreeDef:

@@ -14,7 +14,8 @@ tree reachable from the main tree, so a tree called twice with different remappi
 twice; the order of reads and writes is a runtime matter.  Scripts count too: the entries a
 script reads (or updates with ``+=``...) must be written somewhere, and what it assigns is
 written; registered enums are not entries.  Private entries (``_key``) are not shared by
-``_autoremap``, as in BT.CPP 4.
+``_autoremap``, as in BT.CPP 4.  ``@key`` is the root blackboard, which is the main tree's own:
+``@key`` written in any tree that runs is ``key`` of the main tree, and the other way round.
 """
 
 from __future__ import annotations
@@ -84,6 +85,7 @@ class _Validator:
         self._interface: dict[str, set[str]] = {}
         self.recursive: set[int] = set()  # id() of SubTree nodes closing a cycle
         self.root_keys: set[str] = set()  # entries of the run's root blackboard ({@key})
+        self.root_existing: set[str] = set()  # and those the main tree's ports name: '@k =' sets
 
     def error(self, pos: Pos, message: str) -> None:
         d = Diagnostic(pos.file, pos.line, pos.column, message)
@@ -105,11 +107,9 @@ class _Validator:
         self.find_cycles()
         main = self.mission.main
         if main in self.mission.trees and self.mission.trees[main].root is not None:
-            self.root_keys = {k for k in self.writes(main) if not k.startswith("@")} | self.provided
-            self.root_keys |= {
-                k[1:] for f in self.facts.values() for k in f.writes if k.startswith("@")
-            }
-            self.instance(main, frozenset(self.writes(main) | self.provided), set())
+            self.root_keys = self.root_entries(main)
+            self.root_existing = self.root_keys | self.facts[main].named
+            self.instance(main, frozenset(self.root_keys), set())
         return self.diagnostics
 
     def node(self, node: NodeSpec, path: str, facts: _TreeFacts) -> None:
@@ -264,6 +264,30 @@ class _Validator:
             self._writes[tree_id] = out
         return self._writes[tree_id]
 
+    def trees_run(self, main: str) -> set[str]:
+        """The trees a run of ``main`` runs, ``main`` included."""
+        found, todo = set(), [main]
+        while todo:
+            tree_id = todo.pop()
+            if tree_id not in found:
+                found.add(tree_id)
+                todo += [c.tree for c in self.calls(tree_id)]
+        return found
+
+    def root_entries(self, main: str) -> set[str]:
+        """The entries of the root blackboard, which is the main tree's own (BT.CPP 4), that the
+        run writes: the main tree's and every ``@key`` written by a tree it runs (one entry, read
+        as ``key`` in the main tree and ``@key`` anywhere), the runtime's, and those a script
+        sets with ``=`` (``key`` in the main tree, ``@key`` anywhere) once they exist."""
+        written = {k.lstrip("@") for k in self.writes(main)} | self.provided
+        existing = written | self.facts[main].named
+        for tree_id in self.trees_run(main):
+            for a in self.facts[tree_id].assigns:
+                key = a.key.lstrip("@")
+                if (a.key.startswith("@") or tree_id == main) and key in existing:
+                    written.add(key)
+        return written
+
     def interface(self, tree_id: str) -> set[str]:
         """The entries a tree uses: what a SubTree call may remap."""
         if tree_id not in self._interface:
@@ -289,7 +313,7 @@ class _Validator:
         assigned = {a.key for a in facts.assigns if a.key.lstrip("@") in existing}
         for a in facts.assigns:
             key = a.key.lstrip("@")
-            pool = self.root_keys if a.key.startswith("@") else existing
+            pool = self.root_existing if a.key.startswith("@") else existing
             if key not in pool:
                 self.error(
                     a.pos,

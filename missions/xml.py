@@ -45,6 +45,9 @@ from icedock.behaviors.node import CONDITIONS, NodeKind
 from icedock.behaviors.ports import (
     ANY,
     Direction,
+    List,
+    PortType,
+    PortValueError,
     from_text,
     parse_output_key,
     parse_ref,
@@ -196,6 +199,7 @@ class XmlFile:
     main: str | None = None
     main_pos: Pos | None = None
     scenario: str | None = None  # icedock's own root attribute (BT.CPP ignores it)
+    scenario_pos: Pos | None = None
     includes: list[Include] = field(default_factory=list)
     trees: list[TreeDef] = field(default_factory=list)
     diagnostics: list[Diagnostic] = field(default_factory=list)
@@ -228,13 +232,19 @@ class _Reader(FrontEnd):
         if "main_tree_to_execute" in root.attrs:
             main = self.source.attribute(root, "main_tree_to_execute")
             self.out.main, self.out.main_pos = main.value, main.value_pos
-        self.out.scenario = root.attrs.get(SCENARIO_ATTRIBUTE)
+        if SCENARIO_ATTRIBUTE in root.attrs:
+            scenario = self.source.attribute(root, SCENARIO_ATTRIBUTE)
+            self.out.scenario, self.out.scenario_pos = scenario.value, scenario.value_pos
         models = [e for e in root.children if e.tag == "TreeNodesModel"]
         for extra in models[1:]:
             self.error(extra.pos, "only one <TreeNodesModel> is allowed")
         for model in models[:1]:
             self.read_models(model)
         trees = [e for e in root.children if e.tag == "BehaviorTree"]
+        if not trees:  # as YAML's 'trees:' is required (BT.CPP would find no tree to run)
+            self.error(
+                root.pos, "<root> has no <BehaviorTree>: a mission file needs at least one tree"
+            )
         for element in root.children:
             if element.tag == "include":
                 self.include(element)
@@ -321,7 +331,7 @@ class _Reader(FrontEnd):
                 key = "id"
             port = model.ports.get(key) if model is not None else None
             if key not in text:
-                param.value = from_text(param.value, port.type if port is not None else ANY)
+                param.value = _read_value(param.value, port.type if port is not None else ANY)
             spec.params[key] = param
         if node_type == "SubTree":
             self.subtree_defaults(spec, here)
@@ -350,6 +360,23 @@ class _Reader(FrontEnd):
                 )
             else:
                 spec.params[port] = Param(from_text(default, ANY), model.pos, model.pos)
+
+
+def _read_value(text: str, port_type: PortType) -> Any:
+    """An attribute's text as a value of ``port_type``.  Text the type refuses is read as YAML
+    reads it unquoted (by item, for a list), so validation says what is wrong with the value
+    as it says it for YAML (out of range, too few items), not that text is not a number."""
+    value = from_text(text, port_type)
+    try:
+        port_type.check(value)
+    except PortValueError:
+        return from_text(text, _shape(port_type))
+    return value
+
+
+def _shape(port_type: PortType) -> PortType:
+    """The type's nesting of lists, with any items: reads text as written, by item."""
+    return List(_shape(port_type.item)) if isinstance(port_type, List) else ANY
 
 
 def read(path: str | Path, text: str | None = None, registry: Registry = REGISTRY) -> XmlFile:
@@ -409,7 +436,7 @@ class _Writer:
                 continue
             port_type = model.ports[key].type if key in model.ports else ANY
             text = value_text(value)
-            if not _same(from_text(text, port_type), value):  # as _Reader reads it back
+            if not _same(_read_value(text, port_type), value):  # as _Reader reads it back
                 if not isinstance(value, str):
                     pos = spec.params[key].value_pos
                     raise ExportError(

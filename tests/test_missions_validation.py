@@ -6,8 +6,10 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from icedock.behaviors.node import Status
 from icedock.config import InputError
 from icedock.missions import load
+from icedock.missions.executive import Executive
 
 MISSIONS = Path(__file__).parent.parent / "missions"
 
@@ -245,6 +247,70 @@ def test_references_resolve_through_subtree_remapping(tmp_path):
             " blackboard entry 'made' is never written",
         ),
     ]
+
+
+def test_an_at_entry_is_the_main_trees_own(tmp_path):
+    """``@key`` is the root blackboard, which is the main tree's (BT.CPP 4): written as ``@flag``
+    in a subtree, it is the main tree's ``flag``, and the other way round."""
+    mission = tmp_path / "at.yaml"
+    mission.write_text(
+        textwrap.dedent("""\
+        main: Main
+        trees:
+          Main:
+            Sequence:
+              - Script: {code: "base := 2"}
+              - SubTree: {id: Write}
+              - ScriptCondition: {code: "flag == 1"}
+              - Sleep: {msec: "{pause}"}
+          Write:
+            Sequence:
+              - Script: {code: "@flag := 1; @pause = 100"}
+              - ScriptCondition: {code: "@base == 2"}
+          Unused:
+            Script: {code: "@never := 1"}
+        """)
+    )
+    with Executive(load(mission), blackboard={"flag": 0}) as ex:
+        assert ex.run(0.1, 10) is Status.SUCCESS
+        assert ex.blackboard() == {"base": 2, "flag": 1, "pause": 100}
+    # a tree that never runs writes nothing
+    unused = mission.read_text().replace('"flag == 1"', '"never == 1"')
+    assert problems(tmp_path, unused, "unused.yaml") == [
+        (
+            "unused.yaml",
+            7,
+            33,
+            "trees.Main/Sequence[2]/ScriptCondition: parameter 'code':"
+            " blackboard entry 'never' is never written",
+        )
+    ]
+
+
+def test_nesting_deeper_than_64_levels_is_reported_where_it_passes_them(tmp_path):
+    def nested(levels: int) -> str:
+        """``levels`` Sequences in the widest spelling (the node, its parameters, its children),
+        one part a line, over a leaf taking a list of points."""
+        lines = ["trees:", "  M:"]
+        for i in range(levels):
+            indent = "    " + "      " * i
+            lines += [f"{indent}Sequence:", f"{indent}  children:", f"{indent}    -"]
+        indent = "    " + "      " * levels
+        lines += [f"{indent}FollowPath: {{waypoints: [[1, 0, 2.5, 0]]}}"]
+        return "\n".join(lines) + "\n"
+
+    path = tmp_path / "deepest.yaml"
+    path.write_text(nested(64))
+    assert load(path).main == "M"
+    [(_, line, column, message)] = problems(tmp_path, nested(65))
+    assert (line, column) == (2 + 3 * 65 + 1, 5 + 6 * 65)  # the leaf, at depth 65
+    assert message == "trees.M" + "/Sequence[0]" * 65 + ": nodes nested deeper than 64 levels"
+    # beyond what Python's stack could build (about 250 levels of YAML), the same
+    assert problems(tmp_path, nested(300)) == [("m.yaml", line, column, message)]
+    flow = "trees:\n  M: " + "{Inverter: {child: " * 3000 + "AlwaysSuccess" + "}}" * 3000 + "\n"
+    [(_, line, column, message)] = problems(tmp_path, flow)
+    assert (line, column) == (2, 6 + 65 * len("{Inverter: {child: "))
+    assert message == "trees.M" + "/Inverter" * 65 + ": nodes nested deeper than 64 levels"
 
 
 def test_subtree_remap_of_unknown_entry(tmp_path):

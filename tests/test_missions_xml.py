@@ -24,6 +24,7 @@ from icedock.behaviors.ports import Float, List, input_port, output_port
 from icedock.config import InputError
 from icedock.missions import canonical, load, xml
 from icedock.missions.executive import Executive
+from icedock.missions.model import Pos
 from ruamel.yaml import YAML
 
 ROOT = Path(__file__).parent.parent
@@ -453,7 +454,7 @@ def test_subtree_models_give_defaults_and_mandatory_ports(tmp_path):
             4,
             37,
             "trees.Main/Sequence[0]/SubTree: parameter 'speed': "
-            "blackboard entry 'fast' is never written",
+            "blackboard entry 'fast' is never written (did you mean 'at'?)",  # Main's, from '@at'
         ),
     } <= set(found)
     path = tmp_path / "ok.xml"
@@ -469,6 +470,93 @@ def test_unreadable_input_is_bad_input(tmp_path):
         ("m.xml", 1, 1, "the document element must be <root>, got <Root>")
     ]
     assert problems(tmp_path, "") == [("m.xml", 1, 1, "XML syntax error: no element found")]
+
+
+def test_which_tree_runs(tmp_path):
+    no_tree = "<root> has no <BehaviorTree>: a mission file needs at least one tree"
+    assert problems(tmp_path, '<root BTCPP_format="4"></root>\n') == [("m.xml", 1, 1, no_tree)]
+    models_only = '<?xml version="1.0"?>\n<root BTCPP_format="4">\n  <TreeNodesModel/>\n</root>\n'
+    assert problems(tmp_path, models_only) == [("m.xml", 2, 1, no_tree)]
+    two = (
+        '<BehaviorTree ID="A"><AlwaysSuccess/></BehaviorTree>'
+        '<BehaviorTree ID="B"><AlwaysFailure/></BehaviorTree>'
+    )
+    assert problems(tmp_path, f'<root BTCPP_format="4">{two}</root>') == [
+        ("m.xml", 1, 1, "missing 'main_tree_to_execute': which of the 2 trees runs? A, B")
+    ]
+    assert problems(tmp_path, f'<root BTCPP_format="4" main_tree_to_execute="C">{two}</root>') == [
+        ("m.xml", 1, 46, "main: tree 'C' is not defined")
+    ]
+    one = tmp_path / "one.xml"
+    one.write_text(
+        '<root BTCPP_format="4"><BehaviorTree ID="A"><AlwaysSuccess/></BehaviorTree></root>'
+    )
+    assert load(one).main == "A"  # as BT.CPP: a file's only tree is its main tree
+
+
+def test_a_wrong_value_gets_the_message_yaml_gives(tmp_path):
+    """Attributes are text, read as the port's type: a number out of range is reported as out
+    of range, not as text that is not a number."""
+    in_xml = problems(
+        tmp_path,
+        """\
+        <root BTCPP_format="4"><BehaviorTree ID="M"><Sequence>
+          <GoToWaypoint x="1" y="2" z="-2" speed="5" yaw_deg="400" frame="ned"/>
+          <Sleep msec="-3"/>
+          <Sleep msec="1.5"/>
+          <MarkerVisibility tag_id="999" decay="soon"/>
+          <FollowPath waypoints="1,0,2.5;2,-1,2,90"/>
+          <RunOnce then_skip="maybe"><AlwaysSuccess/></RunOnce>
+        </Sequence></BehaviorTree></root>
+        """,
+    )
+    in_yaml = problems(
+        tmp_path,
+        """\
+        trees:
+          M:
+            Sequence:
+              - GoToWaypoint: {x: 1, y: 2, z: -2, speed: 5, yaw_deg: 400, frame: ned}
+              - Sleep: {msec: -3}
+              - Sleep: {msec: 1.5}
+              - MarkerVisibility: {tag_id: 999, decay: soon}
+              - FollowPath: {waypoints: [[1, 0, 2.5], [2, -1, 2, 90]]}
+              - RunOnce: {then_skip: maybe, child: AlwaysSuccess}
+        """,
+        "m.yaml",
+    )
+    assert [msg for *_, msg in in_xml] == [msg for *_, msg in in_yaml]
+    assert [msg for *_, msg in in_xml][:2] == [
+        "trees.M/Sequence[0]/GoToWaypoint: parameter 'z': value -2.0 out of range [0.0, inf]",
+        "trees.M/Sequence[0]/GoToWaypoint: parameter 'speed': value 5.0 out of range [0.01, 2.0]",
+    ]
+
+
+def test_nesting_deeper_than_64_levels_is_reported_where_it_passes_them(tmp_path):
+    def nested(levels: int) -> str:
+        inverters = "<Inverter>" * levels + "<AlwaysSuccess/>" + "</Inverter>" * levels
+        return f'<root BTCPP_format="4"><BehaviorTree ID="M">{inverters}</BehaviorTree></root>'
+
+    [(_, line, column, message)] = problems(tmp_path, nested(65))
+    assert (line, column) == (1, 45 + 65 * len("<Inverter>"))  # the node at depth 65
+    assert message == "trees.M" + "/Inverter" * 65 + ": nodes nested deeper than 64 levels"
+    assert problems(tmp_path, nested(5000)) == [("m.xml", line, column, message)]
+
+
+def test_an_at_output_in_a_subtree_is_the_main_trees_entry(tmp_path):
+    path = tmp_path / "at.xml"
+    path.write_text(
+        textwrap.dedent("""\
+        <root BTCPP_format="4" main_tree_to_execute="Main">
+          <BehaviorTree ID="Main">
+            <Sequence><SubTree ID="W"/><ScriptCondition code="result == 3"/></Sequence>
+          </BehaviorTree>
+          <BehaviorTree ID="W"><SetBlackboard value="3" output_key="{@result}"/></BehaviorTree>
+        </root>
+        """)
+    )
+    with Executive(load(path)) as ex:
+        assert ex.tick() is Status.SUCCESS and ex.blackboard() == {"result": 3}
 
 
 # --------------------------------------------------------------------------- commands
@@ -491,6 +579,72 @@ def test_import_and_export_commands(tmp_path):
         assert invoke(command, xml_file).exit_code == 0
     ticked = invoke("tick", xml_file)
     assert ticked.exit_code == 0 and '  report: "docked after 2 attempts"' in ticked.output
+
+
+def test_every_command_refuses_a_document_without_trees(tmp_path):
+    path = tmp_path / "notree.xml"
+    path.write_text('<root BTCPP_format="4"><TreeNodesModel/></root>')
+    output = tmp_path / "notree.yaml"
+    for command in (
+        ["validate"],
+        ["tick"],
+        ["tree"],
+        ["run", "--dry-run"],
+        ["import-xml", "-o", output],
+        ["export-xml", "-o", output],
+    ):
+        result = invoke(*command, path)
+        assert (result.exit_code, result.stderr) == (
+            2,
+            f"error: {path}:1:1: <root> has no <BehaviorTree>: a mission file needs at least"
+            " one tree\n",
+        ), command
+    assert not output.exists()
+
+
+def test_a_mission_written_to_another_folder_still_includes_its_files(tmp_path):
+    (tmp_path / "lib").mkdir()
+    (tmp_path / "lib" / "sub.xml").write_text(
+        '<root BTCPP_format="4"><BehaviorTree ID="Sub"><AlwaysSuccess/></BehaviorTree></root>'
+    )
+    (tmp_path / "lib" / "more.yaml").write_text("trees:\n  More: AlwaysSuccess\n")
+    (tmp_path / "pool.yaml").write_text("")  # the scenario it is written for, beside it
+    top = tmp_path / "top.xml"
+    top.write_text(
+        '<root BTCPP_format="4" main_tree_to_execute="Top" icedock_scenario="pool.yaml">'
+        '<include path="lib/sub.xml"/><include path="lib/more.yaml"/>'
+        '<BehaviorTree ID="Top"><Sequence><SubTree ID="Sub"/><SubTree ID="More"/></Sequence>'
+        "</BehaviorTree></root>"
+    )
+    imported = tmp_path / "other" / "top.yaml"
+    assert invoke("import-xml", top, "-o", imported).exit_code == 0
+    mission = load(imported)
+    assert [i.path for i in mission.includes] == ["../lib/sub.xml", "../lib/more.yaml"]
+    assert mission.scenario == "../pool.yaml"
+    exported = tmp_path / "exp" / "top.xml"
+    assert invoke("export-xml", imported, "-o", exported).exit_code == 0
+    assert (
+        invoke(
+            "export-xml", tmp_path / "lib" / "more.yaml", "-o", tmp_path / "lib" / "more.xml"
+        ).exit_code
+        == 0
+    )
+    assert [i.path for i in load(exported).includes] == ["../lib/sub.xml", "../lib/more.xml"]
+    # printed, the paths stay as written: relative to the mission's own folder
+    assert "  - lib/sub.xml\n" in invoke("import-xml", top).output
+
+
+def test_a_mission_says_where_it_names_its_scenario(tmp_path):
+    """For `icedock run` to point at the mission's line when the scenario it names is wrong."""
+    yaml_file = tmp_path / "m.yaml"
+    yaml_file.write_text("main: M\nscenario: nosuch\ntrees:\n  M: AlwaysSuccess\n")
+    assert load(yaml_file).scenario_pos == Pos(str(yaml_file), 2, 11)
+    xml_file = tmp_path / "m.xml"
+    xml_file.write_text(
+        '<root BTCPP_format="4"\n      icedock_scenario="basin:nosuch">'
+        '<BehaviorTree ID="M"><AlwaysSuccess/></BehaviorTree></root>'
+    )
+    assert load(xml_file).scenario_pos == Pos(str(xml_file), 2, 25)
 
 
 def test_export_refuses_what_xml_cannot_say(tmp_path):

@@ -29,6 +29,7 @@ from icedock.config import Diagnostic, InputError
 from icedock.missions import load, xml
 from icedock.missions.canonical import dump, formatted
 from icedock.missions.executive import Executive
+from icedock.missions.model import Mission
 from icedock.missions.render import dot_tree, text_tree
 from icedock.missions.schema import mission_schema
 from ruamel.yaml import YAML
@@ -342,7 +343,34 @@ def fmt_cmd(files: tuple[Path, ...], check: bool, show_diff: bool, in_place: boo
             sys.exit(exits.EXIT_FAILURE)
 
 
-@click.command("import-xml")
+def _moved(mission: Mission, output: Path | None) -> Mission:
+    """The mission as written to ``output``: relative include paths, and a scenario file beside
+    the mission, rewritten to name the same files from the output's folder.  Printed, they stay
+    as written (relative to the mission's folder)."""
+    if output is None:
+        return mission
+    source, target = Path(mission.file).parent.resolve(), output.parent.resolve()
+    if source == target:
+        return mission
+
+    def moved(path: str) -> str:
+        return path if Path(path).is_absolute() else os.path.relpath(source / path, target)
+
+    scenario = mission.scenario
+    # a scenario file beside the mission, as runtime.scenario_name finds it
+    if scenario and Path(scenario).suffix in (".yaml", ".yml") and (source / scenario).is_file():
+        scenario = moved(scenario)
+    includes = [dataclasses.replace(i, path=moved(i.path)) for i in mission.includes]
+    return dataclasses.replace(mission, includes=includes, scenario=scenario)
+
+
+_MOVED_HELP = (
+    "Relative include paths (and a scenario file beside the mission) are rewritten to name"
+    " the same files from the folder of -o; on stdout they stay as written."
+)
+
+
+@click.command("import-xml", epilog=_MOVED_HELP)
 @click.argument("file", type=MissionPath())
 @click.option("-o", "--output", type=_FILE, help="Write the YAML to this file instead of stdout.")
 @_command
@@ -353,22 +381,23 @@ def import_xml_cmd(file: Path, output: Path | None) -> None:
     Example:
       icedock import-xml groot_tree.xml -o mission.yaml
     """
-    _emit(dump(load(file)), output)
+    _emit(dump(_moved(load(file), output)), output)
 
 
-@click.command("export-xml")
+@click.command("export-xml", epilog=_MOVED_HELP)
 @click.argument("file", type=MissionPath())
 @click.option("-o", "--output", type=_FILE, help="Write the XML to this file instead of stdout.")
 @_command
 def export_xml_cmd(file: Path, output: Path | None) -> None:
     """Write a mission as BehaviorTree.CPP 4 XML, with a <TreeNodesModel> of icedock's nodes
-    and of the subtrees it calls, for Groot2.
+    and of the subtrees it calls, for Groot2.  A YAML include becomes the XML file exported
+    next to it (export that file too).
 
     \b
     Example:
       icedock export-xml mission.yaml -o mission.xml
     """
-    _emit(xml.dump(load(file)), output)
+    _emit(xml.dump(_moved(load(file), output)), output)
 
 
 def _assignment(text: str) -> tuple[str, object]:
