@@ -377,10 +377,20 @@ def scenario_path(name_or_file: str) -> Path:
     return Path(str(resources.files("icedock.sim") / "scenarios" / f"{name_or_file}.yaml"))
 
 
+class UnknownScenario(config.InputError):
+    """A scenario name that names no scenario, or no start of it; ``message`` says which, for
+    the caller to report where the name was written (a mission's ``scenario:``, an option)."""
+
+    def __init__(self, name: str, message: str):
+        self.message = message
+        super().__init__([config.Diagnostic(name, 0, 0, message)])
+
+
 def load_scenario(name_or_file: str = "basin") -> Scenario:
     """A scenario by name or path; ``NAME:START`` takes the scenario's named start START
     (``basin:docked``) instead of its default one."""
-    name_or_file, _, start = (
+    given = name_or_file
+    name_or_file, named, start = (
         name_or_file.partition(":") if not Path(name_or_file).is_file() else (name_or_file, "", "")
     )
     path = scenario_path(name_or_file)
@@ -388,32 +398,20 @@ def load_scenario(name_or_file: str = "basin") -> Scenario:
         packaged = sorted(
             q.stem for q in Path(str(resources.files("icedock.sim") / "scenarios")).glob("*.yaml")
         )
-        raise config.InputError(
-            [
-                config.Diagnostic(
-                    name_or_file,
-                    1,
-                    1,
-                    "no such scenario: neither a file nor a packaged scenario"
-                    + config.did_you_mean(name_or_file, packaged)
-                    + f"; packaged: {', '.join(packaged)}",
-                )
-            ]
+        raise UnknownScenario(
+            given,
+            "no such scenario: neither a file nor a packaged scenario"
+            + config.did_you_mean(name_or_file, packaged)
+            + f"; packaged: {', '.join(packaged)}",
         )
     scenario = config.load(Scenario, path)
-    if start:
+    if named:  # "basin:" names no start: an error, not the default start
         if start not in scenario.starts:
-            raise config.InputError(
-                [
-                    config.Diagnostic(
-                        str(path),
-                        1,
-                        1,
-                        f"scenario '{scenario.name}' has no start '{start}'"
-                        + config.did_you_mean(start, scenario.starts)
-                        + f"; its starts: {', '.join(sorted(scenario.starts)) or 'none'}",
-                    )
-                ]
+            raise UnknownScenario(
+                given,
+                f"scenario '{scenario.name}' has no start '{start}'"
+                + config.did_you_mean(start, scenario.starts)
+                + f"; its starts: {', '.join(sorted(scenario.starts)) or 'none'}",
             )
         scenario = dataclasses.replace(scenario, start=scenario.starts[start])
     return scenario

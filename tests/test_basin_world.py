@@ -68,6 +68,6 @@ def test_bad_scenario_file_names_file_and_line(tmp_path):
     assert f"{bad}:3:" in msg and "yaw_deg" in msg
     assert f"{bad}:5:" in msg and "did you mean 'basin'" in msg
     with pytest.raises(
-        InputError, match=r"basn:1:1: no such scenario.*did you mean 'basin'.*packaged: basin"
+        InputError, match=r"basn: no such scenario.*did you mean 'basin'.*packaged: basin"
     ):
         load_scenario("basn")

@@ -70,6 +70,23 @@ def test_an_unwritable_summary_is_refused_before_the_run(tmp_path):
     assert res.returncode == 2 and "--summary" in res.stderr and "Traceback" not in res.stderr
 
 
+def test_output_through_a_link_writes_its_target_and_keeps_the_link(tmp_path):
+    target, link = tmp_path / "target.json", tmp_path / "link.json"
+    target.write_text("old")
+    link.symlink_to(target.name)
+    res = icedock("schema", "-o", link)
+    assert res.returncode == 0, res.stderr
+    assert link.is_symlink() and json.loads(target.read_text())
+
+
+def test_output_that_cannot_be_written_is_bad_input_named_by_its_path(tmp_path):
+    (tmp_path / "file").write_text("")
+    for out in (tmp_path / "file" / "schema.json", Path("/proc/icedock/schema.json")):
+        res = icedock("schema", "-o", out)
+        assert res.returncode == 2 and f"error: {out}: cannot write: " in res.stderr
+        assert "Traceback" not in res.stderr and ".schema.json." not in res.stderr
+
+
 def test_output_into_a_new_folder_honours_the_umask(tmp_path):
     out = tmp_path / "new" / "deeper" / "schema.json"
     res = icedock("schema", "-o", out)
@@ -130,10 +147,32 @@ def test_fault_files_are_not_scenarios_and_an_unknown_scenario_lists_the_package
     res = icedock("run", MISSION, "--scenario", "faults_example")
     assert (
         res.returncode == 2
-        and "faults_example:1:1: no such scenario" in res.stderr
+        and "--scenario: faults_example: no such scenario" in res.stderr
         and "packaged: basin" in res.stderr
     )
     assert len(res.stderr) < 300  # no repr dump
+
+
+@pytest.mark.parametrize(
+    "name, why",
+    [
+        ("nosuch", "no such scenario"),
+        ("basin:dockd", "scenario 'basin' has no start 'dockd' (did you mean 'docked'?)"),
+        ("basin:", "scenario 'basin' has no start ''; its starts: docked, front"),
+    ],
+)
+def test_an_unknown_scenario_or_start_is_reported_where_it_is_named(tmp_path, name, why):
+    """At the mission's ``scenario:`` value, or at ``--scenario``: not at the packaged file."""
+    mission = tmp_path / "m.yaml"
+    mission.write_text(f"main: M\nscenario: '{name}'\ntrees:\n  M:\n    Sleep: {{msec: 1}}\n")
+    res = icedock("run", mission, "--dry-run")
+    assert res.returncode == 2
+    assert (
+        res.stderr.startswith(f"error: {mission}:2:11: scenario '{name}': ") and why in res.stderr
+    )
+    res = icedock("run", MISSION, "--scenario", name, "--dry-run")
+    assert res.returncode == 2 and res.stderr.startswith(f"error: --scenario: {name}: ")
+    assert why in res.stderr and "site-packages" not in res.stderr
 
 
 def test_a_folder_named_like_a_scenario_does_not_shadow_it(tmp_path, monkeypatch):

@@ -57,9 +57,19 @@ def _command(fn):
 
 def _write_atomically(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` all at once (a temporary file renamed over it), creating its
-    folder, with the mode a plain ``open`` would give (mkstemp's 0600 ignores the umask)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    folder, with the mode a plain ``open`` would give (mkstemp's 0600 ignores the umask).  A
+    symbolic link's target is written, and what is not a regular file (a pipe, a device) is
+    written into, not replaced.  A path that cannot be written is bad input."""
+    path = path.resolve()
+    try:
+        if path.exists() and not path.is_file():
+            with path.open("w") as f:
+                f.write(text)
+            return
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    except OSError as exc:
+        raise InputError([Diagnostic(str(path), 0, 0, f"cannot write: {exc.strerror}")]) from None
     try:
         umask = os.umask(0)
         os.umask(umask)
@@ -166,7 +176,7 @@ def nodes_cmd(names: tuple[str, ...], fmt: str) -> None:
         raise InputError(
             [
                 Diagnostic(
-                    "nodes", 1, 1, f"unknown node type {n!r}" + did_you_mean(n, REGISTRY.ids())
+                    "nodes", 0, 0, f"unknown node type {n!r}" + did_you_mean(n, REGISTRY.ids())
                 )
                 for n in unknown
             ]
@@ -403,7 +413,7 @@ def export_xml_cmd(file: Path, output: Path | None) -> None:
 def _assignment(text: str) -> tuple[str, object]:
     key, sep, raw = text.partition("=")
     if not sep or not key:
-        raise InputError([Diagnostic("--set", 1, 1, f"expected key=value, got {text!r}")])
+        raise InputError([Diagnostic("--set", 0, 0, f"expected key=value, got {text!r}")])
     value = YAML(typ="safe").load(raw) if raw else ""
     return key, value
 

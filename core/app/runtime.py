@@ -39,7 +39,7 @@ from icedock.estimation.service import LocalizationService
 from icedock.missions import load as load_mission
 from icedock.missions.model import Mission
 from icedock.sim.faults import FaultSchedule, FaultTargets, load_faults
-from icedock.sim.scenario import load_scenario
+from icedock.sim.scenario import Scenario, UnknownScenario, load_scenario
 from icedock.vehicle.control import ControlConfig
 from icedock.vehicle.params import Mismatch, load_params
 
@@ -102,6 +102,22 @@ def scenario_name(mission: Mission, given: str | None) -> str:
     return str(beside) if beside.suffix in (".yaml", ".yml") and beside.exists() else named
 
 
+def load_run_scenario(mission: Mission | None, given: str | None) -> Scenario:
+    """The run's scenario (see :func:`scenario_name`; basin when the mission did not load).  A
+    name that names no scenario or start is reported where it was written: at ``--scenario``,
+    or at the mission's ``scenario:``."""
+    try:
+        return load_scenario(scenario_name(mission, given) if mission else given or "basin")
+    except UnknownScenario as exc:
+        if given is not None:
+            raise InputError([Diagnostic("--scenario", 0, 0, f"{given}: {exc.message}")]) from None
+        if mission is None or mission.scenario_pos is None:
+            raise
+        at = mission.scenario_pos
+        message = f"scenario '{mission.scenario}': {exc.message}"
+        raise InputError([Diagnostic(at.file, at.line, at.column, message)]) from None
+
+
 class RejectionEvents:
     """The samples the estimator refused, as summary events ``{t (their time of validity),
     sensor, rejected}``: each (sensor, reason) up to LISTED_EVENTS times, as a fault can
@@ -135,7 +151,7 @@ class Run:
     def __init__(self, opts: RunOptions):
         self.opts = opts
         self.mission = load_mission(opts.mission)
-        self.scenario = load_scenario(self._scenario_name())
+        self.scenario = load_run_scenario(self.mission, opts.scenario)
         self.nominal = load_params()
         targets = FaultTargets.of(self.scenario, self.nominal)
         self.fault_list = load_faults(opts.faults, targets) if opts.faults else ()
@@ -476,12 +492,9 @@ def check(opts: RunOptions) -> list[Diagnostic]:
         mission = load_mission(opts.mission)
     except InputError as exc:
         problems += exc.diagnostics
-    name = opts.scenario
-    if name is None and mission is not None:
-        name = scenario_name(mission, None)
     targets = None
     try:
-        scenario = load_scenario(name or "basin")
+        scenario = load_run_scenario(mission, opts.scenario)
         if mission is not None or opts.scenario is not None:  # else not the run's scenario
             targets = FaultTargets.of(scenario, load_params())
     except InputError as exc:
