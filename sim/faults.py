@@ -51,8 +51,8 @@ def _tag_ids_problem(value: Any) -> str | None:
         return None
     if isinstance(value, (list, tuple)) and all(
         isinstance(i, int) and not isinstance(i, bool) and i >= 0 for i in value
-    ):
-        return None
+    ):  # an empty list would be a fault that does nothing: a slip, not a test
+        return None if value else "an empty list of tag ids names no tag (all of them: 'all')"
     return f"expected 'all' or a list of tag ids (integers ≥ 0), got {value!r}"
 
 

@@ -87,6 +87,11 @@ def test_a_fault_written_without_its_list_says_what_was_expected():
     ]
 
 
+def test_an_empty_list_of_tag_ids_is_refused():
+    (found,) = errors("- {type: marker_occlusion, ids: []}\n")
+    assert found.startswith("faults.yaml:1:") and "names no tag" in found
+
+
 def test_unknown_field_wrong_type_and_range_are_all_reported():
     text = (
         "- type: dvl_outlier\n  rate_hz: fast\n  magnitude: 0.5\n"
