@@ -9,8 +9,8 @@ main: BasinDocking
 trees:
   BasinDocking:
     Sequence:
-      - BackOut: {distance_m: 3.0, name: undock}
-      - GoToWaypoint: {x: 6.06, y: 3.50, z: 1.5, yaw_deg: 0.0, frame: dock, name: visit}
+      - BackOut: {name: undock, distance_m: 3.0}
+      - GoToWaypoint: {name: visit, x: 6.06, y: 3.5, z: 1.5, yaw_deg: 0.0, frame: dock}
       - SubTree: {id: DockWithRetries}
   DockWithRetries:
     Fallback:
@@ -18,22 +18,25 @@ trees:
           number_of_retries: 2
           children:
             - SubTree: {id: Dock}
-            - BackOut: {distance_m: 2.5, name: back_out}
+            - BackOut: {name: back_out, distance_m: 2.5}
       - Sequence:
           name: give_up
           children:
-            - GoToWaypoint: {x: 6.0, y: 0.0, z: 1.5, yaw_deg: 0.0, frame: dock, name: safe_waypoint}
+            - GoToWaypoint: {name: safe_waypoint, x: 6.0, y: 0.0, z: 1.5, yaw_deg: 0.0, frame: dock}
             - AlwaysFailure
   Dock:
     Sequence:
-      - GoToWaypoint: {x: 4.0, y: 0.0, z: 2.5, yaw_deg: 0.0, frame: dock, name: approach}
+      - GoToWaypoint: {name: approach, x: 4.0, y: 0.0, z: 2.5, yaw_deg: 0.0, frame: dock}
       - WaitForDockingCommand
       - StartDocking
       - ReactiveSequence:
           # in turbid water the centre tag comes into view closer than the approach point:
           # approach on the estimate inside the glideslope, and have it in view by 2 m
-          - DockingConditions: [{MarkerVisibility: {acquire_range_m: 2.0}}, Glideslope]
+          - DockingConditions:
+              - MarkerVisibility: {acquire_range_m: 2.0}
+              - Glideslope
           - DockingInProgress
       - ReactiveSequence:
-          - DockingConditions: [MarkerVisibility]
+          - DockingConditions:
+              - MarkerVisibility
           - FinishDocking: {contact_share: 0.8}

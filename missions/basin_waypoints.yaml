@@ -6,17 +6,17 @@ main: BasinWaypoints
 trees:
   BasinWaypoints:
     Sequence:
-      - SubTree: {id: VisitAndReturn, x: 3.50, y: -6.06, z: 1.5, name: wp_shallow_m60}
-      - SubTree: {id: VisitAndReturn, x: 6.06, y: -3.50, z: 1.5, name: wp_shallow_m30}
-      - SubTree: {id: VisitAndReturn, x: 7.00, y: 0.00, z: 1.5, name: wp_shallow_0}
-      - SubTree: {id: VisitAndReturn, x: 6.06, y: 3.50, z: 1.5, name: wp_shallow_p30}
-      - SubTree: {id: VisitAndReturn, x: 3.50, y: 6.06, z: 1.5, name: wp_shallow_p60}
-      - SubTree: {id: VisitAndReturn, x: 3.50, y: -6.06, z: 3.5, name: wp_deep_m60}
-      - SubTree: {id: VisitAndReturn, x: 6.06, y: -3.50, z: 3.5, name: wp_deep_m30}
-      - SubTree: {id: VisitAndReturn, x: 7.00, y: 0.00, z: 3.5, name: wp_deep_0}
-      - SubTree: {id: VisitAndReturn, x: 6.06, y: 3.50, z: 3.5, name: wp_deep_p30}
-      - SubTree: {id: VisitAndReturn, x: 3.50, y: 6.06, z: 3.5, name: wp_deep_p60}
+      - SubTree: {name: wp_shallow_m60, id: VisitAndReturn, x: 3.5, y: -6.06, z: 1.5}
+      - SubTree: {name: wp_shallow_m30, id: VisitAndReturn, x: 6.06, y: -3.5, z: 1.5}
+      - SubTree: {name: wp_shallow_0, id: VisitAndReturn, x: 7.0, y: 0.0, z: 1.5}
+      - SubTree: {name: wp_shallow_p30, id: VisitAndReturn, x: 6.06, y: 3.5, z: 1.5}
+      - SubTree: {name: wp_shallow_p60, id: VisitAndReturn, x: 3.5, y: 6.06, z: 1.5}
+      - SubTree: {name: wp_deep_m60, id: VisitAndReturn, x: 3.5, y: -6.06, z: 3.5}
+      - SubTree: {name: wp_deep_m30, id: VisitAndReturn, x: 6.06, y: -3.5, z: 3.5}
+      - SubTree: {name: wp_deep_0, id: VisitAndReturn, x: 7.0, y: 0.0, z: 3.5}
+      - SubTree: {name: wp_deep_p30, id: VisitAndReturn, x: 6.06, y: 3.5, z: 3.5}
+      - SubTree: {name: wp_deep_p60, id: VisitAndReturn, x: 3.5, y: 6.06, z: 3.5}
   VisitAndReturn:
     Sequence:
-      - GoToWaypoint: {x: "{x}", y: "{y}", z: "{z}", yaw_deg: 0.0, frame: dock, name: visit}
-      - GoToWaypoint: {x: 5.0, y: 0.0, z: 2.5, yaw_deg: 0.0, frame: dock, name: return_to_dock}
+      - GoToWaypoint: {name: visit, x: '{x}', y: '{y}', z: '{z}', yaw_deg: 0.0, frame: dock}
+      - GoToWaypoint: {name: return_to_dock, x: 5.0, y: 0.0, z: 2.5, yaw_deg: 0.0, frame: dock}

@@ -3,7 +3,9 @@
 One spelling per meaning, so two files that mean the same mission format to the same text:
 a node without parameters is its bare type; parameters come as a flow mapping in the order the
 node declares its ports (``name`` first, SubTree remappings after, sorted, then the pre/post
-conditions in BT.CPP's order); a control's children
+conditions in BT.CPP's order), or as a block mapping, one parameter a line, when the flow
+mapping would be longer than FLOW_WIDTH or a parameter is a list of lists (a path's rows, each
+a flow list on its own line); a control's children
 are a list (``Type: [...]``, or ``children:`` after its parameters); a decorator's child is
 ``child:``; blackboard references are quoted strings, and so are output ports' entries (``x`` is
 written ``"{x}"``).  :func:`dump` keeps no comments: it is for comparing and round-tripping
@@ -26,11 +28,35 @@ from ruamel.yaml import YAML
 from ruamel.yaml.comments import CommentedMap, CommentedSeq
 from ruamel.yaml.tokens import CommentToken
 
+# a leaf on one line fits the 100-column width below 12 columns of indentation
+FLOW_WIDTH = 88
+
 
 def _flow(values: list[Any] | dict[str, Any]) -> CommentedSeq | CommentedMap:
     out = CommentedSeq(values) if isinstance(values, list) else CommentedMap(values)
     out.fa.set_flow_style()
     return out
+
+
+def _one_line(data: Any) -> str:
+    yaml = YAML(typ="rt")
+    yaml.width = 1 << 16
+    out = io.StringIO()
+    yaml.dump(data, out)
+    return out.getvalue().strip()
+
+
+def _leaf(node_type: str, params: dict[str, Any]) -> CommentedMap:
+    """A leaf with parameters: on one line if it fits, else one parameter a line."""
+    rows = any(isinstance(v, list) and any(isinstance(x, list) for x in v) for v in params.values())
+    flow = CommentedMap({node_type: _flow(params)})
+    if not rows and len(_one_line(flow)) <= FLOW_WIDTH:
+        return flow
+    block = CommentedMap(
+        (k, CommentedSeq(_flow(list(x)) for x in v) if isinstance(v, list) and rows else v)
+        for k, v in params.items()
+    )
+    return CommentedMap({node_type: block})
 
 
 def _ordered_params(spec: NodeSpec, registry: Registry) -> dict[str, Any]:
@@ -63,7 +89,7 @@ def node_data(spec: NodeSpec, registry: Registry = REGISTRY) -> Any:
         return CommentedMap({spec.type: body})
     if not params:
         return spec.type
-    return CommentedMap({spec.type: _flow(params)})
+    return _leaf(spec.type, params)
 
 
 def dump(mission: Mission, registry: Registry = REGISTRY) -> str:
@@ -180,9 +206,16 @@ def _anchors(mission: Mission, source_lines: list[str], text: str) -> list[tuple
 def _node_anchors(spec: NodeSpec, value: Any, line: int, pairs: list[tuple[int, int]]) -> None:
     """``spec``'s anchor, written at output ``line`` as ``value``, then its children's."""
     pairs.append((spec.pos.line - 1, line))
-    if not spec.children or not isinstance(value, CommentedMap):
+    if not isinstance(value, CommentedMap):
         return
     body = value[spec.type]
+    if not spec.children:  # a leaf written one parameter a line: each parameter is an anchor
+        if body.fa.flow_style():
+            return
+        for k, param in spec.params.items():
+            if k in body:
+                pairs.append((param.key_pos.line - 1, body.lc.key(k)[0]))
+        return
     if isinstance(body, CommentedSeq):
         items = body
     elif "child" in body:

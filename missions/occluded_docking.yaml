@@ -9,8 +9,8 @@ main: OccludedDocking
 trees:
   OccludedDocking:
     Sequence:
-      - BackOut: {distance_m: 3.0, name: undock}
-      - GoToWaypoint: {x: 6.06, y: 3.50, z: 1.5, yaw_deg: 0.0, frame: dock, name: visit}
+      - BackOut: {name: undock, distance_m: 3.0}
+      - GoToWaypoint: {name: visit, x: 6.06, y: 3.5, z: 1.5, yaw_deg: 0.0, frame: dock}
       - SubTree: {id: DockBlindWithRetries}
   DockBlindWithRetries:
     Fallback:
@@ -18,19 +18,20 @@ trees:
           number_of_retries: 2
           children:
             - SubTree: {id: DockBlind}
-            - BackOut: {distance_m: 2.5, name: back_out}
+            - BackOut: {name: back_out, distance_m: 2.5}
       - Sequence:
           name: give_up
           children:
-            - GoToWaypoint: {x: 6.0, y: 0.0, z: 1.5, yaw_deg: 0.0, frame: dock, name: safe_waypoint}
+            - GoToWaypoint: {name: safe_waypoint, x: 6.0, y: 0.0, z: 1.5, yaw_deg: 0.0, frame: dock}
             - AlwaysFailure
   DockBlind:
     Sequence:
-      - GoToWaypoint: {x: 4.0, y: 0.0, z: 2.5, yaw_deg: 0.0, frame: dock, name: approach}
+      - GoToWaypoint: {name: approach, x: 4.0, y: 0.0, z: 2.5, yaw_deg: 0.0, frame: dock}
       - WaitForDockingCommand
       - StartDocking
       - ReactiveSequence:
-          - DockingConditions: [Glideslope]
+          - DockingConditions:
+              - Glideslope
           - DockingInProgress
       # the paper's finishing condition is the marker check alone; with every marker withheld
       # none is left (a glideslope check here, on a dead-reckoned estimate at the cone's apex,

@@ -7,19 +7,15 @@
 #   icedock run under_ice_survey --seed 1 --log survey.mcap
 #   icedock eval-localization survey.mcap --out survey_eval
 scenario: lake_under_ice:docked
-include: basin_docking.yaml
 main: UnderIceSurvey
+include:
+  - basin_docking.yaml
 trees:
   UnderIceSurvey:
     Sequence:
-      - BackOut: {distance_m: 3.0, name: undock}
+      - BackOut: {name: undock, distance_m: 3.0}
       - FollowPath:
           name: survey
-          frame: nav
-          speed: 1.0
-          tolerance_m: 1.0
-          tolerance_yaw_deg: 10.0
-          timeout_s: 3600.0
           # [north, east, depth, heading on arrival] in NED: each corner turns to the next leg
           waypoints:
             - [40.0, -100.0, 4.0, 0.0]
@@ -34,7 +30,19 @@ trees:
             - [240.0, 60.0, 4.0, 90.0]
             - [240.0, 100.0, 4.0, 180.0]
             - [40.0, 100.0, 4.0, 180.0]
+          frame: nav
+          speed: 1.0
+          tolerance_m: 1.0
+          tolerance_yaw_deg: 10.0
+          timeout_s: 3600.0
       - GoToWaypoint:
-          {x: 10.0, y: 0.0, z: 2.5, yaw_deg: 0.0, frame: dock, speed: 1.0, tolerance_m: 0.5,
-           timeout_s: 600.0, name: home}
+          name: home
+          x: 10.0
+          y: 0.0
+          z: 2.5
+          yaw_deg: 0.0
+          frame: dock
+          speed: 1.0
+          tolerance_m: 0.5
+          timeout_s: 600.0
       - SubTree: {id: DockWithRetries}

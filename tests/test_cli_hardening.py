@@ -357,3 +357,10 @@ def test_a_recording_that_cannot_be_created_is_refused_before_the_run(tmp_path):
     (tmp_path / "file").write_text("")
     res = icedock("run", MISSION, "--record", tmp_path / "file" / "r.rrd")
     assert res.returncode == 2 and "--record" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_two_outputs_of_one_run_naming_one_file_are_refused(tmp_path):
+    """Two writers of one file would leave neither a log nor a recording."""
+    res = icedock("run", MISSION, "--log", tmp_path / "out", "--record", tmp_path / "." / "out")
+    assert res.returncode == 2 and "--log and --record name one file" in res.stderr
+    assert not (tmp_path / "out").exists()

@@ -153,6 +153,38 @@ def test_fmt_keeps_every_comment_of_every_packaged_mission_and_its_meaning(tmp_p
         assert formatted(again, text) == text, path  # idempotent
 
 
+def test_the_packaged_missions_are_in_canonical_form():
+    packaged = sorted((Path(__file__).parent.parent / "missions").rglob("*.yaml"))
+    check = run("fmt", "--check", *packaged)
+    assert check.exit_code == 0, check.stdout
+
+
+def test_fmt_writes_a_long_leaf_a_parameter_a_line_its_comments_with_them(tmp_path):
+    """A path's rows each on a line, as one writes them, and a comment above a parameter stays
+    above it (flow style would wrap them mid-row at the width)."""
+    path = tmp_path / "path.yaml"
+    path.write_text(
+        "main: M\ntrees:\n  M:\n    FollowPath:\n      frame: nav\n"
+        "      # north, east, depth, heading\n      waypoints: [[1.0, 2.0, 3.0, 0.0], [4.0, 5.0,"
+        " 3.0, 90.0]]\n      speed: 1.0\n"
+    )
+    assert run("fmt", path).output.splitlines()[3:] == [
+        "    FollowPath:",
+        "      # north, east, depth, heading",
+        "      waypoints:",
+        "        - [1.0, 2.0, 3.0, 0.0]",
+        "        - [4.0, 5.0, 3.0, 90.0]",
+        "      frame: nav",
+        "      speed: 1.0",
+    ]
+
+
+def test_fmt_in_place_leaves_a_packaged_mission_named_by_its_name_alone():
+    result = run("fmt", "-i", "basin_docking")
+    assert result.exit_code == 2 and "a packaged mission" in result.stderr
+    assert "icedock fmt basin_docking > basin_docking.yaml" in result.stderr
+
+
 def test_tick_prints_status_and_blackboard():
     result = run("tick", RETRY)
     assert result.exit_code == 0

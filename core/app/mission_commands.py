@@ -21,7 +21,7 @@ from pathlib import Path
 
 import click
 from icedock.app import exits
-from icedock.app.params import MissionPath
+from icedock.app.params import MissionPath, PackagedMission
 from icedock.behaviors.node import Status
 from icedock.behaviors.ports import REQUIRED, Port
 from icedock.behaviors.registry import REGISTRY
@@ -313,6 +313,20 @@ def fmt_cmd(files: tuple[Path, ...], check: bool, show_diff: bool, in_place: boo
                     "(icedock import-xml converts this one)",
                 )
                 for f in xml_files
+            ]
+        )
+    named = [f for f in files if isinstance(f, PackagedMission)]
+    if in_place and named:
+        raise InputError(
+            [
+                Diagnostic(
+                    f.name,
+                    0,
+                    0,
+                    f"a packaged mission ({f}), named and not given as a file: -i leaves the "
+                    f"installation alone; to edit it, icedock fmt {f.stem} > {f.name}",
+                )
+                for f in named
             ]
         )
     texts: dict[Path, tuple[str, str]] = {}  # all read and formatted before anything is written

@@ -10,6 +10,11 @@ from typing import Any
 import click
 
 
+class PackagedMission(type(Path())):  # type: ignore[misc]  # PosixPath or WindowsPath
+    """The path of a packaged mission that was named, not given as a file: read it, never
+    write it (it is the installation's)."""
+
+
 class MissionPath(click.Path):
     """A mission file, or the name of a packaged one (``basin_docking``, ``basin_docking.xml``,
     ``examples/retry_demo``) when no such file exists here, so every command that reads a
@@ -29,5 +34,5 @@ class MissionPath(click.Path):
             )
             for name in names:
                 if (packaged / name).is_file():
-                    return packaged / name
+                    return PackagedMission(packaged / name)
         return super().convert(value, param, ctx)

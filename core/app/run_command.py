@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import itertools
 import json
 import socket
 import sys
@@ -242,7 +243,13 @@ def run(
     from icedock.app.runtime import RecordingOptions, RunOptions
     from icedock.app.runtime import run as run_mission
 
-    for option, path in (("--summary", summary_path), ("--log", log_path), ("--record", record)):
+    outputs = {"--summary": summary_path, "--log": log_path, "--record": record}
+    given = [(option, path.resolve()) for option, path in outputs.items() if path is not None]
+    for (option, path), (other, same) in itertools.combinations(given, 2):
+        if same == path:  # two writers of one file leave neither whole
+            click.echo(f"error: {option} and {other} name one file, {path}", err=True)
+            sys.exit(EXIT_BAD_INPUT)
+    for option, path in outputs.items():
         if path is None:  # fail now, not after a long run whose result would be lost
             continue
         # the real test of writability, leaving the disk as it was: a run refused for bad

@@ -6,16 +6,23 @@ main: GuardedTransit
 trees:
   GuardedTransit:
     Sequence:
-      - SetBlackboard: {value: true, output_key: "{clear}"}
+      - SetBlackboard: {value: true, output_key: '{clear}'}
       - Parallel:
           success_count: 1
           failure_count: 1
           children:
             - ReactiveSequence:
-                - Precondition: {if: clear, child: AlwaysSuccess}
+                - Precondition:
+                    if: clear
+                    child: AlwaysSuccess
                 - SubTree: {id: Transit, _autoremap: true}
-            - Delay: {delay_msec: 1500, child: AlwaysFailure}
+            - Delay:
+                delay_msec: 1500
+                child: AlwaysFailure
   Transit:
     Sequence:
-      - RateController: {hz: 2.0, child: {SetBlackboard: {value: moving, output_key: "{@state}"}}}
+      - RateController:
+          hz: 2.0
+          child:
+            SetBlackboard: {value: moving, output_key: '{@state}'}
       - Sleep: {msec: 2000}

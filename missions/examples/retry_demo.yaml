@@ -5,20 +5,24 @@ main: RetryDemo
 trees:
   RetryDemo:
     Sequence:
-      - SetBlackboard: {value: approach, output_key: "{stage}"}
+      - SetBlackboard: {value: approach, output_key: '{stage}'}
       - RecoveryNode:
           number_of_retries: 2
           children:
-            - SubTree: {id: Attempt, stage: "{stage}"}
-            - SetBlackboard: {name: switch_stage, value: final, output_key: "{stage}"}
-      - SetBlackboard: {value: true, output_key: "{docked}"}
+            - SubTree: {id: Attempt, stage: '{stage}'}
+            - SetBlackboard: {name: switch_stage, value: final, output_key: '{stage}'}
+      - SetBlackboard: {value: true, output_key: '{docked}'}
   Attempt:
     Sequence:
       - Timeout:
           msec: 1000
-          child: {Sleep: {msec: 300}}
+          child:
+            Sleep: {msec: 300}
       - Switch2:
-          variable: "{stage}"
+          variable: '{stage}'
           case_1: approach
           case_2: final
-          children: [AlwaysFailure, AlwaysSuccess, AlwaysFailure]
+          children:
+            - AlwaysFailure
+            - AlwaysSuccess
+            - AlwaysFailure
