@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 import jsonschema
 import numpy as np
@@ -14,6 +14,8 @@ import pytest
 from cli_runner import icedock
 from icedock.app import sensor_log
 from icedock.app.replay import replay
+from icedock.config import InputError
+from icedock.contracts import ImuSample, UsblSample
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
@@ -132,31 +134,70 @@ def test_replay_counts_samples_and_rejections_as_the_run_summary_does(logged, tm
         assert 0 < counts["samples"] <= run["samples"], name
 
 
-def _rewritten(src: Path, dst: Path, edits: dict[tuple[str, int], Callable[[dict], None]]):
-    """A copy of the MCAP log ``src`` with the k-th message of a topic edited: (topic, k) →
-    a function changing its JSON in place."""
-    seen: dict[str, int] = {}
-    with src.open("rb") as f_in, dst.open("wb") as f_out:
-        reader = make_reader(f_in)
-        summary = reader.get_summary()
-        w = Writer(f_out)
-        w.start(profile=reader.get_header().profile, library="test")
-        schemas = {
-            k: w.register_schema(s.name, s.encoding, s.data) for k, s in summary.schemas.items()
-        }
-        channels = {
-            k: w.register_channel(c.topic, c.message_encoding, schemas[c.schema_id], c.metadata)
-            for k, c in summary.channels.items()
-        }
-        for _, channel, m in reader.iter_messages(log_time_order=False):
-            seen[channel.topic] = k = seen.get(channel.topic, 0) + 1
-            data = m.data
-            if (channel.topic, k) in edits:
-                message = json.loads(data)
-                edits[channel.topic, k](message)
-                data = json.dumps(message).encode()
-            w.add_message(channels[channel.id], m.log_time, data, m.publish_time, m.sequence)
+Record = list  # [topic, log_time, publish_time, sequence, data] of one message
+Channels = dict[str, tuple[str, str, bytes, str]]  # topic → schema name, encoding, data; encoding
+
+
+def _records(src: Path) -> tuple[list[Record], Channels]:
+    """The messages of the MCAP log ``src`` in file order, and its channels."""
+    records, channels = [], {}
+    with src.open("rb") as f:
+        for schema, channel, m in make_reader(f).iter_messages(log_time_order=False):
+            channels[channel.topic] = (
+                schema.name, schema.encoding, schema.data, channel.message_encoding
+            )  # fmt: skip
+            records.append([channel.topic, m.log_time, m.publish_time, m.sequence, m.data])
+    return records, channels
+
+
+def _write(dst: Path, records: list[Record], channels: Channels) -> None:
+    """An MCAP log of ``records`` (profile icedock), a channel's schema as ``channels`` say."""
+    with dst.open("wb") as f:
+        w = Writer(f)
+        w.start(profile="icedock", library="test")
+        ids: dict[str, int] = {}
+        for topic, log_time, publish_time, sequence, data in records:
+            if topic not in ids:
+                name, encoding, schema, message_encoding = channels.get(
+                    topic, ("Sonar", "jsonschema", b"{}", "json")
+                )
+                sid = w.register_schema(name=name, encoding=encoding, data=schema)
+                ids[topic] = w.register_channel(topic, message_encoding, sid)
+            w.add_message(ids[topic], log_time, data, publish_time, sequence)
         w.finish()
+
+
+Variant = Callable[[list[Record], Channels], "Record | None"]
+
+
+def replaced(topic: str, k: int, new: Callable[[Any], Any]) -> Variant:
+    """The k-th message (from 0) of ``topic`` replaced by ``new`` of its JSON.  The variant
+    gives the record it replaced."""
+
+    def variant(records: list[Record], channels: Channels) -> Record:
+        record = [r for r in records if r[0] == topic][k]
+        record[4] = json.dumps(new(json.loads(record[4]))).encode()
+        return record
+
+    return variant
+
+
+def edit(topic: str, k: int, change: Callable[[Any], Any]) -> Variant:
+    """The k-th message (from 0) of ``topic`` changed in place by ``change``."""
+
+    def changed(message: Any) -> Any:
+        change(message)
+        return message
+
+    return replaced(topic, k, changed)
+
+
+def _variant(logged, dst: Path, *variants: Variant) -> list[Record | None]:
+    """The fixture's log with ``variants`` applied, at ``dst``; what each gave."""
+    records, channels = _records(logged[0] / "run.mcap")
+    edited = [variant(records, channels) for variant in variants]
+    _write(dst, records, channels)
+    return edited
 
 
 def test_samples_with_no_place_in_time_in_a_log_are_counted_rejections(logged, tmp_path):
@@ -168,12 +209,12 @@ def test_samples_with_no_place_in_time_in_a_log_are_counted_rejections(logged, t
     def valid_after_arrival(m: dict) -> None:
         m["t_valid"] = m["t_arrival"] + 100.0
 
-    edits = {
-        (pressure, 600): lambda m: m.update(t_arrival=None),
-        (pressure, 700): lambda m: m.update(t_valid=None),
-        (pressure, 800): valid_after_arrival,
-    }
-    _rewritten(out / "run.mcap", tmp_path / "bad.mcap", edits)
+    edits = [
+        edit(pressure, 599, lambda m: m.update(t_arrival=None)),
+        edit(pressure, 699, lambda m: m.update(t_valid=None)),
+        edit(pressure, 799, valid_after_arrival),
+    ]
+    _variant(logged, tmp_path / "bad.mcap", *edits)
     metrics = {}
     for name in ("run", "bad"):
         log = out / "run.mcap" if name == "run" else tmp_path / "bad.mcap"
@@ -192,7 +233,8 @@ def _log_with(path: Path, topic: str, data: dict, profile: str = "icedock") -> N
     with path.open("wb") as f:
         w = Writer(f)
         w.start(profile=profile, library="test")
-        sid = w.register_schema(name="x", encoding="jsonschema", data=b"{}")
+        name = sensor_log.SCHEMAS.get(topic, {"title": "X"})["title"]
+        sid = w.register_schema(name=name, encoding="jsonschema", data=b"{}")
         cid = w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
         w.add_message(cid, log_time=0, publish_time=0, data=json.dumps(data).encode())
         w.finish()
@@ -222,6 +264,195 @@ def test_bad_logs_are_refused_with_the_file_named_and_nothing_written(logged, tm
         assert res.returncode == 2, (name, res.stderr)
         assert f"{tmp_path / name}:1:1:" in res.stderr and message in res.stderr, res.stderr
         assert "Traceback" not in res.stderr and not (tmp_path / f"out_{name}").exists()
+
+
+def drop(topic: str) -> Variant:
+    return lambda records, channels: records.__setitem__(
+        slice(None), [r for r in records if r[0] != topic]
+    )
+
+
+def declare(topic: str, schema: str, encoding: str, message_encoding: str) -> Variant:
+    """``topic``'s channel declared with another schema name and encodings."""
+    return lambda records, channels: channels.__setitem__(
+        topic, (schema, encoding, channels[topic][2], message_encoding)
+    )
+
+
+def sonar_after(k: int) -> Variant:
+    """A message of a channel no icedock log has, after the k-th, numbered out of order."""
+    return lambda records, channels: records.insert(
+        k + 1, ["/sensors/sonar", records[k][1], records[k][2], 0, b'{"range": 1.0}']
+    )
+
+
+IMU, DVL, USBL, PRESSURE = (f"/sensors/{n}" for n in ("imu", "dvl", "usbl", "pressure"))
+SETUP, FAULTS, ESTIMATE, TRUTH = sensor_log.SETUP, sensor_log.FAULTS, "/estimate", "/truth"
+SCHEMA_OF = "expected schema 'ImuSample' (jsonschema), messages in json"
+# found by an audit: each a traceback (exit 1 or 3), or accepted (exit 0) with a wrong result
+BAD_LOGS = {
+    "setup a list": (replaced(SETUP, 0, lambda m: [1, 2]), "expected a LocalizationSetup object"),
+    "setup a number": (
+        replaced(SETUP, 0, lambda m: 5),
+        "expected a LocalizationSetup object, got 5",
+    ),
+    "start covariance 1×1": (
+        edit(SETUP, 0, lambda m: m.update(start_covariance=[[1.0]])),
+        "field 'start_covariance': expected a 9×9 array of numbers, got [[1.0]]",
+    ),
+    "negative rest": (
+        edit(SETUP, 0, lambda m: m.update(rest_s=-5)),
+        "field 'rest_s': expected a number ≥ 0, got -5",
+    ),
+    "unknown fault type": (
+        edit(FAULTS, 0, lambda m: m.update(faults=[{"type": "nope"}])),
+        "faults[0]: unknown fault type 'nope'",  # the fault loader's own message
+    ),
+    "truth position of 2": (
+        edit(TRUTH, 10, lambda m: m.update(position=[1.0, 2.0])),
+        "field 'position': expected 3 numbers, got [1.0, 2.0]",
+    ),
+    "truth without position": (edit(TRUTH, 10, lambda m: m.pop("position")), "missing field"),
+    "USBL covariance 1×2": (
+        edit(USBL, 5, lambda m: m.update(covariance=[[1, 0]])),
+        "field 'covariance': expected a 2×2 array of numbers, got [[1, 0]]",
+    ),
+    "USBL position of 3": (
+        edit(USBL, 5, lambda m: m.update(position=[1.0, 2.0, 3.0])),
+        "field 'position': expected 2 numbers",
+    ),
+    "DVL velocity of 2": (
+        edit(DVL, 20, lambda m: m.update(velocity=[0.1, 0.2])),
+        "field 'velocity': expected 3 numbers",
+    ),
+    "gyro of 2 in the rest": (
+        edit(IMU, 100, lambda m: m.update(gyro=m["gyro"][:2])),
+        "field 'gyro': expected 3 numbers",
+    ),
+    "gyro of 4": (
+        edit(IMU, 1000, lambda m: m.update(gyro=m["gyro"] + [0.0])),
+        "field 'gyro': expected 3 numbers",
+    ),
+    "gyro nested": (
+        edit(IMU, 1000, lambda m: m.update(gyro=[m["gyro"]])),
+        "field 'gyro': expected 3 numbers, got [[",
+    ),
+    "gyro of strings": (
+        edit(IMU, 1000, lambda m: m.update(gyro=["1", "2", "3"])),
+        "field 'gyro[0]': expected a number or null, got \"1\"",
+    ),
+    "t_valid true": (
+        edit(IMU, 1000, lambda m: m.update(t_valid=True)),
+        "field 't_valid': expected a number or null, got true",
+    ),
+    "IMU field unknown": (edit(IMU, 1000, lambda m: m.update(temperature=20.0)), "unknown field"),
+    "pressure a string": (
+        edit(PRESSURE, 100, lambda m: m.update(pressure="1e5")),
+        "field 'pressure': expected a number or null, got \"1e5\"",
+    ),
+    "estimate position a string": (
+        edit(ESTIMATE, 10, lambda m: m.update(position="x")),
+        "field 'position': expected 3 numbers, got \"x\"",
+    ),
+    "estimate without attitude": (
+        edit(ESTIMATE, 10, lambda m: m.pop("c_b_n")),
+        "missing field 'c_b_n'",
+    ),
+    "estimate covariance 1×1": (
+        edit(ESTIMATE, 10, lambda m: m.update(covariance=[[1]])),
+        "field 'covariance': expected a 9×9 array of numbers, got [[1]]",
+    ),
+    **{
+        f"IMU declared {schema} ({encoding}), messages in {messages}": (
+            declare(IMU, schema, encoding, messages),
+            f"channel {IMU}: schema '{schema}' ({encoding}), messages in {messages}; {SCHEMA_OF}",
+        )
+        for schema, encoding, messages in (
+            ("Bogus", "jsonschema", "json"),
+            ("DvlSample", "jsonschema", "json"),  # another channel's schema
+            ("ImuSample", "protobuf", "json"),
+            ("ImuSample", "jsonschema", "cbor"),
+        )
+    },
+    "no IMU": (drop(IMU), f"no {IMU} message: the estimate runs on the IMU"),
+    "unknown channel out of order": (sonar_after(50), "unknown channel '/sensors/sonar'"),
+}
+
+
+@pytest.mark.parametrize("name", BAD_LOGS)
+def test_a_log_not_of_its_channels_schemas_is_refused_at_its_first_bad_message(
+    logged, tmp_path, name
+):
+    variant, message = BAD_LOGS[name]
+    bad = tmp_path / "bad.mcap"
+    (edited,) = _variant(logged, bad, variant)
+    with pytest.raises(InputError) as refused:
+        sensor_log.read_log(bad)
+    (problem,) = refused.value.diagnostics
+    if edited is not None:  # a message: named by its channel, number and log time
+        topic, log_time, _, sequence, _ = edited
+        message = f"channel {topic}, message {sequence} (log time {log_time / 1e9:g} s): {message}"
+    assert str(problem).startswith(f"{bad}:1:1: ") and message in str(problem), str(problem)
+
+
+def test_nan_in_a_sample_is_a_rejection_not_a_bad_log(logged, tmp_path):
+    """The writer writes a non-finite value as null: the estimator rejects the sample."""
+    good = tmp_path / "good.mcap"
+    _variant(logged, good, edit(IMU, 1000, lambda m: m.update(gyro=[None, None, None])))
+    imu = replay(sensor_log.read_log(good)).sensors["imu"]
+    assert imu["rejected"] == {"invalid": 1}
+
+
+def _damaged(logged, dst: Path) -> None:
+    """The log with bytes of a zstd chunk's data overwritten."""
+    whole = bytearray((logged[0] / "run.mcap").read_bytes())
+    with (logged[0] / "run.mcap").open("rb") as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    middle = chunks[len(chunks) // 2]
+    at = middle.chunk_start_offset + middle.chunk_length // 2
+    whole[at : at + 8] = b"\x00\xff" * 4
+    dst.write_bytes(bytes(whole))
+
+
+@pytest.mark.parametrize(
+    "command, name",
+    [("replay", "setup a list"), ("replay", "damaged"), ("eval-localization", "damaged")],
+)
+def test_a_bad_log_is_exit_2_with_nothing_written(logged, tmp_path, command, name):
+    bad = tmp_path / "bad.mcap"
+    if name == "damaged":
+        _damaged(logged, bad)
+        message = "not a complete MCAP file: damaged, reading stopped at byte "
+    else:
+        _variant(logged, bad, BAD_LOGS[name][0])
+        message = BAD_LOGS[name][1]
+    res = icedock(command, bad, "--out", tmp_path / "out" / "r")
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+    assert res.stderr.startswith(f"error: {bad}:1:1: ") and message in res.stderr, res.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_log_without_truth_says_so_and_is_measured_against_the_fixes(logged, tmp_path):
+    blind = tmp_path / "blind.mcap"
+    _variant(logged, blind, drop(TRUTH))
+    res = icedock("replay", blind, "--out", tmp_path / "r")
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.startswith("full: no truth in the log; error against the USBL fixes mean ")
+    assert "None" not in res.stdout
+
+
+@pytest.mark.parametrize("command", ["replay", "eval-localization"])
+def test_an_out_folder_that_cannot_be_written_is_exit_2_before_the_replay(
+    logged, tmp_path, command
+):
+    """Found by an audit: the replay ran to its end, then exit 3 with a traceback."""
+    (tmp_path / "a_file").write_text("kept")
+    out = tmp_path / "a_file" / "out"
+    res = icedock(command, logged[0] / "run.mcap", "--out", out)
+    assert res.returncode == 2 and res.stdout == "", res.stderr
+    assert res.stderr == f"error: --out {out}: cannot write: Not a directory\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["a_file"]
+    assert (tmp_path / "a_file").read_text() == "kept"
 
 
 def test_eval_localization_writes_table_i_and_the_plots(logged, tmp_path):
@@ -298,5 +529,66 @@ def test_a_ros2_bag_written_from_the_log_replays_to_the_logs_estimate(logged, tm
     )
     res = icedock("replay", tmp_path / "bag", "--topics", bad, "--out", tmp_path / "r")
     assert res.returncode == 2 and not (tmp_path / "r").exists()
-    assert f"{bad}:1:1: topic /imu/data is not in" in res.stderr
-    assert "/icedock/usbl is geometry_msgs/msg/PoseWithCovarianceStamped, expected" in res.stderr
+    # each at its sensor's entry: imu on line 2, dvl on line 4 (column 3, after the indent)
+    assert f"{bad}:2:3: topic /imu/data is not in" in res.stderr
+    usbl_type = "/icedock/usbl is geometry_msgs/msg/PoseWithCovarianceStamped, expected"
+    assert f"{bad}:4:3: {usbl_type}" in res.stderr
+
+
+def _rep103(v, frame: str) -> np.ndarray:
+    """``v`` (icedock's NED or FRD axes) in ``frame``: ENU is (east, north, up), FLU is
+    (forward, left, up), REP 103's; NED and FRD are icedock's own."""
+    x, y, z = v
+    return np.array(
+        {"ned": (x, y, z), "frd": (x, y, z), "enu": (y, x, -z), "flu": (x, -y, -z)}[frame]
+    )
+
+
+@pytest.mark.parametrize(
+    "body, nav", [("frd", "ned"), ("flu", "enu"), ("flu", "ned"), ("frd", "enu")]
+)
+def test_a_bag_in_any_frames_replays_to_the_logs_heading_error_and_nees(
+    logged, tmp_path, body, nav
+):
+    """The log written as a bag with its body in FRD or FLU and its navigation frame in NED or
+    ENU: the bag holds REP 103's axes, and read back through its topic map it replays to the
+    log's estimate, truth, heading error and NEES, whatever the frames."""
+    from icedock.app.ros_bag import read_bag, typestore, write_bag
+    from rosbags.highlevel import AnyReader
+    from scipy.spatial.transform import Rotation
+
+    out, _ = logged
+    log = sensor_log.read_log(out / "run.mcap")
+    topics = write_bag(log, tmp_path / "bag", body_frame=body, nav_frame=nav)
+    assert f"body_frame: {body}\nnav_frame: {nav}\n" in topics.read_text()
+    # the first of each: a body vector is the same world vector in the bag's frames as in the log's
+    truth = next(e.truth for e in log.events if isinstance(e, sensor_log.Step) and e.truth)
+    imu = next(e for e in log.events if isinstance(e, ImuSample))
+    fix = next(e for e in log.events if isinstance(e, UsblSample))
+    with AnyReader([tmp_path / "bag"], default_typestore=typestore()) as reader:
+        first = {}
+        for conn, _, raw in reader.messages():
+            first.setdefault(conn.topic, reader.deserialize(raw, conn.msgtype))
+    odom = first["/icedock/truth"]
+    q = odom.pose.pose.orientation
+    c_bag, c_b_n = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix(), np.array(truth["c_b_n"])
+    for u in np.eye(3):
+        assert c_bag @ _rep103(u, body) == pytest.approx(_rep103(c_b_n @ u, nav), abs=1e-12)
+    p, v = odom.pose.pose.position, odom.twist.twist.linear  # the twist in the body frame
+    assert [p.x, p.y, p.z] == pytest.approx(_rep103(truth["position"], nav), abs=1e-12)
+    v_b = c_b_n.T @ np.array(truth["velocity_n"])
+    assert [v.x, v.y, v.z] == pytest.approx(_rep103(v_b, body), abs=1e-12)
+    w = first["/icedock/imu"].angular_velocity
+    assert [w.x, w.y, w.z] == pytest.approx(_rep103(imu.gyro, body), abs=1e-12)
+    at = first["/icedock/usbl"].pose.pose.position
+    assert [at.x, at.y] == pytest.approx(_rep103([*fix.position, 0.0], nav)[:2], abs=1e-12)
+
+    from_bag, from_log = replay(read_bag(tmp_path / "bag", topics)), replay(log)
+    assert np.max(np.abs(from_bag.position - from_log.position)) < 1e-6  # m, ROS's ns stamps
+    np.testing.assert_allclose(from_bag.truth_position, from_log.truth_position, atol=1e-12)
+    np.testing.assert_allclose(from_bag.truth_heading, from_log.truth_heading, atol=1e-12)
+    np.testing.assert_allclose(from_bag.nees, from_log.nees, rtol=1e-6)  # the estimate's ns
+    bag_m, log_m = from_bag.metrics(), from_log.metrics()
+    assert bag_m["heading_deg"] == pytest.approx(log_m["heading_deg"], abs=1e-4)
+    assert bag_m["nees_mean"] == pytest.approx(log_m["nees_mean"], abs=1e-3)
+    assert bag_m["usbl_fixes"] == pytest.approx(log_m["usbl_fixes"], abs=1e-4)

@@ -2,17 +2,19 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import os
 import sys
+import tempfile
 import traceback
 from pathlib import Path
 from typing import Any
 
 import click
 import numpy as np
-from icedock.app.exits import EXIT_INTERNAL
+from icedock.app.exits import EXIT_BAD_INPUT, EXIT_INTERNAL
 
 LOG = click.argument("log", type=click.Path(path_type=Path))
 TOPICS = click.option(
@@ -33,6 +35,39 @@ def read_input(log: Path, topic_map: Path | None):
     from icedock.app.ros_bag import read_bag
 
     return read_bag(log, topic_map)
+
+
+def check_writable(option: str, folder: Path) -> None:
+    """Exit 2 now, not after a long replay whose result would be lost, if nothing can be
+    written into ``folder``; the disk is left as it was (a command refused for bad input
+    writes nothing, not even the folders)."""
+    missing = [p for p in (folder, *folder.parents) if not p.exists()]  # deepest first
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=folder).close()  # the real test, and it leaves no file
+    except OSError as exc:
+        click.echo(f"error: {option} {folder}: cannot write: {exc.strerror or exc}", err=True)
+        sys.exit(EXIT_BAD_INPUT)
+    finally:
+        for made in missing:  # a folder only if empty: another command may be writing into it
+            with contextlib.suppress(OSError):
+                made.rmdir()
+
+
+def errors_in_words(metrics: dict[str, Any]) -> str:
+    """A replay's errors: against truth, or against the USBL fixes when the log has no truth."""
+    truth, fixes = metrics["truth"], metrics["usbl_fixes"]
+    if truth["mean"] is not None:
+        return (
+            f"error against truth mean {truth['mean']} m, max {truth['max']} m;"
+            f" NEES {metrics['nees_mean']} (9 dof)"
+        )
+    if fixes["mean"] is None:
+        return "no truth in the log, and no USBL fix to measure against"
+    return (
+        f"no truth in the log; error against the USBL fixes mean {fixes['mean']} m,"
+        f" max {fixes['max']} m"
+    )
 
 
 @click.command("replay")
@@ -75,6 +110,8 @@ def replay_cmd(
     from icedock.app.replay import AIDING_SETS, replay
     from icedock.estimation.config import LocalizationConfig
 
+    check_writable("--out", out)
+
     @handles_input_errors
     def load():  # everything read and checked before anything is written
         cfg = config.load(LocalizationConfig, config_file) if config_file else None
@@ -107,11 +144,7 @@ def replay_cmd(
     except Exception:
         click.echo("internal error:\n" + traceback.format_exc(), err=True)
         sys.exit(EXIT_INTERNAL)
-    t = metrics["truth"]
-    click.echo(
-        f"{metrics['aiding']}: error against truth mean {t['mean']} m, max {t['max']} m; "
-        f"NEES {metrics['nees_mean']} (9 dof); {out / 'metrics.json'}"
-    )
+    click.echo(f"{metrics['aiding']}: {errors_in_words(metrics)}; {out / 'metrics.json'}")
 
 
 @click.command("eval-localization")
@@ -145,6 +178,7 @@ def eval_localization_cmd(
     from icedock.app.cli import handles_input_errors
     from icedock.app.replay import evaluate, plot_evaluation, table_markdown
 
+    check_writable("--out", out)
     contents = handles_input_errors(read_input)(log, topic_map)  # all read before any write
     workers = workers or os.cpu_count() or 1
     try:
@@ -161,5 +195,5 @@ def eval_localization_cmd(
         click.echo("internal error:\n" + traceback.format_exc(), err=True)
         sys.exit(EXIT_INTERNAL)
     for name, m in table.items():
-        click.echo(f"{name:8s} truth mean {m['truth']['mean']} m, max {m['truth']['max']} m")
+        click.echo(f"{name:8s} {errors_in_words(m)}")
     click.echo(f"{out / 'table.md'}")

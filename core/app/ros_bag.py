@@ -12,11 +12,14 @@ bag's receive time the arrival:
     geometry_msgs/PoseWithCovarianceStamped  → UsblSample (x, y and their 2×2 covariance)
     apriltag_msgs/AprilTagDetectionArray     → CameraSample (corners, undistorted by the camera
                                                model, and their bearings)
-    nav_msgs/Odometry                        → truth, optional (evaluation only)
+    nav_msgs/Odometry                        → truth, optional (evaluation only): the pose of
+                                               the body in the navigation frame, the twist
+                                               in the body frame (REP 105's child frame)
 
 Frames are stated in the map (body FRD or FLU, navigation NED or ENU) and converted to
-icedock's FRD and NED.  What the localization service is built from (configuration, tags,
-camera, start) is a setup file of the same fields as a sensor log's ``/icedock/setup``.
+icedock's FRD and NED: every vector, the USBL covariance and the truth's orientation.
+What the localization service is built from (configuration, tags, camera, start) is a setup
+file of the same fields as a sensor log's ``/icedock/setup``.
 ROS time has nanosecond stamps, so a bag written from an icedock log replays to within
 those nanoseconds of the log's estimate, not to the bit.
 """
@@ -63,7 +66,9 @@ MSGTYPES = {
     "camera": "apriltag_msgs/msg/AprilTagDetectionArray",
     "truth": "nav_msgs/msg/Odometry",
 }
-_FLIP = np.diag([1.0, -1.0, -1.0])  # FLU ↔ FRD, and ENU → NED after the swap below
+# icedock's frames from a bag's: x_frd = FRD_FROM[body_frame] @ x, x_ned = NED_FROM[nav_frame] @ x
+FRD_FROM = {"frd": np.eye(3), "flu": np.diag([1.0, -1.0, -1.0])}
+NED_FROM = {"ned": np.eye(3), "enu": np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])}
 
 
 @dataclass(frozen=True)
@@ -109,16 +114,12 @@ def _vec(v: Any) -> np.ndarray:
     return np.array([v.x, v.y, v.z], float)
 
 
-def _nav(p: np.ndarray, frame: str) -> np.ndarray:
-    return p if frame == "ned" else np.array([p[1], p[0], -p[2]])
-
-
 class _Converter:
     """Messages of one bag → samples, in icedock's frames."""
 
     def __init__(self, tmap: TopicMap, setup):
-        self.tmap, self.camera = tmap, setup.camera
-        self.body = np.eye(3) if tmap.body_frame == "frd" else _FLIP
+        self.camera = setup.camera
+        self.body, self.nav = FRD_FROM[tmap.body_frame], NED_FROM[tmap.nav_frame]
 
     def imu(self, m: Any, arrival: float) -> Sample:
         gyro, accel = self.body @ _vec(m.angular_velocity), self.body @ _vec(m.linear_acceleration)
@@ -139,11 +140,9 @@ class _Converter:
         return WaterTrackSample(_t(m.header.stamp), arrival, *self._twist(m))
 
     def usbl(self, m: Any, arrival: float) -> Sample:
-        cov = np.asarray(m.pose.covariance, float).reshape(6, 6)[:2, :2]
-        position = _nav(_vec(m.pose.pose.position), self.tmap.nav_frame)[:2]
-        if self.tmap.nav_frame == "enu":
-            cov = cov[::-1, ::-1]
-        return UsblSample(_t(m.header.stamp), arrival, position, cov)
+        cov = self.nav @ np.asarray(m.pose.covariance, float).reshape(6, 6)[:3, :3] @ self.nav.T
+        position = self.nav @ _vec(m.pose.pose.position)
+        return UsblSample(_t(m.header.stamp), arrival, position[:2], cov[:2, :2])
 
     def camera_frame(self, m: Any, arrival: float) -> Sample:
         tags = []
@@ -159,18 +158,19 @@ class _Converter:
             tags.append(TagObservation(int(d.id), pixels, self.camera.bearings(pixels)))
         return CameraSample(_t(m.header.stamp), arrival, tuple(tags))
 
+    def truth(self, m: Any) -> Step:
+        from scipy.spatial.transform import Rotation
 
-def _truth(m: Any, nav: str) -> dict[str, Any]:
-    q = m.pose.pose.orientation
-    from scipy.spatial.transform import Rotation
-
-    c = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix()
-    return {
-        "t": _t(m.header.stamp),
-        "position": _plain(_nav(_vec(m.pose.pose.position), nav)),
-        "c_b_n": _plain(c),
-        "velocity_n": _plain(c @ _vec(m.twist.twist.linear)),
-    }
+        q = m.pose.pose.orientation
+        c_b_n = self.nav @ Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix() @ self.body.T
+        t = _t(m.header.stamp)
+        truth = {
+            "t": t,
+            "position": _plain(self.nav @ _vec(m.pose.pose.position)),
+            "c_b_n": _plain(c_b_n),
+            "velocity_n": _plain(c_b_n @ self.body @ _vec(m.twist.twist.linear)),
+        }
+        return Step(t, {}, truth)
 
 
 def read_bag(bag: Path, topic_map: Path) -> Log:
@@ -179,6 +179,12 @@ def read_bag(bag: Path, topic_map: Path) -> Log:
     from rosbags.highlevel import AnyReader
 
     tmap: TopicMap = config.load(TopicMap, topic_map)
+    entries = config.read_yaml(topic_map)["topics"]
+
+    def at_entry(sensor: str, message: str) -> Diagnostic:
+        line, column = config.Source(str(topic_map)).position(entries, sensor)
+        return Diagnostic(str(topic_map), line, column, message)
+
     setup_path = topic_map.parent / tmap.setup
     try:
         setup = _setup(setup_path, config.read_yaml(setup_path))
@@ -195,37 +201,35 @@ def read_bag(bag: Path, topic_map: Path) -> Log:
         "usbl": convert.usbl,
         "camera": convert.camera_frame,
     }
-    named = [(getattr(tmap.topics, n), n) for n in MSGTYPES]
-    named = [(t, n) for t, n in named if t is not None]
-    wanted = dict(named)
-    if len(wanted) < len(named):
-        twice = sorted({t for t, _ in named if [u for u, _ in named].count(t) > 1})
-        raise _bad(topic_map, f"a topic is given for two sensors: {', '.join(twice)}")
+    wanted: dict[str, str] = {}  # topic → sensor
+    twice = []
+    for n in MSGTYPES:
+        t = getattr(tmap.topics, n)
+        if t in wanted:
+            twice.append(at_entry(n, f"topic {t} is given for two sensors: {wanted[t]}, {n}"))
+        elif t is not None:
+            wanted[t] = n
+    if twice:
+        raise InputError(twice)
     events: list[Sample | Step] = []
     try:
         with AnyReader([bag], default_typestore=typestore()) as reader:
             have = {c.topic: c for c in reader.connections}
-            missing = [t for t in wanted if t not in have]
-            wrong = [
-                f"{t} is {have[t].msgtype}, expected {MSGTYPES[n]}"
+            unusable = [
+                at_entry(n, f"topic {t} is not in {bag}")
+                if t not in have
+                else at_entry(n, f"{t} is {have[t].msgtype}, expected {MSGTYPES[n]}")
                 for t, n in wanted.items()
-                if t in have and have[t].msgtype != MSGTYPES[n]
+                if t not in have or have[t].msgtype != MSGTYPES[n]
             ]
-            if missing or wrong:
-                raise InputError(
-                    [
-                        Diagnostic(str(topic_map), 1, 1, f"topic {t} is not in {bag}")
-                        for t in missing
-                    ]
-                    + [Diagnostic(str(topic_map), 1, 1, w) for w in wrong]
-                )
+            if unusable:
+                raise InputError(unusable)
             connections = [have[t] for t in wanted]
             for conn, stamp, raw in reader.messages(connections=connections):
                 msg = reader.deserialize(raw, conn.msgtype)
                 name = wanted[conn.topic]
                 if name == "truth":
-                    truth = _truth(msg, tmap.nav_frame)
-                    events.append(Step(truth["t"], {}, truth))
+                    events.append(convert.truth(msg))
                 else:
                     events.append(readers[name](msg, stamp * 1e-9))
     except InputError:
@@ -248,11 +252,20 @@ def read_bag(bag: Path, topic_map: Path) -> Log:
     return Log(setup, {"bag": str(bag), "topic_map": str(topic_map)}, [], events)
 
 
-def write_bag(log: Log, bag: Path, storage: Literal["mcap", "sqlite3"] = "mcap") -> Path:
-    """Write ``log``'s samples and truth as a ROS 2 bag (``storage``) in icedock's frames
-    (FRD, NED), with the topic map and setup file beside it; returns the topic map's path.
+def write_bag(
+    log: Log,
+    bag: Path,
+    storage: Literal["mcap", "sqlite3"] = "mcap",
+    body_frame: Literal["frd", "flu"] = "frd",
+    nav_frame: Literal["ned", "enu"] = "ned",
+) -> Path:
+    """Write ``log``'s samples and truth as a ROS 2 bag (``storage``) in ``body_frame`` and
+    ``nav_frame``, with the topic map and setup file beside it; returns the topic map's path.
     For tests, and for users who want their icedock runs in ROS tools."""
     from rosbags.rosbag2 import StoragePlugin, Writer
+    from scipy.spatial.transform import Rotation
+
+    body, nav = FRD_FROM[body_frame].T, NED_FROM[nav_frame].T  # the reader's, inverted
 
     store = typestore()
     types = store.types
@@ -260,9 +273,9 @@ def write_bag(log: Log, bag: Path, storage: Literal["mcap", "sqlite3"] = "mcap")
     vec3, point = types["geometry_msgs/msg/Vector3"], types["geometry_msgs/msg/Point"]
     quat = types["geometry_msgs/msg/Quaternion"]
 
-    def header(t: float):
+    def header(t: float, frame_id: str = "base_link"):
         ns = round(t * 1e9)
-        return header_t(time_t(ns // 1_000_000_000, ns % 1_000_000_000), "base_link")
+        return header_t(time_t(ns // 1_000_000_000, ns % 1_000_000_000), frame_id)
 
     def v3(a) -> Any:
         return vec3(*map(float, a))
@@ -282,7 +295,7 @@ def write_bag(log: Log, bag: Path, storage: Literal["mcap", "sqlite3"] = "mcap")
             if isinstance(e, ImuSample):
                 msg = types[MSGTYPES["imu"]](
                     header(e.t_valid), quat(0.0, 0.0, 0.0, 1.0), np.full(9, -1.0),
-                    v3(e.gyro), zeros9, v3(e.accel), zeros9,
+                    v3(body @ e.gyro), zeros9, v3(body @ e.accel), zeros9,
                 )  # fmt: skip
                 write("imu", e.t_arrival, msg)
             elif isinstance(e, PressureSample):
@@ -292,7 +305,7 @@ def write_bag(log: Log, bag: Path, storage: Literal["mcap", "sqlite3"] = "mcap")
                 cov = np.zeros(36)
                 cov[[0, 7, 14]] = e.sigma**2
                 lost = isinstance(e, DvlSample) and not e.bottom_lock
-                v = np.full(3, np.nan) if lost else e.velocity
+                v = np.full(3, np.nan) if lost else body @ e.velocity
                 twist = types["geometry_msgs/msg/Twist"](v3(v), v3((0.0, 0.0, 0.0)))
                 tw = types["geometry_msgs/msg/TwistWithCovariance"](twist, cov)
                 name = "dvl" if isinstance(e, DvlSample) else "water_track"
@@ -300,9 +313,12 @@ def write_bag(log: Log, bag: Path, storage: Literal["mcap", "sqlite3"] = "mcap")
             elif isinstance(e, UsblSample):
                 cov = np.zeros((6, 6))
                 cov[:2, :2] = e.covariance
-                pose = types["geometry_msgs/msg/Pose"](point(*e.position, 0.0), quat(0, 0, 0, 1.0))
+                cov[:3, :3] = nav @ cov[:3, :3] @ nav.T
+                position = nav @ np.array([*e.position, 0.0])
+                pose = types["geometry_msgs/msg/Pose"](point(*position), quat(0, 0, 0, 1.0))
                 pc = types["geometry_msgs/msg/PoseWithCovariance"](pose, cov.ravel())
-                write("usbl", e.t_arrival, types[MSGTYPES["usbl"]](header(e.t_valid), pc))
+                fix = types[MSGTYPES["usbl"]](header(e.t_valid, "map"), pc)
+                write("usbl", e.t_arrival, fix)
             elif isinstance(e, CameraSample):
                 ap = types["apriltag_msgs/msg/Point"]
                 detections = [
@@ -321,16 +337,14 @@ def write_bag(log: Log, bag: Path, storage: Literal["mcap", "sqlite3"] = "mcap")
                 arr = types[MSGTYPES["camera"]](header(e.t_valid), detections)
                 write("camera", e.t_arrival, arr)
             elif isinstance(e, Step) and e.truth is not None:
-                from scipy.spatial.transform import Rotation
-
                 c = np.array(e.truth["c_b_n"], float)
-                q = Rotation.from_matrix(c).as_quat()
-                pose = types["geometry_msgs/msg/Pose"](point(*e.truth["position"]), quat(*q))
-                twist = types["geometry_msgs/msg/Twist"](
-                    v3(c.T @ np.array(e.truth["velocity_n"], float)), v3((0.0, 0.0, 0.0))
-                )
+                q = Rotation.from_matrix(nav @ c @ body.T).as_quat()
+                position = nav @ np.array(e.truth["position"], float)
+                pose = types["geometry_msgs/msg/Pose"](point(*position), quat(*q))
+                v_body = body @ c.T @ np.array(e.truth["velocity_n"], float)  # the child frame's
+                twist = types["geometry_msgs/msg/Twist"](v3(v_body), v3((0.0, 0.0, 0.0)))
                 odom = types[MSGTYPES["truth"]](
-                    header(e.t),
+                    header(e.t, "map"),
                     "base_link",
                     types["geometry_msgs/msg/PoseWithCovariance"](pose, np.zeros(36)),
                     types["geometry_msgs/msg/TwistWithCovariance"](twist, np.zeros(36)),
@@ -340,7 +354,7 @@ def write_bag(log: Log, bag: Path, storage: Literal["mcap", "sqlite3"] = "mcap")
     setup_file.write_text(json.dumps(_plain(log.setup)), encoding="utf-8")
     tmap = bag.parent / f"{bag.name}.topics.yaml"
     lines = ["topics:"] + [f"  {n}: {t}" for n, t in topics.items()]
-    lines += [f"setup: {setup_file.name}", "body_frame: frd", "nav_frame: ned"]
+    lines += [f"setup: {setup_file.name}", f"body_frame: {body_frame}", f"nav_frame: {nav_frame}"]
     tmap.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return tmap
 

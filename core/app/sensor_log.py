@@ -18,9 +18,11 @@ velocity without bottom lock) are written as ``null`` and read back as NaN.
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import math
 import struct
+import types
 import typing
 from dataclasses import dataclass
 from pathlib import Path
@@ -62,27 +64,98 @@ SAMPLE_TOPICS: dict[type[Sample], str] = {
 }
 TOPIC_SAMPLES = {topic: cls for cls, topic in SAMPLE_TOPICS.items()}
 
-_NUMBER = {"type": ["number", "null"]}
-_VECTOR = {"type": "array", "items": _NUMBER}
-_MATRIX = {"type": "array", "items": _VECTOR}
+_NUMBER = {"type": ["number", "null"]}  # null: a non-finite value (the writer's NaN)
+_FINITE = {"type": "number"}  # what a setup's numbers are: its configuration takes no NaN
 
 
-def _schema_of(tp: Any) -> dict[str, Any]:
-    """The JSON Schema of a field's type (arrays of numbers for numpy arrays)."""
+@dataclass(frozen=True)
+class Truth:
+    """The simulator's true state at a control step, for evaluation only."""
+
+    t: float
+    position: np.ndarray
+    c_b_n: np.ndarray
+    velocity_n: np.ndarray
+
+
+def _sized(*shape: int, number: dict[str, Any] = _NUMBER) -> dict[str, Any]:
+    """Nested arrays of ``shape`` of ``number``."""
+    schema = number
+    for n in reversed(shape):
+        schema = {"type": "array", "items": schema, "minItems": n, "maxItems": n}
+    return schema
+
+
+def _told(*shape: int) -> dict[str, Any]:
+    """An array of the setup's, finite as the configuration it came from."""
+    return _sized(*shape, number=_FINITE)
+
+
+def _at_least(minimum: float) -> dict[str, Any]:
+    return {**_FINITE, "minimum": minimum}
+
+
+# What the field types do not say: the arrays' shapes (every array field has one) and the
+# ranges the run's own configuration enforces (StartPrior, the scenario's tags and σ).  The
+# setup's configuration and camera are objects here: config.build checks them, as it checks
+# the configuration files they came from.
+FIELDS: dict[tuple[type, str], dict[str, Any]] = {
+    (ImuSample, "gyro"): _sized(3),
+    (ImuSample, "accel"): _sized(3),
+    (DvlSample, "velocity"): _sized(3),
+    (WaterTrackSample, "velocity"): _sized(3),
+    (UsblSample, "position"): _sized(2),
+    (UsblSample, "covariance"): _sized(2, 2),
+    (TagObservation, "pixels"): _sized(4, 2),
+    (TagObservation, "bearings"): _sized(4, 3),
+    (PoseEstimate, "t"): _FINITE,  # a control step's time
+    (PoseEstimate, "position"): _sized(3),
+    (PoseEstimate, "c_b_n"): _sized(3, 3),
+    (PoseEstimate, "velocity_b"): _sized(3),
+    (PoseEstimate, "angular_rate_b"): _sized(3),
+    (PoseEstimate, "covariance"): _sized(9, 9),
+    (Truth, "t"): _FINITE,
+    (Truth, "position"): _sized(3),
+    (Truth, "c_b_n"): _sized(3, 3),
+    (Truth, "velocity_n"): _sized(3),
+    (LocalizationSetup, "config"): {"type": "object"},
+    (LocalizationSetup, "camera"): {"type": "object"},
+    (LocalizationSetup, "start_position"): _told(3),
+    (LocalizationSetup, "start_covariance"): _told(9, 9),
+    (LocalizationSetup, "rest_s"): _at_least(0.0),
+    (TagPrior, "size"): _at_least(0.01),
+    (TagPrior, "position"): _told(3),
+    (TagPrior, "c_m_n"): _told(3, 3),
+    (TagPrior, "sigma_position"): _at_least(0.0),
+    (TagPrior, "sigma_angle"): _at_least(0.0),
+    (UsblTransceiverPrior, "position"): _told(3),
+    (UsblTransceiverPrior, "sigma_position"): _at_least(0.0),
+    (UsblTransceiverPrior, "sigma_heading"): _at_least(0.0),
+    (CalibrationPrior, "dvl_alignment_sigma"): _at_least(0.0),
+    (CalibrationPrior, "camera_alignment_sigma"): _at_least(0.0),
+}
+
+
+def _schema_of(tp: Any, number: dict[str, Any]) -> dict[str, Any]:
+    """The JSON Schema of a field's type, its numbers ``number``."""
     origin, args = typing.get_origin(tp), typing.get_args(tp)
-    if tp is np.ndarray:
-        return {"type": "array", "items": {"anyOf": [_NUMBER, _VECTOR]}}
     if tp is bool:
         return {"type": "boolean"}
     if tp is int:
         return {"type": "integer"}
     if tp is float:
-        return _NUMBER
-    if origin is tuple and args and dataclasses.is_dataclass(args[0]):
-        return {"type": "array", "items": _object_schema(args[0])}
-    if origin in (tuple, list):
-        return _VECTOR
-    return {}
+        return number
+    if dataclasses.is_dataclass(tp):
+        return _object_schema(tp, number)
+    if origin in (typing.Union, types.UnionType):  # X | None
+        (inner,) = (a for a in args if a is not type(None))
+        schema = _schema_of(inner, number)
+        return {**schema, "type": [schema["type"], "null"]}
+    if args and args[-1] is Ellipsis:  # tuple[X, ...]
+        return {"type": "array", "items": _schema_of(args[0], number)}
+    if origin is tuple:  # tuple[float, float, float]
+        return _sized(len(args), number=number)
+    raise TypeError(f"no JSON Schema for {tp!r}: give its field one in FIELDS")
 
 
 _HINTS: dict[type, dict[str, Any]] = {}
@@ -96,16 +169,155 @@ def _hints(cls: type) -> dict[str, Any]:
     return _HINTS[cls]
 
 
-def _object_schema(cls: Any) -> dict[str, Any]:
+def _object_schema(
+    cls: Any, number: dict[str, Any] = _NUMBER, extra: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """A dataclass's message: its fields (required unless they have a default), no others
+    but ``extra``."""
     hints = _hints(cls)
-    fields = [f.name for f in dataclasses.fields(cls)]
+    fields = dataclasses.fields(cls)
+    properties = {
+        f.name: FIELDS.get((cls, f.name)) or _schema_of(hints[f.name], number) for f in fields
+    }
     return {
         "type": "object",
         "title": cls.__name__,
         "description": (cls.__doc__ or "").strip().split("\n\n")[0],
-        "properties": {name: _schema_of(hints[name]) for name in fields},
-        "required": fields,
+        "properties": properties | (extra or {}),
+        "required": [
+            f.name
+            for f in fields
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+        ],
+        "additionalProperties": False,
     }
+
+
+SETUP_SCHEMA = _object_schema(
+    LocalizationSetup,
+    _FINITE,
+    {
+        "log_schema_version": {"type": "integer"},
+        "icedock_version": {"type": "string"},
+        "run": {"type": "object"},
+    },
+)
+SETUP_SCHEMA["description"] = "what the localization service was built and started from"
+# each channel's schema, as the writer registers it and the reader checks every message
+SCHEMAS: dict[str, dict[str, Any]] = {
+    SETUP: SETUP_SCHEMA,
+    FAULTS: {
+        "type": "object",
+        "title": "Faults",
+        "description": "the faults applied (each checked by the fault loader)",
+        "properties": {"faults": {"type": "array", "items": {"type": "object"}}},
+        "required": ["faults"],
+        "additionalProperties": False,
+    },
+    ESTIMATE: _object_schema(PoseEstimate),
+    TRUTH: _object_schema(Truth),
+    **{topic: _object_schema(cls) for cls, topic in SAMPLE_TOPICS.items()},
+}
+
+
+class SchemaError(ValueError):
+    """A message that is not its channel's schema: the field, what was expected and what the
+    message has."""
+
+
+# JSON's types by the Python types json.loads gives ("integer": a whole number, a number too);
+# bool before int, which it is a subclass of: JSON's true is not a number
+_KINDS = {
+    type(None): "null",
+    bool: "boolean",
+    int: "integer",
+    float: "number",
+    str: "string",
+    list: "array",
+    dict: "object",
+}
+
+
+def _kind(value: Any) -> str:
+    """The JSON type of a decoded value (of YAML's subclasses too, a bag's setup file)."""
+    kind = _KINDS.get(type(value))
+    if kind is None:
+        kind = next((k for cls, k in _KINDS.items() if isinstance(value, cls)), "unknown")
+    return kind
+
+
+def _expected(schema: dict[str, Any]) -> str:
+    """What ``schema`` asks for, in words: "3 numbers", "a 2×2 array of numbers"."""
+    kinds = schema.get("type", [])
+    kinds = [kinds] if isinstance(kinds, str) else kinds
+    shape, inner = [], schema
+    while inner.get("minItems") is not None and inner.get("minItems") == inner.get("maxItems"):
+        shape.append(inner["minItems"])
+        inner = inner["items"]
+    if len(shape) == 1:
+        words = f"{shape[0]} numbers"
+    elif shape:
+        words = f"a {'×'.join(map(str, shape))} array of numbers"
+    elif "array" in kinds:
+        items = schema["items"]
+        if items.get("type") == "object":
+            words = f"an array of {items['title'] + ' ' if 'title' in items else ''}objects"
+        else:
+            words = f"an array of {_expected(items)}"
+    elif "object" in kinds:
+        words = f"a {schema['title']} object" if "title" in schema else "an object"
+    else:
+        words = {"boolean": "true or false", "integer": "an integer", "string": "a string"}.get(
+            kinds[0], "a number"
+        )
+        if "minimum" in schema:
+            words += f" ≥ {schema['minimum']:g}"
+    return words + (" or null" if "null" in kinds else "")
+
+
+# the exact Python types of decoded JSON an array of numbers may hold, without a look at each
+_PLAIN = {id(_NUMBER): (float, int, type(None)), id(_FINITE): (float, int)}
+
+
+def check(schema: dict[str, Any], value: Any, field: str = "") -> None:
+    """Raise :class:`SchemaError` for the first place where ``value`` (decoded JSON) is not
+    ``schema``: the subset of JSON Schema that :data:`SCHEMAS` uses."""
+
+    def bad(why: str) -> SchemaError:
+        got = json.dumps(value, default=repr)
+        got = got if len(got) <= 80 else got[:77] + "..."
+        return SchemaError(f"{f'field {field!r}: ' if field else ''}{why}, got {got}")
+
+    kind = _kind(value)
+    allowed = schema.get("type", kind)
+    allowed = [allowed] if isinstance(allowed, str) else allowed
+    if kind not in allowed and not (kind == "integer" and "number" in allowed):
+        raise bad(f"expected {_expected(schema)}")
+    if kind in ("integer", "number") and value < schema.get("minimum", value):
+        raise bad(f"expected {_expected(schema)}")
+    if kind == "array":
+        if not schema.get("minItems", 0) <= len(value) <= schema.get("maxItems", len(value)):
+            raise bad(f"expected {_expected(schema)}")
+        items = schema.get("items", {})
+        plain = _PLAIN.get(id(items))  # the bulk of a log: it halves the time of a check
+        if plain is None or not all(type(item) in plain for item in value):
+            for i, item in enumerate(value):
+                check(items, item, f"{field}[{i}]")
+    elif kind == "object":
+        properties = schema.get("properties", {})
+        for name in schema.get("required", ()):
+            if name not in value:
+                raise SchemaError(f"missing field {f'{field}.{name}' if field else name!r}")
+        for name, item in value.items():
+            inner = properties.get(name)
+            if inner is None and schema.get("additionalProperties") is False:
+                raise SchemaError(
+                    f"unknown field {f'{field}.{name}' if field else name!r}"
+                    + config.did_you_mean(str(name), properties)
+                )
+            plain = _PLAIN.get(id(inner))
+            if inner is not None and (plain is None or type(item) not in plain):
+                check(inner, item, f"{field}.{name}" if field else name)
 
 
 def _plain(value: Any) -> Any:
@@ -131,23 +343,33 @@ def _array(value: Any) -> np.ndarray:
     return np.array(value, dtype=float)  # None (a non-finite value) reads as NaN
 
 
-def _sample(cls: type[Sample], data: dict[str, Any]) -> Sample:
-    """A sample back from its message (the inverse of :func:`_plain`)."""
+def _build(cls: type, data: dict[str, Any], **given: Any) -> Any:
+    """A dataclass back from its checked message (the inverse of :func:`_plain`): the fields
+    ``given`` as they are, the absent ones at their defaults."""
     hints = _hints(cls)
-    kwargs: dict[str, Any] = {}
-    for f in dataclasses.fields(cls):
-        value, tp = data[f.name], hints[f.name]
-        if tp is np.ndarray:
-            value = _array(value)
-        elif tp is float:
-            value = math.nan if value is None else float(value)
-        elif typing.get_origin(tp) is tuple:  # a camera frame's tags
-            value = tuple(
-                TagObservation(int(t["tag_id"]), _array(t["pixels"]), _array(t["bearings"]))
-                for t in value
-            )
-        kwargs[f.name] = value
-    return cls(**kwargs)
+    kwargs = {
+        name: _value(hints[name], data[name])
+        for name in (f.name for f in dataclasses.fields(cls))
+        if name in data and name not in given
+    }
+    return cls(**kwargs, **given)
+
+
+def _value(tp: Any, value: Any) -> Any:
+    if tp is np.ndarray:
+        return _array(value)
+    if tp is float:
+        return math.nan if value is None else float(value)
+    if value is None or tp in (bool, int):
+        return value
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):  # a class, not an instance
+        return _build(tp, value)
+    args = [a for a in typing.get_args(tp) if a is not type(None) and a is not Ellipsis]
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):  # X | None, not None here
+        return _value(args[0], value)
+    if len(args) == 1:  # tuple[X, ...]
+        return tuple(_value(args[0], v) for v in value)
+    return tuple(_value(a, v) for a, v in zip(args, value))
 
 
 def _arrays(data: dict[str, Any]) -> dict[str, Any]:
@@ -172,31 +394,7 @@ class SensorLog:
         self._writer.start(profile=PROFILE, library=f"icedock {__version__}")
         self._channels: dict[str, int] = {}
         self._sequence = 0
-        setup_schema = {
-            "type": "object",
-            "title": "LocalizationSetup",
-            "description": "what the localization service was built and started from",
-        }
-        estimate_schema = _object_schema(PoseEstimate)
-        truth_schema = {
-            "type": "object",
-            "title": "Truth",
-            "description": "the simulator's true state at the control rate (evaluation only)",
-            "properties": {
-                "t": _NUMBER,
-                "position": _VECTOR,
-                "c_b_n": _MATRIX,
-                "velocity_n": _VECTOR,
-            },
-        }
-        schemas = {
-            SETUP: setup_schema,
-            FAULTS: {"type": "object", "title": "Faults", "description": "the faults applied"},
-            ESTIMATE: estimate_schema,
-            TRUTH: truth_schema,
-            **{topic: _object_schema(cls) for cls, topic in SAMPLE_TOPICS.items()},
-        }
-        for topic, schema in schemas.items():
+        for topic, schema in SCHEMAS.items():
             schema_id = self._writer.register_schema(
                 name=schema["title"], encoding="jsonschema", data=json.dumps(schema).encode()
             )
@@ -274,99 +472,144 @@ def _bad(path: Path, message: str) -> InputError:
     return InputError([Diagnostic(str(path), 1, 1, message)])
 
 
-def _messages(path: Path) -> Iterator[tuple[str, int, dict[str, Any]]]:
+MAGIC = b"\x89MCAP0\r\n"  # an MCAP file's first and last 8 bytes
+
+
+def _records(path: Path) -> Iterator[tuple[Any, Any, Any]]:
+    """The (schema, channel, message) records of the MCAP file at ``path``, in file order;
+    InputError for a file that is not a whole MCAP file of icedock's profile."""
     from mcap.exceptions import McapError
     from mcap.reader import make_reader
+    from mcap.stream_reader import CRCValidationError
+    from zstandard import ZstdError
 
+    # what the reader raises on damaged bytes: its own errors and those of what it reads with,
+    # and a damaged length it allocates (MemoryError) or offset it seeks to (OSError)
+    damaged = (
+        McapError,
+        ZstdError,
+        EOFError,
+        ValueError,
+        KeyError,
+        struct.error,
+        MemoryError,
+        OSError,
+    )
+    damage = {
+        ZstdError: "a zstd chunk there does not decompress",
+        CRCValidationError: "a chunk there does not match its CRC",
+    }
     try:
         with path.open("rb") as f:
-            reader = make_reader(f)
-            header = reader.get_header()
-            if header.profile != PROFILE:
-                raise _bad(path, f"not an icedock sensor log (MCAP profile {header.profile!r})")
-            for _, channel, message in reader.iter_messages(log_time_order=False):
-                try:
-                    data = json.loads(message.data)
-                except ValueError as exc:
-                    raise _bad(
-                        path, f"{channel.topic}: message {message.sequence}: {exc}"
-                    ) from None
-                yield channel.topic, message.sequence, data
+            size = f.seek(0, io.SEEK_END)
+            f.seek(max(0, size - len(MAGIC)))
+            tail = f.read()
+            f.seek(0)
+            if f.read(len(MAGIC)) != MAGIC:
+                raise _bad(path, "not a complete MCAP file: it does not begin with MCAP's magic")
+            if size < 2 * len(MAGIC) or tail != MAGIC:
+                raise _bad(
+                    path, f"not a complete MCAP file: cut short at byte {size}, before its footer"
+                )
+            f.seek(0)
+            reader = make_reader(f, validate_crcs=True)  # the CRCs catch damage zstd lets by
+            try:
+                profile = reader.get_header().profile
+                if profile != PROFILE:
+                    raise _bad(path, f"not an icedock sensor log (MCAP profile {profile!r})")
+                yield from reader.iter_messages(log_time_order=False)
+            except damaged as exc:
+                why = damage.get(type(exc), "a record there is damaged")
+                raise _bad(
+                    path,
+                    f"not a complete MCAP file: damaged, reading stopped at byte {f.tell()} of"
+                    f" {size}: {why}",
+                ) from None
     except OSError as exc:
         raise _bad(path, f"cannot read: {exc.strerror or exc}") from None
-    except (McapError, EOFError, ValueError, KeyError, struct.error) as exc:
-        raise _bad(path, f"not a complete MCAP file: {type(exc).__name__}: {exc}") from None
 
 
-def _setup(path: Path, data: dict[str, Any]) -> LocalizationSetup:
+def _check_channel(path: Path, schema: Any, channel: Any, sequence: int) -> None:
+    """A channel of the log is one of icedock's, with its schema and encodings."""
+    expected = SCHEMAS.get(channel.topic)
+    if expected is None:
+        raise _bad(
+            path,
+            f"unknown channel {channel.topic!r} (message {sequence}); an icedock log has "
+            + ", ".join(SCHEMAS),
+        )
+    name, encoding = (schema.name, schema.encoding) if schema is not None else (None, None)
+    if (name, encoding, channel.message_encoding) != (expected["title"], "jsonschema", "json"):
+        raise _bad(
+            path,
+            f"channel {channel.topic}: schema {name!r} ({encoding}), messages in"
+            f" {channel.message_encoding}; expected schema {expected['title']!r} (jsonschema),"
+            " messages in json",
+        )
+
+
+def _setup(path: Path, data: Any) -> LocalizationSetup:
+    """The setup of a log's /icedock/setup message (or of a bag's setup file), checked."""
+    check(SETUP_SCHEMA, data)
     src = config.Source(str(path))
     cfg = config.build(LocalizationConfig, data["config"], src, "setup.config")
     camera = config.build(CameraModel, data["camera"], src, "setup.camera")
     src.raise_if_any()
-    tags = tuple(
-        TagPrior(
-            int(t["tag_id"]),
-            float(t["size"]),
-            _array(t["position"]),
-            _array(t["c_m_n"]),
-            float(t["sigma_position"]),
-            float(t["sigma_angle"]),
-        )
-        for t in data["tags"]
-    )
-    bound = [float(a) for a in data["max_acceleration"]]
-    # absent from logs before the calibration states: every calibration taken as exact
-    told = data.get("calibration", {})
-    survey = told.get("usbl_transceiver")
-    calibration = CalibrationPrior(
-        None
-        if survey is None
-        else UsblTransceiverPrior(
-            _array(survey["position"]),
-            float(survey["sigma_position"]),
-            float(survey["sigma_heading"]),
-        ),
-        float(told.get("dvl_alignment_sigma", 0.0)),
-        float(told.get("camera_alignment_sigma", 0.0)),
-    )
-    return LocalizationSetup(
-        cfg,
-        tags,
-        camera,
-        (bound[0], bound[1], bound[2]),
-        _array(data["start_position"]),
-        float(data["start_yaw"]),
-        _array(data["start_covariance"]),
-        calibration,
-        float(data.get("rest_s", 0.0)),  # absent from logs before the start at rest
-    )
+    # calibration is absent from logs before the calibration states (every one exact), rest_s
+    # from those before the start at rest: their defaults
+    return _build(LocalizationSetup, data, config=cfg, camera=camera)
+
+
+def _faults(path: Path, data: Any) -> list:
+    """The faults of a log's /icedock/faults message, checked as the fault loader checks a
+    fault file."""
+    from icedock.sim.faults import parse_faults
+
+    check(SCHEMAS[FAULTS], data)
+    src = config.Source(str(path))
+    parse_faults(data["faults"], src)
+    src.raise_if_any()
+    return data["faults"]
 
 
 def read_log(path: Path) -> Log:
     """The log at ``path``, checked: InputError naming the file and the channel or message
-    for anything that is not a complete icedock log of a known schema version."""
+    for anything that is not a complete icedock log of a known schema version, every message
+    against its channel's schema (:data:`SCHEMAS`)."""
     setup: LocalizationSetup | None = None
     run: dict[str, Any] = {}
     faults: list = []
     events: list[Sample | Step] = []
     last = -1
-    for topic, sequence, data in _messages(path):
-        if sequence <= last:
-            raise _bad(path, f"{topic}: message {sequence} out of order (after {last})")
-        last = sequence
+    checked: set[int] = set()  # the channels whose schema and encodings were checked
+    for schema, channel, message in _records(path):
+        topic, sequence = channel.topic, message.sequence
+        if channel.id not in checked:
+            _check_channel(path, schema, channel, sequence)
+            checked.add(channel.id)
+        where = f"channel {topic}, message {sequence} (log time {message.log_time / 1e9:g} s)"
         try:
+            if sequence <= last:
+                raise SchemaError(f"out of order (after message {last})")
+            last = sequence
+            try:
+                data = json.loads(message.data)
+            except ValueError as exc:
+                raise SchemaError(f"not JSON: {exc}") from None
             if topic == SETUP:
-                version = data.get("log_schema_version")
-                if version != LOG_SCHEMA_VERSION:
+                version = data.get("log_schema_version") if isinstance(data, dict) else None
+                if isinstance(data, dict) and version != LOG_SCHEMA_VERSION:
                     raise _bad(
                         path,
                         f"log schema version {version!r}, this icedock reads {LOG_SCHEMA_VERSION}",
                     )
                 setup, run = _setup(path, data), data.get("run", {})
             elif topic == FAULTS:
-                faults = data["faults"]
-            elif topic in TOPIC_SAMPLES:
-                events.append(_sample(TOPIC_SAMPLES[topic], data))
+                faults = _faults(path, data)
+            else:
+                check(SCHEMAS[topic], data)
+            if topic in TOPIC_SAMPLES:
+                events.append(_build(TOPIC_SAMPLES[topic], data))
             elif topic == ESTIMATE:
                 events.append(Step(float(data["t"]), _arrays(data)))
             elif topic == TRUTH:
@@ -374,14 +617,18 @@ def read_log(path: Path) -> Log:
                 # lags the step by a sample at times (seen 8 ms behind at 627 s of a survey)
                 step = events[-1] if events else None
                 if not isinstance(step, Step) or step.truth is not None:
-                    raise _bad(path, f"{TRUTH}: message {sequence} does not follow its estimate")
+                    raise SchemaError(f"does not follow its {ESTIMATE}")
                 step.t, step.truth = float(data["t"]), _arrays(data)
-            else:
-                raise _bad(path, f"unknown channel {topic!r} (message {sequence})")
-        except (KeyError, TypeError, ValueError) as exc:
-            raise _bad(path, f"{topic}: message {sequence}: bad field: {exc!r}") from None
+        except SchemaError as exc:
+            raise _bad(path, f"{where}: {exc}") from None
+        except InputError as exc:  # the configuration's or the fault loader's own diagnostics
+            raise InputError(
+                [dataclasses.replace(d, message=f"{where}: {d.message}") for d in exc.diagnostics]
+            ) from None
     if setup is None:
         raise _bad(path, f"no {SETUP} message: not an icedock sensor log")
+    if not any(isinstance(e, ImuSample) for e in events):
+        raise _bad(path, f"no {SAMPLE_TOPICS[ImuSample]} message: the estimate runs on the IMU")
     if not any(isinstance(e, Step) for e in events):
         raise _bad(
             path,
