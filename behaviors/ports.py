@@ -81,12 +81,17 @@ def from_text(text: str, port_type: PortType) -> Any:
     return text if text.startswith("{") and text.endswith("}") else port_type.from_text(text)
 
 
+def is_key(text: str) -> bool:
+    """Whether ``text`` is a blackboard key (``@`` for the root's), as ``{key}`` names one."""
+    return _BARE_KEY.fullmatch(text) is not None
+
+
 def parse_output_key(value: Any, port_name: str) -> Ref:
     """The key an output port writes: ``{key}``, ``{=}`` or, as BT.CPP 4 allows, a bare name."""
     ref = parse_ref(value, port_name)
     if ref is not None:
         return ref
-    if isinstance(value, str) and _BARE_KEY.fullmatch(value):
+    if isinstance(value, str) and is_key(value):
         return Ref(value)
     raise PortValueError(
         f"an output port takes a blackboard key such as '{{{port_name}}}', got {value!r}"

@@ -210,7 +210,9 @@ def test_tick_initial_entries_and_timeouts(tmp_path):
     assert (
         unresolved.exit_code == 2 and "blackboard entry 'ms' is never written" in unresolved.stderr
     )
-    assert run("tick", mission, "--set", "nonsense").exit_code == 2
+    for bad in ("nonsense", "a b=1", "=1", "1x=2"):  # not key=value with a blackboard key
+        refused = run("tick", mission, "--set", bad)
+        assert refused.exit_code == 2 and "expected key=value" in refused.stderr, bad
 
 
 def test_internal_errors_exit_3(monkeypatch):

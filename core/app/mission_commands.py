@@ -23,7 +23,7 @@ import click
 from icedock.app import exits
 from icedock.app.params import MissionPath, PackagedMission
 from icedock.behaviors.node import Status
-from icedock.behaviors.ports import REQUIRED, Port
+from icedock.behaviors.ports import REQUIRED, Port, is_key
 from icedock.behaviors.registry import REGISTRY
 from icedock.config import Diagnostic, InputError
 from icedock.missions import load, xml
@@ -426,8 +426,18 @@ def export_xml_cmd(file: Path, output: Path | None) -> None:
 
 def _assignment(text: str) -> tuple[str, object]:
     key, sep, raw = text.partition("=")
-    if not sep or not key:
-        raise InputError([Diagnostic("--set", 0, 0, f"expected key=value, got {text!r}")])
+    if not sep or not is_key(key):
+        raise InputError(
+            [
+                Diagnostic(
+                    "--set",
+                    0,
+                    0,
+                    f"expected key=value with a blackboard key (a letter or _, then letters, "
+                    f"digits or _; @ first for the root's), got {text!r}",
+                )
+            ]
+        )
     value = YAML(typ="safe").load(raw) if raw else ""
     return key, value
 
