@@ -291,7 +291,18 @@ def test_a_run_ended_by_an_exception_leaves_a_recording_rerun_verifies(tmp_path)
     assert json.loads((tmp_path / "s.json").read_text())["outcome"] == "error"
     check = verify(tmp_path / "r.rrd")
     assert check.returncode == 0, check.stderr
-    assert "/log" in read_chunks(tmp_path / "r.rrd")
+    _, log = series(read_chunks(tmp_path / "r.rrd"), "/log", "TextLog:text")
+    assert log[-1][0].endswith(": a node raised (the summary's errors)")
+
+
+def test_a_recording_says_how_the_run_ended(tmp_path):
+    """A run stopped by its time limit says so last in its log, at the time it stopped."""
+    mission = tmp_path / "hold.yaml"
+    mission.write_text("main: M\ntrees:\n  M:\n    HoldPosition: {duration_s: 600}\n")
+    res = icedock("run", mission, "--max-sim-time", "3", "--record", tmp_path / "r.rrd")
+    assert res.returncode == 1
+    times, log = series(read_chunks(tmp_path / "r.rrd"), "/log", "TextLog:text")
+    assert log[-1][0].startswith("run ended at 3.0 s: the time limit") and times[-1] >= 3.0
 
 
 def test_icedock_view_web_serves_the_viewer_and_stops(docking):

@@ -44,6 +44,16 @@ from icedock.vehicle.control import ControlConfig
 from icedock.vehicle.params import Mismatch, load_params
 
 Outcome = Literal["success", "failure", "timeout", "error", "interrupted"]
+# how the loop ended, as the recording's last log line says it (the summary's outcome also
+# weighs a docking claim against the simulator)
+ENDED: dict[Outcome | None, tuple[str, str]] = {
+    "success": ("the tree succeeded", "INFO"),
+    "failure": ("the tree failed", "WARN"),
+    "timeout": ("the time limit (--max-sim-time) was reached", "WARN"),
+    "error": ("a node raised (the summary's errors)", "ERROR"),
+    "interrupted": ("interrupted", "WARN"),
+    None: ("an internal error stopped it", "ERROR"),
+}
 # the summary's layout; raised when a field changes meaning or goes (docs/run.md lists them)
 SUMMARY_SCHEMA_VERSION = 3
 # events of one kind listed, as a fault can make thousands: per (sensor, reason) of the
@@ -269,6 +279,8 @@ class Run:
             self._restore_handlers()
             world.close()
             if self.recorder is not None:
+                why, level = ENDED[outcome]
+                self.recorder.log(sim.time, f"run ended at {sim.time:.1f} s: {why}", level)
                 self.recorder.close()
             if self.log is not None:
                 self.log.close()
