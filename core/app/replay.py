@@ -82,10 +82,14 @@ class Replay:
         fix = np.array([f.position for f in self.fixes])[inside]
         return np.hypot(fix[:, 0] - north, fix[:, 1] - east)
 
+    def heading_errors(self) -> np.ndarray:
+        """|truth − estimate| of the heading (deg) at every step (NaN without truth)."""
+        return np.rad2deg(np.abs(wrap_angle(self.truth_heading - self.heading)))
+
     def metrics(self) -> dict[str, Any]:
         """The figures of one aiding set: errors against truth and fixes, heading, NEES."""
         known = np.isfinite(self.truth_heading)  # the steps with truth
-        heading = np.rad2deg(np.abs(wrap_angle(self.truth_heading - self.heading)))[known]
+        heading = self.heading_errors()[known]
         path = self.truth_position[known]
         path_m = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
         errors = self.errors()[known]
@@ -310,7 +314,7 @@ def table_markdown(table: dict[str, dict[str, Any]], log_name: str) -> str:
 
 def plot_evaluation(replays: dict[str, Replay], out: Path) -> None:
     """fig5.png (top view of the four estimates, truth and the fixes, like the paper's fig. 5)
-    and errors.png (error against time, per set)."""
+    and errors.png (position and heading error against time, per set)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -330,11 +334,15 @@ def plot_evaluation(replays: dict[str, Replay], out: Path) -> None:
     fig.tight_layout()
     fig.savefig(out / "fig5.png", dpi=120)
     plt.close(fig)
-    fig, ax = plt.subplots(figsize=(9, 4))
+    fig, (position, heading) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
     for name, r in replays.items():
-        ax.plot(r.t, r.errors(), lw=1, label=SET_NAMES[name])
-    ax.set(xlabel="t (s)", ylabel="|truth − estimate| (m)", yscale="log", title="position error")
-    ax.legend(fontsize=8)
+        position.plot(r.t, r.errors(), lw=1, label=SET_NAMES[name])
+        heading.plot(r.t, r.heading_errors(), lw=1, label=SET_NAMES[name])
+    position.set(ylabel="|truth − estimate| (m)", yscale="log", title="position error")
+    # from 0.01°: below it the curves are only the error's sign changes
+    heading.set(xlabel="t (s)", ylabel="|truth − estimate| (deg)", yscale="log", ylim=(1e-2, None))
+    heading.set_title("heading error")
+    position.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "errors.png", dpi=120)
     plt.close(fig)
