@@ -1,13 +1,17 @@
-"""Command-line parameter types shared by the commands (no command imports, so any command
-module can use them whatever the import order)."""
+"""Command-line parameter types and checks shared by the commands (no command imports, so any
+command module can use them whatever the import order)."""
 
 from __future__ import annotations
 
+import contextlib
+import sys
+import tempfile
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import click
+from icedock.app.exits import EXIT_BAD_INPUT
 
 
 class PackagedMission(type(Path())):  # type: ignore[misc]  # PosixPath or WindowsPath
@@ -36,3 +40,26 @@ class MissionPath(click.Path):
                 if (packaged / name).is_file():
                     return PackagedMission(packaged / name)
         return super().convert(value, param, ctx)
+
+
+def check_writable(option: str, path: Path, *, folder: bool = False) -> None:
+    """Exit 2 now, not after a long run whose result would be lost, if ``path`` (a file, or
+    with ``folder`` a folder to write into) cannot be written.  The real test, leaving the disk
+    as it was: a command refused for bad input writes nothing, not even the folders."""
+    into = path if folder else path.parent
+    missing = [p for p in (into, *into.parents) if not p.exists()]  # deepest first
+    existed = path.exists()
+    try:
+        into.mkdir(parents=True, exist_ok=True)
+        if folder:
+            tempfile.TemporaryFile(dir=into).close()  # leaves no file
+        else:
+            path.open("a").close()
+    except OSError as exc:
+        click.echo(f"error: {option} {path}: cannot write: {exc.strerror or exc}", err=True)
+        sys.exit(EXIT_BAD_INPUT)
+    finally:
+        undo = [] if existed or folder else [path.unlink]
+        for step in undo + [made.rmdir for made in missing]:  # a folder only if empty: another
+            with contextlib.suppress(OSError):  # command may be writing into it
+                step()

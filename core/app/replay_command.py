@@ -2,19 +2,18 @@
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import json
 import os
 import sys
-import tempfile
 import traceback
 from pathlib import Path
 from typing import Any
 
 import click
 import numpy as np
-from icedock.app.exits import EXIT_BAD_INPUT, EXIT_INTERNAL
+from icedock.app.exits import EXIT_INTERNAL
+from icedock.app.params import check_writable
 
 LOG = click.argument("log", type=click.Path(path_type=Path))
 TOPICS = click.option(
@@ -35,23 +34,6 @@ def read_input(log: Path, topic_map: Path | None):
     from icedock.app.ros_bag import read_bag
 
     return read_bag(log, topic_map)
-
-
-def check_writable(option: str, folder: Path) -> None:
-    """Exit 2 now, not after a long replay whose result would be lost, if nothing can be
-    written into ``folder``; the disk is left as it was (a command refused for bad input
-    writes nothing, not even the folders)."""
-    missing = [p for p in (folder, *folder.parents) if not p.exists()]  # deepest first
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        tempfile.TemporaryFile(dir=folder).close()  # the real test, and it leaves no file
-    except OSError as exc:
-        click.echo(f"error: {option} {folder}: cannot write: {exc.strerror or exc}", err=True)
-        sys.exit(EXIT_BAD_INPUT)
-    finally:
-        for made in missing:  # a folder only if empty: another command may be writing into it
-            with contextlib.suppress(OSError):
-                made.rmdir()
 
 
 def errors_in_words(metrics: dict[str, Any]) -> str:
@@ -110,7 +92,7 @@ def replay_cmd(
     from icedock.app.replay import AIDING_SETS, replay
     from icedock.estimation.config import LocalizationConfig
 
-    check_writable("--out", out)
+    check_writable("--out", out, folder=True)
 
     @handles_input_errors
     def load():  # everything read and checked before anything is written
@@ -178,7 +160,7 @@ def eval_localization_cmd(
     from icedock.app.cli import handles_input_errors
     from icedock.app.replay import evaluate, plot_evaluation, table_markdown
 
-    check_writable("--out", out)
+    check_writable("--out", out, folder=True)
     contents = handles_input_errors(read_input)(log, topic_map)  # all read before any write
     workers = workers or os.cpu_count() or 1
     try:

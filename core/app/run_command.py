@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import itertools
 import json
 import socket
@@ -20,7 +19,7 @@ from icedock.app.exits import (
     EXIT_INTERRUPTED,
     EXIT_OK,
 )
-from icedock.app.params import MissionPath
+from icedock.app.params import MissionPath, check_writable
 from icedock.config import InputError
 from tqdm import tqdm
 
@@ -250,24 +249,8 @@ def run(
             click.echo(f"error: {option} and {other} name one file, {path}", err=True)
             sys.exit(EXIT_BAD_INPUT)
     for option, path in outputs.items():
-        if path is None:  # fail now, not after a long run whose result would be lost
-            continue
-        # the real test of writability, leaving the disk as it was: a run refused for bad
-        # input writes nothing, not even the folders
-        missing = [p for p in path.parents if not p.exists()]  # deepest first
-        existed = path.exists()
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            with path.open("a"):
-                pass
-        except OSError as exc:
-            click.echo(f"error: {option} {path}: cannot write: {exc.strerror}", err=True)
-            sys.exit(EXIT_BAD_INPUT)
-        finally:
-            undo = ([] if existed else [path.unlink]) + [folder.rmdir for folder in missing]
-            for step in undo:  # a folder only if empty: another run may be writing into it
-                with contextlib.suppress(OSError):
-                    step()
+        if path is not None:
+            check_writable(option, path)
     if live and connect_url is None:
         try:
             connect_url = spawn_viewer()
