@@ -581,6 +581,14 @@ def test_import_and_export_commands(tmp_path):
     assert ticked.exit_code == 0 and '  report: "docked after 2 attempts"' in ticked.output
 
 
+def test_import_xml_refuses_a_yaml_mission(tmp_path):
+    output = tmp_path / "out.yaml"
+    result = invoke("import-xml", "basin_docking", "-o", output)
+    assert result.exit_code == 2 and not output.exists()
+    assert "import-xml reads a BehaviorTree.CPP XML file" in result.stderr
+    assert "icedock fmt basin_docking prints it" in result.stderr
+
+
 def test_every_command_refuses_a_document_without_trees(tmp_path):
     path = tmp_path / "notree.xml"
     path.write_text('<root BTCPP_format="4"><TreeNodesModel/></root>')

@@ -394,6 +394,11 @@ _MOVED_HELP = (
 )
 
 
+def _named(file: Path) -> str:
+    """How the user named ``file``: a packaged mission by its name, else its path."""
+    return file.stem if isinstance(file, PackagedMission) else str(file)
+
+
 @click.command("import-xml", epilog=_MOVED_HELP)
 @click.argument("file", type=MissionPath())
 @click.option("-o", "--output", type=_FILE, help="Write the YAML to this file instead of stdout.")
@@ -405,6 +410,18 @@ def import_xml_cmd(file: Path, output: Path | None) -> None:
     Example:
       icedock import-xml groot_tree.xml -o mission.yaml
     """
+    if file.suffix != ".xml":  # load() would read it as YAML and this would be fmt
+        raise InputError(
+            [
+                Diagnostic(
+                    str(file),
+                    0,
+                    0,
+                    "import-xml reads a BehaviorTree.CPP XML file (.xml); this is a YAML "
+                    f"mission (icedock fmt {_named(file)} prints it in canonical form)",
+                )
+            ]
+        )
     _emit(dump(_moved(load(file), output)), output)
 
 
