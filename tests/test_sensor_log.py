@@ -286,6 +286,18 @@ def sonar_after(k: int) -> Variant:
     )
 
 
+def again(topic: str, k: int) -> Variant:
+    """The k-th IMU message replaced, in its place and number, by a copy of ``topic``'s first."""
+
+    def variant(records: list[Record], channels: Channels) -> Record:
+        first = next(r for r in records if r[0] == topic)
+        record = [r for r in records if r[0] == IMU][k]
+        record[0], record[4] = topic, first[4]
+        return record
+
+    return variant
+
+
 IMU, DVL, USBL, PRESSURE = (f"/sensors/{n}" for n in ("imu", "dvl", "usbl", "pressure"))
 SETUP, FAULTS, ESTIMATE, TRUTH = sensor_log.SETUP, sensor_log.FAULTS, "/estimate", "/truth"
 SCHEMA_OF = "expected schema 'ImuSample' (jsonschema), messages in json"
@@ -374,6 +386,8 @@ BAD_LOGS = {
             ("ImuSample", "jsonschema", "cbor"),
         )
     },
+    "a second setup": (again(SETUP, 500), f"a second {SETUP} message (the first is message"),
+    "a second fault list": (again(FAULTS, 500), f"a second {FAULTS} message"),
     "no IMU": (drop(IMU), f"no {IMU} message: the estimate runs on the IMU"),
     "unknown channel out of order": (sonar_after(50), "unknown channel '/sensors/sonar'"),
 }

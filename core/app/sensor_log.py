@@ -582,6 +582,7 @@ def read_log(path: Path) -> Log:
     events: list[Sample | Step] = []
     last = -1
     checked: set[int] = set()  # the channels whose schema and encodings were checked
+    once: dict[str, int] = {}  # SETUP and FAULTS: the sequence of the message read
     for schema, channel, message in _records(path):
         topic, sequence = channel.topic, message.sequence
         if channel.id not in checked:
@@ -596,6 +597,8 @@ def read_log(path: Path) -> Log:
                 data = json.loads(message.data)
             except ValueError as exc:
                 raise SchemaError(f"not JSON: {exc}") from None
+            if topic in (SETUP, FAULTS) and topic in once:
+                raise SchemaError(f"a second {topic} message (the first is message {once[topic]})")
             if topic == SETUP:
                 version = data.get("log_schema_version") if isinstance(data, dict) else None
                 if isinstance(data, dict) and version != LOG_SCHEMA_VERSION:
@@ -606,6 +609,8 @@ def read_log(path: Path) -> Log:
                 setup, run = _setup(path, data), data.get("run", {})
             elif topic == FAULTS:
                 faults = _faults(path, data)
+            if topic in (SETUP, FAULTS):  # a log is one run: one setup, one list of faults
+                once[topic] = sequence
             else:
                 check(SCHEMAS[topic], data)
             if topic in TOPIC_SAMPLES:
