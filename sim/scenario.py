@@ -10,6 +10,7 @@ the seed within the scenario's bounds.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -23,6 +24,8 @@ from scipy.spatial.transform import Rotation
 
 # Tag frame in the dock frame for a tag facing out of the dock (towards an approaching
 # vehicle): tag z = dock x, tag y (up) = −dock z, tag x (right, as the viewer sees it) = −dock y.
+# a start's jitter box: ± the position jitter across, half of it in depth
+JITTER_AXES = np.array([1.0, 1.0, 0.5])
 C_TAG_IN_DOCK = np.column_stack([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
 
 
@@ -180,6 +183,19 @@ class Start:
             return dock.to_nav(self.position), dock.docked_heading + float(np.deg2rad(self.yaw_deg))
         return np.asarray(self.position, float), float(np.deg2rad(self.yaw_deg))
 
+    def jittered(self, dock: Dock, jitter: np.ndarray) -> np.ndarray:
+        """The NED offset of a start jittered by ``jitter`` (in its frame's axes)."""
+        return dock.c_d_n @ jitter if self.frame == "dock" else jitter
+
+    def corners(self, dock: Dock) -> list[tuple[float, ...]]:
+        """The eight corners (CO in NED) of the box the seeds' starts are drawn in."""
+        centre = self.pose(dock, 0.0)[0]
+        box = self.position_jitter_m * JITTER_AXES
+        return [
+            tuple(centre + self.jittered(dock, box * np.array(signs)))
+            for signs in itertools.product((-1.0, 1.0), repeat=3)
+        ]
+
 
 @dataclass(frozen=True)
 class Current:
@@ -225,6 +241,10 @@ class Scenario:
         for field_name, what, start in starts:
             if not start.docked:  # a docked start is where the dock is
                 placed.append((field_name, what, tuple(start.pose(self.dock, 0.0)[0])))
+                placed += [
+                    (field_name, f"{what} jittered by ±{start.position_jitter_m:g} m", corner)
+                    for corner in start.corners(self.dock)
+                ]
         if self.usbl.position is not None:
             placed.append(("usbl", "the transceiver", tuple(self.usbl.position)))
         return placed
@@ -328,7 +348,7 @@ def realise(scenario: Scenario, rng: np.random.Generator, nose_offset: float = 0
         for t in scenario.true_tags()
     ]
     s = scenario.start
-    jitter = rng.uniform(-1.0, 1.0, 3) * s.position_jitter_m * np.array([1.0, 1.0, 0.5])
+    jitter = rng.uniform(-1.0, 1.0, 3) * s.position_jitter_m * JITTER_AXES
     yaw_jitter = np.deg2rad(rng.uniform(-1.0, 1.0) * s.yaw_jitter_deg)
     current = np.asarray(scenario.current.velocity_mps, float)
     current = current + np.array([*rng.uniform(-1.0, 1.0, 2) * scenario.current.jitter_mps, 0.0])
@@ -339,10 +359,7 @@ def realise(scenario: Scenario, rng: np.random.Generator, nose_offset: float = 0
     )
     position, yaw = s.pose(dock, nose_offset)
     if not s.docked:
-        position, yaw = (
-            position + (dock.c_d_n @ jitter if s.frame == "dock" else jitter),
-            yaw + yaw_jitter,
-        )
+        position, yaw = position + s.jittered(dock, jitter), yaw + yaw_jitter
 
     def mount_error(m: MountCalibration) -> tuple[np.ndarray, np.ndarray]:
         return rng.normal(0.0, m.sigma_position_m, 3), rng.normal(

@@ -30,10 +30,16 @@ def _edited(name: str, old: str, new: str, field: str) -> tuple[str, int]:
         ("position: [0.0, 0.0, 1.5]", "position: [0.0, 0.0, 20.0]", "start: the start at NED"),
         ("position: [0.0, 0.0, 1.5]", "position: [50.0, 0.0, 1.5]", "start: the start at NED"),
         ("position: [9.0, 0.0, 2.5]", "position: [30.0, 0.0, 2.5]", "dock: the docking goal"),
+        # in the water itself, but a seed may draw it up to 0.3 m further north: into the wall
+        (
+            "position: [0.0, 0.0, 1.5]",
+            "position: [9.8, 0.0, 1.5]",
+            "start: the start jittered by ±0.3 m at NED [10.1, -0.3, 1.35] m",
+        ),
         # 4 m out of the dock facing south is in the water; turned to face north, in the wall
         ("yaw_deg: 180.0", "yaw_deg: 0.0", "starts: start 'front' at NED [13, 0, 2.5] m"),
     ],
-    ids=["below_the_floor", "beyond_the_wall", "dock_outside", "dock_frame_start"],
+    ids=["below_the_floor", "beyond_the_wall", "jitter_beyond", "dock_outside", "dock_frame_start"],
 )
 def test_a_basin_scenario_placing_things_outside_the_basin_is_refused(tmp_path, old, new, message):
     text, line = _edited("basin", old, new, message.split(":")[0])
