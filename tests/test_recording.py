@@ -305,6 +305,20 @@ def test_a_recording_says_how_the_run_ended(tmp_path):
     assert log[-1][0].startswith("run ended at 3.0 s: the time limit") and times[-1] >= 3.0
 
 
+def test_a_recording_of_a_false_claim_ends_saying_so(tmp_path):
+    """The tree succeeds on a claim the simulator refutes: the run fails, and the recording's
+    last line must not say the tree succeeded and leave it there."""
+    rrd = tmp_path / "r.rrd"
+    res = icedock(
+        "run", HERE / "missions" / "false_claim.yaml", "--max-sim-time", "60", "--record", rrd
+    )
+    assert res.returncode == 1, res.stderr
+    _, log = series(read_chunks(rrd), "/log", "TextLog:text")
+    assert log[-1][0].endswith(
+        ": the tree claimed docked, the simulator saw no dock (a false claim: the run fails)"
+    )
+
+
 def test_icedock_view_web_serves_the_viewer_and_stops(docking):
     _, _, rrd = docking
     with served(rrd) as (_, status, body):

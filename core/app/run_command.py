@@ -60,16 +60,14 @@ def listening_viewer(url: str | None) -> str | None:
 
 def human_summary(s: dict) -> str:
     """The summary as ``icedock run`` prints it without ``--json``: a few lines for a person."""
+    from icedock.app.runtime import FALSE_CLAIM
+
     loc = s["localization"]
     pe, he = loc["position_error_m"], loc["heading_error_deg"]
     lines = [
         f"outcome      {s['outcome']} (tree {s['tree_status']})"
         + (f": {s['last_error']}" if s["last_error"] else "")
-        + (
-            ": the tree claimed docked, the simulator saw no dock"
-            if any(e.get("false_claim") for e in s["events"])
-            else ""
-        )
+        + (f": {FALSE_CLAIM}" if any(e.get("false_claim") for e in s["events"]) else "")
         + (
             f": --max-sim-time {s['sim_time_s']:.0f} s reached" if s["outcome"] == "timeout" else ""
         ),

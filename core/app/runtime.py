@@ -54,6 +54,8 @@ ENDED: dict[Outcome | None, tuple[str, str]] = {
     "interrupted": ("interrupted", "WARN"),
     None: ("an internal error stopped it", "ERROR"),
 }
+FALSE_CLAIM = "the tree claimed docked, the simulator saw no dock"
+REFUTED = (f"{FALSE_CLAIM} (a false claim: the run fails)", "ERROR")
 # the summary's layout; raised when a field changes meaning or goes (docs/run.md lists them)
 SUMMARY_SCHEMA_VERSION = 3
 # events of one kind listed, as a fault can make thousands: per (sensor, reason) of the
@@ -279,12 +281,17 @@ class Run:
             self._restore_handlers()
             world.close()
             if self.recorder is not None:
-                why, level = ENDED[outcome]
+                why, level = REFUTED if self._refuted(outcome) else ENDED[outcome]
                 self.recorder.log(sim.time, f"run ended at {sim.time:.1f} s: {why}", level)
                 self.recorder.close()
             if self.log is not None:
                 self.log.close()
         return self._summary(outcome, status, time.perf_counter() - wall0)
+
+    def _refuted(self, outcome: Outcome | None) -> bool:
+        """Whether the tree succeeded on a docking claim the simulator does not confirm: the
+        run then fails."""
+        return outcome == "success" and self.world.judge.false_claim()
 
     def _outcome(self, status: Status) -> Outcome | None:
         """How the run ends after this control step (None: it goes on): the tree's result, else
@@ -432,8 +439,8 @@ class Run:
 
     def _summary(self, outcome: Outcome, status: Status, wall: float) -> dict[str, Any]:
         docked = self.world.judge.finish(self.world.sim.time)
-        if outcome == "success" and self.world.judge.false_claim():
-            outcome = "failure"  # a claim the simulator does not confirm fails the run
+        if self._refuted(outcome):
+            outcome = "failure"
         health = self.vehicle.loc.health()
         sensors = self.world.sensors.counters()
         for name, fused in health.accepted.items():
