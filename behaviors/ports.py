@@ -19,7 +19,7 @@ import re
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
-from icedock.config import ValueTypeError, check_scalar, did_you_mean
+from icedock.config import ValueTypeError, check_scalar, did_you_mean, shown
 
 _KEY = r"@?[A-Za-z_][A-Za-z0-9_]*"
 # YAML 1.2 plain scalars (what ruamel reads unquoted): XML attributes are read the same way
@@ -94,7 +94,7 @@ def parse_output_key(value: Any, port_name: str) -> Ref:
     if isinstance(value, str) and is_key(value):
         return Ref(value)
     raise PortValueError(
-        f"an output port takes a blackboard key such as '{{{port_name}}}', got {value!r}"
+        f"an output port takes a blackboard key such as '{{{port_name}}}', got {shown(value)}"
     )
 
 
@@ -143,7 +143,7 @@ def expect(value: Any, kind: type[_T] | tuple[type[_T], ...], expected: str) -> 
     <value>": the test the non-scalar :meth:`PortType.check`\\ s begin with (the scalars go
     through :func:`scalar`)."""
     if not isinstance(value, kind):
-        raise PortValueError(f"expected {expected}, got {value!r}")
+        raise PortValueError(f"expected {expected}, got {shown(value)}")
     return value
 
 
@@ -374,7 +374,7 @@ class Choice(PortType):
         """One of the choices exactly (case matters); the error suggests the closest."""
         if value not in self.choices:
             raise PortValueError(
-                f"expected one of {', '.join(self.choices)}, got {value!r}"
+                f"expected one of {', '.join(self.choices)}, got {shown(value)}"
                 + did_you_mean(str(value), self.choices)
             )
         return value

@@ -23,6 +23,7 @@ from typing import Any
 
 from ruamel.yaml import YAML
 from ruamel.yaml.comments import CommentedMap, CommentedSeq
+from ruamel.yaml.composer import Composer
 from ruamel.yaml.error import MarkedYAMLError
 
 
@@ -81,23 +82,37 @@ def read_text(path: str | Path) -> str:
         ) from None
 
 
+def shown(value: Any, limit: int = 60) -> str:
+    """``repr(value)`` for a message, cut to ``limit`` characters: a value written wrong may be
+    a whole subtree of the file, and the message points to its line anyway."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
 def read_yaml(path: str | Path) -> Any:
     """Parse a YAML file keeping positions; syntax errors become an :class:`InputError`."""
     return parse_yaml(read_text(path), str(path))
 
 
-def parse_yaml(text: str, name: str) -> Any:
-    """Parse YAML text keeping positions; syntax errors become an :class:`InputError` at
-    ``name``."""
+def parse_yaml(text: str, name: str, composer: type[Composer] | None = None) -> Any:
+    """Parse YAML text keeping positions (with ruamel's ``composer`` class if given); syntax
+    errors become an :class:`InputError` at ``name``."""
+    yaml = YAML(typ="rt")
+    if composer is not None:
+        yaml.Composer = composer
     try:
-        return YAML(typ="rt").load(text)
+        return yaml.load(text)
     except MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line, col = (mark.line + 1, mark.column + 1) if mark else (1, 1)
         raise InputError(
             [Diagnostic(name, line, col, f"YAML syntax error: {exc.problem or exc}")]
         ) from None
-    except Exception as exc:  # ruamel raises a few unmarked errors (duplicate keys, recursion)
+    except RecursionError:  # ruamel composes nested nodes recursively
+        raise InputError(
+            [Diagnostic(name, 1, 1, "YAML error: nested too deeply to read ([ or { in hundreds)")]
+        ) from None
+    except Exception as exc:  # ruamel raises a few unmarked errors (duplicate keys)
         raise InputError([Diagnostic(name, 1, 1, f"YAML error: {exc}")]) from None
 
 
@@ -165,21 +180,21 @@ def check_scalar(tp: type, value: Any) -> Any:
     if tp is bool:
         if isinstance(value, bool):
             return value
-        raise ValueTypeError(f"expected true or false, got {value!r}")
+        raise ValueTypeError(f"expected true or false, got {shown(value)}")
     if tp is int:
         if isinstance(value, int) and not isinstance(value, bool):
             return int(value)
-        raise ValueTypeError(f"expected an integer, got {value!r}")
+        raise ValueTypeError(f"expected an integer, got {shown(value)}")
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueTypeError(f"expected a number, got {value!r}")
+            raise ValueTypeError(f"expected a number, got {shown(value)}")
         if not math.isfinite(value):
-            raise ValueTypeError(f"expected a finite number, got {value!r}")
+            raise ValueTypeError(f"expected a finite number, got {shown(value)}")
         return float(value)
     if tp is str:
         if isinstance(value, str):
             return str(value)
-        raise ValueTypeError(f"expected a string, got {value!r}")
+        raise ValueTypeError(f"expected a string, got {shown(value)}")
     raise TypeError(f"not a scalar type: {tp!r}")
 
 
@@ -211,7 +226,7 @@ def convert(tp: Any, value: Any, src: Source, parent: Any, key: Any, where: str)
         if value in args:
             return value
         return bad(
-            f"expected one of {_type_name(tp)}, got {value!r}"
+            f"expected one of {_type_name(tp)}, got {shown(value)}"
             + did_you_mean(str(value), map(str, args))
         )
     if isinstance(tp, type) and issubclass(tp, enum.Enum):
@@ -219,7 +234,7 @@ def convert(tp: Any, value: Any, src: Source, parent: Any, key: Any, where: str)
             if member.value == value:
                 return member
         return bad(
-            f"expected one of {_type_name(tp)}, got {value!r}"
+            f"expected one of {_type_name(tp)}, got {shown(value)}"
             + did_you_mean(str(value), [str(m.value) for m in tp])
         )
     if tp in SCALARS:
@@ -229,7 +244,7 @@ def convert(tp: Any, value: Any, src: Source, parent: Any, key: Any, where: str)
             return bad(str(exc))
     if origin in (list, tuple):
         if not isinstance(value, (list, tuple)):
-            return bad(f"expected a list, got {value!r}")
+            return bad(f"expected a list, got {shown(value)}")
         if origin is tuple and args and args[-1] is not Ellipsis:
             if len(value) != len(args):
                 return bad(f"expected a list of {len(args)} items, got {len(value)}")
@@ -245,7 +260,7 @@ def convert(tp: Any, value: Any, src: Source, parent: Any, key: Any, where: str)
         return tuple(out) if origin is tuple else out
     if origin is dict:
         if not isinstance(value, dict):
-            return bad(f"expected a mapping, got {value!r}")
+            return bad(f"expected a mapping, got {shown(value)}")
         vt = args[1] if args else Any
         entries = {str(k): convert(vt, v, src, value, k, f"{where}.{k}") for k, v in value.items()}
         return _MISSING if any(o is _MISSING for o in entries.values()) else entries

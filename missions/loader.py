@@ -22,11 +22,10 @@ from typing import Any
 from icedock.behaviors.node import CONDITIONS
 from icedock.behaviors.ports import Port
 from icedock.behaviors.registry import REGISTRY, Registry
-from icedock.config import Diagnostic, InputError, did_you_mean, parse_yaml, read_text
+from icedock.config import Diagnostic, InputError, did_you_mean, parse_yaml, read_text, shown
 from icedock.missions import xml
 from icedock.missions.frontend import MAX_DEPTH, FrontEnd
 from icedock.missions.model import Include, Mission, NodeSpec, Param, Pos, TreeDef, tree_path
-from ruamel.yaml import YAML
 from ruamel.yaml.comments import CommentedMap, CommentedSeq
 from ruamel.yaml.composer import Composer
 from ruamel.yaml.events import CollectionEndEvent, CollectionStartEvent
@@ -89,12 +88,7 @@ class _ShallowComposer(Composer):
 
 def _read_yaml(text: str, name: str) -> Any:
     """The YAML document of a mission file, however deep it nests (see _ShallowComposer)."""
-    yaml = YAML(typ="rt")
-    yaml.Composer = _ShallowComposer
-    try:
-        return yaml.load(text)
-    except Exception:  # bad YAML: reported as config.parse_yaml reports it for every file
-        return parse_yaml(text, name)
+    return parse_yaml(text, name, _ShallowComposer)
 
 
 def text_pos(line: str, pos: Pos, text: str) -> Pos | None:
@@ -304,7 +298,7 @@ class _Parser(FrontEnd):
             return (
                 f"a node is written Type or {{Type: ...}} with a single key, got keys {keys}{hint}"
             )
-        return f"expected a node (Type or {{Type: ...}}), got {value!r}"
+        return f"expected a node (Type or {{Type: ...}}), got {shown(value)}"
 
     def children(self, name: str, seq: CommentedSeq, path: str, depth: int) -> list[NodeSpec]:
         return [self.node(name, seq, i, f"{path}[{i}]", depth + 1) for i in range(len(seq))]
@@ -322,7 +316,7 @@ class _Parser(FrontEnd):
                 else:
                     self.error(
                         _pos(name, body, key, "value"),
-                        f"{path}: 'name' must be a string, got {value!r}",
+                        f"{path}: 'name' must be a string, got {shown(value)}",
                     )
             elif key == "children":
                 if isinstance(value, CommentedSeq):
@@ -390,7 +384,7 @@ class _Parser(FrontEnd):
                 return True, "{" + key + "}"
         if value is None:
             return False, "missing value"
-        return False, f"expected a number, string, boolean, list or {{key}}, got {value!r}"
+        return False, f"expected a number, string, boolean, list or {{key}}, got {shown(value)}"
 
 
 def parse(

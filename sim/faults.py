@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar, Literal, Sequence, TypeVar
 
 import numpy as np
-from icedock.config import Source, build, did_you_mean, parse_yaml, read_yaml
+from icedock.config import Source, build, did_you_mean, parse_yaml, read_yaml, shown
 from icedock.contracts import TagPrior
 from icedock.streams import stream
 from scipy.spatial.transform import Rotation
@@ -53,7 +53,7 @@ def _tag_ids_problem(value: Any) -> str | None:
         isinstance(i, int) and not isinstance(i, bool) and i >= 0 for i in value
     ):  # an empty list would be a fault that does nothing: a slip, not a test
         return None if value else "an empty list of tag ids names no tag (all of them: 'all')"
-    return f"expected 'all' or a list of tag ids (integers ≥ 0), got {value!r}"
+    return f"expected 'all' or a list of tag ids (integers ≥ 0), got {shown(value)}"
 
 
 def _tag_ids_field() -> Any:

@@ -1,5 +1,5 @@
 """The command line on bad input and interruption: no traceback, exit codes that mean what the
-README says (0 ok, 1 failed, 2 bad input, 3 internal, 130 interrupted)."""
+README says (0 ok, 1 failed, 2 bad input, 3 internal, 130 interrupted, 141 closed pipe)."""
 
 import json
 import os
@@ -235,6 +235,19 @@ def test_a_scenario_with_only_a_comment_names_its_file_and_first_line(tmp_path):
     assert res.returncode == 2 and f"{empty}:1:1:" in res.stderr and "Traceback" not in res.stderr
 
 
+def test_a_scenario_nested_beyond_pythons_stack_is_bad_input(tmp_path):
+    """ruamel composes a nesting with a call per level: 600 levels exhausted the stack, and
+    the message was Python's 'maximum recursion depth exceeded'."""
+    deep = tmp_path / "deep.yaml"
+    deep.write_text("name: deep\nbasin: " + "[" * 600 + "]" * 600 + "\n")
+    res = icedock("run", "--dry-run", MISSION, "--scenario", deep)
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+    assert (
+        res.stderr
+        == f"error: {deep}:1:1: YAML error: nested too deeply to read ([ or {{ in hundreds)\n"
+    )
+
+
 def test_a_scenario_without_tags_builds_and_flies(tmp_path):
     """Found by the command fuzz: the geometric camera refused an empty tag list as if no tags
     had been given, and then could not shape its occlusion grid for zero tags."""
@@ -293,6 +306,18 @@ def test_a_scenario_with_two_tags_of_one_id_is_bad_input(tmp_path):
     assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
     line = 1 + text.splitlines().index("tags:")  # at the scenario's tags
     assert f"{path}:{line}:" in res.stderr and "tags: id 0 appears more than once" in res.stderr
+
+
+@pytest.mark.parametrize(
+    "command", [["nodes"], ["fmt", "basin_docking"], ["run", "--help"], ["--help"], ["--version"]]
+)
+def test_a_reader_that_closes_the_pipe_ends_the_command_quietly_with_141(command):
+    """An audit: ``icedock nodes | head`` exited 3, 'internal error: BrokenPipeError'."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "icedock", *command], stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    proc.stdout.close()  # before the command, still importing, has written anything
+    assert (proc.wait(timeout=60), proc.stderr.read()) == (141, b"")
 
 
 def test_an_interrupt_in_any_command_exits_130_not_clicks_aborted():

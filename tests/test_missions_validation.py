@@ -311,6 +311,18 @@ def test_nesting_deeper_than_64_levels_is_reported_where_it_passes_them(tmp_path
     [(_, line, column, message)] = problems(tmp_path, flow)
     assert (line, column) == (2, 6 + 65 * len("{Inverter: {child: "))
     assert message == "trees.M" + "/Inverter" * 65 + ": nodes nested deeper than 64 levels"
+    # a syntax error inside such a nesting: the parser's own message, where it is
+    unclosed = "trees:\n  M: " + "[" * 600 + "1" + "]" * 599 + "\n"
+    [(_, line, column, message)] = problems(tmp_path, unclosed)
+    assert (line, column, message) == (
+        3,
+        1,
+        "YAML syntax error: expected ',' or ']', but got '<stream end>'",
+    )
+    # a value written wrong is shown cut short: the line points to the whole of it
+    [(_, _, _, message)] = problems(tmp_path, "trees:\n  M: " + "[" * 600 + "]" * 600 + "\n")
+    assert message.startswith("trees.M: expected a node (Type or {Type: ...}), got [[[[")
+    assert message.endswith("[…") and len(message) < 120
 
 
 def test_subtree_remap_of_unknown_entry(tmp_path):

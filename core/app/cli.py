@@ -3,19 +3,20 @@
 Exit status, for every command: 0 ok, 1 the mission failed, timed out or falsely claimed a
 docking, 2 bad input (the message on stderr names file and line, or the option), 3 internal
 error, 130 interrupted (Ctrl-C, or SIGTERM as ``timeout``, batch systems and ``docker stop``
-send it).
+send it), 141 the reader of the output closed the pipe (``icedock nodes | head``).
 """
 
 from __future__ import annotations
 
 import functools
 import math
+import os
 import signal
 import sys
 
 import click
 from icedock import __version__
-from icedock.app.exits import EXIT_BAD_INPUT, EXIT_INTERRUPTED
+from icedock.app.exits import EXIT_BAD_INPUT, EXIT_BROKEN_PIPE, EXIT_INTERRUPTED
 from icedock.config import InputError
 
 # Final: the command modules import these while this module is still loading (it imports them
@@ -55,8 +56,9 @@ def handles_input_errors(fn):
 
 
 class Commands(click.Group):
-    """The command group; an interrupt anywhere in a command exits 130.  Click's own handling
-    prints "Aborted!" and exits 1, which here means a failed mission."""
+    """The command group; an interrupt anywhere in a command exits 130 (click's own handling
+    prints "Aborted!" and exits 1, which here means a failed mission), a closed output pipe 141
+    without a word, as a tool that SIGPIPE ends."""
 
     def invoke(self, ctx: click.Context):
         """click's hook around the subcommand."""
@@ -65,6 +67,22 @@ class Commands(click.Group):
         except KeyboardInterrupt:
             click.echo("interrupted", err=True)
             ctx.exit(EXIT_INTERRUPTED)
+        except BrokenPipeError:
+            _closed_pipe()
+
+    def make_context(self, *args, **kwargs):
+        """click's hook where ``icedock --help`` and ``--version`` write (click exits 1 when
+        their pipe is closed)."""
+        try:
+            return super().make_context(*args, **kwargs)
+        except BrokenPipeError:
+            _closed_pipe()
+
+
+def _closed_pipe() -> None:
+    # stdout's buffer would fail again as Python exits: point it at nothing
+    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    sys.exit(EXIT_BROKEN_PIPE)
 
 
 @click.group(cls=Commands, context_settings={"help_option_names": ["-h", "--help"]})

@@ -46,7 +46,7 @@ def _command(fn):
 
         try:
             return cli.handles_input_errors(fn)(*args, **kwargs)
-        except (click.exceptions.Exit, click.ClickException):
+        except (click.exceptions.Exit, click.ClickException, BrokenPipeError):
             raise
         except Exception as exc:
             click.echo(f"internal error: {type(exc).__name__}: {exc}", err=True)
