@@ -103,11 +103,14 @@ def parse_yaml(text: str, name: str, composer: type[Composer] | None = None) -> 
     try:
         return yaml.load(text)
     except MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
+        mark, message = exc.problem_mark or exc.context_mark, exc.problem or str(exc)
+        at_end = exc.problem_mark is not None and exc.problem_mark.index >= len(text.rstrip())
+        if at_end and exc.context_mark is not None and exc.context:
+            # the file ended inside something (a { or " never closed): point where it opened,
+            # not past the last line
+            mark, message = exc.context_mark, f"{message} {exc.context} that starts here"
         line, col = (mark.line + 1, mark.column + 1) if mark else (1, 1)
-        raise InputError(
-            [Diagnostic(name, line, col, f"YAML syntax error: {exc.problem or exc}")]
-        ) from None
+        raise InputError([Diagnostic(name, line, col, f"YAML syntax error: {message}")]) from None
     except RecursionError:  # ruamel composes nested nodes recursively
         raise InputError(
             [Diagnostic(name, 1, 1, "YAML error: nested too deeply to read ([ or { in hundreds)")]

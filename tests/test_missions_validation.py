@@ -36,7 +36,7 @@ def test_yaml_syntax_error(tmp_path):
             Sequence: [AlwaysSuccess
         """,
     )
-    assert (f, line) == ("m.yaml", 4) and msg.startswith("YAML syntax error")
+    assert (f, line, col) == ("m.yaml", 3, 15) and msg.startswith("YAML syntax error")  # at the [
 
 
 def test_unknown_node_type_suggests(tmp_path):
@@ -287,6 +287,32 @@ def test_an_at_entry_is_the_main_trees_own(tmp_path):
     ]
 
 
+@pytest.mark.parametrize(
+    "text, line, column, what",
+    [
+        (
+            "      - Sleep: {msec: 100\n",
+            5,
+            16,
+            "expected ',' or '}', but got '<stream end>' while parsing a flow mapping",
+        ),
+        (
+            '      - Sleep: {msec: "100}\n',
+            5,
+            23,
+            "found unexpected end of stream while scanning a quoted scalar",
+        ),
+    ],
+)
+def test_a_file_ending_inside_a_bracket_or_quote_names_where_it_opened(
+    tmp_path, text, line, column, what
+):
+    """An audit: the error pointed at line 6 of a 5-line file, past its end."""
+    head = "main: M\ntrees:\n  M:\n    Sequence:\n"
+    [(_, *found)] = problems(tmp_path, head + text)
+    assert found == [line, column, f"YAML syntax error: {what} that starts here"]
+
+
 def test_nesting_deeper_than_64_levels_is_reported_where_it_passes_them(tmp_path):
     def nested(levels: int) -> str:
         """``levels`` Sequences in the widest spelling (the node, its parameters, its children),
@@ -311,13 +337,14 @@ def test_nesting_deeper_than_64_levels_is_reported_where_it_passes_them(tmp_path
     [(_, line, column, message)] = problems(tmp_path, flow)
     assert (line, column) == (2, 6 + 65 * len("{Inverter: {child: "))
     assert message == "trees.M" + "/Inverter" * 65 + ": nodes nested deeper than 64 levels"
-    # a syntax error inside such a nesting: the parser's own message, where it is
+    # a syntax error inside such a nesting: the parser's own message, at the [ never closed
     unclosed = "trees:\n  M: " + "[" * 600 + "1" + "]" * 599 + "\n"
     [(_, line, column, message)] = problems(tmp_path, unclosed)
     assert (line, column, message) == (
-        3,
-        1,
-        "YAML syntax error: expected ',' or ']', but got '<stream end>'",
+        2,
+        6,
+        "YAML syntax error: expected ',' or ']', but got '<stream end>' while parsing a flow"
+        " sequence that starts here",
     )
     # a value written wrong is shown cut short: the line points to the whole of it
     [(_, _, _, message)] = problems(tmp_path, "trees:\n  M: " + "[" * 600 + "]" * 600 + "\n")
