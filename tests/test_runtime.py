@@ -114,6 +114,39 @@ def test_held_out_tree_of_built_in_nodes_agrees_with_the_executive(tmp_path):
     assert s["blackboard"] == board == {"stage": 2, "result": "done"}
 
 
+COUNT_TICKS = """\
+scenario: basin:front
+main: Count
+trees:
+  Count:
+    Sequence:
+      - Script: {code: "n := 0"}
+      - KeepRunningUntilFailure:
+          - Sequence:
+              - Script: {code: "n += 1"}
+              - ScriptCondition: {code: "n < 20"}
+"""
+
+
+@pytest.mark.parametrize("hz", [5.0, 25.0])
+def test_the_tree_ticks_at_the_rate_tick_hz_sets(tmp_path, hz):
+    """The tree fails on its 20th tick: at 20 tick periods (the first tick is one period in)."""
+    mission = tmp_path / "count.yaml"
+    mission.write_text(COUNT_TICKS)
+    res = icedock("run", mission, "--tick-hz", hz, "--summary", tmp_path / "s.json")
+    s = json.loads((tmp_path / "s.json").read_text())
+    assert res.returncode == 1 and s["blackboard"] == {"n": 20} and s["tick_hz"] == hz
+    assert s["sim_time_s"] == pytest.approx(20 / hz, abs=1e-6)
+
+
+def test_a_tick_rate_that_does_not_divide_the_control_rate_is_bad_input(tmp_path):
+    res = icedock("run", "basin_docking", "--tick-hz", "7", "--dry-run")
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert res.stderr.startswith(
+        "error: --tick-hz: 7 Hz: the tree ticks every n-th step of the 50 Hz"
+    )
+
+
 def test_leaf_that_raises_fails_to_the_safe_branch_and_the_run_ends_in_error(tmp_path):
     res = icedock(
         "run",

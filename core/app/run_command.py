@@ -199,6 +199,14 @@ def human_summary(s: dict) -> str:
     help="simulated seconds before the run times out",
 )
 @click.option(
+    "--tick-hz",
+    type=PositiveFinite("Hz"),
+    default=10.0,  # RunOptions.tick_hz's
+    show_default=True,
+    metavar="HZ",
+    help="the tree's tick rate: the 50 Hz control rate over a whole number (50, 25, 10, 5, ...)",
+)
+@click.option(
     "--json", "as_json", is_flag=True, help="print the summary JSON instead of the human summary"
 )
 @click.option(
@@ -221,6 +229,7 @@ def run(
     summary_path,
     log_path,
     max_sim_time,
+    tick_hz,
     as_json,
     dry_run,
 ):
@@ -275,6 +284,7 @@ def run(
         recording=recording,
         log=log_path,
         max_sim_time=max_sim_time,
+        tick_hz=tick_hz,
     )
     if dry_run:
         from icedock.app.runtime import check

@@ -96,11 +96,26 @@ class RunOptions:
     recording: RecordingOptions | None = None
     log: Path | None = None  # an MCAP sensor log (sensor_log.py) for icedock replay
     max_sim_time: float = 3600.0  # s: an hour (the under-ice survey docks at 1958 s)
-    tick_hz: float = 10.0
+    tick_hz: float = 10.0  # the tree's; the control rate over it must be a whole number
     control: ControlConfig = field(default_factory=ControlConfig)
     localization: LocalizationConfig = field(default_factory=LocalizationConfig)
     mismatch: Mismatch = field(default_factory=Mismatch)
     start_prior: StartPrior = field(default_factory=StartPrior)
+
+
+def controls_per_tick(opts: RunOptions) -> int:
+    """How many control steps the tree's tick period is: the tree ticks on a control step, so
+    its rate must divide the control rate (bad input, named as ``--tick-hz``, otherwise)."""
+    ratio = opts.control.rate_hz / opts.tick_hz
+    if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-9:
+        rates = ", ".join(f"{opts.control.rate_hz / n:g}" for n in (1, 2, 5, 10, 25, 50))
+        message = (
+            f"{opts.tick_hz:g} Hz: the tree ticks every n-th step of the {opts.control.rate_hz:g}"
+            f" Hz control loop, so its rate is {opts.control.rate_hz:g} Hz over a whole number"
+            f" ({rates}, ... Hz)"
+        )
+        raise InputError([Diagnostic("--tick-hz", 0, 0, message)])
+    return round(ratio)
 
 
 def scenario_name(mission: Mission, given: str | None) -> str:
@@ -162,6 +177,7 @@ class Run:
 
     def __init__(self, opts: RunOptions):
         self.opts = opts
+        self.controls_per_tick = controls_per_tick(opts)
         self.mission = load_mission(opts.mission)
         self.scenario = load_run_scenario(self.mission, opts.scenario)
         self.nominal = load_params()
@@ -220,14 +236,15 @@ class Run:
 
         The schedule: physics at 500 Hz with the sensors polled after each step; at 50 Hz the
         vehicle fuses what has arrived and commands the thrusters, and the evaluation compares
-        truth and estimate; at 10 Hz the tree ticks (and the recording is written).  A run that
+        truth and estimate; at ``tick_hz`` (10 Hz unless set) the tree ticks (and the recording
+        is written).  A run that
         starts in the dock first rests there, pressed on the end stop, while the INS aligns
         (:class:`~icedock.app.parts.StartPrior`); the tree's first tick follows the rest.
         """
         opts, world, vehicle = self.opts, self.world, self.vehicle
         sim = world.sim
         substeps_control = round(1.0 / (opts.control.rate_hz * sim.dt))
-        controls_per_tick = round(opts.control.rate_hz / opts.tick_hz)
+        controls_per_tick = self.controls_per_tick
         wall0 = time.perf_counter()
         status, k = Status.RUNNING, 0
         outcome: Outcome | None = None
@@ -462,6 +479,7 @@ class Run:
             "camera": opts.camera,
             "faults_file": str(opts.faults) if opts.faults is not None else None,
             "max_sim_time_s": opts.max_sim_time,
+            "tick_hz": opts.tick_hz,
             "outcome": outcome,
             "tree_status": status.value,
             "last_error": str(self.vehicle.executive.faults[-1])
