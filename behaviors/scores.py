@@ -13,6 +13,7 @@ Adding a checker: subclass :class:`ScoreChecker`, implement :meth:`ScoreChecker.
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Sequence
 from typing import cast
@@ -304,7 +305,9 @@ class DockingConditions(ControlNode):
             required = float(len(scores))
         else:
             by_sum = self.get_input("mode") == "sum"
-            holds = (total if by_sum else total / len(scores)) >= threshold
+            combined = total if by_sum else total / len(scores)
+            # at the threshold holds: three scores of 0.7 average to 0.6999999999999998
+            holds = combined >= threshold or math.isclose(combined, threshold, rel_tol=1e-9)
             required = threshold if by_sum else threshold * len(scores)
         self.last_sum, self.last_required, self.ticks = total, required, self.ticks + 1
         text = ",".join(f"{name}={value:.2f}" for name, value in scores.items())

@@ -389,6 +389,9 @@ def test_in_turbid_water_the_tag_must_be_in_view_by_the_acquire_range(tmp_path):
         ("threshold: 1.5, mode: sum,", (0.8, 0.6), False),
         ("threshold: 0.8, mode: probability,", (1.0, 0.6), True),
         ("threshold: 0.8, mode: probability,", (1.0, 0.5), False),
+        # at the threshold, which floating point puts a hair below: 0.7 + 0.1 = 0.7999999999999999
+        ("threshold: 0.8, mode: sum,", (0.7, 0.1), True),
+        ("threshold: 0.4, mode: probability,", (0.7, 0.1), True),
     ],
 )
 def test_threshold_modes(tmp_path, params, scores, holds):
