@@ -160,7 +160,10 @@ class WaitForDockingCommand(ActionNode):
 
     PORTS = (
         input_port(
-            "command", default="{dock_command}", description="the docking command (true: go)"
+            "command",
+            default="{dock_command}",
+            description="the docking command (true: go; an entry nobody wrote: go)",
+            unwritten_ok=True,
         ),
     )
 

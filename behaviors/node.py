@@ -276,7 +276,8 @@ class BtNode(py_trees.behaviour.Behaviour):
         return value
 
     def input_or(self, name: str, default: Any) -> Any:
-        """As :meth:`get_input`, but ``default`` while its blackboard entry is unwritten."""
+        """As :meth:`get_input`, but ``default`` while its blackboard entry is unwritten (a port
+        that means this for every entry declares ``unwritten_ok``, for the validator)."""
         value = self._inputs[name]
         if value.__class__ is BoundRef and value.key not in self.scope:
             return default

@@ -491,6 +491,9 @@ class Port:
     default: Any = REQUIRED
     unit: str = ""
     description: str = ""
+    # the node reads an entry nobody wrote as a value of its own (Node.input_or), so the
+    # validator does not ask for a writer
+    unwritten_ok: bool = False
 
     @property
     def required(self) -> bool:
@@ -542,10 +545,16 @@ class Port:
 
 
 def input_port(
-    name: str, type: PortType = ANY, default: Any = REQUIRED, unit: str = "", description: str = ""
+    name: str,
+    type: PortType = ANY,
+    default: Any = REQUIRED,
+    unit: str = "",
+    description: str = "",
+    unwritten_ok: bool = False,
 ) -> Port:
-    """An input port; without ``default`` the mission must give it."""
-    return Port(name, type, Direction.IN, default, unit, description)
+    """An input port; without ``default`` the mission must give it.  ``unwritten_ok``: the
+    entry it names may be one nobody writes (the node reads that as a value)."""
+    return Port(name, type, Direction.IN, default, unit, description, unwritten_ok)
 
 
 def output_port(

@@ -153,7 +153,8 @@ class _Validator:
                 facts.writes.add(meaning.writes)
                 facts.named.add(meaning.writes)
             if meaning.reads is not None:
-                facts.reads.append(_Read(meaning.reads, param.value_pos, where))
+                if not port.unwritten_ok:
+                    facts.reads.append(_Read(meaning.reads, param.value_pos, where))
                 facts.named.add(meaning.reads)
             elif meaning.is_literal:
                 value = self.literal(port.type, param, where, facts)

@@ -466,6 +466,14 @@ def test_wait_for_docking_command(tmp_path):
     assert w.tick() is Status.RUNNING and w.board("@docking_state") == "WAIT_FOR_COMMAND"
     w.ex.scope.set("dock_command", True)
     assert w.tick() is Status.SUCCESS
+    # the default written out (as Groot2 saves every port), or another entry nobody writes:
+    # valid, and go (an audit found both refused as 'never written')
+    for key in ("dock_command", "go"):
+        w = World(
+            tmp_path,
+            f'Sequence: [{{WaitForDockingCommand: {{command: "{{{key}}}"}}}}, AlwaysSuccess]',
+        )
+        assert w.tick() is Status.SUCCESS
 
 
 def test_docking_conditions_takes_checkers_only(tmp_path):
