@@ -37,6 +37,7 @@ STATE, ERROR, PLAN = "@docking_state", "@docking_error", "@docking_plan"
 # every change of docking_state as (t, state, error), in order: several may happen in one tick
 # (STARTING → IN_PROGRESS → ERROR), and the run's judge and the checkers' restarts need each one
 HISTORY = "@docking_history"
+STAGE = (STATE, ERROR, HISTORY)  # what publish_state writes
 
 
 class DockingState(enum.Enum):
@@ -158,6 +159,7 @@ def _stage_ports(distance: str, what: str) -> tuple[Port, Port, Port]:
 class WaitForDockingCommand(ActionNode):
     """RUNNING until the command entry is true; an entry nobody wrote means go."""
 
+    PUBLISHES = STAGE
     PORTS = (
         input_port(
             "command",
@@ -189,6 +191,7 @@ class StartDocking(ActionNode):
     """
 
     SERVICES = ("localization", "dock", "body")
+    PUBLISHES = (*STAGE, PLAN)
     PORTS = (
         input_port(
             "step_size",
@@ -311,6 +314,7 @@ class _DockingStage(ActionNode):
 
     STATE: DockingState
     SERVICES: ClassVar[tuple[str, ...]] = ("localization", "guidance", "dock", "body")
+    PUBLISHES = STAGE
 
     def plan(self) -> DockingPlan:
         if PLAN not in self.scope:

@@ -230,6 +230,14 @@ class BtNode(py_trees.behaviour.Behaviour):
     # context services it uses (behaviors.services), checked at build
     SERVICES: ClassVar[tuple[str, ...]] = ()
     LEAF: ClassVar[bool] = False  # a leaf's logic is a plain call (_step), not a generator
+    # root entries ("@key") the node writes whatever its ports say (the docking stage)
+    PUBLISHES: ClassVar[tuple[str, ...]] = ()
+
+    @classmethod
+    def published(cls, name: str) -> set[str]:
+        """The root entries a node of this type named ``name`` writes beyond its ports, so that
+        the validator knows the tree may read them."""
+        return set(cls.PUBLISHES)
 
     @classmethod
     def child_problem(cls, child: type[BtNode]) -> str | None:

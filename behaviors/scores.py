@@ -19,7 +19,13 @@ from collections.abc import Sequence
 from typing import cast
 
 import numpy as np
-from icedock.behaviors.docking import DockingState, nose_in_dock, publish_state, stage_epoch
+from icedock.behaviors.docking import (
+    STAGE,
+    DockingState,
+    nose_in_dock,
+    publish_state,
+    stage_epoch,
+)
 from icedock.behaviors.node import (
     ActionNode,
     BtNode,
@@ -34,6 +40,9 @@ from icedock.behaviors.registry import register
 from icedock.config import Diagnostic
 
 
+CONDITIONS = "@docking_conditions"  # the last tick's scores, "name=score,..."
+
+
 def score_key(name: str) -> str:
     """The root-blackboard entry a checker called ``name`` publishes its score in."""
     return "@score_" + re.sub(r"\W", "_", name)
@@ -45,6 +54,11 @@ class ScoreChecker(ActionNode):
     def __init__(self, args: NodeArgs, children: Sequence[BtNode] = ()) -> None:
         super().__init__(args, children)
         self.last_score = 0.0
+
+    @classmethod
+    def published(cls, name: str) -> set[str]:
+        """``score_<name>``, which :meth:`tick` writes."""
+        return {score_key(name)}
 
     def restart(self) -> None:
         """A new docking stage begins (its DockingConditions starts afresh): forget history."""
@@ -239,6 +253,7 @@ class DockingConditions(ControlNode):
     ERROR and ``docking_error`` to "score:name=score,...".
     """
 
+    PUBLISHES = (*STAGE, CONDITIONS)
     PORTS = (
         input_port(
             "threshold",
@@ -311,7 +326,7 @@ class DockingConditions(ControlNode):
             required = threshold if by_sum else threshold * len(scores)
         self.last_sum, self.last_required, self.ticks = total, required, self.ticks + 1
         text = ",".join(f"{name}={value:.2f}" for name, value in scores.items())
-        self.scope.set("@docking_conditions", text)
+        self.scope.set(CONDITIONS, text)
         if holds:
             return Status.SUCCESS
         publish_state(self, DockingState.ERROR, f"score:{text}")

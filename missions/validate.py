@@ -122,6 +122,7 @@ class _Validator:
                 hint = f" (to run tree '{node.type}' write {{SubTree: {{id: {node.type}}}}})"
             self.error(node.pos, f"{path}: unknown node type '{node.type}'{hint}")
             return
+        facts.writes |= model.cls.published(node.name or node.type)
         n = len(node.children)
         if not model.accepts_children(n):
             self.error(node.pos, f"{path}: {node.type} takes {model.children_text()}, got {n}")

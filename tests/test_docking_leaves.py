@@ -408,6 +408,23 @@ def test_threshold_modes(tmp_path, params, scores, holds):
         assert w.board("@docking_error") == f"score:a={scores[0]:.2f},b={scores[1]:.2f}"
 
 
+def test_the_tree_may_read_the_docking_stage_and_scores_the_nodes_publish(tmp_path):
+    """An audit: reading score_MarkerVisibility (published, as issue 12 says, for the tree) or
+    docking_state was refused as 'never written'.  A checker renamed publishes its own name's."""
+    path = tmp_path / "reads.yaml"
+    path.write_text(
+        "main: T\ntrees:\n  T:\n    Sequence:\n      - StartDocking\n"
+        "      - DockingConditions: [MarkerVisibility, {Glideslope: {name: cone}}]\n"
+        "      - ScriptCondition: {code: \"docking_state == 'IN_PROGRESS' && @docking_error == ''\"}\n"
+        '      - ScriptCondition: {code: "score_MarkerVisibility + @score_cone >= 2"}\n'
+        "      - ScriptCondition: {code: \"docking_plan != 0 && docking_conditions != ''\"}\n"
+    )
+    load(path)
+    path.write_text(path.read_text().replace("@score_cone", "@score_Glideslope"))
+    with pytest.raises(InputError, match="blackboard entry 'score_Glideslope' is never written"):
+        load(path)
+
+
 def test_glideslope_is_the_cone_in_front_of_the_dock(tmp_path):
     for nose, inside in [
         ((3.0, 0.0, 0.0), True),
