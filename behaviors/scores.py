@@ -39,7 +39,6 @@ from icedock.behaviors.ports import Choice, Float, Int, input_port, output_port
 from icedock.behaviors.registry import register
 from icedock.config import Diagnostic
 
-
 CONDITIONS = "@docking_conditions"  # the last tick's scores, "name=score,..."
 
 

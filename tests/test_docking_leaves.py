@@ -415,7 +415,8 @@ def test_the_tree_may_read_the_docking_stage_and_scores_the_nodes_publish(tmp_pa
     path.write_text(
         "main: T\ntrees:\n  T:\n    Sequence:\n      - StartDocking\n"
         "      - DockingConditions: [MarkerVisibility, {Glideslope: {name: cone}}]\n"
-        "      - ScriptCondition: {code: \"docking_state == 'IN_PROGRESS' && @docking_error == ''\"}\n"
+        "      - ScriptCondition:\n"
+        "          code: \"docking_state == 'IN_PROGRESS' && @docking_error == ''\"\n"
         '      - ScriptCondition: {code: "score_MarkerVisibility + @score_cone >= 2"}\n'
         "      - ScriptCondition: {code: \"docking_plan != 0 && docking_conditions != ''\"}\n"
     )
