@@ -164,7 +164,7 @@ class WaitForDockingCommand(ActionNode):
         input_port(
             "command",
             default="{dock_command}",
-            description="the docking command (true: go; an entry nobody wrote: go)",
+            description="the docking command (true, or an entry nobody wrote: go)",
             unwritten_ok=True,
         ),
     )

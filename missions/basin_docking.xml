@@ -17,6 +17,7 @@
         <BackOut name="back_out" distance_m="2.5"/>
       </RecoveryNode>
       <Sequence name="give_up">
+        <BackOut name="clear_dock" distance_m="2.5"/>
         <GoToWaypoint name="safe_waypoint" x="6.0" y="0.0" z="1.5" yaw_deg="0.0" frame="dock"/>
         <AlwaysFailure/>
       </Sequence>
@@ -161,7 +162,7 @@
       <description>Rise to the surface where the vehicle is, holding its heading; succeed near the surface.</description>
     </Action>
     <Action ID="WaitForDockingCommand">
-      <input_port name="command" default="{dock_command}">the docking command (true: go)</input_port>
+      <input_port name="command" default="{dock_command}">the docking command (true, or an entry nobody wrote: go)</input_port>
       <description>RUNNING until the command entry is true; an entry nobody wrote means go.</description>
     </Action>
   </TreeNodesModel>

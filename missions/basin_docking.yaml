@@ -2,8 +2,8 @@
 # The vehicle starts in the dock, backs out, flies to a fig. 7 waypoint (30 deg off the dock
 # axis, 7 m out, 1.5 m deep), returns in front of the dock and docks with the paper's algorithm
 # (Algorithm 1, fig. 4), all on its own estimate.  A docking error (a condition score below its
-# threshold, stuck, a timeout) backs the vehicle out and retries, twice; after that it goes to a
-# safe waypoint in open water and the mission ends FAILURE.  See docs/docking.md.
+# threshold, stuck, a timeout) backs the vehicle out and retries, twice; after that it backs out
+# once more, goes to a safe waypoint in open water and the mission ends FAILURE (docs/docking.md).
 scenario: basin:docked
 main: BasinDocking
 trees:
@@ -22,6 +22,8 @@ trees:
       - Sequence:
           name: give_up
           children:
+            # out of the funnel first: a snag holds the nose against forward or sideways pulls
+            - BackOut: {name: clear_dock, distance_m: 2.5}
             - GoToWaypoint: {name: safe_waypoint, x: 6.0, y: 0.0, z: 1.5, yaw_deg: 0.0, frame: dock}
             - AlwaysFailure
   Dock:

@@ -22,6 +22,8 @@ trees:
       - Sequence:
           name: give_up
           children:
+            # out of the funnel first: a snag holds the nose against forward or sideways pulls
+            - BackOut: {name: clear_dock, distance_m: 2.5}
             - GoToWaypoint: {name: safe_waypoint, x: 6.0, y: 0.0, z: 1.5, yaw_deg: 0.0, frame: dock}
             - AlwaysFailure
   DockBlind:

@@ -181,6 +181,13 @@ def fly_tracked(mission: Path, seed: int, faults: Path, record: Path | None = No
     return fly(mission, seed, faults=faults, listeners=[nose_track], record=record), track
 
 
+def reached(s: dict, name: str) -> bool:
+    """Whether the node called ``name`` succeeded during the run."""
+    return any(
+        e.get("node", "").endswith(f"({name})") and e["status"] == "SUCCESS" for e in s["events"]
+    )
+
+
 def last_progress_before(track, t_start, t_end, progress=0.05):
     """When the true nose last advanced ``progress`` along the axis between ``t_start`` and
     ``t_end``."""
@@ -207,12 +214,7 @@ def test_a_lateral_dock_calibration_error_catches_on_the_arms_and_is_detected():
         stopped = last_progress_before(track, a["start_s"], a["end_s"])
         assert a["end_s"] - stopped <= 10.0 + 2.0  # stuck_time_s + 2 s
     assert s["tree_status"] == "FAILURE"
-    give_up = [
-        e
-        for e in s["events"]
-        if e.get("node", "").endswith("(safe_waypoint)") and e["status"] == "SUCCESS"
-    ]
-    assert give_up  # it reached the safe waypoint before ending FAILURE
+    assert reached(s, "safe_waypoint")  # before ending FAILURE
 
     # the paper's conditions: the centre tag is not in view off the axis, the marker score aborts
     s = fly(MISSIONS / "basin_docking.yaml", 1, faults=FAULTS / "dock_lateral_error.yaml")
@@ -236,6 +238,9 @@ def test_a_snag_while_finishing_is_detected(tmp_path):
     for a in s["attempts"]:
         assert a["arm_contact"] and a["error"] == "stuck"
         assert a["end_s"] - last_progress_before(track, a["start_s"], a["end_s"]) <= 10.0 + 2.0
+    # out of the funnel, then the safe waypoint, then FAILURE: the issue's safe state (an audit
+    # found the snagged vehicle pulling at the waypoint from the funnel for 120 s, and failing)
+    assert reached(s, "clear_dock") and reached(s, "safe_waypoint")
     # the recording's log says why: the faults as they start, each stuck detection, each recovery
     log = [
         v[0]
