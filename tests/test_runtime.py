@@ -65,6 +65,10 @@ def test_short_mission_flies_on_the_estimate_and_succeeds(short_run):
     late = loc["after_convergence"]
     assert loc["p50"] <= loc["p95"] <= loc["max"] and late["p95"] <= late["max"] <= loc["max"]
     assert s["sensors"]["camera"]["samples"] > 0 and s["sensors"]["imu"]["samples"] > 0
+    # every sensor has every count docs/run.md lists, none left out for being zero or empty
+    for name in ("imu", "dvl", "pressure", "usbl", "camera", "dock_contact"):
+        counts = s["sensors"][name]
+        assert {"samples", "fused_by_estimator", "rejected", "dropped", "outliers"} <= set(counts)
     assert "outcome      success" in res.stdout  # the human summary
 
 

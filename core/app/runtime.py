@@ -460,10 +460,10 @@ class Run:
             outcome = "failure"
         health = self.vehicle.loc.health()
         sensors = self.world.sensors.counters()
-        for name, fused in health.accepted.items():
-            sensors.setdefault(name, {})["fused_by_estimator"] = fused
-        for name, rejected in health.rejected.items():
-            sensors.setdefault(name, {})["rejected"] = rejected
+        for name in {*sensors, *health.accepted, *health.rejected}:  # every field, 0 or {} too
+            counts = sensors.setdefault(name, {})
+            counts["fused_by_estimator"] = health.accepted.get(name, 0)
+            counts["rejected"] = dict(health.rejected.get(name, {}))
         self.received.add_to(sensors)
         blackboard = {
             k: v
