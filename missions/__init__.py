@@ -21,10 +21,12 @@ def load(
     registry: Registry = REGISTRY,
     provided: Iterable[str] = (),
     text: str | None = None,
+    library: bool = False,
 ) -> Mission:
     """Load and validate a mission (``.xml``: BehaviorTree.CPP XML, else YAML); ``provided``
-    names root entries the runtime writes."""
-    mission, problems = parse(path, text, registry)
+    names root entries the runtime writes; ``library``: a file of several trees without a main
+    tree is one to include (each tree no other calls is checked as if it were the main)."""
+    mission, problems = parse(path, text, registry, library)
     problems += validate(mission, registry, provided)
     if problems:
         raise InputError(sorted(problems, key=lambda d: (d.file, d.line, d.column)))

@@ -388,11 +388,15 @@ class _Parser(FrontEnd):
 
 
 def parse(
-    path: str | Path, text: str | None = None, registry: Registry = REGISTRY
+    path: str | Path,
+    text: str | None = None,
+    registry: Registry = REGISTRY,
+    library: bool = False,
 ) -> tuple[Mission, list[Diagnostic]]:
     """Parse ``path`` (or ``text``, named ``path``) and its includes; returns the model and the
     shape problems found (the model is partial if there are any).  The registry types XML
-    attribute values (YAML values carry their own types)."""
+    attribute values (YAML values carry their own types).  ``library``: several trees and no
+    main is a file of trees for others to include (main None), not an error."""
     path = Path(path)
     parser = _Parser(registry)
     header = parser.file(path, text, (path.resolve(),))
@@ -404,12 +408,14 @@ def parse(
         own = [t for t in parser.trees.values() if t.pos.file == name]
         if len(own) == 1:  # as BT.CPP: a single tree is the main tree
             main = own[0].id
-        elif own:
+        elif own and not library:
             key = "main_tree_to_execute" if path.suffix.lower() == ".xml" else "main"
             parser.error(
                 header.main_pos,
                 f"missing '{key}': which of the {len(own)} trees runs? "
-                + ", ".join(t.id for t in own),
+                + ", ".join(t.id for t in own)
+                + " (a file of trees for others to include needs none: icedock validate,"
+                " fmt, export-xml and import-xml take it as it is)",
             )
     mission = Mission(
         name,

@@ -105,12 +105,27 @@ class _Validator:
                     self.node(node, path, facts)
         self.check_main()
         self.find_cycles()
-        main = self.mission.main
-        if main in self.mission.trees and self.mission.trees[main].root is not None:
+        for main in self.mains():
             self.root_keys = self.root_entries(main)
+            if self.mission.main is None:  # a tree to include: its caller gives what it reads
+                self.root_keys |= self.interface(main)
+                self.root_keys |= {r.key.lstrip("@") for r in self.facts[main].reads}
             self.root_existing = self.root_keys | self.facts[main].named
             self.instance(main, frozenset(self.root_keys), set())
         return self.diagnostics
+
+    def mains(self) -> list[str]:
+        """The trees whose references are checked as the run's main tree: the main, or — in a
+        file of trees to include, or with the main misnamed (reported) — every tree that no
+        other calls, so that their problems are all found at once too (a tree to include is
+        given every entry it reads: its callers provide them)."""
+        trees = self.mission.trees
+        if self.mission.main in trees:
+            candidates = [self.mission.main]
+        else:
+            called = {c.tree for t in trees for c in self.calls(t)}
+            candidates = [t for t in trees if t not in called]
+        return [t for t in candidates if trees[t].root is not None]
 
     def node(self, node: NodeSpec, path: str, facts: _TreeFacts) -> None:
         if node.type == BROKEN:

@@ -313,6 +313,26 @@ def test_a_file_ending_inside_a_bracket_or_quote_names_where_it_opened(
     assert found == [line, column, f"YAML syntax error: {what} that starts here"]
 
 
+def test_a_misnamed_main_hides_no_other_problem(tmp_path):
+    """An audit: with main undefined, no reference was checked at all."""
+    found = problems(
+        tmp_path,
+        """\
+        main: Mian
+        trees:
+          Main:
+            Sequence:
+              - ScriptCondition: {code: "x > 1"}
+              - Sleep: {msec: "{undefined_key}"}
+        """,
+    )
+    assert [(line, message.split(": ", 1)[-1]) for _, line, _, message in found] == [
+        (1, "tree 'Mian' is not defined (did you mean 'Main'?)"),
+        (5, "parameter 'code': blackboard entry 'x' is never written"),
+        (6, "parameter 'msec': blackboard entry 'undefined_key' is never written"),
+    ]
+
+
 def test_nesting_deeper_than_64_levels_is_reported_where_it_passes_them(tmp_path):
     def nested(levels: int) -> str:
         """``levels`` Sequences in the widest spelling (the node, its parameters, its children),

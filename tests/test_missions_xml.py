@@ -481,9 +481,14 @@ def test_which_tree_runs(tmp_path):
         '<BehaviorTree ID="A"><AlwaysSuccess/></BehaviorTree>'
         '<BehaviorTree ID="B"><AlwaysFailure/></BehaviorTree>'
     )
-    assert problems(tmp_path, f'<root BTCPP_format="4">{two}</root>') == [
-        ("m.xml", 1, 1, "missing 'main_tree_to_execute': which of the 2 trees runs? A, B")
-    ]
+    # to run, a file of two trees needs its main named; to validate or convert, it is a file
+    # of trees to include (BT.CPP's registerBehaviorTreeFromFile)
+    library = tmp_path / "library.xml"
+    library.write_text(f'<root BTCPP_format="4">{two}</root>')
+    with pytest.raises(InputError, match="missing 'main_tree_to_execute': which of the 2 trees"):
+        load(library)
+    assert load(library, library=True).main is None
+    assert CliRunner().invoke(cli, ["validate", str(library)]).exit_code == 0
     assert problems(tmp_path, f'<root BTCPP_format="4" main_tree_to_execute="C">{two}</root>') == [
         ("m.xml", 1, 46, "main: tree 'C' is not defined")
     ]
@@ -579,6 +584,33 @@ def test_import_and_export_commands(tmp_path):
         assert invoke(command, xml_file).exit_code == 0
     ticked = invoke("tick", xml_file)
     assert ticked.exit_code == 0 and '  report: "docked after 2 attempts"' in ticked.output
+
+
+def test_a_file_of_trees_to_include_converts_both_ways_and_its_includer_runs(tmp_path):
+    """An audit: a library of trees without a main (BT.CPP's registerBehaviorTreeFromFile) was
+    refused by validate, fmt and export-xml, so an exported mission's <include> had no file."""
+    (tmp_path / "lib").mkdir()
+    lib = tmp_path / "lib" / "common.yaml"
+    lib.write_text("trees:\n  Bump:\n    Script: {code: counter += 1}\n  Other: AlwaysSuccess\n")
+    top = tmp_path / "top.yaml"
+    top.write_text(
+        "include: [lib/common.yaml]\nmain: Main\ntrees:\n  Main:\n    Sequence:\n"
+        '      - Script: {code: "counter := 0"}\n      - SubTree: {id: Bump, _autoremap: true}\n'
+    )
+    for command in (["validate", lib], ["fmt", "--check", lib]):
+        assert invoke(*command).exit_code == 0, command
+    assert invoke("export-xml", lib, "-o", tmp_path / "lib" / "common.xml").exit_code == 0
+    assert invoke("export-xml", top, "-o", tmp_path / "top.xml").exit_code == 0
+    ticked = invoke("tick", tmp_path / "top.xml")
+    assert ticked.exit_code == 0 and "counter: 1" in ticked.output
+    back = invoke("import-xml", tmp_path / "lib" / "common.xml")
+    assert back.exit_code == 0 and back.output == lib.read_text()  # in canonical form
+    # what runs needs a main: tick and run say which trees there are
+    for command in (["tick", lib], ["run", "--dry-run", lib]):
+        result = invoke(*command)
+        assert (
+            result.exit_code == 2 and "missing 'main': which of the 2 trees runs?" in result.stderr
+        )
 
 
 def test_import_xml_refuses_a_yaml_mission(tmp_path):

@@ -108,7 +108,7 @@ def validate_cmd(files: tuple[Path, ...], as_json: bool) -> None:
     report = []
     for f in files:
         try:
-            load(f)
+            load(f, library=True)
             found: list[Diagnostic] = []
             if not as_json:
                 click.echo(f"{f}: ok")  # the good files are listed whatever the others say
@@ -331,7 +331,7 @@ def fmt_cmd(files: tuple[Path, ...], check: bool, show_diff: bool, in_place: boo
         )
     texts: dict[Path, tuple[str, str]] = {}  # all read and formatted before anything is written
     for f in files:
-        mission = load(f)
+        mission = load(f, library=True)
         if f.suffix == ".xml":  # printed only (refused above otherwise): no YAML comments
             texts[f] = ("", dump(mission))
         else:
@@ -422,7 +422,7 @@ def import_xml_cmd(file: Path, output: Path | None) -> None:
                 )
             ]
         )
-    _emit(dump(_moved(load(file), output)), output)
+    _emit(dump(_moved(load(file, library=True), output)), output)
 
 
 @click.command("export-xml", epilog=_MOVED_HELP)
@@ -438,7 +438,7 @@ def export_xml_cmd(file: Path, output: Path | None) -> None:
     Example:
       icedock export-xml mission.yaml -o mission.xml
     """
-    _emit(xml.dump(_moved(load(file), output)), output)
+    _emit(xml.dump(_moved(load(file, library=True), output)), output)
 
 
 def _assignment(text: str) -> tuple[str, object]:
