@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 from cli_runner import icedock
 from icedock.app import campaign
+from icedock.app.campaign_plots import PLOTS
 
 # one sequence a series (the fig. 7 waypoint 30° to starboard, 1.5 m): ≈ 100 s simulated each
 ONE = "waypoints:\n  - {name: p30, x: 6.06, y: 3.50}\ndepths_m: [1.5]\n"
@@ -271,6 +272,11 @@ def test_the_faults_protocol_reports_each_case_with_its_faults(tmp_path):
     assert rep["sequences"][0]["case"] == "current"
     assert "| current |" in (out / "report.md").read_text()
     assert (out / "faults" / "current" / "report.json").exists()
+    # over every case, the fields and plots of any campaign (an audit found them missing)
+    assert rep["camera"] == "geometric" and rep["per_config"]["icedock"]["n"] == 1
+    assert sum(r["n"] for r in rep["per_waypoint_depth"].values()) == 1
+    for name in PLOTS:
+        assert (out / name).stat().st_size > 0, name
     # a bad case stops everything before anything is written
     cases.write_text("cases:\n  - name: x\n    faults: [{type: curent}]\n")
     res = icedock(

@@ -730,17 +730,29 @@ def newcombe(k1: int, n1: int, k2: int, n2: int) -> tuple[float, float]:
 def config_comparison(spec: CampaignSpec, store: Store) -> dict[str, Any]:
     """Every configuration the database holds for this campaign's settings (the same code,
     seeds and files: ``spec`` with only the configuration changed), over the series they all
-    have; with both, icedock − paper-replica and its Newcombe interval, for docking and for
-    docking on the first attempt (where two configurations that both dock every sequence still
-    differ), and the paired count of sequences only one of them docked at the first attempt."""
+    have; see :func:`compare_configs`."""
+    return compare_configs(*config_rows(spec, store))
+
+
+def config_rows(spec: CampaignSpec, store: Store) -> tuple[dict[str, list[dict[str, Any]]], int]:
+    """The sequences of each configuration the database holds for ``spec``'s settings, over
+    the series they all have, and how many series that is."""
     keys = {c: replace(spec, config=c).key() for c in CONFIGS}
     done = {c: store.done(k) & set(range(spec.series)) for c, k in keys.items()}
     present = [c for c in CONFIGS if done[c]]
     common = sorted(set.intersection(*(done[c] for c in present))) if present else []
-    rows = {c: store.sequences(keys[c], common) for c in present}
-    rates = {c: {**_rate(rs), **_quality(rs), "series": len(common)} for c, rs in rows.items()}
+    return {c: store.sequences(keys[c], common) for c in present}, len(common)
+
+
+def compare_configs(rows: dict[str, list[dict[str, Any]]], series: int) -> dict[str, Any]:
+    """Each configuration's rate and docking quality over its ``rows`` (the same ``series``
+    for all); with both, icedock − paper-replica and its Newcombe interval, for docking and
+    for docking on the first attempt (where two configurations that both dock every sequence
+    still differ), and the paired count of sequences only one of them docked at the first
+    attempt."""
+    rates = {c: {**_rate(rs), **_quality(rs), "series": series} for c, rs in rows.items()}
     out: dict[str, Any] = {"per_config": rates}
-    if len(present) == 2:
+    if len(rows) == 2:
         out["config_difference"] = {
             "between": list(CONFIGS),
             **_difference(*(rates[c] for c in CONFIGS)),
@@ -768,9 +780,9 @@ def _paired_first_attempts(a: list[dict[str, Any]], b: list[dict[str, Any]]) -> 
     of those discordant pairs (a two-sided binomial test at 1/2)."""
     from scipy.stats import binomtest
 
-    pairs = {(r["series"], r["index"]): [_first_try(r)] for r in a}
+    pairs = {(r.get("case"), r["series"], r["index"]): [_first_try(r)] for r in a}
     for r in b:
-        pairs[(r["series"], r["index"])].append(_first_try(r))
+        pairs[(r.get("case"), r["series"], r["index"])].append(_first_try(r))
     only_a = sum(x and not y for x, y in pairs.values())
     only_b = sum(y and not x for x, y in pairs.values())
     p = binomtest(only_a, only_a + only_b).pvalue if only_a + only_b else 1.0
@@ -848,21 +860,41 @@ def report(
     }
 
 
-def faults_report(parts: dict[str, dict[str, Any]], seed: int) -> dict[str, Any]:
-    """The faults protocol's report: totals over every case, then each case's own report
-    (without its sequences, which are listed once, tagged with their case)."""
+def write_faults_report(
+    base: CampaignSpec, cases: dict[str, tuple[CampaignSpec, str]], store: Store, out: Path
+) -> dict[str, Any]:
+    """The faults protocol's reports: each case's own (``cases``: name → its campaign and its
+    faults as YAML) in OUT/faults/NAME/, then report.json, report.md and the plots over every
+    case, with the fields of any campaign's report and ``per_fault`` (each case's report without
+    its sequences, which are listed once, tagged with their case)."""
+    parts: dict[str, dict[str, Any]] = {}
+    by_config: dict[str, list[dict[str, Any]]] = {}
+    tracks: dict[int, list] = {}
+    series = 0
+    for name, (spec, faults_yaml) in cases.items():
+        folder = out / "faults" / name
+        folder.mkdir(parents=True, exist_ok=True)
+        parts[name] = dict(write_report(spec, store, spec.key(), folder), faults=faults_yaml)
+        of_configs, common = config_rows(spec, store)
+        for c, rs in of_configs.items():
+            by_config.setdefault(c, []).extend(dict(r, case=name) for r in rs)
+        series += common
+        for track in store.tracks(spec.key(), range(spec.series)).values():
+            tracks[len(tracks)] = track  # numbered across the cases, in their order
     rows = [dict(s, case=name) for name, rep in parts.items() for s in rep["sequences"]]
-    return {
-        "protocol": "faults",
-        "config": next(iter(parts.values()))["config"] if parts else "icedock",
-        "seed": seed,
-        "code_version": code_version(),
-        **_totals(rows),
-        "per_fault": {
-            name: {k: v for k, v in rep.items() if k != "sequences"} for name, rep in parts.items()
-        },
-        "sequences": rows,
+    # the cases fly the paper's protocol under their faults; the whole is the faults protocol
+    total = replace(base, protocol="faults", series=sum(s.series for s, _ in cases.values()))
+    rep = report(total, rows, compare_configs(by_config, series))
+    rep["per_fault"] = {
+        name: {k: v for k, v in part.items() if k != "sequences"} for name, part in parts.items()
     }
+    rep["sequences"] = rep.pop("sequences")  # last, as in every report
+    (out / "report.json").write_text(json.dumps(rep, indent=1) + "\n", encoding="utf-8")
+    (out / "report.md").write_text(faults_markdown(rep), encoding="utf-8")
+    from icedock.app.campaign_plots import plot_all
+
+    plot_all(rep, tracks, out)
+    return rep
 
 
 def markdown(rep: dict[str, Any]) -> str:
@@ -939,14 +971,11 @@ def _figures(stats: dict[str, float | None], digits: int) -> str:
 
 
 def faults_markdown(rep: dict[str, Any]) -> str:
-    """report.md of the faults protocol: one row per case, its faults and failure classes."""
-    lo, hi = rep["wilson_95"]
+    """report.md of the faults protocol: the tables of any campaign over every case (the paper
+    has no fault figures), then one row per case, its faults and failure classes."""
     lines = [
-        "# Campaign: protocol `faults`",
-        "",
-        f"Seed {rep['seed']}, icedock {rep['code_version']}; {rep['successes']}/{rep['n']} "
-        f"docked ({100 * (rep['success_rate'] or 0):.1f} %, Wilson 95 % {100 * lo:.1f}–"
-        f"{100 * hi:.1f} %), {rep['false_claims']} false claims.",
+        markdown(rep),
+        f"{rep['false_claims']} false claims.",
         "",
         "| case | faults | sequences | docked | failure classes |",
         "| --- | --- | --- | --- | --- |",

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import collections
 import dataclasses
-import json
 import os
 import sqlite3
 import sys
@@ -196,14 +195,9 @@ def campaign_cmd(
         if cases is None:
             rep = campaign.write_report(base, store, base.key(), out)
         else:
-            parts = {}
-            for name, spec in specs.items():
-                (out / "faults" / name).mkdir(parents=True, exist_ok=True)
-                parts[name] = campaign.write_report(spec, store, spec.key(), out / "faults" / name)
-                parts[name]["faults"] = next(c.faults_yaml for c in cases if c.name == name)
-            rep = campaign.faults_report(parts, seed)
-            (out / "report.json").write_text(json.dumps(rep, indent=1) + "\n", encoding="utf-8")
-            (out / "report.md").write_text(campaign.faults_markdown(rep), encoding="utf-8")
+            yaml_of = {c.name: c.faults_yaml for c in cases}
+            by_case = {name: (spec, yaml_of[name]) for name, spec in specs.items()}
+            rep = campaign.write_faults_report(base, by_case, store, out)
     except campaign_backends.BackendError as exc:
         click.echo(f"error: {exc}", err=True)
         sys.exit(EXIT_BAD_INPUT)
