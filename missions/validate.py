@@ -165,6 +165,14 @@ class _Validator:
             except PortValueError as exc:
                 self.error(param.value_pos, f"{where}: {exc}")
                 continue
+            if meaning.reads is not None and model.kind is NodeKind.SUBTREE and key == "id":
+                # the tree is chosen when the tree is built, before any entry has a value
+                self.error(
+                    param.value_pos,
+                    f"{where}: a SubTree's id names a tree, not a blackboard entry"
+                    + did_you_mean(meaning.reads, self.mission.trees),
+                )
+                continue
             if meaning.writes is not None:
                 facts.writes.add(meaning.writes)
                 facts.named.add(meaning.writes)

@@ -372,6 +372,31 @@ def test_nesting_deeper_than_64_levels_is_reported_where_it_passes_them(tmp_path
     assert message.endswith("[…") and len(message) < 120
 
 
+def test_a_subtree_id_is_a_tree_name_not_a_reference(tmp_path):
+    """Found by the fuzz: ``id: "{x}"`` passed validation and the build raised KeyError."""
+    found = problems(
+        tmp_path,
+        """\
+        main: Main
+        trees:
+          Main:
+            Sequence:
+              - SetBlackboard: {value: 1, output_key: "{x}"}
+              - SubTree: {id: "{Shared}", _autoremap: true}
+          Shared: AlwaysSuccess
+        """,
+    )
+    assert found == [
+        (
+            "m.yaml",
+            6,
+            23,
+            "trees.Main/Sequence[1]/SubTree: parameter 'id': a SubTree's id names a tree, not a"
+            " blackboard entry (did you mean 'Shared'?)",
+        )
+    ]
+
+
 def test_subtree_remap_of_unknown_entry(tmp_path):
     assert problems(
         tmp_path,
