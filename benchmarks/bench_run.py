@@ -16,7 +16,8 @@ measured by the same invocation, on the same model:
   them, replayed from the recorded states); the fixed frames on the cone axis are printed
   for reference;
 * **UKF floor**: filterpy's ``UnscentedKalmanFilter`` predict and update at the INS dimension
-  (``NAV_DIM``, 29) with linear models, the cost of the unscented algebra alone.
+  (``NAV_DIM``, 29) with linear models, the cost of the unscented algebra alone; the estimator
+  is set against it making the run's own number of predicts (IMU steps) and updates.
 
 Then each seed's docking run, geometric and rendered, each in its own spawned process (one
 BLAS thread, as campaign workers), reports wall time per simulated second by component and its
@@ -192,6 +193,9 @@ def one_run(mission: str, camera: str, seed: int, seconds: float | None) -> dict
         "wall_s": s["wall_time_s"],
         "setup_s": setup,
         "parts": s["wall_time_breakdown_s"],
+        # what the estimator did: an IMU step a predict, every other sample fused an update
+        "predicts": s["sensors"]["imu"]["fused_by_estimator"],
+        "updates": sum(c["fused_by_estimator"] for n, c in s["sensors"].items() if n != "imu"),
         "frames_rendered": counters.get("samples", 0) - counters.get("culled", 0)
         if camera == "render"
         else 0,
@@ -316,6 +320,14 @@ def report(args, floor, before, after, runs, pair_wall) -> None:
         )
     rss = max(r["rss_mb"] for r in runs)
     print(f"  peak RSS of a run                        {rss:6.0f} MB (<= 400)")
+    # the estimator against filterpy's UKF making the same predicts and updates (no target:
+    # below 1, cheaper than the unscented algebra alone would be)
+    ukf = statistics.mean(
+        (r["predicts"] * floor["ukf_predict_s"] + r["updates"] * floor["ukf_update_s"]) / r["sim_s"]
+        for r in geo
+    )
+    est = statistics.mean(r["parts"]["estimator"] / r["sim_s"] for r in geo)
+    print(f"  estimator / filterpy UKF, same steps     {est / ukf:6.2f}x (no target)")
     if pair_wall is not None:
         one = statistics.mean(r["process_wall_s"] for r in geo[:2])
         print(f"  two runs in two workers / one run        {pair_wall / one:6.2f}x (<= 1.1)")

@@ -14,6 +14,7 @@ corners are already undistorted pixels.
 from __future__ import annotations
 
 import os
+import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # headless; must precede the mujoco import
 
@@ -123,6 +124,7 @@ class RenderedCamera:
             [(camera.width / 2.0) / camera.fx, (camera.height / 2.0) / camera.fy]
         )
         self.culled = 0  # frames not rendered because no tag corner was in view
+        self.wall_s = {"rendering": 0.0, "detection": 0.0}  # where the frames' time went
         self._detector = cv2.aruco.ArucoDetector(
             cv2.aruco.getPredefinedDictionary(DICTIONARY), detector_parameters()
         )
@@ -203,8 +205,12 @@ class RenderedCamera:
         with no tag corner in view is culled (no image, no detection) unless ``image_wanted``
         (a recording that shows it)."""
         if image_wanted or self.corner_in_view(data):
+            t0 = time.perf_counter()
             self.last_image = self.render(data)
+            t1 = time.perf_counter()
             tags = self.detect(self.last_image)
+            self.wall_s["rendering"] += t1 - t0
+            self.wall_s["detection"] += time.perf_counter() - t1
         else:
             self.culled += 1
             self.last_image, tags = None, ()

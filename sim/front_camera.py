@@ -127,6 +127,11 @@ class Camera(ScheduledSensor[CameraConfig]):
         return sample
 
     @property
+    def wall_s(self) -> dict[str, float]:
+        """Seconds spent rendering and detecting (geometric: detecting) since the start."""
+        return self.impl.wall_s
+
+    @property
     def last_image(self):
         """The newest rendered frame (RGB), or None in geometric mode."""
         return None if isinstance(self.impl, GeometricCamera) else self.impl.last_image

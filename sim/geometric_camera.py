@@ -30,6 +30,7 @@ on it.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -134,6 +135,7 @@ class GeometricCamera:
         self.camera = camera
         self.params = params
         self.rng = rng
+        self.wall_s = {"detection": 0.0}  # the geometry's time: there is no rendering
         self._model = model
         self._body = exclude_body
         self._tags = tuple(tags)
@@ -308,5 +310,7 @@ class GeometricCamera:
         self, data: mujoco.MjData, p_b_n: np.ndarray, c_b_n: np.ndarray, latency: float = 0.0
     ) -> CameraSample:
         """This frame's detections, valid at ``data.time`` and arriving ``latency`` s later."""
-        t = float(data.time)
-        return CameraSample(t_valid=t, t_arrival=t + latency, tags=self.detect(data, p_b_n, c_b_n))
+        t, t0 = float(data.time), time.perf_counter()
+        tags = self.detect(data, p_b_n, c_b_n)
+        self.wall_s["detection"] += time.perf_counter() - t0
+        return CameraSample(t_valid=t, t_arrival=t + latency, tags=tags)

@@ -159,6 +159,15 @@ class SensorSuite:
                 out[stream] = counters.as_dict()
         return out
 
+    def wall_s(self) -> dict[str, float]:
+        """The sensors' time in the parts a run reports apart (the camera's ``rendering`` and
+        ``detection``), seconds since the start."""
+        out: dict[str, float] = {}
+        for sensor in self.sensors.values():
+            for part, seconds in getattr(sensor, "wall_s", {}).items():
+                out[part] = out.get(part, 0.0) + seconds
+        return out
+
     def close(self) -> None:
         """Free what sensors hold (the camera's renderer), at the end of the run."""
         for sensor in self._polled:

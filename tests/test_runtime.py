@@ -143,6 +143,40 @@ def test_the_tree_ticks_at_the_rate_tick_hz_sets(tmp_path, hz):
     assert s["sim_time_s"] == pytest.approx(20 / hz, abs=1e-6)
 
 
+PARTS = [
+    "physics",
+    "rendering",
+    "detection",
+    "sensors",
+    "estimator",
+    "control",
+    "tree",
+    "evaluation_and_recording",
+]
+
+
+@pytest.mark.parametrize("camera", ["geometric", "render"])
+def test_the_wall_time_breakdown_has_rendering_and_detection_apart(tmp_path, camera):
+    """Issue 8's breakdown names rendering and detection; they were inside 'sensors'."""
+    res = icedock(
+        "run",
+        "basin_docking",
+        "--camera",
+        camera,
+        "--max-sim-time",
+        "8",
+        "--summary",
+        tmp_path / "s.json",
+    )
+    s = json.loads((tmp_path / "s.json").read_text())
+    parts = s["wall_time_breakdown_s"]
+    assert res.returncode == 1 and list(parts) == PARTS and min(parts.values()) >= 0.0
+    assert sum(parts.values()) <= s["wall_time_s"]  # parts of the loop, measured inside it
+    rendered = s["sensors"]["camera"]["samples"] - s["sensors"]["camera"]["culled"]
+    assert rendered > 0 if camera == "render" else rendered == s["sensors"]["camera"]["samples"]
+    assert (parts["rendering"] > 0) == (camera == "render") and parts["detection"] > 0
+
+
 def test_a_tick_rate_that_does_not_divide_the_control_rate_is_bad_input(tmp_path):
     res = icedock("run", "basin_docking", "--tick-hz", "7", "--dry-run")
     assert res.returncode == 2 and "Traceback" not in res.stderr

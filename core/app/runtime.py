@@ -454,6 +454,20 @@ class Run:
         ]
         return running[-1].name if running else ""
 
+    def _breakdown(self) -> dict[str, float]:
+        """The loop's wall time by part, s: the camera's rendering and detection taken out of
+        the sensors'."""
+        spent = dict(self.wall_breakdown)
+        camera = self.world.sensors.wall_s()
+        spent["sensors"] -= sum(camera.values())
+        parts = {
+            "physics": spent.pop("physics"),
+            "rendering": camera.get("rendering", 0.0),
+            "detection": camera.get("detection", 0.0),
+            **spent,
+        }
+        return {k: round(v, 3) for k, v in parts.items()}
+
     def _summary(self, outcome: Outcome, status: Status, wall: float) -> dict[str, Any]:
         docked = self.world.judge.finish(self.world.sim.time)
         if self._refuted(outcome):
@@ -490,7 +504,7 @@ class Run:
             "sim_time_s": round(self.world.sim.time, 6),
             "wall_time_s": round(wall, 3),
             "real_time_factor": round(self.world.sim.time / wall, 2) if wall > 0 else None,
-            "wall_time_breakdown_s": {k: round(v, 3) for k, v in self.wall_breakdown.items()},
+            "wall_time_breakdown_s": self._breakdown(),
             "blackboard": blackboard,
             "localization": {
                 "position_error_m": self.evaluation.position_error.as_dict(),
