@@ -62,6 +62,8 @@ def test_scenarios_and_missions_list_what_run_accepts(tmp_path):
     missions = json.loads(icedock("missions", "--json").stdout)
     names = [m["name"] for m in missions]
     assert "basin_docking.yaml" in names and all(m["about"] for m in missions)
+    # an XML mission's own leading comment, not one Groot2 writes inside <root>
+    assert not any("Node Models" in m["about"] for m in missions)
     # a listed mission validates from any folder
     res = icedock("validate", REPO / "missions" / names[0], cwd=tmp_path)
     assert res.returncode == 0, res.stderr

@@ -17,12 +17,12 @@ import click
 
 
 def _first_comment(path: Path, width: int = 160) -> str:
-    """A packaged file's description: its leading ``#`` comment (XML: its first ``<!-- -->``),
-    cut at a word before ``width`` characters."""
+    """A packaged file's description: its leading ``#`` comment (XML: a ``<!-- -->`` before
+    ``<root>``; Groot2 writes others inside it), cut at a word before ``width`` characters."""
     text = path.read_text(encoding="utf-8")
     if path.suffix == ".xml":
-        start, end = text.find("<!--"), text.find("-->")
-        words = text[start + 4 : end].split() if 0 <= start < end else []
+        start, end, root = text.find("<!--"), text.find("-->"), text.find("<root")
+        words = text[start + 4 : end].split() if 0 <= start < end < root else []
     else:
         lines = []
         for line in text.splitlines():

@@ -1,4 +1,7 @@
 <?xml version="1.0" encoding="UTF-8"?>
+<!-- Built-in nodes only, as Groot2 saves a tree (BT.CPP 4): a docking check retried three times
+     in a subtree with _autoremap, pre/post conditions (_skipIf, _onSuccess) and scripts;
+     `icedock tick missions/examples/groot_dock_check.xml` reports "docked after 2 attempts". -->
 <root BTCPP_format="4"
       main_tree_to_execute="DockCheck">
   <BehaviorTree ID="DockCheck">
