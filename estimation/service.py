@@ -588,6 +588,10 @@ class LocalizationService:
 
     def _collect_for_alignment(self, sensor: str, s: Sample) -> None:
         if isinstance(s, ImuSample):  # finite (checked by _imu)
+            window = self._alignment_imu
+            if window and s.t_valid <= window[-1].t_valid:  # as after alignment: one per time
+                dt = s.t_valid - window[-1].t_valid
+                return self._reject("imu", "duplicate" if dt == 0.0 else "stale", s.t_valid)
             self._alignment_imu.append(s)
             while (
                 self._alignment_imu

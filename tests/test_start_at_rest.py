@@ -3,6 +3,7 @@ leaves the dock without the transient a start levelled only to the dock's fit ha
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 
@@ -60,6 +61,27 @@ def test_aligns_at_the_end_of_the_rest_the_same_whether_advanced_step_by_step_or
     sigma = np.sqrt(np.diag(f.p)[3:5])
     assert np.all(sigma < np.deg2rad(0.2))
     assert np.all(np.abs(tilt) <= Z3 * sigma)
+
+
+def test_duplicate_and_stale_imu_samples_during_the_rest_are_counted_and_change_nothing():
+    """An audit: a copy of an IMU sample, or one half a second old with a wrong gyro, entered
+    the alignment's average uncounted (issue 5: rejected and counted, never poisoning)."""
+    run, yaw = _tilted_rest()
+    clean, bad = _service(run, yaw, 4.0), _service(run, yaw, 4.0)
+    imu = [s for s in run.samples if type(s).__name__ == "ImuSample"]
+    late = dataclasses.replace(imu[300], t_valid=imu[300].t_valid - 0.505, gyro=np.full(3, 0.1))
+    for s in run.samples:
+        clean.push(s)
+        bad.push(s)
+        if s is imu[300]:
+            bad.push(s)  # again
+            bad.push(late)  # arriving with it, half a second after it was valid
+    for t in np.arange(1, 201) * 0.02:  # at the control rate, as a run and a replay advance
+        clean.advance(t)
+        bad.advance(t)
+    np.testing.assert_array_equal(bad.filter.x.c[0], clean.filter.x.c[0])
+    np.testing.assert_array_equal(bad.filter.p, clean.filter.p)
+    assert bad.health().rejected["imu"] == {"duplicate": 1, "stale": 1}
 
 
 def test_a_rest_without_imu_samples_starts_from_the_prior():
