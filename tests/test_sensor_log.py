@@ -4,6 +4,7 @@ configuration gives the run's estimate to the bit, and bad logs are refused with
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 from typing import Any, Callable
@@ -547,6 +548,30 @@ def test_a_ros2_bag_written_from_the_log_replays_to_the_logs_estimate(logged, tm
     assert f"{bad}:2:3: topic /imu/data is not in" in res.stderr
     usbl_type = "/icedock/usbl is geometry_msgs/msg/PoseWithCovarianceStamped, expected"
     assert f"{bad}:4:3: {usbl_type}" in res.stderr
+
+
+def test_a_bag_with_nothing_to_replay_is_refused_and_nothing_written(logged, tmp_path):
+    """An audit: a bag whose IMU topic had no message, or that ended within the rest, replayed
+    with exit 0 to empty results (a log is refused alike)."""
+    from icedock.app.ros_bag import write_bag
+
+    out, _ = logged
+    log = sensor_log.read_log(out / "run.mcap")
+    samples = [e for e in log.events if not isinstance(e, sensor_log.Step)]
+    cases = {
+        "no_imu": ([e for e in samples if not isinstance(e, ImuSample)], "has no message in"),
+        "in_the_rest": (
+            [e for e in samples if e.t_arrival < log.setup.rest_s - 1.0],
+            "before the estimate begins at the end of the setup's 4 s rest",
+        ),
+    }
+    for name, (events, message) in cases.items():
+        topics = write_bag(dataclasses.replace(log, events=events), tmp_path / name, "mcap")
+        res = icedock(
+            "replay", tmp_path / name, "--topics", topics, "--out", tmp_path / f"o_{name}"
+        )
+        assert res.returncode == 2 and message in res.stderr, (name, res.stderr)
+        assert "Traceback" not in res.stderr and not (tmp_path / f"o_{name}").exists()
 
 
 def _rep103(v, frame: str) -> np.ndarray:

@@ -236,15 +236,25 @@ def read_bag(bag: Path, topic_map: Path) -> Log:
         raise
     except Exception as exc:  # rosbags raises its own errors for unreadable bags
         raise _bad(bag, f"cannot read the ROS 2 bag: {type(exc).__name__}: {exc}") from None
+    imu = [e.t_arrival for e in events if isinstance(e, ImuSample)]
+    if not imu:  # as a log without IMU messages is refused
+        topic = tmap.topics.imu
+        raise InputError(
+            [at_entry("imu", f"{topic} has no message in {bag}: the estimate runs on the IMU")]
+        )
     if not any(isinstance(e, Step) for e in events):  # control steps on a grid, as a run's
-        imu = [e.t_arrival for e in events if isinstance(e, ImuSample)]
-        if imu:
-            grid = np.arange(imu[0], imu[-1], 1.0 / tmap.step_hz)
-            events += [Step(float(t), {}) for t in grid]
+        grid = np.arange(imu[0], imu[-1], 1.0 / tmap.step_hz)
+        events += [Step(float(t), {}) for t in grid]
     # no estimate exists before a rest's end (the setup's rest_s, on the bag's clock)
     events = [
         e for e in events if not isinstance(e, Step) or time_tick(e.t) >= time_tick(setup.rest_s)
     ]
+    if not any(isinstance(e, Step) for e in events):
+        raise _bad(
+            bag,
+            f"the bag ends at {max(imu):g} s (its IMU's last arrival), before the estimate"
+            f" begins at the end of the setup's {setup.rest_s:g} s rest: nothing to replay",
+        )
     # what arrived by a step's time (to the service's µs) is pushed before it, as delivered
     events.sort(
         key=lambda e: (time_tick(e.t), 1) if isinstance(e, Step) else (time_tick(e.t_arrival), 0)
