@@ -572,6 +572,9 @@ def test_a_bag_with_nothing_to_replay_is_refused_and_nothing_written(logged, tmp
         )
         assert res.returncode == 2 and message in res.stderr, (name, res.stderr)
         assert "Traceback" not in res.stderr and not (tmp_path / f"o_{name}").exists()
+    # a bag given without its topic map: said so, not "cannot read: Is a directory"
+    res = icedock("replay", tmp_path / "no_imu", "--out", tmp_path / "o")
+    assert res.returncode == 2 and "a ROS 2 bag is read with --topics TOPIC_MAP" in res.stderr
 
 
 def _rep103(v, frame: str) -> np.ndarray:

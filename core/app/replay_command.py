@@ -28,8 +28,14 @@ TOPICS = click.option(
 def read_input(log: Path, topic_map: Path | None):
     """An icedock sensor log, or a ROS 2 bag read through its topic map."""
     if topic_map is None:
-        from icedock.app.sensor_log import read_log
+        from icedock.app.sensor_log import _bad, read_log
 
+        if log.is_dir():  # a ROS 2 bag is a folder; an icedock log, a file
+            raise _bad(
+                log,
+                "a folder: a ROS 2 bag is read with --topics TOPIC_MAP (its topics,"
+                " frames and setup; docs/localization_eval.md)",
+            )
         return read_log(log)
     from icedock.app.ros_bag import read_bag
 
