@@ -121,6 +121,9 @@ def test_an_interrupt_exits_130_with_a_summary_and_a_readable_recording(tmp_path
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # Ctrl-C as a terminal's foreground job gets it: a suite started in the background
+        # (``&`` without job control) passes SIGINT on ignored, and icedock keeps that choice
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     deadline = time.monotonic() + 120
     while (

@@ -247,7 +247,7 @@ def test_the_held_usbl_correction_decays_with_the_blend_time_constant(docking):
     breaks = int(np.sum((before > 0.0) & ~decayed))
     usbl = s["sensors"]["usbl"]
     fixes = usbl["fused_by_estimator"]
-    assert fixes > 10 and "rejected" not in usbl
+    assert fixes > 10 and usbl["rejected"] == {}
     assert fixes - int(np.sum(before == 0.0)) <= breaks <= fixes
 
 
