@@ -306,13 +306,20 @@ def build(
             ok = False
             continue
         lo, hi = f.metadata.get("min"), f.metadata.get("max")
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            if (lo is not None and value < lo) or (hi is not None and value > hi):
-                unit = f" {f.metadata['unit']}" if "unit" in f.metadata else ""
-                rng = f"[{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}]"
-                src.error(node, name, f"{path}: value {value}{unit} out of range {rng}")
-                ok = False
-                continue
+        # a number, or each number of a vector (a velocity's components)
+        items = [(path, value)] if _is_number(value) else []
+        if isinstance(value, (tuple, list)) and all(_is_number(v) for v in value):
+            items = [(f"{path}[{i}]", v) for i, v in enumerate(value)]
+        bad = [
+            (p, v) for p, v in items if (lo is not None and v < lo) or (hi is not None and v > hi)
+        ]
+        if bad:
+            unit = f" {f.metadata['unit']}" if "unit" in f.metadata else ""
+            rng = f"[{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}]"
+            for p, v in bad:
+                src.error(node, name, f"{p}: value {v}{unit} out of range {rng}")
+            ok = False
+            continue
         kwargs[name] = value
     if not ok:
         return _MISSING
@@ -323,6 +330,10 @@ def build(
         src.error(node, named if named in fields and named in node else None, f"{label}: {exc}")
         return _MISSING
     return obj
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 def load(cls: type, path: str | Path, section: str | None = None) -> Any:

@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, Literal, Sequence, TypeVar
 import numpy as np
 from icedock.config import Source, build, did_you_mean, parse_yaml, read_yaml, shown
 from icedock.contracts import TagPrior
+from icedock.sim.currents import CURRENT_RANGE
 from icedock.streams import stream
 from scipy.spatial.transform import Rotation
 
@@ -145,7 +146,8 @@ class SoundSpeedError(Fault):
     """The base station converts travel times to ranges with a sound speed off by ``mps``."""
 
     type: Literal["sound_speed_error"] = "sound_speed_error"
-    mps: float = field(metadata={"unit": "m/s"})
+    # a third of the speed of sound either way: far beyond a survey's error, short of none
+    mps: float = field(metadata={"min": -500.0, "max": 500.0, "unit": "m/s"})
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -202,7 +204,7 @@ class Current(Fault):
     """A water current (NED, m/s) added to the scenario's during the window."""
 
     type: Literal["current"] = "current"
-    velocity_mps: tuple[float, float, float]
+    velocity_mps: tuple[float, float, float] = field(metadata=CURRENT_RANGE)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -19,6 +19,7 @@ from typing import Literal
 import numpy as np
 from icedock import config
 from icedock.contracts import DockPose, TagPrior, euler_to_matrix
+from icedock.sim.currents import CURRENT_RANGE
 from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
@@ -201,8 +202,12 @@ class Start:
 class Current:
     """A water current constant in NED; each seed draws within ± the jitter per horizontal axis."""
 
-    velocity_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    jitter_mps: float = field(default=0.0, metadata={"min": 0.0, "unit": "m/s"})
+    velocity_mps: tuple[float, float, float] = field(
+        default=(0.0, 0.0, 0.0), metadata=CURRENT_RANGE
+    )
+    jitter_mps: float = field(
+        default=0.0, metadata={"min": 0.0, "max": CURRENT_RANGE["max"], "unit": "m/s"}
+    )
 
 
 @dataclass(frozen=True)

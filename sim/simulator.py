@@ -13,6 +13,17 @@ from icedock.sim.vehicle_body import HydroBody  # noqa: E402
 from icedock.vehicle.model import VehicleState  # noqa: E402
 from icedock.vehicle.params import VehicleParams  # noqa: E402
 
+# MuJoCo's warnings of a state it gave up on (and reset to the model's initial one)
+UNSTABLE = {
+    "position": mujoco.mjtWarning.mjWARN_BADQPOS,
+    "velocity": mujoco.mjtWarning.mjWARN_BADQVEL,
+    "acceleration": mujoco.mjtWarning.mjWARN_BADQACC,
+}
+
+
+class SimulationUnstable(RuntimeError):
+    """MuJoCo's integration diverged: the run cannot go on."""
+
 
 class Simulator:
     """Owns ``MjModel``/``MjData``; steps physics with thruster commands and the truth
@@ -55,6 +66,17 @@ class Simulator:
         for _ in range(n):
             self.hydro.apply(self.data)
             mujoco.mj_step(self.model, self.data)
+
+    def check_stable(self) -> None:
+        """Raise :class:`SimulationUnstable` once MuJoCo has met a non-finite or huge position,
+        velocity or acceleration: it then resets the state to the model's initial one, time
+        included, and a run would go on from there (or never reach its time limit)."""
+        for what, warning in UNSTABLE.items():
+            if self.data.warning[warning].number:
+                raise SimulationUnstable(
+                    f"the physics diverged (MuJoCo: NaN, Inf or huge {what}, and the state"
+                    " reset); a force or current beyond what the model integrates at its step"
+                )
 
     def truth(self) -> VehicleState:
         """The vehicle's true state: for sensors, judging and recording, never for its software."""

@@ -177,6 +177,49 @@ def test_the_wall_time_breakdown_has_rendering_and_detection_apart(tmp_path, cam
     assert (parts["rendering"] > 0) == (camera == "render") and parts["detection"] > 0
 
 
+def test_a_run_whose_physics_diverges_ends_in_error_saying_why():
+    """An audit: a current of 1000 m/s made MuJoCo reset the state, time included, at every
+    step, and the run never reached its time limit.  (Such a current is now out of range; a
+    NaN velocity stands in for whatever else could make the integration diverge.)"""
+    import numpy as np
+
+    run = Run(RunOptions(mission=MISSIONS / "dock_from_front.yaml", max_sim_time=30.0))
+    run.world.sim.data.qvel[0] = np.nan
+    s = run.execute()
+    assert s["outcome"] == "error" and s["sim_time_s"] <= 0.02  # the first control step
+    assert s["last_error"].startswith("after 0.00 s simulated: the physics diverged (MuJoCo:")
+
+
+@pytest.mark.parametrize(
+    "kind, text, message",
+    [
+        (
+            "faults",
+            "- {type: current, velocity_mps: [1000, 0, 0]}\n",
+            "velocity_mps[0]: value 1000",
+        ),
+        ("faults", "- {type: sound_speed_error, mps: -1500}\n", "mps: value -1500.0 m/s out of"),
+    ],
+)
+def test_a_current_or_sound_speed_error_beyond_physics_is_bad_input(tmp_path, kind, text, message):
+    path = tmp_path / "f.yaml"
+    path.write_text(text)
+    res = icedock("run", MISSIONS / "dock_from_front.yaml", f"--{kind}", path, "--dry-run")
+    assert res.returncode == 2 and f"{path}:1:" in res.stderr and message in res.stderr
+
+
+def test_a_scenario_current_beyond_physics_is_bad_input(tmp_path):
+    from icedock.sim.scenario import scenario_path
+
+    text = scenario_path("basin").read_text()
+    text = text.replace("  velocity_mps: [0.0, 0.0, 0.0]", "  velocity_mps: [0.0, 1000.0, 0.0]")
+    path = tmp_path / "s.yaml"
+    path.write_text(text)
+    res = icedock("run", MISSIONS / "dock_from_front.yaml", "--scenario", path, "--dry-run")
+    assert res.returncode == 2, res.stderr
+    assert "current.velocity_mps[1]: value 1000.0 m/s out of range [-3.0, 3.0]" in res.stderr
+
+
 def test_a_tick_rate_that_does_not_divide_the_control_rate_is_bad_input(tmp_path):
     res = icedock("run", "basin_docking", "--tick-hz", "7", "--dry-run")
     assert res.returncode == 2 and "Traceback" not in res.stderr

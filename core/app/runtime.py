@@ -40,6 +40,7 @@ from icedock.missions import load as load_mission
 from icedock.missions.model import Mission
 from icedock.sim.faults import FaultSchedule, FaultTargets, load_faults
 from icedock.sim.scenario import Scenario, UnknownScenario, load_scenario
+from icedock.sim.simulator import SimulationUnstable
 from icedock.vehicle.control import ControlConfig
 from icedock.vehicle.params import Mismatch, load_params
 
@@ -178,6 +179,7 @@ class Run:
     def __init__(self, opts: RunOptions):
         self.opts = opts
         self.controls_per_tick = controls_per_tick(opts)
+        self.failure: str | None = None  # why the simulator stopped the run, if it did
         self.mission = load_mission(opts.mission)
         self.scenario = load_run_scenario(self.mission, opts.scenario)
         self.nominal = load_params()
@@ -253,6 +255,7 @@ class Run:
         self._catch_interrupts()
         try:
             while outcome is None:
+                t_before = sim.time
                 for _ in range(substeps_control):
                     t0 = clock()
                     world.step()
@@ -261,6 +264,12 @@ class Run:
                         self._deliver(sample)
                     spent["physics"] += t1 - t0
                     spent["sensors"] += clock() - t1
+                try:
+                    sim.check_stable()
+                except SimulationUnstable as exc:
+                    self.failure = f"after {t_before:.2f} s simulated: {exc}"
+                    outcome = "error"
+                    break
                 t0 = clock()
                 est = vehicle.estimate(sim.time)
                 if est is None:  # resting in the dock, pressed on the stop, as the INS aligns
@@ -299,6 +308,8 @@ class Run:
             world.close()
             if self.recorder is not None:
                 why, level = REFUTED if self._refuted(outcome) else ENDED[outcome]
+                if self.failure is not None:
+                    why = self.failure
                 self.recorder.log(sim.time, f"run ended at {sim.time:.1f} s: {why}", level)
                 self.recorder.close()
             if self.log is not None:
@@ -485,6 +496,8 @@ class Run:
             if isinstance(v, (bool, int, float, str))
         }
         opts = self.opts
+        errors = [str(d) for d in self.vehicle.executive.faults]
+        errors += [self.failure] if self.failure is not None else []  # the simulator's, last
         return {
             "schema_version": SUMMARY_SCHEMA_VERSION,
             "icedock_version": __version__,
@@ -496,10 +509,8 @@ class Run:
             "tick_hz": opts.tick_hz,
             "outcome": outcome,
             "tree_status": status.value,
-            "last_error": str(self.vehicle.executive.faults[-1])
-            if self.vehicle.executive.faults
-            else None,
-            "errors": [str(d) for d in self.vehicle.executive.faults],
+            "last_error": errors[-1] if errors else None,
+            "errors": errors,
             "seed": self.opts.seed,
             "sim_time_s": round(self.world.sim.time, 6),
             "wall_time_s": round(wall, 3),
