@@ -1,5 +1,5 @@
 """``python -m icedock`` is the ``icedock`` command (named so in its help and completion)."""
 
-from icedock.app.cli import entry
+from icedock.app.entry import main
 
-entry()
+main()

@@ -323,6 +323,28 @@ def test_a_reader_that_closes_the_pipe_ends_the_command_quietly_with_141(command
     assert (proc.wait(timeout=60), proc.stderr.read()) == (141, b"")
 
 
+@pytest.mark.parametrize("interrupt", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "SIGTERM"])
+# from 0.6 s: in the interpreter's own start (some 50 ms here, unloaded) Python reports it itself
+@pytest.mark.parametrize("after_s", [0.6, 1.2, 2.0])
+def test_an_interrupt_while_the_command_starts_exits_130_without_a_traceback(interrupt, after_s):
+    """An audit: Ctrl-C while Python imported gave a KeyboardInterrupt traceback, or
+    MuJoCo's 'ImportError: initialization failed' and exit 1; SIGTERM killed it silently.
+    The installed command, as users start it: under ``python -m`` CPython 3.11 itself turns a
+    KeyboardInterrupt handled inside an import into its own exit by SIGINT at times."""
+    command = Path(sys.executable).parent / "icedock"
+    proc = subprocess.Popen(
+        [command, "run", "basin_docking", "--max-sim-time", "30"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    time.sleep(after_s)
+    proc.send_signal(interrupt)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "Traceback" not in err, err
+
+
 def test_an_interrupt_in_any_command_exits_130_not_clicks_aborted():
     """Click's own handling prints "Aborted!" and exits 1, which means a failed mission."""
     from click.testing import CliRunner

@@ -10,13 +10,13 @@ import dataclasses
 import os
 import sqlite3
 import sys
-import traceback
 from pathlib import Path
 from typing import NoReturn
 
 import click
 from icedock.app import campaign, campaign_backends
-from icedock.app.exits import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK
+from icedock.app.entry import internal_error
+from icedock.app.exits import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_OK
 from icedock.config import InputError
 from tqdm import tqdm
 
@@ -207,8 +207,7 @@ def campaign_cmd(
         click.echo(f"interrupted: the finished series are in {out}; run again to resume", err=True)
         sys.exit(EXIT_INTERRUPTED)
     except Exception:
-        click.echo("internal error:\n" + traceback.format_exc(), err=True)
-        sys.exit(EXIT_INTERNAL)
+        internal_error()
     finally:
         store.close()
     lo, hi = rep["wilson_95"]

@@ -11,11 +11,11 @@ from __future__ import annotations
 import functools
 import math
 import os
-import signal
 import sys
 
 import click
 from icedock import __version__
+from icedock.app import entry
 from icedock.app.exits import EXIT_BAD_INPUT, EXIT_BROKEN_PIPE, EXIT_INTERRUPTED
 from icedock.config import InputError
 
@@ -69,6 +69,10 @@ class Commands(click.Group):
             ctx.exit(EXIT_INTERRUPTED)
         except BrokenPipeError:
             _closed_pipe()
+        except (click.exceptions.Exit, click.exceptions.Abort, click.ClickException):
+            raise
+        except Exception:  # a command's lazy import, say, failing: the interrupt's if signalled
+            entry.internal_error()
 
     def make_context(self, *args, **kwargs):
         """click's hook where ``icedock --help`` and ``--version`` write (click exits 1 when
@@ -89,18 +93,6 @@ def _closed_pipe() -> None:
 @click.version_option(__version__, prog_name="icedock")
 def main() -> None:
     """icedock: behavior-tree mission executive for autonomous underwater docking."""
-
-
-def _terminated(signum, frame):
-    raise KeyboardInterrupt
-
-
-def entry() -> None:
-    """The ``icedock`` program: SIGTERM is an interrupt, like Ctrl-C, so that a killed run
-    still closes its recording and writes its summary and a killed campaign stops its workers
-    (without this they would run on, orphaned, for the rest of their series)."""
-    signal.signal(signal.SIGTERM, _terminated)
-    main(prog_name="icedock")
 
 
 from icedock.app import mission_commands  # noqa: E402

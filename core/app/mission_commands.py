@@ -21,6 +21,7 @@ from pathlib import Path
 
 import click
 from icedock.app import exits
+from icedock.app.entry import internal_error
 from icedock.app.params import MissionPath, PackagedMission
 from icedock.behaviors.node import Status
 from icedock.behaviors.ports import REQUIRED, Port, is_key
@@ -48,9 +49,8 @@ def _command(fn):
             return cli.handles_input_errors(fn)(*args, **kwargs)
         except (click.exceptions.Exit, click.ClickException, BrokenPipeError):
             raise
-        except Exception as exc:
-            click.echo(f"internal error: {type(exc).__name__}: {exc}", err=True)
-            sys.exit(exits.EXIT_INTERNAL)
+        except Exception:
+            internal_error(brief=True)
 
     return guarded
 

@@ -5,14 +5,12 @@ from __future__ import annotations
 import functools
 import json
 import os
-import sys
-import traceback
 from pathlib import Path
 from typing import Any
 
 import click
 import numpy as np
-from icedock.app.exits import EXIT_INTERNAL
+from icedock.app.entry import internal_error
 from icedock.app.params import check_writable
 
 LOG = click.argument("log", type=click.Path(path_type=Path))
@@ -130,8 +128,7 @@ def replay_cmd(
         header += "truth_north_m,truth_east_m,truth_down_m"
         np.savetxt(out / "trajectory.csv", table, delimiter=",", header=header, comments="")
     except Exception:
-        click.echo("internal error:\n" + traceback.format_exc(), err=True)
-        sys.exit(EXIT_INTERNAL)
+        internal_error()
     click.echo(f"{metrics['aiding']}: {errors_in_words(metrics)}; {out / 'metrics.json'}")
 
 
@@ -180,8 +177,7 @@ def eval_localization_cmd(
         (out / "table.md").write_text(table_markdown(table, log.name), encoding="utf-8")
         plot_evaluation(replays, out)
     except Exception:
-        click.echo("internal error:\n" + traceback.format_exc(), err=True)
-        sys.exit(EXIT_INTERNAL)
+        internal_error()
     for name, m in table.items():
         click.echo(f"{name:8s} {errors_in_words(m)}")
     click.echo(f"{out / 'table.md'}")

@@ -6,12 +6,12 @@ import itertools
 import json
 import socket
 import sys
-import traceback
 import urllib.parse
 from pathlib import Path
 
 import click
 from icedock.app.cli import PositiveFinite
+from icedock.app.entry import internal_error
 from icedock.app.exits import (
     EXIT_BAD_INPUT,
     EXIT_FAILURE,
@@ -318,8 +318,7 @@ def run(
         click.echo("interrupted before the run started", err=True)
         sys.exit(EXIT_INTERRUPTED)
     except Exception:
-        click.echo("internal error:\n" + traceback.format_exc(), err=True)
-        sys.exit(EXIT_INTERNAL)
+        internal_error()
     finally:
         bar.close()
     click.echo(json.dumps(summary, indent=2, default=float) if as_json else human_summary(summary))
