@@ -345,6 +345,37 @@ def test_an_interrupt_while_the_command_starts_exits_130_without_a_traceback(int
     assert proc.returncode == 130 and "Traceback" not in err, err
 
 
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["run", "basin_docking", "--faults", "", "--dry-run"], "'--faults': an empty path"),
+        (["run", "basin_docking", "--summary", "", "--dry-run"], "'--summary': an empty path"),
+        (["replay", ""], "'LOG': an empty path"),
+        (["campaign", "--out", ""], "'--out': an empty path"),
+        (
+            ["export-xml", "basin_docking", "-o", "{tmp}/new/"],
+            "ends with '/', so it names a folder",
+        ),
+    ],
+)
+def test_an_empty_path_or_a_file_named_as_a_folder_is_refused_naming_the_option(
+    tmp_path, args, message
+):
+    """An audit: '--faults ""' was reported as '.:1:1: Is a directory', and '-o new/' wrote a
+    file called 'new'."""
+    res = icedock(*(a.replace("{tmp}", str(tmp_path)) for a in args))
+    assert res.returncode == 2 and message in res.stderr, res.stderr
+    assert not (tmp_path / "new").exists()
+
+
+def test_the_readmes_mission_path_works_from_any_folder(tmp_path):
+    """``missions/basin_docking.yaml``, as a clone names it, is the packaged mission elsewhere."""
+    res = icedock("run", "missions/basin_docking.yaml", "--dry-run", cwd=tmp_path)
+    assert res.returncode == 0 and "basin_docking.yaml" in res.stdout, res.stderr
+    res = icedock("tick", "missions/examples/guarded_transit.yaml", cwd=tmp_path)
+    assert res.stdout.startswith("status: FAILURE\n"), res.stderr  # the guard's, by design
+
+
 def test_an_interrupt_in_any_command_exits_130_not_clicks_aborted():
     """Click's own handling prints "Aborted!" and exits 1, which means a failed mission."""
     from click.testing import CliRunner

@@ -17,6 +17,7 @@ import click
 from icedock.app import campaign, campaign_backends
 from icedock.app.entry import internal_error
 from icedock.app.exits import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_OK
+from icedock.app.params import FILE, FOLDER
 from icedock.config import InputError
 from tqdm import tqdm
 
@@ -42,13 +43,13 @@ from tqdm import tqdm
 )
 @click.option(
     "--faults",
-    type=click.Path(dir_okay=False, path_type=Path),
+    type=FILE,
     help="a fault file every series runs under (instead of the protocol's own); with "
     "--protocol faults, the cases file",
 )
 @click.option(
     "--waypoints",
-    type=click.Path(dir_okay=False, path_type=Path),
+    type=FILE,
     help="the series' waypoints and depths (default: the paper's fig. 7 series)",
 )
 @click.option(
@@ -93,7 +94,7 @@ from tqdm import tqdm
 )
 @click.option(
     "--out",
-    type=click.Path(file_okay=False, path_type=Path),
+    type=FOLDER,
     default=Path("campaign"),
     show_default=True,
     help="the folder of campaign.sqlite, report.json, report.md and the plots; a campaign "

@@ -22,7 +22,7 @@ from pathlib import Path
 import click
 from icedock.app import exits
 from icedock.app.entry import internal_error
-from icedock.app.params import MissionPath, PackagedMission
+from icedock.app.params import FILE, MissionPath, PackagedMission
 from icedock.behaviors.node import Status
 from icedock.behaviors.ports import REQUIRED, Port, is_key
 from icedock.behaviors.registry import REGISTRY
@@ -34,8 +34,6 @@ from icedock.missions.model import Mission
 from icedock.missions.render import dot_tree, text_tree
 from icedock.missions.schema import mission_schema
 from ruamel.yaml import YAML
-
-_FILE = click.Path(dir_okay=False, path_type=Path)
 
 
 def _command(fn):
@@ -249,7 +247,7 @@ def tree_cmd(file: Path, dot: bool) -> None:
 
 
 @click.command("schema")
-@click.option("-o", "--output", type=_FILE, help="Write to this file instead of stdout.")
+@click.option("-o", "--output", type=FILE, help="Write to this file instead of stdout.")
 @_command
 def schema_cmd(output: Path | None) -> None:
     """JSON Schema of mission files, for editors.
@@ -401,7 +399,7 @@ def _named(file: Path) -> str:
 
 @click.command("import-xml", epilog=_MOVED_HELP)
 @click.argument("file", type=MissionPath())
-@click.option("-o", "--output", type=_FILE, help="Write the YAML to this file instead of stdout.")
+@click.option("-o", "--output", type=FILE, help="Write the YAML to this file instead of stdout.")
 @_command
 def import_xml_cmd(file: Path, output: Path | None) -> None:
     """Convert a BehaviorTree.CPP 4 / Groot2 XML mission to YAML (canonical form).
@@ -427,7 +425,7 @@ def import_xml_cmd(file: Path, output: Path | None) -> None:
 
 @click.command("export-xml", epilog=_MOVED_HELP)
 @click.argument("file", type=MissionPath())
-@click.option("-o", "--output", type=_FILE, help="Write the XML to this file instead of stdout.")
+@click.option("-o", "--output", type=FILE, help="Write the XML to this file instead of stdout.")
 @_command
 def export_xml_cmd(file: Path, output: Path | None) -> None:
     """Write a mission as BehaviorTree.CPP 4 XML, with a <TreeNodesModel> of icedock's nodes

@@ -4,6 +4,7 @@ command module can use them whatever the import order)."""
 from __future__ import annotations
 
 import contextlib
+import os
 import sys
 import tempfile
 from importlib import resources
@@ -19,25 +20,49 @@ class PackagedMission(type(Path())):  # type: ignore[misc]  # PosixPath or Windo
     write it (it is the installation's)."""
 
 
-class MissionPath(click.Path):
+class PathOption(click.Path):
+    """click's Path (``path_type=Path``) that also refuses an empty value, which Path() reads
+    as ".", and — for a file — a value ending in "/", which names a folder: an audit had
+    ``--faults ""`` reported as '.:1:1: Is a directory' and ``-o out/`` write a file 'out'."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(path_type=Path, **kwargs)
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        if isinstance(value, str):
+            if not value.strip():
+                self.fail("an empty path", param, ctx)
+            if not self.dir_okay and value.endswith(("/", os.sep)):
+                self.fail(f"{value!r} ends with '/', so it names a folder: give a file", param, ctx)
+        return super().convert(value, param, ctx)
+
+
+FILE = PathOption(dir_okay=False)
+FOLDER = PathOption(file_okay=False)
+
+
+class MissionPath(PathOption):
     """A mission file, or the name of a packaged one (``basin_docking``, ``basin_docking.xml``,
     ``examples/retry_demo``) when no such file exists here, so every command that reads a
     mission works from any folder (``icedock missions`` lists them)."""
 
     def __init__(self) -> None:
-        super().__init__(dir_okay=False, path_type=Path)
+        super().__init__(dir_okay=False)
 
     def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
         path = Path(value)
-        if not path.exists():
+        if str(value).strip() and not path.exists():
             packaged = Path(str(resources.files("icedock.missions")))
+            # as named in a clone (missions/basin_docking.yaml) too: the README's commands
+            # then work from any folder
+            inside = Path(*path.parts[1:]) if path.parts[:1] == ("missions",) else path
             names = (
-                [path]
-                if path.suffix in (".yaml", ".yml", ".xml")
-                else [path.with_suffix(".yaml"), path.with_suffix(".xml")]
+                [inside]
+                if inside.suffix in (".yaml", ".yml", ".xml")
+                else [inside.with_suffix(".yaml"), inside.with_suffix(".xml")]
             )
             for name in names:
-                if (packaged / name).is_file():
+                if str(name) != "." and (packaged / name).is_file():
                     return PackagedMission(packaged / name)
         return super().convert(value, param, ctx)
 

@@ -11,13 +11,13 @@ from typing import Any
 import click
 import numpy as np
 from icedock.app.entry import internal_error
-from icedock.app.params import check_writable
+from icedock.app.params import FILE, FOLDER, PathOption, check_writable
 
-LOG = click.argument("log", type=click.Path(path_type=Path))
+LOG = click.argument("log", type=PathOption())
 TOPICS = click.option(
     "--topics",
     "topic_map",
-    type=click.Path(dir_okay=False, path_type=Path),
+    type=FILE,
     help="LOG is a ROS 2 bag (MCAP or sqlite3): this topic map names its topics, frames and "
     "setup file (docs/localization_eval.md)",
 )
@@ -69,12 +69,12 @@ def errors_in_words(metrics: dict[str, Any]) -> str:
 @click.option(
     "--config",
     "config_file",
-    type=click.Path(dir_okay=False, path_type=Path),
+    type=FILE,
     help="a localization configuration (YAML, docs/localization.md) instead of the run's",
 )
 @click.option(
     "--out",
-    type=click.Path(file_okay=False, path_type=Path),
+    type=FOLDER,
     default=Path("replay"),
     show_default=True,
     help="the folder of trajectory.csv and metrics.json",
@@ -137,7 +137,7 @@ def replay_cmd(
 @TOPICS
 @click.option(
     "--out",
-    type=click.Path(file_okay=False, path_type=Path),
+    type=FOLDER,
     default=Path("eval"),
     show_default=True,
     help="the folder of table.json, table.md, fig5.png and errors.png",

@@ -7,7 +7,6 @@ import json
 import socket
 import sys
 import urllib.parse
-from pathlib import Path
 
 import click
 from icedock.app.cli import PositiveFinite
@@ -19,7 +18,7 @@ from icedock.app.exits import (
     EXIT_INTERRUPTED,
     EXIT_OK,
 )
-from icedock.app.params import MissionPath, check_writable
+from icedock.app.params import FILE, MissionPath, check_writable
 from icedock.config import InputError
 from tqdm import tqdm
 
@@ -125,7 +124,7 @@ def human_summary(s: dict) -> str:
 )
 @click.option(
     "--faults",
-    type=click.Path(dir_okay=False, path_type=Path),
+    type=FILE,
     default=None,
     help="fault spec (YAML list)",
 )
@@ -139,7 +138,7 @@ def human_summary(s: dict) -> str:
 )
 @click.option(
     "--record",
-    type=click.Path(dir_okay=False, path_type=Path),
+    type=FILE,
     default=None,
     help="write a Rerun recording (.rrd); see docs/recording.md",
 )
@@ -179,14 +178,14 @@ def human_summary(s: dict) -> str:
 @click.option(
     "--summary",
     "summary_path",
-    type=click.Path(dir_okay=False, path_type=Path),
+    type=FILE,
     default=None,
     help="write the summary JSON here",
 )
 @click.option(
     "--log",
     "log_path",
-    type=click.Path(dir_okay=False, path_type=Path),
+    type=FILE,
     default=None,
     help="write an MCAP sensor log: every sample as received, the setup, the estimate and "
     "truth (icedock replay, eval-localization; docs/localization_eval.md)",
