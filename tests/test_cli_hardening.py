@@ -207,6 +207,18 @@ def test_validate_lists_the_good_files_when_another_fails(tmp_path):
     assert res.returncode == 2 and f"{MISSION}: ok" in res.stdout and f"{bad}:4:5:" in res.stderr
 
 
+def test_validate_checks_the_missions_scenario_where_it_is_named(tmp_path):
+    """An audit: validate said ok to 'scenario: nosuch', which run then refused."""
+    mission = tmp_path / "m.yaml"
+    mission.write_text("scenario: nosuch\nmain: M\ntrees:\n  M: AlwaysSuccess\n")
+    res = icedock("validate", mission)
+    assert (
+        res.returncode == 2 and f"{mission}:1:11: scenario 'nosuch': no such scenario" in res.stderr
+    )
+    mission.write_text(mission.read_text().replace("nosuch", "basin:front"))
+    assert icedock("validate", mission).returncode == 0
+
+
 def test_a_timeout_names_the_option():
     res = icedock("run", MISSION, "--max-sim-time", "1.5")
     assert (

@@ -106,7 +106,11 @@ def validate_cmd(files: tuple[Path, ...], as_json: bool) -> None:
     report = []
     for f in files:
         try:
-            load(f, library=True)
+            mission = load(f, library=True)
+            if mission.scenario is not None:  # what run will fly it in, named where it is
+                from icedock.app.mission_scenario import load_run_scenario
+
+                load_run_scenario(mission, None)
             found: list[Diagnostic] = []
             if not as_json:
                 click.echo(f"{f}: ok")  # the good files are listed whatever the others say

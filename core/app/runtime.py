@@ -28,6 +28,7 @@ from typing import Any, Callable, Literal
 
 import numpy as np
 from icedock import __version__
+from icedock.app.mission_scenario import load_run_scenario, scenario_name
 from icedock.app.parts import Evaluation, Received, StartPrior, Told, VehicleSoftware, World
 from icedock.behaviors.docking import HISTORY as DOCKING_HISTORY
 from icedock.behaviors.docking import PLAN as DOCKING_PLAN
@@ -37,9 +38,7 @@ from icedock.contracts import PoseEstimate, Sample, UsblSample
 from icedock.estimation.config import LocalizationConfig
 from icedock.estimation.service import LocalizationService
 from icedock.missions import load as load_mission
-from icedock.missions.model import Mission
 from icedock.sim.faults import FaultSchedule, FaultTargets, load_faults
-from icedock.sim.scenario import Scenario, UnknownScenario, load_scenario
 from icedock.sim.simulator import SimulationUnstable
 from icedock.vehicle.control import ControlConfig
 from icedock.vehicle.params import Mismatch, load_params
@@ -117,33 +116,6 @@ def controls_per_tick(opts: RunOptions) -> int:
         )
         raise InputError([Diagnostic("--tick-hz", 0, 0, message)])
     return round(ratio)
-
-
-def scenario_name(mission: Mission, given: str | None) -> str:
-    """--scenario, else the mission's own (a file named relative to the mission), else basin."""
-    if given is not None:
-        return given
-    named = mission.scenario
-    if named is None:
-        return "basin"
-    beside = Path(mission.file).parent / named
-    return str(beside) if beside.suffix in (".yaml", ".yml") and beside.exists() else named
-
-
-def load_run_scenario(mission: Mission | None, given: str | None) -> Scenario:
-    """The run's scenario (see :func:`scenario_name`; basin when the mission did not load).  A
-    name that names no scenario or start is reported where it was written: at ``--scenario``,
-    or at the mission's ``scenario:``."""
-    try:
-        return load_scenario(scenario_name(mission, given) if mission else given or "basin")
-    except UnknownScenario as exc:
-        if given is not None:
-            raise InputError([Diagnostic("--scenario", 0, 0, f"{given}: {exc.message}")]) from None
-        if mission is None or mission.scenario_pos is None:
-            raise
-        at = mission.scenario_pos
-        message = f"scenario '{mission.scenario}': {exc.message}"
-        raise InputError([Diagnostic(at.file, at.line, at.column, message)]) from None
 
 
 class RejectionEvents:
