@@ -58,7 +58,7 @@ def _tag_ids_problem(value: Any) -> str | None:
 
 
 def _tag_ids_field() -> Any:
-    return field(default=ALL, metadata={"tag_ids": True})
+    return field(default=ALL, metadata={"tag_ids": True, "shown": "'all' | list[int]"})
 
 
 # --------------------------------------------------------------------------- fault types

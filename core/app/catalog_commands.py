@@ -72,7 +72,13 @@ def _field_type(tp: Any) -> str:
     args = typing.get_args(tp)
     if typing.get_origin(tp) is typing.Literal:
         return " | ".join(repr(a) for a in args)
+    if typing.get_origin(tp) is tuple and args and args[-1] is not Ellipsis:  # a vector
+        return "[" + ", ".join(_field_type(a) for a in args) + "]"
     return getattr(tp, "__name__", str(tp)).replace("typing.", "")
+
+
+def _bound(value: float | None, none: str) -> str:
+    return none if value is None else f"{value:g}"
 
 
 @click.command("faults")
@@ -107,8 +113,9 @@ def faults_cmd(as_json: bool) -> None:
             fields.append(
                 {
                     "name": f.name,
-                    "type": _field_type(hints[f.name]),
+                    "type": f.metadata.get("shown") or _field_type(hints[f.name]),
                     "unit": f.metadata.get("unit", ""),
+                    "range": [f.metadata.get("min"), f.metadata.get("max")],
                     "required": not has_default,
                     "default": default,
                 }
@@ -135,7 +142,13 @@ def faults_cmd(as_json: bool) -> None:
         for f in r["fields"]:
             unit = f" [{f['unit']}]" if f["unit"] else ""
             need = "required" if f["required"] else f"default {f['default']!r}"
-            lines.append(f"    {f['name']}: {f['type']}{unit}, {need}")
+            lo, hi = f["range"]
+            bounds = (
+                ""
+                if lo is None and hi is None
+                else f", {_bound(lo, '-inf')} to {_bound(hi, 'inf')}"
+            )
+            lines.append(f"    {f['name']}: {f['type']}{unit}{bounds}, {need}")
         lines.append(f"    example: {r['example']}")
     _emit(rows, as_json, "\n".join(lines))
 
