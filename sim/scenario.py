@@ -110,7 +110,8 @@ class Dock:
 
 @dataclass(frozen=True)
 class TagSpec:
-    """One tag of the dock's layout: its 36h11 id, size and place on the dock."""
+    """One tag of the dock's layout: its 36h11 id, size and pose on the dock, and — if its own
+    differs from the scenario's ``calibration`` — the 1σ of its calibration."""
 
     id: int = field(metadata={"min": 0, "max": 586})
     size: float = field(metadata={"min": 0.01, "unit": "m"})  # side of the black square
@@ -119,6 +120,12 @@ class TagSpec:
         0.0,
         0.0,
     )  # m, tag centre in the dock frame; faces out of the dock
+    # roll, pitch, yaw (about the dock's x, y, z) from facing straight out of the dock
+    rpy_deg: tuple[float, float, float] = field(
+        default=(0.0, 0.0, 0.0), metadata={"min": -180.0, "max": 180.0, "unit": "deg"}
+    )
+    sigma_position_m: float | None = field(default=None, metadata={"min": 0.0, "unit": "m"})
+    sigma_angle_deg: float | None = field(default=None, metadata={"min": 0.0, "unit": "deg"})
 
 
 @dataclass(frozen=True)
@@ -292,9 +299,16 @@ class Scenario:
     def true_tags(self) -> list[TagPrior]:
         """The tags as mounted: pose from the dock pose and the layout (what the simulator
         places)."""
-        c_m_n = self.dock.c_d_n @ C_TAG_IN_DOCK
         return [
-            TagPrior(t.id, t.size, self.dock.to_nav(t.position), c_m_n, 0.0, 0.0) for t in self.tags
+            TagPrior(
+                t.id,
+                t.size,
+                self.dock.to_nav(t.position),
+                self.dock.c_d_n @ euler_to_matrix(*np.deg2rad(t.rpy_deg)) @ C_TAG_IN_DOCK,
+                0.0,
+                0.0,
+            )
+            for t in self.tags
         ]
 
 
@@ -341,17 +355,20 @@ def realise(scenario: Scenario, rng: np.random.Generator, nose_offset: float = 0
     """
     cal = scenario.calibration
     sigma_p, sigma_a = cal.sigma_position_m, np.deg2rad(cal.sigma_angle_deg)
-    calibrated = [
-        TagPrior(
-            tag_id=t.tag_id,
-            size=t.size,
-            position=t.position + rng.normal(0.0, sigma_p, 3),
-            c_m_n=t.c_m_n @ Rotation.from_rotvec(rng.normal(0.0, sigma_a, 3)).as_matrix(),
-            sigma_position=sigma_p,
-            sigma_angle=sigma_a,
+    calibrated = []
+    for spec, t in zip(scenario.tags, scenario.true_tags()):
+        tag_p = sigma_p if spec.sigma_position_m is None else spec.sigma_position_m
+        tag_a = sigma_a if spec.sigma_angle_deg is None else np.deg2rad(spec.sigma_angle_deg)
+        calibrated.append(
+            TagPrior(
+                tag_id=t.tag_id,
+                size=t.size,
+                position=t.position + rng.normal(0.0, tag_p, 3),
+                c_m_n=t.c_m_n @ Rotation.from_rotvec(rng.normal(0.0, tag_a, 3)).as_matrix(),
+                sigma_position=tag_p,
+                sigma_angle=tag_a,
+            )
         )
-        for t in scenario.true_tags()
-    ]
     s = scenario.start
     jitter = rng.uniform(-1.0, 1.0, 3) * s.position_jitter_m * JITTER_AXES
     yaw_jitter = np.deg2rad(rng.uniform(-1.0, 1.0) * s.yaw_jitter_deg)

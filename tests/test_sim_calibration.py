@@ -61,3 +61,34 @@ def test_the_calibration_draws_come_after_every_earlier_draw():
         assert not np.array_equal(a.surveyed_usbl[0], b.surveyed_usbl[0])
         np.testing.assert_array_equal(b.surveyed_usbl[0], scenario.usbl_pose()[0])
         assert b.dvl_misalignment == pytest.approx(np.zeros(3))
+
+
+def test_a_tag_may_have_its_own_orientation_and_calibration_sigma():
+    """Issue 3: 'each tag's calibrated pose and its calibration uncertainty' (an audit found
+    tags fixed facing out of the dock, one σ for all)."""
+    from icedock.config import load_text
+    from icedock.sim.scenario import Scenario, scenario_path
+
+    text = (
+        scenario_path("basin")
+        .read_text()
+        .replace(
+            "{id: 1, size: 0.70, position: [1.783, 1.3000, 0.0000]}",
+            "{id: 1, size: 0.70, position: [1.783, 1.3000, 0.0000], rpy_deg: [0, 0, 10],"
+            " sigma_position_m: 0.005, sigma_angle_deg: 0.25}",
+        )
+    )
+    scenario = load_text(Scenario, text)
+    true = {t.tag_id: t for t in scenario.true_tags()}
+    # tag 1 turned 10° about the dock's z from the others' facing
+    turned = Rotation.from_matrix(true[0].c_m_n.T @ true[1].c_m_n).magnitude()
+    assert np.rad2deg(turned) == pytest.approx(10.0, abs=1e-9)
+    errors = {i: [] for i in (1, 2)}
+    for seed in range(N):
+        told = {t.tag_id: t for t in realise(scenario, stream(seed, "calibration")).calibrated_tags}
+        assert told[1].sigma_position == 0.005 and told[2].sigma_position == 0.02
+        for i in errors:
+            errors[i].append(told[i].position - true[i].position)
+    # each drawn with its own σ: the sample σ within its 99 % chi interval for N × 3 draws
+    for i, sigma in ((1, 0.005), (2, 0.02)):
+        assert np.std(errors[i]) == pytest.approx(sigma, rel=3.0 / np.sqrt(2 * 3 * N))
