@@ -301,10 +301,13 @@ def run(
         file=sys.stderr,
         disable=not sys.stderr.isatty(),
         leave=False,
+        # the loop's own real-time factor in the postfix, not tqdm's rate beside it (that one
+        # counts the setup too, and two rates disagreed on one line)
+        bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} sim s [{elapsed}<{remaining}{postfix}]",
     )
 
     def progress(t, wall, node):
-        bar.update(min(round(t), bar.total) - bar.n)  # update(), so tqdm computes the sim s/s rate
+        bar.update(min(round(t), bar.total) - bar.n)  # update(), so tqdm has a rate for the ETA
         bar.set_postfix_str(f"{t / max(wall, 1e-9):.1f}x real time, {node}", refresh=True)
 
     try:
