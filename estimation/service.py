@@ -587,11 +587,7 @@ class LocalizationService:
         aiding.update(self, s)
 
     def _collect_for_alignment(self, sensor: str, s: Sample) -> None:
-        if isinstance(s, ImuSample):  # finite (checked by _imu)
-            window = self._alignment_imu
-            if window and s.t_valid <= window[-1].t_valid:  # as after alignment: one per time
-                dt = s.t_valid - window[-1].t_valid
-                return self._reject("imu", "duplicate" if dt == 0.0 else "stale", s.t_valid)
+        if isinstance(s, ImuSample):  # finite and in order (checked by _imu)
             self._alignment_imu.append(s)
             while (
                 self._alignment_imu
@@ -608,11 +604,14 @@ class LocalizationService:
         """The prediction: every IMU sample, before or after alignment (it is not an aiding)."""
         if not _finite(s.gyro, s.accel):
             return self._reject("imu", "invalid", s.t_valid)
-        if self.filter is None:
-            return self._collect_for_alignment("imu", s)
-        dt = s.t_valid - self.filter.t
+        # after the newest sample taken, during the rest's alignment as after it
+        window = self._alignment_imu
+        last = self.filter.t if self.filter is not None else window[-1].t_valid if window else None
+        dt = s.t_valid - last if last is not None else np.inf
         if dt <= 0.0:
             return self._reject("imu", "duplicate" if dt == 0.0 else "stale", s.t_valid)
+        if self.filter is None:
+            return self._collect_for_alignment("imu", s)
         self._predict(s, dt)
         self._last_imu = s
         self._count.accepted["imu"] += 1

@@ -15,7 +15,6 @@ from typing import NoReturn
 
 import click
 from icedock.app import campaign, campaign_backends
-from icedock.app.entry import internal_error
 from icedock.app.exits import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_OK
 from icedock.app.params import FILE, FOLDER
 from icedock.config import InputError
@@ -207,8 +206,6 @@ def campaign_cmd(
     except KeyboardInterrupt:
         click.echo(f"interrupted: the finished series are in {out}; run again to resume", err=True)
         sys.exit(EXIT_INTERRUPTED)
-    except Exception:
-        internal_error()
     finally:
         store.close()
     lo, hi = rep["wilson_95"]

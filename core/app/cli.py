@@ -16,7 +16,7 @@ import sys
 import click
 from icedock import __version__
 from icedock.app import entry
-from icedock.app.exits import EXIT_BAD_INPUT, EXIT_BROKEN_PIPE, EXIT_INTERRUPTED
+from icedock.app.exits import EXIT_BAD_INPUT, EXIT_BROKEN_PIPE
 from icedock.config import InputError
 
 # Final: the command modules import these while this module is still loading (it imports them
@@ -65,8 +65,7 @@ class Commands(click.Group):
         try:
             return super().invoke(ctx)
         except KeyboardInterrupt:
-            click.echo("interrupted", err=True)
-            ctx.exit(EXIT_INTERRUPTED)
+            entry.exit_interrupted()
         except BrokenPipeError:
             _closed_pipe()
         except (click.exceptions.Exit, click.exceptions.Abort, click.ClickException):

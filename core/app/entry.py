@@ -23,12 +23,17 @@ def internal_error(brief: bool = False) -> NoReturn:
     import traceback
 
     if interrupted:
-        print("interrupted", file=sys.stderr)
-        sys.exit(EXIT_INTERRUPTED)
+        exit_interrupted()
     exc = sys.exc_info()[1]
     text = f"{type(exc).__name__}: {exc}" if brief else "\n" + traceback.format_exc()
     print(f"internal error: {text}".rstrip(), file=sys.stderr)
     sys.exit(EXIT_INTERNAL)
+
+
+def exit_interrupted() -> NoReturn:
+    """Say so and exit 130: the one way every command ends on Ctrl-C or SIGTERM."""
+    print("interrupted", file=sys.stderr)
+    sys.exit(EXIT_INTERRUPTED)
 
 
 def _interrupt(signum, frame):
@@ -48,8 +53,7 @@ def main() -> None:
     try:
         from icedock.app.cli import main as cli
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        sys.exit(EXIT_INTERRUPTED)
+        exit_interrupted()
     except Exception:
         internal_error()
     cli(prog_name="icedock")

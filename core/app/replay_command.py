@@ -10,7 +10,6 @@ from typing import Any
 
 import click
 import numpy as np
-from icedock.app.entry import internal_error
 from icedock.app.params import FILE, FOLDER, PathOption, check_writable
 
 LOG = click.argument("log", type=PathOption())
@@ -104,31 +103,28 @@ def replay_cmd(
         return read_input(log, topic_map), cfg
 
     contents, cfg = load()
-    try:
-        result = replay(contents, aiding, cfg)
-        out.mkdir(parents=True, exist_ok=True)
-        used = AIDING_SETS[aiding] if aiding else (cfg or contents.setup.config).aiding
-        metrics: dict[str, Any] = {
-            "log": str(log),
-            # the set as the CLI and table.json name it, whether --aiding, --config or the run's
-            "aiding": next(name for name, value in AIDING_SETS.items() if value == used),
-        }
-        metrics |= result.metrics()
-        (out / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n", encoding="utf-8")
-        table = np.column_stack(
-            [
-                result.t,
-                result.position,
-                result.heading,
-                result.sigma_position,
-                result.truth_position,
-            ]
-        )
-        header = "t_s,north_m,east_m,down_m,heading_rad,sigma_north_m,sigma_east_m,sigma_down_m,"
-        header += "truth_north_m,truth_east_m,truth_down_m"
-        np.savetxt(out / "trajectory.csv", table, delimiter=",", header=header, comments="")
-    except Exception:
-        internal_error()
+    result = replay(contents, aiding, cfg)
+    out.mkdir(parents=True, exist_ok=True)
+    used = AIDING_SETS[aiding] if aiding else (cfg or contents.setup.config).aiding
+    metrics: dict[str, Any] = {
+        "log": str(log),
+        # the set as the CLI and table.json name it, whether --aiding, --config or the run's
+        "aiding": next(name for name, value in AIDING_SETS.items() if value == used),
+    }
+    metrics |= result.metrics()
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n", encoding="utf-8")
+    table = np.column_stack(
+        [
+            result.t,
+            result.position,
+            result.heading,
+            result.sigma_position,
+            result.truth_position,
+        ]
+    )
+    header = "t_s,north_m,east_m,down_m,heading_rad,sigma_north_m,sigma_east_m,sigma_down_m,"
+    header += "truth_north_m,truth_east_m,truth_down_m"
+    np.savetxt(out / "trajectory.csv", table, delimiter=",", header=header, comments="")
     click.echo(f"{metrics['aiding']}: {errors_in_words(metrics)}; {out / 'metrics.json'}")
 
 
@@ -166,18 +162,15 @@ def eval_localization_cmd(
     check_writable("--out", out, folder=True)
     contents = handles_input_errors(read_input)(log, topic_map)  # all read before any write
     workers = workers or os.cpu_count() or 1
-    try:
-        if workers > 1:  # each worker reads the log itself; this process needs no copy
-            del contents
-            table, replays = evaluate(functools.partial(read_input, log, topic_map), workers)
-        else:
-            table, replays = evaluate(contents, workers)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "table.json").write_text(json.dumps(table, indent=1) + "\n", encoding="utf-8")
-        (out / "table.md").write_text(table_markdown(table, log.name), encoding="utf-8")
-        plot_evaluation(replays, out)
-    except Exception:
-        internal_error()
+    if workers > 1:  # each worker reads the log itself; this process needs no copy
+        del contents
+        table, replays = evaluate(functools.partial(read_input, log, topic_map), workers)
+    else:
+        table, replays = evaluate(contents, workers)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "table.json").write_text(json.dumps(table, indent=1) + "\n", encoding="utf-8")
+    (out / "table.md").write_text(table_markdown(table, log.name), encoding="utf-8")
+    plot_evaluation(replays, out)
     for name, m in table.items():
         click.echo(f"{name:8s} {errors_in_words(m)}")
     click.echo(f"{out / 'table.md'}")

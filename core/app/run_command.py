@@ -10,7 +10,6 @@ import urllib.parse
 
 import click
 from icedock.app.cli import PositiveFinite
-from icedock.app.entry import internal_error
 from icedock.app.exits import (
     EXIT_BAD_INPUT,
     EXIT_FAILURE,
@@ -319,8 +318,6 @@ def run(
     except KeyboardInterrupt:  # before the loop started (once it runs, Run reports "interrupted")
         click.echo("interrupted before the run started", err=True)
         sys.exit(EXIT_INTERRUPTED)
-    except Exception:
-        internal_error()
     finally:
         bar.close()
     click.echo(json.dumps(summary, indent=2, default=float) if as_json else human_summary(summary))
