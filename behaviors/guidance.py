@@ -12,13 +12,13 @@ frame the vehicle is told (x along the cone axis out of the dock, z down; yaw 0 
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 from icedock.behaviors.node import ActionNode, Status
-from icedock.behaviors.ports import Choice, Float, List, Port, input_port
+from icedock.behaviors.ports import Choice, Float, List, Port, Vector, input_port
 from icedock.behaviors.registry import register
 from icedock.contracts import PoseEstimate, Waypoint, YawMode, matrix_to_euler
 
@@ -123,6 +123,17 @@ YAW_MODE = input_port(
     description="face_path: head along the line of sight, then take yaw_deg;"
     " hold_yaw: hold yaw_deg all the way",
 )
+_YAW = Float(min=-360.0, max=360.0)
+_YAW_TEXT = "heading (in the dock frame: relative to facing the dock)"
+_TILT = Float(min=-30.0, max=30.0)
+# GoToWaypoint's pose by component, in the order of its ``pose`` port
+_POSE_PORTS = ("x", "y", "z", "roll_deg", "pitch_deg", "yaw_deg")
+
+
+def _listed(names: list[str]) -> str:
+    return ", ".join(f"'{n}'" for n in names)
+
+
 FRAME = input_port(
     "frame",
     Choice(FRAMES),
@@ -134,43 +145,77 @@ FRAME = input_port(
 
 @register
 class GoToWaypoint(_GuidanceLeaf):
-    """Go to a 6-D waypoint (paper III-A) and succeed when the estimate says it is reached."""
+    """Go to a 6-D waypoint (paper III-A) and succeed when the estimate says it is reached.
+
+    The pose is given either by component (``x``, ``y``, ``z``, ``roll_deg``, ``pitch_deg``,
+    ``yaw_deg``, each a literal or a ``{key}``) or whole as ``pose`` — a 6-D literal or a
+    ``{key}`` another node wrote (BT.CPP's "1;2;3;0;0;90" too), so one entry can carry a goal
+    from the node that plans it to the node that flies it."""
 
     PORTS = (
-        input_port("x", Float(), unit="m", description="north (or dock x)"),
-        input_port("y", Float(), unit="m", description="east (or dock y)"),
-        input_port("z", Float(min=0.0), unit="m", description="depth"),
         input_port(
-            "yaw_deg",
-            Float(min=-360.0, max=360.0),
-            default=0.0,
-            unit="deg",
-            description="heading (in the dock frame: relative to facing the dock)",
+            "x", Float(), default=None, unit="m", description="north (or dock x); x, y, z or pose"
         ),
+        input_port("y", Float(), default=None, unit="m", description="east (or dock y)"),
+        input_port("z", Float(min=0.0), default=None, unit="m", description="depth"),
+        input_port("yaw_deg", _YAW, default=0.0, unit="deg", description=_YAW_TEXT),
+        input_port("roll_deg", _TILT, default=0.0, unit="deg", description="roll"),
+        input_port("pitch_deg", _TILT, default=0.0, unit="deg", description="pitch"),
         input_port(
-            "roll_deg", Float(min=-30.0, max=30.0), default=0.0, unit="deg", description="roll"
-        ),
-        input_port(
-            "pitch_deg", Float(min=-30.0, max=30.0), default=0.0, unit="deg", description="pitch"
+            "pose",
+            Vector(
+                fields=(
+                    ("x", Float()),
+                    ("y", Float()),
+                    ("z", Float(min=0.0)),
+                    ("roll_deg", _TILT),
+                    ("pitch_deg", _TILT),
+                    ("yaw_deg", _YAW),
+                )
+            ),
+            default=None,
+            unit="m, m, m, deg, deg, deg",
+            description="[x, y, z, roll_deg, pitch_deg, yaw_deg] in one, instead of the six ports",
         ),
         YAW_MODE,
         FRAME,
         *_common_ports(timeout_default=120.0),
     )
 
+    @classmethod
+    def check_given(cls, given: Collection[str]) -> list[str]:
+        """The pose comes one way: ``pose``, or ``x``, ``y`` and ``z`` (with the angles)."""
+        if "pose" in given:
+            both = [k for k in _POSE_PORTS if k in given]
+            if both:
+                return [f"parameters 'pose' and {_listed(both)}: give the pose one way, not both"]
+            return []
+        return [
+            f"missing required parameter '{k}' (or 'pose': [x, y, z, roll_deg, pitch_deg, yaw_deg])"
+            for k in "xyz"
+            if k not in given
+        ]
+
     def waypoints(self) -> list[Waypoint]:
         """The ports' one waypoint, in the navigation frame (``z`` stays a depth in the dock frame
         too)."""
-        p, yaw = self._to_nav(
-            [self.get_input(k) for k in "xyz"], self.get_input("yaw_deg"), self.get_input("frame")
-        )
-        if self.get_input("frame") == "dock":
-            p[2] = self.get_input("z")  # depth stays a depth in either frame
-        roll, pitch = (
-            np.deg2rad(self.get_input("roll_deg")),
-            np.deg2rad(self.get_input("pitch_deg")),
-        )
-        return [self._waypoint(p, yaw, YawMode(self.get_input("yaw_mode")), roll, pitch)]
+        pose = self.get_input("pose")
+        if pose is None:
+            pose = [self.get_input(k) for k in _POSE_PORTS]
+        x, y, z, roll_deg, pitch_deg, yaw_deg = pose
+        frame = self.get_input("frame")
+        p, yaw = self._to_nav([x, y, z], yaw_deg, frame)
+        if frame == "dock":
+            p[2] = z  # depth stays a depth in either frame
+        return [
+            self._waypoint(
+                p,
+                yaw,
+                YawMode(self.get_input("yaw_mode")),
+                np.deg2rad(roll_deg),
+                np.deg2rad(pitch_deg),
+            )
+        ]
 
 
 @register

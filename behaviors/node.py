@@ -41,7 +41,7 @@ a leaf that only defines ``on_start`` is re-evaluated every tick, like a SyncAct
 from __future__ import annotations
 
 import enum
-from collections.abc import Callable, Generator, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Generator, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar, TypeAlias, cast
 
@@ -266,6 +266,12 @@ class BtNode(py_trees.behaviour.Behaviour):
     def check_static(cls, params: Mapping[str, Any], n_children: int) -> list[str]:
         """Problems visible before running, beyond each port's own type (override per node).
         ``params`` holds the literal values only; blackboard-bound ones are left out."""
+        return []
+
+    @classmethod
+    def check_given(cls, given: Collection[str]) -> list[str]:
+        """Problems in which ports are given at all, as a literal or a reference (override for
+        ports that stand in for each other, beyond each port's own ``required``)."""
         return []
 
     # ------------------------------------------------------------------ ports

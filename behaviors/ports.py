@@ -451,6 +451,58 @@ class List(PortType):
         return s
 
 
+@dataclass(frozen=True)
+class Vector(List):
+    """A fixed list of named fields, each of its own type (a 6-D pose: x, y, z, roll, pitch,
+    yaw with their own ranges); errors name the field.  Text is BT.CPP's vector, "1;2;3"."""
+
+    fields: tuple[tuple[str, PortType], ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "length", len(self.fields))
+
+    def check(self, value: Any) -> list[Any]:
+        """A list or tuple of one value per field, each checked by its field's type."""
+        value = expect(value, (list, tuple), f"a list [{', '.join(n for n, _ in self.fields)}]")
+        if len(value) != len(self.fields):
+            raise PortValueError(f"expected a list of {len(self.fields)} items, got {len(value)}")
+        out = []
+        for (name, tp), v in zip(self.fields, value, strict=True):
+            try:
+                out.append(tp.check(v))
+            except PortValueError as exc:
+                raise PortValueError(f"{name}: {exc}") from None
+        return out
+
+    def from_string(self, text: str, sep: str = ";") -> list[Any]:
+        """Each part parsed by its field's type; the count and ranges are :meth:`check`'s, whose
+        errors name the field."""
+        parts = text.split(sep) if text else []
+        if len(parts) != len(self.fields):
+            return parts
+        out = []
+        for (name, tp), part in zip(self.fields, parts, strict=True):
+            try:
+                out.append(tp.from_string(part))
+            except PortValueError as exc:
+                raise PortValueError(f"{name}: {exc}") from None
+        return out
+
+    def schema(self) -> dict[str, Any]:
+        """A JSON array of exactly one item per field, each with its field's schema."""
+        n = len(self.fields)
+        return {
+            "type": "array",
+            "prefixItems": [tp.schema() for _, tp in self.fields],
+            "minItems": n,
+            "maxItems": n,
+        }
+
+    def describe(self) -> str:
+        """The fields with their types: ``[x: float, z: float in [0, inf], ...]``."""
+        return "[" + ", ".join(f"{n}: {tp.describe()}" for n, tp in self.fields) + "]"
+
+
 ANY = PortType()
 
 

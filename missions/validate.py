@@ -189,6 +189,8 @@ class _Validator:
         for port in model.ports.values():
             if port.required and port.name not in node.params:
                 self.error(node.pos, f"{path}: missing required parameter '{port.name}'")
+        for problem in model.cls.check_given(node.params.keys()):
+            self.error(node.pos, f"{path}: {problem}")
         for problem in model.cls.check_static(literals, n):
             self.error(node.pos, f"{path}: {problem}")
         if model.kind is NodeKind.SUBTREE and isinstance(literals.get("id"), str):

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from icedock.behaviors.clock import ManualClock
 from icedock.behaviors.node import Status
+from icedock.config import InputError
 from icedock.contracts import DockPose, PoseEstimate, YawMode, euler_to_matrix
 from icedock.missions import load
 from icedock.missions.executive import Executive
@@ -76,6 +77,55 @@ def test_go_to_waypoint_in_the_dock_frame(tmp_path):
     )  # 5 m south of the goal, dock y = west
     assert wp.attitude[2] == pytest.approx(np.deg2rad(10.0))  # yaw 0 faces the dock (north)
     assert wp.yaw_mode is YawMode.HOLD_YAW and wp.speed == 0.2
+
+
+def test_go_to_waypoint_takes_the_pose_whole_as_a_literal_or_an_entry_another_node_wrote(
+    tmp_path,
+):
+    """``pose`` [x, y, z, roll, pitch, yaw] commands what the six ports would; an entry holding
+    BT.CPP's vector text ("5;1;3;0;0;10", as SetBlackboard writes it) is converted on read."""
+    by_component = run(
+        tmp_path,
+        "GoToWaypoint: {x: 5.0, y: 1.0, z: 3.0, pitch_deg: 5, yaw_deg: 10, frame: dock}",
+    )[1].commands
+    status, g, _ = run(
+        tmp_path,
+        "Sequence:\n  - SetBlackboard: {value: '5;1;3;0;5;10', output_key: '{goal}'}\n"
+        "  - GoToWaypoint: {pose: '{goal}', frame: dock}\n"
+        "  - GoToWaypoint: {pose: [5.0, 1.0, 3.0, 0, 5, 10], frame: dock}",
+    )
+    assert status is Status.SUCCESS
+    for wp in g.commands:
+        np.testing.assert_allclose(wp.position, by_component[0].position)
+        np.testing.assert_allclose(wp.attitude, by_component[0].attitude)
+
+
+@pytest.mark.parametrize(
+    "params, message",
+    [
+        ("{pose: [1, 0, 2, 0, 45, 0]}", "parameter 'pose': pitch_deg: value 45.0 out of range"),
+        ("{pose: [1, 0, 2, 0, 0, 0], x: 3}", "parameters 'pose' and 'x': give the pose one way"),
+        ("{pose: [1, 0, 2]}", "parameter 'pose': expected a list of 6 items, got 3"),
+        ("{y: 3}", "missing required parameter 'x' (or 'pose'"),
+    ],
+)
+def test_go_to_waypoint_pose_is_checked_before_the_run(tmp_path, params, message):
+    path = tmp_path / "m.yaml"
+    path.write_text(f"main: M\ntrees:\n  M:\n    GoToWaypoint: {params}\n")
+    with pytest.raises(InputError) as err:
+        load(path)
+    assert message in str(err.value) and "m.yaml:4:" in str(err.value)
+
+
+def test_go_to_waypoint_fails_the_leaf_on_an_entry_that_is_no_pose(tmp_path):
+    status, g, faults = run(
+        tmp_path,
+        "Sequence:\n  - SetBlackboard: {value: '5;1;3;0;0;400', output_key: '{goal}'}\n"
+        "  - GoToWaypoint: {pose: '{goal}'}",
+    )
+    assert status is Status.FAILURE and not g.commands
+    [fault] = faults
+    assert "parameter 'pose' (from '{goal}'): yaw_deg: value 400.0 out of range" in fault.message
 
 
 def test_go_to_waypoint_fails_on_its_own_timeout_and_holds(tmp_path):
