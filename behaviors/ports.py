@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import enum
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
@@ -466,13 +467,7 @@ class Vector(List):
         value = expect(value, (list, tuple), f"a list [{', '.join(n for n, _ in self.fields)}]")
         if len(value) != len(self.fields):
             raise PortValueError(f"expected a list of {len(self.fields)} items, got {len(value)}")
-        out = []
-        for (name, tp), v in zip(self.fields, value, strict=True):
-            try:
-                out.append(tp.check(v))
-            except PortValueError as exc:
-                raise PortValueError(f"{name}: {exc}") from None
-        return out
+        return self._by_field("check", value)
 
     def from_string(self, text: str, sep: str = ";") -> list[Any]:
         """Each part parsed by its field's type; the count and ranges are :meth:`check`'s, whose
@@ -480,10 +475,15 @@ class Vector(List):
         parts = text.split(sep) if text else []
         if len(parts) != len(self.fields):
             return parts
+        return self._by_field("from_string", parts)
+
+    def _by_field(self, method: str, values: Sequence[Any]) -> list[Any]:
+        """Each field type's ``method`` (check, from_string) of its value, an error prefixed
+        with the field's name."""
         out = []
-        for (name, tp), part in zip(self.fields, parts, strict=True):
+        for (name, tp), v in zip(self.fields, values, strict=True):
             try:
-                out.append(tp.from_string(part))
+                out.append(getattr(tp, method)(v))
             except PortValueError as exc:
                 raise PortValueError(f"{name}: {exc}") from None
         return out
