@@ -455,13 +455,20 @@ _UNSET = object()
 
 
 def _same(a: Any, b: Any) -> bool:
-    """BT.CPP's CheckStringEquality: equal as text, or equal as numbers."""
-    if str(a) == str(b):
+    """BT.CPP's CheckStringEquality: equal as text, or equal as numbers read from the text (a
+    boolean is its text "true"/"false", which is no number: ``case_1: true`` does not match a
+    script's ``true``, the integer 1)."""
+    ta, tb = _case_text(a), _case_text(b)
+    if ta == tb:
         return True
     try:
-        return float(a) == float(b)
-    except (TypeError, ValueError):
+        return float(ta) == float(tb)
+    except ValueError:
         return False
+
+
+def _case_text(value: Any) -> str:
+    return ("true" if value else "false") if isinstance(value, bool) else str(value)
 
 
 class _Switch(ControlNode):

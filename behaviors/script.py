@@ -29,8 +29,9 @@ operation list fixed upstream (BehaviorTree.CPP issue #1029, PR #1069).
 
 Values are what BT.CPP's ``Any`` holds, as Python values: integer literals are ``int``, every
 arithmetic result is a ``float`` (BT.CPP computes in double: ``5 / 2`` is 2.5, ``1 + 2`` is 3.0),
-strings are ``str``; ``true``/``false``, comparisons and logic give ``bool`` where BT.CPP gives
-1/0 (equal as numbers).  Assignment keeps an existing entry's type, as BT.CPP's
+strings are ``str``; ``true``/``false`` are the integers 1 and 0, and comparisons, logic and
+``!`` give the reals 1.0 and 0.0, as BT.CPP stores them (so ``'x' .. (1 < 2)`` is
+"x1.000000" there and here).  Assignment keeps an existing entry's type, as BT.CPP's
 ``Any::copyInto``: an integer entry stays an integer, and cannot take 2.5.
 """
 
@@ -164,7 +165,7 @@ class _Unary(_Node):
         if self.op == "-":
             return -float(value)
         if self.op == "!":
-            return not value
+            return float(not value)
         return float(~_integer(value, "~"))
 
     def names(self) -> tuple[set[str], set[str]]:
@@ -256,7 +257,7 @@ class _Binary(_Node):
                 return _ARITHMETIC[self.op](float(a), float(b))
             if self.op in _BITWISE:
                 return float(_BITWISE[self.op](_integer(a, self.op), _integer(b, self.op)))
-            return bool(a) and bool(b) if self.op == "&&" else bool(a) or bool(b)
+            return float(bool(a) and bool(b) if self.op == "&&" else bool(a) or bool(b))
         if ka == kb == "text" and self.op == "+":
             return a + b
         raise ScriptRuntimeError(
@@ -313,14 +314,14 @@ class _Comparison(_Node):
     operands: list[_Node]
     ops: list[str]
 
-    def evaluate(self, env: _Env) -> bool:
+    def evaluate(self, env: _Env) -> float:
         left = self.operands[0].evaluate(env)
         for op, operand in zip(self.ops, self.operands[1:]):
             right = operand.evaluate(env)
             if not _compare(op, left, right, env):
-                return False
+                return 0.0
             left = right
-        return True
+        return 1.0
 
     def names(self) -> tuple[set[str], set[str]]:
         return _merge(*self.operands)
@@ -573,7 +574,7 @@ class _Parser:
         if token.kind == "name":
             self.take()
             if token.text in ("true", "false"):
-                return _Literal(token.text == "true")
+                return _Literal(int(token.text == "true"))
             return _Name(token.text)
         if self.at("("):
             self.take()

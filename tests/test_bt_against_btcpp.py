@@ -134,10 +134,8 @@ def run_icedock(path: Path, registry: Registry) -> Outcome:
 
 
 def same_value(ours: Any, theirs: Any) -> bool:
-    """Equal with the same type, except booleans: icedock keeps them where BT.CPP stores 1/0 or
-    1.0/0.0 (a deliberate difference, docs/missions.md)."""
-    if isinstance(ours, bool):
-        return isinstance(theirs, (int, float)) and theirs == ours
+    """Equal with the same type: a script's ``true`` is the integer 1 and a comparison the real
+    1.0 in both."""
     return type(ours) is type(theirs) and ours == theirs
 
 

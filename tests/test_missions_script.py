@@ -43,17 +43,20 @@ def run(scope, text, enums=None):
         ("'n=' .. 3", "n=3"),
         ("'x' .. 2.5", "x2.500000"),  # std::to_string
         ("(1 + 2) .. 'x'", "3.000000x"),  # '..' and arithmetic only mix with parentheses
-        ("1 < 2 < 3", True),  # chained
-        ("3 > 2 > 1", True),
-        ("0.1 + 0.2 == 0.3", True),  # float epsilon
-        ("'abc' < 'abd'", True),
-        ("'3' == 3", True),  # text read as a number against a number
-        ("true || true && false", False),  # one precedence level, left to right
-        ("!false && true", True),
+        ("1 < 2 < 3", 1.0),  # chained; BT.CPP stores a comparison as 1.0 or 0.0
+        ("3 > 2 > 1", 1.0),
+        ("0.1 + 0.2 == 0.3", 1.0),  # float epsilon
+        ("'abc' < 'abd'", 1.0),
+        ("'3' == 3", 1.0),  # text read as a number against a number
+        ("true || true && false", 0.0),  # one precedence level, left to right
+        ("!false && true", 1.0),
         ("6 & 3 | 8", 10.0),
         ("~0", -1.0),
         ("2 > 1 ? 'yes' : 'no'", "yes"),
         ("0 ? 1 : 2", 2),
+        ("true", 1),  # BT.CPP's true and false are the integers 1 and 0
+        ("'x' .. (1 < 2)", "x1.000000"),
+        ("'x' .. true", "x1"),
     ],
 )
 def test_expressions(scope, text, value):
@@ -84,7 +87,7 @@ def test_assignment_rules(scope):
 def test_enums_come_before_entries(scope):
     enums = {"DOCKING": 2}
     scope.set("DOCKING", "shadowed")
-    assert run(scope, "mode := DOCKING; mode == 2 && 'DOCKING' == 2", enums) is True
+    assert run(scope, "mode := DOCKING; mode == 2 && 'DOCKING' == 2", enums) == 1.0
     assert scope.get("mode") == 2.0
 
 

@@ -49,6 +49,10 @@ def test_every_case_has_a_tree_and_an_expectation():
     assert all(e.get("source") for e in EXPECTED.values())
 
 
+def typed(board: dict) -> dict:
+    return {key: (type(value).__name__, value) for key, value in board.items()}
+
+
 @pytest.mark.parametrize("case", sorted(EXPECTED))
 def test_conformance(case):
     expect = EXPECTED[case]
@@ -56,7 +60,7 @@ def test_conformance(case):
     registry.register_enums(expect.get("enums", {}))
     with Executive(load(CASES / f"{case}.xml", registry), registry=registry) as ex:
         assert ex.run(0.1, 50).value == expect["status"]
-        assert ex.blackboard() == expect["blackboard"]
+        assert typed(ex.blackboard()) == typed(expect["blackboard"])  # 1, 1.0 and True differ
         faults = [d.message for d in ex.faults]
     if "fault" in expect:
         assert len(faults) == 1 and expect["fault"] in faults[0]

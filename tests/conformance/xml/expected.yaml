@@ -9,7 +9,7 @@
 #               100 ms of its clock until the root is no longer RUNNING (at most 50 ticks)
 #   blackboard: the whole root blackboard at the end, as BT.CPP holds it: integer literals are
 #               integers, arithmetic results reals, `true`/`false` are 1/0 and comparisons
-#               1.0/0.0 (icedock keeps those two as booleans, which compare equal)
+#               1.0/0.0, in BT.CPP and icedock alike
 #   fault:      a script error that fails a node while running (BT.CPP throws out of tickOnce
 #               there; icedock fails the node, see docs/missions.md): text the message contains
 #   thrown:     for a fault: text of the exception BT.CPP 4.8.2 throws out of tickOnce instead
@@ -295,6 +295,13 @@ script_compound_assignment:
   source: scripting/operators.hpp ExprAssignment (+= -= *= on numbers, += on strings)
   status: SUCCESS
   blackboard: {x: 14, s: ab}
+script_booleans_are_numbers:
+  source: >-
+    scripting/operators.hpp (ExprComparison and the logic operators give Any(1.0)/Any(0.0),
+    true/false parse to the integers 1/0; copyInto lets a real entry take 2.5),
+    controls/switch_node.h CheckStringEquality ("1" matches case "1", not case "true")
+  status: SUCCESS
+  blackboard: {b: 2.5, c: 1.5, msg: ok=1.000000, v: 1, s: v1, took: one}
 script_bitwise:
   source: scripting/operators.hpp (& | ^ ~ on integers, results as double)
   status: SUCCESS
