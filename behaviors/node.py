@@ -333,9 +333,23 @@ class BtNode(py_trees.behaviour.Behaviour):
         elif self._conditions is not None:
             result = yield from self._conditioned(self._conditions)
         else:
-            result = yield from self.execute()
+            result = yield from self._guarded()
         self._settle(result)
         yield self
+
+    def _guarded(self) -> Execution:
+        """:meth:`execute`, a port it cannot read (an entry of the wrong type) failing this node
+        as a leaf's would, its children halted, rather than ending the run."""
+        try:
+            return (yield from self.execute())
+        except MissionError as exc:
+            self.halt()
+            return self.fault(self.fault_text(exc))
+
+    def fault_text(self, exc: MissionError) -> str:
+        """A :class:`MissionError` raised at this node (it already says where) as a fault's
+        message, without the node's path, which the fault adds again."""
+        return "; ".join(d.message.removeprefix(f"{self.args.path}: ") for d in exc.diagnostics)
 
     def _conditioned(self, conditions: Conditions) -> Execution:
         """BT.CPP ``executeTick``: pre-conditions may replace the tick; a finished status runs
@@ -345,7 +359,7 @@ class BtNode(py_trees.behaviour.Behaviour):
         except ScriptRuntimeError as exc:
             return self.fault(f"pre-condition: {exc}")
         if result is None:
-            result = yield from self.execute()
+            result = yield from self._guarded()
         if result.completed:
             try:
                 conditions.after(self, result)
@@ -435,9 +449,7 @@ class LeafNode(BtNode):
         try:
             return self.on_running() if self.result is Status.RUNNING else self.on_start()
         except MissionError as exc:  # raised by self.error(): already says where
-            return self.fault(
-                "; ".join(d.message.removeprefix(f"{self.args.path}: ") for d in exc.diagnostics)
-            )
+            return self.fault(self.fault_text(exc))
         except Exception as exc:  # noqa: BLE001 — any leaf bug must fail the leaf, not the run
             return self.fault(f"raised {type(exc).__name__}: {exc}")
 

@@ -15,6 +15,7 @@ accepts; the unit and description live on the port because they document it.
 from __future__ import annotations
 
 import enum
+import math
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -283,8 +284,18 @@ class Int(_Number):
         """An int in range; a bool, or a float even if whole (3.0), is refused."""
         return self._range(scalar(int, value))
 
+    def coerce(self, value: Any) -> Any:
+        """As BT.CPP's ``Any::convert`` reads an entry as an int: a whole real (a script's
+        arithmetic, ``n := 2 + 1`` is 3.0) is that integer; 2.5 is still refused."""
+        if isinstance(value, float) and math.isfinite(value) and value == int(value):
+            value = int(value)
+        return super().coerce(value)
+
     def from_string(self, text: str) -> int:
-        """Decimal text as ``int()`` reads it: "3", not "3.0" or "0x10"."""
+        """Decimal text as BT.CPP's ``convertFromString<int>`` reads it: "3", not "3.0", "0x10"
+        or " 3 "."""
+        if text != text.strip():
+            raise PortValueError(f"expected an integer, got {text!r} (blanks around it)")
         try:
             return int(text)
         except ValueError:

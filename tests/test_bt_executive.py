@@ -139,6 +139,47 @@ def test_blackboard_strings_convert_to_the_port_type(tmp_path):
         assert ex.run(0.1, 10) is Status.SUCCESS and ex.ticks == 3
 
 
+def test_an_integer_port_reads_a_whole_real_a_script_computed(tmp_path):
+    """Script arithmetic gives reals (``2 + 1`` is 3.0); BT.CPP's Any::convert reads a whole one
+    as an int, so Retry makes 3 attempts and Sleep waits 200 ms."""
+    m = mission(
+        tmp_path,
+        "trees:\n  Main:\n    Sequence:\n"
+        "      - Script: {code: 'n := 0; tries := 2 + 1; ms := 100 * 2'}\n"
+        "      - Sleep: {msec: '{ms}'}\n"
+        "      - ForceSuccess:\n"
+        "          child:\n"
+        "            RetryUntilSuccessful:\n"
+        "              num_attempts: '{tries}'\n"
+        "              child: {ScriptCondition: {code: 'n += 1; n > 5'}}\n",
+    )
+    with Executive(m) as ex:
+        assert ex.run(0.1, 10) is Status.SUCCESS and ex.clock.now() == pytest.approx(0.2)
+        assert ex.blackboard()["n"] == 3 and not ex.faults
+
+
+def test_a_decorator_that_cannot_read_its_port_fails_like_a_leaf(tmp_path):
+    """2.5 attempts is no integer: the Retry fails with a fault at its node, the run goes on to
+    the fallback's safe branch (it used to end the run)."""
+    m = mission(
+        tmp_path,
+        "trees:\n  Main:\n    Fallback:\n"
+        "      - Sequence:\n"
+        "          - Script: {code: 'tries := 2.5'}\n"
+        "          - RetryUntilSuccessful:\n"
+        "              num_attempts: '{tries}'\n"
+        "              child: AlwaysSuccess\n"
+        "      - Script: {code: 'safe := 1'}\n",
+    )
+    with Executive(m) as ex:
+        assert ex.run(0.1, 10) is Status.SUCCESS and ex.blackboard()["safe"] == 1
+        [d] = ex.faults
+    assert d.line == 6 and d.message.endswith(
+        "RetryUntilSuccessful: parameter 'num_attempts' (from '{tries}'): expected an integer,"
+        " got 2.5"
+    )
+
+
 def test_a_new_leaf_registers_with_typed_ports_and_gets_its_context(tmp_path):
     registry = REGISTRY.extend()
     sent = []
