@@ -656,8 +656,37 @@ def compile_script(text: str) -> Program:
     Programs are immutable, so one compilation per distinct text is shared."""
     program = _CACHE.get(text)
     if program is None:
-        program = _CACHE[text] = Program(text, _Parser(text).statements())
+        try:
+            statements = _Parser(text).statements()
+        except RecursionError:  # the parser descends once per parenthesis and operator level
+            statements = None
+        if statements is None or _depth(statements) > MAX_DEPTH:
+            raise ScriptError(
+                f"the script nests too deeply: at most {MAX_DEPTH} operations inside each other"
+                " (a long chain such as 1 + 1 + ... counts each one)",
+                1,
+            )
+        program = _CACHE[text] = Program(text, statements)
     return program
+
+
+# Evaluation recurses once per level of the syntax tree, beside the tree's own nesting of
+# nodes: far below Python's recursion limit, far above any mission's script.
+MAX_DEPTH = 100
+
+
+def _depth(statements: list[_Node]) -> int:
+    """The deepest nesting of operations in the statements (counted without recursing)."""
+    deepest, stack = 0, [(s, 1) for s in statements]
+    while stack:
+        node, depth = stack.pop()
+        deepest = max(deepest, depth)
+        for f in dataclasses.fields(node):  # type: ignore[arg-type]  # every _Node is one
+            value = getattr(node, f.name)
+            for child in value if isinstance(value, list) else [value]:
+                if isinstance(child, _Node):
+                    stack.append((child, depth + 1))
+    return deepest
 
 
 class Script(PortType):

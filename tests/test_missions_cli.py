@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 from click.testing import CliRunner
 from icedock.app import mission_commands
 from icedock.app.cli import main
@@ -213,6 +214,25 @@ def test_tick_initial_entries_and_timeouts(tmp_path):
     for bad in ("nonsense", "a b=1", "=1", "1x=2"):  # not key=value with a blackboard key
         refused = run("tick", mission, "--set", bad)
         assert refused.exit_code == 2 and "expected key=value" in refused.stderr, bad
+
+
+@pytest.mark.parametrize(
+    "value, entry",
+    [
+        ("3", "3"),
+        ("[1, 2]", "[1, 2]"),
+        ("@home", '"@home"'),  # not YAML: the text
+        ("[1,2", '"[1,2"'),
+        ("{a: 1}", '"{a: 1}"'),  # YAML, but no value a port takes: the text
+        ("!!python/object:os.system", '"!!python/object:os.system"'),
+        ("&a [*a]", '"&a [*a]"'),  # a list holding itself
+    ],
+)
+def test_tick_set_takes_yaml_values_or_else_the_text(tmp_path, value, entry):
+    mission = tmp_path / "m.yaml"
+    mission.write_text("trees:\n  Main: {Script: {code: 'b := 1'}}\n")
+    result = run("tick", mission, "--set", f"a={value}")
+    assert result.exit_code == 0 and f"  a: {entry}\n" in result.output, result.output
 
 
 def test_internal_errors_exit_3(monkeypatch):

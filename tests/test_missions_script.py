@@ -9,7 +9,7 @@ import pytest
 from bt_scripted import TEST_REGISTRY
 from icedock.behaviors.blackboard import Scope
 from icedock.behaviors.node import Status
-from icedock.behaviors.script import ScriptError, ScriptRuntimeError, compile_script
+from icedock.behaviors.script import MAX_DEPTH, ScriptError, ScriptRuntimeError, compile_script
 from icedock.config import InputError
 from icedock.missions import load
 from icedock.missions.executive import Executive
@@ -307,3 +307,24 @@ def test_enums_from_the_registry(tmp_path):
         assert ex.tick() is Status.SUCCESS and ex.blackboard() == {"mode": 2.0}
     with pytest.raises(ValueError, match="already registered"):
         registry.register_enums({"DOCKING": 3})
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "a := " + "(" * 150 + "1" + ")" * 150,
+        "a := " + " + ".join(["1"] * 600),
+        "a := " + "-" * 5000 + "1",
+        "a := " + " .. ".join(["'x'"] * 700),
+    ],
+)
+def test_a_script_nested_too_deeply_is_a_syntax_error_not_a_crash(text):
+    """Parsing and evaluating recurse per level: past MAX_DEPTH the script is refused with a
+    reason (it was a RecursionError, an internal error), and 100 levels still compile."""
+    with pytest.raises(ScriptError, match="nests too deeply: at most 100"):
+        compile_script(text)
+
+
+def test_a_script_as_deep_as_the_limit_runs(scope):
+    depth = MAX_DEPTH - 2  # the assignment and the literal are levels too
+    assert run(scope, "a := " + "(" * depth + "1" + " + 1)" * depth) == depth + 1

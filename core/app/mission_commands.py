@@ -457,8 +457,29 @@ def _assignment(text: str) -> tuple[str, object]:
                 )
             ]
         )
-    value = YAML(typ="safe").load(raw) if raw else ""
-    return key, value
+    return key, _set_value(raw)
+
+
+def _set_value(raw: str) -> object:
+    """A --set value as YAML reads it when that is a number, boolean, string or list of them
+    (``n=3``, ``path=[[1, 0, 2, 0]]``), else the text as given (``at=@home``, ``x=[1,2``), as
+    BT.CPP keeps every value as text until a port converts it."""
+    try:
+        value = YAML(typ="safe").load(raw)
+    except Exception:  # noqa: BLE001 — any YAML it cannot read (syntax, tags, aliases) is text
+        return raw
+
+    stack, seen = [value], set()
+    while stack:  # not recursive: YAML's anchors can make a list that holds itself
+        v = stack.pop()
+        if isinstance(v, list):
+            if id(v) in seen:
+                return raw
+            seen.add(id(v))
+            stack += v
+        elif not isinstance(v, (str, int, float, bool)):
+            return raw
+    return value
 
 
 @click.command("tick")
