@@ -17,6 +17,7 @@ import enum
 import math
 import types
 import typing
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -272,6 +273,15 @@ def convert(tp: Any, value: Any, src: Source, parent: Any, key: Any, where: str)
     return bad(f"unsupported type {tp}")
 
 
+def known_fields(node: Mapping[Any, Any], fields: Collection[str], src: Source, label: str) -> bool:
+    """Report each key of ``node`` not among ``fields`` ("unknown field", with the closest name);
+    whether all were known."""
+    unknown = [k for k in node if k not in fields]
+    for k in unknown:
+        src.error(node, k, f"{label}: unknown field '{k}'" + did_you_mean(str(k), fields))
+    return not unknown
+
+
 def build(
     cls: type, node: Any, src: Source, where: str = "", parent: Any = None, key: Any = None
 ) -> Any:
@@ -289,11 +299,7 @@ def build(
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     kwargs: dict[str, Any] = {}
-    ok = True
-    for k in node:
-        if k not in fields:
-            src.error(node, k, f"{label}: unknown field '{k}'" + did_you_mean(str(k), fields))
-            ok = False
+    ok = known_fields(node, fields, src, label)
     for name, f in fields.items():
         path = f"{label}.{name}" if label else name
         if name not in node:

@@ -21,6 +21,7 @@ import pytest
 from cli_runner import icedock
 from icedock.app import campaign
 from icedock.app.campaign_plots import PLOTS
+from icedock.config import InputError
 
 # one sequence a series (the fig. 7 waypoint 30° to starboard, 1.5 m): ≈ 100 s simulated each
 ONE = "waypoints:\n  - {name: p30, x: 6.06, y: 3.50}\ndepths_m: [1.5]\n"
@@ -244,6 +245,25 @@ def test_a_bad_waypoints_file_names_file_and_line_and_writes_nothing(tmp_path):
     assert res.returncode == 2 and str(bad) in res.stderr and not out.exists()
 
 
+@pytest.mark.parametrize(
+    "text, where, message",
+    [
+        ("cases:\n  - name: snag\n    seires: 3\n", 3, "unknown field 'seires' (did you mean"),
+        ("cases:\n  - name: snag\n    fault: []\n", 3, "unknown field 'fault' (did you mean"),
+        ("cases:\n  - name: a\nextra: 3\n", 3, "the cases file: unknown field 'extra'"),
+        ("cases:\n  - name: a\n  - name: a\n", 3, "'a' is already a case's name"),
+    ],
+)
+def test_a_fault_case_with_a_misspelt_field_is_refused_where_it_is(tmp_path, text, where, message):
+    """A typo must not fly a case without its faults (it flew clean, once a series)."""
+    path = tmp_path / "cases.yaml"
+    path.write_text(text)
+    with pytest.raises(InputError) as err:
+        campaign.load_fault_cases(path)
+    [d] = err.value.diagnostics
+    assert d.line == where and message in d.message, d
+
+
 def test_the_faults_protocol_reports_each_case_with_its_faults(tmp_path):
     (tmp_path / "one.yaml").write_text(ONE)
     cases = tmp_path / "cases.yaml"
@@ -271,7 +291,9 @@ def test_the_faults_protocol_reports_each_case_with_its_faults(tmp_path):
     )
     assert rep["sequences"][0]["case"] == "current"
     assert "| current |" in (out / "report.md").read_text()
-    assert (out / "faults" / "current" / "report.json").exists()
+    case = json.loads((out / "faults" / "current" / "report.json").read_text())
+    assert case["n"] == 1 and case["paper"] is None and rep["paper"] is None  # no faulted figures
+    assert "the paper" not in (out / "faults" / "current" / "report.md").read_text()
     # over every case, the fields and plots of any campaign (an audit found them missing)
     assert rep["camera"] == "geometric" and rep["per_config"]["icedock"]["n"] == 1
     assert sum(r["n"] for r in rep["per_waypoint_depth"].values()) == 1

@@ -110,6 +110,9 @@ class FaultCase:
     faults_yaml: str
 
 
+_CASE_FIELDS = ("name", "series", "faults")
+
+
 def load_fault_cases(path: Path) -> list[FaultCase]:
     """The faults protocol's cases file, every fault checked: InputError with file and line."""
     from icedock.sim.faults import parse_faults
@@ -123,18 +126,22 @@ def load_fault_cases(path: Path) -> list[FaultCase]:
     if not isinstance(entries, list) or not entries:
         src.error(node, None, "expected 'cases:', a list of {name, series, faults}")
         src.raise_if_any()
+    config.known_fields(node, ("cases",), src, "the cases file")
+    names: set[str] = set()
     for i, entry in enumerate(entries or []):
         if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
             src.error(entries, i, f"cases[{i}]: expected a mapping with a 'name'")
             continue
+        config.known_fields(entry, _CASE_FIELDS, src, f"cases[{i}]")
+        if entry["name"] in names:
+            src.error(entry, "name", f"cases[{i}].name: '{entry['name']}' is already a case's name")
+        names.add(entry["name"])
         series = entry.get("series", 1)
         if not isinstance(series, int) or isinstance(series, bool) or series < 1:
             src.error(entry, "series", f"cases[{i}].series: a whole number ≥ 1, got {series!r}")
         parse_faults(entry.get("faults"), src, targets)
         text = _yaml_text(YAML(), entry.get("faults") or [])
         cases.append(FaultCase(entry["name"], series if isinstance(series, int) else 1, text))
-    if len({c.name for c in cases}) != len(cases):
-        src.error(node, "cases", "case names must be unique")
     src.raise_if_any()
     return cases
 
@@ -855,7 +862,8 @@ def report(
         "per_waypoint_depth": {place: _rate(rs) for place, rs in by_place.items()},
         **configs,
         "docking_time_s": _stats(times, mean=np.mean, max=np.max),
-        "paper": PAPER.get(spec.protocol),
+        # the paper flew its protocols without injected faults: nothing to set a faulted case by
+        "paper": PAPER.get(spec.protocol) if spec.faults is None else None,
         "sequences": rows,
     }
 

@@ -16,7 +16,7 @@ from typing import NoReturn
 import click
 from icedock.app import campaign, campaign_backends
 from icedock.app.exits import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_OK
-from icedock.app.params import FILE, FOLDER
+from icedock.app.params import FILE, FOLDER, SEED
 from icedock.config import InputError
 from tqdm import tqdm
 
@@ -60,7 +60,7 @@ from tqdm import tqdm
 )
 @click.option(
     "--seed",
-    type=click.IntRange(min=0),
+    type=SEED,
     default=0,
     show_default=True,
     help="the campaign's seed: series i flies with SeedSequence([seed, i])",

@@ -39,6 +39,8 @@ class PathOption(click.Path):
 
 FILE = PathOption(dir_okay=False)
 FOLDER = PathOption(file_okay=False)
+# a seed is stored as an SQLite INTEGER (a campaign's) and written to summaries: 64-bit signed
+SEED = click.IntRange(min=0, max=2**63 - 1)
 
 
 class MissionPath(PathOption):

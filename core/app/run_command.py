@@ -17,7 +17,7 @@ from icedock.app.exits import (
     EXIT_INTERRUPTED,
     EXIT_OK,
 )
-from icedock.app.params import FILE, MissionPath, check_writable
+from icedock.app.params import FILE, SEED, MissionPath, check_writable
 from icedock.config import InputError
 from tqdm import tqdm
 
@@ -116,7 +116,7 @@ def human_summary(s: dict) -> str:
 )
 @click.option(
     "--seed",
-    type=click.IntRange(min=0, max=2**63 - 1),
+    type=SEED,
     default=0,
     show_default=True,
     help="the run is a pure function of mission, scenario, faults and seed",
