@@ -52,7 +52,9 @@ class ScoreChecker(ActionNode):
 
     def __init__(self, args: NodeArgs, children: Sequence[BtNode] = ()) -> None:
         super().__init__(args, children)
-        self.last_score = 0.0
+        # the last score and how many were made: a recording plots a score when it is made,
+        # not the entry's old value while nothing checks
+        self.last_score, self.scored = 0.0, 0
 
     @classmethod
     def published(cls, name: str) -> set[str]:
@@ -70,6 +72,7 @@ class ScoreChecker(ActionNode):
         """Score, clip to [0, 1], publish in ``score`` (if connected) and ``score_<name>``, and
         succeed: a low score is for DockingConditions to judge, not a failure."""
         self.last_score = float(np.clip(self.score(), 0.0, 1.0))
+        self.scored += 1
         self.set_output("score", self.last_score)
         self.scope.set(score_key(self.name), self.last_score)
         return Status.SUCCESS

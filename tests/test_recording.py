@@ -218,9 +218,14 @@ def test_scores_stay_in_the_unit_interval_and_the_stages_are_logged(docking):
         _, rows = series(chunks, e)
         values = np.array(rows).ravel()
         assert len(values) > 100 and np.all((values >= 0.0) & (values <= 1.0)), e
-    _, conditions = series(chunks, "/docking/conditions")
+    when, conditions = series(chunks, "/docking/conditions")
     total, needed = np.array(conditions).T
     assert np.all(total >= needed)  # the run docked without a score abort
+    # a score is plotted when its checker scores: the glideslope only under DockingConditions
+    # (the finishing stage checks the markers alone), never the entry's old value meanwhile
+    glideslope_times, _ = series(chunks, "/docking/score_Glideslope")
+    markers_times, _ = series(chunks, "/docking/score_MarkerVisibility")
+    assert set(glideslope_times) < set(markers_times) == set(when)
     stages = [e["docking_state"] for e in s["events"] if "docking_state" in e]
     _, logged = series(chunks, "/docking/state", "TextLog:text")
     assert [t[0] for t in logged] == stages
@@ -230,6 +235,14 @@ def test_scores_stay_in_the_unit_interval_and_the_stages_are_logged(docking):
     assert max(f[0] for f in forces) > 2.0  # the switch closed at the end
     _, trees = series(chunks, "/tree", "TextDocument:text")
     assert "FinishDocking [✓]" in trees[-1][0]  # the last tree shows what the final tick returned
+
+
+def test_the_pressure_offset_state_is_drawn_within_its_own_band(docking):
+    """A state's ±3σ is about the state (an error's about zero)."""
+    _, chunks, _ = docking
+    _, rows = series(chunks, "/depth/pressure_offset_pa")
+    value, upper, lower = np.array(rows).T
+    assert np.all(upper > value) and np.allclose(upper - value, value - lower)
 
 
 def test_the_held_usbl_correction_decays_with_the_blend_time_constant(docking):

@@ -28,6 +28,7 @@ import py_trees
 import rerun as rr
 import rerun.blueprint as rrb
 from icedock.behaviors.node import BtNode, Status, py_trees_status
+from icedock.behaviors.scores import score_key
 from icedock.contracts import (
     CameraModel,
     DockPose,
@@ -311,6 +312,8 @@ class RunRecorder:
         self._plan: Any = None
         self._condition_ticks: dict[Any, int] = {}
         self.conditions: list[Any] = []  # the tree's DockingConditions nodes (attach_recorder)
+        self.scorers: list[Any] = []  # and its ScoreChecker nodes
+        self._scored: dict[Any, int] = {}
         self._named: set[str] = set()  # entities whose series names were sent
         self._columns = _Columns(self.rec)
         self._flush_every = FLUSH_EVERY_TICKS_LIVE if self._streaming else FLUSH_EVERY_TICKS
@@ -581,7 +584,8 @@ class RunRecorder:
             "control/thrusters", thrusters, [f"thruster {i}" for i in range(len(thrusters))]
         )
         self.series("depth/depth_m", [truth.position[2], est.position[2]], ["truth", "estimate"])
-        self._band("depth/pressure_offset_pa", *pressure_offset, "pressure offset")
+        offset, offset_sigma = pressure_offset
+        self._band("depth/pressure_offset_pa", offset, offset_sigma, "pressure offset", offset)
 
     def series(
         self, entity: str, values: Sequence[float] | np.ndarray, names: Sequence[str] | None = None
@@ -592,16 +596,20 @@ class RunRecorder:
             self._named.add(entity)
         self._columns.add(entity, rr.Scalars, self._t, scalars=np.asarray(values, float))
 
-    def _band(self, entity: str, value: float, sigma: float, name: str) -> None:
-        """A value with its ±3σ, one row of three series."""
+    def _band(
+        self, entity: str, value: float, sigma: float, name: str, centre: float = 0.0
+    ) -> None:
+        """A value with its ±3σ about ``centre`` (0 for an error, the value for a state), one
+        row of three series."""
         self.series(
-            entity, [value, 3.0 * sigma, -3.0 * sigma], [name, f"{name} +3σ", f"{name} −3σ"]
+            entity,
+            [value, centre + 3.0 * sigma, centre - 3.0 * sigma],
+            [name, f"{name} +3σ", f"{name} −3σ"],
         )
 
     def tree_step(
         self,
         t: float,
-        board: dict[str, Any],
         waypoint: Waypoint | None,
         plan: Any,
         plan_start: np.ndarray,
@@ -609,9 +617,10 @@ class RunRecorder:
         """After a tick: the scores, their sums and thresholds, the waypoint and a new docking
         plan."""
         self.time(t)
-        for key, value in board.items():
-            if key.startswith("score_"):
-                self.series(f"docking/{key}", [value])
+        for scorer in self.scorers:  # the score checkers that scored since the last call
+            if scorer.scored != self._scored.get(scorer.id, 0):
+                self._scored[scorer.id] = scorer.scored
+                self.series(f"docking/{score_key(scorer.name)[1:]}", [scorer.last_score])
         for node in self.conditions:  # the DockingConditions that ticked since the last call
             if node.ticks != self._condition_ticks.get(node.id, 0):
                 self._condition_ticks[node.id] = node.ticks
@@ -826,7 +835,7 @@ def read_chunks(path: str | Path) -> dict[str, list]:
 def attach_recorder(options: RecordingOptions, run: Run) -> RunRecorder:
     """A run's recording: the static scene drawn, the glideslope cones of the tree's checkers,
     the faults, the first tree, and its listeners on the sensors' truth side and the filter."""
-    from icedock.behaviors.scores import DockingConditions, Glideslope
+    from icedock.behaviors.scores import DockingConditions, Glideslope, ScoreChecker
     from icedock.sim.scene import static_shapes, terrains
 
     world, vehicle = run.world, run.vehicle
@@ -857,6 +866,7 @@ def attach_recorder(options: RecordingOptions, run: Run) -> RunRecorder:
             }
             r.glideslope(node.name, run.told.dock, **cone)
     r.conditions = [n for n in nodes if isinstance(n, DockingConditions)]
+    r.scorers = [n for n in nodes if isinstance(n, ScoreChecker)]
     r.faults(run.fault_list)
     r.tree(0.0, vehicle.executive.root, {})
 

@@ -422,7 +422,6 @@ class Run:
         plan = board.get(DOCKING_PLAN) if DOCKING_PLAN in board else None
         self.recorder.tree_step(
             self.world.sim.time,
-            self.vehicle.executive.blackboard(),
             self.vehicle.guidance.active,
             plan,
             self.vehicle.loc.estimate().position,
