@@ -338,6 +338,29 @@ def test_icedock_view_web_serves_the_viewer_and_stops(docking):
         assert status == 200 and "<html" in body.lower()
 
 
+@pytest.mark.parametrize("web", [False, True])
+def test_the_viewer_listens_on_this_machine_only(docking, monkeypatch, web):
+    """Rerun's servers bind every interface by default; a recording is nobody else's."""
+    import os
+
+    from click.testing import CliRunner
+    from icedock.app.cli import main
+
+    _, _, rrd = docking
+
+    started = []
+
+    def execve(path, argv, env):  # the viewer the command would become
+        started.append(argv)
+        raise SystemExit(0)
+
+    monkeypatch.setattr(os, "execve", execve)
+    res = CliRunner().invoke(main, ["view", str(rrd), *(["--web"] if web else [])])
+    [argv] = started
+    assert res.exit_code == 0 and argv.count("--bind") == 1
+    assert argv[argv.index("--bind") + 1] == "127.0.0.1"
+
+
 def test_view_refuses_a_file_that_is_not_a_recording(tmp_path):
     bogus = tmp_path / "x.rrd"
     bogus.write_text("not a recording")

@@ -119,6 +119,10 @@ def rerun_command() -> list[str]:
     ]
 
 
+# a viewer's servers listen on this machine only (Rerun's default is every interface)
+LOCAL_ONLY = ("--bind", "127.0.0.1")
+
+
 def free_port() -> int:
     """A TCP port on 127.0.0.1 free at the time of the call (the OS picks it; not reserved)."""
     with socket.socket() as s:
@@ -134,7 +138,7 @@ def spawn_viewer(wait_s: float = 15.0) -> str:
     """
     port = free_port()
     viewer = subprocess.Popen(
-        [*rerun_command(), "--port", str(port), "--expect-data-soon"],
+        [*rerun_command(), *LOCAL_ONLY, "--port", str(port), "--expect-data-soon"],
         env=rerun_environment(),
         stdin=subprocess.DEVNULL,
         stdout=subprocess.DEVNULL,

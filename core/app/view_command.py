@@ -48,19 +48,18 @@ def view(recording: Path, web: bool, port: int) -> None:
         click.echo(f"error: {recording}: not a Rerun recording (.rrd)", err=True)
         sys.exit(EXIT_BAD_INPUT)
     from icedock.app.recording import (
+        LOCAL_ONLY,
         free_port,
         rerun_command,
         rerun_environment,
     )  # rerun loads only here
 
-    command = [*rerun_command()]
+    command = [*rerun_command(), *LOCAL_ONLY]
     if web:
         port = port or free_port()
         grpc = free_port()
         command += [
             "--serve-web",
-            "--bind",
-            "127.0.0.1",
             "--web-viewer-port",
             str(port),
             "--port",
