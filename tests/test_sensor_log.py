@@ -326,6 +326,19 @@ BAD_LOGS = {
         "field 'position': expected 3 numbers, got [1.0, 2.0]",
     ),
     "truth without position": (edit(TRUTH, 10, lambda m: m.pop("position")), "missing field"),
+    # an audit: a null in truth or the run's estimate made every figure NaN, with exit 0
+    "truth position null": (
+        edit(TRUTH, 10, lambda m: m["position"].__setitem__(0, None)),
+        "truth's position holds a null or non-finite number",
+    ),
+    "estimate position null": (
+        edit(ESTIMATE, 10, lambda m: m["position"].__setitem__(0, None)),
+        "the run's estimate's position holds a null or non-finite number",
+    ),
+    "truth back in time": (
+        edit(TRUTH, 10, lambda m: m.update(t=m["t"] - 5.0)),
+        "out of time order: t ",
+    ),
     "USBL covariance 1×2": (
         edit(USBL, 5, lambda m: m.update(covariance=[[1, 0]])),
         "field 'covariance': expected a 2×2 array of numbers, got [[1, 0]]",
@@ -416,6 +429,28 @@ def test_nan_in_a_sample_is_a_rejection_not_a_bad_log(logged, tmp_path):
     _variant(logged, good, edit(IMU, 1000, lambda m: m.update(gyro=[None, None, None])))
     imu = replay(sensor_log.read_log(good)).sensors["imu"]
     assert imu["rejected"] == {"invalid": 1}
+
+
+def test_the_fixes_figure_counts_each_fix_once_and_leaves_out_one_without_a_position(
+    logged, tmp_path
+):
+    """An audit: a null fix position made every pseudo-truth figure NaN (bare NaN in the JSON),
+    and a repeated fix counted twice."""
+    log = sensor_log.read_log(logged[0] / "run.mcap")
+    clean = replay(log).metrics()["usbl_fixes"]
+    bad = tmp_path / "bad.mcap"
+    _variant(
+        logged,
+        bad,
+        edit(USBL, 10, lambda m: m["position"].__setitem__(0, None)),
+        edit(USBL, 11, lambda m: m.update(position=[-1.0, -1.0])),  # an outlier: it counts
+    )
+    fixes = replay(sensor_log.read_log(bad)).metrics()["usbl_fixes"]
+    assert fixes["n"] == clean["n"] - 1 and all(np.isfinite(v) for v in fixes.values())
+    assert fixes["max"] > clean["max"]
+    replayed = replay(log)
+    twice = dataclasses.replace(replayed, fixes=replayed.fixes + replayed.fixes[5:6])
+    assert twice.metrics()["usbl_fixes"] == clean
 
 
 def _damaged(logged, dst: Path) -> None:
@@ -634,3 +669,52 @@ def test_a_bag_in_any_frames_replays_to_the_logs_heading_error_and_nees(
     assert bag_m["heading_deg"] == pytest.approx(log_m["heading_deg"], abs=1e-4)
     assert bag_m["nees_mean"] == pytest.approx(log_m["nees_mean"], abs=1e-3)
     assert bag_m["usbl_fixes"] == pytest.approx(log_m["usbl_fixes"], abs=1e-4)
+
+
+def test_a_bag_is_checked_for_its_frames_its_truth_and_unknown_covariances(logged, tmp_path):
+    """An audit: an FLU bag declared FRD replayed to 8.5 m without a word; a NaN or repeated
+    truth message made NaN figures or a step counted twice; a message rosbags could read but
+    icedock not gave no topic; a DVL covariance of zeros (ROS: unknown) lost every ping
+    silently."""
+    from icedock.app.ros_bag import read_bag, write_bag
+
+    log = sensor_log.read_log(logged[0] / "run.mcap")
+    steps = [i for i, e in enumerate(log.events) if isinstance(e, sensor_log.Step)]
+
+    def bag(name: str, events=None, **frames) -> Path:
+        return write_bag(dataclasses.replace(log, events=events or log.events), tmp_path / name,
+                         "mcap", **frames)  # fmt: skip
+
+    flu = bag("flu", body_frame="flu")
+    lie = flu.with_name("lie.yaml")
+    lie.write_text(flu.read_text().replace("body_frame: flu", "body_frame: frd"))
+    with pytest.raises(InputError, match=r"reads \+9\.\d\d m/s² along the body's z.*body_frame"):
+        read_bag(tmp_path / "flu", lie)
+    nan_truth = list(log.events)
+    k = steps[100]
+    truth = dict(nan_truth[k].truth, position=[float("nan"), 0.0, 1.0])
+    nan_truth[k] = dataclasses.replace(nan_truth[k], truth=truth)
+    with pytest.raises(InputError, match=r"/icedock/truth \(truth\), message 101 .*not a finite"):
+        read_bag(tmp_path / "nan", bag("nan", nan_truth))
+    repeated = list(log.events)
+    repeated.insert(steps[200] + 1, repeated[steps[200]])
+    with pytest.raises(InputError, match="not after the last truth's"):
+        read_bag(tmp_path / "rep", bag("rep", repeated))
+    unknown = [
+        dataclasses.replace(e, sigma=0.0) if type(e).__name__ == "DvlSample" else e
+        for e in log.events
+    ]
+    topics = bag("zero", unknown)
+    res = icedock("replay", tmp_path / "zero", "--topics", topics, "--out", tmp_path / "z")
+    assert res.returncode == 0 and "DVL/water-track messages have an all-zero covariance" in (
+        res.stderr
+    )
+    dvl = json.loads((tmp_path / "z" / "metrics.json").read_text())["sensors"]["dvl"]
+    # no ping fused: those with lock after the rest are invalid, the rest as before
+    clean = replay(log).sensors["dvl"]
+    assert (
+        dvl["fused_by_estimator"] == 0 and dvl["rejected"]["invalid"] >= clean["fused_by_estimator"]
+    )
+    topics.write_text(topics.read_text() + "velocity_sigma_mps: 0.01\n")
+    fused = replay(read_bag(tmp_path / "zero", topics)).sensors["dvl"]
+    assert fused["fused_by_estimator"] == clean["fused_by_estimator"]  # at 0.01 m/s, as logged

@@ -72,15 +72,16 @@ class Replay:
 
     def fix_errors(self) -> np.ndarray:
         """Horizontal distance (m) of each fix from the estimate at the fix's time of validity
-        (linear between control steps): the paper's error against USBL pseudo-truth."""
-        if not self.fixes:
-            return np.zeros(0)
-        tv = np.array([f.t_valid for f in self.fixes])
-        inside = (tv >= self.t[0]) & (tv <= self.t[-1])
-        north = np.interp(tv[inside], self.t, self.position[:, 0])
-        east = np.interp(tv[inside], self.t, self.position[:, 1])
-        fix = np.array([f.position for f in self.fixes])[inside]
-        return np.hypot(fix[:, 0] - north, fix[:, 1] - east)
+        (linear between control steps): the paper's error against USBL pseudo-truth.  Each fix
+        counts once (a repeated message is one fix), the filter's outliers too; a fix without a
+        finite time or position, or valid outside the replayed steps (the rest), is none."""
+        unique = {(f.t_valid, *np.asarray(f.position, float)) for f in self.fixes}
+        fixes = np.array(sorted(u for u in unique if np.all(np.isfinite(u)))).reshape(-1, 3)
+        tv = fixes[:, 0]
+        fixes = fixes[(tv >= self.t[0]) & (tv <= self.t[-1])] if len(self.t) else fixes[:0]
+        north = np.interp(fixes[:, 0], self.t, self.position[:, 0]) if len(fixes) else []
+        east = np.interp(fixes[:, 0], self.t, self.position[:, 1]) if len(fixes) else []
+        return np.hypot(fixes[:, 1] - north, fixes[:, 2] - east)
 
     def heading_errors(self) -> np.ndarray:
         """|truth − estimate| of the heading (deg) at every step (NaN without truth)."""
@@ -93,6 +94,7 @@ class Replay:
         path = self.truth_position[known]
         path_m = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
         errors = self.errors()[known]
+        fix_errors = self.fix_errors()
         return {
             "truth": _stats(errors),
             "path_length_m": round(path_m, 1),
@@ -100,7 +102,7 @@ class Replay:
             "max_error_per_km": round(float(errors.max()) / (path_m / 1000.0), 3)
             if path_m > 0.0 and len(errors)
             else None,
-            "usbl_fixes": _stats(self.fix_errors()),
+            "usbl_fixes": {"n": len(fix_errors), **_stats(fix_errors)},
             "heading_deg": _stats(heading),
             "nees_mean": round(float(np.mean(self.nees[known])), 3) if known.any() else None,
             "nees_dof": 9,

@@ -36,7 +36,10 @@ def read_input(log: Path, topic_map: Path | None):
         return read_log(log)
     from icedock.app.ros_bag import read_bag
 
-    return read_bag(log, topic_map)
+    bag = read_bag(log, topic_map)
+    for note in bag.run["notes"]:
+        click.echo(f"note: {log}: {note}", err=True)
+    return bag
 
 
 def errors_in_words(metrics: dict[str, Any]) -> str:

@@ -27,6 +27,8 @@ those nanoseconds of the log's estimate, not to the bit.
 from __future__ import annotations
 
 import json
+from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -36,6 +38,7 @@ from icedock import config
 from icedock.app.sensor_log import TRUTH, Log, Step, _bad, _plain, _setup
 from icedock.config import Diagnostic, InputError
 from icedock.contracts import (
+    GRAVITY,
     CameraSample,
     DvlSample,
     ImuSample,
@@ -94,6 +97,9 @@ class TopicMap:
     nav_frame: Literal["ned", "enu"] = "ned"
     corner_order: Literal["opencv"] = "opencv"  # TL, TR, BR, BL: OpenCV's and icedock's
     step_hz: float = field(default=50.0, metadata={"min": 1.0, "unit": "Hz"})  # without truth
+    # 1σ per axis of a DVL or water-track message whose covariance is all zero, which ROS reads
+    # as "unknown" (REP 145); without it such a message is rejected as invalid (and said so)
+    velocity_sigma_mps: float | None = field(default=None, metadata={"min": 1e-6, "unit": "m/s"})
 
 
 def typestore():
@@ -120,6 +126,9 @@ class _Converter:
     def __init__(self, tmap: TopicMap, setup):
         self.camera = setup.camera
         self.body, self.nav = FRD_FROM[tmap.body_frame], NED_FROM[tmap.nav_frame]
+        self.unknown_sigma = tmap.velocity_sigma_mps
+        self.zero_covariance = 0  # DVL and water-track messages with an all-zero covariance
+        self.usbl_depths: list[float] = []  # each fix's z in NED, for the frame check
 
     def imu(self, m: Any, arrival: float) -> Sample:
         gyro, accel = self.body @ _vec(m.angular_velocity), self.body @ _vec(m.linear_acceleration)
@@ -129,7 +138,15 @@ class _Converter:
         return PressureSample(_t(m.header.stamp), arrival, float(m.fluid_pressure))
 
     def _twist(self, m: Any) -> tuple[np.ndarray, float]:
-        return self.body @ _vec(m.twist.twist.linear), float(np.sqrt(m.twist.covariance[0]))
+        """The velocity in FRD and its 1σ: the topic map's for an all-zero covariance (ROS's
+        "unknown"), NaN (a rejected sample) for one without it or a negative variance."""
+        variance = float(m.twist.covariance[0])
+        if not np.any(m.twist.covariance):
+            self.zero_covariance += 1
+            sigma = self.unknown_sigma if self.unknown_sigma is not None else float("nan")
+        else:
+            sigma = float(np.sqrt(variance)) if variance >= 0.0 else float("nan")
+        return self.body @ _vec(m.twist.twist.linear), sigma
 
     def dvl(self, m: Any, arrival: float) -> Sample:
         v, sigma = self._twist(m)
@@ -142,6 +159,7 @@ class _Converter:
     def usbl(self, m: Any, arrival: float) -> Sample:
         cov = self.nav @ np.asarray(m.pose.covariance, float).reshape(6, 6)[:3, :3] @ self.nav.T
         position = self.nav @ _vec(m.pose.pose.position)
+        self.usbl_depths.append(float(position[2]))
         return UsblSample(_t(m.header.stamp), arrival, position[:2], cov[:2, :2])
 
     def camera_frame(self, m: Any, arrival: float) -> Sample:
@@ -170,6 +188,9 @@ class _Converter:
             "c_b_n": _plain(c_b_n),
             "velocity_n": _plain(c_b_n @ self.body @ _vec(m.twist.twist.linear)),
         }
+        values = [truth[k] for k in ("position", "c_b_n", "velocity_n")]
+        if not all(np.all(np.isfinite(np.asarray(v, float))) for v in values):
+            raise ValueError("a pose or velocity that is not a finite number (truth is complete)")
         return Step(t, {}, truth)
 
 
@@ -225,13 +246,28 @@ def read_bag(bag: Path, topic_map: Path) -> Log:
             if unusable:
                 raise InputError(unusable)
             connections = [have[t] for t in wanted]
+            counts: Counter[str] = Counter()
+            last_truth: float | None = None
             for conn, stamp, raw in reader.messages(connections=connections):
-                msg = reader.deserialize(raw, conn.msgtype)
                 name = wanted[conn.topic]
-                if name == "truth":
-                    events.append(convert.truth(msg))
-                else:
-                    events.append(readers[name](msg, stamp * 1e-9))
+                counts[conn.topic] += 1
+                where = f"{conn.topic} ({name}), message {counts[conn.topic]} (received at"
+                where += f" {stamp * 1e-9:g} s)"
+                try:
+                    msg = reader.deserialize(raw, conn.msgtype)
+                    if name == "truth":
+                        step = convert.truth(msg)
+                        if last_truth is not None and step.t <= last_truth:
+                            raise ValueError(
+                                f"stamped {step.t:g} s, not after the last truth's {last_truth:g}"
+                                " s (truth is one pose per time, in order)"
+                            )
+                        last_truth = step.t
+                        events.append(step)
+                    else:
+                        events.append(readers[name](msg, stamp * 1e-9))
+                except Exception as exc:  # noqa: BLE001 — a message rosbags or we cannot read
+                    raise _bad(bag, f"{where}: {type(exc).__name__}: {exc}") from None
     except InputError:
         raise
     except Exception as exc:  # rosbags raises its own errors for unreadable bags
@@ -242,6 +278,7 @@ def read_bag(bag: Path, topic_map: Path) -> Log:
         raise InputError(
             [at_entry("imu", f"{topic} has no message in {bag}: the estimate runs on the IMU")]
         )
+    _check_frames(events, convert, tmap, at_entry)
     if not any(isinstance(e, Step) for e in events):  # control steps on a grid, as a run's
         grid = np.arange(imu[0], imu[-1], 1.0 / tmap.step_hz)
         events += [Step(float(t), {}) for t in grid]
@@ -259,7 +296,49 @@ def read_bag(bag: Path, topic_map: Path) -> Log:
     events.sort(
         key=lambda e: (time_tick(e.t), 1) if isinstance(e, Step) else (time_tick(e.t_arrival), 0)
     )
-    return Log(setup, {"bag": str(bag), "topic_map": str(topic_map)}, [], events)
+    notes = []
+    if convert.zero_covariance and tmap.velocity_sigma_mps is None:
+        notes.append(
+            f"{convert.zero_covariance} DVL/water-track messages have an all-zero covariance"
+            " (ROS: unknown) and are rejected as invalid; give velocity_sigma_mps in the topic"
+            " map to fuse them with that 1σ"
+        )
+    run = {"bag": str(bag), "topic_map": str(topic_map), "notes": notes}
+    return Log(setup, run, [], events)
+
+
+def _check_frames(
+    events: list[Sample | Step],
+    convert: _Converter,
+    tmap: TopicMap,
+    at_entry: Callable[[str, str], Diagnostic],
+) -> None:
+    """The topic map's frames against physics: a hovering vehicle's FRD accelerometer reads
+    gravity's reaction along −z (−9.8 m/s² on average), and a NED fix's z is a depth, not a
+    height above the water."""
+    up = float(np.mean([e.accel[2] for e in events if isinstance(e, ImuSample)]))
+    if up > 0.5 * GRAVITY:
+        raise InputError(
+            [
+                at_entry(
+                    "imu",
+                    f"on average the IMU reads {up:+.2f} m/s² along the body's z after"
+                    f" turning it from body_frame {tmap.body_frame}; an FRD body reads"
+                    f" {-GRAVITY:.2f} (gravity's reaction points up): is body_frame right?",
+                )
+            ]
+        )
+    if convert.usbl_depths and float(np.median(convert.usbl_depths)) < -0.5:
+        raise InputError(
+            [
+                at_entry(
+                    "usbl",
+                    f"the fixes' median z is {np.median(convert.usbl_depths):+.2f} m after"
+                    f" turning them from nav_frame {tmap.nav_frame}; in NED z is a depth, > 0"
+                    " under water: is nav_frame right?",
+                )
+            ]
+        )
 
 
 def write_bag(

@@ -572,6 +572,14 @@ def _faults(path: Path, data: Any) -> list:
     return data["faults"]
 
 
+def _complete(data: dict[str, Any], what: str) -> None:
+    """Every number of a step's message is there and finite: a sensor sample may lack one
+    (the filter counts it a rejection), the run's estimate and truth may not."""
+    for key, value in data.items():
+        if not np.all(np.isfinite(np.asarray(value, float))):
+            raise SchemaError(f"{what}'s {key} holds a null or non-finite number")
+
+
 def read_log(path: Path) -> Log:
     """The log at ``path``, checked: InputError naming the file and the channel or message
     for anything that is not a complete icedock log of a known schema version, every message
@@ -580,7 +588,7 @@ def read_log(path: Path) -> Log:
     run: dict[str, Any] = {}
     faults: list = []
     events: list[Sample | Step] = []
-    last = -1
+    last, last_step = -1, -math.inf
     checked: set[int] = set()  # the channels whose schema and encodings were checked
     once: dict[str, int] = {}  # SETUP and FAULTS: the sequence of the message read
     for schema, channel, message in _records(path):
@@ -616,6 +624,7 @@ def read_log(path: Path) -> Log:
             if topic in TOPIC_SAMPLES:
                 events.append(_build(TOPIC_SAMPLES[topic], data))
             elif topic == ESTIMATE:
+                _complete(data, "the run's estimate")
                 events.append(Step(float(data["t"]), _arrays(data)))
             elif topic == TRUTH:
                 # the control step's time is truth's: the estimate's own t is the filter's, which
@@ -623,7 +632,14 @@ def read_log(path: Path) -> Log:
                 step = events[-1] if events else None
                 if not isinstance(step, Step) or step.truth is not None:
                     raise SchemaError(f"does not follow its {ESTIMATE}")
-                step.t, step.truth = float(data["t"]), _arrays(data)
+                _complete(data, "truth")
+                if data["t"] <= last_step:
+                    raise SchemaError(
+                        f"out of time order: t {data['t']:g} s is not after the last step's"
+                        f" {last_step:g} s"
+                    )
+                last_step = step.t = float(data["t"])
+                step.truth = _arrays(data)
         except SchemaError as exc:
             raise _bad(path, f"{where}: {exc}") from None
         except InputError as exc:  # the configuration's or the fault loader's own diagnostics
