@@ -42,6 +42,7 @@ class Param:
     value_pos: Pos  # where its value is (wrong type, out of range)
     text_pos: Pos | None = None  # where a string value's first character is, if the file holds
     #                              the text verbatim on one line: script errors point into it
+    implied: bool = False  # not written at the call: a subtree's <TreeNodesModel> default
 
     def pos_in_text(self, column: int) -> Pos:
         """Where the ``column``-th (1-based) character of the value is in the file."""

@@ -359,8 +359,13 @@ class _Validator:
         for c in self.calls(tree_id):
             interface, inner = self.interface(c.tree), self.writes(c.tree)
             given = {k for k in available if _shared(k)} if c.autoremap else set()
-            for key, value in c.remaps.items():
+            for key, value in list(c.remaps.items()):
                 param: Param = c.node.params[key]
+                if key not in interface and param.implied:
+                    # a <TreeNodesModel> default for an entry the tree does not use: BT.CPP
+                    # sets it unread; dropped, so the call reads (and exports) as it runs
+                    del c.node.params[key], c.remaps[key]
+                    continue
                 if key not in interface:
                     self.error(
                         param.key_pos,

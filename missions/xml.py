@@ -359,7 +359,9 @@ class _Reader(FrontEnd):
                     f" declares port '{port}' without default, and this call does not remap it",
                 )
             else:
-                spec.params[port] = Param(from_text(default, ANY), model.pos, model.pos)
+                spec.params[port] = Param(
+                    from_text(default, ANY), model.pos, model.pos, implied=True
+                )
 
 
 def _read_value(text: str, port_type: PortType) -> Any:

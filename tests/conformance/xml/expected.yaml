@@ -295,6 +295,12 @@ script_compound_assignment:
   source: scripting/operators.hpp ExprAssignment (+= -= *= on numbers, += on strings)
   status: SUCCESS
   blackboard: {x: 14, s: ab}
+subtree_model_defaults:
+  source: >-
+    src/xml_parsing.cpp recursivelyCreateSubtree (a <TreeNodesModel> port the call does not
+    remap takes its default; one the tree never reads is set and unread, no error)
+  status: SUCCESS
+  blackboard: {first: v2, second: v5}
 script_booleans_are_numbers:
   source: >-
     scripting/operators.hpp (ExprComparison and the logic operators give Any(1.0)/Any(0.0),
