@@ -599,7 +599,15 @@ class Port:
                 "description": self.description,
             }
         literal = self.type.schema()
-        out: dict[str, Any] = {"anyOf": [literal, ref]} if literal else {}
+        # an unquoted {key} is a YAML mapping {key: null}, which the loader takes as the ref
+        bare = {
+            "type": "object",
+            "minProperties": 1,
+            "maxProperties": 1,
+            "propertyNames": {"pattern": f"^({_KEY}|=)$"},
+            "additionalProperties": {"type": "null"},
+        }
+        out: dict[str, Any] = {"anyOf": [literal, ref, bare]} if literal else {}
         if self.description:
             out["description"] = self.description + (f" [{self.unit}]" if self.unit else "")
         if not self.required:

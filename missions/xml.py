@@ -364,6 +364,16 @@ class _Reader(FrontEnd):
                 )
 
 
+def _why_unspelt(value: Any) -> str:
+    """Why an untyped port's value cannot be XML text that reads back as itself."""
+    if isinstance(value, (list, tuple, dict)):
+        return "an untyped port takes text, not a list"
+    return (
+        "its text would read back as another value (BT.CPP reads inf and nan, YAML .inf and"
+        " .nan); give it as a string"
+    )
+
+
 def _read_value(text: str, port_type: PortType) -> Any:
     """An attribute's text as a value of ``port_type``.  Text the type refuses is read as YAML
     reads it unquoted (by item, for a list), so validation says what is wrong with the value
@@ -448,7 +458,7 @@ class _Writer:
                                 pos.line,
                                 pos.column,
                                 f"{spec.type}: parameter '{key}': {value!r} has no BT.CPP XML"
-                                " spelling (an untyped port takes text, not a list)",
+                                f" spelling: {_why_unspelt(value)}",
                             )
                         ]
                     )

@@ -242,3 +242,38 @@ def test_internal_errors_exit_3(monkeypatch):
     monkeypatch.setattr(mission_commands, "text_tree", broken)
     result = run("tree", RETRY)
     assert result.exit_code == 3 and result.stderr == "internal error: RuntimeError: boom\n"
+
+
+def test_the_schema_takes_what_the_loader_takes(tmp_path):
+    """An unquoted {t} is a YAML mapping the loader reads as the reference: an editor using
+    the schema must not flag it (an audit), nor take a mapping that holds a value."""
+    import jsonschema
+    from ruamel.yaml import YAML
+
+    schema = json.loads(run("schema").output)
+    mission = tmp_path / "m.yaml"
+    mission.write_text(
+        "main: M\ntrees:\n  M:\n    Sequence:\n      - Script: {code: 't := 5'}\n"
+        "      - Sleep: {msec: {t}}\n"
+    )
+    assert run("validate", mission).exit_code == 0
+    data = YAML(typ="safe").load(mission.read_text())
+    jsonschema.Draft202012Validator(schema).validate(data)
+    data["trees"]["M"]["Sequence"][1]["Sleep"]["msec"] = {"t": 1}
+    assert not jsonschema.Draft202012Validator(schema).is_valid(data)
+
+
+def test_conversions_refuse_an_output_no_command_would_read_back(tmp_path):
+    """YAML written into a .xml file, or XML into another, is read back as the other format."""
+    mission = tmp_path / "m.yaml"
+    mission.write_text("main: M\ntrees:\n  M: {Sleep: {msec: 1}}\n")
+    xml_file = tmp_path / "m.xml"
+    assert run("export-xml", mission, "-o", xml_file).exit_code == 0
+    for command, source, target in (
+        ("export-xml", mission, tmp_path / "out.yaml"),
+        ("import-xml", xml_file, tmp_path / "out.xml"),
+    ):
+        res = run(command, source, "-o", target)
+        assert res.exit_code == 2 and "no command would read back" in res.stderr
+        assert not target.exists()
+    assert run("import-xml", xml_file, "-o", tmp_path / "back.yaml").exit_code == 0

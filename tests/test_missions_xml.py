@@ -698,7 +698,7 @@ def test_export_refuses_what_xml_cannot_say(tmp_path):
     assert result.exit_code == 2
     assert result.stderr == (
         f"error: {path}:2:33: SetBlackboard: parameter 'value': [1, 2] has no BT.CPP XML"
-        " spelling (an untyped port takes text, not a list)\n"
+        " spelling: an untyped port takes text, not a list\n"
     )
 
 

@@ -80,6 +80,24 @@ def _write_atomically(path: Path, text: str) -> None:
         raise
 
 
+def _output_is_read_as(output: Path | None, xml: bool) -> None:
+    """The file written can be read back: icedock (and Groot2) read ``.xml`` as XML, any other
+    name as YAML, so YAML must not go into a ``.xml`` file nor XML into another."""
+    if output is not None and (output.suffix == ".xml") != xml:
+        wanted = "name it .xml" if xml else "name it .yaml (a .xml file is read as XML)"
+        raise InputError(
+            [
+                Diagnostic(
+                    str(output),
+                    0,
+                    0,
+                    f"-o: this writes {'XML' if xml else 'YAML'}, which no command would read"
+                    f" back from {output.name}: {wanted}",
+                )
+            ]
+        )
+
+
 def _emit(text: str, output: Path | None) -> None:
     if output is None:
         click.echo(text, nl=False)
@@ -424,7 +442,9 @@ def import_xml_cmd(file: Path, output: Path | None) -> None:
                 )
             ]
         )
-    _emit(dump(_moved(load(file, library=True), output)), output)
+    mission = load(file, library=True)
+    _output_is_read_as(output, xml=False)
+    _emit(dump(_moved(mission, output)), output)
 
 
 @click.command("export-xml", epilog=_MOVED_HELP)
@@ -440,7 +460,9 @@ def export_xml_cmd(file: Path, output: Path | None) -> None:
     Example:
       icedock export-xml mission.yaml -o mission.xml
     """
-    _emit(xml.dump(_moved(load(file, library=True), output)), output)
+    mission = load(file, library=True)
+    _output_is_read_as(output, xml=True)
+    _emit(xml.dump(_moved(mission, output)), output)
 
 
 def _assignment(text: str) -> tuple[str, object]:
