@@ -252,7 +252,8 @@ class DockingConditions(ControlNode):
     No threshold: every score must be 1.0 (the paper's default). ``mode: sum`` compares the sum
     of the scores with ``threshold``, ``mode: probability`` their mean.  The scores of the last
     tick are in ``docking_conditions`` ("name=score,..."); a failure sets ``docking_state`` to
-    ERROR and ``docking_error`` to "score:name=score,...".
+    ERROR and ``docking_error`` to "score:name=score,...".  Every child counts, two of one
+    name too; they then publish one ``score_<name>`` (the later's): name them to read both.
     """
 
     PUBLISHES = (*STAGE, CONDITIONS)
@@ -306,19 +307,21 @@ class DockingConditions(ControlNode):
             self._epoch = epoch
             for child in checkers:
                 child.restart()
-        scores: dict[str, float] = {}
+        # one score per child, by position: two checkers of one name (two MarkerVisibility
+        # of other tags) both count
+        scores: list[tuple[str, float]] = []
         for child in checkers:
             yield from child.tick()
             if (
                 child.result is not Status.SUCCESS
             ):  # a checker that could not score (a script or entry error)
                 child.last_score = 0.0
-            scores[child.name] = child.last_score
+            scores.append((child.name, child.last_score))
         self.reset_children()
         threshold = self.get_input("threshold")
-        total = sum(scores.values())
+        total = sum(score for _, score in scores)
         if threshold is None:
-            holds = all(s >= 1.0 for s in scores.values())
+            holds = all(score >= 1.0 for _, score in scores)
             required = float(len(scores))
         else:
             by_sum = self.get_input("mode") == "sum"
@@ -327,7 +330,7 @@ class DockingConditions(ControlNode):
             holds = combined >= threshold or math.isclose(combined, threshold, rel_tol=1e-9)
             required = threshold if by_sum else threshold * len(scores)
         self.last_sum, self.last_required, self.ticks = total, required, self.ticks + 1
-        text = ",".join(f"{name}={value:.2f}" for name, value in scores.items())
+        text = ",".join(f"{name}={value:.2f}" for name, value in scores)
         self.scope.set(CONDITIONS, text)
         if holds:
             return Status.SUCCESS

@@ -116,8 +116,8 @@ def children(pid: int) -> list[int]:
 @pytest.mark.parametrize("kill", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
 def test_a_killed_campaign_resumes_and_counts_each_sequence_once(reference, kill):
     """SIGKILL cannot be handled: the stored series must survive it.  SIGTERM (``timeout``, a
-    batch system) is an interrupt: exit 130, and the worker flying the next series stops with
-    the campaign instead of running on, orphaned."""
+    batch system) is an interrupt: exit 130.  After either, the worker flying the next series
+    stops with the campaign instead of running on, orphaned."""
     root, ref, _ = reference
     out = root / f"killed_{kill.name}"
     args = [sys.executable, "-m", "icedock", "campaign", "--waypoints", str(root / "one.yaml")]
@@ -137,10 +137,12 @@ def test_a_killed_campaign_resumes_and_counts_each_sequence_once(reference, kill
     parent.wait(timeout=60)
     if kill == signal.SIGTERM:
         assert parent.returncode == 130
-        deadline = time.monotonic() + 30
-        while any(Path(f"/proc/{w}").exists() for w in workers) and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert not [w for w in workers if Path(f"/proc/{w}").exists()], "orphaned workers"
+    # either way the worker flying the next series stops with the campaign (after SIGKILL
+    # the kernel tells it, PR_SET_PDEATHSIG): a resume must not fly beside it
+    deadline = time.monotonic() + 30
+    while any(Path(f"/proc/{w}").exists() for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not [w for w in workers if Path(f"/proc/{w}").exists()], "orphaned workers"
     with sqlite3.connect(db) as con:
         assert con.execute("SELECT count(*) FROM series").fetchone()[0] == 1
         assert con.execute("SELECT count(*) FROM sequences").fetchone()[0] == 1
@@ -466,3 +468,16 @@ def test_an_attempt_that_reached_the_end_stop_was_not_stuck():
     assert campaign._failure_class({}, caught, [], [], 0.0, 1.0) == "stuck_undetected"
     detected = [attempt("stuck", True, 1.2), attempt("timeout", True, 1.1)]
     assert campaign._failure_class({}, detected, [], [], 0.0, 1.0) == "stuck_detected"
+
+
+@pytest.mark.parametrize(
+    "address, why", [("127.0.0.1:1", "nothing answers there"), ("nohost", "expected host:port")]
+)
+def test_a_ray_address_nothing_answers_at_is_refused_before_anything_is_written(
+    tmp_path, address, why
+):
+    """ray.init retried such an address for ever (an audit waited 590 s)."""
+    pytest.importorskip("ray")
+    out = tmp_path / "o"
+    res = icedock("campaign", "--backend", "ray", "--address", address, "--out", str(out))
+    assert res.returncode == 2 and why in res.stderr and not out.exists(), res.stderr

@@ -408,6 +408,19 @@ def test_threshold_modes(tmp_path, params, scores, holds):
         assert w.board("@docking_error") == f"score:a={scores[0]:.2f},b={scores[1]:.2f}"
 
 
+@pytest.mark.parametrize("params", ["", "threshold: 0.6, mode: probability,"])
+def test_checkers_of_one_name_each_count(tmp_path, params):
+    """An audit: two unnamed checkers of one type (two MarkerVisibility of other tags) were
+    one score, the last one's, so a 0.0 was hidden behind a 1.0."""
+    tree = (
+        f"DockingConditions: {{{params} children: "
+        '[{ProbabilityScore: {score: "{p}"}}, {ProbabilityScore: {score: "{q}"}}]}'
+    )
+    w = World(tmp_path, tree, blackboard={"p": 0.0, "q": 1.0})
+    assert w.tick() is Status.FAILURE  # all 1.0, or a mean of 0.5 < 0.6
+    assert w.board("@docking_error") == "score:ProbabilityScore=0.00,ProbabilityScore=1.00"
+
+
 def test_the_tree_may_read_the_docking_stage_and_scores_the_nodes_publish(tmp_path):
     """An audit: reading score_MarkerVisibility (published, as issue 12 says, for the tree) or
     docking_state was refused as 'never written'.  A checker renamed publishes its own name's."""

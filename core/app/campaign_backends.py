@@ -16,6 +16,9 @@ import importlib.util
 import logging
 import multiprocessing
 import os
+import signal
+import socket
+import sys
 from contextlib import contextmanager
 from typing import Iterator
 
@@ -27,10 +30,23 @@ class BackendError(Exception):
     """The backend cannot run the campaign (Ray missing, no cluster at the address)."""
 
 
-def check(backend: str) -> None:
-    """Refuse, before anything is written, a backend this installation cannot run."""
+def check(backend: str, address: str | None = None) -> None:
+    """Refuse, before anything is written, a backend this installation cannot run, and a Ray
+    address nothing listens at (``ray.init`` would retry it for ever, warning every few
+    seconds)."""
     if backend == "ray" and importlib.util.find_spec("ray") is None:
         raise BackendError("--backend ray needs Ray, an optional extra: pip install 'icedock[ray]'")
+    if address is None or address == "auto":
+        return
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    try:
+        socket.create_connection((host or "127.0.0.1", int(port)), timeout=5.0).close()
+    except ValueError:
+        raise BackendError(f"--address {address}: expected host:port (or auto)") from None
+    except OSError as exc:
+        raise BackendError(
+            f"no Ray cluster at {address}: nothing answers there ({exc.strerror or exc})"
+        ) from None
 
 
 @contextmanager
@@ -49,11 +65,28 @@ def _environment(values: dict[str, str]):
                 os.environ[k] = v
 
 
+def _die_with(parent: int) -> None:
+    """A worker ends with the campaign, even one killed with SIGKILL (which it cannot clean
+    up after): on Linux the kernel sends it SIGTERM then (PR_SET_PDEATHSIG); without that a
+    worker flew its series on, and a resumed campaign flew beside it."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # 1: PR_SET_PDEATHSIG
+        if os.getppid() != parent:  # the campaign died before the call
+            os._exit(1)
+
+
 def local(tasks: list[SeriesTask], workers: int) -> Iterator[dict]:
     """The series in ``workers`` spawned processes on this machine, a fresh one per series."""
     ctx = multiprocessing.get_context("spawn")
     with _environment(campaign.worker_environment()):
-        pool = ctx.Pool(min(workers, len(tasks)), maxtasksperchild=1)
+        pool = ctx.Pool(
+            min(workers, len(tasks)),
+            maxtasksperchild=1,
+            initializer=_die_with,
+            initargs=(os.getpid(),),
+        )
     try:
         yield from pool.imap_unordered(campaign.run_series, tasks)
         pool.close()

@@ -153,7 +153,7 @@ def campaign_cmd(
             from icedock.sim.faults import load_faults
 
             load_faults(fault_path, campaign.fault_targets())
-        campaign_backends.check(backend)
+        campaign_backends.check(backend, address)
     except InputError as exc:
         for d in exc.diagnostics:
             click.echo(f"error: {d}", err=True)
