@@ -14,10 +14,17 @@ from icedock.vehicle.model import VehicleState  # noqa: E402
 from icedock.vehicle.params import VehicleParams  # noqa: E402
 
 # MuJoCo's warnings of a state it gave up on (and reset to the model's initial one)
+_DIVERGED = (
+    "the physics diverged (MuJoCo: NaN, Inf or huge {}, and the state reset); a force or"
+    " current beyond what the model integrates at its step"
+)
 UNSTABLE = {
-    "position": mujoco.mjtWarning.mjWARN_BADQPOS,
-    "velocity": mujoco.mjtWarning.mjWARN_BADQVEL,
-    "acceleration": mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQPOS: _DIVERGED.format("position"),
+    mujoco.mjtWarning.mjWARN_BADQVEL: _DIVERGED.format("velocity"),
+    mujoco.mjtWarning.mjWARN_BADQACC: _DIVERGED.format("acceleration"),
+    # MuJoCo zeroes such a command and goes on: the vehicle would drift to the time limit
+    mujoco.mjtWarning.mjWARN_BADCTRL: "the thruster commands are NaN, Inf or huge (MuJoCo:"
+    " bad ctrl): the vehicle's software no longer computes numbers (its estimate diverged?)",
 }
 
 
@@ -69,14 +76,12 @@ class Simulator:
 
     def check_stable(self) -> None:
         """Raise :class:`SimulationUnstable` once MuJoCo has met a non-finite or huge position,
-        velocity or acceleration: it then resets the state to the model's initial one, time
-        included, and a run would go on from there (or never reach its time limit)."""
-        for what, warning in UNSTABLE.items():
+        velocity or acceleration (it then resets the state to the model's initial one, time
+        included, and a run would go on from there, or never reach its time limit) or thruster
+        command."""
+        for warning, why in UNSTABLE.items():
             if self.data.warning[warning].number:
-                raise SimulationUnstable(
-                    f"the physics diverged (MuJoCo: NaN, Inf or huge {what}, and the state"
-                    " reset); a force or current beyond what the model integrates at its step"
-                )
+                raise SimulationUnstable(why)
 
     def truth(self) -> VehicleState:
         """The vehicle's true state: for sensors, judging and recording, never for its software."""

@@ -190,6 +190,20 @@ def test_a_run_whose_physics_diverges_ends_in_error_saying_why():
     assert s["last_error"].startswith("after 0.00 s simulated: the physics diverged (MuJoCo:")
 
 
+def test_a_run_whose_thruster_commands_stop_being_numbers_ends_in_error(tmp_path):
+    """An audit: a gyro bias of 1e300 °/h made the estimate, then the commands, NaN; MuJoCo
+    zeroes such a command and the run drifted on to its time limit, a 'timeout'."""
+    faults = tmp_path / "f.yaml"
+    faults.write_text("- {type: gyro_bias_step, deg_per_h: 1.0e300}\n")
+    with pytest.warns(RuntimeWarning):  # numpy's overflow, on the way to NaN
+        run = Run(
+            RunOptions(mission=MISSIONS / "dock_from_front.yaml", max_sim_time=30.0, faults=faults)
+        )
+        s = run.execute()
+    assert s["outcome"] == "error" and s["sim_time_s"] < 30.0
+    assert "the thruster commands are NaN, Inf or huge" in s["last_error"]
+
+
 @pytest.mark.parametrize(
     "kind, text, message",
     [
