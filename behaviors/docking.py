@@ -437,7 +437,8 @@ class FinishDocking(_DockingStage):
             Float(min=0.0),
             default=3.0,
             unit="s",
-            description="still for this long within completion_distance: COMPLETED",
+            description="still for this long within completion_distance: COMPLETED (0: at"
+            " once)",
         ),
         input_port(
             "contact_share",
@@ -502,7 +503,8 @@ class FinishDocking(_DockingStage):
             closed_share = np.mean([c for _, _, c in self._track])
             if (
                 now - self._track[0][0] >= window - 1e-9
-                and np.linalg.norm(np.ptp(path, axis=0)) < self.get_input("still_speed") * window
+                # at most, so that a window of 0 (one position, no span) completes at once
+                and np.linalg.norm(np.ptp(path, axis=0)) <= self.get_input("still_speed") * window
                 and closed_share >= self.get_input("contact_share")
             ):
                 publish_state(self, DockingState.COMPLETED)

@@ -191,6 +191,13 @@ def test_the_paper_stages_dock_and_publish_the_state_machine(tmp_path):
     assert w.board("@score_MarkerVisibility") == 1.0 and w.board("@score_Glideslope") == 1.0
 
 
+def test_a_still_time_of_zero_completes_once_inside(tmp_path):
+    """An audit: 0 s is in the port's range, and the vehicle docked, but 'still' (a span under
+    still_speed × 0) could never hold: the tree never claimed and timed out."""
+    w = World(tmp_path, DOCKING.replace("- FinishDocking", "- FinishDocking: {still_time_s: 0}"))
+    assert w.run(300.0) is Status.SUCCESS and w.states[-1] == "COMPLETED"
+
+
 def test_the_plan_aligns_then_depth_then_lateral_then_steps(tmp_path):
     w = World(tmp_path, "StartDocking: {step_size: 0.3, approach_distance: 3.0}")
     assert w.tick() is Status.SUCCESS
