@@ -437,8 +437,7 @@ class FinishDocking(_DockingStage):
             Float(min=0.0),
             default=3.0,
             unit="s",
-            description="still for this long within completion_distance: COMPLETED (0: at"
-            " once)",
+            description="still for this long within completion_distance: COMPLETED (0: at once)",
         ),
         input_port(
             "contact_share",
