@@ -457,3 +457,17 @@ def test_two_outputs_of_one_run_naming_one_file_are_refused(tmp_path):
     res = icedock("run", MISSION, "--log", tmp_path / "out", "--record", tmp_path / "." / "out")
     assert res.returncode == 2 and "--log and --record name one file" in res.stderr
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("output", ["--summary", "--log", "--record"])
+def test_an_output_naming_a_file_the_run_reads_is_refused(tmp_path, output):
+    """An audit: --summary m.yaml replaced the mission with its own summary, --log f.yaml the
+    faults file with binary."""
+    mission, faults = tmp_path / "m.yaml", tmp_path / "f.yaml"
+    mission.write_text("main: M\ntrees:\n  M: {Sleep: {msec: 100}}\n")
+    faults.write_text("[]\n")
+    for target, name in ((mission, "MISSION"), (faults, "--faults")):
+        before = target.read_text()
+        res = icedock("run", mission, "--faults", faults, output, target, "--max-sim-time", 1)
+        assert res.returncode == 2 and f"{output} names the {name} file it reads" in res.stderr
+        assert target.read_text() == before

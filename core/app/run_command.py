@@ -7,6 +7,7 @@ import json
 import socket
 import sys
 import urllib.parse
+from pathlib import Path
 
 import click
 from icedock.app.cli import PositiveFinite
@@ -252,6 +253,12 @@ def run(
     for (option, path), (other, same) in itertools.combinations(given, 2):
         if same == path:  # two writers of one file leave neither whole
             click.echo(f"error: {option} and {other} name one file, {path}", err=True)
+            sys.exit(EXIT_BAD_INPUT)
+    inputs = {"MISSION": mission, "--faults": faults, "--scenario": scenario}
+    read = [(name, Path(p).resolve()) for name, p in inputs.items() if p is not None]
+    for (option, path), (name, source) in itertools.product(given, read):
+        if path == source:  # the run would replace what it reads
+            click.echo(f"error: {option} names the {name} file it reads, {path}", err=True)
             sys.exit(EXIT_BAD_INPUT)
     for option, path in outputs.items():
         if path is not None:
