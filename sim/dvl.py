@@ -110,13 +110,15 @@ class Dvl(ScheduledSensor[DvlConfig]):
         faults: FaultSchedule,
         misalignment: np.ndarray | None = None,
         water_rng: np.random.Generator | None = None,
+        lever_error: np.ndarray | None = None,
     ):
         """``misalignment``: C from the DVL head to b, the mounting's error from the nominal
         alignment the vehicle is told (None: exact).  The head measures along its own beams and
         solves for the velocity in its own frame, which the vehicle takes for b.
         ``water_rng``: the water track's own stream (its noise and the layer's wander), so that
         the bottom track's draws do not depend on it (None: a child of ``rng``, which leaves
-        its draws as they were)."""
+        its draws as they were).  ``lever_error``: where the head is, m in b, beyond the nominal
+        ``position_b`` the vehicle is told (None: exact)."""
         super().__init__(config)
         self.faults = faults
         self.rng = rng
@@ -128,7 +130,9 @@ class Dvl(ScheduledSensor[DvlConfig]):
         self.stream_counters = {"water_track": SensorCounters()}  # the summary's entry
         self._model = model
         self._body = vehicle_body
-        self._r = np.asarray(config.position_b, float)
+        self._r = np.asarray(config.position_b, float) + (
+            0.0 if lever_error is None else np.asarray(lever_error, float)
+        )
         self._head_beams = config.beams_b  # in the head's frame: what the DVL solves with
         self._beams = self._head_beams @ (np.eye(3) if misalignment is None else misalignment).T
         cos_a = np.cos(np.deg2rad(config.beam_angle_deg))
@@ -275,6 +279,7 @@ SENSOR = SensorSpec(
         run.faults,
         run.dvl_alignment,
         run.rng(WATER_TRACK_STREAM),
+        run.dvl_lever_error,
     ),
     faults=(DvlOutlier, DvlDropout),
 )

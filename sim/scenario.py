@@ -329,7 +329,10 @@ class Realisation:
     # the real mountings' errors from the nominal ones the vehicle is told, in b: the camera's
     # lever arm (m) and rotation vector (rad), the DVL head's rotation vector (rad)
     camera_mount_error: tuple[np.ndarray, np.ndarray] = (np.zeros(3), np.zeros(3))
-    dvl_misalignment: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    # the DVL head's lever arm (m) and rotation vector (rad) off the nominal mounting
+    dvl_mount_error: tuple[np.ndarray, np.ndarray] = field(
+        default_factory=lambda: (np.zeros(3), np.zeros(3))
+    )
 
     @property
     def true_tags(self) -> list[TagPrior]:
@@ -392,7 +395,7 @@ def realise(scenario: Scenario, rng: np.random.Generator, nose_offset: float = 0
     dp, dtheta = mount_error(cal.usbl)
     surveyed_usbl = (usbl_p + dp, Rotation.from_rotvec(dtheta).as_matrix() @ usbl_c)
     camera_error = mount_error(cal.camera)
-    dvl_misalignment = mount_error(cal.dvl)[1]
+    dvl_error = mount_error(cal.dvl)
     return Realisation(
         scenario,
         calibrated,
@@ -402,7 +405,7 @@ def realise(scenario: Scenario, rng: np.random.Generator, nose_offset: float = 0
         calibrated_dock,
         surveyed_usbl,
         camera_error,
-        dvl_misalignment,
+        dvl_error,
     )
 
 

@@ -134,6 +134,7 @@ class SensorSetup:
     tags: Sequence[TagPrior] | None = None
     usbl_base: Any = None  # icedock.sim.usbl.UsblBase: the base transceiver (None: no USBL)
     dvl_alignment: np.ndarray | None = None  # C from the DVL head to b as mounted (None: exact)
+    dvl_lever_error: np.ndarray | None = None  # the head's place off the nominal, m in b
     water_density: float = 1000.0  # kg/m³
     atmospheric_pressure: float = 101325.0  # Pa
     dock_switch_threshold: float | None = None  # N: the end-stop switch's closing force

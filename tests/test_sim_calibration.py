@@ -26,7 +26,7 @@ def test_the_mounting_and_survey_errors_have_the_scenarios_sigma():
     dth = np.array([Rotation.from_matrix(r.surveyed_usbl[1] @ c_true.T).as_rotvec() for r in rs])
     cam_p = np.array([r.camera_mount_error[0] for r in rs])
     cam_th = np.array([r.camera_mount_error[1] for r in rs])
-    dvl = np.array([r.dvl_misalignment for r in rs])
+    dvl = np.array([r.dvl_mount_error[1] for r in rs])
     tol = 4.0 / np.sqrt(2 * N)  # 4σ of the std estimate, relative
     for errors, sigma in (
         (dp, cal.usbl.sigma_position_m),
@@ -60,7 +60,7 @@ def test_the_calibration_draws_come_after_every_earlier_draw():
             np.testing.assert_array_equal(ta.position, tb.position)
         assert not np.array_equal(a.surveyed_usbl[0], b.surveyed_usbl[0])
         np.testing.assert_array_equal(b.surveyed_usbl[0], scenario.usbl_pose()[0])
-        assert b.dvl_misalignment == pytest.approx(np.zeros(3))
+        assert b.dvl_mount_error[1] == pytest.approx(np.zeros(3))
 
 
 def test_a_tag_may_have_its_own_orientation_and_calibration_sigma():
@@ -92,3 +92,26 @@ def test_a_tag_may_have_its_own_orientation_and_calibration_sigma():
     # each drawn with its own σ: the sample σ within its 99 % chi interval for N × 3 draws
     for i, sigma in ((1, 0.005), (2, 0.02)):
         assert np.std(errors[i]) == pytest.approx(sigma, rel=3.0 / np.sqrt(2 * 3 * N))
+
+
+def test_a_dvl_lever_arm_error_moves_the_head_and_not_what_the_vehicle_is_told(tmp_path):
+    """An audit: calibration.dvl.sigma_position_m was drawn and thrown away, so the DVL sat
+    exactly where the vehicle was told."""
+    from icedock.app.runtime import Run, RunOptions
+    from icedock.contracts import DVL_POSITION_B
+    from icedock.sim.scenario import scenario_path
+
+    text = scenario_path("basin").read_text()
+    old = "dvl: {sigma_position_m: 0.0,"
+    assert old in text
+    path = tmp_path / "lever.yaml"
+    path.write_text(text.replace(old, "dvl: {sigma_position_m: 0.05,"))
+    mission = tmp_path / "m.yaml"
+    mission.write_text("main: M\ntrees:\n  M: {Sleep: {msec: 100}}\n")
+    run = Run(RunOptions(mission=mission, scenario=str(path), seed=3))
+    lever, _ = run.world.realisation.dvl_mount_error
+    assert 0.0 < np.linalg.norm(lever) < 5 * 0.05 * np.sqrt(3)
+    head = run.world.sensors.get("dvl").position_b
+    np.testing.assert_allclose(head, np.add(DVL_POSITION_B, lever))
+    np.testing.assert_array_equal(run.vehicle.loc.cfg.dvl.position_b, DVL_POSITION_B)  # told
+    assert run.world.calibration_record()["truth_errors"]["dvl_lever_arm_m"] == lever.tolist()

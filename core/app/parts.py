@@ -122,7 +122,8 @@ class World:
                 *r.true_usbl,
                 surveyed=r.surveyed_usbl,
             ),
-            dvl_alignment=rotvec_to_matrix(r.dvl_misalignment),
+            dvl_alignment=rotvec_to_matrix(r.dvl_mount_error[1]),
+            dvl_lever_error=r.dvl_mount_error[0],
             water_density=rho,
             atmospheric_pressure=scenario.basin.atmospheric_pressure,
             seed=seed,
@@ -146,7 +147,8 @@ class World:
                 "usbl_rotvec_rad": Rotation.from_matrix(c_told @ c_true.T).as_rotvec().tolist(),
                 "camera_lever_arm_m": r.camera_mount_error[0].tolist(),
                 "camera_rotvec_rad": r.camera_mount_error[1].tolist(),
-                "dvl_rotvec_rad": r.dvl_misalignment.tolist(),
+                "dvl_lever_arm_m": r.dvl_mount_error[0].tolist(),
+                "dvl_rotvec_rad": r.dvl_mount_error[1].tolist(),
             },
         }
 
