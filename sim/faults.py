@@ -28,6 +28,7 @@ so adding a fault changes neither the sensors' noise nor the other faults' draws
 from __future__ import annotations
 
 import dataclasses
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar, Literal, Sequence, TypeVar
@@ -357,7 +358,13 @@ class FaultSchedule:
     def __init__(self, faults: Sequence[Fault] = (), seed: int = 0):
         self.faults = tuple(faults)
         self.seed = int(seed)
-        self._rngs = {id(f): stream(seed, f"fault{i}:{f.type}") for i, f in enumerate(self.faults)}
+        # each fault's stream named by its type and its place among the faults of that type,
+        # not in the whole list: adding a fault of another type changes no other's draws
+        seen: Counter[str] = Counter()
+        self._rngs = {}
+        for f in self.faults:
+            self._rngs[id(f)] = stream(seed, f"fault{seen[f.type]}:{f.type}")
+            seen[f.type] += 1
 
     def of(self, kind: type[F]) -> tuple[F, ...]:
         """The faults of ``kind`` whatever their window (set-up, calibration errors)."""

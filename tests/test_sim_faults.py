@@ -160,6 +160,21 @@ def test_dvl_outlier_jumps_only_at_its_pings(clean):
     assert all(t >= 1.0 and j == pytest.approx(0.5) for t, j in hits)
 
 
+def test_a_fault_of_another_type_before_an_outlier_leaves_its_draws_as_they_were():
+    """An audit: streams were named by the place in the whole list, so a USBL dropout put
+    first (never even active) changed 33 of 99 DVL pings of the outlier after it."""
+    outlier = fl.DvlOutlier(rate_hz=1.0, magnitude_mps=0.5, start_s=1.0)
+    dropout = fl.UsblDropout(start_s=100.0, end_s=101.0)
+    alone, after = run([outlier], seconds=4.0), run([dropout, outlier], seconds=4.0)
+    assert alone["suite"].counters()["dvl"]["outliers"] >= 2
+    for a, b in pairs(after, alone, DvlSample):
+        np.testing.assert_array_equal(a.velocity, b.velocity)
+    second = run([outlier, fl.DvlOutlier(rate_hz=1.0, magnitude_mps=0.5, start_s=1.0)], 4.0)
+    assert (
+        second["suite"].counters()["dvl"]["outliers"] > alone["suite"].counters()["dvl"]["outliers"]
+    )  # a second of one type has a stream of its own
+
+
 def test_dvl_dropout_loses_lock_in_its_window_only(clean):
     faulted = run([fl.DvlDropout(start_s=1.0, end_s=2.0)], seconds=6.0)
     for f, c in pairs(faulted, clean, DvlSample):
