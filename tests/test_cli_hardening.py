@@ -471,3 +471,20 @@ def test_an_output_naming_a_file_the_run_reads_is_refused(tmp_path, output):
         res = icedock("run", mission, "--faults", faults, output, target, "--max-sim-time", 1)
         assert res.returncode == 2 and f"{output} names the {name} file it reads" in res.stderr
         assert target.read_text() == before
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs Linux's /dev/full")
+@pytest.mark.parametrize("output", ["--log", "--record"])
+def test_a_full_disk_under_an_output_keeps_the_summary(tmp_path, output):
+    """An audit: a full disk under --record or --log ended in a traceback, exit 3, and the
+    summary was lost.  The log fills mid-run (its writes are buffered): the run goes on, its
+    summary says so; Rerun writes at once, so a recording that cannot start is refused."""
+    summary = tmp_path / "s.json"
+    res = icedock("run", MISSION, "--max-sim-time", 3, output, "/dev/full", "--summary", summary)
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert f"error: {output} /dev/full: cannot write:" in res.stderr
+    if output == "--log":
+        s = json.loads(summary.read_text())
+        assert s["sim_time_s"] >= 2.9 and s["output_errors"] == [
+            "--log /dev/full: cannot write: No space left on device"
+        ]

@@ -335,4 +335,8 @@ def run(
         except OSError as exc:
             click.echo(f"error: --summary {summary_path}: cannot write: {exc.strerror}", err=True)
             sys.exit(EXIT_BAD_INPUT)
+    for error in summary["output_errors"]:  # the run went on; that output stops where it failed
+        click.echo(f"error: {error}", err=True)
+    if summary["output_errors"]:
+        sys.exit(EXIT_BAD_INPUT)
     sys.exit(EXIT_BY_OUTCOME[summary["outcome"]])

@@ -183,6 +183,7 @@ class Run:
         )
         self._u = np.zeros(len(self.world.sim.hydro.actuators))
         self.log = None
+        self.output_errors: list[str] = []  # a log or recording that could not be written
         if opts.log is not None:
             from icedock.app.sensor_log import SensorLog
 
@@ -194,13 +195,21 @@ class Run:
                 "faults_file": str(opts.faults) if opts.faults else None,
                 "calibration": self.world.calibration_record(),
             }
-            self.log = SensorLog(opts.log, self.vehicle.setup, run, list(self.fault_list))
+            log = SensorLog(opts.log, self.vehicle.setup, run, list(self.fault_list))
+            self.log = WrittenOutput(log, f"--log {opts.log}", self.output_errors)
         recording = opts.recording or RecordingOptions(path=opts.record)
         self.recorder = None
         if recording.enabled:
             from icedock.app.recording import attach_recorder  # Rerun only when recording
 
-            self.recorder = attach_recorder(recording, self)
+            where = f"--record {recording.path}" if recording.path else "the recording"
+            try:
+                recorder = attach_recorder(recording, self)
+            except RuntimeError as exc:  # Rerun's I/O error, at the first write (a full disk)
+                if "os error" not in str(exc):
+                    raise
+                raise InputError([Diagnostic(where, 0, 0, f"cannot write: {exc}")]) from None
+            self.recorder = WrittenOutput(recorder, where, self.output_errors)
 
     # ------------------------------------------------------------------ loop
     def execute(
@@ -512,7 +521,39 @@ class Run:
             ),
             "docked": docked,
             "attempts": [a.as_dict() for a in self.world.judge.attempts],
+            "output_errors": self.output_errors,
         }
+
+
+class WrittenOutput:
+    """A recorder or sensor log whose writes can fail with the disk (full, gone): the first
+    failure is noted in ``errors`` and the output stops, and the run goes on to its summary
+    rather than ending in a traceback that loses it."""
+
+    def __init__(self, output: Any, where: str, errors: list[str]):
+        self._output, self._where, self._errors = output, where, errors
+        self._failed = False
+
+    def __getattr__(self, name: str) -> Any:
+        value = getattr(self._output, name)
+        if not callable(value):
+            return value
+
+        def written(*args: Any, **kwargs: Any) -> Any:
+            if self._failed:
+                return None
+            try:
+                return value(*args, **kwargs)
+            except (OSError, RuntimeError) as exc:
+                # Rerun reports an I/O error as a RuntimeError "... (os error 28)"
+                if isinstance(exc, RuntimeError) and "os error" not in str(exc):
+                    raise
+                self._failed = True
+                reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+                self._errors.append(f"{self._where}: cannot write: {reason}")
+                return None
+
+        return written
 
 
 def check(opts: RunOptions) -> list[Diagnostic]:
