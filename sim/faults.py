@@ -54,6 +54,8 @@ def _tag_ids_problem(value: Any) -> str | None:
     if isinstance(value, (list, tuple)) and all(
         isinstance(i, int) and not isinstance(i, bool) and i >= 0 for i in value
     ):  # an empty list would be a fault that does nothing: a slip, not a test
+        if len(set(value)) != len(value):
+            return f"tag ids listed twice: {shown(value)}"
         return None if value else "an empty list of tag ids names no tag (all of them: 'all')"
     return f"expected 'all' or a list of tag ids (integers ≥ 0), got {shown(value)}"
 
@@ -215,7 +217,14 @@ class ThrusterFailure(Fault):
     type: Literal["thruster_failure"] = "thruster_failure"
     thruster: str
     mode: Literal["dead", "stuck_at"]
-    value: float = field(default=0.0, metadata={"min": -1.0, "max": 1.0})
+    value: float | None = field(default=None, metadata={"min": -1.0, "max": 1.0})
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.mode == "stuck_at" and self.value is None:
+            raise ValueError("stuck_at needs the value its command is held at (-1 to 1)")
+        if self.mode == "dead" and self.value is not None:
+            raise ValueError("a dead thruster has no value (stuck_at holds one)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -454,7 +463,7 @@ class WorldFaults:
             return u
         u = np.array(u, dtype=float)
         for f in stuck:
-            u[self._thruster_index[f.thruster]] = f.value
+            u[self._thruster_index[f.thruster]] = f.value  # stuck_at has one (__post_init__)
         return u
 
 

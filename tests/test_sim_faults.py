@@ -131,6 +131,21 @@ def test_ids_window_and_calibration_checks():
     )
 
 
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("{type: thruster_failure, thruster: surge_port, mode: dead, value: 0.7}", "no value"),
+        ("{type: thruster_failure, thruster: surge_port, mode: stuck_at}", "stuck_at needs"),
+        ("{type: marker_occlusion, ids: [1, 1]}", "tag ids listed twice"),
+    ],
+)
+def test_a_fault_that_says_two_things_is_refused(text, message):
+    """An audit: a dead thruster's value, a stuck one's missing value (it stuck at 0) and a tag
+    occluded twice were taken without a word."""
+    [problem] = errors(f"- {text}")
+    assert problem.startswith("faults.yaml:1:") and message in problem, problem
+
+
 def test_schedule_windows():
     f = fl.DvlDropout(start_s=1.0, end_s=2.0)
     schedule = fl.FaultSchedule([f, fl.UsblDropout(start_s=3.0)])
@@ -285,7 +300,8 @@ def test_current_carries_the_vehicle_and_ends():
 )
 def test_thruster_failure_yaws_the_vehicle(mode, command):
     """One surge thruster out of two (dead) or stuck at 0.5 (while told 0): a yaw the gyro sees."""
-    failure = fl.ThrusterFailure(thruster="surge_port", mode=mode, value=0.5)
+    value = 0.5 if mode == "stuck_at" else None
+    failure = fl.ThrusterFailure(thruster="surge_port", mode=mode, value=value)
     faulted, clean = run([failure], seconds=2.0, command=command), run(seconds=2.0, command=command)
 
     def yaw_rate(r):

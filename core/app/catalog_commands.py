@@ -87,8 +87,8 @@ def faults_cmd(as_json: bool) -> None:
     """List the fault types of ``--faults FILE`` with their fields, units and an example.
 
     A fault file is a YAML list; every entry has a ``type``, and the windowed ones an optional
-    ``start_s`` / ``end_s``.  Examples: ``icedock run MISSION --faults
-    sim/fault_specs/snag_in_funnel.yaml``; docs/sensors.md describes each model.
+    ``start_s`` / ``end_s``.  Example: ``icedock run MISSION --faults my_faults.yaml``
+    (the repository's sim/fault_specs/ has examples); docs/sensors.md describes each model.
     """
     from icedock.sim.faults import FAULT_TYPES
     from icedock.sim.sensor_suite import SENSORS
@@ -100,7 +100,8 @@ def faults_cmd(as_json: bool) -> None:
         hints = typing.get_type_hints(cls)
         fields: list[dict[str, Any]] = []
         for f in dataclasses.fields(cls):
-            if f.name == "type":
+            # a calibration error holds for the whole run: its window fields are refused
+            if f.name == "type" or (not cls.WINDOWED and f.name in ("start_s", "end_s")):
                 continue
             has_default = (
                 f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
