@@ -488,3 +488,15 @@ def test_a_full_disk_under_an_output_keeps_the_summary(tmp_path, output):
         assert s["sim_time_s"] >= 2.9 and s["output_errors"] == [
             "--log /dev/full: cannot write: No space left on device"
         ]
+
+
+def test_a_dry_run_with_json_prints_its_report_as_json(tmp_path):
+    """An audit: --dry-run --json printed the text line."""
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("main: M\ntrees:\n  M: {Sleep: {msec: -1}}\n")
+    for mission, ok in ((MISSION, True), (bad, False)):
+        res = icedock("run", mission, "--dry-run", "--json")
+        report = json.loads(res.stdout)
+        assert res.returncode == (0 if ok else 2) and report["ok"] is ok
+        assert report["file"] == str(mission) and bool(report["problems"]) is not ok
+        assert all(p["line"] == 3 for p in report["problems"])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import socket
@@ -295,11 +296,16 @@ def run(
         from icedock.app.runtime import check
 
         problems = check(opts)
+        if as_json:  # as validate --json: the whole report on stdout
+            report = {"file": str(opts.mission), "ok": not problems}
+            report["problems"] = [dataclasses.asdict(d) for d in problems]
+            click.echo(json.dumps(report, indent=2))
         for d in problems:
             click.echo(f"error: {d}", err=True)
         if problems:
             sys.exit(EXIT_BAD_INPUT)
-        click.echo(f"ok: {opts.mission}, its scenario and faults load and the run builds")
+        if not as_json:
+            click.echo(f"ok: {opts.mission}, its scenario and faults load and the run builds")
         sys.exit(EXIT_OK)
     bar = tqdm(
         total=round(max_sim_time),
