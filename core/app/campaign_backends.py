@@ -16,9 +16,7 @@ import importlib.util
 import logging
 import multiprocessing
 import os
-import signal
 import socket
-import sys
 from contextlib import contextmanager
 from typing import Iterator
 
@@ -65,28 +63,11 @@ def _environment(values: dict[str, str]):
                 os.environ[k] = v
 
 
-def _die_with(parent: int) -> None:
-    """A worker ends with the campaign, even one killed with SIGKILL (which it cannot clean
-    up after): on Linux the kernel sends it SIGTERM then (PR_SET_PDEATHSIG); without that a
-    worker flew its series on, and a resumed campaign flew beside it."""
-    if sys.platform.startswith("linux"):
-        import ctypes
-
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # 1: PR_SET_PDEATHSIG
-        if os.getppid() != parent:  # the campaign died before the call
-            os._exit(1)
-
-
 def local(tasks: list[SeriesTask], workers: int) -> Iterator[dict]:
     """The series in ``workers`` spawned processes on this machine, a fresh one per series."""
     ctx = multiprocessing.get_context("spawn")
     with _environment(campaign.worker_environment()):
-        pool = ctx.Pool(
-            min(workers, len(tasks)),
-            maxtasksperchild=1,
-            initializer=_die_with,
-            initargs=(os.getpid(),),
-        )
+        pool = ctx.Pool(min(workers, len(tasks)), maxtasksperchild=1)
     try:
         yield from pool.imap_unordered(campaign.run_series, tasks)
         pool.close()
