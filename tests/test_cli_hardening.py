@@ -500,3 +500,11 @@ def test_a_dry_run_with_json_prints_its_report_as_json(tmp_path):
         assert res.returncode == (0 if ok else 2) and report["ok"] is ok
         assert report["file"] == str(mission) and bool(report["problems"]) is not ok
         assert all(p["line"] == 3 for p in report["problems"])
+
+
+@pytest.mark.parametrize("command", [["schema", "-o"], ["run", MISSION, "--dry-run", "--summary"]])
+def test_an_output_under_a_file_says_the_file_is_in_the_way(tmp_path, command):
+    """An audit: mkdir's 'File exists' named no culprit."""
+    (tmp_path / "ok.yaml").write_text("")
+    res = icedock(*command, tmp_path / "ok.yaml" / "x.json")
+    assert res.returncode == 2 and f"{tmp_path / 'ok.yaml'} is a file, not a folder" in res.stderr

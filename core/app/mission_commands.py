@@ -22,7 +22,7 @@ from pathlib import Path
 import click
 from icedock.app import exits
 from icedock.app.entry import internal_error
-from icedock.app.params import FILE, MissionPath, PackagedMission
+from icedock.app.params import FILE, MissionPath, PackagedMission, file_in_the_way
 from icedock.behaviors.node import Status
 from icedock.behaviors.ports import REQUIRED, Port, is_key
 from icedock.behaviors.registry import REGISTRY
@@ -67,7 +67,8 @@ def _write_atomically(path: Path, text: str) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     except OSError as exc:
-        raise InputError([Diagnostic(str(path), 0, 0, f"cannot write: {exc.strerror}")]) from None
+        why = file_in_the_way(path.parent) or exc.strerror
+        raise InputError([Diagnostic(str(path), 0, 0, f"cannot write: {why}")]) from None
     try:
         umask = os.umask(0)
         os.umask(umask)

@@ -69,6 +69,15 @@ class MissionPath(PathOption):
         return super().convert(value, param, ctx)
 
 
+def file_in_the_way(folder: Path) -> str | None:
+    """Why ``folder`` cannot be made: a file where one of its folders would be (mkdir says only
+    "File exists"); None when nothing is in the way."""
+    for p in (folder, *folder.parents):
+        if p.exists():
+            return None if p.is_dir() else f"{p} is a file, not a folder"
+    return None
+
+
 def check_writable(option: str, path: Path, *, folder: bool = False) -> None:
     """Exit 2 now, not after a long run whose result would be lost, if ``path`` (a file, or
     with ``folder`` a folder to write into) cannot be written.  The real test, leaving the disk
@@ -83,7 +92,8 @@ def check_writable(option: str, path: Path, *, folder: bool = False) -> None:
         else:
             path.open("a").close()
     except OSError as exc:
-        click.echo(f"error: {option} {path}: cannot write: {exc.strerror or exc}", err=True)
+        why = file_in_the_way(into) or exc.strerror or exc
+        click.echo(f"error: {option} {path}: cannot write: {why}", err=True)
         sys.exit(EXIT_BAD_INPUT)
     finally:
         undo = [] if existed or folder else [path.unlink]
