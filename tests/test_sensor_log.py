@@ -500,7 +500,8 @@ def test_an_out_folder_that_cannot_be_written_is_exit_2_before_the_replay(
     out = tmp_path / "a_file" / "out"
     res = icedock(command, logged[0] / "run.mcap", "--out", out)
     assert res.returncode == 2 and res.stdout == "", res.stderr
-    assert res.stderr == f"error: --out {out}: cannot write: Not a directory\n"
+    why = f"{tmp_path / 'a_file'} is a file, not a folder"
+    assert res.stderr == f"error: --out {out}: cannot write: {why}\n"
     assert [p.name for p in tmp_path.iterdir()] == ["a_file"]
     assert (tmp_path / "a_file").read_text() == "kept"
 
