@@ -206,7 +206,7 @@ class Run:
             try:
                 recorder = attach_recorder(recording, self)
             except RuntimeError as exc:  # Rerun's I/O error, at the first write (a full disk)
-                if "os error" not in str(exc):
+                if not _write_failed(exc):
                     raise
                 raise InputError([Diagnostic(where, 0, 0, f"cannot write: {exc}")]) from None
             self.recorder = WrittenOutput(recorder, where, self.output_errors)
@@ -525,6 +525,12 @@ class Run:
         }
 
 
+def _write_failed(exc: Exception) -> bool:
+    """Whether ``exc`` is a failed write: an OSError, or Rerun's RuntimeError "... (os error
+    28)" (any other RuntimeError is a bug, not the disk)."""
+    return isinstance(exc, OSError) or "os error" in str(exc)
+
+
 class WrittenOutput:
     """A recorder or sensor log whose writes can fail with the disk (full, gone): the first
     failure is noted in ``errors`` and the output stops, and the run goes on to its summary
@@ -545,8 +551,7 @@ class WrittenOutput:
             try:
                 return value(*args, **kwargs)
             except (OSError, RuntimeError) as exc:
-                # Rerun reports an I/O error as a RuntimeError "... (os error 28)"
-                if isinstance(exc, RuntimeError) and "os error" not in str(exc):
+                if not _write_failed(exc):
                     raise
                 self._failed = True
                 reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
