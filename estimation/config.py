@@ -1,16 +1,18 @@
 """The localization service's configuration: noise densities, gates, buffers, aiding set.
 
-Loaded from YAML with :func:`icedock.config.load` (``load(LocalizationConfig, path,
-section="localization")``), so a typo names its file and line.  Defaults describe a
+Loaded from YAML with :func:`load_file` (``icedock run --localization FILE``, ``icedock
+replay --config FILE``), so a typo names its file and line.  Defaults describe a
 tactical-grade IMU, a 600 kHz DVL, a 30 bar pressure sensor and a basin USBL.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
+from icedock import config
 from icedock.contracts import DVL_POSITION_B, DetectorModel
 
 Aiding = Literal["dead_reckoning", "markers", "usbl", "full"]
@@ -226,3 +228,14 @@ class LocalizationConfig:
         water = frozenset({"water_track"} if self.water_track.enabled else ())
         switch = frozenset({"dock_contact"} if self.zero_velocity.enabled else ())
         return AIDING_SENSORS[self.aiding] | water | switch
+
+
+def load_file(path: str | Path) -> LocalizationConfig:
+    """A localization configuration file: the keys of :class:`LocalizationConfig` at its top
+    level, or under one ``localization:`` section (as docs/localization.md shows them)."""
+    node = config.read_yaml(path)
+    wrapped = isinstance(node, dict) and list(node) == ["localization"]
+    loaded: LocalizationConfig = config.load(
+        LocalizationConfig, path, section="localization" if wrapped else None
+    )
+    return loaded

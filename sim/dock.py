@@ -13,9 +13,13 @@ Geom names (faults and checks find them by prefix): ``dock_stop_*`` (end-stop ri
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from icedock.sim.frames import fmt_vec, frd_to_flu, ned_to_mj, quat_mj_from_c_b_n
-from icedock.sim.scenario import Dock
+
+if TYPE_CHECKING:  # the scenario holds the sensors, whose dock switch names SWITCH below
+    from icedock.sim.scenario import Dock
 
 # The end stop is a square frame of four rods, edges parallel to the centre tag's: the nose (a
 # 0.14 m hemisphere) rests on the four edge midpoints, and the camera sees the tag, which sits

@@ -49,7 +49,6 @@ from icedock.sim import frames
 from icedock.sim.faults import DvlDropout, DvlOutlier, FaultSchedule
 from icedock.sim.sensing import ScheduledSensor, SensorCounters, SensorSpec, Truth
 
-NO_LOCK = "no_bottom_lock"
 NO_WATER_LAYER = "no_water_layer"
 WATER_TRACK_STREAM = "dvl_water_track"
 
@@ -197,8 +196,6 @@ class Dvl(ScheduledSensor[DvlConfig]):
                 valid, truth.point_velocity_b(self._r), noise, self.config.beam_sigma_mps
             )
             velocity = velocity + self._outlier(t)
-        else:
-            self.counters.dropped[NO_LOCK] += 1
         return DvlSample(
             t_valid=t,
             t_arrival=t + self.config.latency_s,

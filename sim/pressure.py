@@ -26,7 +26,7 @@ HPA = 100.0  # Pa
 class PressureConfig:
     """The ``pressure`` section: rate, lever arm, white-noise σ and latency."""
 
-    rate_hz: float = field(default=50.0, metadata={"min": 1.0, "max": 500.0, "unit": "Hz"})
+    rate_hz: float = field(default=50.0, metadata={"min": 10.0, "max": 100.0, "unit": "Hz"})
     position_b: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m, lever arm from CO (FRD)
     sigma_pa: float = field(default=20.0, metadata={"min": 0.0, "unit": "Pa"})
     latency_s: float = field(default=0.0, metadata={"min": 0.0, "unit": "s"})

@@ -20,6 +20,7 @@ import numpy as np
 from icedock import config
 from icedock.contracts import DockPose, TagPrior, euler_to_matrix
 from icedock.sim.currents import CURRENT_RANGE
+from icedock.sim.sensor_suite import SensorsConfig
 from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
@@ -219,8 +220,9 @@ class Current:
 
 @dataclass(frozen=True)
 class Scenario:
-    """A basin, its dock and tags with their calibration σ, the start poses and the current: one
-    scenario file (``sim/scenarios/``)."""
+    """A basin, its dock and tags with their calibration σ, the start poses, the current, and
+    the sensors the simulated vehicle carries (``sensors``: each sensor's model, rate and
+    mounting, docs/sensors.md): one scenario file (``sim/scenarios/``)."""
 
     name: str
     basin: Basin = Basin()  # with a lake: only its water density and air pressure count
@@ -232,6 +234,7 @@ class Scenario:
     starts: dict[str, Start] = field(default_factory=dict)  # named alternatives: "basin:docked"
     current: Current = Current()
     usbl: UsblTransceiver = UsblTransceiver()
+    sensors: SensorsConfig = field(default_factory=SensorsConfig)
 
     def __post_init__(self) -> None:
         ids = [t.id for t in self.tags]

@@ -29,7 +29,7 @@ from __future__ import annotations
 import heapq
 import itertools
 from dataclasses import field, make_dataclass
-from typing import Any, Callable, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np
 from icedock.contracts import CameraModel, Sample, TagPrior
@@ -58,13 +58,17 @@ SENSORS: tuple[SensorSpec[Any], ...] = (
 )
 
 # The ``sensors`` section: one field per declared sensor, named as it, of its config type
-SensorsConfig = make_dataclass(
-    "SensorsConfig",
-    [(spec.name, spec.config, field(default_factory=spec.config)) for spec in SENSORS],
-    frozen=True,
-)
-SensorsConfig.__module__ = __name__
-SensorsConfig.__doc__ = "The ``sensors`` section: one subsection per sensor in ``SENSORS``."
+# (generated, so to mypy it is Any; at run time a frozen dataclass that config.load builds)
+if TYPE_CHECKING:
+    SensorsConfig = Any
+else:
+    SensorsConfig = make_dataclass(
+        "SensorsConfig",
+        [(spec.name, spec.config, field(default_factory=spec.config)) for spec in SENSORS],
+        frozen=True,
+    )
+    SensorsConfig.__module__ = __name__
+    SensorsConfig.__doc__ = "The ``sensors`` section: one subsection per sensor in ``SENSORS``."
 
 
 class SensorSuite:

@@ -60,7 +60,7 @@ def test_scenarios_and_missions_list_what_run_accepts(tmp_path):
     for s in scenarios:
         for start in s["starts"]:
             assert load_scenario(f"{s['name']}:{start}").start is not None
-    assert {"name": "basin", "starts": ["docked", "front"]}.items() <= next(
+    assert {"name": "basin", "starts": ["docked", "front"], "imu": "kvh1750"}.items() <= next(
         s for s in scenarios if s["name"] == "basin"
     ).items()
     missions = json.loads(icedock("missions", "--json").stdout)

@@ -57,7 +57,8 @@ def test_bottom_lock_lost_above_max_altitude_and_regained():
         if not s.bottom_lock:
             assert np.isnan(s.velocity).all() and np.isnan(s.sigma)
     assert locks == [False, False, True, False]
-    assert dvl.counters.dropped["no_bottom_lock"] == 3
+    # a no-lock ping is delivered (the vehicle refuses it), not dropped
+    assert dvl.counters.samples == 4 and not dvl.counters.dropped
 
 
 def test_three_beams_still_lock_two_do_not():

@@ -36,7 +36,7 @@ def test_the_short_survey_docks_back_under_the_ice(survey):
     # out and back: the USBL fixed it all the way, the DVL kept lock over the bottom
     assert summary["sensors"]["usbl"]["samples"] > 300
     dvl = summary["sensors"]["dvl"]
-    assert dvl["dropped"].get("no_bottom_lock", 0) < 0.05 * dvl["samples"]
+    assert dvl["rejected"].get("no_bottom_lock", 0) < 0.05 * dvl["samples"]
 
 
 def test_table_i_keeps_the_papers_ordering_and_the_replay_is_the_run(survey):

@@ -49,7 +49,8 @@ def _emit(rows: list[dict[str, Any]], as_json: bool, text: str) -> None:
 @click.command("scenarios")
 @click.option("--json", "as_json", is_flag=True, help="print the list as JSON")
 def scenarios_cmd(as_json: bool) -> None:
-    """List the packaged scenarios and their named starts (``--scenario NAME[:START]``).
+    """List the packaged scenarios, their named starts (``--scenario NAME[:START]``) and the
+    IMU their vehicle carries (the ``sensors:`` section's ``imu.preset``).
 
     Example: ``icedock run missions/basin_docking.yaml --scenario basin:front``.
     """
@@ -59,12 +60,19 @@ def scenarios_cmd(as_json: bool) -> None:
     for path in _packaged("icedock.sim", "scenarios/*.yaml"):
         scenario = load_scenario(path.stem)
         rows.append(
-            {"name": path.stem, "starts": sorted(scenario.starts), "about": _first_comment(path)}
+            {
+                "name": path.stem,
+                "starts": sorted(scenario.starts),
+                "imu": scenario.sensors.imu.preset,
+                "about": _first_comment(path),
+            }
         )
     lines = []
     for r in rows:
         starts = ", ".join(f"{r['name']}:{s}" for s in r["starts"]) or "(only the default)"
-        lines.append(f"{r['name']}\n    {r['about']}\n    named starts: {starts}")
+        lines.append(
+            f"{r['name']}\n    {r['about']}\n    named starts: {starts}\n    imu: {r['imu']}"
+        )
     _emit(rows, as_json, "\n".join(lines))
 
 

@@ -21,6 +21,7 @@ from icedock.app.judge import DockingJudge
 from icedock.behaviors.clock import ManualClock
 from icedock.behaviors.node import Status
 from icedock.contracts import (
+    DVL_POSITION_B,
     CalibrationPrior,
     CameraModel,
     CameraSample,
@@ -116,6 +117,7 @@ class World:
         dock = scenario.dock
         self.sensors = SensorSuite(
             self.sim,
+            scenario.sensors,
             camera_mode=camera_mode,
             tags=self.realisation.true_tags,
             usbl_base=UsblBase(
@@ -182,6 +184,19 @@ class Told:
     camera: CameraModel = CameraModel()  # the nominal mounting (the real one: World.camera)
     calibration: CalibrationPrior = CalibrationPrior()  # the USBL's survey, DVL's, camera's σ
     rest_s: float = 0.0  # s resting in the dock from t = 0 before the start (0: no rest)
+    # the scenario's sensors as specified: the DVL head's nominal lever arm (the real one is
+    # off by the calibration draw) and the IMU's rate
+    dvl_position_b: tuple[float, float, float] = DVL_POSITION_B
+    imu_rate_hz: float = 100.0
+
+    def localization(self, cfg: LocalizationConfig) -> LocalizationConfig:
+        """``cfg`` with the rig as told: the DVL lever arm and the IMU rate are the vehicle's
+        hardware, not the estimator's tuning, so the scenario's sensors set them."""
+        return dataclasses.replace(
+            cfg,
+            dvl=dataclasses.replace(cfg.dvl, position_b=self.dvl_position_b),
+            imu=dataclasses.replace(cfg.imu, rate=self.imu_rate_hz),
+        )
 
     @classmethod
     def of(cls, world: World, nominal: VehicleParams, prior: StartPrior) -> Told:
@@ -228,6 +243,8 @@ class Told:
             cov,
             calibration=calibration,
             rest_s=prior.dock_rest_s if start.docked else 0.0,
+            dvl_position_b=world.scenario.sensors.dvl.position_b,
+            imu_rate_hz=world.scenario.sensors.imu.rate_hz,
         )
 
 
@@ -247,7 +264,7 @@ class VehicleSoftware:
     ):
         bound = max_acceleration(nominal, water_density)
         self.setup = LocalizationSetup(
-            localization,
+            told.localization(localization),
             tuple(told.tags),
             told.camera,
             (float(bound[0]), float(bound[1]), float(bound[2])),

@@ -93,16 +93,15 @@ def replay_cmd(
       icedock run basin_docking --seed 1 --log out/run.mcap
       icedock replay out/run.mcap --aiding dr --out out/dr
     """
-    from icedock import config
     from icedock.app.cli import handles_input_errors
     from icedock.app.replay import AIDING_SETS, replay
-    from icedock.estimation.config import LocalizationConfig
+    from icedock.estimation.config import load_file
 
     check_writable("--out", out, folder=True)
 
     @handles_input_errors
     def load():  # everything read and checked before anything is written
-        cfg = config.load(LocalizationConfig, config_file) if config_file else None
+        cfg = load_file(config_file) if config_file else None
         return read_input(log, topic_map), cfg
 
     contents, cfg = load()

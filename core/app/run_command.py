@@ -130,6 +130,14 @@ def human_summary(s: dict) -> str:
     help="fault spec (YAML list)",
 )
 @click.option(
+    "--localization",
+    "localization_file",
+    type=FILE,
+    default=None,
+    help="the estimator's configuration (YAML, docs/localization.md), e.g. an IMU model to "
+    "match the scenario's sensors  [default: icedock's]",
+)
+@click.option(
     "--camera",
     type=click.Choice(["render", "geometric"]),
     default="geometric",
@@ -219,6 +227,7 @@ def run(
     scenario,
     seed,
     faults,
+    localization_file,
     camera,
     record,
     live,
@@ -255,7 +264,12 @@ def run(
         if same == path:  # two writers of one file leave neither whole
             click.echo(f"error: {option} and {other} name one file, {path}", err=True)
             sys.exit(EXIT_BAD_INPUT)
-    inputs = {"MISSION": mission, "--faults": faults, "--scenario": scenario}
+    inputs = {
+        "MISSION": mission,
+        "--faults": faults,
+        "--scenario": scenario,
+        "--localization": localization_file,
+    }
     read = [(name, Path(p).resolve()) for name, p in inputs.items() if p is not None]
     for (option, path), (name, source) in itertools.product(given, read):
         if path == source:  # the run would replace what it reads
@@ -286,6 +300,7 @@ def run(
         scenario=scenario,
         seed=seed,
         faults=faults,
+        localization_file=localization_file,
         camera=camera,
         recording=recording,
         log=log_path,

@@ -35,7 +35,7 @@ from icedock.behaviors.docking import PLAN as DOCKING_PLAN
 from icedock.behaviors.node import BtNode, Status
 from icedock.config import Diagnostic, InputError
 from icedock.contracts import PoseEstimate, Sample, UsblSample
-from icedock.estimation.config import LocalizationConfig
+from icedock.estimation.config import LocalizationConfig, load_file
 from icedock.estimation.service import LocalizationService
 from icedock.missions import load as load_mission
 from icedock.sim.faults import FaultSchedule, FaultTargets, load_faults
@@ -99,6 +99,7 @@ class RunOptions:
     tick_hz: float = 10.0  # the tree's; the control rate over it must be a whole number
     control: ControlConfig = field(default_factory=ControlConfig)
     localization: LocalizationConfig = field(default_factory=LocalizationConfig)
+    localization_file: Path | None = None  # a file read instead of ``localization``
     mismatch: Mismatch = field(default_factory=Mismatch)
     start_prior: StartPrior = field(default_factory=StartPrior)
 
@@ -167,7 +168,7 @@ class Run:
             self.told,
             self.nominal,
             self.scenario.basin.water_density,
-            opts.localization,
+            localization_config(opts),
             opts.control,
         )
         self.evaluation = Evaluation.from_start(self.told.rest_s)
@@ -192,7 +193,8 @@ class Run:
                 "scenario": self._scenario_name(),
                 "seed": opts.seed,
                 "camera": opts.camera,
-                "faults_file": str(opts.faults) if opts.faults else None,
+                "faults_file": _text(opts.faults),
+                "localization_file": _text(opts.localization_file),
                 "calibration": self.world.calibration_record(),
             }
             log = SensorLog(opts.log, self.vehicle.setup, run, list(self.fault_list))
@@ -484,7 +486,8 @@ class Run:
             "mission": str(opts.mission),
             "scenario": self._scenario_name(),
             "camera": opts.camera,
-            "faults_file": str(opts.faults) if opts.faults is not None else None,
+            "faults_file": _text(opts.faults),
+            "localization_file": _text(opts.localization_file),
             "max_sim_time_s": opts.max_sim_time,
             "tick_hz": opts.tick_hz,
             "outcome": outcome,
@@ -561,6 +564,16 @@ class WrittenOutput:
         return written
 
 
+def localization_config(opts: RunOptions) -> LocalizationConfig:
+    """The estimator's configuration: the ``--localization`` file's, else the options'."""
+    return load_file(opts.localization_file) if opts.localization_file else opts.localization
+
+
+def _text(path: Path | None) -> str | None:
+    """A file option as the summary and the log name it (null: not given)."""
+    return None if path is None else str(path)
+
+
 def check(opts: RunOptions) -> list[Diagnostic]:
     """Every problem of the mission, the scenario and the fault file together (each file is
     read even when another fails), then — if they all load — of building the run from them
@@ -581,6 +594,10 @@ def check(opts: RunOptions) -> list[Diagnostic]:
     try:
         if opts.faults:
             load_faults(opts.faults, targets)  # without the scenario, the names go unchecked
+    except InputError as exc:
+        problems += exc.diagnostics
+    try:
+        localization_config(opts)
     except InputError as exc:
         problems += exc.diagnostics
     if not problems:
