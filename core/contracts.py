@@ -363,11 +363,16 @@ class UsblSample(Sample):
 
 @dataclass(frozen=True)
 class TagObservation:
-    """One tag detected in a camera frame: its corners as pixels and as bearings."""
+    """One tag detected in a camera frame: its corners as pixels and as bearings, and the pixel
+    noise the detector reports for them."""
 
     tag_id: int
     pixels: np.ndarray  # (4,2) undistorted corner pixels, in tag_corners() order
     bearings: np.ndarray  # (4,3) unit bearings in c, same order
+    # px: each corner's pixel-noise covariance is sigma_px² I₂ (isotropic, as the detector's
+    # calibration measured it: docs/camera.md); None (a detector that reports none, a ROS
+    # AprilTagDetection): the estimator's detector model gives it from the tag's size
+    sigma_px: float | None = None
 
 
 @dataclass(frozen=True)

@@ -6,8 +6,9 @@ pose (p_m^n, C_m^n) taken from the state (the markers are augmented into it, see
 the *measured* bearing b, log_b(ẑ) = atan2(|Eẑ|, b·ẑ) Eẑ/|Eẑ| with E an orthonormal basis of
 b's tangent plane, so the measurement itself is 0 and the innovation is −mean(log_b ẑ).
 
-Noise: corners are detected in pixels with 1σ ``σ_px`` (by the tag's size in pixels, from the
-detector model, which also gives the inward bias undone first: :func:`calibrated_observation`);
+Noise: corners are detected in pixels with 1σ ``σ_px`` (as the detection reports it, else by the
+tag's size in pixels from the detector model, which also gives the inward bias undone first:
+:func:`calibrated_observation`);
 a bearing's tangent noise is σ_px² J Jᵀ with J = E ∂b/∂(u, v) = b_z E diag(1/f_x, 1/f_y), which
 shrinks towards the image edges.
 """
@@ -78,7 +79,8 @@ class CalibratedTag(NamedTuple):
 def calibrated_observation(
     o: TagObservation, camera: CameraModel, detector: DetectorModel
 ) -> CalibratedTag:
-    """A detection with the detector's known inward bias undone, and its noise in px.
+    """A detection with the detector's known inward bias undone, and its noise in px: the
+    detection's own ``sigma_px`` when the detector reports one, else the model's at its size.
 
     The detector pulls every corner towards the tag's centre by b(s) (s the tag's size in px,
     :class:`~icedock.contracts.DetectorModel`); left in, it shrinks every tag and reads as range,
@@ -86,9 +88,10 @@ def calibrated_observation(
     """
     size = quad_size(o.pixels)
     pixels = o.pixels + float(detector.corner_bias(size)) * outward(o.pixels)
+    sigma = float(detector.corner_sigma(size)) if o.sigma_px is None else o.sigma_px
     return CalibratedTag(
-        TagObservation(o.tag_id, pixels, camera.bearings(pixels)),
-        float(detector.corner_sigma(size)),
+        TagObservation(o.tag_id, pixels, camera.bearings(pixels), sigma),
+        sigma,
         float(detector.pull_sigma(size)),
     )
 

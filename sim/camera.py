@@ -21,10 +21,13 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # headless; must precede the mujoco i
 import cv2
 import mujoco
 import numpy as np
-from icedock.contracts import CameraModel, CameraSample, TagObservation
+from icedock.contracts import CameraModel, CameraSample, DetectorModel, TagObservation, quad_size
 from icedock.sim.frames import fmt_vec, frd_to_flu, matrix_to_quat_mj, mj_camera_from_opencv
 from icedock.sim.tags import DICTIONARY
 from icedock.sim.turbidity import WATER_RGB, apply_visibility
+
+# this detector's errors as calibrated on rendered frames (docs/camera.md): what it reports
+DETECTOR = DetectorModel()
 
 
 def check_renderable(camera: CameraModel) -> None:
@@ -178,7 +181,9 @@ class RenderedCamera:
         )
 
     def _observation(self, tag_id: int, pixels: np.ndarray) -> TagObservation:
-        return TagObservation(tag_id=tag_id, pixels=pixels, bearings=self.camera.bearings(pixels))
+        # the pixel noise the calibration of this detector measured, at the tag's size
+        sigma = float(DETECTOR.corner_sigma(quad_size(pixels)))
+        return TagObservation(tag_id, pixels, self.camera.bearings(pixels), sigma)
 
     def corner_in_view(self, data: mujoco.MjData) -> bool:
         """Whether any culling corner lies in front of the camera and inside its view, at the

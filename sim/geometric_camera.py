@@ -298,12 +298,9 @@ class GeometricCamera:
                 - pull * outward(v.pixels)
                 + v.corner_sigma_px[:, None] * self.rng.standard_normal((4, 2))
             )
-            if hit:
-                obs.append(
-                    TagObservation(
-                        tag_id=v.tag_id, pixels=noisy, bearings=self.camera.bearings(noisy)
-                    )
-                )
+            if hit:  # reporting its calibration's noise: the detector cannot tell a clipped corner
+                sigma = float(self.params.detector.corner_sigma(quad_size(noisy)))
+                obs.append(TagObservation(v.tag_id, noisy, self.camera.bearings(noisy), sigma))
         return tuple(obs[i] for i in self.rng.permutation(len(obs)))
 
     def sample(

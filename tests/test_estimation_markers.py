@@ -60,6 +60,25 @@ def test_bearing_noise_follows_the_pixel_noise():
     assert meas.r[2, 2] < 0.9 * meas.r[0, 0]  # off-centre corners are more precise in angle
 
 
+def test_a_detections_reported_pixel_noise_is_its_weight():
+    """A detection that reports σ_px is weighted by it (R ∝ σ²); one without is given the
+    detector model's σ at its size."""
+    cam, detector = CameraModel(), DetectorModel()
+    px = np.array([[300.0, 220.0], [340.0, 220.0], [340.0, 260.0], [300.0, 260.0]])
+    silent = TagObservation(0, px, cam.bearings(px))
+    modelled = calibrated_observation(silent, cam, detector)
+    assert modelled.sigma_px == detector.corner_sigma(40.0)
+    reported = calibrated_observation(
+        TagObservation(0, px, cam.bearings(px), 3.0 * modelled.sigma_px), cam, detector
+    )
+    assert reported.sigma_px == 3.0 * modelled.sigma_px
+    r = [
+        TagMeasurement([c.observation], [_prior()], cam, [c.sigma_px]).r
+        for c in (modelled, reported)
+    ]
+    assert np.allclose(r[1], 9.0 * r[0], rtol=1e-12, atol=0.0)
+
+
 def _prior():
     return tag_ring()[0]
 

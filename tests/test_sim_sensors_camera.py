@@ -15,7 +15,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco
 import numpy as np
 import pytest
-from icedock.contracts import CameraModel, DetectorModel
+from icedock.contracts import CameraModel, DetectorModel, quad_size
 from icedock.sim import camera_calibration as cc
 from icedock.sim import camera_rig as rig
 from icedock.sim.camera import RenderedCamera
@@ -109,6 +109,25 @@ def test_occluder_hides_a_tag_in_both_modes():
         assert (0 in {v.tag_id for v in geometric.views(data, p_b, c_b_n)}) == visible
         assert 11 in {v.tag_id for v in geometric.views(data, p_b, c_b_n)}
         rendered.close()
+
+
+def test_both_cameras_report_their_detectors_pixel_noise_by_tag_size():
+    """Each detection carries the σ its detector's calibration gives a tag of its size (the
+    table of docs/camera.md), near and far, rendered and geometric alike."""
+    model, data, rendered, geometric = rig_cameras()
+    tag = cc.TAGS[0]
+    sizes = []
+    for distance in (2.0, 6.0):
+        p_b, c_b_n = rig.look_at(tag.position - [distance, 0.0, 0.0], tag.position)
+        rig.place(model, data, p_b, c_b_n)
+        both = rendered.detect(rendered.render(data)) + geometric.detect(data, p_b, c_b_n)
+        assert {o.tag_id for o in both} >= {0}
+        for o in both:
+            size = quad_size(o.pixels)
+            assert o.sigma_px == DetectorModel().corner_sigma(size)
+            sizes.append(size)
+    rendered.close()
+    assert DetectorModel().corner_sigma(min(sizes)) > DetectorModel().corner_sigma(max(sizes))
 
 
 def test_geometric_observations_are_seeded_and_consistent():

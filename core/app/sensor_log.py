@@ -108,6 +108,7 @@ FIELDS: dict[tuple[type, str], dict[str, Any]] = {
     (UsblSample, "covariance"): _sized(2, 2),
     (TagObservation, "pixels"): _sized(4, 2),
     (TagObservation, "bearings"): _sized(4, 3),
+    (TagObservation, "sigma_px"): {**_at_least(0.0), "type": ["number", "null"]},
     (PoseEstimate, "t"): _FINITE,  # a control step's time
     (PoseEstimate, "position"): _sized(3),
     (PoseEstimate, "c_b_n"): _sized(3, 3),
