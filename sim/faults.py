@@ -108,8 +108,10 @@ class DvlOutlier(Fault):
     rate_hz / ping rate."""
 
     type: Literal["dvl_outlier"] = "dvl_outlier"
-    rate_hz: float = field(metadata={"min": 0.0, "unit": "Hz"})
-    magnitude_mps: float = field(metadata={"min": 0.0, "unit": "m/s"})
+    # bounds: beyond them a number is a typo, not a fault (a DVL pings at most 8 Hz and
+    # measures a few m/s; the same reasoning bounds every field below)
+    rate_hz: float = field(metadata={"min": 0.0, "max": 100.0, "unit": "Hz"})
+    magnitude_mps: float = field(metadata={"min": 0.0, "max": 100.0, "unit": "m/s"})
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -124,7 +126,7 @@ class PressureDrift(Fault):
     """Atmospheric pressure changes at this rate during the window and keeps its value after."""
 
     type: Literal["pressure_drift"] = "pressure_drift"
-    rate_hpa_per_h: float = field(metadata={"unit": "hPa/h"})
+    rate_hpa_per_h: float = field(metadata={"min": -1000.0, "max": 1000.0, "unit": "hPa/h"})
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -134,7 +136,7 @@ class UsblOutlier(Fault):
 
     type: Literal["usbl_outlier"] = "usbl_outlier"
     probability: float = field(metadata={"min": 0.0, "max": 1.0})
-    magnitude_m: float = field(metadata={"min": 0.0, "unit": "m"})
+    magnitude_m: float = field(metadata={"min": 0.0, "max": 10000.0, "unit": "m"})
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -167,7 +169,7 @@ class TagCalibrationError(Fault):
     (random axis); the tags in the world stay where they are."""
 
     type: Literal["tag_calibration_error"] = "tag_calibration_error"
-    position_m: float = field(default=0.0, metadata={"min": 0.0, "unit": "m"})
+    position_m: float = field(default=0.0, metadata={"min": 0.0, "max": 100.0, "unit": "m"})
     angle_deg: float = field(default=0.0, metadata={"min": 0.0, "max": 180.0, "unit": "deg"})
     ids: Any = _tag_ids_field()
     WINDOWED: ClassVar[bool] = False
@@ -178,8 +180,8 @@ class DockCalibrationError(Fault):
     """The dock pose the vehicle is given is off by these, in the dock frame (y lateral, z down)."""
 
     type: Literal["dock_calibration_error"] = "dock_calibration_error"
-    lateral_m: float = field(default=0.0, metadata={"unit": "m"})
-    vertical_m: float = field(default=0.0, metadata={"unit": "m"})
+    lateral_m: float = field(default=0.0, metadata={"min": -100.0, "max": 100.0, "unit": "m"})
+    vertical_m: float = field(default=0.0, metadata={"min": -100.0, "max": 100.0, "unit": "m"})
     yaw_deg: float = field(default=0.0, metadata={"min": -180.0, "max": 180.0, "unit": "deg"})
     WINDOWED: ClassVar[bool] = False
 
@@ -190,7 +192,8 @@ class GyroBiasStep(Fault):
     change)."""
 
     type: Literal["gyro_bias_step"] = "gyro_bias_step"
-    deg_per_h: float = field(metadata={"unit": "deg/h"})
+    # up to 10 °/s: ten times the worst MEMS turn-on bias
+    deg_per_h: float = field(metadata={"min": -36000.0, "max": 36000.0, "unit": "deg/h"})
     axis: Literal["x", "y", "z"] = "z"
 
 
@@ -199,7 +202,7 @@ class Turbidity(Fault):
     """The water's visibility distance (2 % contrast range) during the window."""
 
     type: Literal["turbidity"] = "turbidity"
-    visibility_m: float = field(metadata={"min": 0.01, "unit": "m"})
+    visibility_m: float = field(metadata={"min": 0.01, "max": 10000.0, "unit": "m"})
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -233,7 +236,7 @@ class Snag(Fault):
     catches."""
 
     type: Literal["snag"] = "snag"
-    friction: float = field(default=1.5, metadata={"min": 0.0})
+    friction: float = field(default=1.5, metadata={"min": 0.0, "max": 10.0})
 
 
 FAULT_TYPES: dict[str, type[Fault]] = {

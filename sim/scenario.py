@@ -82,7 +82,7 @@ class Dock:
     """
 
     position: tuple[float, float, float] = (8.8, 0.0, 2.5)
-    yaw_deg: float = 180.0
+    yaw_deg: float = field(default=180.0, metadata={"min": -360.0, "max": 360.0, "unit": "deg"})
     entrance_diameter: float = field(default=0.95, metadata={"min": 0.3, "unit": "m"})
     radial_clearance: float = field(default=0.03, metadata={"min": 0.005, "unit": "m"})
     tube_length: float = field(default=1.0, metadata={"min": 0.2, "unit": "m"})
@@ -162,7 +162,9 @@ class UsblTransceiver:
     attitude (roll, pitch, yaw of its frame in NED; its x axis is its azimuth 0)."""
 
     position: tuple[float, float, float] | None = None
-    rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy_deg: tuple[float, float, float] = field(
+        default=(0.0, 0.0, 0.0), metadata={"min": -360.0, "max": 360.0, "unit": "deg"}
+    )
 
 
 @dataclass(frozen=True)
@@ -175,7 +177,7 @@ class Start:
     """
 
     position: tuple[float, float, float] = (0.0, 0.0, 1.5)
-    yaw_deg: float = 0.0
+    yaw_deg: float = field(default=0.0, metadata={"min": -360.0, "max": 360.0, "unit": "deg"})
     position_jitter_m: float = field(default=0.3, metadata={"min": 0.0, "unit": "m"})
     yaw_jitter_deg: float = field(default=10.0, metadata={"min": 0.0, "unit": "deg"})
     frame: Literal["nav", "dock"] = "nav"
@@ -245,12 +247,17 @@ class Scenario:
         for field_name, what, p_ned in self._placed():
             outside = self.outside_water(p_ned)
             if outside is not None:
-                where = ", ".join(f"{x:g}" for x in p_ned)
+                # to the micrometre: a rotation leaves 1e-15 where the scenario wrote 0
+                where = ", ".join(f"{round(x, 6) + 0.0:g}" for x in p_ned)
                 raise ValueError(f"{field_name}: {what} at NED [{where}] m is outside {outside}")
 
     def _placed(self) -> list[tuple[str, str, tuple[float, ...]]]:
         """(field, what, NED position) of everything the scenario places in the water."""
         placed = [("dock", "the docking goal", tuple(self.dock.position))]
+        # a tag in a wall or above the surface is never seen
+        placed += [
+            ("tags", f"tag {t.id}'s centre", tuple(self.dock.to_nav(t.position))) for t in self.tags
+        ]
         starts = [("start", "the start", self.start)]
         starts += [("starts", f"start '{name}'", s) for name, s in self.starts.items()]
         for field_name, what, start in starts:

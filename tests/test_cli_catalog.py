@@ -39,12 +39,15 @@ def test_faults_lists_every_type_with_fields_units_and_an_example_that_loads(tmp
         "name": "rate_hpa_per_h",
         "type": "float",
         "unit": "hPa/h",
-        "range": [None, None],
+        "range": [-1000.0, 1000.0],
         "required": True,
         "default": None,
     } in drift["fields"]
     text = icedock("faults").stdout
-    assert "rate_hpa_per_h: float [hPa/h], required" in text and "example: - {type: snag" in text
+    assert (
+        "rate_hpa_per_h: float [hPa/h], -1000 to 1000, required" in text
+        and "example: - {type: snag" in text
+    )
     # a vector's shape, unit and range, and the tag-id choice (an audit: 'tuple', 'Any')
     assert "velocity_mps: [float, float, float] [m/s], -3 to 3, required" in text
     assert "ids: 'all' | list[int], default 'all'" in text

@@ -36,10 +36,30 @@ def _edited(name: str, old: str, new: str, field: str) -> tuple[str, int]:
             "position: [9.8, 0.0, 1.5]",
             "start: the start jittered by ±0.3 m at NED [10.1, -0.3, 1.35] m",
         ),
-        # 4 m out of the dock facing south is in the water; turned to face north, in the wall
-        ("yaw_deg: 180.0", "yaw_deg: 0.0", "starts: start 'front' at NED [13, 0, 2.5] m"),
+        # 4 m out of the dock facing south is in the water, 20 m is beyond the south wall
+        (
+            "position: [4.0, 0.0, 0.0]",
+            "position: [20.0, 0.0, 0.0]",
+            "starts: start 'front' at NED [-11, 0, 2.5] m",
+        ),
+        # a ring tag 12 m to the dock's side is in the west wall, where no camera sees it
+        (
+            "position: [1.783, 1.3000, 0.0000]",
+            "position: [1.783, 12.0, 0.0]",
+            "tags: tag 1's centre at NED [7.217, -12, 2.5] m",
+        ),
+        # turned to face north, the dock's face panel is in the north wall
+        ("yaw_deg: 180.0", "yaw_deg: 0.0", "tags: tag 1's centre at NED [10.783, 1.3, 2.5] m"),
     ],
-    ids=["below_the_floor", "beyond_the_wall", "jitter_beyond", "dock_outside", "dock_frame_start"],
+    ids=[
+        "below_the_floor",
+        "beyond_the_wall",
+        "jitter_beyond",
+        "dock_outside",
+        "dock_frame_start",
+        "tag_in_a_wall",
+        "dock_turned_into_the_wall",
+    ],
 )
 def test_a_basin_scenario_placing_things_outside_the_basin_is_refused(tmp_path, old, new, message):
     text, line = _edited("basin", old, new, message.split(":")[0])
@@ -122,3 +142,14 @@ def test_the_paper_plan_and_a_plan_at_the_basins_edges_load(tmp_path):
     # wall, 7.9 m deep 0.1 m above the floor: all in the water
     path = _plan(tmp_path, "waypoints:\n  - {name: far, x: 19, y: 9.9}\ndepths_m: [0.3, 7.9]\n")
     assert len(campaign.load_plan(path).sequences()) == 2
+
+
+def test_a_scenario_heading_beyond_a_turn_is_refused(tmp_path):
+    """1e300° builds a rotation (sin and cos of anything are numbers) that no one meant."""
+    text, line = _edited("basin", "yaw_deg: 180.0", "yaw_deg: 1.0e+300", "dock")
+    path = tmp_path / "scenario.yaml"
+    path.write_text(text)
+    res = icedock("run", MISSION, "--scenario", path, "--dry-run")
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert f"{path}:{line + 2}:" in res.stderr
+    assert "dock.yaw_deg: value 1e+300 deg out of range [-360.0, 360.0]" in res.stderr
