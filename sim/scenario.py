@@ -10,6 +10,7 @@ the seed within the scenario's bounds.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 from dataclasses import dataclass, field
 from importlib import resources
@@ -20,7 +21,9 @@ import numpy as np
 from icedock import config
 from icedock.contracts import DockPose, TagPrior, euler_to_matrix
 from icedock.sim.currents import CURRENT_RANGE
+from icedock.sim.dock import tube_radius
 from icedock.sim.sensor_suite import SensorsConfig
+from icedock.vehicle.params import load_params
 from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
@@ -73,6 +76,12 @@ class Lake:
     hole_size_m: float = field(default=4.0, metadata={"min": 0.5, "unit": "m"})
 
 
+@functools.cache
+def nominal_hull_radius() -> float:
+    """The radius of the hull the dock is built around (the packaged vehicle's), m."""
+    return load_params().diameter / 2.0
+
+
 @dataclass(frozen=True)
 class Dock:
     """The docking station; dimensions documented in docs/basin.md.
@@ -93,6 +102,18 @@ class Dock:
     rod_radius: float = field(default=0.015, metadata={"min": 0.005, "unit": "m"})
     arm_friction: float = field(default=0.3, metadata={"min": 0.0, "max": 2.0})
     switch_threshold: float = field(default=2.0, metadata={"min": 0.0, "unit": "N"})
+
+    def __post_init__(self) -> None:
+        # the funnel's arms run from the mouth in to the tube's rods: a mouth no wider than the
+        # tube turns them outwards, and no vehicle is ever guided in
+        tube = tube_radius(self, nominal_hull_radius())
+        if self.entrance_diameter <= 2.0 * tube:
+            raise ValueError(
+                f"entrance_diameter: {self.entrance_diameter:g} m is no funnel: the tube behind"
+                f" it is {2.0 * tube:g} m across its rods' axes (the vehicle's"
+                f" {2.0 * nominal_hull_radius():g} m hull, {self.radial_clearance:g} m clearance,"
+                f" {self.rod_radius:g} m rods)"
+            )
 
     @property
     def c_d_n(self) -> np.ndarray:

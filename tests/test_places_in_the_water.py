@@ -153,3 +153,16 @@ def test_a_scenario_heading_beyond_a_turn_is_refused(tmp_path):
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert f"{path}:{line + 2}:" in res.stderr
     assert "dock.yaw_deg: value 1e+300 deg out of range [-360.0, 360.0]" in res.stderr
+
+
+def test_a_funnel_mouth_no_wider_than_its_tube_is_refused(tmp_path):
+    """0.36 m is wider than the 0.28 m hull, but not than the tube's rods behind it (0.37 m
+    across their axes): the arms would point outwards and guide nothing in."""
+    text, line = _edited("basin", "entrance_diameter: 0.95", "entrance_diameter: 0.36", "dock")
+    path = tmp_path / "scenario.yaml"
+    path.write_text(text)
+    res = icedock("run", MISSION, "--scenario", path, "--dry-run")
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert f"{path}:{line + 3}:" in res.stderr
+    message = "entrance_diameter: 0.36 m is no funnel: the tube behind it is 0.37 m across"
+    assert message in res.stderr
