@@ -113,11 +113,20 @@ def children(pid: int) -> list[int]:
     return [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
 
 
+def alive(pid: int) -> bool:
+    """Running: a zombie (exited, not yet reaped by whatever adopted it) is not."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
 @pytest.mark.parametrize("kill", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
 def test_a_killed_campaign_resumes_and_counts_each_sequence_once(reference, kill):
-    """SIGKILL cannot be handled: the stored series must survive it.  SIGTERM (``timeout``, a
-    batch system) is an interrupt: exit 130, and the worker flying the next series stops with
-    the campaign instead of running on, orphaned."""
+    """SIGKILL cannot be handled: the stored series must survive it, and the worker flying the
+    next series sees its campaign gone and stops.  SIGTERM (``timeout``, a batch system) is an
+    interrupt: exit 130, and the worker stops with the campaign.  Neither leaves it running on,
+    orphaned (within 30 s: the worker checks at every tick of the tree, 0.1 s simulated)."""
     root, ref, _ = reference
     out = root / f"killed_{kill.name}"
     args = [sys.executable, "-m", "icedock", "campaign", "--waypoints", str(root / "one.yaml")]
@@ -137,10 +146,10 @@ def test_a_killed_campaign_resumes_and_counts_each_sequence_once(reference, kill
     parent.wait(timeout=60)
     if kill == signal.SIGTERM:
         assert parent.returncode == 130
-        deadline = time.monotonic() + 30
-        while any(Path(f"/proc/{w}").exists() for w in workers) and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert not [w for w in workers if Path(f"/proc/{w}").exists()], "orphaned workers"
+    deadline = time.monotonic() + 30
+    while any(alive(w) for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not [w for w in workers if alive(w)], "orphaned workers"
     with sqlite3.connect(db) as con:
         assert con.execute("SELECT count(*) FROM series").fetchone()[0] == 1
         assert con.execute("SELECT count(*) FROM sequences").fetchone()[0] == 1
@@ -152,6 +161,44 @@ def test_a_killed_campaign_resumes_and_counts_each_sequence_once(reference, kill
     assert json.loads((out / "report.json").read_text()) == json.loads(
         (ref / "report.json").read_text()
     )
+
+
+# a campaign in miniature: a spawned worker polls the orphan check as a run's ticks do, for a
+# minute at most; the campaign prints its pid and waits
+ORPHAN = """
+import multiprocessing, sys, time
+from icedock.app.campaign import stop_when_orphaned
+
+def worker():
+    check = stop_when_orphaned()
+    for _ in range(1200):
+        check(0.0, 0.0, "leaf")
+        time.sleep(0.05)
+
+if __name__ == "__main__":
+    assert stop_when_orphaned() is None  # the campaign itself was not spawned by one
+    p = multiprocessing.get_context("spawn").Process(target=worker)
+    p.start()
+    print(p.pid, flush=True)
+    p.join()
+"""
+
+
+def test_a_worker_whose_campaign_was_killed_stops_at_its_next_tick(tmp_path):
+    """SIGKILL leaves a campaign no say over its workers: each must notice it is orphaned.
+    The worker checks every 0.05 s here; 10 s is the bound, for a loaded machine."""
+    script = tmp_path / "campaign.py"
+    script.write_text(ORPHAN)
+    parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    worker = int(parent.stdout.readline())
+    time.sleep(1.0)
+    assert alive(worker)  # while its campaign is
+    parent.kill()
+    parent.wait(timeout=10)
+    deadline = time.monotonic() + 10
+    while alive(worker) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not alive(worker), "the orphaned worker runs on"
 
 
 # the schema of databases written before the series and sequence rows carried their seed,

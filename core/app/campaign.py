@@ -23,6 +23,7 @@ import functools
 import hashlib
 import json
 import math
+import multiprocessing
 import os
 import sqlite3
 import time
@@ -413,6 +414,23 @@ def series_tasks(spec: CampaignSpec, key: str, done: set[int], record: bool) -> 
     ]
 
 
+def stop_when_orphaned() -> Callable[[float, float, str], None] | None:
+    """In a local worker, a run's progress callback that ends the worker once the campaign
+    process that spawned it is gone: SIGKILLed, the campaign can neither store the series nor
+    stop its pool, and the worker would fly the series to its end for no one (the scratch
+    folder is still removed).  None elsewhere (a Ray task: Ray reaps its own workers)."""
+    spawner = multiprocessing.parent_process()
+    if spawner is None:
+        return None
+    parent = spawner.pid
+
+    def check(t: float, wall: float, leaf: str) -> None:
+        if os.getppid() != parent:  # re-parented to init or a subreaper
+            raise SystemExit(f"the campaign (pid {parent}) is gone")
+
+    return check
+
+
 def run_series(task: SeriesTask) -> dict[str, Any]:
     """Fly ``task`` in this (worker) process: its sequences judged, and its track.  The mission
     and faults are written to a scratch folder here; with ``task.record`` the recording comes
@@ -451,7 +469,7 @@ def run_series(task: SeriesTask) -> dict[str, Any]:
                     track.append((t, *truth.position[:2], *est.position[:2], err))
 
             run.evaluation.listeners.append(sample)
-            summary = run.execute()
+            summary = run.execute(stop_when_orphaned())
         except Exception as exc:  # an internal error is a result, classed, not a crash
             summary = {"outcome": "error", "errors": [repr(exc)], "events": [], "attempts": []}
         sequences = judge_sequences(summary, task.plan, track, task.index)
