@@ -7,6 +7,7 @@ tactical-grade IMU, a 600 kHz DVL, a 30 bar pressure sensor and a basin USBL.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -228,6 +229,19 @@ class LocalizationConfig:
         water = frozenset({"water_track"} if self.water_track.enabled else ())
         switch = frozenset({"dock_contact"} if self.zero_velocity.enabled else ())
         return AIDING_SENSORS[self.aiding] | water | switch
+
+
+def with_rig(
+    cfg: LocalizationConfig, dvl_position_b: tuple[float, float, float], imu_rate: float
+) -> LocalizationConfig:
+    """``cfg`` with the vehicle's rig: the DVL head's lever arm and the IMU's rate are its
+    hardware, not the estimator's tuning, so a run takes them from its scenario's sensors and
+    a replay from its log, whatever configuration file tunes the rest."""
+    return dataclasses.replace(
+        cfg,
+        dvl=dataclasses.replace(cfg.dvl, position_b=dvl_position_b),
+        imu=dataclasses.replace(cfg.imu, rate=imu_rate),
+    )
 
 
 def load_file(path: str | Path) -> LocalizationConfig:

@@ -128,3 +128,14 @@ def test_a_bad_localization_file_is_bad_input_and_the_dry_run_names_it(tmp_path)
     report = json.loads(dry.stdout)
     assert dry.returncode == 2 and not report["ok"]
     assert [p["file"] for p in report["problems"]] == [str(config)]
+
+
+def test_a_replay_with_another_configuration_keeps_the_logs_rig(hovered, tmp_path):
+    """--config tunes the estimator, not the hardware: the DVL moved in the scenario stays
+    where the run was told it is, and the run's own tuning given as a file is the run."""
+    _, log = hovered
+    from icedock.app.replay import replay
+    from icedock.estimation.config import LocalizationConfig
+
+    result = replay(log, config=LocalizationConfig())
+    assert result.max_difference_m == 0.0  # the run's tuning is the default, its rig the log's

@@ -38,7 +38,7 @@ from icedock.contracts import (
     rotvec_to_matrix,
     wrap_angle,
 )
-from icedock.estimation.config import LocalizationConfig
+from icedock.estimation.config import LocalizationConfig, with_rig
 from icedock.estimation.service import LocalizationSetup
 from icedock.missions.executive import Executive
 from icedock.missions.model import Mission
@@ -190,13 +190,8 @@ class Told:
     imu_rate_hz: float = 100.0
 
     def localization(self, cfg: LocalizationConfig) -> LocalizationConfig:
-        """``cfg`` with the rig as told: the DVL lever arm and the IMU rate are the vehicle's
-        hardware, not the estimator's tuning, so the scenario's sensors set them."""
-        return dataclasses.replace(
-            cfg,
-            dvl=dataclasses.replace(cfg.dvl, position_b=self.dvl_position_b),
-            imu=dataclasses.replace(cfg.imu, rate=self.imu_rate_hz),
-        )
+        """``cfg`` with the rig as told (:func:`~icedock.estimation.config.with_rig`)."""
+        return with_rig(cfg, self.dvl_position_b, self.imu_rate_hz)
 
     @classmethod
     def of(cls, world: World, nominal: VehicleParams, prior: StartPrior) -> Told:

@@ -25,7 +25,7 @@ import numpy as np
 from icedock.app.sensor_log import Log, Step
 from icedock.contracts import ImuSample, PoseEstimate, UsblSample, matrix_to_euler, wrap_angle
 from icedock.estimation import so3
-from icedock.estimation.config import LocalizationConfig
+from icedock.estimation.config import LocalizationConfig, with_rig
 from icedock.estimation.service import AIDING, sensor_name
 
 NO_TRUTH = (np.nan, np.nan, np.nan)  # a step of a bag without a truth topic
@@ -145,9 +145,11 @@ def _nees(est: PoseEstimate, truth: dict[str, Any]) -> float:
 
 
 def replay(log: Log, aiding: str | None = None, config: LocalizationConfig | None = None) -> Replay:
-    """Run the service over ``log``: the log's configuration, or ``config``, with ``aiding``
-    (a Table I name: dr, markers, usbl, full) if given."""
-    cfg = config if config is not None else log.setup.config
+    """Run the service over ``log``: the log's configuration, or ``config`` on the log's rig
+    (its DVL lever arm and IMU rate), with ``aiding`` (a Table I name: dr, markers, usbl,
+    full) if given."""
+    logged = log.setup.config
+    cfg = logged if config is None else with_rig(config, logged.dvl.position_b, logged.imu.rate)
     if aiding is not None:
         cfg = dataclasses.replace(cfg, aiding=AIDING_SETS[aiding])  # type: ignore[arg-type]
     service = dataclasses.replace(log.setup, config=cfg).build()
