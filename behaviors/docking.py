@@ -315,6 +315,7 @@ class _DockingStage(ActionNode):
     STATE: DockingState
     SERVICES: ClassVar[tuple[str, ...]] = ("localization", "guidance", "dock", "body")
     PUBLISHES = STAGE
+    NEEDS = ((PLAN, "StartDocking"),)
 
     def plan(self) -> DockingPlan:
         if PLAN not in self.scope:
@@ -350,7 +351,13 @@ class _DockingStage(ActionNode):
         return self.waited(self._started, 1000.0 * self.get_input("timeout_s"))
 
     def on_halted(self) -> None:
+        """Hold the vehicle; a stage halted from above while it ran (a Timeout, a reactive
+        condition) ends its attempt as ERROR ``halted``, not left IN_PROGRESS for the rest of
+        the run.  One whose own check already said why (DockingConditions' ``score:`` failure
+        halting it in a ReactiveSequence) keeps that reason."""
         self.context.guidance.hold()
+        if self.scope.get(STATE) == self.STATE.value:
+            publish_state(self, DockingState.ERROR, "halted")
 
 
 @register

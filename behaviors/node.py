@@ -232,6 +232,9 @@ class BtNode(py_trees.behaviour.Behaviour):
     LEAF: ClassVar[bool] = False  # a leaf's logic is a plain call (_step), not a generator
     # root entries ("@key") the node writes whatever its ports say (the docking stage)
     PUBLISHES: ClassVar[tuple[str, ...]] = ()
+    # root entries it reads whatever its ports say, each with the node that writes it: the
+    # validator refuses a tree where nothing does (a docking stage without StartDocking)
+    NEEDS: ClassVar[tuple[tuple[str, str], ...]] = ()
 
     @classmethod
     def published(cls, name: str) -> set[str]:

@@ -50,6 +50,8 @@ class _Read:
     key: str
     pos: Pos
     where: str  # "path: parameter 'x'"
+    # not written by the user (a node's NEEDS): a similar name of theirs is no typo of it
+    suggest: bool = True
 
 
 @dataclass
@@ -138,6 +140,9 @@ class _Validator:
             self.error(node.pos, f"{path}: unknown node type '{node.type}'{hint}")
             return
         facts.writes |= model.cls.published(node.name or node.type)
+        for key, writer in model.cls.NEEDS:
+            where = f"{path}: it needs {writer} to run first"
+            facts.reads.append(_Read(key, node.pos, where, suggest=False))
         n = len(node.children)
         if not model.accepts_children(n):
             self.error(node.pos, f"{path}: {node.type} takes {model.children_text()}, got {n}")
@@ -354,7 +359,7 @@ class _Validator:
                 self.error(
                     r.pos,
                     f"{r.where}: blackboard entry '{key}' is never written"
-                    + did_you_mean(key, pool),
+                    + (did_you_mean(key, pool) if r.suggest else ""),
                 )
         for c in self.calls(tree_id):
             interface, inner = self.interface(c.tree), self.writes(c.tree)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from cli_runner import icedock
 from icedock.behaviors.clock import ManualClock
 from icedock.behaviors.docking import DockingPlan
 from icedock.behaviors.node import Status
@@ -491,6 +492,32 @@ ReactiveSequence:
     w.ex.scope.set("go", False)
     assert w.tick() is Status.FAILURE
     assert w.vehicle.holds == holds + 1 and w.vehicle.target is None
+    # the attempt ends there, saying why (an audit found it IN_PROGRESS to the run's end)
+    assert (w.board("@docking_state"), w.board("@docking_error")) == ("ERROR", "halted")
+
+
+def test_a_stage_halted_by_a_failed_condition_keeps_the_conditions_reason(tmp_path):
+    tree = """
+Sequence:
+  - StartDocking
+  - ReactiveSequence:
+      - DockingConditions: [MarkerVisibility]
+      - DockingInProgress
+"""
+    w = World(tmp_path, tree)
+    for _ in range(30):
+        if w.tick() is not Status.RUNNING:
+            break
+        w.vehicle.step(DT)
+        w.clock.advance(DT)
+    w.tag_hidden = True
+    for _ in range(50):
+        if w.tick() is Status.FAILURE:
+            break
+        w.vehicle.step(DT)
+        w.clock.advance(DT)
+    assert w.board("@docking_state") == "ERROR"
+    assert w.board("@docking_error").startswith("score:MarkerVisibility=")
 
 
 def test_wait_for_docking_command(tmp_path):
@@ -520,8 +547,6 @@ def test_docking_conditions_takes_checkers_only(tmp_path):
     ):
         World(tmp_path, "DockingConditions: [MarkerVisibility, AlwaysSuccess]")
     # icedock validate says so too, at the child's line, without building the tree
-    from cli_runner import icedock
-
     text = "main: M\ntrees:\n  M:\n    DockingConditions:\n      - MarkerVisibility\n"
     (tmp_path / "v.yaml").write_text(text + "      - AlwaysSuccess\n")
     res = icedock("validate", tmp_path / "v.yaml")
@@ -533,7 +558,18 @@ def test_docking_conditions_takes_checkers_only(tmp_path):
     assert icedock("validate", tmp_path / "v.yaml").returncode == 0
 
 
-def test_later_stages_need_a_plan(tmp_path):
-    w = World(tmp_path, "DockingInProgress")
+@pytest.mark.parametrize("stage", ["DockingInProgress", "FinishDocking"])
+def test_a_tree_whose_stages_have_no_startdocking_is_bad_input(tmp_path, stage):
+    """Found by an audit: it validated, then every run ended in an internal error."""
+    mission = tmp_path / "m.yaml"
+    mission.write_text(f"main: M\ntrees:\n  M:\n    Sequence:\n      - {stage}: {{}}\n")
+    res = icedock("validate", mission)
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert f"{mission}:5:9: trees.M/Sequence[0]/{stage}: it needs StartDocking to run" in res.stderr
+
+
+def test_a_stage_ticked_before_startdocking_fails_saying_so(tmp_path):
+    """StartDocking in the tree, but after the stage: the plan is missing when it is needed."""
+    w = World(tmp_path, "Sequence:\n  - DockingInProgress: {}\n  - StartDocking: {}")
     assert w.tick() is Status.FAILURE
     assert "no docking plan: run StartDocking first" in str(w.ex.faults[-1])

@@ -399,3 +399,38 @@ def test_a_leaf_raising_at_every_retry_lists_the_first_faults_and_keeps_all(tmp_
     listed = [e["error"] for e in s["events"] if "error" in e]
     assert len(s["errors"]) == 50 > LISTED_EVENTS
     assert listed == s["errors"][:LISTED_EVENTS]
+
+
+PROBABILITY_ABORT = """scenario: basin:front
+main: Dock
+trees:
+  Dock:
+    Sequence:
+      - Script: {code: "p := 0.4; far := 1/0"}
+      - StartDocking
+      - ReactiveSequence:
+          - DockingConditions:
+              mode: probability
+              threshold: 0.8
+              children: [{ProbabilityScore: {score: "{p}"}}, Glideslope]
+          - DockingInProgress
+"""
+
+
+def test_the_summary_is_json_every_reader_parses(tmp_path):
+    """An attempt aborted at its first tick had no distance sample (Python wrote Infinity),
+    and an infinite blackboard value was written as Infinity too: neither is JSON (an audit;
+    JavaScript's JSON.parse and jq refuse or mangle it).  Strict parsing, and the distance is
+    where the nose was, ~4 m out in front of the dock."""
+    mission = tmp_path / "m.yaml"
+    mission.write_text(PROBABILITY_ABORT)
+    res = icedock("run", mission, "--seed", 1, "--max-sim-time", 4, "--json")
+    assert res.returncode == 1, res.stderr
+
+    def refuse(name):
+        raise ValueError(f"{name} in the summary")
+
+    s = json.loads(res.stdout, parse_constant=refuse)
+    (attempt,) = s["attempts"]
+    assert attempt["error"].startswith("score:") and 3.0 < attempt["min_distance_m"] < 5.0
+    assert s["blackboard"]["far"] is None

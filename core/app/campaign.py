@@ -34,6 +34,7 @@ from typing import Any, Callable, Iterable, Literal
 
 import numpy as np
 from icedock import __version__, config
+from icedock.app import jsonout
 
 Protocol = Literal["paper", "occluded"]
 Config = Literal["icedock", "paper-replica"]
@@ -915,7 +916,7 @@ def write_faults_report(
         name: {k: v for k, v in part.items() if k != "sequences"} for name, part in parts.items()
     }
     rep["sequences"] = rep.pop("sequences")  # last, as in every report
-    (out / "report.json").write_text(json.dumps(rep, indent=1) + "\n", encoding="utf-8")
+    (out / "report.json").write_text(jsonout.dumps(rep, indent=1) + "\n", encoding="utf-8")
     (out / "report.md").write_text(faults_markdown(rep), encoding="utf-8")
     from icedock.app.campaign_plots import plot_all
 
@@ -1017,7 +1018,7 @@ def write_report(spec: CampaignSpec, store: Store, key: str, out: Path) -> dict[
     """report.json, report.md and the plots of the campaign's series, from the database."""
     series = range(spec.series)
     rep = report(spec, store.sequences(key, series), config_comparison(spec, store))
-    (out / "report.json").write_text(json.dumps(rep, indent=1) + "\n", encoding="utf-8")
+    (out / "report.json").write_text(jsonout.dumps(rep, indent=1) + "\n", encoding="utf-8")
     (out / "report.md").write_text(markdown(rep), encoding="utf-8")
     from icedock.app.campaign_plots import plot_all
 

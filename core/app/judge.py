@@ -75,6 +75,7 @@ class DockingJudge:
         arms = [i for i in range(model.ngeom) if model.geom(i).name.startswith(DOCK_ARM_PREFIX)]
         self._role[arms] = 2
         self.attempts: list[Attempt] = []
+        self._distance = float("inf")  # the nose tip to the goal at the last sample (none yet)
         self.state = ""
         self.seen = 0  # entries of docking_history handled
         self.events: list[dict] = []
@@ -116,6 +117,7 @@ class DockingJudge:
         """At the control rate, with the true state ``st``: the docked window, and the running
         attempt's truth monitors."""
         nose = self.nose_in_dock(st)
+        self._distance = float(np.linalg.norm(nose))
         centre = self.nose_in_dock(st, self._nose_centre_b)
         seat = seat_shortfall(centre[1:], self.hull_radius)
         nu = st.nu
@@ -131,7 +133,7 @@ class DockingJudge:
         if not self.attempts or self.attempts[-1].end_s is not None:
             return
         a = self.attempts[-1]
-        a.min_distance_m = min(a.min_distance_m, float(np.linalg.norm(nose)))
+        a.min_distance_m = min(a.min_distance_m, self._distance)
         a.arm_contact = a.arm_contact or self._touching_arm()
 
     def observe(self, history: list[tuple[float, str, str]]) -> None:
@@ -146,7 +148,10 @@ class DockingJudge:
         open_attempt = bool(self.attempts) and self.attempts[-1].end_s is None
         if state == "STARTING" or (state in ("IN_PROGRESS", "FINISHING") and not open_attempt):
             self._end(t)
-            self.attempts.append(Attempt(start_s=round(t, 3), final_stage=state))
+            # where the nose is as it starts: an attempt ended at its first tick has no sample
+            self.attempts.append(
+                Attempt(start_s=round(t, 3), final_stage=state, min_distance_m=self._distance)
+            )
         elif open_attempt:
             a = self.attempts[-1]
             a.final_stage, a.error = state, error

@@ -20,7 +20,7 @@ import tempfile
 from pathlib import Path
 
 import click
-from icedock.app import exits
+from icedock.app import exits, jsonout
 from icedock.app.entry import internal_error
 from icedock.app.params import FILE, MissionPath, PackagedMission, file_in_the_way
 from icedock.behaviors.node import Status
@@ -551,7 +551,7 @@ def tick_cmd(
                 "blackboard": ex.blackboard(),
                 "faults": [str(f) for f in ex.faults],
             }
-            click.echo(json.dumps(result, indent=2, default=str))
+            click.echo(jsonout.dumps(result, indent=2, default=str))
         else:
             click.echo(f"status: {status.value}")
             click.echo(f"ticks: {ex.ticks}")

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import functools
-import json
 import os
 from pathlib import Path
 from typing import Any
 
 import click
 import numpy as np
+from icedock.app import jsonout
 from icedock.app.params import FILE, FOLDER, PathOption, check_writable
 
 LOG = click.argument("log", type=PathOption())
@@ -114,7 +114,7 @@ def replay_cmd(
         "aiding": next(name for name, value in AIDING_SETS.items() if value == used),
     }
     metrics |= result.metrics()
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n", encoding="utf-8")
+    (out / "metrics.json").write_text(jsonout.dumps(metrics, indent=1) + "\n", encoding="utf-8")
     table = np.column_stack(
         [
             result.t,
@@ -170,7 +170,7 @@ def eval_localization_cmd(
     else:
         table, replays = evaluate(contents, workers)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "table.json").write_text(json.dumps(table, indent=1) + "\n", encoding="utf-8")
+    (out / "table.json").write_text(jsonout.dumps(table, indent=1) + "\n", encoding="utf-8")
     (out / "table.md").write_text(table_markdown(table, log.name), encoding="utf-8")
     plot_evaluation(replays, out)
     for name, m in table.items():

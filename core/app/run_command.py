@@ -11,6 +11,7 @@ import urllib.parse
 from pathlib import Path
 
 import click
+from icedock.app import jsonout
 from icedock.app.cli import PositiveFinite
 from icedock.app.exits import (
     EXIT_BAD_INPUT,
@@ -348,11 +349,12 @@ def run(
         sys.exit(EXIT_INTERRUPTED)
     finally:
         bar.close()
-    click.echo(json.dumps(summary, indent=2, default=float) if as_json else human_summary(summary))
+    text = jsonout.dumps(summary, indent=2, default=float)
+    click.echo(text if as_json else human_summary(summary))
     if summary_path is not None:
         try:  # it was writable at the start; a disk that filled since loses only the file
             summary_path.parent.mkdir(parents=True, exist_ok=True)
-            summary_path.write_text(json.dumps(summary, indent=2, default=float) + "\n")
+            summary_path.write_text(text + "\n")
         except OSError as exc:
             click.echo(f"error: --summary {summary_path}: cannot write: {exc.strerror}", err=True)
             sys.exit(EXIT_BAD_INPUT)
