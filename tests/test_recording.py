@@ -235,6 +235,11 @@ def test_scores_stay_in_the_unit_interval_and_the_stages_are_logged(docking):
     assert max(f[0] for f in forces) > 2.0  # the switch closed at the end
     _, trees = series(chunks, "/tree", "TextDocument:text")
     assert "FinishDocking [✓]" in trees[-1][0]  # the last tree shows what the final tick returned
+    # each node drawn as what it is (py_trees drew icedock's controls as leaves: an audit)
+    lines = [line.strip() for line in trees[-1][0].splitlines()]
+    assert any(line.startswith("[-] ReactiveSequence") for line in lines)
+    assert any(line.startswith("[-] DockingConditions") for line in lines)
+    assert any(line.startswith("--> FinishDocking") for line in lines)
 
 
 def test_the_pressure_offset_state_is_drawn_within_its_own_band(docking):

@@ -27,7 +27,8 @@ import numpy as np
 import py_trees
 import rerun as rr
 import rerun.blueprint as rrb
-from icedock.behaviors.node import BtNode, Status, py_trees_status
+from icedock.behaviors.controls import Parallel, ParallelAll, RecoveryNode
+from icedock.behaviors.node import BtNode, ControlNode, DecoratorNode, Status, py_trees_status
 from icedock.behaviors.scores import score_key
 from icedock.contracts import (
     CameraModel,
@@ -52,6 +53,24 @@ TRAIL_EVERY = 5  # ticks: 2 Hz at the 10 Hz tick
 # with its own schema, so a file gets few and large ones (20 s of sim time), a live viewer 1 s
 FLUSH_EVERY_TICKS, FLUSH_EVERY_TICKS_LIVE = 200, 10
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")  # py_trees colours its text on a terminal
+TREE_SYMBOLS: dict[Any, str] = py_trees.display.unicode_symbols
+
+
+def _shape(node: py_trees.behaviour.Behaviour) -> str:
+    """The py_trees symbol a node is drawn with: a decorator (a SubTree too), a parallel, a
+    fallback (a control that stops at a child's SUCCESS: Fallback, ReactiveFallback,
+    RecoveryNode...), any other control as a sequence, a leaf."""
+    if isinstance(node, DecoratorNode):
+        return "decorator"
+    if isinstance(node, ControlNode):
+        if isinstance(node, (Parallel, ParallelAll)):
+            return "parallel"
+        if getattr(node, "BREAK", None) is Status.SUCCESS or isinstance(node, RecoveryNode):
+            return "selector_without_memory"
+        return "sequence_without_memory"
+    return "behaviour"
+
+
 NIS_PROBABILITY = 0.99  # the χ² bound drawn beside each NIS series
 FLUSH_TIMEOUT_S = 20.0  # s to wait at the end for a live viewer to take the rest
 FLUSH_TICK_S = 2.0  # s of wall time between chunk flushes to a file
@@ -679,24 +698,30 @@ class RunRecorder:
     def tree(
         self, t: float, root: py_trees.behaviour.Behaviour, last_status: dict[str, Status]
     ) -> None:
-        """The tree as py_trees renders it (unicode), each node with the status it last returned.
+        """The tree in py_trees' unicode symbols, each node with the status it last returned.
 
-        py_trees draws a node's current status, but BT.CPP resets finished children to IDLE
-        (a reactive parent its conditions after every tick), which would hide them; so the last
-        results are swapped in for the rendering and the statuses put back after it.
+        Drawn here, not by ``py_trees.display.unicode_tree``: that tells a control from a leaf
+        by py_trees' own Sequence and Selector classes (icedock's controls are neither, so every
+        node was drawn as a leaf), and shows the current status, which BT.CPP resets to IDLE
+        once a child finishes (a reactive parent's conditions after every tick).
         """
         self.time(t)
-        nodes = list(root.iterate())
-        current = [n.status for n in nodes]
-        try:
-            for n in nodes:
-                # py_trees types iterate() for its base class; the executive builds only BtNodes
-                if isinstance(n, BtNode) and n.args.path in last_status:
-                    n.status = py_trees_status(last_status[n.args.path])
-            text = _ANSI.sub("", py_trees.display.unicode_tree(root, show_status=True))
-        finally:
-            for n, status in zip(nodes, current):
-                n.status = status
+        lines: list[str] = []
+
+        def draw(node: py_trees.behaviour.Behaviour, depth: int) -> None:
+            status = node.status
+            if isinstance(node, BtNode) and node.args.path in last_status:
+                status = py_trees_status(last_status[node.args.path])
+            feedback = f" -- {node.feedback_message}" if node.feedback_message else ""
+            lines.append(
+                f"{'    ' * depth}{TREE_SYMBOLS[_shape(node)]} {node.name}"
+                f" [{_ANSI.sub('', TREE_SYMBOLS[status])}]{feedback}"
+            )
+            for child in node.children:
+                draw(child, depth + 1)
+
+        draw(root, 0)
+        text = "\n".join(lines)
         self._log("tree", rr.TextDocument(f"```\n{text}\n```", media_type=rr.MediaType.MARKDOWN))
 
     # ------------------------------------------------------------------ sensors
