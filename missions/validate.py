@@ -34,6 +34,7 @@ from icedock.behaviors.ports import (
 from icedock.behaviors.registry import REGISTRY, Registry
 from icedock.behaviors.script import Script, ScriptError
 from icedock.config import Diagnostic, did_you_mean
+from icedock.missions.frontend import MAX_DEPTH
 from icedock.missions.model import BROKEN, Mission, NodeSpec, Param, Pos, tree_path, walk
 
 SUBTREE = "SubTree"
@@ -106,6 +107,8 @@ class _Validator:
                 for node, path in walk(tree.root, tree_path(tree.id), self.is_decorator):
                     self.node(node, path, facts)
         self.check_main()
+        if not self.check_depth():  # the checks below recurse through the subtree calls
+            return self.diagnostics
         self.find_cycles()
         for main in self.mains():
             self.root_keys = self.root_entries(main)
@@ -241,6 +244,58 @@ class _Validator:
             self.error(
                 m.main_pos, f"main: tree '{m.main}' is not defined" + did_you_mean(m.main, m.trees)
             )
+
+    def check_depth(self) -> bool:
+        """Whether each main tree nests at most MAX_DEPTH levels with its subtrees' levels
+        counted (each tree alone is held to that when it is read): deeper, the executive and
+        these checks would run out of Python's stack.  Iterative, as a chain of a thousand
+        subtrees must be reported, not crash the check; a cycle is find_cycles' to report."""
+        trees = self.mission.trees
+        own: dict[str, int] = {}  # a tree's own depth
+        at: dict[int, int] = {}  # id() of a SubTree node: its depth in its tree
+        for tree_id, tree in trees.items():
+            own[tree_id] = 0
+            nodes = [] if tree.root is None else [(tree.root, 1)]
+            while nodes:
+                node, depth = nodes.pop()
+                own[tree_id] = max(own[tree_id], depth)
+                at[id(node)] = depth
+                nodes += [(child, depth + 1) for child in node.children]
+        calls = {t: [c for c in self.facts[t].calls if c.tree in trees] for t in self.facts}
+        total: dict[str, int] = {}  # depth with the subtrees', and the call it goes through
+        via: dict[str, _Call | None] = {}
+        for start in calls:
+            stack, entered = [start], set()
+            while stack:
+                t = stack[-1]
+                if t in total:
+                    stack.pop()
+                elif t not in entered:
+                    entered.add(t)
+                    stack += [
+                        c.tree for c in calls[t] if c.tree not in total and c.tree not in entered
+                    ]
+                else:  # its callees are done (one still entered closes a cycle: left out)
+                    total[t], via[t] = own[t], None
+                    for c in calls[t]:
+                        if c.tree in total and at[id(c.node)] + total[c.tree] > total[t]:
+                            total[t], via[t] = at[id(c.node)] + total[c.tree], c
+                    stack.pop()
+        for main in self.mains():
+            # (a tree too deep alone was cut at MAX_DEPTH + 1 and reported as it was read)
+            first = via.get(main)
+            if total.get(main, 0) > MAX_DEPTH and first is not None:
+                chain, t = [main], main
+                while (c := via[t]) is not None:
+                    chain.append(t := c.tree)
+                shown = chain if len(chain) <= 6 else [*chain[:3], "...", *chain[-2:]]
+                self.error(
+                    first.node.pos,
+                    f"{first.path}: nodes nested {total[main]} levels deep with the subtrees'"
+                    f" levels ({' -> '.join(shown)}); the limit is {MAX_DEPTH}",
+                )
+                return False
+        return True
 
     def calls(self, tree_id: str) -> list[_Call]:
         """The tree's SubTree calls to defined trees, without those closing a cycle."""

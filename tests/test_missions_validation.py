@@ -372,6 +372,35 @@ def test_nesting_deeper_than_64_levels_is_reported_where_it_passes_them(tmp_path
     assert message.endswith("[…") and len(message) < 120
 
 
+def _decorated(node: str, levels: int) -> str:
+    for k in range(levels):
+        node = f"{{{'Inverter' if k % 2 else 'ForceSuccess'}: [{node}]}}"
+    return node
+
+
+def test_the_depth_limit_counts_the_subtrees_levels(tmp_path):
+    """Each tree within 64 levels, together 427 (7 trees of 61, each calling the next) or
+    1001 (a chain of a thousand calls): validation passed them, and ticking (or, for the
+    chain, validation itself) ran out of Python's stack (an audit).  Reported at the main
+    tree's call, with the chain; 21 levels through 20 subtrees run."""
+    trees = [
+        f"  T{i}: " + _decorated(f"{{SubTree: {{id: T{i + 1}}}}}" if i < 6 else "AlwaysSuccess", 60)
+        for i in range(7)
+    ]
+    [(_, line, _, message)] = problems(tmp_path, "main: T0\ntrees:\n" + "\n".join(trees))
+    assert line == 3 and message.endswith(
+        ": nodes nested 427 levels deep with the subtrees' levels"
+        " (T0 -> T1 -> T2 -> ... -> T5 -> T6); the limit is 64"
+    )
+    chain = [f"  T{i}: {{SubTree: {{id: T{i + 1}}}}}" for i in range(1000)]
+    text = "main: T0\ntrees:\n" + "\n".join([*chain, "  T1000: AlwaysSuccess"])
+    [(_, line, _, message)] = problems(tmp_path, text)
+    assert line == 3 and "nested 1001 levels deep" in message
+    path = tmp_path / "ok.yaml"
+    path.write_text("main: T0\ntrees:\n" + "\n".join([*chain[:20], "  T20: AlwaysSuccess"]))
+    assert Executive(load(path)).tick() is Status.SUCCESS
+
+
 def test_a_subtree_id_is_a_tree_name_not_a_reference(tmp_path):
     """Found by the fuzz: ``id: "{x}"`` passed validation and the build raised KeyError."""
     found = problems(
