@@ -286,8 +286,8 @@ class _Validator:
             first = via.get(main)
             if total.get(main, 0) > MAX_DEPTH and first is not None:
                 chain, t = [main], main
-                while (c := via[t]) is not None:
-                    chain.append(t := c.tree)
+                while (step := via[t]) is not None:
+                    chain.append(t := step.tree)
                 shown = chain if len(chain) <= 6 else [*chain[:3], "...", *chain[-2:]]
                 self.error(
                     first.node.pos,
