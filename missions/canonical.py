@@ -12,13 +12,17 @@ written ``"{x}"``).  :func:`dump` keeps no comments: it is for comparing and rou
 (YAML and XML).  :func:`formatted` is the same text with the source's comments put back, for
 ``icedock fmt`` to rewrite files in place: a comment on its own line travels with the node,
 tree or top-level key on the next line of the source, an end-of-line comment with the node on
-its line (or the node before it).
+its line (or the node before it).  :func:`attached` says which node, tree or the file's head
+each comment travels with, for ``export-xml`` to write it there as an XML comment; read back
+(``import-xml``, ``fmt`` of an XML file), an XML comment is placed by the same rule, so a
+mission's comments survive YAML → XML → YAML where they sit on nodes, trees and the head.
 """
 
 from __future__ import annotations
 
 import io
 import re
+from dataclasses import dataclass, field
 from typing import Any
 
 from icedock.behaviors.node import CONDITIONS, NodeKind
@@ -26,6 +30,7 @@ from icedock.behaviors.registry import REGISTRY, Registry
 from icedock.missions.model import Mission, NodeSpec
 from ruamel.yaml import YAML
 from ruamel.yaml.comments import CommentedMap, CommentedSeq
+from ruamel.yaml.error import YAMLError
 from ruamel.yaml.tokens import CommentToken
 
 # a leaf on one line fits the 100-column width below 12 columns of indentation
@@ -116,12 +121,19 @@ def dump(mission: Mission, registry: Registry = REGISTRY) -> str:
 _TOP_KEY = re.compile(r"^(scenario|main|include|trees)\s*:")
 
 
+def _is_xml(mission: Mission) -> bool:
+    return str(mission.file).lower().endswith(".xml")
+
+
 def formatted(mission: Mission, source: str, registry: Registry = REGISTRY) -> str:
     """The canonical text (:func:`dump`) with the comments of ``source``, the mission file's
-    text, put back (module docstring).  The result reads as the same YAML data as the
-    canonical text; if placing the comments ever changed that, they are left out."""
+    text (YAML, or XML with its ``<!-- -->`` comments), put back (module docstring).  The
+    result reads as the same YAML data as the canonical text; if placing the comments ever
+    changed that, they are left out."""
+    from icedock.missions import xml  # xml.py writes with this module's attached()
+
     text = dump(mission, registry)
-    comments = _comments(source)
+    comments = xml.comments(source) if _is_xml(mission) else _comments(source)
     if not comments:
         return text
     out = text.splitlines()
@@ -147,7 +159,10 @@ def formatted(mission: Mission, source: str, registry: Registry = REGISTRY) -> s
     lines += tail
     result = "\n".join(lines) + "\n"
     yaml = YAML(typ="rt")
-    return result if yaml.load(result) == yaml.load(text) else text
+    try:
+        return result if yaml.load(result) == yaml.load(text) else text
+    except YAMLError:  # a comment that broke the text (none should): the text without them
+        return text
 
 
 def _comments(source: str) -> list[tuple[int, str, bool]]:
@@ -190,9 +205,14 @@ def _anchors(mission: Mission, source_lines: list[str], text: str) -> list[tuple
     """(source line, output line), 0-based, of every top-level key, tree and node."""
     out_lines = text.splitlines()
     pairs = []
-    tops_src = {m.group(1): i for i, s in enumerate(source_lines) if (m := _TOP_KEY.match(s))}
     tops_out = {m.group(1): i for i, s in enumerate(out_lines) if (m := _TOP_KEY.match(s))}
-    pairs += [(tops_src[k], tops_out[k]) for k in tops_src if k in tops_out]
+    if _is_xml(mission):  # <root> carries the top-level keys: it stands for the first
+        root = next((i for i, s in enumerate(source_lines) if "<root" in s), None)
+        if root is not None and tops_out:
+            pairs.append((root, min(tops_out.values())))
+    else:
+        tops_src = {m.group(1): i for i, s in enumerate(source_lines) if (m := _TOP_KEY.match(s))}
+        pairs += [(tops_src[k], tops_out[k]) for k in tops_src if k in tops_out]
     data = YAML(typ="rt").load(text)
     trees = data["trees"]
     for tree in mission.own_trees():
@@ -227,3 +247,49 @@ def _node_anchors(spec: NodeSpec, value: Any, line: int, pairs: list[tuple[int, 
         items = body["children"]
     for i, (child_spec, child) in enumerate(zip(spec.children, items)):
         _node_anchors(child_spec, child, items.lc.item(i)[0], pairs)
+
+
+@dataclass
+class Attached:
+    """A YAML mission's comments by what they travel with: the file's head (its top-level
+    keys), a tree, a node (by ``id()`` of its spec); each own-line (``before``) or at the end of
+    its line (``eol``); ``tail`` after everything.  Texts without their ``#``."""
+
+    before: dict[Any, list[str]] = field(default_factory=dict)
+    eol: dict[Any, list[str]] = field(default_factory=dict)
+    tail: list[str] = field(default_factory=list)
+
+    HEAD = "head"
+
+
+def attached(mission: Mission, source: str) -> Attached:
+    """Which head, tree or node each comment of the YAML ``source`` travels with, by the rule
+    :func:`formatted` places them by (the next line's anchor; at a line's end, that line's
+    last)."""
+    lines = source.splitlines()
+    anchors: list[tuple[int, int, Any]] = [
+        (i, -1, Attached.HEAD) for i, s in enumerate(lines) if _TOP_KEY.match(s)
+    ]
+
+    def visit(spec: NodeSpec) -> None:
+        anchors.append((spec.pos.line - 1, len(anchors), id(spec)))
+        for child in spec.children:
+            visit(child)
+
+    for tree in mission.own_trees():
+        anchors.append((tree.pos.line - 1, len(anchors), ("tree", tree.id)))
+        visit(tree.valid_root)
+    anchors.sort(key=lambda a: a[:2])
+    out = Attached()
+    for line, comment, eol in _comments(source):
+        text = comment[1:]
+        if eol:
+            on = [a[2] for a in anchors if a[0] <= line]
+            out.eol.setdefault(on[-1] if on else Attached.HEAD, []).append(text)
+            continue
+        nxt = next((a[2] for a in anchors if a[0] > line), None)
+        if nxt is None:
+            out.tail.append(text)
+        else:
+            out.before.setdefault(nxt, []).append(text)
+    return out

@@ -14,9 +14,10 @@ trees:
   UnderIceSurvey:
     Sequence:
       - BackOut: {name: undock, distance_m: 3.0}
+      # the survey's corners, [north, east, depth, heading on arrival] in NED: each corner turns
+      # to the next leg
       - FollowPath:
           name: survey
-          # [north, east, depth, heading on arrival] in NED: each corner turns to the next leg
           waypoints:
             - [40.0, -100.0, 4.0, 0.0]
             - [240.0, -100.0, 4.0, 90.0]

@@ -55,6 +55,7 @@ from icedock.behaviors.ports import (
 )
 from icedock.behaviors.registry import REGISTRY, Registry
 from icedock.config import Diagnostic, InputError
+from icedock.missions.canonical import Attached
 from icedock.missions.frontend import MAX_DEPTH, FrontEnd
 from icedock.missions.model import Include, Mission, NodeSpec, Param, Pos, TreeDef, tree_path
 
@@ -428,10 +429,53 @@ class ExportError(InputError):
     """A mission that BT.CPP XML cannot express (bad input for ``export-xml``)."""
 
 
+def comments(text: str) -> list[tuple[int, str, bool]]:
+    """(0-based line, ``#`` text, end-of-line?) of every ``<!-- -->`` comment of an XML text,
+    as :func:`icedock.missions.canonical.formatted` places YAML's (an unreadable text has
+    none: reading it reports why)."""
+    source = _Source("", text)
+    parser = expat.ParserCreate(encoding="utf-8")
+    found: list[tuple[int, str, bool]] = []
+
+    def comment(data: str) -> None:
+        pos, offset = source.pos_of_byte(parser.CurrentByteIndex)
+        start = text.rfind("\n", 0, offset) + 1
+        body = data[:-1] if data.endswith(" ") else data  # the space before "-->" is the writer's
+        eol = bool(text[start:offset].strip())
+        # a comment of several lines is several YAML comments, on those lines
+        for i, line in enumerate(body.replace("&#45;", "-").split("\n")):
+            if line.strip() or i == 0:
+                text_i = line if i == 0 else " " + line.strip()
+                found.append((pos.line - 1 + i, "#" + text_i, eol))
+
+    parser.CommentHandler = comment
+    try:
+        parser.Parse(source.data, True)
+    except expat.ExpatError:
+        return []
+    return found
+
+
+# An XML comment cannot hold "--" (a YAML one may: a command's options); written as "-&#45;"
+# (a comment's text is not parsed, so the reader turns it back)
+_DASHES, _DASHES_WRITTEN = "--", "-&#45;"
+
+
+def _comment(text: str) -> str:
+    """A YAML comment's text (without its ``#``) as an XML comment."""
+    return "<!--" + text.replace(_DASHES, _DASHES_WRITTEN) + " -->"
+
+
 class _Writer:
-    def __init__(self, registry: Registry):
+    def __init__(self, registry: Registry, notes: Attached | None = None):
         self.registry = registry
+        self.notes = notes or Attached()
         self.lines: list[str] = []
+
+    def noted(self, key: Any, indent: str, line: str) -> None:
+        """``line``, with the comments that travel with ``key`` above it and at its end."""
+        self.lines += [indent + _comment(c) for c in self.notes.before.get(key, [])]
+        self.lines.append(" ".join([line, *map(_comment, self.notes.eol.get(key, []))]))
 
     def node(self, spec: NodeSpec, indent: str) -> None:
         model = self.registry[spec.type]
@@ -469,9 +513,9 @@ class _Writer:
             attrs.append((TEXT_HINT, " ".join(text_valued)))
         head = f"{indent}<{spec.type}" + "".join(f" {k}={_attr(v)}" for k, v in attrs)
         if not spec.children:
-            self.lines.append(head + "/>")
+            self.noted(id(spec), indent, head + "/>")
             return
-        self.lines.append(head + ">")
+        self.noted(id(spec), indent, head + ">")
         for child in spec.children:
             self.node(child, indent + "  ")
         self.lines.append(f"{indent}</{spec.type}>")
@@ -544,18 +588,22 @@ def _include_path(path: str) -> str:
     return str(p.with_suffix(".xml")) if p.suffix.lower() in (".yaml", ".yml") else path
 
 
-def dump(mission: Mission, registry: Registry = REGISTRY) -> str:
-    """The mission's own file as BT.CPP 4 XML (includes stay references, as ``.xml`` files)."""
-    writer = _Writer(registry)
+def dump(mission: Mission, registry: Registry = REGISTRY, notes: Attached | None = None) -> str:
+    """The mission's own file as BT.CPP 4 XML (includes stay references, as ``.xml`` files),
+    with ``notes``, its YAML comments (:func:`~icedock.missions.canonical.attached`), as XML
+    comments where they travel."""
+    writer = _Writer(registry, notes)
     main = f" main_tree_to_execute={_attr(mission.main)}" if mission.main else ""
     if mission.scenario is not None:
         main += f" {SCENARIO_ATTRIBUTE}={_attr(mission.scenario)}"
-    writer.lines += ['<?xml version="1.0" encoding="UTF-8"?>', f'<root BTCPP_format="4"{main}>']
+    writer.lines.append('<?xml version="1.0" encoding="UTF-8"?>')
+    writer.noted(Attached.HEAD, "", f'<root BTCPP_format="4"{main}>')
     writer.lines += [f"  <include path={_attr(_include_path(i.path))}/>" for i in mission.includes]
     for tree in mission.own_trees():
-        writer.lines.append(f"  <BehaviorTree ID={_attr(tree.id)}>")
+        writer.noted(("tree", tree.id), "  ", f"  <BehaviorTree ID={_attr(tree.id)}>")
         writer.node(tree.valid_root, "    ")
         writer.lines.append("  </BehaviorTree>")
+    writer.lines += ["  " + _comment(c) for c in writer.notes.tail]
     writer.models(mission)
     writer.lines.append("</root>")
     return "\n".join(writer.lines) + "\n"

@@ -575,12 +575,18 @@ def invoke(*args):
 
 def test_import_and_export_commands(tmp_path):
     imported = invoke("import-xml", GROOT_EXAMPLE)
-    assert imported.exit_code == 0 and imported.output.startswith("main: DockCheck\ntrees:\n")
+    assert imported.exit_code == 0
+    # the file's head comment, as YAML comments above its keys
+    assert imported.output.startswith("# Built-in nodes only, as Groot2 saves a tree")
+    assert "\nmain: DockCheck\ntrees:\n" in imported.output
     yaml_file = tmp_path / "dock.yaml"
     assert invoke("import-xml", GROOT_EXAMPLE, "-o", yaml_file).exit_code == 0
     assert yaml_file.read_text() == imported.output
     exported = invoke("export-xml", yaml_file)
-    assert exported.exit_code == 0 and exported.output == xml.dump(load(GROOT_EXAMPLE))
+    assert exported.exit_code == 0
+    assert "<!-- Built-in nodes only, as Groot2 saves a tree" in exported.output
+    # the same canonical form and comments as the file it came from
+    assert invoke("fmt", GROOT_EXAMPLE).output == invoke("fmt", yaml_file).output
     xml_file = tmp_path / "dock.xml"
     assert invoke("export-xml", yaml_file, "-o", xml_file).exit_code == 0
     assert xml_file.read_text() == exported.output
@@ -588,6 +594,36 @@ def test_import_and_export_commands(tmp_path):
         assert invoke(command, xml_file).exit_code == 0
     ticked = invoke("tick", xml_file)
     assert ticked.exit_code == 0 and '  report: "docked after 2 attempts"' in ticked.output
+
+
+def _packaged(suffix: str) -> list[Path]:
+    return sorted((ROOT / "missions").rglob(f"*{suffix}"))
+
+
+@pytest.mark.parametrize("mission", _packaged(".yaml"), ids=lambda p: p.name)
+def test_yaml_to_xml_to_yaml_gives_the_same_fmt_with_its_comments(tmp_path, mission):
+    """Issue 7's round trip as a user runs it, with ``icedock fmt`` (which keeps comments: an
+    audit found export-xml dropped them, so no commented mission came back the same)."""
+    for m in _packaged(".yaml"):  # side by side, for the includes
+        (tmp_path / m.name).write_text(m.read_text())
+    for m in _packaged(".yaml"):
+        assert (
+            invoke("export-xml", tmp_path / m.name, "-o", tmp_path / f"{m.stem}.xml").exit_code == 0
+        )
+    back = tmp_path / f"{mission.stem}.back.yaml"
+    assert invoke("import-xml", tmp_path / f"{mission.stem}.xml", "-o", back).exit_code == 0
+    before = invoke("fmt", tmp_path / mission.name).output
+    assert "#" in before and invoke("fmt", back).output == before
+
+
+@pytest.mark.parametrize("mission", _packaged(".xml"), ids=lambda p: p.name)
+def test_xml_to_yaml_to_xml_gives_the_same_fmt_with_its_comments(tmp_path, mission):
+    source = tmp_path / mission.name
+    source.write_text(mission.read_text())
+    assert invoke("import-xml", source, "-o", tmp_path / "m.yaml").exit_code == 0
+    assert invoke("export-xml", tmp_path / "m.yaml", "-o", tmp_path / "back.xml").exit_code == 0
+    before = invoke("fmt", source).output
+    assert "#" in before and invoke("fmt", tmp_path / "back.xml").output == before
 
 
 def test_a_file_of_trees_to_include_converts_both_ways_and_its_includer_runs(tmp_path):

@@ -28,9 +28,9 @@ from icedock.behaviors.ports import REQUIRED, Port, is_key
 from icedock.behaviors.registry import REGISTRY
 from icedock.config import Diagnostic, InputError
 from icedock.missions import load, xml
-from icedock.missions.canonical import dump, formatted
+from icedock.missions.canonical import attached, formatted
 from icedock.missions.executive import Executive
-from icedock.missions.model import Mission
+from icedock.missions.model import Include, Mission
 from icedock.missions.render import dot_tree, text_tree
 from icedock.missions.schema import mission_schema
 from ruamel.yaml import YAML
@@ -353,11 +353,9 @@ def fmt_cmd(files: tuple[Path, ...], check: bool, show_diff: bool, in_place: boo
     texts: dict[Path, tuple[str, str]] = {}  # all read and formatted before anything is written
     for f in files:
         mission = load(f, library=True)
-        if f.suffix == ".xml":  # printed only (refused above otherwise): no YAML comments
-            texts[f] = ("", dump(mission))
-        else:
-            source = f.read_text(encoding="utf-8")
-            texts[f] = (source, formatted(mission, source))
+        source = f.read_text(encoding="utf-8")
+        # an XML file is printed only (refused above otherwise), with its comments in YAML
+        texts[f] = ("" if f.suffix == ".xml" else source, formatted(mission, source))
     if modes == 0:
         click.echo(texts[files[0]][1], nl=False)
         return
@@ -445,7 +443,17 @@ def import_xml_cmd(file: Path, output: Path | None) -> None:
         )
     mission = load(file, library=True)
     _output_is_read_as(output, xml=False)
-    _emit(dump(_moved(mission, output)), output)
+    mission = dataclasses.replace(mission, includes=[_from_yaml(i, file) for i in mission.includes])
+    _emit(formatted(_moved(mission, output), file.read_text(encoding="utf-8")), output)
+
+
+def _from_yaml(include: Include, file: Path) -> Include:
+    """An include of ``X.xml`` as ``X.yaml`` where that file is beside it: the YAML export-xml
+    made X.xml from (so YAML -> XML -> YAML gives the file back); else as it is."""
+    p = Path(include.path)
+    yaml = p.with_suffix(".yaml")
+    found = (yaml if yaml.is_absolute() else file.parent / yaml).is_file()
+    return dataclasses.replace(include, path=str(yaml)) if p.suffix == ".xml" and found else include
 
 
 @click.command("export-xml", epilog=_MOVED_HELP)
@@ -463,7 +471,8 @@ def export_xml_cmd(file: Path, output: Path | None) -> None:
     """
     mission = load(file, library=True)
     _output_is_read_as(output, xml=True)
-    _emit(xml.dump(_moved(mission, output)), output)
+    notes = attached(mission, file.read_text(encoding="utf-8")) if file.suffix != ".xml" else None
+    _emit(xml.dump(_moved(mission, output), notes=notes), output)
 
 
 def _assignment(text: str) -> tuple[str, object]:
