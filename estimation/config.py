@@ -44,8 +44,12 @@ class ImuConfig:
         default=0.02, metadata={"min": 0.0, "unit": "m/s²"}
     )  # initial 1σ
     rate: float = field(
-        default=100.0, metadata={"min": 1.0, "unit": "Hz"}
+        default=100.0, metadata={"min": 1.0, "max": 1000.0, "unit": "Hz"}
     )  # nominal; sizes buffers
+    # A sample beyond these is no measurement (a unit's range is ±2000 °/s and ±16 g at most):
+    # refused as out_of_range, as a real driver's saturation flag would make it.
+    max_rate: float = field(default=35.0, metadata={"min": 0.1, "unit": "rad/s"})
+    max_specific_force: float = field(default=160.0, metadata={"min": 10.0, "unit": "m/s²"})
 
 
 @dataclass(frozen=True)
@@ -64,7 +68,7 @@ class DvlConfig:
     # Robust fallback of the χ² gate (as for USBL): this many χ²-rejected samples within the
     # window whose innovations agree with each other mean the filter's velocity is wrong.
     consensus_count: int = field(default=5, metadata={"min": 2})
-    consensus_window: float = field(default=2.0, metadata={"min": 0.0, "unit": "s"})
+    consensus_window: float = field(default=2.0, metadata={"min": 0.0, "max": 600.0, "unit": "s"})
     # The paper's simple rule instead of all of the above (the paper-replica configuration):
     # reject a sample whose speed exceeds the predicted speed by more than this, fuse
     # every other one (no χ² gate, no consensus).  None: icedock's checks.
@@ -114,16 +118,16 @@ class UsblConfig:
 
     # Longest delay between time of validity and arrival; sizes the state buffer
     # (max range / sound speed + modem latency).
-    max_delay: float = field(default=5.0, metadata={"min": 0.0, "unit": "s"})
+    max_delay: float = field(default=5.0, metadata={"min": 0.0, "max": 60.0, "unit": "s"})
     gate_probability: float = field(default=0.999, metadata={"min": 0.5, "max": 1.0})
     # Robust fallback: this many gate-rejected fixes within the window that agree with each
     # other are a genuine correction (after long dead reckoning), not an outlier.
     consensus_count: int = field(default=3, metadata={"min": 2})
-    consensus_window: float = field(default=10.0, metadata={"min": 0.0, "unit": "s"})
+    consensus_window: float = field(default=10.0, metadata={"min": 0.0, "max": 600.0, "unit": "s"})
     # The estimate the vehicle flies on takes each fix's position correction over this time
     # constant instead of at once (estimation/output.py, the paper's "jitter"); the filter
     # takes it whole.  0: at once.
-    blend_time_constant: float = field(default=0.5, metadata={"min": 0.0, "unit": "s"})
+    blend_time_constant: float = field(default=0.5, metadata={"min": 0.0, "max": 60.0, "unit": "s"})
 
 
 @dataclass(frozen=True)
@@ -141,11 +145,11 @@ class ZeroVelocityConfig:
     """
 
     enabled: bool = True
-    hold: float = field(default=1.0, metadata={"min": 0.0, "unit": "s"})
-    max_gap: float = field(default=0.5, metadata={"min": 0.0, "unit": "s"})
+    hold: float = field(default=1.0, metadata={"min": 0.0, "max": 60.0, "unit": "s"})
+    max_gap: float = field(default=0.5, metadata={"min": 0.0, "max": 10.0, "unit": "s"})
     sigma: float = field(default=0.005, metadata={"min": 1e-4, "unit": "m/s"})
     # Longest latency of a report (the dock's link); sizes the velocity buffer.
-    max_delay: float = field(default=1.0, metadata={"min": 0.0, "unit": "s"})
+    max_delay: float = field(default=1.0, metadata={"min": 0.0, "max": 10.0, "unit": "s"})
     gate_probability: float = field(default=0.9999, metadata={"min": 0.5, "max": 1.0})
     # So many gate-rejected reports in a row while held: the filter's velocity is wrong, not
     # the switch (a hull pressed on a fixed stop), and it is corrected.
@@ -191,9 +195,10 @@ class UkfConfig:
     updates, which are not linear, stay unscented either way.
     """
 
-    alpha: float = field(default=1e-3, metadata={"min": 0.0, "max": 1.0})
-    beta: float = 2.0
-    kappa: float = 0.0
+    # bounded so the weights exist: n + λ = α² (n + κ) must be > 0 (n ≥ 15 states)
+    alpha: float = field(default=1e-3, metadata={"min": 1e-4, "max": 1.0})
+    beta: float = field(default=2.0, metadata={"min": 0.0, "max": 10.0})
+    kappa: float = field(default=0.0, metadata={"min": -5.0, "max": 100.0})
     propagation: Literal["jacobian", "unscented"] = "jacobian"
 
 
@@ -205,13 +210,13 @@ class LocalizationConfig:
     # Samples are fused in time-of-validity order this long after the newest IMU sample, so
     # a camera frame (detector latency) or a DVL sample arriving a little late is still fused
     # at its own time; estimate() predicts the lagged filter forward to the newest IMU sample.
-    fusion_lag: float = field(default=0.05, metadata={"min": 0.0, "unit": "s"})
+    fusion_lag: float = field(default=0.05, metadata={"min": 0.0, "max": 2.0, "unit": "s"})
     # A non-IMU sample further than this ahead of the filter's time is fused after predicting
     # exactly to its time of validity with the last IMU sample.
-    sync_tolerance: float = field(default=0.002, metadata={"min": 0.0, "unit": "s"})
+    sync_tolerance: float = field(default=0.002, metadata={"min": 0.0, "max": 1.0, "unit": "s"})
     # A self-alignment levels the INS over this much IMU data at a standstill (the end of a
     # start's rest in the dock, whose length is the runtime's StartPrior.dock_rest_s).
-    alignment_duration: float = field(default=2.0, metadata={"min": 0.0, "unit": "s"})
+    alignment_duration: float = field(default=2.0, metadata={"min": 0.0, "max": 600.0, "unit": "s"})
     imu: ImuConfig = field(default_factory=ImuConfig)
     dvl: DvlConfig = field(default_factory=DvlConfig)
     water_track: WaterTrackConfig = field(default_factory=WaterTrackConfig)

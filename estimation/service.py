@@ -498,7 +498,11 @@ class LocalizationService:
         """
         gyro = np.array([s.gyro for s in queued], dtype=float).reshape(-1, 3)
         accel = np.array([s.accel for s in queued], dtype=float).reshape(-1, 3)
-        finite = np.isfinite(gyro).all(axis=1) & np.isfinite(accel).all(axis=1)
+        imu = self.cfg.imu
+        with np.errstate(invalid="ignore"):  # NaN compares False: refused as it should be
+            finite = (np.abs(gyro) <= imu.max_rate).all(axis=1) & (
+                np.abs(accel) <= imu.max_specific_force
+            ).all(axis=1)
         used, times = [], [f.t]
         for i, s in enumerate(queued):
             if s.t_valid > times[-1] and finite[i]:
@@ -604,6 +608,9 @@ class LocalizationService:
         """The prediction: every IMU sample, before or after alignment (it is not an aiding)."""
         if not _finite(s.gyro, s.accel):
             return self._reject("imu", "invalid", s.t_valid)
+        imu = self.cfg.imu
+        if np.abs(s.gyro).max() > imu.max_rate or np.abs(s.accel).max() > imu.max_specific_force:
+            return self._reject("imu", "out_of_range", s.t_valid)
         # after the newest sample taken, during the rest's alignment as after it
         window = self._alignment_imu
         last = self.filter.t if self.filter is not None else window[-1].t_valid if window else None
@@ -807,7 +814,12 @@ class LocalizationService:
             p = self.priors[o.tag_id]
             if o.tag_id in twice:
                 reject("camera", "ambiguous_id", s.t_valid)
-            elif np.shape(o.pixels) == (4, 2) and _finite(o.pixels) and quad_size(o.pixels) > 0.0:
+            elif (
+                np.shape(o.pixels) == (4, 2)
+                and _finite(o.pixels)
+                and quad_size(o.pixels) > 0.0
+                and (o.sigma_px is None or (np.isfinite(o.sigma_px) and o.sigma_px > 0.0))
+            ):
                 usable.append(
                     (calibrated_observation(o, self.camera, self.cfg.markers.detector), p)
                 )

@@ -65,7 +65,8 @@ class DvlConfig:
     )
     min_altitude_m: float = field(default=0.1, metadata={"min": 0.0, "unit": "m"})
     max_altitude_m: float = field(default=75.0, metadata={"min": 0.0, "unit": "m"})
-    beam_sigma_mps: float = field(default=0.005, metadata={"min": 0.0, "unit": "m/s"})
+    # σ > 0: the DVL reports it, and the vehicle refuses a velocity claiming no noise at all
+    beam_sigma_mps: float = field(default=0.005, metadata={"min": 1e-4, "unit": "m/s"})
     scale_error: float = field(
         default=0.001, metadata={"min": 0.0}
     )  # 1σ of the run's scale factor error
@@ -74,7 +75,7 @@ class DvlConfig:
     )  # processing and transfer
     water_track: bool = True
     water_layer_m: tuple[float, float] = (1.0, 3.0)  # m below the head: the tracked cell
-    water_beam_sigma_mps: float = field(default=0.01, metadata={"min": 0.0, "unit": "m/s"})
+    water_beam_sigma_mps: float = field(default=0.01, metadata={"min": 1e-4, "unit": "m/s"})
     water_layer_sigma_mps: float = field(default=0.005, metadata={"min": 0.0, "unit": "m/s"})
     water_layer_tau_s: float = field(default=60.0, metadata={"min": 1.0, "unit": "s"})
 

@@ -300,6 +300,9 @@ def parse_faults(node: Any, src: Source, targets: FaultTargets | None = None) ->
     """Faults from a YAML node (a list, or a mapping with a ``faults`` list); problems go to
     ``src``, among them names that ``targets`` does not hold."""
     if isinstance(node, dict) and "faults" in node:
+        for key in node:  # the faults and nothing else: a 'fault:' beside them is a typo
+            if key != "faults":
+                src.error(node, key, f"unknown top-level key '{key}': a fault file holds 'faults:'")
         node = node["faults"]
     if node is None:
         return ()

@@ -7,7 +7,7 @@ geometric (projected corners with the detector's calibrated errors), with the ca
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Literal, Sequence
 
 import numpy as np
 from icedock.contracts import CameraModel, CameraSample, TagPrior, tag_corners
@@ -35,7 +35,8 @@ class CameraConfig:
     latency_s: float = field(default=0.05, metadata={"min": 0.0, "unit": "s"})
     # None: clear water
     visibility_m: float | None = field(default=None, metadata={"min": 0.01, "unit": "m"})
-    name: str = "front"  # the MuJoCo camera rendered in "render" mode
+    # the MuJoCo camera rendered in "render" mode: the vehicle has one, the front camera
+    name: Literal["front"] = "front"
     geometric: GeometricCameraParams = field(default_factory=GeometricCameraParams)
 
 

@@ -57,9 +57,10 @@ class UsblConfig:
     )  # m, the vehicle's modem, lever arm from CO
     max_range_m: float = field(default=3500.0, metadata={"min": 0.0, "unit": "m"})
     turnaround_s: float = field(default=0.02, metadata={"min": 0.0, "unit": "s"})
-    range_sigma_m: float = field(default=0.02, metadata={"min": 0.0, "unit": "m"})
+    # σ > 0 (the fix's reported covariance must be definite): a millimetre and 0.01° at least
+    range_sigma_m: float = field(default=0.02, metadata={"min": 1e-3, "unit": "m"})
     range_sigma_fraction: float = field(default=0.001, metadata={"min": 0.0})
-    bearing_sigma_deg: float = field(default=0.5, metadata={"min": 0.0, "unit": "deg"})
+    bearing_sigma_deg: float = field(default=0.5, metadata={"min": 0.01, "unit": "deg"})
     dropout_probability: float = field(default=0.02, metadata={"min": 0.0, "max": 1.0})
     fix_time_s: float = field(default=0.3, metadata={"min": 0.0, "unit": "s"})
     preamble_s: float = field(default=0.25, metadata={"min": 0.0, "unit": "s"})

@@ -516,7 +516,13 @@ def test_an_attempt_that_reached_the_end_stop_was_not_stuck():
 
 
 @pytest.mark.parametrize(
-    "address, why", [("127.0.0.1:1", "nothing answers there"), ("nohost", "expected host:port")]
+    "address, why",
+    [
+        ("127.0.0.1:1", "nothing answers there"),
+        ("nohost", "expected host:port"),
+        # no cluster started here: ray.init said so after the database was written (an audit)
+        ("auto", "--address auto: no Ray cluster running here"),
+    ],
 )
 def test_a_ray_address_nothing_answers_at_is_refused_before_anything_is_written(
     tmp_path, address, why

@@ -444,6 +444,7 @@ def test_an_unreadable_campaign_database_is_named_and_left_alone(tmp_path, damag
     res = icedock("campaign", "--waypoints", tmp_path / "one.yaml", "--series", "1", "--out", out)
     assert res.returncode == 2 and str(db) in res.stderr and "Traceback" not in res.stderr
     assert db.read_bytes() == before
+    assert sorted(p.name for p in out.iterdir()) == ["campaign.sqlite"]  # nothing else written
 
 
 def test_a_recording_that_cannot_be_created_is_refused_before_the_run(tmp_path):

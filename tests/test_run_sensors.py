@@ -139,3 +139,30 @@ def test_a_replay_with_another_configuration_keeps_the_logs_rig(hovered, tmp_pat
 
     result = replay(log, config=LocalizationConfig())
     assert result.max_difference_m == 0.0  # the run's tuning is the default, its rig the log's
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        # filterpy's weights divide by α² (n + κ): a ZeroDivisionError mid-run (an audit)
+        ("ukf: {alpha: 0}", "ukf.alpha: value 0.0 out of range [0.0001, 1.0]"),
+        # buffers sized by these: 931 GiB asked for at the start (an audit)
+        ("fusion_lag: 1.0e+9", "fusion_lag: value 1000000000.0 s out of range [0.0, 2.0]"),
+        ("usbl: {max_delay: 1.0e+9}", "usbl.max_delay: value 1000000000.0 s out of range"),
+    ],
+)
+def test_an_estimator_setting_it_cannot_run_with_is_bad_input(tmp_path, text, message):
+    config = tmp_path / "loc.yaml"
+    config.write_text(text + "\n")
+    res = icedock("run", "basin_docking", "--localization", config, "--dry-run")
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert f"{config}:1:" in res.stderr and message in res.stderr, res.stderr
+
+
+def test_a_camera_the_vehicle_does_not_have_is_bad_input(tmp_path):
+    """Refused for both cameras at the scenario's line (rendered, it raised; an audit)."""
+    path = basin_with(tmp_path, "sensors:\n  camera: {name: nosuchcam}\n")
+    for camera in ("render", "geometric"):
+        res = icedock("run", "basin_docking", "--scenario", path, "--camera", camera, "--dry-run")
+        assert res.returncode == 2 and "Traceback" not in res.stderr
+        assert f"{path}:" in res.stderr and "nosuchcam" in res.stderr

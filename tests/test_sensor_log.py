@@ -151,11 +151,14 @@ def _records(src: Path) -> tuple[list[Record], Channels]:
     return records, channels
 
 
-def _write(dst: Path, records: list[Record], channels: Channels) -> None:
-    """An MCAP log of ``records`` (profile icedock), a channel's schema as ``channels`` say."""
+def _write(dst: Path, records: list[Record], channels: Channels, quiet: str | None = None) -> None:
+    """An MCAP log of ``records`` (profile icedock), a channel's schema as ``channels`` say,
+    and a channel ``quiet`` without a message."""
     with dst.open("wb") as f:
         w = Writer(f)
         w.start(profile="icedock", library="test")
+        if quiet is not None:
+            w.register_channel(quiet, "json", w.register_schema("Sonar", "jsonschema", b"{}"))
         ids: dict[str, int] = {}
         for topic, log_time, publish_time, sequence, data in records:
             if topic not in ids:
@@ -299,6 +302,16 @@ def again(topic: str, k: int) -> Variant:
     return variant
 
 
+def _no_noise(records: list[Record], channels: Channels) -> Record:
+    """The first camera frame with a detection, its detector claiming no pixel noise."""
+    record = next(r for r in records if r[0] == "/sensors/camera" and b'"tag_id"' in r[4])
+    message = json.loads(record[4])
+    for tag in message["tags"]:
+        tag["sigma_px"] = 0.0
+    record[4] = json.dumps(message).encode()
+    return record
+
+
 IMU, DVL, USBL, PRESSURE = (f"/sensors/{n}" for n in ("imu", "dvl", "usbl", "pressure"))
 SETUP, FAULTS, ESTIMATE, TRUTH = sensor_log.SETUP, sensor_log.FAULTS, "/estimate", "/truth"
 SCHEMA_OF = "expected schema 'ImuSample' (jsonschema), messages in json"
@@ -404,6 +417,11 @@ BAD_LOGS = {
     "a second fault list": (again(FAULTS, 500), f"a second {FAULTS} message"),
     "no IMU": (drop(IMU), f"no {IMU} message: the estimate runs on the IMU"),
     "unknown channel out of order": (sonar_after(50), "unknown channel '/sensors/sonar'"),
+    # a singular R: the replay raised LinAlgError (an audit)
+    "a detection with no pixel noise": (
+        _no_noise,
+        "field 'tags[0].sigma_px': expected a number > 0 or null, got 0.0",
+    ),
 }
 
 
@@ -421,6 +439,33 @@ def test_a_log_not_of_its_channels_schemas_is_refused_at_its_first_bad_message(
         topic, log_time, _, sequence, _ = edited
         message = f"channel {topic}, message {sequence} (log time {log_time / 1e9:g} s): {message}"
     assert str(problem).startswith(f"{bad}:1:1: ") and message in str(problem), str(problem)
+
+
+def test_an_absurd_imu_sample_is_a_rejection_not_a_poisoned_estimate(logged, tmp_path):
+    """1e20 rad/s is finite, and beyond any IMU's range: fused, it made the estimate NaN and
+    the replay still exited 0 (an audit).  Refused as out_of_range, the estimate is the run's
+    to a millimetre."""
+    clean = replay(sensor_log.read_log(logged[0] / "run.mcap")).metrics()
+    bad = tmp_path / "bad.mcap"
+    _variant(logged, bad, edit(IMU, 1000, lambda m: m.update(gyro=[1e20, 0.0, 0.0])))
+    result = replay(sensor_log.read_log(bad))
+    assert result.sensors["imu"]["rejected"] == {"out_of_range": 1}
+    assert result.metrics()["truth"]["mean"] == pytest.approx(clean["truth"]["mean"], abs=1e-3)
+
+
+def test_a_log_whose_rest_outlasts_its_estimate_is_refused(logged, tmp_path):
+    """rest_s 1e9 s: the service never had an estimate, and the replay raised (an audit)."""
+    bad = tmp_path / "bad.mcap"
+    _variant(logged, bad, edit(SETUP, 0, lambda m: m.update(rest_s=1e9)))
+    with pytest.raises(InputError, match=r"rest_s 1e\+09 s outlasts the first /estimate step"):
+        sensor_log.read_log(bad)
+
+
+def test_a_channel_without_messages_is_checked_too(logged, tmp_path):
+    records, channels = _records(logged[0] / "run.mcap")
+    _write(tmp_path / "quiet.mcap", records, channels, quiet="/sensors/sonar")
+    with pytest.raises(InputError, match=r"unknown channel '/sensors/sonar' \(no message\)"):
+        sensor_log.read_log(tmp_path / "quiet.mcap")
 
 
 def test_nan_in_a_sample_is_a_rejection_not_a_bad_log(logged, tmp_path):

@@ -129,6 +129,10 @@ def test_ids_window_and_calibration_checks():
         2,
         4,
     )
+    # a key beside 'faults:' (an audit: 'fault:' and its occlusion were silently dropped)
+    assert errors("faults:\n  - {type: dvl_dropout}\nfault:\n  - {type: marker_occlusion}") == [
+        "faults.yaml:3:1: unknown top-level key 'fault': a fault file holds 'faults:'"
+    ]
 
 
 @pytest.mark.parametrize(

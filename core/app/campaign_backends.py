@@ -34,6 +34,8 @@ def check(backend: str, address: str | None = None) -> None:
     seconds)."""
     if backend == "ray" and importlib.util.find_spec("ray") is None:
         raise BackendError("--backend ray needs Ray, an optional extra: pip install 'icedock[ray]'")
+    if address == "auto" and backend == "ray":
+        address = _running_cluster()
     if address is None or address == "auto":
         return
     host, _, port = address.removeprefix("ray://").rpartition(":")
@@ -45,6 +47,20 @@ def check(backend: str, address: str | None = None) -> None:
         raise BackendError(
             f"no Ray cluster at {address}: nothing answers there ({exc.strerror or exc})"
         ) from None
+
+
+def _running_cluster() -> str | None:
+    """The address ``--address auto`` finds (RAY_ADDRESS, else the cluster ``ray start`` left
+    in Ray's temp folder), or BackendError when there is none: ray.init would say so only after
+    the campaign's files were written.  None where this Ray resolves it otherwise."""
+    try:
+        from ray._private.services import get_ray_address_from_environment
+    except ImportError:  # Ray's own lookup moved: ray.init will tell
+        return None
+    try:
+        return str(get_ray_address_from_environment("auto", None))
+    except ConnectionError as exc:
+        raise BackendError(f"--address auto: no Ray cluster running here ({exc})") from None
 
 
 @contextmanager

@@ -163,10 +163,11 @@ def campaign_cmd(
         sys.exit(EXIT_BAD_INPUT)
     try:
         out.mkdir(parents=True, exist_ok=True)
+        # the database first: one sqlite cannot read is refused with nothing else written
+        store = campaign.Store(out / "campaign.sqlite")
         mission = out / f"series_{base.protocol}.yaml"
         mission.write_text(campaign.series_mission(plan, base.protocol), encoding="utf-8")
         specs = {None: base} if cases is None else _case_specs(base, cases, out)
-        store = campaign.Store(out / "campaign.sqlite")
     except OSError as exc:
         click.echo(f"error: --out {out}: cannot write: {exc.strerror or exc}", err=True)
         sys.exit(EXIT_BAD_INPUT)

@@ -92,7 +92,8 @@ def _bound(value: float | None, none: str) -> str:
 @click.command("faults")
 @click.option("--json", "as_json", is_flag=True, help="print the list as JSON")
 def faults_cmd(as_json: bool) -> None:
-    """List the fault types of ``--faults FILE`` with their fields, units and an example.
+    """List the fault types a fault file can hold (``icedock run MISSION --faults FILE``, ``icedock
+    campaign --faults FILE``) with their fields, units and an example.
 
     A fault file is a YAML list; every entry has a ``type``, and the windowed ones an optional
     ``start_s`` / ``end_s``.  Example: ``icedock run MISSION --faults my_faults.yaml``

@@ -48,7 +48,7 @@ from icedock.contracts import (
     WaterTrackSample,
 )
 from icedock.estimation.config import LocalizationConfig
-from icedock.estimation.service import LocalizationSetup
+from icedock.estimation.service import LocalizationSetup, time_tick
 
 LOG_SCHEMA_VERSION = 1
 PROFILE = "icedock"
@@ -108,7 +108,7 @@ FIELDS: dict[tuple[type, str], dict[str, Any]] = {
     (UsblSample, "covariance"): _sized(2, 2),
     (TagObservation, "pixels"): _sized(4, 2),
     (TagObservation, "bearings"): _sized(4, 3),
-    (TagObservation, "sigma_px"): {**_at_least(0.0), "type": ["number", "null"]},
+    (TagObservation, "sigma_px"): {**_FINITE, "exclusiveMinimum": 0.0, "type": ["number", "null"]},
     (PoseEstimate, "t"): _FINITE,  # a control step's time
     (PoseEstimate, "position"): _sized(3),
     (PoseEstimate, "c_b_n"): _sized(3, 3),
@@ -273,6 +273,8 @@ def _expected(schema: dict[str, Any]) -> str:
         )
         if "minimum" in schema:
             words += f" ≥ {schema['minimum']:g}"
+        if "exclusiveMinimum" in schema:
+            words += f" > {schema['exclusiveMinimum']:g}"
     return words + (" or null" if "null" in kinds else "")
 
 
@@ -294,7 +296,9 @@ def check(schema: dict[str, Any], value: Any, field: str = "") -> None:
     allowed = [allowed] if isinstance(allowed, str) else allowed
     if kind not in allowed and not (kind == "integer" and "number" in allowed):
         raise bad(f"expected {_expected(schema)}")
-    if kind in ("integer", "number") and value < schema.get("minimum", value):
+    if kind in ("integer", "number") and (
+        value < schema.get("minimum", value) or value <= schema.get("exclusiveMinimum", value - 1)
+    ):
         raise bad(f"expected {_expected(schema)}")
     if kind == "array":
         if not schema.get("minItems", 0) <= len(value) <= schema.get("maxItems", len(value)):
@@ -530,13 +534,14 @@ def _records(path: Path) -> Iterator[tuple[Any, Any, Any]]:
         raise _bad(path, f"cannot read: {exc.strerror or exc}") from None
 
 
-def _check_channel(path: Path, schema: Any, channel: Any, sequence: int) -> None:
-    """A channel of the log is one of icedock's, with its schema and encodings."""
+def _check_channel(path: Path, schema: Any, channel: Any, first: str) -> None:
+    """A channel of the log is one of icedock's, with its schema and encodings (``first``:
+    its first message, for the message)."""
     expected = SCHEMAS.get(channel.topic)
     if expected is None:
         raise _bad(
             path,
-            f"unknown channel {channel.topic!r} (message {sequence}); an icedock log has "
+            f"unknown channel {channel.topic!r} ({first}); an icedock log has "
             + ", ".join(SCHEMAS),
         )
     name, encoding = (schema.name, schema.encoding) if schema is not None else (None, None)
@@ -547,6 +552,21 @@ def _check_channel(path: Path, schema: Any, channel: Any, sequence: int) -> None
             f" {channel.message_encoding}; expected schema {expected['title']!r} (jsonschema),"
             " messages in json",
         )
+
+
+def _check_quiet_channels(path: Path, checked: set[int]) -> None:
+    """The channels without a message are icedock's too (the summary lists every channel; a
+    whole file has one, as _records made sure)."""
+    from mcap.reader import make_reader
+
+    with path.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    if summary is None:
+        return
+    for channel in summary.channels.values():
+        if channel.id not in checked:
+            schema = summary.schemas.get(channel.schema_id)
+            _check_channel(path, schema, channel, "no message")
 
 
 def _setup(path: Path, data: Any) -> LocalizationSetup:
@@ -595,7 +615,7 @@ def read_log(path: Path) -> Log:
     for schema, channel, message in _records(path):
         topic, sequence = channel.topic, message.sequence
         if channel.id not in checked:
-            _check_channel(path, schema, channel, sequence)
+            _check_channel(path, schema, channel, f"message {sequence}")
             checked.add(channel.id)
         where = f"channel {topic}, message {sequence} (log time {message.log_time / 1e9:g} s)"
         try:
@@ -647,6 +667,7 @@ def read_log(path: Path) -> Log:
             raise InputError(
                 [dataclasses.replace(d, message=f"{where}: {d.message}") for d in exc.diagnostics]
             ) from None
+    _check_quiet_channels(path, checked)
     if setup is None:
         raise _bad(path, f"no {SETUP} message: not an icedock sensor log")
     if not any(isinstance(e, ImuSample) for e in events):
@@ -656,5 +677,12 @@ def read_log(path: Path) -> Log:
             path,
             f"no {ESTIMATE} message: the run ended before its estimate began (a start in the"
             f" dock has none during its {setup.rest_s:g} s rest), so there is nothing to replay",
+        )
+    first = next(e for e in events if isinstance(e, Step))
+    if time_tick(first.t) < time_tick(setup.rest_s):  # the service has no estimate yet then
+        raise _bad(
+            path,
+            f"{SETUP}: rest_s {setup.rest_s:g} s outlasts the first {ESTIMATE} step at"
+            f" {first.t:g} s: the run had its estimate from the rest's end",
         )
     return Log(setup, run, faults, events)
