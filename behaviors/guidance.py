@@ -225,7 +225,17 @@ class FollowPath(_GuidanceLeaf):
     PORTS = (
         input_port(
             "waypoints",
-            List(List(Float(), 4)),
+            # each row's ranges GoToWaypoint's: a depth, a heading within a turn
+            List(
+                Vector(
+                    fields=(
+                        ("x", Float()),
+                        ("y", Float()),
+                        ("z", Float(min=0.0)),
+                        ("yaw_deg", _YAW),
+                    )
+                )
+            ),
             unit="m, m, m, deg",
             description="[[x, y, z, yaw_deg], ...]",
         ),

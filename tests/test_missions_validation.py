@@ -580,3 +580,19 @@ def test_every_mission_file_validates(path):
 
 def test_there_are_mission_files():
     assert len(list(MISSIONS.rglob("*.yaml"))) >= 2
+
+
+@pytest.mark.parametrize(
+    "row, message",
+    [
+        ("[1, 2, -3, 0]", "item 0: z: value -3.0 out of range [0.0, inf]"),
+        ("[1, 2, 1, 720]", "item 0: yaw_deg: value 720.0 out of range [-360.0, 360.0]"),
+    ],
+)
+def test_a_paths_rows_are_checked_as_a_waypoints_ports_are(tmp_path, row, message):
+    """A point 3 m above the surface, a heading of two turns: GoToWaypoint refused them, and
+    FollowPath took them (an audit)."""
+    [(_, line, _, found)] = problems(
+        tmp_path, f"main: M\ntrees:\n  M:\n    FollowPath: {{waypoints: [{row}]}}\n"
+    )
+    assert line == 4 and found.endswith(f"parameter 'waypoints': {message}")
