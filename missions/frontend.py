@@ -12,6 +12,9 @@ from icedock.config import Diagnostic
 from icedock.missions.model import BROKEN, NodeSpec, Pos
 
 MAX_DEPTH = 64  # deeper is a mistake (or an alias loop), not a mission
+# more nodes in one file is a mistake too: YAML aliases nested eight wide twelve deep in a
+# 400-byte file expand to 8^12 nodes, which took validation minutes
+MAX_NODES = 20_000
 
 
 class FrontEnd:
@@ -20,6 +23,21 @@ class FrontEnd:
 
     def __init__(self, diagnostics: list[Diagnostic] | None = None):
         self.diagnostics: list[Diagnostic] = [] if diagnostics is None else diagnostics
+        self.nodes = 0  # read so far
+
+    def over_count(self, pos: Pos, path: str) -> NodeSpec | None:
+        """Count a node about to be read: past :data:`MAX_NODES`, the placeholder that stops
+        the reading there (reported once), else None."""
+        self.nodes += 1
+        if self.nodes <= MAX_NODES:
+            return None
+        if self.nodes == MAX_NODES + 1:
+            return self.broken(
+                pos,
+                f"{path}: the file holds more than {MAX_NODES} nodes (a YAML alias repeats"
+                " all it names each time it is used)",
+            )
+        return NodeSpec(BROKEN, pos)
 
     def error(self, pos: Pos, message: str) -> None:
         """Report a problem at ``pos`` and carry on."""

@@ -254,6 +254,9 @@ class _Parser(FrontEnd):
         here = _pos(name, container, key, "value")
         if depth > MAX_DEPTH:
             return self.too_deep(here, path)
+        over = self.over_count(here, path)
+        if over is not None:
+            return over
         if isinstance(value, str):
             return NodeSpec(str(value), here)
         if not isinstance(value, CommentedMap) or len(value) != 1:

@@ -596,3 +596,18 @@ def test_a_paths_rows_are_checked_as_a_waypoints_ports_are(tmp_path, row, messag
         tmp_path, f"main: M\ntrees:\n  M:\n    FollowPath: {{waypoints: [{row}]}}\n"
     )
     assert line == 4 and found.endswith(f"parameter 'waypoints': {message}")
+
+
+def test_a_yaml_alias_bomb_is_refused_at_the_node_limit(tmp_path):
+    """Aliases eight wide, twelve deep: 8^12 nodes from a few hundred bytes, which validation
+    walked for minutes (an audit).  Reading stops at 20 000 nodes, reported once."""
+    trees = ["  T0: &l0 {Sequence: [" + ", ".join(["AlwaysSuccess"] * 8) + "]}"]
+    trees += [
+        f"  T{i}: &l{i} {{Sequence: [" + ", ".join([f"*l{i - 1}"] * 8) + "]}" for i in range(1, 12)
+    ]
+    found = problems(tmp_path, "main: M\ntrees:\n" + "\n".join([*trees, "  M: *l11"]) + "\n")
+    assert [m for *_, m in found if "holds more than" in m] == [found[0][3]]
+    assert found[0][3].endswith(
+        ": the file holds more than 20000 nodes (a YAML alias repeats all it names each time it"
+        " is used)"
+    )
