@@ -53,9 +53,12 @@ class InputError(Exception):
 
 
 def did_you_mean(word: str, choices) -> str:
-    """The " (did you mean 'x'?)" tail of an unknown-name message: the closest of ``choices``
-    (difflib ratio ≥ 0.6), or "" when none is that close."""
-    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
+    """The " (did you mean 'x'?)" tail of an unknown-name message: the one of ``choices`` that
+    differs only in case, else the closest (difflib ratio ≥ 0.6), or "" when none is that
+    close."""
+    choices = [str(c) for c in choices]
+    same = [c for c in choices if c.lower() == str(word).lower() and c != word]
+    close = same or difflib.get_close_matches(word, choices, n=1, cutoff=0.6)
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 

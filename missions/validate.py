@@ -196,7 +196,12 @@ class _Validator:
             self.literal(_CONDITION, param, f"{path}: {key}", facts)
         for port in model.ports.values():
             if port.required and port.name not in node.params:
-                self.error(node.pos, f"{path}: missing required parameter '{port.name}'")
+                # 'ID' for 'id': a SubTree takes any key as a remapping, so it was no typo there
+                near = [k for k in node.params if k.lower() == port.name.lower()]
+                hint = (
+                    f" ('{near[0]}' is another parameter: names are case-sensitive)" if near else ""
+                )
+                self.error(node.pos, f"{path}: missing required parameter '{port.name}'{hint}")
         for problem in model.cls.check_given(node.params.keys()):
             self.error(node.pos, f"{path}: {problem}")
         for problem in model.cls.check_static(literals, n):

@@ -611,3 +611,15 @@ def test_a_yaml_alias_bomb_is_refused_at_the_node_limit(tmp_path):
         ": the file holds more than 20000 nodes (a YAML alias repeats all it names each time it"
         " is used)"
     )
+
+
+def test_a_name_written_in_another_case_is_pointed_out(tmp_path):
+    """``ID`` for ``id`` (BT.CPP's XML spelling) and tree ``Aa`` for ``AA``: the messages said
+    only what was missing (an audit)."""
+    found = problems(tmp_path, "main: M\ntrees:\n  M: {SubTree: {ID: AA}}\n  AA: AlwaysSuccess\n")
+    assert found[0][3] == (
+        "trees.M/SubTree: missing required parameter 'id' ('ID' is another parameter: names are"
+        " case-sensitive)"
+    )
+    found = problems(tmp_path, "main: M\ntrees:\n  M: {SubTree: {id: Aa}}\n  AA: AlwaysSuccess\n")
+    assert found[0][3] == "trees.M/SubTree: tree 'Aa' is not defined (did you mean 'AA'?)"
