@@ -53,6 +53,7 @@ class _Read:
     where: str  # "path: parameter 'x'"
     # not written by the user (a node's NEEDS): a similar name of theirs is no typo of it
     suggest: bool = True
+    port_type: PortType | None = None  # the port that reads it (None: a script, a NEEDS)
 
 
 @dataclass
@@ -186,7 +187,8 @@ class _Validator:
                 facts.named.add(meaning.writes)
             if meaning.reads is not None:
                 if not port.unwritten_ok:
-                    facts.reads.append(_Read(meaning.reads, param.value_pos, where))
+                    read = _Read(meaning.reads, param.value_pos, where, port_type=port.type)
+                    facts.reads.append(read)
                 facts.named.add(meaning.reads)
             elif meaning.is_literal:
                 value = self.literal(port.type, param, where, facts)
@@ -438,6 +440,8 @@ class _Validator:
                         f" '{key}'" + did_you_mean(key, interface),
                     )
                     continue
+                if not isinstance(value, Ref):
+                    self.literal_feeds(c, key, value, param)
                 if (
                     isinstance(value, Ref)
                     and value.key.lstrip("@")
@@ -452,6 +456,20 @@ class _Validator:
                     continue
                 given.add(key)
             self.instance(c.tree, frozenset(inner | given), seen)
+
+    def literal_feeds(self, c: _Call, key: str, value: Any, param: Param) -> None:
+        """A literal a SubTree call passes as ``key``, against the type of each port of the
+        tree that reads it (as it will at run time: the entry holds the literal)."""
+        for r in self.facts[c.tree].reads:
+            if r.key == key and r.port_type is not None:
+                try:
+                    r.port_type.coerce(value)
+                except PortValueError as exc:
+                    self.error(
+                        param.value_pos,
+                        f"{c.path}: parameter '{key}': {exc} (for {r.where} in tree '{c.tree}')",
+                    )
+                    return
 
 
 def validate(

@@ -623,3 +623,28 @@ def test_a_name_written_in_another_case_is_pointed_out(tmp_path):
     )
     found = problems(tmp_path, "main: M\ntrees:\n  M: {SubTree: {id: Aa}}\n  AA: AlwaysSuccess\n")
     assert found[0][3] == "trees.M/SubTree: tree 'Aa' is not defined (did you mean 'AA'?)"
+
+
+@pytest.mark.parametrize(
+    "given, body, message",
+    [
+        ("ms: -3", 'Sleep: {msec: "{ms}"}', "parameter 'ms': value -3 out of range [0, inf]"),
+        (
+            "gx: abc",
+            'GoToWaypoint: {x: "{gx}", y: 0, z: 1}',
+            "parameter 'gx': expected a number, got 'abc'",
+        ),
+    ],
+)
+def test_a_literal_a_subtree_call_passes_is_checked_by_the_port_it_feeds(
+    tmp_path, given, body, message
+):
+    """Validated, then a fault at run time (an audit); text as XML passes it still converts."""
+    text = f"main: M\ntrees:\n  M: {{SubTree: {{id: H, {given}}}}}\n  H: {{{body}}}\n"
+    [(_, line, _, found)] = problems(tmp_path, text)
+    assert line == 3 and f"trees.M/SubTree: {message} (for trees.H/" in found
+    ok = tmp_path / "ok.yaml"
+    ok.write_text(
+        'main: M\ntrees:\n  M: {SubTree: {id: H, ms: "30"}}\n  H: {Sleep: {msec: "{ms}"}}\n'
+    )
+    assert load(ok).main == "M"
