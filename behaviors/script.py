@@ -107,6 +107,8 @@ def _tokenize(text: str) -> list[_Token]:
             raise ScriptError(
                 f"invalid suffix on number literal {text[m.start() : m.end() + 1]!r}", m.end() + 1
             )
+        if kind == "real" and math.isinf(float(m.group())):  # BT.CPP's stod refuses it
+            raise ScriptError(f"number literal {m.group()!r} is beyond a double's range", i + 1)
         if kind != "space":
             tokens.append(_Token(kind, m.group(), m.start()))
         i = m.end()

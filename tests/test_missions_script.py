@@ -113,6 +113,7 @@ def test_declared_entries_exist_for_assignment(scope):
         ("'x' .. -1", 8, "mixes arithmetic and '..'"),
         ("a ? b : c ? d : e", 11, "nested '?'"),
         ("3abc", 2, "invalid suffix"),
+        ("x := 1e400", 6, "beyond a double's range"),  # BT.CPP's stod refuses it (an audit)
         ("x := 'abc", 6, "unterminated string"),
         ("x := 2 $ 3", 8, "unexpected character '$'"),
         ("(1 + 2", 7, "expected ')'"),
