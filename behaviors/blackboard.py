@@ -12,7 +12,9 @@ run's entries.
 
 An entry *exists* once written or once a port refers to it: BT.CPP 4 creates an (empty) entry
 for every ``{key}`` of a node's ports when it builds the tree, and a script's ``key = ...``
-(assign to an existing entry) accepts those.  :meth:`Scope.declare` records such keys.
+(assign to an existing entry) accepts those.  :meth:`Scope.declare` records such keys.  A
+port of a number or boolean type types its entry, as BT.CPP's does: text written to the entry
+afterwards (a script's ``n := '3'``) is converted to that type, or refused.
 
 We go through ``Blackboard.storage`` rather than py_trees' ``Client`` objects: clients are
 registered process-wide by name with per-key access declarations, which is the opposite of the
@@ -22,7 +24,7 @@ per-run isolation BT.CPP's model needs, and they cost an activity record per acc
 from __future__ import annotations
 
 import itertools
-from typing import Any
+from typing import Any, Callable
 
 from py_trees.blackboard import Blackboard
 
@@ -51,6 +53,10 @@ class Scope:
         self._autoremap = autoremap
         self._local = local  # keys kept here even with autoremap (set by the SubTree call)
         self._declared: set[str] = set() if parent is None else self.root._declared
+        # storage key -> (its C++ type, the conversion of text to it): typed by a port
+        self._typed: dict[str, tuple[str, Callable[[Any], Any]]] = (
+            {} if parent is None else self.root._typed
+        )
         self._resolved: dict[str, str] = {}  # remapping is static: resolve each key once
         self._children = itertools.count(1)
 
@@ -104,16 +110,32 @@ class Scope:
             raise BlackboardError(f"blackboard entry '{key}' has not been written yet") from None
 
     def set(self, key: str, value: Any) -> None:
-        """Write the entry (where ``key`` means in this scope: here, the parent or the root)."""
-        Blackboard.storage[self.storage_key(key)] = value
+        """Write the entry (where ``key`` means in this scope: here, the parent or the root);
+        text to an entry a port typed is converted to its type (BlackboardError if it cannot
+        be)."""
+        full = self.storage_key(key)
+        if value.__class__ is str and full in self._typed:
+            cpp_type, convert = self._typed[full]
+            try:
+                value = convert(value)
+            except ValueError:  # PortValueError is one
+                raise BlackboardError(
+                    f"entry '{key}' is typed {cpp_type} by a port that reads it:"
+                    f" {value!r} is not one"
+                ) from None
+        Blackboard.storage[full] = value
 
     def __contains__(self, key: str) -> bool:
         """Whether the entry has a value."""
         return self.storage_key(key) in Blackboard.storage
 
-    def declare(self, key: str) -> None:
-        """Create the entry without a value (a port refers to it), as BT.CPP does at build time."""
-        self._declared.add(self.storage_key(key))
+    def declare(self, key: str, typed: tuple[str, Callable[[Any], Any]] | None = None) -> None:
+        """Create the entry without a value (a port refers to it), as BT.CPP does at build time;
+        ``typed``: the port's (C++ type, conversion), the first to type it standing."""
+        full = self.storage_key(key)
+        self._declared.add(full)
+        if typed is not None:
+            self._typed.setdefault(full, typed)
 
     def exists(self, key: str) -> bool:
         """Whether the entry was written or declared (what BT.CPP's ``getEntry`` finds)."""

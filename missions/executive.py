@@ -102,7 +102,11 @@ class Executive:
                 outputs[name] = Ref(meaning.writes)
                 scope.declare(meaning.writes)
             if meaning.reads is not None:
-                scope.declare(meaning.reads)  # BT.CPP creates the entries a node's ports name
+                # BT.CPP creates the entries a node's ports name, typed as a typed port is
+                typed = port.type.cpp_type in ("int", "double", "bool")
+                scope.declare(
+                    meaning.reads, (port.type.cpp_type, port.type.coerce) if typed else None
+                )
                 inputs[name] = BoundRef(meaning.reads, port.type)
             elif meaning.is_literal:
                 inputs[name] = port.type.check(meaning.literal) if given else meaning.literal

@@ -196,6 +196,8 @@ def test_a_halted_leaf_leaves_the_vehicle_holding(tmp_path):
 
 
 def test_wrong_typed_entry_fails_the_leaf_with_a_fault_naming_it(tmp_path):
+    """GoToWaypoint's port types entry x as a double, as in BT.CPP: the text SetBlackboard
+    writes into it is refused there, at the node that wrote it."""
     status, _, faults = run(
         tmp_path,
         "Sequence:\n  - SetBlackboard: {value: abc, output_key: '{x}'}\n"
@@ -203,7 +205,16 @@ def test_wrong_typed_entry_fails_the_leaf_with_a_fault_naming_it(tmp_path):
     )
     assert status is Status.FAILURE
     [fault] = faults
-    assert "'x'" in fault.message and "GoToWaypoint" in fault.message
+    assert "entry 'x' is typed double" in fault.message and "SetBlackboard" in fault.message
+    # text that is one is stored as the number (text + 1 would be a script error; BT.CPP
+    # 4.8.2 gives the same, an audit compared)
+    status, _, faults = run(
+        tmp_path,
+        "Sequence:\n  - SetBlackboard: {value: '3', output_key: '{n}'}\n"
+        "  - Repeat: {num_cycles: '{n}', child: AlwaysSuccess}\n"
+        "  - ScriptCondition: {code: 'n + 1 == 4'}",
+    )
+    assert status is Status.SUCCESS and not faults
 
 
 def test_follow_path_round_trips_through_bt_cpp_xml(tmp_path):
