@@ -144,25 +144,33 @@ def test_the_paper_plan_and_a_plan_at_the_basins_edges_load(tmp_path):
     assert len(campaign.load_plan(path).sequences()) == 2
 
 
-def test_a_scenario_heading_beyond_a_turn_is_refused(tmp_path):
-    """1e300° builds a rotation (sin and cos of anything are numbers) that no one meant."""
-    text, line = _edited("basin", "yaw_deg: 180.0", "yaw_deg: 1.0e+300", "dock")
+@pytest.mark.parametrize(
+    "old, new, below_dock, message",
+    [
+        # 1e300° builds a rotation (sin and cos of anything are numbers) that no one meant
+        (
+            "yaw_deg: 180.0",
+            "yaw_deg: 1.0e+300",
+            2,
+            "dock.yaw_deg: value 1e+300 deg out of range [-360.0, 360.0]",
+        ),
+        # wider than the 0.28 m hull, not than the tube's rods behind it (0.37 m across their
+        # axes): the arms would point outwards and guide nothing in
+        (
+            "entrance_diameter: 0.95",
+            "entrance_diameter: 0.36",
+            3,
+            "entrance_diameter: 0.36 m is no funnel: the tube behind it is 0.37 m across",
+        ),
+    ],
+    ids=["heading_beyond_a_turn", "funnel_no_wider_than_its_tube"],
+)
+def test_a_dock_that_cannot_be_meant_is_refused_at_its_line(
+    tmp_path, old, new, below_dock, message
+):
+    text, line = _edited("basin", old, new, "dock")
     path = tmp_path / "scenario.yaml"
     path.write_text(text)
     res = icedock("run", MISSION, "--scenario", path, "--dry-run")
     assert res.returncode == 2 and "Traceback" not in res.stderr
-    assert f"{path}:{line + 2}:" in res.stderr
-    assert "dock.yaw_deg: value 1e+300 deg out of range [-360.0, 360.0]" in res.stderr
-
-
-def test_a_funnel_mouth_no_wider_than_its_tube_is_refused(tmp_path):
-    """0.36 m is wider than the 0.28 m hull, but not than the tube's rods behind it (0.37 m
-    across their axes): the arms would point outwards and guide nothing in."""
-    text, line = _edited("basin", "entrance_diameter: 0.95", "entrance_diameter: 0.36", "dock")
-    path = tmp_path / "scenario.yaml"
-    path.write_text(text)
-    res = icedock("run", MISSION, "--scenario", path, "--dry-run")
-    assert res.returncode == 2 and "Traceback" not in res.stderr
-    assert f"{path}:{line + 3}:" in res.stderr
-    message = "entrance_diameter: 0.36 m is no funnel: the tube behind it is 0.37 m across"
-    assert message in res.stderr
+    assert f"{path}:{line + below_dock}:" in res.stderr and message in res.stderr
