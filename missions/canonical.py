@@ -207,7 +207,7 @@ def _anchors(mission: Mission, source_lines: list[str], text: str) -> list[tuple
     pairs = []
     tops_out = {m.group(1): i for i, s in enumerate(out_lines) if (m := _TOP_KEY.match(s))}
     if _is_xml(mission):  # <root> carries the top-level keys: it stands for the first
-        root = next((i for i, s in enumerate(source_lines) if "<root" in s), None)
+        root = next((i for i, s in enumerate(source_lines) if s.lstrip().startswith("<root")), None)
         if root is not None and tops_out:
             pairs.append((root, min(tops_out.values())))
     else:

@@ -443,7 +443,7 @@ def comments(text: str) -> list[tuple[int, str, bool]]:
         body = data[:-1] if data.endswith(" ") else data  # the space before "-->" is the writer's
         eol = bool(text[start:offset].strip())
         # a comment of several lines is several YAML comments, on those lines
-        for i, line in enumerate(body.replace("&#45;", "-").split("\n")):
+        for i, line in enumerate(body.replace(_DASHES_WRITTEN, _DASHES).split("\n")):
             if line.strip() or i == 0:
                 text_i = line if i == 0 else " " + line.strip()
                 found.append((pos.line - 1 + i, "#" + text_i, eol))
