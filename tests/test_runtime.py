@@ -192,14 +192,15 @@ def test_a_run_whose_physics_diverges_ends_in_error_saying_why():
 
 def test_a_run_whose_thruster_commands_stop_being_numbers_ends_in_error(tmp_path):
     """An audit: a gyro bias of 1e300 °/h made the estimate, then the commands, NaN; MuJoCo
-    zeroes such a command and the run drifted on to its time limit, a 'timeout'."""
-    faults = tmp_path / "f.yaml"
-    faults.write_text("- {type: gyro_bias_step, deg_per_h: 1.0e300}\n")
-    with pytest.warns(RuntimeWarning):  # numpy's overflow, on the way to NaN
-        run = Run(
-            RunOptions(mission=MISSIONS / "dock_from_front.yaml", max_sim_time=30.0, faults=faults)
-        )
-        s = run.execute()
+    zeroes such a command and the run drifted on to its time limit, a 'timeout'.  Such a
+    fault is refused now, and such a sample too; a controller that computes NaN all the same
+    (here made to) must still end the run."""
+    import numpy as np
+
+    run = Run(RunOptions(mission=MISSIONS / "dock_from_front.yaml", max_sim_time=30.0))
+    control = run.vehicle.control
+    run.vehicle.control = lambda est: np.full_like(control(est), np.nan)
+    s = run.execute()
     assert s["outcome"] == "error" and s["sim_time_s"] < 30.0
     assert "the thruster commands are NaN, Inf or huge" in s["last_error"]
 
@@ -213,6 +214,11 @@ def test_a_run_whose_thruster_commands_stop_being_numbers_ends_in_error(tmp_path
             "velocity_mps[0]: value 1000",
         ),
         ("faults", "- {type: sound_speed_error, mps: -1500}\n", "mps: value -1500.0 m/s out of"),
+        (
+            "faults",
+            "- {type: gyro_bias_step, deg_per_h: 1.0e300}\n",
+            "deg_per_h: value 1e+300 deg/h out of range [-36000.0, 36000.0]",
+        ),
     ],
 )
 def test_a_current_or_sound_speed_error_beyond_physics_is_bad_input(tmp_path, kind, text, message):
