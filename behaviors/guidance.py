@@ -128,6 +128,20 @@ _YAW_TEXT = "heading (in the dock frame: relative to facing the dock)"
 _TILT = Float(min=-30.0, max=30.0)
 # GoToWaypoint's pose by component, in the order of its ``pose`` port
 _POSE_PORTS = ("x", "y", "z", "roll_deg", "pitch_deg", "yaw_deg")
+# each pose component's type, the same for a port, a ``pose`` and a path's row: a depth, a
+# heading within a turn, a tilt the vehicle can hold
+_POSE_TYPES = {
+    "x": Float(),
+    "y": Float(),
+    "z": Float(min=0.0),
+    "roll_deg": _TILT,
+    "pitch_deg": _TILT,
+    "yaw_deg": _YAW,
+}
+
+
+def _pose_vector(names: tuple[str, ...]) -> Vector:
+    return Vector(fields=tuple((n, _POSE_TYPES[n]) for n in names))
 
 
 def _listed(names: list[str]) -> str:
@@ -154,25 +168,26 @@ class GoToWaypoint(_GuidanceLeaf):
 
     PORTS = (
         input_port(
-            "x", Float(), default=None, unit="m", description="north (or dock x); x, y, z or pose"
+            "x",
+            _POSE_TYPES["x"],
+            default=None,
+            unit="m",
+            description="north (or dock x); x, y, z or pose",
         ),
-        input_port("y", Float(), default=None, unit="m", description="east (or dock y)"),
-        input_port("z", Float(min=0.0), default=None, unit="m", description="depth"),
-        input_port("yaw_deg", _YAW, default=0.0, unit="deg", description=_YAW_TEXT),
-        input_port("roll_deg", _TILT, default=0.0, unit="deg", description="roll"),
-        input_port("pitch_deg", _TILT, default=0.0, unit="deg", description="pitch"),
+        input_port("y", _POSE_TYPES["y"], default=None, unit="m", description="east (or dock y)"),
+        input_port("z", _POSE_TYPES["z"], default=None, unit="m", description="depth"),
+        input_port(
+            "yaw_deg", _POSE_TYPES["yaw_deg"], default=0.0, unit="deg", description=_YAW_TEXT
+        ),
+        input_port(
+            "roll_deg", _POSE_TYPES["roll_deg"], default=0.0, unit="deg", description="roll"
+        ),
+        input_port(
+            "pitch_deg", _POSE_TYPES["pitch_deg"], default=0.0, unit="deg", description="pitch"
+        ),
         input_port(
             "pose",
-            Vector(
-                fields=(
-                    ("x", Float()),
-                    ("y", Float()),
-                    ("z", Float(min=0.0)),
-                    ("roll_deg", _TILT),
-                    ("pitch_deg", _TILT),
-                    ("yaw_deg", _YAW),
-                )
-            ),
+            _pose_vector(_POSE_PORTS),
             default=None,
             unit="m, m, m, deg, deg, deg",
             description="[x, y, z, roll_deg, pitch_deg, yaw_deg] in one, instead of the six ports",
@@ -225,17 +240,7 @@ class FollowPath(_GuidanceLeaf):
     PORTS = (
         input_port(
             "waypoints",
-            # each row's ranges GoToWaypoint's: a depth, a heading within a turn
-            List(
-                Vector(
-                    fields=(
-                        ("x", Float()),
-                        ("y", Float()),
-                        ("z", Float(min=0.0)),
-                        ("yaw_deg", _YAW),
-                    )
-                )
-            ),
+            List(_pose_vector(("x", "y", "z", "yaw_deg"))),
             unit="m, m, m, deg",
             description="[[x, y, z, yaw_deg], ...]",
         ),

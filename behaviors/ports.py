@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
-from icedock.config import ValueTypeError, check_scalar, did_you_mean, shown
+from icedock.config import ValueTypeError, check_scalar, did_you_mean, range_text, shown
 
 _KEY = r"@?[A-Za-z_][A-Za-z0-9_]*"
 # YAML 1.2 plain scalars (what ruamel reads unquoted): XML attributes are read the same way
@@ -222,10 +222,6 @@ class PortType:
         return self.name
 
 
-def _range_text(lo: float | None, hi: float | None) -> str:
-    return f"[{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}]"
-
-
 @dataclass(frozen=True)
 class _Number(PortType):
     min: float | None = None
@@ -234,7 +230,7 @@ class _Number(PortType):
 
     def _range(self, v: _Real) -> _Real:
         if (self.min is not None and v < self.min) or (self.max is not None and v > self.max):
-            raise PortValueError(f"value {v} out of range {_range_text(self.min, self.max)}")
+            raise PortValueError(f"value {v} out of range {range_text(self.min, self.max)}")
         return v
 
     def schema(self) -> dict[str, Any]:
@@ -248,7 +244,7 @@ class _Number(PortType):
     def describe(self) -> str:
         if self.min is None and self.max is None:
             return self.name
-        return f"{self.name} in {_range_text(self.min, self.max)}"
+        return f"{self.name} in {range_text(self.min, self.max)}"
 
 
 @dataclass(frozen=True)
@@ -510,7 +506,7 @@ class Vector(List):
         }
 
     def describe(self) -> str:
-        """The fields with their types: ``[x: float, z: float in [0, inf], ...]``."""
+        """The fields with their types: ``[x: float, z: float in [0, inf), ...]``."""
         return "[" + ", ".join(f"{n}: {tp.describe()}" for n, tp in self.fields) + "]"
 
 

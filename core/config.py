@@ -62,6 +62,11 @@ def did_you_mean(word: str, choices) -> str:
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
+def range_text(lo: float | None, hi: float | None) -> str:
+    """``[0, 5]``, ``[0, inf)``: an open end where there is no bound (inf itself is refused)."""
+    return f"{'(-inf' if lo is None else f'[{lo}'}, {'inf)' if hi is None else f'{hi}]'}"
+
+
 def read_text(path: str | Path) -> str:
     """A user's text file as UTF-8; unreadable or binary content is an :class:`InputError` at
     1:1."""
@@ -324,9 +329,8 @@ def build(
         ]
         if bad:
             unit = f" {f.metadata['unit']}" if "unit" in f.metadata else ""
-            rng = f"[{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}]"
             for p, v in bad:
-                src.error(node, name, f"{p}: value {v}{unit} out of range {rng}")
+                src.error(node, name, f"{p}: value {v}{unit} out of range {range_text(lo, hi)}")
             ok = False
             continue
         kwargs[name] = value

@@ -51,6 +51,13 @@ class ImuConfig:
     max_rate: float = field(default=35.0, metadata={"min": 0.1, "unit": "rad/s"})
     max_specific_force: float = field(default=160.0, metadata={"min": 10.0, "unit": "m/s²"})
 
+    def in_range(self, gyro: np.ndarray, accel: np.ndarray) -> np.ndarray:
+        """Whether each sample (the last axis: x, y, z) is inside the unit's range; NaN is not."""
+        with np.errstate(invalid="ignore"):  # NaN compares False: refused as it should be
+            rate_ok = (np.abs(gyro) <= self.max_rate).all(axis=-1)
+            force_ok = (np.abs(accel) <= self.max_specific_force).all(axis=-1)
+        return np.asarray(rate_ok & force_ok)
+
 
 @dataclass(frozen=True)
 class DvlConfig:

@@ -493,19 +493,15 @@ class LocalizationService:
     ) -> tuple[NavState, float, float, ImuSample | None]:
         """(x, t, Σdt, last sample used): the filter's vehicle state mechanised through ``queued``.
 
-        Samples at a time already reached (duplicates) and non-finite ones are skipped, as
-        fusion will skip them.
+        Samples at a time already reached (duplicates), non-finite or out of range are skipped,
+        as fusion will skip them.
         """
         gyro = np.array([s.gyro for s in queued], dtype=float).reshape(-1, 3)
         accel = np.array([s.accel for s in queued], dtype=float).reshape(-1, 3)
-        imu = self.cfg.imu
-        with np.errstate(invalid="ignore"):  # NaN compares False: refused as it should be
-            finite = (np.abs(gyro) <= imu.max_rate).all(axis=1) & (
-                np.abs(accel) <= imu.max_specific_force
-            ).all(axis=1)
+        usable = self.cfg.imu.in_range(gyro, accel)
         used, times = [], [f.t]
         for i, s in enumerate(queued):
-            if s.t_valid > times[-1] and finite[i]:
+            if s.t_valid > times[-1] and usable[i]:
                 used.append(i)
                 times.append(s.t_valid)
         if not used:
@@ -608,8 +604,7 @@ class LocalizationService:
         """The prediction: every IMU sample, before or after alignment (it is not an aiding)."""
         if not _finite(s.gyro, s.accel):
             return self._reject("imu", "invalid", s.t_valid)
-        imu = self.cfg.imu
-        if np.abs(s.gyro).max() > imu.max_rate or np.abs(s.accel).max() > imu.max_specific_force:
+        if not self.cfg.imu.in_range(s.gyro, s.accel):
             return self._reject("imu", "out_of_range", s.t_valid)
         # after the newest sample taken, during the rest's alignment as after it
         window = self._alignment_imu

@@ -27,7 +27,7 @@ def test_validate(tmp_path):
     assert result.exit_code == 2
     assert (
         result.stderr == f"error: {bad}:2:24: trees.Main/Sleep: parameter 'msec': "
-        "value -1 out of range [0, inf]\n"
+        "value -1 out of range [0, inf)\n"
     )
     assert result.stdout == f"{RETRY}: ok\n"  # the good file is still listed (issue 17)
 
@@ -35,9 +35,9 @@ def test_validate(tmp_path):
 def test_nodes_reference_lists_every_node_and_port():
     out = run("nodes").output
     assert "RetryUntilSuccessful (Decorator, exactly 1 child)" in out
-    assert "    msec (input, int in [0, inf], ms, required): time allowed to the child" in out
+    assert "    msec (input, int in [0, inf), ms, required): time allowed to the child" in out
     assert (
-        "    hz (input, float in [0.001, inf], Hz, default 10.0): ticking rate of the child" in out
+        "    hz (input, float in [0.001, inf), Hz, default 10.0): ticking rate of the child" in out
     )
 
 

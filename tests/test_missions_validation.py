@@ -114,7 +114,7 @@ def test_wrong_type_and_out_of_range(tmp_path):
             "m.yaml",
             5,
             25,
-            "trees.Main/Sequence[1]/Timeout: parameter 'msec': value -5 out of range [0, inf]",
+            "trees.Main/Sequence[1]/Timeout: parameter 'msec': value -5 out of range [0, inf)",
         ),
         (
             "m.yaml",
@@ -585,7 +585,7 @@ def test_there_are_mission_files():
 @pytest.mark.parametrize(
     "row, message",
     [
-        ("[1, 2, -3, 0]", "item 0: z: value -3.0 out of range [0.0, inf]"),
+        ("[1, 2, -3, 0]", "item 0: z: value -3.0 out of range [0.0, inf)"),
         ("[1, 2, 1, 720]", "item 0: yaw_deg: value 720.0 out of range [-360.0, 360.0]"),
     ],
 )
@@ -628,7 +628,7 @@ def test_a_name_written_in_another_case_is_pointed_out(tmp_path):
 @pytest.mark.parametrize(
     "given, body, message",
     [
-        ("ms: -3", 'Sleep: {msec: "{ms}"}', "parameter 'ms': value -3 out of range [0, inf]"),
+        ("ms: -3", 'Sleep: {msec: "{ms}"}', "parameter 'ms': value -3 out of range [0, inf)"),
         (
             "gx: abc",
             'GoToWaypoint: {x: "{gx}", y: 0, z: 1}',

@@ -536,7 +536,7 @@ def test_a_wrong_value_gets_the_message_yaml_gives(tmp_path):
     )
     assert [msg for *_, msg in in_xml] == [msg for *_, msg in in_yaml]
     assert [msg for *_, msg in in_xml][:2] == [
-        "trees.M/Sequence[0]/GoToWaypoint: parameter 'z': value -2.0 out of range [0.0, inf]",
+        "trees.M/Sequence[0]/GoToWaypoint: parameter 'z': value -2.0 out of range [0.0, inf)",
         "trees.M/Sequence[0]/GoToWaypoint: parameter 'speed': value 5.0 out of range [0.01, 2.0]",
     ]
 
