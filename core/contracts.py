@@ -409,6 +409,20 @@ class Waypoint:
     tolerance_yaw: float = np.deg2rad(2.0)  # rad
     speed: float = 0.3  # m/s, cruise speed along the line of sight
 
+    def __post_init__(self):
+        # a NaN goal became NaN thruster commands, and a text yaw mode read as hold yaw: the
+        # guidance is given nothing it cannot fly (the mission's ports refuse these earlier)
+        if np.shape(self.position) != (3,) or np.shape(self.attitude) != (3,):
+            raise ValueError("Waypoint position and attitude must each be 3 numbers")
+        if not (np.isfinite(self.position).all() and np.isfinite(self.attitude).all()):
+            raise ValueError("Waypoint position and attitude must be finite")
+        if not isinstance(self.yaw_mode, YawMode):
+            raise ValueError(f"Waypoint yaw_mode must be a YawMode, not {self.yaw_mode!r}")
+        for name in ("tolerance_position", "tolerance_yaw", "speed"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0.0):
+                raise ValueError(f"Waypoint {name} must be a positive number, not {value!r}")
+
 
 @dataclass(frozen=True)
 class Push:

@@ -1,7 +1,8 @@
 """AprilTag 36h11 markers for the MuJoCo world: textures made at build time, MJCF to place them.
 
 Textures come from OpenCV's own dictionary (the detector's ground truth), never from downloaded
-assets, and are cached as PNGs under ``build/`` (not committed).
+assets, and are cached as PNGs in the user's cache folder (never inside the installed package,
+which may be read-only; nothing is committed).
 
 Orientation (the "mirrored texture" problem).  MuJoCo maps a 2-D texture onto a box by
 projecting it along the geom's z axis (object-linear texgen), so *every* face shows the
@@ -16,6 +17,7 @@ image, the rims show the white quiet zone) face the wall or are edge-on.
 from __future__ import annotations
 
 import os
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,8 +37,6 @@ THICKNESS = 0.002  # m, of the tag plate
 # The detector first misses these renders at 14–22 px (more the more oblique); design for 32.
 RING_TAG_SIZE = 0.70  # m: 39 px at 10 m head-on, still ≥ 32 px at 10 m up to 34° off-axis
 CENTRE_TAG_SIZE = 0.30  # m: 33 px at 5 m; at 0.5 m 333 px, inside 480 px with ±6 cm to spare
-
-_DEFAULT_CACHE = Path(__file__).resolve().parent.parent / "build" / "tags"
 
 
 def _modules_black() -> int:
@@ -61,22 +61,38 @@ def tag_image(tag_id: int) -> np.ndarray:
     return cv2.copyMakeBorder(marker, q, q, q, q, cv2.BORDER_CONSTANT, value=255)
 
 
-def cache_dir() -> Path:
-    """Where generated textures go: ``$ICEDOCK_BUILD_DIR/tags`` or ``<repo>/build/tags``."""
+def cache_dirs() -> list[Path]:
+    """Where generated textures may go, in order: ``$ICEDOCK_BUILD_DIR/tags`` if set, else the
+    user's cache (``$XDG_CACHE_HOME`` or ``~/.cache``, then ``icedock/tags``); the system's
+    temporary folder last, for an account with no writable home."""
     root = os.environ.get("ICEDOCK_BUILD_DIR")
-    return Path(root) / "tags" if root else _DEFAULT_CACHE
+    if root:
+        return [Path(root) / "tags"]
+    cache = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return [Path(cache) / "icedock" / "tags", Path(tempfile.gettempdir()) / "icedock" / "tags"]
 
 
 def tag_texture_path(tag_id: int, directory: Path | None = None) -> Path:
-    """PNG of tag ``tag_id``, written on first use (the content depends only on the id)."""
-    directory = Path(directory) if directory is not None else cache_dir()
-    path = directory / f"tag36h11_{tag_id:03d}_q{QUIET_MODULES}_p{PIXELS_PER_MODULE}.png"
-    if not path.exists():
-        directory.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{os.getpid()}.png")  # atomic against parallel builders
-        cv2.imwrite(str(tmp), tag_image(tag_id))
-        tmp.replace(path)
-    return path
+    """PNG of tag ``tag_id``, written on first use (the content depends only on the id).
+
+    Raises OSError, naming every folder tried, when none can be written."""
+    name = f"tag36h11_{tag_id:03d}_q{QUIET_MODULES}_p{PIXELS_PER_MODULE}.png"
+    folders = [Path(directory)] if directory is not None else cache_dirs()
+    for folder in folders:
+        path = folder / name
+        if path.exists():
+            return path
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".{os.getpid()}.png")  # atomic against parallel builders
+            if not cv2.imwrite(str(tmp), tag_image(tag_id)):
+                raise OSError(f"cannot write {tmp}")
+            tmp.replace(path)
+            return path
+        except OSError:
+            continue
+    tried = ", ".join(str(f) for f in folders)
+    raise OSError(f"cannot write the tag textures in any of {tried} (set $ICEDOCK_BUILD_DIR)")
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ Tolerances come from the optics, not from the runs:
 """
 
 import os
+import tempfile
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -61,6 +62,23 @@ def ids(observations):
 
 
 # --------------------------------------------------------------------------- tags
+def test_textures_go_to_the_users_cache_and_never_into_the_package(tmp_path, monkeypatch):
+    """An installed package may be read-only (an audit's run failed writing into
+    site-packages): the textures go to the user's cache, or the temporary folder when that
+    cannot be written."""
+    monkeypatch.delenv("ICEDOCK_BUILD_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    path = tag_texture_path(3)
+    assert path.parent == tmp_path / "cache" / "icedock" / "tags"
+    blocked = tmp_path / "a_file"
+    blocked.write_text("")  # a folder below a file cannot be made, even by root
+    monkeypatch.setenv("XDG_CACHE_HOME", str(blocked))
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
+    path = tag_texture_path(3)
+    assert path.parent == tmp_path / "tmp" / "icedock" / "tags"
+    np.testing.assert_array_equal(cv2.imread(str(path), cv2.IMREAD_GRAYSCALE), tag_image(3))
+
+
 def test_texture_decodes_and_has_its_quiet_zone(tmp_path):
     image = cv2.imread(str(tag_texture_path(42, tmp_path)), cv2.IMREAD_GRAYSCALE)
     np.testing.assert_array_equal(image, tag_image(42))
