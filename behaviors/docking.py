@@ -29,7 +29,7 @@ from typing import ClassVar
 
 import numpy as np
 from icedock.behaviors.node import ActionNode, BtNode, Status
-from icedock.behaviors.ports import Float, Port, input_port
+from icedock.behaviors.ports import Bool, Float, Port, input_port
 from icedock.behaviors.registry import register
 from icedock.contracts import PoseEstimate, Push, Waypoint, YawMode, euler_to_matrix
 
@@ -92,14 +92,15 @@ class StuckMonitor:
     integrated over the ticks — the vehicle's own odometry (DVL and IMU), which corrections of
     the *position* estimate do not move.  (Measured on the estimated position instead, a
     vehicle held on an arm while the tags pull its estimate a few centimetres along the axis
-    was reported 18 s late.)  The timer restarts whenever the best distance travelled grows by
-    ``progress_m``.  A slow vehicle gains ``progress_m`` within ``stuck_time_s`` (any speed
-    above progress_m / stuck_time_s, 5 mm/s with the defaults) and is never reported; one held
-    by the arms or the tube gains nothing and is.
+    was reported 18 s late.)  The vehicle is stuck when its farthest point into the dock has
+    moved on by no more than ``progress_m`` over the last ``stuck_time_s``: a sliding window,
+    so a stop is reported ``stuck_time_s`` after the motion ended.  (Counted from the last
+    whole ``progress_m`` gained instead, a vehicle that crept the last centimetres onto a snag
+    was reported 13.8 s after it stood still, with 10 s asked: an audit.)  A slow vehicle gains
+    ``progress_m`` in every window (any speed above progress_m / stuck_time_s, 5 mm/s with the
+    defaults) and is never reported; one held by the arms or the tube gains nothing and is.
+    Backing off and coming again is no progress: the farthest point is what counts.
     """
-
-    since: float | None  # when the best distance last grew (None: not started)
-    t: float | None  # the time of the last sample
 
     def __init__(self, stuck_time_s: float, progress_m: float):
         self.stuck_time_s = stuck_time_s
@@ -108,17 +109,23 @@ class StuckMonitor:
 
     def restart(self) -> None:
         """Forget the progress so far (a new stage)."""
-        self.travelled, self.best, self.since, self.t = 0.0, 0.0, None, None
+        self.travelled, self.best = 0.0, 0.0
+        self.t: float | None = None  # the time of the last sample
+        # (t, farthest point by then), from the newest at or before t − stuck_time_s on
+        self._window: deque[tuple[float, float]] = deque()
 
     def stuck(self, t: float, speed_in: float) -> bool:
         """At time ``t`` with the estimated speed into the dock ``speed_in`` (m/s)."""
         if self.t is not None:
             self.travelled += speed_in * (t - self.t)
         self.t = t
-        if self.since is None or self.travelled > self.best + self.progress_m:
-            self.best, self.since = self.travelled, t
-            return False
-        return t - self.since >= self.stuck_time_s
+        self.best = max(self.best, self.travelled)
+        window = self._window
+        window.append((t, self.best))
+        while len(window) > 1 and window[1][0] <= t - self.stuck_time_s:
+            window.popleft()
+        t0, best0 = window[0]
+        return t - t0 >= self.stuck_time_s and self.best - best0 <= self.progress_m
 
 
 def speed_into_dock(node: BtNode, est: PoseEstimate) -> float:
@@ -163,6 +170,7 @@ class WaitForDockingCommand(ActionNode):
     PORTS = (
         input_port(
             "command",
+            Bool(),
             default="{dock_command}",
             description="the docking command (true, or an entry nobody wrote: go)",
             unwritten_ok=True,
@@ -170,10 +178,11 @@ class WaitForDockingCommand(ActionNode):
     )
 
     def on_start(self) -> Status:
-        """SUCCESS for a true command (also 1 or "true", as scripts and XML write it) or an entry
-        nobody wrote; otherwise publish WAIT_FOR_COMMAND and check again next tick."""
-        command = self.input_or("command", True)
-        if command is True or command in (1, "true", "True", "1"):
+        """SUCCESS for a true command or an entry nobody wrote; otherwise publish
+        WAIT_FOR_COMMAND and check again next tick.  The entry is read as BT.CPP reads a bool
+        (a number is true unless 0, "true"/"false" text is parsed); anything else ("maybe")
+        fails the node, naming the port, rather than wait for ever."""
+        if self.input_or("command", True):
             return Status.SUCCESS
         publish_state(self, DockingState.WAIT_FOR_COMMAND)
         return Status.RUNNING

@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Sequence
-from typing import cast
+from collections.abc import Mapping, Sequence
+from typing import Any, cast
 
 import numpy as np
 from icedock.behaviors.docking import (
@@ -285,6 +285,24 @@ class DockingConditions(ControlNode):
                 raise MissionError(
                     [Diagnostic(file, line, column, f"{child.args.path}: {problem}")]
                 )
+
+    @classmethod
+    def check_static(cls, params: Mapping[str, Any], n_children: int) -> list[str]:
+        """A threshold the scores (each 0 … 1) could never reach: the conditions would abort
+        every docking at its first tick."""
+        threshold = params.get("threshold")
+        if threshold is None:
+            return []
+        mode = params.get("mode", "sum")
+        reach = 1.0 if mode == "probability" else float(n_children)
+        if threshold > reach:
+            what = (
+                "the mean of the scores"
+                if mode == "probability"
+                else (f"the sum of {n_children} scores")
+            )
+            return [f"parameter 'threshold': {threshold} is more than {what} can reach ({reach:g})"]
+        return []
 
     @classmethod
     def child_problem(cls, child: type[BtNode]) -> str | None:

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from cli_runner import icedock
 from icedock.behaviors.clock import ManualClock
-from icedock.behaviors.docking import DockingPlan
+from icedock.behaviors.docking import DockingPlan, StuckMonitor
 from icedock.behaviors.node import Status
 from icedock.config import InputError
 from icedock.contracts import (
@@ -247,6 +247,26 @@ def test_stuck_is_detected_stuck_time_after_progress_stops(tmp_path):
         w.clock.advance(DT)
     assert w.board("@docking_error") == "stuck"
     assert 6.0 - 1e-6 <= w.clock.now() - t_blocked <= 6.0 + 2.0
+
+
+@pytest.mark.parametrize("creep_m", np.arange(0.005, 0.15, 0.005).round(3))
+def test_a_vehicle_creeping_onto_a_snag_is_stuck_within_stuck_time_of_standing_still(creep_m):
+    """As in an audit's snag run: 0.1 m/s into the dock, then held by friction, the last
+    ``creep_m`` crept at an ever slower speed (the remaining distance decaying with a 2 s time
+    constant).  Counted from the last whole 5 cm gained, the report came 13.8 s after the
+    vehicle stood still with 10 s asked; the issue allows stuck_time_s + 2 s, whatever the
+    creep."""
+    dt, tau = 0.1, 2.0
+    monitor, t, stuck_at, still_at = StuckMonitor(10.0, 0.05), 0.0, None, None
+    while stuck_at is None and t < 60.0:
+        speed = 0.1 if t < 3.0 else creep_m / tau * np.exp(-(t - 3.0) / tau)
+        if still_at is None and speed < 0.05 / 10.0:  # slower than a slow vehicle may be
+            still_at = t
+        if monitor.stuck(t, speed):
+            stuck_at = t
+        t = round(t + dt, 9)
+    assert stuck_at is not None and still_at is not None
+    assert still_at <= stuck_at <= still_at + 10.0 + 2.0
 
 
 def test_a_slow_vehicle_is_not_stuck(tmp_path):
@@ -539,6 +559,28 @@ def test_wait_for_docking_command(tmp_path):
             f'Sequence: [{{WaitForDockingCommand: {{command: "{{{key}}}"}}}}, AlwaysSuccess]',
         )
         assert w.tick() is Status.SUCCESS
+
+
+def test_a_docking_command_that_is_no_boolean_is_an_error_not_a_wait(tmp_path):
+    """An audit: 'maybe' as the command validated and then waited for ever, with no message."""
+    with pytest.raises(InputError, match="parameter 'command': expected true or false, got 'mayb"):
+        World(tmp_path, "Sequence: [{WaitForDockingCommand: {command: maybe}}, AlwaysSuccess]")
+    for value, status in ((1, Status.SUCCESS), (0, Status.RUNNING), ("true", Status.SUCCESS)):
+        w = World(
+            tmp_path,
+            "Sequence: [WaitForDockingCommand, AlwaysSuccess]",
+            blackboard={"dock_command": value},
+        )
+        assert w.tick() is status, value  # as BT.CPP reads a bool entry
+    w = World(
+        tmp_path,
+        "Sequence: [WaitForDockingCommand, AlwaysSuccess]",
+        blackboard={"dock_command": "yes"},
+    )
+    assert w.tick() is Status.FAILURE
+    assert "parameter 'command' (from '{dock_command}'): expected true or false, got 'yes'" in (
+        w.ex.context.faults[-1].message
+    )
 
 
 def test_docking_conditions_takes_checkers_only(tmp_path):
