@@ -39,6 +39,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TypeVar, overload
 
+from icedock.behaviors import services
 from icedock.behaviors.node import BtNode, NodeKind
 from icedock.behaviors.ports import Port
 
@@ -121,6 +122,13 @@ class Registry:
             ports = {p.name: p for p in c.PORTS}
             if len(ports) != len(c.PORTS):
                 raise ValueError(f"node type '{node_id}' declares a port twice")
+            unknown = [n for n in c.SERVICES if n not in services.PROTOCOLS]
+            if unknown:
+                raise ValueError(
+                    f"node type '{node_id}' uses the unknown service"
+                    f" {', '.join(repr(n) for n in unknown)} (services:"
+                    f" {', '.join(services.PROTOCOLS)})"
+                )
             self._models[node_id] = NodeModel(
                 node_id, c, c.KIND, ports, c.CHILDREN, _description(c)
             )

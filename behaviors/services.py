@@ -26,6 +26,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 import numpy.typing as npt
 from icedock.behaviors.clock import Clock
+from icedock.config import did_you_mean
 from icedock.contracts import PoseEstimate, Push, Waypoint
 
 
@@ -123,23 +124,34 @@ PROTOCOLS: dict[str, type] = {
 
 
 def problem(context: Any, names: Iterable[str]) -> str | None:
-    """Why ``context`` cannot serve a node that uses the services ``names``, or None."""
+    """Why ``context`` cannot serve a node that uses the services ``names``, or None: every
+    missing service and every wrong one, together."""
+    names = list(names)
     missing = [n for n in names if getattr(context, n, None) is None]
+    why = []
     if missing:
-        return (
+        why.append(
             f"needs the service{'s' if len(missing) > 1 else ''}"
             f" {', '.join(repr(m) for m in missing)}, which this run does not "
             f"provide (vehicle nodes run under `icedock run`, not `icedock tick`)"
         )
-    wrong = [n for n in names if not isinstance(getattr(context, n), PROTOCOLS[n])]
-    if wrong:
-        return "; ".join(
-            f"needs a {PROTOCOLS[n].__name__} as service '{n}',"
-            f" but its {type(getattr(context, n)).__name__} "
-            f"lacks {', '.join(_lacking(getattr(context, n), PROTOCOLS[n]))}"
-            for n in wrong
-        )
-    return None
+    for n in names:
+        given = getattr(context, n, None)
+        if given is not None and not isinstance(given, PROTOCOLS[n]):
+            why.append(
+                f"needs a {PROTOCOLS[n].__name__} as service '{n}', but its"
+                f" {type(given).__name__} lacks {', '.join(_lacking(given, PROTOCOLS[n]))}"
+            )
+    return "; ".join(why) or None
+
+
+def misspelt(names: Iterable[str]) -> list[str]:
+    """``'x' (did you mean 'y'?)`` for each of ``names`` that is no service but close to one: a
+    misspelt keyword argument.  Other names stay allowed, as a run's own context entries for
+    its own nodes (a test's ``trace``)."""
+    return [
+        f"{n!r}{hint}" for n in names if n not in PROTOCOLS and (hint := did_you_mean(n, PROTOCOLS))
+    ]
 
 
 def _lacking(obj: Any, protocol: type) -> list[str]:

@@ -56,12 +56,19 @@ class Executive:
         registry: Registry = REGISTRY,
         clock: Clock | None = None,
         blackboard: Mapping[str, Any] | None = None,
-        **services: Any,
+        **provided: Any,
     ):
         self.mission = mission
         self.registry = registry
         self.clock = clock if clock is not None else ManualClock()
-        self.context = Context(self.clock, **services)
+        # a misspelt service or a clock without now() is the caller's mistake, not the
+        # mission's: said at once, not as an AttributeError at the first tick
+        misspelt = services.misspelt(provided)
+        if misspelt:
+            raise TypeError(f"Executive: no service {', '.join(misspelt)}")
+        if not isinstance(self.clock, Clock):
+            raise TypeError(f"Executive: the clock must have now(), not {self.clock!r}")
+        self.context = Context(self.clock, **provided)
         self.context.enums = registry.enums
         self.scope = Scope.for_run()
         for key, value in (blackboard or {}).items():

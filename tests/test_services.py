@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from icedock.behaviors.node import ActionNode
+from icedock.behaviors.registry import REGISTRY
 from icedock.config import InputError
 from icedock.contracts import DockPose
 from icedock.missions import load
@@ -50,6 +52,37 @@ def test_a_wrong_service_says_what_it_lacks(tmp_path):
             localization=Loc(),
             dock=DockPose(np.zeros(3), 0.0),
         )
+
+
+def test_a_missing_and_a_wrong_service_are_said_together(tmp_path):
+    """An audit: with one missing, the wrong one alongside was said only once that was given."""
+    with pytest.raises(InputError) as err:
+        Executive(mission(tmp_path, "GoToWaypoint: {x: 1, y: 2, z: 3}"), guidance=object())
+    message = err.value.diagnostics[0].message
+    assert "needs the services 'localization', 'dock'" in message
+    assert "needs a Guidance as service 'guidance', but its object lacks" in message
+
+
+def test_a_clock_without_now_or_a_misspelt_service_is_said_when_built(tmp_path):
+    """Audits: the executive built with clock=5 failed at the first tick with an
+    AttributeError, and a misspelt service was taken silently."""
+    m = mission(tmp_path, "Timeout: {msec: 1000, child: {Sleep: {msec: 300}}}")
+    with pytest.raises(TypeError, match="the clock must have now"):
+        Executive(m, clock=5)
+    with pytest.raises(TypeError, match=r"no service 'gudiance' \(did you mean 'guidance'\?\)"):
+        Executive(m, gudiance=object())
+    with Executive(m, trace=[]) as ex:  # a run's own context entry, for its own nodes
+        assert ex.context.trace == []
+
+
+def test_a_node_using_an_unknown_service_is_refused_when_registered():
+    registry = REGISTRY.extend()
+
+    class Sonar(ActionNode):
+        SERVICES = ("sonar",)
+
+    with pytest.raises(ValueError, match="node type 'Sonar' uses the unknown service 'sonar'"):
+        registry.register(Sonar)
 
 
 def test_tick_refuses_vehicle_nodes_up_front():
