@@ -16,6 +16,7 @@ IMU samples already received.
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import itertools
 import operator
@@ -285,7 +286,13 @@ class LocalizationService:
         refused here, before it could enter the queues ordered by time: a non-finite time of
         arrival or validity (``invalid_time``), or a time of validity after its arrival
         (``future``: nothing is measured before it is true).  A sample whose arrival is still
-        ahead waits for it, however far ahead."""
+        ahead waits for it, however far ahead.  A sample whose fields are not what its type
+        says (text for a number, two components for three) is refused as ``malformed``; an
+        object that is no sensor sample at all is the caller's error (TypeError)."""
+        if not isinstance(sample, _FUSED_TYPES):
+            raise TypeError(f"not a sensor sample the estimator fuses: {sample!r:.80}")
+        if not _well_formed(sample):
+            return self._reject(sensor_name(sample), "malformed", _time_or_nan(sample))
         if not (np.isfinite(sample.t_arrival) and np.isfinite(sample.t_valid)):
             return self._reject(sensor_name(sample), "invalid_time", sample.t_valid)
         if time_tick(sample.t_valid) > time_tick(sample.t_arrival):
@@ -1006,6 +1013,83 @@ def _aiding(s: Sample) -> Aiding:
     if aiding is None:
         raise TypeError(f"not a sensor sample the estimator fuses: {type(s).__name__}")
     return aiding
+
+
+# The array fields of each sample type and their shapes; every other field is checked
+# against its annotation (a real number, a bool).
+_SHAPES: dict[type, dict[str, tuple[int, ...]]] = {
+    ImuSample: {"gyro": (3,), "accel": (3,)},
+    DvlSample: {"velocity": (3,)},
+    WaterTrackSample: {"velocity": (3,)},
+    PressureSample: {},
+    UsblSample: {"position": (2,), "covariance": (2, 2)},
+    CameraSample: {},
+    DockContactSample: {},
+}
+_FUSED_TYPES = tuple(_SHAPES)
+_TAG_SHAPES: dict[str, tuple[int, ...]] = {"pixels": (4, 2), "bearings": (4, 3)}
+
+
+def _real(value: Any) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_)
+    )
+
+
+def _array(value: Any, shape: tuple[int, ...]) -> bool:
+    return (
+        isinstance(value, (np.ndarray, list, tuple))
+        and np.shape(value) == shape
+        and np.asarray(value).dtype.kind in "fiu"
+    )
+
+
+# each checked class's fields and their annotations (text: the contracts postpone them)
+_ANNOTATIONS = {
+    cls: {f.name: str(f.type) for f in dataclasses.fields(cls)}
+    for cls in (*_FUSED_TYPES, TagObservation)
+}
+
+
+def _fields_match(
+    obj: Any, shapes: dict[str, tuple[int, ...]], annotations: dict[str, str]
+) -> bool:
+    for name, kind in annotations.items():
+        value = getattr(obj, name)
+        if name in shapes:
+            ok = _array(value, shapes[name])
+        elif kind == "float":
+            ok = _real(value)
+        elif kind == "float | None":
+            ok = value is None or _real(value)
+        elif kind == "bool":
+            ok = isinstance(value, (bool, np.bool_))
+        elif kind == "int":
+            ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+        else:  # the camera's tags, checked below
+            ok = True
+        if not ok:
+            return False
+    return True
+
+
+def _well_formed(s: Sample) -> bool:
+    """Whether every field of ``s`` has its type's kind and shape (values are checked later:
+    NaN, range and time are their own reasons)."""
+    kind = next(c for c in type(s).__mro__ if c in _SHAPES)  # a subclass: as its base
+    if not _fields_match(s, _SHAPES[kind], _ANNOTATIONS[kind]):
+        return False
+    if isinstance(s, CameraSample):
+        return isinstance(s.tags, (tuple, list)) and all(
+            isinstance(o, TagObservation)
+            and _fields_match(o, _TAG_SHAPES, _ANNOTATIONS[TagObservation])
+            for o in s.tags
+        )
+    return True
+
+
+def _time_or_nan(s: Sample) -> float:
+    return float(s.t_valid) if _real(s.t_valid) else float("nan")
 
 
 def sensor_name(s: Sample) -> str:

@@ -8,7 +8,8 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-from icedock.contracts import CameraModel, DvlSample, PressureSample, UsblSample
+import pytest
+from icedock.contracts import CameraModel, DvlSample, PressureSample, Sample, UsblSample
 from icedock.estimation.config import LocalizationConfig
 from icedock.estimation.service import LocalizationService
 from synthetic_nav import NavScenario, generate, run_service
@@ -56,3 +57,34 @@ def test_a_refusal_at_push_is_logged_with_the_sensor_and_reason():
     assert service.health().rejected == {
         "usbl": {"invalid_time": 1, "future": 1, "uninitialized": 1}
     }
+
+
+def test_malformed_samples_are_refused_when_pushed_and_change_nothing():
+    """An audit: text for a pressure, two DVL components for three, a sigma of None reached
+    the filter's arithmetic and raised there (a TypeError, a broadcast ValueError), uncounted."""
+    run = generate(5, NavScenario(duration=20.0))
+    pressure, dvl = run.of_type(PressureSample), run.of_type(DvlSample)
+    usbl = run.of_type(UsblSample)
+    bad = [
+        replace(pressure[100], pressure="101325"),
+        replace(pressure[110], pressure=None),
+        replace(pressure[120], t_valid="1.0"),
+        replace(dvl[40], velocity=np.zeros(2)),
+        replace(dvl[41], sigma=None),
+        replace(dvl[42], bottom_lock="yes"),
+        replace(usbl[3], covariance=np.eye(3)),
+    ]
+    clean = run_service(run, LocalizationConfig(), P0, seed=2)
+    dirty = run_service(run, LocalizationConfig(), P0, seed=2, samples=run.samples + bad)
+    health, before = dirty.service.health(), clean.service.health()
+    for sensor, n in (("pressure", 3), ("dvl", 3), ("usbl", 1)):
+        assert health.rejected[sensor] == before.rejected.get(sensor, {}) | {"malformed": n}
+    assert health.accepted == before.accepted
+    np.testing.assert_array_equal(dirty.error, clean.error)
+
+
+def test_an_object_that_is_no_sensor_sample_is_the_callers_error():
+    service = LocalizationService(LocalizationConfig(), [], CameraModel())
+    for thing in ("hello", Sample(1.0, 1.0)):
+        with pytest.raises(TypeError, match="not a sensor sample the estimator fuses"):
+            service.push(thing)
