@@ -319,18 +319,10 @@ def build(
         if value is _MISSING:
             ok = False
             continue
-        lo, hi = f.metadata.get("min"), f.metadata.get("max")
-        # a number, or each number of a vector (a velocity's components)
-        items = [(path, value)] if _is_number(value) else []
-        if isinstance(value, (tuple, list)) and all(_is_number(v) for v in value):
-            items = [(f"{path}[{i}]", v) for i, v in enumerate(value)]
-        bad = [
-            (p, v) for p, v in items if (lo is not None and v < lo) or (hi is not None and v > hi)
-        ]
+        bad = out_of_range(f, value, path)
+        for message in bad:
+            src.error(node, name, message)
         if bad:
-            unit = f" {f.metadata['unit']}" if "unit" in f.metadata else ""
-            for p, v in bad:
-                src.error(node, name, f"{p}: value {v}{unit} out of range {range_text(lo, hi)}")
             ok = False
             continue
         kwargs[name] = value
@@ -343,6 +335,37 @@ def build(
         src.error(node, named if named in fields and named in node else None, f"{label}: {exc}")
         return _MISSING
     return obj
+
+
+def out_of_range(f: dataclasses.Field, value: Any, path: str) -> list[str]:
+    """A message for each number of ``value`` (a number, or each of a vector's) outside the
+    ``min``/``max`` of field ``f``'s metadata; NaN is outside any range."""
+    lo, hi = f.metadata.get("min"), f.metadata.get("max")
+    if lo is None and hi is None:
+        return []
+    items = [(path, value)] if _is_number(value) else []
+    if isinstance(value, (tuple, list)) and all(_is_number(v) for v in value):
+        items = [(f"{path}[{i}]", v) for i, v in enumerate(value)]
+    unit = f" {f.metadata['unit']}" if "unit" in f.metadata else ""
+    return [
+        f"{p}: value {v}{unit} out of range {range_text(lo, hi)}"
+        for p, v in items
+        if (lo is not None and not v >= lo) or (hi is not None and not v <= hi)
+    ]
+
+
+class Ranged:
+    """Base of a configuration dataclass whose fields' ``min``/``max`` metadata hold however it
+    is made: loaded from YAML (:func:`build` says each bad field with its line first) or built
+    in Python, where the first value out of range raises ValueError naming its field (a
+    damping mismatch of 1.5 gave negative damping; a control rate of 0 a ZeroDivisionError).
+    A subclass with its own ``__post_init__`` calls this one first."""
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]  # on dataclasses only
+            bad = out_of_range(f, getattr(self, f.name), f.name)
+            if bad:
+                raise ValueError(f"{type(self).__name__}.{bad[0]}")
 
 
 def _is_number(value: Any) -> bool:

@@ -5,8 +5,8 @@ vehicle/) and the simulator (sim/) meet only through these types.
 
 Frames (decided once; see README "Conventions")
 -----------------------------------------------
-* Navigation frame ``n``: NED (x north, y east, z down), origin at the basin's surface corner
-  chosen by the scenario.  Depth is ``+z``.
+* Navigation frame ``n``: NED (x north, y east, z down), origin at the centre of the basin's
+  surface (in the lake, the water line in the ice hole).  Depth is ``+z``.
 * Body frame ``b``: FRD (x forward along the hull axis, y starboard, z down), origin at the
   centre of the hull (CO, which is also the centre of buoyancy, CB).
 * Camera frame ``c``: OpenCV (z along the optical axis, x right in the image, y down in the

@@ -14,6 +14,7 @@ from typing import Literal
 
 import numpy as np
 from icedock import config
+from icedock.config import Ranged
 from icedock.contracts import DVL_POSITION_B, DetectorModel
 
 Aiding = Literal["dead_reckoning", "markers", "usbl", "full"]
@@ -29,7 +30,7 @@ AIDING_SENSORS: dict[str, frozenset[str]] = {
 
 
 @dataclass(frozen=True)
-class ImuConfig:
+class ImuConfig(Ranged):
     """The INS's IMU error model, per axis: white-noise densities, bias random walks and the
     biases' initial 1σ."""
 
@@ -60,7 +61,7 @@ class ImuConfig:
 
 
 @dataclass(frozen=True)
-class DvlConfig:
+class DvlConfig(Ranged):
     """DVL updates: lever arm, χ² gate, and the checks that tell a bad velocity from a drifted
     filter (the acceleration bound, the consensus fallback)."""
 
@@ -83,7 +84,7 @@ class DvlConfig:
 
 
 @dataclass(frozen=True)
-class WaterTrackConfig:
+class WaterTrackConfig(Ranged):
     """DVL water-track updates (beyond the paper): the head's velocity through the water, which
     a DVL still measures where the bottom is out of its range.  It is velocity over ground less
     the current, so the current is a state (north, east), learnt while bottom track and water
@@ -98,7 +99,7 @@ class WaterTrackConfig:
 
 
 @dataclass(frozen=True)
-class PressureConfig:
+class PressureConfig(Ranged):
     """Pressure updates: the depth conversion (ρ, p_atm), the sensor σ and gate, and the
     atmospheric offset and its rate, which the filter estimates as states."""
 
@@ -119,7 +120,7 @@ class PressureConfig:
 
 
 @dataclass(frozen=True)
-class UsblConfig:
+class UsblConfig(Ranged):
     """USBL updates: how late a fix may arrive, its χ² gate and the consensus that accepts a
     persistent correction."""
 
@@ -138,7 +139,7 @@ class UsblConfig:
 
 
 @dataclass(frozen=True)
-class ZeroVelocityConfig:
+class ZeroVelocityConfig(Ranged):
     """Zero-velocity updates from the dock's end-stop switch (beyond the paper, which has none).
 
     A switch reported closed says the nose is pressed on the end stop, which is fixed: the
@@ -164,7 +165,7 @@ class ZeroVelocityConfig:
 
 
 @dataclass(frozen=True)
-class MarkerConfig:
+class MarkerConfig(Ranged):
     """Tag-corner updates: how markers enter the state (``mode``), gate, iterations,
     re-anchoring from the tags and the detector's calibration."""
 
@@ -191,7 +192,7 @@ class MarkerConfig:
 
 
 @dataclass(frozen=True)
-class UkfConfig:
+class UkfConfig(Ranged):
     """The sigma-point scaling (Merwe's α, β, κ) of :class:`~icedock.estimation.ukf.ManifoldUKF`,
     and how the IMU step propagates the covariance.
 
@@ -210,7 +211,7 @@ class UkfConfig:
 
 
 @dataclass(frozen=True)
-class LocalizationConfig:
+class LocalizationConfig(Ranged):
     """The ``localization`` section: what is fused (``aiding``), when, and each sensor's update."""
 
     aiding: Aiding = "full"

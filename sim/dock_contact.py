@@ -15,13 +15,14 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
+from icedock.config import Ranged
 from icedock.contracts import DockContactSample
 from icedock.sim.dock import SWITCH
 from icedock.sim.sensing import ScheduledSensor, SensorSetup, SensorSpec, Truth
 
 
 @dataclass(frozen=True)
-class DockContactConfig:
+class DockContactConfig(Ranged):
     """The ``dock_contact`` section: report rate, link latency and the fraction of reports lost."""
 
     rate_hz: float = field(default=10.0, metadata={"min": 0.1, "max": 500.0, "unit": "Hz"})

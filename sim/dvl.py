@@ -44,6 +44,7 @@ from typing import Sequence
 
 import mujoco
 import numpy as np
+from icedock.config import Ranged
 from icedock.contracts import DVL_POSITION_B, DvlSample, Sample, WaterTrackSample
 from icedock.sim import frames
 from icedock.sim.faults import DvlDropout, DvlOutlier, FaultSchedule
@@ -54,7 +55,7 @@ WATER_TRACK_STREAM = "dvl_water_track"
 
 
 @dataclass(frozen=True)
-class DvlConfig:
+class DvlConfig(Ranged):
     """The ``dvl`` section: ping rate, mounting, beams, altitude window, noise and latency."""
 
     rate_hz: float = field(default=5.0, metadata={"min": 1.0, "max": 8.0, "unit": "Hz"})
@@ -80,6 +81,7 @@ class DvlConfig:
     water_layer_tau_s: float = field(default=60.0, metadata={"min": 1.0, "unit": "s"})
 
     def __post_init__(self):
+        super().__post_init__()
         if self.max_altitude_m <= self.min_altitude_m:
             raise ValueError("max_altitude_m must exceed min_altitude_m")
         if not 0.0 <= self.water_layer_m[0] < self.water_layer_m[1]:

@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar, Literal, Sequence, TypeVar
 
 import numpy as np
-from icedock.config import Source, build, did_you_mean, parse_yaml, read_yaml, shown
+from icedock.config import Ranged, Source, build, did_you_mean, parse_yaml, read_yaml, shown
 from icedock.contracts import TagPrior
 from icedock.sim.currents import CURRENT_RANGE
 from icedock.streams import stream
@@ -66,7 +66,7 @@ def _tag_ids_field() -> Any:
 
 # --------------------------------------------------------------------------- fault types
 @dataclass(frozen=True, kw_only=True)
-class Fault:
+class Fault(Ranged):
     """A fault's window, common to all types: active for start_s ≤ t < end_s."""
 
     start_s: float = field(default=0.0, metadata={"min": 0.0, "unit": "s"})
@@ -78,6 +78,7 @@ class Fault:
         type: str
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if self.end_s is not None and self.end_s <= self.start_s:
             raise ValueError(f"end_s ({self.end_s}) must be after start_s ({self.start_s})")
         if not self.WINDOWED and (self.start_s != 0.0 or self.end_s is not None):

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Callable, Literal, Sequence
 
 import numpy as np
+from icedock.config import Ranged
 from icedock.contracts import CameraModel, CameraSample, TagPrior, tag_corners
 from icedock.sim import frames
 from icedock.sim.faults import FaultSchedule, MarkerOcclusion, Turbidity
@@ -27,7 +28,7 @@ if TYPE_CHECKING:  # imported at run time only when rendering (it loads the GL s
 
 
 @dataclass(frozen=True)
-class CameraConfig:
+class CameraConfig(Ranged):
     """The ``camera`` section: rate, latency, water and the geometric model (both modes)."""
 
     rate_hz: float = field(default=10.0, metadata={"min": 0.1, "max": 60.0, "unit": "Hz"})

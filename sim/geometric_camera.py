@@ -36,6 +36,7 @@ from typing import Sequence
 
 import mujoco
 import numpy as np
+from icedock.config import Ranged
 from icedock.contracts import (
     CameraModel,
     CameraSample,
@@ -51,7 +52,7 @@ from icedock.sim.turbidity import contrast, fog_for_visibility
 
 
 @dataclass(frozen=True)
-class GeometricCameraParams:
+class GeometricCameraParams(Ranged):
     """Detection and corner-noise model (calibrated against the rendered camera)."""
 
     size50_px: float = field(default=10.8, metadata={"min": 0.0, "unit": "px"})

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
+from icedock.config import Ranged
 from icedock.contracts import GRAVITY, ImuSample
 from icedock.estimation import so3  # the tested SO(3) log, 2x cheaper than scipy's at 100 Hz
 from icedock.sim.faults import FaultSchedule, GyroBiasStep
@@ -40,7 +41,7 @@ MILLI_G = 1e-3 * GRAVITY  # m/s²
 
 
 @dataclass(frozen=True)
-class TriadNoise:
+class TriadNoise(Ranged):
     """Noise of one sensor triad (three identical axes), SI units."""
 
     noise_density: float = field(metadata={"min": 0.0})  # N: rad/s/√Hz (gyro), m/s²/√Hz (accel)
@@ -108,7 +109,7 @@ IMU_PRESETS: dict[str, ImuModel] = {
 
 
 @dataclass(frozen=True)
-class ImuConfig:
+class ImuConfig(Ranged):
     """The ``imu`` section: which unit (``preset``), rate, lever arm and latency."""
 
     preset: Literal["kvh1750", "mti"] = "kvh1750"

@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from icedock.config import Ranged
 from icedock.contracts import GRAVITY, PressureSample
 from icedock.sim.faults import FaultSchedule, PressureDrift
 from icedock.sim.sensing import ScheduledSensor, SensorSpec, Truth
@@ -23,7 +24,7 @@ HPA = 100.0  # Pa
 
 
 @dataclass(frozen=True)
-class PressureConfig:
+class PressureConfig(Ranged):
     """The ``pressure`` section: rate, lever arm, white-noise σ and latency."""
 
     rate_hz: float = field(default=50.0, metadata={"min": 10.0, "max": 100.0, "unit": "Hz"})

@@ -19,6 +19,7 @@ from typing import Literal
 
 import numpy as np
 from icedock import config
+from icedock.config import Ranged
 from icedock.contracts import DockPose, TagPrior, euler_to_matrix
 from icedock.sim.currents import CURRENT_RANGE
 from icedock.sim.dock import tube_radius
@@ -35,7 +36,7 @@ C_TAG_IN_DOCK = np.column_stack([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 
 
 
 @dataclass(frozen=True)
-class Basin:
+class Basin(Ranged):
     """A box of water, NED origin at the centre of the surface."""
 
     length: float = field(default=20.0, metadata={"min": 2.0, "unit": "m"})  # along north
@@ -48,7 +49,7 @@ class Basin:
 
 
 @dataclass(frozen=True)
-class Trough:
+class Trough(Ranged):
     """A deep part of a lake: the depth falls to ``depth_m`` at ``centre`` (north, east), as a
     Gaussian of 1σ ``radius_m``."""
 
@@ -58,7 +59,7 @@ class Trough:
 
 
 @dataclass(frozen=True)
-class Lake:
+class Lake(Ranged):
     """An ice-covered lake instead of the basin's box (``sim/lake.py``): a heightfield bottom
     over ``north_m`` × ``east_m`` (NED origin: the water line in the hole), an ice sheet with one
     square hole.  The bottom's shape is the lake's (``terrain_seed``), the same on every run."""
@@ -82,8 +83,11 @@ def nominal_hull_radius() -> float:
     return load_params().diameter / 2.0
 
 
+FUNNEL_MOUTH_PER_HULL = 3.5  # the widest funnel mouth, in hull diameters
+
+
 @dataclass(frozen=True)
-class Dock:
+class Dock(Ranged):
     """The docking station; dimensions documented in docs/basin.md.
 
     ``position`` is the docking goal (the nose when docked) in NED; ``yaw_deg`` the heading of
@@ -104,6 +108,7 @@ class Dock:
     switch_threshold: float = field(default=2.0, metadata={"min": 0.0, "unit": "N"})
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         # the funnel's arms run from the mouth in to the tube's rods: a mouth no wider than the
         # tube turns them outwards, and no vehicle is ever guided in
         tube = tube_radius(self, nominal_hull_radius())
@@ -113,6 +118,14 @@ class Dock:
                 f" it is {2.0 * tube:g} m across its rods' axes (the vehicle's"
                 f" {2.0 * nominal_hull_radius():g} m hull, {self.radial_clearance:g} m clearance,"
                 f" {self.rod_radius:g} m rods)"
+            )
+        # and at most 3.5 hull diameters across (issue 3's funnel; 0.98 m for this hull)
+        widest = FUNNEL_MOUTH_PER_HULL * 2.0 * nominal_hull_radius()
+        if self.entrance_diameter > widest + 1e-9:
+            raise ValueError(
+                f"entrance_diameter: {self.entrance_diameter:g} m is wider than"
+                f" {FUNNEL_MOUTH_PER_HULL:g} x the vehicle's {2.0 * nominal_hull_radius():g} m"
+                f" hull ({widest:.3g} m)"
             )
 
     @property
@@ -131,7 +144,7 @@ class Dock:
 
 
 @dataclass(frozen=True)
-class TagSpec:
+class TagSpec(Ranged):
     """One tag of the dock's layout: its 36h11 id, size and pose on the dock, and — if its own
     differs from the scenario's ``calibration`` — the 1σ of its calibration."""
 
@@ -151,7 +164,7 @@ class TagSpec:
 
 
 @dataclass(frozen=True)
-class MountCalibration:
+class MountCalibration(Ranged):
     """1σ (per axis) of one mounting's calibration: its lever arm and its orientation."""
 
     sigma_position_m: float = field(default=0.0, metadata={"min": 0.0, "unit": "m"})
@@ -159,7 +172,7 @@ class MountCalibration:
 
 
 @dataclass(frozen=True)
-class Calibration:
+class Calibration(Ranged):
     """1σ of what is calibrated, per axis: the tags and the dock (the paper's "calibration
     process"), the USBL transceiver's survey, and the vehicle's camera and DVL mountings.
 
@@ -178,7 +191,7 @@ class Calibration:
 
 
 @dataclass(frozen=True)
-class UsblTransceiver:
+class UsblTransceiver(Ranged):
     """The USBL base transceiver: where it is, in NED (None: at the docking goal), and its
     attitude (roll, pitch, yaw of its frame in NED; its x axis is its azimuth 0)."""
 
@@ -189,7 +202,7 @@ class UsblTransceiver:
 
 
 @dataclass(frozen=True)
-class Start:
+class Start(Ranged):
     """The vehicle's start; each seed draws uniformly within ± the jitters.
 
     ``frame: dock`` gives the position in the dock frame (x out of the dock; its z is a depth
@@ -230,7 +243,7 @@ class Start:
 
 
 @dataclass(frozen=True)
-class Current:
+class Current(Ranged):
     """A water current constant in NED; each seed draws within ± the jitter per horizontal axis."""
 
     velocity_mps: tuple[float, float, float] = field(

@@ -113,6 +113,10 @@ class SensorSuite:
         )
         # the sensors of this run by name, in polling order (the left-out ones absent)
         self.sensors: dict[str, PolledSensor] = {}
+        names = [spec.name for spec in specs]
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:  # the later would replace the earlier, its counters and its samples unseen
+            raise ValueError(f"sensor {', '.join(repr(n) for n in twice)} declared twice")
         for spec in specs:
             section = getattr(config, spec.name, None)
             sensor = spec.build(section if section is not None else spec.config(), setup)

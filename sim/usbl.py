@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
+from icedock.config import Ranged
 from icedock.contracts import UsblSample
 from icedock.sim import frames
 from icedock.sim.faults import FaultSchedule, SoundSpeedError, UsblDropout, UsblOutlier
@@ -42,7 +43,7 @@ MAX_SPEED = 5.0  # m/s, no vehicle here is faster: bounds when a wavefront can a
 
 
 @dataclass(frozen=True)
-class UsblConfig:
+class UsblConfig(Ranged):
     """The ``usbl`` section: ping rate, sound speed, the fix's noise and dropouts, and the
     message chain's timings."""
 

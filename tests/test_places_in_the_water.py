@@ -162,8 +162,15 @@ def test_the_paper_plan_and_a_plan_at_the_basins_edges_load(tmp_path):
             3,
             "entrance_diameter: 0.36 m is no funnel: the tube behind it is 0.37 m across",
         ),
+        # issue 3: at most 3.5 hull diameters (an audit found 3 m accepted)
+        (
+            "entrance_diameter: 0.95",
+            "entrance_diameter: 0.99",
+            3,
+            "entrance_diameter: 0.99 m is wider than 3.5 x the vehicle's 0.28 m hull (0.98 m)",
+        ),
     ],
-    ids=["heading_beyond_a_turn", "funnel_no_wider_than_its_tube"],
+    ids=["heading_beyond_a_turn", "funnel_no_wider_than_its_tube", "funnel_wider_than_3.5_hulls"],
 )
 def test_a_dock_that_cannot_be_meant_is_refused_at_its_line(
     tmp_path, old, new, below_dock, message

@@ -203,10 +203,10 @@ def test_dvl_dropout_loses_lock_in_its_window_only(clean):
 
 
 def test_pressure_drift_is_an_atmospheric_offset_that_stays(clean):
-    rate = 3600.0  # hPa/h = 1 hPa/s, to see it in seconds
+    rate = 1000.0  # hPa/h, the largest allowed: 27.8 Pa/s, to see it in seconds
     faulted = run([fl.PressureDrift(rate_hpa_per_h=rate, start_s=1.0, end_s=2.0)], seconds=6.0)
     for f, c in pairs(faulted, clean, PressureSample):
-        expected = 100.0 * min(max(f.t_valid - 1.0, 0.0), 1.0)
+        expected = 100.0 * rate / 3600.0 * min(max(f.t_valid - 1.0, 0.0), 1.0)
         assert f.pressure - c.pressure == pytest.approx(expected, abs=1e-6)
 
 

@@ -197,6 +197,10 @@ def test_a_sensor_is_its_spec_the_suite_needs_nothing_else():
         assert s.pressure == pytest.approx(101325.0 + 1000.0 * GRAVITY * made[id(s)][1])
     plain = SensorSuite(tank(), camera_mode="off", seed=3)
     assert plain.sensors.keys() == suite.sensors.keys() - {"depth_echo"}
+    # a second "imu" replaced the real one, its counters and samples unseen (an audit)
+    impostor = dataclasses.replace(echo, name="imu")
+    with pytest.raises(ValueError, match="sensor 'imu' declared twice"):
+        SensorSuite(tank(), camera_mode="off", seed=3, specs=SENSORS + (impostor,))
 
 
 def test_the_declared_sensors_have_unique_names_sections_and_a_reader():

@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 from icedock.config import InputError
 from icedock.vehicle import model
+from icedock.vehicle.control import ControlConfig
+from icedock.vehicle.guidance import GuidanceConfig
 from icedock.vehicle.params import Mismatch, draw_truth, load_params, spheroid_added_mass
 
 FRESH = 1000.0
@@ -96,3 +98,22 @@ def test_max_acceleration_bounds_the_model_from_rest(p):
     assert 0 < nu_dot[0] <= bound[0]
     assert bound[0] == pytest.approx(2 * 40.0 / (p.mass + p.added_mass[0]), rel=0.05)
     assert bound[1] < bound[0]  # sway has ~2x the inertia of surge
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        # an audit: damping mismatch 1.5 drew negative damping and added mass
+        (lambda: Mismatch(damping=1.5), "Mismatch.damping: value 1.5 out of range [0.0, 0.5]"),
+        (lambda: Mismatch(mass=float("nan")), "Mismatch.mass: value nan out of range"),
+        # a ZeroDivisionError, and a carrot that never moved
+        (lambda: ControlConfig(rate_hz=0.0), "ControlConfig.rate_hz: value 0.0 Hz out of range"),
+        (lambda: GuidanceConfig(acceleration=0.0), "GuidanceConfig.acceleration: value 0.0"),
+    ],
+)
+def test_a_configuration_made_in_python_keeps_its_ranges(make, message):
+    """The ranges a YAML file is checked against (with its line) hold for an object made in
+    Python too: the first value out of range is a ValueError naming its field."""
+    with pytest.raises(ValueError) as err:
+        make()
+    assert str(err.value).startswith(message)

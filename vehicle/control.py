@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from icedock.config import Ranged
 from icedock.estimation import so3  # the tested SO(3) log: scipy's Rotation costs 10x more here
 from icedock.vehicle import model
 from icedock.vehicle.params import VehicleParams
@@ -34,7 +35,7 @@ ACTUATED = [0, 1, 2, 4, 5]  # X, Y, Z, M, N (no roll authority)
 
 
 @dataclass(frozen=True)
-class ControlConfig:
+class ControlConfig(Ranged):
     """Gains as closed-loop natural frequency (rad/s) and damping ratio.
 
     Per DOF, in the order x y z roll pitch yaw.

@@ -19,12 +19,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from icedock.config import Ranged
 from icedock.contracts import Push, Waypoint, YawMode, euler_to_matrix, matrix_to_euler, wrap_angle
 from icedock.vehicle.control import Reference
 
 
 @dataclass(frozen=True)
-class GuidanceConfig:
+class GuidanceConfig(Ranged):
     """Line-of-sight tuning: the carrot's acceleration and lead, where the heading turns to the
     waypoint's own, and how slow "reached" must be."""
 

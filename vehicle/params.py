@@ -16,11 +16,12 @@ from pathlib import Path
 
 import numpy as np
 from icedock import config
+from icedock.config import Ranged
 from icedock.contracts import GRAVITY
 
 
 @dataclass(frozen=True)
-class Thruster:
+class Thruster(Ranged):
     """One thruster as allocation and simulator see it: where it pushes, along which axis, how
     hard and how quickly."""
 
@@ -35,12 +36,13 @@ class Thruster:
     )  # first-order lag
 
     def __post_init__(self):
+        super().__post_init__()
         if abs(np.linalg.norm(self.direction) - 1.0) > 1e-6:
             raise ValueError(f"thruster {self.name}: direction must be a unit vector")
 
 
 @dataclass(frozen=True)
-class VehicleParams:
+class VehicleParams(Ranged):
     """A 6-DOF Fossen model of a hovering torpedo AUV, about the centre of the hull (CO = CB).
 
     Diagonal added mass and damping are stored as positive magnitudes (Fossen writes
@@ -90,7 +92,7 @@ class VehicleParams:
 
 
 @dataclass(frozen=True)
-class Mismatch:
+class Mismatch(Ranged):
     """How far the truth set may be from the nominal one.
 
     Each coefficient of a group is scaled by its own factor drawn uniformly from

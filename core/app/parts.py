@@ -20,6 +20,7 @@ import numpy as np
 from icedock.app.judge import DockingJudge
 from icedock.behaviors.clock import ManualClock
 from icedock.behaviors.node import Status
+from icedock.config import Ranged
 from icedock.contracts import (
     DVL_POSITION_B,
     CalibrationPrior,
@@ -61,7 +62,7 @@ REST_PUSH_N = 10.0  # N: the push on the end stop while resting (FinishDocking's
 
 
 @dataclass(frozen=True)
-class StartPrior:
+class StartPrior(Ranged):
     """The vehicle's initial uncertainty (1σ): the scenario's stated start jitter, never below
     these floors; a start in the dock is known to the floors (it is placed from the told dock).
 

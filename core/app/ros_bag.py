@@ -36,7 +36,7 @@ from typing import Any, Literal
 import numpy as np
 from icedock import config
 from icedock.app.sensor_log import TRUTH, Log, Step, _bad, _plain, _setup
-from icedock.config import Diagnostic, InputError
+from icedock.config import Diagnostic, InputError, Ranged
 from icedock.contracts import (
     GRAVITY,
     CameraSample,
@@ -88,7 +88,7 @@ class Topics:
 
 
 @dataclass(frozen=True)
-class TopicMap:
+class TopicMap(Ranged):
     """A topic-map file: which topic carries what, in which frames, and the setup file."""
 
     topics: Topics

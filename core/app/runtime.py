@@ -33,7 +33,7 @@ from icedock.app.parts import Evaluation, Received, StartPrior, Told, VehicleSof
 from icedock.behaviors.docking import HISTORY as DOCKING_HISTORY
 from icedock.behaviors.docking import PLAN as DOCKING_PLAN
 from icedock.behaviors.node import BtNode, Status
-from icedock.config import Diagnostic, InputError
+from icedock.config import Diagnostic, InputError, Ranged
 from icedock.contracts import PoseEstimate, Sample, UsblSample
 from icedock.estimation.config import LocalizationConfig, load_file
 from icedock.estimation.service import LocalizationService
@@ -64,7 +64,7 @@ LISTED_EVENTS = 20
 
 
 @dataclass(frozen=True)
-class RecordingOptions:
+class RecordingOptions(Ranged):
     """Where a run's recording goes and how much image data it carries (recording.py writes
     it; kept here so that a run without a recording never imports Rerun)."""
 
