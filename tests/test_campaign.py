@@ -4,9 +4,11 @@ another number of workers); bad input stops before anything is written."""
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import secrets
+import shutil
 import signal
 import socket
 import sqlite3
@@ -92,6 +94,22 @@ def test_a_small_campaign_reports_every_sequence_judged_with_plots(reference):
         image = matplotlib.image.imread(out / name)
         assert image.shape[0] > 200 and image.shape[1] > 200
         assert image[..., :3].std() > 0.05, name  # something drawn, not a blank canvas
+
+
+def test_a_report_that_cannot_be_written_is_said_and_the_series_are_kept(reference, tmp_path):
+    """An audit: a folder where report.json goes (or a full disk) ended in a traceback."""
+    root, ref, _ = reference
+    out = tmp_path / "copy"
+    shutil.copytree(ref, out)
+    (out / "report.json").unlink()
+    (out / "report.json").mkdir()
+    res = icedock(
+        "campaign", "--waypoints", str(root / "one.yaml"), "--series", "2", "--out", str(out)
+    )
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert f"{out / 'report.json'}: cannot write: Is a directory" in res.stderr
+    with sqlite3.connect(out / "campaign.sqlite") as con:  # the resume flew nothing and kept all
+        assert con.execute("SELECT COUNT(*) FROM series").fetchone() == (2,)
 
 
 def test_the_top_view_stays_on_the_basin_when_an_estimate_diverges():
@@ -292,6 +310,44 @@ def test_a_bad_waypoints_file_names_file_and_line_and_writes_nothing(tmp_path):
     assert res.returncode == 2 and str(bad) in res.stderr and not out.exists()
 
 
+def test_an_input_the_campaign_would_overwrite_is_refused_and_kept(tmp_path):
+    """An audit: waypoints kept as OUT/series_paper.yaml were overwritten by the generated
+    mission, and the command then failed reading them back."""
+    out = tmp_path / "out"
+    out.mkdir()
+    waypoints = out / "series_paper.yaml"
+    waypoints.write_text(campaign.default_waypoints().read_text())
+    before = waypoints.read_text()
+    res = icedock("campaign", "--waypoints", str(waypoints), "--out", str(out))
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert f"{waypoints}:1:1: the campaign writes this file in --out" in res.stderr
+    assert waypoints.read_text() == before and sorted(out.iterdir()) == [waypoints]
+
+
+def test_a_database_of_another_program_is_refused_untouched(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    db = out / "campaign.sqlite"
+    with sqlite3.connect(db) as con:
+        con.execute("CREATE TABLE series (a, b)")
+    res = icedock("campaign", "--out", str(out))
+    assert res.returncode == 2 and "not a campaign's: its tables are series" in res.stderr
+    with sqlite3.connect(db) as con:  # the message says untouched: no table added
+        assert con.execute("SELECT name FROM sqlite_master").fetchall() == [("series",)]
+
+
+def test_a_second_campaign_on_the_same_folder_is_refused_while_the_first_runs(tmp_path):
+    """An audit: two at once on one --out; the second failed on a UNIQUE constraint and called
+    the sound database damaged."""
+    out = tmp_path / "out"
+    out.mkdir()
+    with (out / "campaign.lock").open("a") as held:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)  # as a running campaign holds it
+        res = icedock("campaign", "--out", str(out))
+    assert res.returncode == 2 and "another campaign is running in this folder" in res.stderr
+    assert not (out / "campaign.sqlite").exists()
+
+
 @pytest.mark.parametrize(
     "text, where, message",
     [
@@ -299,6 +355,10 @@ def test_a_bad_waypoints_file_names_file_and_line_and_writes_nothing(tmp_path):
         ("cases:\n  - name: snag\n    fault: []\n", 3, "unknown field 'fault' (did you mean"),
         ("cases:\n  - name: a\nextra: 3\n", 3, "the cases file: unknown field 'extra'"),
         ("cases:\n  - name: a\n  - name: a\n", 3, "'a' is already a case's name"),
+        # a case's name is its file in OUT: '../../x' wrote outside it (an audit)
+        ("cases:\n  - name: ../../x\n", 2, "'../../x' is no plain name"),
+        ("cases:\n  - name: a/b\n", 2, "'a/b' is no plain name"),
+        ("cases:\n  - {name: a, series: 100001}\n", 2, "series: a whole number 1 … 10000"),
     ],
 )
 def test_a_fault_case_with_a_misspelt_field_is_refused_where_it_is(tmp_path, text, where, message):

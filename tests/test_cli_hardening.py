@@ -491,6 +491,44 @@ def test_a_full_disk_under_an_output_keeps_the_summary(tmp_path, output):
         ]
 
 
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs Linux's /dev/full")
+@pytest.mark.parametrize("command", [["nodes"], ["schema"], ["validate", str(MISSION)]])
+def test_a_full_standard_output_is_said_not_an_internal_error(command):
+    """An audit: ``icedock nodes > /dev/full`` said 'internal error', exit 3."""
+    with open("/dev/full", "w") as full:
+        res = subprocess.run(
+            [sys.executable, "-m", "icedock", *command], stdout=full, stderr=subprocess.PIPE
+        )
+    assert res.returncode == 2
+    assert res.stderr.decode().strip() == "error: cannot write the output: No space left on device"
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs Linux's /dev/full")
+def test_a_run_whose_standard_output_fails_still_writes_its_summary(tmp_path):
+    """An audit: the summary was written after the printout, so a full or closed stdout lost
+    the run's result."""
+    summary = tmp_path / "s.json"
+    with open("/dev/full", "w") as full:
+        res = subprocess.run(
+            [sys.executable, "-m", "icedock", "run", str(MISSION), "--max-sim-time", "2"]
+            + ["--summary", str(summary)],
+            stdout=full,
+            stderr=subprocess.PIPE,
+        )
+    assert res.returncode == 2 and b"Traceback" not in res.stderr
+    assert json.loads(summary.read_text())["sim_time_s"] >= 1.9
+
+
+def test_rewriting_a_file_in_place_keeps_its_mode(tmp_path):
+    """An audit: ``fmt -i`` of a 0600 file left it 0644."""
+    path = tmp_path / "m.yaml"
+    path.write_text("main: M\ntrees:\n  M:   {Sleep: {msec: 1}}\n")
+    path.chmod(0o600)
+    assert icedock("fmt", "-i", path).returncode == 0
+    assert path.read_text() != "main: M\ntrees:\n  M:   {Sleep: {msec: 1}}\n"  # rewritten
+    assert path.stat().st_mode & 0o777 == 0o600
+
+
 def test_a_dry_run_with_json_prints_its_report_as_json(tmp_path):
     """An audit: --dry-run --json printed the text line."""
     bad = tmp_path / "bad.yaml"

@@ -25,6 +25,7 @@ import json
 import math
 import multiprocessing
 import os
+import re
 import sqlite3
 import time
 from dataclasses import dataclass, field, replace
@@ -113,6 +114,9 @@ class FaultCase:
 
 
 _CASE_FIELDS = ("name", "series", "faults")
+# a case's name is its folder and fault file in OUT: a plain name, never a path
+_CASE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
+MAX_SERIES = 10_000  # per campaign or case: 100 000 sequences, weeks of a cluster's time
 
 
 def load_fault_cases(path: Path) -> list[FaultCase]:
@@ -135,12 +139,23 @@ def load_fault_cases(path: Path) -> list[FaultCase]:
             src.error(entries, i, f"cases[{i}]: expected a mapping with a 'name'")
             continue
         config.known_fields(entry, _CASE_FIELDS, src, f"cases[{i}]")
+        if not _CASE_NAME.fullmatch(entry["name"]):
+            src.error(
+                entry,
+                "name",
+                f"cases[{i}].name: {entry['name']!r} is no plain name (letters, digits, '_', '-'"
+                " and '.', not first, up to 64): it names the case's files in OUT",
+            )
         if entry["name"] in names:
             src.error(entry, "name", f"cases[{i}].name: '{entry['name']}' is already a case's name")
         names.add(entry["name"])
         series = entry.get("series", 1)
-        if not isinstance(series, int) or isinstance(series, bool) or series < 1:
-            src.error(entry, "series", f"cases[{i}].series: a whole number ≥ 1, got {series!r}")
+        if not isinstance(series, int) or isinstance(series, bool) or not 1 <= series <= MAX_SERIES:
+            src.error(
+                entry,
+                "series",
+                f"cases[{i}].series: a whole number 1 … {MAX_SERIES}, got {series!r}",
+            )
         parse_faults(entry.get("faults"), src, targets)
         text = _yaml_text(YAML(), entry.get("faults") or [])
         cases.append(FaultCase(entry["name"], series if isinstance(series, int) else 1, text))
@@ -631,6 +646,15 @@ class Store:
         (verdict,) = self.db.execute("PRAGMA quick_check(1)").fetchone()
         if verdict != "ok":
             raise sqlite3.DatabaseError(f"damaged: {verdict}")
+        # another program's database is refused before a table is added to it
+        tables = {
+            r[0] for r in self.db.execute("SELECT name FROM sqlite_master WHERE type='table'")
+        }
+        if tables and not {"campaigns", "series", "sequences"} <= tables:
+            self.db.close()
+            raise sqlite3.DatabaseError(
+                f"not a campaign's: its tables are {', '.join(sorted(tables))}"
+            )
         self.db.executescript(SCHEMA)
         self._upgrade()
 

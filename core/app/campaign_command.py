@@ -7,17 +7,18 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import fcntl
 import os
 import sqlite3
 import sys
 from pathlib import Path
-from typing import NoReturn
+from typing import IO, NoReturn
 
 import click
 from icedock.app import campaign, campaign_backends
 from icedock.app.exits import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_OK
 from icedock.app.params import FILE, FOLDER, SEED
-from icedock.config import InputError
+from icedock.config import Diagnostic, InputError
 from tqdm import tqdm
 
 
@@ -53,7 +54,7 @@ from tqdm import tqdm
 )
 @click.option(
     "--series",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=campaign.MAX_SERIES),
     default=1,
     show_default=True,
     help="series to fly (each the waypoints file's sequences, 10 for fig. 7)",
@@ -154,6 +155,7 @@ def campaign_cmd(
 
             load_faults(fault_path, campaign.fault_targets())
         campaign_backends.check(backend, address)
+        _refuse_inputs_among_outputs(out, base.protocol, cases, waypoints, faults)
     except InputError as exc:
         for d in exc.diagnostics:
             click.echo(f"error: {d}", err=True)
@@ -163,6 +165,7 @@ def campaign_cmd(
         sys.exit(EXIT_BAD_INPUT)
     try:
         out.mkdir(parents=True, exist_ok=True)
+        lock = _lock(out)  # held to the exit: one campaign at a time in a folder
         # the database first: one sqlite cannot read is refused with nothing else written
         store = campaign.Store(out / "campaign.sqlite")
         mission = out / f"series_{base.protocol}.yaml"
@@ -204,11 +207,20 @@ def campaign_cmd(
         sys.exit(EXIT_BAD_INPUT)
     except sqlite3.DatabaseError as exc:
         _bad_database(out, exc)
+    except OSError as exc:  # a folder where a report goes, a full disk: the series are kept
+        where = exc.filename or out
+        click.echo(
+            f"error: {where}: cannot write: {exc.strerror or exc}; the finished series are in"
+            f" {out / 'campaign.sqlite'}",
+            err=True,
+        )
+        sys.exit(EXIT_BAD_INPUT)
     except KeyboardInterrupt:
         click.echo(f"interrupted: the finished series are in {out}; run again to resume", err=True)
         sys.exit(EXIT_INTERRUPTED)
     finally:
         store.close()
+        lock.close()
     lo, hi = rep["wilson_95"]
     click.echo(
         f"{rep['successes']}/{rep['n']} sequences docked ({100 * (rep['success_rate'] or 0):.1f} %,"
@@ -216,6 +228,37 @@ def campaign_cmd(
         f" {out / 'report.md'}"
     )
     sys.exit(EXIT_OK)
+
+
+def _refuse_inputs_among_outputs(out: Path, protocol: str, cases, *inputs: Path | None) -> None:
+    """An input file the campaign would overwrite (its waypoints kept as OUT/series_paper.yaml)
+    is refused before anything is written: InputError naming it."""
+    from icedock.app.campaign_plots import PLOTS
+
+    names = ["campaign.sqlite", "campaign.lock", f"series_{protocol}.yaml", "report.json"]
+    names += ["report.md", *PLOTS, *(f"faults/{c.name}.yaml" for c in cases or ())]
+    written = {(out / n).resolve() for n in names}
+    for path in inputs:
+        if path is not None and path.resolve() in written:
+            message = f"the campaign writes this file in --out {out}: move it, or give another"
+            raise InputError([Diagnostic(str(path), 1, 1, f"{message} --out")])
+
+
+def _lock(out: Path) -> IO[str]:
+    """OUT/campaign.lock, locked for this process (released when it exits, however it ends);
+    exit 2 if another campaign holds it: two would store the same series twice."""
+    lock = (out / "campaign.lock").open("a")
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        lock.close()
+        click.echo(
+            f"error: --out {out}: another campaign is running in this folder; wait for it to"
+            " end, or give another --out",
+            err=True,
+        )
+        sys.exit(EXIT_BAD_INPUT)
+    return lock
 
 
 def _bad_database(out: Path, exc: sqlite3.DatabaseError) -> NoReturn:

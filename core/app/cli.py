@@ -8,6 +8,7 @@ send it), 141 the reader of the output closed the pipe (``icedock nodes | head``
 
 from __future__ import annotations
 
+import errno
 import functools
 import math
 import os
@@ -70,6 +71,13 @@ class Commands(click.Group):
             _closed_pipe()
         except (click.exceptions.Exit, click.exceptions.Abort, click.ClickException):
             raise
+        except OSError as exc:
+            if not no_room(exc):
+                entry.internal_error()
+            # a full disk or quota, or a failed device, under the output (> /dev/full): the
+            # machine's condition, not a bug; the files a command names say so themselves
+            click.echo(f"error: cannot write the output: {exc.strerror}", err=True)
+            sys.exit(EXIT_BAD_INPUT)
         except Exception:  # a command's lazy import, say, failing: the interrupt's if signalled
             entry.internal_error()
 
@@ -80,6 +88,11 @@ class Commands(click.Group):
             return super().make_context(*args, **kwargs)
         except BrokenPipeError:
             _closed_pipe()
+
+
+def no_room(exc: OSError) -> bool:
+    """A full disk or quota, or a failed device: nothing a command can do about it."""
+    return exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EIO)
 
 
 def _closed_pipe() -> None:

@@ -15,6 +15,7 @@ import dataclasses
 import functools
 import json
 import os
+import stat
 import sys
 import tempfile
 from pathlib import Path
@@ -47,6 +48,10 @@ def _command(fn):
             return cli.handles_input_errors(fn)(*args, **kwargs)
         except (click.exceptions.Exit, click.ClickException, BrokenPipeError):
             raise
+        except OSError as exc:
+            if cli.no_room(exc):
+                raise  # said by the command group: the machine's condition, exit 2
+            internal_error(brief=True)
         except Exception:
             internal_error(brief=True)
 
@@ -55,7 +60,8 @@ def _command(fn):
 
 def _write_atomically(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` all at once (a temporary file renamed over it), creating its
-    folder, with the mode a plain ``open`` would give (mkstemp's 0600 ignores the umask).  A
+    folder, with the mode a plain ``open`` would give (mkstemp's 0600 ignores the umask), or
+    the mode of the file it replaces (``fmt -i`` of a 0600 file keeps it 0600).  A
     symbolic link's target is written, and what is not a regular file (a pipe, a device) is
     written into, not replaced.  A path that cannot be written is bad input."""
     path = path.resolve()
@@ -65,14 +71,17 @@ def _write_atomically(path: Path, text: str) -> None:
                 f.write(text)
             return
         path.parent.mkdir(parents=True, exist_ok=True)
+        mode = stat.S_IMODE(path.stat().st_mode) if path.exists() else None
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     except OSError as exc:
         why = file_in_the_way(path.parent) or exc.strerror
         raise InputError([Diagnostic(str(path), 0, 0, f"cannot write: {why}")]) from None
     try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)
+        if mode is None:
+            umask = os.umask(0)
+            os.umask(umask)
+            mode = 0o666 & ~umask
+        os.fchmod(fd, mode)
         with os.fdopen(fd, "w") as f:
             f.write(text)
         os.replace(tmp, path)

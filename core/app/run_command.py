@@ -350,14 +350,14 @@ def run(
     finally:
         bar.close()
     text = jsonout.dumps(summary, indent=2, default=float)
-    click.echo(text if as_json else human_summary(summary))
-    if summary_path is not None:
+    if summary_path is not None:  # first: a closed or full stdout must not lose the result
         try:  # it was writable at the start; a disk that filled since loses only the file
             summary_path.parent.mkdir(parents=True, exist_ok=True)
             summary_path.write_text(text + "\n")
         except OSError as exc:
             click.echo(f"error: --summary {summary_path}: cannot write: {exc.strerror}", err=True)
             sys.exit(EXIT_BAD_INPUT)
+    click.echo(text if as_json else human_summary(summary))
     for error in summary["output_errors"]:  # the run went on; that output stops where it failed
         click.echo(f"error: {error}", err=True)
     if summary["output_errors"]:
