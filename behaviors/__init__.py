@@ -3,4 +3,12 @@
 Importing the package registers BehaviorTree.CPP's built-in nodes in ``registry.REGISTRY``.
 """
 
-from icedock.behaviors import controls, decorators, docking, guidance, leaves, scores  # noqa: F401  (registration)
+# imported for their registration of the node types
+from icedock.behaviors import (  # noqa: F401
+    controls,
+    decorators,
+    docking,
+    guidance,
+    leaves,
+    scores,
+)

@@ -36,6 +36,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse
+import math
 import multiprocessing
 import statistics
 import time
@@ -222,11 +223,26 @@ def floors(mission: str, seed: int) -> dict:
     }
 
 
+def _seed(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: a seed is a whole number ≥ 0")
+    return value
+
+
+def _seconds(text: str) -> float:
+    """A run's cap: a finite number of seconds, at least 1 (a shorter run times nothing)."""
+    value = float(text)
+    if not (math.isfinite(value) and value >= 1.0):
+        raise argparse.ArgumentTypeError(f"{text!r}: a finite number of seconds, at least 1")
+    return value
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mission", default=str(REPO / "missions" / "basin_docking.yaml"))
-    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
-    ap.add_argument("--seconds", type=float, default=None, help="cap each run (default: whole)")
+    ap.add_argument("--seeds", type=_seed, nargs="+", default=[1, 2, 3])
+    ap.add_argument("--seconds", type=_seconds, default=None, help="cap each run (default: whole)")
     ap.add_argument("--no-render", action="store_true", help="skip the rendered runs")
     ap.add_argument("--no-pair", action="store_true", help="skip the two-worker scaling")
     args = ap.parse_args()

@@ -341,11 +341,12 @@ def test_a_second_campaign_on_the_same_folder_is_refused_while_the_first_runs(tm
     the sound database damaged."""
     out = tmp_path / "out"
     out.mkdir()
-    with (out / "campaign.lock").open("a") as held:
+    with (out / "campaign.sqlite").open("ab") as held:
         fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)  # as a running campaign holds it
         res = icedock("campaign", "--out", str(out))
     assert res.returncode == 2 and "another campaign is running in this folder" in res.stderr
-    assert not (out / "campaign.sqlite").exists()
+    assert sorted(p.name for p in out.iterdir()) == ["campaign.sqlite"]  # nothing written
+    assert (out / "campaign.sqlite").stat().st_size == 0
 
 
 @pytest.mark.parametrize(

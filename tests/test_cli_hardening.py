@@ -54,6 +54,8 @@ def test_a_binary_yaml_file_is_bad_input(binary, command):
         ("--max-sim-time", "inf"),
         ("--max-sim-time", "-3"),
         ("--max-sim-time", "0"),
+        ("--max-sim-time", "5e-324"),  # an audit: ran and said '0 s reached'
+        ("--image-rate", "0.005"),  # below the recording's 0.01 Hz: a traceback once checked
         ("--seed", "-1"),
     ],
 )

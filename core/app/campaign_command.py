@@ -235,7 +235,7 @@ def _refuse_inputs_among_outputs(out: Path, protocol: str, cases, *inputs: Path 
     is refused before anything is written: InputError naming it."""
     from icedock.app.campaign_plots import PLOTS
 
-    names = ["campaign.sqlite", "campaign.lock", f"series_{protocol}.yaml", "report.json"]
+    names = ["campaign.sqlite", f"series_{protocol}.yaml", "report.json"]
     names += ["report.md", *PLOTS, *(f"faults/{c.name}.yaml" for c in cases or ())]
     written = {(out / n).resolve() for n in names}
     for path in inputs:
@@ -244,10 +244,11 @@ def _refuse_inputs_among_outputs(out: Path, protocol: str, cases, *inputs: Path 
             raise InputError([Diagnostic(str(path), 1, 1, f"{message} --out")])
 
 
-def _lock(out: Path) -> IO[str]:
-    """OUT/campaign.lock, locked for this process (released when it exits, however it ends);
-    exit 2 if another campaign holds it: two would store the same series twice."""
-    lock = (out / "campaign.lock").open("a")
+def _lock(out: Path) -> IO[bytes]:
+    """OUT/campaign.sqlite, locked for this process with flock (released when it exits, however
+    it ends; sqlite's own locks are fcntl's, which flock does not touch); exit 2 if another
+    campaign holds it: two would store the same series twice."""
+    lock = (out / "campaign.sqlite").open("ab")  # created empty if new: what sqlite makes
     try:
         fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:

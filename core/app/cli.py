@@ -25,10 +25,11 @@ from icedock.config import InputError
 
 
 class PositiveFinite(click.ParamType):
-    """A finite number above zero, in ``unit`` (click's FloatRange lets nan and inf through)."""
+    """A finite number of at least ``minimum`` (a thousandth: 5e-324 s is no time limit anyone
+    means), in ``unit`` (click's FloatRange lets nan and inf through)."""
 
-    def __init__(self, unit: str = "seconds"):
-        self.name = unit
+    def __init__(self, unit: str = "seconds", minimum: float = 1e-3):
+        self.name, self.minimum = unit, minimum
 
     def convert(self, value, param, ctx):
         """click's hook: the value as a float, or a usage error naming the option and the unit."""
@@ -36,8 +37,12 @@ class PositiveFinite(click.ParamType):
             number = float(value)
         except (TypeError, ValueError):
             self.fail(f"{value!r} is not a number", param, ctx)
-        if not math.isfinite(number) or number <= 0.0:
-            self.fail(f"{value!r} is not a finite number of {self.name} above 0", param, ctx)
+        if not math.isfinite(number) or number < self.minimum:
+            self.fail(
+                f"{value!r} is not a finite number of {self.name} of at least {self.minimum:g}",
+                param,
+                ctx,
+            )
         return number
 
 

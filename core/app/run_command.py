@@ -174,7 +174,7 @@ def human_summary(s: dict) -> str:
 )
 @click.option(
     "--image-rate",
-    type=PositiveFinite("Hz"),
+    type=PositiveFinite("Hz", minimum=0.01),
     default=5.0,
     show_default=True,
     metavar="HZ",

@@ -83,25 +83,32 @@ class RecordingOptions(Ranged):
 
 
 @dataclass(frozen=True)
-class RunOptions:
+class RunOptions(Ranged):
     """The inputs of one run (mission, scenario, faults, seed, limits, tuning); ``icedock run``
     fills them from its options."""
 
     mission: Path
     scenario: str | None = None  # None: the mission's own 'scenario:', else "basin"
-    seed: int = 0
+    seed: int = field(default=0, metadata={"min": 0})
     faults: Path | None = None
     camera: Literal["render", "geometric"] = "geometric"
     record: Path | None = None  # shorthand for recording=RecordingOptions(path=record)
     recording: RecordingOptions | None = None
     log: Path | None = None  # an MCAP sensor log (sensor_log.py) for icedock replay
-    max_sim_time: float = 3600.0  # s: an hour (the under-ice survey docks at 1958 s)
-    tick_hz: float = 10.0  # the tree's; the control rate over it must be a whole number
+    # s: an hour (the under-ice survey docks at 1958 s)
+    max_sim_time: float = field(default=3600.0, metadata={"min": 1e-3, "unit": "s"})
+    # the tree's; the control rate over it must be a whole number
+    tick_hz: float = field(default=10.0, metadata={"min": 1e-3, "unit": "Hz"})
     control: ControlConfig = field(default_factory=ControlConfig)
     localization: LocalizationConfig = field(default_factory=LocalizationConfig)
     localization_file: Path | None = None  # a file read instead of ``localization``
     mismatch: Mismatch = field(default_factory=Mismatch)
     start_prior: StartPrior = field(default_factory=StartPrior)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.camera not in ("render", "geometric"):
+            raise ValueError(f"camera: 'render' or 'geometric', not {self.camera!r}")
 
 
 def controls_per_tick(opts: RunOptions) -> int:
