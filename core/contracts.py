@@ -469,6 +469,9 @@ class DockPose:
 
     position: np.ndarray  # m, NED: the docking goal (nose tip when docked)
     yaw: float  # rad, heading of the dock's x axis
+    # the ids of the tags the vehicle is told of (None: not said), so that a checker looking
+    # for a tag no dock carries is refused when the tree is built
+    tag_ids: tuple[int, ...] | None = None
 
     @property
     def c_d_n(self) -> np.ndarray:

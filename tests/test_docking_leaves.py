@@ -615,3 +615,18 @@ def test_a_stage_ticked_before_startdocking_fails_saying_so(tmp_path):
     w = World(tmp_path, "Sequence:\n  - DockingInProgress: {}\n  - StartDocking: {}")
     assert w.tick() is Status.FAILURE
     assert "no docking plan: run StartDocking first" in str(w.ex.faults[-1])
+
+
+def test_a_marker_the_told_dock_does_not_carry_is_refused_when_the_run_is_built(tmp_path):
+    """An audit: tag_id 300 validated, and the docking then aborted on its marker score."""
+    path = tmp_path / "m.yaml"
+    text = "main: M\nscenario: basin:front\ntrees:\n  M:\n    Sequence:\n      - StartDocking\n"
+    conditions = "      - DockingConditions: [{MarkerVisibility: {tag_id: %d}}, Glideslope]\n"
+    path.write_text(text + conditions % 3)
+    assert icedock("run", path, "--dry-run").returncode == 0
+    path.write_text(text + conditions % 300)
+    res = icedock("run", path, "--dry-run")
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert f"{path}:7:" in res.stderr and "has no tag 300 (its tags: 0, 1, 2, 3, 4, 5, 6)" in (
+        res.stderr
+    )

@@ -202,7 +202,12 @@ class Told:
         p_dock, c_dock = faulted_dock_pose(
             surveyed_position, euler_to_matrix(0.0, 0.0, surveyed_yaw), schedule
         )
-        dock = DockPose(p_dock, float(np.arctan2(c_dock[1, 0], c_dock[0, 0])))
+        tags = faulted_tag_priors(r.calibrated_tags, schedule)
+        dock = DockPose(
+            p_dock,
+            float(np.arctan2(c_dock[1, 0], c_dock[0, 0])),
+            tuple(sorted(t.tag_id for t in tags)),
+        )
         start = world.scenario.start
         # a start in the dock is placed from the told dock pose; the others are nominal
         nose = vehicle_geometry(nominal).nose_b[0]
@@ -220,7 +225,6 @@ class Told:
             + [np.deg2rad(yaw_deg) ** 2]
             + [prior.velocity_mps**2] * 3
         )
-        tags = faulted_tag_priors(r.calibrated_tags, schedule)
         sigma = world.scenario.calibration
         calibration = CalibrationPrior(
             UsblTransceiverPrior(
