@@ -138,9 +138,10 @@ class MarkerVisibility(ScoreChecker):
     def __init__(self, args: NodeArgs, children: Sequence[BtNode] = ()) -> None:
         super().__init__(args, children)
         # a tag the told dock does not carry would abort every docking at its first frames
+        # (a dock told of no tags at all, a tagless scenario, leaves it to the run)
         told = getattr(getattr(self.context, "dock", None), "tag_ids", None)
         tag = args.inputs.get("tag_id")
-        if told is not None and isinstance(tag, int) and tag not in told:
+        if told and isinstance(tag, int) and tag not in told:
             raise self.error(
                 f"parameter 'tag_id': the dock this run is told of has no tag {tag}"
                 f" (its tags: {', '.join(map(str, told))})"

@@ -37,3 +37,13 @@ def tank(
         "</worldbody>", geoms + "\n  </worldbody>"
     )
     return Simulator(xml, params)
+
+
+def noise_free(config_type, **fields):
+    """A sensor configuration with ``fields`` set beyond their ranges: the σ of 0 that tests of
+    a sensor's geometry need and no scenario may set (the estimator cannot weigh a sensor that
+    claims no noise), so the constructor's range check is passed by."""
+    config = config_type()
+    for name, value in fields.items():
+        object.__setattr__(config, name, value)
+    return config

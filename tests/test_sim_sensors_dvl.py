@@ -8,7 +8,7 @@ from icedock.sim import frames
 from icedock.sim.dvl import Dvl, DvlConfig
 from icedock.sim.faults import FaultSchedule
 from icedock.sim.sensing import read_truth
-from sensor_world import tank
+from sensor_world import noise_free, tank
 
 FLOOR = 8.0
 
@@ -78,7 +78,7 @@ def test_three_beams_still_lock_two_do_not():
 
 def test_beams_on_a_wall_keep_the_velocity_but_shorten_the_altitude():
     """A real DVL tracks whatever surface a beam sees: a wall 1 m ahead takes the forward beams."""
-    sim, dvl = make(DvlConfig(beam_sigma_mps=0.0, scale_error=0.0), wall_north=1.0)
+    sim, dvl = make(noise_free(DvlConfig, beam_sigma_mps=0.0, scale_error=0.0), wall_north=1.0)
     v = np.array([0.2, 0.05, 0.0])
     place(sim, [0.0, 0.0, 2.0], velocity_b=v)
     truth = read_truth(sim)
@@ -104,7 +104,7 @@ def test_a_misaligned_head_reports_the_velocity_in_its_own_frame():
     distance run."""
     yaw = np.deg2rad(0.5)
     turn = euler_to_matrix(0.0, 0.0, yaw)  # C from the head to b
-    config = DvlConfig(beam_sigma_mps=0.0, scale_error=0.0)
+    config = noise_free(DvlConfig, beam_sigma_mps=0.0, scale_error=0.0)
     sim = tank(floor_depth=FLOOR)
     dvl = Dvl(config, sim.model, sim.hydro.body, np.random.default_rng(0), FaultSchedule(), turn)
     v = np.array([1.0, 0.0, 0.0])
@@ -119,8 +119,12 @@ def test_water_track_is_the_velocity_through_the_water_where_the_water_is_clear(
     """Exact without noise: b-frame velocity less the current, C_n^b w.  With the floor inside
     the tracked cell (1.36 m below the head, the cell reaching 3 m) there is no water track, and
     it is counted."""
-    config = DvlConfig(
-        beam_sigma_mps=0.0, scale_error=0.0, water_beam_sigma_mps=0.0, water_layer_sigma_mps=0.0
+    config = noise_free(
+        DvlConfig,
+        beam_sigma_mps=0.0,
+        scale_error=0.0,
+        water_beam_sigma_mps=0.0,
+        water_layer_sigma_mps=0.0,
     )
     sim, dvl = make(config)
     c = euler_to_matrix(0.05, -0.1, 0.7)
@@ -142,7 +146,9 @@ def test_the_water_layer_wanders_as_a_first_order_process():
     """The tracked water's own motion: 1σ and time constant as configured (here 5 mm/s and
     1 s, so that 20 000 pings hold 4 000 time constants: about 4 000 independent draws, which
     give σ to ±1.1 % and ρ(1 s) = e⁻¹ to ±0.014 (1σ); the bounds are ~4σ)."""
-    config = DvlConfig(beam_sigma_mps=0.0, water_beam_sigma_mps=0.0, water_layer_tau_s=1.0)
+    config = noise_free(
+        DvlConfig, beam_sigma_mps=0.0, water_beam_sigma_mps=0.0, water_layer_tau_s=1.0
+    )
     sim, dvl = make(config)
     place(sim, [0.0, 0.0, 3.0])
     truth = read_truth(sim)

@@ -7,6 +7,7 @@ from icedock.sim import frames
 from icedock.sim.faults import FaultSchedule
 from icedock.sim.usbl import Usbl, UsblBase, UsblConfig
 from scipy.optimize import brentq
+from sensor_world import noise_free
 
 BODY = 1
 
@@ -121,8 +122,13 @@ def test_a_surveyed_transceiver_pose_off_the_true_one_biases_the_fixes_by_its_ge
     yaw = np.deg2rad(0.5)
     c = np.array([[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0], [0, 0, 1]])
     survey = (np.array([0.05, -0.03, 0.0]), c)
-    config = UsblConfig(dropout_probability=0.0, range_sigma_m=0.0, range_sigma_fraction=0.0)
-    config = UsblConfig(**{**config.__dict__, "bearing_sigma_deg": 0.0})
+    config = noise_free(
+        UsblConfig,
+        dropout_probability=0.0,
+        range_sigma_m=0.0,
+        range_sigma_fraction=0.0,
+        bearing_sigma_deg=0.0,
+    )
     track = Track((180.0, 240.0, 0.0), (0.0, 0.0, 0.0))
     usbl = Usbl(
         config,
