@@ -337,6 +337,17 @@ def test_a_reader_that_closes_the_pipe_ends_the_command_quietly_with_141(command
     assert (proc.wait(timeout=60), proc.stderr.read()) == (141, b"")
 
 
+@pytest.mark.parametrize("command", [["validate", "{dir}"], ["run", "--max-sim-time", "nan", "x"]])
+def test_an_option_error_said_into_a_closed_pipe_is_141_too(command, tmp_path):
+    """An audit: ``icedock validate DIR 2>&1 | true`` exited 1, the code of a failed mission."""
+    args = [c.format(dir=tmp_path) for c in command]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "icedock", *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT
+    )
+    proc.stdout.close()
+    assert proc.wait(timeout=60) == 141
+
+
 @pytest.mark.parametrize("interrupt", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "SIGTERM"])
 # from 0.6 s: in the interpreter's own start (some 50 ms here, unloaded) Python reports it itself
 @pytest.mark.parametrize("after_s", [0.6, 1.2, 2.0])

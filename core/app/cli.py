@@ -13,6 +13,7 @@ import functools
 import math
 import os
 import sys
+from typing import NoReturn
 
 import click
 from icedock import __version__
@@ -73,7 +74,7 @@ class Commands(click.Group):
         except KeyboardInterrupt:
             entry.exit_interrupted()
         except BrokenPipeError:
-            _closed_pipe()
+            closed_pipe()
         except (click.exceptions.Exit, click.exceptions.Abort, click.ClickException):
             raise
         except OSError as exc:
@@ -92,7 +93,7 @@ class Commands(click.Group):
         try:
             return super().make_context(*args, **kwargs)
         except BrokenPipeError:
-            _closed_pipe()
+            closed_pipe()
 
 
 def no_room(exc: OSError) -> bool:
@@ -100,9 +101,12 @@ def no_room(exc: OSError) -> bool:
     return exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EIO)
 
 
-def _closed_pipe() -> None:
-    # stdout's buffer would fail again as Python exits: point it at nothing
-    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+def closed_pipe() -> NoReturn:
+    """Exit 141 without a word: the reader of stdout (or stderr) closed its pipe."""
+    # the streams' buffers would fail again as Python exits: point them at nothing
+    nothing = os.open(os.devnull, os.O_WRONLY)
+    for stream in (sys.stdout, sys.stderr):
+        os.dup2(nothing, stream.fileno())
     sys.exit(EXIT_BROKEN_PIPE)
 
 

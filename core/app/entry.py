@@ -56,4 +56,9 @@ def main() -> None:
         exit_interrupted()
     except Exception:
         internal_error()
-    cli(prog_name="icedock")
+    try:
+        cli(prog_name="icedock")
+    except BrokenPipeError:  # click's own report of an option error, into a closed pipe
+        from icedock.app.cli import closed_pipe
+
+        closed_pipe()
