@@ -232,6 +232,16 @@ class Start(Ranged):
         """The NED offset of a start jittered by ``jitter`` (in its frame's axes)."""
         return dock.c_d_n @ jitter if self.frame == "dock" else jitter
 
+    def extremes(self, dock: Dock) -> list[tuple[np.ndarray, float]]:
+        """(CO in NED, yaw) of the nominal start and of each corner of its jitter box at the
+        yaw jitter's ends: where the seeds' starts reach furthest."""
+        centre, yaw = self.pose(dock, 0.0)
+        turn = float(np.deg2rad(self.yaw_jitter_deg))
+        poses = [(centre, yaw)]
+        for corner in self.corners(dock):
+            poses += [(np.asarray(corner), yaw + k * turn) for k in (-1.0, 0.0, 1.0)]
+        return poses
+
     def corners(self, dock: Dock) -> list[tuple[float, ...]]:
         """The eight corners (CO in NED) of the box the seeds' starts are drawn in."""
         centre = self.pose(dock, 0.0)[0]
@@ -472,13 +482,29 @@ class UnknownScenario(config.InputError):
         super().__init__([config.Diagnostic(name, 0, 0, message)])
 
 
+def _named_start(name_or_file: str) -> tuple[str, str, str]:
+    """(scenario, ":" or "", start) of ``NAME:START`` (a file's name is never split)."""
+    if Path(name_or_file).is_file():
+        return name_or_file, "", ""
+    return name_or_file.partition(":")
+
+
+def start_source(name_or_file: str) -> tuple[str, int, int]:
+    """(file, line, column) where the scenario ``name_or_file`` (``NAME:START`` too) writes
+    the start a run takes, for a message about it (its first line for the default start)."""
+    name, _, start = _named_start(name_or_file)
+    path = scenario_path(name)
+    node, src = config.read_yaml(path), config.Source(str(path))
+    if start:
+        return (src.file, *src.position(node["starts"], start))
+    return (src.file, *src.position(node, "start" if "start" in node else None))
+
+
 def load_scenario(name_or_file: str = "basin") -> Scenario:
     """A scenario by name or path; ``NAME:START`` takes the scenario's named start START
     (``basin:docked``) instead of its default one."""
     given = name_or_file
-    name_or_file, named, start = (
-        name_or_file.partition(":") if not Path(name_or_file).is_file() else (name_or_file, "", "")
-    )
+    name_or_file, named, start = _named_start(name_or_file)
     path = scenario_path(name_or_file)
     if not path.exists():
         packaged = sorted(

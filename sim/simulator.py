@@ -8,8 +8,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # headless software rendering; before
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
+from icedock.sim import frames  # noqa: E402
 from icedock.sim.dock import SWITCH  # noqa: E402
-from icedock.sim.vehicle_body import HydroBody  # noqa: E402
+from icedock.sim.vehicle_body import BODY, HydroBody  # noqa: E402
 from icedock.vehicle.model import VehicleState  # noqa: E402
 from icedock.vehicle.params import VehicleParams  # noqa: E402
 
@@ -86,6 +87,25 @@ class Simulator:
     def truth(self) -> VehicleState:
         """The vehicle's true state: for sensors, judging and recording, never for its software."""
         return self.hydro.state(self.data)
+
+    def solids_cut(self, position_ned, c_b_n, depth: float) -> list[tuple[str, float]]:
+        """(geom, m) of each solid of the world the vehicle would cut into by more than
+        ``depth`` at this pose (CO in NED, C_b^n), deepest first: MuJoCo's own contacts on a
+        scratch state, so the geometry judged is the simulated one."""
+        data = mujoco.MjData(self.model)
+        adr = self.model.joint(BODY).qposadr[0]
+        data.qpos[adr : adr + 3] = frames.ned_to_mj(position_ned)
+        data.qpos[adr + 3 : adr + 7] = frames.quat_mj_from_c_b_n(c_b_n)
+        mujoco.mj_fwdPosition(self.model, data)
+        vehicle = self.model.body(BODY).id
+        cuts: dict[str, float] = {}
+        for c in data.contact[: data.ncon]:
+            ours = [self.model.body_rootid[self.model.geom_bodyid[g]] == vehicle for g in c.geom]
+            if ours.count(True) == 1 and -c.dist > depth:
+                other = c.geom[ours.index(False)]
+                name = self.model.geom(other).name or f"geom {other}"
+                cuts[name] = max(cuts.get(name, 0.0), -float(c.dist))
+        return sorted(cuts.items(), key=lambda kv: -kv[1])
 
     def switch_force(self) -> float:
         """Normal force on the dock's end-stop contact switch, N (0 without a dock)."""

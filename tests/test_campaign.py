@@ -376,7 +376,7 @@ def test_the_faults_protocol_reports_each_case_with_its_faults(tmp_path):
     (tmp_path / "one.yaml").write_text(ONE)
     cases = tmp_path / "cases.yaml"
     cases.write_text(
-        "cases:\n  - name: current\n    series: 1\n"
+        "cases:\n  - name: current\n    series: 2\n"
         "    faults: [{type: current, velocity_mps: [0.05, -0.03, 0.0]}]\n"
     )
     out = tmp_path / "out"
@@ -388,6 +388,8 @@ def test_the_faults_protocol_reports_each_case_with_its_faults(tmp_path):
         str(cases),
         "--waypoints",
         str(tmp_path / "one.yaml"),
+        "--series",  # given, it is every case's count, not the file's 2 (it was ignored)
+        "1",
         "--out",
         str(out),
     )
@@ -435,6 +437,13 @@ def test_the_ray_backend_on_a_local_head_gives_the_local_backends_report(referen
     try:
         out = tmp_path / "ray"
         address = f"127.0.0.1:{port}"
+        # a driver the cluster refuses (no token) is refused before anything is written
+        tokenless = {k: v for k, v in env.items() if k != "RAY_AUTH_TOKEN"}
+        res = icedock(
+            "campaign", "--backend", "ray", "--address", address, "--out", str(out), env=tokenless
+        )
+        assert res.returncode == 2 and "Authentication" in res.stderr, res.stderr
+        assert not out.exists()
         small_campaign(root, out, "--backend", "ray", "--address", address, env=env)
         assert json.loads((out / "report.json").read_text()) == json.loads(
             (ref / "report.json").read_text()

@@ -184,6 +184,10 @@ def test_every_mission_command_takes_a_packaged_mission_by_name_from_any_folder(
     ):
         res = icedock(*args, cwd=tmp_path)
         assert res.returncode == 0, (args, res.stderr)
+    # named by its packaged name, which runs it on any installation, not by this one's path
+    assert res.stdout.startswith("ok: basin_docking.yaml, its scenario")
+    icedock("run", "basin_docking", "--max-sim-time", 1, "--summary", "s.json", cwd=tmp_path)
+    assert json.loads((tmp_path / "s.json").read_text())["mission"] == "basin_docking.yaml"
     # a file in the folder wins over a packaged mission of the same name
     (tmp_path / "basin_docking.yaml").write_text("main: M\ntrees:\n  M:\n    AlwaysSuccess: {}\n")
     res = icedock("tree", "basin_docking.yaml", cwd=tmp_path)

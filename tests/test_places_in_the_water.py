@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 from cli_runner import icedock
 from icedock.app import campaign
+from icedock.app.runtime import RunOptions, check
 from icedock.config import InputError, load_text
 from icedock.sim.scenario import Scenario, load_scenario, scenario_path
 
@@ -88,10 +89,68 @@ def test_the_lake_scenario_refuses_a_dock_out_of_its_water(new, where):
 
 
 @pytest.mark.parametrize("name", ["basin", "lake_under_ice"])
-def test_the_packaged_scenarios_and_their_starts_load(name):
+def test_the_packaged_scenarios_and_their_starts_load_and_build(name):
     scenario = load_scenario(name)
     for start in scenario.starts:
         assert load_scenario(f"{name}:{start}").start == scenario.starts[start]
+    for given in [name, *(f"{name}:{start}" for start in scenario.starts)]:
+        assert check(RunOptions(mission=MISSION, scenario=given)) == [], given
+
+
+@pytest.mark.parametrize(
+    "old, new, field, message",
+    [
+        # the centre in the water, in the dock's 4 m face panel (its front at north 7.22 m)
+        (
+            "position: [0.0, 0.0, 1.5]\n  yaw_deg: 0.0",
+            "position: [7.22, 1.5, 2.5]\n  yaw_deg: 0.0",
+            "start",
+            "start: the hull would start 0.64 m inside 'dock_panel_port' at NED [7.22, 1.5, 2.5]"
+            " m, heading 0.0°",
+        ),
+        # the centre 0.1 m from the east wall, facing it: the nose 0.8 m into it
+        (
+            "position: [0.0, 0.0, 1.5]\n  yaw_deg: 0.0\n  position_jitter_m: 0.3",
+            "position: [0.0, 9.9, 1.5]\n  yaw_deg: 90.0\n  position_jitter_m: 0.0",
+            "start",
+            "start: the hull would start 0.80 m inside 'basin_wall_east' at NED [0, 9.9, 1.5] m,"
+            " heading 90.0°",
+        ),
+        # clear at its nominal pose, but a seed's may be 0.3 m east and turned by 10°, its
+        # tail 0.3 + 0.76 sin 10° + 0.14 m further east than the centre: 7 cm into the wall
+        (
+            "position: [0.0, 0.0, 1.5]\n  yaw_deg: 0.0",
+            "position: [0.0, 9.5, 1.5]\n  yaw_deg: 0.0",
+            "start",
+            "start: the hull would start 0.07 m inside 'basin_wall_east' at NED [-0.3, 9.8, 1.35]"
+            " m, heading -10.0° (a seed's start, within the jitter ±0.3 m, ±10°)",
+        ),
+    ],
+    ids=["in_the_dock_panel", "nose_in_a_wall", "jitter_into_a_wall"],
+)
+def test_a_start_with_the_hull_in_a_solid_is_refused_at_its_line(
+    tmp_path, old, new, field, message
+):
+    """Such a start built and flew: MuJoCo threw the vehicle out at the first step and the run
+    reported a success with its estimate 15-55 m off (an audit)."""
+    text, line = _edited("basin", old, new, field)
+    path = tmp_path / "scenario.yaml"
+    path.write_text(text)
+    res = icedock("run", MISSION, "--scenario", path, "--dry-run")
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+    assert f"{path}:{line}:1: Scenario: start: the hull would start" in res.stderr, res.stderr
+    assert message in res.stderr, res.stderr
+
+
+def test_a_named_start_in_a_solid_is_named_at_its_own_line(tmp_path):
+    text, _ = _edited("basin", "position: [4.0, 0.0, 0.0]", "position: [1.78, 1.5, 0.0]", "start")
+    path = tmp_path / "scenario.yaml"
+    path.write_text(text)
+    line = 1 + [row.split("#")[0].rstrip() for row in text.splitlines()].index("  front:")
+    res = icedock("run", MISSION, "--scenario", f"{path}:front", "--dry-run")
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+    assert f"{path}:{line}:3: Scenario: start: the hull would start" in res.stderr, res.stderr
+    assert "inside 'dock_panel_" in res.stderr
 
 
 def _plan(tmp_path: Path, text: str) -> Path:

@@ -18,7 +18,7 @@ import multiprocessing
 import os
 import socket
 from contextlib import contextmanager
-from typing import Iterator
+from typing import Callable, Iterator
 
 from icedock.app import campaign
 from icedock.app.campaign import SeriesTask
@@ -94,11 +94,28 @@ def local(tasks: list[SeriesTask], workers: int) -> Iterator[dict]:
         pool.join()
 
 
-def ray(tasks: list[SeriesTask], workers: int, address: str | None) -> Iterator[dict]:
-    """The series as Ray tasks: on the cluster at ``address``, whose CPUs decide how many run
-    at once, or else on a local cluster of ``workers`` CPUs started for this campaign.  The
-    cluster's nodes must have this icedock installed (the driver checks each result's code
-    version)."""
+@contextmanager
+def connected(
+    backend: str, workers: int, address: str | None
+) -> Iterator[Callable[[list[SeriesTask]], Iterator[dict]]]:
+    """The backend, ready: ``run(tasks)`` yields the series' results.  Ray's cluster is joined
+    (or a local one started) here, before the campaign writes anything, so a cluster that
+    refuses this driver (no auth token, another Ray) is BackendError with nothing written;
+    Ray's session ends with the block."""
+    check(backend, address)
+    if backend == "local":
+        yield lambda tasks: local(tasks, workers)
+        return
+    ray_lib = _join_ray(workers, address)
+    try:
+        yield lambda tasks: _ray_series(ray_lib, tasks)
+    finally:
+        ray_lib.shutdown()
+
+
+def _join_ray(workers: int, address: str | None):
+    """Ray, joined to the cluster at ``address``, whose CPUs decide how many series run at
+    once, or else to a local cluster of ``workers`` CPUs started for this campaign."""
     import ray as ray_lib  # an optional extra: check() has made sure it is there
 
     try:
@@ -112,16 +129,19 @@ def ray(tasks: list[SeriesTask], workers: int, address: str | None) -> Iterator[
         )
     except (ConnectionError, ValueError, RuntimeError) as exc:
         raise BackendError(f"no Ray cluster at {address}: {exc}") from None
+    return ray_lib
+
+
+def _ray_series(ray_lib, tasks: list[SeriesTask]) -> Iterator[dict]:
+    """The series as Ray tasks.  The cluster's nodes must have this icedock installed (the
+    driver checks each result's code version)."""
+    remote = ray_lib.remote(num_cpus=1, max_calls=1)(campaign.run_series)
+    pending = [remote.remote(t) for t in tasks]
     try:
-        remote = ray_lib.remote(num_cpus=1, max_calls=1)(campaign.run_series)
-        pending = [remote.remote(t) for t in tasks]
-        try:
-            while pending:
-                ready, pending = ray_lib.wait(pending, num_returns=1)
-                yield ray_lib.get(ready[0])
-        except BaseException:
-            for ref in pending:
-                ray_lib.cancel(ref, force=True)
-            raise
-    finally:
-        ray_lib.shutdown()
+        while pending:
+            ready, pending = ray_lib.wait(pending, num_returns=1)
+            yield ray_lib.get(ready[0])
+    except BaseException:
+        for ref in pending:
+            ray_lib.cancel(ref, force=True)
+        raise

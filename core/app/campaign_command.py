@@ -12,7 +12,7 @@ import os
 import sqlite3
 import sys
 from pathlib import Path
-from typing import IO, NoReturn
+from typing import IO, Callable, Iterator, NoReturn
 
 import click
 from icedock.app import campaign, campaign_backends
@@ -57,7 +57,8 @@ from tqdm import tqdm
     type=click.IntRange(min=1, max=campaign.MAX_SERIES),
     default=1,
     show_default=True,
-    help="series to fly (each the waypoints file's sequences, 10 for fig. 7)",
+    help="series to fly (each the waypoints file's sequences, 10 for fig. 7); with --protocol "
+    "faults, given, the series of every case (instead of the cases file's own)",
 )
 @click.option(
     "--seed",
@@ -149,20 +150,46 @@ def campaign_cmd(
             if protocol == "faults"
             else None
         )
+        if cases is not None and _given("series"):
+            cases = [dataclasses.replace(case, series=series) for case in cases]
         fault_path = campaign.fault_file(base)
         if fault_path is not None:
             from icedock.sim.faults import load_faults
 
             load_faults(fault_path, campaign.fault_targets())
-        campaign_backends.check(backend, address)
         _refuse_inputs_among_outputs(out, base.protocol, cases, waypoints, faults)
     except InputError as exc:
         for d in exc.diagnostics:
             click.echo(f"error: {d}", err=True)
         sys.exit(EXIT_BAD_INPUT)
-    except campaign_backends.BackendError as exc:
+    try:  # the backend joined before anything is written, too
+        with campaign_backends.connected(backend, workers or os.cpu_count() or 1, address) as run:
+            rep = _fly(out, base, plan, cases, run, record_failures)
+    except campaign_backends.BackendError as exc:  # also a result of other code, the series kept
         click.echo(f"error: {exc}", err=True)
         sys.exit(EXIT_BAD_INPUT)
+    except KeyboardInterrupt:  # while Ray starts: the series' own interrupt is _fly's
+        click.echo("interrupted", err=True)
+        sys.exit(EXIT_INTERRUPTED)
+    lo, hi = rep["wilson_95"]
+    click.echo(
+        f"{rep['successes']}/{rep['n']} sequences docked ({100 * (rep['success_rate'] or 0):.1f} %,"
+        f" Wilson 95 % {100 * lo:.1f}-{100 * hi:.1f} %), {rep['false_claims']} false claims;"
+        f" {out / 'report.md'}"
+    )
+    sys.exit(EXIT_OK)
+
+
+def _fly(
+    out: Path,
+    base: campaign.CampaignSpec,
+    plan,
+    cases: list[campaign.FaultCase] | None,
+    run: Callable[[list[campaign.SeriesTask]], Iterator[dict]],
+    record_failures: bool,
+) -> dict:
+    """The campaign's series flown with ``run`` (those not yet in OUT/campaign.sqlite), stored
+    as they arrive, and its report written; exit 2 or 130 with the finished series kept."""
     try:
         out.mkdir(parents=True, exist_ok=True)
         lock = _lock(out)  # held to the exit: one campaign at a time in a folder
@@ -189,22 +216,12 @@ def campaign_cmd(
                 folders[key].mkdir(exist_ok=True)
             tasks += campaign.series_tasks(spec, key, store.done(key), recordings is not None)
         if tasks:
-            workers = workers or os.cpu_count() or 1
-            results = (
-                campaign_backends.ray(tasks, workers, address)
-                if backend == "ray"
-                else campaign_backends.local(tasks, workers)
-            )
-            _store_all(results, len(tasks), store, folders, labels)
+            _store_all(run(tasks), len(tasks), store, folders, labels)
         if cases is None:
             rep = campaign.write_report(base, store, base.key(), out)
         else:
-            yaml_of = {c.name: c.faults_yaml for c in cases}
-            by_case = {name: (spec, yaml_of[name]) for name, spec in specs.items()}
+            by_case = {c.name: (specs[c.name], c.faults_yaml) for c in cases}
             rep = campaign.write_faults_report(base, by_case, store, out)
-    except campaign_backends.BackendError as exc:
-        click.echo(f"error: {exc}", err=True)
-        sys.exit(EXIT_BAD_INPUT)
     except sqlite3.DatabaseError as exc:
         _bad_database(out, exc)
     except OSError as exc:  # a folder where a report goes, a full disk: the series are kept
@@ -221,13 +238,7 @@ def campaign_cmd(
     finally:
         store.close()
         lock.close()
-    lo, hi = rep["wilson_95"]
-    click.echo(
-        f"{rep['successes']}/{rep['n']} sequences docked ({100 * (rep['success_rate'] or 0):.1f} %,"
-        f" Wilson 95 % {100 * lo:.1f}-{100 * hi:.1f} %), {rep['false_claims']} false claims;"
-        f" {out / 'report.md'}"
-    )
-    sys.exit(EXIT_OK)
+    return rep
 
 
 def _refuse_inputs_among_outputs(out: Path, protocol: str, cases, *inputs: Path | None) -> None:
@@ -270,6 +281,12 @@ def _bad_database(out: Path, exc: sqlite3.DatabaseError) -> NoReturn:
         err=True,
     )
     sys.exit(EXIT_BAD_INPUT)
+
+
+def _given(option: str) -> bool:
+    """Whether the user gave ``option`` on the command line (not its default)."""
+    source = click.get_current_context().get_parameter_source(option)
+    return source == click.core.ParameterSource.COMMANDLINE
 
 
 def _case_specs(base, cases, out: Path) -> dict:

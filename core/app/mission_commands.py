@@ -23,7 +23,13 @@ from pathlib import Path
 import click
 from icedock.app import exits, jsonout
 from icedock.app.entry import internal_error
-from icedock.app.params import FILE, MissionPath, PackagedMission, file_in_the_way
+from icedock.app.params import (
+    FILE,
+    MissionPath,
+    PackagedMission,
+    file_in_the_way,
+    mission_label,
+)
 from icedock.behaviors.node import Status
 from icedock.behaviors.ports import REQUIRED, Port, is_key
 from icedock.behaviors.registry import REGISTRY
@@ -422,11 +428,6 @@ _MOVED_HELP = (
 )
 
 
-def _named(file: Path) -> str:
-    """How the user named ``file``: a packaged mission by its name, else its path."""
-    return file.stem if isinstance(file, PackagedMission) else str(file)
-
-
 @click.command("import-xml", epilog=_MOVED_HELP)
 @click.argument("file", type=MissionPath())
 @click.option("-o", "--output", type=FILE, help="Write the YAML to this file instead of stdout.")
@@ -446,7 +447,7 @@ def import_xml_cmd(file: Path, output: Path | None) -> None:
                     0,
                     0,
                     "import-xml reads a BehaviorTree.CPP XML file (.xml); this is a YAML "
-                    f"mission (icedock fmt {_named(file)} prints it in canonical form)",
+                    f"mission (icedock fmt {mission_label(file)} prints it in canonical form)",
                 )
             ]
         )

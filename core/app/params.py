@@ -19,6 +19,18 @@ class PackagedMission(type(Path())):  # type: ignore[misc]  # PosixPath or Windo
     """The path of a packaged mission that was named, not given as a file: read it, never
     write it (it is the installation's)."""
 
+    @property
+    def packaged_name(self) -> str:
+        """Its name among the packaged missions (``examples/retry_demo.yaml``): what runs it
+        again on any installation, where its path is this one's."""
+        return self.relative_to(str(resources.files("icedock.missions"))).as_posix()
+
+
+def mission_label(file: Path) -> str:
+    """How a summary, a log or a message names a mission: a packaged one by its packaged
+    name, a file by its path as given."""
+    return file.packaged_name if isinstance(file, PackagedMission) else str(file)
+
 
 class PathOption(click.Path):
     """click's Path (``path_type=Path``) that also refuses an empty value, which Path() reads

@@ -85,6 +85,13 @@ def vehicle_geometry(nominal: VehicleParams) -> VehicleGeometry:
     return VehicleGeometry(np.array([nominal.length / 2.0, 0.0, 0.0]), nominal.diameter / 2.0)
 
 
+START_CUT_M = 0.005  # the depth a start's hull may touch a solid by (a start on the floor)
+
+
+class StartInSolid(ValueError):
+    """The scenario's start puts the hull inside a solid."""
+
+
 class World:
     """The world as it is (truth): the realised scenario in MuJoCo with the truth vehicle, the
     world-side faults, the sensors that turn it into samples, and the judge at the dock."""
@@ -114,6 +121,7 @@ class World:
         )
         xml = basin_world(self.realisation, truth, self.camera)
         self.sim = Simulator(xml, truth, rho, self.realisation.current_ned)
+        self._refuse_a_start_in_a_solid()
         self.faults = WorldFaults(self.sim, schedule)
         dock = scenario.dock
         self.sensors = SensorSuite(
@@ -135,6 +143,25 @@ class World:
             dock_switch_threshold=dock.switch_threshold,
         )
         self.judge = DockingJudge(self.sim, dock, nose, truth.diameter / 2.0)
+
+    def _refuse_a_start_in_a_solid(self) -> None:
+        """StartInSolid if any seed's start would put the hull into a wall, the floor, the ice
+        or the dock's solids: such a run built and flew, MuJoCo throwing the vehicle out at
+        its first step, and reported a success 20 m off its estimate."""
+        start = self.scenario.start
+        if start.docked:  # the dock holds it, its nose on the end stop
+            return
+        for i, (position, yaw) in enumerate(start.extremes(self.scenario.dock)):
+            cuts = self.sim.solids_cut(position, euler_to_matrix(0.0, 0.0, yaw), START_CUT_M)
+            if cuts:
+                (geom, depth), *_ = cuts
+                where = ", ".join(f"{round(x, 3) + 0.0:g}" for x in position)
+                jitter = f"±{start.position_jitter_m:g} m, ±{start.yaw_jitter_deg:g}°"
+                raise StartInSolid(
+                    f"the hull would start {depth:.2f} m inside '{geom}' at NED [{where}] m,"
+                    f" heading {np.rad2deg(wrap_angle(yaw)):.1f}°"
+                    + (f" (a seed's start, within the jitter {jitter})" if i else "")
+                )
 
     def calibration_record(self) -> dict[str, Any]:
         """The calibrations of this run for a log: the scenario's σ, what the USBL base was told

@@ -20,7 +20,7 @@ from icedock.app.exits import (
     EXIT_INTERRUPTED,
     EXIT_OK,
 )
-from icedock.app.params import FILE, SEED, MissionPath, check_writable
+from icedock.app.params import FILE, SEED, MissionPath, check_writable, mission_label
 from icedock.config import InputError
 from tqdm import tqdm
 
@@ -313,7 +313,7 @@ def run(
 
         problems = check(opts)
         if as_json:  # as validate --json: the whole report on stdout
-            report = {"file": str(opts.mission), "ok": not problems}
+            report = {"file": mission_label(opts.mission), "ok": not problems}
             report["problems"] = [dataclasses.asdict(d) for d in problems]
             click.echo(json.dumps(report, indent=2))
         for d in problems:
@@ -321,7 +321,8 @@ def run(
         if problems:
             sys.exit(EXIT_BAD_INPUT)
         if not as_json:
-            click.echo(f"ok: {opts.mission}, its scenario and faults load and the run builds")
+            label = mission_label(opts.mission)
+            click.echo(f"ok: {label}, its scenario and faults load and the run builds")
         sys.exit(EXIT_OK)
     bar = tqdm(
         total=round(max_sim_time),

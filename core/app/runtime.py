@@ -29,7 +29,16 @@ from typing import Any, Callable, Literal
 import numpy as np
 from icedock import __version__
 from icedock.app.mission_scenario import load_run_scenario, scenario_name
-from icedock.app.parts import Evaluation, Received, StartPrior, Told, VehicleSoftware, World
+from icedock.app.params import mission_label
+from icedock.app.parts import (
+    Evaluation,
+    Received,
+    StartInSolid,
+    StartPrior,
+    Told,
+    VehicleSoftware,
+    World,
+)
 from icedock.behaviors.docking import HISTORY as DOCKING_HISTORY
 from icedock.behaviors.docking import PLAN as DOCKING_PLAN
 from icedock.behaviors.node import BtNode, Status
@@ -39,6 +48,7 @@ from icedock.estimation.config import LocalizationConfig, load_file
 from icedock.estimation.service import LocalizationService
 from icedock.missions import load as load_mission
 from icedock.sim.faults import FaultSchedule, FaultTargets, load_faults
+from icedock.sim.scenario import start_source
 from icedock.sim.simulator import SimulationUnstable
 from icedock.vehicle.control import ControlConfig
 from icedock.vehicle.params import Mismatch, load_params
@@ -166,9 +176,13 @@ class Run:
         targets = FaultTargets.of(self.scenario, self.nominal)
         self.fault_list = load_faults(opts.faults, targets) if opts.faults else ()
         self.schedule = FaultSchedule(self.fault_list, opts.seed)
-        self.world = World(
-            self.scenario, self.schedule, self.nominal, opts.mismatch, opts.camera, opts.seed
-        )
+        try:
+            self.world = World(
+                self.scenario, self.schedule, self.nominal, opts.mismatch, opts.camera, opts.seed
+            )
+        except StartInSolid as exc:
+            name = scenario_name(self.mission, opts.scenario)
+            raise InputError([Diagnostic(*start_source(name), f"Scenario: start: {exc}")]) from None
         self.told = Told.of(self.world, self.nominal, opts.start_prior)
         self.vehicle = VehicleSoftware(
             self.mission,
@@ -196,7 +210,7 @@ class Run:
             from icedock.app.sensor_log import SensorLog
 
             run = {
-                "mission": str(opts.mission),
+                "mission": mission_label(opts.mission),
                 "scenario": self._scenario_name(),
                 "seed": opts.seed,
                 "camera": opts.camera,
@@ -490,7 +504,7 @@ class Run:
         return {
             "schema_version": SUMMARY_SCHEMA_VERSION,
             "icedock_version": __version__,
-            "mission": str(opts.mission),
+            "mission": mission_label(opts.mission),
             "scenario": self._scenario_name(),
             "camera": opts.camera,
             "faults_file": _text(opts.faults),
