@@ -12,6 +12,7 @@ key), converts each mapping into its dataclass and collects *all* problems — u
 from __future__ import annotations
 
 import dataclasses
+import datetime
 import difflib
 import enum
 import math
@@ -94,7 +95,8 @@ def read_text(path: str | Path) -> str:
 def shown(value: Any, limit: int = 60) -> str:
     """``repr(value)`` for a message, cut to ``limit`` characters: a value written wrong may be
     a whole subtree of the file, and the message points to its line anyway."""
-    text = repr(value)
+    # YAML reads 2024-01-01 as a date: say it as written, not as Python's repr
+    text = f"{value.isoformat()} (a date)" if isinstance(value, datetime.date) else repr(value)
     return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
@@ -195,14 +197,20 @@ def check_scalar(tp: type, value: Any) -> Any:
         raise ValueTypeError(f"expected true or false, got {shown(value)}")
     if tp is int:
         if isinstance(value, int) and not isinstance(value, bool):
+            if not -(2**63) <= value < 2**63:  # what numpy, MuJoCo and the logs carry
+                raise ValueTypeError(f"expected an integer within ±2^63, got {shown(value)}")
             return int(value)
         raise ValueTypeError(f"expected an integer, got {shown(value)}")
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ValueTypeError(f"expected a number, got {shown(value)}")
-        if not math.isfinite(value):
+        try:  # an integer of 400 digits is no float (math.isfinite overflows on it)
+            number = float(value)
+        except OverflowError:
+            number = math.inf
+        if not math.isfinite(number):
             raise ValueTypeError(f"expected a finite number, got {shown(value)}")
-        return float(value)
+        return number
     if tp is str:
         if isinstance(value, str):
             return str(value)

@@ -205,7 +205,21 @@ class NavFilter:
                 (chol, True), innov.Pxz, check_finite=False
             )
         consider = np.arange(NAV_DIM, n) if self.schmidt_markers else None
-        self.x, self.p = self.ukf.correct(self.x, self.p, innov, retract, first, pxz, consider)
+        x, p = self.ukf.correct(self.x, self.p, innov, retract, first, pxz, consider)
+        if not all(np.isfinite(a).all() for a in (p, x.c, x.e, x.mp, x.mc)):
+            # a measurement beyond what float64 carries (its σ far below the state's): the
+            # update is refused whole, never half-applied
+            raise FloatingPointError("the update is not finite")
+        self.x, self.p = x, p
+
+    def snapshot(self) -> tuple[NavState, np.ndarray, list[int]]:
+        """What an update changes (state, covariance, markers), for :meth:`restore`."""
+        return self.x, self.p.copy(), list(self.marker_ids)
+
+    def restore(self, snapshot: tuple[NavState, np.ndarray, list[int]]) -> None:
+        """Back to a :meth:`snapshot`: an update that failed part-way leaves no trace."""
+        self.x, p, ids = snapshot
+        self.p, self.marker_ids = p.copy(), list(ids)
 
     def reset_block(self, idx: np.ndarray, sigmas: np.ndarray) -> None:
         """Forget the correlations of tangent entries ``idx``, give them 1σ ``sigmas``.

@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import heapq
 import itertools
+import math
 import operator
 from collections import defaultdict, deque
 from dataclasses import dataclass, field
@@ -196,6 +197,9 @@ def _finite(*arrays: ArrayLike) -> bool:
 
 
 TIME_QUANTUM_S = 1e-6
+# m/s, above sound in any water (1450-1560 m/s in the sea): a USBL fix further from its
+# transceiver than this times the longest delay came from no ping
+MAX_SOUND_SPEED = 1600.0
 
 
 def time_tick(t: float) -> int:
@@ -340,7 +344,7 @@ class LocalizationService:
         """Start from a given pose; ``covariance`` is 9×9 over (δp, δθ, δv) (δθ in n)."""
         imu = self.cfg.imu
         p0 = np.zeros((NAV_DIM, NAV_DIM))
-        p0[:9, :9] = covariance
+        p0[:9, :9] = start_covariance(covariance)
         p0[BG, BG] = imu.gyro_bias_sigma**2 * np.eye(3)
         p0[BA, BA] = imu.accel_bias_sigma**2 * np.eye(3)
         p0[BP, BP] = self.cfg.pressure.offset_sigma**2
@@ -381,7 +385,9 @@ class LocalizationService:
         first delayed USBL fix is taken as a sideways velocity (docs/localization.md, "A start
         at rest").  Levelled from the accelerometer it is known to the bias over g.
         """
-        self._rest = _RestStart(t, np.asarray(position, float), float(yaw), covariance)
+        self._rest = _RestStart(
+            t, np.asarray(position, float), float(yaw), start_covariance(covariance)
+        )
 
     def _start_from_rest(self, rest: _RestStart) -> None:
         self._receive(rest.t)
@@ -582,6 +588,8 @@ class LocalizationService:
         sensor = aiding.name
         if sensor not in self.cfg.sensors:
             return self._reject(sensor, "disabled", s.t_valid)
+        if not aiding.valid(s):  # before anything is done at its time, or it marks it used
+            return self._reject(sensor, "invalid", s.t_valid)
         if self.filter is None:
             return self._collect_for_alignment(sensor, s)
         if s.t_valid == self._last_t.get(sensor):
@@ -591,7 +599,14 @@ class LocalizationService:
                 return self._reject(sensor, "stale", s.t_valid)
             self._sync_to(s.t_valid)
         self._last_t[sensor] = s.t_valid
-        aiding.update(self, s)
+        saved = self.filter.snapshot()
+        try:
+            aiding.update(self, s)
+        except (np.linalg.LinAlgError, FloatingPointError, OverflowError):
+            # well-formed numbers the arithmetic cannot carry (a σ of 1e-6 px, a fix 1e9 m
+            # out): refused and counted, the filter as it was, never an exception out of it
+            self.filter.restore(saved)
+            self._reject(sensor, "numerical", s.t_valid)
 
     def _collect_for_alignment(self, sensor: str, s: Sample) -> None:
         if isinstance(s, ImuSample):  # finite and in order (checked by _imu)
@@ -651,8 +666,6 @@ class LocalizationService:
         """A DVL velocity, over ground (``dvl``) or through the water (``water_track``), through
         the DVL's checks: the paper's jump rule alone, or the acceleration bound, the χ² gate
         and the consensus that tells a drifted filter from a bad sample."""
-        if not (_finite(s.velocity, s.sigma) and s.sigma > 0.0):
-            return self._reject(name, "invalid", s.t_valid)
         f, cfg, stream = self._require(), self.cfg.dvl, self._velocity_streams[name]
         water = name == "water_track"
         gyro = self._last_imu.gyro if self._last_imu is not None else np.zeros(3)
@@ -694,8 +707,6 @@ class LocalizationService:
         self._record(name, s.t_valid, nis, 3, True, reason)
 
     def _pressure(self, s: PressureSample) -> None:
-        if not _finite(s.pressure):
-            return self._reject("pressure", "invalid", s.t_valid)
         f, cfg = self._require(), self.cfg.pressure
         innov, a = f.linear_innovation(
             pressure_model(cfg),
@@ -710,11 +721,10 @@ class LocalizationService:
         self._record("pressure", s.t_valid, nis, 1, True, "ok")
 
     def _usbl(self, s: UsblSample) -> None:
-        if not (
-            _finite(s.position, s.covariance) and np.all(np.linalg.eigvalsh(s.covariance) > 0.0)
-        ):
-            return self._reject("usbl", "invalid", s.t_valid)
         f, cfg = self._require(), self.cfg.usbl
+        offset = np.asarray(s.position) - self.transceiver.position[:2]
+        if np.hypot(*offset) > cfg.max_delay * MAX_SOUND_SPEED:  # further than sound goes
+            return self._reject("usbl", "out_of_range", s.t_valid)
         d_then = self._usbl_buffer.at(s.t_valid)
         if d_then is None:
             return self._reject("usbl", "too_old", s.t_valid)
@@ -816,12 +826,7 @@ class LocalizationService:
             p = self.priors[o.tag_id]
             if o.tag_id in twice:
                 reject("camera", "ambiguous_id", s.t_valid)
-            elif (
-                np.shape(o.pixels) == (4, 2)
-                and _finite(o.pixels)
-                and quad_size(o.pixels) > 0.0
-                and (o.sigma_px is None or (np.isfinite(o.sigma_px) and o.sigma_px > 0.0))
-            ):
+            elif _well_formed_tag(o):
                 usable.append(
                     (calibrated_observation(o, self.camera, self.cfg.markers.detector), p)
                 )
@@ -987,24 +992,58 @@ class LocalizationService:
 @dataclass(frozen=True)
 class Aiding:
     """How the estimator fuses one sensor's samples: its name (as in ``LocalizationConfig.
-    sensors``, the counters and the innovation events), the update, and whether its samples
-    come late by design and are fused at their own past time through a delay buffer (USBL, the
-    dock's switch), so that an old time of validity is not stale."""
+    sensors``, the counters and the innovation events), whether a sample's numbers can be used
+    at all (finite, a σ whose square is a float, a definite covariance), the update, and
+    whether its samples come late by design and are fused at their own past time through a
+    delay buffer (USBL, the dock's switch), so that an old time of validity is not stale."""
 
     name: str
+    valid: Callable[[Any], bool]
     update: Callable[[LocalizationService, Any], None]
     delayed: bool = False
 
 
+def _variance_ok(sigma: float) -> bool:
+    return sigma > 0.0 and math.isfinite(sigma * sigma)  # 1e160 squared is inf, not a σ
+
+
+def _well_formed_tag(o: TagObservation) -> bool:
+    return (
+        np.shape(o.pixels) == (4, 2)
+        and _finite(o.pixels, o.bearings)
+        and quad_size(o.pixels) > 0.0
+        and (o.sigma_px is None or _variance_ok(float(o.sigma_px)))
+    )
+
+
+def _velocity_ok(s: DvlSample | WaterTrackSample) -> bool:
+    return _finite(s.velocity, s.sigma) and _variance_ok(float(s.sigma))
+
+
+def _fix_ok(s: UsblSample) -> bool:
+    return _finite(s.position, s.covariance) and bool(
+        np.all(np.linalg.eigvalsh(s.covariance) > 0.0)
+    )
+
+
 # The aiding sensors, by sample type: a new sensor the estimator fuses is one entry here and its
-# update method.  (IMU samples are the prediction, not an aiding.)
+# update method.  (IMU samples are the prediction, not an aiding.)  A frame is usable if one of
+# its tags is (the others are counted one by one).
 AIDING: dict[type[Sample], Aiding] = {
-    DvlSample: Aiding("dvl", LocalizationService._dvl),
-    WaterTrackSample: Aiding("water_track", LocalizationService._water_track),
-    PressureSample: Aiding("pressure", LocalizationService._pressure),
-    UsblSample: Aiding("usbl", LocalizationService._usbl, delayed=True),
-    CameraSample: Aiding("camera", LocalizationService._camera),
-    DockContactSample: Aiding("dock_contact", LocalizationService._dock_contact, delayed=True),
+    DvlSample: Aiding("dvl", _velocity_ok, LocalizationService._dvl),
+    WaterTrackSample: Aiding("water_track", _velocity_ok, LocalizationService._water_track),
+    PressureSample: Aiding(
+        "pressure", lambda s: _finite(s.pressure), LocalizationService._pressure
+    ),
+    UsblSample: Aiding("usbl", _fix_ok, LocalizationService._usbl, delayed=True),
+    CameraSample: Aiding(
+        "camera",
+        lambda s: not s.tags or any(map(_well_formed_tag, s.tags)),
+        LocalizationService._camera,
+    ),
+    DockContactSample: Aiding(
+        "dock_contact", lambda s: True, LocalizationService._dock_contact, delayed=True
+    ),
 }
 
 
@@ -1092,6 +1131,23 @@ def _time_or_nan(s: Sample) -> float:
     return float(s.t_valid) if _real(s.t_valid) else float("nan")
 
 
+def start_covariance(covariance: ArrayLike) -> np.ndarray:
+    """A start's covariance as the filter needs it, 9×9 over (δp, δθ, δv), finite, symmetric
+    and positive definite, else ValueError saying which: a negative variance gave NaN σ and
+    a replay of NaN everywhere."""
+    p = np.asarray(covariance, float)
+    if p.shape != (9, 9) or not np.isfinite(p).all():
+        raise ValueError(f"start covariance: expected 9×9 finite numbers, got shape {p.shape}")
+    if not np.allclose(p, p.T, rtol=1e-9, atol=1e-12):
+        raise ValueError("start covariance: not symmetric")
+    smallest = float(np.linalg.eigvalsh(p)[0])
+    if smallest <= 0.0:
+        raise ValueError(
+            f"start covariance: not positive definite (its smallest eigenvalue is {smallest:.3g})"
+        )
+    return p
+
+
 def sensor_name(s: Sample) -> str:
     """The name the counters, the events and the run summary give ``s``'s sensor."""
     return "imu" if isinstance(s, ImuSample) else _aiding(s).name
@@ -1115,6 +1171,9 @@ class LocalizationSetup:
     start_covariance: np.ndarray
     calibration: CalibrationPrior = CalibrationPrior()
     rest_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        start_covariance(self.start_covariance)
 
     def build(self) -> LocalizationService:
         """The service, initialized at t = 0 (level, at the start heading), or to align at the

@@ -31,6 +31,7 @@ from icedock.missions.model import Mission, NodeSpec
 from ruamel.yaml import YAML
 from ruamel.yaml.comments import CommentedMap, CommentedSeq
 from ruamel.yaml.error import YAMLError
+from ruamel.yaml.scalarstring import SingleQuotedScalarString
 from ruamel.yaml.tokens import CommentToken
 
 # a leaf on one line fits the 100-column width below 12 columns of indentation
@@ -64,16 +65,29 @@ def _leaf(node_type: str, params: dict[str, Any]) -> CommentedMap:
     return CommentedMap({node_type: block})
 
 
+def _quoted(value: Any) -> Any:
+    """A string ruamel would write plain where its own parser then fails (a flow mapping's
+    ``?a`` or ``: x``): quoted.  Lists item by item."""
+    if isinstance(value, list):
+        return [_quoted(v) for v in value]
+    if isinstance(value, str) and value[:1] in ("?", ":"):
+        return SingleQuotedScalarString(value)
+    return value
+
+
 def _ordered_params(spec: NodeSpec, registry: Registry) -> dict[str, Any]:
     ports = registry[spec.type].ports
     keys = [k for k in ports if k in spec.params] + sorted(k for k in spec.params if k not in ports)
-    params: dict[str, Any] = {"name": spec.name} if spec.name else {}
+    params: dict[str, Any] = {"name": _quoted(spec.name)} if spec.name else {}
     for k in keys:
         v = spec.params[k].value
         if k in ports:
             v = ports[k].spelled(v)  # x and "{x}" name the same entry: one spelling
+        v = _quoted(v)
         params[k] = _flow(list(v)) if isinstance(v, list) else v
-    params.update((k, spec.conditions[k].value) for k in CONDITIONS if k in spec.conditions)
+    params.update(
+        (k, _quoted(spec.conditions[k].value)) for k in CONDITIONS if k in spec.conditions
+    )
     return params
 
 

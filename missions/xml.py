@@ -414,6 +414,10 @@ def read(path: str | Path, text: str | None = None, registry: Registry = REGISTR
 
 
 # --------------------------------------------------------------------------- writing
+# the characters XML 1.0 refuses anywhere in a document (it allows tab, newline and return)
+_NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ufffe\uffff]")
+
+
 def _attr(value: str) -> str:
     return '"' + escape(value, {'"': "&quot;", "\n": "&#10;", "\r": "&#13;", "\t": "&#9;"}) + '"'
 
@@ -492,6 +496,14 @@ class _Writer:
                 continue
             port_type = model.ports[key].type if key in model.ports else ANY
             text = value_text(value)
+            bad = _NOT_XML.search(text)
+            if bad is not None:  # XML 1.0 has no spelling of it, not even as &#1;
+                pos = spec.params[key].value_pos
+                message = (
+                    f"{spec.type}: parameter '{key}': control character U+{ord(bad.group()):04X}"
+                    " has no XML spelling"
+                )
+                raise ExportError([Diagnostic(pos.file, pos.line, pos.column, message)])
             if not _same(_read_value(text, port_type), value):  # as _Reader reads it back
                 if not isinstance(value, str):
                     pos = spec.params[key].value_pos

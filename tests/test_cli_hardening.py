@@ -99,9 +99,15 @@ def test_output_into_a_new_folder_honours_the_umask(tmp_path):
     json.loads(out.read_text())
 
 
-@pytest.mark.parametrize("interrupt", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "SIGTERM"])
-def test_an_interrupt_exits_130_with_a_summary_and_a_readable_recording(tmp_path, interrupt):
-    """Ctrl-C, or SIGTERM as ``timeout`` and batch systems send it, mid-run."""
+@pytest.mark.parametrize(
+    "interrupt, gaps",
+    [(signal.SIGINT, ()), (signal.SIGTERM, ()), (signal.SIGINT, (0.005, 0.2))],
+    ids=["ctrl-c", "SIGTERM", "ctrl-c thrice"],
+)
+def test_an_interrupt_exits_130_with_a_summary_and_a_readable_recording(tmp_path, interrupt, gaps):
+    """Ctrl-C, or SIGTERM as ``timeout`` and batch systems send it, mid-run; pressed again
+    5 ms and 200 ms later (an audit: the second was raised in the shutdown, and the summary
+    was lost, or the exit was -2)."""
     rrd, summary, mission = tmp_path / "r.rrd", tmp_path / "s.json", tmp_path / "hold.yaml"
     mission.write_text(
         "main: M\ntrees:\n  M:\n    HoldPosition: {duration_s: 3000}\n"
@@ -134,6 +140,9 @@ def test_an_interrupt_exits_130_with_a_summary_and_a_readable_recording(tmp_path
         time.sleep(0.2)
     time.sleep(3.0)  # and the loop has flown a few simulated seconds (the poses come at 10 Hz)
     proc.send_signal(interrupt)
+    for gap in gaps:
+        time.sleep(gap)
+        proc.send_signal(interrupt)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     s = json.loads(summary.read_text())

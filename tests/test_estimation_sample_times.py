@@ -9,7 +9,14 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from icedock.contracts import CameraModel, DvlSample, PressureSample, Sample, UsblSample
+from icedock.contracts import (
+    CameraModel,
+    CameraSample,
+    DvlSample,
+    PressureSample,
+    Sample,
+    UsblSample,
+)
 from icedock.estimation.config import LocalizationConfig
 from icedock.estimation.service import LocalizationService
 from synthetic_nav import NavScenario, generate, run_service
@@ -88,3 +95,54 @@ def test_an_object_that_is_no_sensor_sample_is_the_callers_error():
     for thing in ("hello", Sample(1.0, 1.0)):
         with pytest.raises(TypeError, match="not a sensor sample the estimator fuses"):
             service.push(thing)
+
+
+def test_an_invalid_sample_does_not_use_up_its_time_or_move_the_filter():
+    """An audit: a NaN copy pushed before each genuine USBL fix, pressure or DVL sample had the
+    filter predict to its time and mark that time used, so every genuine one was refused as a
+    duplicate (all 34 fixes of a run) and the estimate moved."""
+    run = generate(5, NavScenario(duration=20.0))
+    kinds = {
+        "usbl": (UsblSample, "position", np.array([NAN, 0.0])),
+        "pressure": (PressureSample, "pressure", NAN),
+        "dvl": (DvlSample, "velocity", np.array([NAN, 0.0, 0.0])),
+    }
+    clean = run_service(run, LocalizationConfig(), P0, seed=2)
+    before = clean.service.health()
+    for sensor, (cls, name, value) in kinds.items():
+        copies = [replace(s, **{name: value}) for s in run.of_type(cls)]
+        dirty = run_service(run, LocalizationConfig(), P0, seed=2, samples=copies + run.samples)
+        health = dirty.service.health()
+        # one copy refused for each genuine sample that arrived within the run
+        arrived = before.accepted[sensor] + sum(before.rejected.get(sensor, {}).values())
+        assert health.rejected[sensor] == before.rejected.get(sensor, {}) | {"invalid": arrived}, (
+            sensor
+        )
+        assert health.accepted == before.accepted, sensor
+        np.testing.assert_array_equal(dirty.error, clean.error)
+
+
+def test_numbers_the_arithmetic_cannot_carry_are_refused_and_counted_not_raised():
+    """An audit: finite samples raised inside advance() — a DVL σ of 1e160 (its square
+    overflows), fixes 1e9 m out (accepted by the consensus, then a Cholesky failure), tag
+    corners with a σ of 1e-6 px (a Cholesky failure) — and replay exited 3."""
+    run = generate(5, NavScenario(duration=20.0))
+    clean = run_service(run, LocalizationConfig(), P0, seed=2)
+    before = clean.service.health()
+    far = [replace(s, position=np.array([1e9, 1e9])) for s in run.of_type(UsblSample)]
+    wide = [replace(s, sigma=1e160) for s in run.of_type(DvlSample)[:20]]
+    others = [s for s in run.samples if not isinstance(s, (UsblSample, CameraSample))]
+    sharp = [
+        replace(s, tags=[replace(o, sigma_px=1e-6) for o in s.tags])
+        for s in run.of_type(CameraSample)
+    ]
+    dirty = run_service(run, LocalizationConfig(), P0, seed=2, samples=others + far + sharp + wide)
+    health = dirty.service.health()
+    arrived = before.accepted["usbl"] + sum(before.rejected.get("usbl", {}).values())
+    assert health.rejected["usbl"] == {"out_of_range": arrived}
+    assert health.rejected["dvl"]["invalid"] == len(wide)
+    # such corners make S singular to float64 in nearly every frame: refused whole, counted
+    assert health.rejected["camera"]["numerical"] > 0.9 * before.accepted["camera"]
+    assert np.isfinite(dirty.error).all()
+    # without the fixes, and with camera updates refused whole, it stays near the clean run
+    assert np.abs(dirty.error).max() < 10 * np.abs(clean.error).max() + 0.5

@@ -8,6 +8,7 @@ load and run it.
 
 from __future__ import annotations
 
+import json
 import re
 import textwrap
 import xml.etree.ElementTree as ET
@@ -658,7 +659,7 @@ def test_import_xml_refuses_a_yaml_mission(tmp_path):
     result = invoke("import-xml", "basin_docking", "-o", output)
     assert result.exit_code == 2 and not output.exists()
     assert "import-xml reads a BehaviorTree.CPP XML file" in result.stderr
-    assert "icedock fmt basin_docking prints it" in result.stderr
+    assert "icedock fmt basin_docking.yaml prints it" in result.stderr
 
 
 def test_every_command_refuses_a_document_without_trees(tmp_path):
@@ -736,6 +737,35 @@ def test_export_refuses_what_xml_cannot_say(tmp_path):
         f"error: {path}:2:33: SetBlackboard: parameter 'value': [1, 2] has no BT.CPP XML"
         " spelling: an untyped port takes text, not a list\n"
     )
+
+
+def test_export_refuses_a_control_character_xml_cannot_spell(tmp_path):
+    """An audit: the file was written, and no XML parser could read it back."""
+    path = tmp_path / "m.yaml"
+    path.write_text('trees:\n  Main: {SetBlackboard: {value: "a\\x01b", output_key: x}}\n')
+    result = invoke("export-xml", path, "-o", tmp_path / "m.xml")
+    assert result.exit_code == 2 and not (tmp_path / "m.xml").exists()
+    assert result.stderr == (
+        f"error: {path}:2:33: SetBlackboard: parameter 'value': control character U+0001 has"
+        " no XML spelling\n"
+    )
+
+
+def test_strings_yaml_writes_plain_only_in_block_style_are_quoted(tmp_path):
+    """An audit: ``fmt`` wrote ``{name: ?a}``, which no YAML parser reads (``fmt -i`` broke a
+    valid file; import-xml wrote an unreadable one)."""
+    path = tmp_path / "m.xml"
+    path.write_text(
+        '<root BTCPP_format="4"><BehaviorTree ID="M"><Sequence><AlwaysSuccess name="?a"/>'
+        '<SetBlackboard value=": y" output_key="k"/><SetBlackboard value="? x" output_key="j"/>'
+        "</Sequence></BehaviorTree></root>\n"
+    )
+    yaml_file = tmp_path / "m.yaml"
+    assert invoke("import-xml", path, "-o", yaml_file).exit_code == 0
+    assert "{name: '?a'}" in yaml_file.read_text()
+    result = invoke("tick", yaml_file, "--json")
+    assert result.exit_code == 0, result.stderr
+    assert json.loads(result.stdout)["blackboard"] == {"k": ": y", "j": "? x"}
 
 
 def test_tick_reports_script_faults(tmp_path):

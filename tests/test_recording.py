@@ -430,8 +430,15 @@ def test_connect_to_nothing_is_refused_before_the_run(tmp_path):
         and "nothing listens" in res.stderr
         and not (tmp_path / "s.json").exists()
     )
-    res = icedock("run", DOCK, "--connect", "localhost:9876")
-    assert res.returncode == 2 and "not a Rerun gRPC URL" in res.stderr
+    # urllib raises on the last three (an audit: a traceback, exit 3)
+    for url in (
+        "localhost:9876",
+        "rerun+http://127.0.0.1:99999/proxy",
+        "rerun+http://127.0.0.1:abc/proxy",
+        "rerun+http://[::1:bad/proxy",
+    ):
+        res = icedock("run", DOCK, "--connect", url)
+        assert res.returncode == 2 and "not a Rerun gRPC URL" in res.stderr, (url, res.stderr)
 
 
 def test_rerun_processes_icedock_starts_run_with_analytics_off_and_leave_the_user_config_alone(
@@ -469,3 +476,35 @@ def test_no_images_keeps_the_detections_and_drops_the_frames(tmp_path):
         chunks, "/world/vehicle/truth/camera/image/detections", "LineStrips2D:strips"
     )
     assert blobs == [] and len(detections) == math.ceil(frames / 2)
+
+
+def test_the_world_is_recorded_from_the_start_and_every_fix_is_drawn(tmp_path):
+    """An audit: in a run from the dock, truth, the thrusters and the switch force began 4.1 s
+    in, when the estimator had aligned (the camera's detections and the DVL beams from 0.1 s
+    had no true pose under them), and the fixes that arrived during the rest were not drawn."""
+    mission = tmp_path / "hold.yaml"
+    mission.write_text("main: M\ntrees:\n  M:\n    HoldPosition: {duration_s: 600}\n")
+    rrd, summary = tmp_path / "r.rrd", tmp_path / "s.json"
+    res = icedock(
+        "run",
+        mission,
+        "--scenario",
+        "basin:docked",
+        "--max-sim-time",
+        8,
+        "--record",
+        rrd,
+        "--summary",
+        summary,
+    )
+    assert res.returncode == 1, res.stderr  # the time limit, on purpose
+    chunks = read_chunks(rrd)
+    truth_t, _ = series(chunks, "/world/vehicle/truth", "Transform3D:translation")
+    estimate_t, _ = series(chunks, "/world/vehicle/estimate", "Transform3D:translation")
+    assert truth_t[0] == pytest.approx(0.1)  # the first tick's
+    assert estimate_t[0] > 3.0  # the estimate only once the rest's alignment is done
+    for entity in ("/metrics/switch_force_n", "/control/thrusters"):
+        assert series(chunks, entity)[0][0] == pytest.approx(0.1), entity
+    fixes, _ = series(chunks, "/world/vehicle/usbl/measured", "Points3D:positions")
+    received = json.loads(summary.read_text())["sensors"]["usbl"]["fixes_received"]
+    assert len(fixes) == received and fixes[0] < estimate_t[0]

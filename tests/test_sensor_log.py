@@ -417,6 +417,11 @@ BAD_LOGS = {
     "a second fault list": (again(FAULTS, 500), f"a second {FAULTS} message"),
     "no IMU": (drop(IMU), f"no {IMU} message: the estimate runs on the IMU"),
     "unknown channel out of order": (sonar_after(50), "unknown channel '/sensors/sonar'"),
+    # a negative variance: the replay exited 0 with NaN everywhere (an audit)
+    "a start covariance not definite": (
+        edit(SETUP, 0, lambda m: m["start_covariance"][0].__setitem__(0, -0.0025)),
+        "start covariance: not positive definite (its smallest eigenvalue is -0.0025)",
+    ),
     # a singular R: the replay raised LinAlgError (an audit)
     "a detection with no pixel noise": (
         _no_noise,

@@ -388,9 +388,9 @@ class ErrorStats:
         self.values.append(e)
 
     @property
-    def final(self) -> float:
-        """The newest error (0 before any)."""
-        return self.values[-1] if self.values else 0.0
+    def final(self) -> float | None:
+        """The newest error (None before any: 0 would read as a perfect estimate)."""
+        return self.values[-1] if self.values else None
 
     def as_dict(self) -> dict[str, Any]:
         """{mean, max, final, p50, p95, after_convergence: {mean, max, p95}}."""

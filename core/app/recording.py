@@ -548,30 +548,39 @@ class RunRecorder:
         self,
         t: float,
         truth: Any,
-        est: PoseEstimate,
+        est: PoseEstimate | None,
         *,
         thrusters: np.ndarray,
         switch_force: float,
         pressure_offset: tuple[float, float],
         held_correction: np.ndarray,
-        position_error: float,
-        heading_error_deg: float,
+        position_error: float | None,
+        heading_error_deg: float | None,
     ) -> None:
         """Poses, trajectories, the 3σ ellipsoid, the errors with their 3σ, the USBL correction
-        the output blend holds back, thrusters, depth."""
+        the output blend holds back, thrusters, depth; without an estimate (resting in the
+        dock as the INS aligns) the world's part alone."""
         self.time(t)
         self._columns.add(
             TRUTH, rr.Transform3D, t, translation=truth.position, quaternion=truth.c_b_n
         )
-        self._columns.add(
-            ESTIMATE, rr.Transform3D, t, translation=est.position, quaternion=est.c_b_n
-        )
+        if est is not None:
+            self._columns.add(
+                ESTIMATE, rr.Transform3D, t, translation=est.position, quaternion=est.c_b_n
+            )
         if self._ticks % self._flush_every == 0:
             self._columns.flush()
         if self._ticks % TRAIL_EVERY == 0:
             self._trails["truth"].add(self.rec, self._log, truth.position)
-            self._trails["estimate"].add(self.rec, self._log, est.position)
+            if est is not None:
+                self._trails["estimate"].add(self.rec, self._log, est.position)
         self._ticks += 1
+        self.series("metrics/switch_force_n", [switch_force])
+        self.series(
+            "control/thrusters", thrusters, [f"thruster {i}" for i in range(len(thrusters))]
+        )
+        if est is None or position_error is None or heading_error_deg is None:
+            return
         p_cov = est.covariance[:3, :3]
         values, vectors = np.linalg.eigh(0.5 * (p_cov + p_cov.T))
         if np.linalg.det(vectors) < 0:
@@ -601,11 +610,7 @@ class RunRecorder:
         )
         self.series("metrics/position_error_m", [position_error])
         self.series("metrics/heading_error_deg", [heading_error_deg])
-        self.series("metrics/switch_force_n", [switch_force])
         self.series("metrics/held_correction_m", [float(np.linalg.norm(held_correction))])
-        self.series(
-            "control/thrusters", thrusters, [f"thruster {i}" for i in range(len(thrusters))]
-        )
         self.series("depth/depth_m", [truth.position[2], est.position[2]], ["truth", "estimate"])
         offset, offset_sigma = pressure_offset
         self._band("depth/pressure_offset_pa", offset, offset_sigma, "pressure offset", offset)

@@ -97,7 +97,7 @@ class Replay:
         fix_errors = self.fix_errors()
         return {
             "truth": _stats(errors),
-            "path_length_m": round(path_m, 1),
+            "path_length_m": round(path_m, 1) if known.any() else None,  # truth's: none
             # the drift figure: the largest error per km of the path travelled (truth's)
             "max_error_per_km": round(float(errors.max()) / (path_m / 1000.0), 3)
             if path_m > 0.0 and len(errors)

@@ -210,9 +210,7 @@ def read_bag(bag: Path, topic_map: Path) -> Log:
     try:
         setup = _setup(setup_path, config.read_yaml(setup_path))
     except (ValueError, KeyError, TypeError) as exc:
-        raise _bad(
-            setup_path, f"not a setup file (the fields of /icedock/setup): {exc!r}"
-        ) from None
+        raise _bad(setup_path, f"not a setup file (the fields of /icedock/setup): {exc}") from None
     convert = _Converter(tmap, setup)
     readers = {
         "imu": convert.imu,

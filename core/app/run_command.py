@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import json
+import signal
 import socket
 import sys
 import urllib.parse
@@ -38,18 +39,21 @@ def listening_viewer(url: str | None) -> str | None:
     closed port would retry for the whole run and then wait on exit)."""
     if url is None:
         return None
-    parts = urllib.parse.urlsplit(url)
-    if (
-        parts.scheme not in ("rerun", "rerun+http", "rerun+https")
-        or not parts.hostname
-        or parts.port is None
-    ):
+    scheme: str | None
+    host: str | None
+    port: int | None
+    try:  # urllib raises on a port out of range or not a number, a broken IPv6 address
+        parts = urllib.parse.urlsplit(url)
+        scheme, host, port = parts.scheme, parts.hostname, parts.port
+    except ValueError:
+        scheme = host = port = None
+    if scheme not in ("rerun", "rerun+http", "rerun+https") or not host or port is None:
         raise click.BadParameter(
             f"{url!r} is not a Rerun gRPC URL such as rerun+http://127.0.0.1:9876/proxy",
             param_hint="--connect",
         )
     try:
-        socket.create_connection((parts.hostname, parts.port), timeout=2.0).close()
+        socket.create_connection((host, port), timeout=2.0).close()
     except OSError as exc:
         raise click.BadParameter(
             f"nothing listens at {url} ({exc.strerror or exc}); start a viewer "
@@ -350,6 +354,8 @@ def run(
         sys.exit(EXIT_INTERRUPTED)
     finally:
         bar.close()
+    for sig in (signal.SIGINT, signal.SIGTERM):  # the run is over: its summary is written now
+        signal.signal(sig, signal.SIG_IGN)
     text = jsonout.dumps(summary, indent=2, default=float)
     if summary_path is not None:  # first: a closed or full stdout must not lose the result
         try:  # it was writable at the start; a disk that filled since loses only the file

@@ -252,7 +252,7 @@ class Run:
         substeps_control = round(1.0 / (opts.control.rate_hz * sim.dt))
         controls_per_tick = self.controls_per_tick
         wall0 = time.perf_counter()
-        status, k = Status.RUNNING, 0
+        status, k, rest_steps = Status.RUNNING, 0, 0
         outcome: Outcome | None = None
         clock = time.perf_counter
         spent = self.wall_breakdown
@@ -280,6 +280,9 @@ class Run:
                     self._u = world.command(vehicle.rest_command())
                     spent["estimator"] += clock() - t0
                     outcome = self._outcome(status)
+                    rest_steps += 1
+                    if self.recorder is not None and rest_steps % controls_per_tick == 0:
+                        self._record_step(sim.truth(), None)  # the world, without an estimate
                     continue
                 t1 = clock()
                 self._u = world.command(vehicle.control(est))
@@ -308,16 +311,18 @@ class Run:
                         progress(sim.time, clock() - wall0, self._running_leaf())
                 outcome = self._outcome(status)
         finally:
-            self._restore_handlers()
-            world.close()
-            if self.recorder is not None:
-                why, level = REFUTED if self._refuted(outcome) else ENDED[outcome]
-                if self.failure is not None:
-                    why = self.failure
-                self.recorder.log(sim.time, f"run ended at {sim.time:.1f} s: {why}", level)
-                self.recorder.close()
-            if self.log is not None:
-                self.log.close()
+            try:
+                world.close()
+                if self.recorder is not None:
+                    why, level = REFUTED if self._refuted(outcome) else ENDED[outcome]
+                    if self.failure is not None:
+                        why = self.failure
+                    self.recorder.log(sim.time, f"run ended at {sim.time:.1f} s: {why}", level)
+                    self.recorder.close()
+                if self.log is not None:
+                    self.log.close()
+            finally:
+                self._restore_handlers()  # after the outputs are closed: see _catch_interrupts
         return self._summary(outcome, status, time.perf_counter() - wall0)
 
     def _refuted(self, outcome: Outcome | None) -> bool:
@@ -340,8 +345,10 @@ class Run:
         """Ctrl-C ends the run at the next control step with outcome ``interrupted`` (summary
         written, recording closed) instead of raising inside MuJoCo, Rerun or numpy; so does
         SIGTERM where the program treats it as an interrupt (the ``icedock`` command does; a
-        campaign's worker keeps the default, so that stopping the pool stops it).  A second
-        signal gets the handler there was before, and stops at once."""
+        campaign's worker keeps the default, so that stopping the pool stops it).  Signals
+        after the first change nothing until the recording and the log are closed: the run
+        ends within a control step, and a second Ctrl-C raised in its shutdown had lost the
+        summary (an audit pressed it twice within milliseconds)."""
         self._interrupted = False
         self._previous_handlers: dict[int, Any] = {}
         if threading.current_thread() is not threading.main_thread():
@@ -349,7 +356,6 @@ class Run:
 
         def interrupted(signum, frame):
             self._interrupted = True
-            signal.signal(signum, self._previous_handlers.pop(signum))
 
         for sig in (signal.SIGINT, signal.SIGTERM):
             if callable(signal.getsignal(sig)):
@@ -364,12 +370,11 @@ class Run:
         self.received.count(sample)
         if self.log is not None:
             self.log.sample(sample)
-        if (
-            isinstance(sample, UsblSample)
-            and self.recorder is not None
-            and self.vehicle.loc.initialized  # drawn at the estimated depth, so not at rest
-        ):
-            self.recorder.usbl(sample, float(self.vehicle.loc.estimate().position[2]))
+        if isinstance(sample, UsblSample) and self.recorder is not None:
+            # drawn at the estimated depth; at rest, before there is one, at the told start's
+            loc = self.vehicle.loc
+            where = loc.estimate().position if loc.initialized else self.told.start_position
+            self.recorder.usbl(sample, float(where[2]))
         self.vehicle.receive(sample)
 
     def _observe_docking(self) -> None:
@@ -388,18 +393,18 @@ class Run:
     def _scenario_name(self) -> str:
         return scenario_name(self.mission, self.opts.scenario)
 
-    def _record_step(self, truth: Any, est: PoseEstimate) -> None:
+    def _record_step(self, truth: Any, est: PoseEstimate | None) -> None:
         """The tick's poses, errors, thrusters and depth into the recording."""
         assert self.recorder is not None
-        ev = self.evaluation
+        ev, loc = self.evaluation, self.vehicle.loc
         self.recorder.step(
             self.world.sim.time,
             truth,
             est,
             thrusters=self._u,
             switch_force=self.world.sim.switch_force(),
-            pressure_offset=self.vehicle.loc.pressure_offset(),
-            held_correction=self.vehicle.loc.held_correction(),
+            pressure_offset=loc.pressure_offset() if loc.initialized else (0.0, 0.0),
+            held_correction=loc.held_correction(),
             position_error=ev.position_error.final,
             heading_error_deg=ev.heading_error.final,
         )

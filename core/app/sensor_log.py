@@ -578,7 +578,10 @@ def _setup(path: Path, data: Any) -> LocalizationSetup:
     src.raise_if_any()
     # calibration is absent from logs before the calibration states (every one exact), rest_s
     # from those before the start at rest: their defaults
-    return _build(LocalizationSetup, data, config=cfg, camera=camera)
+    try:
+        return _build(LocalizationSetup, data, config=cfg, camera=camera)
+    except ValueError as exc:  # the setup's own checks (a start covariance not definite)
+        raise SchemaError(str(exc)) from None
 
 
 def _faults(path: Path, data: Any) -> list:
