@@ -184,12 +184,14 @@ class Executive:
     def run(self, step: float, max_ticks: int) -> Status:
         """Tick every ``step`` seconds of the (manual) clock until the root stops RUNNING or
         ``max_ticks`` ticks have passed (then RUNNING is returned)."""
-        for _ in range(max_ticks):
+        for k in range(max_ticks):
+            if k:  # between ticks: the clock reads the last tick's time when the run stops
+                # a run moves the clock itself, so it needs one that can be moved (a
+                # ManualClock, as documented); the constructor takes any Clock, and no type can
+                # say which one came
+                cast(_SteppedClock, self.clock).advance(step)
             if self.tick() is not Status.RUNNING:
                 return self.status
-            # a run moves the clock itself, so it needs one that can be moved (a ManualClock, as
-            # documented); the constructor takes any Clock, and no type can say which one came
-            cast(_SteppedClock, self.clock).advance(step)
         return Status.RUNNING
 
     def halt(self) -> None:

@@ -174,8 +174,9 @@ class _Parser(FrontEnd):
         self.diagnostics.extend(found.diagnostics)
         includes = self.follow(found.includes, path, stack)
         for tree in found.trees:
-            if not _TREE_ID.fullmatch(tree.id):
-                self.error(tree.pos, f"tree ID {tree.id!r} must be a name (letters, digits, _ . -)")
+            problem = self.tree_id_problem(tree.id)
+            if problem is not None:
+                self.error(tree.pos, problem)
             else:
                 self.add_tree(tree)
         main_pos = found.main_pos or Pos(str(path), 1, 1)
@@ -222,6 +223,18 @@ class _Parser(FrontEnd):
                 self.file(path.parent / include.path, None, tuple(chain))
         return includes
 
+    def tree_id_problem(self, tree_id: Any) -> str | None:
+        """Why ``tree_id`` cannot name a tree, or None: a name, and no node type's (BT.CPP's
+        parser refuses ``<SubTree ID="Timeout">``, so the export would not load there)."""
+        if not isinstance(tree_id, str) or not _TREE_ID.fullmatch(tree_id):
+            return f"tree ID {tree_id!r} must be a name: a letter or _, then letters, digits, _.-"
+        if tree_id in self.registry:
+            return (
+                f"tree ID '{tree_id}' is the name of a node type, which BT.CPP refuses for a"
+                f" tree: call it something else (e.g. {tree_id}Tree)"
+            )
+        return None
+
     def add_tree(self, tree: TreeDef) -> None:
         if tree.id in self.trees:
             first = self.trees[tree.id].pos
@@ -234,8 +247,9 @@ class _Parser(FrontEnd):
     def tree_defs(self, name: str, trees: CommentedMap) -> None:
         for tree_id in trees:
             pos = _pos(name, trees, tree_id)
-            if not isinstance(tree_id, str) or not _TREE_ID.fullmatch(tree_id):
-                self.error(pos, f"tree ID {tree_id!r} must be a name (letters, digits, _ . -)")
+            problem = self.tree_id_problem(tree_id)
+            if problem is not None:
+                self.error(pos, problem)
                 continue
             root = None
             if tree_id not in self.trees:  # a second definition is reported, not parsed

@@ -277,3 +277,19 @@ def test_conversions_refuse_an_output_no_command_would_read_back(tmp_path):
         assert res.exit_code == 2 and "no command would read back" in res.stderr
         assert not target.exists()
     assert run("import-xml", xml_file, "-o", tmp_path / "back.yaml").exit_code == 0
+
+
+def test_tick_reports_the_time_of_its_last_tick_finished_or_not(tmp_path):
+    """An audit: a tree still RUNNING after one tick (at t = 0) reported 0.1 s, a step late."""
+    path = tmp_path / "sleep.xml"
+    path.write_text(
+        '<root BTCPP_format="4"><BehaviorTree ID="M"><Sleep msec="1000"/></BehaviorTree></root>\n'
+    )
+    for max_ticks, status, ticks, time_s in ((1, "RUNNING", 1, 0.0), (3, "RUNNING", 3, 0.2)):
+        result = CliRunner().invoke(main, ["tick", str(path), "--json", "--max-ticks", max_ticks])
+        got = json.loads(result.stdout)
+        assert (got["status"], got["ticks"]) == (status, ticks)
+        assert got["time_s"] == pytest.approx(time_s)
+    result = CliRunner().invoke(main, ["tick", str(path), "--json"])
+    got = json.loads(result.stdout)  # the tick at 1.0 s finds the sleep over
+    assert (got["status"], got["ticks"]) == ("SUCCESS", 11) and got["time_s"] == pytest.approx(1.0)

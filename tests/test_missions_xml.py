@@ -739,6 +739,23 @@ def test_export_refuses_what_xml_cannot_say(tmp_path):
     )
 
 
+def test_a_tree_named_as_a_node_type_is_refused_in_yaml_and_xml(tmp_path):
+    """BT.CPP refuses ``<SubTree ID="Timeout">`` ("must not use the name of a registered
+    Node"): an audit had such a mission validate, tick, and export XML BT.CPP would not load."""
+    path = tmp_path / "m.yaml"
+    path.write_text("main: Main\ntrees:\n  Main: AlwaysSuccess\n  GoToWaypoint: AlwaysSuccess\n")
+    result = invoke("validate", path)
+    assert result.exit_code == 2
+    assert f"{path}:4:3: tree ID 'GoToWaypoint' is the name of a node type" in result.stderr
+    path = tmp_path / "m.xml"
+    path.write_text(
+        '<root BTCPP_format="4" main_tree_to_execute="M"><BehaviorTree ID="M"><AlwaysSuccess/>'
+        '</BehaviorTree><BehaviorTree ID="Sleep"><AlwaysSuccess/></BehaviorTree></root>\n'
+    )
+    result = invoke("validate", path)
+    assert result.exit_code == 2 and "tree ID 'Sleep' is the name of a node type" in result.stderr
+
+
 def test_export_refuses_a_control_character_xml_cannot_spell(tmp_path):
     """An audit: the file was written, and no XML parser could read it back."""
     path = tmp_path / "m.yaml"
