@@ -12,12 +12,12 @@ frame the vehicle is told (x along the cone axis out of the dock, z down; yaw 0 
 
 from __future__ import annotations
 
-from collections.abc import Collection, Mapping
-from typing import Any
+from collections.abc import Collection, Mapping, Sequence
+from typing import Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
-from icedock.behaviors.node import ActionNode, Status
+from icedock.behaviors.node import ActionNode, BoundRef, BtNode, NodeArgs, Status
 from icedock.behaviors.ports import Choice, Float, List, Port, Vector, input_port
 from icedock.behaviors.registry import register
 from icedock.contracts import PoseEstimate, Waypoint, YawMode, matrix_to_euler
@@ -62,9 +62,36 @@ class _GuidanceLeaf(ActionNode):
     """Sends one or more waypoints in turn; SUCCESS after the last, FAILURE on timeout."""
 
     SERVICES = ("localization", "guidance", "dock")
+    FROM_PORTS: ClassVar[bool] = False  # waypoints from the ports alone, not the estimate
+
+    def __init__(self, args: NodeArgs, children: Sequence[BtNode] = ()) -> None:
+        super().__init__(args, children)
+        # a waypoint written in the file outside the told water is an error at its line when
+        # the tree is built (from the blackboard or the estimate: when the leaf starts)
+        if self.FROM_PORTS and not any(v.__class__ is BoundRef for v in self._inputs.values()):
+            why = self._outside_area()
+            if why is not None:
+                raise self.error(why)
+
+    def _outside_area(self) -> str | None:
+        """Why one of the waypoints is outside the area the run is told of (None: they are
+        all in it, or no area is told)."""
+        area = getattr(self.context, "area", None)
+        if area is None:
+            return None
+        for i, w in enumerate(self.waypoints()):
+            why = area.outside(w.position)
+            if why is not None:
+                where = ", ".join(f"{round(x, 3) + 0.0:g}" for x in w.position)
+                told = " (placed by the dock pose it is told)" if self._in_dock_frame() else ""
+                return f"waypoint {i + 1}: NED [{where}] m{told} is outside {why}"
+        return None
 
     def waypoints(self) -> list[Waypoint]:
         raise NotImplementedError
+
+    def _in_dock_frame(self) -> bool:
+        return "frame" in self._inputs and self.get_input("frame") == "dock"
 
     def _waypoint(
         self,
@@ -96,6 +123,9 @@ class _GuidanceLeaf(ActionNode):
         return self.context.localization.estimate()
 
     def on_start(self) -> Status:
+        why = self._outside_area()
+        if why is not None:
+            return self.fault(why)
         self._queue = self.waypoints()
         self._started = self.context.clock.now()
         self.context.guidance.go_to(self._queue[0])
@@ -197,6 +227,8 @@ class GoToWaypoint(_GuidanceLeaf):
         *_common_ports(timeout_default=120.0),
     )
 
+    FROM_PORTS = True
+
     @classmethod
     def check_given(cls, given: Collection[str]) -> list[str]:
         """The pose comes one way: ``pose``, or ``x``, ``y`` and ``z`` (with the angles)."""
@@ -248,6 +280,8 @@ class FollowPath(_GuidanceLeaf):
         FRAME,
         *_common_ports(timeout_default=600.0),
     )
+
+    FROM_PORTS = True
 
     @classmethod
     def check_static(cls, params: Mapping[str, Any], n_children: int) -> list[str]:

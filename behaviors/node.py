@@ -55,6 +55,7 @@ from py_trees.common import Status as PyStatus
 
 if TYPE_CHECKING:
     from icedock.behaviors.services import (
+        Area,
         Body,
         Detections,
         Dock,
@@ -137,6 +138,7 @@ class Context:
     detections: Detections
     dock_contact: DockContact
     body: Body
+    area: Area
 
     def __init__(self, clock: Clock, **services: Any):
         self.clock = clock

@@ -15,6 +15,8 @@ or wrong service is an error naming the node and the service before anything run
 ``detections``     :class:`Detections`: each camera frame's tags (``icedock.vehicle.feeds``)
 ``dock_contact``   :class:`DockContact`: the end-stop switch as the dock reports it
 ``body``           :class:`Body`: the vehicle's nose tip and hull radius (nominal)
+``area``           :class:`Area`: the water the vehicle is told it operates in (optional: the
+                   guidance leaves refuse a waypoint outside it where a run gives one)
 =================  ===========================================================================
 """
 
@@ -112,6 +114,14 @@ class Body(Protocol):
     hull_radius: float
 
 
+@runtime_checkable
+class Area(Protocol):
+    """The water the vehicle is told it operates in (:class:`~icedock.contracts.OperatingArea`)."""
+
+    def outside(self, p_ned: npt.ArrayLike) -> str | None:
+        """None for a NED point in the area, else why not (for a message)."""
+
+
 PROTOCOLS: dict[str, type] = {
     "clock": Clock,
     "localization": Localization,
@@ -120,6 +130,7 @@ PROTOCOLS: dict[str, type] = {
     "detections": Detections,
     "dock_contact": DockContact,
     "body": Body,
+    "area": Area,
 }
 
 

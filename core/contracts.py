@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from typing import overload
 
 import numpy as np
+import numpy.typing as npt
 
 GRAVITY = 9.81  # m/s², standard value used by the vehicle model, simulator and INS alike
 
@@ -490,3 +491,29 @@ class DockPose:
     def docked_heading(self) -> float:
         """Vehicle yaw when docked: facing into the dock."""
         return float(wrap_angle(self.yaw + np.pi))
+
+
+@dataclass(frozen=True)
+class OperatingArea:
+    """The water the vehicle is told it operates in, as a box in NED (a basin's walls, floor
+    and surface; a lake's shores, the surface in its hole and its deepest bottom): a waypoint
+    outside it is in a wall or under the floor, and would be flown at until the leaf's timeout."""
+
+    name: str  # "the basin", for messages
+    north: tuple[float, float]  # m
+    east: tuple[float, float]  # m
+    depth: tuple[float, float]  # m
+    depth_names: tuple[str, str] = ("the surface", "the floor")  # what its top and bottom are
+
+    def outside(self, p_ned: npt.ArrayLike) -> str | None:
+        """None when the NED point is in the area, else the area as a message names it
+        ("the basin: north -10 to 10 m, …")."""
+        n, e, d = (float(x) for x in np.asarray(p_ned, float))
+        (n0, n1), (e0, e1), (d0, d1) = self.north, self.east, self.depth
+        if n0 <= n <= n1 and e0 <= e <= e1 and d0 <= d <= d1:
+            return None
+        top, bottom = self.depth_names
+        return (
+            f"{self.name}: north {n0:g} to {n1:g} m, east {e0:g} to {e1:g} m, depth {d0:g}"
+            f" ({top}) to {d1:g} m ({bottom})"
+        )

@@ -20,7 +20,7 @@ from typing import Literal
 import numpy as np
 from icedock import config
 from icedock.config import Ranged
-from icedock.contracts import DockPose, TagPrior, euler_to_matrix
+from icedock.contracts import DockPose, OperatingArea, TagPrior, euler_to_matrix
 from icedock.sim.currents import CURRENT_RANGE
 from icedock.sim.dock import tube_radius
 from icedock.sim.sensor_suite import SensorsConfig
@@ -318,16 +318,9 @@ class Scenario:
     def outside_water(self, p_ned: ArrayLike) -> str | None:
         """None when the NED point ``p_ned`` is in the scenario's water, else the extent it
         leaves ("the basin: …"), for a message."""
+        if self.lake is None:  # a box: the area the vehicle is told is the basin itself
+            return self.operating_area().outside(p_ned)
         n, e, d = (float(x) for x in np.asarray(p_ned, float))
-        if self.lake is None:
-            b = self.basin
-            half_n, half_e = b.length / 2.0, b.width / 2.0
-            if abs(n) <= half_n and abs(e) <= half_e and 0.0 <= d <= b.depth:
-                return None
-            return (
-                f"the basin: north {-half_n:g} to {half_n:g} m, east {-half_e:g} to {half_e:g} m,"
-                f" depth 0 (the surface) to {b.depth:g} m (the floor)"
-            )
         from icedock.sim.lake import bottom_depth, ice_draft  # lake.py builds on this module
 
         lake = self.lake
@@ -342,6 +335,22 @@ class Scenario:
             f"the lake: north {n0:g} to {n1:g} m, east {e0:g} to {e1:g} m, depth from the ice's"
             f" underside ({ice_draft(lake):g} m; 0 in the hole) to the bottom ({bottom:.1f} m"
             " there)"
+        )
+
+    def operating_area(self) -> OperatingArea:
+        """The water as the vehicle is told it, a box (the map it is given: the basin's walls,
+        floor and surface; the lake's shores, the surface in the hole, its deepest bottom)."""
+        if self.lake is None:
+            b = self.basin
+            half_n, half_e = b.length / 2.0, b.width / 2.0
+            return OperatingArea("the basin", (-half_n, half_n), (-half_e, half_e), (0.0, b.depth))
+        from icedock.sim.lake import bottom_depth, grid
+
+        lake = self.lake
+        deepest = float(np.max(bottom_depth(lake, *np.meshgrid(*grid(lake), indexing="ij"))))
+        depth = (0.0, float(np.ceil(deepest * 10.0) / 10.0))
+        return OperatingArea(
+            "the lake", lake.north_m, lake.east_m, depth, ("the surface in the hole", "its deepest")
         )
 
     def usbl_pose(self) -> tuple[np.ndarray, np.ndarray]:

@@ -9,11 +9,12 @@ import pytest
 from icedock.behaviors.clock import ManualClock
 from icedock.behaviors.node import Status
 from icedock.config import InputError
-from icedock.contracts import DockPose, PoseEstimate, YawMode, euler_to_matrix
+from icedock.contracts import DockPose, OperatingArea, PoseEstimate, YawMode, euler_to_matrix
 from icedock.missions import load
 from icedock.missions.executive import Executive
 
 DOCK = DockPose(np.array([9.0, 0.0, 2.5]), np.pi)  # x axis south: a docked vehicle heads north
+BASIN = OperatingArea("the basin", (-10.0, 10.0), (-10.0, 10.0), (0.0, 8.0))
 
 
 class FakeLocalization:
@@ -52,14 +53,16 @@ class FakeGuidance:
         return self._asked >= self.ticks_to_reach
 
 
-def run(tmp_path, tree: str, guidance=None, loc=None, ticks=100):
+def run(tmp_path, tree: str, guidance=None, loc=None, ticks=100, **services):
     path = tmp_path / "m.yaml"
     path.write_text(
         "main: M\ntrees:\n  M:\n" + "".join(f"    {line}\n" for line in tree.strip().splitlines())
     )
     guidance, loc = guidance or FakeGuidance(), loc or FakeLocalization()
     clock = ManualClock()
-    with Executive(load(path), clock=clock, localization=loc, guidance=guidance, dock=DOCK) as ex:
+    with Executive(
+        load(path), clock=clock, localization=loc, guidance=guidance, dock=DOCK, **services
+    ) as ex:
         status = ex.run(step=0.1, max_ticks=ticks)
         return status, guidance, ex.faults
 
@@ -126,6 +129,44 @@ def test_go_to_waypoint_fails_the_leaf_on_an_entry_that_is_no_pose(tmp_path):
     assert status is Status.FAILURE and not g.commands
     [fault] = faults
     assert "parameter 'pose' (from '{goal}'): yaw_deg: value 400.0 out of range" in fault.message
+
+
+@pytest.mark.parametrize(
+    "tree, message",
+    [
+        ("GoToWaypoint: {x: 1, y: 2, z: 30}", "waypoint 1: NED [1, 2, 30] m is outside the basin"),
+        # 3 m behind the dock, which is 1 m from the north wall: 12 m north
+        (
+            "GoToWaypoint: {x: -3, y: 0, z: 2, frame: dock}",
+            "waypoint 1: NED [12, 0, 2] m (placed by the dock pose it is told) is outside",
+        ),
+        (
+            "FollowPath: {waypoints: [[0, 0, 2, 0], [0, -10.5, 2, 0]]}",
+            "waypoint 2: NED [0, -10.5, 2] m is outside the basin: north -10 to 10 m, east -10"
+            " to 10 m, depth 0 (the surface) to 8 m (the floor)",
+        ),
+    ],
+    ids=["below_the_floor", "behind_the_dock", "path_beyond_a_wall"],
+)
+def test_a_waypoint_outside_the_told_water_is_refused_at_its_line(tmp_path, tree, message):
+    """It would be flown at, into the wall or the floor, until the leaf's timeout."""
+    with pytest.raises(InputError) as err:
+        run(tmp_path, tree, area=BASIN)
+    assert message in str(err.value) and "m.yaml:4:5:" in str(err.value)
+    # the same leaf in the water, at the area's very edge, flies
+    assert run(tmp_path, "GoToWaypoint: {x: 10, y: -10, z: 8}", area=BASIN)[0] is Status.SUCCESS
+
+
+def test_a_waypoint_from_the_blackboard_outside_the_water_fails_the_leaf_unflown(tmp_path):
+    status, g, faults = run(
+        tmp_path,
+        "Sequence:\n  - SetBlackboard: {value: '40;0;3;0;0;0', output_key: '{goal}'}\n"
+        "  - GoToWaypoint: {pose: '{goal}'}",
+        area=BASIN,
+    )
+    assert status is Status.FAILURE and not g.commands
+    [fault] = faults
+    assert "GoToWaypoint: waypoint 1: NED [40, 0, 3] m is outside the basin" in fault.message
 
 
 def test_go_to_waypoint_fails_on_its_own_timeout_and_holds(tmp_path):

@@ -240,3 +240,20 @@ def test_a_dock_that_cannot_be_meant_is_refused_at_its_line(
     res = icedock("run", MISSION, "--scenario", path, "--dry-run")
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert f"{path}:{line + below_dock}:" in res.stderr and message in res.stderr
+
+
+def test_a_mission_waypoint_outside_the_basin_is_refused_before_the_run(tmp_path):
+    """The vehicle is told the basin's extent (the map a user gives it): a waypoint in the file
+    outside it is refused at its line by --dry-run and by the run, which flies nothing."""
+    text = MISSION.read_text()
+    path = tmp_path / "m.yaml"
+    path.write_text(text.replace("x: 6.06, y: 3.5, z: 1.5", "x: 6.06, y: 3.5, z: 9.5", 1))
+    line = 1 + next(i for i, s in enumerate(text.splitlines()) if "name: visit" in s)
+    for args in (["--dry-run"], ["--log", tmp_path / "log.jsonl"]):
+        res = icedock("run", path, *args)
+        assert res.returncode == 2 and "Traceback" not in res.stderr
+        assert (
+            f"{path}:{line}:" in res.stderr and "GoToWaypoint(visit): waypoint 1: NED" in res.stderr
+        )
+        assert "9.5] m (placed by the dock pose it is told) is " + BASIN in res.stderr
+    assert not (tmp_path / "log.jsonl").exists()

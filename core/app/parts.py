@@ -28,6 +28,7 @@ from icedock.contracts import (
     CameraSample,
     DockContactSample,
     DockPose,
+    OperatingArea,
     PoseEstimate,
     Sample,
     TagPrior,
@@ -216,6 +217,7 @@ class Told:
     # off by the calibration draw) and the IMU's rate
     dvl_position_b: tuple[float, float, float] = DVL_POSITION_B
     imu_rate_hz: float = 100.0
+    area: OperatingArea | None = None  # the water, as a map tells it (None: not told)
 
     def localization(self, cfg: LocalizationConfig) -> LocalizationConfig:
         """``cfg`` with the rig as told (:func:`~icedock.estimation.config.with_rig`)."""
@@ -272,6 +274,7 @@ class Told:
             rest_s=prior.dock_rest_s if start.docked else 0.0,
             dvl_position_b=world.scenario.sensors.dvl.position_b,
             imu_rate_hz=world.scenario.sensors.imu.rate_hz,
+            area=world.scenario.operating_area(),
         )
 
 
@@ -328,6 +331,7 @@ class VehicleSoftware:
             detections=self.detections,
             dock_contact=self.dock_contact,
             body=vehicle_geometry(nominal),
+            area=told.area,
             on_status=lambda node, status: changes.append((node, status)),
         )
 
