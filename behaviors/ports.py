@@ -589,13 +589,6 @@ class Port:
     def schema(self) -> dict[str, Any]:
         """JSON Schema of the port's value: a literal of its type or a blackboard reference."""
         ref = {"type": "string", "pattern": f"^{_REF.pattern}$"}
-        if self.direction is Direction.OUT:
-            return {
-                "type": "string",
-                "pattern": f"^({_REF.pattern}|{_KEY})$",
-                "description": self.description,
-            }
-        literal = self.type.schema()
         # an unquoted {key} is a YAML mapping {key: null}, which the loader takes as the ref
         bare = {
             "type": "object",
@@ -604,6 +597,10 @@ class Port:
             "propertyNames": {"pattern": f"^({_KEY}|=)$"},
             "additionalProperties": {"type": "null"},
         }
+        if self.direction is Direction.OUT:
+            written = {"type": "string", "pattern": f"^({_REF.pattern}|{_KEY})$"}
+            return {"anyOf": [written, bare], "description": self.description}
+        literal = self.type.schema()
         out: dict[str, Any] = {"anyOf": [literal, ref, bare]} if literal else {}
         if self.description:
             out["description"] = self.description + (f" [{self.unit}]" if self.unit else "")

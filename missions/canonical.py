@@ -244,11 +244,12 @@ def _node_anchors(spec: NodeSpec, value: Any, line: int, pairs: list[tuple[int, 
         return
     body = value[spec.type]
     if not spec.children:  # a leaf written one parameter a line: each parameter is an anchor
-        if body.fa.flow_style():
-            return
+        # written on one line, its parameters all stand for it: a comment between them in the
+        # source goes above the node
+        flow = body.fa.flow_style()
         for k, param in spec.params.items():
             if k in body:
-                pairs.append((param.key_pos.line - 1, body.lc.key(k)[0]))
+                pairs.append((param.key_pos.line - 1, line if flow else body.lc.key(k)[0]))
         return
     if isinstance(body, CommentedSeq):
         items = body
@@ -286,7 +287,9 @@ def attached(mission: Mission, source: str) -> Attached:
     ]
 
     def visit(spec: NodeSpec) -> None:
-        anchors.append((spec.pos.line - 1, len(anchors), id(spec)))
+        # a node's parameters stand for it: a comment between them goes above the node
+        for at in [spec.pos, *(p.key_pos for p in spec.params.values())]:
+            anchors.append((at.line - 1, len(anchors), id(spec)))
         for child in spec.children:
             visit(child)
 

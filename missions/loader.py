@@ -364,6 +364,7 @@ class _Parser(FrontEnd):
                 ok, plain = self.value(value)
                 if not ok:
                     self.error(value_pos, f"{path}: parameter '{key}': {plain}")
+                    spec.refused.add(key)
                     continue
                 param = Param(plain, key_pos, value_pos)
                 lines = self.lines[name]
@@ -400,7 +401,7 @@ class _Parser(FrontEnd):
             if isinstance(key, str) and value[key] is None:  # {key} unquoted is a YAML mapping
                 return True, "{" + key + "}"
         if value is None:
-            return False, "missing value"
+            return False, "no value (empty, or ~: YAML's null)"
         return False, f"expected a number, string, boolean, list or {{key}}, got {shown(value)}"
 
 

@@ -63,6 +63,9 @@ class NodeSpec:
     children: list[NodeSpec] = field(default_factory=list)
     name: str | None = None
     conditions: dict[str, Param] = field(default_factory=dict)
+    # parameters written with a value no port can take (``~``, a date), already reported: they
+    # were given, so not also "missing"
+    refused: set[str] = field(default_factory=set)
 
     def values(self) -> dict[str, Any]:
         """The parameters' values without their positions: what the node says, to compare

@@ -197,14 +197,14 @@ class _Validator:
         for key, param in node.conditions.items():
             self.literal(_CONDITION, param, f"{path}: {key}", facts)
         for port in model.ports.values():
-            if port.required and port.name not in node.params:
+            if port.required and port.name not in node.params and port.name not in node.refused:
                 # 'ID' for 'id': a SubTree takes any key as a remapping, so it was no typo there
                 near = [k for k in node.params if k.lower() == port.name.lower()]
                 hint = (
                     f" ('{near[0]}' is another parameter: names are case-sensitive)" if near else ""
                 )
                 self.error(node.pos, f"{path}: missing required parameter '{port.name}'{hint}")
-        for problem in model.cls.check_given(node.params.keys()):
+        for problem in model.cls.check_given(node.params.keys() | node.refused):
             self.error(node.pos, f"{path}: {problem}")
         for problem in model.cls.check_static(literals, n):
             self.error(node.pos, f"{path}: {problem}")

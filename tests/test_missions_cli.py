@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import textwrap
 from pathlib import Path
 
 import pytest
@@ -180,6 +181,25 @@ def test_fmt_writes_a_long_leaf_a_parameter_a_line_its_comments_with_them(tmp_pa
     ]
 
 
+@pytest.mark.parametrize("last", [False, True], ids=["then_a_sibling", "last_in_the_file"])
+def test_a_comment_between_a_short_leafs_parameters_goes_above_it(tmp_path, last):
+    """Written on one line, the leaf's parameters stand for it: the comment went to the next
+    node, or to the end of the file after the last one (an audit); export-xml places it so too."""
+    leaf = (
+        "  - GoToWaypoint:\n      x: 1.0\n      # the approach depth\n      y: 2.0\n      z: 3.0\n"
+    )
+    sibling = "  - Sleep: {msec: 5}\n"
+    body = sibling + leaf if last else leaf + sibling
+    path = tmp_path / "m.yaml"
+    path.write_text("main: M\ntrees:\n  M:\n    Sequence:\n" + textwrap.indent(body, "    "))
+    out = run("fmt", path).output.splitlines()
+    at = out.index("      - GoToWaypoint: {x: 1.0, y: 2.0, z: 3.0}")
+    assert out[at - 1] == "      # the approach depth" and out[-1].strip() != "# the approach depth"
+    xml = run("export-xml", path).output.splitlines()
+    at = xml.index('      <GoToWaypoint x="1.0" y="2.0" z="3.0"/>')
+    assert xml[at - 1] == "      <!-- the approach depth -->"
+
+
 def test_fmt_in_place_leaves_a_packaged_mission_named_by_its_name_alone():
     result = run("fmt", "-i", "basin_docking")
     assert result.exit_code == 2 and "a packaged mission" in result.stderr
@@ -245,8 +265,9 @@ def test_internal_errors_exit_3(monkeypatch):
 
 
 def test_the_schema_takes_what_the_loader_takes(tmp_path):
-    """An unquoted {t} is a YAML mapping the loader reads as the reference: an editor using
-    the schema must not flag it (an audit), nor take a mapping that holds a value."""
+    """An unquoted {t} is a YAML mapping the loader reads as the reference, for an input or an
+    output port: an editor using the schema must not flag it (audits), nor take a mapping that
+    holds a value."""
     import jsonschema
     from ruamel.yaml import YAML
 
@@ -254,11 +275,14 @@ def test_the_schema_takes_what_the_loader_takes(tmp_path):
     mission = tmp_path / "m.yaml"
     mission.write_text(
         "main: M\ntrees:\n  M:\n    Sequence:\n      - Script: {code: 't := 5'}\n"
-        "      - Sleep: {msec: {t}}\n"
+        "      - Sleep: {msec: {t}}\n      - SetBlackboard: {value: 3, output_key: {u}}\n"
     )
     assert run("validate", mission).exit_code == 0
     data = YAML(typ="safe").load(mission.read_text())
     jsonschema.Draft202012Validator(schema).validate(data)
+    data["trees"]["M"]["Sequence"][2]["SetBlackboard"]["output_key"] = {"u": 1}
+    assert not jsonschema.Draft202012Validator(schema).is_valid(data)
+    data["trees"]["M"]["Sequence"][2]["SetBlackboard"]["output_key"] = {"u": None}
     data["trees"]["M"]["Sequence"][1]["Sleep"]["msec"] = {"t": 1}
     assert not jsonschema.Draft202012Validator(schema).is_valid(data)
 

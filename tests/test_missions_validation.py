@@ -648,3 +648,39 @@ def test_a_literal_a_subtree_call_passes_is_checked_by_the_port_it_feeds(
         'main: M\ntrees:\n  M: {SubTree: {id: H, ms: "30"}}\n  H: {Sleep: {msec: "{ms}"}}\n'
     )
     assert load(ok).main == "M"
+
+
+def test_a_value_no_port_can_take_is_one_error_not_also_a_missing_parameter(tmp_path):
+    """An audit: ``value: ~`` and a date were each reported twice, once as missing."""
+    NULL = "no value (empty, or ~: YAML's null)"
+    assert problems(
+        tmp_path,
+        """\
+        trees:
+          Main:
+            Sequence:
+              - SetBlackboard: {value: ~, output_key: "{a}"}
+              - Sleep: {msec: 2024-01-01}
+              - GoToWaypoint: {x: , y: 1, z: 2}
+        """,
+    ) == [
+        (
+            "m.yaml",
+            4,
+            32,
+            "trees.Main/Sequence[0]/SetBlackboard: parameter 'value': " + NULL,
+        ),
+        (
+            "m.yaml",
+            5,
+            23,
+            "trees.Main/Sequence[1]/Sleep: parameter 'msec': expected a number, string, boolean,"
+            " list or {key}, got 2024-01-01 (a date)",
+        ),
+        (
+            "m.yaml",
+            6,
+            26,
+            "trees.Main/Sequence[2]/GoToWaypoint: parameter 'x': " + NULL,
+        ),
+    ]

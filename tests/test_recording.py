@@ -7,6 +7,7 @@ import contextlib
 import json
 import math
 import re
+import socket
 import subprocess
 import sys
 import time
@@ -341,6 +342,18 @@ def test_icedock_view_web_serves_the_viewer_and_stops(docking):
     _, _, rrd = docking
     with served(rrd) as (_, status, body):
         assert status == 200 and "<html" in body.lower()
+
+
+def test_view_web_on_a_port_in_use_is_bad_input(docking):
+    """The viewer would print a panic and exit 1, a failed mission's code."""
+    _, _, rrd = docking
+    with contextlib.closing(socket.socket()) as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        res = icedock("view", rrd, "--web", "--port", port)
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert f"error: --port {port}: cannot serve on it: Address already in use" in res.stderr
 
 
 @pytest.mark.parametrize("web", [False, True])

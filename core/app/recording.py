@@ -142,10 +142,11 @@ def rerun_command() -> list[str]:
 LOCAL_ONLY = ("--bind", "127.0.0.1")
 
 
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 free at the time of the call (the OS picks it; not reserved)."""
+def free_port(port: int = 0) -> int:
+    """A TCP port on 127.0.0.1 free at the time of the call (0: the OS picks it; not reserved).
+    ``OSError`` when ``port`` is taken."""
     with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
+        s.bind(("127.0.0.1", port))
         return int(s.getsockname()[1])
 
 

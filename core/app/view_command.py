@@ -56,7 +56,11 @@ def view(recording: Path, web: bool, port: int) -> None:
 
     command = [*rerun_command(), *LOCAL_ONLY]
     if web:
-        port = port or free_port()
+        try:  # the viewer would exit 1 after printing a panic: a taken port is bad input
+            port = free_port(port)
+        except OSError as exc:
+            click.echo(f"error: --port {port}: cannot serve on it: {exc.strerror}", err=True)
+            sys.exit(EXIT_BAD_INPUT)
         grpc = free_port()
         command += [
             "--serve-web",
