@@ -62,36 +62,61 @@ class _GuidanceLeaf(ActionNode):
     """Sends one or more waypoints in turn; SUCCESS after the last, FAILURE on timeout."""
 
     SERVICES = ("localization", "guidance", "dock")
-    FROM_PORTS: ClassVar[bool] = False  # waypoints from the ports alone, not the estimate
+    # the ports that place the leaf's waypoints when they are given in the mission (none: it
+    # makes them from the estimate), which are checked against the water the vehicle is told
+    PLACE_PORTS: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, args: NodeArgs, children: Sequence[BtNode] = ()) -> None:
         super().__init__(args, children)
-        # a waypoint written in the file outside the told water is an error at its line when
-        # the tree is built (from the blackboard or the estimate: when the leaf starts)
-        if self.FROM_PORTS and not any(v.__class__ is BoundRef for v in self._inputs.values()):
-            why = self._outside_area()
+        # a waypoint the mission places outside the told water is an error at its line when
+        # the tree is built: written in the file, or passed as a SubTree call's literal (set
+        # in the subtree's blackboard before it builds); one another node writes, when the
+        # leaf starts
+        told = getattr(self.context, "area", None) is not None
+        if told and self.PLACE_PORTS and all(self._known(p) for p in self.PLACE_PORTS):
+            why = self._outside_area(self.positions())
             if why is not None:
                 raise self.error(why)
 
-    def _outside_area(self) -> str | None:
+    def _known(self, port: str) -> bool:
+        value = self._inputs.get(port)
+        return value.__class__ is not BoundRef or value.key in self.scope
+
+    def _outside_area(self, positions: Sequence[np.ndarray]) -> str | None:
         """Why one of the waypoints is outside the area the run is told of (None: they are
-        all in it, or no area is told)."""
+        all in it, or no area is told).  One placed in the dock frame may be outside by what
+        the told dock pose may be off, 4σ of its survey at the waypoint's range."""
         area = getattr(self.context, "area", None)
         if area is None:
             return None
-        for i, w in enumerate(self.waypoints()):
-            why = area.outside(w.position)
+        dock = self.context.dock if self.get_input("frame") == "dock" else None
+        for i, p in enumerate(positions):
+            margin = 0.0
+            if dock is not None:
+                reach = float(np.hypot(*(p[:2] - np.asarray(dock.position, float)[:2])))
+                # its survey's σ, where the dock service tells them (DockPose does)
+                sigma_p, sigma_a = (
+                    getattr(dock, k, 0.0) for k in ("sigma_position", "sigma_angle")
+                )
+                margin = 4.0 * (sigma_p + reach * sigma_a)
+            why = area.outside(p, margin)
             if why is not None:
-                where = ", ".join(f"{round(x, 3) + 0.0:g}" for x in w.position)
-                told = " (placed by the dock pose it is told)" if self._in_dock_frame() else ""
-                return f"waypoint {i + 1}: NED [{where}] m{told} is outside {why}"
+                where = ", ".join(f"{round(x, 3) + 0.0:g}" for x in p)
+                told = ""
+                if dock is not None:
+                    off = f", which may be {margin:.2g} m off there" if margin > 0.0 else ""
+                    told = f" (placed by the dock pose it is told{off})"
+                refs = [v.key for v in self._inputs.values() if v.__class__ is BoundRef]
+                source = f" (from {', '.join('{' + k + '}' for k in refs)})" if refs else ""
+                return f"waypoint {i + 1}{source}: NED [{where}] m{told} is outside {why}"
         return None
 
     def waypoints(self) -> list[Waypoint]:
         raise NotImplementedError
 
-    def _in_dock_frame(self) -> bool:
-        return "frame" in self._inputs and self.get_input("frame") == "dock"
+    def positions(self) -> list[np.ndarray]:
+        """The NED positions of the waypoints the ports place (:attr:`PLACE_PORTS`)."""
+        raise NotImplementedError
 
     def _waypoint(
         self,
@@ -123,10 +148,10 @@ class _GuidanceLeaf(ActionNode):
         return self.context.localization.estimate()
 
     def on_start(self) -> Status:
-        why = self._outside_area()
-        if why is not None:
-            return self.fault(why)
         self._queue = self.waypoints()
+        why = self._outside_area([w.position for w in self._queue]) if self.PLACE_PORTS else None
+        if why is not None:  # an entry another node wrote: a value the port cannot take
+            return self.fault(why)
         self._started = self.context.clock.now()
         self.context.guidance.go_to(self._queue[0])
         return Status.RUNNING
@@ -227,7 +252,7 @@ class GoToWaypoint(_GuidanceLeaf):
         *_common_ports(timeout_default=120.0),
     )
 
-    FROM_PORTS = True
+    PLACE_PORTS = ("pose", *_POSE_PORTS, "frame")
 
     @classmethod
     def check_given(cls, given: Collection[str]) -> list[str]:
@@ -243,26 +268,25 @@ class GoToWaypoint(_GuidanceLeaf):
             if k not in given
         ]
 
-    def waypoints(self) -> list[Waypoint]:
-        """The ports' one waypoint, in the navigation frame (``z`` stays a depth in the dock frame
-        too)."""
+    def _placed(self) -> tuple[np.ndarray, float, list[float]]:
+        """The ports' pose: NED position (``z`` stays a depth in the dock frame too), heading
+        (rad), and the pose as given."""
         pose = self.get_input("pose")
         if pose is None:
             pose = [self.get_input(k) for k in _POSE_PORTS]
-        x, y, z, roll_deg, pitch_deg, yaw_deg = pose
-        frame = self.get_input("frame")
-        p, yaw = self._to_nav([x, y, z], yaw_deg, frame)
-        if frame == "dock":
-            p[2] = z  # depth stays a depth in either frame
-        return [
-            self._waypoint(
-                p,
-                yaw,
-                YawMode(self.get_input("yaw_mode")),
-                np.deg2rad(roll_deg),
-                np.deg2rad(pitch_deg),
-            )
-        ]
+        x, y, z, _, _, yaw_deg = pose
+        p, yaw = self._to_nav([x, y, z], yaw_deg, self.get_input("frame"))
+        p[2] = z  # depth stays a depth in either frame
+        return p, yaw, list(pose)
+
+    def positions(self) -> list[np.ndarray]:
+        return [self._placed()[0]]
+
+    def waypoints(self) -> list[Waypoint]:
+        """The ports' one waypoint, in the navigation frame."""
+        p, yaw, pose = self._placed()
+        yaw_mode = YawMode(self.get_input("yaw_mode"))
+        return [self._waypoint(p, yaw, yaw_mode, np.deg2rad(pose[3]), np.deg2rad(pose[4]))]
 
 
 @register
@@ -281,7 +305,7 @@ class FollowPath(_GuidanceLeaf):
         *_common_ports(timeout_default=600.0),
     )
 
-    FROM_PORTS = True
+    PLACE_PORTS = ("waypoints", "frame")
 
     @classmethod
     def check_static(cls, params: Mapping[str, Any], n_children: int) -> list[str]:
@@ -290,14 +314,23 @@ class FollowPath(_GuidanceLeaf):
             return ["parameter 'waypoints': the path needs at least one waypoint"]
         return []
 
-    def waypoints(self) -> list[Waypoint]:
-        """The path in the navigation frame; each point keeps its ``z`` as a depth."""
+    def _placed(self) -> list[tuple[np.ndarray, float]]:
+        """The path in the navigation frame, (position, heading); each point keeps its ``z``
+        as a depth."""
         out, frame = [], self.get_input("frame")
         for x, y, z, yaw_deg in self.get_input("waypoints"):
             p, yaw = self._to_nav([x, y, z], yaw_deg, frame)
             p[2] = z
-            out.append(self._waypoint(p, yaw, YawMode(self.get_input("yaw_mode"))))
+            out.append((p, yaw))
         return out
+
+    def positions(self) -> list[np.ndarray]:
+        return [p for p, _ in self._placed()]
+
+    def waypoints(self) -> list[Waypoint]:
+        """The path's waypoints, in turn."""
+        yaw_mode = YawMode(self.get_input("yaw_mode"))
+        return [self._waypoint(p, yaw, yaw_mode) for p, yaw in self._placed()]
 
 
 @register

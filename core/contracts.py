@@ -473,6 +473,9 @@ class DockPose:
     # the ids of the tags the vehicle is told of (None: not said), so that a checker looking
     # for a tag no dock carries is refused when the tree is built
     tag_ids: tuple[int, ...] | None = None
+    # 1σ of its survey, as told: per axis of the goal (m) and of the heading (rad)
+    sigma_position: float = 0.0
+    sigma_angle: float = 0.0
 
     @property
     def c_d_n(self) -> np.ndarray:
@@ -505,12 +508,13 @@ class OperatingArea:
     depth: tuple[float, float]  # m
     depth_names: tuple[str, str] = ("the surface", "the floor")  # what its top and bottom are
 
-    def outside(self, p_ned: npt.ArrayLike) -> str | None:
-        """None when the NED point is in the area, else the area as a message names it
-        ("the basin: north -10 to 10 m, …")."""
+    def outside(self, p_ned: npt.ArrayLike, margin: float = 0.0) -> str | None:
+        """None when the NED point is in the area (or horizontally within ``margin`` m of it),
+        else the area as a message names it ("the basin: north -10 to 10 m, …")."""
         n, e, d = (float(x) for x in np.asarray(p_ned, float))
         (n0, n1), (e0, e1), (d0, d1) = self.north, self.east, self.depth
-        if n0 <= n <= n1 and e0 <= e <= e1 and d0 <= d <= d1:
+        m = margin
+        if n0 - m <= n <= n1 + m and e0 - m <= e <= e1 + m and d0 <= d <= d1:
             return None
         top, bottom = self.depth_names
         return (

@@ -1020,6 +1020,11 @@ def _velocity_ok(s: DvlSample | WaterTrackSample) -> bool:
     return _finite(s.velocity, s.sigma) and _variance_ok(float(s.sigma))
 
 
+def _dvl_ok(s: DvlSample) -> bool:
+    # without bottom lock the velocity is NaN by contract: a genuine ping, refused as no lock
+    return not s.bottom_lock or _velocity_ok(s)
+
+
 def _fix_ok(s: UsblSample) -> bool:
     return _finite(s.position, s.covariance) and bool(
         np.all(np.linalg.eigvalsh(s.covariance) > 0.0)
@@ -1030,7 +1035,7 @@ def _fix_ok(s: UsblSample) -> bool:
 # update method.  (IMU samples are the prediction, not an aiding.)  A frame is usable if one of
 # its tags is (the others are counted one by one).
 AIDING: dict[type[Sample], Aiding] = {
-    DvlSample: Aiding("dvl", _velocity_ok, LocalizationService._dvl),
+    DvlSample: Aiding("dvl", _dvl_ok, LocalizationService._dvl),
     WaterTrackSample: Aiding("water_track", _velocity_ok, LocalizationService._water_track),
     PressureSample: Aiding(
         "pressure", lambda s: _finite(s.pressure), LocalizationService._pressure

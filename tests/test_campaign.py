@@ -442,7 +442,8 @@ def test_the_ray_backend_on_a_local_head_gives_the_local_backends_report(referen
         res = icedock(
             "campaign", "--backend", "ray", "--address", address, "--out", str(out), env=tokenless
         )
-        assert res.returncode == 2 and "Authentication" in res.stderr, res.stderr
+        # Ray words it "Authentication failed" or "Token authentication is enabled ...", by timing
+        assert res.returncode == 2 and "authentication" in res.stderr.lower(), res.stderr
         assert not out.exists()
         small_campaign(root, out, "--backend", "ray", "--address", address, env=env)
         assert json.loads((out / "report.json").read_text()) == json.loads(

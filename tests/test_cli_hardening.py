@@ -526,6 +526,16 @@ def test_a_full_standard_output_is_said_not_an_internal_error(command):
 
 
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs Linux's /dev/full")
+def test_a_summary_file_that_cannot_be_written_at_the_end_still_prints_the_result():
+    """An audit: the exit came before the printout, so stdout had nothing either, and a disk
+    that filled left half a JSON file."""
+    res = icedock("run", MISSION, "--max-sim-time", 2, "--summary", "/dev/full", "--json")
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert json.loads(res.stdout)["sim_time_s"] >= 1.9
+    assert "error: --summary /dev/full: cannot write: No space left on device" in res.stderr
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs Linux's /dev/full")
 def test_a_run_whose_standard_output_fails_still_writes_its_summary(tmp_path):
     """An audit: the summary was written after the printout, so a full or closed stdout lost
     the run's result."""

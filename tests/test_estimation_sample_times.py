@@ -146,3 +146,22 @@ def test_numbers_the_arithmetic_cannot_carry_are_refused_and_counted_not_raised(
     assert np.isfinite(dirty.error).all()
     # without the fixes, and with camera updates refused whole, it stays near the clean run
     assert np.abs(dirty.error).max() < 10 * np.abs(clean.error).max() + 0.5
+
+
+def test_a_ping_without_bottom_lock_is_counted_as_no_lock_not_invalid():
+    """Its NaN velocity is what a DVL without lock reports, by contract: an audit found every
+    such ping of a dropout counted as 'invalid' (not finite) and 'no_bottom_lock' never used."""
+    run = generate(5, NavScenario(duration=20.0))
+    lost = {
+        id(s)
+        for s in run.of_type(DvlSample)
+        if 8.0 <= s.t_valid < 12.0  # a 4 s dropout
+    }
+    samples = [
+        replace(s, velocity=np.full(3, NAN), bottom_lock=False, altitude=NAN)
+        if id(s) in lost
+        else s
+        for s in run.samples
+    ]
+    health = run_service(run, LocalizationConfig(), P0, seed=2, samples=samples).service.health()
+    assert health.rejected["dvl"] == {"no_bottom_lock": len(lost)} and len(lost) > 10

@@ -60,9 +60,8 @@ def run(tmp_path, tree: str, guidance=None, loc=None, ticks=100, **services):
     )
     guidance, loc = guidance or FakeGuidance(), loc or FakeLocalization()
     clock = ManualClock()
-    with Executive(
-        load(path), clock=clock, localization=loc, guidance=guidance, dock=DOCK, **services
-    ) as ex:
+    services = {"dock": DOCK} | services
+    with Executive(load(path), clock=clock, localization=loc, guidance=guidance, **services) as ex:
         status = ex.run(step=0.1, max_ticks=ticks)
         return status, guidance, ex.faults
 
@@ -157,6 +156,52 @@ def test_a_waypoint_outside_the_told_water_is_refused_at_its_line(tmp_path, tree
     assert run(tmp_path, "GoToWaypoint: {x: 10, y: -10, z: 8}", area=BASIN)[0] is Status.SUCCESS
 
 
+def test_the_file_places_a_waypoint_through_other_ports_refs_and_a_subtree_calls_literals(
+    tmp_path,
+):
+    """An audit: a {ref} for the speed switched the check off, and a SubTree call's literal
+    waypoint (how the packaged missions pass theirs) was refused only in flight."""
+    tree = (
+        "Sequence:\n  - SetBlackboard: {value: 0.3, output_key: '{s}'}\n"
+        "  - GoToWaypoint: {x: 50, y: 0, z: 2, speed: '{s}'}"
+    )
+    with pytest.raises(InputError) as err:
+        run(tmp_path, tree, area=BASIN)
+    assert (
+        "m.yaml:6:9: trees.M/Sequence[1]/GoToWaypoint: waypoint 1 (from {s}): NED [50, 0, 2]"
+        in (str(err.value))
+    )
+    path = tmp_path / "sub.yaml"
+    path.write_text(
+        "main: M\ntrees:\n  M:\n    SubTree: {id: Go, x: 1, y: 0, z: 9}\n"
+        "  Go:\n    GoToWaypoint: {x: '{x}', y: '{y}', z: '{z}'}\n"
+    )
+    services = {"localization": FakeLocalization(), "guidance": FakeGuidance(), "dock": DOCK}
+    with pytest.raises(InputError) as err:
+        Executive(load(path), clock=ManualClock(), area=BASIN, **services)
+    message = "GoToWaypoint: waypoint 1 (from {x}, {y}, {z}): NED [1, 0, 9] m is outside the basin"
+    assert message in str(err.value) and "sub.yaml:6:5:" in str(err.value)
+
+
+def test_a_dock_frame_waypoint_may_be_outside_by_what_its_told_dock_may_be_off(tmp_path):
+    """The told dock is off by its survey (1σ 2 cm, 1°): a plan checked against the dock as it
+    is, at the wall 19 m out, would be refused at some seeds by the dock as told.  Outside by
+    less than 4σ at its range is flown; beyond, refused, the margin said."""
+    dock = DockPose(DOCK.position, DOCK.yaw, None, 0.02, np.deg2rad(1.0))
+    # 19.5 m out of the goal at 9 m north is 0.5 m beyond the south wall; 4σ there: 1.44 m
+    edge = "GoToWaypoint: {x: 19.5, y: 0, z: 2, frame: dock}"
+    assert run(tmp_path, edge, area=BASIN, dock=dock)[0] is Status.SUCCESS
+    with pytest.raises(InputError) as err:
+        run(tmp_path, edge, area=BASIN)  # told without its σ: no margin
+    assert "waypoint 1: NED [-10.5, 0, 2] m (placed by the dock pose it is told" in str(err.value)
+    with pytest.raises(InputError) as err:
+        run(tmp_path, "GoToWaypoint: {x: 21, y: 0, z: 2, frame: dock}", area=BASIN, dock=dock)
+    assert "which may be 1.5 m off there) is outside the basin" in str(err.value)
+    # depth is a depth in either frame: no margin below the floor
+    with pytest.raises(InputError):
+        run(tmp_path, "GoToWaypoint: {x: 5, y: 0, z: 8.1, frame: dock}", area=BASIN, dock=dock)
+
+
 def test_a_waypoint_from_the_blackboard_outside_the_water_fails_the_leaf_unflown(tmp_path):
     status, g, faults = run(
         tmp_path,
@@ -166,7 +211,7 @@ def test_a_waypoint_from_the_blackboard_outside_the_water_fails_the_leaf_unflown
     )
     assert status is Status.FAILURE and not g.commands
     [fault] = faults
-    assert "GoToWaypoint: waypoint 1: NED [40, 0, 3] m is outside the basin" in fault.message
+    assert "GoToWaypoint: waypoint 1 (from {goal}): NED [40, 0, 3] m is outside" in fault.message
 
 
 def test_go_to_waypoint_fails_on_its_own_timeout_and_holds(tmp_path):

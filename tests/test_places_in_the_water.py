@@ -255,5 +255,8 @@ def test_a_mission_waypoint_outside_the_basin_is_refused_before_the_run(tmp_path
         assert (
             f"{path}:{line}:" in res.stderr and "GoToWaypoint(visit): waypoint 1: NED" in res.stderr
         )
-        assert "9.5] m (placed by the dock pose it is told) is " + BASIN in res.stderr
+        assert (
+            "9.5] m (placed by the dock pose it is told, which may be 0.57 m off there) is " + BASIN
+            in res.stderr
+        )
     assert not (tmp_path / "log.jsonl").exists()

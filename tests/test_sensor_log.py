@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from pathlib import Path
 from typing import Any, Callable
 
@@ -180,7 +181,8 @@ def replaced(topic: str, k: int, new: Callable[[Any], Any]) -> Variant:
 
     def variant(records: list[Record], channels: Channels) -> Record:
         record = [r for r in records if r[0] == topic][k]
-        record[4] = json.dumps(new(json.loads(record[4]))).encode()
+        text = json.dumps(new(json.loads(record[4])))
+        record[4] = text.replace('"@DEEP@"', "[" * 100_000 + "]" * 100_000).encode()
         return record
 
     return variant
@@ -328,7 +330,7 @@ BAD_LOGS = {
     ),
     "negative rest": (
         edit(SETUP, 0, lambda m: m.update(rest_s=-5)),
-        "field 'rest_s': expected a number ≥ 0, got -5",
+        "field 'rest_s': expected a finite number ≥ 0, got -5",
     ),
     "unknown fault type": (
         edit(FAULTS, 0, lambda m: m.update(faults=[{"type": "nope"}])),
@@ -421,6 +423,33 @@ BAD_LOGS = {
     "a start covariance not definite": (
         edit(SETUP, 0, lambda m: m["start_covariance"][0].__setitem__(0, -0.0025)),
         "start covariance: not positive definite (its smallest eigenvalue is -0.0025)",
+    ),
+    # an audit: a NaN start, tag or transceiver replayed to NaN figures or wrong ones with exit
+    # 0, a NaN rest raised; the setup is a configuration, and takes no NaN
+    "setup start NaN": (
+        edit(SETUP, 0, lambda m: m["start_position"].__setitem__(0, math.nan)),
+        "field 'start_position[0]': expected a finite number, got NaN",
+    ),
+    "setup start yaw NaN": (
+        edit(SETUP, 0, lambda m: m.update(start_yaw=math.nan)),
+        "field 'start_yaw': expected a finite number, got NaN",
+    ),
+    "setup rest NaN": (
+        edit(SETUP, 0, lambda m: m.update(rest_s=math.nan)),
+        "field 'rest_s': expected a finite number ≥ 0, got NaN",
+    ),
+    "setup tag at infinity": (
+        edit(SETUP, 0, lambda m: m["tags"][0]["position"].__setitem__(0, math.inf)),
+        "field 'tags[0].position[0]': expected a finite number, got Infinity",
+    ),
+    # and OverflowError, RecursionError: tracebacks
+    "a 400-digit time": (
+        edit(IMU, 1000, lambda m: m.update(t_valid=10**400)),
+        "field 't_valid': expected a number float64 holds",
+    ),
+    "nested too deep": (
+        replaced(IMU, 1000, lambda m: "@DEEP@"),
+        "not JSON icedock reads: nested too deep",
     ),
     # a singular R: the replay raised LinAlgError (an audit)
     "a detection with no pixel noise": (

@@ -64,7 +64,7 @@ def _command(fn):
     return guarded
 
 
-def _write_atomically(path: Path, text: str) -> None:
+def write_atomically(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` all at once (a temporary file renamed over it), creating its
     folder, with the mode a plain ``open`` would give (mkstemp's 0600 ignores the umask), or
     the mode of the file it replaces (``fmt -i`` of a 0600 file keeps it 0600).  A
@@ -118,7 +118,7 @@ def _emit(text: str, output: Path | None) -> None:
     if output is None:
         click.echo(text, nl=False)
     else:
-        _write_atomically(output, text)
+        write_atomically(output, text)
 
 
 @click.command("validate")
@@ -378,7 +378,7 @@ def fmt_cmd(files: tuple[Path, ...], check: bool, show_diff: bool, in_place: boo
     for f in changed:
         source, text = texts[f]
         if in_place:
-            _write_atomically(f, text)
+            write_atomically(f, text)
             click.echo(f"reformatted {f}")
         elif show_diff:
             click.echo(

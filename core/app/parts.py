@@ -232,10 +232,13 @@ class Told:
             surveyed_position, euler_to_matrix(0.0, 0.0, surveyed_yaw), schedule
         )
         tags = faulted_tag_priors(r.calibrated_tags, schedule)
+        sigma = world.scenario.calibration
         dock = DockPose(
             p_dock,
             float(np.arctan2(c_dock[1, 0], c_dock[0, 0])),
             tuple(sorted(t.tag_id for t in tags)),
+            sigma.sigma_position_m,
+            float(np.deg2rad(sigma.sigma_angle_deg)),
         )
         start = world.scenario.start
         # a start in the dock is placed from the told dock pose; the others are nominal
@@ -254,7 +257,6 @@ class Told:
             + [np.deg2rad(yaw_deg) ** 2]
             + [prior.velocity_mps**2] * 3
         )
-        sigma = world.scenario.calibration
         calibration = CalibrationPrior(
             UsblTransceiverPrior(
                 r.surveyed_usbl[0].copy(),

@@ -14,6 +14,7 @@ from pathlib import Path
 import click
 from icedock.app import jsonout
 from icedock.app.cli import PositiveFinite
+from icedock.app.mission_commands import write_atomically
 from icedock.app.exits import (
     EXIT_BAD_INPUT,
     EXIT_FAILURE,
@@ -357,16 +358,17 @@ def run(
     for sig in (signal.SIGINT, signal.SIGTERM):  # the run is over: its summary is written now
         signal.signal(sig, signal.SIG_IGN)
     text = jsonout.dumps(summary, indent=2, default=float)
+    errors = list(summary["output_errors"])  # the run went on; that output stops where it failed
     if summary_path is not None:  # first: a closed or full stdout must not lose the result
-        try:  # it was writable at the start; a disk that filled since loses only the file
-            summary_path.parent.mkdir(parents=True, exist_ok=True)
-            summary_path.write_text(text + "\n")
+        try:  # it was writable at the start; a disk that filled since leaves no half a file
+            write_atomically(summary_path, text + "\n")
         except OSError as exc:
-            click.echo(f"error: --summary {summary_path}: cannot write: {exc.strerror}", err=True)
-            sys.exit(EXIT_BAD_INPUT)
+            errors.append(f"--summary {summary_path}: cannot write: {exc.strerror}")
+        except InputError as exc:
+            errors += [f"--summary {d.file}: {d.message}" for d in exc.diagnostics]
     click.echo(text if as_json else human_summary(summary))
-    for error in summary["output_errors"]:  # the run went on; that output stops where it failed
+    for error in errors:
         click.echo(f"error: {error}", err=True)
-    if summary["output_errors"]:
+    if errors:
         sys.exit(EXIT_BAD_INPUT)
     sys.exit(EXIT_BY_OUTCOME[summary["outcome"]])

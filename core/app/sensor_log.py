@@ -65,7 +65,9 @@ SAMPLE_TOPICS: dict[type[Sample], str] = {
 TOPIC_SAMPLES = {topic: cls for cls, topic in SAMPLE_TOPICS.items()}
 
 _NUMBER = {"type": ["number", "null"]}  # null: a non-finite value (the writer's NaN)
-_FINITE = {"type": "number"}  # what a setup's numbers are: its configuration takes no NaN
+# what a setup's numbers are: its configuration takes no NaN ("finite" is icedock's keyword,
+# an annotation to other JSON Schema readers)
+_FINITE = {"type": "number", "finite": True}
 
 
 @dataclass(frozen=True)
@@ -108,7 +110,7 @@ FIELDS: dict[tuple[type, str], dict[str, Any]] = {
     (UsblSample, "covariance"): _sized(2, 2),
     (TagObservation, "pixels"): _sized(4, 2),
     (TagObservation, "bearings"): _sized(4, 3),
-    (TagObservation, "sigma_px"): {**_FINITE, "exclusiveMinimum": 0.0, "type": ["number", "null"]},
+    (TagObservation, "sigma_px"): {"type": ["number", "null"], "exclusiveMinimum": 0.0},
     (PoseEstimate, "t"): _FINITE,  # a control step's time
     (PoseEstimate, "position"): _sized(3),
     (PoseEstimate, "c_b_n"): _sized(3, 3),
@@ -268,8 +270,9 @@ def _expected(schema: dict[str, Any]) -> str:
     elif "object" in kinds:
         words = f"a {schema['title']} object" if "title" in schema else "an object"
     else:
+        number = "a finite number" if schema.get("finite") else "a number"
         words = {"boolean": "true or false", "integer": "an integer", "string": "a string"}.get(
-            kinds[0], "a number"
+            kinds[0], number
         )
         if "minimum" in schema:
             words += f" ≥ {schema['minimum']:g}"
@@ -280,6 +283,26 @@ def _expected(schema: dict[str, Any]) -> str:
 
 # the exact Python types of decoded JSON an array of numbers may hold, without a look at each
 _PLAIN = {id(_NUMBER): (float, int, type(None)), id(_FINITE): (float, int)}
+
+
+def _float_ok(value: float) -> bool:
+    """Whether a decoded number is one float64 holds (not a 400-digit integer)."""
+    try:
+        float(value)
+    except OverflowError:
+        return False
+    return True
+
+
+def _plain_items(schema: dict[str, Any], values: list[Any]) -> bool:
+    """Whether every item of an array is a plain number ``schema`` takes, seen at a glance."""
+    plain = _PLAIN.get(id(schema))
+    if plain is None or not all(type(v) in plain for v in values):
+        return False
+    try:  # an integer float64 cannot hold raises, as does a non-finite one where refused
+        return all(map(math.isfinite, (v for v in values if v is not None))) or (schema is _NUMBER)
+    except OverflowError:
+        return False
 
 
 def check(schema: dict[str, Any], value: Any, field: str = "") -> None:
@@ -296,16 +319,20 @@ def check(schema: dict[str, Any], value: Any, field: str = "") -> None:
     allowed = [allowed] if isinstance(allowed, str) else allowed
     if kind not in allowed and not (kind == "integer" and "number" in allowed):
         raise bad(f"expected {_expected(schema)}")
-    if kind in ("integer", "number") and (
-        value < schema.get("minimum", value) or value <= schema.get("exclusiveMinimum", value - 1)
-    ):
-        raise bad(f"expected {_expected(schema)}")
+    if kind in ("integer", "number"):
+        if not _float_ok(value):
+            raise bad("expected a number float64 holds")
+        if schema.get("finite") and not math.isfinite(value):
+            raise bad(f"expected {_expected(schema)}")
+        if value < schema.get("minimum", value) or value <= schema.get(
+            "exclusiveMinimum", value - 1
+        ):
+            raise bad(f"expected {_expected(schema)}")
     if kind == "array":
         if not schema.get("minItems", 0) <= len(value) <= schema.get("maxItems", len(value)):
             raise bad(f"expected {_expected(schema)}")
         items = schema.get("items", {})
-        plain = _PLAIN.get(id(items))  # the bulk of a log: it halves the time of a check
-        if plain is None or not all(type(item) in plain for item in value):
+        if not _plain_items(items, value):  # the bulk of a log: it halves the time of a check
             for i, item in enumerate(value):
                 check(items, item, f"{field}[{i}]")
     elif kind == "object":
@@ -320,8 +347,7 @@ def check(schema: dict[str, Any], value: Any, field: str = "") -> None:
                     f"unknown field {f'{field}.{name}' if field else name!r}"
                     + config.did_you_mean(str(name), properties)
                 )
-            plain = _PLAIN.get(id(inner))
-            if inner is not None and (plain is None or type(item) not in plain):
+            if inner is not None and not _plain_items(inner, [item]):
                 check(inner, item, f"{field}.{name}" if field else name)
 
 
@@ -629,6 +655,8 @@ def read_log(path: Path) -> Log:
                 data = json.loads(message.data)
             except ValueError as exc:
                 raise SchemaError(f"not JSON: {exc}") from None
+            except RecursionError:
+                raise SchemaError("not JSON icedock reads: nested too deep") from None
             if topic in (SETUP, FAULTS) and topic in once:
                 raise SchemaError(f"a second {topic} message (the first is message {once[topic]})")
             if topic == SETUP:
