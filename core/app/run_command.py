@@ -14,7 +14,6 @@ from pathlib import Path
 import click
 from icedock.app import jsonout
 from icedock.app.cli import PositiveFinite
-from icedock.app.mission_commands import write_atomically
 from icedock.app.exits import (
     EXIT_BAD_INPUT,
     EXIT_FAILURE,
@@ -22,6 +21,7 @@ from icedock.app.exits import (
     EXIT_INTERRUPTED,
     EXIT_OK,
 )
+from icedock.app.mission_commands import write_atomically
 from icedock.app.params import FILE, SEED, MissionPath, check_writable, mission_label
 from icedock.config import InputError
 from tqdm import tqdm
