@@ -207,18 +207,22 @@ class RenderedCamera:
         self, data: mujoco.MjData, latency: float = 0.0, *, image_wanted: bool = False
     ) -> CameraSample:
         """Render and detect at ``data.time``; the sample arrives ``latency`` s later.  A frame
-        with no tag corner in view is culled (no image, no detection) unless ``image_wanted``
-        (a recording that shows it)."""
-        if image_wanted or self.corner_in_view(data):
+        with no tag corner in view is culled: no detection, and no image unless
+        ``image_wanted`` (a recording that shows it; the run is the same without it)."""
+        in_view = self.corner_in_view(data)
+        image: np.ndarray | None = None
+        tags: tuple[TagObservation, ...] = ()
+        if in_view or image_wanted:
             t0 = time.perf_counter()
-            self.last_image = self.render(data)
+            image = self.render(data)
+            self.wall_s["rendering"] += time.perf_counter() - t0
+        if in_view and image is not None:
             t1 = time.perf_counter()
-            tags = self.detect(self.last_image)
-            self.wall_s["rendering"] += t1 - t0
+            tags = self.detect(image)
             self.wall_s["detection"] += time.perf_counter() - t1
         else:
             self.culled += 1
-            self.last_image, tags = None, ()
+        self.last_image = image
         return CameraSample(t_valid=data.time, t_arrival=data.time + latency, tags=tags)
 
     def close(self) -> None:

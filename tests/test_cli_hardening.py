@@ -579,3 +579,11 @@ def test_an_output_under_a_file_says_the_file_is_in_the_way(tmp_path, command):
     (tmp_path / "ok.yaml").write_text("")
     res = icedock(*command, tmp_path / "ok.yaml" / "x.json")
     assert res.returncode == 2 and f"{tmp_path / 'ok.yaml'} is a file, not a folder" in res.stderr
+
+
+def test_the_time_limit_ends_the_run_at_it_not_a_control_step_past():
+    """An audit: --max-sim-time 2.9 ran to 2.92 s, MuJoCo's summed steps being 2.8999… s."""
+    res = icedock("run", MISSION, "--max-sim-time", 2.9, "--json")
+    assert res.returncode == 1, res.stderr
+    s = json.loads(res.stdout)
+    assert s["outcome"] == "timeout" and s["sim_time_s"] == pytest.approx(2.9, abs=1e-9)

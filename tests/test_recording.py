@@ -521,3 +521,49 @@ def test_the_world_is_recorded_from_the_start_and_every_fix_is_drawn(tmp_path):
     fixes, _ = series(chunks, "/world/vehicle/usbl/measured", "Points3D:positions")
     received = json.loads(summary.read_text())["sensors"]["usbl"]["fixes_received"]
     assert len(fixes) == received and fixes[0] < estimate_t[0]
+
+
+def test_a_recording_rerun_cannot_finish_is_an_output_error(tmp_path):
+    """An audit: a disk that filled under --record was said on stderr by Rerun's own thread
+    only; the run exited 1 with output_errors [] and a file `rrd verify` refuses.  A file
+    size limit (Python ignores SIGXFSZ: the writes fail) stands in for the full disk."""
+    import resource
+
+    rrd, summary = tmp_path / "r.rrd", tmp_path / "s.json"
+    limit = 300 << 10  # a 20 s run records ~1 MB; the summary is a few kB
+
+    def limited() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    res = subprocess.run(
+        [sys.executable, "-m", "icedock", "run", "basin_docking", "--max-sim-time", "20"]
+        + ["--record", str(rrd), "--summary", str(summary)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        preexec_fn=limited,
+    )
+    message = f"--record {rrd}: cannot write: Rerun could not finish the file"
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+    assert f"error: {message}" in res.stderr
+    assert json.loads(summary.read_text())["output_errors"][0].startswith(message)
+    assert verify(rrd).returncode != 0  # what the error says: the file is not whole
+
+
+def test_a_recording_changes_nothing_of_the_run(tmp_path):
+    """An audit: the frames a recording shows with no tag in view were rendered and detected
+    for it, so the summary's culled frames were 36 with --record and 73 without.  They are
+    rendered for the recording only.  (The start, 15 s: the dock out of view at first.)"""
+    summaries = []
+    for record in ([], ["--record", tmp_path / "r.rrd"]):
+        path = tmp_path / f"s{len(summaries)}.json"
+        res = icedock(
+            "run", "basin_docking", "--seed", 1, "--camera", "render", "--max-sim-time", 15,
+            "--summary", path, *record,
+        )  # fmt: skip
+        assert res.returncode == 1, res.stderr
+        summaries.append(json.loads(path.read_text()))
+    plain, recorded = summaries
+    assert plain["sensors"]["camera"]["culled"] > 0
+    assert plain["sensors"] == recorded["sensors"]
+    assert plain["localization"] == recorded["localization"]

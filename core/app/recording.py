@@ -13,6 +13,7 @@ each re-sent only while it grows, so a long run does not re-send its whole path 
 
 from __future__ import annotations
 
+import errno
 import os
 import re
 import socket
@@ -293,6 +294,9 @@ class _Columns:
 @lru_cache(maxsize=None)
 def _chi2_bound(dof: int) -> float:
     return float(chi2.ppf(NIS_PROBABILITY, dof))
+
+
+RRD_FOOTER = b"RRF2FOOT"  # near the end of every complete .rrd Rerun 0.41 writes
 
 
 class RunRecorder:
@@ -849,6 +853,22 @@ class RunRecorder:
                 f"warning: the live viewer did not take the whole recording: {exc}", file=sys.stderr
             )
         self.rec.disconnect()
+        # Rerun's file sink fails on a thread of its own (a disk that filled), saying so on
+        # stderr only: a file without its footer is one it could not finish
+        if self.options.path is not None and not rrd_complete(self.options.path):
+            raise OSError(errno.EIO, "Rerun could not finish the file (its message above says why)")
+
+
+def rrd_complete(path: str | Path) -> bool:
+    """Whether the ``.rrd`` file ends with Rerun's footer, as a finished recording does (the
+    footer's magic within its last bytes; ``rerun rrd verify`` checks the rest)."""
+    try:
+        with Path(path).open("rb") as f:
+            f.seek(0, 2)
+            f.seek(max(0, f.tell() - 64))
+            return RRD_FOOTER in f.read()
+    except OSError:
+        return False
 
 
 def read_chunks(path: str | Path) -> dict[str, list]:

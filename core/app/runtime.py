@@ -337,7 +337,9 @@ class Run:
             if self.vehicle.executive.faults:
                 return "error"
             return "failure" if status is not Status.SUCCESS else "success"
-        if self.world.sim.time >= self.opts.max_sim_time:
+        sim = self.world.sim
+        # MuJoCo sums its steps in float: 2.9 s is 2.8999… s, and a step more would overshoot
+        if sim.time >= self.opts.max_sim_time - 0.5 * sim.dt:
             return "timeout"
         return "interrupted" if self._interrupted else None
 
