@@ -128,7 +128,19 @@ def test_the_top_view_stays_on_the_basin_when_an_estimate_diverges():
 
 
 def children(pid: int) -> list[int]:
-    return [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+    """Every child of ``pid``'s threads (the executor spawns its workers from a thread)."""
+    return [
+        int(c)
+        for task in Path(f"/proc/{pid}/task").iterdir()
+        for c in (task / "children").read_text().split()
+    ]
+
+
+def _cmdline(pid: int) -> bytes:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes()
+    except FileNotFoundError:  # gone meanwhile
+        return b""
 
 
 def alive(pid: int) -> bool:
@@ -176,6 +188,56 @@ def test_a_killed_campaign_resumes_and_counts_each_sequence_once(reference, kill
     with sqlite3.connect(db) as con:
         assert con.execute("SELECT count(*) FROM sequences").fetchone()[0] == 2
     # one worker, resumed, against two workers in one go: the same report
+    assert json.loads((out / "report.json").read_text()) == json.loads(
+        (ref / "report.json").read_text()
+    )
+
+
+@pytest.mark.parametrize(
+    "kill, code, message",
+    [
+        (signal.SIGKILL, 3, "a worker process died while flying a series"),
+        (signal.SIGINT, 0, "series 1: 1/1 docked"),  # Ctrl-C is the campaign's: ignored
+    ],
+    ids=["SIGKILL", "SIGINT"],
+)
+def test_a_worker_killed_alone_ends_the_campaign_and_the_resume_flies_its_series(
+    reference, kill, code, message
+):
+    """Audits: a worker killed (the OOM killer) left multiprocessing's Pool waiting for its
+    series for ever; one interrupted alone had its series stored as flown, cut short.  Killed,
+    the campaign ends, the finished series kept, and the resume flies the lost one; a worker
+    leaves Ctrl-C to the campaign.  Either way the report is the uninterrupted campaign's."""
+    root, ref, _ = reference
+    out = root / f"worker_{kill.name}"
+    args = [sys.executable, "-m", "icedock", "campaign", "--waypoints", str(root / "one.yaml")]
+    args += ["--series", "2", "--workers", "1", "--out", str(out)]
+    parent = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    db = out / "campaign.sqlite"
+    first: set[int] = set()  # the first series' worker
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline:  # the first series stored: the second's worker flies
+        first |= {c for c in children(parent.pid) if b"spawn_main" in _cmdline(c)}
+        if db.exists():
+            with sqlite3.connect(db) as con:
+                if con.execute("SELECT count(*) FROM series").fetchone()[0] >= 1:
+                    break
+        assert parent.poll() is None, "the campaign ended before its worker could be killed"
+        time.sleep(0.1)
+    second: list[int] = []
+    while not second and time.monotonic() < deadline:
+        second = [c for c in children(parent.pid) if b"spawn_main" in _cmdline(c)]
+        second = [c for c in second if c not in first]
+        time.sleep(0.1)
+    time.sleep(5.0)  # its run started (a series: ~20 s), whose handler takes the SIGINT
+    os.kill(second[0], kill)
+    _, err = parent.communicate(timeout=120)
+    assert parent.returncode == code and message in err, err
+    if kill == signal.SIGKILL:
+        with sqlite3.connect(db) as con:
+            assert con.execute("SELECT count(*) FROM series").fetchone()[0] == 1
+        res = icedock(*args[3:])
+        assert res.returncode == 0, res.stderr
     assert json.loads((out / "report.json").read_text()) == json.loads(
         (ref / "report.json").read_text()
     )
@@ -360,6 +422,19 @@ def test_a_second_campaign_on_the_same_folder_is_refused_while_the_first_runs(tm
         ("cases:\n  - name: ../../x\n", 2, "'../../x' is no plain name"),
         ("cases:\n  - name: a/b\n", 2, "'a/b' is no plain name"),
         ("cases:\n  - {name: a, series: 100001}\n", 2, "series: a whole number 1 … 10000"),
+        # an audit: two cases of the same faults are one series key; it failed after flying
+        (
+            "cases:\n  - {name: a, faults: [{type: current, velocity_mps: [0.05, 0, 0]}]}\n"
+            "  - name: b\n    faults: [{type: current, velocity_mps: [0.05, 0, 0]}]\n",
+            4,
+            "cases[1].faults: the same faults as case 'a'",
+        ),
+        # and 'A' and 'A.yaml' wrote faults/A.yaml as a folder and as a file
+        (
+            "cases:\n  - {name: A}\n  - {name: A.yaml, faults: [{type: dvl_dropout}]}\n",
+            3,
+            "'A.yaml' and case 'A' would write one path",
+        ),
     ],
 )
 def test_a_fault_case_with_a_misspelt_field_is_refused_where_it_is(tmp_path, text, where, message):
@@ -432,6 +507,10 @@ def test_the_ray_backend_on_a_local_head_gives_the_local_backends_report(referen
     head += ["--num-cpus", "2", "--include-dashboard", "false", "--disable-usage-stats"]
     # Ray >= 2.61 authenticates every cluster: the head and the driver share one token
     env = {**os.environ, "RAY_AUTH_TOKEN": secrets.token_hex(32)}
+    # no cluster started here yet: ray.init said so after the database was written (an audit)
+    res = icedock("campaign", "--backend", "ray", "--address", "auto", "--out", str(tmp_path / "a"))
+    assert res.returncode == 2 and "--address auto: no Ray cluster running here" in res.stderr
+    assert not (tmp_path / "a").exists()
     started = subprocess.run(head, capture_output=True, text=True, env=env)
     assert started.returncode == 0, started.stderr
     try:
@@ -591,8 +670,8 @@ def test_an_attempt_that_reached_the_end_stop_was_not_stuck():
     [
         ("127.0.0.1:1", "nothing answers there"),
         ("nohost", "expected host:port"),
-        # no cluster started here: ray.init said so after the database was written (an audit)
-        ("auto", "--address auto: no Ray cluster running here"),
+        # "auto" with no cluster: in the local-head test, before its head starts (Ray finds
+        # any cluster running on the machine, such as that test's, running beside this one)
     ],
 )
 def test_a_ray_address_nothing_answers_at_is_refused_before_anything_is_written(

@@ -146,9 +146,20 @@ def load_fault_cases(path: Path) -> list[FaultCase]:
                 f"cases[{i}].name: {entry['name']!r} is no plain name (letters, digits, '_', '-'"
                 " and '.', not first, up to 64): it names the case's files in OUT",
             )
-        if entry["name"] in names:
-            src.error(entry, "name", f"cases[{i}].name: '{entry['name']}' is already a case's name")
-        names.add(entry["name"])
+        name = entry["name"]
+        if name in names:
+            src.error(entry, "name", f"cases[{i}].name: '{name}' is already a case's name")
+        # each case writes OUT/faults/NAME/ and OUT/faults/NAME.yaml: 'A' and 'A.yaml' collide
+        elif other := next(
+            (n for n in (name.removesuffix(".yaml"), f"{name}.yaml") if n in names), None
+        ):
+            src.error(
+                entry,
+                "name",
+                f"cases[{i}].name: '{name}' and case '{other}' would write one path: a case"
+                " writes faults/NAME/ and faults/NAME.yaml",
+            )
+        names.add(name)
         series = entry.get("series", 1)
         if not isinstance(series, int) or isinstance(series, bool) or not 1 <= series <= MAX_SERIES:
             src.error(
@@ -158,7 +169,10 @@ def load_fault_cases(path: Path) -> list[FaultCase]:
             )
         parse_faults(entry.get("faults"), src, targets)
         text = _yaml_text(YAML(), entry.get("faults") or [])
-        cases.append(FaultCase(entry["name"], series if isinstance(series, int) else 1, text))
+        same = next((c.name for c in cases if c.faults_yaml == text and c.name != name), None)
+        if same is not None:  # a series is keyed by what it flies: the two would be one
+            src.error(entry, "faults", f"cases[{i}].faults: the same faults as case '{same}'")
+        cases.append(FaultCase(name, series if isinstance(series, int) else 1, text))
     src.raise_if_any()
     return cases
 
@@ -635,13 +649,18 @@ def _insert(db: sqlite3.Connection, table: str, row: dict[str, Any]) -> None:
     )
 
 
+STORE_LOCK_WAIT_S = 600.0
+
+
 class Store:
     """The campaign database (``campaign.sqlite``): one row per campaign, series and sequence;
     each series and sequence row carries its seed, configuration and code version."""
 
     def __init__(self, path: Path):
         path.parent.mkdir(parents=True, exist_ok=True)
-        self.db = sqlite3.connect(path)
+        # a reader of the database (the docs invite queries) holds its lock while it reads:
+        # wait for it rather than lose the series just flown (sqlite's default: 5 s)
+        self.db = sqlite3.connect(path, timeout=STORE_LOCK_WAIT_S)
         # damage anywhere is found now, not when a finished series is to be stored
         (verdict,) = self.db.execute("PRAGMA quick_check(1)").fetchone()
         if verdict != "ok":

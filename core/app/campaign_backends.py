@@ -6,7 +6,7 @@ arrives, and the reports read only the database, so the backends can differ only
 work happens, never in the report.
 
 Every series gets a fresh process with one BLAS and one llvmpipe thread (GL is not fork-safe,
-and a K-worker campaign should use K cores): ``spawn`` and ``maxtasksperchild=1`` locally,
+and a K-worker campaign should use K cores): ``spawn`` and ``max_tasks_per_child=1`` locally,
 ``max_calls=1`` and the same environment variables under Ray.
 """
 
@@ -16,7 +16,10 @@ import importlib.util
 import logging
 import multiprocessing
 import os
+import signal
 import socket
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from typing import Callable, Iterator
 
@@ -79,19 +82,45 @@ def _environment(values: dict[str, str]):
                 os.environ[k] = v
 
 
+def _ignore_interrupts() -> None:
+    """A worker leaves Ctrl-C to the campaign, which stops the pool; while it flies, the run
+    catches it (``Run._catch_interrupts``) and ends interrupted, which the campaign does not
+    store.  Idle, it had died with a traceback."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class WorkerLost(BackendError):
+    """A worker process died while flying a series (the OOM killer, a kill)."""
+
+
 def local(tasks: list[SeriesTask], workers: int) -> Iterator[dict]:
-    """The series in ``workers`` spawned processes on this machine, a fresh one per series."""
+    """The series in ``workers`` spawned processes on this machine, a fresh one per series.
+    The workers' environment holds while the pool runs: it spawns a new worker per series.  A
+    worker that dies is :class:`WorkerLost` (multiprocessing's Pool waited for its series for
+    ever; the executor notices)."""
     ctx = multiprocessing.get_context("spawn")
     with _environment(campaign.worker_environment()):
-        pool = ctx.Pool(min(workers, len(tasks)), maxtasksperchild=1)
-    try:
-        yield from pool.imap_unordered(campaign.run_series, tasks)
-        pool.close()
-    except BaseException:
-        pool.terminate()
-        raise
-    finally:
-        pool.join()
+        pool = ProcessPoolExecutor(
+            min(workers, len(tasks)),
+            mp_context=ctx,
+            initializer=_ignore_interrupts,
+            max_tasks_per_child=1,
+        )
+        try:
+            for done in as_completed([pool.submit(campaign.run_series, t) for t in tasks]):
+                yield done.result()
+        except BrokenProcessPool:
+            raise WorkerLost(
+                "a worker process died while flying a series (killed, or out of memory?); the"
+                " finished series are stored: run again to resume"
+            ) from None
+        except BaseException:
+            # stop the series in flight: the executor has no terminate (Python 3.14 adds one)
+            for process in list(getattr(pool, "_processes", {}).values()):
+                process.terminate()
+            raise
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
 
 
 @contextmanager

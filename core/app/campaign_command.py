@@ -16,7 +16,7 @@ from typing import IO, Callable, Iterator, NoReturn
 
 import click
 from icedock.app import campaign, campaign_backends
-from icedock.app.exits import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_OK
+from icedock.app.exits import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK
 from icedock.app.params import FILE, FOLDER, SEED
 from icedock.config import Diagnostic, InputError
 from tqdm import tqdm
@@ -165,6 +165,9 @@ def campaign_cmd(
     try:  # the backend joined before anything is written, too
         with campaign_backends.connected(backend, workers or os.cpu_count() or 1, address) as run:
             rep = _fly(out, base, plan, cases, run, record_failures)
+    except campaign_backends.WorkerLost as exc:  # not the input's fault
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(EXIT_INTERNAL)
     except campaign_backends.BackendError as exc:  # also a result of other code, the series kept
         click.echo(f"error: {exc}", err=True)
         sys.exit(EXIT_BAD_INPUT)
@@ -275,6 +278,14 @@ def _lock(out: Path) -> IO[bytes]:
 
 def _bad_database(out: Path, exc: sqlite3.DatabaseError) -> NoReturn:
     """A campaign.sqlite that sqlite cannot read: named, and left as it is."""
+    if isinstance(exc, sqlite3.OperationalError) and "locked" in str(exc):
+        click.echo(
+            f"error: {out / 'campaign.sqlite'}: locked by another program for"
+            f" {campaign.STORE_LOCK_WAIT_S:g} s (a reader holding a transaction open?); close it"
+            " and run again to resume",
+            err=True,
+        )
+        sys.exit(EXIT_BAD_INPUT)
     click.echo(
         f"error: {out / 'campaign.sqlite'}: not a readable campaign database ({exc}); it is left"
         " untouched: move it away to start afresh, or restore a copy",
@@ -316,6 +327,8 @@ def _store_all(
                     f"a worker runs icedock {result['code_version']}, this is {mine}: install "
                     "the same icedock on every node"
                 )
+            if result["outcome"] == "interrupted":  # a SIGINT that reached a worker alone: a
+                raise KeyboardInterrupt  # user's interrupt, not a result (a resume flies it)
             if result["recording"] is not None:
                 path = folders[result["key"]] / f"series_{result['index']:04d}.rrd"
                 path.write_bytes(result["recording"])
