@@ -151,6 +151,21 @@ def alive(pid: int) -> bool:
         return False
 
 
+def first_series_stored(parent: subprocess.Popen, db: Path, poll=lambda: None) -> None:
+    """Wait (up to 300 s) until the campaign ``parent`` has stored its first series in ``db``,
+    calling ``poll`` at every look; the campaign must not end first."""
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline:
+        poll()
+        if db.exists():
+            with sqlite3.connect(db) as con:
+                if con.execute("SELECT count(*) FROM series").fetchone()[0] >= 1:
+                    return
+        assert parent.poll() is None, "the campaign ended before it could be killed"
+        time.sleep(0.1)
+    raise AssertionError("no series stored within 300 s")
+
+
 @pytest.mark.parametrize("kill", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
 def test_a_killed_campaign_resumes_and_counts_each_sequence_once(reference, kill):
     """SIGKILL cannot be handled: the stored series must survive it, and the worker flying the
@@ -163,14 +178,7 @@ def test_a_killed_campaign_resumes_and_counts_each_sequence_once(reference, kill
     args += ["--series", "2", "--workers", "1", "--out", str(out)]
     parent = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     db = out / "campaign.sqlite"
-    deadline = time.monotonic() + 300
-    while time.monotonic() < deadline:  # until the first series is stored
-        if db.exists():
-            with sqlite3.connect(db) as con:
-                if con.execute("SELECT count(*) FROM series").fetchone()[0] >= 1:
-                    break
-        assert parent.poll() is None, "the campaign ended before it could be killed"
-        time.sleep(0.2)
+    first_series_stored(parent, db)
     workers = children(parent.pid)
     os.kill(parent.pid, kill)
     parent.wait(timeout=60)
@@ -215,19 +223,15 @@ def test_a_worker_killed_alone_ends_the_campaign_and_the_resume_flies_its_series
     parent = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     db = out / "campaign.sqlite"
     first: set[int] = set()  # the first series' worker
-    deadline = time.monotonic() + 300
-    while time.monotonic() < deadline:  # the first series stored: the second's worker flies
-        first |= {c for c in children(parent.pid) if b"spawn_main" in _cmdline(c)}
-        if db.exists():
-            with sqlite3.connect(db) as con:
-                if con.execute("SELECT count(*) FROM series").fetchone()[0] >= 1:
-                    break
-        assert parent.poll() is None, "the campaign ended before its worker could be killed"
-        time.sleep(0.1)
+
+    def workers() -> set[int]:
+        return {c for c in children(parent.pid) if b"spawn_main" in _cmdline(c)}
+
+    first_series_stored(parent, db, lambda: first.update(workers()))
+    deadline = time.monotonic() + 60  # then the second's worker flies
     second: list[int] = []
     while not second and time.monotonic() < deadline:
-        second = [c for c in children(parent.pid) if b"spawn_main" in _cmdline(c)]
-        second = [c for c in second if c not in first]
+        second = sorted(workers() - first)
         time.sleep(0.1)
     time.sleep(5.0)  # its run started (a series: ~20 s), whose handler takes the SIGINT
     os.kill(second[0], kill)
