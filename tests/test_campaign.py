@@ -166,7 +166,11 @@ def first_series_stored(parent: subprocess.Popen, db: Path, poll=lambda: None) -
     raise AssertionError("no series stored within 300 s")
 
 
-@pytest.mark.parametrize("kill", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
+@pytest.mark.parametrize(
+    "kill",
+    [signal.SIGKILL, pytest.param(signal.SIGTERM, marks=pytest.mark.slow)],  # 48 s, 75 s
+    ids=["SIGKILL", "SIGTERM"],
+)
 def test_a_killed_campaign_resumes_and_counts_each_sequence_once(reference, kill):
     """SIGKILL cannot be handled: the stored series must survive it, and the worker flying the
     next series sees its campaign gone and stops.  SIGTERM (``timeout``, a batch system) is an
@@ -205,7 +209,9 @@ def test_a_killed_campaign_resumes_and_counts_each_sequence_once(reference, kill
     "kill, code, message",
     [
         (signal.SIGKILL, 3, "a worker process died while flying a series"),
-        (signal.SIGINT, 0, "series 1: 1/1 docked"),  # Ctrl-C is the campaign's: ignored
+        pytest.param(  # Ctrl-C is the campaign's: ignored (50 s)
+            signal.SIGINT, 0, "series 1: 1/1 docked", marks=pytest.mark.slow
+        ),
     ],
     ids=["SIGKILL", "SIGINT"],
 )
@@ -612,6 +618,7 @@ def test_the_config_difference_interval_is_newcombes(k1, n1, k2, n2):
     np.testing.assert_allclose(campaign.newcombe(k1, n1, k2, n2), ref, atol=1e-5)
 
 
+@pytest.mark.slow  # 77 s: two configurations' campaigns
 def test_both_configurations_on_the_same_seeds_report_their_difference(reference):
     root, ref, _ = reference
     out = root / "both"

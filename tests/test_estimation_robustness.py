@@ -174,6 +174,7 @@ def test_reanchoring_keeps_the_levelled_attitude_and_releases_a_wrong_pressure_o
 CURRENT = np.array([0.05, 0.0])  # m/s
 
 
+@pytest.mark.slow  # 70 s
 def test_a_120_hPa_per_hour_ramp_stays_consistent():
     """Atmospheric pressure rising at 120 hPa/h (3.33 Pa/s) for 60 s near the tags: NEES inside
     its 95 % bound."""

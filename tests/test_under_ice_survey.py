@@ -15,6 +15,10 @@ from cli_runner import icedock
 HERE = Path(__file__).parent
 
 
+pytestmark = pytest.mark.slow  # the short survey under the ice: 200 s (tests/test_lake_world.py
+# and the eval-localization tests of test_sensor_log.py run by default)
+
+
 @pytest.fixture(scope="module")
 def survey(tmp_path_factory):
     out = tmp_path_factory.mktemp("survey")
