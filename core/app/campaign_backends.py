@@ -83,9 +83,9 @@ def _environment(values: dict[str, str]):
 
 
 def _ignore_interrupts() -> None:
-    """A worker leaves Ctrl-C to the campaign, which stops the pool; while it flies, the run
-    catches it (``Run._catch_interrupts``) and ends interrupted, which the campaign does not
-    store.  Idle, it had died with a traceback."""
+    """A worker leaves Ctrl-C to the campaign, which stops the pool (ignored, it is not caught
+    by ``Run._catch_interrupts`` either, which takes over only a handler).  Idle, a worker had
+    died with a traceback; flying, it had ended its run interrupted."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
