@@ -16,8 +16,6 @@ from __future__ import annotations
 import os
 import time
 
-os.environ.setdefault("MUJOCO_GL", "egl")  # headless; must precede the mujoco import
-
 import cv2
 import mujoco
 import numpy as np
@@ -28,6 +26,11 @@ from icedock.sim.turbidity import WATER_RGB, apply_visibility
 
 # this detector's errors as calibrated on rendered frames (docs/camera.md): what it reports
 DETECTOR = DetectorModel()
+
+
+class RendererUnavailable(RuntimeError):
+    """MuJoCo could not make an OpenGL context here (MUJOCO_GL names a backend this machine
+    lacks, glx without a display): the machine's setup, not the run's."""
 
 
 def check_renderable(camera: CameraModel) -> None:
@@ -151,9 +154,16 @@ class RenderedCamera:
             apply_visibility(self._model, visibility, self._water_rgb)
         if self._renderer is not None:
             self._renderer.close()
-        self._renderer = mujoco.Renderer(
-            self._model, height=self.camera.height, width=self.camera.width
-        )
+        try:
+            self._renderer = mujoco.Renderer(
+                self._model, height=self.camera.height, width=self.camera.width
+            )
+        except (mujoco.FatalError, RuntimeError, ImportError) as exc:
+            backend = os.environ.get("MUJOCO_GL")
+            raise RendererUnavailable(
+                f"MUJOCO_GL={backend}: the rendered camera cannot make an OpenGL context ({exc});"
+                " on a machine without a display MUJOCO_GL=egl renders on the CPU"
+            ) from None
         flags = self._renderer.scene.flags
         flags[mujoco.mjtRndFlag.mjRND_FOG] = fog
         # the skybox: the background fog blends into

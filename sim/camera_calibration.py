@@ -12,10 +12,6 @@ projection) against the model's σ.
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")
-
 from dataclasses import dataclass
 
 import mujoco

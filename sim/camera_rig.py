@@ -4,10 +4,6 @@ NED pose — for the camera's tests, benchmark and tuning without the basin, doc
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")  # headless; must precede the mujoco import
-
 import mujoco
 import numpy as np
 from icedock.contracts import CameraModel, TagPrior, euler_to_matrix, tag_corners

@@ -2,17 +2,13 @@
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")  # headless software rendering; before mujoco loads
-
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-from icedock.sim import frames  # noqa: E402
-from icedock.sim.dock import SWITCH  # noqa: E402
-from icedock.sim.vehicle_body import BODY, HydroBody  # noqa: E402
-from icedock.vehicle.model import VehicleState  # noqa: E402
-from icedock.vehicle.params import VehicleParams  # noqa: E402
+import mujoco
+import numpy as np
+from icedock.sim import frames
+from icedock.sim.dock import SWITCH
+from icedock.sim.vehicle_body import BODY, HydroBody
+from icedock.vehicle.model import VehicleState
+from icedock.vehicle.params import VehicleParams
 
 # MuJoCo's warnings of a state it gave up on (and reset to the model's initial one)
 _DIVERGED = (

@@ -606,8 +606,37 @@ def test_record_failures_keeps_the_failed_series_recording_only(tmp_path):
     rep = json.loads((out / "report.json").read_text())
     assert rep["successes"] == 0 and rep["sequences"][0]["failure_class"] == "thruster_failure"
     kept = list((out / "recordings").iterdir())
-    assert [p.name for p in kept] == ["series_0000.rrd"]
+    # named by its campaign's id too: another campaign in this --out keeps its own series 0
+    (key,) = sqlite3.connect(out / "campaign.sqlite").execute("SELECT id FROM campaigns").fetchone()
+    assert [p.name for p in kept] == [f"series_0000_{key}.rrd"]
     assert sum(b.num_rows for b in read_chunks(kept[0])["/world/vehicle/truth"]) > 0
+
+
+def test_a_series_that_cannot_start_is_not_stored_and_the_campaign_exits_3(tmp_path):
+    # an environment failure (no display for GLX's rendered camera), not a result: stored as
+    # internal_error, a resume once it is fixed would never fly it
+    (tmp_path / "one.yaml").write_text(ONE)
+    out = tmp_path / "out"
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    res = icedock(
+        "campaign", "--waypoints", tmp_path / "one.yaml", "--series", "2", "--camera", "render",
+        "--out", out, env={**env, "MUJOCO_GL": "glx"},
+    )  # fmt: skip
+    assert res.returncode == 3, res.stderr
+    assert "2 of 2 series could not start, and are not stored" in res.stderr
+    assert "OpenGL" in res.stderr and "run again to fly them" in res.stderr
+    assert sqlite3.connect(out / "campaign.sqlite").execute("SELECT * FROM series").fetchall() == []
+    assert json.loads((out / "report.json").read_text())["n"] == 0
+
+
+def test_a_pipe_as_an_input_file_is_refused(tmp_path):
+    # read more than once (checked, keyed, flown): the second read of a pipe is empty, and a
+    # campaign given --faults <(...) flew without faults
+    fifo = tmp_path / "faults.yaml"
+    os.mkfifo(fifo)
+    res = icedock("campaign", "--faults", fifo, "--out", tmp_path / "out")
+    assert res.returncode == 2 and f"{fifo} is not a regular file (a pipe?)" in res.stderr
+    assert not (tmp_path / "out").exists()
 
 
 @pytest.mark.parametrize("k1, n1, k2, n2", [(56, 70, 48, 80), (500, 500, 194, 201), (3, 10, 9, 10)])

@@ -587,3 +587,21 @@ def test_the_time_limit_ends_the_run_at_it_not_a_control_step_past():
     assert res.returncode == 1, res.stderr
     s = json.loads(res.stdout)
     assert s["outcome"] == "timeout" and s["sim_time_s"] == pytest.approx(2.9, abs=1e-9)
+
+
+@pytest.mark.parametrize(
+    "backend, why",
+    [
+        ("glx", "MUJOCO_GL=glx: the rendered camera cannot make an OpenGL context"),
+        ("bogus", "invalid value for environment variable MUJOCO_GL: bogus"),
+    ],
+)
+def test_an_opengl_backend_this_machine_lacks_is_named_not_a_traceback(tmp_path, backend, why):
+    # glx needs a display (none here: the variable removed); an unknown name stops MuJoCo's import
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    res = icedock(
+        "run", "basin_docking", "--camera", "render", "--max-sim-time", "1",
+        "--summary", tmp_path / "s.json", env={**env, "MUJOCO_GL": backend},
+    )  # fmt: skip
+    assert res.returncode == 2 and why in res.stderr and "Traceback" not in res.stderr
+    assert not (tmp_path / "s.json").exists()

@@ -47,6 +47,9 @@ REACHED_M = 0.05  # an attempt whose nose came this close to the goal got into t
 SEQUENCE_BUDGET_S = 400.0  # simulated seconds a sequence may take before the series times out
 TRACK_EVERY_S = 0.5  # the stored trajectory's sampling, s of simulated time
 SCENARIO = "basin:docked"  # every series starts and ends in the dock
+# a series whose run could not be set up on its node (no OpenGL there, ...) never flew: it is
+# not stored, so a resume once that is fixed flies it (a stored internal_error would be final)
+NOT_STARTED = "not_started"
 
 # failure classes, in the order they are tested (the first that fits is the failure's class)
 FAILURE_CLASSES = (
@@ -490,15 +493,18 @@ def run_series(task: SeriesTask) -> dict[str, Any]:
         )
         try:
             run = Run(opts)
-            next_t = [0.0]
+        except Exception as exc:  # not flown (no OpenGL on this node, ...): not a result
+            return {**_result(task, t0), "errors": [repr(exc)]}
+        next_t = [0.0]
 
-            def sample(t: float, truth: Any, est: Any) -> None:
-                if t + 1e-9 >= next_t[0]:
-                    next_t[0] = t + TRACK_EVERY_S
-                    err = float(np.linalg.norm(truth.position - est.position))
-                    track.append((t, *truth.position[:2], *est.position[:2], err))
+        def sample(t: float, truth: Any, est: Any) -> None:
+            if t + 1e-9 >= next_t[0]:
+                next_t[0] = t + TRACK_EVERY_S
+                err = float(np.linalg.norm(truth.position - est.position))
+                track.append((t, *truth.position[:2], *est.position[:2], err))
 
-            run.evaluation.listeners.append(sample)
+        run.evaluation.listeners.append(sample)
+        try:
             summary = run.execute(stop_when_orphaned())
         except Exception as exc:  # an internal error is a result, classed, not a crash
             summary = {"outcome": "error", "errors": [repr(exc)], "events": [], "attempts": []}
@@ -506,17 +512,36 @@ def run_series(task: SeriesTask) -> dict[str, Any]:
         failed = any(s["outcome"] != "success" for s in sequences)
         kept = recording.read_bytes() if recording and failed and recording.exists() else None
     return {
-        "key": task.key,
-        "code_version": code_version(),
-        "index": task.index,
-        "seed": task.seed,
+        **_result(task, t0),
         "outcome": summary["outcome"],
         "sim_s": summary.get("sim_time_s", 0.0),
-        "wall_s": time.perf_counter() - t0,
         "errors": summary.get("errors", []),
         "sequences": sequences,
         "track": track,
         "recording": kept,
+    }
+
+
+def recording_name(result: dict[str, Any]) -> str:
+    """A series' recording's file: named by its campaign too, as one --out holds campaigns of
+    other settings or code whose series of the same index would overwrite it."""
+    return f"series_{result['index']:04d}_{result['key']}.rrd"
+
+
+def _result(task: SeriesTask, t0: float) -> dict[str, Any]:
+    """A series result's fields of a run that did not fly (none of its sequences judged)."""
+    return {
+        "key": task.key,
+        "code_version": code_version(),
+        "index": task.index,
+        "seed": task.seed,
+        "outcome": NOT_STARTED,
+        "sim_s": 0.0,
+        "wall_s": time.perf_counter() - t0,
+        "errors": [],
+        "sequences": [],
+        "track": [],
+        "recording": None,
     }
 
 

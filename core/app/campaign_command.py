@@ -17,7 +17,7 @@ from typing import IO, Callable, Iterator, NoReturn
 import click
 from icedock.app import campaign, campaign_backends
 from icedock.app.exits import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK
-from icedock.app.params import FILE, FOLDER, SEED
+from icedock.app.params import FOLDER, INPUT_FILE, SEED
 from icedock.config import Diagnostic, InputError
 from tqdm import tqdm
 
@@ -43,13 +43,13 @@ from tqdm import tqdm
 )
 @click.option(
     "--faults",
-    type=FILE,
+    type=INPUT_FILE,
     help="a fault file every series runs under (instead of the protocol's own); with "
     "--protocol faults, the cases file",
 )
 @click.option(
     "--waypoints",
-    type=FILE,
+    type=INPUT_FILE,
     help="the series' waypoints and depths (default: the paper's fig. 7 series)",
 )
 @click.option(
@@ -104,8 +104,8 @@ from tqdm import tqdm
 @click.option(
     "--record-failures",
     is_flag=True,
-    help="record every series, and keep OUT/recordings/series_NNNN.rrd of those with a failed "
-    "sequence (icedock view FILE)",
+    help="record every series, and keep OUT/recordings/series_NNNN_CAMPAIGN.rrd of those with a"
+    " failed sequence (icedock view FILE)",
 )
 def campaign_cmd(
     protocol,
@@ -218,13 +218,20 @@ def _fly(
                 folders[key] = recordings / name if name else recordings
                 folders[key].mkdir(exist_ok=True)
             tasks += campaign.series_tasks(spec, key, store.done(key), recordings is not None)
-        if tasks:
-            _store_all(run(tasks), len(tasks), store, folders, labels)
+        unflown = _store_all(run(tasks), len(tasks), store, folders, labels) if tasks else []
         if cases is None:
             rep = campaign.write_report(base, store, base.key(), out)
         else:
             by_case = {c.name: (specs[c.name], c.faults_yaml) for c in cases}
             rep = campaign.write_faults_report(base, by_case, store, out)
+        if unflown:  # the report holds the others
+            errors = sorted({e for r in unflown for e in r["errors"]})
+            click.echo(
+                f"error: {len(unflown)} of {len(tasks)} series could not start, and are not"
+                f" stored: {'; '.join(errors)}; fix that and run again to fly them",
+                err=True,
+            )
+            sys.exit(EXIT_INTERNAL)
     except sqlite3.DatabaseError as exc:
         _bad_database(out, exc)
     except OSError as exc:  # a folder where a report goes, a full disk: the series are kept
@@ -314,12 +321,13 @@ def _case_specs(base, cases, out: Path) -> dict:
 
 def _store_all(
     results, count: int, store, folders: dict[str, Path], labels: dict[str, str]
-) -> None:
+) -> list[dict]:
     """Store each series' result as it arrives (its recording, if it sent one, into its
-    campaign's folder), with a progress bar; refuse results of other code.  Without a terminal
-    (a log file, a batch job) the bar is a line per series, so a long campaign's log shows
-    where it is."""
+    campaign's folder), with a progress bar; refuse results of other code; return those that
+    could not start (not stored).  Without a terminal (a log file, a batch job) the bar is a
+    line per series, so a long campaign's log shows where it is."""
     mine = campaign.code_version()
+    unflown = []
     with tqdm(total=count, unit="series", file=sys.stderr, disable=not sys.stderr.isatty()) as bar:
         for done, result in enumerate(results, start=1):
             if result["code_version"] != mine:
@@ -329,20 +337,26 @@ def _store_all(
                 )
             if result["outcome"] == "interrupted":  # a SIGINT that reached a worker alone: a
                 raise KeyboardInterrupt  # user's interrupt, not a result (a resume flies it)
-            if result["recording"] is not None:
-                path = folders[result["key"]] / f"series_{result['index']:04d}.rrd"
-                path.write_bytes(result["recording"])
-            store.add_series(result["key"], result)
+            if result["outcome"] == campaign.NOT_STARTED:
+                unflown.append(result)
+            else:
+                if result["recording"] is not None:
+                    path = folders[result["key"]] / campaign.recording_name(result)
+                    path.write_bytes(result["recording"])
+                store.add_series(result["key"], result)
             bar.update(1)
             if bar.disable:
                 click.echo(
                     f"{labels.get(result['key'], '')}{_series_line(result)} [{done}/{count}]",
                     err=True,
                 )
+    return unflown
 
 
 def _series_line(result: dict) -> str:
     """``series 3: 9/10 docked (1 localization_divergence), 624 s``."""
+    if result["outcome"] == campaign.NOT_STARTED:
+        return f"series {result['index']}: could not start ({'; '.join(result['errors'])})"
     sequences = result["sequences"]
     docked = sum(s["outcome"] == "success" for s in sequences)
     failed = collections.Counter(

@@ -115,7 +115,7 @@ def _errors(tracks: dict[int, list], path: Path) -> None:
     ax.set_xlabel("simulated time in the series (s)")
     ax.set_ylabel("|truth − estimate| (m)")
     ax.set_title(f"Estimate error along each of {len(tracks)} series")
-    if len(tracks) <= LEGEND_SERIES:
+    if 0 < len(tracks) <= LEGEND_SERIES:  # none before the first series is stored
         ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -37,8 +37,9 @@ class PathOption(click.Path):
     as ".", and — for a file — a value ending in "/", which names a folder: an audit had
     ``--faults ""`` reported as '.:1:1: Is a directory' and ``-o out/`` write a file 'out'."""
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, *, regular: bool = False, **kwargs: Any) -> None:
         super().__init__(path_type=Path, **kwargs)
+        self.regular = regular
 
     def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
         if isinstance(value, str):
@@ -46,10 +47,21 @@ class PathOption(click.Path):
                 self.fail("an empty path", param, ctx)
             if not self.dir_okay and value.endswith(("/", os.sep)):
                 self.fail(f"{value!r} ends with '/', so it names a folder: give a file", param, ctx)
+        path = Path(value)
+        # an input is read more than once (checked, then flown, logged, keyed): a pipe gives
+        # its text to the first read only, and a campaign given --faults <(...) flew unfaulted
+        if self.regular and path.exists() and not (path.is_file() or path.is_dir()):
+            self.fail(
+                f"{value} is not a regular file (a pipe?): icedock reads its inputs more than once;"
+                " write it to a file",
+                param,
+                ctx,
+            )
         return super().convert(value, param, ctx)
 
 
 FILE = PathOption(dir_okay=False)
+INPUT_FILE = PathOption(dir_okay=False, regular=True)  # read, not written
 FOLDER = PathOption(file_okay=False)
 # a seed is stored as an SQLite INTEGER (a campaign's) and written to summaries: 64-bit signed
 SEED = click.IntRange(min=0, max=2**63 - 1)
@@ -61,7 +73,7 @@ class MissionPath(PathOption):
     mission works from any folder (``icedock missions`` lists them)."""
 
     def __init__(self) -> None:
-        super().__init__(dir_okay=False)
+        super().__init__(dir_okay=False, regular=True)
 
     def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
         path = Path(value)

@@ -10,13 +10,13 @@ from typing import Any
 import click
 import numpy as np
 from icedock.app import jsonout
-from icedock.app.params import FILE, FOLDER, PathOption, check_writable
+from icedock.app.params import FOLDER, INPUT_FILE, PathOption, check_writable
 
-LOG = click.argument("log", type=PathOption())
+LOG = click.argument("log", type=PathOption(regular=True))
 TOPICS = click.option(
     "--topics",
     "topic_map",
-    type=FILE,
+    type=INPUT_FILE,
     help="LOG is a ROS 2 bag (MCAP or sqlite3): this topic map names its topics, frames and "
     "setup file (docs/localization_eval.md)",
 )
@@ -71,7 +71,7 @@ def errors_in_words(metrics: dict[str, Any]) -> str:
 @click.option(
     "--config",
     "config_file",
-    type=FILE,
+    type=INPUT_FILE,
     help="a localization configuration (YAML, docs/localization.md) instead of the run's",
 )
 @click.option(

@@ -22,7 +22,7 @@ from icedock.app.exits import (
     EXIT_OK,
 )
 from icedock.app.mission_commands import write_atomically
-from icedock.app.params import FILE, SEED, MissionPath, check_writable, mission_label
+from icedock.app.params import FILE, INPUT_FILE, SEED, MissionPath, check_writable, mission_label
 from icedock.config import InputError
 from tqdm import tqdm
 
@@ -131,14 +131,14 @@ def human_summary(s: dict) -> str:
 )
 @click.option(
     "--faults",
-    type=FILE,
+    type=INPUT_FILE,
     default=None,
     help="fault spec (YAML list)",
 )
 @click.option(
     "--localization",
     "localization_file",
-    type=FILE,
+    type=INPUT_FILE,
     default=None,
     help="the estimator's configuration (YAML, docs/localization.md), e.g. an IMU model to "
     "match the scenario's sensors  [default: icedock's]",

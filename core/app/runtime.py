@@ -47,6 +47,7 @@ from icedock.contracts import PoseEstimate, Sample, UsblSample
 from icedock.estimation.config import LocalizationConfig, load_file
 from icedock.estimation.service import LocalizationService
 from icedock.missions import load as load_mission
+from icedock.sim.camera import RendererUnavailable
 from icedock.sim.faults import FaultSchedule, FaultTargets, load_faults
 from icedock.sim.scenario import start_source
 from icedock.sim.simulator import SimulationUnstable
@@ -183,6 +184,8 @@ class Run:
         except StartInSolid as exc:
             name = scenario_name(self.mission, opts.scenario)
             raise InputError([Diagnostic(*start_source(name), f"Scenario: start: {exc}")]) from None
+        except RendererUnavailable as exc:  # the environment the user gave, named, not a bug
+            raise InputError([Diagnostic("--camera render", 0, 0, str(exc))]) from None
         self.told = Told.of(self.world, self.nominal, opts.start_prior)
         self.vehicle = VehicleSoftware(
             self.mission,
