@@ -570,6 +570,26 @@ def test_a_log_without_truth_says_so_and_is_measured_against_the_fixes(logged, t
     assert "None" not in res.stdout
 
 
+def test_truth_on_part_of_a_log_is_said_and_counted(logged, tmp_path):
+    # its figures are over the steps with truth: a reader of "mean 0.04 m" must know which
+    records, channels = _records(logged[0] / "run.mcap")
+    times = sorted(r[1] for r in records if r[0] == TRUTH)
+    records[:] = [r for r in records if not (r[0] == TRUTH and r[1] > times[len(times) // 2])]
+    half = tmp_path / "half.mcap"
+    _write(half, records, channels)
+    res = icedock("replay", half, "--out", tmp_path / "r")
+    assert res.returncode == 0, res.stderr
+    metrics = json.loads((tmp_path / "r" / "metrics.json").read_text())
+    assert metrics["truth_steps"] == pytest.approx(metrics["steps"] / 2, abs=2)
+    assert f"(truth at {metrics['truth_steps']} of the {metrics['steps']} control steps)" in (
+        res.stdout
+    )
+    table = icedock("eval-localization", half, "--workers", 1, "--out", tmp_path / "t")
+    assert table.returncode == 0, table.stderr
+    text = (tmp_path / "t" / "table.md").read_text()
+    assert f"Truth covers {metrics['truth_steps']} of the {metrics['steps']} control steps" in text
+
+
 @pytest.mark.parametrize("command", ["replay", "eval-localization"])
 def test_an_out_folder_that_cannot_be_written_is_exit_2_before_the_replay(
     logged, tmp_path, command

@@ -107,6 +107,7 @@ class Replay:
             "nees_mean": round(float(np.mean(self.nees[known])), 3) if known.any() else None,
             "nees_dof": 9,
             "steps": len(self.t),
+            "truth_steps": int(known.sum()),  # fewer than steps: truth's figures cover these
             "position_step_mm": self.jump_stats(),
             "max_difference_from_run_m": self.max_difference_m,
             "sensors": self.sensors,
@@ -306,6 +307,14 @@ def table_markdown(table: dict[str, dict[str, Any]], log_name: str) -> str:
             f"{_cell(m['heading_deg']['mean'], 2)} | {_cell(m['nees_mean'], 1)} | "
             f"{paper['mean']} | {paper['std']} | {paper['max']} |"
         )
+    covered = {(m["truth_steps"], m["steps"]) for m in table.values()}
+    if any(known < steps for known, steps in covered):
+        known, steps = min(covered)
+        lines += [
+            "",
+            f"Truth covers {known} of the {steps} control steps (the log's truth has gaps, or"
+            " none): the truth columns, the heading and NEES are over those steps only.",
+        ]
     dr = table.get("dr", {})
     if dr.get("max_error_per_km") is not None:
         lines += [

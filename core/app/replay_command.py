@@ -46,8 +46,10 @@ def errors_in_words(metrics: dict[str, Any]) -> str:
     """A replay's errors: against truth, or against the USBL fixes when the log has no truth."""
     truth, fixes = metrics["truth"], metrics["usbl_fixes"]
     if truth["mean"] is not None:
+        known, steps = metrics["truth_steps"], metrics["steps"]
+        partial = f" (truth at {known} of the {steps} control steps)" if known < steps else ""
         return (
-            f"error against truth mean {truth['mean']} m, max {truth['max']} m;"
+            f"error against truth mean {truth['mean']} m, max {truth['max']} m{partial};"
             f" NEES {metrics['nees_mean']} (9 dof)"
         )
     if fixes["mean"] is None:
