@@ -629,6 +629,25 @@ def test_a_series_that_cannot_start_is_not_stored_and_the_campaign_exits_3(tmp_p
     assert json.loads((out / "report.json").read_text())["n"] == 0
 
 
+@pytest.mark.parametrize(
+    "written",
+    [
+        "- {type: current, velocity_mps: [0.06, 0, 0]}\n",
+        "faults:\n  - type: current\n    velocity_mps: [0.06, 0, 0]\n",
+    ],
+)
+def test_an_occluded_campaign_given_faults_flies_occluded_under_them_too(tmp_path, written):
+    from icedock.sim.faults import load_faults_text
+
+    user = tmp_path / "current.yaml"
+    user.write_text(written)
+    occluded = campaign.CampaignSpec("occluded", faults=user)
+    (task,) = campaign.series_tasks(occluded, "k", set(), record=False)
+    assert [f.type for f in load_faults_text(task.faults_yaml)] == ["marker_occlusion", "current"]
+    paper = campaign.CampaignSpec("paper", faults=user)  # no faults of its own: the file's text
+    assert campaign.series_tasks(paper, "k", set(), record=False)[0].faults_yaml == written
+
+
 def test_a_pipe_as_an_input_file_is_refused(tmp_path):
     # read more than once (checked, keyed, flown): the second read of a pipe is empty, and a
     # campaign given --faults <(...) flew without faults

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import io
 import json
 import math
 import multiprocessing
@@ -381,14 +382,30 @@ def fault_targets():
     return FaultTargets.of(load_scenario(SCENARIO), load_params())
 
 
-def fault_file(spec: CampaignSpec) -> Path | None:
-    """The faults a series runs under: the user's file, else the protocol's own."""
-    if spec.faults is not None:
-        return spec.faults
-    packaged = PROTOCOLS[spec.protocol][2]
+def protocol_faults(protocol: str) -> Path | None:
+    """The protocol's own fault file (the occluded protocol's occlusion), if it has one."""
+    packaged = PROTOCOLS[protocol][2] if protocol in PROTOCOLS else None
     if packaged is None:
         return None
     return Path(str(resources.files("icedock.sim"))) / "fault_specs" / packaged
+
+
+def fault_text(spec: CampaignSpec) -> str | None:
+    """The faults a series runs under, as YAML: the protocol's own and the user's file's, both
+    (an occluded campaign given --faults stays occluded)."""
+    files = [p for p in (protocol_faults(spec.protocol), spec.faults) if p is not None]
+    if len(files) < 2:
+        return config.read_text(files[0]) if files else None
+    from ruamel.yaml import YAML
+    from ruamel.yaml.comments import CommentedSeq
+
+    both = CommentedSeq()
+    for path in files:  # each checked by load_faults already: a list, or {faults: list}
+        node = config.read_yaml(path)
+        both += (node.get("faults") if isinstance(node, dict) else node) or []
+    text = io.StringIO()
+    YAML(typ="rt").dump(both, text)
+    return text.getvalue()
 
 
 def localization_config(name: str):
@@ -436,8 +453,7 @@ class SeriesTask:
 def series_tasks(spec: CampaignSpec, key: str, done: set[int], record: bool) -> list[SeriesTask]:
     """The tasks of ``spec``'s series not yet ``done``."""
     plan = load_plan(spec.waypoints)
-    faults = fault_file(spec)
-    text = None if faults is None else config.read_text(faults)
+    text = fault_text(spec)
     return [
         SeriesTask(
             key, i, spec.series_seed(i), spec.protocol, spec.config, spec.camera, plan, text, record

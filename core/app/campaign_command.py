@@ -44,7 +44,7 @@ from tqdm import tqdm
 @click.option(
     "--faults",
     type=INPUT_FILE,
-    help="a fault file every series runs under (instead of the protocol's own); with "
+    help="a fault file every series runs under (with the occluded protocol's occlusion); with "
     "--protocol faults, the cases file",
 )
 @click.option(
@@ -152,11 +152,10 @@ def campaign_cmd(
         )
         if cases is not None and _given("series"):
             cases = [dataclasses.replace(case, series=series) for case in cases]
-        fault_path = campaign.fault_file(base)
-        if fault_path is not None:
+        if base.faults is not None:
             from icedock.sim.faults import load_faults
 
-            load_faults(fault_path, campaign.fault_targets())
+            load_faults(base.faults, campaign.fault_targets())
         _refuse_inputs_among_outputs(out, base.protocol, cases, waypoints, faults)
     except InputError as exc:
         for d in exc.diagnostics:
