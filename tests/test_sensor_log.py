@@ -809,6 +809,10 @@ def test_a_bag_is_checked_for_its_frames_its_truth_and_unknown_covariances(logge
     assert res.returncode == 0 and "DVL/water-track messages have an all-zero covariance" in (
         res.stderr
     )
+    # said once by eval-localization, not again by each of its workers' reads
+    table = icedock("eval-localization", tmp_path / "zero", "--topics", topics, "--workers", 2,
+                    "--out", tmp_path / "t")  # fmt: skip
+    assert table.returncode == 0 and table.stderr.count("all-zero covariance") == 1, table.stderr
     dvl = json.loads((tmp_path / "z" / "metrics.json").read_text())["sensors"]["dvl"]
     # no ping fused: those with lock after the rest are invalid, the rest as before
     clean = replay(log).sensors["dvl"]

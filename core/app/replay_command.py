@@ -22,8 +22,9 @@ TOPICS = click.option(
 )
 
 
-def read_input(log: Path, topic_map: Path | None):
-    """An icedock sensor log, or a ROS 2 bag read through its topic map."""
+def read_input(log: Path, topic_map: Path | None, notes: bool = True):
+    """An icedock sensor log, or a ROS 2 bag read through its topic map (its ``notes`` said
+    on stderr: by the command's own read, not again by each worker's)."""
     if topic_map is None:
         from icedock.app.sensor_log import _bad, read_log
 
@@ -37,7 +38,7 @@ def read_input(log: Path, topic_map: Path | None):
     from icedock.app.ros_bag import read_bag
 
     bag = read_bag(log, topic_map)
-    for note in bag.run["notes"]:
+    for note in bag.run["notes"] if notes else ():
         click.echo(f"note: {log}: {note}", err=True)
     return bag
 
@@ -168,7 +169,9 @@ def eval_localization_cmd(
     workers = workers or os.cpu_count() or 1
     if workers > 1:  # each worker reads the log itself; this process needs no copy
         del contents
-        table, replays = evaluate(functools.partial(read_input, log, topic_map), workers)
+        table, replays = evaluate(
+            functools.partial(read_input, log, topic_map, notes=False), workers
+        )
     else:
         table, replays = evaluate(contents, workers)
     out.mkdir(parents=True, exist_ok=True)
