@@ -1180,9 +1180,10 @@ class LocalizationSetup:
     def __post_init__(self) -> None:
         start_covariance(self.start_covariance)
 
-    def build(self) -> LocalizationService:
-        """The service, initialized at t = 0 (level, at the start heading), or to align at the
-        end of the rest."""
+    def build(self, start_s: float = 0.0) -> LocalizationService:
+        """The service, initialized at t = ``start_s`` (level, at the start heading), or to
+        align at the end of the rest.  A run's clock starts at 0; a ROS bag's stamps are on
+        its recorder's clock (wall-clock time), so its replay starts at the first IMU sample."""
         service = LocalizationService(
             self.config,
             list(self.tags),
@@ -1196,5 +1197,5 @@ class LocalizationSetup:
             )
         else:
             c_start = euler_to_matrix(0.0, 0.0, self.start_yaw)
-            service.initialize(0.0, self.start_position, c_start, self.start_covariance)
+            service.initialize(start_s, self.start_position, c_start, self.start_covariance)
         return service

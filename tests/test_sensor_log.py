@@ -806,13 +806,13 @@ def test_a_bag_is_checked_for_its_frames_its_truth_and_unknown_covariances(logge
     ]
     topics = bag("zero", unknown)
     res = icedock("replay", tmp_path / "zero", "--topics", topics, "--out", tmp_path / "z")
-    assert res.returncode == 0 and "DVL/water-track messages have an all-zero covariance" in (
+    assert res.returncode == 0 and "DVL/water-track messages have a covariance ROS reads as" in (
         res.stderr
     )
     # said once by eval-localization, not again by each of its workers' reads
     table = icedock("eval-localization", tmp_path / "zero", "--topics", topics, "--workers", 2,
                     "--out", tmp_path / "t")  # fmt: skip
-    assert table.returncode == 0 and table.stderr.count("all-zero covariance") == 1, table.stderr
+    assert table.returncode == 0 and table.stderr.count("reads as unknown") == 1, table.stderr
     dvl = json.loads((tmp_path / "z" / "metrics.json").read_text())["sensors"]["dvl"]
     # no ping fused: those with lock after the rest are invalid, the rest as before
     clean = replay(log).sensors["dvl"]
@@ -822,3 +822,81 @@ def test_a_bag_is_checked_for_its_frames_its_truth_and_unknown_covariances(logge
     topics.write_text(topics.read_text() + "velocity_sigma_mps: 0.01\n")
     fused = replay(read_bag(tmp_path / "zero", topics)).sensors["dvl"]
     assert fused["fused_by_estimator"] == clean["fused_by_estimator"]  # at 0.01 m/s, as logged
+
+
+def _shifted(e, dt: float):
+    """A log event ``dt`` s later on the recorder's clock."""
+    if isinstance(e, sensor_log.Step):
+        truth = e.truth and dict(e.truth, t=e.truth["t"] + dt)
+        return dataclasses.replace(e, t=e.t + dt, truth=truth)
+    return dataclasses.replace(e, t_valid=e.t_valid + dt, t_arrival=e.t_arrival + dt)
+
+
+def test_a_bag_on_wall_clock_time_replays_from_its_own_start(logged, tmp_path):
+    """An audit: stamps of a recorder's clock (1.7e9 s) replayed to "mean inf m" with exit 0,
+    the filter started at t = 0 whatever the bag's clock, and a rest that ended before the
+    first sample predicted over the gap (2.5 km at 100 s)."""
+    from icedock.app.ros_bag import read_bag, write_bag
+
+    log = sensor_log.read_log(logged[0] / "run.mcap")
+    wall = 1.7e9
+    moved = dataclasses.replace(log, events=[_shifted(e, wall) for e in log.events])
+    topics = write_bag(moved, tmp_path / "bag")
+    setup = topics.with_name("bag.setup.json")
+    res = icedock("replay", tmp_path / "bag", "--topics", topics, "--out", tmp_path / "r")
+    assert res.returncode == 2 and f"{setup}:1:1: rest_s 4 s ends before the bag's first IMU" in (
+        res.stderr
+    )
+    data = json.loads(setup.read_text())
+    setup.write_text(json.dumps(dict(data, rest_s=wall + data["rest_s"])))  # on the bag's clock
+    at_rest = replay(read_bag(tmp_path / "bag", topics))
+    # the same estimate as the log's, to what ns stamps at 1.7e9 s keep (float64: 0.24 µs)
+    assert np.max(np.abs(at_rest.position - replay(log).position)) < 1e-5
+    setup.write_text(json.dumps(dict(data, rest_s=0.0)))  # no rest: from the first IMU sample
+    moving = replay(read_bag(tmp_path / "bag", topics))
+    assert moving.t[0] >= wall and np.all(np.isfinite(moving.position))
+    # no alignment in the dock, yet the start's prior and the aiding hold it to the funnel
+    assert moving.metrics()["truth"]["max"] < 0.5  # DIVERGENCE_M: half the funnel's mouth
+
+
+def test_streams_a_bag_loses_are_said_and_its_frames_checked_past_a_nan(logged, tmp_path):
+    """An audit: an IMU 2 ms ahead of the recorder lost every sample as 'future' with exit 0
+    and no word; a USBL covariance of zeros (ROS: unknown) lost every fix; one NaN sample
+    switched the frame check off; an ENU bag without fix depths was read as NED silently."""
+    from icedock.app.ros_bag import read_bag, write_bag
+
+    log = sensor_log.read_log(logged[0] / "run.mcap")
+
+    def bag(name: str, events, **frames) -> Path:
+        return write_bag(dataclasses.replace(log, events=events), tmp_path / name, **frames)
+
+    ahead = [dataclasses.replace(e, t_valid=e.t_valid + 0.002) if isinstance(e, ImuSample) else e
+             for e in log.events]  # fmt: skip
+    topics = bag("ahead", ahead)
+    res = icedock("replay", tmp_path / "ahead", "--topics", topics, "--out", tmp_path / "a")
+    assert res.returncode == 0, res.stderr
+    n = sum(isinstance(e, ImuSample) for e in log.events)
+    assert f"{n} of the {n} imu samples were rejected as future, stamped after" in res.stderr
+    unknown = [dataclasses.replace(e, covariance=np.zeros((2, 2))) if isinstance(e, UsblSample)
+               else e for e in log.events]  # fmt: skip
+    topics = bag("unknown", unknown)
+    res = icedock("replay", tmp_path / "unknown", "--topics", topics, "--out", tmp_path / "u")
+    fixes = sum(isinstance(e, UsblSample) for e in log.events)
+    assert f"{fixes} USBL messages have a covariance ROS reads as unknown" in res.stderr
+    topics.write_text(topics.read_text() + "position_sigma_m: 0.3\n")
+    usbl = replay(read_bag(tmp_path / "unknown", topics)).sensors["usbl"]
+    assert usbl["fused_by_estimator"] == replay(log).sensors["usbl"]["fused_by_estimator"]
+    # an FLU/ENU bag: one NaN specific force, and the fixes' depths lost (2-D fixes)
+    k = next(i for i, e in enumerate(log.events) if isinstance(e, ImuSample))
+    nan = list(log.events)
+    nan[k] = dataclasses.replace(nan[k], accel=np.array([np.nan, 0.0, 0.0]))
+    topics = bag("flu", nan, body_frame="flu", nav_frame="enu")  # its fixes' z are 0
+    checks = {
+        "imu": ("body_frame: flu", "body_frame: frd", r"the IMU reads \+9\.8"),
+        "truth": ("nav_frame: enu", "nav_frame: ned", "the truth's median z"),
+    }
+    for entry, (right, wrong, why) in checks.items():
+        lie = topics.with_name(f"{entry}.yaml")
+        lie.write_text(topics.read_text().replace(right, wrong))
+        with pytest.raises(InputError, match=why):
+            read_bag(tmp_path / "flu", lie)

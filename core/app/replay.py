@@ -153,7 +153,7 @@ def replay(log: Log, aiding: str | None = None, config: LocalizationConfig | Non
     cfg = logged if config is None else with_rig(config, logged.dvl.position_b, logged.imu.rate)
     if aiding is not None:
         cfg = dataclasses.replace(cfg, aiding=AIDING_SETS[aiding])  # type: ignore[arg-type]
-    service = dataclasses.replace(log.setup, config=cfg).build()
+    service = dataclasses.replace(log.setup, config=cfg).build(log.start_s)
     # per control step: what the metrics need, not the estimate itself (its covariance and
     # the rest would hold a survey's ~100 000 steps in memory for nothing)
     rows: list[tuple[float, np.ndarray, float, np.ndarray, np.ndarray, float, bool]] = []

@@ -43,6 +43,33 @@ def read_input(log: Path, topic_map: Path | None, notes: bool = True):
     return bag
 
 
+# why most of a stream can be rejected on a bag's clocks, and what to do about it
+LOST_STREAM = {
+    "future": "stamped after they arrived: is the sensor's clock ahead of the recorder's?",
+    "stale": "arrived after the estimate had moved past their stamps: a latency beyond the"
+    " configuration's fusion_lag (s), which --config can raise",
+    "too_old": "arrived later after their stamps than the configuration's max_delay (s) of"
+    " their sensor, which --config can raise",
+    "invalid_time": "stamped with a time that is not a finite number",
+    "malformed": "not the fields their sensor's samples hold",
+}
+
+
+def lost_streams(sensors: dict[str, Any]) -> list[str]:
+    """A note for each sensor most of whose samples were rejected for one reason of a bag's
+    clocks or contents (not of the filter's judgement: a χ² gate, no bottom lock): a replay
+    that lost its IMU to a 2 ms clock skew ended with exit 0 and NEES 16 000 without a word."""
+    notes = []
+    for sensor, counts in sensors.items():
+        for reason, n in counts["rejected"].items():
+            if reason in LOST_STREAM and 2 * n > counts["samples"]:
+                notes.append(
+                    f"{n} of the {counts['samples']} {sensor} samples were rejected as {reason},"
+                    f" {LOST_STREAM[reason]}"
+                )
+    return notes
+
+
 def errors_in_words(metrics: dict[str, Any]) -> str:
     """A replay's errors: against truth, or against the USBL fixes when the log has no truth."""
     truth, fixes = metrics["truth"], metrics["usbl_fixes"]
@@ -117,6 +144,8 @@ def replay_cmd(
         "aiding": next(name for name, value in AIDING_SETS.items() if value == used),
     }
     metrics |= result.metrics()
+    for note in lost_streams(metrics["sensors"]):
+        click.echo(f"note: {log}: {note}", err=True)
     (out / "metrics.json").write_text(jsonout.dumps(metrics, indent=1) + "\n", encoding="utf-8")
     table = np.column_stack(
         [
@@ -178,6 +207,8 @@ def eval_localization_cmd(
     (out / "table.json").write_text(jsonout.dumps(table, indent=1) + "\n", encoding="utf-8")
     (out / "table.md").write_text(table_markdown(table, log.name), encoding="utf-8")
     plot_evaluation(replays, out)
+    for note in lost_streams(table["full"]["sensors"]):  # every sensor is fused there
+        click.echo(f"note: {log}: {note}", err=True)
     for name, m in table.items():
         click.echo(f"{name:8s} {errors_in_words(m)}")
     click.echo(f"{out / 'table.md'}")

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import json
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -96,10 +96,13 @@ class TopicMap(Ranged):
     body_frame: Literal["frd", "flu"] = "frd"
     nav_frame: Literal["ned", "enu"] = "ned"
     corner_order: Literal["opencv"] = "opencv"  # TL, TR, BR, BL: OpenCV's and icedock's
-    step_hz: float = field(default=50.0, metadata={"min": 1.0, "unit": "Hz"})  # without truth
-    # 1σ per axis of a DVL or water-track message whose covariance is all zero, which ROS reads
-    # as "unknown" (REP 145); without it such a message is rejected as invalid (and said so)
+    # control steps without truth; a 1 µs clock (the service's) needs fewer than 1e6 a second
+    step_hz: float = field(default=50.0, metadata={"min": 1.0, "max": 10000.0, "unit": "Hz"})
+    # 1σ per axis of a DVL or water-track message, or of a USBL fix, whose covariance ROS reads
+    # as "unknown" (all zero, REP 145, or −1 first); without it such a message is rejected as
+    # invalid (and said so)
     velocity_sigma_mps: float | None = field(default=None, metadata={"min": 1e-6, "unit": "m/s"})
+    position_sigma_m: float | None = field(default=None, metadata={"min": 1e-6, "unit": "m"})
 
 
 def typestore():
@@ -110,6 +113,11 @@ def typestore():
     for name, text in APRILTAG_MSGS.items():
         store.register(get_types_from_msg(text, name))
     return store
+
+
+def _or_nan(sigma: float | None) -> float:
+    """A topic map's σ for messages of unknown covariance; NaN (rejected) when it gives none."""
+    return float("nan") if sigma is None else sigma
 
 
 def _t(stamp: Any) -> float:
@@ -126,8 +134,8 @@ class _Converter:
     def __init__(self, tmap: TopicMap, setup):
         self.camera = setup.camera
         self.body, self.nav = FRD_FROM[tmap.body_frame], NED_FROM[tmap.nav_frame]
-        self.unknown_sigma = tmap.velocity_sigma_mps
-        self.zero_covariance = 0  # DVL and water-track messages with an all-zero covariance
+        self.tmap = tmap
+        self.unknown = Counter[str]()  # messages of each kind whose covariance is unknown
         self.usbl_depths: list[float] = []  # each fix's z in NED, for the frame check
 
     def imu(self, m: Any, arrival: float) -> Sample:
@@ -137,13 +145,19 @@ class _Converter:
     def pressure(self, m: Any, arrival: float) -> Sample:
         return PressureSample(_t(m.header.stamp), arrival, float(m.fluid_pressure))
 
+    def _unknown(self, covariance: Any, kind: str) -> bool:
+        """Whether ``covariance`` is ROS's "unknown": all zero (REP 145) or −1 first (as
+        sensor_msgs says of a field not measured); counted."""
+        unknown = not np.any(covariance) or covariance[0] == -1.0
+        self.unknown[kind] += unknown
+        return unknown
+
     def _twist(self, m: Any) -> tuple[np.ndarray, float]:
-        """The velocity in FRD and its 1σ: the topic map's for an all-zero covariance (ROS's
-        "unknown"), NaN (a rejected sample) for one without it or a negative variance."""
+        """The velocity in FRD and its 1σ: the topic map's for an unknown covariance, NaN (a
+        rejected sample) for one without it or a negative variance."""
         variance = float(m.twist.covariance[0])
-        if not np.any(m.twist.covariance):
-            self.zero_covariance += 1
-            sigma = self.unknown_sigma if self.unknown_sigma is not None else float("nan")
+        if self._unknown(m.twist.covariance, "DVL/water-track"):
+            sigma = _or_nan(self.tmap.velocity_sigma_mps)
         else:
             sigma = float(np.sqrt(variance)) if variance >= 0.0 else float("nan")
         return self.body @ _vec(m.twist.twist.linear), sigma
@@ -158,6 +172,8 @@ class _Converter:
 
     def usbl(self, m: Any, arrival: float) -> Sample:
         cov = self.nav @ np.asarray(m.pose.covariance, float).reshape(6, 6)[:3, :3] @ self.nav.T
+        if self._unknown(m.pose.covariance, "USBL"):
+            cov = np.eye(3) * _or_nan(self.tmap.position_sigma_m) ** 2
         position = self.nav @ _vec(m.pose.pose.position)
         self.usbl_depths.append(float(position[2]))
         return UsblSample(_t(m.header.stamp), arrival, position[:2], cov[:2, :2])
@@ -277,13 +293,23 @@ def read_bag(bag: Path, topic_map: Path) -> Log:
             [at_entry("imu", f"{topic} has no message in {bag}: the estimate runs on the IMU")]
         )
     _check_frames(events, convert, tmap, at_entry)
+    # the bag's clock is its recorder's (wall-clock time, as a rule): the estimate starts at
+    # the first IMU sample, or at the rest's end on that clock; a rest that ended before the
+    # first sample would predict over the gap (1.7e9 s from 0 diverged to inf with exit 0)
+    first = min(e.t_valid for e in events if isinstance(e, ImuSample))
+    if 0.0 < setup.rest_s < first:
+        raise _bad(
+            setup_path,
+            f"rest_s {setup.rest_s:g} s ends before the bag's first IMU sample, stamped"
+            f" {first:.3f} s: rest_s is on the bag's clock (the end of the rest there), or 0"
+            " for none (the estimate then starts at the first IMU sample)",
+        )
+    start = setup.rest_s if setup.rest_s > 0.0 else first
     if not any(isinstance(e, Step) for e in events):  # control steps on a grid, as a run's
         grid = np.arange(imu[0], imu[-1], 1.0 / tmap.step_hz)
         events += [Step(float(t), {}) for t in grid]
-    # no estimate exists before a rest's end (the setup's rest_s, on the bag's clock)
-    events = [
-        e for e in events if not isinstance(e, Step) or time_tick(e.t) >= time_tick(setup.rest_s)
-    ]
+    # no estimate exists before it starts
+    events = [e for e in events if not isinstance(e, Step) or time_tick(e.t) >= time_tick(start)]
     if not any(isinstance(e, Step) for e in events):
         raise _bad(
             bag,
@@ -294,15 +320,17 @@ def read_bag(bag: Path, topic_map: Path) -> Log:
     events.sort(
         key=lambda e: (time_tick(e.t), 1) if isinstance(e, Step) else (time_tick(e.t_arrival), 0)
     )
-    notes = []
-    if convert.zero_covariance and tmap.velocity_sigma_mps is None:
-        notes.append(
-            f"{convert.zero_covariance} DVL/water-track messages have an all-zero covariance"
-            " (ROS: unknown) and are rejected as invalid; give velocity_sigma_mps in the topic"
-            " map to fuse them with that 1σ"
+    notes = [
+        f"{count} {kind} messages have a covariance ROS reads as unknown (all zero, or −1 first)"
+        f" and are rejected as invalid; give {option} in the topic map to fuse them with that 1σ"
+        for kind, option in (
+            ("DVL/water-track", "velocity_sigma_mps"),
+            ("USBL", "position_sigma_m"),
         )
+        if (count := convert.unknown[kind]) and getattr(tmap, option) is None
+    ]
     run = {"bag": str(bag), "topic_map": str(topic_map), "notes": notes}
-    return Log(setup, run, [], events)
+    return Log(setup, run, [], events, start_s=0.0 if setup.rest_s > 0.0 else first)
 
 
 def _check_frames(
@@ -312,31 +340,43 @@ def _check_frames(
     at_entry: Callable[[str, str], Diagnostic],
 ) -> None:
     """The topic map's frames against physics: a hovering vehicle's FRD accelerometer reads
-    gravity's reaction along −z (−9.8 m/s² on average), and a NED fix's z is a depth, not a
-    height above the water."""
-    up = float(np.mean([e.accel[2] for e in events if isinstance(e, ImuSample)]))
-    if up > 0.5 * GRAVITY:
+    gravity's reaction along −z (−9.8 m/s² on average), and in NED the z of a fix, or of the
+    truth's pose, is a depth, not a height above the water.  Over the finite values only: one
+    NaN sample (a rejection) made the mean NaN and passed a bag in the wrong frames."""
+    up = _finite(e.accel[2] for e in events if isinstance(e, ImuSample))
+    if up.size and float(np.mean(up)) > 0.5 * GRAVITY:
         raise InputError(
             [
                 at_entry(
                     "imu",
-                    f"on average the IMU reads {up:+.2f} m/s² along the body's z after"
+                    f"on average the IMU reads {np.mean(up):+.2f} m/s² along the body's z after"
                     f" turning it from body_frame {tmap.body_frame}; an FRD body reads"
                     f" {-GRAVITY:.2f} (gravity's reaction points up): is body_frame right?",
                 )
             ]
         )
-    if convert.usbl_depths and float(np.median(convert.usbl_depths)) < -0.5:
-        raise InputError(
-            [
-                at_entry(
-                    "usbl",
-                    f"the fixes' median z is {np.median(convert.usbl_depths):+.2f} m after"
-                    f" turning them from nav_frame {tmap.nav_frame}; in NED z is a depth, > 0"
-                    " under water: is nav_frame right?",
-                )
-            ]
-        )
+    truth = [e.truth for e in events if isinstance(e, Step) and e.truth is not None]
+    depths = {
+        "usbl": ("the fixes'", _finite(convert.usbl_depths)),
+        "truth": ("the truth's", _finite(pose["position"][2] for pose in truth)),
+    }
+    for sensor, (whose, z) in depths.items():
+        if z.size and float(np.median(z)) < -0.5:
+            raise InputError(
+                [
+                    at_entry(
+                        sensor,
+                        f"{whose} median z, turned from nav_frame {tmap.nav_frame} to NED, is"
+                        f" {np.median(z):+.2f} m; in NED z is a depth, > 0 under water: is"
+                        " nav_frame right?",
+                    )
+                ]
+            )
+
+
+def _finite(values: Iterable[float]) -> np.ndarray:
+    x = np.fromiter(values, float)
+    return x[np.isfinite(x)]
 
 
 def write_bag(

@@ -497,6 +497,7 @@ class Log:
     run: dict[str, Any]
     faults: list
     events: list[Sample | Step]
+    start_s: float = 0.0  # when the estimate starts without a rest (a bag's first IMU sample)
 
 
 def _bad(path: Path, message: str) -> InputError:
