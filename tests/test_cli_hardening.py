@@ -605,3 +605,24 @@ def test_an_opengl_backend_this_machine_lacks_is_named_not_a_traceback(tmp_path,
     )  # fmt: skip
     assert res.returncode == 2 and why in res.stderr and "Traceback" not in res.stderr
     assert not (tmp_path / "s.json").exists()
+
+
+def test_a_scenario_file_with_a_start_is_found_beside_the_mission(tmp_path):
+    """An audit: ``scenario: mine.yaml:START`` was looked up in the working folder, so a run
+    from elsewhere said "no such scenario", or flew a ./mine.yaml that happened to be there."""
+    import shutil
+
+    from icedock.sim.scenario import scenario_path
+
+    (tmp_path / "sub").mkdir()
+    shutil.copy(scenario_path("basin"), tmp_path / "sub" / "mine.yaml")
+    (tmp_path / "mine.yaml").write_text("not: a scenario\n")  # in the working folder: not read
+    mission = tmp_path / "sub" / "m.yaml"
+    mission.write_text("scenario: mine.yaml:front\ntrees:\n  M:\n    Sleep: {msec: 1}\n")
+    res = icedock("run", "sub/m.yaml", "--dry-run", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    res = icedock("export-xml", "sub/m.yaml", "-o", "out/m.xml", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert 'icedock_scenario="../sub/mine.yaml:front"' in (tmp_path / "out" / "m.xml").read_text()
+    res = icedock("run", "out/m.xml", "--dry-run", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr

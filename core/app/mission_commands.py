@@ -414,10 +414,12 @@ def _moved(mission: Mission, output: Path | None) -> Mission:
     def moved(path: str) -> str:
         return path if Path(path).is_absolute() else os.path.relpath(source / path, target)
 
+    from icedock.app.mission_scenario import file_beside
+
     scenario = mission.scenario
-    # a scenario file beside the mission, as runtime.scenario_name finds it
-    if scenario and Path(scenario).suffix in (".yaml", ".yml") and (source / scenario).is_file():
-        scenario = moved(scenario)
+    found = file_beside(scenario, source) if scenario else None  # as a run finds it
+    if scenario and found is not None:
+        scenario = moved(scenario.removesuffix(found[1])) + found[1]
     includes = [dataclasses.replace(i, path=moved(i.path)) for i in mission.includes]
     return dataclasses.replace(mission, includes=includes, scenario=scenario)
 

@@ -17,8 +17,20 @@ def scenario_name(mission: Mission, given: str | None) -> str:
     named = mission.scenario
     if named is None:
         return "basin"
-    beside = Path(mission.file).parent / named
-    return str(beside) if beside.suffix in (".yaml", ".yml") and beside.exists() else named
+    found = file_beside(named, Path(mission.file).parent)
+    return named if found is None else f"{found[0]}{found[1]}"
+
+
+def file_beside(named: str, folder: Path) -> tuple[Path, str] | None:
+    """The scenario file in ``folder`` that a mission's ``scenario: named`` names, and the
+    ``:START`` it adds ("" for none); None for a packaged scenario.  ``FILE.yaml:START`` too:
+    tested whole, it named no file, and the one of that name in the working folder was flown."""
+    file, colon, start = named.partition(":")
+    for name, tail in ((named, ""), (file, colon + start)):
+        beside = folder / name
+        if beside.suffix in (".yaml", ".yml") and beside.is_file():
+            return beside, tail
+    return None
 
 
 def load_run_scenario(mission: Mission | None, given: str | None) -> Scenario:
