@@ -25,6 +25,7 @@ from icedock.sim.scenario import Lake
 
 ICE_DENSITY_RATIO = 0.9  # draft / thickness of floating fresh-water ice
 WAVES = 6  # plane waves summed for the bottom's relief
+FLAT_SPAN_M = 1e-3  # a flat bottom's heightfield range: flat to a millimetre
 
 
 def grid(lake: Lake) -> tuple[np.ndarray, np.ndarray]:
@@ -60,7 +61,8 @@ def lake_mjcf(lake: Lake) -> tuple[str, str]:
     difference) and the geom is placed so that elevation 0 is at the deepest point's depth."""
     north, east = grid(lake)
     depth = bottom_depth(lake, north[:, None], east[None, :])
-    deepest, span = float(depth.max()), float(np.ptp(depth))
+    # a flat bottom (no relief, no trough) spans nothing: MuJoCo needs an elevation range
+    deepest, span = float(depth.max()), max(float(np.ptp(depth)), FLAT_SPAN_M)
     elevation = ((deepest - depth) / span).T  # rows along east, columns along north
     values = " ".join(f"{v:.6f}" for v in elevation.ravel())
     rx, ry = (north[-1] - north[0]) / 2.0, (east[-1] - east[0]) / 2.0

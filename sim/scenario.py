@@ -70,11 +70,33 @@ class Lake(Ranged):
     depth_m: float = field(default=20.0, metadata={"min": 1.0, "unit": "m"})  # mean
     relief_m: float = field(default=4.0, metadata={"min": 0.0, "unit": "m"})  # its 1σ
     min_depth_m: float = field(default=8.0, metadata={"min": 1.0, "unit": "m"})
-    terrain_seed: int = 1
+    terrain_seed: int = field(default=1, metadata={"min": 0})  # numpy's seeds are ≥ 0
     trough: Trough = Trough()
     ice_thickness_m: float = field(default=0.6, metadata={"min": 0.0, "unit": "m"})
     hole_centre: tuple[float, float] = (0.0, 0.0)
     hole_size_m: float = field(default=4.0, metadata={"min": 0.5, "unit": "m"})
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for name, (lo, hi) in (("north_m", self.north_m), ("east_m", self.east_m)):
+            if not lo < hi:
+                raise ValueError(
+                    f"{name}: [{lo:g}, {hi:g}] is no extent: give [from, to], from < to"
+                )
+        # the heightfield needs two samples along each axis (MuJoCo refuses fewer)
+        extent = min(self.north_m[1] - self.north_m[0], self.east_m[1] - self.east_m[0])
+        if self.cell_m > extent:
+            raise ValueError(f"cell_m: {self.cell_m:g} m is wider than the lake ({extent:g} m)")
+        # the ice is four sheets around the hole: a hole beyond the shores leaves none there
+        h = self.hole_size_m / 2.0
+        for name, c, (lo, hi) in zip(
+            ("north", "east"), self.hole_centre, (self.north_m, self.east_m)
+        ):
+            if not (lo < c - h and c + h < hi):
+                raise ValueError(
+                    f"hole_centre: the {self.hole_size_m:g} m hole at {name} {c:g} m is not inside"
+                    f" the lake's {lo:g} to {hi:g} m"
+                )
 
 
 @functools.cache

@@ -134,3 +134,45 @@ def test_a_lake_recording_draws_the_bottom_and_the_transceiver_where_they_are(tm
     usbl = chunks["/world/usbl_transceiver"]
     point = [v for b in usbl for v in b.column("Points3D:positions").to_pylist() if v][0]
     np.testing.assert_allclose(point[0], SCENARIO.usbl.position, atol=1e-6)
+
+
+def test_a_flat_lake_bottom_is_at_its_depth():
+    # no relief and no trough: MuJoCo's heightfield needs an elevation range (it refused 0)
+    trough = dataclasses.replace(LAKE.trough, depth_m=0.0)
+    flat = dataclasses.replace(LAKE, relief_m=0.0, trough=trough)
+    world = realise(dataclasses.replace(SCENARIO, lake=flat), np.random.default_rng(0))
+    world = dataclasses.replace(world, start_position=np.array([0.0, 20.0, 10.0]))
+    params = load_params()
+    sim = Simulator(basin_world(world, params), params)
+    for north, east in [(50.0, 50.0), (140.0, 60.0), (-80.0, -120.0)]:
+        d, name = ray(sim, [north, east, 4.0], [0.0, 0.0, 1.0])
+        assert name == "lake_bottom" and 4.0 + d == pytest.approx(flat.depth_m, abs=1e-3)
+
+
+@pytest.mark.parametrize(
+    "edit, line, why",
+    [
+        ("north_m: [300.0, -100.0]", "north_m", "north_m: [300, -100] is no extent"),
+        ("cell_m: 1000.0", "cell_m", "cell_m: 1000 m is wider than the lake (300 m)"),
+        ("hole_centre: [1000.0, 0.0]", "hole_centre", "the 4 m hole at north 1000 m is not"),
+        ("hole_size_m: 1000.0", "hole_centre", "the 1000 m hole at north 0 m is not inside"),
+        ("terrain_seed: -1", "terrain_seed", "terrain_seed: value -1 out of range [0, inf)"),
+    ],
+)
+def test_a_lake_that_cannot_be_built_is_refused_at_its_field(tmp_path, edit, line, why):
+    """An audit: these were MuJoCo's or numpy's tracebacks (exit 3), or a lake without ice."""
+    from icedock.config import InputError
+    from icedock.sim.scenario import scenario_path
+
+    text = scenario_path("lake_under_ice").read_text()
+    key = edit.split(":")[0]
+    lines = text.splitlines()
+    k = next(i for i, s in enumerate(lines) if s.strip().startswith(f"{key}:"))
+    lines[k] = f"  {edit}"
+    path = tmp_path / "lake.yaml"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(InputError) as caught:
+        load_scenario(str(path))
+    (d,) = caught.value.diagnostics
+    at = next(i for i, s in enumerate(lines) if s.strip().startswith(f"{line}:")) + 1
+    assert why in d.message and d.line == at, d
