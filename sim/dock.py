@@ -33,6 +33,7 @@ BACK_PLATE_X = (
 )  # m: front of the plate carrying the centre tag, 3 cm behind the resting nose tip
 PANEL_HALF = 2.0  # m: half side of the square face panel carrying the ring tags
 SWITCH = "dock_switch"
+DOCK_BODY = "dock"  # the body of the dock's solids (and its tags)
 
 
 def _mj(p_d) -> str:
@@ -212,7 +213,7 @@ def dock_body(dock: Dock, hull_radius: float, tag_geoms: str = "") -> str:
         f'quat="{fmt_vec(quat_mj_from_c_b_n(dock.c_d_n))}"'
     )
     return f"""
-  <body name="dock" {pose}>
+  <body name="{DOCK_BODY}" {pose}>
       {body}
       {switch_site}
       {tag_geoms}

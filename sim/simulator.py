@@ -84,21 +84,28 @@ class Simulator:
         """The vehicle's true state: for sensors, judging and recording, never for its software."""
         return self.hydro.state(self.data)
 
-    def solids_cut(self, position_ned, c_b_n, depth: float) -> list[tuple[str, float]]:
+    def solids_cut(
+        self, position_ned, c_b_n, depth: float, besides: str | None = None
+    ) -> list[tuple[str, float]]:
         """(geom, m) of each solid of the world the vehicle would cut into by more than
-        ``depth`` at this pose (CO in NED, C_b^n), deepest first: MuJoCo's own contacts on a
-        scratch state, so the geometry judged is the simulated one."""
+        ``depth`` at this pose (CO in NED, C_b^n), deepest first, but those of the body
+        ``besides`` (the dock, for a vehicle in it): MuJoCo's own contacts on a scratch state,
+        so the geometry judged is the simulated one."""
         data = mujoco.MjData(self.model)
         adr = self.model.joint(BODY).qposadr[0]
         data.qpos[adr : adr + 3] = frames.ned_to_mj(position_ned)
         data.qpos[adr + 3 : adr + 7] = frames.quat_mj_from_c_b_n(c_b_n)
         mujoco.mj_fwdPosition(self.model, data)
         vehicle = self.model.body(BODY).id
+        skip = self.model.body(besides).id if besides is not None else None
         cuts: dict[str, float] = {}
         for c in data.contact[: data.ncon]:
-            ours = [self.model.body_rootid[self.model.geom_bodyid[g]] == vehicle for g in c.geom]
+            roots = [self.model.body_rootid[self.model.geom_bodyid[g]] for g in c.geom]
+            ours = [root == vehicle for root in roots]
             if ours.count(True) == 1 and -c.dist > depth:
                 other = c.geom[ours.index(False)]
+                if skip is not None and roots[ours.index(False)] == skip:
+                    continue
                 name = self.model.geom(other).name or f"geom {other}"
                 cuts[name] = max(cuts.get(name, 0.0), -float(c.dist))
         return sorted(cuts.items(), key=lambda kv: -kv[1])

@@ -153,6 +153,22 @@ def test_a_named_start_in_a_solid_is_named_at_its_own_line(tmp_path):
     assert "inside 'dock_panel_" in res.stderr
 
 
+def test_a_docked_start_with_the_dock_against_a_wall_is_refused(tmp_path):
+    """An audit: the dock turned to face the north wall (its face tags removed, which would be
+    outside the water) put the docked hull 0.8 m into the wall; MuJoCo threw it out and the
+    run reported success."""
+    text, _ = _edited("basin", "yaw_deg: 180.0", "yaw_deg: 0.0", "dock")
+    rows = [row for row in text.splitlines() if "size: 0.70" not in row]
+    front = next(i for i, row in enumerate(rows) if row.startswith("  front:"))
+    del rows[front : front + 5]  # 4 m in front of the dock: now beyond the wall
+    text = "\n".join(rows) + "\n"
+    path = tmp_path / "scenario.yaml"
+    path.write_text(text)
+    res = icedock("run", MISSION, "--scenario", f"{path}:docked", "--dry-run")
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+    assert "start: the hull in the dock would be 0.80 m inside 'basin_wall_north'" in res.stderr
+
+
 def _plan(tmp_path: Path, text: str) -> Path:
     path = tmp_path / "waypoints.yaml"
     path.write_text(text)

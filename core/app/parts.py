@@ -44,6 +44,7 @@ from icedock.estimation.config import LocalizationConfig, with_rig
 from icedock.estimation.service import LocalizationSetup
 from icedock.missions.executive import Executive
 from icedock.missions.model import Mission
+from icedock.sim.dock import DOCK_BODY
 from icedock.sim.faults import FaultSchedule, WorldFaults, faulted_dock_pose, faulted_tag_priors
 from icedock.sim.scenario import Scenario, realise
 from icedock.sim.sensing import CameraMode
@@ -150,7 +151,15 @@ class World:
         or the dock's solids: such a run built and flew, MuJoCo throwing the vehicle out at
         its first step, and reported a success 20 m off its estimate."""
         start = self.scenario.start
-        if start.docked:  # the dock holds it, its nose on the end stop
+        if start.docked:  # in the dock, its nose on the end stop: the dock's own solids hold it
+            r = self.realisation
+            cuts = self.sim.solids_cut(r.start_position, r.start_c_b_n, START_CUT_M, DOCK_BODY)
+            if cuts:
+                (geom, depth), *_ = cuts
+                raise StartInSolid(
+                    f"the hull in the dock would be {depth:.2f} m inside '{geom}': the dock"
+                    " is placed too close to it"
+                )
             return
         for i, (position, yaw) in enumerate(start.extremes(self.scenario.dock)):
             cuts = self.sim.solids_cut(position, euler_to_matrix(0.0, 0.0, yaw), START_CUT_M)
