@@ -16,6 +16,7 @@ import datetime
 import difflib
 import enum
 import math
+import re
 import types
 import typing
 from collections.abc import Collection, Mapping
@@ -339,10 +340,26 @@ def build(
     try:
         obj = cls(**kwargs)
     except (ValueError, TypeError) as exc:  # __post_init__ cross-field checks
-        named = str(exc).split(":", 1)[0]  # "field: why" points at that field's line
-        src.error(node, named if named in fields and named in node else None, f"{label}: {exc}")
+        src.error(*_named_by(str(exc), node, fields), f"{label}: {exc}")
         return _MISSING
     return obj
+
+
+def _named_by(message: str, node: Any, fields: Any) -> tuple[Any, Any]:
+    """(node, key) where a cross-field check's ``"field: why"`` points: that field's line;
+    ``field[i]: why`` an item of the list, ``field.name: why`` an entry of the mapping (a tag,
+    a named start); the node's own line for anything else."""
+    named = message.split(":", 1)[0]
+    match = re.fullmatch(r"(\w+)(?:\[(\d+)\]|\.([\w.-]+))?", named)
+    if match is None or match[1] not in fields or match[1] not in node:
+        return node, None
+    field, index, key = match.groups()
+    inner = node[field]
+    if index is not None and isinstance(inner, list) and int(index) < len(inner):
+        return inner, int(index)
+    if key is not None and isinstance(inner, dict) and key in inner:
+        return inner, key
+    return node, field
 
 
 def out_of_range(f: dataclasses.Field, value: Any, path: str) -> list[str]:

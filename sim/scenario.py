@@ -309,6 +309,16 @@ class Scenario:
         twice = sorted({i for i in ids if ids.count(i) > 1})
         if twice:  # a detection names its tag by id: two tags with one id are one tag
             raise ValueError(f"tags: id {', '.join(map(str, twice))} appears more than once")
+        # two tags whose centres are closer than half their sizes' sum cover each other (in
+        # one plane, as the dock's are), and neither is seen whole
+        for j, b in enumerate(self.tags):
+            for a in self.tags[:j]:
+                gap = float(np.linalg.norm(np.subtract(a.position, b.position)))
+                if gap < (a.size + b.size) / 2.0:
+                    raise ValueError(
+                        f"tags[{j}]: tag {b.id} ({b.size:g} m) is {gap:.3g} m from tag {a.id}'s"
+                        f" centre ({a.size:g} m): they overlap"
+                    )
         # a place outside the water builds and flies, inside a wall or under the floor
         for field_name, what, p_ned in self._placed():
             outside = self.outside_water(p_ned)
@@ -322,10 +332,11 @@ class Scenario:
         placed = [("dock", "the docking goal", tuple(self.dock.position))]
         # a tag in a wall or above the surface is never seen
         placed += [
-            ("tags", f"tag {t.id}'s centre", tuple(self.dock.to_nav(t.position))) for t in self.tags
+            (f"tags[{i}]", f"tag {t.id}'s centre", tuple(self.dock.to_nav(t.position)))
+            for i, t in enumerate(self.tags)
         ]
         starts = [("start", "the start", self.start)]
-        starts += [("starts", f"start '{name}'", s) for name, s in self.starts.items()]
+        starts += [(f"starts.{name}", f"start '{name}'", s) for name, s in self.starts.items()]
         for field_name, what, start in starts:
             if not start.docked:  # a docked start is where the dock is
                 placed.append((field_name, what, tuple(start.pose(self.dock, 0.0)[0])))

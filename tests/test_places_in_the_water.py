@@ -41,16 +41,16 @@ def _edited(name: str, old: str, new: str, field: str) -> tuple[str, int]:
         (
             "position: [4.0, 0.0, 0.0]",
             "position: [20.0, 0.0, 0.0]",
-            "starts: start 'front' at NED [-11, 0, 2.5] m",
+            "starts.front: start 'front' at NED [-11, 0, 2.5] m",
         ),
         # a ring tag 12 m to the dock's side is in the west wall, where no camera sees it
         (
             "position: [1.783, 1.3000, 0.0000]",
             "position: [1.783, 12.0, 0.0]",
-            "tags: tag 1's centre at NED [7.217, -12, 2.5] m",
+            "tags[1]: tag 1's centre at NED [7.217, -12, 2.5] m",
         ),
         # turned to face north, the dock's face panel is in the north wall
-        ("yaw_deg: 180.0", "yaw_deg: 0.0", "tags: tag 1's centre at NED [10.783, 1.3, 2.5] m"),
+        ("yaw_deg: 180.0", "yaw_deg: 0.0", "tags[1]: tag 1's centre at NED [10.783, 1.3, 2.5] m"),
     ],
     ids=[
         "below_the_floor",
@@ -63,12 +63,20 @@ def _edited(name: str, old: str, new: str, field: str) -> tuple[str, int]:
     ],
 )
 def test_a_basin_scenario_placing_things_outside_the_basin_is_refused(tmp_path, old, new, message):
-    text, line = _edited("basin", old, new, message.split(":")[0])
+    """At the line of what is outside: a field, a tag of the list, a named start."""
+    named = message.split(":")[0]
+    text, line = _edited("basin", old, new, named.split("[")[0].split(".")[0])
+    rows = text.splitlines()
+    if named.startswith("tags["):
+        line = 1 + next(i for i, r in enumerate(rows) if r.startswith(f"  - {{id: {named[5]},"))
+    elif named.startswith("starts."):
+        line = 1 + next(i for i, r in enumerate(rows) if r.startswith(f"  {named[7:]}:"))
     path = tmp_path / "scenario.yaml"
     path.write_text(text)
     res = icedock("run", MISSION, "--scenario", path, "--dry-run")
     assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
-    assert f"{path}:{line}:1: Scenario: {message}" in res.stderr and BASIN in res.stderr
+    assert f"{path}:{line}:" in res.stderr and f": Scenario: {message}" in res.stderr, res.stderr
+    assert BASIN in res.stderr
 
 
 @pytest.mark.parametrize(
@@ -151,6 +159,31 @@ def test_a_named_start_in_a_solid_is_named_at_its_own_line(tmp_path):
     assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
     assert f"{path}:{line}:3: Scenario: start: the hull would start" in res.stderr, res.stderr
     assert "inside 'dock_panel_" in res.stderr
+
+
+@pytest.mark.parametrize(
+    "old, new, message",
+    [
+        (  # tag 2 moved onto tag 1
+            "{id: 2, size: 0.70, position: [1.783, 0.6500, 1.1258]}",
+            "{id: 2, size: 0.70, position: [1.783, 1.3000, 0.0000]}",
+            "tags[2]: tag 2 (0.7 m) is 0 m from tag 1's centre (0.7 m): they overlap",
+        ),
+        (  # a 9 m tag over the whole panel
+            "{id: 1, size: 0.70,",
+            "{id: 1, size: 9.0,",
+            "tags[1]: tag 1 (9 m) is 2.23 m from tag 0's centre (0.2 m): they overlap",
+        ),
+    ],
+)
+def test_tags_that_cover_each_other_are_refused_at_the_tag(old, new, message):
+    """An audit: both built and flew; neither tag of a pair can be detected whole."""
+    text, _ = _edited("basin", old, new, "tags")
+    with pytest.raises(InputError) as err:
+        load_text(Scenario, text)
+    (d,) = err.value.diagnostics
+    assert d.message == f"Scenario: {message}"
+    assert text.splitlines()[d.line - 1].lstrip().startswith(f"- {{id: {message[5]},")
 
 
 def test_a_docked_start_with_the_dock_against_a_wall_is_refused(tmp_path):
