@@ -33,11 +33,12 @@ _YAML_BOOL = {
     "False": False,
     "FALSE": False,
 }
-_YAML_INT = re.compile(r"[-+]?[0-9][0-9_]*|0x[0-9a-fA-F_]+|0o[0-7_]+|0b[01_]+")
-_YAML_FLOAT = re.compile(
-    r"[-+]?(\.[0-9_]+|[0-9][0-9_]*(\.[0-9_]*)?)([eE][-+]?[0-9]+)?"
-    r"|[-+]?\.(inf|Inf|INF)|\.(nan|NaN|NAN)"
-)
+# numbers as BT.CPP 4 reads an attribute whole (std::from_chars): decimal, a sign only for "-".
+# YAML's other forms are refused, not read: BT.CPP reads msec="0x10" as 0 and "1_000" as 1,
+# and refuses "+5", so icedock's 16, 1000 and 5 would fly another mission
+_BTCPP_INT = re.compile(r"-?[0-9]+")
+_BTCPP_FLOAT = re.compile(r"-?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?")
+_YAML_SPECIAL_FLOAT = re.compile(r"[-+]?\.(inf|Inf|INF)|\.(nan|NaN|NAN)")  # refused by checks
 _REF = re.compile(r"\{(" + _KEY + r"|=)\}")
 _BARE_KEY = re.compile(_KEY)
 _Real = TypeVar("_Real", int, float)
@@ -102,19 +103,19 @@ def parse_output_key(value: Any, port_name: str) -> Ref:
 
 
 def plain_scalar(text: str) -> Any:
-    """``text`` as YAML reads it unquoted: a boolean, an integer, a real, or the text itself.
+    """``text`` as YAML reads it unquoted: a boolean, an integer, a real, or the text itself;
+    a number only in the decimal form BT.CPP reads too (``0x10`` stays text).
 
     XML attributes are untyped; reading them like YAML plain scalars makes ``value="3"`` in XML
     and ``value: 3`` in YAML the same mission."""
     if text in _YAML_BOOL:
         return _YAML_BOOL[text]
-    if _YAML_INT.fullmatch(text):
-        digits = text.replace("_", "")
-        base = {"0x": 16, "0o": 8, "0b": 2}.get(digits[:2], 10)
-        return int(digits[2:] if base != 10 else digits, base)
-    if _YAML_FLOAT.fullmatch(text) and any(c.isdigit() or c in "iInN" for c in text):
-        lowered = text.replace("_", "").lower()
-        return float(lowered.replace(".inf", "inf").replace(".nan", "nan"))
+    if _BTCPP_INT.fullmatch(text):
+        return int(text)
+    if _BTCPP_FLOAT.fullmatch(text):
+        return float(text)
+    if _YAML_SPECIAL_FLOAT.fullmatch(text):
+        return float(text.lower().replace(".inf", "inf").replace(".nan", "nan"))
     return text
 
 
@@ -293,10 +294,9 @@ class Int(_Number):
         or " 3 "."""
         if text != text.strip():
             raise PortValueError(f"expected an integer, got {text!r} (blanks around it)")
-        try:
-            return int(text)
-        except ValueError:
-            raise PortValueError(f"expected an integer, got {text!r}") from None
+        if not _BTCPP_INT.fullmatch(text):  # Python's int() takes "+5" and "1_000"
+            raise PortValueError(f"expected an integer, got {text!r}")
+        return int(text)
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,8 @@ canonical form do not know which format a mission came from.  The XML side follo
 
 Attribute values are text.  A value for a typed port is read as its type; an untyped one
 (``SetBlackboard.value``, a SubTree literal, Switch cases) as YAML reads a plain scalar, so
-``value="3"`` is the number 3 as ``value: 3`` is in YAML.  A YAML *string* that reads as
+``value="3"`` is the number 3 as ``value: 3`` is in YAML; a number only in decimal, as BT.CPP
+reads it (``msec="0x10"`` is refused: BT.CPP reads 0 there, YAML 16).  A YAML *string* that reads as
 something else (``value: '2.0'``) cannot be said in BT.CPP XML, which has no types: the
 writer lists such attributes in ``_icedock_text="value"``, which BT.CPP ignores (an attribute
 starting with ``_`` is not a port) and the reader honours.

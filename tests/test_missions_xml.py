@@ -118,6 +118,25 @@ def test_text_that_reads_as_a_number_keeps_its_type():
     assert values == ["b", 2.0]
 
 
+def test_a_number_is_read_only_in_the_decimal_form_btcpp_reads(tmp_path):
+    """An audit: msec="0x10", "1_000" and "+5" were read the YAML way (16, 1000, 5), where
+    BT.CPP 4 reads 0 and 1 and refuses "+5": the same file flew another mission there."""
+    path = tmp_path / "n.xml"
+    sleeps = "".join(f'<Sleep msec="{v}"/>' for v in ("0x10", "1_000", "+5", "16"))
+    path.write_text(
+        '<root BTCPP_format="4" main_tree_to_execute="M"><BehaviorTree ID="M"><Sequence>'
+        f'{sleeps}<SetBlackboard value="0x1F" output_key="a"/>'
+        '<SetBlackboard value="-2.5e3" output_key="b"/></Sequence></BehaviorTree></root>'
+    )
+    with pytest.raises(InputError) as err:
+        load(path)
+    messages = [d.message for d in err.value.diagnostics]
+    assert [m.split("got ")[-1] for m in messages] == ["'0x10'", "'1_000'", "'+5'"]
+    path.write_text(re.sub(r'<Sleep msec="(0x10|1_000|\+5)"/>', "", path.read_text()))
+    values = [c.params["value"].value for c in load(path).main_tree.root.children[1:]]
+    assert values == ["0x1F", -2500.0]  # untyped: the text, as BT.CPP keeps it; a decimal, a number
+
+
 # --------------------------------------------------------------------------- the format
 PORT_NAME = re.compile(r"[A-Za-z][^ \t\n\r<>&\"'/\\:*?|.]*")  # BT.CPP IsAllowedPortName
 
