@@ -118,10 +118,9 @@ class Scope:
             cpp_type, convert = self._typed[full]
             try:
                 value = convert(value)
-            except ValueError:  # PortValueError is one
+            except ValueError as exc:  # PortValueError is one: its own why (a range, a form)
                 raise BlackboardError(
-                    f"entry '{key}' is typed {cpp_type} by a port that reads it:"
-                    f" {value!r} is not one"
+                    f"entry '{key}' is typed {cpp_type} by a port that reads it: {value!r}: {exc}"
                 ) from None
         Blackboard.storage[full] = value
 

@@ -40,6 +40,10 @@ def test_nodes_reference_lists_every_node_and_port():
     assert (
         "    hz (input, float in [0.001, inf), Hz, default 10.0): ticking rate of the child" in out
     )
+    # the checkers are Actions to BT.CPP; which ones DockingConditions takes is said
+    assert "Glideslope (Action, a score checker, no children)" in out
+    listed = {m["id"]: m for m in json.loads(run("nodes", "--json").output)}
+    assert listed["DockContact"]["checker"] and not listed["Sleep"]["checker"]
 
 
 def test_tree_text_and_dot():
@@ -317,3 +321,19 @@ def test_tick_reports_the_time_of_its_last_tick_finished_or_not(tmp_path):
     result = CliRunner().invoke(main, ["tick", str(path), "--json"])
     got = json.loads(result.stdout)  # the tick at 1.0 s finds the sleep over
     assert (got["status"], got["ticks"]) == ("SUCCESS", 11) and got["time_s"] == pytest.approx(1.0)
+
+
+def test_text_an_entry_cannot_take_says_why(tmp_path):
+    """An audit: "'1.7' is not one" for an entry typed double, when 1.7 is one, out of the
+    port's range [0, 1]."""
+    path = tmp_path / "p.yaml"
+    path.write_text(
+        "trees:\n  P:\n    Sequence:\n"
+        "      - SetBlackboard: {output_key: a, value: '1.7'}\n"
+        "      - DockingConditions:\n          - ProbabilityScore: {score: '{a}'}\n"
+    )
+    result = CliRunner().invoke(main, ["tick", str(path)])
+    assert result.exit_code == 1
+    assert "entry 'a' is typed double by a port that reads it: '1.7': value 1.7 out of range" in (
+        result.stderr
+    )

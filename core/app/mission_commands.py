@@ -199,12 +199,14 @@ def _port_dict(port: Port) -> dict[str, object]:
     show_default=True,
     help="text for reading, json for tools, markdown for docs.",
 )
+@click.option("--json", "as_json", is_flag=True, help="--format json, as other commands say it")
 @_command
-def nodes_cmd(names: tuple[str, ...], fmt: str) -> None:
+def nodes_cmd(names: tuple[str, ...], fmt: str, as_json: bool) -> None:
     """Reference of every node type (or of NAMES): kind, children, ports.
 
     Examples: icedock nodes StartDocking; icedock nodes --format markdown > nodes.md
     """
+    fmt = "json" if as_json else fmt
     unknown = [n for n in names if REGISTRY.get(n) is None]
     if unknown:
         from icedock.config import did_you_mean
@@ -225,6 +227,7 @@ def nodes_cmd(names: tuple[str, ...], fmt: str) -> None:
                     {
                         "id": m.id,
                         "kind": m.kind.value,
+                        "checker": _is_checker(m),  # an Action a DockingConditions takes
                         "children": m.children_text(),
                         "description": m.description,
                         "ports": [_port_dict(p) for p in m.ports.values()],
@@ -238,7 +241,8 @@ def nodes_cmd(names: tuple[str, ...], fmt: str) -> None:
         return
     for model in models:
         if fmt == "markdown":
-            kind = f"{model.kind.value}, {model.children_text()}"
+            checker = ", a score checker" if _is_checker(model) else ""
+            kind = f"{model.kind.value}{checker}, {model.children_text()}"
             click.echo(f"### {model.id}\n\n{kind}. {model.description}\n")
             if model.ports:
                 click.echo("| port | direction | type | unit | default | description |")
@@ -257,7 +261,8 @@ def nodes_cmd(names: tuple[str, ...], fmt: str) -> None:
                     click.echo("| " + " | ".join(cells) + " |")
             click.echo()
             continue
-        click.echo(f"{model.id} ({model.kind.value}, {model.children_text()})")
+        checker = ", a score checker" if _is_checker(model) else ""
+        click.echo(f"{model.id} ({model.kind.value}{checker}, {model.children_text()})")
         click.echo(f"    {model.description}")
         for port in model.ports.values():
             click.echo(_port_line(port))
@@ -266,6 +271,13 @@ def nodes_cmd(names: tuple[str, ...], fmt: str) -> None:
                 "    <entry> (input): remaps the subtree's entry to {key} of the caller, or sets it"
             )
         click.echo()
+
+
+def _is_checker(model) -> bool:
+    """Whether the node is a docking-condition checker (BT.CPP sees an Action)."""
+    from icedock.behaviors.scores import ScoreChecker
+
+    return issubclass(model.cls, ScoreChecker)
 
 
 @click.command("tree")
