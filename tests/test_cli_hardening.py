@@ -626,3 +626,14 @@ def test_a_scenario_file_with_a_start_is_found_beside_the_mission(tmp_path):
     assert 'icedock_scenario="../sub/mine.yaml:front"' in (tmp_path / "out" / "m.xml").read_text()
     res = icedock("run", "out/m.xml", "--dry-run", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
+
+
+def test_image_options_without_a_recording_are_refused(tmp_path):
+    # they did nothing, silently: the images are a recording's
+    res = icedock("run", "basin_docking", "--image-rate", "2", "--dry-run")
+    assert res.returncode == 2
+    assert res.stderr.startswith("error: --image-rate: images are for a recording; give --record")
+    res = icedock(
+        "run", "basin_docking", "--no-images", "--record", tmp_path / "r.rrd", "--dry-run"
+    )
+    assert res.returncode == 0, res.stderr

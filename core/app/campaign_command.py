@@ -17,7 +17,7 @@ from typing import IO, Callable, Iterator, NoReturn
 import click
 from icedock.app import campaign, campaign_backends
 from icedock.app.exits import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK
-from icedock.app.params import FOLDER, INPUT_FILE, SEED
+from icedock.app.params import FOLDER, INPUT_FILE, SEED, given
 from icedock.config import Diagnostic, InputError
 from tqdm import tqdm
 
@@ -150,7 +150,7 @@ def campaign_cmd(
             if protocol == "faults"
             else None
         )
-        if cases is not None and _given("series"):
+        if cases is not None and given("series"):
             cases = [dataclasses.replace(case, series=series) for case in cases]
         if base.faults is not None:
             from icedock.sim.faults import load_faults
@@ -298,12 +298,6 @@ def _bad_database(out: Path, exc: sqlite3.DatabaseError) -> NoReturn:
         err=True,
     )
     sys.exit(EXIT_BAD_INPUT)
-
-
-def _given(option: str) -> bool:
-    """Whether the user gave ``option`` on the command line (not its default)."""
-    source = click.get_current_context().get_parameter_source(option)
-    return source == click.core.ParameterSource.COMMANDLINE
 
 
 def _case_specs(base, cases, out: Path) -> dict:

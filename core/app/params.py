@@ -124,3 +124,10 @@ def check_writable(option: str, path: Path, *, folder: bool = False) -> None:
         for step in undo + [made.rmdir for made in missing]:  # a folder only if empty: another
             with contextlib.suppress(OSError):  # command may be writing into it
                 step()
+
+
+def given(option: str) -> bool:
+    """Whether the user gave the current command's parameter ``option`` on the command line
+    (not its default)."""
+    source = click.get_current_context().get_parameter_source(option)
+    return source == click.core.ParameterSource.COMMANDLINE

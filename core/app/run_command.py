@@ -22,7 +22,15 @@ from icedock.app.exits import (
     EXIT_OK,
 )
 from icedock.app.mission_commands import write_atomically
-from icedock.app.params import FILE, INPUT_FILE, SEED, MissionPath, check_writable, mission_label
+from icedock.app.params import (
+    FILE,
+    INPUT_FILE,
+    SEED,
+    MissionPath,
+    check_writable,
+    given,
+    mission_label,
+)
 from icedock.config import InputError
 from tqdm import tqdm
 
@@ -264,9 +272,19 @@ def run(
     from icedock.app.runtime import RecordingOptions, RunOptions
     from icedock.app.runtime import run as run_mission
 
+    if record is None and not live and connect_url is None:  # no recording to take them
+        options = ("image_quality", "image_rate", "no_images")
+        idle = ["--" + name.replace("_", "-") for name in options if given(name)]
+        if idle:
+            click.echo(
+                f"error: {', '.join(idle)}: images are for a recording; give --record, --live"
+                " or --connect",
+                err=True,
+            )
+            sys.exit(EXIT_BAD_INPUT)
     outputs = {"--summary": summary_path, "--log": log_path, "--record": record}
-    given = [(option, path.resolve()) for option, path in outputs.items() if path is not None]
-    for (option, path), (other, same) in itertools.combinations(given, 2):
+    written = [(option, path.resolve()) for option, path in outputs.items() if path is not None]
+    for (option, path), (other, same) in itertools.combinations(written, 2):
         if same == path:  # two writers of one file leave neither whole
             click.echo(f"error: {option} and {other} name one file, {path}", err=True)
             sys.exit(EXIT_BAD_INPUT)
@@ -277,7 +295,7 @@ def run(
         "--localization": localization_file,
     }
     read = [(name, Path(p).resolve()) for name, p in inputs.items() if p is not None]
-    for (option, path), (name, source) in itertools.product(given, read):
+    for (option, path), (name, source) in itertools.product(written, read):
         if path == source:  # the run would replace what it reads
             click.echo(f"error: {option} names the {name} file it reads, {path}", err=True)
             sys.exit(EXIT_BAD_INPUT)
