@@ -246,6 +246,11 @@ def main() -> None:
     ap.add_argument("--no-render", action="store_true", help="skip the rendered runs")
     ap.add_argument("--no-pair", action="store_true", help="skip the two-worker scaling")
     args = ap.parse_args()
+    from icedock.app.runtime import RunOptions, check
+
+    problems = check(RunOptions(mission=Path(args.mission)))  # before any timing starts
+    if problems:
+        ap.exit(2, "".join(f"error: {d}\n" for d in problems))
     ctx = multiprocessing.get_context("spawn")  # GL is not fork-safe; as campaign workers
 
     before = floors(args.mission, args.seeds[0])

@@ -106,9 +106,50 @@ def read_yaml(path: str | Path) -> Any:
     return parse_yaml(read_text(path), str(path))
 
 
+# ruamel's scanner takes time in the square of the nesting of flow collections (a 6 KB file
+# of 3000 [ took 21 s to refuse); a mission's deepest tree (64 nodes, missions.frontend's
+# MAX_DEPTH) written all in flow style, {Inverter: {child: ...}}, nests 128 deep
+MAX_FLOW_DEPTH = 200
+_FLOW = re.compile(r"""[\[\]{}\n#"']""")
+
+
+def _too_deep(text: str) -> tuple[int, int] | None:
+    """(line, column) where ``text`` nests flow collections beyond :data:`MAX_FLOW_DEPTH`,
+    else None.  Brackets in quoted text and comments do not count: a quote opens only where a
+    scalar may start (after a blank, a bracket, ``,`` or ``:``), so "the vehicle's" opens none."""
+    depth, line, line_start, i = 0, 1, 0, 0
+    while (m := _FLOW.search(text, i)) is not None:
+        c, i = m.group(), m.end()
+        if c == "\n":
+            line, line_start = line + 1, i
+        elif c == "#" and (i == 1 or text[i - 2] in " \t\n"):
+            i = text.find("\n", i) if "\n" in text[i:] else len(text)
+        elif c in "\"'":
+            if i > 1 and text[i - 2] not in " \t\n[{,:":
+                continue
+            end = text.find(c, i)
+            while c == '"' and end > 0 and text[end - 1] == "\\":  # an escaped quote
+                end = text.find(c, end + 1)
+            i = len(text) if end < 0 else end + 1
+            line += text.count("\n", m.start(), i)
+            line_start = text.rfind("\n", 0, i) + 1
+        elif c in "[{":
+            depth += 1
+            if depth > MAX_FLOW_DEPTH:
+                return line, m.start() - line_start + 1
+        else:
+            depth = max(depth - 1, 0)
+    return None
+
+
 def parse_yaml(text: str, name: str, composer: type[Composer] | None = None) -> Any:
     """Parse YAML text keeping positions (with ruamel's ``composer`` class if given); syntax
     errors become an :class:`InputError` at ``name``."""
+    deep = _too_deep(text)
+    if deep is not None:
+        line, col = deep
+        message = f"YAML error: nested deeper than {MAX_FLOW_DEPTH} [ or {{ here: not a file icedock reads"
+        raise InputError([Diagnostic(name, line, col, message)])
     yaml = YAML(typ="rt")
     if composer is not None:
         yaml.Composer = composer
@@ -125,7 +166,7 @@ def parse_yaml(text: str, name: str, composer: type[Composer] | None = None) -> 
         raise InputError([Diagnostic(name, line, col, f"YAML syntax error: {message}")]) from None
     except RecursionError:  # ruamel composes nested nodes recursively
         raise InputError(
-            [Diagnostic(name, 1, 1, "YAML error: nested too deeply to read ([ or { in hundreds)")]
+            [Diagnostic(name, 1, 1, "YAML error: nested too deeply to read (hundreds of levels)")]
         ) from None
     except Exception as exc:  # ruamel raises a few unmarked errors (duplicate keys)
         raise InputError([Diagnostic(name, 1, 1, f"YAML error: {exc}")]) from None

@@ -538,6 +538,13 @@ def test_the_ray_backend_on_a_local_head_gives_the_local_backends_report(referen
         assert json.loads((out / "report.json").read_text()) == json.loads(
             (ref / "report.json").read_text()
         )
+        # without --address, a cluster of its own, not the head `ray start` recorded in
+        # /tmp/ray (an audit: Ray joined that one, and refused the campaign's num_cpus there)
+        own = tmp_path / "own"
+        res = icedock("campaign", "--waypoints", root / "one.yaml", "--backend", "ray",
+                      "--workers", "1", "--out", own, env=env)  # fmt: skip
+        assert res.returncode == 0, res.stderr
+        assert json.loads((own / "report.json").read_text())["n"] == 1
     finally:
         subprocess.run([*ray_cli, "stop"], capture_output=True, env=env)
 

@@ -263,15 +263,27 @@ def test_a_scenario_with_only_a_comment_names_its_file_and_first_line(tmp_path):
 
 def test_a_scenario_nested_beyond_pythons_stack_is_bad_input(tmp_path):
     """ruamel composes a nesting with a call per level: 600 levels exhausted the stack, and
-    the message was Python's 'maximum recursion depth exceeded'."""
+    the message was Python's 'maximum recursion depth exceeded'.  Nested [ took time in the
+    square of their depth to refuse (3000 in a 6 KB file: 21 s): beyond 64 they are refused
+    before ruamel reads them, where the 201st opens."""
     deep = tmp_path / "deep.yaml"
-    deep.write_text("name: deep\nbasin: " + "[" * 600 + "]" * 600 + "\n")
+    deep.write_text("name: deep\nbasin:\n" + "".join(f"{'  ' * i}k{i}:\n" for i in range(1, 700)))
     res = icedock("run", "--dry-run", MISSION, "--scenario", deep)
     assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
     assert (
         res.stderr
-        == f"error: {deep}:1:1: YAML error: nested too deeply to read ([ or {{ in hundreds)\n"
+        == f"error: {deep}:1:1: YAML error: nested too deeply to read (hundreds of levels)\n"
     )
+    deep.write_text("name: deep\nbasin: " + "[" * 3000 + "]" * 3000 + "\n")
+    res = icedock("run", "--dry-run", MISSION, "--scenario", deep)
+    assert res.returncode == 2 and res.stderr.startswith(
+        f"error: {deep}:2:{len('basin: ') + 201}: YAML error: nested deeper than 200 [ or {{ here"
+    ), res.stderr
+    # brackets in quoted text and comments are no nesting
+    quoted = "'" + "[" * 300 + "'"
+    deep.write_text(f"# {'[' * 300}\nname: {quoted}\n")
+    res = icedock("run", "--dry-run", MISSION, "--scenario", deep)
+    assert res.returncode == 0, res.stderr
 
 
 def test_a_scenario_without_tags_builds_and_flies(tmp_path):

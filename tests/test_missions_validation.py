@@ -353,12 +353,18 @@ def test_nesting_deeper_than_64_levels_is_reported_where_it_passes_them(tmp_path
     assert message == "trees.M" + "/Sequence[0]" * 65 + ": nodes nested deeper than 64 levels"
     # beyond what Python's stack could build (about 250 levels of YAML), the same
     assert problems(tmp_path, nested(300)) == [("m.yaml", line, column, message)]
-    flow = "trees:\n  M: " + "{Inverter: {child: " * 3000 + "AlwaysSuccess" + "}}" * 3000 + "\n"
+    # in flow style: 64 nodes nest 128 flow collections, within YAML's reading (200); 3000
+    # are refused before ruamel scans them (it takes time in the square of their depth)
+    flow = "trees:\n  M: " + "{Inverter: {child: " * 65 + "AlwaysSuccess" + "}}" * 65 + "\n"
     [(_, line, column, message)] = problems(tmp_path, flow)
     assert (line, column) == (2, 6 + 65 * len("{Inverter: {child: "))
     assert message == "trees.M" + "/Inverter" * 65 + ": nodes nested deeper than 64 levels"
-    # a syntax error inside such a nesting: the parser's own message, at the [ never closed
-    unclosed = "trees:\n  M: " + "[" * 600 + "1" + "]" * 599 + "\n"
+    flow = "trees:\n  M: " + "{Inverter: {child: " * 3000 + "AlwaysSuccess" + "}}" * 3000 + "\n"
+    [(_, line, column, message)] = problems(tmp_path, flow)
+    assert (line, column) == (2, 6 + 100 * len("{Inverter: {child: "))  # the 201st {
+    assert message.startswith("YAML error: nested deeper than 200 [ or { here")
+    # a syntax error inside a nesting: the parser's own message, at the [ never closed
+    unclosed = "trees:\n  M: " + "[" * 150 + "1" + "]" * 149 + "\n"
     [(_, line, column, message)] = problems(tmp_path, unclosed)
     assert (line, column, message) == (
         2,
@@ -367,7 +373,7 @@ def test_nesting_deeper_than_64_levels_is_reported_where_it_passes_them(tmp_path
         " sequence that starts here",
     )
     # a value written wrong is shown cut short: the line points to the whole of it
-    [(_, _, _, message)] = problems(tmp_path, "trees:\n  M: " + "[" * 600 + "]" * 600 + "\n")
+    [(_, _, _, message)] = problems(tmp_path, "trees:\n  M: " + "[" * 150 + "]" * 150 + "\n")
     assert message.startswith("trees.M: expected a node (Type or {Type: ...}), got [[[[")
     assert message.endswith("[…") and len(message) < 120
 

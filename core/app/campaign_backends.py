@@ -149,7 +149,9 @@ def _join_ray(workers: int, address: str | None):
 
     try:
         ray_lib.init(
-            address=address,
+            # "local" starts one, as documented: None joins the cluster `ray start` last
+            # recorded in /tmp/ray (ray_current_cluster), and refused num_cpus there
+            address=address or "local",
             num_cpus=None if address else workers,
             runtime_env={"env_vars": campaign.worker_environment()},
             include_dashboard=False,
@@ -157,7 +159,8 @@ def _join_ray(workers: int, address: str | None):
             logging_level=logging.WARNING,
         )
     except (ConnectionError, ValueError, RuntimeError) as exc:
-        raise BackendError(f"no Ray cluster at {address}: {exc}") from None
+        where = f"at {address}" if address else f"of {workers} CPUs started here"
+        raise BackendError(f"no Ray cluster {where}: {exc}") from None
     return ray_lib
 
 
