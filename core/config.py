@@ -148,7 +148,8 @@ def parse_yaml(text: str, name: str, composer: type[Composer] | None = None) -> 
     deep = _too_deep(text)
     if deep is not None:
         line, col = deep
-        message = f"YAML error: nested deeper than {MAX_FLOW_DEPTH} [ or {{ here: not a file icedock reads"
+        message = f"YAML error: nested deeper than {MAX_FLOW_DEPTH} [ or {{ here"
+        message += ": not a file icedock reads"
         raise InputError([Diagnostic(name, line, col, message)])
     yaml = YAML(typ="rt")
     if composer is not None:
