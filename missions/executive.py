@@ -88,11 +88,10 @@ class Executive:
         here = f"{path}/{spec.type}" + (f"({spec.name})" if spec.name else "")
         why = services.problem(self.context, model.cls.SERVICES)
         if why is not None:
-            self._service_problems.append(
-                Diagnostic(
-                    spec.pos.file, spec.pos.line, spec.pos.column, f"{here}: {spec.type} {why}"
-                )
-            )
+            at = (spec.pos.file, spec.pos.line, spec.pos.column)
+            problem = Diagnostic(*at, f"{here}: {spec.type} {why}")
+            if problem not in self._service_problems:  # a subtree called 10 times builds 10
+                self._service_problems.append(problem)
         if model.kind is NodeKind.SUBTREE:
             children = [self._subtree(spec, scope)]
         else:

@@ -337,3 +337,11 @@ def test_text_an_entry_cannot_take_says_why(tmp_path):
     assert "entry 'a' is typed double by a port that reads it: '1.7': value 1.7 out of range" in (
         result.stderr
     )
+
+
+def test_tick_refuses_vehicle_nodes_once_per_node_written():
+    # basin_waypoints calls VisitAndReturn ten times: the two GoToWaypoints were 20 lines
+    result = CliRunner().invoke(main, ["tick", "basin_waypoints"])
+    lines = result.stderr.splitlines()
+    assert result.exit_code == 2 and len(lines) == 2, result.stderr
+    assert all("which this run does not provide" in line for line in lines)
