@@ -226,6 +226,7 @@ def test_every_bad_depth_and_waypoint_is_named_at_its_line(tmp_path):
         "waypoints:\n"
         "  - {name: behind, x: -3, y: 0}\n"  # behind the dock: 12 m north, in the wall
         "  - {name: behind, x: 7, y: 0}\n"
+        "  - {name: ' ', x: 6, y: 0}\n"  # no name: the report names a sequence by it
         "depths_m:\n  - -1\n  - .nan\n  - 50\n  - 3.5\n",
     )
     with pytest.raises(InputError) as err:
@@ -234,14 +235,16 @@ def test_every_bad_depth_and_waypoint_is_named_at_its_line(tmp_path):
     assert lines == [
         (2, "waypoints[0] (behind)"),
         (3, "waypoints[1]"),  # the name used twice
-        (5, "depths_m[0]"),
-        (6, "SeriesPlan.depths_m[1]"),
-        (7, "depths_m[2]"),
+        (4, "waypoints[2]"),  # the name empty
+        (6, "depths_m[0]"),
+        (7, "SeriesPlan.depths_m[1]"),
+        (8, "depths_m[2]"),
     ]
     messages = [d.message for d in err.value.diagnostics]
     assert "at 3.5 m is NED [12, 0, 3.5] m" in messages[0] and "used twice" in messages[1]
-    assert "-1 m: a sequence flies at least 0.3 m deep" in messages[2]
-    assert "finite number" in messages[3] and f"50 m is {BASIN}" in messages[4]
+    assert messages[2] == "waypoints[2]: name ' ' is empty"
+    assert "-1 m: a sequence flies at least 0.3 m deep" in messages[3]
+    assert "finite number" in messages[4] and f"50 m is {BASIN}" in messages[5]
 
 
 def test_the_paper_plan_and_a_plan_at_the_basins_edges_load(tmp_path):

@@ -260,7 +260,9 @@ def _check_waypoints(node: Any, src: config.Source, scenario: Any, depths: list[
             continue
         name = w.get("name")
         if isinstance(name, str):
-            if name in names:
+            if not name.strip():  # the report and the plots name a sequence by it
+                src.error(entries, i, f"waypoints[{i}]: name {name!r} is empty")
+            elif name in names:
                 src.error(entries, i, f"waypoints[{i}]: name {name!r} is used twice")
             names.add(name)
         x, y = _number(w.get("x")), _number(w.get("y"))
