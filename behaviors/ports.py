@@ -263,7 +263,10 @@ class Float(_Number):
         return self._range(scalar(float, value))
 
     def from_string(self, text: str) -> float:
-        """Text as ``float()`` reads it; "nan" and "inf" are then refused by :meth:`check`."""
+        """Text as ``float()`` reads it; "nan" and "inf" are then refused by :meth:`check`, and
+        "1_0.5" here (``float()``'s 10.5 is BT.CPP's ``std::stod`` 1.0)."""
+        if "_" in text:
+            raise PortValueError(f"expected a number, got {text!r}")
         try:
             return float(text)
         except ValueError:

@@ -128,6 +128,9 @@ def test_a_number_is_read_only_in_the_decimal_form_btcpp_reads(tmp_path):
         f'{sleeps}<SetBlackboard value="0x1F" output_key="a"/>'
         '<SetBlackboard value="-2.5e3" output_key="b"/></Sequence></BehaviorTree></root>'
     )
+    assert Float().from_string("-2.5e3") == -2500.0
+    with pytest.raises(ValueError, match="expected a number"):  # float()'s 10.5, std::stod's 1
+        Float().from_string("1_0.5")
     with pytest.raises(InputError) as err:
         load(path)
     messages = [d.message for d in err.value.diagnostics]
