@@ -209,12 +209,11 @@ def test_a_killed_campaign_resumes_and_counts_each_sequence_once(reference, kill
     "kill, code, message",
     [
         (signal.SIGKILL, 3, "a worker process died while flying a series"),
-        pytest.param(  # Ctrl-C is the campaign's: ignored (50 s)
-            signal.SIGINT, 0, "series 1: 1/1 docked", marks=pytest.mark.slow
-        ),
+        (signal.SIGINT, 0, "series 1: 1/1 docked"),  # Ctrl-C is the campaign's: ignored
     ],
     ids=["SIGKILL", "SIGINT"],
 )
+@pytest.mark.slow  # 50-56 s each: a campaign, its worker signalled, and the resume
 def test_a_worker_killed_alone_ends_the_campaign_and_the_resume_flies_its_series(
     reference, kill, code, message
 ):
@@ -507,6 +506,7 @@ def test_the_faults_protocol_reports_each_case_with_its_faults(tmp_path):
     assert not (tmp_path / "o2").exists()
 
 
+@pytest.mark.slow  # 100 s: a Ray head, two campaigns on it and one on a cluster of its own
 def test_the_ray_backend_on_a_local_head_gives_the_local_backends_report(reference, tmp_path):
     root, ref, _ = reference
     ray_cli = [sys.executable, "-m", "ray.scripts.scripts"]
