@@ -122,8 +122,9 @@ def _too_deep(text: str) -> tuple[int, int] | None:
         c, i = m.group(), m.end()
         if c == "\n":
             line, line_start = line + 1, i
-        elif c == "#" and (i == 1 or text[i - 2] in " \t\n"):
-            i = text.find("\n", i) if "\n" in text[i:] else len(text)
+        elif c == "#" and (i == 1 or text[i - 2] in " \t\n"):  # a comment: to its line's end
+            end = text.find("\n", i)
+            i = len(text) if end < 0 else end
         elif c in "\"'":
             if i > 1 and text[i - 2] not in " \t\n[{,:":
                 continue
