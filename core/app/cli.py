@@ -84,9 +84,8 @@ class Commands(click.Group):
             # machine's condition, not a bug; the files a command names say so themselves
             click.echo(f"error: cannot write the output: {exc.strerror}", err=True)
             sys.exit(EXIT_BAD_INPUT)
-        except (
-            Exception
-        ) as exc:  # a command's lazy import, say, failing: the interrupt's if signalled
+        # a command's lazy import, say, failing: the interrupt's if signalled
+        except Exception as exc:
             if isinstance(exc, RuntimeError) and "environment variable MUJOCO_GL" in str(exc):
                 # MuJoCo's import refuses a backend it does not know: the user's setting
                 click.echo(f"error: {exc} (on Linux: egl, osmesa or glx)", err=True)

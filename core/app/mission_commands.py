@@ -241,9 +241,7 @@ def nodes_cmd(names: tuple[str, ...], fmt: str, as_json: bool) -> None:
         return
     for model in models:
         if fmt == "markdown":
-            checker = ", a score checker" if _is_checker(model) else ""
-            kind = f"{model.kind.value}{checker}, {model.children_text()}"
-            click.echo(f"### {model.id}\n\n{kind}. {model.description}\n")
+            click.echo(f"### {model.id}\n\n{_kind(model)}. {model.description}\n")
             if model.ports:
                 click.echo("| port | direction | type | unit | default | description |")
                 click.echo("| --- | --- | --- | --- | --- | --- |")
@@ -261,8 +259,7 @@ def nodes_cmd(names: tuple[str, ...], fmt: str, as_json: bool) -> None:
                     click.echo("| " + " | ".join(cells) + " |")
             click.echo()
             continue
-        checker = ", a score checker" if _is_checker(model) else ""
-        click.echo(f"{model.id} ({model.kind.value}{checker}, {model.children_text()})")
+        click.echo(f"{model.id} ({_kind(model)})")
         click.echo(f"    {model.description}")
         for port in model.ports.values():
             click.echo(_port_line(port))
@@ -271,6 +268,12 @@ def nodes_cmd(names: tuple[str, ...], fmt: str, as_json: bool) -> None:
                 "    <entry> (input): remaps the subtree's entry to {key} of the caller, or sets it"
             )
         click.echo()
+
+
+def _kind(model) -> str:
+    """``Action, a score checker, no children``: the node's kind and children, in words."""
+    checker = ", a score checker" if _is_checker(model) else ""
+    return f"{model.kind.value}{checker}, {model.children_text()}"
 
 
 def _is_checker(model) -> bool:

@@ -38,9 +38,15 @@ def read_input(log: Path, topic_map: Path | None, notes: bool = True):
     from icedock.app.ros_bag import read_bag
 
     bag = read_bag(log, topic_map)
-    for note in bag.run["notes"] if notes else ():
-        click.echo(f"note: {log}: {note}", err=True)
+    if notes:
+        say_notes(log, bag.run["notes"])
     return bag
+
+
+def say_notes(log: Path, notes: list[str]) -> None:
+    """What a user should know of what was read (``note: LOG: ...``), on stderr."""
+    for note in notes:
+        click.echo(f"note: {log}: {note}", err=True)
 
 
 # why most of a stream can be rejected on a bag's clocks, and what to do about it
@@ -144,8 +150,7 @@ def replay_cmd(
         "aiding": next(name for name, value in AIDING_SETS.items() if value == used),
     }
     metrics |= result.metrics()
-    for note in lost_streams(metrics["sensors"]):
-        click.echo(f"note: {log}: {note}", err=True)
+    say_notes(log, lost_streams(metrics["sensors"]))
     (out / "metrics.json").write_text(jsonout.dumps(metrics, indent=1) + "\n", encoding="utf-8")
     table = np.column_stack(
         [
@@ -207,8 +212,7 @@ def eval_localization_cmd(
     (out / "table.json").write_text(jsonout.dumps(table, indent=1) + "\n", encoding="utf-8")
     (out / "table.md").write_text(table_markdown(table, log.name), encoding="utf-8")
     plot_evaluation(replays, out)
-    for note in lost_streams(table["full"]["sensors"]):  # every sensor is fused there
-        click.echo(f"note: {log}: {note}", err=True)
+    say_notes(log, lost_streams(table["full"]["sensors"]))  # every sensor is fused there
     for name, m in table.items():
         click.echo(f"{name:8s} {errors_in_words(m)}")
     click.echo(f"{out / 'table.md'}")
