@@ -420,7 +420,10 @@ def parse(
     header = parser.file(path, text, (path.resolve(),))
     name = str(path)
     if header is None:
-        return Mission(name, None, Pos(name, 1, 1), parser.trees), parser.diagnostics
+        return (
+            Mission(name, None, Pos(name, 1, 1), parser.trees, files=sorted(parser.loaded)),
+            parser.diagnostics,
+        )
     main = header.main
     if not header.has_main:
         own = [t for t in parser.trees.values() if t.pos.file == name]
@@ -443,5 +446,6 @@ def parse(
         header.includes,
         header.scenario,
         header.scenario_pos,
+        sorted(parser.loaded),
     )
     return mission, parser.diagnostics

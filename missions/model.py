@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 BROKEN = "?"  # type of a node the parser could not read (already reported); validation skips it
@@ -109,6 +110,7 @@ class Mission:
     includes: list[Include] = field(default_factory=list)
     scenario: str | None = None  # what `icedock run` uses without --scenario (e.g. "basin:docked")
     scenario_pos: Pos | None = None  # where the file names it: errors about it point there
+    files: list[Path] = field(default_factory=list)  # every file read (it, its includes), resolved
 
     @property
     def main_tree(self) -> TreeDef:

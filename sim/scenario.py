@@ -531,6 +531,11 @@ def _named_start(name_or_file: str) -> tuple[str, str, str]:
     return name_or_file.partition(":")
 
 
+def scenario_file(name_or_file: str) -> Path:
+    """The file a run of scenario ``name_or_file`` (``NAME:START`` too) reads."""
+    return scenario_path(_named_start(name_or_file)[0])
+
+
 def start_source(name_or_file: str) -> tuple[str, int, int]:
     """(file, line, column) where the scenario ``name_or_file`` (``NAME:START`` too) writes
     the start a run takes, for a message about it (its first line for the default start)."""

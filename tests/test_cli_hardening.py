@@ -497,11 +497,24 @@ def test_two_outputs_of_one_run_naming_one_file_are_refused(tmp_path):
 @pytest.mark.parametrize("output", ["--summary", "--log", "--record"])
 def test_an_output_naming_a_file_the_run_reads_is_refused(tmp_path, output):
     """An audit: --summary m.yaml replaced the mission with its own summary, --log f.yaml the
-    faults file with binary."""
+    faults file with binary; a later one, --summary lib.yaml the file the mission includes,
+    --record s.yaml the scenario file it names."""
     mission, faults = tmp_path / "m.yaml", tmp_path / "f.yaml"
-    mission.write_text("main: M\ntrees:\n  M: {Sleep: {msec: 100}}\n")
+    lib, scenario = tmp_path / "lib" / "lib.yaml", tmp_path / "s.yaml"
+    lib.parent.mkdir()
+    lib.write_text("trees:\n  Wait: {Sleep: {msec: 100}}\n")
+    scenario.write_text((HERE.parent / "sim" / "scenarios" / "basin.yaml").read_text())
+    mission.write_text(
+        "scenario: s.yaml:docked\ninclude: lib/lib.yaml\nmain: M\ntrees:\n  M: {SubTree: {id: Wait}}\n"
+    )
     faults.write_text("[]\n")
-    for target, name in ((mission, "MISSION"), (faults, "--faults")):
+    targets = (
+        (mission, "MISSION"),
+        (faults, "--faults"),
+        (lib, "the mission's include"),
+        (scenario, "scenario"),
+    )
+    for target, name in targets:
         before = target.read_text()
         res = icedock("run", mission, "--faults", faults, output, target, "--max-sim-time", 1)
         assert res.returncode == 2 and f"{output} names the {name} file it reads" in res.stderr

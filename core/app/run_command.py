@@ -9,7 +9,6 @@ import signal
 import socket
 import sys
 import urllib.parse
-from pathlib import Path
 
 import click
 from icedock.app import jsonout
@@ -269,7 +268,7 @@ def run(
       icedock run mission.yaml --dry-run     # check everything, fly nothing
     """
     from icedock.app.recording import spawn_viewer
-    from icedock.app.runtime import RecordingOptions, RunOptions
+    from icedock.app.runtime import RecordingOptions, RunOptions, files_read
     from icedock.app.runtime import run as run_mission
 
     if record is None and not live and connect_url is None:  # no recording to take them
@@ -288,14 +287,10 @@ def run(
         if same == path:  # two writers of one file leave neither whole
             click.echo(f"error: {option} and {other} name one file, {path}", err=True)
             sys.exit(EXIT_BAD_INPUT)
-    inputs = {
-        "MISSION": mission,
-        "--faults": faults,
-        "--scenario": scenario,
-        "--localization": localization_file,
-    }
-    read = [(name, Path(p).resolve()) for name, p in inputs.items() if p is not None]
-    for (option, path), (name, source) in itertools.product(written, read):
+    given_inputs = RunOptions(
+        mission=mission, scenario=scenario, faults=faults, localization_file=localization_file
+    )
+    for (option, path), (name, source) in itertools.product(written, files_read(given_inputs)):
         if path == source:  # the run would replace what it reads
             click.echo(f"error: {option} names the {name} file it reads, {path}", err=True)
             sys.exit(EXIT_BAD_INPUT)

@@ -49,7 +49,7 @@ from icedock.estimation.service import LocalizationService
 from icedock.missions import load as load_mission
 from icedock.sim.camera import RendererUnavailable
 from icedock.sim.faults import FaultSchedule, FaultTargets, load_faults
-from icedock.sim.scenario import start_source
+from icedock.sim.scenario import scenario_file, start_source
 from icedock.sim.simulator import SimulationUnstable
 from icedock.vehicle.control import ControlConfig
 from icedock.vehicle.params import Mismatch, load_params
@@ -603,6 +603,25 @@ def localization_config(opts: RunOptions) -> LocalizationConfig:
 def _text(path: Path | None) -> str | None:
     """A file option as the summary and the log name it (null: not given)."""
     return None if path is None else str(path)
+
+
+def files_read(opts: RunOptions) -> list[tuple[str, Path]]:
+    """Every file a run of ``opts`` reads, resolved, with what it is to the run: the mission
+    and its includes, the scenario (named by ``--scenario`` or by the mission), faults and the
+    localization file.  A mission that does not load gives only itself (the run refuses it)."""
+    read = [("MISSION", opts.mission.resolve())]
+    mission = None
+    try:
+        mission = load_mission(opts.mission)
+    except InputError:
+        pass
+    if mission is not None:
+        read += [("the mission's include", p) for p in mission.files if p != read[0][1]]
+        read.append(("scenario", scenario_file(scenario_name(mission, opts.scenario)).resolve()))
+    elif opts.scenario is not None:
+        read.append(("--scenario", scenario_file(opts.scenario).resolve()))
+    given = {"--faults": opts.faults, "--localization": opts.localization_file}
+    return read + [(name, path.resolve()) for name, path in given.items() if path is not None]
 
 
 def check(opts: RunOptions) -> list[Diagnostic]:
