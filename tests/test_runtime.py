@@ -270,6 +270,31 @@ def test_leaf_that_raises_fails_to_the_safe_branch_and_the_run_ends_in_error(tmp
     assert sum(b.num_rows for b in read_chunks(tmp_path / "r.rrd")["/world/vehicle/truth"]) > 0
 
 
+FAULT_THEN_HOLD = [
+    "Script: {code: \"x := 'abc'\"}",
+    "Fallback: [{Script: {code: 'y := x * 2'}}, {HoldPosition: {duration_s: 100}}]",
+]
+FALSE_CLAIM_THEN_HOLD = [
+    "StartDocking: {completion_distance: 10.0}",
+    "FinishDocking: {still_time_s: 0.0, still_speed: 5.0}",
+    "HoldPosition: {duration_s: 100}",
+]
+
+
+@pytest.mark.parametrize(
+    "steps,outcome",
+    # an audit: a fault (a script's type error) or a false claim, then the time limit, ended
+    # "timeout" (exit 1): the fault's error (exit 3), the false claim's failure hid behind it
+    [(FAULT_THEN_HOLD, "error"), (FALSE_CLAIM_THEN_HOLD, "failure")],
+)
+def test_a_run_that_times_out_after_a_fault_or_a_false_claim_says_so(tmp_path, steps, outcome):
+    mission = tmp_path / "m.yaml"
+    body = "".join(f"      - {step}\n" for step in steps)
+    mission.write_text(f"scenario: basin:front\nmain: M\ntrees:\n  M:\n    Sequence:\n{body}")
+    s = Run(RunOptions(mission=mission, max_sim_time=2.0)).execute()
+    assert (s["outcome"], s["tree_status"], s["sim_time_s"]) == (outcome, "RUNNING", 2.0)
+
+
 @pytest.mark.parametrize(
     "kind, text, line",
     [

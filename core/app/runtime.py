@@ -329,22 +329,24 @@ class Run:
         return self._summary(outcome, status, time.perf_counter() - wall0)
 
     def _refuted(self, outcome: Outcome | None) -> bool:
-        """Whether the tree succeeded on a docking claim the simulator does not confirm: the
-        run then fails."""
-        return outcome == "success" and self.world.judge.false_claim()
+        """Whether the tree succeeded, or ran out of time, after a docking claim the simulator
+        does not confirm: the run then fails (a fault's ``error`` and Ctrl-C stand)."""
+        return outcome in ("success", "timeout") and self.world.judge.false_claim()
 
     def _outcome(self, status: Status) -> Outcome | None:
         """How the run ends after this control step (None: it goes on): the tree's result, else
-        the time limit, else Ctrl-C."""
-        if status is not Status.RUNNING:
-            if self.vehicle.executive.faults:
-                return "error"
-            return "failure" if status is not Status.SUCCESS else "success"
+        the time limit, else Ctrl-C.  A node's fault during the run makes a finished tree's
+        result and a timeout an ``error``: the tree went on in a safe branch, its result is
+        not the mission's."""
         sim = self.world.sim
+        if status is not Status.RUNNING:
+            outcome: Outcome = "failure" if status is not Status.SUCCESS else "success"
         # MuJoCo sums its steps in float: 2.9 s is 2.8999… s, and a step more would overshoot
-        if sim.time >= self.opts.max_sim_time - 0.5 * sim.dt:
-            return "timeout"
-        return "interrupted" if self._interrupted else None
+        elif sim.time >= self.opts.max_sim_time - 0.5 * sim.dt:
+            outcome = "timeout"
+        else:
+            return "interrupted" if self._interrupted else None
+        return "error" if self.vehicle.executive.faults else outcome
 
     def _catch_interrupts(self) -> None:
         """Ctrl-C ends the run at the next control step with outcome ``interrupted`` (summary
