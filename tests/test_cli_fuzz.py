@@ -93,13 +93,15 @@ def _named(result, *names: str) -> bool:
 
 
 def _check(result, *names: str) -> None:
-    """No traceback, never an internal error; bad input names what is bad."""
+    """No traceback, never an internal error; bad input names what is bad.  Exit 3 is tick's
+    for a fault the mutated tree met (a script's type error), each printed."""
     assert result.exception is None or isinstance(result.exception, SystemExit), (
         result.exception,
         result.stderr,
     )
     assert "Traceback" not in result.output + result.stderr
-    assert result.exit_code in (0, 1, 2), (result.exit_code, result.stderr)
+    faulted = result.exit_code == 3 and result.stderr.startswith("fault: ")
+    assert result.exit_code in (0, 1, 2) or faulted, (result.exit_code, result.stderr)
     if result.exit_code == 2:
         assert _named(result, *names), (names, result.stderr)
 

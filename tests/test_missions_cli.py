@@ -307,6 +307,19 @@ def test_conversions_refuse_an_output_no_command_would_read_back(tmp_path):
     assert run("import-xml", xml_file, "-o", tmp_path / "back.yaml").exit_code == 0
 
 
+def test_tick_exits_3_after_a_fault_as_run_does(tmp_path):
+    """An audit: the fault (an entry read before it is written) failed the node, the Fallback
+    went on to SUCCESS, and tick exited 0 where icedock run ends the run in error."""
+    path = tmp_path / "m.yaml"
+    path.write_text(
+        "main: M\ntrees:\n  M:\n    Fallback:\n      - Sleep: {msec: '{ms}'}\n"
+        "      - SetBlackboard: {value: '100', output_key: '{ms}'}\n"
+    )
+    result = run("tick", path)
+    assert result.exit_code == 3 and "status: SUCCESS" in result.output
+    assert f"fault: {path}:5:9: " in result.stderr and "'ms' has not been written" in result.stderr
+
+
 def test_tick_reports_the_time_of_its_last_tick_finished_or_not(tmp_path):
     """An audit: a tree still RUNNING after one tick (at t = 0) reported 0.1 s, a step late."""
     path = tmp_path / "sleep.xml"
@@ -333,7 +346,7 @@ def test_text_an_entry_cannot_take_says_why(tmp_path):
         "      - DockingConditions:\n          - ProbabilityScore: {score: '{a}'}\n"
     )
     result = CliRunner().invoke(main, ["tick", str(path)])
-    assert result.exit_code == 1
+    assert result.exit_code == 3  # a fault
     assert "entry 'a' is typed double by a port that reads it: '1.7': value 1.7 out of range" in (
         result.stderr
     )

@@ -571,8 +571,9 @@ def tick_cmd(
 ) -> None:
     """Run a tree of built-in nodes without a vehicle, on a clock advancing --step-ms per tick.
 
-    Prints the final status and the root blackboard, and on stderr the script errors that failed
-    nodes; exits 1 if the tree failed or was still running after --max-ticks.  With --json:
+    Prints the final status and the root blackboard, and on stderr the faults (a script error,
+    an entry read before it was written) that failed nodes; exits 3 if there were any, as
+    icedock run does, else 1 if the tree failed or was still running after --max-ticks.  With --json:
     {"status", "ticks", "time_s", "blackboard", "faults"} on stdout.
     Example: icedock tick examples/retry_demo --set attempts=2
     """
@@ -597,6 +598,8 @@ def tick_cmd(
                 click.echo(f"  {key}: {json.dumps(value, default=str)}")
             for fault in ex.faults:
                 click.echo(f"fault: {fault}", err=True)
+    if ex.faults:  # the tree went on in another branch: its status is not the tree's own
+        sys.exit(exits.EXIT_INTERNAL)
     sys.exit(exits.EXIT_OK if status in (Status.SUCCESS, Status.SKIPPED) else exits.EXIT_FAILURE)
 
 
