@@ -261,11 +261,12 @@ class FaultTargets:
     to the parser, a fault naming another is an error at its line, not a failed build."""
 
     thrusters: tuple[str, ...]
-    tag_ids: tuple[int, ...]
+    tag_ids: tuple[int, ...] | None  # None: the run's scenario is not known (tags unchecked)
 
     @classmethod
-    def of(cls, scenario: Scenario, vehicle: VehicleParams) -> FaultTargets:
-        return cls(tuple(t.name for t in vehicle.thrusters), tuple(t.id for t in scenario.tags))
+    def of(cls, scenario: Scenario | None, vehicle: VehicleParams) -> FaultTargets:
+        tags = None if scenario is None else tuple(t.id for t in scenario.tags)
+        return cls(tuple(t.name for t in vehicle.thrusters), tags)
 
     def problems(self, fault: Fault) -> list[tuple[str, str]]:
         """(field, message) for each name in ``fault`` that is not here."""
@@ -283,7 +284,7 @@ class FaultTargets:
             ids = getattr(fault, f.name)
             unknown = (
                 []
-                if not f.metadata.get("tag_ids") or ids == ALL
+                if not f.metadata.get("tag_ids") or ids == ALL or self.tag_ids is None
                 else sorted(set(ids) - set(self.tag_ids))
             )
             if unknown:

@@ -79,7 +79,8 @@ def test_scenarios_and_missions_list_what_run_accepts(tmp_path):
 def test_dry_run_reports_every_file_error_at_once_and_writes_nothing(tmp_path):
     mission, faults = tmp_path / "m.yaml", tmp_path / "f.yaml"
     mission.write_text("main: M\ntrees:\n  M:\n    Sequence:\n      - GoToWaypont: {x: 1}\n")
-    faults.write_text("- {type: nosuch}\n")
+    # a thruster is the vehicle's: named whatever the scenario (an audit: dropped with it)
+    faults.write_text("- {type: nosuch}\n- {type: thruster_failure, thruster: t9, mode: dead}\n")
     res = icedock(
         "run",
         mission,
@@ -93,9 +94,10 @@ def test_dry_run_reports_every_file_error_at_once_and_writes_nothing(tmp_path):
     )
     assert res.returncode == 2
     errors = [line for line in res.stderr.splitlines() if line.startswith("error: ")]
-    assert len(errors) == 3
+    assert len(errors) == 4
     assert f"{mission}:5:9" in errors[0] and "GoToWaypoint" in errors[0]
     assert "no such scenario" in errors[1] and f"{faults}:1:4" in errors[2]
+    assert f"{faults}:2:28: faults[1].thruster: no thruster 't9'" in errors[3]
     assert not (tmp_path / "s.json").exists()
     # a dry run that builds leaves the outputs of an earlier run as they were
     earlier = {tmp_path / "run.mcap": b"an earlier log", tmp_path / "run.rrd": b"a recording"}

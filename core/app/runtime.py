@@ -636,16 +636,16 @@ def check(opts: RunOptions) -> list[Diagnostic]:
         mission = load_mission(opts.mission)
     except InputError as exc:
         problems += exc.diagnostics
-    targets = None
+    scenario = None
     try:
-        scenario = load_run_scenario(mission, opts.scenario)
+        loaded = load_run_scenario(mission, opts.scenario)
         if mission is not None or opts.scenario is not None:  # else not the run's scenario
-            targets = FaultTargets.of(scenario, load_params())
+            scenario = loaded
     except InputError as exc:
         problems += exc.diagnostics
     try:
-        if opts.faults:
-            load_faults(opts.faults, targets)  # without the scenario, the names go unchecked
+        if opts.faults:  # without the run's scenario, the tags a fault names go unchecked
+            load_faults(opts.faults, FaultTargets.of(scenario, load_params()))
     except InputError as exc:
         problems += exc.diagnostics
     try:
