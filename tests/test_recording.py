@@ -163,6 +163,14 @@ def test_every_documented_entity_path_is_in_a_docking_recording(docking):
         ), p
 
 
+def test_everything_is_on_the_sim_time_timeline_alone(docking):
+    """docs/recording.md says so; an audit found Rerun's wall-clock log_time on the log, the
+    DVL, the camera and the USBL too (and two recordings of one run differing by it)."""
+    _, chunks, _ = docking
+    timelines = {n for batches in chunks.values() for b in batches for n in b.schema.names}
+    assert {"log_time", "log_tick"}.isdisjoint(timelines) and "sim_time" in timelines
+
+
 def test_the_blueprint_travels_with_the_recording(docking):
     _, _, rrd = docking
     from rerun.chunk import RrdReader
@@ -322,6 +330,24 @@ def test_a_recording_says_how_the_run_ended(tmp_path):
     assert res.returncode == 1
     times, log = series(read_chunks(tmp_path / "r.rrd"), "/log", "TextLog:text")
     assert log[-1][0].startswith("run ended at 3.0 s: the time limit") and times[-1] >= 3.0
+
+
+def test_another_run_is_another_recording_for_rerun(tmp_path):
+    """An audit: a nominal and a faulted run of one mission and seed had one recording id, and
+    a viewer given both merged them into one run.  The same run again keeps its id."""
+    from icedock.app.runtime import Run, RunOptions
+    from rerun.chunk import RrdReader
+
+    mission, faults = tmp_path / "hold.yaml", tmp_path / "f.yaml"
+    mission.write_text("main: M\ntrees:\n  M:\n    HoldPosition: {duration_s: 600}\n")
+    faults.write_text("- {type: usbl_dropout, start_s: 0.0}\n")
+    ids = []
+    for i, given in enumerate((None, faults, None)):
+        rrd = tmp_path / f"{i}.rrd"
+        Run(RunOptions(mission=mission, faults=given, max_sim_time=0.5, record=rrd)).execute()
+        (entry,) = RrdReader(rrd).recordings()
+        ids.append(entry.recording_id)
+    assert ids[0] != ids[1] and ids[0] == ids[2] and ids[0].startswith("hold-seed0-")
 
 
 def test_a_recording_of_a_false_claim_ends_saying_so(tmp_path):

@@ -320,6 +320,9 @@ class RunRecorder:
             flush_num_rows=1 << 20,
         )
         self.rec = rr.RecordingStream("icedock", recording_id=run_id, batcher_config=batcher)
+        # one timeline, the simulation's: Rerun's wall-clock log_time made two recordings of one
+        # run differ, and put the entities logged as they happen on a second, meaningless axis
+        self.rec.set_log_time_enabled(False)
         sinks: list[Any] = []
         if options.path is not None:
             Path(options.path).parent.mkdir(parents=True, exist_ok=True)
@@ -890,6 +893,7 @@ def read_chunks(path: str | Path) -> dict[str, list]:
 def attach_recorder(options: RecordingOptions, run: Run) -> RunRecorder:
     """A run's recording: the static scene drawn, the glideslope cones of the tree's checkers,
     the faults, the first tree, and its listeners on the sensors' truth side and the filter."""
+    from icedock.app.runtime import run_id
     from icedock.behaviors.scores import DockingConditions, Glideslope, ScoreChecker
     from icedock.sim.scene import static_shapes, terrains
 
@@ -897,7 +901,7 @@ def attach_recorder(options: RecordingOptions, run: Run) -> RunRecorder:
     sim, camera = world.sim, world.sensors.get("camera")
     r = RunRecorder(
         options,
-        f"{Path(run.opts.mission).stem}-seed{run.opts.seed}",
+        run_id(run.opts),
         world.camera,
         camera.config.rate_hz if camera is not None else 1.0,
         focus=world.scenario.dock.position,

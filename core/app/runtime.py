@@ -18,6 +18,7 @@ component's draws leaves the others' alone.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import signal
 import threading
 import time
@@ -624,6 +625,18 @@ def files_read(opts: RunOptions) -> list[tuple[str, Path]]:
         read.append(("--scenario", scenario_file(opts.scenario).resolve()))
     given = {"--faults": opts.faults, "--localization": opts.localization_file}
     return read + [(name, path.resolve()) for name, path in given.items() if path is not None]
+
+
+def run_id(opts: RunOptions) -> str:
+    """The run's name for Rerun (its recording id): the mission, the seed and a digest of every
+    input (the files' contents, the options).  Another run gets another id: one id for two runs
+    (a nominal and a faulted one of a mission and seed) merges them in a viewer holding both."""
+    digest = hashlib.sha256(
+        repr(dataclasses.replace(opts, record=None, recording=None, log=None)).encode()
+    )
+    for _, path in files_read(opts):
+        digest.update(path.read_bytes() if path.is_file() else b"")
+    return f"{opts.mission.stem}-seed{opts.seed}-{digest.hexdigest()[:8]}"
 
 
 def check(opts: RunOptions) -> list[Diagnostic]:
