@@ -171,6 +171,31 @@ def test_everything_is_on_the_sim_time_timeline_alone(docking):
     assert {"log_time", "log_tick"}.isdisjoint(timelines) and "sim_time" in timelines
 
 
+def test_repeated_rejections_are_logged_at_most_once_a_second(tmp_path):
+    """docs/recording.md; an audit found every χ² rejection logged (156 camera lines in 15 s
+    with the tags' positions told 0.3 m wrong), only the refusals before an innovation held
+    back.  The summary counts every one."""
+    faults = tmp_path / "f.yaml"
+    faults.write_text(
+        "- {type: tag_calibration_error, position_m: 0.3, angle_deg: 5.0, ids: all}\n"
+    )
+    rrd, out = tmp_path / "r.rrd", tmp_path / "s.json"
+    icedock(
+        "run", DOCK, "--faults", faults, "--max-sim-time", 25, "--record", rrd, "--summary", out
+    )
+    summary, chunks = json.loads(out.read_text()), read_chunks(rrd)
+    times, log = series(chunks, "/log", "TextLog:text")
+    logged: dict[tuple[str, str], list[float]] = {}
+    for t, (line,) in zip(times, log):
+        found = re.match(r"(\w+) sample of t=[-\d.]+ s rejected: (\w+)", line)
+        if found:
+            logged.setdefault(found.groups(), []).append(t)
+    camera = summary["sensors"]["camera"]["rejected"]
+    assert camera.get("chi2", 0) > len(logged.get(("camera", "chi2"), [])) > 0
+    for key, at in logged.items():
+        assert np.all(np.diff(at) >= 1.0 - 1e-9), (key, at)
+
+
 def test_the_blueprint_travels_with_the_recording(docking):
     _, _, rrd = docking
     from rerun.chunk import RrdReader

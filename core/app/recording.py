@@ -810,32 +810,39 @@ class RunRecorder:
             ["NIS", f"χ² {NIS_PROBABILITY:.0%} bound"],
         )
         if not event.accepted:
-            self._log(
-                "log",
-                rr.TextLog(
+            held = self._held_back(event.sensor, event.reason, event.t_valid)
+            if held is not None:
+                message = (
                     f"{event.sensor} sample of t={event.t_valid:.2f} s rejected: {event.reason} "
-                    f"(NIS {event.nis:.1f} over {event.dof} dof)",
-                    level="WARN",
-                ),
-            )
+                    f"(NIS {event.nis:.1f} over {event.dof} dof){_more(held)}"
+                )
+                self._log("log", rr.TextLog(message, level="WARN"))
+
+    def _held_back(self, sensor: str, reason: str, t_valid: float) -> int | None:
+        """For a run of one refusal, logged once per :data:`REJECTION_EVERY_S` (a disabled
+        sensor once): the number held back since it was last logged if it is logged now, else
+        None (counted)."""
+        key = (sensor, reason)
+        last, held = self._rejections.get(key, (-np.inf, 0))
+        if t_valid - last < (np.inf if reason == "disabled" else REJECTION_EVERY_S):
+            self._rejections[key] = (last, held + 1)
+            return None
+        self._rejections[key] = (t_valid, 0)
+        return held
 
     def rejection(self, sensor: str, reason: str, t_valid: float) -> None:
         """A sample refused before any innovation, in the log.  A run of the same refusal (a DVL
         without bottom lock refuses every ping) is logged once per :data:`REJECTION_EVERY_S`,
         with the number held back; a disabled sensor is logged once."""
-        key = (sensor, reason)
-        last, held = self._rejections.get(key, (-np.inf, 0))
-        if t_valid - last < (np.inf if reason == "disabled" else REJECTION_EVERY_S):
-            self._rejections[key] = (last, held + 1)
+        held = self._held_back(sensor, reason, t_valid)
+        if held is None:
             return
-        self._rejections[key] = (t_valid, 0)
-        more = f" (and {held} more since the last report)" if held else ""
         if reason == "disabled":
             message = (
                 f"{sensor} samples are withheld from localization (disabled); not logged again"
             )
         else:
-            message = f"{sensor} sample of t={t_valid:.2f} s rejected: {reason}{more}"
+            message = f"{sensor} sample of t={t_valid:.2f} s rejected: {reason}{_more(held)}"
         if np.isfinite(t_valid):
             self.time(t_valid)
         self._log(
@@ -872,6 +879,10 @@ def rrd_complete(path: str | Path) -> bool:
             return RRD_FOOTER in f.read()
     except OSError:
         return False
+
+
+def _more(held: int) -> str:
+    return f" (and {held} more since the last report)" if held else ""
 
 
 def read_chunks(path: str | Path) -> dict[str, list]:
