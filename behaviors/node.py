@@ -387,6 +387,9 @@ class BtNode(py_trees.behaviour.Behaviour):
             raise TypeError(
                 f"{type(self).__name__} returned {result!r}, not RUNNING/SUCCESS/FAILURE/SKIPPED"
             ) from None
+        if self.feedback_message and result is not Status.FAILURE:
+            # it says why the node last failed: a retry that succeeds leaves no stale reason
+            self.feedback_message = ""
         changed = result is not self.result
         self.result = result
         if changed and self.context.on_status is not None:

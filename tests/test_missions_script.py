@@ -281,6 +281,31 @@ def test_runtime_script_error_fails_the_node_with_the_key(tmp_path):
     ]
 
 
+def test_a_fault_s_reason_goes_once_the_node_succeeds(tmp_path):
+    """The feedback message says why a node last failed; an audit found a score abort's reason
+    beside the checker in the recording's tree after the retry had docked."""
+    mission = load(
+        write(
+            tmp_path,
+            """\
+            trees:
+              Main:
+                RetryUntilSuccessful:
+                  num_attempts: 2
+                  child:
+                    Fallback:
+                      - Script: {name: Count, code: "count = 1"}
+                      - Sequence: [{Script: {code: "count := 0"}}, AlwaysFailure]
+            """,
+        ),
+        TEST_REGISTRY,
+    )
+    with Executive(mission, registry=TEST_REGISTRY) as ex:
+        (count,) = [n for n in ex.root.iterate() if n.name == "Count"]
+        assert ex.run(0.1, max_ticks=10) is Status.SUCCESS
+        assert len(ex.faults) == 1 and count.feedback_message == ""
+
+
 def test_post_condition_error_fails_the_node(tmp_path):
     statuses, _, _, faults = tick_all(
         tmp_path,
