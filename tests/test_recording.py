@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import os
 import re
 import socket
 import subprocess
@@ -410,8 +411,6 @@ def test_view_web_on_a_port_in_use_is_bad_input(docking):
 @pytest.mark.parametrize("web", [False, True])
 def test_the_viewer_listens_on_this_machine_only(docking, monkeypatch, web):
     """Rerun's servers bind every interface by default; a recording is nobody else's."""
-    import os
-
     from click.testing import CliRunner
     from icedock.app.cli import main
 
@@ -424,6 +423,7 @@ def test_the_viewer_listens_on_this_machine_only(docking, monkeypatch, web):
         raise SystemExit(0)
 
     monkeypatch.setattr(os, "execve", execve)
+    monkeypatch.setenv("DISPLAY", ":0")  # the native viewer's, which it would open
     res = CliRunner().invoke(main, ["view", str(rrd), *(["--web"] if web else [])])
     [argv] = started
     assert res.exit_code == 0 and argv.count("--bind") == 1
@@ -439,6 +439,60 @@ def test_view_refuses_a_file_that_is_not_a_recording(tmp_path):
         and "not a Rerun recording" in res.stderr
         and "Traceback" not in res.stderr
     )
+
+
+@pytest.mark.parametrize(
+    "cut, env, args, message",
+    [
+        # an audit: Rerun's magic bytes, then junk: the viewer served an empty page, exit 0
+        ("junk", {"DISPLAY": ":0"}, [], "not a readable Rerun recording: Invalid encoding"),
+        # ... and exit 1 (a failed mission's) after winit's panic, for want of a display
+        (None, {"DISPLAY": "", "WAYLAND_DISPLAY": ""}, [], "no display"),
+        (None, {"DISPLAY": ":0"}, ["--port", "9091"], "--port: the web viewer's port"),
+    ],
+)
+def test_view_refuses_what_the_viewer_cannot_show(docking, tmp_path, cut, env, args, message):
+    _, _, rrd = docking
+    target = rrd
+    if cut == "junk":
+        target = tmp_path / "junk.rrd"
+        target.write_bytes(rrd.read_bytes()[:4] + np.random.default_rng(0).bytes(5000))
+    res = subprocess.run(
+        [sys.executable, "-m", "icedock", "view", str(target), *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={**os.environ, **env},
+    )
+    assert res.returncode == 2 and message in res.stderr and "Traceback" not in res.stderr
+
+
+def test_view_takes_the_recording_of_a_killed_run(tmp_path, monkeypatch):
+    """SIGKILL leaves no footer; Rerun reads such a file whole, and the viewer shows it."""
+    from click.testing import CliRunner
+    from icedock.app.cli import main
+
+    rrd, mission = tmp_path / "killed.rrd", tmp_path / "hold.yaml"
+    mission.write_text("main: M\ntrees:\n  M:\n    HoldPosition: {duration_s: 3000}\n")
+    run = subprocess.Popen(
+        [sys.executable, "-m", "icedock", "run", str(mission), "--record", str(rrd)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    deadline = time.monotonic() + 120
+    while (not rrd.exists() or rrd.stat().st_size < 100_000) and time.monotonic() < deadline:
+        time.sleep(0.5)
+    run.kill()
+    run.wait()
+    assert b"RRF2FOOT" not in rrd.read_bytes()[-64:]  # no footer: cut off as the run died
+
+    def execve(path, argv, env):  # the viewer the command would become
+        raise SystemExit(0)
+
+    monkeypatch.setattr(os, "execve", execve)
+    monkeypatch.setenv("DISPLAY", ":0")
+    res = CliRunner().invoke(main, ["view", str(rrd)])
+    assert res.exit_code == 0 and res.stderr == ""
 
 
 def test_connect_streams_the_same_run_to_a_listening_server(tmp_path):

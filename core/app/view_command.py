@@ -8,8 +8,37 @@ from pathlib import Path
 
 import click
 from icedock.app.exits import EXIT_BAD_INPUT
+from icedock.app.params import given
 
 RRD_MAGIC = b"RRF2"  # the first bytes of every .rrd Rerun writes
+
+
+def _display() -> bool:
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def _unreadable(recording: Path) -> str | None:
+    """Why Rerun's own reader cannot list the recordings in the file (None: it can).  A file
+    cut off within its last message (a disk that filled) is read up to it, with a warning."""
+    import warnings
+
+    from rerun.chunk import RrdReader
+
+    try:
+        with warnings.catch_warnings():  # a file without a footer (a killed run) is read whole
+            warnings.simplefilter("ignore")
+            found = RrdReader(recording).recordings()
+    except RuntimeError as exc:
+        reason = str(exc).removeprefix(f"Failed to read RRD file at {recording}: ")
+        if "exceeds file size" not in reason:
+            return reason
+        click.echo(
+            f"warning: {recording} ends within a message ({reason}): the viewer shows what "
+            "precedes it",
+            err=True,
+        )
+        return None
+    return None if found else "it holds no recording"
 
 
 @click.command("view")
@@ -46,6 +75,20 @@ def view(recording: Path, web: bool, port: int) -> None:
         sys.exit(EXIT_BAD_INPUT)
     if magic != RRD_MAGIC:
         click.echo(f"error: {recording}: not a Rerun recording (.rrd)", err=True)
+        sys.exit(EXIT_BAD_INPUT)
+    if given("port") and not web:
+        click.echo("error: --port: the web viewer's port; give --web too", err=True)
+        sys.exit(EXIT_BAD_INPUT)
+    if not web and sys.platform.startswith("linux") and not _display():
+        click.echo(
+            "error: no display (neither DISPLAY nor WAYLAND_DISPLAY is set) for the native "
+            f"viewer; serve it to a browser: icedock view {recording} --web",
+            err=True,
+        )
+        sys.exit(EXIT_BAD_INPUT)
+    problem = _unreadable(recording)
+    if problem is not None:
+        click.echo(f"error: {recording}: not a readable Rerun recording: {problem}", err=True)
         sys.exit(EXIT_BAD_INPUT)
     from icedock.app.recording import (
         LOCAL_ONLY,
