@@ -856,17 +856,21 @@ class RunRecorder:
         """Send the buffered columns and flush the stream (a live viewer gets
         :data:`FLUSH_TIMEOUT_S` s to take the rest), then disconnect."""
         self._columns.flush()
+        why = "its message above says why"
         try:  # a viewer that went away must not hold the run's end; the file is written by then
             self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S if self._streaming else 1e38)
         except Exception as exc:  # noqa: BLE001 (Rerun raises a bare RuntimeError)
-            print(
-                f"warning: the live viewer did not take the whole recording: {exc}", file=sys.stderr
-            )
+            why = str(exc)  # the file's writer or the viewer's: the file's check below tells
+            if self._streaming:
+                print(
+                    f"warning: the live viewer did not take the whole recording: {exc}",
+                    file=sys.stderr,
+                )
         self.rec.disconnect()
         # Rerun's file sink fails on a thread of its own (a disk that filled), saying so on
         # stderr only: a file without its footer is one it could not finish
         if self.options.path is not None and not rrd_complete(self.options.path):
-            raise OSError(errno.EIO, "Rerun could not finish the file (its message above says why)")
+            raise OSError(errno.EIO, f"Rerun could not finish the file ({why})")
 
 
 def rrd_complete(path: str | Path) -> bool:
