@@ -131,6 +131,10 @@ def test_a_lake_recording_draws_the_bottom_and_the_transceiver_where_they_are(tm
         positions[:, 2], bottom_depth(LAKE, positions[:, 0], positions[:, 1]), atol=1e-3
     )
     assert sum(b.num_rows for b in chunks["/world/ice/boxes"]) > 0  # the ice, as wireframes
+    # the post the dock hangs from, fixed to MuJoCo's world body, is drawn with the dock
+    assert "/world/dock/capsules" in chunks and not any(
+        e.startswith("/world/world") for e in chunks
+    )
     usbl = chunks["/world/usbl_transceiver"]
     point = [v for b in usbl for v in b.column("Points3D:positions").to_pylist() if v][0]
     np.testing.assert_allclose(point[0], SCENARIO.usbl.position, atol=1e-6)

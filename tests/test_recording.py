@@ -376,6 +376,19 @@ def test_another_run_is_another_recording_for_rerun(tmp_path):
     assert ids[0] != ids[1] and ids[0] == ids[2] and ids[0].startswith("hold-seed0-")
 
 
+def test_a_checker_named_with_a_slash_or_spaces_has_one_entity(tmp_path):
+    """An audit: a Glideslope named "cone 1/left [x]" drew its cone at a nested path, Rerun
+    warning on stderr; its entity takes the name as the score entry does."""
+    mission, rrd = tmp_path / "m.yaml", tmp_path / "r.rrd"
+    mission.write_text(
+        "scenario: basin:front\nmain: M\ntrees:\n  M:\n    DockingConditions:\n"
+        "      - Glideslope: {name: 'cone 1/left [x]'}\n"
+    )
+    res = icedock("run", mission, "--max-sim-time", 0.5, "--record", rrd)
+    cones = [e for e in read_chunks(rrd) if e.startswith("/world/docking/glideslope/")]
+    assert cones == ["/world/docking/glideslope/cone_1_left__x_"], res.stderr
+
+
 def test_a_recording_of_a_false_claim_ends_saying_so(tmp_path):
     """The tree succeeds on a claim the simulator refutes: the run fails, and the recording's
     last line must not say the tree succeeded and leave it there."""

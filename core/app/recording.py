@@ -409,7 +409,10 @@ class RunRecorder:
         enclosures = ("basin", "ice")  # drawn as wireframes, so they do not hide the dock
         for s in shapes:
             if not s.name.startswith("tag_"):  # tags are drawn below, with their ids
-                group = next((e for e in enclosures if s.name.startswith(e + "_")), s.body)
+                # by body; a geom fixed to MuJoCo's world body by its name's first word (the
+                # lake's dock_hanger is the dock's; "world/world/capsules" said nothing)
+                own = s.name.split("_")[0] if s.body == "world" else s.body
+                group = next((e for e in enclosures if s.name.startswith(e + "_")), own)
                 groups.setdefault((group, s.kind), []).append(s)
         for (group, kind), members in groups.items():
             self._shapes(
@@ -533,7 +536,8 @@ class RunRecorder:
         strips = [ring(x) for x in np.linspace(0.0, max_range_m, 5)]
         strips += [np.array([[-apex_m, 0.0, 0.0], p]) for p in ring(max_range_m)[:-1:3]]
         self.rec.log(
-            f"world/docking/glideslope/{name}",
+            # the name as its score's entry has it: "/" or a space made another path, or none
+            f"world/docking/glideslope/{score_key(name).removeprefix('@score_')}",
             rr.LineStrips3D(
                 [dock.position + s @ dock.c_d_n.T for s in strips],
                 colors=[(90, 90, 230, 120)],
