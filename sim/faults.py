@@ -280,19 +280,18 @@ class FaultTargets:
                     + f"; the vehicle's: {', '.join(self.thrusters)}",
                 )
             )
+        known = self.tag_ids
         for f in dataclasses.fields(fault):
             ids = getattr(fault, f.name)
-            unknown = (
-                []
-                if not f.metadata.get("tag_ids") or ids == ALL or self.tag_ids is None
-                else sorted(set(ids) - set(self.tag_ids))
-            )
+            if known is None or not f.metadata.get("tag_ids") or ids == ALL:
+                continue
+            unknown = sorted(set(ids) - set(known))
             if unknown:
                 out.append(
                     (
                         f.name,
                         f"no tag {', '.join(map(str, unknown))} in the scenario; its tags: "
-                        + (", ".join(map(str, sorted(self.tag_ids))) or "none"),
+                        + (", ".join(map(str, sorted(known))) or "none"),
                     )
                 )
         return out

@@ -505,7 +505,8 @@ def test_an_output_naming_a_file_the_run_reads_is_refused(tmp_path, output):
     lib.write_text("trees:\n  Wait: {Sleep: {msec: 100}}\n")
     scenario.write_text((HERE.parent / "sim" / "scenarios" / "basin.yaml").read_text())
     mission.write_text(
-        "scenario: s.yaml:docked\ninclude: lib/lib.yaml\nmain: M\ntrees:\n  M: {SubTree: {id: Wait}}\n"
+        "scenario: s.yaml:docked\ninclude: lib/lib.yaml\n"
+        "main: M\ntrees:\n  M: {SubTree: {id: Wait}}\n"
     )
     faults.write_text("[]\n")
     targets = (

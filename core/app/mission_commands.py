@@ -573,8 +573,8 @@ def tick_cmd(
 
     Prints the final status and the root blackboard, and on stderr the faults (a script error,
     an entry read before it was written) that failed nodes; exits 3 if there were any, as
-    icedock run does, else 1 if the tree failed or was still running after --max-ticks.  With --json:
-    {"status", "ticks", "time_s", "blackboard", "faults"} on stdout.
+    icedock run does, else 1 if the tree failed or was still running after --max-ticks.
+    With --json: {"status", "ticks", "time_s", "blackboard", "faults"} on stdout.
     Example: icedock tick examples/retry_demo --set attempts=2
     """
     blackboard = dict(_assignment(a) for a in assignments)
