@@ -95,10 +95,32 @@ def read_text(path: str | Path) -> str:
 
 def shown(value: Any, limit: int = 60) -> str:
     """``repr(value)`` for a message, cut to ``limit`` characters: a value written wrong may be
-    a whole subtree of the file, and the message points to its line anyway."""
-    # YAML reads 2024-01-01 as a date: say it as written, not as Python's repr
-    text = f"{value.isoformat()} (a date)" if isinstance(value, datetime.date) else repr(value)
+    a whole subtree of the file, and the message points to its line anyway.  Built to the
+    limit, never whole: YAML aliases nest a 700-byte file into 10⁹ items (or into itself)."""
+    text = _bounded(value, limit + 1)
     return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def _bounded(value: Any, budget: int) -> str:
+    """repr(value), or its first ``budget`` characters or more (each container level costs one
+    character, so a list holding itself ends)."""
+    if isinstance(value, datetime.date):  # YAML reads 2024-01-01 as a date: say it as written
+        return f"{value.isoformat()} (a date)"
+    if isinstance(value, (dict, list, tuple)):
+        is_map = isinstance(value, dict)
+        opening, closing = ("{", "}") if is_map else ("[", "]") if isinstance(value, list) else ("(", ")")
+        text = opening
+        items = value.items() if is_map else ((None, v) for v in value)
+        for i, (key, item) in enumerate(items):
+            if len(text) >= budget:
+                return text
+            text += ", " if i else ""
+            if is_map:
+                text += _bounded(key, budget - len(text)) + ": "
+            text += _bounded(item, budget - len(text))
+        return text + closing
+    text = repr(value)
+    return text[: max(budget, 1)]
 
 
 def read_yaml(path: str | Path) -> Any:
@@ -353,7 +375,7 @@ def build(
         src.error(
             parent if parent is not None else node,
             key,
-            f"{label}: expected a mapping, got {node!r}",
+            f"{label}: expected a mapping, got {shown(node)}",
         )
         return _MISSING
     hints = typing.get_type_hints(cls)
@@ -444,13 +466,14 @@ def load(cls: type, path: str | Path, section: str | None = None) -> Any:
     """Read ``path`` (optionally one top-level ``section`` of it) into dataclass ``cls``."""
     src = Source(str(path))
     node = read_yaml(path)
+    parent = None
     if section is not None:
         if not isinstance(node, dict) or section not in node:
             raise InputError(
                 [Diagnostic(str(path), 1, 1, f"missing top-level section '{section}'")]
             )
-        node = node[section]
-    obj = build(cls, node, src)
+        parent, node = node, node[section]  # a section that is no mapping: the error is at it
+    obj = build(cls, node, src, parent=parent, key=section)
     src.raise_if_any()
     return obj
 

@@ -32,25 +32,40 @@ AIDING_SENSORS: dict[str, frozenset[str]] = {
 @dataclass(frozen=True)
 class ImuConfig(Ranged):
     """The INS's IMU error model, per axis: white-noise densities, bias random walks and the
-    biases' initial 1σ."""
+    biases' initial 1σ.
 
-    gyro_noise_density: float = field(default=3e-4, metadata={"min": 0.0, "unit": "rad/s/√Hz"})
-    accel_noise_density: float = field(default=2e-3, metadata={"min": 0.0, "unit": "m/s²/√Hz"})
-    gyro_bias_walk: float = field(default=3e-6, metadata={"min": 0.0, "unit": "rad/s²/√Hz"})
-    accel_bias_walk: float = field(default=3e-5, metadata={"min": 0.0, "unit": "m/s³/√Hz"})
+    The bounds of this module's noise figures: a measurement's σ and a state's initial 1σ are
+    positive (zero makes a singular covariance, and the filter diverged on it); the largest
+    are two or more orders beyond a consumer MEMS unit or sensor, so that no square or
+    covariance leaves the floats (an audit: 1e300 overflowed, 1e100 diverged)."""
+
+    gyro_noise_density: float = field(
+        default=3e-4, metadata={"min": 1e-8, "max": 0.1, "unit": "rad/s/√Hz"}
+    )
+    accel_noise_density: float = field(
+        default=2e-3, metadata={"min": 1e-7, "max": 1.0, "unit": "m/s²/√Hz"}
+    )
+    gyro_bias_walk: float = field(
+        default=3e-6, metadata={"min": 0.0, "max": 1e-2, "unit": "rad/s²/√Hz"}
+    )
+    accel_bias_walk: float = field(
+        default=3e-5, metadata={"min": 0.0, "max": 1.0, "unit": "m/s³/√Hz"}
+    )
     gyro_bias_sigma: float = field(
-        default=5e-4, metadata={"min": 0.0, "unit": "rad/s"}
+        default=5e-4, metadata={"min": 1e-8, "max": 0.5, "unit": "rad/s"}
     )  # initial 1σ
     accel_bias_sigma: float = field(
-        default=0.02, metadata={"min": 0.0, "unit": "m/s²"}
+        default=0.02, metadata={"min": 1e-7, "max": 10.0, "unit": "m/s²"}
     )  # initial 1σ
     rate: float = field(
         default=100.0, metadata={"min": 1.0, "max": 1000.0, "unit": "Hz"}
     )  # nominal; sizes buffers
     # A sample beyond these is no measurement (a unit's range is ±2000 °/s and ±16 g at most):
     # refused as out_of_range, as a real driver's saturation flag would make it.
-    max_rate: float = field(default=35.0, metadata={"min": 0.1, "unit": "rad/s"})
-    max_specific_force: float = field(default=160.0, metadata={"min": 10.0, "unit": "m/s²"})
+    max_rate: float = field(default=35.0, metadata={"min": 0.1, "max": 100.0, "unit": "rad/s"})
+    max_specific_force: float = field(
+        default=160.0, metadata={"min": 10.0, "max": 2000.0, "unit": "m/s²"}
+    )
 
     def in_range(self, gyro: np.ndarray, accel: np.ndarray) -> np.ndarray:
         """Whether each sample (the last axis: x, y, z) is inside the unit's range; NaN is not."""
@@ -68,19 +83,21 @@ class DvlConfig(Ranged):
     # Largest acceleration the nominal vehicle can reach per body axis (thrust against drag);
     # the vehicle package provides it from nominal parameters.
     max_acceleration: tuple[float, float, float] = (0.5, 0.5, 0.5)  # m/s²
-    acceleration_margin: float = field(default=0.2, metadata={"min": 0.0, "unit": "m/s²"})
+    acceleration_margin: float = field(
+        default=0.2, metadata={"min": 0.0, "max": 100.0, "unit": "m/s²"}
+    )
     gate_probability: float = field(default=0.9999, metadata={"min": 0.5, "max": 1.0})
     position_b: tuple[float, float, float] = DVL_POSITION_B  # m, lever arm in b
     # 1σ of the scale-factor error, a state (a 600 kHz DVL's datasheet: ±0.1 % … 0.2 %)
-    scale_sigma: float = field(default=0.001, metadata={"min": 0.0})
+    scale_sigma: float = field(default=0.001, metadata={"min": 1e-6, "max": 0.5})
     # Robust fallback of the χ² gate (as for USBL): this many χ²-rejected samples within the
     # window whose innovations agree with each other mean the filter's velocity is wrong.
-    consensus_count: int = field(default=5, metadata={"min": 2})
+    consensus_count: int = field(default=5, metadata={"min": 2, "max": 1000})
     consensus_window: float = field(default=2.0, metadata={"min": 0.0, "max": 600.0, "unit": "s"})
     # The paper's simple rule instead of all of the above (the paper-replica configuration):
     # reject a sample whose speed exceeds the predicted speed by more than this, fuse
     # every other one (no χ² gate, no consensus).  None: icedock's checks.
-    jump_mps: float | None = field(default=None, metadata={"min": 0.0, "unit": "m/s"})
+    jump_mps: float | None = field(default=None, metadata={"min": 0.0, "max": 100.0, "unit": "m/s"})
 
 
 @dataclass(frozen=True)
@@ -92,10 +109,12 @@ class WaterTrackConfig(Ranged):
     through the DVL's checks (``dvl``: gate, acceleration bound, consensus)."""
 
     enabled: bool = True
-    current_sigma: float = field(default=0.1, metadata={"min": 0.0, "unit": "m/s"})  # initial 1σ
+    current_sigma: float = field(
+        default=0.1, metadata={"min": 1e-4, "max": 10.0, "unit": "m/s"}
+    )  # initial 1σ
     # The tracked water's velocity wanders: a first-order process of 1σ s and time constant τ
     # walks at √(2/τ)·s; 5 mm/s over 60 s is 0.9 mm/s/√s.
-    current_walk: float = field(default=1e-3, metadata={"min": 0.0, "unit": "m/s/√s"})
+    current_walk: float = field(default=1e-3, metadata={"min": 0.0, "max": 1.0, "unit": "m/s/√s"})
 
 
 @dataclass(frozen=True)
@@ -106,16 +125,22 @@ class PressureConfig(Ranged):
     water_density: float = field(
         default=1000.0, metadata={"min": 900.0, "max": 1100.0, "unit": "kg/m³"}
     )
-    atmospheric_pressure: float = field(default=101325.0, metadata={"min": 0.0, "unit": "Pa"})
-    sigma: float = field(default=20.0, metadata={"min": 0.0, "unit": "Pa"})
+    atmospheric_pressure: float = field(
+        default=101325.0, metadata={"min": 3e4, "max": 1.2e5, "unit": "Pa"}
+    )
+    sigma: float = field(default=20.0, metadata={"min": 0.1, "max": 1e5, "unit": "Pa"})
     # The atmospheric offset: initial 1σ and a walk for short fluctuations.
-    offset_sigma: float = field(default=300.0, metadata={"min": 0.0, "unit": "Pa"})
-    offset_walk: float = field(default=2.0, metadata={"min": 0.0, "unit": "Pa/√s"})
+    offset_sigma: float = field(default=300.0, metadata={"min": 0.1, "max": 1e5, "unit": "Pa"})
+    offset_walk: float = field(default=2.0, metadata={"min": 0.0, "max": 1e3, "unit": "Pa/√s"})
     # Its rate, a state too: weather moves the air pressure in ramps (a rapid change is
     # ~2 hPa/h = 0.06 Pa/s, a storm front ~10 hPa/h).  The 1σ covers 72 hPa/h, so a
     # 120 hPa/h ramp is a 1.7σ draw, not a model violation; the walk lets the rate change.
-    offset_rate_sigma: float = field(default=2.0, metadata={"min": 0.0, "unit": "Pa/s"})
-    offset_rate_walk: float = field(default=0.01, metadata={"min": 0.0, "unit": "Pa/s/√s"})
+    offset_rate_sigma: float = field(
+        default=2.0, metadata={"min": 1e-4, "max": 1e3, "unit": "Pa/s"}
+    )
+    offset_rate_walk: float = field(
+        default=0.01, metadata={"min": 0.0, "max": 100.0, "unit": "Pa/s/√s"}
+    )
     gate_probability: float = field(default=0.9999, metadata={"min": 0.5, "max": 1.0})
 
 
@@ -130,7 +155,7 @@ class UsblConfig(Ranged):
     gate_probability: float = field(default=0.999, metadata={"min": 0.5, "max": 1.0})
     # Robust fallback: this many gate-rejected fixes within the window that agree with each
     # other are a genuine correction (after long dead reckoning), not an outlier.
-    consensus_count: int = field(default=3, metadata={"min": 2})
+    consensus_count: int = field(default=3, metadata={"min": 2, "max": 1000})
     consensus_window: float = field(default=10.0, metadata={"min": 0.0, "max": 600.0, "unit": "s"})
     # The estimate the vehicle flies on takes each fix's position correction over this time
     # constant instead of at once (estimation/output.py, the paper's "jitter"); the filter
@@ -155,13 +180,13 @@ class ZeroVelocityConfig(Ranged):
     enabled: bool = True
     hold: float = field(default=1.0, metadata={"min": 0.0, "max": 60.0, "unit": "s"})
     max_gap: float = field(default=0.5, metadata={"min": 0.0, "max": 10.0, "unit": "s"})
-    sigma: float = field(default=0.005, metadata={"min": 1e-4, "unit": "m/s"})
+    sigma: float = field(default=0.005, metadata={"min": 1e-4, "max": 1.0, "unit": "m/s"})
     # Longest latency of a report (the dock's link); sizes the velocity buffer.
     max_delay: float = field(default=1.0, metadata={"min": 0.0, "max": 10.0, "unit": "s"})
     gate_probability: float = field(default=0.9999, metadata={"min": 0.5, "max": 1.0})
     # So many gate-rejected reports in a row while held: the filter's velocity is wrong, not
     # the switch (a hull pressed on a fixed stop), and it is corrected.
-    consensus_count: int = field(default=5, metadata={"min": 2})
+    consensus_count: int = field(default=5, metadata={"min": 2, "max": 1000})
 
 
 @dataclass(frozen=True)
@@ -177,15 +202,19 @@ class MarkerConfig(Ranged):
     mode: Literal["persistent", "schmidt", "per_frame"] = "schmidt"
     gate_probability: float = field(default=0.9999, metadata={"min": 0.5, "max": 1.0})
     # Re-linearisations of a frame's update at the posterior (iterated UKF); 0 = plain UKF.
-    iterations: int = field(default=3, metadata={"min": 0})
+    iterations: int = field(default=3, metadata={"min": 0, "max": 20})
     # Re-anchoring: with this many tags in view and a tag NIS beyond this χ² probability,
     # position and heading are re-initialised from the tags.
-    reinit_min_tags: int = field(default=2, metadata={"min": 1})
+    reinit_min_tags: int = field(default=2, metadata={"min": 1, "max": 100})
     reinit_probability: float = field(default=1.0 - 1e-9, metadata={"min": 0.5, "max": 1.0})
-    reinit_sigma_position: float = field(default=0.5, metadata={"min": 0.0, "unit": "m"})
-    reinit_sigma_yaw: float = field(default=np.deg2rad(10.0), metadata={"min": 0.0, "unit": "rad"})
+    reinit_sigma_position: float = field(
+        default=0.5, metadata={"min": 1e-3, "max": 100.0, "unit": "m"}
+    )
+    reinit_sigma_yaw: float = field(
+        default=np.deg2rad(10.0), metadata={"min": 1e-4, "max": np.pi, "unit": "rad"}
+    )
     view_timeout: float = field(
-        default=0.5, metadata={"min": 0.0, "unit": "s"}
+        default=0.5, metadata={"min": 0.0, "max": 600.0, "unit": "s"}
     )  # health's tags_in_view
     # The tag detector's calibration: corner bias and scatter by tag size (docs/camera.md).
     detector: DetectorModel = field(default_factory=DetectorModel)

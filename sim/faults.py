@@ -297,35 +297,45 @@ class FaultTargets:
         return out
 
 
-def parse_faults(node: Any, src: Source, targets: FaultTargets | None = None) -> tuple[Fault, ...]:
+def parse_faults(
+    node: Any,
+    src: Source,
+    targets: FaultTargets | None = None,
+    label: str = "faults",
+    written_at: tuple[Any, Any] = (None, None),
+) -> tuple[Fault, ...]:
     """Faults from a YAML node (a list, or a mapping with a ``faults`` list); problems go to
-    ``src``, among them names that ``targets`` does not hold."""
+    ``src``, among them names that ``targets`` does not hold.  ``label`` names the list in
+    messages (a campaign's ``cases[2].faults``); ``written_at``, (mapping, key), is where a
+    node without a position of its own (a number) is written."""
     if isinstance(node, dict) and "faults" in node:
         for key in node:  # the faults and nothing else: a 'fault:' beside them is a typo
             if key != "faults":
                 src.error(node, key, f"unknown top-level key '{key}': a fault file holds 'faults:'")
-        node = node["faults"]
+        node, written_at = node["faults"], (node, "faults")
     if node is None:
         return ()
     if not isinstance(node, list):
-        got = "a mapping" if isinstance(node, dict) else repr(node)
-        src.error(node, None, f"faults: expected a list of faults (- type: ...), got {got}")
+        got = "a mapping" if isinstance(node, dict) else shown(node)
+        at = (node, None) if isinstance(node, dict) or written_at[0] is None else written_at
+        src.error(*at, f"{label}: expected a list of faults (- type: ...), got {got}")
         return ()
     faults = []
     for i, entry in enumerate(node):
         if not isinstance(entry, dict):
-            src.error(node, i, f"faults[{i}]: expected a mapping with a 'type', got {entry!r}")
+            src.error(node, i, f"{label}[{i}]: expected a mapping with a 'type', got {shown(entry)}")
             continue
         kind = entry.get("type")
         if kind is None:
-            src.error(entry, None, f"faults[{i}]: missing 'type' (one of {', '.join(FAULT_TYPES)})")
+            src.error(entry, None, f"{label}[{i}]: missing 'type' (one of {', '.join(FAULT_TYPES)})")
             continue
         cls = FAULT_TYPES.get(kind) if isinstance(kind, str) else None
         if cls is None:
             src.error(
                 entry,
                 "type",
-                f"faults[{i}]: unknown fault type {kind!r}" + did_you_mean(str(kind), FAULT_TYPES),
+                f"{label}[{i}]: unknown fault type {shown(kind)}"
+                + (did_you_mean(kind, FAULT_TYPES) if isinstance(kind, str) else ""),
             )
             continue
         bad = [
@@ -334,18 +344,18 @@ def parse_faults(node: Any, src: Source, targets: FaultTargets | None = None) ->
             if f.metadata.get("tag_ids") and f.name in entry and _tag_ids_problem(entry[f.name])
         ]
         for name in bad:
-            src.error(entry, name, f"faults[{i}].{name}: {_tag_ids_problem(entry[name])}")
+            src.error(entry, name, f"{label}[{i}].{name}: {_tag_ids_problem(entry[name])}")
         checked = entry
         if bad:  # report the rest of the entry without repeating the ids problem
             checked = entry.copy()
             for name in bad:
                 del checked[name]
-        fault = build(cls, checked, src, f"faults[{i}]({kind})")
+        fault = build(cls, checked, src, f"{label}[{i}]({kind})")
         if not isinstance(fault, Fault) or bad:
             continue
         missing = targets.problems(fault) if targets is not None else []
         for name, message in missing:
-            src.error(entry, name, f"faults[{i}].{name}: {message}")
+            src.error(entry, name, f"{label}[{i}].{name}: {message}")
         if not missing:
             faults.append(fault)
     return tuple(faults)

@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import replace
 from pathlib import Path
 
@@ -295,3 +296,37 @@ def test_a_tag_with_a_clipped_corner_is_dropped_not_the_frame():
     assert h.reinitializations == 0
     frames = [e for e in result.events if e.sensor == "camera"]
     assert len(frames) >= 60 and all(e.accepted and e.reason == "ok" for e in frames)
+
+
+# the noise figures and initial 1σ whose bounds keep the filter's numbers representable
+NOISE_FIELDS = {
+    "imu": ("gyro_noise_density", "accel_noise_density", "gyro_bias_walk", "accel_bias_walk",
+            "gyro_bias_sigma", "accel_bias_sigma"),
+    "dvl": ("scale_sigma",),
+    "water_track": ("current_sigma", "current_walk"),
+    "pressure": ("sigma", "offset_sigma", "offset_walk", "offset_rate_sigma", "offset_rate_walk"),
+    "zero_velocity": ("sigma",),
+    "markers": ("reinit_sigma_position", "reinit_sigma_yaw"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("bound", ["min", "max"])
+def test_every_noise_figure_at_its_bound_keeps_the_filter_finite(bound):
+    """An audit: pressure σ 0 (then the least allowed) and densities of 1e100 diverged to 1e18 m
+    with hundreds of covariance repairs, 1e300 overflowed; the bounds are where it still holds."""
+    cfg = LocalizationConfig(aiding="full")
+    for section, names in NOISE_FIELDS.items():
+        part = getattr(cfg, section)
+        meta = {f.name: f.metadata for f in dataclasses.fields(part)}
+        cfg = replace(cfg, **{section: replace(part, **{n: meta[n][bound] for n in names})})
+    result = run_service(generate(7, NavScenario(duration=10.0)), cfg, P0)
+    assert np.isfinite(result.error).all() and np.isfinite(result.covariance).all()
+    assert result.service.health().covariance_repairs == 0
+    assert np.abs(result.error[:, :3]).max() < 1.0  # 10 s, with tags, DVL and USBL in view
+
+
+def test_a_noise_figure_beyond_its_bound_is_refused_at_its_line():
+    with pytest.raises(config.InputError) as exc:
+        config.load_text(LocalizationConfig, "imu:\n  accel_noise_density: 1.0e+300\n", "c.yaml")
+    assert str(exc.value).startswith("c.yaml:2:")
+    assert "accel_noise_density: value 1e+300 m/s²/√Hz out of range [1e-07, 1.0]" in str(exc.value)

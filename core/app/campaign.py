@@ -138,6 +138,7 @@ def load_fault_cases(path: Path) -> list[FaultCase]:
         src.raise_if_any()
     config.known_fields(node, ("cases",), src, "the cases file")
     names: set[str] = set()
+    flown: list[tuple[Any, ...]] = []  # each case's faults as parsed
     for i, entry in enumerate(entries or []):
         if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
             src.error(entries, i, f"cases[{i}]: expected a mapping with a 'name'")
@@ -147,7 +148,7 @@ def load_fault_cases(path: Path) -> list[FaultCase]:
             src.error(
                 entry,
                 "name",
-                f"cases[{i}].name: {entry['name']!r} is no plain name (letters, digits, '_', '-'"
+                f"cases[{i}].name: {config.shown(entry['name'])} is no plain name (letters, digits, '_', '-'"
                 " and '.', not first, up to 64): it names the case's files in OUT",
             )
         name = entry["name"]
@@ -169,14 +170,19 @@ def load_fault_cases(path: Path) -> list[FaultCase]:
             src.error(
                 entry,
                 "series",
-                f"cases[{i}].series: a whole number 1 … {MAX_SERIES}, got {series!r}",
+                f"cases[{i}].series: a whole number 1 … {MAX_SERIES}, got {config.shown(series)}",
             )
-        parse_faults(entry.get("faults"), src, targets)
-        text = _yaml_text(YAML(), entry.get("faults") or [])
-        same = next((c.name for c in cases if c.faults_yaml == text and c.name != name), None)
+        label, errors = f"cases[{i}].faults", len(src.diagnostics)
+        faults = parse_faults(entry.get("faults"), src, targets, label, (entry, "faults"))
+        if len(src.diagnostics) > errors:
+            continue  # its faults are not all read: none to compare
+        # compared as faults, not as text: the same fault with its keys in another order
+        same = next((c for c, f in zip(cases, flown) if f == faults and c.name != name), None)
         if same is not None:  # a series is keyed by what it flies: the two would be one
-            src.error(entry, "faults", f"cases[{i}].faults: the same faults as case '{same}'")
+            src.error(entry, "faults", f"{label}: the same faults as case '{same.name}'")
+        text = _yaml_text(YAML(), entry.get("faults") or [])
         cases.append(FaultCase(name, series if isinstance(series, int) else 1, text))
+        flown.append(faults)
     src.raise_if_any()
     return cases
 
