@@ -58,6 +58,11 @@ class Trough(Ranged):
     depth_m: float = field(default=95.0, metadata={"min": 0.0, "unit": "m"})
 
 
+# the bottom's samples (MuJoCo's heightfield): 10⁶ make a dry run of 6 s and 360 MB; a 3 km lake at 0.5 m cells
+# (3.6·10⁷) took 83 s and 3.7 GB for a dry run, ±1000 km asked numpy for 116 TiB
+MAX_LAKE_CELLS = 1_000_000
+
+
 @dataclass(frozen=True)
 class Lake(Ranged):
     """An ice-covered lake instead of the basin's box (``sim/lake.py``): a heightfield bottom
@@ -87,6 +92,13 @@ class Lake(Ranged):
         extent = min(self.north_m[1] - self.north_m[0], self.east_m[1] - self.east_m[0])
         if self.cell_m > extent:
             raise ValueError(f"cell_m: {self.cell_m:g} m is wider than the lake ({extent:g} m)")
+        area = (self.north_m[1] - self.north_m[0]) * (self.east_m[1] - self.east_m[0])
+        if area / self.cell_m**2 > MAX_LAKE_CELLS:
+            raise ValueError(
+                f"cell_m: {self.cell_m:g} m cells over {area / 1e6:.3g} km² are "
+                f"{area / self.cell_m**2:.3g} samples, beyond the {MAX_LAKE_CELLS:.0e} a run "
+                f"builds in seconds: give cells of {np.sqrt(area / MAX_LAKE_CELLS):.3g} m or more"
+            )
         # the ice is four sheets around the hole: a hole beyond the shores leaves none there
         h = self.hole_size_m / 2.0
         for name, c, (lo, hi) in zip(

@@ -161,6 +161,13 @@ def test_a_flat_lake_bottom_is_at_its_depth():
         ("hole_centre: [1000.0, 0.0]", "hole_centre", "the 4 m hole at north 1000 m is not"),
         ("hole_size_m: 1000.0", "hole_centre", "the 1000 m hole at north 0 m is not inside"),
         ("terrain_seed: -1", "terrain_seed", "terrain_seed: value -1 out of range [0, inf)"),
+        # an audit: ±1000 km asked numpy for 116 TiB (a traceback), 3 km at 0.5 m took 83 s
+        (
+            "north_m: [-100.0, 100000.0]",
+            "cell_m",
+            "4 m cells over 30 km² are 1.88e+06 samples, beyond the 1e+06 a run builds in "
+            "seconds: give cells of 5.48 m or more",
+        ),
     ],
 )
 def test_a_lake_that_cannot_be_built_is_refused_at_its_field(tmp_path, edit, line, why):
