@@ -108,7 +108,9 @@ def _bounded(value: Any, budget: int) -> str:
         return f"{value.isoformat()} (a date)"
     if isinstance(value, (dict, list, tuple)):
         is_map = isinstance(value, dict)
-        opening, closing = ("{", "}") if is_map else ("[", "]") if isinstance(value, list) else ("(", ")")
+        opening, closing = (
+            ("{", "}") if is_map else ("[", "]") if isinstance(value, list) else ("(", ")")
+        )
         text = opening
         items = value.items() if is_map else ((None, v) for v in value)
         for i, (key, item) in enumerate(items):

@@ -28,6 +28,7 @@ so adding a fault changes neither the sensors' noise nor the other faults' draws
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -320,14 +321,18 @@ def parse_faults(
         at = (node, None) if isinstance(node, dict) or written_at[0] is None else written_at
         src.error(*at, f"{label}: expected a list of faults (- type: ...), got {got}")
         return ()
-    faults = []
+    faults: list[tuple[Fault, int]] = []  # with each one's index in the list
     for i, entry in enumerate(node):
         if not isinstance(entry, dict):
-            src.error(node, i, f"{label}[{i}]: expected a mapping with a 'type', got {shown(entry)}")
+            src.error(
+                node, i, f"{label}[{i}]: expected a mapping with a 'type', got {shown(entry)}"
+            )
             continue
         kind = entry.get("type")
         if kind is None:
-            src.error(entry, None, f"{label}[{i}]: missing 'type' (one of {', '.join(FAULT_TYPES)})")
+            src.error(
+                entry, None, f"{label}[{i}]: missing 'type' (one of {', '.join(FAULT_TYPES)})"
+            )
             continue
         cls = FAULT_TYPES.get(kind) if isinstance(kind, str) else None
         if cls is None:
@@ -356,9 +361,29 @@ def parse_faults(
         missing = targets.problems(fault) if targets is not None else []
         for name, message in missing:
             src.error(entry, name, f"{label}[{i}].{name}: {message}")
-        if not missing:
-            faults.append(fault)
-    return tuple(faults)
+        clash = _clash(fault, faults) if isinstance(fault, ThrusterFailure) else None
+        if clash is not None:  # both would command it at once: the later in the file won
+            src.error(
+                entry,
+                "thruster",
+                f"{label}[{i}].thruster: {fault.thruster!r} already fails then, in "
+                f"{label}[{clash}]: one failure of a thruster at a time",
+            )
+        elif not missing:
+            faults.append((fault, i))
+    return tuple(f for f, _ in faults)
+
+
+def _clash(fault: ThrusterFailure, earlier: list[tuple[Fault, int]]) -> int | None:
+    """The list index of an earlier failure of the same thruster whose window overlaps
+    ``fault``'s, or None."""
+    end = math.inf if fault.end_s is None else fault.end_s
+    for other, i in earlier:
+        if isinstance(other, ThrusterFailure) and other.thruster == fault.thruster:
+            other_end = math.inf if other.end_s is None else other.end_s
+            if fault.start_s < other_end and other.start_s < end:
+                return i
+    return None
 
 
 def load_faults(path: str | Path, targets: FaultTargets | None = None) -> tuple[Fault, ...]:

@@ -58,8 +58,8 @@ class Trough(Ranged):
     depth_m: float = field(default=95.0, metadata={"min": 0.0, "unit": "m"})
 
 
-# the bottom's samples (MuJoCo's heightfield): 10⁶ make a dry run of 6 s and 360 MB; a 3 km lake at 0.5 m cells
-# (3.6·10⁷) took 83 s and 3.7 GB for a dry run, ±1000 km asked numpy for 116 TiB
+# the bottom's samples (MuJoCo's heightfield): 10⁶ make a dry run of 6 s and 360 MB; a 3 km
+# lake at 0.5 m cells (3.6·10⁷) took 83 s and 3.7 GB for one, ±1000 km asked numpy for 116 TiB
 MAX_LAKE_CELLS = 1_000_000
 
 

@@ -150,6 +150,27 @@ def test_a_fault_that_says_two_things_is_refused(text, message):
     assert problem.startswith("faults.yaml:1:") and message in problem, problem
 
 
+def test_two_failures_of_one_thruster_at_once_are_refused():
+    """An audit: a stuck_at 0.2 and a stuck_at -0.5 of one thruster at once were both taken, and
+    the later in the file won; one after the other (end_s is exclusive) is two failures."""
+    fail = "{type: thruster_failure, thruster: surge_port, mode: dead"
+    text = f"- {fail}, start_s: 10}}\n- {fail}, start_s: 20, end_s: 30}}\n- {fail}, end_s: 10}}\n"
+    assert errors(text) == [
+        "faults.yaml:2:28: faults[1].thruster: 'surge_port' already fails then, in faults[0]:"
+        " one failure of a thruster at a time"
+    ]
+    assert (
+        len(
+            fl.load_faults_text(
+                text.replace(
+                    "surge_port, mode: dead, start_s: 20", "sway_fore, mode: dead, start_s: 20"
+                )
+            )
+        )
+        == 3
+    )
+
+
 def test_schedule_windows():
     f = fl.DvlDropout(start_s=1.0, end_s=2.0)
     schedule = fl.FaultSchedule([f, fl.UsblDropout(start_s=3.0)])

@@ -148,8 +148,8 @@ def load_fault_cases(path: Path) -> list[FaultCase]:
             src.error(
                 entry,
                 "name",
-                f"cases[{i}].name: {config.shown(entry['name'])} is no plain name (letters, digits, '_', '-'"
-                " and '.', not first, up to 64): it names the case's files in OUT",
+                f"cases[{i}].name: {config.shown(entry['name'])} is no plain name (letters,"
+                " digits, '_', '-' and '.', not first, up to 64): it names the case's files in OUT",
             )
         name = entry["name"]
         if name in names:
