@@ -112,7 +112,7 @@ def _bounded(value: Any, budget: int) -> str:
             ("{", "}") if is_map else ("[", "]") if isinstance(value, list) else ("(", ")")
         )
         text = opening
-        items = value.items() if is_map else ((None, v) for v in value)
+        items = value.items() if isinstance(value, dict) else ((None, v) for v in value)
         for i, (key, item) in enumerate(items):
             if len(text) >= budget:
                 return text

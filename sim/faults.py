@@ -319,7 +319,7 @@ def parse_faults(
     if not isinstance(node, list):
         got = "a mapping" if isinstance(node, dict) else shown(node)
         at = (node, None) if isinstance(node, dict) or written_at[0] is None else written_at
-        src.error(*at, f"{label}: expected a list of faults (- type: ...), got {got}")
+        src.error(at[0], at[1], f"{label}: expected a list of faults (- type: ...), got {got}")
         return ()
     faults: list[tuple[Fault, int]] = []  # with each one's index in the list
     for i, entry in enumerate(node):
@@ -361,8 +361,8 @@ def parse_faults(
         missing = targets.problems(fault) if targets is not None else []
         for name, message in missing:
             src.error(entry, name, f"{label}[{i}].{name}: {message}")
-        clash = _clash(fault, faults) if isinstance(fault, ThrusterFailure) else None
-        if clash is not None:  # both would command it at once: the later in the file won
+        if isinstance(fault, ThrusterFailure) and (clash := _clash(fault, faults)) is not None:
+            # both would command it at once: the later in the file won
             src.error(
                 entry,
                 "thruster",
