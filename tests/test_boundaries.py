@@ -9,6 +9,8 @@ from pathlib import Path
 
 import mujoco
 import pytest
+from icedock.app.parts import World
+from icedock.app.recording import RunRecorder
 from icedock.app.runtime import Run, RunOptions
 from icedock.sim.simulator import Simulator
 
@@ -58,16 +60,21 @@ def reachable(root, limit=200_000):
     return out
 
 
-def test_nothing_the_leaves_are_given_leads_to_the_simulator():
-    run = Run(RunOptions(mission=MISSION, seed=1))
+@pytest.mark.parametrize("recorded", [False, True])
+def test_nothing_the_leaves_are_given_leads_to_the_simulator(tmp_path, recorded):
+    """With a recording too: an audit found the recorder, which holds the world's camera and
+    Rerun's stream, among the localization service's listeners."""
+    record = tmp_path / "r.rrd" if recorded else None
+    run = Run(RunOptions(mission=MISSION, seed=1, record=record))
     context = run.vehicle.executive.context
     found = reachable(context)
     assert any(o is run.vehicle.loc for o in found) and any(
         o is run.vehicle.detections for o in found
     )  # the walk does follow references
-    leaks = [
-        type(o).__name__
-        for o in found
-        if isinstance(o, (Simulator, mujoco.MjData, mujoco.MjModel, Run))
-    ]
+    truth = (Simulator, mujoco.MjData, mujoco.MjModel, Run, RunRecorder, World)
+    leaks = [type(o).__name__ for o in found if isinstance(o, truth)]
     assert leaks == []
+    assert not recorded or any(isinstance(o, RunRecorder) for o in reachable(run))
+    run.world.close()
+    if run.recorder is not None:
+        run.recorder.close()

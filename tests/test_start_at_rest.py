@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,6 +22,7 @@ from synthetic_nav import Axis, NavScenario, Trajectory, generate
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+ROOT = Path(__file__).parents[1]
 P0 = np.diag([0.05**2] * 3 + [np.deg2rad(1.0) ** 2] * 3 + [0.01**2] * 3)
 Z3 = chi2.ppf(0.9973, 1) ** 0.5  # 3σ
 
@@ -138,3 +140,30 @@ def test_a_run_that_ends_within_the_rest_says_so(tmp_path):
     res = icedock("replay", log, "--out", tmp_path / "r")
     assert res.returncode == 2 and not (tmp_path / "r").exists()
     assert "ended before its estimate began" in res.stderr
+
+
+def test_a_start_placed_without_jitter_is_told_off_by_the_prior(tmp_path):
+    """An audit: a start without jitter told the vehicle its true start, exactly (σ 5 cm and 1°
+    told, nothing drawn).  Told minus true over 20 seeds is N(0, σ told): its sum of squares
+    inside the χ² 99.9 % interval; with the packaged jitter the told start stays the nominal."""
+    text = (ROOT / "sim" / "scenarios" / "basin.yaml").read_text()
+    still = text.replace("position_jitter_m: 0.3", "position_jitter_m: 0.0")
+    still = still.replace("yaw_jitter_deg: 10.0", "yaw_jitter_deg: 0.0")
+    scenario = tmp_path / "still.yaml"
+    scenario.write_text(still)
+    mission = ROOT / "missions" / "basin_waypoints.yaml"
+    position, yaw = [], []
+    for seed in range(20):
+        run = Run(RunOptions(mission=mission, scenario=str(scenario), seed=seed))
+        truth = run.world.realisation
+        position.append(run.told.start_position - truth.start_position)
+        true_yaw = np.arctan2(truth.start_c_b_n[1, 0], truth.start_c_b_n[0, 0])
+        yaw.append(np.angle(np.exp(1j * (run.told.start_yaw - true_yaw))))
+        run.world.close()
+    sigma_p, sigma_yaw = np.sqrt(run.told.start_covariance[[0, 5], [0, 5]])
+    for errors, sigma in ((np.ravel(position), sigma_p), (np.array(yaw), sigma_yaw)):
+        lo, hi = chi2.ppf([0.0005, 0.9995], errors.size)
+        assert lo <= np.sum((errors / sigma) ** 2) <= hi
+    packaged = Run(RunOptions(mission=mission, seed=0))
+    assert packaged.told.start_position == pytest.approx([0.0, 0.0, 1.5])
+    packaged.world.close()

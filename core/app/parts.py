@@ -46,7 +46,7 @@ from icedock.missions.executive import Executive
 from icedock.missions.model import Mission
 from icedock.sim.dock import DOCK_BODY
 from icedock.sim.faults import FaultSchedule, WorldFaults, faulted_dock_pose, faulted_tag_priors
-from icedock.sim.scenario import Scenario, realise
+from icedock.sim.scenario import JITTER_AXES, Scenario, Start, realise
 from icedock.sim.sensing import CameraMode
 from icedock.sim.sensor_suite import SensorSuite
 from icedock.sim.simulator import Simulator
@@ -109,7 +109,7 @@ class World:
     ):
         rho = scenario.basin.water_density
         nose = vehicle_geometry(nominal).nose_b[0]
-        self.scenario, self.schedule = scenario, schedule
+        self.scenario, self.schedule, self.seed = scenario, schedule, seed
         self.realisation = realise(scenario, stream(seed, "world"), nose_offset=nose)
         truth = draw_truth(nominal, mismatch, stream(seed, "truth"), rho)
         r = self.realisation
@@ -259,6 +259,8 @@ class Told:
         yaw_deg = (
             prior.heading_deg if start.docked else max(start.yaw_jitter_deg, prior.heading_deg)
         )
+        if not start.docked:
+            position, yaw = _off_by_the_floor(position, yaw, start, prior, world.seed)
         level = np.deg2rad(prior.level_deg) ** 2
         cov = np.diag(
             [sigma_p**2] * 3
@@ -289,6 +291,23 @@ class Told:
         )
 
 
+def _off_by_the_floor(
+    position: np.ndarray, yaw: float, start: Start, prior: StartPrior, seed: int
+) -> tuple[np.ndarray, float]:
+    """The nominal start the vehicle is told, off by a seeded draw where the scenario places
+    it within less than the prior's floor: the true start is the nominal one jittered uniformly
+    (1σ of jitter/√3 per axis), and the draw tops the error up to the floor's σ that the
+    vehicle is told.  Without it, a scenario without jitter told the vehicle its true start."""
+    rng = stream(seed, "told start")
+    spread = start.position_jitter_m * JITTER_AXES / np.sqrt(3.0)
+    if start.position_jitter_m < prior.position_m:
+        position = position + rng.normal(0.0, np.sqrt(prior.position_m**2 - spread**2))
+    if start.yaw_jitter_deg < prior.heading_deg:
+        rest = np.sqrt(prior.heading_deg**2 - start.yaw_jitter_deg**2 / 3.0)
+        yaw = yaw + float(np.deg2rad(rng.normal(0.0, rest)))
+    return position, yaw
+
+
 class VehicleSoftware:
     """Everything that runs on the vehicle: the localization service, guidance, the controller,
     the feeds the leaves read and the tree.  Built from what it is told and the nominal
@@ -299,11 +318,11 @@ class VehicleSoftware:
         mission: Mission,
         told: Told,
         nominal: VehicleParams,
-        water_density: float,
         localization: LocalizationConfig,
         control: ControlConfig,
     ):
-        bound = max_acceleration(nominal, water_density)
+        # the density the vehicle believes (its depth conversion's), not the water's own
+        bound = max_acceleration(nominal, localization.pressure.water_density)
         self.setup = LocalizationSetup(
             told.localization(localization),
             tuple(told.tags),

@@ -354,6 +354,10 @@ class RunRecorder:
         self._rejections: dict[
             tuple[str, str], tuple[float, int]
         ] = {}  # → (last logged t, held back since)
+        # what the estimator reports, queued by listeners that hold nothing but these lists:
+        # the vehicle's service must not reach the recorder, which holds the world's truth
+        self.innovations: list[Any] = []
+        self.rejections: list[tuple[str, str, float]] = []
         self.rec.log(
             "world", rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True
         )  # NED: down is down
@@ -572,6 +576,7 @@ class RunRecorder:
         """Poses, trajectories, the 3σ ellipsoid, the errors with their 3σ, the USBL correction
         the output blend holds back, thrusters, depth; without an estimate (resting in the
         dock as the INS aligns) the world's part alone."""
+        self.take_reports()
         self.time(t)
         self._columns.add(
             TRUTH, rr.Transform3D, t, translation=truth.position, quaternion=truth.c_b_n
@@ -803,6 +808,15 @@ class RunRecorder:
         self._log(f"{VEHICLE}/usbl/at_validity", rr.Points3D([p], labels=label))
 
     # ------------------------------------------------------------------ localization
+    def take_reports(self) -> None:
+        """Log the estimator's reports queued since the last call (innovations, rejections)."""
+        for event in self.innovations:
+            self.innovation(event)
+        for rejection in self.rejections:
+            self.rejection(*rejection)
+        self.innovations.clear()
+        self.rejections.clear()
+
     def innovation(self, event: Any) -> None:
         """NIS per update type with its χ² bound; a rejected update in the log."""
         if event.dof <= 0 or not np.isfinite(event.nis):
@@ -859,6 +873,7 @@ class RunRecorder:
     def close(self) -> None:
         """Send the buffered columns and flush the stream (a live viewer gets
         :data:`FLUSH_TIMEOUT_S` s to take the rest), then disconnect."""
+        self.take_reports()
         self._columns.flush()
         why = "its message above says why"
         try:  # a viewer that went away must not hold the run's end; the file is written by then
@@ -957,6 +972,7 @@ def attach_recorder(options: RecordingOptions, run: Run) -> RunRecorder:
         # the frames the recording shows are rendered even with no tag in view (culled
         # otherwise), so the viewer never holds on to an old image
         camera.image_wanted = lambda: r.frames % r.image_every == 0
-    vehicle.loc.listeners.append(r.innovation)
-    vehicle.loc.rejection_listeners.append(r.rejection)
+    rejections = r.rejections
+    vehicle.loc.listeners.append(r.innovations.append)
+    vehicle.loc.rejection_listeners.append(lambda *rejection: rejections.append(rejection))
     return r

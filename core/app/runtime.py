@@ -192,7 +192,6 @@ class Run:
             self.mission,
             self.told,
             self.nominal,
-            self.scenario.basin.water_density,
             localization_config(opts),
             opts.control,
         )
