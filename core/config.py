@@ -407,9 +407,19 @@ def build(
     try:
         obj = cls(**kwargs)
     except (ValueError, TypeError) as exc:  # __post_init__ cross-field checks
-        src.error(*_named_by(str(exc), node, fields), f"{label}: {exc}")
+        for message in exc.messages if isinstance(exc, Problems) else [str(exc)]:
+            src.error(*_named_by(message, node, fields), f"{label}: {message}")
         return _MISSING
     return obj
+
+
+class Problems(ValueError):
+    """Several problems a ``__post_init__`` found, each ``"field: why"``: all reported, each at
+    its field, rather than the first alone."""
+
+    def __init__(self, messages: list[str]):
+        self.messages = list(messages)
+        super().__init__("; ".join(self.messages))
 
 
 def _named_by(message: str, node: Any, fields: Any) -> tuple[Any, Any]:

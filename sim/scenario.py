@@ -317,37 +317,43 @@ class Scenario:
     sensors: SensorsConfig = field(default_factory=SensorsConfig)
 
     def __post_init__(self) -> None:
-        ids = [t.id for t in self.tags]
-        twice = sorted({i for i in ids if ids.count(i) > 1})
-        if twice:  # a detection names its tag by id: two tags with one id are one tag
-            raise ValueError(f"tags: id {', '.join(map(str, twice))} appears more than once")
-        # two tags whose centres are closer than half their sizes' sum cover each other (in
-        # one plane, as the dock's are), and neither is seen whole
+        problems = []  # all of them at once, each at its field (config.Problems)
         for j, b in enumerate(self.tags):
+            first = next((i for i, a in enumerate(self.tags[:j]) if a.id == b.id), None)
+            if first is not None:  # a detection names its tag by id: two tags with one id are one
+                problems.append(f"tags[{j}]: id {b.id} is tags[{first}]'s already")
+                continue
+            # two tags whose centres are closer than half their sizes' sum cover each other (in
+            # one plane, as the dock's are), and neither is seen whole
             for a in self.tags[:j]:
                 gap = float(np.linalg.norm(np.subtract(a.position, b.position)))
                 if gap < (a.size + b.size) / 2.0:
-                    raise ValueError(
+                    problems.append(
                         f"tags[{j}]: tag {b.id} ({b.size:g} m) is {gap:.3g} m from tag {a.id}'s"
                         f" centre ({a.size:g} m): they overlap"
                     )
+                    break
         # a place outside the water builds and flies, inside a wall or under the floor
+        reported = set()
         for field_name, what, p_ned in self._placed():
-            outside = self.outside_water(p_ned)
+            outside = self.outside_water(p_ned) if field_name not in reported else None
             if outside is not None:
+                reported.add(field_name)  # a start's first corner outside says enough
                 # to the micrometre: a rotation leaves 1e-15 where the scenario wrote 0
                 where = ", ".join(f"{round(x, 6) + 0.0:g}" for x in p_ned)
-                raise ValueError(f"{field_name}: {what} at NED [{where}] m is outside {outside}")
+                problems.append(f"{field_name}: {what} at NED [{where}] m is outside {outside}")
+        if problems:
+            raise config.Problems(problems)
 
     def _placed(self) -> list[tuple[str, str, tuple[float, ...]]]:
         """(field, what, NED position) of everything the scenario places in the water."""
-        placed = [("dock", "the docking goal", tuple(self.dock.position))]
+        placed = [("dock.position", "the docking goal", tuple(self.dock.position))]
         # a tag in a wall or above the surface is never seen
         placed += [
             (f"tags[{i}]", f"tag {t.id}'s centre", tuple(self.dock.to_nav(t.position)))
             for i, t in enumerate(self.tags)
         ]
-        starts = [("start", "the start", self.start)]
+        starts = [("start.position", "the start", self.start)]
         starts += [(f"starts.{name}", f"start '{name}'", s) for name, s in self.starts.items()]
         for field_name, what, start in starts:
             if not start.docked:  # a docked start is where the dock is

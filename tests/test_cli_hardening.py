@@ -342,8 +342,9 @@ def test_a_scenario_with_two_tags_of_one_id_is_bad_input(tmp_path):
     path.write_text(text.replace("{id: 1,", "{id: 0,", 1))
     res = icedock("run", MISSION, "--scenario", path, "--dry-run")
     assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
-    line = 1 + text.splitlines().index("tags:")  # at the scenario's tags
-    assert f"{path}:{line}:" in res.stderr and "tags: id 0 appears more than once" in res.stderr
+    rows = path.read_text().splitlines()
+    line = 1 + [i for i, r in enumerate(rows) if r.startswith("  - {id: 0,")][1]  # the second
+    assert f"{path}:{line}:" in res.stderr and "tags[1]: id 0 is tags[0]'s already" in res.stderr
 
 
 @pytest.mark.parametrize(

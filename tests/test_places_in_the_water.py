@@ -28,14 +28,18 @@ def _edited(name: str, old: str, new: str, field: str) -> tuple[str, int]:
 @pytest.mark.parametrize(
     "old, new, message",
     [
-        ("position: [0.0, 0.0, 1.5]", "position: [0.0, 0.0, 20.0]", "start: the start at NED"),
-        ("position: [0.0, 0.0, 1.5]", "position: [50.0, 0.0, 1.5]", "start: the start at NED"),
-        ("position: [9.0, 0.0, 2.5]", "position: [30.0, 0.0, 2.5]", "dock: the docking goal"),
+        ("position: [0.0, 0.0, 1.5]", "position: [0.0, 0.0, 20.0]", "start.position: the start at NED"),
+        ("position: [0.0, 0.0, 1.5]", "position: [50.0, 0.0, 1.5]", "start.position: the start at NED"),
+        (
+            "position: [9.0, 0.0, 2.5]",
+            "position: [30.0, 0.0, 2.5]",
+            "dock.position: the docking goal",
+        ),
         # in the water itself, but a seed may draw it up to 0.3 m further north: into the wall
         (
             "position: [0.0, 0.0, 1.5]",
             "position: [9.8, 0.0, 1.5]",
-            "start: the start jittered by ±0.3 m at NED [10.1, -0.3, 1.35] m",
+            "start.position: the start jittered by ±0.3 m at NED [10.1, -0.3, 1.35] m",
         ),
         # 4 m out of the dock facing south is in the water, 20 m is beyond the south wall
         (
@@ -69,6 +73,8 @@ def test_a_basin_scenario_placing_things_outside_the_basin_is_refused(tmp_path, 
     rows = text.splitlines()
     if named.startswith("tags["):
         line = 1 + next(i for i, r in enumerate(rows) if r.startswith(f"  - {{id: {named[5]},"))
+    elif named in ("dock.position", "start.position"):  # at its position, not at its section
+        line += 1 + next(i for i, r in enumerate(rows[line:]) if r.strip().startswith("position:"))
     elif named.startswith("starts."):
         line = 1 + next(i for i, r in enumerate(rows) if r.startswith(f"  {named[7:]}:"))
     path = tmp_path / "scenario.yaml"
@@ -89,10 +95,12 @@ def test_a_basin_scenario_placing_things_outside_the_basin_is_refused(tmp_path, 
 )
 def test_the_lake_scenario_refuses_a_dock_out_of_its_water(new, where):
     text, line = _edited("lake_under_ice", "position: [0.0, 5.0, 2.5]", new, "dock")
+    line += 1 + next(i for i, r in enumerate(text.splitlines()[line:]) if "position:" in r)
     with pytest.raises(InputError) as err:
         load_text(Scenario, text)
     message = str(err.value)
-    assert f"<string>:{line}:1: Scenario: dock: the docking goal at NED {where} m" in message
+    assert f"<string>:{line}:" in message
+    assert f"Scenario: dock.position: the docking goal at NED {where} m" in message
     assert "outside the lake: north -100 to 300 m, east -150 to 150 m" in message
 
 
@@ -181,9 +189,30 @@ def test_tags_that_cover_each_other_are_refused_at_the_tag(old, new, message):
     text, _ = _edited("basin", old, new, "tags")
     with pytest.raises(InputError) as err:
         load_text(Scenario, text)
-    (d,) = err.value.diagnostics
+    d = err.value.diagnostics[0]  # the 9 m tag covers the ring's other tags too: each said
     assert d.message == f"Scenario: {message}"
     assert text.splitlines()[d.line - 1].lstrip().startswith(f"- {{id: {message[5]},")
+    assert all("they overlap" in other.message for other in err.value.diagnostics)
+
+
+def test_every_problem_of_a_scenario_is_reported_at_once_at_its_field():
+    """An audit: a tag id used twice hid the dock outside the water and two overlapping tags
+    (each reported only once the one before was fixed), and both were at a section's line."""
+    text, _ = _edited("basin", "{id: 1,", "{id: 0,", "tags")
+    text = text.replace("position: [0.0, 0.0, 1.5]", "position: [0.0, 0.0, 12.5]", 1)
+    text = text.replace(
+        "{id: 2, size: 0.70, position: [1.783, 0.6500, 1.1258]}",
+        "{id: 2, size: 0.70, position: [1.783, 1.3000, 0.0000]}",
+    )
+    with pytest.raises(InputError) as err:
+        load_text(Scenario, text)
+    rows = text.splitlines()
+    found = {d.message.split(": ")[1]: rows[d.line - 1].strip() for d in err.value.diagnostics}
+    assert found == {
+        "start.position": "position: [0.0, 0.0, 12.5]",
+        "tags[1]": rows[[i for i, r in enumerate(rows) if r.startswith("  - {id: 0,")][1]].strip(),
+        "tags[2]": "- {id: 2, size: 0.70, position: [1.783, 1.3000, 0.0000]}",
+    }, found
 
 
 def test_a_docked_start_with_the_dock_against_a_wall_is_refused(tmp_path):
