@@ -8,11 +8,11 @@ sweeps ±10° in yaw (so every frame differs), at 320×240 and 640×480, clear a
 
 from __future__ import annotations
 
+import argparse
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import sys
 import time
 
 import mujoco
@@ -57,7 +57,9 @@ def bench(camera: CameraModel, visibility: float | None, frames: int) -> tuple[f
 
 
 def main() -> None:
-    frames = int(sys.argv[1]) if len(sys.argv) > 1 else 100
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("frames", type=int, nargs="?", default=100, help="frames per case (100)")
+    frames = ap.parse_args().frames
     print(f"{'image':>9} {'water':>12} {'render ms':>10} {'detect ms':>10} {'both tags':>10}")
     for width, height in ((320, 240), (640, 480)):
         camera = CameraModel.from_fov(width, height, 60.0)

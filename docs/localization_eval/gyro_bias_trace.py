@@ -4,8 +4,8 @@ dead reckoning's drift).
     python docs/localization_eval/gyro_bias_trace.py LOG.mcap dr markers
 """
 
+import argparse
 import dataclasses
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,8 +17,12 @@ from icedock.estimation.ins import BG, E_BG
 from icedock.estimation.service import AIDING
 
 DEG_PER_H = np.rad2deg(1.0) * 3600.0
-log = sensor_log.read_log(Path(sys.argv[1]))
-for name in sys.argv[2:]:
+ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+ap.add_argument("log", type=Path, help="an icedock run's --log (MCAP)")
+ap.add_argument("aiding", nargs="+", choices=sorted(AIDING_SETS), help="aiding sets to replay")
+args = ap.parse_args()
+log = sensor_log.read_log(args.log)
+for name in args.aiding:
     config = dataclasses.replace(log.setup.config, aiding=AIDING_SETS[name])
     service = dataclasses.replace(log.setup, config=config).build()
     every = 40.0

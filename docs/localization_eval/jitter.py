@@ -9,8 +9,8 @@ survey states (the base adding its survey σ to every fix, and before that nothi
 measured with this script's earlier form at 5bd4e34; they are in the doc.
 """
 
+import argparse
 import json
-import sys
 import tempfile
 from pathlib import Path
 
@@ -18,7 +18,11 @@ from icedock.app import sensor_log
 from icedock.app.replay import replay
 from icedock.app.runtime import Run, RunOptions
 
-mission, seconds = Path(sys.argv[1]), float(sys.argv[2])
+ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+ap.add_argument("mission", type=Path)
+ap.add_argument("seconds", type=float, help="simulated seconds to fly")
+args = ap.parse_args()
+mission, seconds = args.mission, args.seconds
 log = Path(tempfile.mkdtemp()) / "jitter.mcap"
 Run(RunOptions(mission=mission, seed=1, max_sim_time=seconds, log=log)).execute()
 metrics = replay(sensor_log.read_log(log)).metrics()
