@@ -25,11 +25,14 @@ def _edited(name: str, old: str, new: str, field: str) -> tuple[str, int]:
     return text.replace(old, new, 1), 1 + text.splitlines().index(f"{field}:")
 
 
+START_OUTSIDE = "start.position: the start at NED"
+
+
 @pytest.mark.parametrize(
     "old, new, message",
     [
-        ("position: [0.0, 0.0, 1.5]", "position: [0.0, 0.0, 20.0]", "start.position: the start at NED"),
-        ("position: [0.0, 0.0, 1.5]", "position: [50.0, 0.0, 1.5]", "start.position: the start at NED"),
+        ("position: [0.0, 0.0, 1.5]", "position: [0.0, 0.0, 20.0]", START_OUTSIDE),
+        ("position: [0.0, 0.0, 1.5]", "position: [50.0, 0.0, 1.5]", START_OUTSIDE),
         (
             "position: [9.0, 0.0, 2.5]",
             "position: [30.0, 0.0, 2.5]",
