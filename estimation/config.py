@@ -171,10 +171,11 @@ class ZeroVelocityConfig(Ranged):
     vehicle is still to within the hull's wobble in the tube.  That is the velocity aiding a
     docked vehicle otherwise lacks (the DVL is inside its blanking distance, the tags may be
     hidden).  Closed is not yet still: at first contact the hull bounces on the stop, closing
-    and opening the switch for about a second at up to 0.15 m/s, so a report is fused only once
+    and opening the switch for a few seconds (3.2 s, at up to 0.38 m/s, in the measured run of
+    docs/localization.md), so a report is fused only once
     the switch has been reported closed without a break for ``hold`` s (an open report, or a
     silence longer than ``max_gap``, breaks it).  ``sigma`` bounds the settled motion
-    (docs/localization.md: 0.5 mm/s rms, 5.3 mm/s at most, at the body origin).
+    (docs/localization.md: 0.4 mm/s rms, 1.5 mm/s at most, at the body origin).
     """
 
     enabled: bool = True
