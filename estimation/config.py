@@ -287,6 +287,33 @@ def with_rig(
     )
 
 
+# the keys of a file that the vehicle's rig overrides (with_rig; the DVL check's bound is the
+# vehicle's nominal performance), with where they come from instead
+RIG_KEYS = {
+    ("dvl", "position_b"): "the vehicle's DVL mounting (a run: its scenario's sensors:)",
+    ("imu", "rate"): "the vehicle's IMU rate (a run: its scenario's sensors:)",
+    ("dvl", "max_acceleration"): "the vehicle's nominal performance (thrust against drag)",
+}
+
+
+def rig_keys_in(path: str | Path) -> list[str]:
+    """A note for each key of the file at ``path`` that is not taken from it (RIG_KEYS):
+    ``"LINE:COL: dvl.position_b is ..."``; a file that does not load gives none (it is refused)."""
+    try:
+        node = config.read_yaml(path)
+    except config.InputError:
+        return []
+    if isinstance(node, dict) and list(node) == ["localization"]:
+        node = node["localization"]
+    src, notes = config.Source(str(path)), []
+    for (section, key), instead in RIG_KEYS.items():
+        part = node.get(section) if isinstance(node, dict) else None
+        if isinstance(part, dict) and key in part:
+            line, column = src.position(part, key)
+            notes.append(f"{line}:{column}: {section}.{key} is not read from it: {instead}")
+    return notes
+
+
 def load_file(path: str | Path) -> LocalizationConfig:
     """A localization configuration file: the keys of :class:`LocalizationConfig` at its top
     level, or under one ``localization:`` section (as docs/localization.md shows them)."""

@@ -130,6 +130,21 @@ def test_a_bad_localization_file_is_bad_input_and_the_dry_run_names_it(tmp_path)
     assert [p["file"] for p in report["problems"]] == [str(config)]
 
 
+def test_the_rig_s_keys_in_a_localization_file_are_noted_as_not_read(tmp_path):
+    """An audit: the file's DVL lever arm and IMU rate passed the dry run without a word, and
+    the run flew the scenario's."""
+    config = tmp_path / "rig.yaml"
+    config.write_text("localization:\n  dvl: {position_b: [0, 0, 0.5]}\n  imu: {rate: 50}\n")
+    res = icedock("run", "basin_docking", "--localization", config, "--dry-run")
+    assert res.returncode == 0, res.stderr
+    assert res.stderr.splitlines() == [
+        f"note: {config}:2:9: dvl.position_b is not read from it: the vehicle's DVL mounting"
+        " (a run: its scenario's sensors:)",
+        f"note: {config}:3:9: imu.rate is not read from it: the vehicle's IMU rate"
+        " (a run: its scenario's sensors:)",
+    ]
+
+
 def test_a_replay_with_another_configuration_keeps_the_logs_rig(hovered, tmp_path):
     """--config tunes the estimator, not the hardware: the DVL moved in the scenario stays
     where the run was told it is, and the run's own tuning given as a file is the run."""

@@ -131,3 +131,11 @@ def given(option: str) -> bool:
     (not its default)."""
     source = click.get_current_context().get_parameter_source(option)
     return source == click.core.ParameterSource.COMMANDLINE
+
+
+def say_rig_keys(path: Path) -> None:
+    """A note on stderr for each key of a localization file the vehicle's rig overrides."""
+    from icedock.estimation.config import rig_keys_in
+
+    for note in rig_keys_in(path):
+        click.echo(f"note: {path}:{note}", err=True)

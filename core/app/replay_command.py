@@ -10,7 +10,7 @@ from typing import Any
 import click
 import numpy as np
 from icedock.app import jsonout
-from icedock.app.params import FOLDER, INPUT_FILE, PathOption, check_writable
+from icedock.app.params import FOLDER, INPUT_FILE, PathOption, check_writable, say_rig_keys
 
 LOG = click.argument("log", type=PathOption(regular=True))
 TOPICS = click.option(
@@ -141,6 +141,8 @@ def replay_cmd(
         return read_input(log, topic_map), cfg
 
     contents, cfg = load()
+    if config_file:
+        say_rig_keys(config_file)
     result = replay(contents, aiding, cfg)
     out.mkdir(parents=True, exist_ok=True)
     used = AIDING_SETS[aiding] if aiding else (cfg or contents.setup.config).aiding

@@ -29,6 +29,7 @@ from icedock.app.params import (
     check_writable,
     given,
     mission_label,
+    say_rig_keys,
 )
 from icedock.config import InputError
 from tqdm import tqdm
@@ -297,6 +298,8 @@ def run(
     for option, path in outputs.items():
         if path is not None:
             check_writable(option, path)
+    if localization_file is not None:
+        say_rig_keys(localization_file)
     if live and connect_url is None:
         try:
             connect_url = spawn_viewer()
