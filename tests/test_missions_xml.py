@@ -812,7 +812,7 @@ def test_tick_reports_script_faults(tmp_path):
     tree = '<root BTCPP_format="4"><BehaviorTree ID="M"><Script code="{}"/></BehaviorTree></root>\n'
     path.write_text(tree.format("n := true; n = &apos;x&apos;"))
     result = invoke("tick", path)
-    assert result.exit_code == 1 and "status: FAILURE" in result.output
+    assert result.exit_code == 3 and "status: FAILURE" in result.output  # a fault, as run's
     assert result.stderr == (
         f"fault: {path}:1:45: trees.M/Script: parameter 'code': cannot use the text 'x' as a"
         " number\n"
