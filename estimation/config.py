@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from icedock import config
@@ -303,8 +303,8 @@ def rig_keys_in(path: str | Path) -> list[str]:
         node = config.read_yaml(path)
     except config.InputError:
         return []
-    if isinstance(node, dict) and list(node) == ["localization"]:
-        node = node["localization"]
+    section = _section(node)
+    node = node[section] if section else node
     src, notes = config.Source(str(path)), []
     for (section, key), instead in RIG_KEYS.items():
         part = node.get(section) if isinstance(node, dict) else None
@@ -317,9 +317,12 @@ def rig_keys_in(path: str | Path) -> list[str]:
 def load_file(path: str | Path) -> LocalizationConfig:
     """A localization configuration file: the keys of :class:`LocalizationConfig` at its top
     level, or under one ``localization:`` section (as docs/localization.md shows them)."""
-    node = config.read_yaml(path)
-    wrapped = isinstance(node, dict) and list(node) == ["localization"]
     loaded: LocalizationConfig = config.load(
-        LocalizationConfig, path, section="localization" if wrapped else None
+        LocalizationConfig, path, section=_section(config.read_yaml(path))
     )
     return loaded
+
+
+def _section(node: Any) -> str | None:
+    """``"localization"`` where a file holds its keys under that one section, else None."""
+    return "localization" if isinstance(node, dict) and list(node) == ["localization"] else None

@@ -935,7 +935,7 @@ def attach_recorder(options: RecordingOptions, run: Run) -> RunRecorder:
     sim, camera = world.sim, world.sensors.get("camera")
     r = RunRecorder(
         options,
-        run_id(run.opts),
+        run_id(run.opts, run.mission),
         world.camera,
         camera.config.rate_hz if camera is not None else 1.0,
         focus=world.scenario.dock.position,

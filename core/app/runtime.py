@@ -17,6 +17,7 @@ component's draws leaves the others' alone.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import signal
@@ -48,6 +49,7 @@ from icedock.contracts import PoseEstimate, Sample, UsblSample
 from icedock.estimation.config import LocalizationConfig, load_file
 from icedock.estimation.service import LocalizationService
 from icedock.missions import load as load_mission
+from icedock.missions.model import Mission
 from icedock.sim.camera import RendererUnavailable
 from icedock.sim.faults import FaultSchedule, FaultTargets, load_faults
 from icedock.sim.scenario import scenario_file, start_source
@@ -607,16 +609,15 @@ def _text(path: Path | None) -> str | None:
     return None if path is None else str(path)
 
 
-def files_read(opts: RunOptions) -> list[tuple[str, Path]]:
+def files_read(opts: RunOptions, mission: Mission | None = None) -> list[tuple[str, Path]]:
     """Every file a run of ``opts`` reads, resolved, with what it is to the run: the mission
     and its includes, the scenario (named by ``--scenario`` or by the mission), faults and the
-    localization file.  A mission that does not load gives only itself (the run refuses it)."""
+    localization file.  ``mission``: the mission already loaded (else it is loaded here); one
+    that does not load gives only itself (the run refuses it)."""
     read = [("MISSION", opts.mission.resolve())]
-    mission = None
-    try:
-        mission = load_mission(opts.mission)
-    except InputError:
-        pass
+    if mission is None:
+        with contextlib.suppress(InputError):
+            mission = load_mission(opts.mission)
     if mission is not None:
         read += [("the mission's include", p) for p in mission.files if p != read[0][1]]
         read.append(("scenario", scenario_file(scenario_name(mission, opts.scenario)).resolve()))
@@ -626,14 +627,14 @@ def files_read(opts: RunOptions) -> list[tuple[str, Path]]:
     return read + [(name, path.resolve()) for name, path in given.items() if path is not None]
 
 
-def run_id(opts: RunOptions) -> str:
+def run_id(opts: RunOptions, mission: Mission) -> str:
     """The run's name for Rerun (its recording id): the mission, the seed and a digest of every
     input (the files' contents, the options).  Another run gets another id: one id for two runs
     (a nominal and a faulted one of a mission and seed) merges them in a viewer holding both."""
     digest = hashlib.sha256(
         repr(dataclasses.replace(opts, record=None, recording=None, log=None)).encode()
     )
-    for _, path in files_read(opts):
+    for _, path in files_read(opts, mission):
         digest.update(path.read_bytes() if path.is_file() else b"")
     return f"{opts.mission.stem}-seed{opts.seed}-{digest.hexdigest()[:8]}"
 
