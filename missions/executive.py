@@ -74,31 +74,37 @@ class Executive:
         for key, value in (blackboard or {}).items():
             self.scope.set(key, value)
         main = mission.main_tree
-        self._service_problems: list[Diagnostic] = []
-        self.root: BtNode = self._build(main.valid_root, self.scope, tree_path(main.id))
-        if self._service_problems:
+        # every node is built, so one build reports every problem (a missing service, each
+        # waypoint outside the water), not only the first
+        self._build_problems: list[Diagnostic] = []
+        root = self._build(main.valid_root, self.scope, tree_path(main.id))
+        if root is None or self._build_problems:
             self.scope.clear()
-            raise MissionError(self._service_problems)
+            raise MissionError(self._build_problems)
+        self.root: BtNode = root
         self.status = Status.IDLE
         self.ticks = 0
 
     # ------------------------------------------------------------------ building
-    def _build(self, spec: NodeSpec, scope: Scope, path: str) -> BtNode:
+    def _problem(self, problem: Diagnostic) -> None:
+        if problem not in self._build_problems:  # a subtree called 10 times builds 10
+            self._build_problems.append(problem)
+
+    def _build(self, spec: NodeSpec, scope: Scope, path: str) -> BtNode | None:
+        """The node of ``spec`` and its children; None if it or one below could not be built
+        (the problems are in ``_build_problems``)."""
         model = self.registry[spec.type]
         here = f"{path}/{spec.type}" + (f"({spec.name})" if spec.name else "")
         why = services.problem(self.context, model.cls.SERVICES)
         if why is not None:
-            at = (spec.pos.file, spec.pos.line, spec.pos.column)
-            problem = Diagnostic(*at, f"{here}: {spec.type} {why}")
-            if problem not in self._service_problems:  # a subtree called 10 times builds 10
-                self._service_problems.append(problem)
+            self._problem(Diagnostic(*spec.pos.as_tuple(), f"{here}: {spec.type} {why}"))
         if model.kind is NodeKind.SUBTREE:
-            children = [self._subtree(spec, scope)]
+            built = [self._subtree(spec, scope)]
         else:
             step: Callable[[int], str] = (
                 (lambda i: here) if model.kind is NodeKind.DECORATOR else (lambda i: f"{here}[{i}]")
             )
-            children = [self._build(c, scope, step(i)) for i, c in enumerate(spec.children)]
+            built = [self._build(c, scope, step(i)) for i, c in enumerate(spec.children)]
         inputs: dict[str, Any] = {}
         outputs = {}
         for name, port in model.ports.items():
@@ -131,9 +137,17 @@ class Executive:
             outputs,
             conditions,
         )
-        return model.cls(args, children)
+        children = [c for c in built if c is not None]
+        if len(children) < len(built):  # its own checks would judge a tree missing a part
+            return None
+        try:
+            return model.cls(args, children)
+        except MissionError as exc:
+            for problem in exc.diagnostics:
+                self._problem(problem)
+            return None
 
-    def _subtree(self, spec: NodeSpec, scope: Scope) -> BtNode:
+    def _subtree(self, spec: NodeSpec, scope: Scope) -> BtNode | None:
         """Build the tree a SubTree node runs, in a blackboard of its own."""
         tree = self.mission.trees[spec.params["id"].value]
         autoremap = "_autoremap" in spec.params and spec.params["_autoremap"].value

@@ -156,6 +156,21 @@ def test_a_waypoint_outside_the_told_water_is_refused_at_its_line(tmp_path, tree
     assert run(tmp_path, "GoToWaypoint: {x: 10, y: -10, z: 8}", area=BASIN)[0] is Status.SUCCESS
 
 
+def test_every_waypoint_outside_the_water_is_reported_by_one_build(tmp_path):
+    """An audit: the build stopped at the first, so a plan with three was fixed in three runs."""
+    tree = (
+        "Sequence:\n  - GoToWaypoint: {x: 1, y: 2, z: 30}\n"
+        "  - GoToWaypoint: {x: 0, y: 0, z: 2}\n"
+        "  - Inverter:\n      - GoToWaypoint: {x: 40, y: 0, z: 2}\n"
+    )
+    with pytest.raises(InputError) as err:
+        run(tmp_path, tree, area=BASIN)
+    problems = [str(d) for d in err.value.diagnostics]
+    assert len(problems) == 2, problems
+    assert "m.yaml:5:9:" in problems[0] and "NED [1, 2, 30] m" in problems[0]
+    assert "m.yaml:8:13:" in problems[1] and "NED [40, 0, 2] m" in problems[1]
+
+
 def test_the_file_places_a_waypoint_through_other_ports_refs_and_a_subtree_calls_literals(
     tmp_path,
 ):
