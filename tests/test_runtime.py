@@ -465,3 +465,17 @@ def test_the_summary_is_json_every_reader_parses(tmp_path):
     (attempt,) = s["attempts"]
     assert attempt["error"].startswith("score:") and 3.0 < attempt["min_distance_m"] < 5.0
     assert s["blackboard"]["far"] is None
+
+
+def test_the_summary_says_which_faults_the_run_ended_before(tmp_path):
+    """An audit: a fault timed after --max-sim-time was accepted and silently never acted."""
+    faults = tmp_path / "f.yaml"
+    faults.write_text(
+        "- {type: dvl_dropout, start_s: 1, end_s: 2}\n- {type: usbl_dropout, start_s: 400}\n"
+    )
+    res = icedock("run", MISSIONS / "two_waypoints.yaml", "--faults", faults, "--max-sim-time", 3)
+    assert res.returncode == 1, res.stderr  # the time limit
+    assert (
+        "faults       2; never active, the run ended at 3.0 s: faults[1] (usbl_dropout) from"
+        " 400 s" in res.stdout
+    )

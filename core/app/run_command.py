@@ -117,6 +117,19 @@ def human_summary(s: dict) -> str:
             if k != "samples" and v
         )
         lines.append(f"{name:<12} {c.get('samples', 0)} samples" + (f" ({extra})" if extra else ""))
+    if s["faults"]:
+        # a fault timed after the run's end (a time limit shorter than its start, a mission
+        # done sooner) tested nothing: said, not left for the reader to work out
+        unused = [
+            f"faults[{i}] ({f['type']}) from {f['start_s']:g} s"
+            for i, f in enumerate(s["faults"])
+            if f.get("start_s", 0.0) >= s["sim_time_s"]
+        ]
+        lines.append(
+            f"faults       {len(s['faults'])}"
+            + (f"; never active, the run ended at {s['sim_time_s']:.1f} s: " if unused else "")
+            + ", ".join(unused)
+        )
     return "\n".join(lines)
 
 
