@@ -21,6 +21,7 @@ from icedock.behaviors.node import (
     BtNode,
     ControlNode,
     Execution,
+    LeafNode,
     NodeArgs,
     Status,
     reset,
@@ -147,7 +148,8 @@ class _FromFirst(ControlNode):
         children = cast("list[BtNode]", self.children)  # see ControlNode
         all_skipped = True
         for i, child in enumerate(children):
-            yield from child.tick()
+            if not self.keeps(child):
+                yield from child.tick()
             status = child.result
             all_skipped = all_skipped and status is SKIPPED
             if status is RUNNING:
@@ -164,6 +166,11 @@ class _FromFirst(ControlNode):
     def stops_at_running(self, index: int) -> bool:
         """Child ``index`` returned RUNNING: whether the tick ends there, returning RUNNING."""
         raise NotImplementedError
+
+    def keeps(self, child: BtNode) -> bool:
+        """Whether ``child`` keeps its last status this tick, not ticked (the reactive
+        controls tick every child)."""
+        return False
 
     def on_skipped(self, child: BtNode) -> None:
         """``child`` was SKIPPED; the tick goes on with the next one."""
@@ -603,10 +610,13 @@ class RecoveryNode(ControlNode):
 
 @register
 class PipelineSequence(_FromFirst):
-    """Tick children in order every tick, re-ticking the earlier ones (still RUNNING) while a
-    later one runs.
+    """Tick children in order every tick, re-ticking the earlier ones while a later one runs.
 
-    Fails, halting all, when any child fails; succeeds when the last succeeds.  Skipped
+    Fails, halting all, when any child fails; succeeds when the last succeeds.  An earlier
+    child that succeeded is not reset, as in Nav2: a control, a condition or a one-tick
+    action runs again, and a stateful action (Sleep, GoToWaypoint) keeps its SUCCESS, as
+    BT.CPP's ``StatefulActionNode`` does, so ``[GoToWaypoint A, GoToWaypoint B]`` does not
+    command A again while B flies (its post-conditions, unlike BT.CPP's, run once).  Skipped
     children are passed over (Nav2 raises an error for them).
     Source: Nav2 nav2_behavior_tree/plugins/control/pipeline_sequence.cpp.
     """
@@ -623,6 +633,9 @@ class PipelineSequence(_FromFirst):
             return False
         self.last = index
         return True
+
+    def keeps(self, child: BtNode) -> bool:
+        return child.result is SUCCESS and isinstance(child, LeafNode) and child.stateful()
 
     def halt(self) -> None:
         """Halt the children and forget how far the pipeline got."""

@@ -469,6 +469,13 @@ class LeafNode(BtNode):
         """Called on a tick while the node is RUNNING; by default the same as ``on_start``."""
         return self.on_start()
 
+    @classmethod
+    def stateful(cls) -> bool:
+        """Whether it runs over ticks, as BT.CPP's ``StatefulActionNode`` (an ``on_running`` of
+        its own: Sleep, the guidance and docking leaves), not once per tick as a
+        ``SyncActionNode`` or a condition."""
+        return cls.on_running is not LeafNode.on_running
+
     def on_halted(self) -> None:
         """Called when the node is halted while RUNNING."""
 

@@ -222,3 +222,25 @@ def test_a_new_leaf_registers_with_typed_ports_and_gets_its_context(tmp_path):
         "parameter 'target': expected a list of 3 items, got 2",
         "parameter 'speed': value 3.0 out of range [0.0, 2.0]",
     ]
+
+
+def test_a_pipeline_does_not_start_a_finished_stateful_child_again(tmp_path):
+    """An audit: PipelineSequence re-started a Sleep that had succeeded at every later tick,
+    so [GoToWaypoint A, GoToWaypoint B] would command A again while B flew.  BT.CPP's
+    StatefulActionNode, re-ticked unreset, keeps its SUCCESS; a one-tick Script runs again."""
+    m = mission(
+        tmp_path,
+        "trees:\n  Main:\n    Sequence:\n"
+        "      - Script: {code: 'a := 0; h := 0; b := 0'}\n"
+        "      - PipelineSequence:\n"
+        "          - Sleep: {msec: 300, _onSuccess: 'a += 1', _onHalted: 'h += 1'}\n"
+        "          - Script: {code: 'b += 1'}\n"
+        "          - Sleep: {msec: 500}\n",
+    )
+    with Executive(m) as ex:
+        assert ex.run(0.1, 20) is Status.SUCCESS
+        board = ex.blackboard()
+    # the first Sleep ran once (0 … 0.3 s), the second 0.3 … 0.8 s: the Script ran at each of
+    # the six ticks from 0.3 s on, and no Sleep was halted
+    assert ex.clock.now() == pytest.approx(0.8)
+    assert (board["a"], board["h"], board["b"]) == (1, 0, 6)
