@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import fcntl
 import json
+import math
 import os
 import secrets
 import shutil
@@ -724,11 +725,36 @@ def test_an_attempt_that_reached_the_end_stop_was_not_stuck():
 
     aborted = [attempt("score:Glideslope=0.00", arm, d) for arm, d in
                ((False, 0.0022), (True, 0.0141), (True, 0.0034))]  # fmt: skip
-    assert campaign._failure_class({}, aborted, [], [], 0.0, 1.0) == "score_abort"
+    assert campaign._failure_class({}, aborted, [], [], 0.0, 1.0, math.inf) == "score_abort"
     caught = [attempt("timeout", True, 1.2)]
-    assert campaign._failure_class({}, caught, [], [], 0.0, 1.0) == "stuck_undetected"
+    assert campaign._failure_class({}, caught, [], [], 0.0, 1.0, math.inf) == "stuck_undetected"
     detected = [attempt("stuck", True, 1.2), attempt("timeout", True, 1.1)]
-    assert campaign._failure_class({}, detected, [], [], 0.0, 1.0) == "stuck_detected"
+    assert campaign._failure_class({}, detected, [], [], 0.0, 1.0, math.inf) == "stuck_detected"
+
+
+def test_a_sequence_that_failed_before_the_run_raised_keeps_its_own_class():
+    """An audit: a series whose simulation raised in its 7th sequence classed the 1st, aborted
+    on scores long before, internal_error too.  The sequences from the one that raised on are
+    internal_error."""
+    plan = campaign.SeriesPlan([campaign.WaypointSpec("a", 7, 0)], [1.5, 3.5])
+    events = [
+        {"node": "X/SubTree(seq01)", "status": "RUNNING", "t": 4.0},
+        {"node": "X/SubTree(seq01)", "status": "FAILURE", "t": 190.0},
+        {"node": "X/SubTree(seq02)", "status": "RUNNING", "t": 190.0},
+        {"t": 220.0, "error": "m.yaml:9:5: trees.X/...: raised ValueError: boom"},
+    ]
+    attempts = [
+        {"start_s": s, "end_s": s + 30, "claimed": False, "truth": False,
+         "error": "score:Glideslope=0.10", "arm_contact": False, "min_distance_m": 0.5}
+        for s in (60, 100, 140)
+    ]  # fmt: skip
+    summary = {"outcome": "error", "events": events, "attempts": attempts, "sim_time_s": 250.0}
+    rows = campaign.judge_sequences(summary, plan, [], 0)
+    assert [r["failure_class"] for r in rows] == ["score_abort", "internal_error"]
+    # an unstable simulation leaves no event: it raised as the run ended, in the 2nd
+    summary["events"] = events[:3]
+    rows = campaign.judge_sequences(summary, plan, [], 0)
+    assert [r["failure_class"] for r in rows] == ["score_abort", "internal_error"]
 
 
 @pytest.mark.parametrize(

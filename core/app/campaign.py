@@ -586,6 +586,9 @@ def judge_sequences(
     faults = summary.get("faults", [])
     out = []
     end_of_run = summary.get("sim_time_s", 0.0)
+    # when the run raised (a leaf's first fault; an unstable simulation ends the run): the
+    # sequences that had ended before keep their own failure class
+    raised = min((e["t"] for e in summary.get("events", []) if "error" in e), default=end_of_run)
     for k, (w, depth) in enumerate(plan.sequences(), start=1):
         start, end, status = windows.get(sequence_name(k), [None, None, None])
         lo = start if isinstance(start, float | int) else math.inf
@@ -615,14 +618,17 @@ def judge_sequences(
             since = attempts[0]["start_s"] - 10.0 if attempts else lo
             until = attempts[-1]["end_s"] if attempts else hi
             docking = [t[5] for t in track if since <= t[0] <= until]
-            row["failure_class"] = _failure_class(summary, attempts, docking, faults, lo, hi)
+            row["failure_class"] = _failure_class(
+                summary, attempts, docking, faults, lo, hi, raised
+            )
         out.append(row)
     return out
 
 
-def _failure_class(summary, attempts, errors, faults, lo: float, hi: float) -> str:
-    """The first of FAILURE_CLASSES that fits a failed sequence."""
-    if summary.get("outcome") == "error":
+def _failure_class(summary, attempts, errors, faults, lo: float, hi: float, raised: float) -> str:
+    """The first of FAILURE_CLASSES that fits a failed sequence (from ``lo`` to ``hi`` s, in a
+    run that raised at ``raised`` s if its outcome is ``error``)."""
+    if summary.get("outcome") == "error" and raised <= hi:
         return "internal_error"
     if any(a["claimed"] and not a["truth"] for a in attempts):
         return "false_claim"
