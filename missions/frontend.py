@@ -25,6 +25,9 @@ class FrontEnd:
         self.diagnostics: list[Diagnostic] = [] if diagnostics is None else diagnostics
         self.nodes = 0  # read so far
 
+    # why a file may hold more nodes than it seems to (the YAML front end's aliases)
+    MANY_NODES_HINT = ""
+
     def over_count(self, pos: Pos, path: str) -> NodeSpec | None:
         """Count a node about to be read: past :data:`MAX_NODES`, the placeholder that stops
         the reading there (reported once), else None."""
@@ -33,9 +36,7 @@ class FrontEnd:
             return None
         if self.nodes == MAX_NODES + 1:
             return self.broken(
-                pos,
-                f"{path}: the file holds more than {MAX_NODES} nodes (a YAML alias repeats"
-                " all it names each time it is used)",
+                pos, f"{path}: the file holds more than {MAX_NODES} nodes{self.MANY_NODES_HINT}"
             )
         return NodeSpec(BROKEN, pos)
 

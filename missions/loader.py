@@ -113,6 +113,8 @@ class _Header:
 
 
 class _Parser(FrontEnd):
+    MANY_NODES_HINT = " (a YAML alias repeats all it names each time it is used)"
+
     def __init__(self, registry: Registry):
         super().__init__()
         self.registry = registry

@@ -34,7 +34,7 @@ from icedock.behaviors.ports import (
 from icedock.behaviors.registry import REGISTRY, Registry
 from icedock.behaviors.script import Script, ScriptError
 from icedock.config import Diagnostic, did_you_mean
-from icedock.missions.frontend import MAX_DEPTH
+from icedock.missions.frontend import MAX_DEPTH, MAX_NODES
 from icedock.missions.model import BROKEN, Mission, NodeSpec, Param, Pos, tree_path, walk
 
 SUBTREE = "SubTree"
@@ -253,24 +253,29 @@ class _Validator:
             )
 
     def check_depth(self) -> bool:
-        """Whether each main tree nests at most MAX_DEPTH levels with its subtrees' levels
-        counted (each tree alone is held to that when it is read): deeper, the executive and
-        these checks would run out of Python's stack.  Iterative, as a chain of a thousand
-        subtrees must be reported, not crash the check; a cycle is find_cycles' to report."""
+        """Whether each main tree nests at most MAX_DEPTH levels, and builds at most MAX_NODES
+        nodes, with its subtrees' counted (each tree alone is held to both when it is read):
+        deeper, the executive and these checks would run out of Python's stack; larger (ten
+        calls to a tree of ten calls, eight levels down, is 10^8 nodes), the build would fill
+        the memory.  Iterative, as a chain of a thousand subtrees must be reported, not crash
+        the check; a cycle is find_cycles' to report."""
         trees = self.mission.trees
         own: dict[str, int] = {}  # a tree's own depth
+        count: dict[str, int] = {}  # and its own nodes
         at: dict[int, int] = {}  # id() of a SubTree node: its depth in its tree
         for tree_id, tree in trees.items():
-            own[tree_id] = 0
+            own[tree_id] = count[tree_id] = 0
             nodes = [] if tree.root is None else [(tree.root, 1)]
             while nodes:
                 node, depth = nodes.pop()
                 own[tree_id] = max(own[tree_id], depth)
+                count[tree_id] += node.type != BROKEN  # past the file's limit: reported
                 at[id(node)] = depth
                 nodes += [(child, depth + 1) for child in node.children]
         calls = {t: [c for c in self.facts[t].calls if c.tree in trees] for t in self.facts}
         total: dict[str, int] = {}  # depth with the subtrees', and the call it goes through
         via: dict[str, _Call | None] = {}
+        built: dict[str, int] = {}  # nodes with the subtrees' (every call builds its tree)
         for start in calls:
             stack, entered = [start], set()
             while stack:
@@ -283,10 +288,12 @@ class _Validator:
                         c.tree for c in calls[t] if c.tree not in total and c.tree not in entered
                     ]
                 else:  # its callees are done (one still entered closes a cycle: left out)
-                    total[t], via[t] = own[t], None
+                    total[t], via[t], built[t] = own[t], None, count[t]
                     for c in calls[t]:
-                        if c.tree in total and at[id(c.node)] + total[c.tree] > total[t]:
-                            total[t], via[t] = at[id(c.node)] + total[c.tree], c
+                        if c.tree in total:
+                            built[t] += built[c.tree]
+                            if at[id(c.node)] + total[c.tree] > total[t]:
+                                total[t], via[t] = at[id(c.node)] + total[c.tree], c
                     stack.pop()
         for main in self.mains():
             # (a tree too deep alone was cut at MAX_DEPTH + 1 and reported as it was read)
@@ -300,6 +307,16 @@ class _Validator:
                     first.node.pos,
                     f"{first.path}: nodes nested {total[main]} levels deep with the subtrees'"
                     f" levels ({' -> '.join(shown)}); the limit is {MAX_DEPTH}",
+                )
+                return False
+            if built.get(main, 0) > MAX_NODES:
+                size = built[main]
+                many = f"{size}" if size < 10**9 else f"about 10^{len(str(size)) - 1}"
+                self.error(
+                    trees[main].pos,
+                    f"{tree_path(main)}: the tree builds {many} nodes with its subtrees' (each"
+                    f" SubTree builds the whole tree it names, at every call); the limit is"
+                    f" {MAX_NODES}",
                 )
                 return False
         return True

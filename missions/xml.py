@@ -35,6 +35,7 @@ so Groot2 shows a subtree's ports.
 
 from __future__ import annotations
 
+import bisect
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -128,15 +129,28 @@ class _Source:
         self.text = text
         self.data = text.encode("utf-8")
         self.line_starts = [0] + [m.end() for m in re.finditer(rb"\n", self.data)]
+        # where each character of several bytes ends (in bytes), with the bytes beyond one a
+        # character that the text holds up to there: a byte offset to a character offset
+        # without decoding the text before it (which took 109 s for one line of 200 000 nodes)
+        self._wide_ends: list[int] = []
+        self._extra: list[int] = []
+        extra = 0
+        for m in re.finditer(r"[^\x00-\x7f]", text):
+            extra += len(m.group().encode("utf-8")) - 1
+            self._wide_ends.append(m.end() + extra)
+            self._extra.append(extra)
+
+    def char_of_byte(self, index: int) -> int:
+        """The character offset of byte ``index`` (a character's first byte)."""
+        k = bisect.bisect_right(self._wide_ends, index)
+        return index - (self._extra[k - 1] if k else 0)
 
     def pos_of_byte(self, index: int) -> tuple[Pos, int]:
         """The position of byte ``index`` and its offset in characters."""
-        line = _bisect(self.line_starts, index)
-        start = self.line_starts[line]
-        column = len(self.data[start:index].decode("utf-8", errors="replace"))
-        return Pos(self.file, line + 1, column + 1), len(
-            self.data[:index].decode("utf-8", errors="replace")
-        )
+        line = bisect.bisect_right(self.line_starts, index) - 1
+        offset = self.char_of_byte(index)
+        column = offset - self.char_of_byte(self.line_starts[line])
+        return Pos(self.file, line + 1, column + 1), offset
 
     def pos_of_char(self, offset: int) -> Pos:
         line = self.text.count("\n", 0, offset)
@@ -154,17 +168,6 @@ class _Source:
         key_pos, value_pos = self.pos_of_char(m.start()), self.pos_of_char(m.end())
         verbatim = self.text[m.end() : m.end() + len(value)] == value and "\n" not in value
         return Param(value, key_pos, value_pos, value_pos if verbatim else None)
-
-
-def _bisect(starts: list[int], index: int) -> int:
-    lo, hi = 0, len(starts) - 1
-    while lo < hi:
-        mid = (lo + hi + 1) // 2
-        if starts[mid] <= index:
-            lo = mid
-        else:
-            hi = mid - 1
-    return lo
 
 
 def _parse_elements(source: _Source) -> _Element:
@@ -303,6 +306,9 @@ class _Reader(FrontEnd):
     def node(self, element: _Element, path: str, depth: int) -> NodeSpec:
         if depth > MAX_DEPTH:
             return self.too_deep(element.pos, path)
+        over = self.over_count(element.pos, path)
+        if over is not None:
+            return over
         node_type = element.tag
         attrs = dict(element.attrs)
         if element.tag in EXPLICIT or element.tag == "SubTree":

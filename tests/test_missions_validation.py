@@ -407,6 +407,30 @@ def test_the_depth_limit_counts_the_subtrees_levels(tmp_path):
     assert Executive(load(path)).tick() is Status.SUCCESS
 
 
+def test_the_node_limit_counts_every_subtree_instance(tmp_path):
+    """Eight trees of ten calls to the next (91 nodes written) build 10^8 + ... nodes: they
+    passed validation and the build filled 2 GB within a minute (an audit).  Refused at the
+    main tree with the count; 10 × 10 calls (111 instances of the leaf) build and run."""
+
+    def fan(levels: int) -> str:
+        trees = [
+            f"  T{i}: {{Sequence: [" + ", ".join([f"{{SubTree: {{id: T{i + 1}}}}}"] * 10) + "]}"
+            for i in range(levels)
+        ]
+        return "main: T0\ntrees:\n" + "\n".join([*trees, f"  T{levels}: AlwaysSuccess"])
+
+    [(_, line, _, message)] = problems(tmp_path, fan(8))
+    assert line == 3 and message == (
+        "trees.T0: the tree builds 222222221 nodes with its subtrees' (each SubTree builds the"
+        " whole tree it names, at every call); the limit is 20000"
+    )
+    [(_, _, _, message)] = problems(tmp_path, fan(5))  # 10^5 leaves: 455 MB, 15 s to build
+    assert "builds 222221 nodes" in message
+    path = tmp_path / "ok.yaml"
+    path.write_text(fan(2))
+    assert Executive(load(path)).tick() is Status.SUCCESS
+
+
 def test_a_subtree_id_is_a_tree_name_not_a_reference(tmp_path):
     """Found by the fuzz: ``id: "{x}"`` passed validation and the build raised KeyError."""
     found = problems(

@@ -892,3 +892,22 @@ def test_mutated_xml_is_loaded_or_rejected_with_a_position(tmp_path_factory, see
             ex.run(0.1, 20)
         except InputError as exc:  # a port read before the write: still located
             assert all(d.line >= 1 for d in exc.diagnostics)
+
+
+def test_an_xml_file_of_more_than_the_node_limit_is_refused_where_it_passes(tmp_path):
+    """An audit: XML had no node limit, and a file on one line took 109 s to read at 200 000
+    nodes (each position decoded the text before it).  Positions count characters, not bytes:
+    the tag after "é" (two bytes) is at its column."""
+    path = tmp_path / "many.xml"
+    head = '<root BTCPP_format="4" main_tree_to_execute="M"><BehaviorTree ID="M"><Sequence>'
+    leaf = "<AlwaysSuccess/>"
+    path.write_text(
+        head + '<Sleep name="é" msec="1"/>' + leaf * 20_000 + "</Sequence></BehaviorTree></root>"
+    )
+    with pytest.raises(InputError) as err:
+        load(path)
+    [problem] = err.value.diagnostics
+    # the Sequence and 19 999 leaves read: the 20 001st node, a leaf, is refused
+    column = len(head) + len('<Sleep name="é" msec="1"/>') + 19_998 * len(leaf) + 1
+    assert (problem.line, problem.column) == (1, column)
+    assert problem.message.endswith(": the file holds more than 20000 nodes")
