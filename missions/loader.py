@@ -215,7 +215,11 @@ class _Parser(FrontEnd):
     def follow(self, includes: list[Include], path: Path, stack: tuple[Path, ...]) -> list[Include]:
         """Parse the included files (once each, whatever their format); returns ``includes``."""
         for include in includes:
-            target = (path.parent / include.path).resolve()
+            try:
+                target = (path.parent / include.path).resolve()
+            except (ValueError, OSError) as exc:  # a NUL byte in it, a loop of symbolic links
+                self.error(include.pos, f"included file {include.path!r}: not a file name ({exc})")
+                continue
             chain = [*stack, target]
             if target in stack:
                 self.error(include.pos, "include cycle: " + " -> ".join(p.name for p in chain))
