@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from ruamel.yaml import YAML
-from ruamel.yaml.comments import CommentedMap, CommentedSeq
+from ruamel.yaml.comments import CommentedMap, CommentedSeq, TaggedScalar
 from ruamel.yaml.composer import Composer
 from ruamel.yaml.error import MarkedYAMLError
 
@@ -180,7 +180,7 @@ def parse_yaml(text: str, name: str, composer: type[Composer] | None = None) -> 
     if composer is not None:
         yaml.Composer = composer
     try:
-        return yaml.load(text)
+        document = yaml.load(text)
     except MarkedYAMLError as exc:
         mark, message = exc.problem_mark or exc.context_mark, exc.problem or str(exc)
         at_end = exc.problem_mark is not None and exc.problem_mark.index >= len(text.rstrip())
@@ -196,6 +196,36 @@ def parse_yaml(text: str, name: str, composer: type[Composer] | None = None) -> 
         ) from None
     except Exception as exc:  # ruamel raises a few unmarked errors (duplicate keys)
         raise InputError([Diagnostic(name, 1, 1, f"YAML error: {exc}")]) from None
+    return _untagged(document, name)
+
+
+_STR_TAG = "tag:yaml.org,2002:str"
+
+
+def _untagged(document: Any, name: str) -> Any:
+    """``document`` with each ``!!str`` value a plain string; any other explicit tag (``!x``)
+    is an error at it: icedock's files hold plain values, and ruamel kept a tagged one as an
+    object no field takes (or, on a mapping, dropped the tag unsaid).  Each node is visited
+    once, as an alias names the same one again (a file of nested aliases is not expanded)."""
+    src, seen = Source(name), set()
+    nodes: list[tuple[Any, Any]] = [(None, None)]
+    while nodes:
+        parent, key = nodes.pop()
+        node = document if parent is None else parent[key]
+        tag = getattr(getattr(node, "tag", None), "value", None)
+        if isinstance(node, TaggedScalar) and tag == _STR_TAG:
+            if parent is None:
+                return str(node.value)
+            parent[key] = str(node.value)
+        elif tag is not None:
+            shown_tag = tag.replace("tag:yaml.org,2002:", "!!")
+            src.error(parent, key, f"YAML tag '{shown_tag}' is not read: write the value plainly")
+        if isinstance(node, (CommentedMap, CommentedSeq)) and id(node) not in seen:
+            seen.add(id(node))
+            keys = list(node) if isinstance(node, dict) else range(len(node))
+            nodes += [(node, k) for k in reversed(keys)]  # in the file's order
+    src.raise_if_any()
+    return document
 
 
 class Source:

@@ -561,6 +561,14 @@ def test_all_errors_at_once_across_includes(tmp_path):
     ]
 
 
+def test_an_include_that_is_no_file_name_is_an_error_at_it(tmp_path):
+    """An audit: a NUL byte in an include ended every command with an internal error."""
+    text = 'main: M\ninclude: ["lib.xml\\0x"]\ntrees:\n  M: AlwaysSuccess\n'
+    assert problems(tmp_path, text) == [
+        ("m.yaml", 2, 11, "included file 'lib.xml\\x00x': not a file name (embedded null byte)")
+    ]
+
+
 def test_include_cycle_and_duplicate_tree(tmp_path):
     found = problems(
         tmp_path,
@@ -713,4 +721,17 @@ def test_a_value_no_port_can_take_is_one_error_not_also_a_missing_parameter(tmp_
             26,
             "trees.Main/Sequence[2]/GoToWaypoint: parameter 'x': " + NULL,
         ),
+    ]
+
+
+def test_an_explicit_yaml_tag_is_read_as_a_string_or_refused_at_it(tmp_path):
+    """An audit: ``!!str 10`` was refused with a Python repr of ruamel's TaggedScalar, and
+    ``!custom`` on a node was dropped unsaid."""
+    path = tmp_path / "ok.yaml"
+    path.write_text("main: M\ntrees:\n  M:\n    SetBlackboard: {value: !!str 10, output_key: x}\n")
+    with Executive(load(path)) as ex:
+        assert ex.tick() is Status.SUCCESS and ex.blackboard()["x"] == "10"
+    text = "main: M\ntrees:\n  M:\n    Sequence:\n      - Sleep: !custom {msec: 10}\n"
+    assert problems(tmp_path, text) == [
+        ("m.yaml", 5, 9, "YAML tag '!custom' is not read: write the value plainly")
     ]
