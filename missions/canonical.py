@@ -180,9 +180,9 @@ def formatted(mission: Mission, source: str, registry: Registry = REGISTRY) -> s
 
 
 def _comments(source: str) -> list[tuple[int, str, bool]]:
-    """(0-based line, text, end-of-line?) of every comment of a YAML text.  ruamel tells which
-    ``#`` start comments (not those in strings); the lines are found in the text, as ruamel's
-    marks for comment tokens are not reliable."""
+    """(0-based line, text, end-of-line?) of every comment of a YAML text.  ruamel's scanner
+    tells which ``#`` start comments (not those in strings); the lines are found in the text,
+    as ruamel's marks for comment tokens are not reliable."""
     tokens: list[str] = []
 
     def gather(x: Any) -> None:
@@ -195,16 +195,10 @@ def _comments(source: str) -> list[tuple[int, str, bool]]:
             for y in x.values():
                 gather(y)
 
-    def walk(node: Any) -> None:
-        ca = getattr(node, "ca", None)
-        if ca is not None:
-            gather([ca.comment, ca.items, ca.end])
-        for child in (
-            node.values() if isinstance(node, dict) else node if isinstance(node, list) else ()
-        ):
-            walk(child)
-
-    walk(YAML(typ="rt").load(source))
+    # from the scanner's tokens, not the loaded data: ruamel attaches none of a flow
+    # mapping's inner comments ({msec: 10, # why) to the data, and fmt -i dropped them
+    for token in YAML(typ="rt").scan(source):
+        gather(getattr(token, "comment", None))
     known = set(tokens)
     found = []
     for i, line in enumerate(source.splitlines()):
@@ -247,9 +241,12 @@ def _node_anchors(spec: NodeSpec, value: Any, line: int, pairs: list[tuple[int, 
         # written on one line, its parameters all stand for it: a comment between them in the
         # source goes above the node
         flow = body.fa.flow_style()
-        for k, param in spec.params.items():
+        keys = {k: p.key_pos for k, p in (spec.params | spec.conditions).items()}
+        if spec.name_pos is not None:
+            keys["name"] = spec.name_pos
+        for k, pos in keys.items():
             if k in body:
-                pairs.append((param.key_pos.line - 1, line if flow else body.lc.key(k)[0]))
+                pairs.append((pos.line - 1, line if flow else body.lc.key(k)[0]))
         return
     if isinstance(body, CommentedSeq):
         items = body

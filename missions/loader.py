@@ -335,7 +335,7 @@ class _Parser(FrontEnd):
             value = body[key]
             if key == "name":
                 if isinstance(value, str):
-                    spec.name = str(value)
+                    spec.name, spec.name_pos = str(value), key_pos
                 else:
                     self.error(
                         _pos(name, body, key, "value"),

@@ -64,6 +64,7 @@ class NodeSpec:
     children: list[NodeSpec] = field(default_factory=list)
     name: str | None = None
     conditions: dict[str, Param] = field(default_factory=dict)
+    name_pos: Pos | None = None  # where ``name`` is written, if it is
     # parameters written with a value no port can take (``~``, a date), already reported: they
     # were given, so not also "missing"
     refused: set[str] = field(default_factory=set)

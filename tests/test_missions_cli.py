@@ -204,6 +204,23 @@ def test_a_comment_between_a_short_leafs_parameters_goes_above_it(tmp_path, last
     assert xml[at - 1] == "      <!-- the approach depth -->"
 
 
+def test_fmt_keeps_the_comments_inside_a_flow_mapping(tmp_path):
+    """An audit: ruamel attaches no comment inside ``{...}`` to the data, and fmt -i dropped
+    them; each now stays with its node, an end-of-line one on its line, one on its own line
+    above it."""
+    path = tmp_path / "m.yaml"
+    path.write_text(
+        "main: M\ntrees:\n  M:\n    Sequence:\n      - Sleep: {msec: 10, # why\n"
+        "          name: nap}\n      - Sleep: {msec: 20,\n          # how long\n"
+        "          name: long}\n"
+    )
+    assert run("fmt", path).output.splitlines()[4:] == [
+        "      - Sleep: {name: nap, msec: 10}  # why",
+        "      # how long",
+        "      - Sleep: {name: long, msec: 20}",
+    ]
+
+
 def test_fmt_in_place_leaves_a_packaged_mission_named_by_its_name_alone():
     result = run("fmt", "-i", "basin_docking")
     assert result.exit_code == 2 and "a packaged mission" in result.stderr
