@@ -601,7 +601,7 @@ def _subtree_ports(mission: Mission) -> dict[str, list[tuple[str, str]]]:
     return models
 
 
-def _include_path(path: str) -> str:
+def include_path(path: str) -> str:
     """BT.CPP includes XML: a YAML include becomes the XML file exported next to it."""
     p = Path(path)
     return str(p.with_suffix(".xml")) if p.suffix.lower() in (".yaml", ".yml") else path
@@ -617,7 +617,7 @@ def dump(mission: Mission, registry: Registry = REGISTRY, notes: Attached | None
         main += f" {SCENARIO_ATTRIBUTE}={_attr(mission.scenario)}"
     writer.lines.append('<?xml version="1.0" encoding="UTF-8"?>')
     writer.noted(Attached.HEAD, "", f'<root BTCPP_format="4"{main}>')
-    writer.lines += [f"  <include path={_attr(_include_path(i.path))}/>" for i in mission.includes]
+    writer.lines += [f"  <include path={_attr(include_path(i.path))}/>" for i in mission.includes]
     for tree in mission.own_trees():
         writer.noted(("tree", tree.id), "  ", f"  <BehaviorTree ID={_attr(tree.id)}>")
         writer.node(tree.valid_root, "    ")

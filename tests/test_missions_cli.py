@@ -375,3 +375,22 @@ def test_tick_refuses_vehicle_nodes_once_per_node_written():
     lines = result.stderr.splitlines()
     assert result.exit_code == 2 and len(lines) == 2, result.stderr
     assert all("which this run does not provide" in line for line in lines)
+
+
+def test_export_xml_says_which_included_file_must_be_exported_too(tmp_path):
+    """An audit: the XML includes lib/l.xml for a YAML include lib/l.yaml; with no such file
+    yet, the output failed to validate and nothing said why."""
+    (tmp_path / "lib").mkdir()
+    (tmp_path / "lib" / "l.yaml").write_text("trees:\n  L: AlwaysSuccess\n")
+    path = tmp_path / "m.yaml"
+    path.write_text("main: M\ninclude: lib/l.yaml\ntrees:\n  M: {SubTree: {id: L}}\n")
+    result = run("export-xml", path, "-o", tmp_path / "out" / "m.xml")
+    assert result.exit_code == 0
+    assert "note: lib/l.yaml is included as lib/l.xml, which does not exist yet" in result.stderr
+    assert (
+        run("export-xml", tmp_path / "lib" / "l.yaml", "-o", tmp_path / "lib" / "l.xml").exit_code
+        == 0
+    )
+    again = run("export-xml", path, "-o", tmp_path / "out" / "m.xml")
+    assert again.exit_code == 0 and "note:" not in again.stderr
+    assert run("validate", tmp_path / "out" / "m.xml").exit_code == 0

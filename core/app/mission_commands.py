@@ -500,6 +500,15 @@ def export_xml_cmd(file: Path, output: Path | None) -> None:
     _output_is_read_as(output, xml=True)
     notes = attached(mission, file.read_text(encoding="utf-8")) if file.suffix != ".xml" else None
     _emit(xml.dump(_moved(mission, output), notes=notes), output)
+    folder = Path(mission.file).parent
+    for include in mission.includes:  # the file BT.CPP will read must be exported too
+        exported = xml.include_path(include.path)
+        if exported != include.path and not (folder / exported).is_file():
+            click.echo(
+                f"note: {include.path} is included as {exported}, which does not exist yet:"
+                f" icedock export-xml {folder / include.path} -o {folder / exported}",
+                err=True,
+            )
 
 
 def _assignment(text: str) -> tuple[str, object]:
