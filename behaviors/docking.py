@@ -24,8 +24,9 @@ from __future__ import annotations
 
 import enum
 from collections import deque
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from icedock.behaviors.node import ActionNode, BtNode, Status
@@ -269,6 +270,18 @@ class StartDocking(ActionNode):
         ),
     )
 
+    @classmethod
+    def check_static(cls, params: Mapping[str, Any], n_children: int) -> list[str]:
+        """FINISHING must start outside the completion distance: with it inside, the push that
+        takes the nose into the tube would begin where the vehicle already counts as docked."""
+        finish, completion = params.get("finish_distance"), params.get("completion_distance")
+        if finish is not None and completion is not None and completion >= finish:
+            return [
+                f"parameter 'completion_distance': {completion:g} m is not less than"
+                f" finish_distance ({finish:g} m), where FINISHING starts"
+            ]
+        return []
+
     def on_start(self) -> Status:
         """Plan from the estimate and the told dock pose (see the class docstring) into
         ``docking_plan``, going through STARTING to IN_PROGRESS in this one tick."""
@@ -465,6 +478,17 @@ class FinishDocking(_DockingStage):
         *_stage_ports("completion_distance", "docked within this distance of the goal"),
     )
     SERVICES = (*_DockingStage.SERVICES, "dock_contact")
+
+    @classmethod
+    def check_static(cls, params: Mapping[str, Any], n_children: int) -> list[str]:
+        """A stillness window as long as the stage's timeout: it could never complete."""
+        still, timeout = params.get("still_time_s"), params.get("timeout_s")
+        if still is not None and timeout is not None and still >= timeout:
+            return [
+                f"parameter 'still_time_s': {still:g} s is not less than timeout_s"
+                f" ({timeout:g} s): the stage would time out before it could complete"
+            ]
+        return []
 
     def begin(self, plan: DockingPlan) -> None:
         """Start the push into the dock (along the told axis, holding its heading) with an empty

@@ -270,7 +270,8 @@ class BtNode(py_trees.behaviour.Behaviour):
     @classmethod
     def check_static(cls, params: Mapping[str, Any], n_children: int) -> list[str]:
         """Problems visible before running, beyond each port's own type (override per node).
-        ``params`` holds the literal values only; blackboard-bound ones are left out."""
+        ``params`` holds the literal values, and a port not given its default; blackboard-bound
+        ones are left out."""
         return []
 
     @classmethod

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from typing import Any, cast
 
 import numpy as np
@@ -296,6 +296,16 @@ class DockingConditions(ControlNode):
                 )
 
     @classmethod
+    def check_given(cls, given: Collection[str]) -> list[str]:
+        """A mode without a threshold does nothing (every score must then be 1.0): a slip."""
+        if "mode" in given and "threshold" not in given:
+            return [
+                "parameter 'mode' combines the scores for 'threshold', which is not given"
+                " (without one every score must be 1.0)"
+            ]
+        return []
+
+    @classmethod
     def check_static(cls, params: Mapping[str, Any], n_children: int) -> list[str]:
         """A threshold the scores (each 0 … 1) could never reach: the conditions would abort
         every docking at its first tick."""
@@ -357,7 +367,10 @@ class DockingConditions(ControlNode):
             holds = combined >= threshold or math.isclose(combined, threshold, rel_tol=1e-9)
             required = threshold if by_sum else threshold * len(scores)
         self.last_sum, self.last_required, self.ticks = total, required, self.ticks + 1
-        text = ",".join(f"{name}={value:.2f}" for name, value in scores)
+        # rounded down: a 0.999 that failed "all must be 1.0" does not read as 1.00
+        text = ",".join(
+            f"{name}={math.floor(value * 100 + 1e-9) / 100:.2f}" for name, value in scores
+        )
         self.scope.set(CONDITIONS, text)
         if holds:
             return Status.SUCCESS

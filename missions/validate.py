@@ -194,6 +194,11 @@ class _Validator:
                 value = self.literal(port.type, param, where, facts)
                 if value is not None:
                     literals[key] = value
+        for port in model.ports.values():  # a port not given: its default, for check_static
+            given = port.name in node.params or port.name in node.refused
+            if not (given or port.required or port.default is None):
+                if port.meaning(port.default, given=False).is_literal:
+                    literals[port.name] = port.default
         for key, param in node.conditions.items():
             self.literal(_CONDITION, param, f"{path}: {key}", facts)
         for port in model.ports.values():

@@ -413,6 +413,8 @@ def test_in_turbid_water_the_tag_must_be_in_view_by_the_acquire_range(tmp_path):
     [
         ("", (1.0, 1.0), True),  # the paper's default: all 1.0
         ("", (1.0, 0.99), False),
+        # the reason shows 0.99, rounded down: "all must be 1.0" failed on "a=1.00" (an audit)
+        ("", (0.999, 1.0), False),
         ("threshold: 1.5, mode: sum,", (1.0, 0.6), True),
         ("threshold: 1.5, mode: sum,", (0.8, 0.6), False),
         ("threshold: 0.8, mode: probability,", (1.0, 0.6), True),
@@ -433,7 +435,8 @@ def test_threshold_modes(tmp_path, params, scores, holds):
     assert w.board("@score_a") == scores[0] and w.board("@score_b") == scores[1]
     if not holds:
         assert w.board("@docking_state") == "ERROR"
-        assert w.board("@docking_error") == f"score:a={scores[0]:.2f},b={scores[1]:.2f}"
+        shown = [f"{int(x * 100) / 100:.2f}" for x in scores]
+        assert w.board("@docking_error") == f"score:a={shown[0]},b={shown[1]}"
 
 
 @pytest.mark.parametrize("params", ["", "threshold: 0.6, mode: probability,"])
@@ -598,6 +601,44 @@ def test_docking_conditions_takes_checkers_only(tmp_path):
     )
     (tmp_path / "v.yaml").write_text(text + "      - Glideslope\n")
     assert icedock("validate", tmp_path / "v.yaml").returncode == 0
+
+
+@pytest.mark.parametrize(
+    "node, message",
+    [
+        (
+            "FinishDocking: {still_time_s: 500, timeout_s: 60}",
+            "parameter 'still_time_s': 500 s is not less than timeout_s (60 s)",
+        ),
+        # against the port's default timeout, 180 s
+        ("FinishDocking: {still_time_s: 200}", "is not less than timeout_s (180 s)"),
+        (
+            "StartDocking: {completion_distance: 2.0}",
+            "parameter 'completion_distance': 2 m is not less than finish_distance (1.6 m)",
+        ),
+        (
+            "DockingConditions: {mode: probability, children: [Glideslope]}",
+            "parameter 'mode' combines the scores for 'threshold', which is not given",
+        ),
+    ],
+    ids=["still_beyond_timeout", "still_beyond_default_timeout", "completion_past_finish", "mode"],
+)
+def test_docking_parameters_that_could_never_work_are_refused_before_the_run(
+    tmp_path, node, message
+):
+    """An audit: they validated, and the stage could never complete (or the mode did nothing);
+    DockingConditions already refused a threshold it could never reach.  A bound value
+    (``{t}``) is judged when read."""
+    path = tmp_path / "m.yaml"
+    path.write_text(f"main: M\ntrees:\n  M:\n    Sequence:\n      - {node}\n")
+    res = icedock("validate", path)
+    assert res.returncode == 2 and f"{path}:5:9: trees.M/Sequence[0]/" in res.stderr
+    assert message in res.stderr
+    bound = "Sequence:\n      - SetBlackboard: {value: 500, output_key: t}\n"
+    path.write_text(
+        f"main: M\ntrees:\n  M:\n    {bound}      - FinishDocking: {{still_time_s: '{{t}}'}}\n"
+    )
+    assert "still_time_s" not in icedock("validate", path).stderr
 
 
 @pytest.mark.parametrize("stage", ["DockingInProgress", "FinishDocking"])
