@@ -76,6 +76,9 @@ class _TreeFacts:
     # which BT.CPP creates for the port), and then they write it
     assigns: list[_Read] = field(default_factory=list)
     named: set[str] = field(default_factory=set)  # entries the tree's ports name
+    # read by ports that take an unwritten entry as a value of their own (given, or their
+    # default, as WaitForDockingCommand's "{dock_command}")
+    optional: list[_Read] = field(default_factory=list)
 
 
 class _Validator:
@@ -186,9 +189,8 @@ class _Validator:
                 facts.writes.add(meaning.writes)
                 facts.named.add(meaning.writes)
             if meaning.reads is not None:
-                if not port.unwritten_ok:
-                    read = _Read(meaning.reads, param.value_pos, where, port_type=port.type)
-                    facts.reads.append(read)
+                read = _Read(meaning.reads, param.value_pos, where, port_type=port.type)
+                (facts.optional if port.unwritten_ok else facts.reads).append(read)
                 facts.named.add(meaning.reads)
             elif meaning.is_literal:
                 value = self.literal(port.type, param, where, facts)
@@ -197,8 +199,12 @@ class _Validator:
         for port in model.ports.values():  # a port not given: its default, for check_static
             given = port.name in node.params or port.name in node.refused
             if not (given or port.required or port.default is None):
-                if port.meaning(port.default, given=False).is_literal:
+                default = port.meaning(port.default, given=False)
+                if default.is_literal:
                     literals[port.name] = port.default
+                elif default.reads is not None and port.unwritten_ok:
+                    where = f"{path}: parameter '{port.name}' (its default, {port.default})"
+                    facts.optional.append(_Read(default.reads, node.pos, where))
         for key, param in node.conditions.items():
             self.literal(_CONDITION, param, f"{path}: {key}", facts)
         for port in model.ports.values():
@@ -408,7 +414,7 @@ class _Validator:
         """The entries a tree uses: what a SubTree call may remap."""
         if tree_id not in self._interface:
             facts = self.facts[tree_id]
-            out = {r.key for r in facts.reads} | facts.writes
+            out = {r.key for r in [*facts.reads, *facts.optional]} | facts.writes
             out |= {a.key for a in facts.assigns}
             for c in self.calls(tree_id):
                 out |= {v.key for v in c.remaps.values() if isinstance(v, Ref)}
@@ -418,15 +424,29 @@ class _Validator:
         return self._interface[tree_id]
 
     def instance(
-        self, tree_id: str, available: frozenset[str], seen: set[tuple[str, frozenset[str]]]
+        self,
+        tree_id: str,
+        available: frozenset[str],
+        seen: set[tuple[str, frozenset[str], frozenset[str]]],
+        caller: frozenset[str] = frozenset(),
     ) -> None:
-        """Check the references of one instance of a tree, given the entries available to it."""
-        if (tree_id, available) in seen:
+        """Check the references of one instance of a tree, given the entries available to it
+        (and to the tree that calls it, ``caller``)."""
+        if (tree_id, available, caller) in seen:
             return
-        seen.add((tree_id, available))
+        seen.add((tree_id, available, caller))
         facts = self.facts[tree_id]
         existing = available | facts.named  # what an '=' may set
         assigned = {a.key for a in facts.assigns if a.key.lstrip("@") in existing}
+        for r in facts.optional:  # unwritten means a value of its own: a scoping slip is silent
+            key = r.key.lstrip("@")
+            if not r.key.startswith("@") and key not in available | assigned and key in caller:
+                self.error(
+                    r.pos,
+                    f"{r.where}: entry '{key}' is written by the tree that calls this one, which"
+                    f' keeps its own: pass it in the call ({key}: "{{{key}}}", or _autoremap:'
+                    f" true) or name the root's ({{@{key}}}); unpassed, it reads as never written",
+                )
         for a in facts.assigns:
             key = a.key.lstrip("@")
             pool = self.root_existing if a.key.startswith("@") else existing
@@ -477,7 +497,7 @@ class _Validator:
                     )
                     continue
                 given.add(key)
-            self.instance(c.tree, frozenset(inner | given), seen)
+            self.instance(c.tree, frozenset(inner | given), seen, available | assigned)
 
     def literal_feeds(self, c: _Call, key: str, value: Any, param: Param) -> None:
         """A literal a SubTree call passes as ``key``, against the type of each port of the

@@ -671,3 +671,22 @@ def test_a_marker_the_told_dock_does_not_carry_is_refused_when_the_run_is_built(
     assert f"{path}:7:" in res.stderr and "has no tag 300 (its tags: 0, 1, 2, 3, 4, 5, 6)" in (
         res.stderr
     )
+
+
+def test_a_docking_command_the_caller_writes_must_be_passed_to_the_subtree(tmp_path):
+    """An audit: the caller wrote dock_command := false and called a subtree of
+    WaitForDockingCommand without passing it; the subtree's own blackboard has none, which
+    means go, and the vehicle docked uncommanded.  An error at the leaf; passed, it waits."""
+    head = "main: T\ntrees:\n  T:\n    Sequence:\n      - Script: {code: 'dock_command := false'}\n"
+    path = tmp_path / "m.yaml"
+    path.write_text(head + "      - SubTree: {id: D}\n  D:\n    WaitForDockingCommand\n")
+    res = icedock("validate", path)
+    assert res.returncode == 2
+    assert (
+        f"{path}:8:5: trees.D/WaitForDockingCommand: parameter 'command' (its default,"
+        " {dock_command}): entry 'dock_command' is written by the tree that calls this one"
+    ) in res.stderr
+    for call in ("{id: D, dock_command: '{dock_command}'}", "{id: D, _autoremap: true}"):
+        path.write_text(head + f"      - SubTree: {call}\n  D:\n    WaitForDockingCommand\n")
+        res = icedock("tick", path, "--max-ticks", "3")
+        assert res.returncode == 1 and 'docking_state: "WAIT_FOR_COMMAND"' in res.stdout, res
