@@ -170,20 +170,27 @@ class CalibrationPrior:
 class CameraModel:
     """Pinhole intrinsics in OpenCV's convention, plus the camera's place on the body."""
 
-    width: int = 640
-    height: int = 480
-    fx: float = 554.26  # px; 640 px over a 60° horizontal field of view
-    fy: float = 554.26
-    cx: float = 319.5
-    cy: float = 239.5
-    dist: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0)  # OpenCV k1 k2 p1 p2 k3
-    position_b: tuple[float, float, float] = (
-        0.91,
-        0.0,
-        0.0,
-    )  # m, behind a dome port at the nose tip
+    # bounds, for a camera read from a file (a log's setup, a bag's): beyond them a number is
+    # a slip (a focal length of 0 divided by zero, a negative one turned every tag around)
+    width: int = field(default=640, metadata={"min": 1, "max": 100_000, "unit": "px"})
+    height: int = field(default=480, metadata={"min": 1, "max": 100_000, "unit": "px"})
+    # px; 640 px over a 60° horizontal field of view
+    fx: float = field(default=554.26, metadata={"min": 1.0, "max": 1e6, "unit": "px"})
+    fy: float = field(default=554.26, metadata={"min": 1.0, "max": 1e6, "unit": "px"})
+    cx: float = field(default=319.5, metadata={"min": 0.0, "max": 100_000, "unit": "px"})
+    cy: float = field(default=239.5, metadata={"min": 0.0, "max": 100_000, "unit": "px"})
+    # OpenCV k1 k2 p1 p2 k3
+    dist: tuple[float, ...] = field(
+        default=(0.0, 0.0, 0.0, 0.0, 0.0), metadata={"min": -1000.0, "max": 1000.0}
+    )
+    # m, behind a dome port at the nose tip
+    position_b: tuple[float, float, float] = field(
+        default=(0.91, 0.0, 0.0), metadata={"min": -10.0, "max": 10.0, "unit": "m"}
+    )
     # rad, rotation vector (in b) of the mounting away from looking straight along body x
-    mount_rotvec_b: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    mount_rotvec_b: tuple[float, float, float] = field(
+        default=(0.0, 0.0, 0.0), metadata={"min": -7.0, "max": 7.0, "unit": "rad"}
+    )
 
     @classmethod
     def from_fov(cls, width: int, height: int, hfov_deg: float, **kw) -> "CameraModel":

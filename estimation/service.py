@@ -1179,6 +1179,18 @@ class LocalizationSetup:
 
     def __post_init__(self) -> None:
         start_covariance(self.start_covariance)
+        ids = [t.tag_id for t in self.tags]
+        twice = sorted({i for i in ids if ids.count(i) > 1})
+        if twice:  # the later pose would replace the earlier, and its frames fail χ²
+            raise ValueError(f"tags: tag ids listed twice: {twice}")
+        for k, tag in enumerate(self.tags):
+            c = np.asarray(tag.c_m_n, float)
+            # to 1e-3: a hand-written setup's rotations are rounded (0.7071)
+            if not np.allclose(c.T @ c, np.eye(3), atol=1e-3) or np.linalg.det(c) < 0.0:
+                raise ValueError(
+                    f"tags[{k}] (id {tag.tag_id}): c_m_n is not a rotation matrix (orthonormal"
+                    " to 1e-3, determinant +1)"
+                )
 
     def build(self, start_s: float = 0.0) -> LocalizationService:
         """The service, initialized at t = ``start_s`` (level, at the start heading), or to

@@ -316,6 +316,15 @@ def _no_noise(records: list[Record], channels: Channels) -> Record:
 
 IMU, DVL, USBL, PRESSURE = (f"/sensors/{n}" for n in ("imu", "dvl", "usbl", "pressure"))
 SETUP, FAULTS, ESTIMATE, TRUTH = sensor_log.SETUP, sensor_log.FAULTS, "/estimate", "/truth"
+
+
+def _setup_late(records: list[Record], channels: Channels) -> Record:
+    """The setup moved to the 500th IMU message's place."""
+    record = again(SETUP, 500)(records, channels)
+    records.remove(next(r for r in records if r[0] == SETUP))
+    return record
+
+
 SCHEMA_OF = "expected schema 'ImuSample' (jsonschema), messages in json"
 # found by an audit: each a traceback (exit 1 or 3), or accepted (exit 0) with a wrong result
 BAD_LOGS = {
@@ -451,6 +460,26 @@ BAD_LOGS = {
         replaced(IMU, 1000, lambda m: "@DEEP@"),
         "not JSON icedock reads: nested too deep",
     ),
+    # an audit: a focal length of 0 raised ZeroDivisionError; a tag attitude that is no
+    # rotation or a tag listed twice replayed (exit 0) to other figures; an estimate step out
+    # of time order in a log without truth bent the evaluation's interpolation
+    "camera focal length 0": (
+        edit(SETUP, 0, lambda m: m["camera"].update(fx=0.0)),
+        "setup.camera.fx: value 0.0 px out of range [1.0, 1000000.0]",
+    ),
+    "tag attitude no rotation": (
+        edit(SETUP, 0, lambda m: m["tags"][0].update(c_m_n=[[2, 0, 0], [0, 2, 0], [0, 0, 2]])),
+        "tags[0] (id 0): c_m_n is not a rotation matrix (orthonormal to 1e-3, determinant +1)",
+    ),
+    "a tag listed twice": (
+        edit(SETUP, 0, lambda m: m["tags"].append(dict(m["tags"][0]))),
+        "tags: tag ids listed twice: [0]",
+    ),
+    "estimate back in time": (
+        edit(ESTIMATE, 10, lambda m: m.update(t=m["t"] - 5.0)),
+        "out of time order: t ",
+    ),
+    "setup not first": (_setup_late, f"{SETUP} must be the log's first message"),
     # a singular R: the replay raised LinAlgError (an audit)
     "a detection with no pixel noise": (
         _no_noise,

@@ -639,7 +639,7 @@ def read_log(path: Path) -> Log:
     run: dict[str, Any] = {}
     faults: list = []
     events: list[Sample | Step] = []
-    last, last_step = -1, -math.inf
+    last, last_step, last_estimate = -1, -math.inf, -math.inf
     checked: set[int] = set()  # the channels whose schema and encodings were checked
     once: dict[str, int] = {}  # SETUP and FAULTS: the sequence of the message read
     for schema, channel, message in _records(path):
@@ -661,6 +661,8 @@ def read_log(path: Path) -> Log:
             if topic in (SETUP, FAULTS) and topic in once:
                 raise SchemaError(f"a second {topic} message (the first is message {once[topic]})")
             if topic == SETUP:
+                if events or faults:  # what came before was read without it
+                    raise SchemaError(f"{SETUP} must be the log's first message")
                 version = data.get("log_schema_version") if isinstance(data, dict) else None
                 if isinstance(data, dict) and version != LOG_SCHEMA_VERSION:
                     raise _bad(
@@ -678,7 +680,14 @@ def read_log(path: Path) -> Log:
                 events.append(_build(TOPIC_SAMPLES[topic], data))
             elif topic == ESTIMATE:
                 _complete(data, "the run's estimate")
-                events.append(Step(float(data["t"]), _arrays(data)))
+                # a log without truth times its steps by the estimate's t: in order too
+                if data["t"] < last_estimate:
+                    raise SchemaError(
+                        f"out of time order: t {data['t']:g} s is before the last estimate's"
+                        f" {last_estimate:g} s"
+                    )
+                last_estimate = float(data["t"])
+                events.append(Step(last_estimate, _arrays(data)))
             elif topic == TRUTH:
                 # the control step's time is truth's: the estimate's own t is the filter's, which
                 # lags the step by a sample at times (seen 8 ms behind at 627 s of a survey)
