@@ -664,3 +664,54 @@ def test_image_options_without_a_recording_are_refused(tmp_path):
         "run", "basin_docking", "--no-images", "--record", tmp_path / "r.rrd", "--dry-run"
     )
     assert res.returncode == 0, res.stderr
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["validate", "NAME"],
+        ["tree", "NAME"],
+        ["run", "basin_docking", "--faults", "NAME", "--dry-run"],
+        ["run", "basin_docking", "--summary", "NAME", "--dry-run"],
+        ["schema", "-o", "NAME"],
+    ],
+    ids=["validate", "tree", "run_faults", "run_summary", "schema_output"],
+)
+@pytest.mark.parametrize("name", ["long", "loop"])
+def test_a_path_too_long_or_a_link_to_itself_is_bad_input(tmp_path, args, name):
+    """An audit: a 300-byte name (Path.exists raises ENAMETOOLONG) and a symbolic link to
+    itself (Path.resolve raises RuntimeError) ended in tracebacks (exit 3)."""
+    path = tmp_path / ("a" * 300 if name == "long" else "loop.yaml")
+    if name == "loop":
+        path.symlink_to(path.name)
+    res = icedock(*[str(path) if a == "NAME" else a for a in args], cwd=tmp_path)
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+    why = "File name too long" if name == "long" else "a loop of symbolic links"
+    assert why in res.stderr
+
+
+def test_a_summary_to_a_pipe_is_written_into_it(tmp_path):
+    """An audit: --summary /dev/stdout with stdout a pipe passed the check, flew, and then
+    failed to write (it was resolved to /proc/PID/fd/pipe:[N], which cannot be opened)."""
+    res = icedock(
+        "run", "examples/retry_demo", "--summary", "/dev/stdout", "--max-sim-time", 5, cwd=tmp_path
+    )
+    assert res.returncode == 0 and '"outcome": "success"' in res.stdout, res.stderr
+    res = icedock("schema", "-o", "/dev/stdout")
+    assert res.returncode == 0 and json.loads(res.stdout)["$schema"]
+
+
+def test_help_into_a_full_output_is_said_not_a_traceback():
+    """An audit: ``icedock --help > /dev/full`` raised OSError out of click (exit 1)."""
+    with open("/dev/full", "w") as full:
+        res = subprocess.run(
+            [sys.executable, "-m", "icedock", "--help"], stdout=full, stderr=subprocess.PIPE,
+            text=True,
+        )  # fmt: skip
+    assert res.returncode == 2 and "No space left on device" in res.stderr, res.stderr
+
+
+def test_a_tick_step_beyond_its_range_is_refused_by_the_parser(tmp_path):
+    """An audit: a 400-digit --step-ms overflowed to internal error: OverflowError (exit 3)."""
+    res = icedock("tick", "examples/retry_demo", "--step-ms", "9" * 400)
+    assert res.returncode == 2 and "is not in the range 1<=x<=1000000000" in res.stderr

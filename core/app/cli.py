@@ -99,6 +99,11 @@ class Commands(click.Group):
             return super().make_context(*args, **kwargs)
         except BrokenPipeError:
             closed_pipe()
+        except OSError as exc:
+            if not no_room(exc):
+                raise
+            click.echo(f"error: cannot write the output: {exc.strerror}", err=True)
+            sys.exit(EXIT_BAD_INPUT)
 
 
 def no_room(exc: OSError) -> bool:

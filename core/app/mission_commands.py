@@ -70,17 +70,19 @@ def write_atomically(path: Path, text: str) -> None:
     the mode of the file it replaces (``fmt -i`` of a 0600 file keeps it 0600).  A
     symbolic link's target is written, and what is not a regular file (a pipe, a device) is
     written into, not replaced.  A path that cannot be written is bad input."""
-    path = path.resolve()
     try:
+        # a pipe or device as named (/dev/stdout: resolved, it is /proc/PID/fd/pipe:[N], which
+        # cannot be opened by that name)
         if path.exists() and not path.is_file():
             with path.open("w") as f:
                 f.write(text)
             return
+        path = path.resolve()
         path.parent.mkdir(parents=True, exist_ok=True)
         mode = stat.S_IMODE(path.stat().st_mode) if path.exists() else None
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    except OSError as exc:
-        why = file_in_the_way(path.parent) or exc.strerror
+    except (OSError, RuntimeError) as exc:  # RuntimeError: a loop of symbolic links
+        why = file_in_the_way(path.parent) or getattr(exc, "strerror", None) or exc
         raise InputError([Diagnostic(str(path), 0, 0, f"cannot write: {why}")]) from None
     try:
         if mode is None:
@@ -556,7 +558,7 @@ def _set_value(raw: str) -> object:
     "--step-ms",
     default=100,
     show_default=True,
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=10**9),  # 11.6 days a tick: beyond, a slip
     help="Clock step per tick.",
 )
 @click.option(

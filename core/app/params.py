@@ -48,9 +48,15 @@ class PathOption(click.Path):
             if not self.dir_okay and value.endswith(("/", os.sep)):
                 self.fail(f"{value!r} ends with '/', so it names a folder: give a file", param, ctx)
         path = Path(value)
+        try:  # a name too long, a link to itself: said now, not a traceback where it is used
+            path.resolve()
+            exists = path.exists()
+        except (OSError, RuntimeError) as exc:
+            why = getattr(exc, "strerror", None) or "a loop of symbolic links"
+            self.fail(f"{value}: {why}", param, ctx)
         # an input is read more than once (checked, then flown, logged, keyed): a pipe gives
         # its text to the first read only, and a campaign given --faults <(...) flew unfaulted
-        if self.regular and path.exists() and not (path.is_file() or path.is_dir()):
+        if self.regular and exists and not (path.is_file() or path.is_dir()):
             self.fail(
                 f"{value} is not a regular file (a pipe?): icedock reads its inputs more than once;"
                 " write it to a file",
@@ -77,7 +83,11 @@ class MissionPath(PathOption):
 
     def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
         path = Path(value)
-        if str(value).strip() and not path.exists():
+        try:
+            absent = bool(str(value).strip()) and not path.exists()
+        except OSError:  # a name too long: PathOption says so
+            absent = False
+        if absent:
             packaged = Path(str(resources.files("icedock.missions")))
             # as named in a clone (missions/basin_docking.yaml) too: the README's commands
             # then work from any folder
@@ -115,6 +125,8 @@ def check_writable(option: str, path: Path, *, folder: bool = False) -> None:
             tempfile.TemporaryFile(dir=into).close()  # leaves no file
         else:
             path.open("a").close()
+            if path.is_file():  # written as a file renamed over it, in the folder it is in
+                tempfile.TemporaryFile(dir=path.resolve().parent).close()
     except OSError as exc:
         why = file_in_the_way(into) or exc.strerror or exc
         click.echo(f"error: {option} {path}: cannot write: {why}", err=True)
