@@ -275,7 +275,7 @@ FAULT_THEN_HOLD = [
     "Fallback: [{Script: {code: 'y := x * 2'}}, {HoldPosition: {duration_s: 100}}]",
 ]
 FALSE_CLAIM_THEN_HOLD = [
-    "StartDocking: {completion_distance: 10.0}",
+    "StartDocking: {completion_distance: 10.0, finish_distance: 12.0}",
     "FinishDocking: {still_time_s: 0.0, still_speed: 5.0}",
     "HoldPosition: {duration_s: 100}",
 ]
