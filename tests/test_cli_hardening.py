@@ -715,3 +715,16 @@ def test_a_tick_step_beyond_its_range_is_refused_by_the_parser(tmp_path):
     """An audit: a 400-digit --step-ms overflowed to internal error: OverflowError (exit 3)."""
     res = icedock("tick", "examples/retry_demo", "--step-ms", "9" * 400)
     assert res.returncode == 2 and "is not in the range 1<=x<=1000000000" in res.stderr
+
+
+def test_two_formats_asked_of_nodes_are_refused():
+    """An audit: ``nodes --format markdown --json`` printed JSON without a word."""
+    res = icedock("nodes", "--format", "markdown", "--json")
+    assert res.returncode == 2 and "ask for two formats" in res.stderr
+    assert icedock("nodes", "--format", "json", "--json").returncode == 0
+
+
+def test_a_timeout_says_the_limit_it_reached(tmp_path):
+    """An audit: --max-sim-time 0.001 ended "--max-sim-time 0 s reached" (rounded)."""
+    res = icedock("run", "basin_docking", "--max-sim-time", "0.5", cwd=tmp_path)
+    assert res.returncode == 1 and "--max-sim-time 0.5 s reached" in res.stdout

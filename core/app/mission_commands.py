@@ -28,6 +28,7 @@ from icedock.app.params import (
     MissionPath,
     PackagedMission,
     file_in_the_way,
+    given,
     mission_label,
 )
 from icedock.behaviors.node import Status
@@ -208,6 +209,8 @@ def nodes_cmd(names: tuple[str, ...], fmt: str, as_json: bool) -> None:
 
     Examples: icedock nodes StartDocking; icedock nodes --format markdown > nodes.md
     """
+    if as_json and fmt not in ("text", "json") and given("fmt"):
+        raise click.UsageError(f"--json and --format {fmt} ask for two formats: give one")
     fmt = "json" if as_json else fmt
     unknown = [n for n in names if REGISTRY.get(n) is None]
     if unknown:

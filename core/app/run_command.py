@@ -82,9 +82,7 @@ def human_summary(s: dict) -> str:
         f"outcome      {s['outcome']} (tree {s['tree_status']})"
         + (f": {s['last_error']}" if s["last_error"] else "")
         + (f": {FALSE_CLAIM}" if any(e.get("false_claim") for e in s["events"]) else "")
-        + (
-            f": --max-sim-time {s['sim_time_s']:.0f} s reached" if s["outcome"] == "timeout" else ""
-        ),
+        + (f": --max-sim-time {s['sim_time_s']:g} s reached" if s["outcome"] == "timeout" else ""),
         f"time         {s['sim_time_s']:.1f} s simulated in {s['wall_time_s']:.1f} s"
         f" ({s['real_time_factor']}x real time)",
         (
