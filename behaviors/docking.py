@@ -134,6 +134,16 @@ def speed_into_dock(node: BtNode, est: PoseEstimate) -> float:
     return float(-(est.c_b_n @ est.velocity_b) @ node.context.dock.c_d_n[:, 0])
 
 
+def _below(params: Mapping[str, Any], name: str, limit: str, unit: str, why: str) -> list[str]:
+    """check_static's problem when parameter ``name`` is not below parameter ``limit``."""
+    value, bound = params.get(name), params.get(limit)
+    if value is None or bound is None or value < bound:
+        return []
+    return [
+        f"parameter '{name}': {value:g} {unit} is not less than {limit} ({bound:g} {unit}){why}"
+    ]
+
+
 def _stage_ports(distance: str, what: str) -> tuple[Port, Port, Port]:
     """A moving stage's own distance threshold, then stuck time and timeout (None:
     StartDocking's)."""
@@ -274,13 +284,9 @@ class StartDocking(ActionNode):
     def check_static(cls, params: Mapping[str, Any], n_children: int) -> list[str]:
         """FINISHING must start outside the completion distance: with it inside, the push that
         takes the nose into the tube would begin where the vehicle already counts as docked."""
-        finish, completion = params.get("finish_distance"), params.get("completion_distance")
-        if finish is not None and completion is not None and completion >= finish:
-            return [
-                f"parameter 'completion_distance': {completion:g} m is not less than"
-                f" finish_distance ({finish:g} m), where FINISHING starts"
-            ]
-        return []
+        return _below(
+            params, "completion_distance", "finish_distance", "m", ", where FINISHING starts"
+        )
 
     def on_start(self) -> Status:
         """Plan from the estimate and the told dock pose (see the class docstring) into
@@ -482,13 +488,8 @@ class FinishDocking(_DockingStage):
     @classmethod
     def check_static(cls, params: Mapping[str, Any], n_children: int) -> list[str]:
         """A stillness window as long as the stage's timeout: it could never complete."""
-        still, timeout = params.get("still_time_s"), params.get("timeout_s")
-        if still is not None and timeout is not None and still >= timeout:
-            return [
-                f"parameter 'still_time_s': {still:g} s is not less than timeout_s"
-                f" ({timeout:g} s): the stage would time out before it could complete"
-            ]
-        return []
+        why = ": the stage would time out before it could complete"
+        return _below(params, "still_time_s", "timeout_s", "s", why)
 
     def begin(self, plan: DockingPlan) -> None:
         """Start the push into the dock (along the told axis, holding its heading) with an empty
