@@ -231,9 +231,10 @@ def test_validate_checks_the_missions_scenario_where_it_is_named(tmp_path):
 
 
 def test_a_timeout_names_the_option():
+    """As given: an audit found --max-sim-time 0.001 read '0 s' (rounded)."""
     res = icedock("run", MISSION, "--max-sim-time", "1.5")
     assert (
-        res.returncode == 1 and "timeout (tree RUNNING): --max-sim-time 2 s reached" in res.stdout
+        res.returncode == 1 and "timeout (tree RUNNING): --max-sim-time 1.5 s reached" in res.stdout
     )
 
 
@@ -722,9 +723,3 @@ def test_two_formats_asked_of_nodes_are_refused():
     res = icedock("nodes", "--format", "markdown", "--json")
     assert res.returncode == 2 and "ask for two formats" in res.stderr
     assert icedock("nodes", "--format", "json", "--json").returncode == 0
-
-
-def test_a_timeout_says_the_limit_it_reached(tmp_path):
-    """An audit: --max-sim-time 0.001 ended "--max-sim-time 0 s reached" (rounded)."""
-    res = icedock("run", "basin_docking", "--max-sim-time", "0.5", cwd=tmp_path)
-    assert res.returncode == 1 and "--max-sim-time 0.5 s reached" in res.stdout
