@@ -247,3 +247,11 @@ def test_shell_completion_offers_commands_options_and_choices():
     env = dict(os.environ, _ICEDOCK_COMPLETE="bash_source")
     script = subprocess.run([sys.executable, "-m", "icedock"], env=env, capture_output=True)
     assert b"complete -o nosort -F _icedock_completion icedock" in script.stdout
+
+
+def test_validate_names_a_packaged_mission_as_run_does(tmp_path):
+    """An audit: validate printed the site-packages path of a mission named by its name."""
+    res = icedock("validate", "basin_docking", cwd=tmp_path)
+    assert res.returncode == 0 and res.stdout == "basin_docking.yaml: ok\n"
+    res = icedock("validate", "basin_docking", "--json", cwd=tmp_path)
+    assert json.loads(res.stdout)[0]["file"] == "basin_docking.yaml"

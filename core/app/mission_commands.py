@@ -150,12 +150,16 @@ def validate_cmd(files: tuple[Path, ...], as_json: bool) -> None:
                 load_run_scenario(mission, None)
             found: list[Diagnostic] = []
             if not as_json:
-                click.echo(f"{f}: ok")  # the good files are listed whatever the others say
+                click.echo(f"{mission_label(f)}: ok")  # the good listed whatever the others say
         except InputError as exc:
             found = list(exc.diagnostics)
         problems += found
         report.append(
-            {"file": str(f), "ok": not found, "problems": [dataclasses.asdict(d) for d in found]}
+            {
+                "file": mission_label(f),
+                "ok": not found,
+                "problems": [dataclasses.asdict(d) for d in found],
+            }
         )
     if as_json:
         click.echo(json.dumps(report, indent=2))
